@@ -1,0 +1,29 @@
+"""vtolftc: robust fault-tolerant flight control of underactuated VTOL UAVs.
+
+Implements the system of "Robust Fault-Tolerant Control for Underactuated Takeoff and
+Landing UAVs": the plant (4)-(7), the faults (8)-(9) and (12)-(14), the hierarchical law
+(20)-(28), the paper's conditions and the simulation studies of its Section V.
+
+Typical use::
+
+    from vtolftc import load_scenario, simulate
+    result = simulate(load_scenario("paper-a"), controller="rftc")
+    print(result.status, result.metrics()["pos_err_final"])
+"""
+
+from .config import Scenario, load_scenario, preset_names
+from .errors import ConfigError, VtolftcError
+from .result import ExitStatus, SimulationResult
+from .simulate import simulate
+
+__all__ = [
+    "ConfigError",
+    "ExitStatus",
+    "Scenario",
+    "SimulationResult",
+    "VtolftcError",
+    "load_scenario",
+    "preset_names",
+    "simulate",
+]
+__version__ = "0.1.0"

@@ -1,0 +1,228 @@
+"""The paper's conditions, evaluated for a scenario as configured (``vtolftc check``).
+
+* Assumption 1 (16): eps_bar in [0, sqrt(3)/3), eps_bar_tau in [0, 1), and the scenario's
+  own loss-of-efficiency signals below them over the horizon.
+* Assumption 2 (17): |rho_p,i| <= bar rho_p,i and |rho_a,i| <= bar rho_a,i for the scenario's
+  own biases and disturbances over the horizon, with rho_p = (T_d R e3 + d_f)/m and
+  rho_a = tau_d + d_tau; |(R e3)_i| <= 1 gives the bound (sup|T_d| + sup|d_f,i|)/m.
+* Proposition 2: both parts of (24) and the gain bound (25) with its right-hand side.
+* Proposition 3: the initial pitch condition (29) at t = 0, with theta_c(0) from (21).
+* The discrete-time limit of the attitude loop: the largest control period for which the
+  linearised, zero-order-held attitude error loop of (28) is stable (see ``attitude_period_limit``).
+
+Every line says the condition, its numbers, whether it holds, and what it means.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from . import layout as L
+from .config import Scenario
+from .references import reference_bounds
+from .simulate import build_bank, control_at, pack_reference
+
+SQRT3 = math.sqrt(3.0)
+GRID = 20001
+
+
+@dataclass(frozen=True)
+class Condition:
+    name: str
+    holds: bool | None  # None: cannot be evaluated
+    numbers: str
+    meaning: str
+
+    def line(self) -> str:
+        verdict = {True: "holds", False: "FAILS", None: "n/a"}[self.holds]
+        return f"{self.name:<34} {verdict:<6} {self.numbers}\n{'':<41}{self.meaning}"
+
+
+def varsigma(eps_bar: float) -> float:
+    """The constant of (24)-(25): eps_bar / sqrt(2 eps_bar^2 - 2 sqrt(3) eps_bar + 1); NaN if undefined."""
+    rad = 2.0 * eps_bar**2 - 2.0 * SQRT3 * eps_bar + 1.0
+    return eps_bar / math.sqrt(rad) if rad > 0.0 else float("nan")
+
+
+def attitude_period_limit(j_axis: float, k_a: float, c: float, gain: float = 1.0) -> float:
+    """Largest control period h for which the held attitude loop of one axis is stable.
+
+    Near the manifold, with Theta ~ I and the feed-forward terms of (28a) cancelling, one axis
+    of the attitude error obeys e'' = u with u = -gain (c e' + (k_a/J)(e' + c e)) held over h
+    (gain = 1 for (28a) alone, 1/(1 - eps_bar_tau) when (28b) saturates and multiplies
+    (28a)). The sampled loop x+ = (A - B K) x is stable while its spectral radius is < 1;
+    the limit is found by bisection.
+    """
+    a = k_a / j_axis
+
+    def radius(h: float) -> float:
+        A = np.array([[1.0, h], [0.0, 1.0]])
+        B = np.array([[0.5 * h * h], [h]])
+        K = gain * np.array([[a * c, c + a]])
+        return float(np.max(np.abs(np.linalg.eigvals(A - B @ K))))
+
+    lo, hi = 0.0, 1.0
+    while radius(hi) < 1.0 and hi < 1e3:
+        hi *= 2.0
+    for _ in range(80):
+        mid = 0.5 * (lo + hi)
+        if radius(mid) < 1.0:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+def evaluate(scn: Scenario) -> list[Condition]:
+    """Every condition for ``scn`` (flown by the controller section as it stands)."""
+    c = scn.controller
+    v = scn.vehicle
+    g = v.gravity
+    out: list[Condition] = []
+    times = np.linspace(0.0, scn.sim.t_final, GRID)
+    sig = build_bank(scn).evaluate(times)
+    after = times >= scn.faults.onset
+
+    # Assumption 1
+    eps_sup = float(sig[after, L.CH_EPS].max()) if after.any() else 0.0
+    epst_sup = float(sig[after, L.CH_EPS_TAU : L.CH_EPS_TAU + 3].max()) if after.any() else 0.0
+    ok_bounds = 0.0 <= c.eps_bar < SQRT3 / 3 and 0.0 <= c.eps_bar_tau < 1.0
+    out.append(
+        Condition(
+            "Assumption 1 (16)",
+            ok_bounds and eps_sup < c.eps_bar and epst_sup < c.eps_bar_tau,
+            f"sup eps = {eps_sup:.4g} < eps_bar = {c.eps_bar:.4g} (< sqrt(3)/3 = {SQRT3 / 3:.4f}); "
+            f"sup eps_i = {epst_sup:.4g} < eps_bar_tau = {c.eps_bar_tau:.4g} (< 1)",
+            "the scenario's loss of efficiency stays inside the bounds the law is built for",
+        )
+    )
+    if scn.faults.rotor_eps != (0.0,) * 4 or scn.faults.rotor_bias != (0.0,) * 4:
+        out.append(
+            Condition(
+                "Assumption 1-2, rotor faults",
+                None,
+                "rotor-level faults (13)-(14) are present",
+                "their effect on the wrench depends on the commanded wrench; they are not in these bounds",
+            )
+        )
+
+    # Assumption 2
+    m = v.mass
+    td_sup = float(np.abs(sig[:, L.CH_T_D]).max())
+    df_sup = np.abs(sig[:, L.CH_D_F : L.CH_D_F + 3]).max(axis=0)
+    rho_p_sup = (td_sup + df_sup) / m
+    rho_a_sup = np.abs(sig[:, L.CH_TAU_D : L.CH_TAU_D + 3] + sig[:, L.CH_D_TAU : L.CH_D_TAU + 3]).max(axis=0)
+    rp, ra = np.array(c.rho_p), np.array(c.rho_a)
+    out.append(
+        Condition(
+            "Assumption 2 (17), rho_p",
+            bool(np.all(rho_p_sup <= rp)),
+            f"sup|rho_p| <= {_v(rho_p_sup)} vs bar rho_p = {_v(rp)}",
+            "the thrust bias and the disturbance force are inside the bound the force command (23c) offsets",
+        )
+    )
+    out.append(
+        Condition(
+            "Assumption 2 (17), rho_a",
+            bool(np.all(rho_a_sup <= ra)),
+            f"sup|rho_a| = {_v(rho_a_sup)} vs bar rho_a = {_v(ra)}",
+            "the torque bias and the disturbance torque are inside the bound the torque (28c) offsets",
+        )
+    )
+
+    # Proposition 2: (24) and (25)
+    bounds = reference_bounds(pack_reference(scn.reference))
+    axy, az = bounds["acc_xy_sup"], bounds["acc_z_sup"]
+    nrho = float(np.linalg.norm(rp))
+    lim24 = (SQRT3 - 1.0) / 2.0
+    out.append(
+        Condition(
+            "(24) first part",
+            c.eps_bar < lim24,
+            f"eps_bar = {c.eps_bar:.4g} < (sqrt(3) - 1)/2 = {lim24:.4f}",
+            "needed for varsigma of (24)-(25) to exist; without it Proposition 2 gives no k_p",
+        )
+    )
+    vs = varsigma(c.eps_bar)
+    if math.isnan(vs):
+        out.append(
+            Condition(
+                "(24) second part",
+                False,
+                f"varsigma undefined: 2 eps_bar^2 - 2 sqrt(3) eps_bar + 1 = "
+                f"{2 * c.eps_bar**2 - 2 * SQRT3 * c.eps_bar + 1:.4g} <= 0",
+                "Proposition 2 cannot guarantee u_c,z > 0, so (21) may be fed u_c,z <= 0",
+            )
+        )
+        out.append(
+            Condition(
+                "(25) gain bound",
+                False,
+                f"k_p = {c.k_p:.4g}; right-hand side undefined (varsigma undefined)",
+                "no k_p is guaranteed to keep u_c,z > 0",
+            )
+        )
+    else:
+        lhs = vs * axy + az + (1.0 + vs) * nrho
+        out.append(
+            Condition(
+                "(24) second part",
+                lhs < g,
+                f"varsigma sup|p_r,xy''| + sup|p_r,z''| + (1 + varsigma)|bar rho_p| = {lhs:.4g} < g = {g:.4g} "
+                f"(varsigma = {vs:.4g})",
+                "gravity must outweigh the reference acceleration and the bias bound for u_c,z > 0 to be guaranteed",
+            )
+        )
+        rhs = (g - az - vs * axy - (1.0 + vs) * nrho) / (2.0 + 2.0 * math.sqrt(2.0) * vs)
+        out.append(
+            Condition(
+                "(25) gain bound",
+                c.k_p < rhs,
+                f"k_p = {c.k_p:.4g} < {rhs:.4g}",
+                "with k_p below this bound u_c,z > 0 for every state (Proposition 2)",
+            )
+        )
+
+    # Proposition 3: (29) at t = 0
+    cout = control_at(scn, 0.0)
+    th_c0 = float(cout[L.CO_GC + 1])
+    th0 = scn.initial.euler[1]
+    lo = -math.pi / 2 + max(0.0, 2.0 * th_c0)
+    hi = math.pi / 2 + min(0.0, 2.0 * th_c0)
+    out.append(
+        Condition(
+            "(29) initial pitch",
+            lo < th0 < hi,
+            f"{lo:.4f} < theta(0) = {th0:.4f} < {hi:.4f} (theta_c(0) = {th_c0:.4f} from (21))",
+            "theta(0) inside the barrier |theta_e(0)| < k_theta(0); otherwise Gamma_1 of (26) has no meaning at t = 0",
+        )
+    )
+
+    # discrete-time limit of the attitude loop
+    jd = np.diag(v.J)
+    cs = (c.c_a, c.c_a * (1.0 + 1.0 / (math.pi / 2) ** 2), c.c_a)  # pitch: Gamma_1 at theta_c = theta_e = 0
+    nominal = min(attitude_period_limit(jd[i], c.k_a, cs[i]) for i in range(3))
+    gain = 1.0 / (1.0 - c.eps_bar_tau)
+    robust = min(attitude_period_limit(jd[i], c.k_a, cs[i], gain) for i in range(3))
+    h = scn.sim.control_dt
+    out.append(
+        Condition(
+            "attitude loop control period",
+            h < robust,
+            f"control_dt = {h:.3g} s; limit {nominal:.3g} s for (28a) alone, {robust:.3g} s when (28b) saturates "
+            f"(gain 1/(1 - eps_bar_tau) = {gain:.3g})",
+            "k_a acts on J-sized dynamics: above this period the sampled attitude loop is unstable",
+        )
+    )
+    return out
+
+
+def _v(x) -> str:
+    return "[" + ", ".join(f"{float(a):.4g}" for a in x) + "]"
+
+
+def as_dicts(conds: list[Condition]) -> list[dict]:
+    return [asdict(c) for c in conds]

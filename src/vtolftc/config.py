@@ -1,0 +1,438 @@
+"""Scenarios as data: TOML files loaded into frozen, validated records.
+
+A scenario has the sections ``vehicle``, ``initial``, ``reference``, ``controller``,
+``faults``, ``disturbance`` and ``sim``; every key is declared once below with its type,
+default and allowed range, so that an unknown key, a wrong type or a value out of range is
+reported with the key, the value and what is allowed (``ConfigError``).
+
+Presets live in ``vtolftc/presets/*.toml``; ``load_scenario`` takes a preset name or a path,
+and ``overrides`` in the ``--set dotted.key=value`` form of the CLI.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass, field, fields, replace
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import ConfigError, ScenarioNotFound
+from .signals import parse_terms
+
+SQRT3_3 = math.sqrt(3.0) / 3.0
+
+
+# ---- declarative fields ------------------------------------------------------------
+
+
+def _num(key: str, v: Any) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ConfigError(key, v, "a number")
+    v = float(v)
+    if not math.isfinite(v):
+        raise ConfigError(key, v, "a finite number")
+    return v
+
+
+def _vec(key: str, v: Any, n: int) -> tuple[float, ...]:
+    if not isinstance(v, list) or len(v) != n:
+        raise ConfigError(key, v, f"a list of {n} numbers")
+    return tuple(_num(f"{key}[{i}]", x) for i, x in enumerate(v))
+
+
+def _signal_list(key: str, v: Any, n: int) -> tuple:
+    if n == 1:
+        if isinstance(v, list):
+            raise ConfigError(key, v, "one number or expression in t")
+        parse_terms(v, key)
+        return v
+    if not isinstance(v, list) or len(v) != n:
+        raise ConfigError(key, v, f"a list of {n} numbers or expressions in t")
+    for i, x in enumerate(v):
+        parse_terms(x, f"{key}[{i}]")
+    return tuple(v)
+
+
+@dataclass(frozen=True)
+class Spec:
+    """One key: how to read it and what it may be."""
+
+    kind: str  # float | vec2 | vec3 | inertia | choice | signal | signal3 | signal4 | text
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = True
+    hi_open: bool = True
+    choices: tuple[str, ...] = ()
+    doc: str = ""
+
+    def read(self, key: str, v: Any) -> Any:
+        if self.kind == "float":
+            x = _num(key, v)
+            self._range(key, x)
+            return x
+        if self.kind in ("vec2", "vec3"):
+            xs = _vec(key, v, int(self.kind[-1]))
+            for i, x in enumerate(xs):
+                self._range(f"{key}[{i}]", x)
+            return xs
+        if self.kind == "inertia":
+            return _inertia(key, v)
+        if self.kind == "choice":
+            if v not in self.choices:
+                raise ConfigError(key, v, "one of " + ", ".join(repr(c) for c in self.choices))
+            return v
+        if self.kind == "text":
+            if not isinstance(v, str):
+                raise ConfigError(key, v, "a string")
+            return v
+        if self.kind.startswith("signal"):
+            n = int(self.kind[6:] or 1)
+            return _signal_list(key, v, n)
+        raise AssertionError(self.kind)  # pragma: no cover - schema bug, not user input
+
+    def _range(self, key: str, x: float) -> None:
+        bad_lo = self.lo is not None and (x <= self.lo if self.lo_open else x < self.lo)
+        bad_hi = self.hi is not None and (x >= self.hi if self.hi_open else x > self.hi)
+        if bad_lo or bad_hi:
+            lo = "-inf" if self.lo is None else f"{self.lo:g}"
+            hi = "inf" if self.hi is None else f"{self.hi:g}"
+            left = "(" if self.lo_open or self.lo is None else "["
+            right = ")" if self.hi_open or self.hi is None else "]"
+            raise ConfigError(key, x, f"a number in {left}{lo}, {hi}{right}")
+
+
+def _inertia(key: str, v: Any) -> tuple[tuple[float, ...], ...]:
+    if isinstance(v, list) and len(v) == 3 and all(not isinstance(r, list) for r in v):
+        d = _vec(key, v, 3)
+        mat = np.diag(d)
+    elif isinstance(v, list) and len(v) == 3 and all(isinstance(r, list) and len(r) == 3 for r in v):
+        mat = np.array([_vec(f"{key}[{i}]", r, 3) for i, r in enumerate(v)])
+    else:
+        raise ConfigError(key, v, "3 numbers (diagonal) or a 3x3 list of lists, in kg m^2")
+    if not np.allclose(mat, mat.T, rtol=0, atol=1e-12 * max(1.0, np.abs(mat).max())):
+        raise ConfigError(key, v, "a symmetric matrix")
+    if np.linalg.eigvalsh(mat).min() <= 0.0:
+        raise ConfigError(key, v, "a positive definite matrix (every eigenvalue > 0)")
+    return tuple(tuple(float(x) for x in row) for row in mat)
+
+
+def _F(default, kind, **kw):
+    return field(default=default, metadata={"spec": Spec(kind, **kw)})
+
+
+# ---- sections --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    mass: float = _F(0.85, "float", lo=0.0, doc="m [kg]")
+    inertia: tuple = _F((4.856e-3, 4.856e-3, 8.801e-3), "inertia", doc="J [kg m^2], diagonal or 3x3")
+    gravity: float = _F(9.81, "float", lo=0.0, doc="g [m/s^2]")
+    arm: float = _F(0.225, "float", lo=0.0, doc="D of (12) [m]; not given by the paper")
+    anti_torque: float = _F(0.016, "float", lo=0.0, doc="C of (12) [m]; not given by the paper")
+
+    @property
+    def J(self) -> np.ndarray:
+        return _as_matrix(self.inertia)
+
+
+def _as_matrix(inertia) -> np.ndarray:
+    arr = np.array(inertia, dtype=float)
+    return np.diag(arr) if arr.ndim == 1 else arr
+
+
+@dataclass(frozen=True)
+class Initial:
+    position: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="p(0) [m]")
+    velocity: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="v(0) [m/s]")
+    euler: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="gamma(0) = [phi, theta, psi] [rad]")
+    omega: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="omega(0) [rad/s], body frame")
+
+
+@dataclass(frozen=True)
+class Reference:
+    kind: str = _F("hover", "choice", choices=("hover", "circle", "figure8"))
+    position: tuple = _F((0.0, 0.0, 5.0), "vec3", doc="hover point [m]")
+    radius: float = _F(5.0, "float", lo=0.0, lo_open=False, doc="circle radius [m]")
+    rate: float = _F(0.2, "float", doc="angular rate of circle or figure-eight [rad/s]")
+    altitude: float = _F(5.0, "float", doc="altitude of circle or figure-eight [m]")
+    centre: tuple = _F((0.0, 0.0), "vec2", doc="centre [m]")
+    phase: float = _F(0.0, "float", doc="circle phase at t = 0 [rad]")
+    amplitude: tuple = _F((5.0, 2.5), "vec2", doc="figure-eight amplitudes (x, y) [m]")
+    yaw: str = _F("constant", "choice", choices=("constant", "ramp"))
+    yaw_value: float = _F(0.0, "float", doc="psi_r (constant) or psi_r(0) (ramp) [rad]")
+    yaw_rate: float = _F(0.0, "float", doc="psi_r' of a ramp [rad/s]")
+
+
+@dataclass(frozen=True)
+class Controller:
+    c_p: float = _F(8.0, "float", lo=0.0, doc="c_p of s_p = c_p p_e + v_e")
+    k_p: float = _F(4.0, "float", lo=0.0, doc="k_p of (23a)")
+    c_a: float = _F(12.0, "float", lo=0.0, doc="c_a of (26)")
+    k_a: float = _F(12.0, "float", lo=0.0, doc="k_a of (28a)")
+    eps_bar: float = _F(
+        0.5, "float", lo=0.0, lo_open=False, hi=SQRT3_3, doc="thrust efficiency bound of Assumption 1, in [0, sqrt(3)/3)"
+    )
+    eps_bar_tau: float = _F(0.8, "float", lo=0.0, lo_open=False, hi=1.0, doc="torque efficiency bound, in [0, 1)")
+    rho_p: tuple = _F((5.0, 5.0, 5.0), "vec3", lo=0.0, lo_open=False, doc="bar rho_p of Assumption 2 [m/s^2]")
+    rho_a: tuple = _F((5.0, 5.0, 5.0), "vec3", lo=0.0, lo_open=False, doc="bar rho_a of Assumption 2 [N m]")
+    alpha: float = _F(0.1, "float", lo=0.0, doc="eta(t) = exp(-alpha t); not given by the paper [1/s]")
+    derivatives: str = _F("difference", "choice", choices=("filter", "difference"), doc="estimator of gamma_c', gamma_c''")
+    filter_bandwidth: float = _F(100.0, "float", lo=0.0, doc="natural frequency of the derivative filter [rad/s]")
+    filter_damping: float = _F(1.0, "float", lo=0.0, doc="damping ratio of the derivative filter")
+    on_ucz_nonpositive: str = _F("stop", "choice", choices=("stop", "continue"), doc="what a run does when u_c,z <= 0")
+    on_barrier_left: str = _F(
+        "stop", "choice", choices=("stop", "saturate"), doc="what a run does when |theta_e| >= k_theta in (26)"
+    )
+    barrier_saturation: float = _F(0.99, "float", lo=0.0, hi=1.0, doc="|theta_e| / k_theta where 'saturate' holds Gamma_1")
+
+
+@dataclass(frozen=True)
+class Faults:
+    onset: float = _F(0.0, "float", lo=0.0, lo_open=False, doc="time the faults switch on [s]")
+    clock: str = _F("absolute", "choice", choices=("absolute", "since_onset"), doc="what t means in the expressions")
+    eps: Any = _F(0.0, "signal", doc="thrust loss of efficiency eps(t) of (8), in [0, 1)")
+    eps_tau: Any = _F((0.0, 0.0, 0.0), "signal3", doc="torque loss of efficiency eps_x,y,z(t) of (9), in [0, 1)")
+    T_d: Any = _F(0.0, "signal", doc="thrust bias T_d(t) of (8) [N]")
+    tau_d: Any = _F((0.0, 0.0, 0.0), "signal3", doc="torque bias tau_d(t) of (9) [N m]")
+    rotor_eps: Any = _F((0.0, 0.0, 0.0, 0.0), "signal4", doc="rotor loss of efficiency of (13)-(14), in [0, 1)")
+    rotor_bias: Any = _F((0.0, 0.0, 0.0, 0.0), "signal4", doc="rotor thrust bias f_j,d of (13)-(14) [N]")
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    kind: str = _F("none", "choice", choices=("none", "constant", "sinusoid", "expression"))
+    force: Any = _F((0.0, 0.0, 0.0), "signal3", doc="d_f, earth frame [N]: values, amplitudes or expressions")
+    torque: Any = _F((0.0, 0.0, 0.0), "signal3", doc="d_tau, body frame [N m]: values, amplitudes or expressions")
+    frequency: float = _F(1.0, "float", lo=0.0, lo_open=False, doc="sinusoid angular frequency [rad/s]")
+    phase: float = _F(0.0, "float", doc="sinusoid phase [rad]")
+
+
+@dataclass(frozen=True)
+class Sim:
+    t_final: float = _F(60.0, "float", lo=0.0, doc="horizon [s]")
+    dt: float = _F(1e-4, "float", lo=0.0, doc="RK4 step [s]")
+    control_dt: float = _F(1e-4, "float", lo=0.0, doc="control period, a whole multiple of dt [s]")
+    log_dt: float = _F(0.01, "float", lo=0.0, doc="log period, a whole multiple of control_dt [s]")
+    max_pos_err: float = _F(100.0, "float", lo=0.0, doc="stop when |p - p_r| exceeds this [m]")
+    max_omega: float = _F(1e4, "float", lo=0.0, doc="stop when |omega| exceeds this [rad/s] (a divergence guard)")
+    pitch_margin: float = _F(1e-3, "float", lo=0.0, hi=math.pi / 2, doc="stop when |theta| >= pi/2 - margin [rad]")
+
+
+SECTIONS = {
+    "vehicle": Vehicle,
+    "initial": Initial,
+    "reference": Reference,
+    "controller": Controller,
+    "faults": Faults,
+    "disturbance": Disturbance,
+    "sim": Sim,
+}
+TOP_KEYS = ("name", "description")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A whole scenario: every section validated, immutable."""
+
+    name: str = "custom"
+    description: str = ""
+    vehicle: Vehicle = field(default_factory=Vehicle)
+    initial: Initial = field(default_factory=Initial)
+    reference: Reference = field(default_factory=Reference)
+    controller: Controller = field(default_factory=Controller)
+    faults: Faults = field(default_factory=Faults)
+    disturbance: Disturbance = field(default_factory=Disturbance)
+    sim: Sim = field(default_factory=Sim)
+
+    def with_controller(self, name: str) -> Scenario:
+        """This scenario flown by the named controller (``rftc`` or ``baseline``)."""
+        from .control.registry import controller_params
+
+        return replace(self, controller=controller_params(name, self.controller))
+
+    def to_dict(self) -> dict:
+        """Plain nested dict (TOML-ready) of every value."""
+        out: dict = {"name": self.name, "description": self.description}
+        for sec in SECTIONS:
+            rec = getattr(self, sec)
+            out[sec] = {f.name: _plain(getattr(rec, f.name)) for f in fields(rec)}
+        return out
+
+
+def _plain(v):
+    if isinstance(v, tuple):
+        return [_plain(x) for x in v]
+    return v
+
+
+def all_keys() -> list[str]:
+    """Every settable dotted key."""
+    keys = list(TOP_KEYS)
+    for sec, cls in SECTIONS.items():
+        keys += [f"{sec}.{f.name}" for f in fields(cls)]
+    return keys
+
+
+def _suggest(key: str) -> str:
+    near = difflib.get_close_matches(key, all_keys(), n=1, cutoff=0.5)
+    if not near:
+        near = difflib.get_close_matches(key.split(".")[-1], [k.split(".")[-1] for k in all_keys()], n=1)
+        near = [k for k in all_keys() if near and k.endswith("." + near[0])][:1]
+    return f"a known key (did you mean '{near[0]}'?)" if near else "a known key (see `vtolftc keys`)"
+
+
+def from_dict(raw: dict, name: str = "custom") -> Scenario:
+    """Validate a nested dict (as read from TOML) into a Scenario."""
+    if not isinstance(raw, dict):
+        raise ConfigError("scenario", raw, "a table of sections")
+    kwargs: dict[str, Any] = {"name": name}
+    for key, value in raw.items():
+        if key in TOP_KEYS:
+            if not isinstance(value, str):
+                raise ConfigError(key, value, "a string")
+            kwargs[key] = value
+        elif key in SECTIONS:
+            if not isinstance(value, dict):
+                raise ConfigError(key, value, "a table")
+            kwargs[key] = _section(key, SECTIONS[key], value)
+        else:
+            raise ConfigError(key, value, _suggest(key))
+    scn = Scenario(**kwargs)
+    validate(scn)
+    return scn
+
+
+def _section(sec: str, cls, raw: dict):
+    specs = {f.name: f.metadata["spec"] for f in fields(cls)}
+    vals = {}
+    for k, v in raw.items():
+        key = f"{sec}.{k}"
+        if k not in specs:
+            raise ConfigError(key, v, _suggest(key))
+        vals[k] = specs[k].read(key, v)
+    return cls(**vals)
+
+
+def validate(scn: Scenario) -> None:
+    """Checks across keys: the time grid, the initial pitch, the fault ranges over the horizon."""
+    s = scn.sim
+    _multiple("sim.control_dt", s.control_dt, s.dt, "sim.dt")
+    _multiple("sim.log_dt", s.log_dt, s.control_dt, "sim.control_dt")
+    if s.control_dt > s.t_final:
+        raise ConfigError("sim.control_dt", s.control_dt, f"at most sim.t_final = {s.t_final:g}")
+    if s.t_final / s.dt > 5e8:
+        raise ConfigError("sim.dt", s.dt, f"a step giving at most 5e8 steps over sim.t_final = {s.t_final:g}")
+    theta0 = scn.initial.euler[1]
+    if abs(theta0) >= math.pi / 2:
+        raise ConfigError("initial.euler[1]", theta0, "a pitch in (-pi/2, pi/2)")
+    if scn.disturbance.kind in ("constant", "sinusoid"):
+        for part in ("force", "torque"):
+            for i, v in enumerate(getattr(scn.disturbance, part)):
+                if isinstance(v, str):
+                    raise ConfigError(f"disturbance.{part}[{i}]", v, f"a number for kind '{scn.disturbance.kind}'")
+    _efficiency_range(scn)
+
+
+def _multiple(key: str, value: float, base: float, base_key: str) -> None:
+    ratio = value / base
+    if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+        raise ConfigError(key, value, f"a whole multiple of {base_key} = {base:g}")
+
+
+def _efficiency_range(scn: Scenario) -> None:
+    """Loss-of-efficiency signals must stay in [0, 1) over [onset, t_final] (Assumption 1, (13)-(14))."""
+    from .signals import SignalBank
+
+    f = scn.faults
+    t0 = f.onset
+    times = np.linspace(t0, max(t0, scn.sim.t_final), 4001)
+    checks = [("faults.eps", f.eps)]
+    checks += [(f"faults.eps_tau[{i}]", e) for i, e in enumerate(f.eps_tau)]
+    checks += [(f"faults.rotor_eps[{i}]", e) for i, e in enumerate(f.rotor_eps)]
+    for key, expr in checks:
+        terms = parse_terms(expr, key)
+        bank = SignalBank.build([terms], [t0], [1.0 if f.clock == "since_onset" else 0.0])
+        vals = bank.evaluate(times)[:, 0]
+        k_lo, k_hi = int(np.argmin(vals)), int(np.argmax(vals))
+        if vals[k_lo] < 0.0:
+            raise ConfigError(key, expr, f"a loss of efficiency in [0, 1); it is {vals[k_lo]:.4g} at t = {times[k_lo]:.4g} s")
+        if vals[k_hi] >= 1.0:
+            raise ConfigError(key, expr, f"a loss of efficiency in [0, 1); it is {vals[k_hi]:.4g} at t = {times[k_hi]:.4g} s")
+
+
+# ---- files, presets, overrides ----------------------------------------------------------------
+
+
+def preset_names() -> list[str]:
+    """Names of the shipped presets."""
+    d = resources.files("vtolftc") / "presets"
+    return sorted(p.name[:-5] for p in d.iterdir() if p.name.endswith(".toml"))
+
+
+def _read_toml(text: str, where: str) -> dict:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(where, "<file>", f"valid TOML ({exc})") from None
+
+
+def parse_override(item: str) -> tuple[str, Any]:
+    """``dotted.key=value`` with value read as a TOML value (lists as [1,2,3]); else a string."""
+    if "=" not in item:
+        raise ConfigError("--set", item, "dotted.key=value, e.g. faults.onset=20")
+    key, text = item.split("=", 1)
+    key, text = key.strip(), text.strip()
+    try:
+        value = tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = text
+    if isinstance(value, float) and not math.isfinite(value):
+        raise ConfigError(key, value, "a finite number")
+    return key, value
+
+
+def apply_overrides(raw: dict, overrides: list[str] | None) -> dict:
+    """A copy of ``raw`` with each ``dotted.key=value`` set; unknown keys suggest the nearest."""
+    import copy
+
+    out = copy.deepcopy(raw)
+    known = set(all_keys())
+    for item in overrides or []:
+        key, value = parse_override(item)
+        if key not in known:
+            raise ConfigError(key, value, _suggest(key))
+        parts = key.split(".")
+        node = out
+        for p in parts[:-1]:
+            node = node.setdefault(p, {})
+        node[parts[-1]] = value
+    return out
+
+
+def load_raw(scenario: str | Path) -> tuple[dict, str]:
+    """The raw dict of a preset name or a TOML path, and its name."""
+    text_name = str(scenario)
+    if text_name in preset_names():
+        text = (resources.files("vtolftc") / "presets" / f"{text_name}.toml").read_text()
+        return _read_toml(text, text_name), text_name
+    path = Path(text_name)
+    if path.is_file():
+        try:
+            text = path.read_text()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ScenarioNotFound(f"cannot read {path}: {exc}") from None
+        return _read_toml(text, str(path)), path.stem
+    raise ScenarioNotFound(f"'{text_name}' is neither a preset ({', '.join(preset_names())}) nor a TOML file")
+
+
+def load_scenario(scenario: str | Path, overrides: list[str] | None = None) -> Scenario:
+    """Load a preset or TOML file, apply ``--set`` overrides, validate."""
+    raw, name = load_raw(scenario)
+    raw = apply_overrides(raw, overrides)
+    return from_dict(raw, name=raw.get("name", name) if isinstance(raw.get("name"), str) else name)

@@ -1,0 +1,2 @@
+"""Control laws. Each law is a compiled step function over flat arrays (``vtolftc.layout``);
+``vtolftc.control.registry`` names them for the Python side."""

@@ -1,0 +1,242 @@
+"""The robust fault-tolerant law of the paper, Section IV (equations (20)-(28)).
+
+Position loop: the saturated force command (23) with the robust terms (23b)-(23c), the
+thrust (20) and the roll/pitch extraction (21). Attitude loop: the barrier sliding manifold
+(26) and the torque (28) with (28a)-(28c). eta(t) = exp(-alpha t) in both loops.
+
+The baseline of Fig. 5 is this same function with eps_bar = eps_bar_tau = 0 and
+rho_p = rho_a = 0: (23b), (23c), (28b), (28c) vanish and what is left is the nominal
+hierarchical law. There is one code path for both.
+
+What the paper leaves open, and what is done here (see docs/design.md):
+
+* The derivatives of the attitude command gamma_c = [phi_c, theta_c, psi_r] that (27) needs.
+  Yaw is the reference's and its derivatives are analytic. phi_c and theta_c come out of (21)
+  from u_c, which depends on the state; two estimators are offered: finite differences at the
+  control rate, or a second-order linear filter with natural frequency w_n and damping zeta,
+  discretised exactly (zero-order hold) at the control rate. The command itself is always the
+  raw (21); only its derivatives are estimated.
+* The yaw error psi - psi_r is wrapped to [-pi, pi).
+* u_c,z <= 0 makes (21) meaningless: flagged (``FLAG_UCZ``); the runner stops or goes on
+  as ``controller.on_ucz_nonpositive`` says.
+* |theta_e| >= k_theta leaves the domain of the barrier manifold (26) (Gamma_1 has a pole
+  there): flagged (``FLAG_BARRIER``); the runner stops, or with
+  ``controller.on_barrier_left = "saturate"`` Gamma_1 is evaluated at
+  |theta_e| = barrier_saturation * k_theta whenever |theta_e| exceeds that.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .._jit import kernel
+
+from .. import layout as L
+from ..rotation import quat_to_rotation, rotation_to_euler, theta_dot_matrix, theta_inverse, theta_matrix, wrap_angle
+
+SQRT3 = math.sqrt(3.0)
+ETA_FLOOR = 1e-300  # numerical guard only: exp(-alpha t) underflows to 0 past alpha t ~ 745
+
+
+@kernel
+def _estimate_derivatives(cp, cs, h, phi_c, theta_c, out2):
+    """First and second derivatives of (phi_c, theta_c): out2[0] = rates, out2[1] = accelerations."""
+    mode = int(cp[L.C_DERIV])
+    n_seen = cs[L.CS_INIT]
+    cmd = (phi_c, theta_c)
+    if mode == 0:
+        for i in range(2):
+            if n_seen == 0.0:
+                d1 = 0.0
+                d2 = 0.0
+            else:
+                d1 = (cmd[i] - cs[L.CS_GC_PREV + i]) / h
+                d2 = (d1 - cs[L.CS_GCD_PREV + i]) / h if n_seen >= 2.0 else 0.0
+            out2[0, i] = d1
+            out2[1, i] = d2
+            cs[L.CS_GC_PREV + i] = cmd[i]
+            cs[L.CS_GCD_PREV + i] = d1
+    else:
+        wn = cp[L.C_FILT_WN]
+        zeta = cp[L.C_FILT_ZETA]
+        a = cp[L.C_FILT_AD : L.C_FILT_AD + 4]
+        b = cp[L.C_FILT_BD : L.C_FILT_BD + 2]
+        for i in range(2):
+            k = L.CS_FILT + 2 * i
+            if n_seen == 0.0:
+                cs[k] = cmd[i]
+                cs[k + 1] = 0.0
+            z1 = cs[k]
+            z2 = cs[k + 1]
+            out2[0, i] = z2
+            out2[1, i] = wn * wn * (cmd[i] - z1) - 2.0 * zeta * wn * z2
+            cs[k] = a[0] * z1 + a[1] * z2 + b[0] * cmd[i]
+            cs[k + 1] = a[2] * z1 + a[3] * z2 + b[1] * cmd[i]
+    cs[L.CS_INIT] = n_seen + 1.0
+
+
+@kernel
+def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
+    """One control step of (20)-(28).
+
+    Args:
+        x: plant state (N_X,), see ``vtolftc.layout``.
+        t: time [s].
+        ref: reference output (N_REFOUT,) at ``t``.
+        veh: vehicle parameters (N_VEH,).
+        cp: controller parameters (N_CTRL,).
+        cs: controller state (N_CSTATE,), updated in place.
+        h: control period [s], used by the derivative estimator.
+        wk: scratch (4, 3, 3); vw: scratch (5, 3).
+        out: controller output (N_COUT,), layout ``CO_*``.
+    """
+    m = veh[L.VEH_MASS]
+    g = veh[L.VEH_G]
+    c_p = cp[L.C_CP]
+    k_p = cp[L.C_KP]
+    c_a = cp[L.C_CA]
+    k_a = cp[L.C_KA]
+    eps_bar = cp[L.C_EPS_BAR]
+    eps_bar_tau = cp[L.C_EPS_BAR_TAU]
+    eta = max(math.exp(-cp[L.C_ALPHA] * t), ETA_FLOOR)
+    flag = 0.0
+
+    # ---- position loop -----------------------------------------------------------
+    # s_p = c_p p_e + v_e (below (23)); u_nom (23a); vartheta_p; u_p,2 (23c)
+    u_bar0 = 0.0
+    u_bar1 = 0.0
+    u_bar2 = 0.0
+    for i in range(3):
+        p_e = x[L.X_P + i] - ref[L.RO_P + i]
+        v_e = x[L.X_V + i] - ref[L.RO_V + i]
+        s_p = c_p * p_e + v_e
+        out[L.CO_SP + i] = s_p
+        ts = math.tanh(s_p)
+        tv = math.tanh(v_e)
+        u_nom = ref[L.RO_A + i] - k_p * (ts + tv) + (g if i == 2 else 0.0)  # (23a)
+        vartheta = ts + tv + c_p * v_e / k_p
+        tq = math.tanh(vartheta / eta)
+        out[L.CO_UC + i] = tq  # hold tanh(vartheta_p / eta) until varrho_p is known
+        u_p2 = -tq * cp[L.C_RHO_P + i]  # (23c)
+        if i == 0:
+            u_bar0 = u_nom + u_p2
+        elif i == 1:
+            u_bar1 = u_nom + u_p2
+        else:
+            u_bar2 = u_nom + u_p2
+    varrho_p = math.sqrt(u_bar0 * u_bar0 + u_bar1 * u_bar1 + u_bar2 * u_bar2)
+    gain_p1 = SQRT3 * eps_bar / (SQRT3 - 3.0 * eps_bar) * varrho_p
+    u_c0 = u_bar0 - gain_p1 * out[L.CO_UC + 0]  # (23) with (23b)
+    u_c1 = u_bar1 - gain_p1 * out[L.CO_UC + 1]
+    u_c2 = u_bar2 - gain_p1 * out[L.CO_UC + 2]
+    out[L.CO_UC + 0] = u_c0
+    out[L.CO_UC + 1] = u_c1
+    out[L.CO_UC + 2] = u_c2
+    u_norm = math.sqrt(u_c0 * u_c0 + u_c1 * u_c1 + u_c2 * u_c2)
+    thrust = m * u_norm  # (20)
+
+    # (21): roll and pitch commands from the direction of u_c, yaw from the reference
+    psi_r = ref[L.RO_PSI]
+    cr = math.cos(psi_r)
+    sr = math.sin(psi_r)
+    if u_norm > 0.0:
+        arg = (u_c0 * sr - u_c1 * cr) / u_norm
+        arg = min(1.0, max(-1.0, arg))
+    else:
+        arg = 0.0
+    phi_c = math.asin(arg)
+    num = u_c0 * cr + u_c1 * sr
+    if u_c2 != 0.0:
+        theta_c = math.atan(num / u_c2)
+    else:
+        theta_c = math.copysign(0.5 * math.pi, num) if num != 0.0 else 0.0
+    if not u_c2 > 0.0:
+        flag += L.FLAG_UCZ
+    _estimate_derivatives(cp, cs, h, phi_c, theta_c, vw)
+
+    gc = (phi_c, theta_c, psi_r)
+    gcd = (vw[0, 0], vw[0, 1], ref[L.RO_PSI_D])
+    gcdd = (vw[1, 0], vw[1, 1], ref[L.RO_PSI_DD])
+
+    # ---- attitude loop -----------------------------------------------------------
+    r = wk[0]
+    quat_to_rotation(x[L.X_Q : L.X_Q + 4], r)
+    gam = out[L.CO_GAMMA : L.CO_GAMMA + 3]
+    rotation_to_euler(r, gam)
+    phi, theta = gam[0], gam[1]
+    tinv = wk[3]
+    theta_inverse(phi, theta, tinv)
+    w0, w1, w2 = x[L.X_W], x[L.X_W + 1], x[L.X_W + 2]
+    gd0 = tinv[0, 0] * w0 + tinv[0, 1] * w1 + tinv[0, 2] * w2  # gamma_dot = Theta^-1 omega (6)
+    gd1 = tinv[1, 0] * w0 + tinv[1, 1] * w1 + tinv[1, 2] * w2
+    gd2 = tinv[2, 0] * w0 + tinv[2, 1] * w1 + tinv[2, 2] * w2
+    ge = (gam[0] - gc[0], gam[1] - gc[1], wrap_angle(gam[2] - gc[2]))
+    ged = (gd0 - gcd[0], gd1 - gcd[1], gd2 - gcd[2])
+
+    # Gamma_1, Gamma_2 of (26) and their derivatives, with k_theta = pi/2 - |theta_c|
+    sgn = 1.0 if theta_c > 0.0 else (-1.0 if theta_c < 0.0 else 0.0)
+    k_th = 0.5 * math.pi - abs(theta_c)
+    k_th_d = -sgn * gcd[1]
+    k_th_dd = -sgn * gcdd[1]
+    the, the_d = ge[1], ged[1]
+    if not abs(the) < k_th:
+        flag += L.FLAG_BARRIER
+    rho = cp[L.C_BARRIER_SAT]
+    if rho > 0.0 and abs(the) > rho * k_th:
+        # on_barrier_left = "saturate": Gamma_1 is evaluated at |theta_e| = rho k_theta
+        sg = 1.0 if the > 0.0 else -1.0
+        the = sg * rho * k_th
+        the_d = sg * rho * k_th_d
+    den = k_th * k_th - the * the
+    g1 = 1.0 / den
+    g1_d = -(2.0 * k_th * k_th_d - 2.0 * the * the_d) / (den * den)
+    ratio = k_th_d / k_th
+    g2 = abs(ratio)
+    g2_d = (1.0 if ratio > 0.0 else (-1.0 if ratio < 0.0 else 0.0)) * (k_th_dd * k_th - k_th_d * k_th_d) / (k_th * k_th)
+    kk = (c_a, c_a * (1.0 + g1) + g2, c_a)  # c_a (I + Gamma_1) + Gamma_2
+    kk_d = (0.0, c_a * g1_d + g2_d, 0.0)
+    s_a = (ged[0] + kk[0] * ge[0], ged[1] + kk[1] * ge[1], ged[2] + kk[2] * ge[2])  # (26)
+
+    th_m = wk[1]
+    thd_m = wk[2]
+    theta_matrix(phi, theta, th_m)
+    theta_dot_matrix(phi, theta, gd0, gd1, thd_m)
+    j = veh[L.VEH_J : L.VEH_J + 9]
+    jw = (
+        j[0] * w0 + j[1] * w1 + j[2] * w2,
+        j[3] * w0 + j[4] * w1 + j[5] * w2,
+        j[6] * w0 + j[7] * w1 + j[8] * w2,
+    )
+    wxjw = (w1 * jw[2] - w2 * jw[1], w2 * jw[0] - w0 * jw[2], w0 * jw[1] - w1 * jw[0])
+
+    # varpi of (27), then J varpi
+    varpi = vw[2]
+    for i in range(3):
+        acc = 0.0
+        for k in range(3):
+            acc += th_m[i, k] * kk[k] * ged[k]
+            acc += (thd_m[i, k] * kk[k] + th_m[i, k] * kk_d[k]) * ge[k]
+            acc -= thd_m[i, k] * gcd[k] + th_m[i, k] * gcdd[k]
+        varpi[i] = acc
+    tau_nom = vw[3]
+    vth_a = vw[4]
+    for i in range(3):
+        jv = j[3 * i] * varpi[0] + j[3 * i + 1] * varpi[1] + j[3 * i + 2] * varpi[2]
+        tis = tinv[0, i] * s_a[0] + tinv[1, i] * s_a[1] + tinv[2, i] * s_a[2]  # Theta^-T s_a
+        tau_nom[i] = wxjw[i] - jv - k_a * tis  # (28a)
+        vth_a[i] = th_m[i, 0] * s_a[0] + th_m[i, 1] * s_a[1] + th_m[i, 2] * s_a[2]  # Theta s_a
+    gain_a1 = eps_bar_tau / (1.0 - eps_bar_tau)
+    for i in range(3):
+        tau_a2 = -math.tanh(vth_a[i] / eta) * cp[L.C_RHO_A + i]  # (28c)
+        psi_a = abs(tau_nom[i] + tau_a2)  # Psi_a = diag|varrho_a|, varrho_a = tau_nom + tau_a,2
+        tau_a1 = -gain_a1 * psi_a * math.tanh(psi_a * vth_a[i] / eta)  # (28b)
+        out[L.CO_TAU + i] = tau_nom[i] + tau_a1 + tau_a2  # (28)
+        out[L.CO_GC + i] = gc[i]
+        out[L.CO_GCD + i] = gcd[i]
+        out[L.CO_GCDD + i] = gcdd[i]
+        out[L.CO_SA + i] = s_a[i]
+    out[L.CO_T] = thrust
+    out[L.CO_ETA] = eta
+    out[L.CO_KTHETA] = k_th
+    out[L.CO_THETA_E] = ge[1]
+    out[L.CO_FLAG] = flag

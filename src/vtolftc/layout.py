@@ -1,0 +1,167 @@
+"""Index layout of the flat float64 arrays that cross into the compiled kernels.
+
+The kernels take plain arrays (no Python objects) so that a batch of vehicles is the same
+arrays with one more leading axis. Every index used by a kernel is named here, once.
+The Python side packs frozen parameter records into these arrays (``vtolftc.config``) and
+unpacks the logs (``vtolftc.result``).
+"""
+
+from __future__ import annotations
+
+# --- plant state x (13,): earth-frame position and velocity, body-to-earth quaternion, body rates
+X_P = 0  # p (3) [m]
+X_V = 3  # v (3) [m/s]
+X_Q = 6  # q = [w, x, y, z] (4)
+X_W = 10  # omega (3) [rad/s], body frame
+N_X = 13
+
+# --- vehicle parameters (N_VEH,)
+VEH_MASS = 0
+VEH_G = 1
+VEH_J = 2  # J row-major (9)
+VEH_JINV = 11  # J^-1 row-major (9)
+VEH_ARM = 20  # D of (12) [m]
+VEH_ANTI_TORQUE = 21  # C of (12) [m] (yaw torque per unit rotor thrust)
+N_VEH = 22
+
+# --- reference parameters (N_REF,)
+REF_KIND = 0
+REF_A = 1  # kind-specific numbers, see vtolftc.references
+N_REF_ARGS = 10
+REF_YAW_KIND = 11
+REF_YAW_A = 12  # yaw numbers (3)
+N_REF = 15
+
+# reference output (N_REFOUT,): position and its derivatives, yaw and its derivatives
+RO_P = 0
+RO_V = 3
+RO_A = 6
+RO_J = 9  # jerk
+RO_S = 12  # snap
+RO_PSI = 15
+RO_PSI_D = 16
+RO_PSI_DD = 17
+N_REFOUT = 18
+
+# --- time-signal channels (faults and disturbances), see vtolftc.signals
+CH_EPS = 0  # thrust loss of efficiency eps(t) of (8)
+CH_EPS_TAU = 1  # torque loss of efficiency eps_x, eps_y, eps_z of (9) (3)
+CH_T_D = 4  # thrust bias T_d(t) of (8) [N]
+CH_TAU_D = 5  # torque bias tau_d(t) of (9) (3) [N m]
+CH_D_F = 8  # disturbance force d_f of (5), earth frame (3) [N]
+CH_D_TAU = 11  # disturbance torque d_tau of (7), body frame (3) [N m]
+CH_ROTOR_EPS = 14  # rotor loss of efficiency of (13)-(14) (4)
+CH_ROTOR_BIAS = 18  # rotor thrust bias of (13)-(14) (4) [N]
+N_CH = 22
+
+# --- controller parameters (N_CTRL,)
+C_KIND = 0  # law code, see vtolftc.control
+C_CP = 1
+C_KP = 2
+C_CA = 3
+C_KA = 4
+C_EPS_BAR = 5
+C_EPS_BAR_TAU = 6
+C_RHO_P = 7  # (3)
+C_RHO_A = 10  # (3)
+C_ALPHA = 13
+C_DERIV = 14  # 0: finite differences, 1: second-order filter
+C_FILT_AD = 15  # filter ZOH transition matrix (4, row-major)
+C_FILT_BD = 19  # filter ZOH input vector (2)
+C_FILT_WN = 21
+C_FILT_ZETA = 22
+C_UCZ_STOP = 23  # 1: stop the run when u_c,z <= 0, 0: go on
+C_BARRIER_SAT = 24  # 0: stop when the barrier of (26) is left; in (0, 1): saturate theta_e there
+N_CTRL = 25
+
+# --- controller state (N_CSTATE,)
+CS_INIT = 0  # 0 before the first control step
+CS_GC_PREV = 1  # previous (phi_c, theta_c) (2)
+CS_GCD_PREV = 3  # previous finite-difference rates (2)
+CS_FILT = 5  # filter states (phi: z1, z2, theta: z1, z2) (4)
+N_CSTATE = 9
+
+# --- controller output (N_COUT,)
+CO_T = 0  # desired thrust T_n of (20) [N]
+CO_TAU = 1  # desired torque tau_n of (28) (3) [N m]
+CO_UC = 4  # force command u_c of (23) (3) [m/s^2]
+CO_GC = 7  # attitude command gamma_c (3)
+CO_GCD = 10  # its first derivative, as estimated (3)
+CO_GCDD = 13  # its second derivative, as estimated (3)
+CO_SA = 16  # sliding manifold s_a of (26) (3)
+CO_SP = 19  # position manifold s_p (3)
+CO_ETA = 22  # eta(t)
+CO_KTHETA = 23  # k_theta = pi/2 - |theta_c|
+CO_THETA_E = 24  # pitch error theta_e
+CO_GAMMA = 25  # measured Euler angles (3)
+CO_FLAG = 28  # bit flags: 1: u_c,z <= 0, 2: |theta_e| >= k_theta (barrier of (26) left)
+N_COUT = 29
+
+# --- simulation settings (N_SIM,)
+S_DT = 0
+S_N_STEPS = 1
+S_CTRL_EVERY = 2  # control period in integration steps
+S_LOG_EVERY = 3  # log period in integration steps
+S_MAX_POS_ERR = 4
+S_MAX_OMEGA = 5
+S_PITCH_LIMIT = 6
+S_WINDOW_START = 7  # start of the after-fault RMS window (onset + 10 s)
+S_FAULT_ONSET = 8  # start of the after-fault peak window
+S_ROTOR_STAGE = 9  # 1: pass the wrench through the mixer with rotor faults
+N_SIM = 10
+
+# --- running statistics kept by the kernel over every control step (N_STAT,)
+ST_THRUST_MAX = 0
+ST_TORQUE_MAX = 1  # (3)
+ST_TORQUE_MAX_AFTER_1S = 4  # (3)
+ST_UCZ_MIN = 7
+ST_THETA_ABS_MAX = 8
+ST_SQ_ERR_SUM = 9  # sum of |p_e|^2 over integration steps in the RMS window
+ST_SQ_ERR_N = 10
+ST_PEAK_AFTER_FAULT = 11
+ST_REVERSALS = 12  # cumulative sign changes of tau_n (3)
+ST_LAST_SIGN = 15  # (3)
+ST_UCZ_BAD_STEPS = 18
+ST_UCZ_BAD_FIRST_T = 19
+ST_BARRIER_STEPS = 20
+ST_BARRIER_FIRST_T = 21
+N_STAT = 22
+
+# --- log row (N_LOG,), one per log instant
+L_T = 0
+L_P = 1
+L_V = 4
+L_Q = 7
+L_W = 11
+L_GAMMA = 14
+L_PR = 17
+L_VR = 20
+L_PSIR = 23
+L_T_N = 24
+L_TAU_N = 25
+L_T_BAR = 28
+L_TAU_BAR = 29
+L_UC = 32
+L_GC = 35
+L_GCD = 38
+L_GCDD = 41
+L_SA = 44
+L_SP = 47
+L_ETA = 50
+L_SIG = 51  # every signal channel (N_CH)
+L_REV = 51 + N_CH  # cumulative torque reversals (3)
+L_ROTOR = 54 + N_CH  # rotor thrusts as applied (4), zeros without the rotor stage
+N_LOG = 58 + N_CH
+
+# --- exit status codes (see vtolftc.result.ExitStatus)
+EXIT_RUNNING = -1
+EXIT_COMPLETED = 0
+EXIT_NONFINITE = 1
+EXIT_OMEGA_LIMIT = 2
+EXIT_POSITION_LIMIT = 3
+EXIT_PITCH_SINGULAR = 4
+EXIT_UCZ_NONPOSITIVE = 5
+EXIT_BARRIER_LEFT = 6
+
+FLAG_UCZ = 1
+FLAG_BARRIER = 2

@@ -1,0 +1,231 @@
+"""One result object for a run: time series, running statistics, exit status, metrics.
+
+Metrics, plots, export, the report and the CLI all read ``SimulationResult``. Errors are
+``p - p_r`` and ``psi - psi_r`` (wrapped). Thrust and torque metrics are of what the
+controller demands (T_n, tau_n); what the body receives after the faults (T_bar, tau_bar)
+is in the time series.
+"""
+
+from __future__ import annotations
+
+import csv
+import enum
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import layout as L
+
+
+class ExitStatus(enum.IntEnum):
+    """Why a run ended."""
+
+    COMPLETED = L.EXIT_COMPLETED
+    NONFINITE_STATE = L.EXIT_NONFINITE
+    OMEGA_LIMIT = L.EXIT_OMEGA_LIMIT
+    POSITION_ERROR_LIMIT = L.EXIT_POSITION_LIMIT
+    PITCH_SINGULARITY = L.EXIT_PITCH_SINGULAR
+    UCZ_NONPOSITIVE = L.EXIT_UCZ_NONPOSITIVE
+    BARRIER_LEFT = L.EXIT_BARRIER_LEFT
+
+    @property
+    def label(self) -> str:
+        return self.name.lower()
+
+    @property
+    def reason(self) -> str:
+        return _REASONS[self]
+
+
+_REASONS = {
+    ExitStatus.COMPLETED: "reached sim.t_final",
+    ExitStatus.NONFINITE_STATE: "the state or the control became NaN or infinite",
+    ExitStatus.OMEGA_LIMIT: "|omega| exceeded sim.max_omega",
+    ExitStatus.POSITION_ERROR_LIMIT: "|p - p_r| exceeded sim.max_pos_err",
+    ExitStatus.PITCH_SINGULARITY: "|theta| reached pi/2 - sim.pitch_margin (Euler singularity)",
+    ExitStatus.UCZ_NONPOSITIVE: "u_c,z <= 0: the attitude extraction (21) is meaningless",
+    ExitStatus.BARRIER_LEFT: "|theta_e| >= k_theta: the barrier of the manifold (26) was left",
+}
+
+# time-series columns: name -> (first log column, width, unit / meaning)
+SERIES = {
+    "t": (L.L_T, 1, "s"),
+    "p": (L.L_P, 3, "m, earth frame"),
+    "v": (L.L_V, 3, "m/s, earth frame"),
+    "q": (L.L_Q, 4, "body-to-earth quaternion [w, x, y, z]"),
+    "omega": (L.L_W, 3, "rad/s, body frame"),
+    "gamma": (L.L_GAMMA, 3, "Z-Y-X Euler angles [phi, theta, psi], rad"),
+    "p_r": (L.L_PR, 3, "m"),
+    "v_r": (L.L_VR, 3, "m/s"),
+    "psi_r": (L.L_PSIR, 1, "rad"),
+    "T_n": (L.L_T_N, 1, "desired thrust (20), N"),
+    "tau_n": (L.L_TAU_N, 3, "desired torque (28), N m"),
+    "T_bar": (L.L_T_BAR, 1, "applied thrust (8), N"),
+    "tau_bar": (L.L_TAU_BAR, 3, "applied torque (9), N m"),
+    "u_c": (L.L_UC, 3, "force command (23), m/s^2"),
+    "gamma_c": (L.L_GC, 3, "attitude command (21), rad"),
+    "gamma_c_dot": (L.L_GCD, 3, "estimated derivative of gamma_c, rad/s"),
+    "gamma_c_ddot": (L.L_GCDD, 3, "estimated second derivative of gamma_c, rad/s^2"),
+    "s_a": (L.L_SA, 3, "sliding manifold (26)"),
+    "s_p": (L.L_SP, 3, "position manifold s_p"),
+    "eta": (L.L_ETA, 1, "eta(t) = exp(-alpha t)"),
+    "eps": (L.L_SIG + L.CH_EPS, 1, "thrust loss of efficiency"),
+    "eps_tau": (L.L_SIG + L.CH_EPS_TAU, 3, "torque loss of efficiency"),
+    "T_d": (L.L_SIG + L.CH_T_D, 1, "thrust bias, N"),
+    "tau_d": (L.L_SIG + L.CH_TAU_D, 3, "torque bias, N m"),
+    "d_f": (L.L_SIG + L.CH_D_F, 3, "disturbance force (scenario's, without a user function), N"),
+    "d_tau": (L.L_SIG + L.CH_D_TAU, 3, "disturbance torque (scenario's, without a user function), N m"),
+    "rotor_eps": (L.L_SIG + L.CH_ROTOR_EPS, 4, "rotor loss of efficiency"),
+    "rotor_bias": (L.L_SIG + L.CH_ROTOR_BIAS, 4, "rotor bias, N"),
+    "torque_reversals": (L.L_REV, 3, "cumulative sign changes of tau_n"),
+    "rotor_thrust": (L.L_ROTOR, 4, "applied rotor thrusts (rotor stage only), N"),
+}
+
+
+def _wrap(a):
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def _clean(v):
+    """JSON-ready: floats stay floats, non-finite floats become None."""
+    if isinstance(v, (list, tuple)):
+        return [_clean(x) for x in v]
+    if isinstance(v, (bool, str, int)) or v is None:
+        return v
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Everything a run produced.
+
+    Attributes:
+        scenario: the Scenario as flown (controller section as the controller used it).
+        controller: the controller's name.
+        status: why the run ended.
+        log: (n_rows, N_LOG) time series, one row per ``sim.log_dt`` and one at the end;
+            read columns by name with ``result["p"]`` etc. (see ``SERIES``).
+        stats: running statistics over every control step (``layout.ST_*``).
+        t_end: time of the last state [s].
+        steps: integration steps taken.
+        wall_time_s: wall-clock time of the compiled loop [s].
+        rotor_stage: whether the wrench went through the mixer (rotor faults present).
+    """
+
+    scenario: Any
+    controller: str
+    status: ExitStatus
+    log: np.ndarray
+    stats: np.ndarray
+    t_end: float
+    steps: int
+    wall_time_s: float
+    rotor_stage: bool
+
+    @classmethod
+    def from_log(cls, **kw) -> SimulationResult:
+        return cls(**kw)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        col, width, _ = SERIES[name]
+        return self.log[:, col] if width == 1 else self.log[:, col : col + width]
+
+    @property
+    def time(self) -> np.ndarray:
+        return self["t"]
+
+    @property
+    def pos_err(self) -> np.ndarray:
+        """p - p_r at each log row, (n, 3)."""
+        return self["p"] - self["p_r"]
+
+    @property
+    def yaw_err(self) -> np.ndarray:
+        return _wrap(self["gamma"][:, 2] - self["psi_r"])
+
+    @property
+    def vel_err(self) -> np.ndarray:
+        return self["v"] - self["v_r"]
+
+    def metrics(self) -> dict[str, Any]:
+        """The run's figures of merit (SI units); None where a window is empty."""
+        s = self.stats
+        sim = self.scenario.sim
+        onset = self.scenario.faults.onset
+        e_final = self.pos_err[-1]
+        n_win = s[L.ST_SQ_ERR_N]
+        rms = math.sqrt(s[L.ST_SQ_ERR_SUM] / n_win) if n_win > 0 else float("nan")
+        peak = s[L.ST_PEAK_AFTER_FAULT] if self.t_end >= onset else float("nan")
+        # reversals per second over the last 10 s of the run, from the cumulative counter
+        t = self.time
+        rev = self["torque_reversals"]
+        t0 = max(0.0, self.t_end - 10.0)
+        k0 = int(np.searchsorted(t, t0 - 1e-9))
+        span = self.t_end - t[k0]
+        rate = (rev[-1] - rev[k0]) / span if span > 0 else np.full(3, np.nan)
+        ucz_bad = int(s[L.ST_UCZ_BAD_STEPS])
+        out = {
+            "scenario": self.scenario.name,
+            "controller": self.controller,
+            "status": self.status.label,
+            "status_reason": self.status.reason,
+            "t_end": self.t_end,
+            "t_final": sim.t_final,
+            "dt": sim.dt,
+            "control_dt": sim.control_dt,
+            "steps": self.steps,
+            "wall_time_s": self.wall_time_s,
+            "steps_per_s": self.steps / self.wall_time_s if self.wall_time_s > 0 else None,
+            "pos_err_final": float(np.linalg.norm(e_final)),
+            "pos_err_final_xyz": e_final.tolist(),
+            "yaw_err_final": float(abs(self.yaw_err[-1])),
+            "pos_err_rms_after_fault": rms,
+            "pos_err_peak_after_fault": peak,
+            "thrust_max": s[L.ST_THRUST_MAX],
+            "thrust_max_over_weight": s[L.ST_THRUST_MAX] / (self.scenario.vehicle.mass * self.scenario.vehicle.gravity),
+            "torque_max_abs": s[L.ST_TORQUE_MAX : L.ST_TORQUE_MAX + 3].tolist(),
+            "torque_max_abs_after_1s": s[L.ST_TORQUE_MAX_AFTER_1S : L.ST_TORQUE_MAX_AFTER_1S + 3].tolist(),
+            "torque_reversals_per_s": np.asarray(rate).tolist(),
+            "u_cz_min": s[L.ST_UCZ_MIN],
+            "u_cz_nonpositive_steps": ucz_bad,
+            "u_cz_nonpositive_first_t": s[L.ST_UCZ_BAD_FIRST_T] if ucz_bad else None,
+            "barrier_left_steps": int(s[L.ST_BARRIER_STEPS]),
+            "barrier_left_first_t": s[L.ST_BARRIER_FIRST_T] if s[L.ST_BARRIER_STEPS] else None,
+            "theta_abs_max": s[L.ST_THETA_ABS_MAX],
+            "fault_onset": onset,
+        }
+        return {k: _clean(v) for k, v in out.items()}
+
+    # ---- export ----------------------------------------------------------------------------
+
+    def columns(self) -> list[tuple[str, np.ndarray]]:
+        """Flat (name, column) pairs, e.g. ('p_x', ...), for CSV and tables."""
+        axes = {3: "xyz", 4: "1234"}
+        cols = []
+        for name, (col, width, _) in SERIES.items():
+            if width == 1:
+                cols.append((name, self.log[:, col]))
+            else:
+                labels = "wxyz" if name == "q" else axes[width]
+                for i in range(width):
+                    cols.append((f"{name}_{labels[i]}", self.log[:, col + i]))
+        return cols
+
+    def save(self, out_dir: str | Path) -> dict[str, Path]:
+        """Write metrics.json, timeseries.npz and timeseries.csv into ``out_dir``."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        paths = {"metrics": out / "metrics.json", "npz": out / "timeseries.npz", "csv": out / "timeseries.csv"}
+        paths["metrics"].write_text(json.dumps(self.metrics(), indent=2) + "\n")
+        np.savez_compressed(paths["npz"], **{name: self[name] for name in SERIES}, stats=self.stats)
+        with paths["csv"].open("w", newline="") as fh:
+            cols = self.columns()
+            w = csv.writer(fh)
+            w.writerow([c[0] for c in cols])
+            w.writerows(np.column_stack([c[1] for c in cols]).tolist())
+        return paths

@@ -1,0 +1,222 @@
+"""Time signals for faults (8)-(9), (13)-(14) and disturbances (47).
+
+A signal is written as a short expression in ``t`` (seconds), e.g. the paper's thrust
+bias (48) ``"0.4*sin(2*t + 0.2) - 0.4*exp(-0.3*t)"``. The expression is parsed once,
+safely (Python's ``ast``, no ``eval``), into a sum of terms
+
+    c,   c*t,   c*sin(a*t + b),   c*cos(a*t + b),   c*exp(a*t)
+
+which is what every signal in the paper is, and which a compiled kernel evaluates without
+calling back into Python. A channel is zero before its onset time; after it, ``t`` in the
+expression is the absolute time (``clock = "absolute"``) or the time since onset
+(``clock = "since_onset"``).
+
+A disturbance that is not such a sum (state-dependent, piecewise, recorded) is given to
+``vtolftc.simulate`` as a compiled function instead; see ``vtolftc.simulate``.
+"""
+
+from __future__ import annotations
+
+import ast
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from ._jit import kernel
+
+from .errors import ConfigError
+
+TERM_CONST = 0
+TERM_RAMP = 1
+TERM_SIN = 2
+TERM_COS = 3
+TERM_EXP = 4
+
+_FUNCS = {"sin": TERM_SIN, "cos": TERM_COS, "exp": TERM_EXP}
+_CONSTS = {"pi": math.pi, "e": math.e}
+
+
+class _NotASum(Exception):
+    pass
+
+
+def _combine(a: dict, b: dict, sign: float = 1.0) -> dict:
+    out = dict(a)
+    for k, v in b.items():
+        out[k] = out.get(k, 0.0) + sign * v
+    return out
+
+
+def _constant_of(d: dict) -> float | None:
+    if all(k == ("const",) for k in d):
+        return d.get(("const",), 0.0)
+    return None
+
+
+def _walk(node: ast.AST) -> dict:
+    """Turn an expression node into {basis: coefficient}."""
+    if isinstance(node, ast.Expression):
+        return _walk(node.body)
+    if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)) and not isinstance(node.value, bool):
+        return {("const",): float(node.value)}
+    if isinstance(node, ast.Name):
+        if node.id == "t":
+            return {("t",): 1.0}
+        if node.id in _CONSTS:
+            return {("const",): _CONSTS[node.id]}
+        raise _NotASum(f"unknown name '{node.id}' (only t, pi, e)")
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
+        inner = _walk(node.operand)
+        s = -1.0 if isinstance(node.op, ast.USub) else 1.0
+        return {k: s * v for k, v in inner.items()}
+    if isinstance(node, ast.BinOp):
+        left, right = _walk(node.left), _walk(node.right)
+        if isinstance(node.op, ast.Add):
+            return _combine(left, right)
+        if isinstance(node.op, ast.Sub):
+            return _combine(left, right, -1.0)
+        if isinstance(node.op, ast.Mult):
+            cl, cr = _constant_of(left), _constant_of(right)
+            if cl is not None:
+                return {k: cl * v for k, v in right.items()}
+            if cr is not None:
+                return {k: cr * v for k, v in left.items()}
+            raise _NotASum("a product of two time-varying factors")
+        if isinstance(node.op, ast.Div):
+            cr = _constant_of(right)
+            if cr is None:
+                raise _NotASum("division by a time-varying expression")
+            if cr == 0.0:
+                raise _NotASum("division by zero")
+            return {k: v / cr for k, v in left.items()}
+        if isinstance(node.op, ast.Pow):
+            cl, cr = _constant_of(left), _constant_of(right)
+            if cl is None or cr is None:
+                raise _NotASum("a power of a time-varying expression")
+            return {("const",): cl**cr}
+        raise _NotASum(f"operator {type(node.op).__name__}")
+    if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in _FUNCS:
+        if len(node.args) != 1 or node.keywords:
+            raise _NotASum(f"{node.func.id}() takes one argument")
+        arg = _walk(node.args[0])
+        if any(k not in (("const",), ("t",)) for k in arg):
+            raise _NotASum(f"the argument of {node.func.id}() must be a*t + b")
+        a = arg.get(("t",), 0.0)
+        b = arg.get(("const",), 0.0)
+        name = node.func.id
+        if a == 0.0:
+            return {("const",): {"sin": math.sin, "cos": math.cos, "exp": math.exp}[name](b)}
+        if name == "exp":
+            return {("exp", a): math.exp(b)}
+        return {(name, a, b): 1.0}
+    raise _NotASum(f"'{ast.unparse(node)}'")
+
+
+def parse_terms(expr: str | float | int, field: str) -> list[tuple[int, float, float, float]]:
+    """Parse a signal expression into (kind, c, a, b) terms; raises ConfigError naming ``field``."""
+    if isinstance(expr, bool) or not isinstance(expr, (str, int, float)):
+        raise ConfigError(field, expr, "a number or an expression in t such as '0.4*sin(2*t + 0.2)'")
+    if not isinstance(expr, str):
+        value = float(expr)
+        if not math.isfinite(value):
+            raise ConfigError(field, expr, "a finite number")
+        return [] if value == 0.0 else [(TERM_CONST, value, 0.0, 0.0)]
+    try:
+        tree = ast.parse(expr.strip(), mode="eval")
+        basis = _walk(tree)
+    except SyntaxError:
+        raise ConfigError(field, expr, "an expression in t such as '0.4*sin(2*t + 0.2) - 0.4*exp(-0.3*t)'") from None
+    except _NotASum as exc:
+        raise ConfigError(
+            field,
+            expr,
+            f"a sum of c, c*t, c*sin(a*t+b), c*cos(a*t+b), c*exp(a*t+b) (found {exc})",
+        ) from None
+    terms = []
+    for key, c in basis.items():
+        if not math.isfinite(c):
+            raise ConfigError(field, expr, "an expression with finite coefficients")
+        if c == 0.0:
+            continue
+        if key[0] == "const":
+            terms.append((TERM_CONST, c, 0.0, 0.0))
+        elif key[0] == "t":
+            terms.append((TERM_RAMP, c, 0.0, 0.0))
+        elif key[0] == "exp":
+            terms.append((TERM_EXP, c, key[1], 0.0))
+        else:
+            terms.append((_FUNCS[key[0]], c, key[1], key[2]))
+    return terms
+
+
+@dataclass(frozen=True)
+class SignalBank:
+    """Packed channels for the kernels.
+
+    Attributes:
+        terms: (n_terms, 4) rows ``[kind, c, a, b]``.
+        start: (n_channels + 1,) int64, terms of channel k are ``terms[start[k]:start[k+1]]``.
+        onset: (n_channels,) switch-on time of each channel [s].
+        since_onset: (n_channels,) 1.0 where ``t`` counts from the onset.
+    """
+
+    terms: np.ndarray
+    start: np.ndarray
+    onset: np.ndarray
+    since_onset: np.ndarray
+
+    @staticmethod
+    def build(channels: list[list[tuple[int, float, float, float]]], onset, since_onset) -> SignalBank:
+        start = np.zeros(len(channels) + 1, dtype=np.int64)
+        rows = []
+        for k, ch in enumerate(channels):
+            rows.extend(ch)
+            start[k + 1] = len(rows)
+        terms = np.array(rows, dtype=np.float64).reshape(-1, 4)
+        return SignalBank(
+            terms=terms,
+            start=start,
+            onset=np.asarray(onset, dtype=np.float64),
+            since_onset=np.asarray(since_onset, dtype=np.float64),
+        )
+
+    def evaluate(self, times) -> np.ndarray:
+        """Every channel at each time: (len(times), n_channels)."""
+        times = np.atleast_1d(np.asarray(times, dtype=np.float64))
+        out = np.empty((times.size, self.onset.size))
+        eval_grid(self.terms, self.start, self.onset, self.since_onset, times, out)
+        return out
+
+
+@kernel
+def eval_channels(terms, start, onset, since_onset, t, out):
+    """Every channel at time ``t`` into ``out`` (n_channels,)."""
+    for ch in range(onset.shape[0]):
+        s0 = start[ch]
+        s1 = start[ch + 1]
+        if s0 == s1 or t < onset[ch]:
+            out[ch] = 0.0
+            continue
+        tau = t - onset[ch] if since_onset[ch] != 0.0 else t
+        acc = 0.0
+        for k in range(s0, s1):
+            kind = int(terms[k, 0])
+            c = terms[k, 1]
+            if kind == TERM_CONST:
+                acc += c
+            elif kind == TERM_RAMP:
+                acc += c * tau
+            elif kind == TERM_SIN:
+                acc += c * math.sin(terms[k, 2] * tau + terms[k, 3])
+            elif kind == TERM_COS:
+                acc += c * math.cos(terms[k, 2] * tau + terms[k, 3])
+            else:
+                acc += c * math.exp(terms[k, 2] * tau)
+        out[ch] = acc
+
+
+@kernel
+def eval_grid(terms, start, onset, since_onset, times, out):
+    """eval_channels at each of ``times`` into ``out`` (n_times, n_channels)."""
+    for i in range(times.shape[0]):
+        eval_channels(terms, start, onset, since_onset, times[i], out[i])

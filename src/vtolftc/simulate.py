@@ -1,0 +1,452 @@
+"""The runner: packs a Scenario into flat arrays, steps the compiled loop, returns a result.
+
+The loop (``run_loop``) is compiled whole with numba: at every control instant the control
+law runs on the exact state and its output (T_n, tau_n) is held (zero-order hold) for
+``sim.control_dt``; between control instants the plant is advanced by classical RK4 with
+step ``sim.dt``; faults and disturbances are evaluated at every RK4 stage. The loop logs a
+row every ``sim.log_dt`` and keeps running statistics over every control step.
+
+``run_loop`` advances one vehicle; its arguments are flat arrays, so a batch of vehicles
+is the same call inside a parallel loop over a leading axis.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import types
+
+import numpy as np
+from numba import errors, njit
+
+from ._jit import kernel
+from scipy.linalg import expm
+
+from . import layout as L
+from .config import Scenario
+from .control.registry import CONTROLLERS, LAW_CODES, LAW_RFTC
+from .control.rftc import rftc_step
+from .dynamics import (
+    applied_wrench,
+    no_user_disturbance,
+    plant_derivative,
+    rk4_combine,
+    rk4_stage_disturbance,
+    rk4_stage_state,
+    stage_inputs,
+)
+from .errors import ConfigError
+from .references import REFERENCE_KINDS, YAW_KINDS, eval_reference
+from .result import ExitStatus, SimulationResult
+from .rotation import euler_to_quat, rotation_to_euler, quat_to_rotation
+from .signals import SignalBank, eval_channels, parse_terms
+
+# ---- packing -------------------------------------------------------------------------------
+
+
+def pack_vehicle(v) -> np.ndarray:
+    veh = np.zeros(L.N_VEH)
+    j = v.J
+    veh[L.VEH_MASS] = v.mass
+    veh[L.VEH_G] = v.gravity
+    veh[L.VEH_J : L.VEH_J + 9] = j.ravel()
+    veh[L.VEH_JINV : L.VEH_JINV + 9] = np.linalg.inv(j).ravel()
+    veh[L.VEH_ARM] = v.arm
+    veh[L.VEH_ANTI_TORQUE] = v.anti_torque
+    return veh
+
+
+def pack_reference(r) -> np.ndarray:
+    ref = np.zeros(L.N_REF)
+    ref[L.REF_KIND] = REFERENCE_KINDS[r.kind]
+    a = L.REF_A
+    if r.kind == "hover":
+        ref[a : a + 3] = r.position
+    elif r.kind == "circle":
+        ref[a : a + 6] = (r.radius, r.rate, r.altitude, r.centre[0], r.centre[1], r.phase)
+    else:
+        ref[a : a + 6] = (r.amplitude[0], r.amplitude[1], r.rate, r.altitude, r.centre[0], r.centre[1])
+    ref[L.REF_YAW_KIND] = YAW_KINDS[r.yaw]
+    ref[L.REF_YAW_A : L.REF_YAW_A + 2] = (r.yaw_value, r.yaw_rate)
+    return ref
+
+
+def derivative_filter(wn: float, zeta: float, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation of z1'' = wn^2 (u - z1) - 2 zeta wn z1'."""
+    a = np.array([[0.0, 1.0], [-wn * wn, -2.0 * zeta * wn]])
+    b = np.array([[0.0], [wn * wn]])
+    big = np.zeros((3, 3))
+    big[:2, :2] = a * h
+    big[:2, 2:] = b * h
+    e = expm(big)
+    return e[:2, :2], e[:2, 2]
+
+
+def pack_controller(c, control_dt: float) -> np.ndarray:
+    cp = np.zeros(L.N_CTRL)
+    cp[L.C_KIND] = LAW_RFTC
+    cp[L.C_CP] = c.c_p
+    cp[L.C_KP] = c.k_p
+    cp[L.C_CA] = c.c_a
+    cp[L.C_KA] = c.k_a
+    cp[L.C_EPS_BAR] = c.eps_bar
+    cp[L.C_EPS_BAR_TAU] = c.eps_bar_tau
+    cp[L.C_RHO_P : L.C_RHO_P + 3] = c.rho_p
+    cp[L.C_RHO_A : L.C_RHO_A + 3] = c.rho_a
+    cp[L.C_ALPHA] = c.alpha
+    cp[L.C_DERIV] = 1.0 if c.derivatives == "filter" else 0.0
+    ad, bd = derivative_filter(c.filter_bandwidth, c.filter_damping, control_dt)
+    cp[L.C_FILT_AD : L.C_FILT_AD + 4] = ad.ravel()
+    cp[L.C_FILT_BD : L.C_FILT_BD + 2] = bd
+    cp[L.C_FILT_WN] = c.filter_bandwidth
+    cp[L.C_FILT_ZETA] = c.filter_damping
+    cp[L.C_UCZ_STOP] = 1.0 if c.on_ucz_nonpositive == "stop" else 0.0
+    cp[L.C_BARRIER_SAT] = 0.0 if c.on_barrier_left == "stop" else c.barrier_saturation
+    return cp
+
+
+def _disturbance_terms(d) -> list[list]:
+    chans = []
+    for part in (d.force, d.torque):
+        for i, v in enumerate(part):
+            key = f"disturbance.{'force' if part is d.force else 'torque'}[{i}]"
+            if d.kind == "none":
+                chans.append([])
+            elif d.kind == "sinusoid":
+                amp = float(v)
+                chans.append([] if amp == 0.0 else [(2, amp, d.frequency, d.phase)])
+            else:
+                chans.append(parse_terms(v, key))
+    return chans
+
+
+def build_bank(scn: Scenario) -> SignalBank:
+    """Every fault and disturbance channel of the scenario, in the order of ``CH_*``."""
+    f = scn.faults
+    chans = [parse_terms(f.eps, "faults.eps")]
+    chans += [parse_terms(e, f"faults.eps_tau[{i}]") for i, e in enumerate(f.eps_tau)]
+    chans += [parse_terms(f.T_d, "faults.T_d")]
+    chans += [parse_terms(e, f"faults.tau_d[{i}]") for i, e in enumerate(f.tau_d)]
+    chans += _disturbance_terms(scn.disturbance)
+    chans += [parse_terms(e, f"faults.rotor_eps[{i}]") for i, e in enumerate(f.rotor_eps)]
+    chans += [parse_terms(e, f"faults.rotor_bias[{i}]") for i, e in enumerate(f.rotor_bias)]
+    since = 1.0 if f.clock == "since_onset" else 0.0
+    onset = np.full(L.N_CH, f.onset)
+    since_v = np.full(L.N_CH, since)
+    onset[L.CH_D_F : L.CH_D_TAU + 3] = 0.0  # disturbances act from t = 0, on absolute time
+    since_v[L.CH_D_F : L.CH_D_TAU + 3] = 0.0
+    return SignalBank.build(chans, onset, since_v)
+
+
+def has_rotor_faults(bank: SignalBank) -> bool:
+    lo, hi = L.CH_ROTOR_EPS, L.CH_ROTOR_BIAS + 4
+    return bool(bank.start[hi] > bank.start[lo])
+
+
+def pack_sim(s, faults_onset: float, rotor_stage: bool) -> np.ndarray:
+    sim = np.zeros(L.N_SIM)
+    sim[L.S_DT] = s.dt
+    sim[L.S_N_STEPS] = round(s.t_final / s.dt)
+    sim[L.S_CTRL_EVERY] = round(s.control_dt / s.dt)
+    sim[L.S_LOG_EVERY] = round(s.log_dt / s.dt)
+    sim[L.S_MAX_POS_ERR] = s.max_pos_err
+    sim[L.S_MAX_OMEGA] = s.max_omega
+    sim[L.S_PITCH_LIMIT] = 0.5 * math.pi - s.pitch_margin
+    sim[L.S_WINDOW_START] = faults_onset + 10.0
+    sim[L.S_FAULT_ONSET] = faults_onset
+    sim[L.S_ROTOR_STAGE] = 1.0 if rotor_stage else 0.0
+    return sim
+
+
+def initial_state(init) -> np.ndarray:
+    x = np.zeros(L.N_X)
+    x[L.X_P : L.X_P + 3] = init.position
+    x[L.X_V : L.X_V + 3] = init.velocity
+    euler_to_quat(init.euler[0], init.euler[1], init.euler[2], x[L.X_Q : L.X_Q + 4])
+    x[L.X_W : L.X_W + 3] = init.omega
+    return x
+
+
+# ---- the compiled loop ---------------------------------------------------------------------
+
+
+@kernel
+def _control(x, t, ref, veh, cp, cs, h, wk, vw, refout, cout):
+    """The control law named by ``cp[C_KIND]`` at time t (one branch per law)."""
+    eval_reference(ref, t, refout)
+    rftc_step(x, t, refout, veh, cp, cs, h, wk, vw, cout)
+
+
+@kernel
+def _log_row(row, t, x, refout, cout, sig, wrench, rotor, stats, r_work, gam):
+    row[L.L_T] = t
+    for i in range(L.N_X):
+        row[L.L_P + i] = x[i]
+    quat_to_rotation(x[L.X_Q : L.X_Q + 4], r_work)
+    rotation_to_euler(r_work, gam)
+    for i in range(3):
+        row[L.L_GAMMA + i] = gam[i]
+        row[L.L_PR + i] = refout[L.RO_P + i]
+        row[L.L_VR + i] = refout[L.RO_V + i]
+        row[L.L_TAU_N + i] = cout[L.CO_TAU + i]
+        row[L.L_TAU_BAR + i] = wrench[1 + i]
+        row[L.L_UC + i] = cout[L.CO_UC + i]
+        row[L.L_GC + i] = cout[L.CO_GC + i]
+        row[L.L_GCD + i] = cout[L.CO_GCD + i]
+        row[L.L_GCDD + i] = cout[L.CO_GCDD + i]
+        row[L.L_SA + i] = cout[L.CO_SA + i]
+        row[L.L_SP + i] = cout[L.CO_SP + i]
+        row[L.L_REV + i] = stats[L.ST_REVERSALS + i]
+    row[L.L_PSIR] = refout[L.RO_PSI]
+    row[L.L_T_N] = cout[L.CO_T]
+    row[L.L_T_BAR] = wrench[0]
+    row[L.L_ETA] = cout[L.CO_ETA]
+    for i in range(L.N_CH):
+        row[L.L_SIG + i] = sig[i]
+    for i in range(4):
+        row[L.L_ROTOR + i] = rotor[i]
+
+
+@kernel
+def init_stats(stats):
+    for i in range(L.N_STAT):
+        stats[i] = 0.0
+    stats[L.ST_UCZ_MIN] = np.inf
+    stats[L.ST_UCZ_BAD_FIRST_T] = np.nan
+    stats[L.ST_BARRIER_FIRST_T] = np.nan
+
+
+@kernel
+def _update_stats(stats, t, cout):
+    thrust = cout[L.CO_T]
+    if thrust > stats[L.ST_THRUST_MAX]:
+        stats[L.ST_THRUST_MAX] = thrust
+    for i in range(3):
+        tau = cout[L.CO_TAU + i]
+        a = abs(tau)
+        if a > stats[L.ST_TORQUE_MAX + i]:
+            stats[L.ST_TORQUE_MAX + i] = a
+        if t >= 1.0 and a > stats[L.ST_TORQUE_MAX_AFTER_1S + i]:
+            stats[L.ST_TORQUE_MAX_AFTER_1S + i] = a
+        sgn = 1.0 if tau > 0.0 else (-1.0 if tau < 0.0 else 0.0)
+        last = stats[L.ST_LAST_SIGN + i]
+        if sgn != 0.0:
+            if last != 0.0 and sgn != last:
+                stats[L.ST_REVERSALS + i] += 1.0
+            stats[L.ST_LAST_SIGN + i] = sgn
+    ucz = cout[L.CO_UC + 2]
+    if ucz < stats[L.ST_UCZ_MIN]:
+        stats[L.ST_UCZ_MIN] = ucz
+    if not ucz > 0.0:
+        if stats[L.ST_UCZ_BAD_STEPS] == 0.0:
+            stats[L.ST_UCZ_BAD_FIRST_T] = t
+        stats[L.ST_UCZ_BAD_STEPS] += 1.0
+    if int(cout[L.CO_FLAG]) & L.FLAG_BARRIER:
+        if stats[L.ST_BARRIER_STEPS] == 0.0:
+            stats[L.ST_BARRIER_FIRST_T] = t
+        stats[L.ST_BARRIER_STEPS] += 1.0
+
+
+@kernel
+def _state_status(x, refout, sim, gam, r_work):
+    """Divergence checks on a state, in order of severity."""
+    for i in range(L.N_X):
+        if not math.isfinite(x[i]):
+            return L.EXIT_NONFINITE
+    w = math.sqrt(x[10] * x[10] + x[11] * x[11] + x[12] * x[12])
+    if w > sim[L.S_MAX_OMEGA]:
+        return L.EXIT_OMEGA_LIMIT
+    e2 = 0.0
+    for i in range(3):
+        e = x[i] - refout[L.RO_P + i]
+        e2 += e * e
+    if math.sqrt(e2) > sim[L.S_MAX_POS_ERR]:
+        return L.EXIT_POSITION_LIMIT
+    quat_to_rotation(x[L.X_Q : L.X_Q + 4], r_work)
+    rotation_to_euler(r_work, gam)
+    if abs(gam[1]) >= sim[L.S_PITCH_LIMIT]:
+        return L.EXIT_PITCH_SINGULAR
+    return L.EXIT_RUNNING
+
+
+# The loop below reads these two globals. ``run_loop`` is compiled (and cached) with them as
+# they are; ``loop_with_disturbance`` compiles the same code with a user function bound.
+_HAS_USER = False
+_user_disturbance = no_user_disturbance
+
+
+def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, log, stats):
+    """Run one vehicle from ``x`` (modified in place) over the horizon of ``sim``.
+
+    Returns (exit code, number of log rows written, time of the last state [s]).
+    ``log`` must have at least ``n_steps // log_every + 2`` rows of ``N_LOG``.
+    """
+    dt = sim[L.S_DT]
+    n = int(sim[L.S_N_STEPS])
+    every = int(sim[L.S_CTRL_EVERY])
+    log_every = int(sim[L.S_LOG_EVERY])
+    h_ctrl = dt * every
+    rotor_stage = sim[L.S_ROTOR_STAGE] != 0.0
+    ucz_stop = cp[L.C_UCZ_STOP] != 0.0
+    barrier_stop = cp[L.C_BARRIER_SAT] == 0.0
+
+    ks = np.empty((4, L.N_X))
+    xs = np.empty(L.N_X)
+    r_work = np.empty((3, 3))
+    sig3 = np.empty((3, L.N_CH))
+    wrench3 = np.empty((3, 4))
+    rotor3 = np.empty((3, 4))
+    dist = np.empty(6)
+    user_buf = np.zeros(6)
+    wk = np.empty((4, 3, 3))
+    vw = np.empty((5, 3))
+    refout = np.empty(L.N_REFOUT)
+    refnext = np.empty(L.N_REFOUT)
+    cout = np.zeros(L.N_COUT)
+    gam = np.empty(3)
+    tau_n = np.zeros(3)
+    thrust_n = 0.0
+    init_stats(stats)
+
+    status = L.EXIT_RUNNING
+    n_log = 0
+    t = 0.0
+    for k in range(n + 1):
+        t = k * dt
+        if status == L.EXIT_RUNNING and k % every == 0:
+            _control(x, t, ref, veh, cp, cs, h_ctrl, wk, vw, refout, cout)
+            thrust_n = cout[L.CO_T]
+            for i in range(3):
+                tau_n[i] = cout[L.CO_TAU + i]
+            if k < n:
+                _update_stats(stats, t, cout)
+            flag = int(cout[L.CO_FLAG])
+            if flag & L.FLAG_BARRIER and barrier_stop:
+                status = L.EXIT_BARRIER_LEFT
+            elif flag & L.FLAG_UCZ and ucz_stop:
+                status = L.EXIT_UCZ_NONPOSITIVE
+            elif not (math.isfinite(thrust_n) and math.isfinite(tau_n[0]) and math.isfinite(tau_n[1]) and math.isfinite(tau_n[2])):
+                status = L.EXIT_NONFINITE
+        if status == L.EXIT_RUNNING and k == n:
+            status = L.EXIT_COMPLETED
+        if k % log_every == 0 or status != L.EXIT_RUNNING:
+            eval_channels(terms, start, onset, since, t, sig3[0])
+            applied_wrench(thrust_n, tau_n, sig3[0], veh, rotor_stage, rotor3[0], wrench3[0])
+            if k % every != 0:
+                eval_reference(ref, t, refout)
+            _log_row(log[n_log], t, x, refout, cout, sig3[0], wrench3[0], rotor3[0], stats, r_work, gam)
+            n_log += 1
+        if status != L.EXIT_RUNNING:
+            break
+        stage_inputs(t, dt, thrust_n, tau_n, terms, start, onset, since, veh, rotor_stage, sig3, wrench3, rotor3)
+        for s in range(4):  # classical RK4, as dynamics.rk4_step, plus the user disturbance
+            rk4_stage_state(x, ks, s, dt, xs)
+            w = rk4_stage_disturbance(sig3, s, dist)
+            if _HAS_USER:
+                _user_disturbance(t + (0.0 if s == 0 else (0.5 if s < 3 else 1.0)) * dt, xs, user_buf)
+                for i in range(6):
+                    dist[i] += user_buf[i]
+            plant_derivative(xs, wrench3[w, 0], wrench3[w, 1:4], dist[0:3], dist[3:6], veh, r_work, ks[s])
+        rk4_combine(x, ks, dt)
+        t_new = (k + 1) * dt
+        eval_reference(ref, t_new, refnext)
+        status = _state_status(x, refnext, sim, gam, r_work)
+        e2 = 0.0
+        for i in range(3):
+            e = x[i] - refnext[L.RO_P + i]
+            e2 += e * e
+        if t_new >= sim[L.S_WINDOW_START]:
+            stats[L.ST_SQ_ERR_SUM] += e2
+            stats[L.ST_SQ_ERR_N] += 1.0
+        if t_new >= sim[L.S_FAULT_ONSET]:
+            e = math.sqrt(e2)
+            if e > stats[L.ST_PEAK_AFTER_FAULT]:
+                stats[L.ST_PEAK_AFTER_FAULT] = e
+        if abs(gam[1]) > stats[L.ST_THETA_ABS_MAX]:
+            stats[L.ST_THETA_ABS_MAX] = abs(gam[1])
+    return status, n_log, t
+
+
+run_loop = kernel(_run_loop_impl)
+
+
+def loop_with_disturbance(fn):
+    """The loop of ``run_loop`` compiled with ``fn(t, x, out6)`` added at every RK4 stage."""
+    from numba.core.registry import CPUDispatcher
+
+    if not isinstance(fn, CPUDispatcher):
+        fn = njit(fn)
+    scope = dict(globals(), _HAS_USER=True, _user_disturbance=fn)
+    impl = types.FunctionType(_run_loop_impl.__code__, scope, "run_loop_user")
+    return njit(error_model="numpy")(impl)
+
+
+# ---- the Python shell ----------------------------------------------------------------------
+
+
+def simulate(scenario: Scenario, controller: str = "rftc", disturbance_fn=None) -> SimulationResult:
+    """Fly ``scenario`` with the named controller and return the whole record.
+
+    Args:
+        scenario: a validated Scenario (``vtolftc.load_scenario``).
+        controller: ``"rftc"`` (the paper's law) or ``"baseline"`` (without its
+            fault-tolerant terms).
+        disturbance_fn: optional extra disturbance ``fn(t, x, out)`` writing
+            ``out[0:3] = d_f`` (earth frame, N) and ``out[3:6] = d_tau`` (body frame, N m) for
+            time ``t`` and plant state ``x`` (13,); it is compiled with numba (nopython) and
+            added at every RK4 stage to the scenario's own disturbance.
+    """
+    if controller not in CONTROLLERS:
+        raise ConfigError("--controller", controller, "one of " + ", ".join(repr(k) for k in CONTROLLERS))
+    flown = scenario.with_controller(controller)
+    spec = CONTROLLERS[controller]
+    assert spec.law in LAW_CODES
+    bank = build_bank(flown)
+    rotor_stage = has_rotor_faults(bank)
+    sim = pack_sim(flown.sim, flown.faults.onset, rotor_stage)
+    veh = pack_vehicle(flown.vehicle)
+    ref = pack_reference(flown.reference)
+    cp = pack_controller(flown.controller, flown.sim.control_dt)
+    cs = np.zeros(L.N_CSTATE)
+    x = initial_state(flown.initial)
+    n_steps = int(sim[L.S_N_STEPS])
+    log = np.zeros((n_steps // int(sim[L.S_LOG_EVERY]) + 2, L.N_LOG))
+    stats = np.zeros(L.N_STAT)
+    args = (x, sim, veh, ref, cp, cs, bank.terms, bank.start, bank.onset, bank.since_onset)
+    t0 = time.perf_counter()
+    loop = run_loop if disturbance_fn is None else loop_with_disturbance(disturbance_fn)
+    try:
+        code, n_log, t_end = loop(*args, log, stats)
+    except errors.TypingError as exc:
+        raise ConfigError("disturbance_fn", disturbance_fn, f"a function numba can compile: fn(t, x, out) ({exc})") from None
+    wall = time.perf_counter() - t0
+    steps = int(round(t_end / flown.sim.dt))
+    return SimulationResult.from_log(
+        scenario=flown,
+        controller=controller,
+        status=ExitStatus(int(code)),
+        log=log[:n_log].copy(),
+        stats=stats.copy(),
+        t_end=float(t_end),
+        steps=steps,
+        wall_time_s=wall,
+        rotor_stage=rotor_stage,
+    )
+
+
+def control_at(scenario: Scenario, t: float = 0.0, x=None, controller: str | None = None) -> np.ndarray:
+    """One control step from the scenario's initial state (or ``x``) at time ``t``.
+
+    Returns the controller output (N_COUT,), layout ``layout.CO_*``: what (20)-(28) command
+    for that state with fresh controller state (zero command derivatives).
+    """
+    flown = scenario if controller is None else scenario.with_controller(controller)
+    veh = pack_vehicle(flown.vehicle)
+    ref = pack_reference(flown.reference)
+    cp = pack_controller(flown.controller, flown.sim.control_dt)
+    cs = np.zeros(L.N_CSTATE)
+    state = initial_state(flown.initial) if x is None else np.array(x, dtype=np.float64)
+    refout = np.empty(L.N_REFOUT)
+    cout = np.zeros(L.N_COUT)
+    _control(state, float(t), ref, veh, cp, cs, flown.sim.control_dt, np.empty((4, 3, 3)), np.empty((5, 3)), refout, cout)
+    return cout

@@ -36,6 +36,10 @@ class Condition:
     numbers: str
     meaning: str
 
+    def __post_init__(self):
+        if self.holds is not None:
+            object.__setattr__(self, "holds", bool(self.holds))
+
     def line(self) -> str:
         verdict = {True: "holds", False: "FAILS", None: "n/a"}[self.holds]
         return f"{self.name:<34} {verdict:<6} {self.numbers}\n{'':<41}{self.meaning}"

@@ -69,6 +69,7 @@ class Spec:
     hi_open: bool = True
     choices: tuple[str, ...] = ()
     doc: str = ""
+    why: str = ""
 
     def read(self, key: str, v: Any) -> Any:
         if self.kind == "float":
@@ -103,7 +104,7 @@ class Spec:
             hi = "inf" if self.hi is None else f"{self.hi:g}"
             left = "(" if self.lo_open or self.lo is None else "["
             right = ")" if self.hi_open or self.hi is None else "]"
-            raise ConfigError(key, x, f"a number in {left}{lo}, {hi}{right}")
+            raise ConfigError(key, x, f"a number in {left}{lo}, {hi}{right}" + (f" ({self.why})" if self.why else ""))
 
 
 def _inertia(key: str, v: Any) -> tuple[tuple[float, ...], ...]:
@@ -176,20 +177,38 @@ class Controller:
     c_a: float = _F(12.0, "float", lo=0.0, doc="c_a of (26)")
     k_a: float = _F(12.0, "float", lo=0.0, doc="k_a of (28a)")
     eps_bar: float = _F(
-        0.5, "float", lo=0.0, lo_open=False, hi=SQRT3_3, doc="thrust efficiency bound of Assumption 1, in [0, sqrt(3)/3)"
+        0.5,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        hi=SQRT3_3,
+        doc="thrust efficiency bound of Assumption 1, in [0, sqrt(3)/3)",
+        why="at sqrt(3)/3 = 0.57735 the gain of (23b) divides by zero, beyond it changes sign",
     )
-    eps_bar_tau: float = _F(0.8, "float", lo=0.0, lo_open=False, hi=1.0, doc="torque efficiency bound, in [0, 1)")
+    eps_bar_tau: float = _F(
+        0.8,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        hi=1.0,
+        doc="torque efficiency bound, in [0, 1)",
+        why="at 1 the gain of (28b) divides by zero, beyond it changes sign",
+    )
     rho_p: tuple = _F((5.0, 5.0, 5.0), "vec3", lo=0.0, lo_open=False, doc="bar rho_p of Assumption 2 [m/s^2]")
     rho_a: tuple = _F((5.0, 5.0, 5.0), "vec3", lo=0.0, lo_open=False, doc="bar rho_a of Assumption 2 [N m]")
     alpha: float = _F(0.1, "float", lo=0.0, doc="eta(t) = exp(-alpha t); not given by the paper [1/s]")
-    derivatives: str = _F("difference", "choice", choices=("filter", "difference"), doc="estimator of gamma_c', gamma_c''")
+    derivatives: str = _F(
+        "difference", "choice", choices=("filter", "difference"), doc="estimator of gamma_c', gamma_c''"
+    )
     filter_bandwidth: float = _F(100.0, "float", lo=0.0, doc="natural frequency of the derivative filter [rad/s]")
     filter_damping: float = _F(1.0, "float", lo=0.0, doc="damping ratio of the derivative filter")
     on_ucz_nonpositive: str = _F("stop", "choice", choices=("stop", "continue"), doc="what a run does when u_c,z <= 0")
     on_barrier_left: str = _F(
         "stop", "choice", choices=("stop", "saturate"), doc="what a run does when |theta_e| >= k_theta in (26)"
     )
-    barrier_saturation: float = _F(0.99, "float", lo=0.0, hi=1.0, doc="|theta_e| / k_theta where 'saturate' holds Gamma_1")
+    barrier_saturation: float = _F(
+        0.99, "float", lo=0.0, hi=1.0, doc="|theta_e| / k_theta where 'saturate' holds Gamma_1"
+    )
 
 
 @dataclass(frozen=True)
@@ -361,9 +380,13 @@ def _efficiency_range(scn: Scenario) -> None:
         vals = bank.evaluate(times)[:, 0]
         k_lo, k_hi = int(np.argmin(vals)), int(np.argmax(vals))
         if vals[k_lo] < 0.0:
-            raise ConfigError(key, expr, f"a loss of efficiency in [0, 1); it is {vals[k_lo]:.4g} at t = {times[k_lo]:.4g} s")
+            raise ConfigError(
+                key, expr, f"a loss of efficiency in [0, 1); it is {vals[k_lo]:.4g} at t = {times[k_lo]:.4g} s"
+            )
         if vals[k_hi] >= 1.0:
-            raise ConfigError(key, expr, f"a loss of efficiency in [0, 1); it is {vals[k_hi]:.4g} at t = {times[k_hi]:.4g} s")
+            raise ConfigError(
+                key, expr, f"a loss of efficiency in [0, 1); it is {vals[k_hi]:.4g} at t = {times[k_hi]:.4g} s"
+            )
 
 
 # ---- files, presets, overrides ----------------------------------------------------------------

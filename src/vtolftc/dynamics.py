@@ -13,10 +13,8 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-from ._jit import kernel
-
 from . import layout as L
+from ._jit import kernel
 from .rotation import quat_to_rotation
 from .signals import eval_channels
 
@@ -115,7 +113,9 @@ def no_user_disturbance(t, x, out):
 
 
 @kernel
-def stage_inputs(t, h, thrust_n, tau_n, bank_terms, bank_start, bank_onset, bank_since, veh, rotor_stage, sig, wrench, rotor):
+def stage_inputs(
+    t, h, thrust_n, tau_n, bank_terms, bank_start, bank_onset, bank_since, veh, rotor_stage, sig, wrench, rotor
+):
     """Signals and applied wrench at the three RK4 stage times t, t + h/2, t + h."""
     for i in range(3):
         ts = t + 0.5 * h * i

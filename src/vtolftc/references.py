@@ -21,9 +21,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from ._jit import kernel
 
 from . import layout as L
+from ._jit import kernel
 
 REFERENCE_KINDS = {"hover": 0, "circle": 1, "figure8": 2}
 YAW_KINDS = {"constant": 0, "ramp": 1}

@@ -22,8 +22,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from ._jit import kernel
 
+from ._jit import kernel
 from .errors import ConfigError
 
 TERM_CONST = 0

@@ -18,11 +18,10 @@ import types
 
 import numpy as np
 from numba import errors, njit
-
-from ._jit import kernel
 from scipy.linalg import expm
 
 from . import layout as L
+from ._jit import kernel
 from .config import Scenario
 from .control.registry import CONTROLLERS, LAW_CODES, LAW_RFTC
 from .control.rftc import rftc_step
@@ -38,7 +37,7 @@ from .dynamics import (
 from .errors import ConfigError
 from .references import REFERENCE_KINDS, YAW_KINDS, eval_reference
 from .result import ExitStatus, SimulationResult
-from .rotation import euler_to_quat, rotation_to_euler, quat_to_rotation
+from .rotation import euler_to_quat, quat_to_rotation, rotation_to_euler
 from .signals import SignalBank, eval_channels, parse_terms
 
 # ---- packing -------------------------------------------------------------------------------
@@ -325,7 +324,12 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, log, st
                 status = L.EXIT_BARRIER_LEFT
             elif flag & L.FLAG_UCZ and ucz_stop:
                 status = L.EXIT_UCZ_NONPOSITIVE
-            elif not (math.isfinite(thrust_n) and math.isfinite(tau_n[0]) and math.isfinite(tau_n[1]) and math.isfinite(tau_n[2])):
+            elif not (
+                math.isfinite(thrust_n)
+                and math.isfinite(tau_n[0])
+                and math.isfinite(tau_n[1])
+                and math.isfinite(tau_n[2])
+            ):
                 status = L.EXIT_NONFINITE
         if status == L.EXIT_RUNNING and k == n:
             status = L.EXIT_COMPLETED
@@ -418,7 +422,9 @@ def simulate(scenario: Scenario, controller: str = "rftc", disturbance_fn=None) 
     try:
         code, n_log, t_end = loop(*args, log, stats)
     except errors.TypingError as exc:
-        raise ConfigError("disturbance_fn", disturbance_fn, f"a function numba can compile: fn(t, x, out) ({exc})") from None
+        raise ConfigError(
+            "disturbance_fn", disturbance_fn, f"a function numba can compile: fn(t, x, out) ({exc})"
+        ) from None
     wall = time.perf_counter() - t0
     steps = int(round(t_end / flown.sim.dt))
     return SimulationResult.from_log(
@@ -448,5 +454,7 @@ def control_at(scenario: Scenario, t: float = 0.0, x=None, controller: str | Non
     state = initial_state(flown.initial) if x is None else np.array(x, dtype=np.float64)
     refout = np.empty(L.N_REFOUT)
     cout = np.zeros(L.N_COUT)
-    _control(state, float(t), ref, veh, cp, cs, flown.sim.control_dt, np.empty((4, 3, 3)), np.empty((5, 3)), refout, cout)
+    _control(
+        state, float(t), ref, veh, cp, cs, flown.sim.control_dt, np.empty((4, 3, 3)), np.empty((5, 3)), refout, cout
+    )
     return cout

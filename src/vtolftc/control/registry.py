@@ -13,8 +13,8 @@ Adding a controller (checklist):
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Callable
 
 LAW_RFTC = 0
 LAW_CODES = {"rftc": LAW_RFTC}
@@ -36,9 +36,7 @@ def _baseline(c):
 
 
 CONTROLLERS: dict[str, ControllerSpec] = {
-    "rftc": ControllerSpec(
-        "rftc", "rftc", "wrench", "the paper's robust fault-tolerant law (20)-(28)", lambda c: c
-    ),
+    "rftc": ControllerSpec("rftc", "rftc", "wrench", "the paper's robust fault-tolerant law (20)-(28)", lambda c: c),
     "baseline": ControllerSpec(
         "baseline", "rftc", "wrench", "(20)-(28) without fault-tolerant terms (Fig. 5)", _baseline
     ),

@@ -29,9 +29,8 @@ from __future__ import annotations
 
 import math
 
-from .._jit import kernel
-
 from .. import layout as L
+from .._jit import kernel
 from ..rotation import quat_to_rotation, rotation_to_euler, theta_dot_matrix, theta_inverse, theta_matrix, wrap_angle
 
 SQRT3 = math.sqrt(3.0)

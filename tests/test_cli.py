@@ -1,0 +1,124 @@
+"""Every command, and every kind of bad input: one line, exit status 2, no traceback."""
+
+import json
+
+import pytest
+
+from vtolftc.cli import main
+
+
+def test_run_writes_metrics_series_and_figures(tmp_path, capsys):
+    rc = main(
+        [
+            "run",
+            "paper-b",
+            "--controller",
+            "baseline",
+            "--set",
+            "sim.t_final=2",
+            "--set",
+            "sim.dt=1e-4",
+            "--set",
+            "sim.control_dt=1e-4",
+            "--out",
+            str(tmp_path),
+        ]
+    )
+    assert rc == 0
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    for key in (
+        "status",
+        "t_final",
+        "dt",
+        "control_dt",
+        "steps",
+        "wall_time_s",
+        "steps_per_s",
+        "pos_err_final",
+        "pos_err_final_xyz",
+        "yaw_err_final",
+        "pos_err_rms_after_fault",
+        "pos_err_peak_after_fault",
+        "thrust_max",
+        "torque_max_abs",
+        "torque_max_abs_after_1s",
+        "torque_reversals_per_s",
+        "u_cz_min",
+        "theta_abs_max",
+    ):
+        assert key in m
+    assert m["status"] == "completed" and m["steps"] == 20000
+    assert (tmp_path / "timeseries.npz").is_file() and (tmp_path / "timeseries.csv").is_file()
+    assert (tmp_path / "fig2_position_yaw.png").stat().st_size > 1000
+
+
+def test_check_reports_the_broken_conditions(capsys):
+    assert main(["check", "paper-a", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    verdict = {c["name"]: c["holds"] for c in out["conditions"]}
+    assert verdict["Assumption 1 (16)"] is True
+    assert verdict["(24) first part"] is False  # eps_bar = 0.5 > 0.366
+    assert verdict["(29) initial pitch"] is False  # theta_c(0) = 0.911 rad
+    assert (
+        main(
+            [
+                "check",
+                "paper-a",
+                "--set",
+                "controller.eps_bar=0.2",
+                "--set",
+                "controller.rho_p=[0.5,0.5,0.5]",
+                "--set",
+                "controller.k_p=0.5",
+                "--json",
+            ]
+        )
+        == 0
+    )
+    ok = {c["name"]: c["holds"] for c in json.loads(capsys.readouterr().out)["conditions"]}
+    assert ok["(24) first part"] and ok["(24) second part"] and ok["(25) gain bound"]
+
+
+def test_presets_and_keys(capsys):
+    assert main(["presets"]) == 0
+    assert "paper-a" in capsys.readouterr().out
+    assert main(["keys"]) == 0
+    assert "controller.eps_bar" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "args, fragment",
+    [
+        (["--set", "sim.t_fnal=3"], "did you mean 'sim.t_final'"),
+        (["--set", "sim.t_final=abc"], "sim.t_final"),
+        (["--set", "vehicle.mass=0"], "vehicle.mass"),
+        (["--set", "vehicle.inertia=[1,-1,1]"], "positive definite"),
+        (["--set", "faults.eps=1.2"], "faults.eps"),
+        (["--set", "controller.eps_bar=0.6"], "(23b)"),
+        (["--set", "controller.eps_bar_tau=1"], "(28b)"),
+        (["--set", "sim.dt=0"], "sim.dt"),
+        (["--set", "sim.control_dt=1.5e-5"], "whole multiple of sim.dt"),
+        (["--set", "sim.t_final=nan"], "finite"),
+        (["--set", "controller.k_p=inf"], "finite"),
+        (["--set", "faults.T_d='t*sin(t)'"], "faults.T_d"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(args, fragment, capsys):
+    rc = main(["run", "paper-a", "--no-plots", *args])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert fragment in err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+def test_malformed_toml_and_missing_file(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[sim\nt_final = 3")
+    assert main(["run", str(bad)]) == 2
+    assert "valid TOML" in capsys.readouterr().err
+    assert main(["check", str(tmp_path / "nope.toml")]) == 2
+    assert "neither a preset" in capsys.readouterr().err
+    typo = tmp_path / "typo.toml"
+    typo.write_text("[controler]\nk_p = 1\n")
+    assert main(["check", str(typo)]) == 2
+    assert "did you mean 'controller" in capsys.readouterr().err

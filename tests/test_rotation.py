@@ -1,0 +1,61 @@
+"""Conventions of Section III-A against hand computations and each other."""
+
+import math
+
+import numpy as np
+from numpy.testing import assert_allclose
+
+from vtolftc import rotation as rot
+
+
+def test_rotation_is_orthonormal_with_unit_determinant(rng):
+    for _ in range(50):
+        g = rng.uniform([-math.pi, -1.5, -math.pi], [math.pi, 1.5, math.pi])
+        r = rot.rotation_of(g)
+        assert_allclose(r.T @ r, np.eye(3), atol=1e-14)
+        assert math.isclose(np.linalg.det(r), 1.0, abs_tol=1e-14)
+
+
+def test_rotation_matches_zyx_composition():
+    phi, theta, psi = 0.3, -0.4, 1.1
+    rx = np.array([[1, 0, 0], [0, math.cos(phi), -math.sin(phi)], [0, math.sin(phi), math.cos(phi)]])
+    ry = np.array([[math.cos(theta), 0, math.sin(theta)], [0, 1, 0], [-math.sin(theta), 0, math.cos(theta)]])
+    rz = np.array([[math.cos(psi), -math.sin(psi), 0], [math.sin(psi), math.cos(psi), 0], [0, 0, 1]])
+    assert_allclose(rot.rotation_of([phi, theta, psi]), rz @ ry @ rx, atol=1e-15)
+
+
+def test_quaternion_and_euler_round_trip(rng):
+    for _ in range(50):
+        g = rng.uniform([-3.0, -1.5, -3.0], [3.0, 1.5, 3.0])
+        q = rot.quat_of(g)
+        assert math.isclose(np.linalg.norm(q), 1.0, abs_tol=1e-15)
+        assert_allclose(rot.quat_rotation_of(q), rot.rotation_of(g), atol=1e-14)
+        assert_allclose(rot.euler_of(rot.rotation_of(g)), g, atol=1e-12)
+
+
+def test_theta_maps_euler_rates_to_body_rates(rng):
+    """(6): Theta(gamma) gamma_dot = omega, where omega^x = R^T R_dot."""
+    for _ in range(20):
+        g = rng.uniform(-1.2, 1.2, 3)
+        gd = rng.uniform(-2, 2, 3)
+        h = 1e-6
+        rdot = (rot.rotation_of(g + h * gd) - rot.rotation_of(g - h * gd)) / (2 * h)
+        w_hat = rot.rotation_of(g).T @ rdot
+        omega = np.array([w_hat[2, 1], w_hat[0, 2], w_hat[1, 0]])
+        assert_allclose(rot.theta_of(g) @ gd, omega, atol=1e-8)
+
+
+def test_theta_dot_is_the_time_derivative(rng):
+    for _ in range(20):
+        g = rng.uniform(-1.2, 1.2, 3)
+        gd = rng.uniform(-2, 2, 3)
+        h = 1e-6
+        num = (rot.theta_of(g + h * gd) - rot.theta_of(g - h * gd)) / (2 * h)
+        assert_allclose(rot.theta_dot_of(g, gd), num, atol=1e-8)
+
+
+def test_theta_inverse_closed_form(rng):
+    for _ in range(20):
+        g = rng.uniform(-1.5, 1.5, 3)
+        assert_allclose(rot.theta_inverse_of(g) @ rot.theta_of(g), np.eye(3), atol=1e-12)
+        assert math.isclose(np.linalg.det(rot.theta_of(g)), math.cos(g[1]), abs_tol=1e-14)

@@ -1,0 +1,99 @@
+"""Closed-loop behaviour, exit statuses, the compiled loop against plain Python."""
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+from conftest import quiet
+from numpy.testing import assert_allclose
+
+from vtolftc import ExitStatus, simulate
+
+
+def test_baseline_converges_on_hover_without_faults():
+    r = simulate(quiet("paper-b", "sim.t_final=15", "initial.position=[1,-1,4]"), controller="baseline")
+    m = r.metrics()
+    assert r.status is ExitStatus.COMPLETED
+    assert m["pos_err_final"] < 1e-3 and m["yaw_err_final"] < 1e-4
+    assert np.linalg.norm(r.pos_err[0]) > 1.5  # it started away from the reference
+
+
+def test_baseline_converges_on_circle_without_faults():
+    r = simulate(
+        quiet("paper-a", "sim.t_final=25", "initial.position=[5,0,5]", "initial.velocity=[0,1,0]"),
+        controller="baseline",
+    )
+    m = r.metrics()
+    assert r.status is ExitStatus.COMPLETED
+    assert m["pos_err_final"] < 1e-3 and m["yaw_err_final"] < 1e-3
+
+
+def test_rftc_recovers_from_the_fault_where_the_baseline_sinks():
+    """Section V-B shortened: faults at 5 s, 10 s horizon, the presets' 1e-5 step."""
+    scn = quiet(
+        "paper-b",
+        "sim.t_final=12",
+        "faults.onset=5",
+        "sim.dt=1e-5",
+        "sim.control_dt=1e-5",
+        "disturbance.kind='expression'",
+        "initial.position=[-0.5,0.5,4.5]",
+    )
+    r = simulate(scn, "rftc")
+    b = simulate(scn, "baseline")
+    assert r.status is ExitStatus.COMPLETED
+    assert r.metrics()["pos_err_final"] < 1e-2
+    assert b.pos_err[-1, 2] < -0.1 and b.vel_err[-1, 2] < 0  # baseline sinking
+
+
+def test_divergence_is_a_result_with_data_kept():
+    """The paper's law at the coarse 1e-4 s control period: it diverges, and says how."""
+    r = simulate(quiet("paper-b", "sim.t_final=1"))
+    assert r.status is not ExitStatus.COMPLETED
+    assert r.t_end < 1.0 and len(r.time) >= 1 and r.time[-1] == r.t_end
+    assert r.metrics()["status"] == r.status.label
+
+
+def test_compiled_matches_plain_python():
+    code = (
+        "import numpy as np, sys; sys.path.insert(0, 'tests');"
+        "from conftest import quiet; from vtolftc import simulate;"
+        "r = simulate(quiet('paper-a', 'sim.t_final=0.02', 'sim.dt=1e-5', 'sim.control_dt=1e-5', 'sim.log_dt=1e-4', 'disturbance.kind=\"expression\"', 'faults.onset=0.01'));"
+        "np.save(sys.argv[1], r.log)"
+    )
+    out = os.path.join(os.environ.get("PYTEST_TMP", "/tmp"), f"plain_{os.getpid()}.npy")
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    subprocess.run(
+        [sys.executable, "-c", code, out], check=True, env=env, cwd=os.path.dirname(os.path.dirname(__file__))
+    )
+    plain = np.load(out)
+    os.remove(out)
+    fast = simulate(
+        quiet(
+            "paper-a",
+            "sim.t_final=0.02",
+            "sim.dt=1e-5",
+            "sim.control_dt=1e-5",
+            "sim.log_dt=1e-4",
+            "disturbance.kind='expression'",
+            "faults.onset=0.01",
+        )
+    ).log
+    assert fast.shape[0] == 201  # the whole horizon was flown
+    assert plain.shape == fast.shape
+    assert_allclose(fast, plain, rtol=1e-9, atol=1e-9)
+
+
+def test_user_disturbance_function_is_applied():
+    from numba import njit
+
+    @njit
+    def push(t, x, out):
+        out[:] = 0.0
+        out[0] = 0.5  # N along earth x
+
+    base = quiet("paper-b", "sim.t_final=3", "initial.position=[0,0,5]")
+    r0 = simulate(base, "baseline")
+    r1 = simulate(base, "baseline", disturbance_fn=push)
+    assert r1.pos_err[-1, 0] > r0.pos_err[-1, 0] + 1e-3  # pushed along +x, the error follows

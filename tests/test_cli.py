@@ -122,3 +122,24 @@ def test_malformed_toml_and_missing_file(tmp_path, capsys):
     typo.write_text("[controler]\nk_p = 1\n")
     assert main(["check", str(typo)]) == 2
     assert "did you mean 'controller" in capsys.readouterr().err
+
+
+def test_reproduce_writes_figures_report_and_metrics(tmp_path, capsys):
+    """The main job end to end (about 35 s): Figs. 1-5, every run's metrics, check, REPORT.md."""
+    assert main(["reproduce", "--out", str(tmp_path)]) == 0
+    for stem in (
+        "fig1_trajectory",
+        "fig2_position_yaw",
+        "fig3_velocity_error",
+        "fig4_force_torque",
+        "fig5_z_comparison",
+    ):
+        assert (tmp_path / "figures" / f"{stem}.png").stat().st_size > 1000
+        assert (tmp_path / "figures" / f"{stem}.pdf").is_file()
+    report = (tmp_path / "REPORT.md").read_text()
+    assert "(29) initial pitch" in report and "**NO**" in report
+    a = json.loads((tmp_path / "paper-a_rftc" / "metrics.json").read_text())
+    assert a["status"] == "completed" and a["pos_err_final"] < 1e-2
+    b = json.loads((tmp_path / "paper-b_baseline" / "metrics.json").read_text())
+    assert b["pos_err_final_xyz"][2] < -1.0  # the baseline sinks after the fault
+    assert "[4/4]" in capsys.readouterr().out

@@ -28,7 +28,6 @@ def test_force_command_at_t0_matches_hand_computation():
 
 def test_extraction_points_thrust_along_u_c(rng):
     """(21): R_c e3 = u_c / |u_c| for any u_c with u_c,z > 0 and any yaw."""
-    scn = load_scenario("paper-a", ["disturbance.kind='none'"])
     for _ in range(30):
         x = np.zeros(L.N_X)
         x[0:3] = rng.uniform(-6, 6, 3)
@@ -43,7 +42,6 @@ def test_extraction_points_thrust_along_u_c(rng):
         g_c = out[L.CO_GC : L.CO_GC + 3]
         assert math.isclose(g_c[2], psi, abs_tol=1e-15)
         assert_allclose(rot.rotation_of(g_c)[:, 2], u_c / np.linalg.norm(u_c), atol=1e-12)
-    del scn
 
 
 def test_ucz_nonpositive_is_flagged_never_nan():

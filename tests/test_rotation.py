@@ -33,14 +33,17 @@ def test_quaternion_and_euler_round_trip(rng):
         assert_allclose(rot.euler_of(rot.rotation_of(g)), g, atol=1e-12)
 
 
+def _rate(f, g, gd, h=1e-6):
+    """d/dt f(gamma(t)) along gamma_dot = gd, by central differences."""
+    return (f(g + h * gd) - f(g - h * gd)) / (2 * h)
+
+
 def test_theta_maps_euler_rates_to_body_rates(rng):
     """(6): Theta(gamma) gamma_dot = omega, where omega^x = R^T R_dot."""
     for _ in range(20):
         g = rng.uniform(-1.2, 1.2, 3)
         gd = rng.uniform(-2, 2, 3)
-        h = 1e-6
-        rdot = (rot.rotation_of(g + h * gd) - rot.rotation_of(g - h * gd)) / (2 * h)
-        w_hat = rot.rotation_of(g).T @ rdot
+        w_hat = rot.rotation_of(g).T @ _rate(rot.rotation_of, g, gd)
         omega = np.array([w_hat[2, 1], w_hat[0, 2], w_hat[1, 0]])
         assert_allclose(rot.theta_of(g) @ gd, omega, atol=1e-8)
 
@@ -49,9 +52,7 @@ def test_theta_dot_is_the_time_derivative(rng):
     for _ in range(20):
         g = rng.uniform(-1.2, 1.2, 3)
         gd = rng.uniform(-2, 2, 3)
-        h = 1e-6
-        num = (rot.theta_of(g + h * gd) - rot.theta_of(g - h * gd)) / (2 * h)
-        assert_allclose(rot.theta_dot_of(g, gd), num, atol=1e-8)
+        assert_allclose(rot.theta_dot_of(g, gd), _rate(rot.theta_of, g, gd), atol=1e-8)
 
 
 def test_theta_inverse_closed_form(rng):

@@ -124,9 +124,15 @@ def stage_inputs(
 
 
 @kernel
+def rk4_stage_offset(s):
+    """Fraction of the step at which classical RK4 stage ``s`` (0..3) is evaluated: 0, 1/2, 1/2, 1."""
+    return 0.0 if s == 0 else (0.5 if s < 3 else 1.0)
+
+
+@kernel
 def rk4_stage_state(x, ks, s, h, xs):
     """The state at which RK4 stage ``s`` (0..3) evaluates the derivative, into ``xs``."""
-    c = 0.0 if s == 0 else (0.5 if s < 3 else 1.0)
+    c = rk4_stage_offset(s)
     for i in range(L.N_X):
         xs[i] = x[i] + c * h * ks[s - 1, i] if s > 0 else x[i]
 
@@ -134,7 +140,7 @@ def rk4_stage_state(x, ks, s, h, xs):
 @kernel
 def rk4_stage_disturbance(sig, s, dist):
     """The scenario's disturbance at RK4 stage ``s`` from the signals at t, t + h/2, t + h."""
-    w = 0 if s == 0 else (1 if s < 3 else 2)
+    w = 0 if s == 0 else (1 if s < 3 else 2)  # index of t, t + h/2, t + h
     for i in range(3):
         dist[i] = sig[w, L.CH_D_F + i]
         dist[3 + i] = sig[w, L.CH_D_TAU + i]

@@ -127,10 +127,6 @@ class SimulationResult:
     wall_time_s: float
     rotor_stage: bool
 
-    @classmethod
-    def from_log(cls, **kw) -> SimulationResult:
-        return cls(**kw)
-
     def __getitem__(self, name: str) -> np.ndarray:
         col, width, _ = SERIES[name]
         return self.log[:, col] if width == 1 else self.log[:, col : col + width]

@@ -23,7 +23,7 @@ from scipy.linalg import expm
 from . import layout as L
 from ._jit import kernel
 from .config import Scenario
-from .control.registry import CONTROLLERS, LAW_CODES, LAW_RFTC
+from .control.registry import LAW_RFTC
 from .control.rftc import rftc_step
 from .dynamics import (
     applied_wrench,
@@ -31,6 +31,7 @@ from .dynamics import (
     plant_derivative,
     rk4_combine,
     rk4_stage_disturbance,
+    rk4_stage_offset,
     rk4_stage_state,
     stage_inputs,
 )
@@ -347,7 +348,7 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, log, st
             rk4_stage_state(x, ks, s, dt, xs)
             w = rk4_stage_disturbance(sig3, s, dist)
             if _HAS_USER:
-                _user_disturbance(t + (0.0 if s == 0 else (0.5 if s < 3 else 1.0)) * dt, xs, user_buf)
+                _user_disturbance(t + rk4_stage_offset(s) * dt, xs, user_buf)
                 for i in range(6):
                     dist[i] += user_buf[i]
             plant_derivative(xs, wrench3[w, 0], wrench3[w, 1:4], dist[0:3], dist[3:6], veh, r_work, ks[s])
@@ -400,11 +401,7 @@ def simulate(scenario: Scenario, controller: str = "rftc", disturbance_fn=None) 
             time ``t`` and plant state ``x`` (13,); it is compiled with numba (nopython) and
             added at every RK4 stage to the scenario's own disturbance.
     """
-    if controller not in CONTROLLERS:
-        raise ConfigError("--controller", controller, "one of " + ", ".join(repr(k) for k in CONTROLLERS))
-    flown = scenario.with_controller(controller)
-    spec = CONTROLLERS[controller]
-    assert spec.law in LAW_CODES
+    flown = scenario.with_controller(controller)  # raises ConfigError for an unknown name
     bank = build_bank(flown)
     rotor_stage = has_rotor_faults(bank)
     sim = pack_sim(flown.sim, flown.faults.onset, rotor_stage)
@@ -427,7 +424,7 @@ def simulate(scenario: Scenario, controller: str = "rftc", disturbance_fn=None) 
         ) from None
     wall = time.perf_counter() - t0
     steps = int(round(t_end / flown.sim.dt))
-    return SimulationResult.from_log(
+    return SimulationResult(
         scenario=flown,
         controller=controller,
         status=ExitStatus(int(code)),

@@ -114,12 +114,21 @@ def no_user_disturbance(t, x, out):
 
 @kernel
 def stage_inputs(
-    t, h, thrust_n, tau_n, bank_terms, bank_start, bank_onset, bank_since, veh, rotor_stage, sig, wrench, rotor
+    t, h, reuse_first, thrust_n, tau_n, bank_terms, bank_start, bank_onset, bank_since, veh, rotor_stage, sig, wrench, rotor
 ):
-    """Signals and applied wrench at the three RK4 stage times t, t + h/2, t + h."""
+    """Signals and applied wrench at the three RK4 stage times t, t + h/2, t + h.
+
+    With ``reuse_first`` the signals at t are taken from ``sig[2]`` as the previous step
+    left them (its t + h is this step's t), so each step evaluates the signals twice, not three
+    times. The applied wrench is always recomputed: the command may have changed at t.
+    """
     for i in range(3):
-        ts = t + 0.5 * h * i
-        eval_channels(bank_terms, bank_start, bank_onset, bank_since, ts, sig[i])
+        if i == 0 and reuse_first:
+            for c in range(sig.shape[1]):
+                sig[0, c] = sig[2, c]
+        else:
+            eval_channels(bank_terms, bank_start, bank_onset, bank_since, t + 0.5 * h * i, sig[i])
+    for i in range(3):
         applied_wrench(thrust_n, tau_n, sig[i], veh, rotor_stage, rotor[i], wrench[i])
 
 

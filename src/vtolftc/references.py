@@ -31,11 +31,27 @@ YAW_KINDS = {"constant": 0, "ramp": 1}
 
 @kernel
 def _harmonic(out, col, offset, amp, w, phase, cosine):
-    """Write amp*f(w t + phase) and four derivatives, f = cos or sin, into out[col + 3n]."""
-    for n in range(5):
-        arg = phase + 0.5 * math.pi * n
-        val = amp * w**n * (math.cos(arg) if cosine else math.sin(arg))
-        out[col + 3 * n] = val + (offset if n == 0 else 0.0)
+    """Write amp*f(w t + phase) and four derivatives, f = cos or sin, into out[col + 3n].
+
+    d^n/dt^n cos(w t + ph) = w^n cos(w t + ph + n pi/2), so the five values cycle through
+    (c, -s, -c, s, c) for cosine and (s, c, -s, -c, s) for sine: one sin and one cos in all.
+    """
+    c = math.cos(phase)
+    s = math.sin(phase)
+    if cosine:
+        f0, f1 = c, -s
+    else:
+        f0, f1 = s, c
+    wn = amp
+    out[col] = wn * f0 + offset
+    wn *= w
+    out[col + 3] = wn * f1
+    wn *= w
+    out[col + 6] = -wn * f0
+    wn *= w
+    out[col + 9] = -wn * f1
+    wn *= w
+    out[col + 12] = wn * f0
 
 
 @kernel

@@ -171,9 +171,8 @@ def initial_state(init) -> np.ndarray:
 
 
 @kernel
-def _control(x, t, ref, veh, cp, cs, h, wk, vw, refout, cout):
-    """The control law named by ``cp[C_KIND]`` at time t (one branch per law)."""
-    eval_reference(ref, t, refout)
+def _control(x, t, refout, veh, cp, cs, h, wk, vw, cout):
+    """The control law named by ``cp[C_KIND]`` at time t for the reference ``refout`` at t."""
     rftc_step(x, t, refout, veh, cp, cs, h, wk, vw, cout)
 
 
@@ -248,7 +247,14 @@ def _update_stats(stats, t, cout):
 
 
 @kernel
-def _state_status(x, refout, sim, gam, r_work):
+def pitch_of_quat(q):
+    """The Z-Y-X pitch theta of a unit quaternion: sin(theta) = -R[2, 0] = 2 (w y - x z)."""
+    s = 2.0 * (q[0] * q[2] - q[1] * q[3])
+    return math.asin(min(1.0, max(-1.0, s)))
+
+
+@kernel
+def _state_status(x, pos_err, theta, sim):
     """Divergence checks on a state, in order of severity."""
     for i in range(L.N_X):
         if not math.isfinite(x[i]):
@@ -256,15 +262,9 @@ def _state_status(x, refout, sim, gam, r_work):
     w = math.sqrt(x[10] * x[10] + x[11] * x[11] + x[12] * x[12])
     if w > sim[L.S_MAX_OMEGA]:
         return L.EXIT_OMEGA_LIMIT
-    e2 = 0.0
-    for i in range(3):
-        e = x[i] - refout[L.RO_P + i]
-        e2 += e * e
-    if math.sqrt(e2) > sim[L.S_MAX_POS_ERR]:
+    if pos_err > sim[L.S_MAX_POS_ERR]:
         return L.EXIT_POSITION_LIMIT
-    quat_to_rotation(x[L.X_Q : L.X_Q + 4], r_work)
-    rotation_to_euler(r_work, gam)
-    if abs(gam[1]) >= sim[L.S_PITCH_LIMIT]:
+    if abs(theta) >= sim[L.S_PITCH_LIMIT]:
         return L.EXIT_PITCH_SINGULAR
     return L.EXIT_RUNNING
 
@@ -301,7 +301,9 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, log, st
     wk = np.empty((4, 3, 3))
     vw = np.empty((5, 3))
     refout = np.empty(L.N_REFOUT)
-    refnext = np.empty(L.N_REFOUT)
+    sig_log = np.empty(L.N_CH)
+    wrench_log = np.empty(4)
+    rotor_log = np.empty(4)
     cout = np.zeros(L.N_COUT)
     gam = np.empty(3)
     tau_n = np.zeros(3)
@@ -311,10 +313,11 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, log, st
     status = L.EXIT_RUNNING
     n_log = 0
     t = 0.0
+    eval_reference(ref, 0.0, refout)  # refout is always the reference at the current t
     for k in range(n + 1):
         t = k * dt
         if status == L.EXIT_RUNNING and k % every == 0:
-            _control(x, t, ref, veh, cp, cs, h_ctrl, wk, vw, refout, cout)
+            _control(x, t, refout, veh, cp, cs, h_ctrl, wk, vw, cout)
             thrust_n = cout[L.CO_T]
             for i in range(3):
                 tau_n[i] = cout[L.CO_TAU + i]
@@ -335,15 +338,13 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, log, st
         if status == L.EXIT_RUNNING and k == n:
             status = L.EXIT_COMPLETED
         if k % log_every == 0 or status != L.EXIT_RUNNING:
-            eval_channels(terms, start, onset, since, t, sig3[0])
-            applied_wrench(thrust_n, tau_n, sig3[0], veh, rotor_stage, rotor3[0], wrench3[0])
-            if k % every != 0:
-                eval_reference(ref, t, refout)
-            _log_row(log[n_log], t, x, refout, cout, sig3[0], wrench3[0], rotor3[0], stats, r_work, gam)
+            eval_channels(terms, start, onset, since, t, sig_log)
+            applied_wrench(thrust_n, tau_n, sig_log, veh, rotor_stage, rotor_log, wrench_log)
+            _log_row(log[n_log], t, x, refout, cout, sig_log, wrench_log, rotor_log, stats, r_work, gam)
             n_log += 1
         if status != L.EXIT_RUNNING:
             break
-        stage_inputs(t, dt, thrust_n, tau_n, terms, start, onset, since, veh, rotor_stage, sig3, wrench3, rotor3)
+        stage_inputs(t, dt, k > 0, thrust_n, tau_n, terms, start, onset, since, veh, rotor_stage, sig3, wrench3, rotor3)
         for s in range(4):  # classical RK4, as dynamics.rk4_step, plus the user disturbance
             rk4_stage_state(x, ks, s, dt, xs)
             w = rk4_stage_disturbance(sig3, s, dist)
@@ -354,21 +355,21 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, log, st
             plant_derivative(xs, wrench3[w, 0], wrench3[w, 1:4], dist[0:3], dist[3:6], veh, r_work, ks[s])
         rk4_combine(x, ks, dt)
         t_new = (k + 1) * dt
-        eval_reference(ref, t_new, refnext)
-        status = _state_status(x, refnext, sim, gam, r_work)
+        eval_reference(ref, t_new, refout)
         e2 = 0.0
         for i in range(3):
-            e = x[i] - refnext[L.RO_P + i]
+            e = x[i] - refout[L.RO_P + i]
             e2 += e * e
+        e = math.sqrt(e2)
+        theta = pitch_of_quat(x[L.X_Q : L.X_Q + 4])
+        status = _state_status(x, e, theta, sim)
         if t_new >= sim[L.S_WINDOW_START]:
             stats[L.ST_SQ_ERR_SUM] += e2
             stats[L.ST_SQ_ERR_N] += 1.0
-        if t_new >= sim[L.S_FAULT_ONSET]:
-            e = math.sqrt(e2)
-            if e > stats[L.ST_PEAK_AFTER_FAULT]:
-                stats[L.ST_PEAK_AFTER_FAULT] = e
-        if abs(gam[1]) > stats[L.ST_THETA_ABS_MAX]:
-            stats[L.ST_THETA_ABS_MAX] = abs(gam[1])
+        if t_new >= sim[L.S_FAULT_ONSET] and e > stats[L.ST_PEAK_AFTER_FAULT]:
+            stats[L.ST_PEAK_AFTER_FAULT] = e
+        if abs(theta) > stats[L.ST_THETA_ABS_MAX]:
+            stats[L.ST_THETA_ABS_MAX] = abs(theta)
     return status, n_log, t
 
 
@@ -450,8 +451,7 @@ def control_at(scenario: Scenario, t: float = 0.0, x=None, controller: str | Non
     cs = np.zeros(L.N_CSTATE)
     state = initial_state(flown.initial) if x is None else np.array(x, dtype=np.float64)
     refout = np.empty(L.N_REFOUT)
+    eval_reference(ref, float(t), refout)
     cout = np.zeros(L.N_COUT)
-    _control(
-        state, float(t), ref, veh, cp, cs, flown.sim.control_dt, np.empty((4, 3, 3)), np.empty((5, 3)), refout, cout
-    )
+    _control(state, float(t), refout, veh, cp, cs, flown.sim.control_dt, np.empty((4, 3, 3)), np.empty((5, 3)), cout)
     return cout

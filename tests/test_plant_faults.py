@@ -8,10 +8,11 @@ from numpy.testing import assert_allclose
 
 from vtolftc import layout as L
 from vtolftc import load_scenario, simulate
-from vtolftc.dynamics import applied_wrench, mix, plant_derivative, rk4_step, unmix
+from vtolftc.actuators import mix, rotor_thrusts, unmix
+from vtolftc.dynamics import applied_wrench, plant_derivative, rk4_step
 from vtolftc.rotation import quat_of, quat_rotation_of
 from vtolftc.signals import parse_terms
-from vtolftc.simulate import pack_vehicle
+from vtolftc.simulate import pack_rotor_faults, pack_vehicle
 
 
 def _veh(inertia=(4.856e-3, 4.856e-3, 8.801e-3)):
@@ -67,8 +68,8 @@ def test_wrench_faults_are_equations_8_and_9():
     sig[L.CH_EPS], sig[L.CH_T_D] = 0.3, -0.2
     sig[L.CH_EPS_TAU : L.CH_EPS_TAU + 3] = [0.4, 0.1, 0.0]
     sig[L.CH_TAU_D : L.CH_TAU_D + 3] = [0.05, -0.02, 0.01]
-    out, rot = np.empty(4), np.empty(4)
-    applied_wrench(10.0, np.array([1.0, 2.0, 3.0]), sig, veh, False, rot, out)
+    out, rot = np.empty(4), np.zeros(4)
+    applied_wrench(10.0, np.array([1.0, 2.0, 3.0]), rot, sig, veh, False, out)
     assert_allclose(out, [0.7 * 10 - 0.2, 0.6 * 1 + 0.05, 0.9 * 2 - 0.02, 3 + 0.01], rtol=1e-15)
 
 
@@ -89,9 +90,11 @@ def test_mixer_round_trip_and_rotor_faults(rng):
     sig[L.CH_ROTOR_BIAS + 0], sig[L.CH_ROTOR_BIAS + 2] = 0.1, -0.05
     rotors, out = np.empty(4), np.empty(4)
     tau = np.array([0.1, -0.2, 0.03])
-    applied_wrench(9.0, tau, sig, veh, True, rotors, out)
     fn = np.empty(4)
     unmix(9.0, tau, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], fn)
+    rf = pack_rotor_faults(load_scenario("paper-a").faults)
+    rotor_thrusts(fn, fn, 0.0, 40.0, sig, rf, np.full(4, np.nan), veh, rotors)
+    applied_wrench(9.0, tau, rotors, np.zeros(L.N_CH), veh, True, out)
     expect = fn * [0.8, 1, 0.8, 1] + [0.1, 0, -0.05, 0]
     assert_allclose(rotors, expect, rtol=1e-14)
     mixed = np.empty(4)

@@ -62,7 +62,7 @@ def _signal_list(key: str, v: Any, n: int) -> tuple:
 class Spec:
     """One key: how to read it and what it may be."""
 
-    kind: str  # float | vec2 | vec3 | inertia | choice | signal | signal3 | signal4 | text
+    kind: str  # float | vec2 | vec3 | vec4 | onsets4 | inertia | choice | choice4 | signal | signal3 | signal4 | text
     lo: float | None = None
     hi: float | None = None
     lo_open: bool = True
@@ -76,7 +76,21 @@ class Spec:
             x = _num(key, v)
             self._range(key, x)
             return x
-        if self.kind in ("vec2", "vec3"):
+        if self.kind == "onsets4":
+            if isinstance(v, list) and len(v) == 0:
+                return ()
+            xs = _vec(key, v, 4)
+            for i, x in enumerate(xs):
+                self._range(f"{key}[{i}]", x)
+            return xs
+        if self.kind == "choice4":
+            if not isinstance(v, list) or len(v) != 4:
+                raise ConfigError(key, v, "a list of 4 of " + ", ".join(repr(c) for c in self.choices))
+            for i, x in enumerate(v):
+                if x not in self.choices:
+                    raise ConfigError(f"{key}[{i}]", x, "one of " + ", ".join(repr(c) for c in self.choices))
+            return tuple(v)
+        if self.kind in ("vec2", "vec3", "vec4"):
             xs = _vec(key, v, int(self.kind[-1]))
             for i, x in enumerate(xs):
                 self._range(f"{key}[{i}]", x)
@@ -198,7 +212,10 @@ class Controller:
     rho_a: tuple = _F((5.0, 5.0, 5.0), "vec3", lo=0.0, lo_open=False, doc="bar rho_a of Assumption 2 [N m]")
     alpha: float = _F(0.1, "float", lo=0.0, doc="eta(t) = exp(-alpha t); not given by the paper [1/s]")
     derivatives: str = _F(
-        "difference", "choice", choices=("filter", "difference"), doc="estimator of gamma_c', gamma_c''"
+        "difference",
+        "choice",
+        choices=("filter", "difference", "filtered_command"),
+        doc="estimator of gamma_c', gamma_c'': finite differences, a filter of (21), or track the filtered command",
     )
     filter_bandwidth: float = _F(100.0, "float", lo=0.0, doc="natural frequency of the derivative filter [rad/s]")
     filter_damping: float = _F(1.0, "float", lo=0.0, doc="damping ratio of the derivative filter")
@@ -208,6 +225,44 @@ class Controller:
     )
     barrier_saturation: float = _F(
         0.99, "float", lo=0.0, hi=1.0, doc="|theta_e| / k_theta where 'saturate' holds Gamma_1"
+    )
+    # practical modifications (docs/practical.md); every default is the paper's law
+    eta_floor_p: float = _F(
+        0.0, "float", lo=0.0, lo_open=False, doc="boundary layer: eta >= this in (23b)-(23c); 0 = paper"
+    )
+    thrust_max_g: float = _F(
+        0.0,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        doc="|u_c| <= thrust_max_g g after (23), i.e. T_n <= thrust_max_g m g; 0 = none",
+    )
+    tilt_max: float = _F(
+        0.0,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        hi=math.pi / 2,
+        doc="angle of u_c from vertical <= tilt_max after (23) [rad]; 0 = none",
+        why="u_c,z > 0 needs a tilt below pi/2",
+    )
+    thrust_min_g: float = _F(
+        0.0, "float", lo=0.0, lo_open=False, doc="u_c,z >= thrust_min_g g with the tilt limit (keeps (21) defined)"
+    )
+    kappa_a: float = _F(
+        0.0,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        hi=1.0,
+        doc="per-axis boundary layer of (28b)-(28c): control_dt x slope / J_ii <= kappa_a; 0 = off (paper)",
+        why="a sampled first-order loop with a per-step gain of 2 or more is unstable",
+    )
+    k_a_scaling: str = _F(
+        "none",
+        "choice",
+        choices=("none", "inertia"),
+        doc="'inertia': (28a) uses k_a lambda_max(J), k_a in 1/s; 'none': k_a as the paper [N m s]",
     )
 
 
@@ -221,6 +276,42 @@ class Faults:
     tau_d: Any = _F((0.0, 0.0, 0.0), "signal3", doc="torque bias tau_d(t) of (9) [N m]")
     rotor_eps: Any = _F((0.0, 0.0, 0.0, 0.0), "signal4", doc="rotor loss of efficiency of (13)-(14), in [0, 1)")
     rotor_bias: Any = _F((0.0, 0.0, 0.0, 0.0), "signal4", doc="rotor thrust bias f_j,d of (13)-(14) [N]")
+    rotor_onset: tuple = _F(
+        (), "onsets4", lo=0.0, lo_open=False, doc="onset of each rotor's fault [s] (4); [] = faults.onset for all"
+    )
+    rotor_mode: tuple = _F(
+        ("ok", "ok", "ok", "ok"),
+        "choice4",
+        choices=("ok", "stuck", "hold", "lost"),
+        doc="per rotor from its onset: ok (eps/bias act), stuck at rotor_stuck_value, hold (lock in place), lost",
+    )
+    rotor_stuck_value: tuple = _F(
+        (0.0, 0.0, 0.0, 0.0), "vec4", lo=0.0, lo_open=False, doc="thrust a 'stuck' rotor is locked at [N]"
+    )
+
+    def rotor_onsets(self) -> tuple[float, float, float, float]:
+        """Each rotor's fault onset: ``rotor_onset``, or ``onset`` for all when it is empty."""
+        return tuple(self.rotor_onset) if self.rotor_onset else (self.onset,) * 4
+
+
+@dataclass(frozen=True)
+class Actuators:
+    model: str = _F(
+        "ideal",
+        "choice",
+        choices=("ideal", "rotors"),
+        doc="ideal: the body gets the desired wrench (paper); rotors: allocation, limits and lag of 4 rotors",
+    )
+    thrust_to_weight: float = _F(
+        2.0, "float", lo=0.0, doc="f_max = thrust_to_weight m g / 4 per rotor (model = 'rotors')"
+    )
+    f_min: float = _F(0.0, "float", lo=0.0, lo_open=False, doc="least thrust of a rotor [N] (model = 'rotors')")
+    time_constant: float = _F(
+        0.0, "float", lo=0.0, lo_open=False, doc="first-order rotor lag [s]; 0 = none (model = 'rotors')"
+    )
+
+    def f_max(self, vehicle: Vehicle) -> float:
+        return self.thrust_to_weight * vehicle.mass * vehicle.gravity / 4.0
 
 
 @dataclass(frozen=True)
@@ -249,6 +340,7 @@ SECTIONS = {
     "reference": Reference,
     "controller": Controller,
     "faults": Faults,
+    "actuators": Actuators,
     "disturbance": Disturbance,
     "sim": Sim,
 }
@@ -266,6 +358,7 @@ class Scenario:
     reference: Reference = field(default_factory=Reference)
     controller: Controller = field(default_factory=Controller)
     faults: Faults = field(default_factory=Faults)
+    actuators: Actuators = field(default_factory=Actuators)
     disturbance: Disturbance = field(default_factory=Disturbance)
     sim: Sim = field(default_factory=Sim)
 
@@ -355,6 +448,31 @@ def validate(scn: Scenario) -> None:
             for i, v in enumerate(getattr(scn.disturbance, part)):
                 if isinstance(v, str):
                     raise ConfigError(f"disturbance.{part}[{i}]", v, f"a number for kind '{scn.disturbance.kind}'")
+    c = scn.controller
+    if c.tilt_max > 0.0 and c.thrust_min_g <= 0.0:
+        raise ConfigError(
+            "controller.thrust_min_g", c.thrust_min_g, "a number > 0 when controller.tilt_max is set (u_c,z > 0)"
+        )
+    if c.thrust_max_g > 0.0 and c.thrust_min_g >= c.thrust_max_g:
+        raise ConfigError(
+            "controller.thrust_min_g", c.thrust_min_g, f"a number below controller.thrust_max_g = {c.thrust_max_g:g}"
+        )
+    a, f = scn.actuators, scn.faults
+    if a.model == "rotors":
+        f_max = a.f_max(scn.vehicle)
+        if a.f_min >= f_max:
+            raise ConfigError(
+                "actuators.f_min", a.f_min, f"a thrust below f_max = thrust_to_weight m g / 4 = {f_max:.4g} N"
+            )
+        if a.thrust_to_weight <= 1.0:
+            raise ConfigError(
+                "actuators.thrust_to_weight", a.thrust_to_weight, "a number > 1 (the rotors must lift m g)"
+            )
+        for j, (mode, v) in enumerate(zip(f.rotor_mode, f.rotor_stuck_value, strict=True)):
+            if mode == "stuck" and not a.f_min <= v <= f_max:
+                raise ConfigError(
+                    f"faults.rotor_stuck_value[{j}]", v, f"a thrust in [f_min, f_max] = [{a.f_min:g}, {f_max:.4g}] N"
+                )
     _efficiency_range(scn)
 
 
@@ -369,12 +487,13 @@ def _efficiency_range(scn: Scenario) -> None:
     from .signals import SignalBank
 
     f = scn.faults
-    t0 = f.onset
-    times = np.linspace(t0, max(t0, scn.sim.t_final), 4001)
-    checks = [("faults.eps", f.eps)]
-    checks += [(f"faults.eps_tau[{i}]", e) for i, e in enumerate(f.eps_tau)]
-    checks += [(f"faults.rotor_eps[{i}]", e) for i, e in enumerate(f.rotor_eps)]
-    for key, expr in checks:
+    checks = [("faults.eps", f.eps, f.onset)]
+    checks += [(f"faults.eps_tau[{i}]", e, f.onset) for i, e in enumerate(f.eps_tau)]
+    checks += [
+        (f"faults.rotor_eps[{i}]", e, t) for i, (e, t) in enumerate(zip(f.rotor_eps, f.rotor_onsets(), strict=True))
+    ]
+    for key, expr, t0 in checks:
+        times = np.linspace(t0, max(t0, scn.sim.t_final), 4001)
         terms = parse_terms(expr, key)
         bank = SignalBank.build([terms], [t0], [1.0 if f.clock == "since_onset" else 0.0])
         vals = bank.evaluate(times)[:, 0]

@@ -15,6 +15,7 @@ import math
 
 from . import layout as L
 from ._jit import kernel
+from .actuators import mix, rotor_thrusts
 from .rotation import quat_to_rotation
 from .signals import eval_channels
 
@@ -55,50 +56,19 @@ def plant_derivative(x, thrust, tau, d_f, d_tau, veh, r_work, out):
 
 
 @kernel
-def mix(f, arm, anti, out):
-    """(12): rotor thrusts f (4,) to [T, tau_x, tau_y, tau_z] into ``out`` (4,)."""
-    out[0] = f[0] + f[1] + f[2] + f[3]
-    out[1] = arm * (f[3] - f[1])
-    out[2] = arm * (f[0] - f[2])
-    out[3] = anti * (f[0] - f[1] + f[2] - f[3])
+def applied_wrench(thrust_n, tau_n, rotor, sig, veh, rotor_stage, wrench_out):
+    """The wrench [T_bar, tau_bar] (4,) the body receives, into ``wrench_out``.
 
-
-@kernel
-def unmix(thrust, tau, arm, anti, out):
-    """Inverse of (12): the rotor thrusts (4,) that produce T and tau exactly, no limits."""
-    a = 0.25 * thrust
-    bx = 0.5 * tau[0] / arm
-    by = 0.5 * tau[1] / arm
-    bz = 0.25 * tau[2] / anti
-    out[0] = a + by + bz
-    out[1] = a - bx - bz
-    out[2] = a - by + bz
-    out[3] = a + bx - bz
-
-
-@kernel
-def applied_wrench(thrust_n, tau_n, sig, veh, rotor_stage, rotor_out, wrench_out):
-    """The wrench the body receives for the desired (T_n, tau_n) under the faults in ``sig``.
-
-    With ``rotor_stage`` the desired wrench is split over the rotors by the inverse of (12),
-    each rotor is faulted as in (13)-(14), f_j = (1 - eps_j) f_j,n + f_j,d, and the rotor
-    thrusts are mixed back by (12). Then the wrench-level faults act:
+    With a rotor stage the rotor thrusts ``rotor`` (4,), faulted as in (13)-(14)
+    (``vtolftc.actuators.rotor_thrusts``), are mixed by (12); without one the desired
+    (T_n, tau_n) is used as it is. Then the wrench-level faults act:
     (8) T_bar = (1 - eps) T_n + T_d,  (9) tau_bar = (I - Upsilon) tau_n + tau_d.
-    ``wrench_out`` (4,) receives [T_bar, tau_bar]; ``rotor_out`` (4,) the rotor thrusts.
     """
     t_n = thrust_n
     tx, ty, tz = tau_n[0], tau_n[1], tau_n[2]
     if rotor_stage:
-        arm = veh[L.VEH_ARM]
-        anti = veh[L.VEH_ANTI_TORQUE]
-        unmix(thrust_n, tau_n, arm, anti, rotor_out)
-        for k in range(4):
-            rotor_out[k] = (1.0 - sig[L.CH_ROTOR_EPS + k]) * rotor_out[k] + sig[L.CH_ROTOR_BIAS + k]
-        mix(rotor_out, arm, anti, wrench_out)
+        mix(rotor, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], wrench_out)
         t_n, tx, ty, tz = wrench_out[0], wrench_out[1], wrench_out[2], wrench_out[3]
-    else:
-        for k in range(4):
-            rotor_out[k] = 0.0
     wrench_out[0] = (1.0 - sig[L.CH_EPS]) * t_n + sig[L.CH_T_D]
     wrench_out[1] = (1.0 - sig[L.CH_EPS_TAU + 0]) * tx + sig[L.CH_TAU_D + 0]
     wrench_out[2] = (1.0 - sig[L.CH_EPS_TAU + 1]) * ty + sig[L.CH_TAU_D + 1]
@@ -113,23 +83,28 @@ def no_user_disturbance(t, x, out):
 
 
 @kernel
-def stage_inputs(
-    t, h, reuse_first, thrust_n, tau_n, bank_terms, bank_start, bank_onset, bank_since, veh, rotor_stage, sig, wrench, rotor
-):
-    """Signals and applied wrench at the three RK4 stage times t, t + h/2, t + h.
+def stage_inputs(t, h, reuse_first, thrust_n, tau_n, bank, veh, rotor_stage, rotors, sig, wrench, rotor):
+    """Signals, rotor thrusts and applied wrench at the three RK4 stage times t, t + h/2, t + h.
 
-    With ``reuse_first`` the signals at t are taken from ``sig[2]`` as the previous step
-    left them (its t + h is this step's t), so each step evaluates the signals twice, not three
-    times. The applied wrench is always recomputed: the command may have changed at t.
+    ``bank`` = (terms, start, onset, since_onset) of the signal channels. ``rotors`` =
+    (f_cmd, f_act, decay (3,), rf, held): the rotors' held command, their thrust at t, the lag
+    factor at each stage time, the fault modes and the held values (``vtolftc.actuators``).
+    With ``reuse_first`` the signals at t are taken from ``sig[2]`` as the previous step left
+    them (its t + h is this step's t), so each step evaluates the signals twice, not three
+    times. The rotor thrusts and the wrench are always recomputed: the command may have changed.
     """
+    terms, start, onset, since = bank
+    f_cmd, f_act, decay, rf, held = rotors
     for i in range(3):
+        ts = t + 0.5 * h * i
         if i == 0 and reuse_first:
             for c in range(sig.shape[1]):
                 sig[0, c] = sig[2, c]
         else:
-            eval_channels(bank_terms, bank_start, bank_onset, bank_since, t + 0.5 * h * i, sig[i])
-    for i in range(3):
-        applied_wrench(thrust_n, tau_n, sig[i], veh, rotor_stage, rotor[i], wrench[i])
+            eval_channels(terms, start, onset, since, ts, sig[i])
+        if rotor_stage:
+            rotor_thrusts(f_cmd, f_act, decay[i], ts, sig[i], rf, held, veh, rotor[i])
+        applied_wrench(thrust_n, tau_n, rotor[i], sig[i], veh, rotor_stage, wrench[i])
 
 
 @kernel

@@ -22,7 +22,17 @@ VEH_J = 2  # J row-major (9)
 VEH_JINV = 11  # J^-1 row-major (9)
 VEH_ARM = 20  # D of (12) [m]
 VEH_ANTI_TORQUE = 21  # C of (12) [m] (yaw torque per unit rotor thrust)
-N_VEH = 22
+VEH_F_MIN = 22  # rotor thrust limits [N] (vtolftc.actuators)
+VEH_F_MAX = 23
+VEH_ROTOR_TAU = 24  # rotor time constant [s] (0: no lag)
+VEH_ROTOR_LIMITS = 25  # 1: rotor thrusts are limited to [f_min, f_max]
+N_VEH = 26
+
+# --- rotor fault modes (N_RF,), see vtolftc.actuators
+RF_MODE = 0  # ROTOR_OK / STUCK / HOLD / LOST (4)
+RF_VALUE = 4  # thrust a stuck rotor is locked at [N] (4)
+RF_ONSET = 8  # onset of each rotor's fault [s] (4)
+N_RF = 12
 
 # --- reference parameters (N_REF,)
 REF_KIND = 0
@@ -65,14 +75,24 @@ C_EPS_BAR_TAU = 6
 C_RHO_P = 7  # (3)
 C_RHO_A = 10  # (3)
 C_ALPHA = 13
-C_DERIV = 14  # 0: finite differences, 1: second-order filter
+C_DERIV = 14  # 0: finite differences, 1: second-order filter, 2: filtered command (see DERIV_*)
 C_FILT_AD = 15  # filter ZOH transition matrix (4, row-major)
 C_FILT_BD = 19  # filter ZOH input vector (2)
 C_FILT_WN = 21
 C_FILT_ZETA = 22
 C_UCZ_STOP = 23  # 1: stop the run when u_c,z <= 0, 0: go on
 C_BARRIER_SAT = 24  # 0: stop when the barrier of (26) is left; in (0, 1): saturate theta_e there
-N_CTRL = 25
+# practical modifications (vtolftc.control.rftc); each value here turns its modification off
+C_ETA_FLOOR_P = 25  # boundary layer of the position loop: eta >= this in (23b)-(23c) (0: off)
+C_U_MAX = 26  # |u_c| <= this [m/s^2] after (23) (0: off)
+C_U_Z_MIN = 27  # u_c,z >= this [m/s^2] after (23) (used with the tilt limit)
+C_TAN_TILT = 28  # |u_c,xy| <= tan(tilt_max) u_c,z after (23) (0: off)
+C_KAPPA_A = 29  # per-step gain allowed to each of (28b), (28c): widens their eta per axis (0: off)
+N_CTRL = 30
+
+DERIV_DIFFERENCE = 0
+DERIV_FILTER = 1
+DERIV_FILTERED_COMMAND = 2
 
 # --- controller state (N_CSTATE,)
 CS_INIT = 0  # 0 before the first control step
@@ -94,7 +114,7 @@ CO_ETA = 22  # eta(t)
 CO_KTHETA = 23  # k_theta = pi/2 - |theta_c|
 CO_THETA_E = 24  # pitch error theta_e
 CO_GAMMA = 25  # measured Euler angles (3)
-CO_FLAG = 28  # bit flags: 1: u_c,z <= 0, 2: |theta_e| >= k_theta (barrier of (26) left)
+CO_FLAG = 28  # bit flags FLAG_*: u_c,z <= 0; barrier of (26) left; force command limited
 N_COUT = 29
 
 # --- simulation settings (N_SIM,)
@@ -107,8 +127,12 @@ S_MAX_OMEGA = 5
 S_PITCH_LIMIT = 6
 S_WINDOW_START = 7  # start of the after-fault RMS window (onset + 10 s)
 S_FAULT_ONSET = 8  # start of the after-fault peak window
-S_ROTOR_STAGE = 9  # 1: pass the wrench through the mixer with rotor faults
+S_ROTOR_STAGE = 9  # ROTOR_STAGE_*: how the desired wrench reaches the body
 N_SIM = 10
+
+ROTOR_STAGE_NONE = 0  # the wrench as commanded, then (8)-(9)
+ROTOR_STAGE_SPLIT = 1  # exact inverse of (12), rotor faults, (12) again (no limits, no lag)
+ROTOR_STAGE_ALLOCATE = 2  # allocation within rotor limits, rotor lag, rotor faults, (12)
 
 # --- running statistics kept by the kernel over every control step (N_STAT,)
 ST_THRUST_MAX = 0
@@ -125,7 +149,15 @@ ST_UCZ_BAD_STEPS = 18
 ST_UCZ_BAD_FIRST_T = 19
 ST_BARRIER_STEPS = 20
 ST_BARRIER_FIRST_T = 21
-N_STAT = 22
+ST_CTRL_STEPS = 22  # control steps counted
+ST_SAT_STEPS = 23  # control steps in which the allocator cut something
+ST_FORCE_LIMIT_STEPS = 24  # control steps in which a practical force-command limit acted
+ST_UNALLOC_MAX = 25  # max |unallocated [T, tau]| (4)
+ST_FCMD_MIN = 29  # min of each rotor command (4)
+ST_FCMD_MAX = 33  # max of each rotor command (4)
+ST_ROTOR_MIN = 37  # min of each rotor thrust as produced, over integration steps (4)
+ST_ROTOR_MAX = 41  # max of each rotor thrust as produced (4)
+N_STAT = 45
 
 # --- log row (N_LOG,), one per log instant
 L_T = 0
@@ -150,8 +182,10 @@ L_SP = 47
 L_ETA = 50
 L_SIG = 51  # every signal channel (N_CH)
 L_REV = 51 + N_CH  # cumulative torque reversals (3)
-L_ROTOR = 54 + N_CH  # rotor thrusts as applied (4), zeros without the rotor stage
-N_LOG = 58 + N_CH
+L_ROTOR = 54 + N_CH  # rotor thrusts as produced (4), zeros without a rotor stage
+L_ROTOR_CMD = 58 + N_CH  # rotor commands after allocation (4)
+L_UNALLOC = 62 + N_CH  # unallocated wrench [T, tau] (4)
+N_LOG = 66 + N_CH
 
 # --- exit status codes (see vtolftc.result.ExitStatus)
 EXIT_RUNNING = -1
@@ -165,3 +199,4 @@ EXIT_BARRIER_LEFT = 6
 
 FLAG_UCZ = 1
 FLAG_BARRIER = 2
+FLAG_FORCE_LIMIT = 4  # a practical limit of the force command acted

@@ -22,6 +22,7 @@ from scipy.linalg import expm
 
 from . import layout as L
 from ._jit import kernel
+from .actuators import ROTOR_HOLD, ROTOR_MODES, allocate, rotor_thrusts, unmix
 from .config import Scenario
 from .control.registry import LAW_RFTC
 from .control.rftc import rftc_step
@@ -44,7 +45,8 @@ from .signals import SignalBank, eval_channels, parse_terms
 # ---- packing -------------------------------------------------------------------------------
 
 
-def pack_vehicle(v) -> np.ndarray:
+def pack_vehicle(v, actuators=None) -> np.ndarray:
+    """The vehicle (and, with ``actuators.model = 'rotors'``, its rotor limits and lag)."""
     veh = np.zeros(L.N_VEH)
     j = v.J
     veh[L.VEH_MASS] = v.mass
@@ -53,6 +55,11 @@ def pack_vehicle(v) -> np.ndarray:
     veh[L.VEH_JINV : L.VEH_JINV + 9] = np.linalg.inv(j).ravel()
     veh[L.VEH_ARM] = v.arm
     veh[L.VEH_ANTI_TORQUE] = v.anti_torque
+    if actuators is not None and actuators.model == "rotors":
+        veh[L.VEH_ROTOR_LIMITS] = 1.0
+        veh[L.VEH_F_MIN] = actuators.f_min
+        veh[L.VEH_F_MAX] = actuators.f_max(v)
+        veh[L.VEH_ROTOR_TAU] = actuators.time_constant
     return veh
 
 
@@ -82,19 +89,34 @@ def derivative_filter(wn: float, zeta: float, h: float) -> tuple[np.ndarray, np.
     return e[:2, :2], e[:2, 2]
 
 
-def pack_controller(c, control_dt: float) -> np.ndarray:
+def effective_k_a(c, vehicle) -> float:
+    """k_a as (28a) uses it: the paper's k_a, or k_a lambda_max(J) with ``k_a_scaling = 'inertia'``.
+
+    The paper's own bound (34) has the rate k_bar_a = k_a / lambda_max(J); the scaled gain
+    makes that rate k_a [1/s] for every airframe, so its discrete-time limit no longer
+    depends on the size of J.
+    """
+    if c.k_a_scaling == "inertia":
+        return c.k_a * float(np.linalg.eigvalsh(vehicle.J).max())
+    return c.k_a
+
+
+DERIV_CODES = {"difference": L.DERIV_DIFFERENCE, "filter": L.DERIV_FILTER, "filtered_command": L.DERIV_FILTERED_COMMAND}
+
+
+def pack_controller(c, control_dt: float, vehicle) -> np.ndarray:
     cp = np.zeros(L.N_CTRL)
     cp[L.C_KIND] = LAW_RFTC
     cp[L.C_CP] = c.c_p
     cp[L.C_KP] = c.k_p
     cp[L.C_CA] = c.c_a
-    cp[L.C_KA] = c.k_a
+    cp[L.C_KA] = effective_k_a(c, vehicle)
     cp[L.C_EPS_BAR] = c.eps_bar
     cp[L.C_EPS_BAR_TAU] = c.eps_bar_tau
     cp[L.C_RHO_P : L.C_RHO_P + 3] = c.rho_p
     cp[L.C_RHO_A : L.C_RHO_A + 3] = c.rho_a
     cp[L.C_ALPHA] = c.alpha
-    cp[L.C_DERIV] = 1.0 if c.derivatives == "filter" else 0.0
+    cp[L.C_DERIV] = DERIV_CODES[c.derivatives]
     ad, bd = derivative_filter(c.filter_bandwidth, c.filter_damping, control_dt)
     cp[L.C_FILT_AD : L.C_FILT_AD + 4] = ad.ravel()
     cp[L.C_FILT_BD : L.C_FILT_BD + 2] = bd
@@ -102,6 +124,12 @@ def pack_controller(c, control_dt: float) -> np.ndarray:
     cp[L.C_FILT_ZETA] = c.filter_damping
     cp[L.C_UCZ_STOP] = 1.0 if c.on_ucz_nonpositive == "stop" else 0.0
     cp[L.C_BARRIER_SAT] = 0.0 if c.on_barrier_left == "stop" else c.barrier_saturation
+    g = vehicle.gravity
+    cp[L.C_ETA_FLOOR_P] = c.eta_floor_p
+    cp[L.C_U_MAX] = c.thrust_max_g * g
+    cp[L.C_U_Z_MIN] = c.thrust_min_g * g
+    cp[L.C_TAN_TILT] = math.tan(c.tilt_max) if c.tilt_max > 0.0 else 0.0
+    cp[L.C_KAPPA_A] = c.kappa_a
     return cp
 
 
@@ -135,15 +163,32 @@ def build_bank(scn: Scenario) -> SignalBank:
     since_v = np.full(L.N_CH, since)
     onset[L.CH_D_F : L.CH_D_TAU + 3] = 0.0  # disturbances act from t = 0, on absolute time
     since_v[L.CH_D_F : L.CH_D_TAU + 3] = 0.0
+    for j, t_j in enumerate(f.rotor_onsets()):
+        onset[L.CH_ROTOR_EPS + j] = t_j
+        onset[L.CH_ROTOR_BIAS + j] = t_j
     return SignalBank.build(chans, onset, since_v)
 
 
-def has_rotor_faults(bank: SignalBank) -> bool:
+def pack_rotor_faults(f) -> np.ndarray:
+    """The rotor fault modes (N_RF,): mode, stuck value and onset of each rotor."""
+    rf = np.zeros(L.N_RF)
+    rf[L.RF_MODE : L.RF_MODE + 4] = [ROTOR_MODES[m] for m in f.rotor_mode]
+    rf[L.RF_VALUE : L.RF_VALUE + 4] = f.rotor_stuck_value
+    rf[L.RF_ONSET : L.RF_ONSET + 4] = f.rotor_onsets()
+    return rf
+
+
+def rotor_stage_kind(scn: Scenario, bank: SignalBank) -> int:
+    """How the desired wrench reaches the body (``layout.ROTOR_STAGE_*``)."""
+    if scn.actuators.model == "rotors":
+        return L.ROTOR_STAGE_ALLOCATE
     lo, hi = L.CH_ROTOR_EPS, L.CH_ROTOR_BIAS + 4
-    return bool(bank.start[hi] > bank.start[lo])
+    if bank.start[hi] > bank.start[lo] or any(m != "ok" for m in scn.faults.rotor_mode):
+        return L.ROTOR_STAGE_SPLIT
+    return L.ROTOR_STAGE_NONE
 
 
-def pack_sim(s, faults_onset: float, rotor_stage: bool) -> np.ndarray:
+def pack_sim(s, faults_onset: float, stage_kind: int) -> np.ndarray:
     sim = np.zeros(L.N_SIM)
     sim[L.S_DT] = s.dt
     sim[L.S_N_STEPS] = round(s.t_final / s.dt)
@@ -154,7 +199,7 @@ def pack_sim(s, faults_onset: float, rotor_stage: bool) -> np.ndarray:
     sim[L.S_PITCH_LIMIT] = 0.5 * math.pi - s.pitch_margin
     sim[L.S_WINDOW_START] = faults_onset + 10.0
     sim[L.S_FAULT_ONSET] = faults_onset
-    sim[L.S_ROTOR_STAGE] = 1.0 if rotor_stage else 0.0
+    sim[L.S_ROTOR_STAGE] = stage_kind
     return sim
 
 
@@ -177,7 +222,7 @@ def _control(x, t, refout, veh, cp, cs, h, wk, vw, cout):
 
 
 @kernel
-def _log_row(row, t, x, refout, cout, sig, wrench, rotor, stats, r_work, gam):
+def _log_row(row, t, x, refout, cout, sig, wrench, rotor, f_cmd, unalloc, stats, r_work, gam):
     row[L.L_T] = t
     for i in range(L.N_X):
         row[L.L_P + i] = x[i]
@@ -204,19 +249,40 @@ def _log_row(row, t, x, refout, cout, sig, wrench, rotor, stats, r_work, gam):
         row[L.L_SIG + i] = sig[i]
     for i in range(4):
         row[L.L_ROTOR + i] = rotor[i]
+        row[L.L_ROTOR_CMD + i] = f_cmd[i]
+        row[L.L_UNALLOC + i] = unalloc[i]
 
 
 @kernel
 def init_stats(stats):
     for i in range(L.N_STAT):
         stats[i] = 0.0
+    for j in range(4):
+        stats[L.ST_FCMD_MIN + j] = np.inf
+        stats[L.ST_FCMD_MAX + j] = -np.inf
+        stats[L.ST_ROTOR_MIN + j] = np.inf
+        stats[L.ST_ROTOR_MAX + j] = -np.inf
     stats[L.ST_UCZ_MIN] = np.inf
     stats[L.ST_UCZ_BAD_FIRST_T] = np.nan
     stats[L.ST_BARRIER_FIRST_T] = np.nan
 
 
 @kernel
-def _update_stats(stats, t, cout):
+def _update_stats(stats, t, cout, cut, unalloc, f_cmd, rotor_stage):
+    stats[L.ST_CTRL_STEPS] += 1.0
+    if cut:
+        stats[L.ST_SAT_STEPS] += 1.0
+    if int(cout[L.CO_FLAG]) & L.FLAG_FORCE_LIMIT:
+        stats[L.ST_FORCE_LIMIT_STEPS] += 1.0
+    if rotor_stage:
+        for j in range(4):
+            a = abs(unalloc[j])
+            if a > stats[L.ST_UNALLOC_MAX + j]:
+                stats[L.ST_UNALLOC_MAX + j] = a
+            if f_cmd[j] < stats[L.ST_FCMD_MIN + j]:
+                stats[L.ST_FCMD_MIN + j] = f_cmd[j]
+            if f_cmd[j] > stats[L.ST_FCMD_MAX + j]:
+                stats[L.ST_FCMD_MAX + j] = f_cmd[j]
     thrust = cout[L.CO_T]
     if thrust > stats[L.ST_THRUST_MAX]:
         stats[L.ST_THRUST_MAX] = thrust
@@ -275,9 +341,10 @@ _HAS_USER = False
 _user_disturbance = no_user_disturbance
 
 
-def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, log, stats):
+def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, rf, log, stats):
     """Run one vehicle from ``x`` (modified in place) over the horizon of ``sim``.
 
+    ``terms, start, onset, since`` are the signal bank, ``rf`` (N_RF,) the rotor fault modes.
     Returns (exit code, number of log rows written, time of the last state [s]).
     ``log`` must have at least ``n_steps // log_every + 2`` rows of ``N_LOG``.
     """
@@ -286,16 +353,18 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, log, st
     every = int(sim[L.S_CTRL_EVERY])
     log_every = int(sim[L.S_LOG_EVERY])
     h_ctrl = dt * every
-    rotor_stage = sim[L.S_ROTOR_STAGE] != 0.0
+    stage_kind = int(sim[L.S_ROTOR_STAGE])
+    rotor_stage = stage_kind != L.ROTOR_STAGE_NONE
     ucz_stop = cp[L.C_UCZ_STOP] != 0.0
     barrier_stop = cp[L.C_BARRIER_SAT] == 0.0
+    bank = (terms, start, onset, since)
 
     ks = np.empty((4, L.N_X))
     xs = np.empty(L.N_X)
     r_work = np.empty((3, 3))
     sig3 = np.empty((3, L.N_CH))
     wrench3 = np.empty((3, 4))
-    rotor3 = np.empty((3, 4))
+    rotor3 = np.zeros((3, 4))
     dist = np.empty(6)
     user_buf = np.zeros(6)
     wk = np.empty((4, 3, 3))
@@ -303,11 +372,23 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, log, st
     refout = np.empty(L.N_REFOUT)
     sig_log = np.empty(L.N_CH)
     wrench_log = np.empty(4)
-    rotor_log = np.empty(4)
+    rotor_log = np.zeros(4)
     cout = np.zeros(L.N_COUT)
     gam = np.empty(3)
     tau_n = np.zeros(3)
     thrust_n = 0.0
+    # the rotors: held command, thrust at the start of the step, lag factors, held values
+    f_cmd = np.zeros(4)
+    f_act = np.zeros(4)
+    unalloc = np.zeros(4)
+    a_work = np.empty(4)
+    held = np.full(4, np.nan)
+    tc = veh[L.VEH_ROTOR_TAU]
+    decay = np.zeros(3)
+    if tc > 0.0:
+        for i in range(3):
+            decay[i] = math.exp(-0.5 * i * dt / tc)
+    rotors = (f_cmd, f_act, decay, rf, held)
     init_stats(stats)
 
     status = L.EXIT_RUNNING
@@ -321,8 +402,26 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, log, st
             thrust_n = cout[L.CO_T]
             for i in range(3):
                 tau_n[i] = cout[L.CO_TAU + i]
+            cut = False
+            if stage_kind == L.ROTOR_STAGE_ALLOCATE:
+                cut = allocate(
+                    thrust_n,
+                    tau_n,
+                    veh[L.VEH_ARM],
+                    veh[L.VEH_ANTI_TORQUE],
+                    veh[L.VEH_F_MIN],
+                    veh[L.VEH_F_MAX],
+                    f_cmd,
+                    unalloc,
+                    a_work,
+                )
+            elif stage_kind == L.ROTOR_STAGE_SPLIT:
+                unmix(thrust_n, tau_n, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], f_cmd)
+            if k == 0:
+                for j in range(4):
+                    f_act[j] = f_cmd[j]  # the rotors start at their first command
             if k < n:
-                _update_stats(stats, t, cout)
+                _update_stats(stats, t, cout, cut, unalloc, f_cmd, rotor_stage)
             flag = int(cout[L.CO_FLAG])
             if flag & L.FLAG_BARRIER and barrier_stop:
                 status = L.EXIT_BARRIER_LEFT
@@ -337,14 +436,20 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, log, st
                 status = L.EXIT_NONFINITE
         if status == L.EXIT_RUNNING and k == n:
             status = L.EXIT_COMPLETED
+        if rotor_stage:
+            for j in range(4):  # lock-in-place: capture the thrust at the first step at or after onset
+                if int(rf[L.RF_MODE + j]) == ROTOR_HOLD and t >= rf[L.RF_ONSET + j] and held[j] != held[j]:
+                    held[j] = f_act[j]
         if k % log_every == 0 or status != L.EXIT_RUNNING:
             eval_channels(terms, start, onset, since, t, sig_log)
-            applied_wrench(thrust_n, tau_n, sig_log, veh, rotor_stage, rotor_log, wrench_log)
-            _log_row(log[n_log], t, x, refout, cout, sig_log, wrench_log, rotor_log, stats, r_work, gam)
+            if rotor_stage:
+                rotor_thrusts(f_cmd, f_act, 1.0, t, sig_log, rf, held, veh, rotor_log)
+            applied_wrench(thrust_n, tau_n, rotor_log, sig_log, veh, rotor_stage, wrench_log)
+            _log_row(log[n_log], t, x, refout, cout, sig_log, wrench_log, rotor_log, f_cmd, unalloc, stats, r_work, gam)
             n_log += 1
         if status != L.EXIT_RUNNING:
             break
-        stage_inputs(t, dt, k > 0, thrust_n, tau_n, terms, start, onset, since, veh, rotor_stage, sig3, wrench3, rotor3)
+        stage_inputs(t, dt, k > 0, thrust_n, tau_n, bank, veh, rotor_stage, rotors, sig3, wrench3, rotor3)
         for s in range(4):  # classical RK4, as dynamics.rk4_step, plus the user disturbance
             rk4_stage_state(x, ks, s, dt, xs)
             w = rk4_stage_disturbance(sig3, s, dist)
@@ -354,6 +459,17 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, log, st
                     dist[i] += user_buf[i]
             plant_derivative(xs, wrench3[w, 0], wrench3[w, 1:4], dist[0:3], dist[3:6], veh, r_work, ks[s])
         rk4_combine(x, ks, dt)
+        if rotor_stage:
+            for j in range(4):
+                a = rotor3[0, j]
+                if a < stats[L.ST_ROTOR_MIN + j]:
+                    stats[L.ST_ROTOR_MIN + j] = a
+                if a > stats[L.ST_ROTOR_MAX + j]:
+                    stats[L.ST_ROTOR_MAX + j] = a
+                if tc > 0.0:
+                    f_act[j] = f_cmd[j] + (f_act[j] - f_cmd[j]) * math.exp(-dt / tc)
+                else:
+                    f_act[j] = f_cmd[j]
         t_new = (k + 1) * dt
         eval_reference(ref, t_new, refout)
         e2 = 0.0
@@ -404,17 +520,18 @@ def simulate(scenario: Scenario, controller: str = "rftc", disturbance_fn=None) 
     """
     flown = scenario.with_controller(controller)  # raises ConfigError for an unknown name
     bank = build_bank(flown)
-    rotor_stage = has_rotor_faults(bank)
-    sim = pack_sim(flown.sim, flown.faults.onset, rotor_stage)
-    veh = pack_vehicle(flown.vehicle)
+    stage_kind = rotor_stage_kind(flown, bank)
+    sim = pack_sim(flown.sim, flown.faults.onset, stage_kind)
+    veh = pack_vehicle(flown.vehicle, flown.actuators)
+    rf = pack_rotor_faults(flown.faults)
     ref = pack_reference(flown.reference)
-    cp = pack_controller(flown.controller, flown.sim.control_dt)
+    cp = pack_controller(flown.controller, flown.sim.control_dt, flown.vehicle)
     cs = np.zeros(L.N_CSTATE)
     x = initial_state(flown.initial)
     n_steps = int(sim[L.S_N_STEPS])
     log = np.zeros((n_steps // int(sim[L.S_LOG_EVERY]) + 2, L.N_LOG))
     stats = np.zeros(L.N_STAT)
-    args = (x, sim, veh, ref, cp, cs, bank.terms, bank.start, bank.onset, bank.since_onset)
+    args = (x, sim, veh, ref, cp, cs, bank.terms, bank.start, bank.onset, bank.since_onset, rf)
     t0 = time.perf_counter()
     loop = run_loop if disturbance_fn is None else loop_with_disturbance(disturbance_fn)
     try:
@@ -434,7 +551,7 @@ def simulate(scenario: Scenario, controller: str = "rftc", disturbance_fn=None) 
         t_end=float(t_end),
         steps=steps,
         wall_time_s=wall,
-        rotor_stage=rotor_stage,
+        rotor_stage=stage_kind != L.ROTOR_STAGE_NONE,
     )
 
 
@@ -445,9 +562,9 @@ def control_at(scenario: Scenario, t: float = 0.0, x=None, controller: str | Non
     for that state with fresh controller state (zero command derivatives).
     """
     flown = scenario if controller is None else scenario.with_controller(controller)
-    veh = pack_vehicle(flown.vehicle)
+    veh = pack_vehicle(flown.vehicle, flown.actuators)
     ref = pack_reference(flown.reference)
-    cp = pack_controller(flown.controller, flown.sim.control_dt)
+    cp = pack_controller(flown.controller, flown.sim.control_dt, flown.vehicle)
     cs = np.zeros(L.N_CSTATE)
     state = initial_state(flown.initial) if x is None else np.array(x, dtype=np.float64)
     refout = np.empty(L.N_REFOUT)

@@ -38,12 +38,22 @@ ETA_FLOOR = 1e-300  # numerical guard only: exp(-alpha t) underflows to 0 past a
 
 
 @kernel
-def _estimate_derivatives(cp, cs, h, phi_c, theta_c, out2):
-    """First and second derivatives of (phi_c, theta_c): out2[0] = rates, out2[1] = accelerations."""
+def _estimate_derivatives(cp, cs, h, phi_c, theta_c, phi, theta, out2):
+    """The roll/pitch command to track and its first and second derivatives.
+
+    out2[0] = rates, out2[1] = accelerations of (phi, theta) command; returns the command.
+    ``DERIV_DIFFERENCE`` and ``DERIV_FILTER`` return the raw (21) command and estimate its
+    derivatives; ``DERIV_FILTERED_COMMAND`` returns the filter's output instead (the command
+    passed through the second-order filter, whose state starts at the measured attitude
+    (phi, theta)), with the filter's own, exact derivatives.
+    """
     mode = int(cp[L.C_DERIV])
     n_seen = cs[L.CS_INIT]
     cmd = (phi_c, theta_c)
-    if mode == 0:
+    start = (phi, theta)
+    used0 = phi_c
+    used1 = theta_c
+    if mode == L.DERIV_DIFFERENCE:
         for i in range(2):
             if n_seen == 0.0:
                 d1 = 0.0
@@ -63,15 +73,55 @@ def _estimate_derivatives(cp, cs, h, phi_c, theta_c, out2):
         for i in range(2):
             k = L.CS_FILT + 2 * i
             if n_seen == 0.0:
-                cs[k] = cmd[i]
+                cs[k] = cmd[i] if mode == L.DERIV_FILTER else start[i]
                 cs[k + 1] = 0.0
             z1 = cs[k]
             z2 = cs[k + 1]
             out2[0, i] = z2
             out2[1, i] = wn * wn * (cmd[i] - z1) - 2.0 * zeta * wn * z2
+            if mode == L.DERIV_FILTERED_COMMAND:
+                if i == 0:
+                    used0 = z1
+                else:
+                    used1 = z1
             cs[k] = a[0] * z1 + a[1] * z2 + b[0] * cmd[i]
             cs[k + 1] = a[2] * z1 + a[3] * z2 + b[1] * cmd[i]
     cs[L.CS_INIT] = n_seen + 1.0
+    return used0, used1
+
+
+@kernel
+def limit_force_command(u, u_max, u_z_min, tan_tilt):
+    """Tilt and magnitude limits on the force command u (3,), in place (practical; off at 0).
+
+    With ``tan_tilt > 0``: u_z is raised to at least ``u_z_min`` and the horizontal part is
+    scaled so that |u_xy| <= tan(tilt_max) u_z. With ``u_max > 0``: |u| <= u_max, the vertical
+    part first (u_z <= u_max), the horizontal part scaled into what is left. The direction of
+    the horizontal part is kept. Returns True if a limit acted.
+    """
+    acted = False
+    if tan_tilt > 0.0:
+        if u[2] < u_z_min:
+            u[2] = u_z_min
+            acted = True
+        hxy = math.sqrt(u[0] * u[0] + u[1] * u[1])
+        hmax = tan_tilt * u[2]
+        if hxy > hmax:
+            u[0] *= hmax / hxy
+            u[1] *= hmax / hxy
+            acted = True
+    if u_max > 0.0:
+        n2 = u[0] * u[0] + u[1] * u[1] + u[2] * u[2]
+        if n2 > u_max * u_max:
+            if u[2] > u_max:
+                u[2] = u_max
+            hxy = math.sqrt(u[0] * u[0] + u[1] * u[1])
+            hmax = math.sqrt(max(0.0, u_max * u_max - u[2] * u[2]))
+            if hxy > hmax:
+                u[0] *= hmax / hxy
+                u[1] *= hmax / hxy
+            acted = True
+    return acted
 
 
 @kernel
@@ -97,7 +147,9 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     k_a = cp[L.C_KA]
     eps_bar = cp[L.C_EPS_BAR]
     eps_bar_tau = cp[L.C_EPS_BAR_TAU]
-    eta = max(math.exp(-cp[L.C_ALPHA] * t), ETA_FLOOR)
+    eta0 = math.exp(-cp[L.C_ALPHA] * t)
+    eta_p = max(eta0, cp[L.C_ETA_FLOOR_P], ETA_FLOOR)  # the boundary layer is a floor on eta
+    eta_a = max(eta0, ETA_FLOOR)
     flag = 0.0
 
     # ---- position loop -----------------------------------------------------------
@@ -114,7 +166,7 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
         tv = math.tanh(v_e)
         u_nom = ref[L.RO_A + i] - k_p * (ts + tv) + (g if i == 2 else 0.0)  # (23a)
         vartheta = ts + tv + c_p * v_e / k_p
-        tq = math.tanh(vartheta / eta)
+        tq = math.tanh(vartheta / eta_p)
         out[L.CO_UC + i] = tq  # hold tanh(vartheta_p / eta) until varrho_p is known
         u_p2 = -tq * cp[L.C_RHO_P + i]  # (23c)
         if i == 0:
@@ -128,9 +180,13 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     u_c0 = u_bar0 - gain_p1 * out[L.CO_UC + 0]  # (23) with (23b)
     u_c1 = u_bar1 - gain_p1 * out[L.CO_UC + 1]
     u_c2 = u_bar2 - gain_p1 * out[L.CO_UC + 2]
-    out[L.CO_UC + 0] = u_c0
-    out[L.CO_UC + 1] = u_c1
-    out[L.CO_UC + 2] = u_c2
+    uc = out[L.CO_UC : L.CO_UC + 3]
+    uc[0] = u_c0
+    uc[1] = u_c1
+    uc[2] = u_c2
+    if limit_force_command(uc, cp[L.C_U_MAX], cp[L.C_U_Z_MIN], cp[L.C_TAN_TILT]):
+        flag += L.FLAG_FORCE_LIMIT
+        u_c0, u_c1, u_c2 = uc[0], uc[1], uc[2]
     u_norm = math.sqrt(u_c0 * u_c0 + u_c1 * u_c1 + u_c2 * u_c2)
     thrust = m * u_norm  # (20)
 
@@ -151,11 +207,6 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
         theta_c = math.copysign(0.5 * math.pi, num) if num != 0.0 else 0.0
     if not u_c2 > 0.0:
         flag += L.FLAG_UCZ
-    _estimate_derivatives(cp, cs, h, phi_c, theta_c, vw)
-
-    gc = (phi_c, theta_c, psi_r)
-    gcd = (vw[0, 0], vw[0, 1], ref[L.RO_PSI_D])
-    gcdd = (vw[1, 0], vw[1, 1], ref[L.RO_PSI_DD])
 
     # ---- attitude loop -----------------------------------------------------------
     r = wk[0]
@@ -163,6 +214,11 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     gam = out[L.CO_GAMMA : L.CO_GAMMA + 3]
     rotation_to_euler(r, gam)
     phi, theta = gam[0], gam[1]
+    # the command tracked: (21) itself, or its filtered version; derivatives as estimated
+    phi_c, theta_c = _estimate_derivatives(cp, cs, h, phi_c, theta_c, phi, theta, vw)
+    gc = (phi_c, theta_c, psi_r)
+    gcd = (vw[0, 0], vw[0, 1], ref[L.RO_PSI_D])
+    gcdd = (vw[1, 0], vw[1, 1], ref[L.RO_PSI_DD])
     tinv = wk[3]
     theta_inverse(phi, theta, tinv)
     w0, w1, w2 = x[L.X_W], x[L.X_W + 1], x[L.X_W + 2]
@@ -225,17 +281,24 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
         tau_nom[i] = wxjw[i] - jv - k_a * tis  # (28a)
         vth_a[i] = th_m[i, 0] * s_a[0] + th_m[i, 1] * s_a[1] + th_m[i, 2] * s_a[2]  # Theta s_a
     gain_a1 = eps_bar_tau / (1.0 - eps_bar_tau)
+    kappa = cp[L.C_KAPPA_A]
     for i in range(3):
-        tau_a2 = -math.tanh(vth_a[i] / eta) * cp[L.C_RHO_A + i]  # (28c)
+        rho_a = cp[L.C_RHO_A + i]
+        # practical (kappa > 0): the slope of each robust term at 0, over J_ii, times the control
+        # period is at most kappa, i.e. eta_i >= h slope / (kappa J_ii); off, eta_i = eta_a
+        h_j = h / (kappa * j[4 * i]) if kappa > 0.0 else 0.0
+        eta_c = max(eta_a, h_j * rho_a)
+        tau_a2 = -math.tanh(vth_a[i] / eta_c) * rho_a  # (28c)
         psi_a = abs(tau_nom[i] + tau_a2)  # Psi_a = diag|varrho_a|, varrho_a = tau_nom + tau_a,2
-        tau_a1 = -gain_a1 * psi_a * math.tanh(psi_a * vth_a[i] / eta)  # (28b)
+        eta_b = max(eta_a, h_j * gain_a1 * psi_a * psi_a)
+        tau_a1 = -gain_a1 * psi_a * math.tanh(psi_a * vth_a[i] / eta_b)  # (28b)
         out[L.CO_TAU + i] = tau_nom[i] + tau_a1 + tau_a2  # (28)
         out[L.CO_GC + i] = gc[i]
         out[L.CO_GCD + i] = gcd[i]
         out[L.CO_GCDD + i] = gcdd[i]
         out[L.CO_SA + i] = s_a[i]
     out[L.CO_T] = thrust
-    out[L.CO_ETA] = eta
+    out[L.CO_ETA] = eta_a
     out[L.CO_KTHETA] = k_th
     out[L.CO_THETA_E] = ge[1]
     out[L.CO_FLAG] = flag

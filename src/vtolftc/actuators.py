@@ -1,0 +1,130 @@
+"""The quadrotor actuator stage under the plant: allocation, rotor limits and lag, rotor faults.
+
+With ``actuators.model = "rotors"`` the desired wrench (T_n, tau_n) of a controller is
+allocated to four rotor thrusts within [f_min, f_max] (``allocate``), each rotor follows its
+command with a first-order lag, the rotor faults act on each rotor (``rotor_thrusts``), and
+the mixer (12) gives the wrench the body receives; the wrench-level faults (8)-(9) act after
+that (``vtolftc.dynamics.applied_wrench``). With ``model = "ideal"`` (the paper presets) and
+rotor faults present, the wrench is split by the exact inverse of (12) with no limits and no
+lag, which is Remark 1's reading of (12)-(14).
+
+Rotor numbering and signs are those of (12): tau_x = D (f_4 - f_2), tau_y = D (f_1 - f_3),
+tau_z = C (f_1 - f_2 + f_3 - f_4).
+"""
+
+from __future__ import annotations
+
+from . import layout as L
+from ._jit import kernel
+
+ROTOR_OK = 0
+ROTOR_STUCK = 1  # locked at a given thrust from its onset
+ROTOR_HOLD = 2  # locked at the thrust it had at its onset (lock-in-place)
+ROTOR_LOST = 3  # produces nothing from its onset
+ROTOR_MODES = {"ok": ROTOR_OK, "stuck": ROTOR_STUCK, "hold": ROTOR_HOLD, "lost": ROTOR_LOST}
+
+
+@kernel
+def mix(f, arm, anti, out):
+    """(12): rotor thrusts f (4,) to [T, tau_x, tau_y, tau_z] into ``out`` (4,)."""
+    out[0] = f[0] + f[1] + f[2] + f[3]
+    out[1] = arm * (f[3] - f[1])
+    out[2] = arm * (f[0] - f[2])
+    out[3] = anti * (f[0] - f[1] + f[2] - f[3])
+
+
+@kernel
+def unmix(thrust, tau, arm, anti, out):
+    """Inverse of (12): the rotor thrusts (4,) that produce T and tau exactly, no limits."""
+    a = 0.25 * thrust
+    bx = 0.5 * tau[0] / arm
+    by = 0.5 * tau[1] / arm
+    bz = 0.25 * tau[2] / anti
+    out[0] = a + by + bz
+    out[1] = a - bx - bz
+    out[2] = a - by + bz
+    out[3] = a + bx - bz
+
+
+@kernel
+def _largest_scale(f, d, f_min, f_max):
+    """Largest s in [0, 1] with f + s d inside [f_min, f_max] for every rotor (f is inside)."""
+    s = 1.0
+    for j in range(4):
+        if d[j] > 0.0:
+            s = min(s, (f_max - f[j]) / d[j])
+        elif d[j] < 0.0:
+            s = min(s, (f_min - f[j]) / d[j])
+    return max(s, 0.0)
+
+
+@kernel
+def allocate(thrust, tau, arm, anti, f_min, f_max, f, unallocated, work):
+    """Rotor thrusts ``f`` (4,) for the wrench (T, tau) within [f_min, f_max], by priority.
+
+    1. thrust: T is clipped to [4 f_min, 4 f_max] and shared equally;
+    2. roll and pitch: the rotor pattern of (tau_x, tau_y) is added, scaled down as one
+       (so the direction of the tilting torque is kept) until every rotor is inside;
+    3. yaw: the pattern of tau_z is added into what is left, scaled the same way.
+    An unsaturated wrench is reproduced exactly (the inverse of (12)). ``unallocated`` (4,)
+    receives the desired minus the produced [T, tau_x, tau_y, tau_z]; ``work`` is (4,)
+    scratch. Returns True if anything was cut.
+    """
+    t_alloc = min(max(thrust, 4.0 * f_min), 4.0 * f_max)
+    for j in range(4):
+        f[j] = 0.25 * t_alloc
+    bx = 0.5 * tau[0] / arm
+    by = 0.5 * tau[1] / arm
+    work[0] = by
+    work[1] = -bx
+    work[2] = -by
+    work[3] = bx
+    s_rp = _largest_scale(f, work, f_min, f_max)
+    for j in range(4):
+        f[j] += s_rp * work[j]
+    bz = 0.25 * tau[2] / anti
+    work[0] = bz
+    work[1] = -bz
+    work[2] = bz
+    work[3] = -bz
+    s_y = _largest_scale(f, work, f_min, f_max)
+    for j in range(4):
+        f[j] += s_y * work[j]
+        f[j] = min(max(f[j], f_min), f_max)  # rounding only
+    mix(f, arm, anti, work)
+    unallocated[0] = thrust - work[0]
+    for i in range(3):
+        unallocated[1 + i] = tau[i] - work[1 + i]
+    return t_alloc != thrust or s_rp < 1.0 or s_y < 1.0
+
+
+@kernel
+def rotor_thrusts(f_cmd, f_act, decay, t, sig, rf, held, veh, out):
+    """The thrust each rotor produces at time ``t`` (4,), into ``out``.
+
+    The rotor follows its held command with a first-order lag: ``out = f_cmd + (f_act -
+    f_cmd) decay``, where ``f_act`` is its thrust at the start of the step and ``decay`` =
+    exp(-(t - t_step) / time_constant) (0 without lag), which is exact for a held command.
+    Then its fault, from its onset ``rf[RF_ONSET + j]`` on: ``stuck`` at ``rf[RF_VALUE + j]``,
+    ``hold`` at ``held[j]`` (the thrust it had at the onset, once captured), ``lost`` at 0;
+    else loss of efficiency and bias (13)-(14), f_j = (1 - eps_j) f_j + f_j,d. With rotor limits
+    on, the result is clipped to [f_min, f_max]: no rotor produces more than it can.
+    """
+    limits = veh[L.VEH_ROTOR_LIMITS] != 0.0
+    f_min = veh[L.VEH_F_MIN]
+    f_max = veh[L.VEH_F_MAX]
+    for j in range(4):
+        f = f_cmd[j] + (f_act[j] - f_cmd[j]) * decay
+        mode = int(rf[L.RF_MODE + j])
+        if mode != ROTOR_OK and t >= rf[L.RF_ONSET + j]:
+            if mode == ROTOR_STUCK:
+                f = rf[L.RF_VALUE + j]
+            elif mode == ROTOR_LOST:
+                f = 0.0
+            elif held[j] == held[j]:  # ROTOR_HOLD, captured (not NaN)
+                f = held[j]
+        else:
+            f = (1.0 - sig[L.CH_ROTOR_EPS + j]) * f + sig[L.CH_ROTOR_BIAS + j]
+        if limits:
+            f = min(max(f, f_min), f_max)
+        out[j] = f

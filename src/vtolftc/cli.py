@@ -72,8 +72,12 @@ def cmd_run(args) -> int:
         "torque_reversals_per_s",
         "u_cz_min",
         "theta_abs_max",
+        "rotor_saturation_fraction",
+        "rotor_utilisation_max_after_fault",
+        "unallocated_max_abs",
     ):
-        print(f"  {k:<26} {m[k]}")
+        if k in m:
+            print(f"  {k:<34} {m[k]}")
     print(f"wrote {out}/metrics.json, timeseries.npz, timeseries.csv" + ("" if args.no_plots else ", figures"))
     return 0
 
@@ -106,7 +110,7 @@ def cmd_presets(args) -> int:
     from .config import load_scenario, preset_names
 
     for name in preset_names():
-        print(f"{name:<12} {load_scenario(name).description}")
+        print(f"{name:<18} {load_scenario(name).description}")
     return 0
 
 

@@ -19,11 +19,12 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from scipy.linalg import expm
 
 from . import layout as L
 from .config import Scenario
 from .references import reference_bounds
-from .simulate import build_bank, control_at, pack_reference
+from .simulate import build_bank, control_at, effective_k_a, pack_reference
 
 SQRT3 = math.sqrt(3.0)
 GRID = 20001
@@ -51,29 +52,46 @@ def varsigma(eps_bar: float) -> float:
     return eps_bar / math.sqrt(rad) if rad > 0.0 else float("nan")
 
 
-def attitude_period_limit(j_axis: float, k_a: float, c: float, gain: float = 1.0) -> float:
+def attitude_period_limit(
+    j_axis: float, k_a: float, c: float, gain: float = 1.0, lag: float = 0.0, kappa: float = 0.0
+) -> float:
     """Largest control period h for which the held attitude loop of one axis is stable.
 
     Near the manifold, with Theta ~ I and the feed-forward terms of (28a) cancelling, one axis
-    of the attitude error obeys e'' = u with u = -gain (c e' + (k_a/J)(e' + c e)) held over h
-    (gain = 1 for (28a) alone, 1/(1 - eps_bar_tau) when (28b) saturates and multiplies
-    (28a)). The sampled loop x+ = (A - B K) x is stable while its spectral radius is < 1;
-    the limit is found by bisection.
+    of the attitude error obeys e'' = w, with the angular acceleration w the command
+    u = -gain (c e' + r (e' + c e)), r = k_a / J, held over h (gain = 1 for (28a) alone,
+    1/(1 - eps_bar_tau) when (28b) saturates and multiplies (28a)), reaching the body through a
+    first-order rotor lag w' = (u - w) / lag when ``lag`` > 0. With ``kappa`` > 0 the robust
+    terms (28b)-(28c) add at most kappa / (h + lag) each to r (their boundary layer,
+    ``controller.kappa_a``). The sampled loop is discretised exactly (zero-order hold) and is
+    stable while its spectral radius is < 1; the limit is found by bisection.
     """
-    a = k_a / j_axis
 
     def radius(h: float) -> float:
-        A = np.array([[1.0, h], [0.0, 1.0]])
-        B = np.array([[0.5 * h * h], [h]])
-        K = gain * np.array([[a * c, c + a]])
-        return float(np.max(np.abs(np.linalg.eigvals(A - B @ K))))
+        r = gain * (k_a / j_axis + (2.0 * kappa / (h + lag) if kappa > 0.0 else 0.0))
+        k = np.array([r * c, gain * c + r])  # u = -(k0 e + k1 e')
+        if lag > 0.0:
+            a = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -1.0 / lag]])
+            b = np.array([0.0, 0.0, 1.0 / lag])
+        else:
+            a = np.array([[0.0, 1.0], [0.0, 0.0]])
+            b = np.array([0.0, 1.0])
+        n = a.shape[0]
+        big = np.zeros((n + 1, n + 1))
+        big[:n, :n] = a * h
+        big[:n, n] = b * h
+        e = expm(big)
+        ad, bd = e[:n, :n], e[:n, n]
+        kfull = np.zeros(n)
+        kfull[:2] = k
+        return float(np.max(np.abs(np.linalg.eigvals(ad - np.outer(bd, kfull)))))
 
     lo, hi = 0.0, 1.0
     while radius(hi) < 1.0 and hi < 1e3:
         hi *= 2.0
     for _ in range(80):
         mid = 0.5 * (lo + hi)
-        if radius(mid) < 1.0:
+        if mid > 0.0 and radius(mid) < 1.0:
             lo = mid
         else:
             hi = mid
@@ -88,7 +106,7 @@ def evaluate(scn: Scenario) -> list[Condition]:
     out: list[Condition] = []
     times = np.linspace(0.0, scn.sim.t_final, GRID)
     sig = build_bank(scn).evaluate(times)
-    after = times >= scn.faults.onset
+    after = times >= scn.faults.first_onset()
 
     # Assumption 1
     eps_sup = float(sig[after, L.CH_EPS].max()) if after.any() else 0.0
@@ -103,7 +121,8 @@ def evaluate(scn: Scenario) -> list[Condition]:
             "the scenario's loss of efficiency stays inside the bounds the law is built for",
         )
     )
-    if scn.faults.rotor_eps != (0.0,) * 4 or scn.faults.rotor_bias != (0.0,) * 4:
+    f = scn.faults
+    if f.rotor_eps != (0.0,) * 4 or f.rotor_bias != (0.0,) * 4 or any(m != "ok" for m in f.rotor_mode):
         out.append(
             Condition(
                 "Assumption 1-2, rotor faults",
@@ -207,18 +226,35 @@ def evaluate(scn: Scenario) -> list[Condition]:
 
     # discrete-time limit of the attitude loop
     jd = np.diag(v.J)
+    k_a = effective_k_a(c, v)
+    lag = scn.actuators.time_constant if scn.actuators.model == "rotors" else 0.0
     cs = (c.c_a, c.c_a * (1.0 + 1.0 / (math.pi / 2) ** 2), c.c_a)  # pitch: Gamma_1 at theta_c = theta_e = 0
-    nominal = min(attitude_period_limit(jd[i], c.k_a, cs[i]) for i in range(3))
-    gain = 1.0 / (1.0 - c.eps_bar_tau)
-    robust = min(attitude_period_limit(jd[i], c.k_a, cs[i], gain) for i in range(3))
     h = scn.sim.control_dt
+    if c.kappa_a > 0.0:
+        lim = min(attitude_period_limit(jd[i], k_a, cs[i], lag=lag, kappa=c.kappa_a) for i in range(3))
+        numbers = (
+            f"control_dt = {h:.3g} s; limit {lim:.3g} s with (28a) and the robust terms at their largest slope "
+            f"(kappa_a = {c.kappa_a:g}, rotor lag {lag:g} s)"
+        )
+        holds = h < lim
+    else:
+        nominal = min(attitude_period_limit(jd[i], k_a, cs[i], lag=lag) for i in range(3))
+        gain = 1.0 / (1.0 - c.eps_bar_tau)
+        robust = min(attitude_period_limit(jd[i], k_a, cs[i], gain, lag=lag) for i in range(3))
+        numbers = (
+            f"control_dt = {h:.3g} s; limit {nominal:.3g} s for (28a) alone, {robust:.3g} s when (28b) saturates "
+            f"(gain 1/(1 - eps_bar_tau) = {gain:.3g})"
+            + (f", rotor lag {lag:g} s" if lag else "")
+            + "; the tanh terms of (28b)-(28c) become sign functions as eta -> 0 and have no linear limit"
+        )
+        holds = h < robust
     out.append(
         Condition(
             "attitude loop control period",
-            h < robust,
-            f"control_dt = {h:.3g} s; limit {nominal:.3g} s for (28a) alone, {robust:.3g} s when (28b) saturates "
-            f"(gain 1/(1 - eps_bar_tau) = {gain:.3g})",
-            "k_a acts on J-sized dynamics: above this period the sampled attitude loop is unstable",
+            holds,
+            numbers,
+            "above this period the linearised, sampled attitude loop is unstable (necessary, not sufficient: "
+            "the position loop, the command filter and saturation are not in this model)",
         )
     )
     return out

@@ -293,6 +293,19 @@ class Faults:
         """Each rotor's fault onset: ``rotor_onset``, or ``onset`` for all when it is empty."""
         return tuple(self.rotor_onset) if self.rotor_onset else (self.onset,) * 4
 
+    def first_onset(self) -> float:
+        """The earliest onset of a fault that acts (``onset`` if none does).
+
+        The after-fault windows of the metrics start here.
+        """
+        wrench = [self.eps, *self.eps_tau, self.T_d, *self.tau_d]
+        times = [self.onset] if any(parse_terms(e, "faults") for e in wrench) else []
+        for j, t in enumerate(self.rotor_onsets()):
+            acts = parse_terms(self.rotor_eps[j], "faults") or parse_terms(self.rotor_bias[j], "faults")
+            if acts or self.rotor_mode[j] != "ok":
+                times.append(t)
+        return min(times) if times else self.onset
+
 
 @dataclass(frozen=True)
 class Actuators:
@@ -557,20 +570,48 @@ def apply_overrides(raw: dict, overrides: list[str] | None) -> dict:
     return out
 
 
-def load_raw(scenario: str | Path) -> tuple[dict, str]:
-    """The raw dict of a preset name or a TOML path, and its name."""
+def _merge(base: dict, top: dict) -> dict:
+    """``top`` over ``base``, table by table (a value in ``top`` replaces the one in ``base``)."""
+    out = dict(base)
+    for k, v in top.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def _read_scenario_file(scenario: str | Path) -> tuple[dict, str, Path | None]:
     text_name = str(scenario)
     if text_name in preset_names():
         text = (resources.files("vtolftc") / "presets" / f"{text_name}.toml").read_text()
-        return _read_toml(text, text_name), text_name
+        return _read_toml(text, text_name), text_name, None
     path = Path(text_name)
     if path.is_file():
         try:
             text = path.read_text()
         except (OSError, UnicodeDecodeError) as exc:
             raise ScenarioNotFound(f"cannot read {path}: {exc}") from None
-        return _read_toml(text, str(path)), path.stem
+        return _read_toml(text, str(path)), path.stem, path.parent
     raise ScenarioNotFound(f"'{text_name}' is neither a preset ({', '.join(preset_names())}) nor a TOML file")
+
+
+def load_raw(scenario: str | Path, _seen: tuple[str, ...] = ()) -> tuple[dict, str]:
+    """The raw dict of a preset name or a TOML path, and its name.
+
+    A file may start from another scenario with ``base = "paper-a"`` (a preset name, or a
+    path relative to the file): its tables are read first and the file's own keys replace
+    theirs, key by key.
+    """
+    raw, name, folder = _read_scenario_file(scenario)
+    if "base" in raw:
+        base = raw.pop("base")
+        if not isinstance(base, str):
+            raise ConfigError("base", base, "the name of a preset or the path of a TOML file")
+        if folder is not None and base not in preset_names():
+            base = str(folder / base)
+        if base in _seen or len(_seen) > 16:
+            raise ConfigError("base", base, "a scenario that does not (indirectly) start from itself")
+        base_raw, _ = load_raw(base, (*_seen, str(scenario)))
+        raw = _merge(base_raw, raw)
+    return raw, name
 
 
 def load_scenario(scenario: str | Path, overrides: list[str] | None = None) -> Scenario:

@@ -88,7 +88,8 @@ C_U_MAX = 26  # |u_c| <= this [m/s^2] after (23) (0: off)
 C_U_Z_MIN = 27  # u_c,z >= this [m/s^2] after (23) (used with the tilt limit)
 C_TAN_TILT = 28  # |u_c,xy| <= tan(tilt_max) u_c,z after (23) (0: off)
 C_KAPPA_A = 29  # per-step gain allowed to each of (28b), (28c): widens their eta per axis (0: off)
-N_CTRL = 30
+C_TORQUE_PERIOD = 30  # time scale of the torque path for kappa_a: control_dt + rotor time constant [s]
+N_CTRL = 31
 
 DERIV_DIFFERENCE = 0
 DERIV_FILTER = 1
@@ -157,7 +158,9 @@ ST_FCMD_MIN = 29  # min of each rotor command (4)
 ST_FCMD_MAX = 33  # max of each rotor command (4)
 ST_ROTOR_MIN = 37  # min of each rotor thrust as produced, over integration steps (4)
 ST_ROTOR_MAX = 41  # max of each rotor thrust as produced (4)
-N_STAT = 45
+ST_FCMD_MAX_AFTER_FAULT = 45  # max of each rotor command from the fault onset on (4)
+ST_FCMD_MIN_AFTER_FAULT = 49  # min of each rotor command from the fault onset on (4)
+N_STAT = 53
 
 # --- log row (N_LOG,), one per log instant
 L_T = 0

@@ -118,7 +118,7 @@ def fig_comparison(runs: list[SimulationResult], out: Path, stem: str = "fig5_z_
 
 
 def _onset(axs, r: SimulationResult):
-    onset = r.scenario.faults.onset
+    onset = r.scenario.faults.first_onset()
     if 0.0 < onset <= r.scenario.sim.t_final:
         for ax in axs:
             ax.axvline(onset, color="gray", ls=":", lw=0.8)

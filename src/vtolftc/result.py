@@ -82,7 +82,9 @@ SERIES = {
     "rotor_eps": (L.L_SIG + L.CH_ROTOR_EPS, 4, "rotor loss of efficiency"),
     "rotor_bias": (L.L_SIG + L.CH_ROTOR_BIAS, 4, "rotor bias, N"),
     "torque_reversals": (L.L_REV, 3, "cumulative sign changes of tau_n"),
-    "rotor_thrust": (L.L_ROTOR, 4, "applied rotor thrusts (rotor stage only), N"),
+    "rotor_thrust": (L.L_ROTOR, 4, "rotor thrusts as produced, after lag, faults and limits (rotor stage only), N"),
+    "rotor_cmd": (L.L_ROTOR_CMD, 4, "rotor commands after allocation (rotor stage only), N"),
+    "unallocated": (L.L_UNALLOC, 4, "desired minus allocated [T, tau_x, tau_y, tau_z] (actuators.model = rotors), N, N m"),
 }
 
 
@@ -152,7 +154,7 @@ class SimulationResult:
         """The run's figures of merit (SI units); None where a window is empty."""
         s = self.stats
         sim = self.scenario.sim
-        onset = self.scenario.faults.onset
+        onset = self.scenario.faults.first_onset()
         e_final = self.pos_err[-1]
         n_win = s[L.ST_SQ_ERR_N]
         rms = math.sqrt(s[L.ST_SQ_ERR_SUM] / n_win) if n_win > 0 else float("nan")
@@ -194,8 +196,44 @@ class SimulationResult:
             "barrier_left_first_t": s[L.ST_BARRIER_FIRST_T] if s[L.ST_BARRIER_STEPS] else None,
             "theta_abs_max": s[L.ST_THETA_ABS_MAX],
             "fault_onset": onset,
+            "force_limit_fraction": s[L.ST_FORCE_LIMIT_STEPS] / max(s[L.ST_CTRL_STEPS], 1.0),
         }
+        out.update(self._rotor_metrics())
         return {k: _clean(v) for k, v in out.items()}
+
+    def _rotor_metrics(self) -> dict[str, Any]:
+        """Rotor figures: commands, thrusts, saturation and what could not be allocated."""
+        s = self.stats
+        scn = self.scenario
+        limited = scn.actuators.model == "rotors"
+        out: dict[str, Any] = {"actuators": scn.actuators.model}
+        if not self.rotor_stage:
+            return out
+        vec = lambda k: s[k : k + 4].tolist()  # noqa: E731
+        out.update(
+            {
+                "rotor_cmd_min": vec(L.ST_FCMD_MIN),
+                "rotor_cmd_max": vec(L.ST_FCMD_MAX),
+                "rotor_cmd_max_after_fault": vec(L.ST_FCMD_MAX_AFTER_FAULT),
+                "rotor_cmd_min_after_fault": vec(L.ST_FCMD_MIN_AFTER_FAULT),
+                "rotor_thrust_min": vec(L.ST_ROTOR_MIN),
+                "rotor_thrust_max": vec(L.ST_ROTOR_MAX),
+            }
+        )
+        if limited:
+            f_max = scn.actuators.f_max(scn.vehicle)
+            after = s[L.ST_FCMD_MAX_AFTER_FAULT : L.ST_FCMD_MAX_AFTER_FAULT + 4]
+            out.update(
+                {
+                    "rotor_f_min": scn.actuators.f_min,
+                    "rotor_f_max": f_max,
+                    "rotor_saturation_fraction": s[L.ST_SAT_STEPS] / max(s[L.ST_CTRL_STEPS], 1.0),
+                    "rotor_utilisation_max": float(np.max(s[L.ST_FCMD_MAX : L.ST_FCMD_MAX + 4])) / f_max,
+                    "rotor_utilisation_max_after_fault": float(np.max(after)) / f_max,
+                    "unallocated_max_abs": vec(L.ST_UNALLOC_MAX),
+                }
+            )
+        return out
 
     # ---- export ----------------------------------------------------------------------------
 

@@ -104,7 +104,12 @@ def effective_k_a(c, vehicle) -> float:
 DERIV_CODES = {"difference": L.DERIV_DIFFERENCE, "filter": L.DERIV_FILTER, "filtered_command": L.DERIV_FILTERED_COMMAND}
 
 
-def pack_controller(c, control_dt: float, vehicle) -> np.ndarray:
+def pack_controller(c, control_dt: float, vehicle, actuators=None) -> np.ndarray:
+    """The ``[controller]`` section as the law's parameters (N_CTRL,).
+
+    ``actuators`` (model ``"rotors"``) adds its rotor time constant to the time scale of the
+    torque path that ``kappa_a`` uses.
+    """
     cp = np.zeros(L.N_CTRL)
     cp[L.C_KIND] = LAW_RFTC
     cp[L.C_CP] = c.c_p
@@ -130,6 +135,8 @@ def pack_controller(c, control_dt: float, vehicle) -> np.ndarray:
     cp[L.C_U_Z_MIN] = c.thrust_min_g * g
     cp[L.C_TAN_TILT] = math.tan(c.tilt_max) if c.tilt_max > 0.0 else 0.0
     cp[L.C_KAPPA_A] = c.kappa_a
+    lag = actuators.time_constant if actuators is not None and actuators.model == "rotors" else 0.0
+    cp[L.C_TORQUE_PERIOD] = control_dt + lag
     return cp
 
 
@@ -262,13 +269,15 @@ def init_stats(stats):
         stats[L.ST_FCMD_MAX + j] = -np.inf
         stats[L.ST_ROTOR_MIN + j] = np.inf
         stats[L.ST_ROTOR_MAX + j] = -np.inf
+        stats[L.ST_FCMD_MAX_AFTER_FAULT + j] = -np.inf
+        stats[L.ST_FCMD_MIN_AFTER_FAULT + j] = np.inf
     stats[L.ST_UCZ_MIN] = np.inf
     stats[L.ST_UCZ_BAD_FIRST_T] = np.nan
     stats[L.ST_BARRIER_FIRST_T] = np.nan
 
 
 @kernel
-def _update_stats(stats, t, cout, cut, unalloc, f_cmd, rotor_stage):
+def _update_stats(stats, t, cout, cut, unalloc, f_cmd, rotor_stage, onset):
     stats[L.ST_CTRL_STEPS] += 1.0
     if cut:
         stats[L.ST_SAT_STEPS] += 1.0
@@ -283,6 +292,11 @@ def _update_stats(stats, t, cout, cut, unalloc, f_cmd, rotor_stage):
                 stats[L.ST_FCMD_MIN + j] = f_cmd[j]
             if f_cmd[j] > stats[L.ST_FCMD_MAX + j]:
                 stats[L.ST_FCMD_MAX + j] = f_cmd[j]
+            if t >= onset:
+                if f_cmd[j] > stats[L.ST_FCMD_MAX_AFTER_FAULT + j]:
+                    stats[L.ST_FCMD_MAX_AFTER_FAULT + j] = f_cmd[j]
+                if f_cmd[j] < stats[L.ST_FCMD_MIN_AFTER_FAULT + j]:
+                    stats[L.ST_FCMD_MIN_AFTER_FAULT + j] = f_cmd[j]
     thrust = cout[L.CO_T]
     if thrust > stats[L.ST_THRUST_MAX]:
         stats[L.ST_THRUST_MAX] = thrust
@@ -421,7 +435,7 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, rf, log
                 for j in range(4):
                     f_act[j] = f_cmd[j]  # the rotors start at their first command
             if k < n:
-                _update_stats(stats, t, cout, cut, unalloc, f_cmd, rotor_stage)
+                _update_stats(stats, t, cout, cut, unalloc, f_cmd, rotor_stage, sim[L.S_FAULT_ONSET])
             flag = int(cout[L.CO_FLAG])
             if flag & L.FLAG_BARRIER and barrier_stop:
                 status = L.EXIT_BARRIER_LEFT
@@ -521,11 +535,11 @@ def simulate(scenario: Scenario, controller: str = "rftc", disturbance_fn=None) 
     flown = scenario.with_controller(controller)  # raises ConfigError for an unknown name
     bank = build_bank(flown)
     stage_kind = rotor_stage_kind(flown, bank)
-    sim = pack_sim(flown.sim, flown.faults.onset, stage_kind)
+    sim = pack_sim(flown.sim, flown.faults.first_onset(), stage_kind)
     veh = pack_vehicle(flown.vehicle, flown.actuators)
     rf = pack_rotor_faults(flown.faults)
     ref = pack_reference(flown.reference)
-    cp = pack_controller(flown.controller, flown.sim.control_dt, flown.vehicle)
+    cp = pack_controller(flown.controller, flown.sim.control_dt, flown.vehicle, flown.actuators)
     cs = np.zeros(L.N_CSTATE)
     x = initial_state(flown.initial)
     n_steps = int(sim[L.S_N_STEPS])
@@ -564,7 +578,7 @@ def control_at(scenario: Scenario, t: float = 0.0, x=None, controller: str | Non
     flown = scenario if controller is None else scenario.with_controller(controller)
     veh = pack_vehicle(flown.vehicle, flown.actuators)
     ref = pack_reference(flown.reference)
-    cp = pack_controller(flown.controller, flown.sim.control_dt, flown.vehicle)
+    cp = pack_controller(flown.controller, flown.sim.control_dt, flown.vehicle, flown.actuators)
     cs = np.zeros(L.N_CSTATE)
     state = initial_state(flown.initial) if x is None else np.array(x, dtype=np.float64)
     refout = np.empty(L.N_REFOUT)

@@ -284,9 +284,10 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     kappa = cp[L.C_KAPPA_A]
     for i in range(3):
         rho_a = cp[L.C_RHO_A + i]
-        # practical (kappa > 0): the slope of each robust term at 0, over J_ii, times the control
-        # period is at most kappa, i.e. eta_i >= h slope / (kappa J_ii); off, eta_i = eta_a
-        h_j = h / (kappa * j[4 * i]) if kappa > 0.0 else 0.0
+        # practical (kappa > 0): the slope of each robust term at 0, over J_ii, times the time
+        # scale T of the torque path (control period + rotor lag) is at most kappa, i.e.
+        # eta_i >= T slope / (kappa J_ii); off, eta_i = eta_a
+        h_j = cp[L.C_TORQUE_PERIOD] / (kappa * j[4 * i]) if kappa > 0.0 else 0.0
         eta_c = max(eta_a, h_j * rho_a)
         tau_a2 = -math.tanh(vth_a[i] / eta_c) * rho_a  # (28c)
         psi_a = abs(tau_nom[i] + tau_a2)  # Psi_a = diag|varrho_a|, varrho_a = tau_nom + tau_a,2

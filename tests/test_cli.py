@@ -5,6 +5,7 @@ import json
 import pytest
 
 from vtolftc.cli import main
+from vtolftc.report import report_runs
 
 
 def test_run_writes_metrics_series_and_figures(tmp_path, capsys):
@@ -142,4 +143,4 @@ def test_reproduce_writes_figures_report_and_metrics(tmp_path, capsys):
     assert a["status"] == "completed" and a["pos_err_final"] < 1e-2
     b = json.loads((tmp_path / "paper-b_baseline" / "metrics.json").read_text())
     assert b["pos_err_final_xyz"][2] < -1.0  # the baseline sinks after the fault
-    assert "[4/4]" in capsys.readouterr().out
+    assert f"[{len(report_runs())}/{len(report_runs())}]" in capsys.readouterr().out

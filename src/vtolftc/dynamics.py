@@ -83,40 +83,58 @@ def no_user_disturbance(t, x, out):
 
 
 @kernel
-def stage_inputs(t, h, reuse_first, thrust_n, tau_n, bank, veh, rotor_stage, rotors, sig, wrench, rotor):
-    """Signals, rotor thrusts and applied wrench at the three RK4 stage times t, t + h/2, t + h.
+def stage_time(k, h, half_steps):
+    """Time of step ``k`` plus ``half_steps`` half steps: (2k + half_steps) (h/2).
+
+    One rounding only (h/2 is exact), so the time of a stage is the same wherever it is computed
+    (no fused multiply-add can make t + h differ from the next step's t), and a fault onset
+    falls in the same step in every build.
+    """
+    return (2 * k + half_steps) * (0.5 * h)
+
+
+@kernel
+def stage_inputs(k, h, thrust_n, tau_n, bank, veh, rotor_stage, rotors, sig, wrench, rotor):
+    """Signals, rotor thrusts and applied wrench at the RK4 stage times of step ``k``: t, t + h/2, t + h.
 
     ``bank`` = (terms, start, onset, since_onset) of the signal channels. ``rotors`` =
     (f_cmd, f_act, decay (3,), rf, held): the rotors' held command, their thrust at t, the lag
     factor at each stage time, the fault modes and the held values (``vtolftc.actuators``).
-    With ``reuse_first`` the signals at t are taken from ``sig[2]`` as the previous step left
-    them (its t + h is this step's t), so each step evaluates the signals twice, not three
-    times. The rotor thrusts and the wrench are always recomputed: the command may have changed.
+    After the first step the signals at t are taken from ``sig[2]`` as the previous step left
+    them (its t + h is this step's t, exactly), so each step evaluates the signals twice, not
+    three times. The rotor thrusts and the wrench are always recomputed: the command may have
+    changed.
     """
     terms, start, onset, since = bank
-    f_cmd, f_act, decay, rf, held = rotors
     for i in range(3):
-        ts = t + 0.5 * h * i
-        if i == 0 and reuse_first:
+        if i == 0 and k > 0:
             for c in range(sig.shape[1]):
                 sig[0, c] = sig[2, c]
         else:
-            eval_channels(terms, start, onset, since, ts, sig[i])
-        if rotor_stage:
-            rotor_thrusts(f_cmd, f_act, decay[i], ts, sig[i], rf, held, veh, rotor[i])
+            eval_channels(terms, start, onset, since, stage_time(k, h, i), sig[i])
+    if rotor_stage:
+        _rotor_stages(k, h, rotors, sig, veh, rotor)
+    for i in range(3):
         applied_wrench(thrust_n, tau_n, rotor[i], sig[i], veh, rotor_stage, wrench[i])
 
 
 @kernel
-def rk4_stage_offset(s):
-    """Fraction of the step at which classical RK4 stage ``s`` (0..3) is evaluated: 0, 1/2, 1/2, 1."""
-    return 0.0 if s == 0 else (0.5 if s < 3 else 1.0)
+def _rotor_stages(k, h, rotors, sig, veh, rotor):
+    f_cmd, f_act, decay, rf, held = rotors
+    for i in range(3):
+        rotor_thrusts(f_cmd, f_act, decay[i], stage_time(k, h, i), sig[i], rf, held, veh, rotor[i])
+
+
+@kernel
+def rk4_stage_half_steps(s):
+    """Half steps into the step at which classical RK4 stage ``s`` (0..3) is evaluated: 0, 1, 1, 2."""
+    return 0 if s == 0 else (1 if s < 3 else 2)
 
 
 @kernel
 def rk4_stage_state(x, ks, s, h, xs):
     """The state at which RK4 stage ``s`` (0..3) evaluates the derivative, into ``xs``."""
-    c = rk4_stage_offset(s)
+    c = 0.5 * rk4_stage_half_steps(s)
     for i in range(L.N_X):
         xs[i] = x[i] + c * h * ks[s - 1, i] if s > 0 else x[i]
 

@@ -117,6 +117,47 @@ def fig_comparison(runs: list[SimulationResult], out: Path, stem: str = "fig5_z_
     return _save(fig, out, stem)
 
 
+def _label(r: SimulationResult) -> str:
+    return f"{r.scenario.name} / {r.controller} ({r.status.label})"
+
+
+def fig_error_comparison(runs: list[SimulationResult], out: Path, stem: str) -> list[Path]:
+    """Position error norm and the largest |tau_n| component of several runs (log scales)."""
+    import numpy as np
+
+    fig, axs = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    for r in runs:
+        axs[0].semilogy(r.time, np.maximum(np.linalg.norm(r.pos_err, axis=1), 1e-6), lw=1, label=_label(r))
+        axs[1].semilogy(r.time, np.maximum(np.abs(r["tau_n"]).max(axis=1), 1e-6), lw=0.7, label=_label(r))
+    axs[0].set_ylabel("|p - p_r| [m]")
+    axs[1].set_ylabel("max_i |tau_n,i| [N m]")
+    axs[1].set_xlabel("t [s]")
+    axs[0].legend(fontsize=6)
+    _onset(axs, runs[0])
+    axs[0].set_title("position error and demanded torque (log scales; samples every sim.log_dt)", fontsize=8)
+    return _save(fig, out, stem)
+
+
+def fig_rotors(r: SimulationResult, out: Path, stem: str = "fig_rotors") -> list[Path]:
+    """Rotor commands after allocation and the thrusts the rotors produce, with the limits."""
+    fig, axs = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    for j in range(4):
+        axs[0].plot(r.time, r["rotor_cmd"][:, j], lw=0.8, label=f"f_{j + 1}")
+        axs[1].plot(r.time, r["rotor_thrust"][:, j], lw=0.8, label=f"f_{j + 1}")
+    a = r.scenario.actuators
+    if a.model == "rotors":
+        for ax in axs:
+            ax.axhline(a.f_max(r.scenario.vehicle), color="r", ls="--", lw=0.8, label="f_max")
+            ax.axhline(a.f_min, color="r", ls=":", lw=0.8, label="f_min")
+    axs[0].set_ylabel("command [N]")
+    axs[1].set_ylabel("produced [N]")
+    axs[1].set_xlabel("t [s]")
+    axs[0].legend(fontsize=6, ncol=3)
+    _onset(axs, r)
+    axs[0].set_title(f"{r.scenario.name} / {r.controller}: rotor thrusts ({r.status.label})", fontsize=9)
+    return _save(fig, out, stem)
+
+
 def _onset(axs, r: SimulationResult):
     onset = r.scenario.faults.first_onset()
     if 0.0 < onset <= r.scenario.sim.t_final:
@@ -129,4 +170,6 @@ def run_figures(r: SimulationResult, out: Path) -> list[Path]:
     paths = []
     for f in (fig_trajectory, fig_position_yaw, fig_velocity_error, fig_wrench):
         paths += f(r, out)
+    if r.rotor_stage:
+        paths += fig_rotors(r, out)
     return paths

@@ -45,21 +45,45 @@ def _row(*cells) -> str:
     return "| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |"
 
 
+# The practical presets' requirements (docs/practical.md): metric, test, shown bound.
+PRACTICAL_REQUIREMENTS = (
+    ("status", lambda v: v == "completed", "completed"),
+    ("pos_err_rms_after_fault", lambda v: v is not None and v < 0.05, "< 0.05 m"),
+    ("pos_err_peak_after_fault", lambda v: v is not None and v < 0.5, "< 0.5 m"),
+    ("yaw_err_final", lambda v: v is not None and v < 0.02, "< 0.02 rad"),
+    ("torque_max_abs_after_1s", lambda v: max(v) <= 5.0, "<= 5 N m each axis"),
+    ("thrust_max_over_weight", lambda v: v is not None and v <= 4.0, "<= 4 m g"),
+    ("torque_reversals_per_s", lambda v: None not in v and max(v) <= 10.0, "<= 10 per s each axis"),
+)
+BASELINE_WORSE = 5.0  # "clearly worse": the baseline's after-fault RMS error at least this many times larger
+
+
+def report_runs() -> list[tuple[str, str, list[str], str]]:
+    """(key, scenario, overrides, controller) of every run of the report."""
+    strict = ["controller.on_barrier_left='stop'", "controller.on_ucz_nonpositive='stop'"]
+    return [
+        ("paper-a_rftc", "paper-a", [], "rftc"),
+        ("paper-b_rftc", "paper-b", [], "rftc"),
+        ("paper-b_baseline", "paper-b", [], "baseline"),
+        ("paper-a_rftc_strict", "paper-a", strict, "rftc"),
+        ("practical-a_rftc", "practical-a", [], "rftc"),
+        ("practical-a_baseline", "practical-a", [], "baseline"),
+        ("practical-b_rftc", "practical-b", [], "rftc"),
+        ("practical-b_baseline", "practical-b", [], "baseline"),
+        ("quad-rotor-fault_rftc", "quad-rotor-fault", [], "rftc"),
+        ("quad-rotor-fault_baseline", "quad-rotor-fault", [], "baseline"),
+        ("remark1-rotors_rftc", "remark1-rotors", [], "rftc"),
+    ]
+
+
 def reproduce(out_dir: str | Path, progress=print) -> Path:
-    """Run Section V into ``out_dir``; returns the path of REPORT.md."""
+    """Run Section V and the practical presets into ``out_dir``; returns the path of REPORT.md."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    a = load_scenario("paper-a")
-    b = load_scenario("paper-b")
-    strict = load_scenario("paper-a", ["controller.on_barrier_left='stop'", "controller.on_ucz_nonpositive='stop'"])
-    jobs = [
-        ("paper-a_rftc", a, "rftc"),
-        ("paper-b_rftc", b, "rftc"),
-        ("paper-b_baseline", b, "baseline"),
-        ("paper-a_rftc_strict", strict, "rftc"),
-    ]
+    jobs = report_runs()
     runs: dict[str, SimulationResult] = {}
-    for i, (key, scn, ctrl) in enumerate(jobs, 1):
+    for i, (key, name, sets, ctrl) in enumerate(jobs, 1):
+        scn = load_scenario(name, sets)
         t0 = time.perf_counter()
         progress(f"[{i}/{len(jobs)}] {scn.name} with {ctrl}: {round(scn.sim.t_final / scn.sim.dt):,} steps ...")
         r = simulate(scn, controller=ctrl)
@@ -75,8 +99,17 @@ def reproduce(out_dir: str | Path, progress=print) -> Path:
     plots.fig_velocity_error(ra, figs)
     plots.fig_wrench(ra, figs)
     plots.fig_comparison([rb, rbb], figs)
+    for x in ("a", "b"):
+        trio = [runs[f"paper-{x}_rftc"], runs[f"practical-{x}_rftc"], runs[f"practical-{x}_baseline"]]
+        plots.fig_error_comparison(trio, figs, f"fig6{x}_paper_practical_baseline")
+    plots.fig_wrench(runs["practical-a_rftc"], figs, "fig7_practical_a_force_torque")
+    plots.fig_rotors(runs["quad-rotor-fault_rftc"], figs, "fig8_quad_rotor_fault_rotors")
+    plots.fig_error_comparison(
+        [runs["quad-rotor-fault_rftc"], runs["quad-rotor-fault_baseline"]], figs, "fig9_quad_rotor_fault_errors"
+    )
 
-    checks = {name: conditions.evaluate(s) for name, s in (("paper-a", a), ("paper-b", b))}
+    names = ("paper-a", "paper-b", "practical-a", "practical-b", "quad-rotor-fault", "remark1-rotors")
+    checks = {name: conditions.evaluate(load_scenario(name)) for name in names}
     (out / "check.json").write_text(json.dumps({k: conditions.as_dicts(v) for k, v in checks.items()}, indent=2))
     (out / "check.txt").write_text("\n\n".join(f"{k}\n" + "\n".join(c.line() for c in v) for k, v in checks.items()))
 
@@ -84,6 +117,120 @@ def reproduce(out_dir: str | Path, progress=print) -> Path:
     report.write_text(_report(runs, checks))
     progress(f"wrote {report}")
     return report
+
+
+def _metric_keys(ms: list[dict]) -> list[str]:
+    keys: list[str] = []
+    for m in ms:
+        keys += [k for k in m if k not in keys and k not in ("scenario", "controller", "status_reason")]
+    return keys
+
+
+def _side_by_side(cols: dict[str, SimulationResult]) -> list[str]:
+    ms = [r.metrics() for r in cols.values()]
+    out = ["| metric | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
+    out += [_row(k, *(_fmt(m.get(k)) for m in ms)) for k in _metric_keys(ms)]
+    return out + [""]
+
+
+def _ratio(worse: dict, better: dict) -> float:
+    a, b = worse.get("pos_err_rms_after_fault"), better.get("pos_err_rms_after_fault")
+    if a is None:  # the baseline stopped before the window: infinitely worse
+        return float("inf")
+    return a / b if b else float("nan")
+
+
+def _practical_sections(runs: dict[str, SimulationResult]) -> list[str]:
+    L = ["## The practical law (docs/practical.md)\n"]
+    L.append(
+        "The paper's structure (20)-(28) with each modification of docs/practical.md switched on, at a 1 kHz "
+        "control rate, on the trajectories, disturbance (47) and fault event (48) of Section V. The baseline "
+        "is the same law without its fault-tolerant terms (eps_bar = eps_bar_tau = rho_p = rho_a = 0).\n"
+    )
+    L.append("### Requirements of the practical presets\n")
+    names = ("practical-a", "practical-b")
+    ms = {n: runs[f"{n}_rftc"].metrics() for n in names}
+    mb = {n: runs[f"{n}_baseline"].metrics() for n in names}
+    L.append("| requirement | " + " | ".join(names) + " | met |")
+    L.append("|---|---|---|---|")
+    for key, test, shown in PRACTICAL_REQUIREMENTS:
+        ok = all(ms[n][key] is not None and test(ms[n][key]) for n in names)
+        L.append(_row(f"{key} {shown}", *(_fmt(ms[n][key]) for n in names), "yes" if ok else "**NO**"))
+    ratios = {n: _ratio(mb[n], ms[n]) for n in names}
+    ok = all(r >= BASELINE_WORSE for r in ratios.values())
+    L.append(
+        _row(
+            f"baseline clearly worse after the fault (RMS ratio >= {BASELINE_WORSE:g})",
+            *(f"{_fmt(ratios[n])} ({_fmt(mb[n]['pos_err_rms_after_fault'])} m)" for n in names),
+            "yes" if ok else "**NO**",
+        )
+    )
+    L.append("")
+    for x, label in (("a", "A (circle)"), ("b", "B (hover)")):
+        L.append(f"### Scenario {label}: paper law, practical law, baseline\n")
+        cols = {
+            f"paper law (paper-{x}, {runs[f'paper-{x}_rftc'].scenario.sim.control_dt:g} s)": runs[f"paper-{x}_rftc"],
+            f"practical law (practical-{x})": runs[f"practical-{x}_rftc"],
+            f"baseline (practical-{x})": runs[f"practical-{x}_baseline"],
+        }
+        if x == "b":
+            cols["baseline (paper-b)"] = runs["paper-b_baseline"]
+        L += _side_by_side(cols)
+        L.append(f"![paper, practical, baseline](figures/fig6{x}_paper_practical_baseline.png)\n")
+    L.append("![practical-a: applied force and torque](figures/fig7_practical_a_force_torque.png)\n")
+
+    rq, rqb = runs["quad-rotor-fault_rftc"], runs["quad-rotor-fault_baseline"]
+    mq, mqb = rq.metrics(), rqb.metrics()
+    L.append("### A real airframe: quad-rotor-fault\n")
+    util = mq.get("rotor_utilisation_max_after_fault")
+    L.append(
+        f"Rotor limits [{_fmt(mq.get('rotor_f_min'))}, {_fmt(mq.get('rotor_f_max'))}] N, rotor lag "
+        f"{rq.scenario.actuators.time_constant:g} s; rotor 1 loses 40 % with a bias at "
+        f"{rq.scenario.faults.first_onset():g} s. Practical law: status {mq['status']}, after-fault RMS "
+        f"{_fmt(mq['pos_err_rms_after_fault'])} m (requirement < 0.1 m: "
+        f"{'met' if mq['status'] == 'completed' and (mq['pos_err_rms_after_fault'] or 1) < 0.1 else '**NOT met**'}); "
+        f"baseline {_fmt(mqb['pos_err_rms_after_fault'])} m. Every rotor command stays inside its limits by "
+        f"construction (the allocator); after the fault the largest command reached {_fmt(util)} of f_max "
+        f"(headroom {_fmt(None if util is None else 1.0 - util)}), the allocator cut something in "
+        f"{_fmt(mq.get('rotor_saturation_fraction'))} of the control steps, and the largest unallocated "
+        f"[T, tau_x, tau_y, tau_z] was {_fmt(mq.get('unallocated_max_abs'))}.\n"
+    )
+    t, cmd = rq.time, rq["rotor_cmd"]
+    onset = rq.scenario.faults.first_onset()
+    f_max = mq.get("rotor_f_max") or float("nan")
+    first = cmd[(t >= onset) & (t < onset + 1.0)]
+    later = cmd[t >= onset + 1.0]
+    if first.size and later.size:
+        L.append(
+            f"From the log (every {rq.scenario.sim.log_dt:g} s): the largest rotor command was "
+            f"{_fmt(float(first.max()) / f_max)} of f_max in the first second after the onset and "
+            f"{_fmt(float(later.max()) / f_max)} of f_max afterwards.\n"
+        )
+    L += _side_by_side({"practical law": rq, "baseline": rqb})
+    L.append("![quad-rotor-fault: rotor thrusts](figures/fig8_quad_rotor_fault_rotors.png)\n")
+    L.append("![quad-rotor-fault: errors](figures/fig9_quad_rotor_fault_errors.png)\n")
+
+    rr = runs["remark1-rotors_rftc"]
+    mr = rr.metrics()
+    ma_tau = runs["paper-a_rftc"].metrics()["torque_max_abs_after_1s"]
+    d_arm = rr.scenario.vehicle.arm
+    L.append("### Remark 1: rotors 1 and 3 faulted, the paper's law\n")
+    L.append(
+        f"remark1-rotors puts the faults on rotors 1 and 3 through the exact inverse of (12) (no limits), as "
+        f"Remark 1 reads, and flies the paper's law: status `{mr['status']}` at t = {rr.t_end:.4g} s "
+        f"({rr.status.reason}). "
+        + (
+            f"Before the onset the law already demands |tau_n| up to {_fmt(ma_tau)} N m (after 1 s, paper-a); "
+            f"through the inverse of (12) that is rotor thrusts of order |tau_n| / D and |tau_n| / (4 C), i.e. "
+            f"{_fmt(max(ma_tau) / (2 * d_arm))} N, and a loss of efficiency of rotors 1 and 3 turns a share of "
+            f"them into thrust and torque errors of that order at the onset. The fault model of Remark 1 is "
+            f"sound; it is the size of this law's demands that makes it fatal."
+            if rr.status.label != "completed"
+            else "It completed."
+        )
+        + "\n"
+    )
+    return L
 
 
 def _report(runs: dict[str, SimulationResult], checks) -> str:
@@ -168,6 +315,7 @@ def _report(runs: dict[str, SimulationResult], checks) -> str:
         f"runs are in docs/design.md."
     )
     L.append("")
+    L += _practical_sections(runs)
     L.append("## Conditions (`vtolftc check`)\n")
     for name, conds in checks.items():
         L.append(f"### {name}\n")
@@ -178,12 +326,12 @@ def _report(runs: dict[str, SimulationResult], checks) -> str:
             L.append(_row(c.name, verdict, c.numbers, c.meaning))
         L.append("")
     L.append("## Metrics of every run\n")
-    keys = [k for k in ma if k not in ("scenario", "controller", "status_reason")]
+    ms_all = [r.metrics() for r in runs.values()]
+    keys = _metric_keys(ms_all)
     L.append("| metric | " + " | ".join(runs) + " |")
     L.append("|---|" + "---|" * len(runs))
-    ms_all = [r.metrics() for r in runs.values()]
     for k in keys:
-        L.append(_row(k, *(_fmt(m[k]) for m in ms_all)))
+        L.append(_row(k, *(_fmt(m.get(k)) for m in ms_all)))
     L.append("")
     L.append("## Figures\n")
     for stem, cap in (

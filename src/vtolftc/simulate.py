@@ -32,9 +32,10 @@ from .dynamics import (
     plant_derivative,
     rk4_combine,
     rk4_stage_disturbance,
-    rk4_stage_offset,
+    rk4_stage_half_steps,
     rk4_stage_state,
     stage_inputs,
+    stage_time,
 )
 from .errors import ConfigError
 from .references import REFERENCE_KINDS, YAW_KINDS, eval_reference
@@ -410,7 +411,7 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, rf, log
     t = 0.0
     eval_reference(ref, 0.0, refout)  # refout is always the reference at the current t
     for k in range(n + 1):
-        t = k * dt
+        t = stage_time(k, dt, 0)
         if status == L.EXIT_RUNNING and k % every == 0:
             _control(x, t, refout, veh, cp, cs, h_ctrl, wk, vw, cout)
             thrust_n = cout[L.CO_T]
@@ -463,12 +464,12 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, rf, log
             n_log += 1
         if status != L.EXIT_RUNNING:
             break
-        stage_inputs(t, dt, k > 0, thrust_n, tau_n, bank, veh, rotor_stage, rotors, sig3, wrench3, rotor3)
+        stage_inputs(k, dt, thrust_n, tau_n, bank, veh, rotor_stage, rotors, sig3, wrench3, rotor3)
         for s in range(4):  # classical RK4, as dynamics.rk4_step, plus the user disturbance
             rk4_stage_state(x, ks, s, dt, xs)
             w = rk4_stage_disturbance(sig3, s, dist)
             if _HAS_USER:
-                _user_disturbance(t + rk4_stage_offset(s) * dt, xs, user_buf)
+                _user_disturbance(stage_time(k, dt, rk4_stage_half_steps(s)), xs, user_buf)
                 for i in range(6):
                     dist[i] += user_buf[i]
             plant_derivative(xs, wrench3[w, 0], wrench3[w, 1:4], dist[0:3], dist[3:6], veh, r_work, ks[s])
@@ -484,7 +485,7 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, rf, log
                     f_act[j] = f_cmd[j] + (f_act[j] - f_cmd[j]) * math.exp(-dt / tc)
                 else:
                     f_act[j] = f_cmd[j]
-        t_new = (k + 1) * dt
+        t_new = stage_time(k, dt, 2)
         eval_reference(ref, t_new, refout)
         e2 = 0.0
         for i in range(3):

@@ -47,50 +47,63 @@ def unmix(thrust, tau, arm, anti, out):
 
 
 @kernel
-def _largest_scale(f, d, f_min, f_max):
-    """Largest s in [0, 1] with f + s d inside [f_min, f_max] for every rotor (f is inside)."""
-    s = 1.0
+def _yaw_room(f, rp, y, s_rp, f_min, f_max):
+    """The interval of s_y in [0, 1] with f + s_rp rp + s_y y inside [f_min, f_max] (lo > hi: none)."""
+    lo = 0.0
+    hi = 1.0
     for j in range(4):
-        if d[j] > 0.0:
-            s = min(s, (f_max - f[j]) / d[j])
-        elif d[j] < 0.0:
-            s = min(s, (f_min - f[j]) / d[j])
-    return max(s, 0.0)
+        v = f[j] + s_rp * rp[j]
+        if y[j] > 0.0:
+            lo = max(lo, (f_min - v) / y[j])
+            hi = min(hi, (f_max - v) / y[j])
+        elif y[j] < 0.0:
+            lo = max(lo, (f_max - v) / y[j])
+            hi = min(hi, (f_min - v) / y[j])
+        elif v < f_min or v > f_max:
+            return 1.0, 0.0
+    return lo, hi
 
 
 @kernel
 def allocate(thrust, tau, arm, anti, f_min, f_max, f, unallocated, work):
     """Rotor thrusts ``f`` (4,) for the wrench (T, tau) within [f_min, f_max], by priority.
 
-    1. thrust: T is clipped to [4 f_min, 4 f_max] and shared equally;
-    2. roll and pitch: the rotor pattern of (tau_x, tau_y) is added, scaled down as one
-       (so the direction of the tilting torque is kept) until every rotor is inside;
-    3. yaw: the pattern of tau_z is added into what is left, scaled the same way.
-    An unsaturated wrench is reproduced exactly (the inverse of (12)). ``unallocated`` (4,)
-    receives the desired minus the produced [T, tau_x, tau_y, tau_z]; ``work`` is (4,)
-    scratch. Returns True if anything was cut.
+    Thrust first, then roll and pitch, then yaw, as flight stacks do. With the rotor patterns
+    of the inverse of (12), f = T/4 + s_rp f_rp(tau_x, tau_y) + s_y f_y(tau_z):
+
+    1. T is clipped to [4 f_min, 4 f_max] and shared equally;
+    2. s_rp in [0, 1] is the largest for which some s_y in [0, 1] fits: roll and pitch are
+       scaled as one (the direction of the tilting torque is kept), and yaw may help them fit;
+    3. s_y is then the largest that fits.
+
+    A wrench that fits is reproduced exactly (s_rp = s_y = 1). ``unallocated`` (4,) receives the
+    desired minus the produced [T, tau_x, tau_y, tau_z]; ``work`` is (4,) scratch. Returns True
+    if anything was cut.
     """
     t_alloc = min(max(thrust, 4.0 * f_min), 4.0 * f_max)
-    for j in range(4):
-        f[j] = 0.25 * t_alloc
     bx = 0.5 * tau[0] / arm
     by = 0.5 * tau[1] / arm
-    work[0] = by
-    work[1] = -bx
-    work[2] = -by
-    work[3] = bx
-    s_rp = _largest_scale(f, work, f_min, f_max)
-    for j in range(4):
-        f[j] += s_rp * work[j]
     bz = 0.25 * tau[2] / anti
-    work[0] = bz
-    work[1] = -bz
-    work[2] = bz
-    work[3] = -bz
-    s_y = _largest_scale(f, work, f_min, f_max)
+    rp = (by, -bx, -by, bx)
+    y = (bz, -bz, bz, -bz)
     for j in range(4):
-        f[j] += s_y * work[j]
-        f[j] = min(max(f[j], f_min), f_max)  # rounding only
+        f[j] = 0.25 * t_alloc
+    lo, hi = _yaw_room(f, rp, y, 1.0, f_min, f_max)
+    s_rp = 1.0
+    if lo > hi:  # roll/pitch do not fit whole: bisect on the largest s_rp that does (s_rp = 0 fits)
+        a, b = 0.0, 1.0
+        for _ in range(60):
+            mid = 0.5 * (a + b)
+            lo_m, hi_m = _yaw_room(f, rp, y, mid, f_min, f_max)
+            if lo_m <= hi_m:
+                a = mid
+            else:
+                b = mid
+        s_rp = a
+        lo, hi = _yaw_room(f, rp, y, s_rp, f_min, f_max)
+    s_y = max(hi, 0.0)
+    for j in range(4):
+        f[j] = min(max(f[j] + s_rp * rp[j] + s_y * y[j], f_min), f_max)  # the clip is rounding only
     mix(f, arm, anti, work)
     unallocated[0] = thrust - work[0]
     for i in range(3):

@@ -84,7 +84,11 @@ SERIES = {
     "torque_reversals": (L.L_REV, 3, "cumulative sign changes of tau_n"),
     "rotor_thrust": (L.L_ROTOR, 4, "rotor thrusts as produced, after lag, faults and limits (rotor stage only), N"),
     "rotor_cmd": (L.L_ROTOR_CMD, 4, "rotor commands after allocation (rotor stage only), N"),
-    "unallocated": (L.L_UNALLOC, 4, "desired minus allocated [T, tau_x, tau_y, tau_z] (actuators.model = rotors), N, N m"),
+    "unallocated": (
+        L.L_UNALLOC,
+        4,
+        "desired minus allocated [T, tau_x, tau_y, tau_z] (actuators.model = rotors), N, N m",
+    ),
 }
 
 

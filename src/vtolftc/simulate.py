@@ -458,7 +458,7 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, rf, log
         if k % log_every == 0 or status != L.EXIT_RUNNING:
             eval_channels(terms, start, onset, since, t, sig_log)
             if rotor_stage:
-                rotor_thrusts(f_cmd, f_act, 1.0, t, sig_log, rf, held, veh, rotor_log)
+                rotor_thrusts(f_cmd, f_act, decay[0], t, sig_log, rf, held, veh, rotor_log)
             applied_wrench(thrust_n, tau_n, rotor_log, sig_log, veh, rotor_stage, wrench_log)
             _log_row(log[n_log], t, x, refout, cout, sig_log, wrench_log, rotor_log, f_cmd, unalloc, stats, r_work, gam)
             n_log += 1

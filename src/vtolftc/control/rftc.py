@@ -23,6 +23,12 @@ What the paper leaves open, and what is done here (see docs/design.md):
   there): flagged (``FLAG_BARRIER``); the runner stops, or with
   ``controller.on_barrier_left = "saturate"`` Gamma_1 is evaluated at
   |theta_e| = barrier_saturation * k_theta whenever |theta_e| exceeds that.
+
+The practical modifications (docs/practical.md), each off unless its parameter is set:
+a floor on eta in (23b)-(23c) (``C_ETA_FLOOR_P``); a per-axis floor on eta in (28b)-(28c)
+from the inertia and the control period (``C_KAPPA_A``); tilt and magnitude limits on u_c
+after (23) (``limit_force_command``); the filtered command started at the attitude
+(``DERIV_FILTERED_COMMAND``). The J-scaled k_a of (28a) is packed into ``C_KA``.
 """
 
 from __future__ import annotations

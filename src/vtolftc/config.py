@@ -255,7 +255,7 @@ class Controller:
         lo=0.0,
         lo_open=False,
         hi=1.0,
-        doc="per-axis boundary layer of (28b)-(28c): control_dt x slope / J_ii <= kappa_a; 0 = off (paper)",
+        doc="per-axis boundary layer of (28b)-(28c): (control_dt + rotor lag) slope / J_ii <= kappa_a; 0 = off",
         why="a sampled first-order loop with a per-step gain of 2 or more is unstable",
     )
     k_a_scaling: str = _F(

@@ -328,6 +328,19 @@ def _update_stats(stats, t, cout, cut, unalloc, f_cmd, rotor_stage, onset):
 
 
 @kernel
+def _advance_rotors(stats, produced, f_cmd, f_act, decay):
+    """After a step: the range of the thrusts the rotors produced, and each rotor's lagged thrust
+    at the end of the step (``decay`` = exp(-dt / time constant), 0 without lag)."""
+    for j in range(4):
+        a = produced[j]
+        if a < stats[L.ST_ROTOR_MIN + j]:
+            stats[L.ST_ROTOR_MIN + j] = a
+        if a > stats[L.ST_ROTOR_MAX + j]:
+            stats[L.ST_ROTOR_MAX + j] = a
+        f_act[j] = f_cmd[j] + (f_act[j] - f_cmd[j]) * decay
+
+
+@kernel
 def pitch_of_quat(q):
     """The Z-Y-X pitch theta of a unit quaternion: sin(theta) = -R[2, 0] = 2 (w y - x z)."""
     s = 2.0 * (q[0] * q[2] - q[1] * q[3])
@@ -399,7 +412,7 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, rf, log
     a_work = np.empty(4)
     held = np.full(4, np.nan)
     tc = veh[L.VEH_ROTOR_TAU]
-    decay = np.zeros(3)
+    decay = np.zeros(3)  # exp(-(stage time - t) / time constant) at t, t + dt/2, t + dt; 0 without lag
     if tc > 0.0:
         for i in range(3):
             decay[i] = math.exp(-0.5 * i * dt / tc)
@@ -475,16 +488,7 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, rf, log
             plant_derivative(xs, wrench3[w, 0], wrench3[w, 1:4], dist[0:3], dist[3:6], veh, r_work, ks[s])
         rk4_combine(x, ks, dt)
         if rotor_stage:
-            for j in range(4):
-                a = rotor3[0, j]
-                if a < stats[L.ST_ROTOR_MIN + j]:
-                    stats[L.ST_ROTOR_MIN + j] = a
-                if a > stats[L.ST_ROTOR_MAX + j]:
-                    stats[L.ST_ROTOR_MAX + j] = a
-                if tc > 0.0:
-                    f_act[j] = f_cmd[j] + (f_act[j] - f_cmd[j]) * math.exp(-dt / tc)
-                else:
-                    f_act[j] = f_cmd[j]
+            _advance_rotors(stats, rotor3[0], f_cmd, f_act, decay[2])
         t_new = stage_time(k, dt, 2)
         eval_reference(ref, t_new, refout)
         e2 = 0.0

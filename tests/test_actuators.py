@@ -171,3 +171,28 @@ def test_rotor_limits_hold_over_a_whole_run():
     assert s[L.ST_ROTOR_MAX : L.ST_ROTOR_MAX + 4].max() <= f_max
     m = r.metrics()
     assert 0.0 <= m["rotor_saturation_fraction"] <= 1.0 and m["rotor_utilisation_max"] <= 1.0
+
+
+def test_plain_python_matches_the_compiled_rotor_stage(tmp_path):
+    """NUMBA_DISABLE_JIT=1 runs the same code: allocation, lag, LoE, bias and a held rotor, practical law."""
+    import os
+    import subprocess
+    import sys
+
+    sets = [
+        "sim.t_final=0.4",
+        "sim.log_dt=0.001",
+        "faults.onset=0.1",
+        "faults.rotor_mode=['ok','hold','ok','ok']",
+        "controller.thrust_max_g=1.5",  # the allocator and the force limit both act in the first steps
+    ]
+    code = (
+        "import sys, numpy as np; from vtolftc import load_scenario, simulate;"
+        f"r = simulate(load_scenario('quad-rotor-fault', {sets!r})); np.save(sys.argv[1], r.log)"
+    )
+    out = tmp_path / "plain.npy"
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    subprocess.run([sys.executable, "-c", code, str(out)], check=True, env=env)
+    fast = simulate(load_scenario("quad-rotor-fault", sets))
+    assert fast.status.label == "completed" and fast.stats[L.ST_SAT_STEPS] > 0
+    assert_allclose(fast.log, np.load(out), rtol=1e-9, atol=1e-9)

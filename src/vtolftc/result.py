@@ -249,7 +249,7 @@ class SimulationResult:
             if width == 1:
                 cols.append((name, self.log[:, col]))
             else:
-                labels = "wxyz" if name == "q" else axes[width]
+                labels = {"q": "wxyz", "unallocated": ("T", "x", "y", "z")}.get(name, axes[width])
                 for i in range(width):
                     cols.append((f"{name}_{labels[i]}", self.log[:, col + i]))
         return cols

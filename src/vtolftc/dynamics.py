@@ -86,9 +86,9 @@ def no_user_disturbance(t, x, out):
 def stage_time(k, h, half_steps):
     """Time of step ``k`` plus ``half_steps`` half steps: (2k + half_steps) (h/2).
 
-    One rounding only (h/2 is exact), so the time of a stage is the same wherever it is computed
-    (no fused multiply-add can make t + h differ from the next step's t), and a fault onset
-    falls in the same step in every build.
+    One rounding only (h/2 is exact), so a step's t + h is exactly the next step's t (k h plus
+    h, rounded twice, can differ from (k + 1) h in the last bit): the signals reused from the
+    previous step and the fault onsets compared with both times agree.
     """
     return (2 * k + half_steps) * (0.5 * h)
 

@@ -18,6 +18,7 @@ from vtolftc import load_scenario, simulate
 KEYS = (
     "status",
     "t_end",
+    "torque_max_abs",
     "pos_err_rms_after_fault",
     "pos_err_peak_after_fault",
     "yaw_err_final",
@@ -33,6 +34,7 @@ ABLATION = (
     ("no attitude boundary layer (kappa_a = 0)", ["controller.kappa_a=0"]),
     ("finite differences of (21) (derivatives = difference)", ["controller.derivatives='difference'"]),
     ("filtered command at 40 rad/s", ["controller.filter_bandwidth=40"]),
+    ("no rate limit on the filtered yaw command", ["controller.filter_yaw_rate_max=0"]),
     ("no force-command limits", ["controller.thrust_max_g=0", "controller.tilt_max=0", "controller.thrust_min_g=0"]),
     ("paper's k_a = 12 N m s, unscaled", ["controller.k_a_scaling='none'", "controller.k_a=12"]),
     ("paper's bounds eps_bar = 0.5, eps_bar_tau = 0.8", ["controller.eps_bar=0.5", "controller.eps_bar_tau=0.8"]),

@@ -21,6 +21,7 @@ OFF = [
     "controller.kappa_a=0",
     "controller.k_a_scaling='none'",
     "controller.derivatives='difference'",
+    "controller.filter_yaw_rate_max=0",
     "actuators.model='ideal'",
 ]
 
@@ -104,13 +105,29 @@ def test_limits_keep_ucz_positive_where_the_paper_law_does_not():
     assert np.linalg.norm(u) <= 3.5 * 9.81 + 1e-12
 
 
-def test_filtered_command_starts_at_the_measured_attitude(rng):
+def test_filtered_command_starts_at_the_measured_attitude_and_points_the_thrust_along_u_c():
+    from vtolftc import rotation as rot
+
     scn = load_scenario("practical-a", ["initial.euler=[0.1,-0.05,0.3]"])
     out = control_at(scn, 0.0)
-    assert_allclose(out[L.CO_GC : L.CO_GC + 2], [0.1, -0.05], atol=1e-14)
-    assert_allclose(out[L.CO_GCD : L.CO_GCD + 2], 0.0, atol=0)
+    assert_allclose(out[L.CO_GC : L.CO_GC + 3], [0.1, -0.05, 0.3], atol=1e-14)
+    assert_allclose(out[L.CO_GCD : L.CO_GCD + 3], 0.0, atol=0)
     raw = control_at(load_scenario("paper-a", ["initial.euler=[0.1,-0.05,0.3]"]), 0.0)
     assert abs(raw[L.CO_GC + 1] - (-0.05)) > 0.1  # the raw (21) command is far from it
+    # (21) is built on the yaw that is tracked: after a few steps the filtered command's thrust
+    # axis is the direction the filter is heading for, u_c / |u_c|, once the filter has settled
+    r = simulate(load_scenario("practical-b", ["sim.t_final=25", "sim.log_dt=0.001"]))
+    k = -1
+    u_c, g_c = r["u_c"][k], r["gamma_c"][k]
+    assert_allclose(rot.rotation_of(g_c)[:, 2], u_c / np.linalg.norm(u_c), atol=1e-3)
+
+
+def test_the_filtered_yaw_turns_no_faster_than_its_limit():
+    r = simulate(load_scenario("practical-a", ["sim.t_final=3", "sim.log_dt=0.001"]))
+    rate = r["gamma_c_dot"][:, 2]
+    assert np.abs(rate).max() <= 1.0 + 1e-9
+    assert np.abs(rate).max() > 0.9  # it did turn at the limit (pi/3 to go)
+    assert abs(r.yaw_err[-1]) < 0.05
 
 
 def _check_requirements(m):

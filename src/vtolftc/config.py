@@ -219,6 +219,13 @@ class Controller:
     )
     filter_bandwidth: float = _F(100.0, "float", lo=0.0, doc="natural frequency of the derivative filter [rad/s]")
     filter_damping: float = _F(1.0, "float", lo=0.0, doc="damping ratio of the derivative filter")
+    filter_yaw_rate_max: float = _F(
+        0.0,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        doc="rate limit of the filtered yaw command (derivatives = 'filtered_command') [rad/s]; 0 = none",
+    )
     on_ucz_nonpositive: str = _F("stop", "choice", choices=("stop", "continue"), doc="what a run does when u_c,z <= 0")
     on_barrier_left: str = _F(
         "stop", "choice", choices=("stop", "saturate"), doc="what a run does when |theta_e| >= k_theta in (26)"

@@ -89,18 +89,20 @@ C_U_Z_MIN = 27  # u_c,z >= this [m/s^2] after (23) (used with the tilt limit)
 C_TAN_TILT = 28  # |u_c,xy| <= tan(tilt_max) u_c,z after (23) (0: off)
 C_KAPPA_A = 29  # per-step gain allowed to each of (28b), (28c): widens their eta per axis (0: off)
 C_TORQUE_PERIOD = 30  # time scale of the torque path for kappa_a: control_dt + rotor time constant [s]
-N_CTRL = 31
+C_FILT_RATE = 31  # rate limit of the yaw command filter [rad/s] (0: none)
+N_CTRL = 32
 
 DERIV_DIFFERENCE = 0
 DERIV_FILTER = 1
-DERIV_FILTERED_COMMAND = 2
+DERIV_FILTERED_COMMAND = 2  # roll, pitch and yaw commands through the command filter
 
 # --- controller state (N_CSTATE,)
 CS_INIT = 0  # 0 before the first control step
 CS_GC_PREV = 1  # previous (phi_c, theta_c) (2)
 CS_GCD_PREV = 3  # previous finite-difference rates (2)
-CS_FILT = 5  # filter states (phi: z1, z2, theta: z1, z2) (4)
-N_CSTATE = 9
+CS_FILT = 5  # derivative filter states (phi: z1, z2, theta: z1, z2) (4)
+CS_CMD = 9  # command filter states (phi: z1, z2, theta: z1, z2, psi: z1, z2) (6)
+N_CSTATE = 15
 
 # --- controller output (N_COUT,)
 CO_T = 0  # desired thrust T_n of (20) [N]

@@ -138,6 +138,7 @@ def pack_controller(c, control_dt: float, vehicle, actuators=None) -> np.ndarray
     cp[L.C_KAPPA_A] = c.kappa_a
     lag = actuators.time_constant if actuators is not None and actuators.model == "rotors" else 0.0
     cp[L.C_TORQUE_PERIOD] = control_dt + lag
+    cp[L.C_FILT_RATE] = c.filter_yaw_rate_max
     return cp
 
 

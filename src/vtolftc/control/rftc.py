@@ -44,21 +44,16 @@ ETA_FLOOR = 1e-300  # numerical guard only: exp(-alpha t) underflows to 0 past a
 
 
 @kernel
-def _estimate_derivatives(cp, cs, h, phi_c, theta_c, phi, theta, out2):
-    """The roll/pitch command to track and its first and second derivatives.
+def _estimate_derivatives(cp, cs, h, phi_c, theta_c, out2):
+    """First and second derivatives of the (21) command (phi_c, theta_c): out2[0] = rates, out2[1] = accelerations.
 
-    out2[0] = rates, out2[1] = accelerations of (phi, theta) command; returns the command.
-    ``DERIV_DIFFERENCE`` and ``DERIV_FILTER`` return the raw (21) command and estimate its
-    derivatives; ``DERIV_FILTERED_COMMAND`` returns the filter's output instead (the command
-    passed through the second-order filter, whose state starts at the measured attitude
-    (phi, theta)), with the filter's own, exact derivatives.
+    ``DERIV_DIFFERENCE``: finite differences at the control rate. ``DERIV_FILTER``: the
+    second-order filter z1'' = w_n^2 (u - z1) - 2 zeta w_n z1', discretised exactly (ZOH),
+    started at the command; its z1', z1'' are the estimates.
     """
     mode = int(cp[L.C_DERIV])
     n_seen = cs[L.CS_INIT]
     cmd = (phi_c, theta_c)
-    start = (phi, theta)
-    used0 = phi_c
-    used1 = theta_c
     if mode == L.DERIV_DIFFERENCE:
         for i in range(2):
             if n_seen == 0.0:
@@ -79,21 +74,83 @@ def _estimate_derivatives(cp, cs, h, phi_c, theta_c, phi, theta, out2):
         for i in range(2):
             k = L.CS_FILT + 2 * i
             if n_seen == 0.0:
-                cs[k] = cmd[i] if mode == L.DERIV_FILTER else start[i]
+                cs[k] = cmd[i]
                 cs[k + 1] = 0.0
             z1 = cs[k]
             z2 = cs[k + 1]
             out2[0, i] = z2
             out2[1, i] = wn * wn * (cmd[i] - z1) - 2.0 * zeta * wn * z2
-            if mode == L.DERIV_FILTERED_COMMAND:
-                if i == 0:
-                    used0 = z1
-                else:
-                    used1 = z1
             cs[k] = a[0] * z1 + a[1] * z2 + b[0] * cmd[i]
             cs[k + 1] = a[2] * z1 + a[3] * z2 + b[1] * cmd[i]
     cs[L.CS_INIT] = n_seen + 1.0
-    return used0, used1
+
+
+@kernel
+def _filter_rate(z1, z2, u, wn, zeta, rate_max):
+    """z2' of the command filter: 2 zeta w_n (sat(w_n / (2 zeta) (u - z1)) - z2), sat at rate_max (0: none).
+
+    Unsaturated it is the linear filter w_n^2 (u - z1) - 2 zeta w_n z2. Saturated, the rate the
+    filter heads for is rate_max, so |z2| <= rate_max once reached and |z2'| <= 4 zeta w_n rate_max.
+    """
+    r = wn / (2.0 * zeta) * (u - z1)
+    if rate_max > 0.0:
+        r = min(rate_max, max(-rate_max, r))
+    return 2.0 * zeta * wn * (r - z2)
+
+
+@kernel
+def _command_filter(cp, cs, h, cmd0, cmd1, cmd2, att0, att1, att2, out2):
+    """The practical command filter (``DERIV_FILTERED_COMMAND``) on roll, pitch and yaw.
+
+    Each command passes through z1' = z2, z2' = _filter_rate(...), whose state starts at the
+    measured attitude with zero rate; the law tracks z1 with the filter's own z2 and z2' as the
+    command's derivatives (command-filtered backstepping). Only the yaw filter is rate limited
+    (``C_FILT_RATE``): a rate limit on roll and pitch slowed the tilt in the transients enough
+    to lose the reference (docs/practical.md). The held input is integrated over the control
+    period with classical RK4 (sub-steps so that w_n h_sub <= 0.25). Yaw is fed unwrapped
+    against the filter's state. Returns the three filtered commands; out2[0] = rates, out2[1] =
+    accelerations.
+    """
+    wn = cp[L.C_FILT_WN]
+    zeta = cp[L.C_FILT_ZETA]
+    yaw_rate_max = cp[L.C_FILT_RATE]
+    first = cs[L.CS_INIT] == 0.0
+    n_sub = max(1, int(math.ceil(wn * h / 0.25)))
+    hs = h / n_sub
+    cmd = (cmd0, cmd1, cmd2)
+    att = (att0, att1, att2)
+    for i in range(3):
+        k = L.CS_CMD + 2 * i
+        if first:
+            cs[k] = att[i]
+            cs[k + 1] = 0.0
+        z1 = cs[k]
+        z2 = cs[k + 1]
+        u = cmd[i] if i < 2 else z1 + wrap_angle(cmd[i] - z1)
+        rmax = yaw_rate_max if i == 2 else 0.0
+        out2[0, i] = z2
+        out2[1, i] = _filter_rate(z1, z2, u, wn, zeta, rmax)
+        if i == 0:
+            out2[2, 0] = z1
+        elif i == 1:
+            out2[2, 1] = z1
+        else:
+            out2[2, 2] = z1
+        for _ in range(n_sub):  # RK4 of (z1, z2) with u held
+            a1 = z2
+            b1 = _filter_rate(z1, z2, u, wn, zeta, rmax)
+            a2 = z2 + 0.5 * hs * b1
+            b2 = _filter_rate(z1 + 0.5 * hs * a1, a2, u, wn, zeta, rmax)
+            a3 = z2 + 0.5 * hs * b2
+            b3 = _filter_rate(z1 + 0.5 * hs * a2, a3, u, wn, zeta, rmax)
+            a4 = z2 + hs * b3
+            b4 = _filter_rate(z1 + hs * a3, a4, u, wn, zeta, rmax)
+            z1 += hs / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            z2 += hs / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+        cs[k] = z1
+        cs[k + 1] = z2
+    cs[L.CS_INIT] += 1.0
+    return out2[2, 0], out2[2, 1], out2[2, 2]
 
 
 @kernel
@@ -196,10 +253,22 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     u_norm = math.sqrt(u_c0 * u_c0 + u_c1 * u_c1 + u_c2 * u_c2)
     thrust = m * u_norm  # (20)
 
-    # (21): roll and pitch commands from the direction of u_c, yaw from the reference
+    # the measured attitude (6): Z-Y-X Euler angles of R(q)
+    r = wk[0]
+    quat_to_rotation(x[L.X_Q : L.X_Q + 4], r)
+    gam = out[L.CO_GAMMA : L.CO_GAMMA + 3]
+    rotation_to_euler(r, gam)
+    phi, theta = gam[0], gam[1]
+
+    # (21): roll and pitch commands from the direction of u_c for the yaw that is tracked: the
+    # reference's, or with the command filter the filter's yaw (the measured yaw at the start)
     psi_r = ref[L.RO_PSI]
-    cr = math.cos(psi_r)
-    sr = math.sin(psi_r)
+    filtered = int(cp[L.C_DERIV]) == L.DERIV_FILTERED_COMMAND
+    psi_21 = psi_r
+    if filtered:
+        psi_21 = cs[L.CS_CMD + 4] if cs[L.CS_INIT] > 0.0 else gam[2]
+    cr = math.cos(psi_21)
+    sr = math.sin(psi_21)
     if u_norm > 0.0:
         arg = (u_c0 * sr - u_c1 * cr) / u_norm
         arg = min(1.0, max(-1.0, arg))
@@ -215,16 +284,18 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
         flag += L.FLAG_UCZ
 
     # ---- attitude loop -----------------------------------------------------------
-    r = wk[0]
-    quat_to_rotation(x[L.X_Q : L.X_Q + 4], r)
-    gam = out[L.CO_GAMMA : L.CO_GAMMA + 3]
-    rotation_to_euler(r, gam)
-    phi, theta = gam[0], gam[1]
-    # the command tracked: (21) itself, or its filtered version; derivatives as estimated
-    phi_c, theta_c = _estimate_derivatives(cp, cs, h, phi_c, theta_c, phi, theta, vw)
-    gc = (phi_c, theta_c, psi_r)
-    gcd = (vw[0, 0], vw[0, 1], ref[L.RO_PSI_D])
-    gcdd = (vw[1, 0], vw[1, 1], ref[L.RO_PSI_DD])
+    # the command tracked: (21) and psi_r themselves with estimated derivatives of (21), or all
+    # three through the practical command filter with the filter's own derivatives
+    if filtered:
+        phi_c, theta_c, psi_c = _command_filter(cp, cs, h, phi_c, theta_c, psi_r, phi, theta, gam[2], vw)
+        gc = (phi_c, theta_c, psi_c)
+        gcd = (vw[0, 0], vw[0, 1], vw[0, 2])
+        gcdd = (vw[1, 0], vw[1, 1], vw[1, 2])
+    else:
+        _estimate_derivatives(cp, cs, h, phi_c, theta_c, vw)
+        gc = (phi_c, theta_c, psi_r)
+        gcd = (vw[0, 0], vw[0, 1], ref[L.RO_PSI_D])
+        gcdd = (vw[1, 0], vw[1, 1], ref[L.RO_PSI_DD])
     tinv = wk[3]
     theta_inverse(phi, theta, tinv)
     w0, w1, w2 = x[L.X_W], x[L.X_W + 1], x[L.X_W + 2]

@@ -27,8 +27,10 @@ What the paper leaves open, and what is done here (see docs/design.md):
 The practical modifications (docs/practical.md), each off unless its parameter is set:
 a floor on eta in (23b)-(23c) (``C_ETA_FLOOR_P``); a per-axis floor on eta in (28b)-(28c)
 from the inertia and the control period (``C_KAPPA_A``); tilt and magnitude limits on u_c
-after (23) (``limit_force_command``); the filtered command started at the attitude
-(``DERIV_FILTERED_COMMAND``). The J-scaled k_a of (28a) is packed into ``C_KA``.
+after (23) (``limit_force_command``); roll, pitch and yaw commands through a filter started
+at the attitude, the yaw rate-limited, with (21) built on the filter's yaw
+(``DERIV_FILTERED_COMMAND``, ``_command_filter``). The J-scaled k_a of (28a) is packed into
+``C_KA``.
 """
 
 from __future__ import annotations

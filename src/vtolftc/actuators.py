@@ -34,16 +34,20 @@ def mix(f, arm, anti, out):
 
 
 @kernel
-def unmix(thrust, tau, arm, anti, out):
-    """Inverse of (12): the rotor thrusts (4,) that produce T and tau exactly, no limits."""
-    a = 0.25 * thrust
+def _patterns(tau, arm, anti):
+    """The rotor patterns of the inverse of (12): roll/pitch f_rp(tau_x, tau_y) and yaw f_y(tau_z)."""
     bx = 0.5 * tau[0] / arm
     by = 0.5 * tau[1] / arm
     bz = 0.25 * tau[2] / anti
-    out[0] = a + by + bz
-    out[1] = a - bx - bz
-    out[2] = a - by + bz
-    out[3] = a + bx - bz
+    return (by, -bx, -by, bx), (bz, -bz, bz, -bz)
+
+
+@kernel
+def unmix(thrust, tau, arm, anti, out):
+    """Inverse of (12): the rotor thrusts (4,) that produce T and tau exactly, no limits."""
+    rp, y = _patterns(tau, arm, anti)
+    for j in range(4):
+        out[j] = 0.25 * thrust + rp[j] + y[j]
 
 
 @kernel
@@ -81,11 +85,7 @@ def allocate(thrust, tau, arm, anti, f_min, f_max, f, unallocated, work):
     if anything was cut.
     """
     t_alloc = min(max(thrust, 4.0 * f_min), 4.0 * f_max)
-    bx = 0.5 * tau[0] / arm
-    by = 0.5 * tau[1] / arm
-    bz = 0.25 * tau[2] / anti
-    rp = (by, -bx, -by, bx)
-    y = (bz, -bz, bz, -bz)
+    rp, y = _patterns(tau, arm, anti)
     for j in range(4):
         f[j] = 0.25 * t_alloc
     lo, hi = _yaw_room(f, rp, y, 1.0, f_min, f_max)

@@ -76,13 +76,8 @@ class Spec:
             x = _num(key, v)
             self._range(key, x)
             return x
-        if self.kind == "onsets4":
-            if isinstance(v, list) and len(v) == 0:
-                return ()
-            xs = _vec(key, v, 4)
-            for i, x in enumerate(xs):
-                self._range(f"{key}[{i}]", x)
-            return xs
+        if self.kind == "onsets4" and isinstance(v, list) and len(v) == 0:
+            return ()  # every rotor at faults.onset
         if self.kind == "choice4":
             if not isinstance(v, list) or len(v) != 4:
                 raise ConfigError(key, v, "a list of 4 of " + ", ".join(repr(c) for c in self.choices))
@@ -90,7 +85,7 @@ class Spec:
                 if x not in self.choices:
                     raise ConfigError(f"{key}[{i}]", x, "one of " + ", ".join(repr(c) for c in self.choices))
             return tuple(v)
-        if self.kind in ("vec2", "vec3", "vec4"):
+        if self.kind in ("vec2", "vec3", "vec4", "onsets4"):
             xs = _vec(key, v, int(self.kind[-1]))
             for i, x in enumerate(xs):
                 self._range(f"{key}[{i}]", x)

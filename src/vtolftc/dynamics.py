@@ -142,7 +142,7 @@ def rk4_stage_state(x, ks, s, h, xs):
 @kernel
 def rk4_stage_disturbance(sig, s, dist):
     """The scenario's disturbance at RK4 stage ``s`` from the signals at t, t + h/2, t + h."""
-    w = 0 if s == 0 else (1 if s < 3 else 2)  # index of t, t + h/2, t + h
+    w = rk4_stage_half_steps(s)  # index of t, t + h/2, t + h in ``sig``
     for i in range(3):
         dist[i] = sig[w, L.CH_D_F + i]
         dist[3 + i] = sig[w, L.CH_D_TAU + i]

@@ -326,13 +326,7 @@ def _report(runs: dict[str, SimulationResult], checks) -> str:
             L.append(_row(c.name, verdict, c.numbers, c.meaning))
         L.append("")
     L.append("## Metrics of every run\n")
-    ms_all = [r.metrics() for r in runs.values()]
-    keys = _metric_keys(ms_all)
-    L.append("| metric | " + " | ".join(runs) + " |")
-    L.append("|---|" + "---|" * len(runs))
-    for k in keys:
-        L.append(_row(k, *(_fmt(m.get(k)) for m in ms_all)))
-    L.append("")
+    L += _side_by_side(runs)
     L.append("## Figures\n")
     for stem, cap in (
         ("fig1_trajectory", "Fig. 1: scenario A, 3-D trajectory"),

@@ -101,6 +101,37 @@ def _filter_rate(z1, z2, u, wn, zeta, rate_max):
 
 
 @kernel
+def _filter_axis(cs, k, cmd, start, first, unwrap, wn, zeta, rate_max, h, out2, i):
+    """One axis of the command filter: outputs its rate and acceleration into out2[0, i] and
+    out2[1, i], advances its state cs[k], cs[k + 1] over the control period, returns the command."""
+    if first:
+        cs[k] = start
+        cs[k + 1] = 0.0
+    z1 = cs[k]
+    z2 = cs[k + 1]
+    u = z1 + wrap_angle(cmd - z1) if unwrap else cmd
+    out2[0, i] = z2
+    out2[1, i] = _filter_rate(z1, z2, u, wn, zeta, rate_max)
+    command = z1
+    n_sub = max(1, int(math.ceil(wn * h / 0.25)))
+    hs = h / n_sub
+    for _ in range(n_sub):  # RK4 of (z1, z2) with u held
+        a1 = z2
+        b1 = _filter_rate(z1, z2, u, wn, zeta, rate_max)
+        a2 = z2 + 0.5 * hs * b1
+        b2 = _filter_rate(z1 + 0.5 * hs * a1, a2, u, wn, zeta, rate_max)
+        a3 = z2 + 0.5 * hs * b2
+        b3 = _filter_rate(z1 + 0.5 * hs * a2, a3, u, wn, zeta, rate_max)
+        a4 = z2 + hs * b3
+        b4 = _filter_rate(z1 + hs * a3, a4, u, wn, zeta, rate_max)
+        z1 += hs / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        z2 += hs / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+    cs[k] = z1
+    cs[k + 1] = z2
+    return command
+
+
+@kernel
 def _command_filter(cp, cs, h, cmd0, cmd1, cmd2, att0, att1, att2, out2):
     """The practical command filter (``DERIV_FILTERED_COMMAND``) on roll, pitch and yaw.
 
@@ -115,44 +146,12 @@ def _command_filter(cp, cs, h, cmd0, cmd1, cmd2, att0, att1, att2, out2):
     """
     wn = cp[L.C_FILT_WN]
     zeta = cp[L.C_FILT_ZETA]
-    yaw_rate_max = cp[L.C_FILT_RATE]
     first = cs[L.CS_INIT] == 0.0
-    n_sub = max(1, int(math.ceil(wn * h / 0.25)))
-    hs = h / n_sub
-    cmd = (cmd0, cmd1, cmd2)
-    att = (att0, att1, att2)
-    for i in range(3):
-        k = L.CS_CMD + 2 * i
-        if first:
-            cs[k] = att[i]
-            cs[k + 1] = 0.0
-        z1 = cs[k]
-        z2 = cs[k + 1]
-        u = cmd[i] if i < 2 else z1 + wrap_angle(cmd[i] - z1)
-        rmax = yaw_rate_max if i == 2 else 0.0
-        out2[0, i] = z2
-        out2[1, i] = _filter_rate(z1, z2, u, wn, zeta, rmax)
-        if i == 0:
-            out2[2, 0] = z1
-        elif i == 1:
-            out2[2, 1] = z1
-        else:
-            out2[2, 2] = z1
-        for _ in range(n_sub):  # RK4 of (z1, z2) with u held
-            a1 = z2
-            b1 = _filter_rate(z1, z2, u, wn, zeta, rmax)
-            a2 = z2 + 0.5 * hs * b1
-            b2 = _filter_rate(z1 + 0.5 * hs * a1, a2, u, wn, zeta, rmax)
-            a3 = z2 + 0.5 * hs * b2
-            b3 = _filter_rate(z1 + 0.5 * hs * a2, a3, u, wn, zeta, rmax)
-            a4 = z2 + hs * b3
-            b4 = _filter_rate(z1 + hs * a3, a4, u, wn, zeta, rmax)
-            z1 += hs / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-            z2 += hs / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-        cs[k] = z1
-        cs[k + 1] = z2
+    c0 = _filter_axis(cs, L.CS_CMD, cmd0, att0, first, False, wn, zeta, 0.0, h, out2, 0)
+    c1 = _filter_axis(cs, L.CS_CMD + 2, cmd1, att1, first, False, wn, zeta, 0.0, h, out2, 1)
+    c2 = _filter_axis(cs, L.CS_CMD + 4, cmd2, att2, first, True, wn, zeta, cp[L.C_FILT_RATE], h, out2, 2)
     cs[L.CS_INIT] += 1.0
-    return out2[2, 0], out2[2, 1], out2[2, 2]
+    return c0, c1, c2
 
 
 @kernel

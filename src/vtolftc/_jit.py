@@ -1,10 +1,124 @@
-"""The one compile decorator of the package.
+"""The one compile decorator of the package, and where its compiled code is kept.
 
 ``error_model="numpy"``: a division by zero gives inf or NaN (IEEE) instead of raising, so
 a diverging run ends with a named exit status rather than an exception deep in a kernel.
-``cache=True``: compiled code is kept on disk between processes.
+
+Compiled code is kept on disk between processes, in a folder named after a hash of the
+whole package's source (every ``.py`` file under ``vtolftc/``). numba's own cache checks only
+the file of the cached function, so after an edit of a callee in another file it would load
+a stale loop; here any edit anywhere in the package gives a new folder, and nothing stale is
+ever run. The folder is the first writable one of: ``$VTOLFTC_CACHE_DIR``,
+``$NUMBA_CACHE_DIR/vtolftc``, ``$XDG_CACHE_HOME/vtolftc`` (or ``~/.cache/vtolftc``), and
+``<tempdir>/vtolftc-cache-<uid>``. Where none is writable, the package compiles in memory in
+every process (about 10 s) and says so once with a ``CacheWarning``.
 """
 
-from numba import njit
+from __future__ import annotations
 
-kernel = njit(cache=True, error_model="numpy")
+import hashlib
+import os
+import tempfile
+import warnings
+from pathlib import Path
+
+from numba import njit
+from numba.core import caching
+
+from .errors import CacheWarning
+
+PACKAGE_DIR = Path(__file__).resolve().parent
+
+
+def source_hash() -> str:
+    """SHA-256 of every ``.py`` file of the package (names and contents), hex."""
+    h = hashlib.sha256()
+    for path in sorted(PACKAGE_DIR.rglob("*.py")):
+        h.update(str(path.relative_to(PACKAGE_DIR)).encode())
+        h.update(b"\0")
+        h.update(path.read_bytes())
+        h.update(b"\0")
+    return h.hexdigest()
+
+
+def _candidates() -> list[Path]:
+    out = []
+    if os.environ.get("VTOLFTC_CACHE_DIR"):
+        out.append(Path(os.environ["VTOLFTC_CACHE_DIR"]))
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        out.append(Path(os.environ["NUMBA_CACHE_DIR"]) / "vtolftc")
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    out.append(Path(xdg) / "vtolftc" if xdg else Path.home() / ".cache" / "vtolftc")
+    uid = os.getuid() if hasattr(os, "getuid") else "user"
+    out.append(Path(tempfile.gettempdir()) / f"vtolftc-cache-{uid}")
+    return out
+
+
+def _writable(folder: Path) -> bool:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=folder).close()
+        return True
+    except (OSError, RuntimeError):
+        return False
+
+
+def _cache_folder() -> Path | None:
+    tried = []
+    stamp = source_hash()[:16]
+    for root in _candidates():
+        folder = root / stamp
+        if _writable(folder):
+            return folder
+        tried.append(str(root))
+    warnings.warn(
+        "no writable cache folder (tried " + ", ".join(tried) + "): compiled code is not kept between "
+        "processes and every run compiles first (about 10 s); set VTOLFTC_CACHE_DIR to a writable folder",
+        CacheWarning,
+        stacklevel=3,
+    )
+    return None
+
+
+CACHE_FOLDER = _cache_folder()
+SOURCE_STAMP = CACHE_FOLDER.name if CACHE_FOLDER is not None else None
+
+
+class PackageCacheLocator(caching._CacheLocator):
+    """numba cache locator for the package's own functions: one folder per source hash."""
+
+    def __init__(self, py_func, py_file):
+        self._py_file = py_file
+        self._lineno = py_func.__code__.co_firstlineno
+        rel = Path(py_file).resolve().relative_to(PACKAGE_DIR)
+        self._path = CACHE_FOLDER / "_".join(rel.with_suffix("").parts)
+
+    def get_cache_path(self):
+        return str(self._path)
+
+    def get_source_stamp(self):
+        return SOURCE_STAMP  # the whole package's hash: any edit anywhere invalidates
+
+    def get_disambiguator(self):
+        return str(self._lineno)
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        if CACHE_FOLDER is None:
+            return None
+        try:
+            Path(py_file).resolve().relative_to(PACKAGE_DIR)
+        except ValueError:
+            return None  # not one of ours: numba's own locators decide
+        self = cls(py_func, py_file)
+        try:
+            self.ensure_cache_path()
+        except OSError:
+            return None
+        return self
+
+
+_impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl  # renamed in numba 0.61
+if PackageCacheLocator not in _impl._locator_classes:
+    _impl._locator_classes.insert(0, PackageCacheLocator)
+
+kernel = njit(cache=CACHE_FOLDER is not None, error_model="numpy")

@@ -5,19 +5,36 @@
     vtolftc reproduce [--out DIR]
     vtolftc presets | keys
 
-A user mistake (bad key, value, file) prints one line naming it and exits with status 2.
+Exit statuses (the same for every command):
+
+    0    the run reached sim.t_final (reproduce: every run ended as the report expects)
+    1    internal error (a bug: the traceback is printed)
+    2    bad input: a key, value, file or output folder that is not allowed; one line, no traceback
+    3    a run ended early with a named status (diverged, a limit, the law left its domain)
+    130  interrupted by Ctrl-C (SIGINT); 143 by SIGTERM: the data so far is written, status `interrupted`
+
+A warning (legal but almost surely unintended input) is one line on stderr.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import re
+import signal
 import sys
+import time
+import traceback
+import warnings
 from pathlib import Path
 
-from .errors import VtolftcError
+from .errors import VtolftcError, VtolftcWarning
 
+EXIT_OK = 0
+EXIT_INTERNAL = 1
 EXIT_USAGE = 2
+EXIT_ENDED_EARLY = 3
+EXIT_SIGNAL_BASE = 128  # + the signal number: 130 for SIGINT, 143 for SIGTERM
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -46,21 +63,100 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def cmd_run(args) -> int:
+class StopFlag:
+    """Ctrl-C (SIGINT) and SIGTERM set a flag that the running simulation reads between segments.
+
+    A second signal while the first is being handled raises KeyboardInterrupt at once (every
+    file is written atomically, so nothing torn is left). Use as a context manager.
+    """
+
+    def __init__(self):
+        self.signum: int | None = None
+        self._old: dict[int, object] = {}
+
+    def __call__(self) -> bool:
+        return self.signum is not None
+
+    def _handle(self, signum, frame):
+        if self.signum is not None:
+            raise KeyboardInterrupt
+        self.signum = signum
+
+    def __enter__(self) -> StopFlag:
+        for s in (signal.SIGINT, signal.SIGTERM):
+            try:
+                self._old[s] = signal.signal(s, self._handle)
+            except ValueError:  # not the main thread: signals stay as they are
+                pass
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for s, old in self._old.items():
+            signal.signal(s, old)
+
+    def exit_code(self) -> int:
+        return EXIT_SIGNAL_BASE + int(self.signum or signal.SIGINT)
+
+
+class TerminalProgress:
+    """A one-line progress report on stderr for runs longer than ``after`` seconds, on a terminal only."""
+
+    def __init__(self, label: str, stream=None, after: float = 2.0):
+        self.label = label
+        self.stream = stream or sys.stderr
+        self.enabled = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.after = after
+        self.t0 = time.perf_counter()
+        self.last = 0.0
+        self.shown = False
+
+    def __call__(self, t: float, t_final: float) -> None:
+        now = time.perf_counter()
+        el = now - self.t0
+        if not self.enabled or el < self.after or now - self.last < 0.2:
+            return
+        self.last = now
+        frac = t / t_final if t_final > 0 else 1.0
+        eta = el * (1.0 - frac) / frac if frac > 0 else float("nan")
+        self.stream.write(f"\r{self.label}: t = {t:.1f} / {t_final:g} s ({100 * frac:.0f} %), ETA {eta:.0f} s   ")
+        self.stream.flush()
+        self.shown = True
+
+    def done(self) -> None:
+        if self.shown:
+            self.stream.write("\r\033[K")
+            self.stream.flush()
+
+
+def folder_name(name: str) -> str:
+    """A scenario name as one safe folder name: no separators, no '..', no control characters."""
+    slug = re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("._")
+    return slug[:100] or "scenario"
+
+
+def cmd_run(args, stop: StopFlag) -> int:
     from . import plots
     from .config import load_scenario
+    from .outputs import OutputFolder
     from .simulate import simulate
 
     scn = load_scenario(args.scenario, args.set)
-    result = simulate(scn, controller=args.controller)
-    out = Path(args.out or f"runs/{scn.name}_{args.controller}")
-    result.save(out)
-    if not args.no_plots:
-        plots.run_figures(result, out)
+    out = Path(args.out) if args.out else Path("runs") / f"{folder_name(scn.name)}_{folder_name(args.controller)}"
+    scn.with_controller(args.controller)  # an unknown controller is refused before the folder is touched
+    with OutputFolder(out, "--out" if args.out else "output folder"):
+        progress = TerminalProgress(f"{scn.name} with {args.controller}")
+        try:
+            result = simulate(scn, controller=args.controller, stop=stop, progress=progress)
+        finally:
+            progress.done()
+        if not args.no_plots:
+            plots.run_figures(result, out)
+        result.save(out)  # metrics.json last
     m = result.metrics()
     print(
         f"{scn.name} with {args.controller}: {m['status']} at t = {m['t_end']:.4g} s ({result.status.reason}); "
         f"{m['steps']:,} steps in {m['wall_time_s']:.2f} s"
+        + (f" (+ {m['compile_time_s']:.1f} s loading the compiled loop)" if m["compile_time_s"] > 0.5 else "")
     )
     for k in (
         "pos_err_final",
@@ -79,10 +175,18 @@ def cmd_run(args) -> int:
         if k in m:
             print(f"  {k:<34} {m[k]}")
     print(f"wrote {out}/metrics.json, timeseries.npz, timeseries.csv" + ("" if args.no_plots else ", figures"))
-    return 0
+    return _status_code(result.status, stop)
 
 
-def cmd_check(args) -> int:
+def _status_code(status, stop: StopFlag) -> int:
+    from .result import ExitStatus
+
+    if status is ExitStatus.INTERRUPTED:
+        return stop.exit_code()
+    return EXIT_OK if status.ok else EXIT_ENDED_EARLY
+
+
+def cmd_check(args, stop: StopFlag) -> int:
     from . import conditions
     from .config import load_scenario
 
@@ -96,32 +200,46 @@ def cmd_check(args) -> int:
             print(c.line())
         broken = [c.name for c in conds if c.holds is False]
         print(f"\n{len(broken)} of {len(conds)} conditions fail" + (": " + ", ".join(broken) if broken else ""))
-    return 0
+    return EXIT_OK
 
 
-def cmd_reproduce(args) -> int:
+def cmd_reproduce(args, stop: StopFlag) -> int:
     from .report import reproduce
 
-    reproduce(args.out)
-    return 0
+    outcome = reproduce(args.out, stop=stop, progress_factory=TerminalProgress)
+    if outcome.interrupted:
+        return stop.exit_code()
+    return EXIT_OK if not outcome.unexpected else EXIT_ENDED_EARLY
 
 
-def cmd_presets(args) -> int:
+def cmd_presets(args, stop: StopFlag) -> int:
     from .config import load_scenario, preset_names
 
     for name in preset_names():
         print(f"{name:<18} {load_scenario(name).description}")
-    return 0
+    return EXIT_OK
 
 
-def cmd_keys(args) -> int:
-    from .config import Scenario
+def cmd_keys(args, stop: StopFlag) -> int:
+    from dataclasses import fields
 
-    for sec, values in Scenario().to_dict().items():
-        if isinstance(values, dict):
-            for k, v in values.items():
-                print(f"{sec}.{k} = {json.dumps(v)}")
-    return 0
+    from .config import SECTIONS, Scenario
+
+    defaults = Scenario().to_dict()
+    for sec, cls in SECTIONS.items():
+        for f in fields(cls):
+            spec = f.metadata["spec"]
+            allowed = spec.allowed()
+            doc = spec.doc + (f"; {allowed}" if allowed else "")
+            print(f"{sec}.{f.name} = {json.dumps(defaults[sec][f.name])}" + (f"    # {doc}" if doc else ""))
+    return EXIT_OK
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None):
+    if issubclass(category, VtolftcWarning):
+        print(f"vtolftc: warning: {message}", file=sys.stderr)
+    else:
+        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -133,11 +251,26 @@ def main(argv: list[str] | None = None) -> int:
         "presets": cmd_presets,
         "keys": cmd_keys,
     }[args.command]
+    old_show = warnings.showwarning
+    warnings.showwarning = _one_line_warning
     try:
-        return handler(args)
+        with StopFlag() as stop:
+            return handler(args, stop)
     except VtolftcError as exc:
         print(f"vtolftc: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("vtolftc: interrupted", file=sys.stderr)
+        return EXIT_SIGNAL_BASE + int(signal.SIGINT)
+    except OSError as exc:  # a write the folder checks could not foresee (a full disk, ...)
+        print(f"vtolftc: error: cannot write: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except Exception:
+        traceback.print_exc()
+        print("vtolftc: internal error (a bug in vtolftc; the traceback above says where)", file=sys.stderr)
+        return EXIT_INTERNAL
+    finally:
+        warnings.showwarning = old_show
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -13,15 +13,18 @@ from __future__ import annotations
 
 import difflib
 import math
+import numbers
 import tomllib
+import warnings
 from dataclasses import dataclass, field, fields, replace
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
-from .errors import ConfigError, ScenarioNotFound
+from . import layout as L
+from .errors import ConfigError, ConfigTypeError, ScenarioNotFound, ScenarioWarning
 from .signals import parse_terms
 
 SQRT3_3 = math.sqrt(3.0) / 3.0
@@ -31,7 +34,7 @@ SQRT3_3 = math.sqrt(3.0) / 3.0
 
 
 def _num(key: str, v: Any) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
+    if isinstance(v, bool) or not isinstance(v, numbers.Real):
         raise ConfigError(key, v, "a number")
     v = float(v)
     if not math.isfinite(v):
@@ -39,19 +42,24 @@ def _num(key: str, v: Any) -> float:
     return v
 
 
+def _is_list(v: Any) -> bool:
+    """A TOML array, or the tuple (or 1-D array) a record holds it as."""
+    return isinstance(v, (list, tuple)) or (isinstance(v, np.ndarray) and v.ndim == 1)
+
+
 def _vec(key: str, v: Any, n: int) -> tuple[float, ...]:
-    if not isinstance(v, list) or len(v) != n:
+    if not _is_list(v) or len(v) != n:
         raise ConfigError(key, v, f"a list of {n} numbers")
     return tuple(_num(f"{key}[{i}]", x) for i, x in enumerate(v))
 
 
 def _signal_list(key: str, v: Any, n: int) -> tuple:
     if n == 1:
-        if isinstance(v, list):
+        if _is_list(v):
             raise ConfigError(key, v, "one number or expression in t")
         parse_terms(v, key)
         return v
-    if not isinstance(v, list) or len(v) != n:
+    if not _is_list(v) or len(v) != n:
         raise ConfigError(key, v, f"a list of {n} numbers or expressions in t")
     for i, x in enumerate(v):
         parse_terms(x, f"{key}[{i}]")
@@ -76,13 +84,13 @@ class Spec:
             x = _num(key, v)
             self._range(key, x)
             return x
-        if self.kind == "onsets4" and isinstance(v, list) and len(v) == 0:
+        if self.kind == "onsets4" and _is_list(v) and len(v) == 0:
             return ()  # every rotor at faults.onset
         if self.kind == "choice4":
-            if not isinstance(v, list) or len(v) != 4:
+            if not _is_list(v) or len(v) != 4:
                 raise ConfigError(key, v, "a list of 4 of " + ", ".join(repr(c) for c in self.choices))
             for i, x in enumerate(v):
-                if x not in self.choices:
+                if not isinstance(x, str) or x not in self.choices:
                     raise ConfigError(f"{key}[{i}]", x, "one of " + ", ".join(repr(c) for c in self.choices))
             return tuple(v)
         if self.kind in ("vec2", "vec3", "vec4", "onsets4"):
@@ -93,7 +101,7 @@ class Spec:
         if self.kind == "inertia":
             return _inertia(key, v)
         if self.kind == "choice":
-            if v not in self.choices:
+            if not isinstance(v, str) or v not in self.choices:
                 raise ConfigError(key, v, "one of " + ", ".join(repr(c) for c in self.choices))
             return v
         if self.kind == "text":
@@ -105,29 +113,46 @@ class Spec:
             return _signal_list(key, v, n)
         raise AssertionError(self.kind)  # pragma: no cover - schema bug, not user input
 
+    def allowed(self) -> str:
+        """What the key allows, in words (empty where any value of its kind is allowed)."""
+        if self.choices:
+            return "one of " + ", ".join(repr(c) for c in self.choices)
+        if self.lo is None and self.hi is None:
+            return ""
+        lo = "-inf" if self.lo is None else f"{self.lo:g}"
+        hi = "inf" if self.hi is None else f"{self.hi:g}"
+        left = "(" if self.lo_open or self.lo is None else "["
+        right = ")" if self.hi_open or self.hi is None else "]"
+        return f"in {left}{lo}, {hi}{right}" + (f" ({self.why})" if self.why else "")
+
     def _range(self, key: str, x: float) -> None:
         bad_lo = self.lo is not None and (x <= self.lo if self.lo_open else x < self.lo)
         bad_hi = self.hi is not None and (x >= self.hi if self.hi_open else x > self.hi)
         if bad_lo or bad_hi:
-            lo = "-inf" if self.lo is None else f"{self.lo:g}"
-            hi = "inf" if self.hi is None else f"{self.hi:g}"
-            left = "(" if self.lo_open or self.lo is None else "["
-            right = ")" if self.hi_open or self.hi is None else "]"
-            raise ConfigError(key, x, f"a number in {left}{lo}, {hi}{right}" + (f" ({self.why})" if self.why else ""))
+            raise ConfigError(key, x, f"a number {self.allowed()}")
+
+
+INERTIA_RANGE = (1e-8, 1e3)  # kg m^2: principal moments from a gram-scale micro drone to a heavy lifter
 
 
 def _inertia(key: str, v: Any) -> tuple[tuple[float, ...], ...]:
-    if isinstance(v, list) and len(v) == 3 and all(not isinstance(r, list) for r in v):
+    if _is_list(v) and len(v) == 3 and all(not _is_list(r) for r in v):
         d = _vec(key, v, 3)
         mat = np.diag(d)
-    elif isinstance(v, list) and len(v) == 3 and all(isinstance(r, list) and len(r) == 3 for r in v):
+    elif _is_list(v) and len(v) == 3 and all(_is_list(r) and len(r) == 3 for r in v):
         mat = np.array([_vec(f"{key}[{i}]", r, 3) for i, r in enumerate(v)])
     else:
         raise ConfigError(key, v, "3 numbers (diagonal) or a 3x3 list of lists, in kg m^2")
     if not np.allclose(mat, mat.T, rtol=0, atol=1e-12 * max(1.0, np.abs(mat).max())):
         raise ConfigError(key, v, "a symmetric matrix")
-    if np.linalg.eigvalsh(mat).min() <= 0.0:
+    eig = np.linalg.eigvalsh(mat)
+    if eig.min() <= 0.0:
         raise ConfigError(key, v, "a positive definite matrix (every eigenvalue > 0)")
+    lo, hi = INERTIA_RANGE
+    if eig.min() < lo or eig.max() > hi:
+        raise ConfigError(
+            key, v, f"principal moments in [{lo:g}, {hi:g}] kg m^2 (a vehicle from micro drone to heavy lifter)"
+        )
     return tuple(tuple(float(x) for x in row) for row in mat)
 
 
@@ -135,16 +160,65 @@ def _F(default, kind, **kw):
     return field(default=default, metadata={"spec": Spec(kind, **kw)})
 
 
+class _Section:
+    """A section record validates every field on construction (``Vehicle(mass=-1)`` raises).
+
+    Values are normalised as the TOML reader does (lists become tuples), so a record built in
+    Python, one changed with ``dataclasses.replace`` and one read from a file are alike.
+    """
+
+    section: ClassVar[str] = ""
+
+    def __post_init__(self):
+        for f in fields(self):
+            value = f.metadata["spec"].read(f"{self.section}.{f.name}", getattr(self, f.name))
+            object.__setattr__(self, f.name, value)
+
+
 # ---- sections --------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
-class Vehicle:
-    mass: float = _F(0.85, "float", lo=0.0, doc="m [kg]")
-    inertia: tuple = _F((4.856e-3, 4.856e-3, 8.801e-3), "inertia", doc="J [kg m^2], diagonal or 3x3")
-    gravity: float = _F(9.81, "float", lo=0.0, doc="g [m/s^2]")
-    arm: float = _F(0.225, "float", lo=0.0, doc="D of (12) [m]; not given by the paper")
-    anti_torque: float = _F(0.016, "float", lo=0.0, doc="C of (12) [m]; not given by the paper")
+class Vehicle(_Section):
+    section: ClassVar[str] = "vehicle"
+    mass: float = _F(
+        0.85, "float", lo=1e-3, hi=1e3, lo_open=False, hi_open=False, doc="m [kg]", why="a multirotor of 1 g to 1 t"
+    )
+    inertia: tuple = _F(
+        (4.856e-3, 4.856e-3, 8.801e-3),
+        "inertia",
+        doc=f"J [kg m^2], diagonal or 3x3; principal moments in [{INERTIA_RANGE[0]:g}, {INERTIA_RANGE[1]:g}]",
+    )
+    gravity: float = _F(
+        9.81,
+        "float",
+        lo=0.1,
+        hi=30.0,
+        lo_open=False,
+        hi_open=False,
+        doc="g [m/s^2]",
+        why="from a small moon to three Earth gravities",
+    )
+    arm: float = _F(
+        0.225,
+        "float",
+        lo=1e-3,
+        hi=10.0,
+        lo_open=False,
+        hi_open=False,
+        doc="D of (12) [m]; not given by the paper",
+        why="rotor arms of 1 mm to 10 m",
+    )
+    anti_torque: float = _F(
+        0.016,
+        "float",
+        lo=1e-5,
+        hi=1.0,
+        lo_open=False,
+        hi_open=False,
+        doc="C of (12) [m]; not given by the paper",
+        why="yaw torque per unit rotor thrust; real rotors have about 0.005 to 0.05 m",
+    )
 
     @property
     def J(self) -> np.ndarray:
@@ -157,7 +231,8 @@ def _as_matrix(inertia) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class Initial:
+class Initial(_Section):
+    section: ClassVar[str] = "initial"
     position: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="p(0) [m]")
     velocity: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="v(0) [m/s]")
     euler: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="gamma(0) = [phi, theta, psi] [rad]")
@@ -165,7 +240,8 @@ class Initial:
 
 
 @dataclass(frozen=True)
-class Reference:
+class Reference(_Section):
+    section: ClassVar[str] = "reference"
     kind: str = _F("hover", "choice", choices=("hover", "circle", "figure8"))
     position: tuple = _F((0.0, 0.0, 5.0), "vec3", doc="hover point [m]")
     radius: float = _F(5.0, "float", lo=0.0, lo_open=False, doc="circle radius [m]")
@@ -180,7 +256,8 @@ class Reference:
 
 
 @dataclass(frozen=True)
-class Controller:
+class Controller(_Section):
+    section: ClassVar[str] = "controller"
     c_p: float = _F(8.0, "float", lo=0.0, doc="c_p of s_p = c_p p_e + v_e")
     k_p: float = _F(4.0, "float", lo=0.0, doc="k_p of (23a)")
     c_a: float = _F(12.0, "float", lo=0.0, doc="c_a of (26)")
@@ -269,7 +346,8 @@ class Controller:
 
 
 @dataclass(frozen=True)
-class Faults:
+class Faults(_Section):
+    section: ClassVar[str] = "faults"
     onset: float = _F(0.0, "float", lo=0.0, lo_open=False, doc="time the faults switch on [s]")
     clock: str = _F("absolute", "choice", choices=("absolute", "since_onset"), doc="what t means in the expressions")
     eps: Any = _F(0.0, "signal", doc="thrust loss of efficiency eps(t) of (8), in [0, 1)")
@@ -310,7 +388,8 @@ class Faults:
 
 
 @dataclass(frozen=True)
-class Actuators:
+class Actuators(_Section):
+    section: ClassVar[str] = "actuators"
     model: str = _F(
         "ideal",
         "choice",
@@ -318,11 +397,22 @@ class Actuators:
         doc="ideal: the body gets the desired wrench (paper); rotors: allocation, limits and lag of 4 rotors",
     )
     thrust_to_weight: float = _F(
-        2.0, "float", lo=0.0, doc="f_max = thrust_to_weight m g / 4 per rotor (model = 'rotors')"
+        2.0,
+        "float",
+        lo=0.0,
+        hi=100.0,
+        hi_open=False,
+        doc="f_max = thrust_to_weight m g / 4 per rotor (model = 'rotors')",
     )
     f_min: float = _F(0.0, "float", lo=0.0, lo_open=False, doc="least thrust of a rotor [N] (model = 'rotors')")
     time_constant: float = _F(
-        0.0, "float", lo=0.0, lo_open=False, doc="first-order rotor lag [s]; 0 = none (model = 'rotors')"
+        0.0,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        hi=10.0,
+        hi_open=False,
+        doc="first-order rotor lag [s]; 0 = none (model = 'rotors')",
     )
 
     def f_max(self, vehicle: Vehicle) -> float:
@@ -330,7 +420,8 @@ class Actuators:
 
 
 @dataclass(frozen=True)
-class Disturbance:
+class Disturbance(_Section):
+    section: ClassVar[str] = "disturbance"
     kind: str = _F("none", "choice", choices=("none", "constant", "sinusoid", "expression"))
     force: Any = _F((0.0, 0.0, 0.0), "signal3", doc="d_f, earth frame [N]: values, amplitudes or expressions")
     torque: Any = _F((0.0, 0.0, 0.0), "signal3", doc="d_tau, body frame [N m]: values, amplitudes or expressions")
@@ -339,11 +430,22 @@ class Disturbance:
 
 
 @dataclass(frozen=True)
-class Sim:
-    t_final: float = _F(60.0, "float", lo=0.0, doc="horizon [s]")
-    dt: float = _F(1e-4, "float", lo=0.0, doc="RK4 step [s]")
-    control_dt: float = _F(1e-4, "float", lo=0.0, doc="control period, a whole multiple of dt [s]")
+class Sim(_Section):
+    section: ClassVar[str] = "sim"
+    t_final: float = _F(
+        60.0, "float", lo=0.0, hi=1e6, hi_open=False, doc="horizon [s], a whole multiple of dt (no partial step)"
+    )
+    dt: float = _F(1e-4, "float", lo=0.0, hi=1.0, hi_open=False, doc="RK4 step [s]")
+    control_dt: float = _F(
+        1e-4, "float", lo=0.0, hi=1.0, hi_open=False, doc="control period, a whole multiple of dt [s]"
+    )
     log_dt: float = _F(0.01, "float", lo=0.0, doc="log period, a whole multiple of control_dt [s]")
+    log_limit_mib: float = _F(
+        1024.0,
+        "float",
+        lo=0.0,
+        doc="largest time-series log a run may keep in memory [MiB]; a run needing more is refused before it starts",
+    )
     max_pos_err: float = _F(100.0, "float", lo=0.0, doc="stop when |p - p_r| exceeds this [m]")
     max_omega: float = _F(1e4, "float", lo=0.0, doc="stop when |omega| exceeds this [rad/s] (a divergence guard)")
     pitch_margin: float = _F(1e-3, "float", lo=0.0, hi=math.pi / 2, doc="stop when |theta| >= pi/2 - margin [rad]")
@@ -377,6 +479,18 @@ class Scenario:
     disturbance: Disturbance = field(default_factory=Disturbance)
     sim: Sim = field(default_factory=Sim)
 
+    def __post_init__(self):
+        _check_text("name", self.name, NAME_MAX)
+        _check_text("description", self.description, 10_000)
+        for sec, cls in SECTIONS.items():
+            if not isinstance(getattr(self, sec), cls):
+                raise ConfigTypeError(sec, getattr(self, sec), f"a vtolftc.config.{cls.__name__} record")
+        validate(self)
+
+    def warnings(self) -> list[str]:
+        """What is legal here but almost surely not meant, one line each (``load_scenario`` warns)."""
+        return scenario_warnings(self)
+
     def with_controller(self, name: str) -> Scenario:
         """This scenario flown by the named controller (``rftc`` or ``baseline``)."""
         from .control.registry import controller_params
@@ -390,6 +504,20 @@ class Scenario:
             rec = getattr(self, sec)
             out[sec] = {f.name: _plain(getattr(rec, f.name)) for f in fields(rec)}
         return out
+
+
+NAME_MAX = 200
+
+
+def _check_text(key: str, v: Any, limit: int) -> None:
+    if not isinstance(v, str):
+        raise ConfigTypeError(key, v, "a string")
+    if len(v) > limit:
+        raise ConfigError(key, v, f"a string of at most {limit} characters")
+    if key == "name" and (not v or any(ord(ch) < 32 or ord(ch) == 127 for ch in v)):
+        raise ConfigError(key, v, "a non-empty name without control characters")
+    if "\0" in v:
+        raise ConfigError(key, v, "a string without NUL characters")
 
 
 def _plain(v):
@@ -421,8 +549,6 @@ def from_dict(raw: dict, name: str = "custom") -> Scenario:
     kwargs: dict[str, Any] = {"name": name}
     for key, value in raw.items():
         if key in TOP_KEYS:
-            if not isinstance(value, str):
-                raise ConfigError(key, value, "a string")
             kwargs[key] = value
         elif key in SECTIONS:
             if not isinstance(value, dict):
@@ -430,9 +556,7 @@ def from_dict(raw: dict, name: str = "custom") -> Scenario:
             kwargs[key] = _section(key, SECTIONS[key], value)
         else:
             raise ConfigError(key, value, _suggest(key))
-    scn = Scenario(**kwargs)
-    validate(scn)
-    return scn
+    return Scenario(**kwargs)  # validates
 
 
 def _section(sec: str, cls, raw: dict):
@@ -453,8 +577,25 @@ def validate(scn: Scenario) -> None:
     _multiple("sim.log_dt", s.log_dt, s.control_dt, "sim.control_dt")
     if s.control_dt > s.t_final:
         raise ConfigError("sim.control_dt", s.control_dt, f"at most sim.t_final = {s.t_final:g}")
-    if s.t_final / s.dt > 5e8:
-        raise ConfigError("sim.dt", s.dt, f"a step giving at most 5e8 steps over sim.t_final = {s.t_final:g}")
+    if s.t_final / s.dt > MAX_STEPS:
+        raise ConfigError("sim.dt", s.dt, f"a step giving at most {MAX_STEPS:.0e} steps over sim.t_final = {s.t_final:g}")
+    n = round(s.t_final / s.dt)
+    if abs(s.t_final / s.dt - n) > 1e-9 * max(1.0, n):
+        raise ConfigError(
+            "sim.t_final",
+            s.t_final,
+            f"a whole multiple of sim.dt = {s.dt:g} (a run takes whole steps; e.g. {n * s.dt:.10g} or {(n + 1) * s.dt:.10g})",
+        )
+    mib = log_bytes(s) / 2**20
+    if mib > s.log_limit_mib:
+        rows = log_rows(s)
+        need = s.log_dt * mib / s.log_limit_mib
+        raise ConfigError(
+            "sim.log_dt",
+            s.log_dt,
+            f"a log period that keeps the log within sim.log_limit_mib = {s.log_limit_mib:g} MiB: {rows:,} rows of "
+            f"{L.N_LOG} columns need {mib:,.0f} MiB (raise sim.log_dt to about {need:.3g} s, or sim.log_limit_mib)",
+        )
     theta0 = scn.initial.euler[1]
     if abs(theta0) >= math.pi / 2:
         raise ConfigError("initial.euler[1]", theta0, "a pitch in (-pi/2, pi/2)")
@@ -491,6 +632,44 @@ def validate(scn: Scenario) -> None:
     _efficiency_range(scn)
 
 
+MAX_STEPS = 5e8  # about 12 minutes of the compiled loop
+
+
+def log_rows(s: Sim) -> int:
+    """Rows of the time-series log of a run of ``s``: one per log_dt, the first and the last."""
+    n = round(s.t_final / s.dt)
+    return n // round(s.log_dt / s.dt) + 2
+
+
+def log_bytes(s: Sim) -> int:
+    return log_rows(s) * L.N_LOG * 8
+
+
+def scenario_warnings(scn: Scenario) -> list[str]:
+    """Legal settings that are almost surely not what was meant."""
+    out = []
+    s, f = scn.sim, scn.faults
+    wrench = [f.eps, *f.eps_tau, f.T_d, *f.tau_d]
+    if any(parse_terms(e, "faults") for e in wrench) and f.onset >= s.t_final:
+        out.append(
+            f"faults.onset = {f.onset:g} s is at or after sim.t_final = {s.t_final:g} s: the faults never act"
+        )
+    for j, t in enumerate(f.rotor_onsets()):
+        acts = parse_terms(f.rotor_eps[j], "faults") or parse_terms(f.rotor_bias[j], "faults") or f.rotor_mode[j] != "ok"
+        if acts and t >= s.t_final:
+            out.append(f"rotor {j + 1}'s fault onset {t:g} s is at or after sim.t_final = {s.t_final:g} s: it never acts")
+    rows = log_rows(s)
+    if rows < 12:
+        out.append(f"sim.log_dt = {s.log_dt:g} s keeps only {rows} rows of the time series over {s.t_final:g} s")
+    eig = np.sort(np.linalg.eigvalsh(scn.vehicle.J))
+    if eig[0] + eig[1] < eig[2] * (1.0 - 1e-2):
+        out.append(
+            f"vehicle.inertia: principal moments {eig.tolist()} break the triangle inequality "
+            "J1 + J2 >= J3 of a rigid body by more than 1 %"
+        )
+    return out
+
+
 def _multiple(key: str, value: float, base: float, base_key: str) -> None:
     ratio = value / base
     if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
@@ -498,20 +677,40 @@ def _multiple(key: str, value: float, base: float, base_key: str) -> None:
 
 
 def _efficiency_range(scn: Scenario) -> None:
-    """Loss-of-efficiency signals must stay in [0, 1) over [onset, t_final] (Assumption 1, (13)-(14))."""
+    """Every signal stays finite over the horizon; loss-of-efficiency signals stay in [0, 1) over
+    [onset, t_final] (Assumption 1, (13)-(14))."""
     from .signals import SignalBank
 
-    f = scn.faults
-    checks = [("faults.eps", f.eps, f.onset)]
-    checks += [(f"faults.eps_tau[{i}]", e, f.onset) for i, e in enumerate(f.eps_tau)]
-    checks += [
+    f, d = scn.faults, scn.disturbance
+    loe = [("faults.eps", f.eps, f.onset)]
+    loe += [(f"faults.eps_tau[{i}]", e, f.onset) for i, e in enumerate(f.eps_tau)]
+    loe += [
         (f"faults.rotor_eps[{i}]", e, t) for i, (e, t) in enumerate(zip(f.rotor_eps, f.rotor_onsets(), strict=True))
     ]
-    for key, expr, t0 in checks:
-        times = np.linspace(t0, max(t0, scn.sim.t_final), 4001)
+    other = [("faults.T_d", f.T_d, f.onset)]
+    other += [(f"faults.tau_d[{i}]", e, f.onset) for i, e in enumerate(f.tau_d)]
+    other += [
+        (f"faults.rotor_bias[{i}]", e, t) for i, (e, t) in enumerate(zip(f.rotor_bias, f.rotor_onsets(), strict=True))
+    ]
+    if d.kind in ("constant", "expression"):
+        other += [(f"disturbance.force[{i}]", e, 0.0) for i, e in enumerate(d.force)]
+        other += [(f"disturbance.torque[{i}]", e, 0.0) for i, e in enumerate(d.torque)]
+    since = 1.0 if f.clock == "since_onset" else 0.0
+    for key, expr, t0 in loe + other:
         terms = parse_terms(expr, key)
-        bank = SignalBank.build([terms], [t0], [1.0 if f.clock == "since_onset" else 0.0])
-        vals = bank.evaluate(times)[:, 0]
+        if not terms:
+            continue
+        times = np.linspace(t0, max(t0, scn.sim.t_final), 4001)
+        sv = 0.0 if key.startswith("disturbance") else since
+        bank = SignalBank.build([terms], [t0], [sv])
+        with np.errstate(over="ignore", invalid="ignore"):
+            vals = bank.evaluate(times)[:, 0]
+        bad = ~np.isfinite(vals)
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise ConfigError(key, expr, f"a signal that stays finite up to sim.t_final; it overflows at t = {times[k]:.4g} s")
+        if (key, expr, t0) not in loe:
+            continue
         k_lo, k_hi = int(np.argmin(vals)), int(np.argmax(vals))
         if vals[k_lo] < 0.0:
             raise ConfigError(
@@ -533,6 +732,8 @@ def preset_names() -> list[str]:
 
 
 def _read_toml(text: str, where: str) -> dict:
+    if text.startswith("\ufeff"):  # a UTF-8 byte order mark, as some editors write
+        text = text[1:]
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -560,16 +761,33 @@ def apply_overrides(raw: dict, overrides: list[str] | None) -> dict:
 
     out = copy.deepcopy(raw)
     known = set(all_keys())
-    for item in overrides or []:
+    if overrides is None:
+        overrides = []
+    if isinstance(overrides, str) or not isinstance(overrides, (list, tuple)):
+        raise ConfigTypeError("overrides", overrides, "a list of 'dotted.key=value' strings")
+    for item in overrides:
+        if not isinstance(item, str):
+            raise ConfigTypeError("overrides", item, "a 'dotted.key=value' string, e.g. 'faults.onset=20'")
         key, value = parse_override(item)
         if key not in known:
             raise ConfigError(key, value, _suggest(key))
+        _check_value(key, value)  # each --set on its own: a later one must not hide a bad one
         parts = key.split(".")
         node = out
         for p in parts[:-1]:
             node = node.setdefault(p, {})
         node[parts[-1]] = value
     return out
+
+
+def _check_value(key: str, value: Any) -> None:
+    """The value of one dotted key, read as its field reads it (ConfigError if not allowed)."""
+    if key in TOP_KEYS:
+        _check_text(key, value, NAME_MAX if key == "name" else 10_000)
+        return
+    sec, name = key.split(".", 1)
+    spec = next(f.metadata["spec"] for f in fields(SECTIONS[sec]) if f.name == name)
+    spec.read(key, value)
 
 
 def _merge(base: dict, top: dict) -> dict:
@@ -588,11 +806,18 @@ def _read_scenario_file(scenario: str | Path) -> tuple[dict, str, Path | None]:
     path = Path(text_name)
     if path.is_file():
         try:
-            text = path.read_text()
+            text = path.read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as exc:
             raise ScenarioNotFound(f"cannot read {path}: {exc}") from None
         return _read_toml(text, str(path)), path.stem, path.parent
     raise ScenarioNotFound(f"'{text_name}' is neither a preset ({', '.join(preset_names())}) nor a TOML file")
+
+
+MAX_BASE_DEPTH = 32
+
+
+def _seen_paths(seen: tuple[str, ...]) -> set[str]:
+    return {str(Path(s).resolve()) for s in seen if s not in preset_names()}
 
 
 def load_raw(scenario: str | Path, _seen: tuple[str, ...] = ()) -> tuple[dict, str]:
@@ -609,15 +834,27 @@ def load_raw(scenario: str | Path, _seen: tuple[str, ...] = ()) -> tuple[dict, s
             raise ConfigError("base", base, "the name of a preset or the path of a TOML file")
         if folder is not None and base not in preset_names():
             base = str(folder / base)
-        if base in _seen or len(_seen) > 16:
+        if base in _seen or str(Path(base).resolve()) in _seen_paths(_seen):
             raise ConfigError("base", base, "a scenario that does not (indirectly) start from itself")
+        if len(_seen) >= MAX_BASE_DEPTH:
+            raise ConfigError("base", base, f"a chain of at most {MAX_BASE_DEPTH} base files (this one is deeper)")
         base_raw, _ = load_raw(base, (*_seen, str(scenario)))
         raw = _merge(base_raw, raw)
     return raw, name
 
 
 def load_scenario(scenario: str | Path, overrides: list[str] | None = None) -> Scenario:
-    """Load a preset or TOML file, apply ``--set`` overrides, validate."""
+    """Load a preset or TOML file, apply ``--set`` overrides, validate.
+
+    Raises ConfigError (or ConfigTypeError) for a value that is not allowed, ScenarioNotFound
+    for a name that is neither a preset nor a file; warns (ScenarioWarning) for what is legal
+    but almost surely not meant (see ``Scenario.warnings``).
+    """
+    if not isinstance(scenario, (str, Path)):
+        raise ConfigTypeError("scenario", scenario, "a preset name or the path of a TOML file")
     raw, name = load_raw(scenario)
     raw = apply_overrides(raw, overrides)
-    return from_dict(raw, name=raw.get("name", name) if isinstance(raw.get("name"), str) else name)
+    scn = from_dict(raw, name=raw.get("name", name) if isinstance(raw.get("name"), str) else name)
+    for line in scn.warnings():
+        warnings.warn(line, ScenarioWarning, stacklevel=2)
+    return scn

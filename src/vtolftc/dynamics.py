@@ -94,20 +94,21 @@ def stage_time(k, h, half_steps):
 
 
 @kernel
-def stage_inputs(k, h, thrust_n, tau_n, bank, veh, rotor_stage, rotors, sig, wrench, rotor):
+def stage_inputs(k, reuse, h, thrust_n, tau_n, bank, veh, rotor_stage, rotors, sig, wrench, rotor):
     """Signals, rotor thrusts and applied wrench at the RK4 stage times of step ``k``: t, t + h/2, t + h.
 
     ``bank`` = (terms, start, onset, since_onset) of the signal channels. ``rotors`` =
     (f_cmd, f_act, decay (3,), rf, held): the rotors' held command, their thrust at t, the lag
     factor at each stage time, the fault modes and the held values (``vtolftc.actuators``).
-    After the first step the signals at t are taken from ``sig[2]`` as the previous step left
-    them (its t + h is this step's t, exactly), so each step evaluates the signals twice, not
-    three times. The rotor thrusts and the wrench are always recomputed: the command may have
-    changed.
+    With ``reuse`` (every step but the first of a loop segment) the signals at t are taken from
+    ``sig[2]`` as the previous step left them: its t + h is this step's t, exactly (``stage_time``),
+    so the value is the one a fresh evaluation gives, and each step evaluates the signals twice,
+    not three times. The rotor thrusts and the wrench are always recomputed: the command may
+    have changed.
     """
     terms, start, onset, since = bank
     for i in range(3):
-        if i == 0 and k > 0:
+        if i == 0 and reuse:
             for c in range(sig.shape[1]):
                 sig[0, c] = sig[2, c]
         else:

@@ -192,6 +192,31 @@ L_ROTOR_CMD = 58 + N_CH  # rotor commands after allocation (4)
 L_UNALLOC = 62 + N_CH  # unallocated wrench [T, tau] (4)
 N_LOG = 66 + N_CH
 
+# --- loop state (N_LOOP,): what the compiled loop carries from one segment to the next
+def _offsets(*widths: int) -> tuple[int, ...]:
+    """Start of each consecutive block of the given widths, then the total width."""
+    out, at = [], 0
+    for w in widths:
+        out.append(at)
+        at += w
+    return (*out, at)
+
+
+(
+    LP_K,  # next integration step to take (1)
+    LP_N_LOG,  # log rows written (1)
+    LP_STATUS,  # EXIT_*: EXIT_RUNNING while running; set to EXIT_INTERRUPTED to stop at the next step (1)
+    LP_THRUST,  # held desired thrust T_n [N] (1)
+    LP_TAU,  # held desired torque tau_n [N m] (3)
+    LP_F_CMD,  # held rotor commands [N] (4)
+    LP_F_ACT,  # rotor thrusts at the start of the step, after lag [N] (4)
+    LP_UNALLOC,  # unallocated [T, tau] of the last allocation (4)
+    LP_HELD,  # thrust a 'hold' rotor is locked at, NaN until captured [N] (4)
+    LP_COUT,  # the last controller output (N_COUT)
+    LP_REFOUT,  # the reference at the current time (N_REFOUT)
+    N_LOOP,
+) = _offsets(1, 1, 1, 1, 3, 4, 4, 4, 4, N_COUT, N_REFOUT)
+
 # --- exit status codes (see vtolftc.result.ExitStatus)
 EXIT_RUNNING = -1
 EXIT_COMPLETED = 0
@@ -201,6 +226,7 @@ EXIT_POSITION_LIMIT = 3
 EXIT_PITCH_SINGULAR = 4
 EXIT_UCZ_NONPOSITIVE = 5
 EXIT_BARRIER_LEFT = 6
+EXIT_INTERRUPTED = 7  # stopped from outside (Ctrl-C, SIGTERM, a caller's stop request)
 
 FLAG_UCZ = 1
 FLAG_BARRIER = 2

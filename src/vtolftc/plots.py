@@ -9,18 +9,23 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from .outputs import atomic_path  # noqa: E402
 from .result import SimulationResult  # noqa: E402
 
 AXES = ("x", "y", "z")
 
 
 def _save(fig, out: Path, stem: str) -> list[Path]:
+    """PNG and PDF of ``fig``, each written under a temporary name and renamed into place."""
     out.mkdir(parents=True, exist_ok=True)
     paths = [out / f"{stem}.png", out / f"{stem}.pdf"]
-    fig.tight_layout()
-    for p in paths:
-        fig.savefig(p, dpi=130)
-    plt.close(fig)
+    try:
+        fig.tight_layout()
+        for p in paths:
+            with atomic_path(p) as tmp:
+                fig.savefig(tmp, dpi=130, format=p.suffix[1:])
+    finally:
+        plt.close(fig)
     return paths
 
 

@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import json
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from . import conditions, plots
 from .config import load_scenario
+from .outputs import OutputFolder, write_text
 from .result import SimulationResult
 from .simulate import simulate
 
@@ -58,38 +60,83 @@ PRACTICAL_REQUIREMENTS = (
 BASELINE_WORSE = 5.0  # "clearly worse": the baseline's after-fault RMS error at least this many times larger
 
 
-def report_runs() -> list[tuple[str, str, list[str], str]]:
-    """(key, scenario, overrides, controller) of every run of the report."""
-    strict = ["controller.on_barrier_left='stop'", "controller.on_ucz_nonpositive='stop'"]
+@dataclass(frozen=True)
+class ReportRun:
+    """One run of the report: its folder name, scenario, overrides, controller, and the status it
+    is expected to end with (None: whatever it measures is the result, as for remark1-rotors)."""
+
+    key: str
+    scenario: str
+    overrides: tuple[str, ...]
+    controller: str
+    expect: str | None = "completed"
+
+
+def report_runs() -> list[ReportRun]:
+    """Every run of the report."""
+    strict = ("controller.on_barrier_left='stop'", "controller.on_ucz_nonpositive='stop'")
     return [
-        ("paper-a_rftc", "paper-a", [], "rftc"),
-        ("paper-b_rftc", "paper-b", [], "rftc"),
-        ("paper-b_baseline", "paper-b", [], "baseline"),
-        ("paper-a_rftc_strict", "paper-a", strict, "rftc"),
-        ("practical-a_rftc", "practical-a", [], "rftc"),
-        ("practical-a_baseline", "practical-a", [], "baseline"),
-        ("practical-b_rftc", "practical-b", [], "rftc"),
-        ("practical-b_baseline", "practical-b", [], "baseline"),
-        ("quad-rotor-fault_rftc", "quad-rotor-fault", [], "rftc"),
-        ("quad-rotor-fault_baseline", "quad-rotor-fault", [], "baseline"),
-        ("remark1-rotors_rftc", "remark1-rotors", [], "rftc"),
+        ReportRun("paper-a_rftc", "paper-a", (), "rftc"),
+        ReportRun("paper-b_rftc", "paper-b", (), "rftc"),
+        ReportRun("paper-b_baseline", "paper-b", (), "baseline"),
+        ReportRun("paper-a_rftc_strict", "paper-a", strict, "rftc", expect="barrier_left"),
+        ReportRun("practical-a_rftc", "practical-a", (), "rftc"),
+        ReportRun("practical-a_baseline", "practical-a", (), "baseline"),
+        ReportRun("practical-b_rftc", "practical-b", (), "rftc"),
+        ReportRun("practical-b_baseline", "practical-b", (), "baseline"),
+        ReportRun("quad-rotor-fault_rftc", "quad-rotor-fault", (), "rftc"),
+        ReportRun("quad-rotor-fault_baseline", "quad-rotor-fault", (), "baseline"),
+        ReportRun("remark1-rotors_rftc", "remark1-rotors", (), "rftc", expect=None),
     ]
 
 
-def reproduce(out_dir: str | Path, progress=print) -> Path:
-    """Run Section V and the practical presets into ``out_dir``; returns the path of REPORT.md."""
+@dataclass(frozen=True)
+class ReproduceOutcome:
+    """What ``reproduce`` did: the report (None if interrupted first), whether it was
+    interrupted, and each run that ended otherwise than expected ("key: expected X, got Y")."""
+
+    report: Path | None
+    interrupted: bool
+    unexpected: tuple[str, ...]
+
+
+def reproduce(out_dir: str | Path, progress=print, stop=None, progress_factory=None) -> ReproduceOutcome:
+    """Run Section V and the practical presets into ``out_dir`` and write REPORT.md there.
+
+    ``out_dir`` is checked, locked and cleaned of a previous reproduce's files before the first
+    run (``vtolftc.outputs.OutputFolder``; a folder with files vtolftc did not write is refused).
+    ``stop`` (a callable) ends the current run as ``interrupted`` and skips the rest: the runs
+    done so far are kept, no REPORT.md is written. ``progress_factory(label)`` may give each run
+    a ``progress(t, t_final)`` callback.
+    """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    with OutputFolder(out, "--out"):
+        return _reproduce(out, progress, stop, progress_factory)
+
+
+def _reproduce(out: Path, progress, stop, progress_factory) -> ReproduceOutcome:
     jobs = report_runs()
     runs: dict[str, SimulationResult] = {}
-    for i, (key, name, sets, ctrl) in enumerate(jobs, 1):
-        scn = load_scenario(name, sets)
+    unexpected = []
+    for i, job in enumerate(jobs, 1):
+        scn = load_scenario(job.scenario, list(job.overrides))
         t0 = time.perf_counter()
-        progress(f"[{i}/{len(jobs)}] {scn.name} with {ctrl}: {round(scn.sim.t_final / scn.sim.dt):,} steps ...")
-        r = simulate(scn, controller=ctrl)
-        r.save(out / key)
-        runs[key] = r
+        progress(f"[{i}/{len(jobs)}] {scn.name} with {job.controller}: {round(scn.sim.t_final / scn.sim.dt):,} steps ...")
+        bar = progress_factory(f"[{i}/{len(jobs)}] {job.key}") if progress_factory else None
+        try:
+            r = simulate(scn, controller=job.controller, stop=stop, progress=bar)
+        finally:
+            if bar is not None:
+                bar.done()
+        r.save(out / job.key)
+        runs[job.key] = r
         progress(f"      {r.status.label} at t = {r.t_end:.3f} s in {time.perf_counter() - t0:.1f} s")
+        if r.status.label == "interrupted":
+            progress(f"interrupted: {len(runs)} of {len(jobs)} runs written to {out}; REPORT.md not written")
+            return ReproduceOutcome(None, True, tuple(unexpected))
+        if job.expect is not None and r.status.label != job.expect:
+            unexpected.append(f"{job.key}: expected {job.expect}, got {r.status.label} at t = {r.t_end:.4g} s")
+            progress(f"      UNEXPECTED: {unexpected[-1]}")
 
     progress("figures ...")
     ra, rb, rbb = runs["paper-a_rftc"], runs["paper-b_rftc"], runs["paper-b_baseline"]
@@ -110,13 +157,14 @@ def reproduce(out_dir: str | Path, progress=print) -> Path:
 
     names = ("paper-a", "paper-b", "practical-a", "practical-b", "quad-rotor-fault", "remark1-rotors")
     checks = {name: conditions.evaluate(load_scenario(name)) for name in names}
-    (out / "check.json").write_text(json.dumps({k: conditions.as_dicts(v) for k, v in checks.items()}, indent=2))
-    (out / "check.txt").write_text("\n\n".join(f"{k}\n" + "\n".join(c.line() for c in v) for k, v in checks.items()))
+    write_text(out / "check.json", json.dumps({k: conditions.as_dicts(v) for k, v in checks.items()}, indent=2))
+    write_text(out / "check.txt", "\n\n".join(f"{k}\n" + "\n".join(c.line() for c in v) for k, v in checks.items()))
 
-    report = out / "REPORT.md"
-    report.write_text(_report(runs, checks))
+    report = write_text(out / "REPORT.md", _report(runs, checks))
     progress(f"wrote {report}")
-    return report
+    for line in unexpected:
+        progress(f"a run ended otherwise than the report expects: {line}")
+    return ReproduceOutcome(report, False, tuple(unexpected))
 
 
 def _metric_keys(ms: list[dict]) -> list[str]:
@@ -233,6 +281,41 @@ def _practical_sections(runs: dict[str, SimulationResult]) -> list[str]:
     return L
 
 
+SINK_DEPTH = 1.0  # m: the z error is "sinking" below this
+SINK_KEEP = 0.9  # a sinking that keeps at least this share of its rate from one 5 s window to the next
+
+
+def _sinking(r: SimulationResult) -> tuple[str, str]:
+    """Verdict on "the z error diverges to -inf" from the last 10 s of a run, and the numbers behind it.
+
+    A finite run cannot show a limit at -inf. What it can show: the error is below -SINK_DEPTH
+    and still falling, and its rate over the last 5 s keeps at least SINK_KEEP of the rate over
+    the 5 s before (no sign of settling): "yes, as far as a finite run shows". Falling but
+    slowing down: "partly" (it may settle at a finite offset). Otherwise "NO".
+    """
+    t, z = r.time, r.pos_err[:, 2]
+    t1 = r.t_end
+
+    def z_at(tq):
+        return float(np.interp(tq, t, z))
+
+    if t1 - t[0] < 10.0:
+        return "not shown", f"the run is shorter than the 10 s the verdict reads (t_end = {t1:.4g} s)"
+    rate_prev = (z_at(t1 - 5.0) - z_at(t1 - 10.0)) / 5.0
+    rate_last = (z_at(t1) - z_at(t1 - 5.0)) / 5.0
+    numbers = (
+        f"final p_e,z = {z[-1]:.4g} m; mean rate of p_e,z over the last 5 s {rate_last:.3g} m/s, over the 5 s "
+        f"before {rate_prev:.3g} m/s (yes: below -{SINK_DEPTH:g} m and the rate keeps >= {SINK_KEEP:g} of itself; "
+        f"partly: below and falling, but slowing)"
+    )
+    sinking = z[-1] < -SINK_DEPTH and rate_last < 0.0
+    if not sinking:
+        return "NO", numbers
+    if rate_prev < 0.0 and rate_last <= SINK_KEEP * rate_prev:
+        return "yes (as far as a finite run shows)", numbers
+    return "partly (sinks, but slowing: it may settle at a finite offset)", numbers
+
+
 def _report(runs: dict[str, SimulationResult], checks) -> str:
     ra, rb, rbb, rs = runs["paper-a_rftc"], runs["paper-b_rftc"], runs["paper-b_baseline"], runs["paper-a_rftc_strict"]
     ma, mb, mbb, ms = (r.metrics() for r in (ra, rb, rbb, rs))
@@ -274,14 +357,12 @@ def _report(runs: dict[str, SimulationResult], checks) -> str:
             "yes" if rec_b else "NO",
         )
     )
-    z_end = rbb.pos_err[-1, 2]
-    vz_end = rbb.vel_err[-1, 2]
-    div_b = z_end < -1.0 and vz_end < 0.0
+    verdict, numbers = _sinking(rbb)
     L.append(
         _row(
             "B: the baseline's z errors diverge to negative infinity",
-            f"status {mbb['status']} at {rbb.t_end:.2f} s; final p_e,z = {z_end:.4g} m, v_e,z = {vz_end:.4g} m/s",
-            "yes" if div_b else "NO",
+            f"status {mbb['status']} at {rbb.t_end:.2f} s; {numbers}",
+            verdict,
         )
     )
     small = max(ma["torque_max_abs_after_1s"]) < 10.0 and max(ma["torque_reversals_per_s"]) < 10.0

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from . import layout as L
+from .outputs import atomic_path, write_text
 
 
 class ExitStatus(enum.IntEnum):
@@ -31,10 +32,16 @@ class ExitStatus(enum.IntEnum):
     PITCH_SINGULARITY = L.EXIT_PITCH_SINGULAR
     UCZ_NONPOSITIVE = L.EXIT_UCZ_NONPOSITIVE
     BARRIER_LEFT = L.EXIT_BARRIER_LEFT
+    INTERRUPTED = L.EXIT_INTERRUPTED
 
     @property
     def label(self) -> str:
         return self.name.lower()
+
+    @property
+    def ok(self) -> bool:
+        """True only for a run that reached sim.t_final."""
+        return self is ExitStatus.COMPLETED
 
     @property
     def reason(self) -> str:
@@ -49,6 +56,7 @@ _REASONS = {
     ExitStatus.PITCH_SINGULARITY: "|theta| reached pi/2 - sim.pitch_margin (Euler singularity)",
     ExitStatus.UCZ_NONPOSITIVE: "u_c,z <= 0: the attitude extraction (21) is meaningless",
     ExitStatus.BARRIER_LEFT: "|theta_e| >= k_theta: the barrier of the manifold (26) was left",
+    ExitStatus.INTERRUPTED: "stopped from outside (Ctrl-C, SIGTERM or a stop request) before sim.t_final",
 }
 
 # time-series columns: name -> (first log column, width, unit / meaning)
@@ -119,8 +127,10 @@ class SimulationResult:
         stats: running statistics over every control step (``layout.ST_*``).
         t_end: time of the last state [s].
         steps: integration steps taken.
-        wall_time_s: wall-clock time of the compiled loop [s].
+        wall_time_s: wall-clock time of the compiled loop [s], without ``compile_time_s``.
         rotor_stage: whether the wrench went through the mixer (rotor faults present).
+        compile_time_s: time of the loop's first call (one step): loading it from the cache, or
+            compiling it (about 10 s) when the cache is cold; near 0 later in the same process.
     """
 
     scenario: Any
@@ -132,6 +142,7 @@ class SimulationResult:
     steps: int
     wall_time_s: float
     rotor_stage: bool
+    compile_time_s: float = 0.0
 
     def __getitem__(self, name: str) -> np.ndarray:
         col, width, _ = SERIES[name]
@@ -182,6 +193,7 @@ class SimulationResult:
             "control_dt": sim.control_dt,
             "steps": self.steps,
             "wall_time_s": self.wall_time_s,
+            "compile_time_s": self.compile_time_s,
             "steps_per_s": self.steps / self.wall_time_s if self.wall_time_s > 0 else None,
             "pos_err_final": float(np.linalg.norm(e_final)),
             "pos_err_final_xyz": e_final.tolist(),
@@ -255,15 +267,27 @@ class SimulationResult:
         return cols
 
     def save(self, out_dir: str | Path) -> dict[str, Path]:
-        """Write metrics.json, timeseries.npz and timeseries.csv into ``out_dir``."""
+        """Write timeseries.npz, timeseries.csv and, last, metrics.json into ``out_dir``.
+
+        Each file is written to a temporary name and renamed into place (``vtolftc.outputs``),
+        so a ``metrics.json`` always stands beside complete data. The CSV is written in chunks
+        of rows: its memory does not grow with the log.
+        """
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
-        paths = {"metrics": out / "metrics.json", "npz": out / "timeseries.npz", "csv": out / "timeseries.csv"}
-        paths["metrics"].write_text(json.dumps(self.metrics(), indent=2) + "\n")
-        np.savez_compressed(paths["npz"], **{name: self[name] for name in SERIES}, stats=self.stats)
-        with paths["csv"].open("w", newline="") as fh:
-            cols = self.columns()
-            w = csv.writer(fh)
-            w.writerow([c[0] for c in cols])
-            w.writerows(np.column_stack([c[1] for c in cols]).tolist())
+        paths = {"npz": out / "timeseries.npz", "csv": out / "timeseries.csv", "metrics": out / "metrics.json"}
+        with atomic_path(paths["npz"]) as tmp:
+            with tmp.open("wb") as fh:
+                np.savez_compressed(fh, **{name: self[name] for name in SERIES}, stats=self.stats)
+        cols = self.columns()
+        with atomic_path(paths["csv"]) as tmp:
+            with tmp.open("w", newline="") as fh:
+                w = csv.writer(fh)
+                w.writerow([c[0] for c in cols])
+                for k in range(0, self.log.shape[0], CSV_CHUNK_ROWS):
+                    w.writerows(np.column_stack([c[1][k : k + CSV_CHUNK_ROWS] for c in cols]).tolist())
+        write_text(paths["metrics"], json.dumps(self.metrics(), indent=2) + "\n")
         return paths
+
+
+CSV_CHUNK_ROWS = 10_000

@@ -53,34 +53,69 @@ def _constant_of(d: dict) -> float | None:
     return None
 
 
-def _walk(node: ast.AST) -> dict:
-    """Turn an expression node into {basis: coefficient}."""
+MAX_EXPR_CHARS = 10_000  # an expression longer than this is refused before it is parsed
+MAX_DEPTH = 100  # nesting of calls, products and parentheses (a sum of any length is flat)
+
+
+def _finite(x: float, what: str) -> float:
+    if isinstance(x, complex):
+        raise _NotASum(f"{what} that is not a real number")
+    if not math.isfinite(x):
+        raise _NotASum(f"{what} that is not finite")
+    return x
+
+
+def _arith(fn, what: str, *args) -> float:
+    """``fn(*args)`` on constants, as a real finite float, or _NotASum naming ``what``."""
+    try:
+        return _finite(fn(*args), what)
+    except OverflowError:
+        raise _NotASum(f"{what} too large for a float") from None
+    except ZeroDivisionError:
+        raise _NotASum(f"{what} that divides by zero") from None
+
+
+def _walk(node: ast.AST, depth: int = 0) -> dict:
+    """Turn an expression node into {basis: coefficient}.
+
+    Sums and chains of signs are walked without recursion, in order from the left, so a
+    sum of any number of terms is legitimate; other nesting is limited to MAX_DEPTH.
+    """
+    if depth > MAX_DEPTH:
+        raise _NotASum(f"an expression nested more than {MAX_DEPTH} levels deep")
     if isinstance(node, ast.Expression):
-        return _walk(node.body)
+        return _walk(node.body, depth)
+    if isinstance(node, ast.BinOp) and isinstance(node.op, (ast.Add, ast.Sub)) or isinstance(node, ast.UnaryOp):
+        acc: dict = {}
+        stack = [(node, 1.0)]
+        while stack:
+            n, s = stack.pop()
+            if isinstance(n, ast.BinOp) and isinstance(n.op, (ast.Add, ast.Sub)):
+                stack.append((n.right, s if isinstance(n.op, ast.Add) else -s))
+                stack.append((n.left, s))  # popped first: left to right
+            elif isinstance(n, ast.UnaryOp) and isinstance(n.op, (ast.USub, ast.UAdd)):
+                stack.append((n.operand, -s if isinstance(n.op, ast.USub) else s))
+            elif isinstance(n, ast.UnaryOp):
+                raise _NotASum(f"operator {type(n.op).__name__}")
+            else:
+                acc = _combine(acc, _walk(n, depth + 1), s)
+        return acc
     if isinstance(node, ast.Constant) and isinstance(node.value, (int, float)) and not isinstance(node.value, bool):
-        return {("const",): float(node.value)}
+        return {("const",): _arith(float, "a number", node.value)}
     if isinstance(node, ast.Name):
         if node.id == "t":
             return {("t",): 1.0}
         if node.id in _CONSTS:
             return {("const",): _CONSTS[node.id]}
         raise _NotASum(f"unknown name '{node.id}' (only t, pi, e)")
-    if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.USub, ast.UAdd)):
-        inner = _walk(node.operand)
-        s = -1.0 if isinstance(node.op, ast.USub) else 1.0
-        return {k: s * v for k, v in inner.items()}
     if isinstance(node, ast.BinOp):
-        left, right = _walk(node.left), _walk(node.right)
-        if isinstance(node.op, ast.Add):
-            return _combine(left, right)
-        if isinstance(node.op, ast.Sub):
-            return _combine(left, right, -1.0)
+        left, right = _walk(node.left, depth + 1), _walk(node.right, depth + 1)
         if isinstance(node.op, ast.Mult):
             cl, cr = _constant_of(left), _constant_of(right)
             if cl is not None:
-                return {k: cl * v for k, v in right.items()}
+                return {k: _arith(lambda a, b: a * b, "a product", cl, v) for k, v in right.items()}
             if cr is not None:
-                return {k: cr * v for k, v in left.items()}
+                return {k: _arith(lambda a, b: a * b, "a product", cr, v) for k, v in left.items()}
             raise _NotASum("a product of two time-varying factors")
         if isinstance(node.op, ast.Div):
             cr = _constant_of(right)
@@ -88,28 +123,33 @@ def _walk(node: ast.AST) -> dict:
                 raise _NotASum("division by a time-varying expression")
             if cr == 0.0:
                 raise _NotASum("division by zero")
-            return {k: v / cr for k, v in left.items()}
+            return {k: _arith(lambda a, b: a / b, "a quotient", v, cr) for k, v in left.items()}
         if isinstance(node.op, ast.Pow):
             cl, cr = _constant_of(left), _constant_of(right)
             if cl is None or cr is None:
                 raise _NotASum("a power of a time-varying expression")
-            return {("const",): cl**cr}
+            return {("const",): _arith(lambda a, b: a**b, "a power", cl, cr)}
         raise _NotASum(f"operator {type(node.op).__name__}")
     if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in _FUNCS:
         if len(node.args) != 1 or node.keywords:
             raise _NotASum(f"{node.func.id}() takes one argument")
-        arg = _walk(node.args[0])
+        arg = _walk(node.args[0], depth + 1)
         if any(k not in (("const",), ("t",)) for k in arg):
             raise _NotASum(f"the argument of {node.func.id}() must be a*t + b")
         a = arg.get(("t",), 0.0)
         b = arg.get(("const",), 0.0)
         name = node.func.id
         if a == 0.0:
-            return {("const",): {"sin": math.sin, "cos": math.cos, "exp": math.exp}[name](b)}
+            fn = {"sin": math.sin, "cos": math.cos, "exp": math.exp}[name]
+            return {("const",): _arith(fn, f"{name}() of a number", b)}
         if name == "exp":
-            return {("exp", a): math.exp(b)}
+            return {("exp", a): _arith(math.exp, "exp() of a number", b)}
         return {(name, a, b): 1.0}
-    raise _NotASum(f"'{ast.unparse(node)}'")
+    try:
+        text = ast.unparse(node)
+    except (RecursionError, ValueError):
+        text = type(node).__name__
+    raise _NotASum(f"'{text[:40]}'")
 
 
 def parse_terms(expr: str | float | int, field: str) -> list[tuple[int, float, float, float]]:
@@ -121,11 +161,15 @@ def parse_terms(expr: str | float | int, field: str) -> list[tuple[int, float, f
         if not math.isfinite(value):
             raise ConfigError(field, expr, "a finite number")
         return [] if value == 0.0 else [(TERM_CONST, value, 0.0, 0.0)]
+    if len(expr) > MAX_EXPR_CHARS:
+        raise ConfigError(field, expr, f"an expression of at most {MAX_EXPR_CHARS:,} characters")
     try:
         tree = ast.parse(expr.strip(), mode="eval")
         basis = _walk(tree)
-    except SyntaxError:
+    except (SyntaxError, ValueError):  # ValueError: a NUL byte in the text
         raise ConfigError(field, expr, "an expression in t such as '0.4*sin(2*t + 0.2) - 0.4*exp(-0.3*t)'") from None
+    except (RecursionError, MemoryError):
+        raise ConfigError(field, expr, f"an expression nested at most {MAX_DEPTH} levels deep") from None
     except _NotASum as exc:
         raise ConfigError(
             field,
@@ -134,7 +178,7 @@ def parse_terms(expr: str | float | int, field: str) -> list[tuple[int, float, f
         ) from None
     terms = []
     for key, c in basis.items():
-        if not math.isfinite(c):
+        if not all(math.isfinite(v) for v in (c, *key[1:])):
             raise ConfigError(field, expr, "an expression with finite coefficients")
         if c == 0.0:
             continue

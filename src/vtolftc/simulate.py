@@ -15,6 +15,8 @@ from __future__ import annotations
 import math
 import time
 import types
+from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 from numba import errors, njit
@@ -23,7 +25,7 @@ from scipy.linalg import expm
 from . import layout as L
 from ._jit import kernel
 from .actuators import ROTOR_HOLD, ROTOR_MODES, allocate, rotor_thrusts, unmix
-from .config import Scenario
+from .config import Scenario, log_rows
 from .control.registry import LAW_RFTC
 from .control.rftc import rftc_step
 from .dynamics import (
@@ -37,7 +39,7 @@ from .dynamics import (
     stage_inputs,
     stage_time,
 )
-from .errors import ConfigError
+from .errors import ConfigError, ConfigTypeError
 from .references import REFERENCE_KINDS, YAW_KINDS, eval_reference
 from .result import ExitStatus, SimulationResult
 from .rotation import euler_to_quat, quat_to_rotation, rotation_to_euler
@@ -364,18 +366,35 @@ def _state_status(x, pos_err, theta, sim):
     return L.EXIT_RUNNING
 
 
+@kernel
+def init_loop(lp, stats, ref):
+    """The loop state ``lp`` (N_LOOP,) and the statistics ``stats`` before the first step."""
+    for i in range(L.N_LOOP):
+        lp[i] = 0.0
+    lp[L.LP_STATUS] = L.EXIT_RUNNING
+    for j in range(4):
+        lp[L.LP_HELD + j] = np.nan
+    eval_reference(ref, 0.0, lp[L.LP_REFOUT : L.LP_REFOUT + L.N_REFOUT])  # the reference at the current t
+    init_stats(stats)
+
+
 # The loop below reads these two globals. ``run_loop`` is compiled (and cached) with them as
 # they are; ``loop_with_disturbance`` compiles the same code with a user function bound.
 _HAS_USER = False
 _user_disturbance = no_user_disturbance
 
 
-def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, rf, log, stats):
-    """Run one vehicle from ``x`` (modified in place) over the horizon of ``sim``.
+def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop):
+    """Advance one vehicle from step ``lp[LP_K]`` up to step ``k_stop`` (a segment of its run).
 
-    ``terms, start, onset, since`` are the signal bank, ``rf`` (N_RF,) the rotor fault modes.
-    Returns (exit code, number of log rows written, time of the last state [s]).
-    ``log`` must have at least ``n_steps // log_every + 2`` rows of ``N_LOG``.
+    ``x`` (N_X,), ``cs`` (controller state), ``log``, ``stats`` and the loop state ``lp``
+    (N_LOOP, ``init_loop`` before the first segment) are updated in place and hold everything
+    the next segment needs: a run flown in any number of segments is bit for bit the run
+    flown in one (``k_stop = n_steps + 1``). ``terms, start, onset, since`` are the signal
+    bank, ``rf`` (N_RF,) the rotor fault modes. ``log`` must have at least
+    ``n_steps // log_every + 2`` rows of ``N_LOG``. Setting ``lp[LP_STATUS] = EXIT_INTERRUPTED``
+    before a call logs the current state and ends the run there.
+    Returns the exit status (EXIT_RUNNING while the run goes on).
     """
     dt = sim[L.S_DT]
     n = int(sim[L.S_N_STEPS])
@@ -388,6 +407,7 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, rf, log
     barrier_stop = cp[L.C_BARRIER_SAT] == 0.0
     bank = (terms, start, onset, since)
 
+    # scratch: written before it is read within a step
     ks = np.empty((4, L.N_X))
     xs = np.empty(L.N_X)
     r_work = np.empty((3, 3))
@@ -398,33 +418,33 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, rf, log
     user_buf = np.zeros(6)
     wk = np.empty((4, 3, 3))
     vw = np.empty((5, 3))
-    refout = np.empty(L.N_REFOUT)
     sig_log = np.empty(L.N_CH)
     wrench_log = np.empty(4)
     rotor_log = np.zeros(4)
-    cout = np.zeros(L.N_COUT)
     gam = np.empty(3)
-    tau_n = np.zeros(3)
-    thrust_n = 0.0
-    # the rotors: held command, thrust at the start of the step, lag factors, held values
-    f_cmd = np.zeros(4)
-    f_act = np.zeros(4)
-    unalloc = np.zeros(4)
     a_work = np.empty(4)
-    held = np.full(4, np.nan)
+    # carried from segment to segment
+    cout = lp[L.LP_COUT : L.LP_COUT + L.N_COUT]
+    refout = lp[L.LP_REFOUT : L.LP_REFOUT + L.N_REFOUT]  # always the reference at the current t
+    tau_n = lp[L.LP_TAU : L.LP_TAU + 3]
+    f_cmd = lp[L.LP_F_CMD : L.LP_F_CMD + 4]  # the rotors: held command, thrust at the start of the step,
+    f_act = lp[L.LP_F_ACT : L.LP_F_ACT + 4]
+    unalloc = lp[L.LP_UNALLOC : L.LP_UNALLOC + 4]
+    held = lp[L.LP_HELD : L.LP_HELD + 4]  # held values of 'hold' rotors
+    thrust_n = lp[L.LP_THRUST]
+    status = int(lp[L.LP_STATUS])
+    n_log = int(lp[L.LP_N_LOG])
+    k0 = int(lp[L.LP_K])
     tc = veh[L.VEH_ROTOR_TAU]
     decay = np.zeros(3)  # exp(-(stage time - t) / time constant) at t, t + dt/2, t + dt; 0 without lag
     if tc > 0.0:
         for i in range(3):
             decay[i] = math.exp(-0.5 * i * dt / tc)
     rotors = (f_cmd, f_act, decay, rf, held)
-    init_stats(stats)
 
-    status = L.EXIT_RUNNING
-    n_log = 0
-    t = 0.0
-    eval_reference(ref, 0.0, refout)  # refout is always the reference at the current t
-    for k in range(n + 1):
+    k_next = k0
+    for k in range(k0, min(k_stop, n + 1)):
+        k_next = k
         t = stage_time(k, dt, 0)
         if status == L.EXIT_RUNNING and k % every == 0:
             _control(x, t, refout, veh, cp, cs, h_ctrl, wk, vw, cout)
@@ -478,11 +498,13 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, rf, log
             n_log += 1
         if status != L.EXIT_RUNNING:
             break
-        stage_inputs(k, dt, thrust_n, tau_n, bank, veh, rotor_stage, rotors, sig3, wrench3, rotor3)
+        stage_inputs(k, k > k0, dt, thrust_n, tau_n, bank, veh, rotor_stage, rotors, sig3, wrench3, rotor3)
         for s in range(4):  # classical RK4, as dynamics.rk4_step, plus the user disturbance
             rk4_stage_state(x, ks, s, dt, xs)
             w = rk4_stage_disturbance(sig3, s, dist)
             if _HAS_USER:
+                for i in range(6):
+                    user_buf[i] = 0.0
                 _user_disturbance(stage_time(k, dt, rk4_stage_half_steps(s)), xs, user_buf)
                 for i in range(6):
                     dist[i] += user_buf[i]
@@ -490,6 +512,7 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, rf, log
         rk4_combine(x, ks, dt)
         if rotor_stage:
             _advance_rotors(stats, rotor3[0], f_cmd, f_act, decay[2])
+        k_next = k + 1
         t_new = stage_time(k, dt, 2)
         eval_reference(ref, t_new, refout)
         e2 = 0.0
@@ -506,7 +529,11 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, rf, log
             stats[L.ST_PEAK_AFTER_FAULT] = e
         if abs(theta) > stats[L.ST_THETA_ABS_MAX]:
             stats[L.ST_THETA_ABS_MAX] = abs(theta)
-    return status, n_log, t
+    lp[L.LP_K] = k_next
+    lp[L.LP_N_LOG] = n_log
+    lp[L.LP_STATUS] = status
+    lp[L.LP_THRUST] = thrust_n
+    return status
 
 
 run_loop = kernel(_run_loop_impl)
@@ -517,6 +544,8 @@ def loop_with_disturbance(fn):
     from numba.core.registry import CPUDispatcher
 
     if not isinstance(fn, CPUDispatcher):
+        if not callable(fn):
+            raise ConfigTypeError("disturbance_fn", fn, "a function fn(t, x, out) that numba can compile, or None")
         fn = njit(fn)
     scope = dict(globals(), _HAS_USER=True, _user_disturbance=fn)
     impl = types.FunctionType(_run_loop_impl.__code__, scope, "run_loop_user")
@@ -525,20 +554,54 @@ def loop_with_disturbance(fn):
 
 # ---- the Python shell ----------------------------------------------------------------------
 
+SEGMENT_SECONDS = 0.05  # wall time a loop segment aims at: a stop request is seen within about this
 
-def simulate(scenario: Scenario, controller: str = "rftc", disturbance_fn=None) -> SimulationResult:
+
+def _as_scenario(scenario) -> Scenario:
+    if isinstance(scenario, Scenario):
+        return scenario
+    if isinstance(scenario, (str, Path)):
+        from .config import load_scenario
+
+        return load_scenario(scenario)
+    raise ConfigTypeError("scenario", scenario, "a vtolftc.Scenario, a preset name or the path of a TOML file")
+
+
+def simulate(
+    scenario: Scenario | str | Path,
+    controller: str = "rftc",
+    disturbance_fn=None,
+    *,
+    stop: Callable[[], bool] | None = None,
+    progress: Callable[[float, float], None] | None = None,
+    segment_steps: int | None = None,
+) -> SimulationResult:
     """Fly ``scenario`` with the named controller and return the whole record.
 
+    The compiled loop runs in segments of about ``SEGMENT_SECONDS`` of wall time and returns to
+    Python between them, with its whole state kept: the result is bit for bit that of one call.
+
     Args:
-        scenario: a validated Scenario (``vtolftc.load_scenario``).
+        scenario: a Scenario (``vtolftc.load_scenario``), or a preset name or TOML path.
         controller: ``"rftc"`` (the paper's law) or ``"baseline"`` (without its
             fault-tolerant terms).
         disturbance_fn: optional extra disturbance ``fn(t, x, out)`` writing
             ``out[0:3] = d_f`` (earth frame, N) and ``out[3:6] = d_tau`` (body frame, N m) for
-            time ``t`` and plant state ``x`` (13,); it is compiled with numba (nopython) and
-            added at every RK4 stage to the scenario's own disturbance.
+            time ``t`` and plant state ``x`` (13,); ``out`` is zero before each call. It is
+            compiled with numba (nopython) and added at every RK4 stage to the scenario's own
+            disturbance.
+        stop: called between segments; when it returns True the run ends there with status
+            ``INTERRUPTED`` and the data so far (the command line passes its Ctrl-C/SIGTERM flag).
+        progress: called between segments with (t, t_final) [s].
+        segment_steps: integration steps per segment; None adapts it to ``SEGMENT_SECONDS``.
+
+    Raises:
+        ConfigError / ConfigTypeError: a scenario, controller or function that is not allowed.
     """
-    flown = scenario.with_controller(controller)  # raises ConfigError for an unknown name
+    flown = _as_scenario(scenario).with_controller(controller)  # raises ConfigError for an unknown name
+    if segment_steps is not None and (isinstance(segment_steps, bool) or not isinstance(segment_steps, int) or segment_steps < 1):
+        raise ConfigTypeError("segment_steps", segment_steps, "a whole number of steps >= 1, or None")
+    loop = run_loop if disturbance_fn is None else loop_with_disturbance(disturbance_fn)
     bank = build_bank(flown)
     stage_kind = rotor_stage_kind(flown, bank)
     sim = pack_sim(flown.sim, flown.faults.first_onset(), stage_kind)
@@ -549,29 +612,50 @@ def simulate(scenario: Scenario, controller: str = "rftc", disturbance_fn=None) 
     cs = np.zeros(L.N_CSTATE)
     x = initial_state(flown.initial)
     n_steps = int(sim[L.S_N_STEPS])
-    log = np.zeros((n_steps // int(sim[L.S_LOG_EVERY]) + 2, L.N_LOG))
+    log = np.zeros((log_rows(flown.sim), L.N_LOG))
     stats = np.zeros(L.N_STAT)
-    args = (x, sim, veh, ref, cp, cs, bank.terms, bank.start, bank.onset, bank.since_onset, rf)
+    lp = np.zeros(L.N_LOOP)
+    init_loop(lp, stats, ref)
+    args = (x, sim, veh, ref, cp, cs, bank.terms, bank.start, bank.onset, bank.since_onset, rf, log, stats, lp)
+
     t0 = time.perf_counter()
-    loop = run_loop if disturbance_fn is None else loop_with_disturbance(disturbance_fn)
-    try:
-        code, n_log, t_end = loop(*args, log, stats)
-    except errors.TypingError as exc:
-        raise ConfigError(
-            "disturbance_fn", disturbance_fn, f"a function numba can compile: fn(t, x, out) ({exc})"
-        ) from None
+    compile_s = 0.0
+    seg = 1  # the first call loads (or compiles) the loop: it is timed apart, as compile_time_s
+    code = L.EXIT_RUNNING
+    first = True
+    while code == L.EXIT_RUNNING:
+        if stop is not None and stop():
+            lp[L.LP_STATUS] = L.EXIT_INTERRUPTED
+        k0 = int(lp[L.LP_K])
+        ts = time.perf_counter()
+        try:
+            code = loop(*args, min(k0 + seg, n_steps + 1))
+        except errors.TypingError as exc:
+            raise ConfigError(
+                "disturbance_fn", disturbance_fn, f"a function numba can compile: fn(t, x, out) ({str(exc)[:200]})"
+            ) from None
+        took = time.perf_counter() - ts
+        if first:
+            compile_s = took
+            first = False
+            seg = segment_steps or 256
+        elif segment_steps is None and took > 0.0:
+            seg = int(min(max(seg * SEGMENT_SECONDS / took, 256), 4 * seg))
+        if progress is not None:
+            progress(stage_time(int(lp[L.LP_K]), flown.sim.dt, 0), flown.sim.t_final)
     wall = time.perf_counter() - t0
-    steps = int(round(t_end / flown.sim.dt))
+    k_end = int(lp[L.LP_K])
     return SimulationResult(
         scenario=flown,
         controller=controller,
         status=ExitStatus(int(code)),
-        log=log[:n_log].copy(),
+        log=log[: int(lp[L.LP_N_LOG])].copy(),
         stats=stats.copy(),
-        t_end=float(t_end),
-        steps=steps,
-        wall_time_s=wall,
+        t_end=float(stage_time(k_end, flown.sim.dt, 0)),
+        steps=k_end,
+        wall_time_s=wall - compile_s,
         rotor_stage=stage_kind != L.ROTOR_STAGE_NONE,
+        compile_time_s=compile_s,
     )
 
 

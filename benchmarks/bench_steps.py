@@ -7,7 +7,10 @@
    with the point where it stopped;
 2. the same 600,000-step workload with the baseline (the same compiled law, fault-tolerant
    gains at zero), which flies the whole 60 s;
-3. paper-a as shipped (1e-5 s, 6,000,000 steps) with rftc.
+3. paper-a as shipped (1e-5 s, 6,000,000 steps) with rftc;
+4. the cost of running the loop in segments (what lets Ctrl-C and SIGTERM stop a run): the
+   shipped paper-a flown in one call against the default segments of about 50 ms, five
+   alternating trials each, best of each.
 """
 
 from __future__ import annotations
@@ -52,6 +55,15 @@ def main() -> None:
             f"{label:<44} {m['steps']:>9,} steps in {m['wall_time_s']:.3f} s = {m['steps_per_s']:>11,.0f} steps/s "
             f"({m['status']} at t = {m['t_end']:.4g} s)"
         )
+    scn = load_scenario("paper-a")
+    one, seg = [], []
+    for _ in range(5):
+        one.append(simulate(scn, segment_steps=10**12).wall_time_s)
+        seg.append(simulate(scn).wall_time_s)
+    print(
+        f"segmented loop: one call {min(one):.3f} s, default segments {min(seg):.3f} s: "
+        f"cost {100 * (min(seg) / min(one) - 1):+.2f} % (best of 5 each)"
+    )
 
 
 if __name__ == "__main__":

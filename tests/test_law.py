@@ -3,12 +3,13 @@
 import math
 
 import numpy as np
+import pytest
 from numpy.testing import assert_allclose
 
 from vtolftc import layout as L
 from vtolftc import load_scenario
 from vtolftc import rotation as rot
-from vtolftc.simulate import control_at
+from vtolftc.simulate import control_at, control_steps
 
 
 def test_force_command_at_t0_matches_hand_computation():
@@ -57,15 +58,98 @@ def test_ucz_nonpositive_is_flagged_never_nan():
     assert np.all(np.isfinite(out))
 
 
-def test_lemma3_inequality(rng):
-    """|x| - x tanh(x/eta) <= k_q eta with k_q = 0.2785 (Lemma 3); k_q = exp(-k_q - 1)."""
+def test_robust_position_term_obeys_lemma3_in_the_compiled_law(rng):
+    """Lemma 3 on the law's own (23c): |v| rho + v u_p,2 <= k_q eta rho per axis, with v = vartheta_p.
+
+    u_p,2 = -rho tanh(v / eta) is read off the compiled law as the difference of two runs at the
+    same state: eps_bar = 0 (no (23b)) with rho_p against rho_p = 0. k_q = 0.2785 solves
+    k_q = exp(-k_q - 1). A law whose tanh argument were not v / eta breaks the bound or its
+    tightness.
+    """
     kq = 0.2785
     assert abs(kq - math.exp(-kq - 1)) < 1e-4
-    x = rng.uniform(-10, 10, 100000)
-    for eta in (1.0, 0.1, 1e-3):
-        assert np.all(np.abs(x) - x * np.tanh(x / eta) <= kq * eta + 1e-15)
-    xs = np.linspace(0, 5, 200001)
-    assert np.max(xs - xs * np.tanh(xs)) > 0.27  # the bound is tight, so the check can fail
+    rho = 2.0
+    with_p = load_scenario("paper-b", ["controller.eps_bar=0", f"controller.rho_p=[{rho},{rho},{rho}]"])
+    without = load_scenario("paper-b", ["controller.eps_bar=0", "controller.rho_p=[0,0,0]"])
+    c_p, k_p = with_p.controller.c_p, with_p.controller.k_p
+    worst = 0.0
+    for _ in range(300):
+        x = np.zeros(L.N_X)
+        x[6] = 1.0
+        t = rng.uniform(0, 60)
+        eta = math.exp(-with_p.controller.alpha * t)
+        x[0:3] = with_p.reference.position + rng.normal(0, 0.05, 3) * eta
+        x[3:6] = rng.normal(0, 0.05, 3) * eta
+        u_p2 = control_at(with_p, t, x=x)[L.CO_UC : L.CO_UC + 3] - control_at(without, t, x=x)[L.CO_UC : L.CO_UC + 3]
+        p_e = x[0:3] - np.array(with_p.reference.position)
+        v_e = x[3:6]
+        v = np.tanh(c_p * p_e + v_e) + np.tanh(v_e) + c_p * v_e / k_p  # vartheta_p
+        gap = np.abs(v) * rho + v * u_p2  # = rho (|v| - v tanh(v / eta)) <= k_q eta rho
+        assert np.all(gap <= kq * eta * rho * (1 + 1e-9) + 1e-12)
+        worst = max(worst, float(np.max(gap / (kq * eta * rho))))
+    assert worst > 0.9  # the samples reach near the bound, so a wrong boundary layer would break it
+
+
+def test_finite_difference_estimates_are_exact_on_a_quadratic_command():
+    """DERIV_DIFFERENCE: on gamma_c(t) = a t^2 + b t the first difference is 2 a t - a h + b and the
+    second 2 a, from the third step on (the first steps give zeros: no history yet)."""
+    from vtolftc.control.rftc import _estimate_derivatives
+    from vtolftc.simulate import pack_controller
+
+    scn = load_scenario("paper-a", ["sim.dt=1e-3", "sim.control_dt=1e-3"])
+    h = scn.sim.control_dt
+    cp = pack_controller(scn.controller, h, scn.vehicle)
+    cs = np.zeros(L.N_CSTATE)
+    out = np.zeros((2, 3))
+    a, b = np.array([0.7, -1.3]), np.array([0.2, 0.5])
+    for k in range(6):
+        t = k * h
+        cmd = a * t * t + b * t
+        _estimate_derivatives(cp, cs, h, cmd[0], cmd[1], out)
+        if k >= 2:
+            assert_allclose(out[0, :2], 2 * a * t - a * h + b, rtol=1e-9)
+            assert_allclose(out[1, :2], 2 * a, rtol=1e-6)
+        elif k == 0:
+            assert np.all(out[:, :2] == 0.0)
+
+
+def test_derivative_filter_estimates_the_rate_and_acceleration_of_a_slow_command():
+    """DERIV_FILTER (w_n = 100 rad/s, h = 0.1 ms): on phi_c = sin t, theta_c = 0.5 cos t the estimates
+    settle on the true derivatives within the filter's lag (2 zeta / w_n = 0.02 s: 0.02 on a unit rate)
+    and the sampling (measured 0.02 on the acceleration at this h, 0.19 at h = 1 ms)."""
+    from vtolftc.control.rftc import _estimate_derivatives
+    from vtolftc.simulate import pack_controller
+
+    scn = load_scenario("paper-a", ["controller.derivatives='filter'", "sim.dt=1e-4", "sim.control_dt=1e-4"])
+    h = scn.sim.control_dt
+    cp = pack_controller(scn.controller, h, scn.vehicle)
+    cs = np.zeros(L.N_CSTATE)
+    out = np.zeros((2, 3))
+    for k in range(30000):
+        t = k * h
+        _estimate_derivatives(cp, cs, h, math.sin(t), 0.5 * math.cos(t), out)
+        if t > 0.5:
+            assert_allclose(out[0, :2], [math.cos(t), -0.5 * math.sin(t)], atol=0.04)
+            assert_allclose(out[1, :2], [-math.sin(t), -0.5 * math.cos(t)], atol=0.06)
+
+
+def test_filtered_command_extraction_uses_the_filters_yaw_not_the_reference():
+    """(21) with the command filter: roll and pitch are extracted for the yaw the filter tracks, which
+    starts at the measured yaw. On the first step the filter's acceleration is w_n^2 (raw - attitude), so
+    the raw (21) command is recovered and R(phi_c, theta_c, psi_meas) e3 must be u_c / |u_c|."""
+    scn = load_scenario("practical-a", ["reference.yaw_value=2.5"])
+    wn = scn.controller.filter_bandwidth
+    x = np.zeros(L.N_X)
+    x[0:3] = [4.0, 1.0, 5.5]
+    x[3:6] = [0.3, -0.2, 0.1]
+    psi_meas = -0.4  # far from psi_r = 2.5
+    x[6:10] = rot.quat_of([0.05, -0.08, psi_meas])
+    out = control_at(scn, 0.0, x=x)
+    gam = out[L.CO_GAMMA : L.CO_GAMMA + 3]
+    raw = gam[:2] + out[L.CO_GCDD : L.CO_GCDD + 2] / wn**2
+    u_c = out[L.CO_UC : L.CO_UC + 3]
+    assert np.linalg.norm(u_c[:2]) > 0.5  # a real tilt, so the yaw it is extracted for matters
+    assert_allclose(rot.rotation_of([raw[0], raw[1], psi_meas])[:, 2], u_c / np.linalg.norm(u_c), atol=1e-9)
 
 
 def test_identity_27_with_exact_derivatives():
@@ -112,47 +196,93 @@ def test_identity_27_with_exact_derivatives():
     assert_allclose(lhs, w_dot + varpi, atol=2e-5)
 
 
-def test_compiled_torque_matches_numpy_transcription(rng):
-    """(26), (28a)-(28c) written again in NumPy from the paper, against the compiled law.
+def _transcribed_torque(scn, gam, w, t, gc, gcd, gcdd, rho_sat):
+    """(26), (28a)-(28c) written again in NumPy from the paper, for attitude gam, body rates w,
+    command gc and its derivatives.
 
-    On the first control step the estimated command derivatives are zero (yaw's come from the
-    reference), so every input of (28) is known here.
+    ``rho_sat`` > 0 is on_barrier_left = "saturate": theta_e and its rate evaluated at rho_sat k_theta.
     """
-    scn = load_scenario("paper-a", ["controller.on_barrier_left='stop'"])  # no saturation of Gamma_1
     c = scn.controller
     J = scn.vehicle.J
-    for _ in range(20):
-        x = np.zeros(L.N_X)
-        x[0:3] = np.array([5.0, 0.0, 5.0]) + rng.uniform(-0.3, 0.3, 3)
-        x[3:6] = np.array([0.0, 1.0, 0.0]) + rng.uniform(-0.3, 0.3, 3)
-        g = rng.uniform(-0.2, 0.2, 3) + np.array([0, 0, math.pi / 3])
-        x[6:10] = rot.quat_of(g)
-        x[10:13] = rng.uniform(-0.5, 0.5, 3)
-        t = rng.uniform(0, 20)
-        out = control_at(scn, t, x=x)
-        if int(out[L.CO_FLAG]):
+    gd = rot.theta_inverse_of(gam) @ w
+    ge = gam - gc
+    ge[2] = (ge[2] + math.pi) % (2 * math.pi) - math.pi  # the yaw error, wrapped
+    ged = gd - gcd
+    k = math.pi / 2 - abs(gc[1])
+    kd = -np.sign(gc[1]) * gcd[1]
+    kdd = -np.sign(gc[1]) * gcdd[1]
+    the, the_d = ge[1], ged[1]
+    if rho_sat > 0 and abs(the) > rho_sat * k:
+        the, the_d = np.sign(the) * rho_sat * k, np.sign(the) * rho_sat * kd
+    den = k * k - the**2
+    g1, g1d = 1 / den, -(2 * k * kd - 2 * the * the_d) / den**2
+    g2, g2d = abs(kd / k), np.sign(kd / k) * (kdd * k - kd * kd) / k**2
+    K = np.diag([c.c_a, c.c_a * (1 + g1) + g2, c.c_a])
+    Kd = np.diag([0, c.c_a * g1d + g2d, 0])
+    s_a = ged + K @ ge  # (26)
+    th, thd = rot.theta_of(gam), rot.theta_dot_of(gam, gd)
+    varpi = th @ K @ ged + (thd @ K + th @ Kd) @ ge - (thd @ gcd + th @ gcdd)  # (27)
+    eta = math.exp(-c.alpha * t)
+    tau_nom = np.cross(w, J @ w) - J @ varpi - c.k_a * rot.theta_inverse_of(gam).T @ s_a  # (28a)
+    tau_a2 = -np.tanh(th @ s_a / eta) * np.array(c.rho_a)  # (28c)
+    psi_a = np.abs(tau_nom + tau_a2)
+    tau_a1 = -(c.eps_bar_tau / (1 - c.eps_bar_tau)) * psi_a * np.tanh(psi_a * (th @ s_a) / eta)  # (28b)
+    return s_a, tau_nom + tau_a1 + tau_a2
+
+
+@pytest.mark.parametrize("barrier", ["stop", "saturate"])
+def test_compiled_torque_matches_numpy_transcription(rng, barrier):
+    """The compiled (26)-(28) against the NumPy transcription over three consecutive control steps.
+
+    The states move along a quadratic in the step index, so the finite-difference command rates and
+    accelerations of (21) are nonzero from the third step on (Gamma_2, its rate and the (27) terms in
+    gamma_c'' all act); the transcription takes them from the law's own commands. Half the samples put
+    the measured yaw across +-pi from psi_r (the wrap); with "saturate" some put theta_e past the
+    saturation point of the barrier.
+    """
+    h = 1e-3
+    sets = ["sim.dt=1e-3", "sim.control_dt=1e-3", f"controller.on_barrier_left='{barrier}'"]
+    checked = {"derivs": 0, "wrap": 0, "saturated": 0}
+    for n in range(100):
+        wrap = n % 2 == 1
+        psi_r = -3.05 if wrap else math.pi / 3
+        scn = load_scenario("paper-a", [*sets, f"reference.yaw_value={psi_r}"])
+        rho_sat = scn.controller.barrier_saturation if barrier == "saturate" else 0.0
+        x0 = np.zeros(L.N_X)
+        x0[0:3] = np.array([5.0, 0.0, 5.0]) + rng.uniform(-0.5, 0.5, 3)
+        x0[3:6] = np.array([0.0, 1.0, 0.0]) + rng.uniform(-0.5, 0.5, 3)
+        pitch_span = 1.2 if barrier == "saturate" else 0.2
+        g0 = np.array([rng.uniform(-0.2, 0.2), rng.uniform(-pitch_span, pitch_span), 3.08 if wrap else psi_r])
+        dp, ddp = rng.uniform(-2, 2, 3), rng.uniform(-300, 300, 3)
+        dg, ddg = rng.uniform(-0.5, 0.5, 3), rng.uniform(-50, 50, 3)
+        w0, dw = rng.uniform(-0.5, 0.5, 3), rng.uniform(-2, 2, 3)
+        t0 = rng.uniform(0, 20)
+        times, states, gammas = [], [], []
+        for k in range(3):
+            tk = k * h
+            x = x0.copy()
+            x[0:3] += dp * tk + 0.5 * ddp * tk * tk
+            gammas.append(g0 + dg * tk + 0.5 * ddg * tk * tk)
+            x[6:10] = rot.quat_of(gammas[-1])
+            x[10:13] = w0 + dw * tk
+            times.append(t0 + tk)
+            states.append(x)
+        outs = control_steps(scn, times, states)
+        gc = outs[:, L.CO_GC : L.CO_GC + 3]
+        if int(outs[2, L.CO_FLAG]) & (L.FLAG_UCZ | (L.FLAG_BARRIER if barrier == "stop" else 0)):
             continue
-        gam = out[L.CO_GAMMA : L.CO_GAMMA + 3]
-        gc = out[L.CO_GC : L.CO_GC + 3]
-        gcd = np.array([0.0, 0.0, 0.0])
-        gcdd = np.zeros(3)
-        w = x[10:13]
-        gd = rot.theta_inverse_of(gam) @ w
-        ge = gam - gc
-        ge[2] = (ge[2] + math.pi) % (2 * math.pi) - math.pi
-        ged = gd - gcd
-        k = math.pi / 2 - abs(gc[1])
-        den = k * k - ge[1] ** 2
-        g1, g1d = 1 / den, -(0 - 2 * ge[1] * ged[1]) / den**2
-        K = np.diag([c.c_a, c.c_a * (1 + g1), c.c_a])
-        Kd = np.diag([0, c.c_a * g1d, 0])
-        s_a = ged + K @ ge  # (26)
-        th, thd = rot.theta_of(gam), rot.theta_dot_of(gam, gd)
-        varpi = th @ K @ ged + (thd @ K + th @ Kd) @ ge - (thd @ gcd + th @ gcdd)
-        eta = math.exp(-c.alpha * t)
-        tau_nom = np.cross(w, J @ w) - J @ varpi - c.k_a * rot.theta_inverse_of(gam).T @ s_a  # (28a)
-        tau_a2 = -np.tanh(th @ s_a / eta) * np.array(c.rho_a)  # (28c)
-        psi_a = np.abs(tau_nom + tau_a2)
-        tau_a1 = -(c.eps_bar_tau / (1 - c.eps_bar_tau)) * psi_a * np.tanh(psi_a * (th @ s_a) / eta)  # (28b)
-        assert_allclose(out[L.CO_SA : L.CO_SA + 3], s_a, rtol=1e-11, atol=1e-12)
-        assert_allclose(out[L.CO_TAU : L.CO_TAU + 3], tau_nom + tau_a1 + tau_a2, rtol=1e-10, atol=1e-10)
+        rates = np.diff(gc[:, :2], axis=0) / h
+        gcd = np.array([*rates[1], 0.0])  # psi_r constant: yaw rate and acceleration 0
+        gcdd = np.array([*(rates[1] - rates[0]) / h, 0.0])
+        s_a, tau = _transcribed_torque(scn, gammas[2], states[2][10:13], times[2], gc[2], gcd, gcdd, rho_sat)
+        assert_allclose(outs[2, L.CO_GCD : L.CO_GCD + 3], gcd, rtol=1e-9, atol=1e-9)
+        assert_allclose(outs[2, L.CO_GCDD : L.CO_GCDD + 3], gcdd, rtol=1e-7, atol=1e-7)
+        assert_allclose(outs[2, L.CO_SA : L.CO_SA + 3], s_a, rtol=1e-9, atol=1e-9)
+        assert_allclose(outs[2, L.CO_TAU : L.CO_TAU + 3], tau, rtol=1e-8, atol=1e-8)
+        checked["derivs"] += abs(gcd[1]) > 1e-2 and abs(gcdd[1]) > 1.0
+        checked["wrap"] += abs(gammas[2][2] - gc[2, 2]) > math.pi
+        k_th = math.pi / 2 - abs(gc[2, 1])
+        checked["saturated"] += abs(gammas[2][1] - gc[2, 1]) > rho_sat * k_th > 0
+    assert checked["derivs"] >= 10 and checked["wrap"] >= 8  # the samples exercise what they claim to
+    if barrier == "saturate":
+        assert checked["saturated"] >= 3

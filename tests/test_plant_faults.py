@@ -113,20 +113,18 @@ def test_signal_expressions_parse_to_the_paper_terms():
     assert_allclose(onset.evaluate([10.0, 30.0, 35.0])[:, 0], [0.0, 0.0, 5.0])
 
 
-def test_zero_faults_reproduce_the_nominal_run_exactly():
-    a = simulate(quiet("paper-a", "sim.t_final=2"), "baseline")
-    b = simulate(
-        quiet(
-            "paper-a",
-            "sim.t_final=2",
-            "faults.onset=0.5",
-            "faults.eps=0",
-            "faults.T_d=0",
-            "faults.eps_tau=[0,0,0]",
-            "faults.tau_d=[0,0,0]",
-        ),
-        "baseline",
-    )
-    assert_allclose(b.log, a.log, rtol=0, atol=0)
-    c = simulate(quiet("paper-a", "sim.t_final=2", "faults.onset=0.5", "faults.eps=0.3"), "baseline")
-    assert np.abs(c["T_bar"] - a["T_bar"]).max() > 0.1  # a real fault does change the run
+def test_a_fault_acts_from_its_onset_exactly_and_not_before():
+    """A real fault (30 % thrust LoE, a bias, torque LoE) with onset 0.5 s: the log before 0.5 s is the
+    nominal run's bit for bit, the applied thrust changes at the first logged instant at or after the
+    onset, and a fault whose onset is past the horizon leaves the whole run nominal."""
+    fault = ["faults.eps=0.3", "faults.T_d='0.2*sin(t)'", "faults.eps_tau=[0.2,0.1,0.3]"]
+    a = simulate(quiet("paper-a", "sim.t_final=1", "sim.log_dt=0.01"), "baseline")
+    b = simulate(quiet("paper-a", "sim.t_final=1", "sim.log_dt=0.01", "faults.onset=0.5", *fault), "baseline")
+    late = simulate(quiet("paper-a", "sim.t_final=1", "sim.log_dt=0.01", "faults.onset=1.5", *fault), "baseline")
+    t = a.time
+    before = t < 0.5 - 1e-12
+    assert_allclose(b.log[before], a.log[before], rtol=0, atol=0)
+    k = int(np.argmax(~before))
+    assert t[k] == 0.5 and abs(b["T_bar"][k] - a["T_bar"][k]) > 0.1 * a["T_bar"][k]  # (8) at the onset
+    assert_allclose(b["eps"][k:], 0.3)
+    assert_allclose(late.log, a.log, rtol=0, atol=0)

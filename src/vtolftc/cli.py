@@ -149,7 +149,9 @@ def cmd_run(args, stop: StopFlag) -> int:
             result = simulate(scn, controller=args.controller, stop=stop, progress=progress)
         finally:
             progress.done()
-        if not args.no_plots:
+        interrupted = result.status.label == "interrupted"
+        plotted = not args.no_plots and not interrupted  # a stopped run is written at once, without figures
+        if plotted:
             plots.run_figures(result, out)
         result.save(out)  # metrics.json last
     m = result.metrics()
@@ -174,7 +176,10 @@ def cmd_run(args, stop: StopFlag) -> int:
     ):
         if k in m:
             print(f"  {k:<34} {m[k]}")
-    print(f"wrote {out}/metrics.json, timeseries.npz, timeseries.csv" + ("" if args.no_plots else ", figures"))
+    print(
+        f"wrote {out}/metrics.json, timeseries.npz, timeseries.csv"
+        + (", figures" if plotted else " (no figures: interrupted)" if interrupted and not args.no_plots else "")
+    )
     return _status_code(result.status, stop)
 
 

@@ -659,6 +659,28 @@ def simulate(
     )
 
 
+def control_steps(scenario: Scenario, times, states, controller: str | None = None) -> np.ndarray:
+    """The law stepped at each of ``times`` on the given plant states, its memory kept between steps.
+
+    ``states`` (n, N_X), ``times`` (n,) [s], spaced by ``sim.control_dt`` as the law's estimators
+    assume. The reference is the scenario's. Returns the controller outputs (n, N_COUT), layout
+    ``layout.CO_*``. The first step starts from fresh controller state (zero command derivatives).
+    """
+    flown = scenario if controller is None else scenario.with_controller(controller)
+    veh = pack_vehicle(flown.vehicle, flown.actuators)
+    ref = pack_reference(flown.reference)
+    cp = pack_controller(flown.controller, flown.sim.control_dt, flown.vehicle, flown.actuators)
+    cs = np.zeros(L.N_CSTATE)
+    states = np.atleast_2d(np.asarray(states, dtype=np.float64))
+    out = np.zeros((states.shape[0], L.N_COUT))
+    refout = np.empty(L.N_REFOUT)
+    wk, vw = np.empty((4, 3, 3)), np.empty((5, 3))
+    for i, t in enumerate(np.asarray(times, dtype=np.float64)):
+        eval_reference(ref, float(t), refout)
+        _control(states[i].copy(), float(t), refout, veh, cp, cs, flown.sim.control_dt, wk, vw, out[i])
+    return out
+
+
 def control_at(scenario: Scenario, t: float = 0.0, x=None, controller: str | None = None) -> np.ndarray:
     """One control step from the scenario's initial state (or ``x``) at time ``t``.
 
@@ -666,13 +688,5 @@ def control_at(scenario: Scenario, t: float = 0.0, x=None, controller: str | Non
     for that state with fresh controller state (zero command derivatives).
     """
     flown = scenario if controller is None else scenario.with_controller(controller)
-    veh = pack_vehicle(flown.vehicle, flown.actuators)
-    ref = pack_reference(flown.reference)
-    cp = pack_controller(flown.controller, flown.sim.control_dt, flown.vehicle, flown.actuators)
-    cs = np.zeros(L.N_CSTATE)
     state = initial_state(flown.initial) if x is None else np.array(x, dtype=np.float64)
-    refout = np.empty(L.N_REFOUT)
-    eval_reference(ref, float(t), refout)
-    cout = np.zeros(L.N_COUT)
-    _control(state, float(t), refout, veh, cp, cs, flown.sim.control_dt, np.empty((4, 3, 3)), np.empty((5, 3)), cout)
-    return cout
+    return control_steps(flown, [t], [state])[0]

@@ -51,7 +51,10 @@ def _estimate_derivatives(cp, cs, h, phi_c, theta_c, out2):
 
     ``DERIV_DIFFERENCE``: finite differences at the control rate. ``DERIV_FILTER``: the
     second-order filter z1'' = w_n^2 (u - z1) - 2 zeta w_n z1', discretised exactly (ZOH),
-    started at the command; its z1', z1'' are the estimates.
+    started at the command; its z1', z1'' are the estimates. The state at t was driven by the
+    previous sample held over the last period, i.e. by the command delayed by h/2 on average;
+    z1'' is therefore taken with the mid-period input (u_k + u_{k-1}) / 2. With u_k alone it
+    would carry a bias of w_n^2 h / 2 times the command's rate (5 u' at w_n = 100 rad/s, h = 1 ms).
     """
     mode = int(cp[L.C_DERIV])
     n_seen = cs[L.CS_INIT]
@@ -80,10 +83,12 @@ def _estimate_derivatives(cp, cs, h, phi_c, theta_c, out2):
                 cs[k + 1] = 0.0
             z1 = cs[k]
             z2 = cs[k + 1]
+            u_mid = 0.5 * (cmd[i] + (cs[L.CS_GC_PREV + i] if n_seen > 0.0 else cmd[i]))
             out2[0, i] = z2
-            out2[1, i] = wn * wn * (cmd[i] - z1) - 2.0 * zeta * wn * z2
+            out2[1, i] = wn * wn * (u_mid - z1) - 2.0 * zeta * wn * z2
             cs[k] = a[0] * z1 + a[1] * z2 + b[0] * cmd[i]
             cs[k + 1] = a[2] * z1 + a[3] * z2 + b[1] * cmd[i]
+            cs[L.CS_GC_PREV + i] = cmd[i]
     cs[L.CS_INIT] = n_seen + 1.0
 
 

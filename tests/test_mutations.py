@@ -1,0 +1,103 @@
+"""Mutation check: each change to the law below must make the tests named beside it fail.
+
+A mutation no test notices is a missing test. Each case copies the package, applies one change
+to its source (the text must be found exactly once, so the list follows the code), and runs the
+named tests on the copy in a subprocess with its own compile cache; the unmutated copy must pass
+the same tests, so a failure is the mutation's and not the harness's.
+"""
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+LAW = "tests/test_law.py"
+
+# (name, file under src/vtolftc, text, replacement, tests that must fail)
+MUTATIONS = [
+    (
+        "Gamma_2 := 0 in (26)",
+        "control/rftc.py",
+        "    g2 = abs(ratio)\n",
+        "    g2 = 0.0 * abs(ratio)\n",
+        [f"{LAW}::test_compiled_torque_matches_numpy_transcription"],
+    ),
+    (
+        "finite-difference second derivative := 0",
+        "control/rftc.py",
+        "d2 = (d1 - cs[L.CS_GCD_PREV + i]) / h if n_seen >= 2.0 else 0.0",
+        "d2 = 0.0",
+        [f"{LAW}::test_finite_difference_estimates_are_exact_on_a_quadratic_command"],
+    ),
+    (
+        "sign of the filter mode's acceleration flipped",
+        "control/rftc.py",
+        "out2[1, i] = wn * wn * (u_mid - z1) - 2.0 * zeta * wn * z2",
+        "out2[1, i] = -(wn * wn * (u_mid - z1) - 2.0 * zeta * wn * z2)",
+        [f"{LAW}::test_derivative_filter_estimates_the_rate_and_acceleration_of_a_slow_command"],
+    ),
+    (
+        "psi of (21) := psi_r",
+        "control/rftc.py",
+        "        psi_21 = cs[L.CS_CMD + 4] if cs[L.CS_INIT] > 0.0 else gam[2]\n",
+        "        psi_21 = psi_r\n",
+        [f"{LAW}::test_filtered_command_extraction_uses_the_filters_yaw_not_the_reference"],
+    ),
+    (
+        "barrier-saturation rate := 0",
+        "control/rftc.py",
+        "        the_d = sg * rho * k_th_d\n",
+        "        the_d = 0.0\n",
+        [f"{LAW}::test_compiled_torque_matches_numpy_transcription[saturate]"],
+    ),
+    (
+        "yaw wrap removed",
+        "control/rftc.py",
+        "wrap_angle(gam[2] - gc[2]))",
+        "(gam[2] - gc[2]))",
+        [f"{LAW}::test_compiled_torque_matches_numpy_transcription[stop]"],
+    ),
+]
+
+RUNNER = (
+    "import sys, vtolftc, pytest; "
+    "assert vtolftc.__file__.startswith(sys.argv[1]), vtolftc.__file__; "
+    "sys.exit(pytest.main(['-q', '-x', '-p', 'no:cacheprovider', *sys.argv[2:]]))"
+)
+
+
+def _run_on_copy(tmp_path: Path, mutation: tuple | None, tests: list[str]) -> subprocess.CompletedProcess:
+    src = tmp_path / "src"
+    shutil.copytree(ROOT / "src" / "vtolftc", src / "vtolftc", ignore=shutil.ignore_patterns("__pycache__"))
+    if mutation is not None:
+        rel, old, new = mutation
+        path = src / "vtolftc" / rel
+        text = path.read_text()
+        assert text.count(old) == 1, f"the mutation's text is not in {rel} exactly once: {old!r}"
+        path.write_text(text.replace(old, new))
+    env = dict(os.environ, PYTHONPATH=str(src), VTOLFTC_CACHE_DIR=str(tmp_path / "cache"))
+    env.pop("NUMBA_DISABLE_JIT", None)
+    return subprocess.run(
+        [sys.executable, "-c", RUNNER, str(src), *tests],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+
+
+def test_the_unmutated_copy_passes_every_mutation_test(tmp_path):
+    tests = sorted({t for m in MUTATIONS for t in m[4]})
+    out = _run_on_copy(tmp_path, None, tests)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+
+
+@pytest.mark.parametrize("name, rel, old, new, tests", MUTATIONS, ids=[m[0] for m in MUTATIONS])
+def test_the_mutation_is_caught(tmp_path, name, rel, old, new, tests):
+    out = _run_on_copy(tmp_path, (rel, old, new), tests)
+    assert out.returncode == 1, f"{name}: expected failing tests, got exit {out.returncode}\n{out.stdout[-3000:]}"

@@ -10,7 +10,8 @@ a stale loop; here any edit anywhere in the package gives a new folder, and noth
 ever run. The folder is the first writable one of: ``$VTOLFTC_CACHE_DIR``,
 ``$NUMBA_CACHE_DIR/vtolftc``, ``$XDG_CACHE_HOME/vtolftc`` (or ``~/.cache/vtolftc``), and
 ``<tempdir>/vtolftc-cache-<uid>``. Where none is writable, the package compiles in memory in
-every process (about 10 s) and says so once with a ``CacheWarning``.
+every process (about 10 s) and says so once with a ``CacheWarning`` (``notice_if_uncached``).
+Folders of other source hashes that were not used for a week are removed.
 """
 
 from __future__ import annotations
@@ -62,25 +63,55 @@ def _writable(folder: Path) -> bool:
         return False
 
 
-def _cache_folder() -> Path | None:
+STALE_DAYS = 7  # folders of other source hashes untouched this long are removed
+
+
+def _prune(root: Path, keep: Path) -> None:
+    """Remove the folders of other source hashes under ``root`` that nobody used for STALE_DAYS."""
+    import shutil
+    import time
+
+    cutoff = time.time() - STALE_DAYS * 86400
+    try:
+        for d in root.iterdir():
+            if d != keep and d.is_dir() and len(d.name) == 16 and d.stat().st_mtime < cutoff:
+                shutil.rmtree(d, ignore_errors=True)
+    except OSError:
+        pass
+
+
+def _cache_folder() -> tuple[Path | None, list[str]]:
     tried = []
     stamp = source_hash()[:16]
     for root in _candidates():
         folder = root / stamp
         if _writable(folder):
-            return folder
+            _prune(root, folder)
+            return folder, tried
         tried.append(str(root))
-    warnings.warn(
-        "no writable cache folder (tried " + ", ".join(tried) + "): compiled code is not kept between "
-        "processes and every run compiles first (about 10 s); set VTOLFTC_CACHE_DIR to a writable folder",
-        CacheWarning,
-        stacklevel=3,
-    )
-    return None
+    return None, tried
 
 
-CACHE_FOLDER = _cache_folder()
+CACHE_FOLDER, _TRIED = _cache_folder()
 SOURCE_STAMP = CACHE_FOLDER.name if CACHE_FOLDER is not None else None
+_noticed = False
+
+
+def notice_if_uncached() -> None:
+    """Warn once per process (CacheWarning) when compiled code cannot be kept on disk.
+
+    Called by ``simulate`` and the command line rather than at import, so that the command line
+    can print it as one line.
+    """
+    global _noticed
+    if CACHE_FOLDER is None and not _noticed:
+        _noticed = True
+        warnings.warn(
+            "no writable cache folder (tried " + ", ".join(_TRIED) + "): compiled code is not kept between "
+            "processes and every run compiles first (about 10 s); set VTOLFTC_CACHE_DIR to a writable folder",
+            CacheWarning,
+            stacklevel=3,
+        )
 
 
 class PackageCacheLocator(caching._CacheLocator):

@@ -256,9 +256,17 @@ def main(argv: list[str] | None = None) -> int:
         "presets": cmd_presets,
         "keys": cmd_keys,
     }[args.command]
-    old_show = warnings.showwarning
-    warnings.showwarning = _one_line_warning
+    with warnings.catch_warnings():
+        warnings.simplefilter("default", VtolftcWarning)  # each distinct warning once, whatever filters say
+        warnings.showwarning = _one_line_warning
+        return _run_handler(handler, args)
+
+
+def _run_handler(handler, args) -> int:
     try:
+        from ._jit import notice_if_uncached
+
+        notice_if_uncached()
         with StopFlag() as stop:
             return handler(args, stop)
     except VtolftcError as exc:
@@ -274,8 +282,6 @@ def main(argv: list[str] | None = None) -> int:
         traceback.print_exc()
         print("vtolftc: internal error (a bug in vtolftc; the traceback above says where)", file=sys.stderr)
         return EXIT_INTERNAL
-    finally:
-        warnings.showwarning = old_show
 
 
 if __name__ == "__main__":  # pragma: no cover

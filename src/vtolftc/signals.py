@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import ast
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,7 +54,7 @@ def _constant_of(d: dict) -> float | None:
     return None
 
 
-MAX_EXPR_CHARS = 10_000  # an expression longer than this is refused before it is parsed
+MAX_EXPR_CHARS = 100_000  # an expression longer than this is refused before it is parsed (a 995-term harmonic sum is 17k)
 MAX_DEPTH = 100  # nesting of calls, products and parentheses (a sum of any length is flat)
 
 
@@ -152,6 +153,56 @@ def _walk(node: ast.AST, depth: int = 0) -> dict:
     raise _NotASum(f"'{text[:40]}'")
 
 
+def _split_top_level(expr: str) -> list[tuple[float, str]]:
+    """``expr`` cut at its top-level binary + and - into (sign, text) parts, left to right.
+
+    A sign is binary where the text before it ends an operand (a digit, a name, '.', ')'), and not
+    the sign of an exponent (``1e-5``).
+    """
+    parts, depth, start, sign = [], 0, 0, 1.0
+    for i, ch in enumerate(expr):
+        if ch == "(":
+            depth += 1
+        elif ch == ")":
+            depth -= 1
+        elif ch in "+-" and depth == 0 and i > start:
+            before = expr[start:i].rstrip()
+            if not before or not (before[-1].isalnum() or before[-1] in "._)"):
+                continue  # a unary sign
+            if before[-1] in "eE" and len(before) > 1 and (before[-2].isdigit() or before[-2] == "."):
+                j = len(before) - 2
+                while j >= 0 and (before[j].isdigit() or before[j] == "."):
+                    j -= 1
+                if j < 0 or not (before[j].isalnum() or before[j] == "_"):
+                    continue  # the exponent of a number such as 1e-5
+            parts.append((sign, expr[start:i]))
+            sign, start = (1.0 if ch == "+" else -1.0), i + 1
+    parts.append((sign, expr[start:]))
+    return parts
+
+
+def _parse(text: str) -> ast.Expression:
+    with warnings.catch_warnings():  # Python's own compile warnings ("invalid decimal literal"): ours is the error
+        warnings.simplefilter("ignore", SyntaxWarning)
+        warnings.simplefilter("ignore", DeprecationWarning)
+        return ast.parse(text, mode="eval")
+
+
+def _parse_sum(expr: str) -> dict:
+    """The basis of ``expr``. Python's parser recurses on a long sum (it stops near 2,500 terms), so
+    a sum it cannot parse whole is cut at its top-level signs and its parts are parsed one by one."""
+    try:
+        return _walk(_parse(expr))
+    except RecursionError:
+        parts = _split_top_level(expr)
+        if len(parts) < 2:
+            raise
+    acc: dict = {}
+    for sign, text in parts:
+        acc = _combine(acc, _walk(_parse(text.strip())), sign)
+    return acc
+
+
 def parse_terms(expr: str | float | int, field: str) -> list[tuple[int, float, float, float]]:
     """Parse a signal expression into (kind, c, a, b) terms; raises ConfigError naming ``field``."""
     if isinstance(expr, bool) or not isinstance(expr, (str, int, float)):
@@ -164,8 +215,7 @@ def parse_terms(expr: str | float | int, field: str) -> list[tuple[int, float, f
     if len(expr) > MAX_EXPR_CHARS:
         raise ConfigError(field, expr, f"an expression of at most {MAX_EXPR_CHARS:,} characters")
     try:
-        tree = ast.parse(expr.strip(), mode="eval")
-        basis = _walk(tree)
+        basis = _parse_sum(expr.strip())
     except (SyntaxError, ValueError):  # ValueError: a NUL byte in the text
         raise ConfigError(field, expr, "an expression in t such as '0.4*sin(2*t + 0.2) - 0.4*exp(-0.3*t)'") from None
     except (RecursionError, MemoryError):

@@ -23,7 +23,7 @@ from numba import errors, njit
 from scipy.linalg import expm
 
 from . import layout as L
-from ._jit import kernel
+from ._jit import kernel, notice_if_uncached
 from .actuators import ROTOR_HOLD, ROTOR_MODES, allocate, rotor_thrusts, unmix
 from .config import Scenario, log_rows
 from .control.registry import LAW_RFTC
@@ -598,6 +598,7 @@ def simulate(
     Raises:
         ConfigError / ConfigTypeError: a scenario, controller or function that is not allowed.
     """
+    notice_if_uncached()
     flown = _as_scenario(scenario).with_controller(controller)  # raises ConfigError for an unknown name
     if segment_steps is not None and (isinstance(segment_steps, bool) or not isinstance(segment_steps, int) or segment_steps < 1):
         raise ConfigTypeError("segment_steps", segment_steps, "a whole number of steps >= 1, or None")

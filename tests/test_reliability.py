@@ -46,7 +46,16 @@ HUGE = "+".join(["1"] * 2_500_000)  # a 5 MB expression
         (["--set", "vehicle.mass=abc", "--set", "vehicle.mass=2"], "vehicle.mass = 'abc'"),
         (["--set", "sim.log_dt=1e-5", "--set", "sim.dt=1e-5", "--set", "sim.control_dt=1e-5"], "log_limit_mib"),
         (
-            ["--set", "sim.t_final=5000", "--set", "sim.log_dt=1e-5", "--set", "sim.dt=1e-5", "--set", "sim.control_dt=1e-5"],
+            [
+                "--set",
+                "sim.t_final=5000",
+                "--set",
+                "sim.log_dt=1e-5",
+                "--set",
+                "sim.dt=1e-5",
+                "--set",
+                "sim.control_dt=1e-5",
+            ],
             "sim.log_dt",
         ),
         (["--set", 'name="a\\u0000b"'], "name"),
@@ -79,7 +88,10 @@ def test_an_unusable_out_is_refused_before_the_run(make, tmp_path, capsys):
 
 
 def test_exit_status_says_whether_the_run_reached_t_final(tmp_path, capsys):
-    assert main(["run", "paper-b", "--controller", "baseline", "--no-plots", "--out", str(tmp_path / "a"), *TINY]) == EXIT_OK
+    assert (
+        main(["run", "paper-b", "--controller", "baseline", "--no-plots", "--out", str(tmp_path / "a"), *TINY])
+        == EXIT_OK
+    )
     # the paper's law at a 1e-4 s control period diverges within milliseconds (docs/design.md)
     sets = ["--set", "sim.t_final=1", "--set", "sim.dt=1e-4", "--set", "sim.control_dt=1e-4"]
     assert main(["run", "paper-b", "--no-plots", "--out", str(tmp_path / "b"), *sets]) == EXIT_ENDED_EARLY
@@ -109,8 +121,8 @@ def test_api_errors_are_the_packages_own_types():
         with pytest.raises(kind):
             make()
     assert issubclass(ConfigTypeError, TypeError) and issubclass(ConfigError, ValueError)
-    r = simulate("paper-b", controller="baseline", segment_steps=10**9)  # a preset name is a scenario too
-    assert r.scenario.name == "paper-b"
+    r = simulate("practical-b", controller="baseline")  # a preset name is a scenario too
+    assert r.scenario.name == "practical-b" and r.status is ExitStatus.COMPLETED
 
 
 def test_legal_but_unintended_input_warns_once_each(capsys):
@@ -152,8 +164,15 @@ def test_segments_give_the_one_call_run_bit_for_bit():
     steps cut through control periods and log periods."""
     scn = load_scenario(
         "quad-rotor-fault",
-        ["sim.t_final=0.6", "sim.dt=2e-4", "sim.control_dt=6e-4", "sim.log_dt=6e-3", "faults.onset=0.2",
-         "faults.rotor_onset=[0.2,0.3,0.2,0.2]", "faults.rotor_mode=['ok','hold','ok','ok']"],
+        [
+            "sim.t_final=0.6",
+            "sim.dt=2e-4",
+            "sim.control_dt=6e-4",
+            "sim.log_dt=6e-3",
+            "faults.onset=0.2",
+            "faults.rotor_onset=[0.2,0.3,0.2,0.2]",
+            "faults.rotor_mode=['ok','hold','ok','ok']",
+        ],
     )
     one = simulate(scn, segment_steps=10**12)
     assert one.status is ExitStatus.COMPLETED
@@ -166,8 +185,9 @@ def test_segments_give_the_one_call_run_bit_for_bit():
 def test_a_stop_request_ends_the_run_as_interrupted_with_the_data_so_far():
     scn = quiet("paper-b", "sim.t_final=5", "sim.log_dt=1e-3")
     calls = []
-    r = simulate(scn, "baseline", stop=lambda: len(calls) > 3, progress=lambda t, tf: calls.append((t, tf)),
-                 segment_steps=500)
+    r = simulate(
+        scn, "baseline", stop=lambda: len(calls) > 3, progress=lambda t, tf: calls.append((t, tf)), segment_steps=500
+    )
     assert r.status is ExitStatus.INTERRUPTED and not r.status.ok
     assert 0 < r.t_end < 5 and r.time[-1] == r.t_end and r.steps == round(r.t_end / 1e-4)
     full = simulate(scn, "baseline")
@@ -256,7 +276,10 @@ def test_a_signal_stops_the_run_with_consistent_files(tmp_path, sig, code):
     if sig == signal.SIGINT:  # a second writer is refused while the first holds the folder
         second = subprocess.run(
             [sys.executable, "-m", "vtolftc.cli", "run", "paper-b", "--out", str(out), "--no-plots"],
-            cwd=ROOT, capture_output=True, text=True, timeout=120,
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=120,
         )
         assert second.returncode == EXIT_USAGE and "another one holds its lock" in second.stderr
     t_sig = time.time()
@@ -284,9 +307,24 @@ def test_without_a_writable_cache_the_tool_still_runs_and_says_so_once(tmp_path)
     env = {k: v for k, v in os.environ.items() if k not in ("VTOLFTC_CACHE_DIR", "NUMBA_CACHE_DIR", "XDG_CACHE_HOME")}
     env.update(HOME=str(blocker / "home"), TMPDIR=str(tmpdir))
     out = subprocess.run(
-        [sys.executable, "-m", "vtolftc.cli", "run", "paper-b", "--controller", "baseline", "--no-plots",
-         "--out", str(tmp_path / "o"), *TINY],
-        cwd=ROOT, env=env, capture_output=True, text=True, timeout=300,
+        [
+            sys.executable,
+            "-m",
+            "vtolftc.cli",
+            "run",
+            "paper-b",
+            "--controller",
+            "baseline",
+            "--no-plots",
+            "--out",
+            str(tmp_path / "o"),
+            *TINY,
+        ],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert out.returncode == EXIT_OK, out.stderr
     notes = [ln for ln in out.stderr.splitlines() if "no writable cache folder" in ln]

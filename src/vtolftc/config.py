@@ -578,7 +578,9 @@ def validate(scn: Scenario) -> None:
     if s.control_dt > s.t_final:
         raise ConfigError("sim.control_dt", s.control_dt, f"at most sim.t_final = {s.t_final:g}")
     if s.t_final / s.dt > MAX_STEPS:
-        raise ConfigError("sim.dt", s.dt, f"a step giving at most {MAX_STEPS:.0e} steps over sim.t_final = {s.t_final:g}")
+        raise ConfigError(
+            "sim.dt", s.dt, f"a step giving at most {MAX_STEPS:.0e} steps over sim.t_final = {s.t_final:g}"
+        )
     n = round(s.t_final / s.dt)
     if abs(s.t_final / s.dt - n) > 1e-9 * max(1.0, n):
         raise ConfigError(
@@ -651,13 +653,15 @@ def scenario_warnings(scn: Scenario) -> list[str]:
     s, f = scn.sim, scn.faults
     wrench = [f.eps, *f.eps_tau, f.T_d, *f.tau_d]
     if any(parse_terms(e, "faults") for e in wrench) and f.onset >= s.t_final:
-        out.append(
-            f"faults.onset = {f.onset:g} s is at or after sim.t_final = {s.t_final:g} s: the faults never act"
-        )
+        out.append(f"faults.onset = {f.onset:g} s is at or after sim.t_final = {s.t_final:g} s: the faults never act")
     for j, t in enumerate(f.rotor_onsets()):
-        acts = parse_terms(f.rotor_eps[j], "faults") or parse_terms(f.rotor_bias[j], "faults") or f.rotor_mode[j] != "ok"
+        acts = (
+            parse_terms(f.rotor_eps[j], "faults") or parse_terms(f.rotor_bias[j], "faults") or f.rotor_mode[j] != "ok"
+        )
         if acts and t >= s.t_final:
-            out.append(f"rotor {j + 1}'s fault onset {t:g} s is at or after sim.t_final = {s.t_final:g} s: it never acts")
+            out.append(
+                f"rotor {j + 1}'s fault onset {t:g} s is at or after sim.t_final = {s.t_final:g} s: it never acts"
+            )
     rows = log_rows(s)
     if rows < 12:
         out.append(f"sim.log_dt = {s.log_dt:g} s keeps only {rows} rows of the time series over {s.t_final:g} s")
@@ -708,7 +712,9 @@ def _efficiency_range(scn: Scenario) -> None:
         bad = ~np.isfinite(vals)
         if bad.any():
             k = int(np.argmax(bad))
-            raise ConfigError(key, expr, f"a signal that stays finite up to sim.t_final; it overflows at t = {times[k]:.4g} s")
+            raise ConfigError(
+                key, expr, f"a signal that stays finite up to sim.t_final; it overflows at t = {times[k]:.4g} s"
+            )
         if (key, expr, t0) not in loe:
             continue
         k_lo, k_hi = int(np.argmin(vals)), int(np.argmax(vals))

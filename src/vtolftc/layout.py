@@ -192,6 +192,7 @@ L_ROTOR_CMD = 58 + N_CH  # rotor commands after allocation (4)
 L_UNALLOC = 62 + N_CH  # unallocated wrench [T, tau] (4)
 N_LOG = 66 + N_CH
 
+
 # --- loop state (N_LOOP,): what the compiled loop carries from one segment to the next
 def _offsets(*widths: int) -> tuple[int, ...]:
     """Start of each consecutive block of the given widths, then the total width."""

@@ -121,7 +121,9 @@ def _reproduce(out: Path, progress, stop, progress_factory) -> ReproduceOutcome:
     for i, job in enumerate(jobs, 1):
         scn = load_scenario(job.scenario, list(job.overrides))
         t0 = time.perf_counter()
-        progress(f"[{i}/{len(jobs)}] {scn.name} with {job.controller}: {round(scn.sim.t_final / scn.sim.dt):,} steps ...")
+        progress(
+            f"[{i}/{len(jobs)}] {scn.name} with {job.controller}: {round(scn.sim.t_final / scn.sim.dt):,} steps ..."
+        )
         bar = progress_factory(f"[{i}/{len(jobs)}] {job.key}") if progress_factory else None
         try:
             r = simulate(scn, controller=job.controller, stop=stop, progress=bar)
@@ -335,7 +337,8 @@ def _report(runs: dict[str, SimulationResult], checks) -> str:
     L.append(
         _row(
             f"A: position and yaw converge before the fault at {onset:g} s",
-            f"|p - p_r| = {_fmt(ea)} m, |psi - psi_r| = {_fmt(ya)} rad just before {onset:g} s",
+            f"|p - p_r| = {_fmt(ea)} m, |psi - psi_r| = {_fmt(ya)} rad just before {onset:g} s "
+            f"(yes: below {CONVERGED_POS:g} m and {CONVERGED_YAW:g} rad)",
             "yes" if conv_a else "NO",
         )
     )
@@ -345,7 +348,8 @@ def _report(runs: dict[str, SimulationResult], checks) -> str:
             "A: converges again after the fault",
             f"status {ma['status']}; final |p - p_r| = {_fmt(ma['pos_err_final'])} m, "
             f"|psi - psi_r| = {_fmt(ma['yaw_err_final'])} rad; RMS over [{onset + 10:g} s, end] = "
-            f"{_fmt(ma['pos_err_rms_after_fault'])} m",
+            f"{_fmt(ma['pos_err_rms_after_fault'])} m (yes: completed, final errors below {CONVERGED_POS:g} m and "
+            f"{CONVERGED_YAW:g} rad)",
             "yes" if rec_a else "NO",
         )
     )
@@ -353,7 +357,8 @@ def _report(runs: dict[str, SimulationResult], checks) -> str:
     L.append(
         _row(
             "B: rftc errors converge to zero despite the fault",
-            f"status {mb['status']}; final |p - p_r| = {_fmt(mb['pos_err_final'])} m (before the fault {_fmt(eb)} m)",
+            f"status {mb['status']}; final |p - p_r| = {_fmt(mb['pos_err_final'])} m (before the fault {_fmt(eb)} m; "
+            f"yes: completed, final error below {CONVERGED_POS:g} m)",
             "yes" if rec_b else "NO",
         )
     )
@@ -372,7 +377,8 @@ def _report(runs: dict[str, SimulationResult], checks) -> str:
             "maneuvers",
             f"thrust up to {_fmt(ma['thrust_max'])} N ({_fmt(ma['thrust_max_over_weight'])} m g); |tau_n| up to "
             f"{_fmt(ma['torque_max_abs'])} N m, after 1 s {_fmt(ma['torque_max_abs_after_1s'])} N m; torque sign "
-            f"changes {_fmt(ma['torque_reversals_per_s'])} per s over the last 10 s",
+            f"changes {_fmt(ma['torque_reversals_per_s'])} per s over the last 10 s (yes: |tau_n| after 1 s below "
+            f"10 N m and fewer than 10 sign changes per s on every axis)",
             "yes" if small else "NO",
         )
     )

@@ -54,7 +54,9 @@ def _constant_of(d: dict) -> float | None:
     return None
 
 
-MAX_EXPR_CHARS = 100_000  # an expression longer than this is refused before it is parsed (a 995-term harmonic sum is 17k)
+MAX_EXPR_CHARS = (
+    100_000  # an expression longer than this is refused before it is parsed (a 995-term harmonic sum is 17k)
+)
 MAX_DEPTH = 100  # nesting of calls, products and parentheses (a sum of any length is flat)
 
 

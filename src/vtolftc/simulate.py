@@ -600,7 +600,9 @@ def simulate(
     """
     notice_if_uncached()
     flown = _as_scenario(scenario).with_controller(controller)  # raises ConfigError for an unknown name
-    if segment_steps is not None and (isinstance(segment_steps, bool) or not isinstance(segment_steps, int) or segment_steps < 1):
+    if segment_steps is not None and (
+        isinstance(segment_steps, bool) or not isinstance(segment_steps, int) or segment_steps < 1
+    ):
         raise ConfigTypeError("segment_steps", segment_steps, "a whole number of steps >= 1, or None")
     loop = run_loop if disturbance_fn is None else loop_with_disturbance(disturbance_fn)
     bank = build_bank(flown)

@@ -15,14 +15,20 @@ from .config import Scenario, load_scenario, preset_names
 from .errors import ConfigError, VtolftcError
 from .result import ExitStatus, SimulationResult
 from .simulate import simulate
+from .stepping import Command, Controller, Setpoint, State, plant_step
 
 __all__ = [
+    "Command",
     "ConfigError",
+    "Controller",
     "ExitStatus",
     "Scenario",
     "SimulationResult",
+    "Setpoint",
+    "State",
     "VtolftcError",
     "load_scenario",
+    "plant_step",
     "preset_names",
     "simulate",
 ]

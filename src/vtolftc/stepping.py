@@ -1,0 +1,272 @@
+"""The control law as an object a user steps from any loop, and one plant step.
+
+``Controller`` calls the very compiled step the simulator calls (``simulate._control``, and the
+rotor allocator when ``actuators.model = "rotors"``), with the law's memory (derivative
+estimators, command filter) kept between calls: a run stepped through it reproduces the
+simulator's commands to the last bit (tested). ``plant_step`` advances the plant (4)-(7) by one
+classical RK4 step with the same kernels as the simulator.
+
+Conventions (as everywhere in vtolftc): z up, earth-frame position and velocity, the
+body-to-earth attitude quaternion, body rates; SI units. Quaternions are scalar first
+``[w, x, y, z]`` unless ``quat_order="xyzw"`` (RotorPy's and SciPy's order) is given.
+
+    ctrl = Controller.from_scenario(load_scenario("practical-b"))
+    cmd = ctrl.step(t, State(p, v, q, w), Setpoint(p_r, v_r, a_r, yaw=psi_r))
+    cmd.thrust, cmd.torque, cmd.rotor_thrusts, cmd.barrier_left
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import layout as L
+from .actuators import allocate
+from .config import Scenario, Vehicle
+from .errors import ConfigError, ConfigTypeError
+from .references import eval_reference
+from .simulate import (
+    _as_scenario,
+    _control,
+    initial_state,
+    pack_controller,
+    pack_reference,
+    pack_vehicle,
+)
+
+QUAT_ORDERS = ("wxyz", "xyzw")
+
+
+def _vector(name: str, v, n: int) -> np.ndarray:
+    try:
+        a = np.asarray(v, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise ConfigTypeError(name, v, f"{n} numbers") from None
+    if a.size != n:
+        raise ConfigError(name, v, f"{n} numbers (got {a.size})")
+    if not np.all(np.isfinite(a)):
+        raise ConfigError(name, v, f"{n} finite numbers")
+    return a
+
+
+@dataclass(frozen=True)
+class State:
+    """A plant state: position [m] and velocity [m/s] (earth frame, z up), attitude quaternion
+    (body to earth), body rates [rad/s]."""
+
+    position: Sequence[float]
+    velocity: Sequence[float]
+    quaternion: Sequence[float]
+    omega: Sequence[float]
+
+    def as_array(self, quat_order: str = "wxyz") -> np.ndarray:
+        """The state as vtolftc's (13,) array ``[p, v, q (w first), omega]``."""
+        x = np.empty(L.N_X)
+        x[L.X_P : L.X_P + 3] = _vector("state.position", self.position, 3)
+        x[L.X_V : L.X_V + 3] = _vector("state.velocity", self.velocity, 3)
+        q = _vector("state.quaternion", self.quaternion, 4)
+        norm = float(np.linalg.norm(q))
+        if not norm > 1e-9:
+            raise ConfigError("state.quaternion", self.quaternion, "a quaternion of nonzero norm")
+        if abs(norm - 1.0) > 1e-9:  # a unit quaternion is taken as it is (the simulator's own, bit for bit)
+            q = q / norm
+        x[L.X_Q : L.X_Q + 4] = q if quat_order == "wxyz" else (q[3], q[0], q[1], q[2])
+        x[L.X_W : L.X_W + 3] = _vector("state.omega", self.omega, 3)
+        return x
+
+
+@dataclass(frozen=True)
+class Setpoint:
+    """What the vehicle is to track at one instant: position and its derivatives (earth frame),
+    yaw and its derivatives. Jerk and snap are optional (zero); the law of the paper uses
+    position, velocity, acceleration, yaw and the yaw's first two derivatives."""
+
+    position: Sequence[float]
+    velocity: Sequence[float] = (0.0, 0.0, 0.0)
+    acceleration: Sequence[float] = (0.0, 0.0, 0.0)
+    yaw: float = 0.0
+    yaw_rate: float = 0.0
+    yaw_acceleration: float = 0.0
+    jerk: Sequence[float] = (0.0, 0.0, 0.0)
+    snap: Sequence[float] = (0.0, 0.0, 0.0)
+
+    def as_array(self) -> np.ndarray:
+        r = np.zeros(L.N_REFOUT)
+        r[L.RO_P : L.RO_P + 3] = _vector("setpoint.position", self.position, 3)
+        r[L.RO_V : L.RO_V + 3] = _vector("setpoint.velocity", self.velocity, 3)
+        r[L.RO_A : L.RO_A + 3] = _vector("setpoint.acceleration", self.acceleration, 3)
+        r[L.RO_J : L.RO_J + 3] = _vector("setpoint.jerk", self.jerk, 3)
+        r[L.RO_S : L.RO_S + 3] = _vector("setpoint.snap", self.snap, 3)
+        yaw = _vector("setpoint.yaw", [self.yaw, self.yaw_rate, self.yaw_acceleration], 3)
+        r[L.RO_PSI], r[L.RO_PSI_D], r[L.RO_PSI_DD] = yaw
+        return r
+
+
+@dataclass(frozen=True)
+class Command:
+    """One control step's output.
+
+    Attributes:
+        thrust: desired collective thrust T_n of (20) [N].
+        torque: desired body torque tau_n of (28) [N m] (3,).
+        rotor_thrusts: rotor thrust commands after allocation [N] (4,), with
+            ``actuators.model = "rotors"``; None with ideal actuators.
+        unallocated: desired minus allocated [T, tau_x, tau_y, tau_z] (4,), or None.
+        u_cz_nonpositive: u_c,z <= 0: the extraction (21) is meaningless this step.
+        barrier_left: |theta_e| >= k_theta: the state is outside the barrier of (26); the torque is
+            what ``controller.on_barrier_left`` makes of it ("saturate": Gamma_1 held; "stop":
+            evaluated at the pole, not to be applied).
+        force_limited: a practical limit of the force command acted.
+        diagnostics: the law's whole output (N_COUT,), layout ``vtolftc.layout.CO_*``.
+    """
+
+    thrust: float
+    torque: np.ndarray
+    rotor_thrusts: np.ndarray | None
+    unallocated: np.ndarray | None
+    u_cz_nonpositive: bool
+    barrier_left: bool
+    force_limited: bool
+    diagnostics: np.ndarray = field(repr=False)
+
+    @property
+    def in_domain(self) -> bool:
+        """False where the law left its domain (u_c,z <= 0 or the barrier of (26))."""
+        return not (self.u_cz_nonpositive or self.barrier_left)
+
+
+class Controller:
+    """A named controller of the registry, sized by a scenario, stepped from outside.
+
+    ``step`` is meant to be called every ``period`` seconds (the scenario's ``sim.control_dt``):
+    the law's derivative estimators and command filter assume it.
+    """
+
+    def __init__(self, scenario: Scenario, name: str = "rftc"):
+        self.scenario = _as_scenario(scenario).with_controller(name)  # raises for an unknown name
+        self.name = name
+        s = self.scenario
+        self.period = s.sim.control_dt
+        self._veh = pack_vehicle(s.vehicle, s.actuators)
+        self._cp = pack_controller(s.controller, self.period, s.vehicle, s.actuators)
+        self._ref = pack_reference(s.reference)
+        self._rotors = s.actuators.model == "rotors"
+        self._cs = np.zeros(L.N_CSTATE)
+        self._wk = np.empty((4, 3, 3))
+        self._vw = np.empty((5, 3))
+        self._a_work = np.empty(4)
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario | str, name: str = "rftc") -> Controller:
+        """The controller ``name`` ("rftc", "baseline") with the scenario's vehicle, law and actuators."""
+        return cls(scenario, name)
+
+    def reset(self) -> None:
+        """Forget the law's memory: the next step is a first step."""
+        self._cs[:] = 0.0
+
+    def setpoint_at(self, t: float) -> Setpoint:
+        """The scenario's own reference at ``t``."""
+        r = np.empty(L.N_REFOUT)
+        eval_reference(self._ref, float(t), r)
+        return Setpoint(
+            r[L.RO_P : L.RO_P + 3], r[L.RO_V : L.RO_V + 3], r[L.RO_A : L.RO_A + 3],
+            r[L.RO_PSI], r[L.RO_PSI_D], r[L.RO_PSI_DD], r[L.RO_J : L.RO_J + 3], r[L.RO_S : L.RO_S + 3],
+        )  # fmt: skip
+
+    def step(self, t: float, state, setpoint: Setpoint | None = None, quat_order: str = "wxyz") -> Command:
+        """One control step at time ``t`` [s].
+
+        Args:
+            t: time [s]; eta(t) = exp(-alpha t) of the law reads it.
+            state: a ``State``, or a (13,) array ``[p, v, q, omega]`` with q in ``quat_order``.
+            setpoint: what to track; None tracks the scenario's own reference at ``t``.
+            quat_order: "wxyz" (scalar first, vtolftc) or "xyzw" (scalar last: RotorPy, SciPy).
+        """
+        if quat_order not in QUAT_ORDERS:
+            raise ConfigError("quat_order", quat_order, "one of 'wxyz', 'xyzw'")
+        if isinstance(t, bool) or not isinstance(t, (int, float, np.floating)) or not math.isfinite(t):
+            raise ConfigError("t", t, "a finite time in seconds")
+        if isinstance(state, State):
+            x = state.as_array(quat_order)
+        else:
+            a = _vector("state", state, L.N_X)
+            x = State(a[0:3], a[3:6], a[6:10], a[10:13]).as_array(quat_order)
+        if setpoint is None:
+            ref = np.empty(L.N_REFOUT)
+            eval_reference(self._ref, float(t), ref)
+        elif isinstance(setpoint, Setpoint):
+            ref = setpoint.as_array()
+        else:
+            raise ConfigTypeError("setpoint", setpoint, "a vtolftc.Setpoint or None")
+        out = np.zeros(L.N_COUT)
+        _control(x, float(t), ref, self._veh, self._cp, self._cs, self.period, self._wk, self._vw, out)
+        thrust, tau = out[L.CO_T], out[L.CO_TAU : L.CO_TAU + 3].copy()
+        f_cmd = unalloc = None
+        if self._rotors:
+            f_cmd, unalloc = np.zeros(4), np.zeros(4)
+            v = self._veh
+            allocate(
+                thrust, tau, v[L.VEH_ARM], v[L.VEH_ANTI_TORQUE], v[L.VEH_F_MIN], v[L.VEH_F_MAX], f_cmd, unalloc,
+                self._a_work,
+            )  # fmt: skip
+        flag = int(out[L.CO_FLAG])
+        return Command(
+            thrust=float(thrust),
+            torque=tau,
+            rotor_thrusts=f_cmd,
+            unallocated=unalloc,
+            u_cz_nonpositive=bool(flag & L.FLAG_UCZ),
+            barrier_left=bool(flag & L.FLAG_BARRIER),
+            force_limited=bool(flag & L.FLAG_FORCE_LIMIT),
+            diagnostics=out,
+        )
+
+    def initial_state(self) -> np.ndarray:
+        """The scenario's initial state as a (13,) array (quaternion w first)."""
+        return initial_state(self.scenario.initial)
+
+
+def plant_step(
+    x,
+    thrust: float,
+    torque,
+    dt: float,
+    vehicle: Vehicle | None = None,
+    disturbance_force=(0.0, 0.0, 0.0),
+    disturbance_torque=(0.0, 0.0, 0.0),
+) -> np.ndarray:
+    """The plant (4)-(7) advanced by one classical RK4 step of ``dt`` [s] with the wrench held.
+
+    Args:
+        x: state (13,) ``[p, v, q (w first), omega]``; not modified.
+        thrust: thrust along body z [N]; torque: body torque (3,) [N m]; both as the body receives
+            them (apply faults before, if any).
+        vehicle: mass, inertia, gravity (the default vehicle of vtolftc if None).
+        disturbance_force: d_f, earth frame [N]; disturbance_torque: d_tau, body frame [N m].
+    Returns the new state; the quaternion is renormalised, as in the simulator.
+    """
+    from .dynamics import rk4_step
+
+    v = vehicle if vehicle is not None else Vehicle()
+    if not isinstance(v, Vehicle):
+        raise ConfigTypeError("vehicle", vehicle, "a vtolftc.config.Vehicle record or None")
+    if isinstance(dt, bool) or not isinstance(dt, (int, float, np.floating)) or not (0.0 < dt <= 1.0):
+        raise ConfigError("dt", dt, "a step in (0, 1] s")
+    xs = _vector("x", x, L.N_X).copy()
+    if not np.linalg.norm(xs[L.X_Q : L.X_Q + 4]) > 1e-9:
+        raise ConfigError("x", x, "a state whose quaternion has nonzero norm")
+    wrench = np.empty((3, 4))
+    wrench[:, 0] = _vector("thrust", [thrust], 1)[0]
+    wrench[:, 1:4] = _vector("torque", torque, 3)
+    sig = np.zeros((3, L.N_CH))
+    sig[:, L.CH_D_F : L.CH_D_F + 3] = _vector("disturbance_force", disturbance_force, 3)
+    sig[:, L.CH_D_TAU : L.CH_D_TAU + 3] = _vector("disturbance_torque", disturbance_torque, 3)
+    rk4_step(
+        xs, float(dt), pack_vehicle(v), sig, wrench, np.empty((4, L.N_X)), np.empty(L.N_X), np.empty((3, 3)),
+        np.empty(6),
+    )  # fmt: skip
+    return xs

@@ -1,0 +1,117 @@
+"""The law stepped from outside the simulator: the same compiled step, to the last bit."""
+
+import math
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from vtolftc import Command, ConfigError, Controller, Setpoint, State, load_scenario, plant_step, simulate
+from vtolftc import rotation as rot
+
+NOMINAL = ["faults.onset=100", "disturbance.kind='none'", "sim.t_final=3", "sim.log_dt=1e-3"]
+
+
+@pytest.mark.parametrize("name", ["rftc", "baseline"])
+def test_a_run_stepped_through_the_api_is_the_simulators_bit_for_bit(name):
+    """practical-b (command filter, limits, boundary layers), no faults: Controller.step and plant_step
+    in a user's loop give the simulator's states and commands exactly."""
+    scn = load_scenario("practical-b", NOMINAL)
+    log = simulate(scn, name)
+    ctrl = Controller.from_scenario(scn, name)
+    x = ctrl.initial_state()
+    dt = scn.sim.dt
+    rows = []
+    for k in range(log.log.shape[0]):
+        t = k * dt
+        cmd = ctrl.step(t, x)
+        rows.append(np.concatenate([x, [cmd.thrust], cmd.torque]))
+        x = plant_step(x, cmd.thrust, cmd.torque, dt, scn.vehicle)
+    rows = np.array(rows)
+    sim = np.column_stack([log["p"], log["v"], log["q"], log["omega"], log["T_n"], log["tau_n"]])
+    assert np.array_equal(rows, sim)
+
+
+def test_replaying_logged_states_gives_the_logged_rotor_commands():
+    """quad-rotor-fault (allocator, limits, lag, a rotor fault): the logged states fed to step one by one
+    give the logged thrust, torque and rotor commands exactly, memory included."""
+    scn = load_scenario("quad-rotor-fault", ["sim.t_final=25", "sim.log_dt=1e-3"])
+    log = simulate(scn)
+    ctrl = Controller.from_scenario(scn)
+    states = np.column_stack([log["p"], log["v"], log["q"], log["omega"]])
+    got = np.array(
+        [
+            np.concatenate([[c.thrust], c.torque, c.rotor_thrusts])
+            for c in (ctrl.step(t, s) for t, s in zip(log.time, states, strict=True))
+        ]
+    )
+    want = np.column_stack([log["T_n"], log["tau_n"], log["rotor_cmd"]])
+    assert np.array_equal(got, want)
+    ctrl.reset()
+    assert ctrl.step(log.time[0], states[0]).thrust == want[0, 0]  # a reset forgets the filter's memory
+
+
+def test_quaternion_order_and_explicit_setpoint():
+    scn = load_scenario("practical-b")
+    g = np.array([0.1, -0.2, 0.7])
+    q = rot.quat_of(g)
+    state = State([1.0, -2.0, 4.0], [0.2, 0.1, -0.3], q, [0.1, 0.0, -0.2])
+    xyzw = State(state.position, state.velocity, [q[1], q[2], q[3], q[0]], state.omega)
+    a = Controller.from_scenario(scn).step(2.0, state)
+    b = Controller.from_scenario(scn).step(2.0, xyzw, quat_order="xyzw")
+    assert a.thrust == b.thrust and np.array_equal(a.torque, b.torque)
+    ctrl = Controller.from_scenario(scn)
+    sp = ctrl.setpoint_at(2.0)
+    c = Controller.from_scenario(scn).step(2.0, state, sp)
+    assert c.thrust == a.thrust and np.array_equal(c.torque, a.torque)
+    moved = Setpoint([5.0, 5.0, 5.0], yaw=1.0)
+    d = Controller.from_scenario(scn).step(2.0, state, moved)
+    assert isinstance(d, Command) and np.abs(d.torque - a.torque).max() > 0.1  # it tracks the setpoint given
+
+
+def test_the_command_says_when_the_law_left_its_domain():
+    scn = load_scenario("paper-b", ["controller.on_ucz_nonpositive='continue'"])
+    high = State([0.0, 0.0, 40.0], [0.0, 0.0, 5.0], [1, 0, 0, 0], [0, 0, 0])  # far above: u_c,z < 0
+    cmd = Controller.from_scenario(scn).step(10.0, high)
+    assert cmd.u_cz_nonpositive and not cmd.in_domain
+    assert np.all(np.isfinite(cmd.torque))
+    tilted = State([-5.0, 5.0, 0.0], [0, 0, 0], rot.quat_of([0.0, -1.45, 0.0]), [0, 0, 0])
+    strict = load_scenario("paper-b", ["controller.on_barrier_left='stop'"])
+    assert Controller.from_scenario(strict).step(0.0, tilted).barrier_left
+
+
+def test_plant_step_is_rk4_of_the_rigid_body():
+    """Hover thrust holds a level vehicle still; a torque about x spins it up at tau / J_xx."""
+    scn = load_scenario("paper-b")
+    v = scn.vehicle
+    x = np.zeros(13)
+    x[6] = 1.0
+    x1 = plant_step(x, v.mass * v.gravity, [0, 0, 0], 0.01, v)
+    assert_allclose(x1, x, atol=1e-15)
+    x2 = plant_step(x, v.mass * v.gravity, [0.01, 0, 0], 0.01, v)
+    assert math.isclose(x2[10], 0.01 / v.J[0, 0] * 0.01, rel_tol=1e-9)
+    x3 = plant_step(x, v.mass * v.gravity, [0, 0, 0], 0.01, v, disturbance_force=[0.85, 0, 0])
+    assert math.isclose(x3[3], 1.0 * 0.01, rel_tol=1e-12)  # 0.85 N on 0.85 kg
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda c: c.step(0.0, State([0, 0, 0], [0, 0, 0], [0, 0, 0, 0], [0, 0, 0])),
+        lambda c: c.step(0.0, State([0, 0, 0], [0, 0, 0], [1, 0, 0], [0, 0, 0])),
+        lambda c: c.step(0.0, State([0, 0, np.nan], [0, 0, 0], [1, 0, 0, 0], [0, 0, 0])),
+        lambda c: c.step(float("inf"), State([0, 0, 0], [0, 0, 0], [1, 0, 0, 0], [0, 0, 0])),
+        lambda c: c.step(0.0, np.zeros(12)),
+        lambda c: c.step(0.0, State([0, 0, 0], [0, 0, 0], [1, 0, 0, 0], [0, 0, 0]), quat_order="zyxw"),
+        lambda c: c.step(0.0, State([0, 0, 0], [0, 0, 0], [1, 0, 0, 0], [0, 0, 0]), Setpoint([0, 0, math.inf])),
+        lambda c: c.step(0.0, State([0, 0, 0], [0, 0, 0], [1, 0, 0, 0], [0, 0, 0]), {"position": [0, 0, 1]}),
+        lambda c: Controller.from_scenario(c.scenario, "nope"),
+        lambda c: plant_step(np.zeros(13), 1.0, [0, 0, 0], 0.01),
+        lambda c: plant_step(np.eye(13)[6], 1.0, [0, 0], 0.01),
+        lambda c: plant_step(np.eye(13)[6], 1.0, [0, 0, 0], 0.0),
+    ],
+)
+def test_bad_input_to_the_api_is_a_config_error(call):
+    ctrl = Controller.from_scenario(load_scenario("practical-b"))
+    with pytest.raises(ConfigError):
+        call(ctrl)

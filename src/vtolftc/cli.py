@@ -1,6 +1,6 @@
 """Command line: a thin layer over vtolftc's functions.
 
-    vtolftc run SCENARIO [--controller rftc|baseline] [--set k=v ...] [--out DIR] [--no-plots]
+    vtolftc run SCENARIO [--controller rftc|baseline|se3] [--set k=v ...] [--out DIR] [--no-plots]
     vtolftc check SCENARIO [--set k=v ...] [--json]
     vtolftc reproduce [--out DIR]
     vtolftc presets | keys
@@ -43,7 +43,7 @@ def _parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="simulate a scenario and write metrics, time series and figures")
     r.add_argument("scenario", help="preset name (see `vtolftc presets`) or path of a TOML file")
-    r.add_argument("--controller", default="rftc", help="rftc (default) or baseline")
+    r.add_argument("--controller", default="rftc", help="rftc (default), baseline or se3")
     r.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", help="override a key, e.g. faults.onset=20"
     )

@@ -337,6 +337,14 @@ class Controller(_Section):
         doc="per-axis boundary layer of (28b)-(28c): (control_dt + rotor lag) slope / J_ii <= kappa_a; 0 = off",
         why="a sampled first-order loop with a per-step gain of 2 or more is unstable",
     )
+    se3_kp_pos: tuple = _F(
+        (6.5, 6.5, 15.0), "vec3", lo=0.0, lo_open=False, doc="se3: position gain K_p [1/s^2] (RotorPy's default)"
+    )
+    se3_kd_pos: tuple = _F(
+        (4.0, 4.0, 9.0), "vec3", lo=0.0, lo_open=False, doc="se3: velocity gain K_d [1/s] (RotorPy's default)"
+    )
+    se3_kp_att: float = _F(310.0, "float", lo=0.0, lo_open=False, doc="se3: attitude gain k_R [1/s^2] (RotorPy's)")
+    se3_kd_att: float = _F(57.0, "float", lo=0.0, lo_open=False, doc="se3: rate gain k_w [1/s] (RotorPy's)")
     k_a_scaling: str = _F(
         "none",
         "choice",

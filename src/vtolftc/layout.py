@@ -65,7 +65,7 @@ CH_ROTOR_BIAS = 18  # rotor thrust bias of (13)-(14) (4) [N]
 N_CH = 22
 
 # --- controller parameters (N_CTRL,)
-C_KIND = 0  # law code, see vtolftc.control
+C_KIND = 0  # law code (vtolftc.control.registry.LAW_CODES): which law _control runs
 C_CP = 1
 C_KP = 2
 C_CA = 3
@@ -90,7 +90,12 @@ C_TAN_TILT = 28  # |u_c,xy| <= tan(tilt_max) u_c,z after (23) (0: off)
 C_KAPPA_A = 29  # per-step gain allowed to each of (28b), (28c): widens their eta per axis (0: off)
 C_TORQUE_PERIOD = 30  # time scale of the torque path for kappa_a: control_dt + rotor time constant [s]
 C_FILT_RATE = 31  # rate limit of the yaw command filter [rad/s] (0: none)
-N_CTRL = 32
+# the SE(3) law (vtolftc.control.se3), RotorPy's SE3Control gains
+C_SE3_KP_POS = 32  # position gain K_p [1/s^2] (3)
+C_SE3_KD_POS = 35  # velocity gain K_d [1/s] (3)
+C_SE3_KP_ATT = 38  # attitude gain k_R [1/s^2]
+C_SE3_KD_ATT = 39  # rate gain k_w [1/s]
+N_CTRL = 40
 
 DERIV_DIFFERENCE = 0
 DERIV_FILTER = 1

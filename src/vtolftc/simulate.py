@@ -26,8 +26,10 @@ from . import layout as L
 from ._jit import kernel, notice_if_uncached
 from .actuators import ROTOR_HOLD, ROTOR_MODES, allocate, rotor_thrusts, unmix
 from .config import Scenario, log_rows
-from .control.registry import LAW_RFTC
+from .control.registry import LAW_CODES, LAW_SE3
+from .control.registry import spec as controller_spec
 from .control.rftc import rftc_step
+from .control.se3 import se3_step
 from .dynamics import (
     applied_wrench,
     no_user_disturbance,
@@ -107,14 +109,18 @@ def effective_k_a(c, vehicle) -> float:
 DERIV_CODES = {"difference": L.DERIV_DIFFERENCE, "filter": L.DERIV_FILTER, "filtered_command": L.DERIV_FILTERED_COMMAND}
 
 
-def pack_controller(c, control_dt: float, vehicle, actuators=None) -> np.ndarray:
-    """The ``[controller]`` section as the law's parameters (N_CTRL,).
+def pack_controller(c, control_dt: float, vehicle, actuators=None, law: str = "rftc") -> np.ndarray:
+    """The ``[controller]`` section as the parameters (N_CTRL,) of the compiled law ``law``.
 
     ``actuators`` (model ``"rotors"``) adds its rotor time constant to the time scale of the
     torque path that ``kappa_a`` uses.
     """
     cp = np.zeros(L.N_CTRL)
-    cp[L.C_KIND] = LAW_RFTC
+    cp[L.C_KIND] = LAW_CODES[law]
+    cp[L.C_SE3_KP_POS : L.C_SE3_KP_POS + 3] = c.se3_kp_pos
+    cp[L.C_SE3_KD_POS : L.C_SE3_KD_POS + 3] = c.se3_kd_pos
+    cp[L.C_SE3_KP_ATT] = c.se3_kp_att
+    cp[L.C_SE3_KD_ATT] = c.se3_kd_att
     cp[L.C_CP] = c.c_p
     cp[L.C_KP] = c.k_p
     cp[L.C_CA] = c.c_a
@@ -229,7 +235,10 @@ def initial_state(init) -> np.ndarray:
 @kernel
 def _control(x, t, refout, veh, cp, cs, h, wk, vw, cout):
     """The control law named by ``cp[C_KIND]`` at time t for the reference ``refout`` at t."""
-    rftc_step(x, t, refout, veh, cp, cs, h, wk, vw, cout)
+    if int(cp[L.C_KIND]) == LAW_SE3:
+        se3_step(x, t, refout, veh, cp, cs, h, wk, vw, cout)
+    else:
+        rftc_step(x, t, refout, veh, cp, cs, h, wk, vw, cout)
 
 
 @kernel
@@ -611,7 +620,8 @@ def simulate(
     veh = pack_vehicle(flown.vehicle, flown.actuators)
     rf = pack_rotor_faults(flown.faults)
     ref = pack_reference(flown.reference)
-    cp = pack_controller(flown.controller, flown.sim.control_dt, flown.vehicle, flown.actuators)
+    law = controller_spec(controller).law
+    cp = pack_controller(flown.controller, flown.sim.control_dt, flown.vehicle, flown.actuators, law)
     cs = np.zeros(L.N_CSTATE)
     x = initial_state(flown.initial)
     n_steps = int(sim[L.S_N_STEPS])
@@ -672,7 +682,8 @@ def control_steps(scenario: Scenario, times, states, controller: str | None = No
     flown = scenario if controller is None else scenario.with_controller(controller)
     veh = pack_vehicle(flown.vehicle, flown.actuators)
     ref = pack_reference(flown.reference)
-    cp = pack_controller(flown.controller, flown.sim.control_dt, flown.vehicle, flown.actuators)
+    law = controller_spec(controller or "rftc").law
+    cp = pack_controller(flown.controller, flown.sim.control_dt, flown.vehicle, flown.actuators, law)
     cs = np.zeros(L.N_CSTATE)
     states = np.atleast_2d(np.asarray(states, dtype=np.float64))
     out = np.zeros((states.shape[0], L.N_COUT))

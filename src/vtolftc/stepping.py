@@ -26,6 +26,7 @@ import numpy as np
 from . import layout as L
 from .actuators import allocate
 from .config import Scenario, Vehicle
+from .control.registry import spec as controller_spec
 from .errors import ConfigError, ConfigTypeError
 from .references import eval_reference
 from .simulate import (
@@ -151,7 +152,7 @@ class Controller:
         s = self.scenario
         self.period = s.sim.control_dt
         self._veh = pack_vehicle(s.vehicle, s.actuators)
-        self._cp = pack_controller(s.controller, self.period, s.vehicle, s.actuators)
+        self._cp = pack_controller(s.controller, self.period, s.vehicle, s.actuators, controller_spec(name).law)
         self._ref = pack_reference(s.reference)
         self._rotors = s.actuators.model == "rotors"
         self._cs = np.zeros(L.N_CSTATE)
@@ -161,7 +162,7 @@ class Controller:
 
     @classmethod
     def from_scenario(cls, scenario: Scenario | str, name: str = "rftc") -> Controller:
-        """The controller ``name`` ("rftc", "baseline") with the scenario's vehicle, law and actuators."""
+        """The controller ``name`` ("rftc", "baseline", "se3") with the scenario's vehicle, law and actuators."""
         return cls(scenario, name)
 
     def reset(self) -> None:

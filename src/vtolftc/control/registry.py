@@ -1,14 +1,17 @@
 """The controllers a run can name, and what each one outputs.
 
-A controller here is a compiled step law (``vtolftc.control.rftc.rftc_step`` is the first)
-plus a rule that turns the scenario's ``[controller]`` section into that law's parameters.
-Every controller declares its cascade level: ``"wrench"`` means it outputs the desired
-thrust T_n and body torque tau_n, which the actuator stage (8)-(9), (12)-(14) then faults.
+A controller here is a compiled step law plus a rule that turns the scenario's ``[controller]``
+section into that law's parameters. Every law writes the same controller output record
+(``vtolftc.layout.CO_*``) and declares its cascade level: ``"wrench"`` means it outputs the
+desired thrust T_n and body torque tau_n (``CO_T``, ``CO_TAU``), which the actuator stage (8)-(9),
+(12)-(14) then faults; the loop reads only those and ``CO_FLAG``.
 
 Adding a controller (checklist):
-1. write its step function over the flat arrays of ``vtolftc.layout`` (no I/O, no globals);
-2. give it a law code in ``LAW_CODES`` and a branch in ``vtolftc.simulate._control``;
-3. add a ``ControllerSpec`` here; ``tests/test_controllers.py`` runs every entry.
+1. write its step function ``law_step(x, t, ref, veh, cp, cs, h, wk, vw, out)`` over the flat arrays
+   of ``vtolftc.layout`` (no I/O, no globals), writing at least ``CO_T``, ``CO_TAU``, ``CO_FLAG``;
+2. give its parameters indices in ``layout`` (``C_*``) and pack them in ``simulate.pack_controller``;
+3. give it a code in ``LAW_CODES`` and a branch in ``vtolftc.simulate._control``;
+4. add a ``ControllerSpec`` here; ``tests/test_controllers.py`` flies every entry.
 """
 
 from __future__ import annotations
@@ -17,14 +20,15 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 LAW_RFTC = 0
-LAW_CODES = {"rftc": LAW_RFTC}
+LAW_SE3 = 1
+LAW_CODES = {"rftc": LAW_RFTC, "se3": LAW_SE3}
 
 
 @dataclass(frozen=True)
 class ControllerSpec:
     name: str
-    law: str
-    output_level: str
+    law: str  # a key of LAW_CODES: the compiled law it flies
+    output_level: str  # the cascade level of its output: "wrench" (thrust and body torque)
     description: str
     params: Callable  # Controller section -> Controller section for this law
 
@@ -40,13 +44,25 @@ CONTROLLERS: dict[str, ControllerSpec] = {
     "baseline": ControllerSpec(
         "baseline", "rftc", "wrench", "(20)-(28) without fault-tolerant terms (Fig. 5)", _baseline
     ),
+    "se3": ControllerSpec(
+        "se3",
+        "se3",
+        "wrench",
+        "geometric tracking on SE(3) (Lee, Leok, McClamroch 2010), as RotorPy's SE3Control; no fault tolerance",
+        lambda c: c,
+    ),
 }
+
+
+def spec(name: str) -> ControllerSpec:
+    """The registered controller ``name`` (ConfigError naming the known ones otherwise)."""
+    from ..errors import ConfigError
+
+    if not isinstance(name, str) or name not in CONTROLLERS:
+        raise ConfigError("--controller", name, "one of " + ", ".join(repr(k) for k in CONTROLLERS))
+    return CONTROLLERS[name]
 
 
 def controller_params(name: str, section):
     """The ``[controller]`` section as the named controller flies it."""
-    from ..errors import ConfigError
-
-    if name not in CONTROLLERS:
-        raise ConfigError("--controller", name, "one of " + ", ".join(repr(k) for k in CONTROLLERS))
-    return CONTROLLERS[name].params(section)
+    return spec(name).params(section)

@@ -1,0 +1,91 @@
+"""The geometric tracking controller on SE(3) (Lee, Leok, McClamroch 2010), in the form of RotorPy's
+``SE3Control`` (``rotorpy/controllers/quadrotor_control.py``): same gains, same attitude error.
+
+    F_des = m (-K_p (p - p_r) - K_d (v - v_r) + a_r + g e3)          force command, earth frame
+    u1    = F_des . R e3                                             thrust along the body z axis
+    b3_d  = F_des / |F_des|;  b2_d = b3_d x [cos psi_r, sin psi_r, 0] (normalised);  b1_d = b2_d x b3_d
+    e_R   = vee(R_d^T R - R^T R_d) / 2;   e_w = omega - [0, 0, psi_r']
+    u2    = J (-k_R e_R - k_w e_w) + omega x J omega                 torque, body frame
+
+It has no fault-tolerant terms: a peer to compare the paper's law with. Outputs at the wrench
+level, like ``rftc_step``, into the same controller output record (``layout.CO_*``): the force
+command F_des / m goes where (23)'s u_c goes and the Euler angles of R_d where gamma_c goes, so
+the loop, the log and the metrics read every law alike. No flag is raised: the law is defined
+for any F_des != 0, as RotorPy's is (F_des,z <= 0 asks for an upside-down attitude).
+"""
+
+from __future__ import annotations
+
+import math
+
+from .. import layout as L
+from .._jit import kernel
+from ..rotation import quat_to_rotation, rotation_to_euler
+
+
+@kernel
+def se3_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
+    """One control step of the SE(3) law; arguments as ``rftc_step`` (``cs``, ``h``, ``vw`` unused)."""
+    m = veh[L.VEH_MASS]
+    g = veh[L.VEH_G]
+    f = vw[0]
+    for i in range(3):
+        p_e = x[L.X_P + i] - ref[L.RO_P + i]
+        v_e = x[L.X_V + i] - ref[L.RO_V + i]
+        f[i] = m * (
+            -cp[L.C_SE3_KP_POS + i] * p_e - cp[L.C_SE3_KD_POS + i] * v_e + ref[L.RO_A + i] + (g if i == 2 else 0.0)
+        )
+    r = wk[0]
+    quat_to_rotation(x[L.X_Q : L.X_Q + 4], r)
+    u1 = f[0] * r[0, 2] + f[1] * r[1, 2] + f[2] * r[2, 2]
+
+    rd = wk[1]  # columns b1_d, b2_d, b3_d
+    nf = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
+    b3 = (f[0] / nf, f[1] / nf, f[2] / nf)
+    psi = ref[L.RO_PSI]
+    c1 = (math.cos(psi), math.sin(psi), 0.0)
+    b2 = (b3[1] * c1[2] - b3[2] * c1[1], b3[2] * c1[0] - b3[0] * c1[2], b3[0] * c1[1] - b3[1] * c1[0])
+    nb2 = math.sqrt(b2[0] * b2[0] + b2[1] * b2[1] + b2[2] * b2[2])
+    b2 = (b2[0] / nb2, b2[1] / nb2, b2[2] / nb2)
+    b1 = (b2[1] * b3[2] - b2[2] * b3[1], b2[2] * b3[0] - b2[0] * b3[2], b2[0] * b3[1] - b2[1] * b3[0])
+    for i in range(3):
+        rd[i, 0] = b1[i]
+        rd[i, 1] = b2[i]
+        rd[i, 2] = b3[i]
+    # S = (R_d^T R - R^T R_d) / 2 and its vee map [-S12, S02, -S01]
+    s = wk[2]
+    for i in range(3):
+        for j in range(3):
+            a = 0.0
+            b = 0.0
+            for k in range(3):
+                a += rd[k, i] * r[k, j]
+                b += r[k, i] * rd[k, j]
+            s[i, j] = 0.5 * (a - b)
+    e_r = (-s[1, 2], s[0, 2], -s[0, 1])
+    w0, w1, w2 = x[L.X_W], x[L.X_W + 1], x[L.X_W + 2]
+    e_w = (w0, w1, w2 - ref[L.RO_PSI_D])
+    kr = cp[L.C_SE3_KP_ATT]
+    kw = cp[L.C_SE3_KD_ATT]
+    acc = (-kr * e_r[0] - kw * e_w[0], -kr * e_r[1] - kw * e_w[1], -kr * e_r[2] - kw * e_w[2])
+    j = veh[L.VEH_J : L.VEH_J + 9]
+    jw = (
+        j[0] * w0 + j[1] * w1 + j[2] * w2,
+        j[3] * w0 + j[4] * w1 + j[5] * w2,
+        j[6] * w0 + j[7] * w1 + j[8] * w2,
+    )
+    wxjw = (w1 * jw[2] - w2 * jw[1], w2 * jw[0] - w0 * jw[2], w0 * jw[1] - w1 * jw[0])
+    for i in range(3):
+        out[L.CO_TAU + i] = j[3 * i] * acc[0] + j[3 * i + 1] * acc[1] + j[3 * i + 2] * acc[2] + wxjw[i]
+        out[L.CO_UC + i] = f[i] / m
+        out[L.CO_GCD + i] = 0.0
+        out[L.CO_GCDD + i] = 0.0
+        out[L.CO_SA + i] = e_r[i]  # the attitude error e_R where rftc logs its manifold
+        out[L.CO_SP + i] = e_w[i]  # the rate error e_w
+    rotation_to_euler(rd, out[L.CO_GC : L.CO_GC + 3])
+    rotation_to_euler(r, out[L.CO_GAMMA : L.CO_GAMMA + 3])
+    out[L.CO_T] = u1
+    out[L.CO_ETA] = 0.0
+    out[L.CO_KTHETA] = 0.0
+    out[L.CO_THETA_E] = 0.0
+    out[L.CO_FLAG] = 0.0

@@ -1,0 +1,93 @@
+"""Every registered controller: a contract test that flies each one, and the SE(3) law against its twin."""
+
+import math
+
+import numpy as np
+import pytest
+
+from vtolftc import Controller, ExitStatus, Setpoint, State, load_scenario, simulate
+from vtolftc import layout as L
+from vtolftc.control.registry import CONTROLLERS, LAW_CODES
+
+
+@pytest.mark.parametrize("name", sorted(CONTROLLERS))
+def test_every_registered_controller_flies_a_nominal_hover_and_returns_to_it(name):
+    """Contract: each controller is a wrench-level law of a known code that, with no fault, brings the
+    vehicle from 1.7 m away back to the hover point; its commands are finite; the loop logs them."""
+    spec = CONTROLLERS[name]
+    assert spec.law in LAW_CODES and spec.output_level == "wrench"
+    scn = load_scenario(
+        "quad-rotor-fault",
+        [
+            "faults.rotor_eps=[0,0,0,0]",
+            "faults.rotor_bias=[0,0,0,0]",
+            "disturbance.kind='none'",
+            "sim.t_final=15",
+            "initial.position=[1,-1,4]",
+        ],
+    )
+    r = simulate(scn, name)
+    assert r.status is ExitStatus.COMPLETED
+    assert np.linalg.norm(r.pos_err[0]) > 1.5 and r.metrics()["pos_err_final"] < 0.02
+    assert np.all(np.isfinite(r["T_n"])) and np.all(np.isfinite(r["tau_n"]))
+    ctrl = Controller.from_scenario(scn, name)  # the same law through the stepping API
+    cmd = ctrl.step(0.0, ctrl.initial_state())
+    assert cmd.thrust == r["T_n"][0] and np.array_equal(cmd.torque, r["tau_n"][0])
+
+
+def _random_state(rng):
+    q = rng.normal(size=4)
+    q[0] = abs(q[0]) + 1.0  # within about 90 degrees of level
+    return State(rng.uniform(-3, 3, 3), rng.uniform(-2, 2, 3), q / np.linalg.norm(q), rng.uniform(-3, 3, 3))
+
+
+@pytest.mark.parametrize("params", ["crazyflie_params", "hummingbird_params"])
+def test_se3_equals_rotorpys_se3control(rng, params):
+    """The compiled se3 law against RotorPy's SE3Control itself on random states and references."""
+    rotorpy = pytest.importorskip("rotorpy")
+    import importlib
+
+    from rotorpy.controllers.quadrotor_control import SE3Control
+
+    qp = importlib.import_module(f"rotorpy.vehicles.{params}").quad_params
+    inertia = [[qp["Ixx"], qp["Ixy"], qp["Ixz"]], [qp["Ixy"], qp["Iyy"], qp["Iyz"]], [qp["Ixz"], qp["Iyz"], qp["Izz"]]]
+    gains = [f"controller.se3_kp_att={qp.get('kp_att', 310)}", f"controller.se3_kd_att={qp.get('kd_att', 57.0)}"]
+    scn = load_scenario(
+        "paper-b", [f"vehicle.mass={qp['mass']}", f"vehicle.inertia={inertia}", "vehicle.gravity=9.81", *gains]
+    )
+    theirs = SE3Control(qp)
+    ours = Controller.from_scenario(scn, "se3")
+    assert rotorpy is not None
+    for _ in range(200):
+        s = _random_state(rng)
+        sp = Setpoint(
+            rng.uniform(-3, 3, 3),
+            rng.uniform(-2, 2, 3),
+            rng.uniform(-4, 4, 3),
+            yaw=rng.uniform(-math.pi, math.pi),
+            yaw_rate=rng.uniform(-1, 1),
+        )
+        q = np.asarray(s.quaternion)
+        state = {
+            "x": np.asarray(s.position),
+            "v": np.asarray(s.velocity),
+            "q": np.r_[q[1:], q[0]],
+            "w": np.asarray(s.omega),
+        }
+        flat = {
+            "x": np.asarray(sp.position),
+            "x_dot": np.asarray(sp.velocity),
+            "x_ddot": np.asarray(sp.acceleration),
+            "x_dddot": np.zeros(3),
+            "x_ddddot": np.zeros(3),
+            "yaw": sp.yaw,
+            "yaw_dot": sp.yaw_rate,
+        }
+        want = theirs.update(0.0, state, flat)
+        got = ours.step(0.0, s, sp)
+        scale = abs(want["cmd_thrust"]) + 1e-3
+        assert abs(got.thrust - want["cmd_thrust"]) <= 1e-9 * scale
+        np.testing.assert_allclose(
+            got.torque, want["cmd_moment"], rtol=1e-8, atol=1e-12 * np.abs(want["cmd_moment"]).max()
+        )
+        np.testing.assert_allclose(got.diagnostics[L.CO_UC : L.CO_UC + 3], want["cmd_acc"], rtol=1e-12, atol=1e-12)

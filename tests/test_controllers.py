@@ -1,5 +1,6 @@
 """Every registered controller: a contract test that flies each one, and the SE(3) law against its twin."""
 
+import json
 import math
 
 import numpy as np
@@ -91,3 +92,26 @@ def test_se3_equals_rotorpys_se3control(rng, params):
             got.torque, want["cmd_moment"], rtol=1e-8, atol=1e-12 * np.abs(want["cmd_moment"]).max()
         )
         np.testing.assert_allclose(got.diagnostics[L.CO_UC : L.CO_UC + 3], want["cmd_acc"], rtol=1e-12, atol=1e-12)
+
+
+def test_compare_flies_every_controller_on_the_same_scenario(tmp_path, capsys):
+    from vtolftc.cli import EXIT_OK, EXIT_USAGE, main
+
+    out = tmp_path / "c"
+    sets = ["--set", "sim.t_final=3", "--set", "faults.onset=1", "--set", "faults.rotor_onset=[1,1,1,1]"]
+    assert main(["compare", "quad-rotor-fault", "--controllers", "rftc,se3", "--out", str(out), *sets]) == EXIT_OK
+    text = (out / "COMPARE.md").read_text()
+    assert "| metric | rftc | se3 |" in text and "pos_err_rms_after_fault" in text
+    for name in ("rftc", "se3"):
+        m = json.loads((out / name / "metrics.json").read_text())
+        assert m["controller"] == name and m["status"] == "completed"
+    assert (out / "rotor_commands.png").stat().st_size > 1000
+    capsys.readouterr()
+    for bad in ("rftc,nope", "rftc,rftc"):
+        assert (
+            main(["compare", "quad-rotor-fault", "--controllers", bad, "--out", str(tmp_path / "x"), *sets])
+            == EXIT_USAGE
+        )
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "--controller" in err[0]
+    assert not (tmp_path / "x").exists()

@@ -3,11 +3,13 @@
     vtolftc run SCENARIO [--controller rftc|baseline|se3] [--set k=v ...] [--out DIR] [--no-plots]
     vtolftc check SCENARIO [--set k=v ...] [--json]
     vtolftc reproduce [--out DIR]
+    vtolftc compare SCENARIO [--controllers rftc,baseline,se3] [--set k=v ...] [--out DIR]
     vtolftc presets | keys
 
 Exit statuses (the same for every command):
 
-    0    the run reached sim.t_final (reproduce: every run ended as the report expects)
+    0    the run reached sim.t_final (reproduce: every run ended as the report expects;
+         compare: every controller's run reached it)
     1    internal error (a bug: the traceback is printed)
     2    bad input: a key, value, file or output folder that is not allowed; one line, no traceback
     3    a run ended early with a named status (diverged, a limit, the law left its domain)
@@ -57,6 +59,12 @@ def _parser() -> argparse.ArgumentParser:
 
     rp = sub.add_parser("reproduce", help="run Section V: figures 1-5, metrics, check, REPORT.md")
     rp.add_argument("--out", default="reproduce", help="output folder (default ./reproduce)")
+
+    cp = sub.add_parser("compare", help="fly one scenario with several controllers; one table, overlay figures")
+    cp.add_argument("scenario")
+    cp.add_argument("--controllers", default="rftc,baseline,se3", help="comma-separated (default rftc,baseline,se3)")
+    cp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    cp.add_argument("--out", default=None, help="output folder (default runs/compare_SCENARIO)")
 
     sub.add_parser("presets", help="list the shipped scenarios")
     sub.add_parser("keys", help="list every settable key with its default")
@@ -217,6 +225,21 @@ def cmd_reproduce(args, stop: StopFlag) -> int:
     return EXIT_OK if not outcome.unexpected else EXIT_ENDED_EARLY
 
 
+def cmd_compare(args, stop: StopFlag) -> int:
+    from .compare import compare
+    from .config import load_scenario
+
+    scn = load_scenario(args.scenario, args.set)
+    names = [c.strip() for c in args.controllers.split(",") if c.strip()]
+    out = Path(args.out) if args.out else Path("runs") / f"compare_{folder_name(scn.name)}"
+    outcome = compare(scn, names, out, stop=stop, progress_factory=TerminalProgress)
+    print(outcome.table, end="")
+    if outcome.interrupted:
+        return stop.exit_code()
+    print(f"wrote {out}/COMPARE.md, figures and each run's folder")
+    return EXIT_OK if all(r.status.ok for r in outcome.runs.values()) else EXIT_ENDED_EARLY
+
+
 def cmd_presets(args, stop: StopFlag) -> int:
     from .config import load_scenario, preset_names
 
@@ -253,6 +276,7 @@ def main(argv: list[str] | None = None) -> int:
         "run": cmd_run,
         "check": cmd_check,
         "reproduce": cmd_reproduce,
+        "compare": cmd_compare,
         "presets": cmd_presets,
         "keys": cmd_keys,
     }[args.command]

@@ -178,3 +178,23 @@ def run_figures(r: SimulationResult, out: Path) -> list[Path]:
     if r.rotor_stage:
         paths += fig_rotors(r, out)
     return paths
+
+
+def fig_rotor_comparison(runs: list[SimulationResult], out: Path, stem: str = "rotor_commands") -> list[Path]:
+    """Each run's largest and smallest rotor command over time (runs with a rotor stage only)."""
+    import numpy as np
+
+    fig, ax = plt.subplots(1, 1, figsize=(7, 3.5))
+    for r in runs:
+        if r.rotor_stage:
+            cmd = r["rotor_cmd"]
+            line = ax.plot(r.time, cmd.max(axis=1), lw=0.8, label=f"{_label(r)} max")[0]
+            ax.plot(r.time, cmd.min(axis=1), lw=0.8, ls="--", color=line.get_color())
+    f_lim = runs[0].metrics().get("rotor_f_max")
+    if f_lim is not None:
+        ax.axhline(f_lim, color="k", lw=0.6, ls=":")
+    ax.set_ylabel("rotor command [N] (max solid, min dashed)")
+    ax.set_xlabel("t [s]")
+    ax.legend(fontsize=6)
+    _onset(np.atleast_1d(ax), runs[0])
+    return _save(fig, out, stem)

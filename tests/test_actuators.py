@@ -16,13 +16,13 @@ ARM, ANTI, F_MIN, F_MAX = 0.225, 0.0383, 0.0, 5.0
 
 def _allocate(thrust, tau):
     f, un, work = np.empty(4), np.empty(4), np.empty(4)
-    cut = allocate(thrust, np.asarray(tau, dtype=float), ARM, ANTI, F_MIN, F_MAX, f, un, work)
+    cut = allocate(thrust, np.asarray(tau, dtype=float), ARM, ANTI, F_MIN, F_MAX, f, un, work, False)
     return f, un, cut
 
 
 def _mixed(f):
     w = np.empty(4)
-    mix(f, ARM, ANTI, w)
+    mix(f, ARM, ANTI, w, False)
     return w
 
 
@@ -52,7 +52,7 @@ def test_allocator_round_trips_every_unsaturated_wrench(rng):
         assert_allclose(f, f0, rtol=0, atol=1e-12)
         assert_allclose(un, 0.0, atol=1e-12)
         back = np.empty(4)
-        unmix(w[0], w[1:], ARM, ANTI, back)
+        unmix(w[0], w[1:], ARM, ANTI, back, False)
         assert_allclose(back, f0, atol=1e-12)
 
 
@@ -196,3 +196,27 @@ def test_plain_python_matches_the_compiled_rotor_stage(tmp_path):
     fast = simulate(load_scenario("quad-rotor-fault", sets))
     assert fast.status.label == "completed" and fast.stats[L.ST_SAT_STEPS] > 0
     assert_allclose(fast.log, np.load(out), rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("params", ["crazyflie_params", "hummingbird_params"])
+def test_x_layout_mixer_is_rotorpys_allocation_matrix(params, rng):
+    """The "x" mixer against RotorPy's own f_to_TM of its stock vehicles, and its inverse."""
+    pytest.importorskip("rotorpy")
+    import importlib
+
+    qp = importlib.import_module(f"rotorpy.vehicles.{params}").quad_params
+    pos = np.array([qp["rotor_pos"][k] for k in ("r1", "r2", "r3", "r4")])
+    arm = float(np.linalg.norm(pos[0, :2]))
+    anti = qp["k_m"] / qp["k_eta"]
+    f_to_tm = np.vstack([np.ones(4), np.cross(pos, [0, 0, 1])[:, :2].T, anti * np.asarray(qp["rotor_directions"])])
+    for _ in range(50):
+        f = rng.uniform(0.0, 1.0, 4)
+        w = np.zeros(4)
+        mix(f, arm, anti, w, True)
+        np.testing.assert_allclose(w, f_to_tm @ f, rtol=1e-12, atol=1e-15)
+        back = np.zeros(4)
+        unmix(w[0], w[1:], arm, anti, back, True)
+        np.testing.assert_allclose(back, f, rtol=1e-10, atol=1e-12)
+        g, un, work = np.zeros(4), np.zeros(4), np.zeros(4)
+        assert not allocate(w[0], w[1:].copy(), arm, anti, 0.0, 1.0, g, un, work, True)  # it fits: exact
+        np.testing.assert_allclose(g, f, rtol=1e-9, atol=1e-12)

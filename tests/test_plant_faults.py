@@ -78,10 +78,10 @@ def test_mixer_round_trip_and_rotor_faults(rng):
     for _ in range(20):
         f = rng.uniform(0, 5, 4)
         w = np.empty(4)
-        mix(f, arm, anti, w)
+        mix(f, arm, anti, w, False)
         assert_allclose(w, [f.sum(), arm * (f[3] - f[1]), arm * (f[0] - f[2]), anti * (f[0] - f[1] + f[2] - f[3])])
         back = np.empty(4)
-        unmix(w[0], w[1:], arm, anti, back)
+        unmix(w[0], w[1:], arm, anti, back, False)
         assert_allclose(back, f, rtol=1e-12, atol=1e-12)
     # (13)-(14): rotors 1 and 3 lose 20 % and gain a bias; the wrench is the mix of the faulted rotors
     veh = _veh()
@@ -91,14 +91,14 @@ def test_mixer_round_trip_and_rotor_faults(rng):
     rotors, out = np.empty(4), np.empty(4)
     tau = np.array([0.1, -0.2, 0.03])
     fn = np.empty(4)
-    unmix(9.0, tau, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], fn)
+    unmix(9.0, tau, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], fn, False)
     rf = pack_rotor_faults(load_scenario("paper-a").faults)
     rotor_thrusts(fn, fn, 0.0, 40.0, sig, rf, np.full(4, np.nan), veh, rotors)
     applied_wrench(9.0, tau, rotors, np.zeros(L.N_CH), veh, True, out)
     expect = fn * [0.8, 1, 0.8, 1] + [0.1, 0, -0.05, 0]
     assert_allclose(rotors, expect, rtol=1e-14)
     mixed = np.empty(4)
-    mix(expect, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], mixed)
+    mix(expect, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], mixed, False)
     assert_allclose(out, mixed, rtol=1e-14)
 
 

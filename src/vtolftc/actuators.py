@@ -8,8 +8,18 @@ that (``vtolftc.dynamics.applied_wrench``). With ``model = "ideal"`` (the paper 
 rotor faults present, the wrench is split by the exact inverse of (12) with no limits and no
 lag, which is Remark 1's reading of (12)-(14).
 
-Rotor numbering and signs are those of (12): tau_x = D (f_4 - f_2), tau_y = D (f_1 - f_3),
-tau_z = C (f_1 - f_2 + f_3 - f_4).
+Two rotor layouts (``vehicle.layout``), D the distance from the centre to each rotor
+(``vehicle.arm``), C the yaw torque per unit thrust (``vehicle.anti_torque``):
+
+* ``"plus"``, the paper's (12): rotors on the body axes,
+  tau_x = D (f_4 - f_2), tau_y = D (f_1 - f_3), tau_z = C (f_1 - f_2 + f_3 - f_4);
+* ``"x"``, RotorPy's numbering: rotor 1 front left (+x, +y), 2 front right (+x, -y), 3 rear right
+  (-x, -y), 4 rear left (-x, +y), spinning +, -, +, -; with d = D / sqrt(2),
+  tau_x = d (f_1 - f_2 - f_3 + f_4), tau_y = d (-f_1 - f_2 + f_3 + f_4), tau_z = C (f_1 - f_2 + f_3 - f_4).
+
+        plus:      1 (-x)                 x:    4 (-x,+y)   1 (+x,+y)
+             4 (+y)   2 (-y)                        [body, x forward]
+                   3 (+x)                       3 (-x,-y)   2 (+x,-y)
 """
 
 from __future__ import annotations
@@ -24,28 +34,44 @@ ROTOR_LOST = 3  # produces nothing from its onset
 ROTOR_MODES = {"ok": ROTOR_OK, "stuck": ROTOR_STUCK, "hold": ROTOR_HOLD, "lost": ROTOR_LOST}
 
 
+LAYOUT_PLUS = 0
+LAYOUT_X = 1
+LAYOUTS = {"plus": LAYOUT_PLUS, "x": LAYOUT_X}
+INV_SQRT2 = 0.7071067811865476
+
+
 @kernel
-def mix(f, arm, anti, out):
-    """(12): rotor thrusts f (4,) to [T, tau_x, tau_y, tau_z] into ``out`` (4,)."""
+def mix(f, arm, anti, out, xl):
+    """(12), or its "x" form with ``xl`` true: rotor thrusts f (4,) to [T, tau_x, tau_y, tau_z] into ``out``."""
     out[0] = f[0] + f[1] + f[2] + f[3]
-    out[1] = arm * (f[3] - f[1])
-    out[2] = arm * (f[0] - f[2])
+    if xl:
+        d = arm * INV_SQRT2
+        out[1] = d * (f[0] - f[1] - f[2] + f[3])
+        out[2] = d * (-f[0] - f[1] + f[2] + f[3])
+    else:
+        out[1] = arm * (f[3] - f[1])
+        out[2] = arm * (f[0] - f[2])
     out[3] = anti * (f[0] - f[1] + f[2] - f[3])
 
 
 @kernel
-def _patterns(tau, arm, anti):
-    """The rotor patterns of the inverse of (12): roll/pitch f_rp(tau_x, tau_y) and yaw f_y(tau_z)."""
+def _patterns(tau, arm, anti, xl):
+    """The rotor patterns of the inverse of the mixer: roll/pitch f_rp(tau_x, tau_y) and yaw f_y(tau_z)."""
+    bz = 0.25 * tau[2] / anti
+    if xl:
+        d = arm * INV_SQRT2
+        bx = 0.25 * tau[0] / d
+        by = 0.25 * tau[1] / d
+        return (bx - by, -bx - by, -bx + by, bx + by), (bz, -bz, bz, -bz)
     bx = 0.5 * tau[0] / arm
     by = 0.5 * tau[1] / arm
-    bz = 0.25 * tau[2] / anti
     return (by, -bx, -by, bx), (bz, -bz, bz, -bz)
 
 
 @kernel
-def unmix(thrust, tau, arm, anti, out):
-    """Inverse of (12): the rotor thrusts (4,) that produce T and tau exactly, no limits."""
-    rp, y = _patterns(tau, arm, anti)
+def unmix(thrust, tau, arm, anti, out, xl):
+    """Inverse of the mixer: the rotor thrusts (4,) that produce T and tau exactly, no limits."""
+    rp, y = _patterns(tau, arm, anti, xl)
     for j in range(4):
         out[j] = 0.25 * thrust + rp[j] + y[j]
 
@@ -69,7 +95,7 @@ def _yaw_room(f, rp, y, s_rp, f_min, f_max):
 
 
 @kernel
-def allocate(thrust, tau, arm, anti, f_min, f_max, f, unallocated, work):
+def allocate(thrust, tau, arm, anti, f_min, f_max, f, unallocated, work, xl):
     """Rotor thrusts ``f`` (4,) for the wrench (T, tau) within [f_min, f_max], by priority.
 
     Thrust first, then roll and pitch, then yaw, as flight stacks do. With the rotor patterns
@@ -81,11 +107,11 @@ def allocate(thrust, tau, arm, anti, f_min, f_max, f, unallocated, work):
     3. s_y is then the largest that fits.
 
     A wrench that fits is reproduced exactly (s_rp = s_y = 1). ``unallocated`` (4,) receives the
-    desired minus the produced [T, tau_x, tau_y, tau_z]; ``work`` is (4,) scratch. Returns True
-    if anything was cut.
+    desired minus the produced [T, tau_x, tau_y, tau_z]; ``work`` is (4,) scratch; ``xl``: the "x"
+    layout. Returns True if anything was cut.
     """
     t_alloc = min(max(thrust, 4.0 * f_min), 4.0 * f_max)
-    rp, y = _patterns(tau, arm, anti)
+    rp, y = _patterns(tau, arm, anti, xl)
     for j in range(4):
         f[j] = 0.25 * t_alloc
     lo, hi = _yaw_room(f, rp, y, 1.0, f_min, f_max)
@@ -104,7 +130,7 @@ def allocate(thrust, tau, arm, anti, f_min, f_max, f, unallocated, work):
     s_y = max(hi, 0.0)
     for j in range(4):
         f[j] = min(max(f[j] + s_rp * rp[j] + s_y * y[j], f_min), f_max)  # the clip is rounding only
-    mix(f, arm, anti, work)
+    mix(f, arm, anti, work, xl)
     unallocated[0] = thrust - work[0]
     for i in range(3):
         unallocated[1 + i] = tau[i] - work[1 + i]

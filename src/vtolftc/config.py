@@ -209,6 +209,12 @@ class Vehicle(_Section):
         doc="D of (12) [m]; not given by the paper",
         why="rotor arms of 1 mm to 10 m",
     )
+    layout: str = _F(
+        "plus",
+        "choice",
+        choices=("plus", "x"),
+        doc="rotor layout: 'plus' (the paper's (12)) or 'x' (RotorPy's numbering); see vtolftc.actuators",
+    )
     anti_torque: float = _F(
         0.016,
         "float",

@@ -67,7 +67,7 @@ def applied_wrench(thrust_n, tau_n, rotor, sig, veh, rotor_stage, wrench_out):
     t_n = thrust_n
     tx, ty, tz = tau_n[0], tau_n[1], tau_n[2]
     if rotor_stage:
-        mix(rotor, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], wrench_out)
+        mix(rotor, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], wrench_out, veh[L.VEH_LAYOUT] != 0.0)
         t_n, tx, ty, tz = wrench_out[0], wrench_out[1], wrench_out[2], wrench_out[3]
     wrench_out[0] = (1.0 - sig[L.CH_EPS]) * t_n + sig[L.CH_T_D]
     wrench_out[1] = (1.0 - sig[L.CH_EPS_TAU + 0]) * tx + sig[L.CH_TAU_D + 0]

@@ -26,7 +26,8 @@ VEH_F_MIN = 22  # rotor thrust limits [N] (vtolftc.actuators)
 VEH_F_MAX = 23
 VEH_ROTOR_TAU = 24  # rotor time constant [s] (0: no lag)
 VEH_ROTOR_LIMITS = 25  # 1: rotor thrusts are limited to [f_min, f_max]
-N_VEH = 26
+VEH_LAYOUT = 26  # rotor layout: 0 "plus" (12), 1 "x" (vtolftc.actuators)
+N_VEH = 27
 
 # --- rotor fault modes (N_RF,), see vtolftc.actuators
 RF_MODE = 0  # ROTOR_OK / STUCK / HOLD / LOST (4)

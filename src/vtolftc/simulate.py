@@ -24,7 +24,7 @@ from scipy.linalg import expm
 
 from . import layout as L
 from ._jit import kernel, notice_if_uncached
-from .actuators import ROTOR_HOLD, ROTOR_MODES, allocate, rotor_thrusts, unmix
+from .actuators import LAYOUTS, ROTOR_HOLD, ROTOR_MODES, allocate, rotor_thrusts, unmix
 from .config import Scenario, log_rows
 from .control.registry import LAW_CODES, LAW_SE3
 from .control.registry import spec as controller_spec
@@ -60,6 +60,7 @@ def pack_vehicle(v, actuators=None) -> np.ndarray:
     veh[L.VEH_JINV : L.VEH_JINV + 9] = np.linalg.inv(j).ravel()
     veh[L.VEH_ARM] = v.arm
     veh[L.VEH_ANTI_TORQUE] = v.anti_torque
+    veh[L.VEH_LAYOUT] = LAYOUTS[v.layout]
     if actuators is not None and actuators.model == "rotors":
         veh[L.VEH_ROTOR_LIMITS] = 1.0
         veh[L.VEH_F_MIN] = actuators.f_min
@@ -472,9 +473,10 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, rf, log
                     f_cmd,
                     unalloc,
                     a_work,
+                    veh[L.VEH_LAYOUT] != 0.0,
                 )
             elif stage_kind == L.ROTOR_STAGE_SPLIT:
-                unmix(thrust_n, tau_n, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], f_cmd)
+                unmix(thrust_n, tau_n, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], f_cmd, veh[L.VEH_LAYOUT] != 0.0)
             if k == 0:
                 for j in range(4):
                     f_act[j] = f_cmd[j]  # the rotors start at their first command

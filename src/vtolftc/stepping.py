@@ -212,7 +212,7 @@ class Controller:
             v = self._veh
             allocate(
                 thrust, tau, v[L.VEH_ARM], v[L.VEH_ANTI_TORQUE], v[L.VEH_F_MIN], v[L.VEH_F_MAX], f_cmd, unalloc,
-                self._a_work,
+                self._a_work, v[L.VEH_LAYOUT] != 0.0,
             )  # fmt: skip
         flag = int(out[L.CO_FLAG])
         return Command(

@@ -1,0 +1,1 @@
+"""Adapters that take vtolftc's controllers into other simulators (optional extras)."""

@@ -1,0 +1,142 @@
+"""vtolftc's controllers inside RotorPy (``pip install -e '.[rotorpy]'``).
+
+``RotorPyController(quad_params, controller="rftc")`` is a RotorPy controller: its
+``update(t, state, flat_output)`` returns every command key RotorPy's ``Multirotor`` reads
+(``cmd_motor_speeds``, ``cmd_motor_thrusts``, ``cmd_thrust``, ``cmd_moment``, ``cmd_q``, ``cmd_w``,
+``cmd_v``, ``cmd_acc``), and it keeps the law's memory between calls. It steps
+``vtolftc.Controller``, the simulator's own compiled law, on a scenario built from RotorPy's
+``quad_params``: mass, inertia, rotor layout (RotorPy's "x", or a "plus" frame) and arm from
+``rotor_pos``, C = k_m / k_eta, rotor limits k_eta w_min^2, k_eta w_max^2 and the motor time
+constant ``tau_m``. The law's own parameters (gains, bounds, limits) come from the ``base``
+scenario (default ``quad-rotor-fault``) and ``overrides``: they are not yet sized from the
+airframe (docs/design.md says what was measured).
+
+RotorPy is imported by the caller, not here: this module only reads the dicts it passes.
+
+    from rotorpy.vehicles.hummingbird_params import quad_params
+    ctrl = RotorPyController(quad_params, controller="se3", control_dt=1 / 500)
+    Environment(vehicle=Multirotor(quad_params), controller=ctrl, trajectory=..., sim_rate=500).run(...)
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..config import load_scenario
+from ..errors import ConfigError, ConfigTypeError
+from ..rotation import quat_of, theta_of
+from ..stepping import Controller, Setpoint, State
+
+REQUIRED = (
+    "mass", "Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz", "num_rotors", "rotor_pos", "rotor_directions",
+    "k_eta", "k_m", "rotor_speed_min", "rotor_speed_max", "tau_m",
+)  # fmt: skip
+ROTOR_KEYS = ("r1", "r2", "r3", "r4")
+
+
+def _layout(pos: np.ndarray, dirs: np.ndarray) -> tuple[str, float]:
+    """("x" or "plus", D) of rotor positions (4, 3) in vtolftc's numbering, or ConfigError."""
+    arm = float(np.mean(np.linalg.norm(pos[:, :2], axis=1)))
+    d = arm / math.sqrt(2.0)
+    shapes = {
+        "x": np.array([[d, d], [d, -d], [-d, -d], [-d, d]]),
+        "plus": np.array([[-arm, 0.0], [0.0, -arm], [arm, 0.0], [0.0, arm]]),
+    }
+    for name, xy in shapes.items():
+        if np.allclose(pos[:, :2], xy, atol=1e-3 * arm) and np.allclose(pos[:, 2], 0.0, atol=1e-3 * arm):
+            if not np.array_equal(np.sign(dirs), [1, -1, 1, -1]):
+                raise ConfigError("quad_params['rotor_directions']", dirs.tolist(), "[1, -1, 1, -1]")
+            return name, arm
+    raise ConfigError(
+        "quad_params['rotor_pos']",
+        {k: v.tolist() for k, v in zip(ROTOR_KEYS, pos, strict=True)},
+        "four rotors in RotorPy's x layout (r1 +x+y, r2 +x-y, r3 -x-y, r4 -x+y) or a plus layout, in the body xy plane",
+    )
+
+
+def scenario_overrides(quad_params: dict) -> list[str]:
+    """``--set`` lines that put RotorPy's vehicle into a vtolftc scenario."""
+    if not isinstance(quad_params, dict):
+        raise ConfigTypeError("quad_params", quad_params, "RotorPy's quad_params dict")
+    missing = [k for k in REQUIRED if k not in quad_params]
+    if missing:
+        raise ConfigError(
+            "quad_params", f"<dict without {missing[0]!r}>", f"a dict with the keys {', '.join(REQUIRED)}"
+        )
+    qp = quad_params
+    if qp["num_rotors"] != 4 or not all(k in qp["rotor_pos"] for k in ROTOR_KEYS):
+        raise ConfigError("quad_params['num_rotors']", qp["num_rotors"], "4 rotors named r1..r4")
+    pos = np.array([np.asarray(qp["rotor_pos"][k], dtype=float) for k in ROTOR_KEYS])
+    layout, arm = _layout(pos, np.asarray(qp["rotor_directions"], dtype=float))
+    inertia = [[qp["Ixx"], qp["Ixy"], qp["Ixz"]], [qp["Ixy"], qp["Iyy"], qp["Iyz"]], [qp["Ixz"], qp["Iyz"], qp["Izz"]]]
+    f_max = qp["k_eta"] * qp["rotor_speed_max"] ** 2
+    f_min = qp["k_eta"] * qp["rotor_speed_min"] ** 2
+    m = float(qp["mass"])
+    return [
+        f"vehicle.mass={m!r}",
+        f"vehicle.inertia={[[float(v) for v in row] for row in inertia]}",
+        "vehicle.gravity=9.81",  # RotorPy's
+        f"vehicle.layout='{layout}'",
+        f"vehicle.arm={arm!r}",
+        f"vehicle.anti_torque={float(qp['k_m'] / qp['k_eta'])!r}",
+        "actuators.model='rotors'",
+        f"actuators.thrust_to_weight={4.0 * f_max / (m * 9.81)!r}",
+        f"actuators.f_min={float(f_min)!r}",
+        f"actuators.time_constant={float(qp['tau_m'])!r}",
+        "controller.se3_kp_att=" + repr(float(qp.get("kp_att", 310.0))),
+        "controller.se3_kd_att=" + repr(float(qp.get("kd_att", 57.0))),
+    ]
+
+
+class RotorPyController:
+    """A RotorPy controller that flies a vtolftc controller ("rftc", "baseline", "se3").
+
+    Args:
+        quad_params: RotorPy's vehicle dict (``rotorpy.vehicles.*_params.quad_params``).
+        controller: the name of a vtolftc controller.
+        control_dt: the period RotorPy calls ``update`` at (1 / sim_rate) [s]; the law's estimators
+            assume it. None: the base scenario's ``sim.control_dt``.
+        base: the scenario the law's parameters come from; overrides: ``--set`` lines on top.
+    """
+
+    def __init__(self, quad_params: dict, controller: str = "rftc", control_dt: float | None = None,
+                 base: str = "quad-rotor-fault", overrides: tuple[str, ...] = ()):  # fmt: skip
+        sets = scenario_overrides(quad_params)
+        if control_dt is not None:
+            sets += [f"sim.dt={control_dt!r}", f"sim.control_dt={control_dt!r}", f"sim.log_dt={control_dt!r}"]
+        self.scenario = load_scenario(base, [*sets, "faults.onset=1e6", *overrides])
+        self.controller = Controller.from_scenario(self.scenario, controller)
+        self.k_eta = float(quad_params["k_eta"])
+
+    def reset(self) -> None:
+        self.controller.reset()
+
+    def update(self, t, state, flat_output) -> dict:
+        """RotorPy's controller call: ``state`` (x, v, q [i, j, k, w], w), ``flat_output`` (x, x_dot,
+        x_ddot, x_dddot, x_ddddot, yaw, yaw_dot[, yaw_ddot]) -> RotorPy's command dict."""
+        s = State(state["x"], state["v"], state["q"], state["w"])
+        fo = flat_output
+        sp = Setpoint(
+            fo["x"], fo.get("x_dot", np.zeros(3)), fo.get("x_ddot", np.zeros(3)),
+            yaw=float(fo.get("yaw", 0.0)), yaw_rate=float(fo.get("yaw_dot", 0.0)),
+            yaw_acceleration=float(fo.get("yaw_ddot", 0.0)),
+            jerk=fo.get("x_dddot", np.zeros(3)), snap=fo.get("x_ddddot", np.zeros(3)),
+        )  # fmt: skip
+        cmd = self.controller.step(float(t), s, sp, quat_order="xyzw")
+        from .. import layout as L
+
+        out = cmd.diagnostics
+        w_, x_, y_, z_ = quat_of(out[L.CO_GC : L.CO_GC + 3])
+        f = cmd.rotor_thrusts
+        return {
+            "cmd_motor_speeds": np.sqrt(np.maximum(f, 0.0) / self.k_eta),
+            "cmd_motor_thrusts": f.copy(),
+            "cmd_thrust": cmd.thrust,
+            "cmd_moment": cmd.torque.copy(),
+            "cmd_q": np.array([x_, y_, z_, w_]),
+            "cmd_w": theta_of(out[L.CO_GAMMA : L.CO_GAMMA + 3]) @ out[L.CO_GCD : L.CO_GCD + 3],
+            "cmd_v": np.asarray(sp.velocity, dtype=float),
+            "cmd_acc": out[L.CO_UC : L.CO_UC + 3].copy(),
+        }

@@ -1,0 +1,54 @@
+"""vtolftc's controllers inside RotorPy's own Environment and vehicle model (its rotor speed limits
+and motor lag): the adapter against RotorPy's SE3Control, and the paper's law flying there."""
+
+import numpy as np
+import pytest
+
+from vtolftc import ConfigError
+
+pytest.importorskip("rotorpy")
+from rotorpy.controllers.quadrotor_control import SE3Control  # noqa: E402
+from rotorpy.environments import Environment  # noqa: E402
+from rotorpy.trajectories.hover_traj import HoverTraj  # noqa: E402
+from rotorpy.vehicles.hummingbird_params import quad_params as HUMMINGBIRD  # noqa: E402
+from rotorpy.vehicles.multirotor import Multirotor  # noqa: E402
+
+from vtolftc.integrations.rotorpy import RotorPyController, scenario_overrides  # noqa: E402
+
+RATE = 500
+
+
+def _fly(qp, controller, t_final=2.0):
+    hover = np.sqrt(qp["mass"] * 9.81 / 4 / qp["k_eta"])
+    x0 = {"x": np.array([0.2, -0.1, 0.9]), "v": np.zeros(3), "q": np.array([0, 0, 0, 1.0]), "w": np.zeros(3),
+          "wind": np.zeros(3), "rotor_speeds": np.full(4, hover)}  # fmt: skip
+    env = Environment(vehicle=Multirotor(qp, initial_state=x0), controller=controller,
+                      trajectory=HoverTraj(x0=np.array([0.0, 0.0, 1.0])), sim_rate=RATE)  # fmt: skip
+    return env.run(t_final=t_final, plot=False, verbose=False)
+
+
+def test_se3_through_the_adapter_flies_rotorpys_se3control_trajectory():
+    theirs = _fly(HUMMINGBIRD, SE3Control(HUMMINGBIRD))
+    ours = _fly(HUMMINGBIRD, RotorPyController(HUMMINGBIRD, "se3", control_dt=1 / RATE))
+    assert ours["exit"].name == theirs["exit"].name == "TIMEOUT"  # both flew to the end
+    np.testing.assert_allclose(ours["state"]["x"], theirs["state"]["x"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(ours["control"]["cmd_motor_speeds"], theirs["control"]["cmd_motor_speeds"], rtol=1e-7)
+
+
+def test_the_papers_law_holds_rotorpys_hummingbird():
+    res = _fly(HUMMINGBIRD, RotorPyController(HUMMINGBIRD, "rftc", control_dt=1 / RATE))
+    assert res["exit"].name == "TIMEOUT"  # RotorPy ended it only at t_final
+    err = np.linalg.norm(res["state"]["x"] - res["flat"]["x"], axis=1)
+    assert err[0] > 0.2 and err[3 * len(err) // 4 :].max() < 0.01 and err[-1] < 2e-3  # 0.24 m away to 1 cm, then less
+
+
+def test_quad_params_missing_a_key_or_of_another_layout_is_named():
+    qp = dict(HUMMINGBIRD)
+    del qp["k_m"]
+    with pytest.raises(ConfigError, match="k_m"):
+        scenario_overrides(qp)
+    odd = dict(HUMMINGBIRD, rotor_pos={k: v * np.array([1.0, 0.5, 1.0]) for k, v in HUMMINGBIRD["rotor_pos"].items()})
+    with pytest.raises(ConfigError, match="rotor_pos"):
+        scenario_overrides(odd)
+    with pytest.raises(ConfigError):
+        RotorPyController(HUMMINGBIRD, "nope")

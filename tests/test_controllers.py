@@ -115,3 +115,26 @@ def test_compare_flies_every_controller_on_the_same_scenario(tmp_path, capsys):
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and "--controller" in err[0]
     assert not (tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("actuators", ["ideal", "rotors"])
+def test_indi_cancels_a_torque_fault_that_se3_must_carry_as_an_attitude_error(actuators):
+    """A torque bias with 30 % torque loss of efficiency from 5 s, hover: the SE(3) law, a PD on the
+    attitude, holds the bias with a steady attitude error (e_R = tau_d / (J k_R)); INDI sees it in the
+    filtered angular acceleration and cancels it, with ideal actuators and through 30 ms rotor lag."""
+    yaw = "1.0471975511965976"
+    scn = load_scenario(
+        "quad-rotor-fault",
+        [f"actuators.model='{actuators}'", "faults.rotor_eps=[0,0,0,0]", "faults.rotor_bias=[0,0,0,0]",
+         "disturbance.kind='none'", "faults.onset=5", "faults.tau_d=[0.05,-0.04,0.01]", "faults.eps_tau=[0.3,0.3,0.3]",
+         "sim.t_final=10", "reference.kind='hover'", "reference.position=[0,0,5]", "initial.position=[0,0,5]",
+         "initial.velocity=[0,0,0]", f"initial.euler=[0,0,{yaw}]", f"reference.yaw_value={yaw}"],
+    )  # fmt: skip
+    late = {}
+    for name in ("se3", "indi"):
+        r = simulate(scn, name)
+        assert r.status is ExitStatus.COMPLETED
+        late[name] = float(np.linalg.norm(r["s_a"], axis=1)[r.time > 7].max())  # e_R after the transient
+    j_kr = scn.vehicle.J[0, 0] * scn.controller.se3_kp_att
+    assert late["se3"] > 0.5 * 0.05 / j_kr  # the PD's steady error, about tau_d / (J k_R)
+    assert late["indi"] < late["se3"] / 50

@@ -351,6 +351,10 @@ class Controller(_Section):
     )
     se3_kp_att: float = _F(310.0, "float", lo=0.0, lo_open=False, doc="se3: attitude gain k_R [1/s^2] (RotorPy's)")
     se3_kd_att: float = _F(57.0, "float", lo=0.0, lo_open=False, doc="se3: rate gain k_w [1/s] (RotorPy's)")
+    indi_filter_bandwidth: float = _F(
+        50.0, "float", lo=0.0, doc="indi: natural frequency of its rate and torque filters [rad/s]"
+    )
+    indi_filter_damping: float = _F(0.7, "float", lo=0.0, doc="indi: damping of its filters")
     k_a_scaling: str = _F(
         "none",
         "choice",
@@ -624,6 +628,12 @@ def validate(scn: Scenario) -> None:
     if c.tilt_max > 0.0 and c.thrust_min_g <= 0.0:
         raise ConfigError(
             "controller.thrust_min_g", c.thrust_min_g, "a number > 0 when controller.tilt_max is set (u_c,z > 0)"
+        )
+    if c.indi_filter_bandwidth * s.control_dt >= math.pi:
+        raise ConfigError(
+            "controller.indi_filter_bandwidth",
+            c.indi_filter_bandwidth,
+            f"a bandwidth below pi / sim.control_dt = {math.pi / s.control_dt:.4g} rad/s (the sampling limit)",
         )
     if c.thrust_max_g > 0.0 and c.thrust_min_g >= c.thrust_max_g:
         raise ConfigError(

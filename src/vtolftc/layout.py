@@ -96,7 +96,12 @@ C_SE3_KP_POS = 32  # position gain K_p [1/s^2] (3)
 C_SE3_KD_POS = 35  # velocity gain K_d [1/s] (3)
 C_SE3_KP_ATT = 38  # attitude gain k_R [1/s^2]
 C_SE3_KD_ATT = 39  # rate gain k_w [1/s]
-N_CTRL = 40
+# INDI (vtolftc.control.indi): the SE(3) gains above for its outer loops, and its filter
+C_INDI_AD = 40  # filter ZOH transition matrix (4, row-major)
+C_INDI_BD = 44  # filter ZOH input vector (2)
+C_INDI_WN = 46  # filter natural frequency [rad/s]
+C_INDI_ZETA = 47  # filter damping
+N_CTRL = 48
 
 DERIV_DIFFERENCE = 0
 DERIV_FILTER = 1
@@ -108,7 +113,11 @@ CS_GC_PREV = 1  # previous (phi_c, theta_c) (2)
 CS_GCD_PREV = 3  # previous finite-difference rates (2)
 CS_FILT = 5  # derivative filter states (phi: z1, z2, theta: z1, z2) (4)
 CS_CMD = 9  # command filter states (phi: z1, z2, theta: z1, z2, psi: z1, z2) (6)
-N_CSTATE = 15
+CS_INDI_INIT = 15  # INDI: 0 before its first step
+CS_INDI_W = 16  # INDI: filter of the body rates (x: z1, z2, y: z1, z2, z: z1, z2) (6)
+CS_INDI_TAU = 22  # INDI: filter of the actuators' torque, as omega's (6)
+CS_INDI_ACT = 28  # INDI: the torque its actuator model produces now (3)
+N_CSTATE = 31
 
 # --- controller output (N_COUT,)
 CO_T = 0  # desired thrust T_n of (20) [N]

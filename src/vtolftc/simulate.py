@@ -26,7 +26,8 @@ from . import layout as L
 from ._jit import kernel, notice_if_uncached
 from .actuators import LAYOUTS, ROTOR_HOLD, ROTOR_MODES, allocate, rotor_thrusts, unmix
 from .config import Scenario, log_rows
-from .control.registry import LAW_CODES, LAW_SE3
+from .control.indi import indi_allocated, indi_step
+from .control.registry import LAW_CODES, LAW_INDI, LAW_SE3
 from .control.registry import spec as controller_spec
 from .control.rftc import rftc_step
 from .control.se3 import se3_step
@@ -122,6 +123,11 @@ def pack_controller(c, control_dt: float, vehicle, actuators=None, law: str = "r
     cp[L.C_SE3_KD_POS : L.C_SE3_KD_POS + 3] = c.se3_kd_pos
     cp[L.C_SE3_KP_ATT] = c.se3_kp_att
     cp[L.C_SE3_KD_ATT] = c.se3_kd_att
+    ad, bd = derivative_filter(c.indi_filter_bandwidth, c.indi_filter_damping, control_dt)
+    cp[L.C_INDI_AD : L.C_INDI_AD + 4] = ad.ravel()
+    cp[L.C_INDI_BD : L.C_INDI_BD + 2] = bd
+    cp[L.C_INDI_WN] = c.indi_filter_bandwidth
+    cp[L.C_INDI_ZETA] = c.indi_filter_damping
     cp[L.C_CP] = c.c_p
     cp[L.C_KP] = c.k_p
     cp[L.C_CA] = c.c_a
@@ -236,8 +242,11 @@ def initial_state(init) -> np.ndarray:
 @kernel
 def _control(x, t, refout, veh, cp, cs, h, wk, vw, cout):
     """The control law named by ``cp[C_KIND]`` at time t for the reference ``refout`` at t."""
-    if int(cp[L.C_KIND]) == LAW_SE3:
+    kind = int(cp[L.C_KIND])
+    if kind == LAW_SE3:
         se3_step(x, t, refout, veh, cp, cs, h, wk, vw, cout)
+    elif kind == LAW_INDI:
+        indi_step(x, t, refout, veh, cp, cs, h, wk, vw, cout)
     else:
         rftc_step(x, t, refout, veh, cp, cs, h, wk, vw, cout)
 
@@ -415,6 +424,7 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, rf, log
     rotor_stage = stage_kind != L.ROTOR_STAGE_NONE
     ucz_stop = cp[L.C_UCZ_STOP] != 0.0
     barrier_stop = cp[L.C_BARRIER_SAT] == 0.0
+    law = int(cp[L.C_KIND])
     bank = (terms, start, onset, since)
 
     # scratch: written before it is read within a step
@@ -475,6 +485,8 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, rf, log
                     a_work,
                     veh[L.VEH_LAYOUT] != 0.0,
                 )
+                if cut and law == LAW_INDI:
+                    indi_allocated(cs, veh, h_ctrl, unalloc)  # actuator feedback of saturation
             elif stage_kind == L.ROTOR_STAGE_SPLIT:
                 unmix(thrust_n, tau_n, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], f_cmd, veh[L.VEH_LAYOUT] != 0.0)
             if k == 0:

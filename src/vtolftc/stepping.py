@@ -26,6 +26,8 @@ import numpy as np
 from . import layout as L
 from .actuators import allocate
 from .config import Scenario, Vehicle
+from .control.indi import indi_allocated
+from .control.registry import LAW_INDI
 from .control.registry import spec as controller_spec
 from .errors import ConfigError, ConfigTypeError
 from .references import eval_reference
@@ -210,10 +212,12 @@ class Controller:
         if self._rotors:
             f_cmd, unalloc = np.zeros(4), np.zeros(4)
             v = self._veh
-            allocate(
+            cut = allocate(
                 thrust, tau, v[L.VEH_ARM], v[L.VEH_ANTI_TORQUE], v[L.VEH_F_MIN], v[L.VEH_F_MAX], f_cmd, unalloc,
                 self._a_work, v[L.VEH_LAYOUT] != 0.0,
             )  # fmt: skip
+            if cut and int(self._cp[L.C_KIND]) == LAW_INDI:
+                indi_allocated(self._cs, v, self.period, unalloc)  # actuator feedback, as in the simulator
         flag = int(out[L.CO_FLAG])
         return Command(
             thrust=float(thrust),

@@ -21,7 +21,8 @@ from dataclasses import dataclass, replace
 
 LAW_RFTC = 0
 LAW_SE3 = 1
-LAW_CODES = {"rftc": LAW_RFTC, "se3": LAW_SE3}
+LAW_INDI = 2
+LAW_CODES = {"rftc": LAW_RFTC, "se3": LAW_SE3, "indi": LAW_INDI}
 
 
 @dataclass(frozen=True)
@@ -49,6 +50,13 @@ CONTROLLERS: dict[str, ControllerSpec] = {
         "se3",
         "wrench",
         "geometric tracking on SE(3) (Lee, Leok, McClamroch 2010), as RotorPy's SE3Control; no fault tolerance",
+        lambda c: c,
+    ),
+    "indi": ControllerSpec(
+        "indi",
+        "indi",
+        "wrench",
+        "incremental nonlinear dynamic inversion of the torque (Smeur et al. 2016) over the SE(3) outer loops",
         lambda c: c,
     ),
 }

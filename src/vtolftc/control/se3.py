@@ -24,8 +24,13 @@ from ..rotation import quat_to_rotation, rotation_to_euler
 
 
 @kernel
-def se3_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
-    """One control step of the SE(3) law; arguments as ``rftc_step`` (``cs``, ``h``, ``vw`` unused)."""
+def geometric_outer_loop(x, ref, veh, cp, wk, vw, out):
+    """The part of the SE(3) law the SE(3) and INDI laws share: F_des, u1, R_d, e_R, e_w.
+
+    Writes ``out``'s CO_UC (F_des / m), CO_GC (Euler angles of R_d), CO_GAMMA, CO_SA (e_R), CO_SP
+    (e_w), CO_T (u1) and clears the rest of what neither law uses. Returns the desired angular
+    acceleration -k_R e_R - k_w e_w (3,) in ``vw[1]``; ``wk[0]`` holds R.
+    """
     m = veh[L.VEH_MASS]
     g = veh[L.VEH_G]
     f = vw[0]
@@ -63,20 +68,12 @@ def se3_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
                 b += r[k, i] * rd[k, j]
             s[i, j] = 0.5 * (a - b)
     e_r = (-s[1, 2], s[0, 2], -s[0, 1])
-    w0, w1, w2 = x[L.X_W], x[L.X_W + 1], x[L.X_W + 2]
-    e_w = (w0, w1, w2 - ref[L.RO_PSI_D])
+    e_w = (x[L.X_W], x[L.X_W + 1], x[L.X_W + 2] - ref[L.RO_PSI_D])
     kr = cp[L.C_SE3_KP_ATT]
     kw = cp[L.C_SE3_KD_ATT]
-    acc = (-kr * e_r[0] - kw * e_w[0], -kr * e_r[1] - kw * e_w[1], -kr * e_r[2] - kw * e_w[2])
-    j = veh[L.VEH_J : L.VEH_J + 9]
-    jw = (
-        j[0] * w0 + j[1] * w1 + j[2] * w2,
-        j[3] * w0 + j[4] * w1 + j[5] * w2,
-        j[6] * w0 + j[7] * w1 + j[8] * w2,
-    )
-    wxjw = (w1 * jw[2] - w2 * jw[1], w2 * jw[0] - w0 * jw[2], w0 * jw[1] - w1 * jw[0])
+    nu = vw[1]
     for i in range(3):
-        out[L.CO_TAU + i] = j[3 * i] * acc[0] + j[3 * i + 1] * acc[1] + j[3 * i + 2] * acc[2] + wxjw[i]
+        nu[i] = -kr * e_r[i] - kw * e_w[i]
         out[L.CO_UC + i] = f[i] / m
         out[L.CO_GCD + i] = 0.0
         out[L.CO_GCDD + i] = 0.0
@@ -89,3 +86,20 @@ def se3_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     out[L.CO_KTHETA] = 0.0
     out[L.CO_THETA_E] = 0.0
     out[L.CO_FLAG] = 0.0
+
+
+@kernel
+def se3_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
+    """One control step of the SE(3) law; arguments as ``rftc_step`` (``cs``, ``h`` unused)."""
+    geometric_outer_loop(x, ref, veh, cp, wk, vw, out)
+    nu = vw[1]
+    w0, w1, w2 = x[L.X_W], x[L.X_W + 1], x[L.X_W + 2]
+    j = veh[L.VEH_J : L.VEH_J + 9]
+    jw = (
+        j[0] * w0 + j[1] * w1 + j[2] * w2,
+        j[3] * w0 + j[4] * w1 + j[5] * w2,
+        j[6] * w0 + j[7] * w1 + j[8] * w2,
+    )
+    wxjw = (w1 * jw[2] - w2 * jw[1], w2 * jw[0] - w0 * jw[2], w0 * jw[1] - w1 * jw[0])
+    for i in range(3):
+        out[L.CO_TAU + i] = j[3 * i] * nu[0] + j[3 * i + 1] * nu[1] + j[3 * i + 2] * nu[2] + wxjw[i]

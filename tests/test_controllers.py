@@ -138,3 +138,19 @@ def test_indi_cancels_a_torque_fault_that_se3_must_carry_as_an_attitude_error(ac
     j_kr = scn.vehicle.J[0, 0] * scn.controller.se3_kp_att
     assert late["se3"] > 0.5 * 0.05 / j_kr  # the PD's steady error, about tau_d / (J k_R)
     assert late["indi"] < late["se3"] / 50
+
+
+def test_pid_integrators_remove_the_sag_a_thrust_loss_leaves_in_se3():
+    """20 % thrust loss from 2 s on a hover: the SE(3) law (PD) settles 0.25 g / K_p,z = 0.16 m low; the
+    cascade's velocity integrator brings the error back to zero."""
+    scn = load_scenario(
+        "quad-rotor-fault",
+        ["actuators.model='ideal'", "faults.rotor_eps=[0,0,0,0]", "faults.rotor_bias=[0,0,0,0]", "disturbance.kind='none'",
+         "faults.onset=2", "faults.eps=0.2", "sim.t_final=20", "reference.kind='hover'", "reference.position=[0,0,5]",
+         "initial.position=[0,0,5]", "initial.velocity=[0,0,0]", "initial.euler=[0,0,0]", "reference.yaw_value=0"],
+    )  # fmt: skip
+    se3, pid = simulate(scn, "se3"), simulate(scn, "pid")
+    assert se3.status is pid.status is ExitStatus.COMPLETED
+    sag = 0.25 * 9.81 / scn.controller.se3_kp_pos[2]
+    assert abs(se3.pos_err[-1, 2] + sag) < 0.1 * sag
+    assert abs(pid.pos_err[-1, 2]) < 0.01 * sag

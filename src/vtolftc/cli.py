@@ -1,9 +1,9 @@
 """Command line: a thin layer over vtolftc's functions.
 
-    vtolftc run SCENARIO [--controller rftc|baseline|se3|indi] [--set k=v ...] [--out DIR] [--no-plots]
+    vtolftc run SCENARIO [--controller rftc|baseline|se3|indi|pid] [--set k=v ...] [--out DIR] [--no-plots]
     vtolftc check SCENARIO [--set k=v ...] [--json]
     vtolftc reproduce [--out DIR]
-    vtolftc compare SCENARIO [--controllers rftc,baseline,se3,indi] [--set k=v ...] [--out DIR]
+    vtolftc compare SCENARIO [--controllers rftc,baseline,se3,indi,pid] [--set k=v ...] [--out DIR]
     vtolftc presets | keys
 
 Exit statuses (the same for every command):
@@ -45,7 +45,7 @@ def _parser() -> argparse.ArgumentParser:
 
     r = sub.add_parser("run", help="simulate a scenario and write metrics, time series and figures")
     r.add_argument("scenario", help="preset name (see `vtolftc presets`) or path of a TOML file")
-    r.add_argument("--controller", default="rftc", help="rftc (default), baseline, se3 or indi")
+    r.add_argument("--controller", default="rftc", help="rftc (default), baseline, se3, indi or pid")
     r.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", help="override a key, e.g. faults.onset=20"
     )
@@ -62,7 +62,7 @@ def _parser() -> argparse.ArgumentParser:
 
     cp = sub.add_parser("compare", help="fly one scenario with several controllers; one table, overlay figures")
     cp.add_argument("scenario")
-    cp.add_argument("--controllers", default="rftc,baseline,se3,indi", help="comma-separated (default: all four)")
+    cp.add_argument("--controllers", default="rftc,baseline,se3,indi,pid", help="comma-separated (default: all five)")
     cp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     cp.add_argument("--out", default=None, help="output folder (default runs/compare_SCENARIO)")
 

@@ -355,6 +355,20 @@ class Controller(_Section):
         50.0, "float", lo=0.0, doc="indi: natural frequency of its rate and torque filters [rad/s]"
     )
     indi_filter_damping: float = _F(0.7, "float", lo=0.0, doc="indi: damping of its filters")
+    pid_kp_pos: tuple = _F(
+        (0.95, 0.95, 1.0), "vec3", lo=0.0, lo_open=False, doc="pid: position P [1/s] (PX4's MPC_*_P)"
+    )
+    pid_kp_vel: tuple = _F((3.0, 3.0, 4.0), "vec3", lo=0.0, lo_open=False, doc="pid: velocity P [1/s]")
+    pid_ki_vel: tuple = _F((1.0, 1.0, 2.0), "vec3", lo=0.0, lo_open=False, doc="pid: velocity I [1/s^2]")
+    pid_kp_att: tuple = _F((6.5, 6.5, 2.8), "vec3", lo=0.0, lo_open=False, doc="pid: attitude P [1/s] (PX4's MC_*_P)")
+    pid_kp_rate: tuple = _F((25.0, 25.0, 10.0), "vec3", lo=0.0, lo_open=False, doc="pid: rate P [1/s]")
+    pid_ki_rate: tuple = _F((10.0, 10.0, 5.0), "vec3", lo=0.0, lo_open=False, doc="pid: rate I [1/s^2]")
+    pid_tilt_max: float = _F(
+        0.7854, "float", lo=0.0, hi=1.5, doc="pid: tilt limit of the thrust vector [rad] (PX4's 45 deg)"
+    )
+    pid_yaw_weight: float = _F(
+        0.4, "float", lo=0.0, hi=1.0, hi_open=False, doc="pid: tilt priority, share of the yaw error (PX4's 0.4)"
+    )
     k_a_scaling: str = _F(
         "none",
         "choice",

@@ -101,7 +101,16 @@ C_INDI_AD = 40  # filter ZOH transition matrix (4, row-major)
 C_INDI_BD = 44  # filter ZOH input vector (2)
 C_INDI_WN = 46  # filter natural frequency [rad/s]
 C_INDI_ZETA = 47  # filter damping
-N_CTRL = 48
+# the PX4-style cascade (vtolftc.control.pid), physical gains
+C_PID_KP_POS = 48  # position P [1/s] (3)
+C_PID_KP_VEL = 51  # velocity P [1/s] (3)
+C_PID_KI_VEL = 54  # velocity I [1/s^2] (3)
+C_PID_KP_ATT = 57  # attitude P [1/s] (3)
+C_PID_KP_RATE = 60  # rate P [1/s] (3)
+C_PID_KI_RATE = 63  # rate I [1/s^2] (3)
+C_PID_TILT = 66  # tilt limit of the thrust vector [rad]
+C_PID_YAW_W = 67  # share of the yaw error the attitude P corrects at once (tilt priority)
+N_CTRL = 68
 
 DERIV_DIFFERENCE = 0
 DERIV_FILTER = 1
@@ -117,7 +126,10 @@ CS_INDI_INIT = 15  # INDI: 0 before its first step
 CS_INDI_W = 16  # INDI: filter of the body rates (x: z1, z2, y: z1, z2, z: z1, z2) (6)
 CS_INDI_TAU = 22  # INDI: filter of the actuators' torque, as omega's (6)
 CS_INDI_ACT = 28  # INDI: the torque its actuator model produces now (3)
-N_CSTATE = 31
+CS_PID_INIT = 31  # PID: 0 before its first step
+CS_PID_VI = 32  # PID: velocity error integrator (3)
+CS_PID_WI = 35  # PID: rate error integrator (3)
+N_CSTATE = 38
 
 # --- controller output (N_COUT,)
 CO_T = 0  # desired thrust T_n of (20) [N]

@@ -72,15 +72,23 @@ def quat_to_rotation(q: np.ndarray, out: np.ndarray) -> None:
 
 
 @kernel
-def euler_to_quat(phi: float, theta: float, psi: float, out: np.ndarray) -> None:
-    """Unit quaternion [w, x, y, z] of R(gamma) = Rz(psi) Ry(theta) Rx(phi), into ``out``."""
+def euler_quat(phi: float, theta: float, psi: float):
+    """Unit quaternion (w, x, y, z) of R(gamma) = Rz(psi) Ry(theta) Rx(phi), as a tuple."""
     cf, sf = math.cos(0.5 * phi), math.sin(0.5 * phi)
     ct, st = math.cos(0.5 * theta), math.sin(0.5 * theta)
     cp, sp = math.cos(0.5 * psi), math.sin(0.5 * psi)
-    out[0] = cp * ct * cf + sp * st * sf
-    out[1] = cp * ct * sf - sp * st * cf
-    out[2] = cp * st * cf + sp * ct * sf
-    out[3] = sp * ct * cf - cp * st * sf
+    return (
+        cp * ct * cf + sp * st * sf,
+        cp * ct * sf - sp * st * cf,
+        cp * st * cf + sp * ct * sf,
+        sp * ct * cf - cp * st * sf,
+    )
+
+
+@kernel
+def euler_to_quat(phi: float, theta: float, psi: float, out: np.ndarray) -> None:
+    """Unit quaternion [w, x, y, z] of R(gamma) = Rz(psi) Ry(theta) Rx(phi), into ``out``."""
+    out[0], out[1], out[2], out[3] = euler_quat(phi, theta, psi)
 
 
 @kernel

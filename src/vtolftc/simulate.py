@@ -27,7 +27,8 @@ from ._jit import kernel, notice_if_uncached
 from .actuators import LAYOUTS, ROTOR_HOLD, ROTOR_MODES, allocate, rotor_thrusts, unmix
 from .config import Scenario, log_rows
 from .control.indi import indi_allocated, indi_step
-from .control.registry import LAW_CODES, LAW_INDI, LAW_SE3
+from .control.pid import pid_step
+from .control.registry import LAW_CODES, LAW_INDI, LAW_PID, LAW_SE3
 from .control.registry import spec as controller_spec
 from .control.rftc import rftc_step
 from .control.se3 import se3_step
@@ -128,6 +129,13 @@ def pack_controller(c, control_dt: float, vehicle, actuators=None, law: str = "r
     cp[L.C_INDI_BD : L.C_INDI_BD + 2] = bd
     cp[L.C_INDI_WN] = c.indi_filter_bandwidth
     cp[L.C_INDI_ZETA] = c.indi_filter_damping
+    for key, at in (
+        ("pid_kp_pos", L.C_PID_KP_POS), ("pid_kp_vel", L.C_PID_KP_VEL), ("pid_ki_vel", L.C_PID_KI_VEL),
+        ("pid_kp_att", L.C_PID_KP_ATT), ("pid_kp_rate", L.C_PID_KP_RATE), ("pid_ki_rate", L.C_PID_KI_RATE),
+    ):  # fmt: skip
+        cp[at : at + 3] = getattr(c, key)
+    cp[L.C_PID_TILT] = c.pid_tilt_max
+    cp[L.C_PID_YAW_W] = c.pid_yaw_weight
     cp[L.C_CP] = c.c_p
     cp[L.C_KP] = c.k_p
     cp[L.C_CA] = c.c_a
@@ -247,6 +255,8 @@ def _control(x, t, refout, veh, cp, cs, h, wk, vw, cout):
         se3_step(x, t, refout, veh, cp, cs, h, wk, vw, cout)
     elif kind == LAW_INDI:
         indi_step(x, t, refout, veh, cp, cs, h, wk, vw, cout)
+    elif kind == LAW_PID:
+        pid_step(x, t, refout, veh, cp, cs, h, wk, vw, cout)
     else:
         rftc_step(x, t, refout, veh, cp, cs, h, wk, vw, cout)
 

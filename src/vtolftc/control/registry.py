@@ -22,7 +22,8 @@ from dataclasses import dataclass, replace
 LAW_RFTC = 0
 LAW_SE3 = 1
 LAW_INDI = 2
-LAW_CODES = {"rftc": LAW_RFTC, "se3": LAW_SE3, "indi": LAW_INDI}
+LAW_PID = 3
+LAW_CODES = {"rftc": LAW_RFTC, "se3": LAW_SE3, "indi": LAW_INDI, "pid": LAW_PID}
 
 
 @dataclass(frozen=True)
@@ -57,6 +58,13 @@ CONTROLLERS: dict[str, ControllerSpec] = {
         "indi",
         "wrench",
         "incremental nonlinear dynamic inversion of the torque (Smeur et al. 2016) over the SE(3) outer loops",
+        lambda c: c,
+    ),
+    "pid": ControllerSpec(
+        "pid",
+        "pid",
+        "wrench",
+        "PX4-style cascade: position P, velocity PI with anti-windup, tilt-priority attitude P, rate PI",
         lambda c: c,
     ),
 }

@@ -1,0 +1,148 @@
+"""A PX4-style cascade (``mc_pos_control``, ``mc_att_control``, ``mc_rate_control``), in physical units.
+
+    position P:     v_sp = v_r + K_p (p_r - p)
+    velocity PID:   a_sp = a_r + K_v (v_sp - v) + K_i int(v_sp - v) dt      (integration stops while the
+                    thrust vector is limited: anti-windup), then F = m (a_sp + g e3) with its tilt from
+                    vertical limited to ``pid_tilt_max``; thrust u1 = F . R e3 (as the SE(3) law)
+    attitude P:     the desired attitude of F and psi_r, reached with tilt priority (Brescianini,
+                    Hehn, D'Andrea 2013, as PX4's AttitudeControl): the reduced attitude that aligns
+                    the thrust axis first, then only ``pid_yaw_weight`` of the remaining yaw;
+                    omega_sp = 2 K_att sign(q_e,w) q_e,xyz (+ the yaw rate of the reference)
+    rate PI:        tau = J (K_w (omega_sp - omega) + K_wi int(omega_sp - omega) dt) + omega x J omega
+
+PX4 writes its gains for normalised thrust and torque; here they are physical (1/s, 1/s^2), so one
+set of gains means the same on every airframe. No fault tolerance beyond what the integrators give.
+State (``cs``, ``layout.CS_PID*``): the velocity and rate integrators.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .. import layout as L
+from .._jit import kernel
+from ..rotation import euler_quat, quat_to_rotation, rotation_to_euler
+
+
+@kernel
+def _qmul(a0, a1, a2, a3, b0, b1, b2, b3):
+    return (
+        a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
+        a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
+        a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
+        a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0,
+    )
+
+
+@kernel
+def pid_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
+    """One control step of the cascade; arguments as ``rftc_step``."""
+    m = veh[L.VEH_MASS]
+    g = veh[L.VEH_G]
+    first = cs[L.CS_PID_INIT] == 0.0
+    if first:
+        for i in range(6):
+            cs[L.CS_PID_VI + i] = 0.0  # velocity (3) and rate (3) integrators
+    a = vw[0]
+    for i in range(3):
+        v_sp = ref[L.RO_V + i] + cp[L.C_PID_KP_POS + i] * (ref[L.RO_P + i] - x[L.X_P + i])
+        e_v = v_sp - x[L.X_V + i]
+        a[i] = ref[L.RO_A + i] + cp[L.C_PID_KP_VEL + i] * e_v + cp[L.C_PID_KI_VEL + i] * cs[L.CS_PID_VI + i]
+        vw[1, i] = e_v
+    # thrust vector and its tilt limit
+    fz = m * (a[2] + g)
+    fx = m * a[0]
+    fy = m * a[1]
+    limited = False
+    if fz < 0.1 * m * g:
+        fz = 0.1 * m * g
+        limited = True
+    hxy = math.sqrt(fx * fx + fy * fy)
+    hmax = math.tan(cp[L.C_PID_TILT]) * fz
+    if hxy > hmax:
+        fx *= hmax / hxy
+        fy *= hmax / hxy
+        limited = True
+    if not limited:  # anti-windup: no integration while the thrust vector is limited
+        for i in range(3):
+            cs[L.CS_PID_VI + i] += vw[1, i] * h
+    r = wk[0]
+    quat_to_rotation(x[L.X_Q : L.X_Q + 4], r)
+    u1 = fx * r[0, 2] + fy * r[1, 2] + fz * r[2, 2]
+
+    # desired attitude: b3_d along F, yaw psi_r (as the SE(3) law), as a quaternion
+    nf = math.sqrt(fx * fx + fy * fy + fz * fz)
+    b3 = (fx / nf, fy / nf, fz / nf)
+    psi = ref[L.RO_PSI]
+    c1 = (math.cos(psi), math.sin(psi), 0.0)
+    b2 = (b3[1] * c1[2] - b3[2] * c1[1], b3[2] * c1[0] - b3[0] * c1[2], b3[0] * c1[1] - b3[1] * c1[0])
+    nb2 = math.sqrt(b2[0] * b2[0] + b2[1] * b2[1] + b2[2] * b2[2])
+    b2 = (b2[0] / nb2, b2[1] / nb2, b2[2] / nb2)
+    b1 = (b2[1] * b3[2] - b2[2] * b3[1], b2[2] * b3[0] - b2[0] * b3[2], b2[0] * b3[1] - b2[1] * b3[0])
+    rd = wk[1]
+    for i in range(3):
+        rd[i, 0] = b1[i]
+        rd[i, 1] = b2[i]
+        rd[i, 2] = b3[i]
+    gd = out[L.CO_GC : L.CO_GC + 3]
+    rotation_to_euler(rd, gd)
+    d0, d1, d2, d3 = euler_quat(gd[0], gd[1], gd[2])
+    q0, q1, q2, q3 = x[L.X_Q], x[L.X_Q + 1], x[L.X_Q + 2], x[L.X_Q + 3]
+    # tilt priority: the shortest rotation taking the current thrust axis R e3 to b3_d, applied to q
+    ez = (r[0, 2], r[1, 2], r[2, 2])
+    cx = (ez[1] * b3[2] - ez[2] * b3[1], ez[2] * b3[0] - ez[0] * b3[2], ez[0] * b3[1] - ez[1] * b3[0])
+    dot = ez[0] * b3[0] + ez[1] * b3[1] + ez[2] * b3[2]
+    w_red = 1.0 + dot
+    if w_red > 1e-6:
+        n = math.sqrt(w_red * w_red + cx[0] * cx[0] + cx[1] * cx[1] + cx[2] * cx[2])
+        rq = (w_red / n, cx[0] / n, cx[1] / n, cx[2] / n)  # earth-frame rotation ez -> b3_d
+        r0, r1, r2, r3 = _qmul(rq[0], rq[1], rq[2], rq[3], q0, q1, q2, q3)
+        # the yaw left: q_mix = q_red^-1 q_d, of which only pid_yaw_weight is taken
+        m0, m1, m2, m3 = _qmul(r0, -r1, -r2, -r3, d0, d1, d2, d3)
+        if m0 < 0.0:
+            m0, m3 = -m0, -m3
+        yw = cp[L.C_PID_YAW_W]
+        ang = yw * math.atan2(m3, m0)  # half the yaw angle, weighted (q_mix is a rotation about z)
+        d0, d1, d2, d3 = _qmul(r0, r1, r2, r3, math.cos(ang), 0.0, 0.0, math.sin(ang))
+    e0, e1, e2, e3 = _qmul(q0, -q1, -q2, -q3, d0, d1, d2, d3)  # q_e = q^-1 q_d
+    sg = 1.0 if e0 >= 0.0 else -1.0
+    w_sp = (
+        2.0 * cp[L.C_PID_KP_ATT + 0] * sg * e1,
+        2.0 * cp[L.C_PID_KP_ATT + 1] * sg * e2,
+        2.0 * cp[L.C_PID_KP_ATT + 2] * sg * e3,
+    )
+    # the reference's yaw rate, from the earth z axis into the body frame (R^T e3 psi_r')
+    yr = ref[L.RO_PSI_D]
+    w_sp = (w_sp[0] + r[2, 0] * yr, w_sp[1] + r[2, 1] * yr, w_sp[2] + r[2, 2] * yr)
+
+    w0, w1, w2 = x[L.X_W], x[L.X_W + 1], x[L.X_W + 2]
+    e_w = (w_sp[0] - w0, w_sp[1] - w1, w_sp[2] - w2)
+    acc = vw[1]
+    for i in range(3):
+        acc[i] = cp[L.C_PID_KP_RATE + i] * e_w[i] + cp[L.C_PID_KI_RATE + i] * cs[L.CS_PID_WI + i]
+        cs[L.CS_PID_WI + i] += e_w[i] * h
+    j = veh[L.VEH_J : L.VEH_J + 9]
+    jw = (
+        j[0] * w0 + j[1] * w1 + j[2] * w2,
+        j[3] * w0 + j[4] * w1 + j[5] * w2,
+        j[6] * w0 + j[7] * w1 + j[8] * w2,
+    )
+    wxjw = (w1 * jw[2] - w2 * jw[1], w2 * jw[0] - w0 * jw[2], w0 * jw[1] - w1 * jw[0])
+    for i in range(3):
+        out[L.CO_TAU + i] = j[3 * i] * acc[0] + j[3 * i + 1] * acc[1] + j[3 * i + 2] * acc[2] + wxjw[i]
+        out[L.CO_SA + i] = e_w[i]  # the rate error where rftc logs its manifold
+        out[L.CO_GCD + i] = w_sp[i]  # the rate setpoint
+        out[L.CO_GCDD + i] = 0.0
+    out[L.CO_UC] = fx / m
+    out[L.CO_UC + 1] = fy / m
+    out[L.CO_UC + 2] = fz / m
+    out[L.CO_SP] = 2.0 * sg * e1  # the attitude error q_e as a rotation vector (small angles)
+    out[L.CO_SP + 1] = 2.0 * sg * e2
+    out[L.CO_SP + 2] = 2.0 * sg * e3
+    rotation_to_euler(r, out[L.CO_GAMMA : L.CO_GAMMA + 3])
+    out[L.CO_T] = u1
+    out[L.CO_ETA] = 0.0
+    out[L.CO_KTHETA] = 0.0
+    out[L.CO_THETA_E] = 0.0
+    out[L.CO_FLAG] = float(L.FLAG_FORCE_LIMIT) if limited else 0.0
+    cs[L.CS_PID_INIT] = 1.0

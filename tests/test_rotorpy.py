@@ -36,7 +36,12 @@ def test_se3_through_the_adapter_flies_rotorpys_se3control_trajectory():
 
 
 def test_the_papers_law_holds_rotorpys_hummingbird():
-    res = _fly(HUMMINGBIRD, RotorPyController(HUMMINGBIRD, "rftc", control_dt=1 / RATE))
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the adapter's scenario is clean: no fault that never acts
+        ctrl = RotorPyController(HUMMINGBIRD, "rftc", control_dt=1 / RATE)
+    res = _fly(HUMMINGBIRD, ctrl)
     assert res["exit"].name == "TIMEOUT"  # RotorPy ended it only at t_final
     err = np.linalg.norm(res["state"]["x"] - res["flat"]["x"], axis=1)
     assert err[0] > 0.2 and err[3 * len(err) // 4 :].max() < 0.01 and err[-1] < 2e-3  # 0.24 m away to 1 cm, then less

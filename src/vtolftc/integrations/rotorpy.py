@@ -34,6 +34,11 @@ REQUIRED = (
     "k_eta", "k_m", "rotor_speed_min", "rotor_speed_max", "tau_m",
 )  # fmt: skip
 ROTOR_KEYS = ("r1", "r2", "r3", "r4")
+# the controller's scenario holds no fault and no disturbance: inside RotorPy, RotorPy's vehicle has them
+NO_FAULTS = (
+    "faults.eps=0", "faults.eps_tau=[0,0,0]", "faults.T_d=0", "faults.tau_d=[0,0,0]", "faults.rotor_eps=[0,0,0,0]",
+    "faults.rotor_bias=[0,0,0,0]", "faults.rotor_mode=['ok','ok','ok','ok']", "disturbance.kind='none'",
+)  # fmt: skip
 
 
 def _layout(pos: np.ndarray, dirs: np.ndarray) -> tuple[str, float]:
@@ -106,7 +111,7 @@ class RotorPyController:
         sets = scenario_overrides(quad_params)
         if control_dt is not None:
             sets += [f"sim.dt={control_dt!r}", f"sim.control_dt={control_dt!r}", f"sim.log_dt={control_dt!r}"]
-        self.scenario = load_scenario(base, [*sets, "faults.onset=1e6", *overrides])
+        self.scenario = load_scenario(base, [*sets, *NO_FAULTS, *overrides])
         self.controller = Controller.from_scenario(self.scenario, controller)
         self.k_eta = float(quad_params["k_eta"])
 

@@ -57,3 +57,57 @@ def test_quad_params_missing_a_key_or_of_another_layout_is_named():
         scenario_overrides(odd)
     with pytest.raises(ConfigError):
         RotorPyController(HUMMINGBIRD, "nope")
+
+
+def _faults(*sets):
+    from vtolftc import load_scenario
+
+    base = [
+        "faults.onset=1",
+        "faults.rotor_onset=[1,1,1,1]",
+        "faults.rotor_eps=[0.3,0,0,0]",
+        "faults.rotor_bias=[0,0,0,0]",
+    ]
+    return load_scenario("quad-rotor-fault", [*base, *sets]).faults
+
+
+def test_faulty_multirotor_applies_the_rotor_fault_from_its_onset():
+    from vtolftc.integrations.rotorpy import FaultyMultirotor
+
+    qp = HUMMINGBIRD
+    v = FaultyMultirotor(qp, _faults("faults.rotor_bias=['0.2',0,0,0]"), aero=False)
+    w = np.full(4, 1000.0)
+    f0, m0 = v.compute_body_wrench(np.zeros(3), w, np.zeros(3))  # before the onset: RotorPy's own
+    np.testing.assert_allclose(f0, [0, 0, 4 * qp["k_eta"] * 1e6])
+    v.t = 1.0
+    v._sig = v._bank.evaluate([v.t])[0]
+    f1, m1 = v.compute_body_wrench(np.zeros(3), w, np.zeros(3))
+    lost = 0.3 * qp["k_eta"] * 1e6
+    assert np.isclose(f1[2], f0[2] - lost + 0.2)  # (13)-(14): (1 - eps) f + f_d
+    r1 = qp["rotor_pos"]["r1"]
+    d = -lost + 0.2  # rotor 1's change of thrust, at (+x, +y)
+    np.testing.assert_allclose(m1[:2], m0[:2] + np.array([r1[1] * d, -r1[0] * d]), atol=1e-12)
+    with pytest.raises(ConfigError, match="rotor_mode"):
+        FaultyMultirotor(qp, _faults("faults.rotor_mode=['stuck','ok','ok','ok']"))
+
+
+def test_the_papers_law_rejects_a_rotor_fault_inside_rotorpy_better_than_se3control():
+    """hummingbird, hover, rotor 1 loses 30 % at 1 s, through RotorPy's rotor model (speed limits, motor lag)."""
+    from vtolftc.integrations.rotorpy import FaultyMultirotor
+
+    rms = {}
+    for name, ctrl in (
+        ("SE3Control", SE3Control(HUMMINGBIRD)),
+        ("rftc", RotorPyController(HUMMINGBIRD, "rftc", 1 / RATE)),
+    ):
+        hover = np.sqrt(HUMMINGBIRD["mass"] * 9.81 / 4 / HUMMINGBIRD["k_eta"])
+        x0 = {"x": np.array([0.0, 0.0, 1.0]), "v": np.zeros(3), "q": np.array([0, 0, 0, 1.0]), "w": np.zeros(3),
+              "wind": np.zeros(3), "rotor_speeds": np.full(4, hover)}  # fmt: skip
+        env = Environment(vehicle=FaultyMultirotor(HUMMINGBIRD, _faults(), initial_state=x0), controller=ctrl,
+                          trajectory=HoverTraj(x0=np.array([0.0, 0.0, 1.0])), sim_rate=RATE)  # fmt: skip
+        res = env.run(t_final=4.0, plot=False, verbose=False)
+        assert res["exit"].name == "TIMEOUT"
+        e = np.linalg.norm(res["state"]["x"] - res["flat"]["x"], axis=1)[res["time"] >= 1.0]
+        rms[name] = float(np.sqrt(np.mean(e**2)))
+    print(f"after-fault RMS in RotorPy: {rms}")
+    assert rms["rftc"] < 0.05 and rms["SE3Control"] > 2 * rms["rftc"]

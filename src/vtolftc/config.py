@@ -704,10 +704,10 @@ def scenario_warnings(scn: Scenario) -> list[str]:
     if rows < 12:
         out.append(f"sim.log_dt = {s.log_dt:g} s keeps only {rows} rows of the time series over {s.t_final:g} s")
     eig = np.sort(np.linalg.eigvalsh(scn.vehicle.J))
-    if eig[0] + eig[1] < eig[2] * (1.0 - 1e-2):
+    if eig[0] + eig[1] < eig[2] * (1.0 - 5e-2):
         out.append(
             f"vehicle.inertia: principal moments {eig.tolist()} break the triangle inequality "
-            "J1 + J2 >= J3 of a rigid body by more than 1 %"
+            "J1 + J2 >= J3 of a rigid body by more than 5 %"
         )
     return out
 

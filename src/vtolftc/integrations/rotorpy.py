@@ -11,7 +11,11 @@ constant ``tau_m``. The law's own parameters (gains, bounds, limits) come from t
 scenario (default ``quad-rotor-fault``) and ``overrides``: they are not yet sized from the
 airframe (docs/design.md says what was measured).
 
-RotorPy is imported by the caller, not here: this module only reads the dicts it passes.
+``FaultyMultirotor(quad_params, faults)`` is RotorPy's own vehicle model with vtolftc's faults
+(a ``vtolftc.config.Faults`` record: per rotor (13)-(14) and on the wrench (8)-(9)).
+
+RotorPy is imported only where it is used (``FaultyMultirotor``): ``RotorPyController`` reads the
+dicts RotorPy passes and needs nothing of it.
 
     from rotorpy.vehicles.hummingbird_params import quad_params
     ctrl = RotorPyController(quad_params, controller="se3", control_dt=1 / 500)
@@ -145,3 +149,88 @@ class RotorPyController:
             "cmd_v": np.asarray(sp.velocity, dtype=float),
             "cmd_acc": out[L.CO_UC : L.CO_UC + 3].copy(),
         }
+
+
+def faulty_multirotor_class():
+    """``FaultyMultirotor``, made on first use so that this module imports without RotorPy."""
+    global _FAULTY
+    if _FAULTY is None:
+        from rotorpy.vehicles.multirotor import Multirotor
+
+        class FaultyMultirotor(Multirotor):
+            """RotorPy's ``Multirotor`` with vtolftc's faults (a ``vtolftc.config.Faults`` record).
+
+            Per rotor, from its onset (``faults.rotor_onset`` or ``faults.onset``): loss of
+            efficiency eps_j(t) of (13)-(14), as the rotor's thrust and drag torque coefficients
+            scaled by (1 - eps_j) (its speed by sqrt(1 - eps_j) in RotorPy's wrench), a thrust
+            bias f_j,d(t) along body z at the rotor (with its lever arm and its drag torque C f_j,d),
+            and the mode ``lost`` (no thrust). On the body wrench (8)-(9): thrust T (1 - eps) + T_d
+            along body z, torque (I - Upsilon) tau + tau_d. Signals are evaluated once per RotorPy
+            step, at its start; time is counted from the vehicle's first step. ``stuck`` and ``hold``
+            rotors are not modelled here (ConfigError).
+            """
+
+            def __init__(self, quad_params, faults, **kwargs):
+                from ..config import Faults
+
+                if not isinstance(faults, Faults):
+                    raise ConfigTypeError("faults", faults, "a vtolftc.config.Faults record")
+                for j, mode in enumerate(faults.rotor_mode):
+                    if mode not in ("ok", "lost"):
+                        raise ConfigError(f"faults.rotor_mode[{j}]", mode, "'ok' or 'lost' inside RotorPy")
+                super().__init__(quad_params, **kwargs)
+                self.faults = faults
+                self.t = 0.0
+                self._bank = _fault_bank(faults)
+                self._sig = np.zeros(self._bank.onset.size)
+
+            def step(self, state, control, t_step):
+                self._sig = self._bank.evaluate([self.t])[0]
+                out = super().step(state, control, t_step)
+                self.t += t_step
+                return out
+
+            def compute_body_wrench(self, body_rates, rotor_speeds, body_airspeed_vector):
+                s = self._sig
+                eps_r = np.array(s[8:12])
+                for j, mode in enumerate(self.faults.rotor_mode):
+                    if mode == "lost" and self.t >= self.faults.rotor_onsets()[j]:
+                        eps_r[j] = 1.0
+                speeds = rotor_speeds * np.sqrt(np.clip(1.0 - eps_r, 0.0, 1.0))
+                f, m = super().compute_body_wrench(body_rates, speeds, body_airspeed_vector)
+                bias = np.array(s[12:16])
+                if np.any(bias != 0.0):
+                    forces = np.zeros((3, self.num_rotors))
+                    forces[2] = bias
+                    m = m - np.einsum("ijk, ik->j", Multirotor.hat_map(self.rotor_geometry), forces)
+                    m[2] += float(np.sum(self.rotor_dir * (self.k_m / self.k_eta) * bias))
+                    f = f + np.array([0.0, 0.0, bias.sum()])
+                f = f.copy()
+                f[2] = (1.0 - s[0]) * f[2] + s[4]
+                m = (1.0 - np.array(s[1:4])) * m + np.array(s[5:8])
+                return f, m
+
+        _FAULTY = FaultyMultirotor
+    return _FAULTY
+
+
+_FAULTY = None
+
+
+def _fault_bank(faults):
+    """The fault channels of a Faults record: eps, eps_tau (3), T_d, tau_d (3), rotor eps (4), rotor bias (4)."""
+    from ..signals import SignalBank, parse_terms
+
+    exprs = [("faults.eps", faults.eps)] + [(f"faults.eps_tau[{i}]", e) for i, e in enumerate(faults.eps_tau)]
+    exprs += [("faults.T_d", faults.T_d)] + [(f"faults.tau_d[{i}]", e) for i, e in enumerate(faults.tau_d)]
+    exprs += [(f"faults.rotor_eps[{i}]", e) for i, e in enumerate(faults.rotor_eps)]
+    exprs += [(f"faults.rotor_bias[{i}]", e) for i, e in enumerate(faults.rotor_bias)]
+    onsets = [faults.onset] * 8 + list(faults.rotor_onsets()) * 2
+    since = 1.0 if faults.clock == "since_onset" else 0.0
+    return SignalBank.build([parse_terms(e, k) for k, e in exprs], onsets, [since] * 16)
+
+
+def __getattr__(name):  # ``from vtolftc.integrations.rotorpy import FaultyMultirotor``
+    if name == "FaultyMultirotor":
+        return faulty_multirotor_class()
+    raise AttributeError(name)

@@ -14,6 +14,7 @@ from . import plots
 from .config import Scenario
 from .control.registry import spec as controller_spec
 from .outputs import OutputFolder, write_text
+from .report import _fmt
 from .result import SimulationResult
 from .simulate import simulate
 
@@ -39,16 +40,6 @@ class CompareOutcome:
     runs: dict[str, SimulationResult]
     table: str
     interrupted: bool
-
-
-def _fmt(v) -> str:
-    if v is None:
-        return "-"
-    if isinstance(v, list):
-        return "[" + ", ".join(_fmt(x) for x in v) + "]"
-    if isinstance(v, float):
-        return f"{v:.4g}"
-    return str(v)
 
 
 def table(runs: dict[str, SimulationResult]) -> str:

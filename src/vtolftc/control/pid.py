@@ -22,6 +22,7 @@ import math
 from .. import layout as L
 from .._jit import kernel
 from ..rotation import euler_quat, quat_to_rotation, rotation_to_euler
+from .common import body_torque, desired_rotation
 
 
 @kernel
@@ -71,19 +72,8 @@ def pid_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     u1 = fx * r[0, 2] + fy * r[1, 2] + fz * r[2, 2]
 
     # desired attitude: b3_d along F, yaw psi_r (as the SE(3) law), as a quaternion
-    nf = math.sqrt(fx * fx + fy * fy + fz * fz)
-    b3 = (fx / nf, fy / nf, fz / nf)
-    psi = ref[L.RO_PSI]
-    c1 = (math.cos(psi), math.sin(psi), 0.0)
-    b2 = (b3[1] * c1[2] - b3[2] * c1[1], b3[2] * c1[0] - b3[0] * c1[2], b3[0] * c1[1] - b3[1] * c1[0])
-    nb2 = math.sqrt(b2[0] * b2[0] + b2[1] * b2[1] + b2[2] * b2[2])
-    b2 = (b2[0] / nb2, b2[1] / nb2, b2[2] / nb2)
-    b1 = (b2[1] * b3[2] - b2[2] * b3[1], b2[2] * b3[0] - b2[0] * b3[2], b2[0] * b3[1] - b2[1] * b3[0])
     rd = wk[1]
-    for i in range(3):
-        rd[i, 0] = b1[i]
-        rd[i, 1] = b2[i]
-        rd[i, 2] = b3[i]
+    b3 = desired_rotation(fx, fy, fz, ref[L.RO_PSI], rd)
     gd = out[L.CO_GC : L.CO_GC + 3]
     rotation_to_euler(rd, gd)
     d0, d1, d2, d3 = euler_quat(gd[0], gd[1], gd[2])
@@ -121,15 +111,8 @@ def pid_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     for i in range(3):
         acc[i] = cp[L.C_PID_KP_RATE + i] * e_w[i] + cp[L.C_PID_KI_RATE + i] * cs[L.CS_PID_WI + i]
         cs[L.CS_PID_WI + i] += e_w[i] * h
-    j = veh[L.VEH_J : L.VEH_J + 9]
-    jw = (
-        j[0] * w0 + j[1] * w1 + j[2] * w2,
-        j[3] * w0 + j[4] * w1 + j[5] * w2,
-        j[6] * w0 + j[7] * w1 + j[8] * w2,
-    )
-    wxjw = (w1 * jw[2] - w2 * jw[1], w2 * jw[0] - w0 * jw[2], w0 * jw[1] - w1 * jw[0])
+    body_torque(veh[L.VEH_J : L.VEH_J + 9], acc, w0, w1, w2, out, L.CO_TAU)
     for i in range(3):
-        out[L.CO_TAU + i] = j[3 * i] * acc[0] + j[3 * i + 1] * acc[1] + j[3 * i + 2] * acc[2] + wxjw[i]
         out[L.CO_SA + i] = e_w[i]  # the rate error where rftc logs its manifold
         out[L.CO_GCD + i] = w_sp[i]  # the rate setpoint
         out[L.CO_GCDD + i] = 0.0

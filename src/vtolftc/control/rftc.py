@@ -40,6 +40,7 @@ import math
 from .. import layout as L
 from .._jit import kernel
 from ..rotation import quat_to_rotation, rotation_to_euler, theta_dot_matrix, theta_inverse, theta_matrix, wrap_angle
+from .common import gyroscopic
 
 SQRT3 = math.sqrt(3.0)
 ETA_FLOOR = 1e-300  # numerical guard only: exp(-alpha t) underflows to 0 past alpha t ~ 745
@@ -340,12 +341,7 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     theta_matrix(phi, theta, th_m)
     theta_dot_matrix(phi, theta, gd0, gd1, thd_m)
     j = veh[L.VEH_J : L.VEH_J + 9]
-    jw = (
-        j[0] * w0 + j[1] * w1 + j[2] * w2,
-        j[3] * w0 + j[4] * w1 + j[5] * w2,
-        j[6] * w0 + j[7] * w1 + j[8] * w2,
-    )
-    wxjw = (w1 * jw[2] - w2 * jw[1], w2 * jw[0] - w0 * jw[2], w0 * jw[1] - w1 * jw[0])
+    wxjw = gyroscopic(j, w0, w1, w2)
 
     # varpi of (27), then J varpi
     varpi = vw[2]

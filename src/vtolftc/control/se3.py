@@ -16,11 +16,10 @@ for any F_des != 0, as RotorPy's is (F_des,z <= 0 asks for an upside-down attitu
 
 from __future__ import annotations
 
-import math
-
 from .. import layout as L
 from .._jit import kernel
 from ..rotation import quat_to_rotation, rotation_to_euler
+from .common import body_torque, desired_rotation
 
 
 @kernel
@@ -45,18 +44,7 @@ def geometric_outer_loop(x, ref, veh, cp, wk, vw, out):
     u1 = f[0] * r[0, 2] + f[1] * r[1, 2] + f[2] * r[2, 2]
 
     rd = wk[1]  # columns b1_d, b2_d, b3_d
-    nf = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
-    b3 = (f[0] / nf, f[1] / nf, f[2] / nf)
-    psi = ref[L.RO_PSI]
-    c1 = (math.cos(psi), math.sin(psi), 0.0)
-    b2 = (b3[1] * c1[2] - b3[2] * c1[1], b3[2] * c1[0] - b3[0] * c1[2], b3[0] * c1[1] - b3[1] * c1[0])
-    nb2 = math.sqrt(b2[0] * b2[0] + b2[1] * b2[1] + b2[2] * b2[2])
-    b2 = (b2[0] / nb2, b2[1] / nb2, b2[2] / nb2)
-    b1 = (b2[1] * b3[2] - b2[2] * b3[1], b2[2] * b3[0] - b2[0] * b3[2], b2[0] * b3[1] - b2[1] * b3[0])
-    for i in range(3):
-        rd[i, 0] = b1[i]
-        rd[i, 1] = b2[i]
-        rd[i, 2] = b3[i]
+    desired_rotation(f[0], f[1], f[2], ref[L.RO_PSI], rd)
     # S = (R_d^T R - R^T R_d) / 2 and its vee map [-S12, S02, -S01]
     s = wk[2]
     for i in range(3):
@@ -92,14 +80,4 @@ def geometric_outer_loop(x, ref, veh, cp, wk, vw, out):
 def se3_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     """One control step of the SE(3) law; arguments as ``rftc_step`` (``cs``, ``h`` unused)."""
     geometric_outer_loop(x, ref, veh, cp, wk, vw, out)
-    nu = vw[1]
-    w0, w1, w2 = x[L.X_W], x[L.X_W + 1], x[L.X_W + 2]
-    j = veh[L.VEH_J : L.VEH_J + 9]
-    jw = (
-        j[0] * w0 + j[1] * w1 + j[2] * w2,
-        j[3] * w0 + j[4] * w1 + j[5] * w2,
-        j[6] * w0 + j[7] * w1 + j[8] * w2,
-    )
-    wxjw = (w1 * jw[2] - w2 * jw[1], w2 * jw[0] - w0 * jw[2], w0 * jw[1] - w1 * jw[0])
-    for i in range(3):
-        out[L.CO_TAU + i] = j[3 * i] * nu[0] + j[3 * i + 1] * nu[1] + j[3 * i + 2] * nu[2] + wxjw[i]
+    body_torque(veh[L.VEH_J : L.VEH_J + 9], vw[1], x[L.X_W], x[L.X_W + 1], x[L.X_W + 2], out, L.CO_TAU)

@@ -60,3 +60,23 @@ def test_theta_inverse_closed_form(rng):
         g = rng.uniform(-1.5, 1.5, 3)
         assert_allclose(rot.theta_inverse_of(g) @ rot.theta_of(g), np.eye(3), atol=1e-12)
         assert math.isclose(np.linalg.det(rot.theta_of(g)), math.cos(g[1]), abs_tol=1e-14)
+
+
+def test_kernels_index_records_by_name_only():
+    """No raw integer index into a record array (state, vehicle, controller parameters and state,
+    simulation settings, reference, statistics, log row, controller output, rotor faults, loop state)
+    in the package's source: every index is a name of vtolftc.layout, so a record can change shape."""
+    import re
+    from pathlib import Path
+
+    import vtolftc
+
+    records = r"(x|xs|veh|cp|cs|sim|ref|refout|stats|row|cout|rf|lp)"
+    raw = re.compile(rf"\b{records}\[\s*\d+\s*[]:,]")
+    hits = []
+    for path in Path(vtolftc.__file__).parent.rglob("*.py"):
+        for n, line in enumerate(path.read_text().splitlines(), 1):
+            code = line.split("#", 1)[0]
+            if raw.search(code) and "``" not in line:
+                hits.append(f"{path.name}:{n}: {line.strip()}")
+    assert hits == []

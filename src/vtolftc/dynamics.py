@@ -30,18 +30,19 @@ def plant_derivative(x, thrust, tau, d_f, d_tau, veh, r_work, out):
     m = veh[L.VEH_MASS]
     g = veh[L.VEH_G]
     quat_to_rotation(x[L.X_Q : L.X_Q + 4], r_work)
-    out[0] = x[3]
-    out[1] = x[4]
-    out[2] = x[5]
-    out[3] = (thrust * r_work[0, 2] + d_f[0]) / m
-    out[4] = (thrust * r_work[1, 2] + d_f[1]) / m
-    out[5] = (thrust * r_work[2, 2] + d_f[2]) / m - g
-    qw, qx, qy, qz = x[6], x[7], x[8], x[9]
-    wx, wy, wz = x[10], x[11], x[12]
-    out[6] = 0.5 * (-qx * wx - qy * wy - qz * wz)
-    out[7] = 0.5 * (qw * wx + qy * wz - qz * wy)
-    out[8] = 0.5 * (qw * wy - qx * wz + qz * wx)
-    out[9] = 0.5 * (qw * wz + qx * wy - qy * wx)
+    p, v, q, w = L.X_P, L.X_V, L.X_Q, L.X_W
+    out[p] = x[v]
+    out[p + 1] = x[v + 1]
+    out[p + 2] = x[v + 2]
+    out[v] = (thrust * r_work[0, 2] + d_f[0]) / m
+    out[v + 1] = (thrust * r_work[1, 2] + d_f[1]) / m
+    out[v + 2] = (thrust * r_work[2, 2] + d_f[2]) / m - g
+    qw, qx, qy, qz = x[q], x[q + 1], x[q + 2], x[q + 3]
+    wx, wy, wz = x[w], x[w + 1], x[w + 2]
+    out[q] = 0.5 * (-qx * wx - qy * wy - qz * wz)
+    out[q + 1] = 0.5 * (qw * wx + qy * wz - qz * wy)
+    out[q + 2] = 0.5 * (qw * wy - qx * wz + qz * wx)
+    out[q + 3] = 0.5 * (qw * wz + qx * wy - qy * wx)
     j = veh[L.VEH_J : L.VEH_J + 9]
     jw0 = j[0] * wx + j[1] * wy + j[2] * wz
     jw1 = j[3] * wx + j[4] * wy + j[5] * wz
@@ -50,9 +51,9 @@ def plant_derivative(x, thrust, tau, d_f, d_tau, veh, r_work, out):
     m1 = -(wz * jw0 - wx * jw2) + tau[1] + d_tau[1]
     m2 = -(wx * jw1 - wy * jw0) + tau[2] + d_tau[2]
     ji = veh[L.VEH_JINV : L.VEH_JINV + 9]
-    out[10] = ji[0] * m0 + ji[1] * m1 + ji[2] * m2
-    out[11] = ji[3] * m0 + ji[4] * m1 + ji[5] * m2
-    out[12] = ji[6] * m0 + ji[7] * m1 + ji[8] * m2
+    out[w] = ji[0] * m0 + ji[1] * m1 + ji[2] * m2
+    out[w + 1] = ji[3] * m0 + ji[4] * m1 + ji[5] * m2
+    out[w + 2] = ji[6] * m0 + ji[7] * m1 + ji[8] * m2
 
 
 @kernel
@@ -155,8 +156,9 @@ def rk4_combine(x, ks, h):
     """x += h/6 (k1 + 2 k2 + 2 k3 + k4), then renormalise the quaternion."""
     for i in range(L.N_X):
         x[i] += h / 6.0 * (ks[0, i] + 2.0 * ks[1, i] + 2.0 * ks[2, i] + ks[3, i])
-    qn = math.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9])
-    for i in range(6, 10):
+    q = L.X_Q
+    qn = math.sqrt(x[q] * x[q] + x[q + 1] * x[q + 1] + x[q + 2] * x[q + 2] + x[q + 3] * x[q + 3])
+    for i in range(q, q + 4):
         x[i] /= qn
 
 

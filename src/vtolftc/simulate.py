@@ -385,7 +385,8 @@ def _state_status(x, pos_err, theta, sim):
     for i in range(L.N_X):
         if not math.isfinite(x[i]):
             return L.EXIT_NONFINITE
-    w = math.sqrt(x[10] * x[10] + x[11] * x[11] + x[12] * x[12])
+    i = L.X_W
+    w = math.sqrt(x[i] * x[i] + x[i + 1] * x[i + 1] + x[i + 2] * x[i + 2])
     if w > sim[L.S_MAX_OMEGA]:
         return L.EXIT_OMEGA_LIMIT
     if pos_err > sim[L.S_MAX_POS_ERR]:

@@ -59,45 +59,54 @@ _REASONS = {
     ExitStatus.INTERRUPTED: "stopped from outside (Ctrl-C, SIGTERM or a stop request) before sim.t_final",
 }
 
-# time-series columns: name -> (first log column, width, unit / meaning)
-SERIES = {
-    "t": (L.L_T, 1, "s"),
-    "p": (L.L_P, 3, "m, earth frame"),
-    "v": (L.L_V, 3, "m/s, earth frame"),
-    "q": (L.L_Q, 4, "body-to-earth quaternion [w, x, y, z]"),
-    "omega": (L.L_W, 3, "rad/s, body frame"),
-    "gamma": (L.L_GAMMA, 3, "Z-Y-X Euler angles [phi, theta, psi], rad"),
-    "p_r": (L.L_PR, 3, "m"),
-    "v_r": (L.L_VR, 3, "m/s"),
-    "psi_r": (L.L_PSIR, 1, "rad"),
-    "T_n": (L.L_T_N, 1, "desired thrust (20), N"),
-    "tau_n": (L.L_TAU_N, 3, "desired torque (28), N m"),
-    "T_bar": (L.L_T_BAR, 1, "applied thrust (8), N"),
-    "tau_bar": (L.L_TAU_BAR, 3, "applied torque (9), N m"),
-    "u_c": (L.L_UC, 3, "force command (23), m/s^2"),
-    "gamma_c": (L.L_GC, 3, "attitude command (21), rad"),
-    "gamma_c_dot": (L.L_GCD, 3, "estimated derivative of gamma_c, rad/s"),
-    "gamma_c_ddot": (L.L_GCDD, 3, "estimated second derivative of gamma_c, rad/s^2"),
-    "s_a": (L.L_SA, 3, "sliding manifold (26)"),
-    "s_p": (L.L_SP, 3, "position manifold s_p"),
-    "eta": (L.L_ETA, 1, "eta(t) = exp(-alpha t)"),
-    "eps": (L.L_SIG + L.CH_EPS, 1, "thrust loss of efficiency"),
-    "eps_tau": (L.L_SIG + L.CH_EPS_TAU, 3, "torque loss of efficiency"),
-    "T_d": (L.L_SIG + L.CH_T_D, 1, "thrust bias, N"),
-    "tau_d": (L.L_SIG + L.CH_TAU_D, 3, "torque bias, N m"),
-    "d_f": (L.L_SIG + L.CH_D_F, 3, "disturbance force (scenario's, without a user function), N"),
-    "d_tau": (L.L_SIG + L.CH_D_TAU, 3, "disturbance torque (scenario's, without a user function), N m"),
-    "rotor_eps": (L.L_SIG + L.CH_ROTOR_EPS, 4, "rotor loss of efficiency"),
-    "rotor_bias": (L.L_SIG + L.CH_ROTOR_BIAS, 4, "rotor bias, N"),
-    "torque_reversals": (L.L_REV, 3, "cumulative sign changes of tau_n"),
-    "rotor_thrust": (L.L_ROTOR, 4, "rotor thrusts as produced, after lag, faults and limits (rotor stage only), N"),
-    "rotor_cmd": (L.L_ROTOR_CMD, 4, "rotor commands after allocation (rotor stage only), N"),
+# time-series columns: name -> (first log column, unit / meaning); widths from the layout's declaration
+_SERIES_COLUMNS = {
+    "t": (L.L_T, "s"),
+    "p": (L.L_P, "m, earth frame"),
+    "v": (L.L_V, "m/s, earth frame"),
+    "q": (L.L_Q, "body-to-earth quaternion [w, x, y, z]"),
+    "omega": (L.L_W, "rad/s, body frame"),
+    "gamma": (L.L_GAMMA, "Z-Y-X Euler angles [phi, theta, psi], rad"),
+    "p_r": (L.L_PR, "m"),
+    "v_r": (L.L_VR, "m/s"),
+    "psi_r": (L.L_PSIR, "rad"),
+    "T_n": (L.L_T_N, "desired thrust (20), N"),
+    "tau_n": (L.L_TAU_N, "desired torque (28), N m"),
+    "T_bar": (L.L_T_BAR, "applied thrust (8), N"),
+    "tau_bar": (L.L_TAU_BAR, "applied torque (9), N m"),
+    "u_c": (L.L_UC, "force command (23), m/s^2"),
+    "gamma_c": (L.L_GC, "attitude command (21), rad"),
+    "gamma_c_dot": (L.L_GCD, "estimated derivative of gamma_c, rad/s"),
+    "gamma_c_ddot": (L.L_GCDD, "estimated second derivative of gamma_c, rad/s^2"),
+    "s_a": (L.L_SA, "sliding manifold (26)"),
+    "s_p": (L.L_SP, "position manifold s_p"),
+    "eta": (L.L_ETA, "eta(t) = exp(-alpha t)"),
+    "eps": (L.L_SIG + L.CH_EPS, "thrust loss of efficiency"),
+    "eps_tau": (L.L_SIG + L.CH_EPS_TAU, "torque loss of efficiency"),
+    "T_d": (L.L_SIG + L.CH_T_D, "thrust bias, N"),
+    "tau_d": (L.L_SIG + L.CH_TAU_D, "torque bias, N m"),
+    "d_f": (L.L_SIG + L.CH_D_F, "disturbance force (scenario's, without a user function), N"),
+    "d_tau": (L.L_SIG + L.CH_D_TAU, "disturbance torque (scenario's, without a user function), N m"),
+    "rotor_eps": (L.L_SIG + L.CH_ROTOR_EPS, "rotor loss of efficiency"),
+    "rotor_bias": (L.L_SIG + L.CH_ROTOR_BIAS, "rotor bias, N"),
+    "torque_reversals": (L.L_REV, "cumulative sign changes of tau_n"),
+    "rotor_thrust": (L.L_ROTOR, "rotor thrusts as produced, after lag, faults and limits (rotor stage only), N"),
+    "rotor_cmd": (L.L_ROTOR_CMD, "rotor commands after allocation (rotor stage only), N"),
     "unallocated": (
         L.L_UNALLOC,
-        4,
         "desired minus allocated [T, tau_x, tau_y, tau_z] (actuators.model = rotors), N, N m",
     ),
 }
+
+
+def _width(col: int) -> int:
+    if L.L_SIG <= col < L.L_SIG + L.N_CH:
+        return L.CH_WIDTHS[col - L.L_SIG]  # a group of signal channels
+    return L.LOG_WIDTHS[col]
+
+
+# name -> (first log column, width, unit / meaning)
+SERIES = {name: (col, _width(col), unit) for name, (col, unit) in _SERIES_COLUMNS.items()}
 
 
 def _wrap(a):

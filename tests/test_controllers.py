@@ -159,8 +159,9 @@ def test_pid_integrators_remove_the_sag_a_thrust_loss_leaves_in_se3():
 
 def test_hummingbird_fault_preset_is_rotorpys_vehicle_and_the_law_holds_it():
     """The preset's vehicle is RotorPy's hummingbird as the adapter derives it; with a 30 % rotor loss
-    the paper's practical law meets the issue's hover requirement (after-fault RMS < 0.05 m) and beats
-    se3 with RotorPy's own gains for this vehicle."""
+    the paper's practical law meets the issue's hover requirements (after-fault RMS < 0.05 m, the
+    allocator cutting in < 2 % of the control steps after the first second) and beats se3 with
+    RotorPy's own gains for this vehicle."""
     rotorpy_params = pytest.importorskip("rotorpy.vehicles.hummingbird_params")
     from vtolftc.integrations.rotorpy import scenario_overrides
 
@@ -170,4 +171,6 @@ def test_hummingbird_fault_preset_is_rotorpys_vehicle_and_the_law_holds_it():
     assert abs(scn.vehicle.arm - derived.vehicle.arm) < 1e-9 and scn.actuators == derived.actuators
     m = {name: simulate(scn, name).metrics() for name in ("rftc", "se3")}
     assert m["rftc"]["status"] == "completed" and m["rftc"]["pos_err_rms_after_fault"] < 0.05
+    cuts, cuts_1s = m["rftc"]["rotor_saturation_fraction"], m["rftc"]["rotor_saturation_fraction_after_1s"]
+    assert cuts_1s < 0.02 and cuts_1s < cuts  # the issue's bound; most cuts are in the approach
     assert m["se3"]["pos_err_rms_after_fault"] > 3 * m["rftc"]["pos_err_rms_after_fault"]

@@ -30,6 +30,7 @@ TABLE_KEYS = (
     "torque_reversals_per_s",
     "rotor_utilisation_max_after_fault",
     "rotor_saturation_fraction",
+    "rotor_saturation_fraction_after_1s",
     "unallocated_max_abs",
     "steps_per_s",
 )

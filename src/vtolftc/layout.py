@@ -216,6 +216,8 @@ ST_ROTOR_MIN = _stat.field(4)  # min of each rotor thrust as produced, over inte
 ST_ROTOR_MAX = _stat.field(4)  # max of each rotor thrust as produced
 ST_FCMD_MAX_AFTER_FAULT = _stat.field(4)  # max of each rotor command from the fault onset on
 ST_FCMD_MIN_AFTER_FAULT = _stat.field(4)  # min of each rotor command from the fault onset on
+ST_CTRL_STEPS_AFTER_1S = _stat.field(1)  # control steps from t = 1 s on
+ST_SAT_STEPS_AFTER_1S = _stat.field(1)  # of those, the steps in which the allocator cut something
 N_STAT = _stat.size
 
 # --- log row (N_LOG,), one per log instant

@@ -253,6 +253,11 @@ class SimulationResult:
                     "rotor_f_min": scn.actuators.f_min,
                     "rotor_f_max": f_max,
                     "rotor_saturation_fraction": s[L.ST_SAT_STEPS] / max(s[L.ST_CTRL_STEPS], 1.0),
+                    "rotor_saturation_fraction_after_1s": (
+                        s[L.ST_SAT_STEPS_AFTER_1S] / s[L.ST_CTRL_STEPS_AFTER_1S]
+                        if s[L.ST_CTRL_STEPS_AFTER_1S] > 0
+                        else None
+                    ),
                     "rotor_utilisation_max": float(np.max(s[L.ST_FCMD_MAX : L.ST_FCMD_MAX + 4])) / f_max,
                     "rotor_utilisation_max_after_fault": float(np.max(after)) / f_max,
                     "unallocated_max_abs": vec(L.ST_UNALLOC_MAX),

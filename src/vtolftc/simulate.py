@@ -314,6 +314,10 @@ def _update_stats(stats, t, cout, cut, unalloc, f_cmd, rotor_stage, onset):
     stats[L.ST_CTRL_STEPS] += 1.0
     if cut:
         stats[L.ST_SAT_STEPS] += 1.0
+    if t >= 1.0:
+        stats[L.ST_CTRL_STEPS_AFTER_1S] += 1.0
+        if cut:
+            stats[L.ST_SAT_STEPS_AFTER_1S] += 1.0
     if int(cout[L.CO_FLAG]) & L.FLAG_FORCE_LIMIT:
         stats[L.ST_FORCE_LIMIT_STEPS] += 1.0
     if rotor_stage:

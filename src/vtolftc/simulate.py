@@ -707,21 +707,13 @@ def control_steps(scenario: Scenario, times, states, controller: str | None = No
     ``states`` (n, N_X), ``times`` (n,) [s], spaced by ``sim.control_dt`` as the law's estimators
     assume. The reference is the scenario's. Returns the controller outputs (n, N_COUT), layout
     ``layout.CO_*``. The first step starts from fresh controller state (zero command derivatives).
+    The steps are ``vtolftc.Controller.step``'s: one stepping path.
     """
-    flown = scenario if controller is None else scenario.with_controller(controller)
-    veh = pack_vehicle(flown.vehicle, flown.actuators)
-    ref = pack_reference(flown.reference)
-    law = controller_spec(controller or "rftc").law
-    cp = pack_controller(flown.controller, flown.sim.control_dt, flown.vehicle, flown.actuators, law)
-    cs = np.zeros(L.N_CSTATE)
+    from .stepping import Controller
+
+    ctrl = Controller(scenario, controller or "rftc")
     states = np.atleast_2d(np.asarray(states, dtype=np.float64))
-    out = np.zeros((states.shape[0], L.N_COUT))
-    refout = np.empty(L.N_REFOUT)
-    wk, vw = np.empty((4, 3, 3)), np.empty((5, 3))
-    for i, t in enumerate(np.asarray(times, dtype=np.float64)):
-        eval_reference(ref, float(t), refout)
-        _control(states[i].copy(), float(t), refout, veh, cp, cs, flown.sim.control_dt, wk, vw, out[i])
-    return out
+    return np.array([ctrl.step(float(t), states[i]).diagnostics for i, t in enumerate(np.asarray(times, dtype=float))])
 
 
 def control_at(scenario: Scenario, t: float = 0.0, x=None, controller: str | None = None) -> np.ndarray:

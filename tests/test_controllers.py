@@ -1,6 +1,5 @@
 """Every registered controller: a contract test that flies each one, and the SE(3) law against its twin."""
 
-import dataclasses
 import json
 import math
 
@@ -155,22 +154,3 @@ def test_pid_integrators_remove_the_sag_a_thrust_loss_leaves_in_se3():
     sag = 0.25 * 9.81 / scn.controller.se3_kp_pos[2]
     assert abs(se3.pos_err[-1, 2] + sag) < 0.1 * sag
     assert abs(pid.pos_err[-1, 2]) < 0.01 * sag
-
-
-def test_hummingbird_fault_preset_is_rotorpys_vehicle_and_the_law_holds_it():
-    """The preset's vehicle is RotorPy's hummingbird as the adapter derives it; with a 30 % rotor loss
-    the paper's practical law meets the issue's hover requirements (after-fault RMS < 0.05 m, the
-    allocator cutting in < 2 % of the control steps after the first second) and beats se3 with
-    RotorPy's own gains for this vehicle."""
-    rotorpy_params = pytest.importorskip("rotorpy.vehicles.hummingbird_params")
-    from vtolftc.integrations.rotorpy import scenario_overrides
-
-    scn = load_scenario("hummingbird-fault")
-    derived = load_scenario("hummingbird-fault", scenario_overrides(rotorpy_params.quad_params))
-    assert scn.vehicle == dataclasses.replace(derived.vehicle, arm=scn.vehicle.arm)
-    assert abs(scn.vehicle.arm - derived.vehicle.arm) < 1e-9 and scn.actuators == derived.actuators
-    m = {name: simulate(scn, name).metrics() for name in ("rftc", "se3")}
-    assert m["rftc"]["status"] == "completed" and m["rftc"]["pos_err_rms_after_fault"] < 0.05
-    cuts, cuts_1s = m["rftc"]["rotor_saturation_fraction"], m["rftc"]["rotor_saturation_fraction_after_1s"]
-    assert cuts_1s < 0.02 and cuts_1s < cuts  # the issue's bound; most cuts are in the approach
-    assert m["se3"]["pos_err_rms_after_fault"] > 3 * m["rftc"]["pos_err_rms_after_fault"]

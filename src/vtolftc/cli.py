@@ -205,9 +205,20 @@ def cmd_check(args, stop: StopFlag) -> int:
 
     scn = load_scenario(args.scenario, args.set)
     conds = conditions.evaluate(scn)
+    sized = [{"key": f"controller.{k}", "value": v, "rule": why} for k, v, why in scn.sized]
     if args.json:
-        print(json.dumps({"scenario": scn.name, "conditions": conditions.as_dicts(conds)}, indent=2))
+        doc = {"scenario": scn.name, "conditions": conditions.as_dicts(conds)}
+        if sized:
+            doc["sized_from_airframe"] = sized
+        print(json.dumps(doc, indent=2))
     else:
+        if sized:
+            print(f"the law sized from the airframe for {scn.name} (controller.sizing = 'airframe'; a key set wins):")
+            for d in sized:
+                v = d["value"]
+                shown = "[" + ", ".join(f"{x:.4g}" for x in v) + "]" if isinstance(v, tuple) else f"{v:.4g}"
+                print(f"  {d['key']:<32} = {shown:<28} {d['rule']}")
+            print()
         print(f"conditions of the paper for {scn.name}:")
         for c in conds:
             print(c.line())

@@ -343,6 +343,20 @@ class Controller(_Section):
         doc="per-axis boundary layer of (28b)-(28c): (control_dt + rotor lag) slope / J_ii <= kappa_a; 0 = off",
         why="a sampled first-order loop with a per-step gain of 2 or more is unstable",
     )
+    ki_a: float = _F(
+        0.0,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        doc="integral action in (28): tau_I' = -ki_a k_a Theta s_a, |tau_I,i| <= rho_a,i [1/s]; 0 = paper",
+    )
+    ki_p: float = _F(
+        0.0,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        doc="integral action in (23): u_I' = -ki_p k_p vartheta_p, |u_I,i| <= rho_p,i + eps_bar g [1/s]; 0 = paper",
+    )
     se3_kp_pos: tuple = _F(
         (6.5, 6.5, 15.0), "vec3", lo=0.0, lo_open=False, doc="se3: position gain K_p [1/s^2] (RotorPy's default)"
     )
@@ -368,6 +382,12 @@ class Controller(_Section):
     )
     pid_yaw_weight: float = _F(
         0.4, "float", lo=0.0, hi=1.0, hi_open=False, doc="pid: tilt priority, share of the yaw error (PX4's 0.4)"
+    )
+    sizing: str = _F(
+        "none",
+        "choice",
+        choices=("none", "airframe"),
+        doc="'airframe': the practical law's vehicle-dependent keys not set are derived (vtolftc.sizing)",
     )
     k_a_scaling: str = _F(
         "none",
@@ -510,6 +530,7 @@ class Scenario:
     actuators: Actuators = field(default_factory=Actuators)
     disturbance: Disturbance = field(default_factory=Disturbance)
     sim: Sim = field(default_factory=Sim)
+    sized: tuple = ()  # (key, value, where it came from) of each controller key sizing derived
 
     def __post_init__(self):
         _check_text("name", self.name, NAME_MAX)
@@ -579,6 +600,9 @@ def from_dict(raw: dict, name: str = "custom") -> Scenario:
     if not isinstance(raw, dict):
         raise ConfigError("scenario", raw, "a table of sections")
     kwargs: dict[str, Any] = {"name": name}
+    raw, sized = _sized(raw)
+    if sized:
+        kwargs["sized"] = sized
     for key, value in raw.items():
         if key in TOP_KEYS:
             kwargs[key] = value
@@ -589,6 +613,23 @@ def from_dict(raw: dict, name: str = "custom") -> Scenario:
         else:
             raise ConfigError(key, value, _suggest(key))
     return Scenario(**kwargs)  # validates
+
+
+def _sized(raw: dict) -> tuple[dict, tuple]:
+    """``raw`` with the keys ``controller.sizing = "airframe"`` derives (vtolftc.sizing) filled in."""
+    ctrl = raw.get("controller")
+    if not isinstance(ctrl, dict) or ctrl.get("sizing") != "airframe":
+        return raw, ()
+    if not all(isinstance(raw.get(sec, {}), dict) for sec in ("vehicle", "actuators", "sim")):
+        return raw, ()  # from_dict names the section that is not a table
+    from .sizing import size
+
+    parts = {sec: _section(sec, SECTIONS[sec], raw.get(sec, {})) for sec in ("vehicle", "actuators", "sim")}
+    _section("controller", Controller, ctrl)  # its own values first: a bad one is named as such
+    derived = size(ctrl, parts["vehicle"], parts["actuators"], parts["sim"])
+    out = dict(raw)
+    out["controller"] = {**ctrl, **{k: v for k, (v, _) in derived.items()}}
+    return out, tuple((k, v, why) for k, (v, why) in derived.items())
 
 
 def _section(sec: str, cls, raw: dict):

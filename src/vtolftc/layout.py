@@ -114,6 +114,8 @@ C_TAN_TILT = _ctrl.field(1)  # |u_c,xy| <= tan(tilt_max) u_c,z after (23) (0: of
 C_KAPPA_A = _ctrl.field(1)  # per-step gain allowed to each of (28b), (28c): widens their eta per axis (0: off)
 C_TORQUE_PERIOD = _ctrl.field(1)  # time scale of the torque path for kappa_a: control_dt + rotor time constant [s]
 C_FILT_RATE = _ctrl.field(1)  # rate limit of the yaw command filter [rad/s] (0: none)
+C_KI_A = _ctrl.field(1)  # integral gain on Theta s_a of the attitude loop [1/s] (0: off)
+C_KI_P = _ctrl.field(1)  # integral gain on vartheta_p of the position loop [1/s] (0: off)
 # the SE(3) law (vtolftc.control.se3), RotorPy's SE3Control gains
 C_SE3_KP_POS = _ctrl.field(3)  # position gain K_p [1/s^2]
 C_SE3_KD_POS = _ctrl.field(3)  # velocity gain K_d [1/s]
@@ -146,6 +148,8 @@ CS_GC_PREV = _cstate.field(2)  # previous (phi_c, theta_c)
 CS_GCD_PREV = _cstate.field(2)  # previous finite-difference rates
 CS_FILT = _cstate.field(4)  # derivative filter states (phi: z1, z2, theta: z1, z2)
 CS_CMD = _cstate.field(6)  # command filter states (phi: z1, z2, theta: z1, z2, psi: z1, z2)
+CS_IA = _cstate.field(3)  # integral torque of the attitude loop [N m] (ki_a)
+CS_IP = _cstate.field(3)  # integral force of the position loop [m/s^2] (ki_p)
 CS_INDI_INIT = _cstate.field(1)  # INDI: 0 before its first step
 CS_INDI_W = _cstate.field(6)  # INDI: filter of the body rates (x: z1, z2, y: z1, z2, z: z1, z2)
 CS_INDI_TAU = _cstate.field(6)  # INDI: filter of the actuators' torque, as omega's

@@ -162,6 +162,8 @@ def pack_controller(c, control_dt: float, vehicle, actuators=None, law: str = "r
     lag = actuators.time_constant if actuators is not None and actuators.model == "rotors" else 0.0
     cp[L.C_TORQUE_PERIOD] = control_dt + lag
     cp[L.C_FILT_RATE] = c.filter_yaw_rate_max
+    cp[L.C_KI_A] = c.ki_a
+    cp[L.C_KI_P] = c.ki_p
     return cp
 
 

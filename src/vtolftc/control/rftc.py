@@ -30,7 +30,12 @@ from the inertia and the control period (``C_KAPPA_A``); tilt and magnitude limi
 after (23) (``limit_force_command``); roll, pitch and yaw commands through a filter started
 at the attitude, the yaw rate-limited, with (21) built on the filter's yaw
 (``DERIV_FILTERED_COMMAND``, ``_command_filter``). The J-scaled k_a of (28a) is packed into
-``C_KA``.
+``C_KA``. Integral action (``C_KI_P``, ``C_KI_A``): an estimate of the lumped disturbance of
+Assumptions 1-2 added to (23) and to (28), u_I' = -ki_p k_p vartheta_p and
+tau_I' = -ki_a k_a Theta s_a (Euler, at the control rate), each held within the bound it
+estimates (rho_p,i + eps_bar g; rho_a,i). Through a rotor lag the robust terms cannot be made
+steep enough to cancel a rotor fault's torque (their boundary layer must stay wide, ``kappa_a``);
+without the integrals a 30 % rotor loss leaves a 0.2 rad tilt error on a 72 ms-motor airframe.
 """
 
 from __future__ import annotations
@@ -239,6 +244,10 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
         tq = math.tanh(vartheta / eta_p)
         out[L.CO_UC + i] = tq  # hold tanh(vartheta_p / eta) until varrho_p is known
         u_p2 = -tq * cp[L.C_RHO_P + i]  # (23c)
+        if cp[L.C_KI_P] > 0.0:  # practical integral action, held within rho_p,i + eps_bar g
+            u_p2 += cs[L.CS_IP + i]
+            lim = cp[L.C_RHO_P + i] + eps_bar * g
+            cs[L.CS_IP + i] = min(lim, max(-lim, cs[L.CS_IP + i] - cp[L.C_KI_P] * k_p * vartheta * h))
         if i == 0:
             u_bar0 = u_nom + u_p2
         elif i == 1:
@@ -372,7 +381,11 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
         psi_a = abs(tau_nom[i] + tau_a2)  # Psi_a = diag|varrho_a|, varrho_a = tau_nom + tau_a,2
         eta_b = max(eta_a, h_j * gain_a1 * psi_a * psi_a)
         tau_a1 = -gain_a1 * psi_a * math.tanh(psi_a * vth_a[i] / eta_b)  # (28b)
-        out[L.CO_TAU + i] = tau_nom[i] + tau_a1 + tau_a2  # (28)
+        tau = tau_nom[i] + tau_a1 + tau_a2  # (28)
+        if cp[L.C_KI_A] > 0.0:  # practical integral action, held within rho_a,i
+            tau += cs[L.CS_IA + i]
+            cs[L.CS_IA + i] = min(rho_a, max(-rho_a, cs[L.CS_IA + i] - cp[L.C_KI_A] * k_a * vth_a[i] * h))
+        out[L.CO_TAU + i] = tau
         out[L.CO_GC + i] = gc[i]
         out[L.CO_GCD + i] = gcd[i]
         out[L.CO_GCDD + i] = gcdd[i]

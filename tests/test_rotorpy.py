@@ -10,6 +10,7 @@ pytest.importorskip("rotorpy")
 from rotorpy.controllers.quadrotor_control import SE3Control  # noqa: E402
 from rotorpy.environments import Environment  # noqa: E402
 from rotorpy.trajectories.hover_traj import HoverTraj  # noqa: E402
+from rotorpy.vehicles.crazyflie_params import quad_params as CRAZYFLIE  # noqa: E402
 from rotorpy.vehicles.hummingbird_params import quad_params as HUMMINGBIRD  # noqa: E402
 from rotorpy.vehicles.multirotor import Multirotor  # noqa: E402
 
@@ -35,16 +36,19 @@ def test_se3_through_the_adapter_flies_rotorpys_se3control_trajectory():
     np.testing.assert_allclose(ours["control"]["cmd_motor_speeds"], theirs["control"]["cmd_motor_speeds"], rtol=1e-7)
 
 
-def test_the_papers_law_holds_rotorpys_hummingbird():
+@pytest.mark.parametrize("qp", [HUMMINGBIRD, CRAZYFLIE], ids=["hummingbird", "crazyflie"])
+def test_the_sized_law_holds_rotorpys_stock_vehicles(qp):
     import warnings
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # the adapter's scenario is clean: no fault that never acts
-        ctrl = RotorPyController(HUMMINGBIRD, "rftc", control_dt=1 / RATE)
-    res = _fly(HUMMINGBIRD, ctrl)
+        ctrl = RotorPyController(qp, "rftc", control_dt=1 / RATE)
+    res = _fly(qp, ctrl, t_final=6.0)
     assert res["exit"].name == "TIMEOUT"  # RotorPy ended it only at t_final
     err = np.linalg.norm(res["state"]["x"] - res["flat"]["x"], axis=1)
-    assert err[0] > 0.2 and err[3 * len(err) // 4 :].max() < 0.01 and err[-1] < 2e-3  # 0.24 m away to 1 cm, then less
+    # 0.24 m away; the sized position loop is slow (w_p ~ 2 rad/s): 1.5 s time constant, no overshoot
+    assert err[0] > 0.2 and err[len(err) // 2 :].max() < 0.04 and err[-1] < 0.012
+    assert np.all(np.diff(err[:: RATE // 10]) < 0)
 
 
 def test_quad_params_missing_a_key_or_of_another_layout_is_named():
@@ -91,23 +95,22 @@ def test_faulty_multirotor_applies_the_rotor_fault_from_its_onset():
         FaultyMultirotor(qp, _faults("faults.rotor_mode=['stuck','ok','ok','ok']"))
 
 
-def test_the_papers_law_rejects_a_rotor_fault_inside_rotorpy_better_than_se3control():
-    """hummingbird, hover, rotor 1 loses 30 % at 1 s, through RotorPy's rotor model (speed limits, motor lag)."""
+@pytest.mark.parametrize("qp", [HUMMINGBIRD, CRAZYFLIE], ids=["hummingbird", "crazyflie"])
+def test_the_sized_law_rejects_a_rotor_fault_inside_rotorpy_better_than_se3control(qp):
+    """Hover, rotor 1 loses 30 % at 1 s, through RotorPy's rotor model (speed limits, motor lag,
+    its aerodynamic drag): the law sized from ``quad_params`` against RotorPy's SE3Control."""
     from vtolftc.integrations.rotorpy import FaultyMultirotor
 
     rms = {}
-    for name, ctrl in (
-        ("SE3Control", SE3Control(HUMMINGBIRD)),
-        ("rftc", RotorPyController(HUMMINGBIRD, "rftc", 1 / RATE)),
-    ):
-        hover = np.sqrt(HUMMINGBIRD["mass"] * 9.81 / 4 / HUMMINGBIRD["k_eta"])
+    for name, ctrl in (("SE3Control", SE3Control(qp)), ("rftc", RotorPyController(qp, "rftc", 1 / RATE))):
+        hover = np.sqrt(qp["mass"] * 9.81 / 4 / qp["k_eta"])
         x0 = {"x": np.array([0.0, 0.0, 1.0]), "v": np.zeros(3), "q": np.array([0, 0, 0, 1.0]), "w": np.zeros(3),
               "wind": np.zeros(3), "rotor_speeds": np.full(4, hover)}  # fmt: skip
-        env = Environment(vehicle=FaultyMultirotor(HUMMINGBIRD, _faults(), initial_state=x0), controller=ctrl,
+        env = Environment(vehicle=FaultyMultirotor(qp, _faults(), initial_state=x0), controller=ctrl,
                           trajectory=HoverTraj(x0=np.array([0.0, 0.0, 1.0])), sim_rate=RATE)  # fmt: skip
-        res = env.run(t_final=4.0, plot=False, verbose=False)
+        res = env.run(t_final=7.0, plot=False, verbose=False)
         assert res["exit"].name == "TIMEOUT"
         e = np.linalg.norm(res["state"]["x"] - res["flat"]["x"], axis=1)[res["time"] >= 1.0]
         rms[name] = float(np.sqrt(np.mean(e**2)))
-    print(f"after-fault RMS in RotorPy: {rms}")
-    assert rms["rftc"] < 0.05 and rms["SE3Control"] > 2 * rms["rftc"]
+    print(f"after-fault RMS in RotorPy ({qp['mass']} kg): {rms}")
+    assert rms["rftc"] < 0.1 and rms["SE3Control"] > 1.5 * rms["rftc"]

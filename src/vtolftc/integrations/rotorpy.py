@@ -7,9 +7,9 @@
 ``vtolftc.Controller``, the simulator's own compiled law, on a scenario built from RotorPy's
 ``quad_params``: mass, inertia, rotor layout (RotorPy's "x", or a "plus" frame) and arm from
 ``rotor_pos``, C = k_m / k_eta, rotor limits k_eta w_min^2, k_eta w_max^2 and the motor time
-constant ``tau_m``. The law's own parameters (gains, bounds, limits) come from the ``base``
-scenario (default ``quad-rotor-fault``) and ``overrides``: they are not yet sized from the
-airframe (docs/design.md says what was measured).
+constant ``tau_m``. The law's parameters come from the ``base`` scenario, by default
+``airframe-fault``, which sizes them from that vehicle and from ``control_dt``
+(``controller.sizing = "airframe"``, ``vtolftc.sizing``); ``overrides`` (``--set`` lines) win.
 
 ``FaultyMultirotor(quad_params, faults)`` is RotorPy's own vehicle model with vtolftc's faults
 (a ``vtolftc.config.Faults`` record: per rotor (13)-(14) and on the wrench (8)-(9)).
@@ -107,11 +107,12 @@ class RotorPyController:
         controller: the name of a vtolftc controller.
         control_dt: the period RotorPy calls ``update`` at (1 / sim_rate) [s]; the law's estimators
             assume it. None: the base scenario's ``sim.control_dt``.
-        base: the scenario the law's parameters come from; overrides: ``--set`` lines on top.
+        base: the scenario the law's parameters come from (default: sized from ``quad_params``);
+            overrides: ``--set`` lines on top.
     """
 
     def __init__(self, quad_params: dict, controller: str = "rftc", control_dt: float | None = None,
-                 base: str = "quad-rotor-fault", overrides: tuple[str, ...] = ()):  # fmt: skip
+                 base: str = "airframe-fault", overrides: tuple[str, ...] = ()):  # fmt: skip
         sets = scenario_overrides(quad_params)
         if control_dt is not None:
             sets += [f"sim.dt={control_dt!r}", f"sim.control_dt={control_dt!r}", f"sim.log_dt={control_dt!r}"]

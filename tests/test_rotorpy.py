@@ -114,3 +114,20 @@ def test_the_sized_law_rejects_a_rotor_fault_inside_rotorpy_better_than_se3contr
         rms[name] = float(np.sqrt(np.mean(e**2)))
     print(f"after-fault RMS in RotorPy ({qp['mass']} kg): {rms}")
     assert rms["rftc"] < 0.1 and rms["SE3Control"] > 1.5 * rms["rftc"]
+
+
+def test_the_readmes_rotorpy_example_runs_as_written():
+    """The README's block (at most 15 lines of code): RotorPy's hummingbird on RotorPy's circle, rotor 1
+    losing 30 % at 4 s inside RotorPy's vehicle, flown to the end and within 10 cm after the fault."""
+    from pathlib import Path
+
+    text = (Path(__file__).parents[1] / "README.md").read_text()
+    start = text.index("```python", text.index("Inside RotorPy"))
+    block = text[start + len("```python") : text.index("```", start + 9)]
+    assert len([ln for ln in block.splitlines() if ln.strip()]) <= 15
+    scope: dict = {}
+    exec(compile(block, "README.md", "exec"), scope)
+    res = scope["result"]
+    assert res["exit"].name == "TIMEOUT"
+    err = np.linalg.norm(res["state"]["x"] - res["flat"]["x"], axis=1)[res["time"] >= 4.0]
+    assert err.max() < 0.1

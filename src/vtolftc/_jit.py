@@ -153,3 +153,6 @@ if PackageCacheLocator not in _impl._locator_classes:
     _impl._locator_classes.insert(0, PackageCacheLocator)
 
 kernel = njit(cache=CACHE_FOLDER is not None, error_model="numpy")
+# small kernels called several times a step: inlined into their callers at numba's IR level, so
+# no array argument crosses a call boundary (numba's reference counting there was most of a step)
+leaf = njit(cache=CACHE_FOLDER is not None, error_model="numpy", inline="always")

@@ -25,7 +25,7 @@ Two rotor layouts (``vehicle.layout``), D the distance from the centre to each r
 from __future__ import annotations
 
 from . import layout as L
-from ._jit import kernel
+from ._jit import leaf
 
 ROTOR_OK = 0
 ROTOR_STUCK = 1  # locked at a given thrust from its onset
@@ -40,7 +40,7 @@ LAYOUTS = {"plus": LAYOUT_PLUS, "x": LAYOUT_X}
 INV_SQRT2 = 0.7071067811865476
 
 
-@kernel
+@leaf
 def mix(f, arm, anti, out, xl):
     """(12), or its "x" form with ``xl`` true: rotor thrusts f (4,) to [T, tau_x, tau_y, tau_z] into ``out``."""
     out[0] = f[0] + f[1] + f[2] + f[3]
@@ -54,7 +54,7 @@ def mix(f, arm, anti, out, xl):
     out[3] = anti * (f[0] - f[1] + f[2] - f[3])
 
 
-@kernel
+@leaf
 def _patterns(tau, arm, anti, xl):
     """The rotor patterns of the inverse of the mixer: roll/pitch f_rp(tau_x, tau_y) and yaw f_y(tau_z)."""
     bz = 0.25 * tau[2] / anti
@@ -68,7 +68,7 @@ def _patterns(tau, arm, anti, xl):
     return (by, -bx, -by, bx), (bz, -bz, bz, -bz)
 
 
-@kernel
+@leaf
 def unmix(thrust, tau, arm, anti, out, xl):
     """Inverse of the mixer: the rotor thrusts (4,) that produce T and tau exactly, no limits."""
     rp, y = _patterns(tau, arm, anti, xl)
@@ -76,7 +76,7 @@ def unmix(thrust, tau, arm, anti, out, xl):
         out[j] = 0.25 * thrust + rp[j] + y[j]
 
 
-@kernel
+@leaf
 def _yaw_room(f, rp, y, s_rp, f_min, f_max):
     """The interval of s_y in [0, 1] with f + s_rp rp + s_y y inside [f_min, f_max] (lo > hi: none)."""
     lo = 0.0
@@ -94,7 +94,7 @@ def _yaw_room(f, rp, y, s_rp, f_min, f_max):
     return lo, hi
 
 
-@kernel
+@leaf
 def allocate(thrust, tau, arm, anti, f_min, f_max, f, unallocated, work, xl):
     """Rotor thrusts ``f`` (4,) for the wrench (T, tau) within [f_min, f_max], by priority.
 
@@ -137,7 +137,7 @@ def allocate(thrust, tau, arm, anti, f_min, f_max, f, unallocated, work, xl):
     return t_alloc != thrust or s_rp < 1.0 or s_y < 1.0
 
 
-@kernel
+@leaf
 def rotor_thrusts(f_cmd, f_act, decay, t, sig, rf, held, veh, out):
     """The thrust each rotor produces at time ``t`` (4,), into ``out``.
 

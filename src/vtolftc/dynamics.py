@@ -14,13 +14,13 @@ from __future__ import annotations
 import math
 
 from . import layout as L
-from ._jit import kernel
+from ._jit import leaf
 from .actuators import mix, rotor_thrusts
 from .rotation import quat_to_rotation
 from .signals import eval_channels
 
 
-@kernel
+@leaf
 def plant_derivative(x, thrust, tau, d_f, d_tau, veh, r_work, out):
     """dx/dt of (4)-(7) for applied thrust T_bar and torque tau_bar, into ``out`` (13,).
 
@@ -56,7 +56,7 @@ def plant_derivative(x, thrust, tau, d_f, d_tau, veh, r_work, out):
     out[w + 2] = ji[6] * m0 + ji[7] * m1 + ji[8] * m2
 
 
-@kernel
+@leaf
 def applied_wrench(thrust_n, tau_n, rotor, sig, veh, rotor_stage, wrench_out):
     """The wrench [T_bar, tau_bar] (4,) the body receives, into ``wrench_out``.
 
@@ -76,14 +76,14 @@ def applied_wrench(thrust_n, tau_n, rotor, sig, veh, rotor_stage, wrench_out):
     wrench_out[3] = (1.0 - sig[L.CH_EPS_TAU + 2]) * tz + sig[L.CH_TAU_D + 2]
 
 
-@kernel
+@leaf
 def no_user_disturbance(t, x, out):
     """The default user disturbance: none. ``out`` (6,) = [d_f (earth), d_tau (body)]."""
     for i in range(6):
         out[i] = 0.0
 
 
-@kernel
+@leaf
 def stage_time(k, h, half_steps):
     """Time of step ``k`` plus ``half_steps`` half steps: (2k + half_steps) (h/2).
 
@@ -94,7 +94,7 @@ def stage_time(k, h, half_steps):
     return (2 * k + half_steps) * (0.5 * h)
 
 
-@kernel
+@leaf
 def stage_inputs(k, reuse, h, thrust_n, tau_n, bank, veh, rotor_stage, rotors, sig, wrench, rotor):
     """Signals, rotor thrusts and applied wrench at the RK4 stage times of step ``k``: t, t + h/2, t + h.
 
@@ -120,20 +120,20 @@ def stage_inputs(k, reuse, h, thrust_n, tau_n, bank, veh, rotor_stage, rotors, s
         applied_wrench(thrust_n, tau_n, rotor[i], sig[i], veh, rotor_stage, wrench[i])
 
 
-@kernel
+@leaf
 def _rotor_stages(k, h, rotors, sig, veh, rotor):
     f_cmd, f_act, decay, rf, held = rotors
     for i in range(3):
         rotor_thrusts(f_cmd, f_act, decay[i], stage_time(k, h, i), sig[i], rf, held, veh, rotor[i])
 
 
-@kernel
+@leaf
 def rk4_stage_half_steps(s):
     """Half steps into the step at which classical RK4 stage ``s`` (0..3) is evaluated: 0, 1, 1, 2."""
     return 0 if s == 0 else (1 if s < 3 else 2)
 
 
-@kernel
+@leaf
 def rk4_stage_state(x, ks, s, h, xs):
     """The state at which RK4 stage ``s`` (0..3) evaluates the derivative, into ``xs``."""
     c = 0.5 * rk4_stage_half_steps(s)
@@ -141,7 +141,7 @@ def rk4_stage_state(x, ks, s, h, xs):
         xs[i] = x[i] + c * h * ks[s - 1, i] if s > 0 else x[i]
 
 
-@kernel
+@leaf
 def rk4_stage_disturbance(sig, s, dist):
     """The scenario's disturbance at RK4 stage ``s`` from the signals at t, t + h/2, t + h."""
     w = rk4_stage_half_steps(s)  # index of t, t + h/2, t + h in ``sig``
@@ -151,7 +151,7 @@ def rk4_stage_disturbance(sig, s, dist):
     return w
 
 
-@kernel
+@leaf
 def rk4_combine(x, ks, h):
     """x += h/6 (k1 + 2 k2 + 2 k3 + k4), then renormalise the quaternion."""
     for i in range(L.N_X):
@@ -162,7 +162,7 @@ def rk4_combine(x, ks, h):
         x[i] /= qn
 
 
-@kernel
+@leaf
 def rk4_step(x, h, veh, sig, wrench, ks, xs, r_work, dist):
     """Advance ``x`` in place by one classical RK4 step of length ``h`` (no user disturbance).
 

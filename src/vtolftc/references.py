@@ -23,13 +23,13 @@ import math
 import numpy as np
 
 from . import layout as L
-from ._jit import kernel
+from ._jit import leaf
 
 REFERENCE_KINDS = {"hover": 0, "circle": 1, "figure8": 2}
 YAW_KINDS = {"constant": 0, "ramp": 1}
 
 
-@kernel
+@leaf
 def _harmonic(out, col, offset, amp, w, phase, cosine):
     """Write amp*f(w t + phase) and four derivatives, f = cos or sin, into out[col + 3n].
 
@@ -54,7 +54,7 @@ def _harmonic(out, col, offset, amp, w, phase, cosine):
     out[col + 12] = wn * f0
 
 
-@kernel
+@leaf
 def eval_reference(ref, t, out):
     """Reference at time ``t`` into ``out`` (N_REFOUT,), layout ``RO_*``."""
     for i in range(L.N_REFOUT):

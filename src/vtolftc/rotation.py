@@ -20,10 +20,10 @@ import math
 
 import numpy as np
 
-from ._jit import kernel
+from ._jit import leaf
 
 
-@kernel
+@leaf
 def euler_to_rotation(phi: float, theta: float, psi: float, out: np.ndarray) -> None:
     """R(gamma) of Section III-A into ``out`` (3, 3)."""
     cf, sf = math.cos(phi), math.sin(phi)
@@ -40,7 +40,7 @@ def euler_to_rotation(phi: float, theta: float, psi: float, out: np.ndarray) -> 
     out[2, 2] = cf * ct
 
 
-@kernel
+@leaf
 def rotation_to_euler(r: np.ndarray, out: np.ndarray) -> None:
     """Z-Y-X Euler angles [phi, theta, psi] of a rotation matrix, into ``out`` (3,).
 
@@ -56,7 +56,7 @@ def rotation_to_euler(r: np.ndarray, out: np.ndarray) -> None:
     out[2] = math.atan2(r[1, 0], r[0, 0])
 
 
-@kernel
+@leaf
 def quat_to_rotation(q: np.ndarray, out: np.ndarray) -> None:
     """Rotation matrix (body to earth) of a unit quaternion [w, x, y, z], into ``out``."""
     w, x, y, z = q[0], q[1], q[2], q[3]
@@ -71,7 +71,7 @@ def quat_to_rotation(q: np.ndarray, out: np.ndarray) -> None:
     out[2, 2] = 1.0 - 2.0 * (x * x + y * y)
 
 
-@kernel
+@leaf
 def euler_quat(phi: float, theta: float, psi: float):
     """Unit quaternion (w, x, y, z) of R(gamma) = Rz(psi) Ry(theta) Rx(phi), as a tuple."""
     cf, sf = math.cos(0.5 * phi), math.sin(0.5 * phi)
@@ -85,13 +85,13 @@ def euler_quat(phi: float, theta: float, psi: float):
     )
 
 
-@kernel
+@leaf
 def euler_to_quat(phi: float, theta: float, psi: float, out: np.ndarray) -> None:
     """Unit quaternion [w, x, y, z] of R(gamma) = Rz(psi) Ry(theta) Rx(phi), into ``out``."""
     out[0], out[1], out[2], out[3] = euler_quat(phi, theta, psi)
 
 
-@kernel
+@leaf
 def theta_matrix(phi: float, theta: float, out: np.ndarray) -> None:
     """Theta(gamma) of (6): body rates = Theta(gamma) gamma_dot."""
     cf, sf = math.cos(phi), math.sin(phi)
@@ -107,7 +107,7 @@ def theta_matrix(phi: float, theta: float, out: np.ndarray) -> None:
     out[2, 2] = cf * ct
 
 
-@kernel
+@leaf
 def theta_dot_matrix(phi: float, theta: float, phi_dot: float, theta_dot: float, out: np.ndarray) -> None:
     """d/dt Theta(gamma) of Section III-A."""
     cf, sf = math.cos(phi), math.sin(phi)
@@ -123,7 +123,7 @@ def theta_dot_matrix(phi: float, theta: float, phi_dot: float, theta_dot: float,
     out[2, 2] = -phi_dot * sf * ct - theta_dot * cf * st
 
 
-@kernel
+@leaf
 def theta_inverse(phi: float, theta: float, out: np.ndarray) -> None:
     """Theta(gamma)^-1 in closed form (det Theta = cos theta, Section III-A)."""
     cf, sf = math.cos(phi), math.sin(phi)
@@ -140,7 +140,7 @@ def theta_inverse(phi: float, theta: float, out: np.ndarray) -> None:
     out[2, 2] = cf / ct
 
 
-@kernel
+@leaf
 def wrap_angle(a: float) -> float:
     """Angle wrapped to [-pi, pi)."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi

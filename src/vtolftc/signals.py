@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._jit import kernel
+from ._jit import leaf
 from .errors import ConfigError
 
 TERM_CONST = 0
@@ -284,7 +284,7 @@ class SignalBank:
         return out
 
 
-@kernel
+@leaf
 def eval_channels(terms, start, onset, since_onset, t, out):
     """Every channel at time ``t`` into ``out`` (n_channels,)."""
     for ch in range(onset.shape[0]):
@@ -311,7 +311,7 @@ def eval_channels(terms, start, onset, since_onset, t, out):
         out[ch] = acc
 
 
-@kernel
+@leaf
 def eval_grid(terms, start, onset, since_onset, times, out):
     """eval_channels at each of ``times`` into ``out`` (n_times, n_channels)."""
     for i in range(times.shape[0]):

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import math
 
-from .._jit import kernel
+from .._jit import leaf
 
 
-@kernel
+@leaf
 def gyroscopic(j, w0, w1, w2):
     """omega x J omega (3,) for J (9,) row-major and body rates omega, as a tuple."""
     jw0 = j[0] * w0 + j[1] * w1 + j[2] * w2
@@ -16,7 +16,7 @@ def gyroscopic(j, w0, w1, w2):
     return (w1 * jw2 - w2 * jw1, w2 * jw0 - w0 * jw2, w0 * jw1 - w1 * jw0)
 
 
-@kernel
+@leaf
 def body_torque(j, acc, w0, w1, w2, out, at):
     """tau = J acc + omega x J omega into ``out[at:at + 3]``: the torque that gives the body the
     angular acceleration ``acc`` (3,) at body rates omega."""
@@ -25,7 +25,7 @@ def body_torque(j, acc, w0, w1, w2, out, at):
         out[at + i] = j[3 * i] * acc[0] + j[3 * i + 1] * acc[1] + j[3 * i + 2] * acc[2] + wxjw[i]
 
 
-@kernel
+@leaf
 def desired_rotation(fx, fy, fz, psi, rd):
     """R_d (3, 3) with b3_d along the force (fx, fy, fz) and heading psi (Lee et al. 2010):
     b2_d = b3_d x [cos psi, sin psi, 0] normalised, b1_d = b2_d x b3_d; the columns of ``rd``.

@@ -43,7 +43,7 @@ from __future__ import annotations
 import math
 
 from .. import layout as L
-from .._jit import kernel
+from .._jit import kernel, leaf
 from ..rotation import quat_to_rotation, rotation_to_euler, theta_dot_matrix, theta_inverse, theta_matrix, wrap_angle
 from .common import gyroscopic
 
@@ -51,7 +51,7 @@ SQRT3 = math.sqrt(3.0)
 ETA_FLOOR = 1e-300  # numerical guard only: exp(-alpha t) underflows to 0 past alpha t ~ 745
 
 
-@kernel
+@leaf
 def _estimate_derivatives(cp, cs, h, phi_c, theta_c, out2):
     """First and second derivatives of the (21) command (phi_c, theta_c): out2[0] = rates, out2[1] = accelerations.
 
@@ -98,7 +98,7 @@ def _estimate_derivatives(cp, cs, h, phi_c, theta_c, out2):
     cs[L.CS_INIT] = n_seen + 1.0
 
 
-@kernel
+@leaf
 def _filter_rate(z1, z2, u, wn, zeta, rate_max):
     """z2' of the command filter: 2 zeta w_n (sat(w_n / (2 zeta) (u - z1)) - z2), sat at rate_max (0: none).
 
@@ -111,7 +111,7 @@ def _filter_rate(z1, z2, u, wn, zeta, rate_max):
     return 2.0 * zeta * wn * (r - z2)
 
 
-@kernel
+@leaf
 def _filter_axis(cs, k, cmd, start, first, unwrap, wn, zeta, rate_max, h, out2, i):
     """One axis of the command filter: outputs its rate and acceleration into out2[0, i] and
     out2[1, i], advances its state cs[k], cs[k + 1] over the control period, returns the command."""
@@ -142,7 +142,7 @@ def _filter_axis(cs, k, cmd, start, first, unwrap, wn, zeta, rate_max, h, out2, 
     return command
 
 
-@kernel
+@leaf
 def _command_filter(cp, cs, h, cmd0, cmd1, cmd2, att0, att1, att2, out2):
     """The practical command filter (``DERIV_FILTERED_COMMAND``) on roll, pitch and yaw.
 
@@ -165,7 +165,7 @@ def _command_filter(cp, cs, h, cmd0, cmd1, cmd2, att0, att1, att2, out2):
     return c0, c1, c2
 
 
-@kernel
+@leaf
 def limit_force_command(u, u_max, u_z_min, tan_tilt):
     """Tilt and magnitude limits on the force command u (3,), in place (practical; off at 0).
 

@@ -199,36 +199,14 @@ def limit_force_command(u, u_max, u_z_min, tan_tilt):
     return acted
 
 
-@kernel
-def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
-    """One control step of (20)-(28).
-
-    Args:
-        x: plant state (N_X,), see ``vtolftc.layout``.
-        t: time [s].
-        ref: reference output (N_REFOUT,) at ``t``.
-        veh: vehicle parameters (N_VEH,).
-        cp: controller parameters (N_CTRL,).
-        cs: controller state (N_CSTATE,), updated in place.
-        h: control period [s], used by the derivative estimator.
-        wk: scratch (4, 3, 3); vw: scratch (5, 3).
-        out: controller output (N_COUT,), layout ``CO_*``.
-    """
-    m = veh[L.VEH_MASS]
-    g = veh[L.VEH_G]
+@leaf
+def position_loop(x, ref, cp, cs, g, eta_p, h, out):
+    """The force command (23) before the practical limits: s_p = c_p p_e + v_e, u_nom (23a),
+    vartheta_p, the bias term (23c) and the efficiency term (23b), plus the practical integral
+    action (``C_KI_P``). Writes s_p into ``out[CO_SP]``; returns u_c."""
     c_p = cp[L.C_CP]
     k_p = cp[L.C_KP]
-    c_a = cp[L.C_CA]
-    k_a = cp[L.C_KA]
     eps_bar = cp[L.C_EPS_BAR]
-    eps_bar_tau = cp[L.C_EPS_BAR_TAU]
-    eta0 = math.exp(-cp[L.C_ALPHA] * t)
-    eta_p = max(eta0, cp[L.C_ETA_FLOOR_P], ETA_FLOOR)  # the boundary layer is a floor on eta
-    eta_a = max(eta0, ETA_FLOOR)
-    flag = 0.0
-
-    # ---- position loop -----------------------------------------------------------
-    # s_p = c_p p_e + v_e (below (23)); u_nom (23a); vartheta_p; u_p,2 (23c)
     u_bar0 = 0.0
     u_bar1 = 0.0
     u_bar2 = 0.0
@@ -259,6 +237,112 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     u_c0 = u_bar0 - gain_p1 * out[L.CO_UC + 0]  # (23) with (23b)
     u_c1 = u_bar1 - gain_p1 * out[L.CO_UC + 1]
     u_c2 = u_bar2 - gain_p1 * out[L.CO_UC + 2]
+    return u_c0, u_c1, u_c2
+
+
+@leaf
+def attitude_command(u_c0, u_c1, u_c2, u_norm, psi):
+    """(21): the roll and pitch commands (phi_c, theta_c) that point the thrust along u_c for yaw psi."""
+    cr = math.cos(psi)
+    sr = math.sin(psi)
+    if u_norm > 0.0:
+        arg = (u_c0 * sr - u_c1 * cr) / u_norm
+        arg = min(1.0, max(-1.0, arg))
+    else:
+        arg = 0.0
+    phi_c = math.asin(arg)
+    num = u_c0 * cr + u_c1 * sr
+    if u_c2 != 0.0:
+        theta_c = math.atan(num / u_c2)
+    else:
+        theta_c = math.copysign(0.5 * math.pi, num) if num != 0.0 else 0.0
+    return phi_c, theta_c
+
+
+@leaf
+def barrier_gains(theta_c, theta_c_d, theta_c_dd, the, the_d, c_a, sat):
+    """The pitch gain of the barrier manifold (26), c_a (1 + Gamma_1) + Gamma_2, and its derivative.
+
+    k_theta = pi/2 - |theta_c|; Gamma_1 = 1 / (k_theta^2 - theta_e^2), Gamma_2 = |k_theta' / k_theta|.
+    ``sat`` > 0 (``on_barrier_left = "saturate"``): Gamma_1 is evaluated at |theta_e| = sat k_theta
+    whenever |theta_e| exceeds it. Returns (gain, its time derivative, k_theta, left) with ``left``
+    true when |theta_e| >= k_theta (the domain of (26) is left).
+    """
+    sgn = 1.0 if theta_c > 0.0 else (-1.0 if theta_c < 0.0 else 0.0)
+    k_th = 0.5 * math.pi - abs(theta_c)
+    k_th_d = -sgn * theta_c_d
+    k_th_dd = -sgn * theta_c_dd
+    left = not abs(the) < k_th
+    if sat > 0.0 and abs(the) > sat * k_th:
+        sg = 1.0 if the > 0.0 else -1.0
+        the = sg * sat * k_th
+        the_d = sg * sat * k_th_d
+    den = k_th * k_th - the * the
+    g1 = 1.0 / den
+    g1_d = -(2.0 * k_th * k_th_d - 2.0 * the * the_d) / (den * den)
+    ratio = k_th_d / k_th
+    g2 = abs(ratio)
+    g2_d = (1.0 if ratio > 0.0 else (-1.0 if ratio < 0.0 else 0.0)) * (k_th_dd * k_th - k_th_d * k_th_d) / (k_th * k_th)
+    return c_a * (1.0 + g1) + g2, c_a * g1_d + g2_d, k_th, left
+
+
+@leaf
+def attitude_torque(cp, cs, j, wxjw, th_m, tinv, s_a, varpi, eta_a, h, tau_nom, vth_a, out):
+    """(28): tau = tau_nom (28a) + tau_a,1 (28b) + tau_a,2 (28c) into ``out[CO_TAU]``, from varpi of
+    (27) and s_a of (26), with the practical boundary layer (``C_KAPPA_A``) and integral action
+    (``C_KI_A``)."""
+    k_a = cp[L.C_KA]
+    for i in range(3):
+        jv = j[3 * i] * varpi[0] + j[3 * i + 1] * varpi[1] + j[3 * i + 2] * varpi[2]
+        tis = tinv[0, i] * s_a[0] + tinv[1, i] * s_a[1] + tinv[2, i] * s_a[2]  # Theta^-T s_a
+        tau_nom[i] = wxjw[i] - jv - k_a * tis  # (28a)
+        vth_a[i] = th_m[i, 0] * s_a[0] + th_m[i, 1] * s_a[1] + th_m[i, 2] * s_a[2]  # Theta s_a
+    eps_bar_tau = cp[L.C_EPS_BAR_TAU]
+    gain_a1 = eps_bar_tau / (1.0 - eps_bar_tau)
+    kappa = cp[L.C_KAPPA_A]
+    for i in range(3):
+        rho_a = cp[L.C_RHO_A + i]
+        # practical (kappa > 0): the slope of each robust term at 0, over J_ii, times the time
+        # scale T of the torque path (control period + rotor lag) is at most kappa, i.e.
+        # eta_i >= T slope / (kappa J_ii); off, eta_i = eta_a
+        h_j = cp[L.C_TORQUE_PERIOD] / (kappa * j[4 * i]) if kappa > 0.0 else 0.0
+        eta_c = max(eta_a, h_j * rho_a)
+        tau_a2 = -math.tanh(vth_a[i] / eta_c) * rho_a  # (28c)
+        psi_a = abs(tau_nom[i] + tau_a2)  # Psi_a = diag|varrho_a|, varrho_a = tau_nom + tau_a,2
+        eta_b = max(eta_a, h_j * gain_a1 * psi_a * psi_a)
+        tau_a1 = -gain_a1 * psi_a * math.tanh(psi_a * vth_a[i] / eta_b)  # (28b)
+        tau = tau_nom[i] + tau_a1 + tau_a2  # (28)
+        if cp[L.C_KI_A] > 0.0:  # practical integral action, held within rho_a,i
+            tau += cs[L.CS_IA + i]
+            cs[L.CS_IA + i] = min(rho_a, max(-rho_a, cs[L.CS_IA + i] - cp[L.C_KI_A] * k_a * vth_a[i] * h))
+        out[L.CO_TAU + i] = tau
+
+
+@kernel
+def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
+    """One control step of (20)-(28): the position loop (23), the thrust (20), the extraction (21),
+    the command's derivatives, the barrier manifold (26), varpi (27) and the torque (28).
+
+    Args:
+        x: plant state (N_X,), see ``vtolftc.layout``.
+        t: time [s].
+        ref: reference output (N_REFOUT,) at ``t``.
+        veh: vehicle parameters (N_VEH,).
+        cp: controller parameters (N_CTRL,).
+        cs: controller state (N_CSTATE,), updated in place.
+        h: control period [s], used by the derivative estimator.
+        wk: scratch (4, 3, 3); vw: scratch (5, 3).
+        out: controller output (N_COUT,), layout ``CO_*``.
+    """
+    m = veh[L.VEH_MASS]
+    g = veh[L.VEH_G]
+    eta0 = math.exp(-cp[L.C_ALPHA] * t)
+    eta_p = max(eta0, cp[L.C_ETA_FLOOR_P], ETA_FLOOR)  # the boundary layer is a floor on eta
+    eta_a = max(eta0, ETA_FLOOR)
+    flag = 0.0
+
+    # ---- position loop: (23), the practical limits on u_c, (20) ---------------------------
+    u_c0, u_c1, u_c2 = position_loop(x, ref, cp, cs, g, eta_p, h, out)
     uc = out[L.CO_UC : L.CO_UC + 3]
     uc[0] = u_c0
     uc[1] = u_c1
@@ -276,26 +360,14 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     rotation_to_euler(r, gam)
     phi, theta = gam[0], gam[1]
 
-    # (21): roll and pitch commands from the direction of u_c for the yaw that is tracked: the
-    # reference's, or with the command filter the filter's yaw (the measured yaw at the start)
+    # (21) for the yaw that is tracked: the reference's, or with the command filter the
+    # filter's yaw (the measured yaw at the start)
     psi_r = ref[L.RO_PSI]
     filtered = int(cp[L.C_DERIV]) == L.DERIV_FILTERED_COMMAND
     psi_21 = psi_r
     if filtered:
         psi_21 = cs[L.CS_CMD + 4] if cs[L.CS_INIT] > 0.0 else gam[2]
-    cr = math.cos(psi_21)
-    sr = math.sin(psi_21)
-    if u_norm > 0.0:
-        arg = (u_c0 * sr - u_c1 * cr) / u_norm
-        arg = min(1.0, max(-1.0, arg))
-    else:
-        arg = 0.0
-    phi_c = math.asin(arg)
-    num = u_c0 * cr + u_c1 * sr
-    if u_c2 != 0.0:
-        theta_c = math.atan(num / u_c2)
-    else:
-        theta_c = math.copysign(0.5 * math.pi, num) if num != 0.0 else 0.0
+    phi_c, theta_c = attitude_command(u_c0, u_c1, u_c2, u_norm, psi_21)
     if not u_c2 > 0.0:
         flag += L.FLAG_UCZ
 
@@ -321,29 +393,14 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     ge = (gam[0] - gc[0], gam[1] - gc[1], wrap_angle(gam[2] - gc[2]))
     ged = (gd0 - gcd[0], gd1 - gcd[1], gd2 - gcd[2])
 
-    # Gamma_1, Gamma_2 of (26) and their derivatives, with k_theta = pi/2 - |theta_c|
-    sgn = 1.0 if theta_c > 0.0 else (-1.0 if theta_c < 0.0 else 0.0)
-    k_th = 0.5 * math.pi - abs(theta_c)
-    k_th_d = -sgn * gcd[1]
-    k_th_dd = -sgn * gcdd[1]
-    the, the_d = ge[1], ged[1]
-    if not abs(the) < k_th:
+    # (26): s_a = ged + (c_a (I + Gamma_1) + Gamma_2) ge
+    c_a = cp[L.C_CA]
+    k1, k1_d, k_th, left = barrier_gains(theta_c, gcd[1], gcdd[1], ge[1], ged[1], c_a, cp[L.C_BARRIER_SAT])
+    if left:
         flag += L.FLAG_BARRIER
-    rho = cp[L.C_BARRIER_SAT]
-    if rho > 0.0 and abs(the) > rho * k_th:
-        # on_barrier_left = "saturate": Gamma_1 is evaluated at |theta_e| = rho k_theta
-        sg = 1.0 if the > 0.0 else -1.0
-        the = sg * rho * k_th
-        the_d = sg * rho * k_th_d
-    den = k_th * k_th - the * the
-    g1 = 1.0 / den
-    g1_d = -(2.0 * k_th * k_th_d - 2.0 * the * the_d) / (den * den)
-    ratio = k_th_d / k_th
-    g2 = abs(ratio)
-    g2_d = (1.0 if ratio > 0.0 else (-1.0 if ratio < 0.0 else 0.0)) * (k_th_dd * k_th - k_th_d * k_th_d) / (k_th * k_th)
-    kk = (c_a, c_a * (1.0 + g1) + g2, c_a)  # c_a (I + Gamma_1) + Gamma_2
-    kk_d = (0.0, c_a * g1_d + g2_d, 0.0)
-    s_a = (ged[0] + kk[0] * ge[0], ged[1] + kk[1] * ge[1], ged[2] + kk[2] * ge[2])  # (26)
+    kk = (c_a, k1, c_a)
+    kk_d = (0.0, k1_d, 0.0)
+    s_a = (ged[0] + kk[0] * ge[0], ged[1] + kk[1] * ge[1], ged[2] + kk[2] * ge[2])
 
     th_m = wk[1]
     thd_m = wk[2]
@@ -352,7 +409,7 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     j = veh[L.VEH_J : L.VEH_J + 9]
     wxjw = gyroscopic(j, w0, w1, w2)
 
-    # varpi of (27), then J varpi
+    # varpi of (27)
     varpi = vw[2]
     for i in range(3):
         acc = 0.0
@@ -361,31 +418,8 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
             acc += (thd_m[i, k] * kk[k] + th_m[i, k] * kk_d[k]) * ge[k]
             acc -= thd_m[i, k] * gcd[k] + th_m[i, k] * gcdd[k]
         varpi[i] = acc
-    tau_nom = vw[3]
-    vth_a = vw[4]
+    attitude_torque(cp, cs, j, wxjw, th_m, tinv, s_a, varpi, eta_a, h, vw[3], vw[4], out)  # (28)
     for i in range(3):
-        jv = j[3 * i] * varpi[0] + j[3 * i + 1] * varpi[1] + j[3 * i + 2] * varpi[2]
-        tis = tinv[0, i] * s_a[0] + tinv[1, i] * s_a[1] + tinv[2, i] * s_a[2]  # Theta^-T s_a
-        tau_nom[i] = wxjw[i] - jv - k_a * tis  # (28a)
-        vth_a[i] = th_m[i, 0] * s_a[0] + th_m[i, 1] * s_a[1] + th_m[i, 2] * s_a[2]  # Theta s_a
-    gain_a1 = eps_bar_tau / (1.0 - eps_bar_tau)
-    kappa = cp[L.C_KAPPA_A]
-    for i in range(3):
-        rho_a = cp[L.C_RHO_A + i]
-        # practical (kappa > 0): the slope of each robust term at 0, over J_ii, times the time
-        # scale T of the torque path (control period + rotor lag) is at most kappa, i.e.
-        # eta_i >= T slope / (kappa J_ii); off, eta_i = eta_a
-        h_j = cp[L.C_TORQUE_PERIOD] / (kappa * j[4 * i]) if kappa > 0.0 else 0.0
-        eta_c = max(eta_a, h_j * rho_a)
-        tau_a2 = -math.tanh(vth_a[i] / eta_c) * rho_a  # (28c)
-        psi_a = abs(tau_nom[i] + tau_a2)  # Psi_a = diag|varrho_a|, varrho_a = tau_nom + tau_a,2
-        eta_b = max(eta_a, h_j * gain_a1 * psi_a * psi_a)
-        tau_a1 = -gain_a1 * psi_a * math.tanh(psi_a * vth_a[i] / eta_b)  # (28b)
-        tau = tau_nom[i] + tau_a1 + tau_a2  # (28)
-        if cp[L.C_KI_A] > 0.0:  # practical integral action, held within rho_a,i
-            tau += cs[L.CS_IA + i]
-            cs[L.CS_IA + i] = min(rho_a, max(-rho_a, cs[L.CS_IA + i] - cp[L.C_KI_A] * k_a * vth_a[i] * h))
-        out[L.CO_TAU + i] = tau
         out[L.CO_GC + i] = gc[i]
         out[L.CO_GCD + i] = gcd[i]
         out[L.CO_GCDD + i] = gcdd[i]

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from vtolftc import ConfigError
+from vtolftc.errors import ConfigTypeError
 
 pytest.importorskip("rotorpy")
 from rotorpy.controllers.quadrotor_control import SE3Control  # noqa: E402
@@ -91,8 +92,34 @@ def test_faulty_multirotor_applies_the_rotor_fault_from_its_onset():
     r1 = qp["rotor_pos"]["r1"]
     d = -lost + 0.2  # rotor 1's change of thrust, at (+x, +y)
     np.testing.assert_allclose(m1[:2], m0[:2] + np.array([r1[1] * d, -r1[0] * d]), atol=1e-12)
-    with pytest.raises(ConfigError, match="rotor_mode"):
-        FaultyMultirotor(qp, _faults("faults.rotor_mode=['stuck','ok','ok','ok']"))
+    with pytest.raises(ConfigTypeError, match="faults"):
+        FaultyMultirotor(qp, {"rotor_eps": [0.3, 0, 0, 0]})
+
+
+def test_faulty_multirotor_locks_a_stuck_and_a_held_rotor_from_its_onset():
+    """Rotor 1 stuck at 2 N, rotor 2 held at its speed at the onset (1 s): the wrench RotorPy computes
+    uses those speeds whatever the rotors are commanded; the other two rotors are RotorPy's own."""
+    from vtolftc.integrations.rotorpy import FaultyMultirotor
+
+    qp, k = HUMMINGBIRD, HUMMINGBIRD["k_eta"]
+    faults = _faults("faults.rotor_eps=[0,0,0,0]", "faults.rotor_mode=['stuck','hold','ok','ok']",
+                     "faults.rotor_stuck_value=[2.0,0,0,0]")  # fmt: skip
+    v = FaultyMultirotor(qp, faults, aero=False)
+    state = {"x": np.zeros(3), "v": np.zeros(3), "q": np.array([0, 0, 0, 1.0]), "w": np.zeros(3),
+             "wind": np.zeros(3), "rotor_speeds": np.array([900.0, 950.0, 1000.0, 1050.0])}  # fmt: skip
+    ctrl = {"cmd_motor_speeds": np.full(4, 1000.0)}
+    state = v.step(state, ctrl, 0.5)  # before the onset: nothing locked
+    w = np.array([1100.0, 1200.0, 1300.0, 1400.0])
+    f, _ = v.compute_body_wrench(np.zeros(3), w, np.zeros(3))
+    assert np.isclose(f[2], k * np.sum(w**2))
+    state = v.step(state, ctrl, 0.5)  # t = 0.5 -> 1.0
+    held = float(state["rotor_speeds"][1])  # what rotor 2 turns at when its fault starts
+    state = v.step(state, ctrl, 0.01)  # the first step at t >= 1 locks them
+    f, _ = v.compute_body_wrench(np.zeros(3), w, np.zeros(3))
+    assert np.isclose(f[2], 2.0 + k * held**2 + k * (w[2] ** 2 + w[3] ** 2), rtol=1e-12)
+    state = v.step(state, {"cmd_motor_speeds": np.full(4, 200.0)}, 0.2)
+    f2, _ = v.compute_body_wrench(np.zeros(3), w, np.zeros(3))
+    assert np.isclose(f2[2], f[2], rtol=1e-12)  # still locked
 
 
 @pytest.mark.parametrize("qp", [HUMMINGBIRD, CRAZYFLIE], ids=["hummingbird", "crazyflie"])

@@ -165,10 +165,12 @@ def faulty_multirotor_class():
             efficiency eps_j(t) of (13)-(14), as the rotor's thrust and drag torque coefficients
             scaled by (1 - eps_j) (its speed by sqrt(1 - eps_j) in RotorPy's wrench), a thrust
             bias f_j,d(t) along body z at the rotor (with its lever arm and its drag torque C f_j,d),
-            and the mode ``lost`` (no thrust). On the body wrench (8)-(9): thrust T (1 - eps) + T_d
+            and the modes of ``faults.rotor_mode``: ``lost`` (no thrust), ``stuck`` (the rotor turns at
+            the speed that gives ``rotor_stuck_value`` of thrust, k_eta w^2 = f, within its speed limits), ``hold`` (it keeps the
+            speed it had at the start of the first step at or after its onset). A rotor in one of these
+            modes has no loss of efficiency or bias. On the body wrench (8)-(9): thrust T (1 - eps) + T_d
             along body z, torque (I - Upsilon) tau + tau_d. Signals are evaluated once per RotorPy
-            step, at its start; time is counted from the vehicle's first step. ``stuck`` and ``hold``
-            rotors are not modelled here (ConfigError).
+            step, at its start; time is counted from the vehicle's first step.
             """
 
             def __init__(self, quad_params, faults, **kwargs):
@@ -176,17 +178,23 @@ def faulty_multirotor_class():
 
                 if not isinstance(faults, Faults):
                     raise ConfigTypeError("faults", faults, "a vtolftc.config.Faults record")
-                for j, mode in enumerate(faults.rotor_mode):
-                    if mode not in ("ok", "lost"):
-                        raise ConfigError(f"faults.rotor_mode[{j}]", mode, "'ok' or 'lost' inside RotorPy")
                 super().__init__(quad_params, **kwargs)
                 self.faults = faults
                 self.t = 0.0
                 self._bank = _fault_bank(faults)
                 self._sig = np.zeros(self._bank.onset.size)
+                self._locked = np.full(4, np.nan)  # the speed of a stuck or held rotor, once it acts
 
             def step(self, state, control, t_step):
                 self._sig = self._bank.evaluate([self.t])[0]
+                onsets = self.faults.rotor_onsets()
+                for j, mode in enumerate(self.faults.rotor_mode):
+                    if self.t >= onsets[j] and np.isnan(self._locked[j]):
+                        if mode == "stuck":
+                            w = math.sqrt(self.faults.rotor_stuck_value[j] / self.k_eta)
+                            self._locked[j] = min(max(w, self.rotor_speed_min), self.rotor_speed_max)
+                        elif mode == "hold":
+                            self._locked[j] = float(state["rotor_speeds"][j])
                 out = super().step(state, control, t_step)
                 self.t += t_step
                 return out
@@ -194,12 +202,19 @@ def faulty_multirotor_class():
             def compute_body_wrench(self, body_rates, rotor_speeds, body_airspeed_vector):
                 s = self._sig
                 eps_r = np.array(s[8:12])
-                for j, mode in enumerate(self.faults.rotor_mode):
-                    if mode == "lost" and self.t >= self.faults.rotor_onsets()[j]:
-                        eps_r[j] = 1.0
-                speeds = rotor_speeds * np.sqrt(np.clip(1.0 - eps_r, 0.0, 1.0))
-                f, m = super().compute_body_wrench(body_rates, speeds, body_airspeed_vector)
                 bias = np.array(s[12:16])
+                speeds = np.array(rotor_speeds, dtype=float)
+                onsets = self.faults.rotor_onsets()
+                for j, mode in enumerate(self.faults.rotor_mode):
+                    if mode == "ok" or self.t < onsets[j]:
+                        continue
+                    eps_r[j] = bias[j] = 0.0
+                    if mode == "lost":
+                        eps_r[j] = 1.0
+                    else:
+                        speeds[j] = self._locked[j]
+                speeds = speeds * np.sqrt(np.clip(1.0 - eps_r, 0.0, 1.0))
+                f, m = super().compute_body_wrench(body_rates, speeds, body_airspeed_vector)
                 if np.any(bias != 0.0):
                     forces = np.zeros((3, self.num_rotors))
                     forces[2] = bias

@@ -101,9 +101,21 @@ def attitude_period_limit(
 def evaluate(scn: Scenario) -> list[Condition]:
     """Every condition for ``scn`` (flown by the controller section as it stands)."""
     c = scn.controller
-    v = scn.vehicle
+    v = scn.model_vehicle()  # the law's conditions are written in the vehicle the law knows
     g = v.gravity
     out: list[Condition] = []
+    if v is not scn.vehicle:
+        p = scn.vehicle
+        dj = np.abs(v.J - p.J).max() / np.abs(p.J).max()
+        out.append(
+            Condition(
+                "model mismatch",
+                None,
+                f"law's mass {v.mass:.4g} kg vs plant's {p.mass:.4g} kg ({100 * (v.mass / p.mass - 1):+.1f} %); "
+                f"inertia off by {100 * dj:.1f} % of its largest entry",
+                "the conditions below use the law's model; the error itself acts as a disturbance",
+            )
+        )
     times = np.linspace(0.0, scn.sim.t_final, GRID)
     sig = build_bank(scn).evaluate(times)
     after = times >= scn.faults.first_onset()

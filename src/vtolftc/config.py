@@ -98,7 +98,9 @@ class Spec:
             for i, x in enumerate(xs):
                 self._range(f"{key}[{i}]", x)
             return xs
-        if self.kind == "inertia":
+        if self.kind == "inertia_opt" and _is_list(v) and len(v) == 0:
+            return ()  # the plant's
+        if self.kind in ("inertia", "inertia_opt"):
             return _inertia(key, v)
         if self.kind == "choice":
             if not isinstance(v, str) or v not in self.choices:
@@ -231,6 +233,16 @@ class Vehicle(_Section):
         return _as_matrix(self.inertia)
 
 
+def model_vehicle(vehicle: Vehicle, mass: float, inertia: tuple) -> Vehicle:
+    """``vehicle`` with the controller's model values (0 / () = the plant's)."""
+    changes: dict[str, Any] = {}
+    if mass:
+        changes["mass"] = mass
+    if inertia:
+        changes["inertia"] = inertia
+    return replace(vehicle, **changes) if changes else vehicle
+
+
 def _as_matrix(inertia) -> np.ndarray:
     arr = np.array(inertia, dtype=float)
     return np.diag(arr) if arr.ndim == 1 else arr
@@ -342,6 +354,20 @@ class Controller(_Section):
         hi=1.0,
         doc="per-axis boundary layer of (28b)-(28c): (control_dt + rotor lag) slope / J_ii <= kappa_a; 0 = off",
         why="a sampled first-order loop with a per-step gain of 2 or more is unstable",
+    )
+    model_mass: float = _F(
+        0.0,
+        "float",
+        lo=0.0,
+        hi=1e3,
+        lo_open=False,
+        hi_open=False,
+        doc="the mass the law believes [kg] (model mismatch); 0 = the plant's vehicle.mass",
+    )
+    model_inertia: tuple = _F(
+        (),
+        "inertia_opt",
+        doc="the inertia the law believes [kg m^2], diagonal or 3x3 (model mismatch); [] = the plant's",
     )
     ki_a: float = _F(
         0.0,
@@ -544,6 +570,12 @@ class Scenario:
         """What is legal here but almost surely not meant, one line each (``load_scenario`` warns)."""
         return scenario_warnings(self)
 
+    def model_vehicle(self) -> Vehicle:
+        """The vehicle as the controller knows it: ``vehicle`` with ``controller.model_mass`` and
+        ``controller.model_inertia`` where they are set (model mismatch); the plant keeps ``vehicle``."""
+        c = self.controller
+        return model_vehicle(self.vehicle, c.model_mass, c.model_inertia)
+
     def with_controller(self, name: str) -> Scenario:
         """This scenario flown by the named controller (``rftc`` or ``baseline``)."""
         from .control.registry import controller_params
@@ -625,8 +657,9 @@ def _sized(raw: dict) -> tuple[dict, tuple]:
     from .sizing import size
 
     parts = {sec: _section(sec, SECTIONS[sec], raw.get(sec, {})) for sec in ("vehicle", "actuators", "sim")}
-    _section("controller", Controller, ctrl)  # its own values first: a bad one is named as such
-    derived = size(ctrl, parts["vehicle"], parts["actuators"], parts["sim"])
+    own = _section("controller", Controller, ctrl)
+    model = model_vehicle(parts["vehicle"], own.model_mass, own.model_inertia)
+    derived = size(ctrl, model, parts["actuators"], parts["sim"], plant=parts["vehicle"])
     out = dict(raw)
     out["controller"] = {**ctrl, **{k: v for k, (v, _) in derived.items()}}
     return out, tuple((k, v, why) for k, (v, why) in derived.items())

@@ -97,6 +97,19 @@ def derivative_filter(wn: float, zeta: float, h: float) -> tuple[np.ndarray, np.
     return e[:2, :2], e[:2, 2]
 
 
+def pack_model(veh: np.ndarray, model) -> np.ndarray:
+    """The vehicle record the controller gets: the plant's ``veh`` with the mass and inertia of
+    ``model`` (``Scenario.model_vehicle``); ``veh`` itself when they are the plant's."""
+    j = model.J
+    if model.mass == veh[L.VEH_MASS] and np.array_equal(j.ravel(), veh[L.VEH_J : L.VEH_J + 9]):
+        return veh
+    out = veh.copy()
+    out[L.VEH_MASS] = model.mass
+    out[L.VEH_J : L.VEH_J + 9] = j.ravel()
+    out[L.VEH_JINV : L.VEH_JINV + 9] = np.linalg.inv(j).ravel()
+    return out
+
+
 def effective_k_a(c, vehicle) -> float:
     """k_a as (28a) uses it: the paper's k_a, or k_a lambda_max(J) with ``k_a_scaling = 'inertia'``.
 
@@ -420,8 +433,11 @@ _HAS_USER = False
 _user_disturbance = no_user_disturbance
 
 
-def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop):
+def _run_loop_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop):
     """Advance one vehicle from step ``lp[LP_K]`` up to step ``k_stop`` (a segment of its run).
+
+    ``veh`` is the plant (and its rotors), ``cveh`` the vehicle as the controller knows it (its
+    model mass and inertia, ``Scenario.model_vehicle``; the same values without model mismatch).
 
     ``x`` (N_X,), ``cs`` (controller state), ``log``, ``stats`` and the loop state ``lp``
     (N_LOOP, ``init_loop`` before the first segment) are updated in place and hold everything
@@ -484,7 +500,7 @@ def _run_loop_impl(x, sim, veh, ref, cp, cs, terms, start, onset, since, rf, log
         k_next = k
         t = stage_time(k, dt, 0)
         if status == L.EXIT_RUNNING and k % every == 0:
-            _control(x, t, refout, veh, cp, cs, h_ctrl, wk, vw, cout)
+            _control(x, t, refout, cveh, cp, cs, h_ctrl, wk, vw, cout)
             thrust_n = cout[L.CO_T]
             for i in range(3):
                 tau_n[i] = cout[L.CO_TAU + i]
@@ -649,10 +665,12 @@ def simulate(
     stage_kind = rotor_stage_kind(flown, bank)
     sim = pack_sim(flown.sim, flown.faults.first_onset(), stage_kind)
     veh = pack_vehicle(flown.vehicle, flown.actuators)
+    model = flown.model_vehicle()
+    cveh = pack_model(veh, model)
     rf = pack_rotor_faults(flown.faults)
     ref = pack_reference(flown.reference)
     law = controller_spec(controller).law
-    cp = pack_controller(flown.controller, flown.sim.control_dt, flown.vehicle, flown.actuators, law)
+    cp = pack_controller(flown.controller, flown.sim.control_dt, model, flown.actuators, law)
     cs = np.zeros(L.N_CSTATE)
     x = initial_state(flown.initial)
     n_steps = int(sim[L.S_N_STEPS])
@@ -660,7 +678,7 @@ def simulate(
     stats = np.zeros(L.N_STAT)
     lp = np.zeros(L.N_LOOP)
     init_loop(lp, stats, ref)
-    args = (x, sim, veh, ref, cp, cs, bank.terms, bank.start, bank.onset, bank.since_onset, rf, log, stats, lp)
+    args = (x, sim, veh, cveh, ref, cp, cs, bank.terms, bank.start, bank.onset, bank.since_onset, rf, log, stats, lp)
 
     t0 = time.perf_counter()
     compile_s = 0.0

@@ -75,16 +75,18 @@ def _gain_23b(eps_bar: float) -> float:
     return s3 * eps_bar / (s3 - 3.0 * eps_bar)
 
 
-def size(raw_controller: dict, vehicle, actuators, sim) -> dict[str, tuple[Any, str]]:
+def size(raw_controller: dict, vehicle, actuators, sim, plant=None) -> dict[str, tuple[Any, str]]:
     """The derived controller keys: {key: (value, where it came from)} for every sized key
-    that ``raw_controller`` does not set. ``vehicle``, ``actuators``, ``sim``: validated records."""
+    that ``raw_controller`` does not set. ``vehicle``: the vehicle as the controller knows it
+    (its model mass and inertia); ``plant``: the real one, whose mass with
+    ``actuators.thrust_to_weight`` gives the rotors' f_max (default: ``vehicle``)."""
     m, g = vehicle.mass, vehicle.gravity
     J = vehicle.J
     jd = np.diag(J)
     h = sim.control_dt
     tau_m = actuators.time_constant if actuators.model == "rotors" else 0.0
     T = h + tau_m
-    f_max = actuators.f_max(vehicle)
+    f_max = actuators.f_max(plant if plant is not None else vehicle)
     f_min = actuators.f_min
     f_h = m * g / 4.0
     delta = min(f_h - f_min, f_max - f_h)
@@ -95,7 +97,8 @@ def size(raw_controller: dict, vehicle, actuators, sim) -> dict[str, tuple[Any, 
             f"a value that lets the rotors hover with a margin (f_min = {f_min:.4g} N < m g / 4 = {f_h:.4g} N"
             f" < f_max = {f_max:.4g} N) to size the law from the airframe",
         )
-    if not THRUST_SHARE * actuators.thrust_to_weight > TILT_HOLD:
+    tw = 4.0 * f_max / (m * g)  # thrust-to-weight as the controller knows the mass
+    if not THRUST_SHARE * tw > TILT_HOLD:
         raise ConfigError(
             "actuators.thrust_to_weight",
             actuators.thrust_to_weight,
@@ -104,7 +107,6 @@ def size(raw_controller: dict, vehicle, actuators, sim) -> dict[str, tuple[Any, 
         )
     B = mixer_rows(vehicle.layout, vehicle.arm, vehicle.anti_torque)
     auth = delta * np.abs(B[1:]).sum(axis=1)
-    tw = actuators.thrust_to_weight
     rc = raw_controller
     eps_bar = float(rc.get("eps_bar", 0.5))
     scaling = rc.get("k_a_scaling", "none")

@@ -36,6 +36,7 @@ from .simulate import (
     _control,
     initial_state,
     pack_controller,
+    pack_model,
     pack_reference,
     pack_vehicle,
 )
@@ -153,8 +154,10 @@ class Controller:
         self.name = name
         s = self.scenario
         self.period = s.sim.control_dt
-        self._veh = pack_vehicle(s.vehicle, s.actuators)
-        self._cp = pack_controller(s.controller, self.period, s.vehicle, s.actuators, controller_spec(name).law)
+        self._veh = pack_vehicle(s.vehicle, s.actuators)  # the rotors the allocator drives
+        model = s.model_vehicle()
+        self._cveh = pack_model(self._veh, model)  # the vehicle as the law knows it
+        self._cp = pack_controller(s.controller, self.period, model, s.actuators, controller_spec(name).law)
         self._ref = pack_reference(s.reference)
         self._rotors = s.actuators.model == "rotors"
         self._cs = np.zeros(L.N_CSTATE)
@@ -206,7 +209,7 @@ class Controller:
         else:
             raise ConfigTypeError("setpoint", setpoint, "a vtolftc.Setpoint or None")
         out = np.zeros(L.N_COUT)
-        _control(x, float(t), ref, self._veh, self._cp, self._cs, self.period, self._wk, self._vw, out)
+        _control(x, float(t), ref, self._cveh, self._cp, self._cs, self.period, self._wk, self._vw, out)
         thrust, tau = out[L.CO_T], out[L.CO_TAU : L.CO_TAU + 3].copy()
         f_cmd = unalloc = None
         if self._rotors:

@@ -50,7 +50,7 @@ MUTATIONS = [
     (
         "barrier-saturation rate := 0",
         "control/rftc.py",
-        "        the_d = sg * rho * k_th_d\n",
+        "        the_d = sg * sat * k_th_d\n",
         "        the_d = 0.0\n",
         [f"{LAW}::test_compiled_torque_matches_numpy_transcription[saturate]"],
     ),

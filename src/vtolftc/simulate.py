@@ -16,6 +16,7 @@ import math
 import time
 import types
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -550,7 +551,21 @@ def _run_loop_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, r
             if rotor_stage:
                 rotor_thrusts(f_cmd, f_act, decay[0], t, sig_log, rf, held, veh, rotor_log)
             applied_wrench(thrust_n, tau_n, rotor_log, sig_log, veh, rotor_stage, wrench_log)
-            _log_row(log[n_log], t, x, refout, cout, sig_log, wrench_log, rotor_log, f_cmd, unalloc, stats, r_work, gam)
+            _log_row(
+                log[n_log % log.shape[0]],
+                t,
+                x,
+                refout,
+                cout,
+                sig_log,
+                wrench_log,
+                rotor_log,
+                f_cmd,
+                unalloc,
+                stats,
+                r_work,
+                gam,
+            )
             n_log += 1
         if status != L.EXIT_RUNNING:
             break
@@ -623,6 +638,54 @@ def _as_scenario(scenario) -> Scenario:
     raise ConfigTypeError("scenario", scenario, "a vtolftc.Scenario, a preset name or the path of a TOML file")
 
 
+@dataclass
+class PackedRun:
+    """One run as the compiled loop takes it: every array ``run_loop`` reads, packed from a
+    scenario flown by a controller (``pack_run``). ``x`` and ``cs`` are updated in place."""
+
+    x: np.ndarray
+    sim: np.ndarray
+    veh: np.ndarray
+    cveh: np.ndarray
+    ref: np.ndarray
+    cp: np.ndarray
+    cs: np.ndarray
+    bank: SignalBank
+    rf: np.ndarray
+    stage_kind: int
+
+    @property
+    def n_steps(self) -> int:
+        return int(self.sim[L.S_N_STEPS])
+
+    def loop_args(self, log, stats, lp) -> tuple:
+        """The arguments of ``run_loop`` but the last (``k_stop``)."""
+        b = self.bank
+        return (self.x, self.sim, self.veh, self.cveh, self.ref, self.cp, self.cs,
+                b.terms, b.start, b.onset, b.since_onset, self.rf, log, stats, lp)  # fmt: skip
+
+
+def pack_run(flown: Scenario, controller: str) -> PackedRun:
+    """``flown`` (a scenario already ``with_controller(controller)``) packed for the loop."""
+    bank = build_bank(flown)
+    stage_kind = rotor_stage_kind(flown, bank)
+    veh = pack_vehicle(flown.vehicle, flown.actuators)
+    model = flown.model_vehicle()
+    law = controller_spec(controller).law
+    return PackedRun(
+        x=initial_state(flown.initial),
+        sim=pack_sim(flown.sim, flown.faults.first_onset(), stage_kind),
+        veh=veh,
+        cveh=pack_model(veh, model),
+        ref=pack_reference(flown.reference),
+        cp=pack_controller(flown.controller, flown.sim.control_dt, model, flown.actuators, law),
+        cs=np.zeros(L.N_CSTATE),
+        bank=bank,
+        rf=pack_rotor_faults(flown.faults),
+        stage_kind=stage_kind,
+    )
+
+
 def simulate(
     scenario: Scenario | str | Path,
     controller: str = "rftc",
@@ -661,24 +724,14 @@ def simulate(
     ):
         raise ConfigTypeError("segment_steps", segment_steps, "a whole number of steps >= 1, or None")
     loop = run_loop if disturbance_fn is None else loop_with_disturbance(disturbance_fn)
-    bank = build_bank(flown)
-    stage_kind = rotor_stage_kind(flown, bank)
-    sim = pack_sim(flown.sim, flown.faults.first_onset(), stage_kind)
-    veh = pack_vehicle(flown.vehicle, flown.actuators)
-    model = flown.model_vehicle()
-    cveh = pack_model(veh, model)
-    rf = pack_rotor_faults(flown.faults)
-    ref = pack_reference(flown.reference)
-    law = controller_spec(controller).law
-    cp = pack_controller(flown.controller, flown.sim.control_dt, model, flown.actuators, law)
-    cs = np.zeros(L.N_CSTATE)
-    x = initial_state(flown.initial)
-    n_steps = int(sim[L.S_N_STEPS])
+    run = pack_run(flown, controller)
+    n_steps = run.n_steps
     log = np.zeros((log_rows(flown.sim), L.N_LOG))
     stats = np.zeros(L.N_STAT)
     lp = np.zeros(L.N_LOOP)
-    init_loop(lp, stats, ref)
-    args = (x, sim, veh, cveh, ref, cp, cs, bank.terms, bank.start, bank.onset, bank.since_onset, rf, log, stats, lp)
+    init_loop(lp, stats, run.ref)
+    args = run.loop_args(log, stats, lp)
+    stage_kind = run.stage_kind
 
     t0 = time.perf_counter()
     compile_s = 0.0

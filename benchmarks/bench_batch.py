@@ -1,0 +1,50 @@
+"""Vehicle-steps per second of the batch engine (``vtolftc.batch.simulate_batch``).
+
+    python benchmarks/bench_batch.py [--max-n 1000]
+
+practical-a (1 ms, 60 s, rftc) flown N = 1, 10, 100, 1000 times, each vehicle with its own fault
+onset (so no two runs are the same), with 1 thread and with every core; parallel efficiency =
+(all-core rate / 1-thread rate) / cores. The single run of ``simulate`` on the same scenario is
+printed for reference. Compilation is done first and kept out of every figure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numba
+
+from vtolftc import load_scenario, simulate
+from vtolftc.batch import simulate_batch
+
+
+def _runs(n: int) -> list:
+    return [(load_scenario("practical-a", [f"faults.onset={20 + 20 * i / max(n, 1):.6f}"]), "rftc") for i in range(n)]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--max-n", type=int, default=1000)
+    n_max = ap.parse_args().max_n
+    cores = numba.config.NUMBA_NUM_THREADS
+    simulate_batch(_runs(2), threads=1)  # compile / load, kept out of the figures
+    single = simulate(load_scenario("practical-a"))
+    print(f"simulate, one run: {single.steps / single.wall_time_s:,.0f} steps/s")
+    print(f"{'N':>6} {'1 thread':>16} {f'{cores} threads':>16} {'efficiency':>11}")
+    for n in (1, 10, 100, 1000):
+        if n > n_max:
+            break
+        runs = _runs(n)
+        rates = []
+        for threads in (1, cores):
+            t0 = time.perf_counter()
+            res = simulate_batch(runs, threads=threads)
+            wall = time.perf_counter() - t0
+            rates.append(sum(r.steps for r in res) / wall)
+        eff = rates[1] / rates[0] / cores
+        print(f"{n:>6} {rates[0]:>16,.0f} {rates[1]:>16,.0f} {eff:>10.0%}", flush=True)
+
+
+if __name__ == "__main__":
+    main()

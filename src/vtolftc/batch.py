@@ -1,0 +1,194 @@
+"""Many runs in one compiled call: the batch engine (``simulate_batch``).
+
+Each run is packed exactly as ``simulate`` packs it (``simulate.pack_run``), the packed arrays
+are stacked along a leading axis (signal banks padded with unused rows), and one compiled kernel
+advances every run by a segment with numba's ``prange`` over that axis: each run goes through
+``run_loop``, the very loop ``simulate`` runs. Nothing is implemented a second time, and a run of
+a batch gives ``simulate``'s ``metrics()`` to the last bit (tested; the timing keys excepted).
+
+Runs need not share anything: each has its own time step, horizon, controller, vehicle and
+faults. Memory is O(runs x statistics): a run keeps the running statistics of the loop and only
+the last ``tail_rows`` rows of its log (what ``metrics()`` reads: the final state and the last
+10 s of torque reversals), unless it is one of ``keep_series``, which keep their whole log.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from numba import get_num_threads, njit, prange, set_num_threads
+
+from . import layout as L
+from ._jit import CACHE_FOLDER, notice_if_uncached
+from .config import Scenario, log_rows
+from .errors import ConfigError, ConfigTypeError
+from .result import ExitStatus, SimulationResult
+from .simulate import _as_scenario, init_loop, pack_run, run_loop, stage_time
+
+SEGMENT_SECONDS = 0.2  # wall time per batch segment: how soon a stop request is seen
+TAIL_SECONDS = 10.0  # the window of the torque-reversal rate in metrics()
+
+
+@njit(parallel=True, cache=CACHE_FOLDER is not None, error_model="numpy")
+def _batch_segment(X, SIM, VEH, CVEH, REF, CP, CS, TERMS, START, ONSET, SINCE, RF, LOG, STATS, LP, K_STOP, codes):
+    """Every run i not yet ended advanced to step ``K_STOP[i]`` by ``run_loop``, in parallel."""
+    for i in prange(X.shape[0]):
+        if codes[i] == L.EXIT_RUNNING:
+            codes[i] = run_loop(X[i], SIM[i], VEH[i], CVEH[i], REF[i], CP[i], CS[i], TERMS[i], START[i], ONSET[i],
+                                SINCE[i], RF[i], LOG[i], STATS[i], LP[i], K_STOP[i])  # fmt: skip
+
+
+def _tail_rows(scn: Scenario) -> int:
+    """Log rows that hold the last ``TAIL_SECONDS`` of a run, its last row and one before."""
+    return min(log_rows(scn.sim), int(math.ceil(TAIL_SECONDS / scn.sim.log_dt)) + 3)
+
+
+def _runs(runs) -> list[tuple[Scenario, str]]:
+    if isinstance(runs, (str, bytes)) or not isinstance(runs, Sequence) or len(runs) == 0:
+        raise ConfigTypeError("runs", runs, "a non-empty list of (scenario, controller) pairs")
+    out = []
+    for i, item in enumerate(runs):
+        if not (isinstance(item, tuple) and len(item) == 2 and isinstance(item[1], str)):
+            raise ConfigTypeError(f"runs[{i}]", item, "a (scenario, controller name) pair")
+        out.append((_as_scenario(item[0]), item[1]))
+    return out
+
+
+def simulate_batch(
+    runs: Sequence[tuple[Scenario | str, str]],
+    *,
+    keep_series: Sequence[int] = (),
+    threads: int | None = None,
+    stop: Callable[[], bool] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[SimulationResult]:
+    """Fly every (scenario, controller) of ``runs`` in one compiled, parallel call.
+
+    Args:
+        runs: (scenario, controller name) pairs; a scenario may be a Scenario, a preset name or a path.
+        keep_series: indices of the runs whose whole log is kept (the others keep its last
+            ``TAIL_SECONDS``: enough for ``metrics()``, not for plots).
+        threads: numba threads to use (default: numba's, i.e. every core).
+        stop: called between segments; True ends every run still going with status INTERRUPTED.
+        progress: called between segments with (runs ended, runs).
+
+    Returns one SimulationResult per run, in order. ``wall_time_s`` is the batch's wall time
+    shared out in proportion to each run's steps; ``compile_time_s`` the first segment's load.
+    """
+    notice_if_uncached()
+    pairs = _runs(runs)
+    keep = set()
+    for k in keep_series:
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 0 <= k < len(pairs):
+            raise ConfigError("keep_series", k, f"indices of runs in [0, {len(pairs) - 1}]")
+        keep.add(int(k))
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or threads < 1):
+        raise ConfigTypeError("threads", threads, "a whole number of threads >= 1, or None")
+    flown = [scn.with_controller(name) for scn, name in pairs]  # raises for an unknown controller
+    packed = [pack_run(f, name) for f, (_, name) in zip(flown, pairs, strict=True)]
+    n = len(packed)
+    before = get_num_threads()
+    if threads is not None:
+        set_num_threads(min(threads, before))
+    results: list = [None] * n
+    try:
+        kept = sorted(keep)
+        tail = [i for i in range(n) if i not in keep]
+        done = [0]
+
+        def tick(k: int) -> None:
+            if progress is not None:
+                progress(done[0] + k, n)
+
+        for group in (tail, kept):
+            if group:
+                rows = max(log_rows(flown[i].sim) if i in keep else _tail_rows(flown[i]) for i in group)
+                for i, res in zip(group, _fly([packed[i] for i in group], rows, stop, tick), strict=True):
+                    results[i] = res
+                done[0] += len(group)
+    finally:
+        set_num_threads(before)
+
+    total = max(sum(int(r[3][L.LP_K]) for r in results), 1)
+    out = []
+    walls = {id(r[5]): r[5] for r in results}  # each group's [wall, compile] record
+    wall = sum(w[0] for w in walls.values())
+    compile_s = sum(w[1] for w in walls.values())
+    for i, f in enumerate(flown):
+        code, series, st, lp_i, _, _ = results[i]
+        steps = int(lp_i[L.LP_K])
+        out.append(
+            SimulationResult(
+                scenario=f,
+                controller=pairs[i][1],
+                status=ExitStatus(int(code)),
+                log=series,
+                stats=st,
+                t_end=float(stage_time(steps, f.sim.dt, 0)),
+                steps=steps,
+                wall_time_s=wall * steps / total,
+                rotor_stage=packed[i].stage_kind != L.ROTOR_STAGE_NONE,
+                compile_time_s=compile_s,
+            )
+        )
+    return out
+
+
+def _fly(packed: list, rows: int, stop, tick) -> list[tuple]:
+    """Fly the packed runs to their ends in segments, each log a ring of ``rows`` rows.
+
+    Returns per run (exit code, log rows oldest first, stats, loop state, None, timing) where
+    timing = [wall s, compile s] is shared by the group."""
+    n = len(packed)
+    n_terms = max(1, max(p.bank.terms.shape[0] for p in packed))
+
+    def stack(get):
+        return np.ascontiguousarray(np.stack([get(p) for p in packed]))
+
+    terms = np.zeros((n, n_terms, 4))
+    for i, p in enumerate(packed):
+        terms[i, : p.bank.terms.shape[0]] = p.bank.terms
+    log = np.zeros((n, rows, L.N_LOG))
+    stats = np.zeros((n, L.N_STAT))
+    lp = np.zeros((n, L.N_LOOP))
+    for i, p in enumerate(packed):
+        init_loop(lp[i], stats[i], p.ref)
+    arrays = (
+        stack(lambda p: p.x), stack(lambda p: p.sim), stack(lambda p: p.veh), stack(lambda p: p.cveh),
+        stack(lambda p: p.ref), stack(lambda p: p.cp), stack(lambda p: p.cs), terms,
+        stack(lambda p: p.bank.start), stack(lambda p: p.bank.onset), stack(lambda p: p.bank.since_onset),
+        stack(lambda p: p.rf),
+    )  # fmt: skip
+    n_steps = np.array([p.n_steps for p in packed], dtype=np.int64)
+    codes = np.full(n, L.EXIT_RUNNING, dtype=np.int64)
+    k_stop = np.zeros(n, dtype=np.int64)
+    t0 = time.perf_counter()
+    compile_s = 0.0
+    seg = 1
+    first = True
+    while (codes == L.EXIT_RUNNING).any():
+        if stop is not None and stop():
+            lp[codes == L.EXIT_RUNNING, L.LP_STATUS] = L.EXIT_INTERRUPTED
+        np.minimum(lp[:, L.LP_K].astype(np.int64) + seg, n_steps + 1, out=k_stop)
+        ts = time.perf_counter()
+        _batch_segment(*arrays, log, stats, lp, k_stop, codes)
+        took = time.perf_counter() - ts
+        if first:
+            compile_s, first, seg = took, False, 256
+        elif took > 0.0:
+            seg = int(min(max(seg * SEGMENT_SECONDS / took, 256), 4 * seg))
+        tick(int((codes != L.EXIT_RUNNING).sum()))
+    timing = [time.perf_counter() - t0 - compile_s, compile_s]
+    out = []
+    for i in range(n):
+        n_log = int(lp[i, L.LP_N_LOG])
+        if n_log <= rows:
+            series = log[i, :n_log].copy()
+        else:  # the ring's rows, oldest first
+            k = n_log % rows
+            series = np.concatenate([log[i, k:], log[i, :k]])
+        out.append((int(codes[i]), series, stats[i].copy(), lp[i].copy(), None, timing))
+    return out

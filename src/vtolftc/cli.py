@@ -66,6 +66,18 @@ def _parser() -> argparse.ArgumentParser:
     cp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     cp.add_argument("--out", default=None, help="output folder (default runs/compare_SCENARIO)")
 
+    ca = sub.add_parser(
+        "campaign",
+        help="fly a campaign spec (thousands of sampled faults) into a Parquet dataset; `campaign report DIR`",
+    )
+    ca.add_argument("spec", help="a shipped campaign (loe-map, random-faults), a TOML spec, or `report`")
+    ca.add_argument("dir", nargs="?", default=None, help="with `report`: the campaign folder")
+    ca.add_argument("--out", default=None, help="campaign folder (default campaigns/NAME); a rerun resumes it")
+    ca.add_argument("--resume", action="store_true", help="fly only what is missing (also what a plain rerun does)")
+    ca.add_argument("--threads", type=int, default=None, help="threads of the batch engine (default: every core)")
+    ca.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="set a key in every run")
+    ca.add_argument("--no-report", action="store_true", help="skip REPORT.md at the end")
+
     sub.add_parser("presets", help="list the shipped scenarios")
     sub.add_parser("keys", help="list every settable key with its default")
     return p
@@ -227,6 +239,62 @@ def cmd_check(args, stop: StopFlag) -> int:
     return EXIT_OK
 
 
+class CampaignProgress:
+    """Runs done / total, runs/s, ETA and failures so far, on one terminal line (silent elsewhere)."""
+
+    def __init__(self, stream=None):
+        self.stream = stream or sys.stderr
+        self.enabled = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.failures = 0
+        self.shown = False
+
+    def __call__(self, done: int, total: int, failed: int, elapsed: float) -> None:
+        self.failures += failed
+        if not self.enabled:
+            return
+        rate = done / elapsed if elapsed > 0 else float("nan")
+        eta = (total - done) / rate if rate > 0 else float("nan")
+        self.stream.write(f"\rcampaign: {done} / {total} runs, {rate:.1f} runs/s, ETA {eta:.0f} s, "
+                          f"{self.failures} rows not completed   ")  # fmt: skip
+        self.stream.flush()
+        self.shown = True
+
+    def done(self) -> None:
+        if self.shown:
+            self.stream.write("\n")
+
+
+def cmd_campaign(args, stop: StopFlag) -> int:
+    from .campaign import load_spec, run_campaign
+    from .campaign_report import report
+    from .errors import ConfigError
+
+    if args.spec == "report":
+        if args.dir is None:
+            raise ConfigError("campaign report", None, "a campaign folder: vtolftc campaign report DIR")
+        print(f"wrote {report(args.dir)}")
+        return EXIT_OK
+    if args.dir is not None:
+        raise ConfigError("campaign", args.dir, "one spec (the folder goes in --out)")
+    if args.threads is not None and args.threads < 1:
+        raise ConfigError("--threads", args.threads, "a whole number >= 1")
+    spec = load_spec(args.spec, args.set)
+    out = Path(args.out) if args.out else Path("campaigns") / folder_name(spec.name)
+    prog = CampaignProgress()
+    print(f"campaign {spec.name}: {spec.total} runs x {len(spec.controllers)} controllers into {out}")
+    outcome = run_campaign(spec, out, threads=args.threads, stop=stop, progress=prog)
+    prog.done()
+    for note in outcome.notes:
+        print(f"vtolftc: note: {note}", file=sys.stderr)
+    print(f"{outcome.flown_chunks} chunks flown, {outcome.kept_chunks} kept from before, {outcome.wall_s:.1f} s")
+    if outcome.interrupted:
+        print("interrupted: the finished chunks are stored; run the same command again to resume")
+        return stop.exit_code()
+    if not args.no_report:
+        print(f"wrote {report(out)}")
+    return EXIT_OK
+
+
 def cmd_reproduce(args, stop: StopFlag) -> int:
     from .report import reproduce
 
@@ -288,6 +356,7 @@ def main(argv: list[str] | None = None) -> int:
         "check": cmd_check,
         "reproduce": cmd_reproduce,
         "compare": cmd_compare,
+        "campaign": cmd_campaign,
         "presets": cmd_presets,
         "keys": cmd_keys,
     }[args.command]

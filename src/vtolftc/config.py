@@ -505,6 +505,9 @@ class Disturbance(_Section):
     torque: Any = _F((0.0, 0.0, 0.0), "signal3", doc="d_tau, body frame [N m]: values, amplitudes or expressions")
     frequency: float = _F(1.0, "float", lo=0.0, lo_open=False, doc="sinusoid angular frequency [rad/s]")
     phase: float = _F(0.0, "float", doc="sinusoid phase [rad]")
+    scale: float = _F(
+        1.0, "float", lo=0.0, hi=1e3, lo_open=False, hi_open=False, doc="multiplies every disturbance channel"
+    )
 
 
 @dataclass(frozen=True)

@@ -193,6 +193,8 @@ def _disturbance_terms(d) -> list[list]:
                 chans.append([] if amp == 0.0 else [(2, amp, d.frequency, d.phase)])
             else:
                 chans.append(parse_terms(v, key))
+    if d.scale != 1.0:
+        chans = [[(kind, c * d.scale, a, b) for kind, c, a, b in ch] for ch in chans]
     return chans
 
 

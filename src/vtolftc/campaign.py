@@ -1,0 +1,472 @@
+"""Fault campaigns: thousands of sampled scenarios, flown by the batch engine, kept in Parquet.
+
+A campaign spec is TOML::
+
+    base = "quad-rotor-fault"           # any preset or scenario file
+    [campaign]
+    name = "random-faults"
+    runs = 1000                          # samples (per grid point, when there is a grid)
+    seed = 7
+    controllers = ["rftc", "baseline"]
+    recovered_rms = 0.1                  # [m] completed and after-fault RMS below it: recovered
+    set = ["sim.log_dt=0.05"]            # --set lines applied to every run
+    [campaign.vary]
+    "faults.onset" = { uniform = [10, 50] }
+    "faults.rotor_eps[0]" = { uniform = [0, 0.6] }      # one component of a vector
+    "faults.eps_tau" = { linspace = [0, 0.8, 15] }      # a whole vector: every component
+    "controller.model_mass" = { normal = [0.85, 0.05], truncate = [0.7, 1.0] }
+
+Distributions: ``uniform = [lo, hi]``, ``normal = [mu, sigma]`` (``truncate = [lo, hi]``
+optional), ``loguniform = [lo, hi]``, ``choice = [...]``; grids: ``linspace = [lo, hi, n]``,
+``values = [...]``. The product of the grids is the map; every grid point gets ``runs`` samples
+of the random keys. Run i's parameters depend only on (seed, i), so any number of threads or
+chunks gives the same rows, and every controller flies the same sampled scenarios (paired).
+
+Storage under the output folder: ``campaign.json`` (the spec, its hash, the run count),
+``chunks/chunk-NNNNNN.parquet`` (one row per run and controller: run id, seed, each varied
+key, every ``metrics()`` key), each written under a temporary name and renamed into place. A
+rerun into the folder flies only the chunks that are missing (a corrupt chunk is named and
+flown again); a folder that holds another spec is refused.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import itertools
+import json
+import math
+import os
+import re
+import time
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .config import _merge, all_keys, apply_overrides, from_dict, load_raw
+from .errors import ConfigError, OutputError, ScenarioNotFound
+
+RANDOM = ("uniform", "normal", "loguniform", "choice")
+GRIDS = ("linspace", "values")
+FORMAT = 1
+TIMING_KEYS = ("wall_time_s", "steps_per_s", "compile_time_s")
+_INDEXED = re.compile(r"^([a-z_]+\.[a-z_0-9]+)\[(\d+)\]$")
+
+
+@dataclass(frozen=True)
+class Vary:
+    """One varied key: ``key`` (dotted), ``index`` (a vector component, or None for the whole
+    value), the distribution ``kind`` and its ``args``."""
+
+    key: str
+    index: int | None
+    kind: str
+    args: tuple
+    truncate: tuple | None = None
+
+    @property
+    def name(self) -> str:
+        return self.key if self.index is None else f"{self.key}[{self.index}]"
+
+    @property
+    def grid(self) -> tuple:
+        if self.kind == "linspace":
+            lo, hi, n = self.args
+            return tuple(float(v) for v in np.linspace(lo, hi, int(n)))
+        return tuple(self.args)
+
+    def sample(self, rng: np.random.Generator):
+        a = self.args
+        if self.kind == "uniform":
+            return float(rng.uniform(a[0], a[1]))
+        if self.kind == "loguniform":
+            return float(math.exp(rng.uniform(math.log(a[0]), math.log(a[1]))))
+        if self.kind == "choice":
+            return a[int(rng.integers(len(a)))]
+        for _ in range(10_000):  # normal, truncated by rejection
+            v = float(rng.normal(a[0], a[1]))
+            if self.truncate is None or self.truncate[0] <= v <= self.truncate[1]:
+                return v
+        raise ConfigError(f"campaign.vary.{self.name}.truncate", list(self.truncate), "an interval the normal reaches")
+
+
+@dataclass
+class CampaignSpec:
+    name: str
+    base: str
+    base_raw: dict
+    runs: int
+    seed: int
+    controllers: tuple[str, ...]
+    recovered_rms: float
+    sets: tuple[str, ...]
+    vary: tuple[Vary, ...]
+    text: str
+    digest: str = field(default="")
+
+    @property
+    def grid_keys(self) -> tuple[Vary, ...]:
+        return tuple(v for v in self.vary if v.kind in GRIDS)
+
+    @property
+    def grid_points(self) -> list[tuple]:
+        return list(itertools.product(*(v.grid for v in self.grid_keys))) or [()]
+
+    @property
+    def total(self) -> int:
+        return self.runs * len(self.grid_points)
+
+    def params(self, i: int) -> dict[str, Any]:
+        """Run i's varied values, from (seed, i) alone."""
+        point = self.grid_points[i // self.runs]
+        rng = np.random.default_rng([self.seed, i])
+        out: dict[str, Any] = {}
+        g = iter(point)
+        for v in self.vary:
+            out[v.name] = next(g) if v.kind in GRIDS else v.sample(rng)
+        return out
+
+    def scenario(self, i: int):
+        """Run i's scenario (ConfigError if its sampled values are not allowed)."""
+        return from_dict(apply_overrides(self.base_raw, self.overrides(self.params(i))), name=self.name)
+
+    def law_bounds(self) -> dict[str, float]:
+        """The bounds of Assumption 1 the law is built for (run 0's), drawn on the maps."""
+        c = self.scenario(0).controller
+        return {"eps_bar": c.eps_bar, "eps_bar_tau": c.eps_bar_tau}
+
+    def overrides(self, params: dict[str, Any]) -> list[str]:
+        """``--set`` lines for these values on top of the base (a component sets its whole vector)."""
+        raw = apply_overrides(self.base_raw, list(self.sets))
+        vectors: dict[str, list] = {}
+        lines = []
+        for v in self.vary:
+            value = params[v.name]
+            sec, key = v.key.split(".", 1)
+            current = raw.get(sec, {}).get(key, _default(v.key))
+            if v.index is not None:
+                vec = vectors.setdefault(v.key, list(current))
+                vec[v.index] = value
+            elif isinstance(current, (list, tuple)) and not isinstance(value, (list, tuple)):
+                if not current:
+                    raise ConfigError(f"campaign.vary.{v.name}", value, "a key whose value has components to set")
+                vectors[v.key] = [value] * len(current)  # a whole vector: every component
+            else:
+                lines.append(f"{v.key}={_toml(value)}")
+        lines += [f"{k}={_toml(vec)}" for k, vec in vectors.items()]
+        return [*self.sets, *lines]
+
+
+def _default(key: str):
+    from .config import SECTIONS
+
+    sec, name = key.split(".", 1)
+    return getattr(SECTIONS[sec](), name)
+
+
+def _toml(v) -> str:
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml(x) for x in v) + "]"
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    return repr(float(v)) if isinstance(v, float) else repr(v)
+
+
+def shipped() -> list[str]:
+    return sorted(p.name[:-5] for p in (resources.files("vtolftc") / "campaigns").iterdir() if p.name.endswith(".toml"))
+
+
+def load_spec(spec: str | Path, overrides: list[str] | None = None) -> CampaignSpec:
+    """A shipped campaign name or a TOML path, validated; ``overrides`` are ``--set`` lines for every run."""
+    name = str(spec)
+    if name in shipped():
+        text = (resources.files("vtolftc") / "campaigns" / f"{name}.toml").read_text()
+        folder = None
+    elif Path(name).is_file():
+        text = Path(name).read_text(encoding="utf-8")
+        folder = Path(name).parent
+    else:
+        raise ScenarioNotFound(f"'{name}' is neither a shipped campaign ({', '.join(shipped())}) nor a TOML file")
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError("campaign spec", name, f"valid TOML ({exc})") from None
+    base = raw.pop("base", None)
+    if not isinstance(base, str):
+        raise ConfigError("base", base, "the name of a preset or the path of a scenario file")
+    camp = raw.pop("campaign", None)
+    if not isinstance(camp, dict):
+        raise ConfigError("campaign", camp, "a [campaign] table")
+    from .config import preset_names
+
+    base_path = base if base in preset_names() or folder is None else str(folder / base)
+    base_raw, _ = load_raw(base_path)
+    base_raw = _merge(base_raw, raw)  # scenario tables in the spec itself change the base
+    known = {"name", "runs", "seed", "controllers", "recovered_rms", "set", "vary"}
+    for k in camp:
+        if k not in known:
+            raise ConfigError(f"campaign.{k}", camp[k], "one of " + ", ".join(sorted(known)))
+    runs = camp.get("runs", 1)
+    if isinstance(runs, bool) or not isinstance(runs, int) or runs <= 0:
+        raise ConfigError("campaign.runs", runs, "a whole number of runs >= 1")
+    seed = camp.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError("campaign.seed", seed, "a whole number >= 0")
+    ctrls = camp.get("controllers", ["rftc"])
+    from .control.registry import CONTROLLERS
+
+    if not isinstance(ctrls, list) or not ctrls or any(c not in CONTROLLERS for c in ctrls):
+        raise ConfigError("campaign.controllers", ctrls, "a list of " + ", ".join(CONTROLLERS))
+    thr = camp.get("recovered_rms", 0.1)
+    if isinstance(thr, bool) or not isinstance(thr, (int, float)) or not thr > 0:
+        raise ConfigError("campaign.recovered_rms", thr, "a positive number [m]")
+    sets = camp.get("set", [])
+    if not isinstance(sets, list) or any(not isinstance(s, str) for s in sets):
+        raise ConfigError("campaign.set", sets, "a list of 'dotted.key=value' strings")
+    sets = [*sets, *(overrides or [])]
+    apply_overrides(base_raw, sets)  # each line checked
+    vary = tuple(_vary(k, v) for k, v in (camp.get("vary") or {}).items())
+    out = CampaignSpec(
+        name=str(camp.get("name", Path(name).stem)),
+        base=base,
+        base_raw=base_raw,
+        runs=runs,
+        seed=seed,
+        controllers=tuple(ctrls),
+        recovered_rms=float(thr),
+        sets=tuple(sets),
+        vary=vary,
+        text=text,
+    )
+    out.scenario(0)  # the first run is a valid scenario
+    doc = {"text": text, "sets": list(sets), "format": FORMAT}
+    out.digest = hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
+    return out
+
+
+def _vary(name: str, dist) -> Vary:
+    where = f"campaign.vary.{name}"
+    m = _INDEXED.match(name)
+    key, index = (m.group(1), int(m.group(2))) if m else (name, None)
+    if key not in all_keys():
+        raise ConfigError(where, dist, "a settable key (see `vtolftc keys`), optionally with [i] for a component")
+    if not isinstance(dist, dict):
+        raise ConfigError(where, dist, "a table such as { uniform = [0, 1] }")
+    kinds = [k for k in dist if k in RANDOM + GRIDS]
+    extra = [k for k in dist if k not in RANDOM + GRIDS + ("truncate",)]
+    if len(kinds) != 1 or extra:
+        raise ConfigError(where, dist, "one of " + ", ".join(RANDOM + GRIDS) + " (normal may add truncate)")
+    kind = kinds[0]
+    args = dist[kind]
+    if not isinstance(args, list) or not args:
+        raise ConfigError(f"{where}.{kind}", args, "a non-empty list")
+    numeric = all(isinstance(a, (int, float)) and not isinstance(a, bool) and math.isfinite(a) for a in args)
+    if kind in ("uniform", "loguniform", "normal", "linspace") and not numeric:
+        raise ConfigError(f"{where}.{kind}", args, "finite numbers")
+    if kind in ("uniform", "loguniform", "normal") and len(args) != 2:
+        raise ConfigError(f"{where}.{kind}", args, "two numbers")
+    if kind in ("uniform", "loguniform") and not args[0] <= args[1]:
+        raise ConfigError(f"{where}.{kind}", args, "[lo, hi] with lo <= hi")
+    if kind == "loguniform" and not args[0] > 0:
+        raise ConfigError(f"{where}.{kind}", args, "[lo, hi] with 0 < lo <= hi")
+    if kind == "normal" and not args[1] >= 0:
+        raise ConfigError(f"{where}.{kind}", args, "[mu, sigma] with sigma >= 0")
+    if kind == "linspace":
+        if len(args) != 3 or args[2] != int(args[2]) or int(args[2]) < 1 or not args[0] <= args[1]:
+            raise ConfigError(f"{where}.{kind}", args, "[lo, hi, n] with lo <= hi and a whole n >= 1")
+    trunc = dist.get("truncate")
+    if trunc is not None:
+        ok = isinstance(trunc, list) and len(trunc) == 2 and all(isinstance(a, (int, float)) for a in trunc)
+        if kind != "normal" or not ok or not trunc[0] < trunc[1]:
+            raise ConfigError(f"{where}.truncate", trunc, "[lo, hi] with lo < hi, for a normal")
+        trunc = (float(trunc[0]), float(trunc[1]))
+    return Vary(key, index, kind, tuple(args), trunc)
+
+
+# ---- flying and storing ---------------------------------------------------------------------
+
+
+def _clean_cell(v):
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if isinstance(v, list):
+        return [_clean_cell(x) for x in v]
+    return v
+
+
+def _rows(spec: CampaignSpec, ids: list[int], threads, stop) -> list[dict] | None:
+    """The rows of runs ``ids`` for every controller (None if a stop request cut them short)."""
+    from .batch import simulate_batch
+
+    pairs, meta, rows = [], [], []
+    for i in ids:
+        params = spec.params(i)
+        row0 = {"run": i, "seed": spec.seed, **{f"param.{k}": _cell(v) for k, v in params.items()}}
+        try:
+            scn = spec.scenario(i)
+        except ConfigError as exc:
+            for c in spec.controllers:
+                rows.append({**row0, "controller": c, "status": "invalid", "status_reason": str(exc)})
+            continue
+        for c in spec.controllers:
+            pairs.append((scn, c))
+            meta.append(row0)
+    if pairs:
+        for m, r in zip(meta, simulate_batch(pairs, threads=threads, stop=stop), strict=True):
+            if r.status.label == "interrupted":
+                return None
+            met = {k: _clean_cell(v) for k, v in r.metrics().items() if k not in ("scenario",)}
+            rows.append({**m, **met})
+    return sorted(rows, key=lambda r: (r["run"], spec.controllers.index(r["controller"])))
+
+
+def _cell(v):
+    return json.dumps(v) if isinstance(v, (list, tuple)) else v
+
+
+@dataclass
+class CampaignOutcome:
+    out: Path
+    total_rows: int
+    flown_chunks: int
+    kept_chunks: int
+    interrupted: bool
+    wall_s: float
+    notes: list[str]
+
+
+CHUNK_RUNS = 64
+
+
+def _chunk_path(out: Path, c: int) -> Path:
+    return out / "chunks" / f"chunk-{c:06d}.parquet"
+
+
+def _readable(path: Path, rows: int) -> str | None:
+    """None if ``path`` is a whole chunk of ``rows`` rows, else why not."""
+    import pyarrow.parquet as pq
+
+    try:
+        n = pq.read_metadata(path).num_rows
+    except Exception as exc:  # noqa: BLE001 - any unreadable file is a corrupt chunk
+        return f"unreadable ({type(exc).__name__})"
+    return None if n == rows else f"{n} rows, {rows} expected"
+
+
+def run_campaign(
+    spec: CampaignSpec,
+    out: str | Path,
+    *,
+    threads: int | None = None,
+    chunk_runs: int = CHUNK_RUNS,
+    stop: Callable[[], bool] | None = None,
+    progress: Callable[[int, int, int, float], None] | None = None,
+) -> CampaignOutcome:
+    """Fly every run of ``spec`` not yet stored under ``out``; returns what was done."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    out = Path(out)
+    manifest = out / "campaign.json"
+    if out.exists() and not out.is_dir():
+        raise OutputError(f"--out {out}: not a folder")
+    if out.exists() and any(out.iterdir()) and not manifest.exists():
+        raise OutputError(f"--out {out}: the folder holds files and no campaign; choose an empty or new folder")
+    if manifest.exists():
+        try:
+            old = json.loads(manifest.read_text())
+        except (OSError, ValueError) as exc:
+            raise OutputError(f"--out {out}: campaign.json is unreadable ({exc})") from None
+        if old.get("digest") != spec.digest:
+            raise OutputError(
+                f"--out {out} holds campaign '{old.get('name')}' (spec {old.get('digest')}), not this spec"
+                f" ({spec.digest}); use another --out to run it"
+            )
+        chunk_runs = int(old["chunk_runs"])
+    (out / "chunks").mkdir(parents=True, exist_ok=True)
+    lock = open(out / ".vtolftc.lock", "w")  # noqa: SIM115 - held for the whole campaign
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        lock.close()
+        raise OutputError(f"--out {out}: another vtolftc is writing this campaign") from None
+    try:
+        if not manifest.exists():
+            doc = {"name": spec.name, "digest": spec.digest, "base": spec.base, "runs": spec.total,
+                   "controllers": list(spec.controllers), "chunk_runs": chunk_runs, "format": FORMAT,
+                   "recovered_rms": spec.recovered_rms, "spec": spec.text, "sets": list(spec.sets),
+                   "grid": [v.name for v in spec.grid_keys], "law_bounds": spec.law_bounds()}  # fmt: skip
+            _write_atomic(manifest, json.dumps(doc, indent=2) + "\n")
+        for tmp in (out / "chunks").glob("*.tmp"):
+            tmp.unlink()  # a chunk a kill left half written
+        n_chunks = math.ceil(spec.total / chunk_runs)
+        notes, todo, kept = [], [], 0
+        for c in range(n_chunks):
+            ids = list(range(c * chunk_runs, min((c + 1) * chunk_runs, spec.total)))
+            path = _chunk_path(out, c)
+            if path.exists():
+                why = _readable(path, len(ids) * len(spec.controllers))
+                if why is None:
+                    kept += 1
+                    continue
+                notes.append(f"{path.name} was corrupt ({why}): flown again")
+                path.unlink()
+            todo.append((c, ids))
+        t0 = time.perf_counter()
+        done_runs = kept * chunk_runs
+        flown = 0
+        interrupted = False
+        for c, ids in todo:
+            if stop is not None and stop():
+                interrupted = True
+                break
+            rows = _rows(spec, ids, threads, stop)
+            if rows is None:
+                interrupted = True
+                break
+            table = pa.Table.from_pylist(rows)
+            path = _chunk_path(out, c)
+            tmp = path.with_suffix(".parquet.tmp")
+            pq.write_table(table, tmp)
+            os.replace(tmp, path)
+            flown += 1
+            done_runs += len(ids)
+            if progress is not None:
+                progress(min(done_runs, spec.total), spec.total, _failures(rows), time.perf_counter() - t0)
+        return CampaignOutcome(out, spec.total * len(spec.controllers), flown, kept, interrupted,
+                               time.perf_counter() - t0, notes)  # fmt: skip
+    finally:
+        fcntl.flock(lock, fcntl.LOCK_UN)
+        lock.close()
+
+
+def _failures(rows: list[dict]) -> int:
+    return sum(1 for r in rows if r.get("status") != "completed")
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def read_rows(out: str | Path):
+    """Every stored row of the campaign under ``out`` as one pyarrow Table (chunks in order)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    out = Path(out)
+    if not (out / "campaign.json").is_file():
+        raise OutputError(f"{out}: not a campaign folder (no campaign.json)")
+    paths = sorted((out / "chunks").glob("chunk-*.parquet"))
+    if not paths:
+        raise OutputError(f"{out}: no finished chunk yet")
+    tables = [pq.read_table(p) for p in paths]
+    return pa.concat_tables(tables, promote_options="permissive")

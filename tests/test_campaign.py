@@ -1,0 +1,155 @@
+"""Campaigns: sampled runs reproducible from (seed, i), stored in Parquet chunks that survive a kill,
+resumed to exactly the full set of rows, reported with figures that match the rows."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from vtolftc import ConfigError
+from vtolftc.campaign import load_spec, read_rows, run_campaign
+from vtolftc.campaign_report import report, summary
+from vtolftc.cli import main
+from vtolftc.errors import OutputError
+
+SPEC = """
+base = "practical-b"
+[campaign]
+name = "tiny"
+runs = {runs}
+seed = 5
+controllers = ["rftc", "baseline"]
+recovered_rms = 0.05
+set = ["sim.t_final=13", "faults.onset=1", "sim.log_dt=0.1"]  # after-fault window: [11 s, 13 s]
+[campaign.vary]
+"faults.eps" = {{ uniform = [0.0, 0.5] }}
+"faults.eps_tau[2]" = {{ values = [0.0, 0.6] }}
+"initial.position" = {{ choice = [[-0.2, 0.1, 4.9], [0.3, 0.0, 5.2]] }}
+"disturbance.scale" = {{ normal = [1.0, 0.5], truncate = [0.0, 2.0] }}
+"""
+
+
+def _spec(tmp_path: Path, runs: int = 3, text: str | None = None) -> Path:
+    p = tmp_path / f"spec{runs}.toml"
+    p.write_text(text or SPEC.format(runs=runs))
+    return p
+
+
+def _rows(out: Path) -> list[dict]:
+    skip = {"wall_time_s", "steps_per_s", "compile_time_s"}
+    return [{k: v for k, v in r.items() if k not in skip} for r in read_rows(out).to_pylist()]
+
+
+def test_rows_depend_only_on_seed_and_run_not_on_threads_or_chunks(tmp_path):
+    spec = load_spec(_spec(tmp_path))
+    assert spec.total == 6  # 3 samples at each of 2 grid points
+    assert spec.params(4) == load_spec(_spec(tmp_path)).params(4)
+    a = run_campaign(spec, tmp_path / "a", threads=1, chunk_runs=6)
+    b = run_campaign(spec, tmp_path / "b", chunk_runs=2)
+    assert (a.flown_chunks, b.flown_chunks) == (1, 3)
+    ra, rb = _rows(tmp_path / "a"), _rows(tmp_path / "b")
+    assert ra == rb and len(ra) == 12
+    assert sorted({(r["run"], r["controller"]) for r in ra}) == sorted(
+        (i, c) for i in range(6) for c in ("rftc", "baseline")
+    )
+    # paired: both controllers flew the same sampled scenario
+    for i in range(6):
+        pair = [r for r in ra if r["run"] == i]
+        assert pair[0]["param.faults.eps"] == pair[1]["param.faults.eps"]
+    assert {r["param.faults.eps_tau[2]"] for r in ra} == {0.0, 0.6}
+    again = run_campaign(spec, tmp_path / "b")  # a rerun flies nothing
+    assert again.flown_chunks == 0 and again.kept_chunks == 3
+
+
+def test_a_campaign_killed_with_sigkill_resumes_to_exactly_the_full_set(tmp_path):
+    spec_path = _spec(tmp_path, runs=24)
+    out = tmp_path / "killed"
+    code = (
+        "import sys; from vtolftc.campaign import load_spec, run_campaign; "
+        "run_campaign(load_spec(sys.argv[1]), sys.argv[2], chunk_runs=4)"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", code, str(spec_path), str(out)], start_new_session=True)
+    chunks = out / "chunks"
+    t0 = time.time()
+    while time.time() - t0 < 240 and len(list(chunks.glob("chunk-*.parquet"))) < 2:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    kept = len(list(chunks.glob("chunk-*.parquet")))
+    assert 2 <= kept < 12  # killed part way
+    res = run_campaign(load_spec(spec_path), out)
+    assert res.kept_chunks == kept and res.flown_chunks == 12 - kept
+    rows = _rows(out)
+    assert len(rows) == 96 and len({(r["run"], r["controller"]) for r in rows}) == 96  # 0 lost, 0 duplicated
+    clean = tmp_path / "clean"
+    run_campaign(load_spec(spec_path), clean, chunk_runs=4)
+    assert rows == _rows(clean)
+
+
+def test_report_recovery_rates_match_the_rows(tmp_path):
+    spec = load_spec(_spec(tmp_path))
+    out = tmp_path / "r"
+    run_campaign(spec, out)
+    path = report(out)
+    text = path.read_text()
+    rows = read_rows(out).to_pylist()
+    for c in ("rftc", "baseline"):
+        mine = [r for r in rows if r["controller"] == c]
+        rec = sum(1 for r in mine if r["status"] == "completed" and r["pos_err_rms_after_fault"] < 0.05)
+        assert f"| {c} | 6 | {rec} | {100 * rec / 6:.1f} % |" in text
+    s = summary(read_rows(out), 0.05)
+    assert s["rftc"]["runs"] == 6 and "win rate" in text
+    assert (out / "rms_histogram.png").stat().st_size > 1000 and (out / "recovery_map.png").exists() is False
+    cols = read_rows(out).column_names
+    for c in ("run", "seed", "controller", "status", "param.faults.eps", "pos_err_rms_after_fault", "t_end"):
+        assert c in cols
+    assert json.loads((out / "summary.json").read_text())["paired"]["baseline"]["wins"] >= 0
+
+
+def test_a_corrupt_chunk_is_named_and_flown_again(tmp_path):
+    spec = load_spec(_spec(tmp_path))
+    out = tmp_path / "c"
+    run_campaign(spec, out, chunk_runs=2)
+    before = _rows(out)
+    (out / "chunks" / "chunk-000001.parquet").write_bytes(b"PAR1 not really")
+    res = run_campaign(spec, out)
+    assert res.flown_chunks == 1 and "chunk-000001.parquet was corrupt" in res.notes[0]
+    assert _rows(out) == before
+
+
+BAD = [
+    ('"faults.nope" = { uniform = [0, 1] }', "campaign.vary.faults.nope"),
+    ('"faults.eps" = { uniform = [0.5, 0.1] }', "lo <= hi"),
+    ('"faults.eps" = { normal = [0.1, -1] }', "sigma >= 0"),
+    ('"faults.eps" = { linspace = [0, 1, 0] }', "whole n >= 1"),
+    ('"faults.eps" = { values = [] }', "non-empty"),
+    ('"faults.clock" = { uniform = [0, 1] }', "faults.clock"),
+    ('"faults.eps" = { gauss = [0, 1] }', "one of uniform"),
+]
+
+
+@pytest.mark.parametrize("line, words", BAD)
+def test_bad_specs_are_one_clear_error(tmp_path, line, words, capsys):
+    text = SPEC.format(runs=2).split("[campaign.vary]")[0] + "[campaign.vary]\n" + line + "\n"
+    with pytest.raises(ConfigError, match=words.replace("[", r"\[")):
+        load_spec(_spec(tmp_path, text=text))
+    assert main(["campaign", str(_spec(tmp_path, text=text)), "--out", str(tmp_path / "x")]) == 2
+    assert not (tmp_path / "x").exists()  # nothing written
+
+
+def test_runs_must_be_positive_and_a_folder_of_another_campaign_is_refused(tmp_path):
+    with pytest.raises(ConfigError, match="campaign.runs"):
+        load_spec(_spec(tmp_path, text=SPEC.format(runs=0)))
+    out = tmp_path / "one"
+    run_campaign(load_spec(_spec(tmp_path, runs=1)), out)
+    with pytest.raises(OutputError, match="holds campaign"):
+        run_campaign(load_spec(_spec(tmp_path, runs=2)), out)
+    (tmp_path / "foreign").mkdir()
+    (tmp_path / "foreign" / "notes.txt").write_text("mine")
+    with pytest.raises(OutputError, match="holds files"):
+        run_campaign(load_spec(_spec(tmp_path, runs=1)), tmp_path / "foreign")

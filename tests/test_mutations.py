@@ -91,13 +91,27 @@ def _run_on_copy(tmp_path: Path, mutation: tuple | None, tests: list[str]) -> su
     )
 
 
-def test_the_unmutated_copy_passes_every_mutation_test(tmp_path):
-    tests = sorted({t for m in MUTATIONS for t in m[4]})
-    out = _run_on_copy(tmp_path, None, tests)
+@pytest.fixture(scope="module")
+def outcomes(tmp_path_factory):
+    """Every copy (the unmutated one first) run two at a time: each compiles the package cold."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    jobs = {"unmutated": (None, sorted({t for m in MUTATIONS for t in m[4]}))}
+    jobs.update({m[0]: ((m[1], m[2], m[3]), m[4]) for m in MUTATIONS})
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        futures = {
+            name: pool.submit(_run_on_copy, tmp_path_factory.mktemp("mutant"), mutation, tests)
+            for name, (mutation, tests) in jobs.items()
+        }
+        return {name: f.result() for name, f in futures.items()}
+
+
+def test_the_unmutated_copy_passes_every_mutation_test(outcomes):
+    out = outcomes["unmutated"]
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
 
 
 @pytest.mark.parametrize("name, rel, old, new, tests", MUTATIONS, ids=[m[0] for m in MUTATIONS])
-def test_the_mutation_is_caught(tmp_path, name, rel, old, new, tests):
-    out = _run_on_copy(tmp_path, (rel, old, new), tests)
+def test_the_mutation_is_caught(outcomes, name, rel, old, new, tests):
+    out = outcomes[name]
     assert out.returncode == 1, f"{name}: expected failing tests, got exit {out.returncode}\n{out.stdout[-3000:]}"

@@ -153,3 +153,24 @@ def test_runs_must_be_positive_and_a_folder_of_another_campaign_is_refused(tmp_p
     (tmp_path / "foreign" / "notes.txt").write_text("mine")
     with pytest.raises(OutputError, match="holds files"):
         run_campaign(load_spec(_spec(tmp_path, runs=1)), tmp_path / "foreign")
+
+
+def test_a_dask_localcluster_gives_the_same_rows_as_the_local_engine(tmp_path):
+    pytest.importorskip("distributed")
+    from vtolftc.campaign import dask_client
+
+    spec = load_spec(_spec(tmp_path))
+    run_campaign(spec, tmp_path / "here", chunk_runs=2)
+    client = dask_client(workers=2)
+    try:
+        res = run_campaign(spec, tmp_path / "dask", chunk_runs=2, client=client)
+    finally:
+        client.close()
+    assert res.flown_chunks == 3
+    assert _rows(tmp_path / "dask") == _rows(tmp_path / "here")
+
+
+def test_an_unreachable_scheduler_is_one_clear_error(tmp_path):
+    pytest.importorskip("distributed")
+    spec = _spec(tmp_path)
+    assert main(["campaign", str(spec), "--out", str(tmp_path / "x"), "--scheduler", "tcp://127.0.0.1:9"]) == 2

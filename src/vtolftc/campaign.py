@@ -368,8 +368,14 @@ def run_campaign(
     chunk_runs: int = CHUNK_RUNS,
     stop: Callable[[], bool] | None = None,
     progress: Callable[[int, int, int, float], None] | None = None,
+    client=None,
 ) -> CampaignOutcome:
-    """Fly every run of ``spec`` not yet stored under ``out``; returns what was done."""
+    """Fly every run of ``spec`` not yet stored under ``out``; returns what was done.
+
+    ``client``: a ``distributed.Client`` (``dask_client``) to fly the chunks on a Dask cluster,
+    each chunk one batch-engine call on a worker (retried elsewhere if its worker dies); None:
+    here, the batch engine over ``threads`` threads. The rows do not depend on which.
+    """
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -423,11 +429,7 @@ def run_campaign(
         done_runs = kept * chunk_runs
         flown = 0
         interrupted = False
-        for c, ids in todo:
-            if stop is not None and stop():
-                interrupted = True
-                break
-            rows = _rows(spec, ids, threads, stop)
+        for c, ids, rows in _flown(spec, todo, threads, stop, client):
             if rows is None:
                 interrupted = True
                 break
@@ -445,6 +447,46 @@ def run_campaign(
     finally:
         fcntl.flock(lock, fcntl.LOCK_UN)
         lock.close()
+
+
+def _flown(spec: CampaignSpec, todo: list, threads, stop, client):
+    """(chunk, run ids, rows) of each chunk as it is flown; rows None when a stop request ends it."""
+    if client is None:
+        for c, ids in todo:
+            if stop is not None and stop():
+                yield c, ids, None
+                return
+            yield c, ids, _rows(spec, ids, threads, stop)
+        return
+    from distributed import as_completed
+
+    futures = {client.submit(_rows, spec, ids, 1, None, pure=False, retries=3): (c, ids) for c, ids in todo}
+    try:
+        for fut in as_completed(futures):
+            if stop is not None and stop():
+                yield *futures[fut], None
+                return
+            yield *futures[fut], fut.result()
+    finally:
+        client.cancel(list(futures))
+
+
+def dask_client(scheduler: str | None = None, workers: int | None = None):
+    """A ``distributed.Client``: to the running scheduler at ``scheduler`` (e.g. tcp://host:8786), or to a
+    ``LocalCluster`` of ``workers`` one-thread worker processes. Needs the ``dask`` extra."""
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise ConfigError(
+            "--workers/--scheduler", scheduler or workers, "the dask extra installed: pip install -e '.[dask]'"
+        ) from None
+    if scheduler is not None:
+        try:
+            return Client(scheduler, timeout="5s")
+        except (OSError, TimeoutError) as exc:
+            raise ConfigError("--scheduler", scheduler, f"the address of a running Dask scheduler ({exc})") from None
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+    return Client(cluster)
 
 
 def _failures(rows: list[dict]) -> int:

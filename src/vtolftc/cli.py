@@ -75,6 +75,8 @@ def _parser() -> argparse.ArgumentParser:
     ca.add_argument("--out", default=None, help="campaign folder (default campaigns/NAME); a rerun resumes it")
     ca.add_argument("--resume", action="store_true", help="fly only what is missing (also what a plain rerun does)")
     ca.add_argument("--threads", type=int, default=None, help="threads of the batch engine (default: every core)")
+    ca.add_argument("--workers", type=int, default=None, help="fly on a Dask LocalCluster of N worker processes")
+    ca.add_argument("--scheduler", default=None, help="fly on a running Dask cluster, e.g. tcp://host:8786")
     ca.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="set a key in every run")
     ca.add_argument("--no-report", action="store_true", help="skip REPORT.md at the end")
 
@@ -280,9 +282,21 @@ def cmd_campaign(args, stop: StopFlag) -> int:
         raise ConfigError("--threads", args.threads, "a whole number >= 1")
     spec = load_spec(args.spec, args.set)
     out = Path(args.out) if args.out else Path("campaigns") / folder_name(spec.name)
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError("--workers", args.workers, "a whole number >= 1")
+    client = None
+    if args.workers is not None or args.scheduler is not None:
+        from .campaign import dask_client
+
+        client = dask_client(args.scheduler, args.workers)
     prog = CampaignProgress()
-    print(f"campaign {spec.name}: {spec.total} runs x {len(spec.controllers)} controllers into {out}")
-    outcome = run_campaign(spec, out, threads=args.threads, stop=stop, progress=prog)
+    where = "here" if client is None else f"on Dask ({args.scheduler or f'{args.workers} local workers'})"
+    print(f"campaign {spec.name}: {spec.total} runs x {len(spec.controllers)} controllers into {out}, {where}")
+    try:
+        outcome = run_campaign(spec, out, threads=args.threads, stop=stop, progress=prog, client=client)
+    finally:
+        if client is not None:
+            client.close()
     prog.done()
     for note in outcome.notes:
         print(f"vtolftc: note: {note}", file=sys.stderr)

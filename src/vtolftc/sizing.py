@@ -113,7 +113,9 @@ def size(raw_controller: dict, vehicle, actuators, sim, plant=None) -> dict[str,
     lam = float(np.linalg.eigvalsh(J).max())
 
     out: dict[str, tuple[Any, str]] = {}
-    tilt_ref = float(rc.get("tilt_max", TILT_CAP)) or TILT_CAP
+    t_max = THRUST_SHARE * tw
+    tilt = min(TILT_CAP, math.acos(min(1.0, TILT_HOLD / t_max)))
+    tilt_ref = float(rc.get("tilt_max", tilt)) or tilt  # the tilt the law is allowed
     w_auth = float(np.min(np.sqrt(AUTH_SHARE * auth[:2] / (jd[:2] * tilt_ref))))
     limits = {
         f"{LAG_W} / T, T = control_dt + rotor lag = {T:.4g} s": LAG_W / T,
@@ -159,9 +161,7 @@ def size(raw_controller: dict, vehicle, actuators, sim, plant=None) -> dict[str,
         (max(rp) + _gain_23b(eps_bar) * g) / k_p,
         "(max rho_p + g_1(g)) / k_p: the robust terms (23b)-(23c) no steeper than (23a)",
     )
-    t_max = THRUST_SHARE * tw
     out["thrust_max_g"] = (t_max, f"{THRUST_SHARE} T/W (T/W = {tw:.4g})")
-    tilt = min(TILT_CAP, math.acos(min(1.0, TILT_HOLD / t_max)))
     out["tilt_max"] = (tilt, f"the limited thrust still holds {TILT_HOLD} m g, at most {TILT_CAP} rad")
     out["thrust_min_g"] = (max(0.3, 4.0 * f_min / (m * g) + 0.1), "max(0.3, 4 f_min / (m g) + 0.1)")
     return {k: v for k, v in out.items() if k not in rc}

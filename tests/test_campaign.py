@@ -174,3 +174,11 @@ def test_an_unreachable_scheduler_is_one_clear_error(tmp_path):
     pytest.importorskip("distributed")
     spec = _spec(tmp_path)
     assert main(["campaign", str(spec), "--out", str(tmp_path / "x"), "--scheduler", "tcp://127.0.0.1:9"]) == 2
+
+
+def test_every_choice_is_checked_before_anything_flies(tmp_path):
+    text = (
+        SPEC.format(runs=2).split("[campaign.vary]")[0] + '[campaign.vary]\n"faults.onset" = { choice = [0.5, "x"] }\n'
+    )
+    with pytest.raises(ConfigError, match=r"campaign.vary.faults.onset.choice\[1\]"):
+        load_spec(_spec(tmp_path, text=text))

@@ -287,6 +287,17 @@ def _vary(name: str, dist) -> Vary:
         if kind != "normal" or not ok or not trunc[0] < trunc[1]:
             raise ConfigError(f"{where}.truncate", trunc, "[lo, hi] with lo < hi, for a normal")
         trunc = (float(trunc[0]), float(trunc[1]))
+    if kind in ("choice", "values"):  # every value must be one the key allows
+        from .config import _check_value
+
+        for j, a in enumerate(args):
+            if index is not None and not (isinstance(a, (int, float)) and not isinstance(a, bool)):
+                raise ConfigError(f"{where}.{kind}[{j}]", a, "a number (one component of a vector)")
+            if index is None and not isinstance(_default(key), (list, tuple)) or isinstance(a, list):
+                try:
+                    _check_value(key, a)
+                except ConfigError as exc:
+                    raise ConfigError(f"{where}.{kind}[{j}]", a, f"a value {key} allows ({exc})") from None
     return Vary(key, index, kind, tuple(args), trunc)
 
 

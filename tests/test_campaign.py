@@ -182,3 +182,29 @@ def test_every_choice_is_checked_before_anything_flies(tmp_path):
     )
     with pytest.raises(ConfigError, match=r"campaign.vary.faults.onset.choice\[1\]"):
         load_spec(_spec(tmp_path, text=text))
+
+
+def test_rotor_index_moves_rotor_ones_faults_and_inertia_scale_scales_the_model(tmp_path):
+    text = SPEC.format(runs=8).split("[campaign.vary]")[0] + (
+        "[campaign.vary]\n"
+        '"faults.rotor_index" = { choice = [0, 1, 2, 3] }\n'
+        '"controller.model_inertia_scale" = { uniform = [0.7, 1.3] }\n'
+    )
+    text = text.replace('set = ["sim.t_final=13"', 'set = ["faults.rotor_eps=[0.3, 0, 0, 0.1]", "sim.t_final=13"')
+    spec = load_spec(_spec(tmp_path, text=text))
+    seen = set()
+    for i in range(spec.total):
+        p = spec.params(i)
+        j = p["faults.rotor_index"]
+        scn = spec.scenario(i)
+        eps = list(scn.faults.rotor_eps)
+        expect = [0.0, 0.0, 0.0, 0.1] if j != 3 else [0.1, 0.0, 0.0, 0.3]
+        if j != 3:
+            expect[j] = 0.3
+        assert eps == expect  # rotor 1's fault swapped with rotor j's
+        assert scn.model_vehicle().J[0, 0] == pytest.approx(4.856e-3 * p["controller.model_inertia_scale"])
+        assert scn.vehicle.J[0, 0] == 4.856e-3  # the plant keeps its own
+        seen.add(j)
+    assert len(seen) >= 3
+    with pytest.raises(ConfigError, match="rotor indices"):
+        load_spec(_spec(tmp_path, text=text.replace("choice = [0, 1, 2, 3]", "choice = [0, 4]")))

@@ -15,6 +15,7 @@ A campaign spec is TOML::
     "faults.rotor_eps[0]" = { uniform = [0, 0.6] }      # one component of a vector
     "faults.eps_tau" = { linspace = [0, 0.8, 15] }      # a whole vector: every component
     "controller.model_mass" = { normal = [0.85, 0.05], truncate = [0.7, 1.0] }
+    "faults.rotor_index" = { choice = [0, 1, 2, 3] }    # rotor 1's faults go to this rotor
 
 Distributions: ``uniform = [lo, hi]``, ``normal = [mu, sigma]`` (``truncate = [lo, hi]``
 optional), ``loguniform = [lo, hi]``, ``choice = [...]``; grids: ``linspace = [lo, hi, n]``,
@@ -51,6 +52,9 @@ import numpy as np
 from .config import _merge, all_keys, apply_overrides, from_dict, load_raw
 from .errors import ConfigError, OutputError, ScenarioNotFound
 
+# a campaign key that is no scenario key: the rotor (0-3) that gets the faults written for rotor 1
+ROTOR_INDEX = "faults.rotor_index"
+ROTOR_KEYS = ("rotor_eps", "rotor_bias", "rotor_mode", "rotor_stuck_value", "rotor_onset")
 RANDOM = ("uniform", "normal", "loguniform", "choice")
 GRIDS = ("linspace", "values")
 FORMAT = 1
@@ -147,6 +151,8 @@ class CampaignSpec:
         lines = []
         for v in self.vary:
             value = params[v.name]
+            if v.key == ROTOR_INDEX:
+                continue  # applied last, below
             sec, key = v.key.split(".", 1)
             current = raw.get(sec, {}).get(key, _default(v.key))
             if v.index is not None:
@@ -159,6 +165,14 @@ class CampaignSpec:
             else:
                 lines.append(f"{v.key}={_toml(value)}")
         lines += [f"{k}={_toml(vec)}" for k, vec in vectors.items()]
+        if ROTOR_INDEX in params:  # rotor 1's faults, as written, move to the chosen rotor
+            j = int(params[ROTOR_INDEX])
+            now = apply_overrides(raw, lines).get("faults", {})
+            for key in ROTOR_KEYS:
+                vec = list(now.get(key, _default(f"faults.{key}")))
+                if len(vec) == 4 and j:
+                    vec[0], vec[j] = vec[j], vec[0]
+                    lines.append(f"faults.{key}={_toml(vec)}")
         return [*self.sets, *lines]
 
 
@@ -255,8 +269,10 @@ def _vary(name: str, dist) -> Vary:
     where = f"campaign.vary.{name}"
     m = _INDEXED.match(name)
     key, index = (m.group(1), int(m.group(2))) if m else (name, None)
-    if key not in all_keys():
-        raise ConfigError(where, dist, "a settable key (see `vtolftc keys`), optionally with [i] for a component")
+    if key not in all_keys() and key != ROTOR_INDEX:
+        raise ConfigError(
+            where, dist, f"a settable key (see `vtolftc keys`) or {ROTOR_INDEX}, optionally with [i] for a component"
+        )
     if not isinstance(dist, dict):
         raise ConfigError(where, dist, "a table such as { uniform = [0, 1] }")
     kinds = [k for k in dist if k in RANDOM + GRIDS]
@@ -287,6 +303,10 @@ def _vary(name: str, dist) -> Vary:
         if kind != "normal" or not ok or not trunc[0] < trunc[1]:
             raise ConfigError(f"{where}.truncate", trunc, "[lo, hi] with lo < hi, for a normal")
         trunc = (float(trunc[0]), float(trunc[1]))
+    if key == ROTOR_INDEX and (kind not in ("choice", "values") or any(a not in (0, 1, 2, 3) for a in args)):
+        raise ConfigError(f"{where}.{kind}", args, "a choice (or values) of rotor indices 0, 1, 2, 3")
+    if key == ROTOR_INDEX:
+        return Vary(key, index, kind, tuple(int(a) for a in args), trunc)
     if kind in ("choice", "values"):  # every value must be one the key allows
         from .config import _check_value
 

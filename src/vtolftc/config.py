@@ -233,13 +233,16 @@ class Vehicle(_Section):
         return _as_matrix(self.inertia)
 
 
-def model_vehicle(vehicle: Vehicle, mass: float, inertia: tuple) -> Vehicle:
-    """``vehicle`` with the controller's model values (0 / () = the plant's)."""
+def model_vehicle(vehicle: Vehicle, mass: float, inertia: tuple, inertia_scale: float = 1.0) -> Vehicle:
+    """``vehicle`` with the controller's model values (0 / () = the plant's), the inertia times ``inertia_scale``."""
     changes: dict[str, Any] = {}
     if mass:
         changes["mass"] = mass
     if inertia:
         changes["inertia"] = inertia
+    if inertia_scale != 1.0:
+        j = _as_matrix(inertia or vehicle.inertia) * inertia_scale
+        changes["inertia"] = tuple(tuple(float(x) for x in row) for row in j)
     return replace(vehicle, **changes) if changes else vehicle
 
 
@@ -368,6 +371,15 @@ class Controller(_Section):
         (),
         "inertia_opt",
         doc="the inertia the law believes [kg m^2], diagonal or 3x3 (model mismatch); [] = the plant's",
+    )
+    model_inertia_scale: float = _F(
+        1.0,
+        "float",
+        lo=0.1,
+        hi=10.0,
+        lo_open=False,
+        hi_open=False,
+        doc="multiplies the inertia the law believes (model_inertia, or the plant's): 1.3 = 30 % too large",
     )
     ki_a: float = _F(
         0.0,
@@ -577,7 +589,7 @@ class Scenario:
         """The vehicle as the controller knows it: ``vehicle`` with ``controller.model_mass`` and
         ``controller.model_inertia`` where they are set (model mismatch); the plant keeps ``vehicle``."""
         c = self.controller
-        return model_vehicle(self.vehicle, c.model_mass, c.model_inertia)
+        return model_vehicle(self.vehicle, c.model_mass, c.model_inertia, c.model_inertia_scale)
 
     def with_controller(self, name: str) -> Scenario:
         """This scenario flown by the named controller (``rftc`` or ``baseline``)."""
@@ -661,7 +673,7 @@ def _sized(raw: dict) -> tuple[dict, tuple]:
 
     parts = {sec: _section(sec, SECTIONS[sec], raw.get(sec, {})) for sec in ("vehicle", "actuators", "sim")}
     own = _section("controller", Controller, ctrl)
-    model = model_vehicle(parts["vehicle"], own.model_mass, own.model_inertia)
+    model = model_vehicle(parts["vehicle"], own.model_mass, own.model_inertia, own.model_inertia_scale)
     derived = size(ctrl, model, parts["actuators"], parts["sim"], plant=parts["vehicle"])
     out = dict(raw)
     out["controller"] = {**ctrl, **{k: v for k, (v, _) in derived.items()}}

@@ -523,6 +523,30 @@ class Disturbance(_Section):
 
 
 @dataclass(frozen=True)
+class Sensors(_Section):
+    """What the controller reads: the exact state (the paper), or a measurement stage."""
+
+    section: ClassVar[str] = "sensors"
+    model: str = _F(
+        "exact",
+        "choice",
+        choices=("exact", "noisy"),
+        doc="exact: the controller reads the plant state (paper); noisy: noise, gyro bias and delay below",
+    )
+    position_std: tuple = _F((0.0, 0.0, 0.0), "vec3", lo=0.0, lo_open=False, doc="white noise on p [m], per axis")
+    velocity_std: tuple = _F((0.0, 0.0, 0.0), "vec3", lo=0.0, lo_open=False, doc="white noise on v [m/s]")
+    attitude_std: tuple = _F(
+        (0.0, 0.0, 0.0), "vec3", lo=0.0, lo_open=False, doc="a random small body rotation, per axis [rad]"
+    )
+    rate_std: tuple = _F((0.0, 0.0, 0.0), "vec3", lo=0.0, lo_open=False, doc="white noise on omega [rad/s]")
+    gyro_bias: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="constant bias on omega [rad/s]")
+    delay: float = _F(
+        0.0, "float", lo=0.0, lo_open=False, doc="measurement delay [s], a whole number of control periods (<= 50)"
+    )
+    seed: float = _F(0.0, "float", lo=0.0, lo_open=False, hi=2.0**53, doc="seed of the noise (a whole number)")
+
+
+@dataclass(frozen=True)
 class Sim(_Section):
     section: ClassVar[str] = "sim"
     t_final: float = _F(
@@ -552,6 +576,7 @@ SECTIONS = {
     "faults": Faults,
     "actuators": Actuators,
     "disturbance": Disturbance,
+    "sensors": Sensors,
     "sim": Sim,
 }
 TOP_KEYS = ("name", "description")
@@ -570,6 +595,7 @@ class Scenario:
     faults: Faults = field(default_factory=Faults)
     actuators: Actuators = field(default_factory=Actuators)
     disturbance: Disturbance = field(default_factory=Disturbance)
+    sensors: Sensors = field(default_factory=Sensors)
     sim: Sim = field(default_factory=Sim)
     sized: tuple = ()  # (key, value, where it came from) of each controller key sizing derived
 
@@ -719,6 +745,13 @@ def validate(scn: Scenario) -> None:
             f"a log period that keeps the log within sim.log_limit_mib = {s.log_limit_mib:g} MiB: {rows:,} rows of "
             f"{L.N_LOG} columns need {mib:,.0f} MiB (raise sim.log_dt to about {need:.3g} s, or sim.log_limit_mib)",
         )
+    se = scn.sensors
+    if se.seed != int(se.seed):
+        raise ConfigError("sensors.seed", se.seed, "a whole number >= 0")
+    if se.delay > 0.0:
+        _multiple("sensors.delay", se.delay, s.control_dt, "sim.control_dt")
+        if round(se.delay / s.control_dt) > 50:
+            raise ConfigError("sensors.delay", se.delay, f"at most 50 control periods ({50 * s.control_dt:g} s)")
     theta0 = scn.initial.euler[1]
     if abs(theta0) >= math.pi / 2:
         raise ConfigError("initial.euler[1]", theta0, "a pitch in (-pi/2, pi/2)")

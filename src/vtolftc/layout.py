@@ -188,6 +188,11 @@ S_PITCH_LIMIT = _sim.field(1)
 S_WINDOW_START = _sim.field(1)  # start of the after-fault RMS window (onset + 10 s)
 S_FAULT_ONSET = _sim.field(1)  # start of the after-fault peak window
 S_ROTOR_STAGE = _sim.field(1)  # ROTOR_STAGE_*: how the desired wrench reaches the body
+S_SENSORS = _sim.field(1)  # 1: the controller reads the measurement stage's state, 0: the exact state
+S_SEED = _sim.field(1)  # seed of the measurement noise
+S_DELAY = _sim.field(1)  # measurement delay in control periods (<= MAX_DELAY)
+S_STD = _sim.field(12)  # noise standard deviations: position (3), velocity (3), attitude (3, rad), rates (3)
+S_GYRO_BIAS = _sim.field(3)  # constant gyro bias [rad/s]
 N_SIM = _sim.size
 
 ROTOR_STAGE_NONE = 0  # the wrench as commanded, then (8)-(9)
@@ -222,6 +227,7 @@ ST_FCMD_MAX_AFTER_FAULT = _stat.field(4)  # max of each rotor command from the f
 ST_FCMD_MIN_AFTER_FAULT = _stat.field(4)  # min of each rotor command from the fault onset on
 ST_CTRL_STEPS_AFTER_1S = _stat.field(1)  # control steps from t = 1 s on
 ST_SAT_STEPS_AFTER_1S = _stat.field(1)  # of those, the steps in which the allocator cut something
+ST_DTAU_SQ = _stat.field(3)  # sum of squared increments of tau_n between control steps, from t = 1 s on
 N_STAT = _stat.size
 
 # --- log row (N_LOG,), one per log instant
@@ -267,6 +273,9 @@ LP_UNALLOC = _loop.field(4)  # unallocated [T, tau] of the last allocation
 LP_HELD = _loop.field(4)  # thrust a 'hold' rotor is locked at, NaN until captured [N]
 LP_COUT = _loop.field(N_COUT)  # the last controller output
 LP_REFOUT = _loop.field(N_REFOUT)  # the reference at the current time
+MAX_DELAY = 50  # control periods of measurement delay the loop can hold
+LP_N_CTRL = _loop.field(1)  # control steps taken
+LP_MEAS = _loop.field((MAX_DELAY + 1) * N_X)  # the last MAX_DELAY + 1 measurements, a ring
 N_LOOP = _loop.size
 
 # --- exit status codes (see vtolftc.result.ExitStatus)

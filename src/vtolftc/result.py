@@ -222,6 +222,11 @@ class SimulationResult:
             "theta_abs_max": s[L.ST_THETA_ABS_MAX],
             "fault_onset": onset,
             "force_limit_fraction": s[L.ST_FORCE_LIMIT_STEPS] / max(s[L.ST_CTRL_STEPS], 1.0),
+            "torque_increment_rms_after_1s": (
+                np.sqrt(s[L.ST_DTAU_SQ : L.ST_DTAU_SQ + 3] / s[L.ST_CTRL_STEPS_AFTER_1S]).tolist()
+                if s[L.ST_CTRL_STEPS_AFTER_1S] > 0
+                else None
+            ),
         }
         out.update(self._rotor_metrics())
         return {k: _clean(v) for k, v in out.items()}

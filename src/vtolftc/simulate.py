@@ -48,6 +48,7 @@ from .errors import ConfigError, ConfigTypeError
 from .references import REFERENCE_KINDS, YAW_KINDS, eval_reference
 from .result import ExitStatus, SimulationResult
 from .rotation import euler_to_quat, quat_to_rotation, rotation_to_euler
+from .sensors import measure, pack_sensors
 from .signals import SignalBank, eval_channels, parse_terms
 
 # ---- packing -------------------------------------------------------------------------------
@@ -238,8 +239,10 @@ def rotor_stage_kind(scn: Scenario, bank: SignalBank) -> int:
     return L.ROTOR_STAGE_NONE
 
 
-def pack_sim(s, faults_onset: float, stage_kind: int) -> np.ndarray:
+def pack_sim(s, faults_onset: float, stage_kind: int, sensors=None) -> np.ndarray:
     sim = np.zeros(L.N_SIM)
+    if sensors is not None:
+        pack_sensors(sensors, s.control_dt, sim)
     sim[L.S_DT] = s.dt
     sim[L.S_N_STEPS] = round(s.t_final / s.dt)
     sim[L.S_CTRL_EVERY] = round(s.control_dt / s.dt)
@@ -487,6 +490,10 @@ def _run_loop_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, r
     f_act = lp[L.LP_F_ACT : L.LP_F_ACT + 4]
     unalloc = lp[L.LP_UNALLOC : L.LP_UNALLOC + 4]
     held = lp[L.LP_HELD : L.LP_HELD + 4]  # held values of 'hold' rotors
+    meas = lp[L.LP_MEAS : L.LP_MEAS + (L.MAX_DELAY + 1) * L.N_X]  # the measurement ring
+    sensed = sim[L.S_SENSORS] != 0.0
+    delay = int(sim[L.S_DELAY])
+    xm = np.empty(L.N_X)
     thrust_n = lp[L.LP_THRUST]
     status = int(lp[L.LP_STATUS])
     n_log = int(lp[L.LP_N_LOG])
@@ -503,9 +510,22 @@ def _run_loop_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, r
         k_next = k
         t = stage_time(k, dt, 0)
         if status == L.EXIT_RUNNING and k % every == 0:
-            _control(x, t, refout, cveh, cp, cs, h_ctrl, wk, vw, cout)
+            n_ctrl = int(lp[L.LP_N_CTRL])
+            if sensed:  # the measurement stage: this step's measurement into the ring, the delayed one out
+                slot = n_ctrl % (delay + 1)
+                measure(x, sim, n_ctrl, meas[slot * L.N_X : (slot + 1) * L.N_X])
+                old = (n_ctrl - delay if n_ctrl >= delay else 0) % (delay + 1)
+                for i in range(L.N_X):
+                    xm[i] = meas[old * L.N_X + i]
+                _control(xm, t, refout, cveh, cp, cs, h_ctrl, wk, vw, cout)
+            else:
+                _control(x, t, refout, cveh, cp, cs, h_ctrl, wk, vw, cout)
+            lp[L.LP_N_CTRL] = n_ctrl + 1
             thrust_n = cout[L.CO_T]
             for i in range(3):
+                if t >= 1.0 and n_ctrl > 0:  # the torque's increments: its high-frequency content
+                    d = cout[L.CO_TAU + i] - tau_n[i]
+                    stats[L.ST_DTAU_SQ + i] += d * d
                 tau_n[i] = cout[L.CO_TAU + i]
             cut = False
             if stage_kind == L.ROTOR_STAGE_ALLOCATE:
@@ -676,7 +696,7 @@ def pack_run(flown: Scenario, controller: str) -> PackedRun:
     law = controller_spec(controller).law
     return PackedRun(
         x=initial_state(flown.initial),
-        sim=pack_sim(flown.sim, flown.faults.first_onset(), stage_kind),
+        sim=pack_sim(flown.sim, flown.faults.first_onset(), stage_kind, flown.sensors),
         veh=veh,
         cveh=pack_model(veh, model),
         ref=pack_reference(flown.reference),

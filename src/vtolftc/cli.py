@@ -51,6 +51,10 @@ def _parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--out", default=None, help="output folder (default runs/SCENARIO_CONTROLLER)")
     r.add_argument("--no-plots", action="store_true", help="skip the figures")
+    r.add_argument("--format", default="csv", help="time series formats, comma-separated: csv (default), mat, parquet")
+
+    rr = sub.add_parser("report", help="a one-page REPORT.md for a saved run folder")
+    rr.add_argument("run_dir", help="a folder written by `vtolftc run`")
 
     c = sub.add_parser("check", help="evaluate the paper's conditions for a scenario")
     c.add_argument("scenario")
@@ -159,9 +163,15 @@ def folder_name(name: str) -> str:
 def cmd_run(args, stop: StopFlag) -> int:
     from . import plots
     from .config import load_scenario
+    from .errors import ConfigError
     from .outputs import OutputFolder
+    from .result import EXPORT_FORMATS
     from .simulate import simulate
 
+    formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
+    for f in formats or ("",):
+        if f not in EXPORT_FORMATS:
+            raise ConfigError("--format", f, "one or more of " + ", ".join(EXPORT_FORMATS) + ", comma-separated")
     scn = load_scenario(args.scenario, args.set)
     out = Path(args.out) if args.out else Path("runs") / f"{folder_name(scn.name)}_{folder_name(args.controller)}"
     scn.with_controller(args.controller)  # an unknown controller is refused before the folder is touched
@@ -175,7 +185,7 @@ def cmd_run(args, stop: StopFlag) -> int:
         plotted = not args.no_plots and not interrupted  # a stopped run is written at once, without figures
         if plotted:
             plots.run_figures(result, out)
-        result.save(out)  # metrics.json last
+        result.save(out, formats)  # metrics.json last
     m = result.metrics()
     print(
         f"{scn.name} with {args.controller}: {m['status']} at t = {m['t_end']:.4g} s ({result.status.reason}); "
@@ -199,7 +209,8 @@ def cmd_run(args, stop: StopFlag) -> int:
         if k in m:
             print(f"  {k:<34} {m[k]}")
     print(
-        f"wrote {out}/metrics.json, timeseries.npz, timeseries.csv"
+        f"wrote {out}/metrics.json, scenario.toml, timeseries.npz, "
+        + ", ".join(f"timeseries.{f}" for f in formats)
         + (", figures" if plotted else " (no figures: interrupted)" if interrupted and not args.no_plots else "")
     )
     return _status_code(result.status, stop)
@@ -309,6 +320,13 @@ def cmd_campaign(args, stop: StopFlag) -> int:
     return EXIT_OK
 
 
+def cmd_report(args, stop: StopFlag) -> int:
+    from .run_report import report
+
+    print(f"wrote {report(args.run_dir)}")
+    return EXIT_OK
+
+
 def cmd_reproduce(args, stop: StopFlag) -> int:
     from .report import reproduce
 
@@ -371,6 +389,7 @@ def main(argv: list[str] | None = None) -> int:
         "reproduce": cmd_reproduce,
         "compare": cmd_compare,
         "campaign": cmd_campaign,
+        "report": cmd_report,
         "presets": cmd_presets,
         "keys": cmd_keys,
     }[args.command]

@@ -12,6 +12,7 @@ and ``overrides`` in the ``--set dotted.key=value`` form of the CLI.
 from __future__ import annotations
 
 import difflib
+import json
 import math
 import numbers
 import tomllib
@@ -650,6 +651,28 @@ def _plain(v):
     if isinstance(v, tuple):
         return [_plain(x) for x in v]
     return v
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, float) and not math.isfinite(v):
+        return "inf" if v > 0 else ("-inf" if v < 0 else "nan")
+    return repr(v)
+
+
+def to_toml(scn: Scenario) -> str:
+    """The scenario as a TOML file that ``load_scenario`` reads back to the same Scenario."""
+    d = scn.to_dict()
+    lines = [f"name = {_toml_value(d['name'])}", f"description = {_toml_value(d['description'])}"]
+    for sec in SECTIONS:
+        lines.append(f"\n[{sec}]")
+        lines += [f"{k} = {_toml_value(v)}" for k, v in d[sec].items()]
+    return "\n".join(lines) + "\n"
 
 
 def all_keys() -> list[str]:

@@ -76,10 +76,12 @@ class OutputFolder:
     there now and releases the lock. ``what`` names the option in error messages.
     """
 
-    def __init__(self, path: str | Path, what: str = "--out"):
+    def __init__(self, path: str | Path, what: str = "--out", clean: bool = True):
         self.path = Path(path)
         self.what = what
+        self.clean = clean  # False: add to what is there (``vtolftc report RUN_DIR``), remove nothing
         self._lock_fd: int | None = None
+        self._foreign: set[str] = set()
 
     def __enter__(self) -> OutputFolder:
         self.open()
@@ -114,21 +116,28 @@ class OutputFolder:
             raise self._error("a folder no other vtolftc process is writing (another one holds its lock now)") from None
         self._lock_fd = fd
         try:
-            self._clean()
+            if self.clean:
+                self._clean()
+            else:
+                self._foreign = set(_files(p)) - self._owned()
         except BaseException:
             self._release()
             raise
 
+    def _owned(self) -> set[str]:
+        manifest = self.path / MANIFEST_NAME
+        if not manifest.is_file():
+            return set()
+        try:
+            return set(json.loads(manifest.read_text(encoding="utf-8"))["files"])
+        except (OSError, ValueError, KeyError, TypeError):
+            raise self._error(f"a folder whose {MANIFEST_NAME} is readable (it is corrupt; remove it)") from None
+
     def _clean(self) -> None:
         """Remove what the previous vtolftc command wrote; refuse files it did not write."""
         p = self.path
-        owned: set[str] = set()
+        owned = self._owned()
         manifest = p / MANIFEST_NAME
-        if manifest.is_file():
-            try:
-                owned = set(json.loads(manifest.read_text(encoding="utf-8"))["files"])
-            except (OSError, ValueError, KeyError, TypeError):
-                raise self._error(f"a folder whose {MANIFEST_NAME} is readable (it is corrupt; remove it)") from None
         present = _files(p)
         foreign = [f for f in present if f not in owned and not Path(f).name.startswith(TMP_PREFIX)]
         if foreign:
@@ -148,7 +157,7 @@ class OutputFolder:
         if self._lock_fd is None:
             return
         try:
-            files = [f for f in _files(self.path) if not Path(f).name.startswith(TMP_PREFIX)]
+            files = [f for f in _files(self.path) if not Path(f).name.startswith(TMP_PREFIX) and f not in self._foreign]
             write_text(self.path / MANIFEST_NAME, json.dumps({"files": files}, indent=1) + "\n")
         finally:
             self._release()

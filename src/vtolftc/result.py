@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from . import layout as L
+from .errors import ConfigError
 from .outputs import atomic_path, write_text
 
 
@@ -285,28 +286,66 @@ class SimulationResult:
                     cols.append((f"{name}_{labels[i]}", self.log[:, col + i]))
         return cols
 
-    def save(self, out_dir: str | Path) -> dict[str, Path]:
-        """Write timeseries.npz, timeseries.csv and, last, metrics.json into ``out_dir``.
+    def save(self, out_dir: str | Path, formats: tuple[str, ...] = ("csv",)) -> dict[str, Path]:
+        """Write scenario.toml, timeseries.npz, the time series in each of ``formats`` and, last,
+        metrics.json into ``out_dir``.
 
-        Each file is written to a temporary name and renamed into place (``vtolftc.outputs``),
-        so a ``metrics.json`` always stands beside complete data. The CSV is written in chunks
-        of rows: its memory does not grow with the log.
+        ``formats``: "csv" (timeseries.csv), "mat" (timeseries.mat: MATLAB, one variable per CSV
+        column with the same name, and a struct ``units``), "parquet" (timeseries.parquet). Each
+        file is written to a temporary name and renamed into place (``vtolftc.outputs``), so a
+        ``metrics.json`` always stands beside complete data. The CSV is written in chunks of rows:
+        its memory does not grow with the log. scenario.toml is the scenario as flown (sized values
+        included): ``vtolftc run scenario.toml`` flies it again.
         """
+        from .config import to_toml
+
+        bad = [f for f in formats if f not in EXPORT_FORMATS]
+        if bad:
+            raise ConfigError("--format", bad[0], "one of " + ", ".join(EXPORT_FORMATS))
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
-        paths = {"npz": out / "timeseries.npz", "csv": out / "timeseries.csv", "metrics": out / "metrics.json"}
+        paths = {"scenario": out / "scenario.toml", "npz": out / "timeseries.npz"}
+        write_text(paths["scenario"], to_toml(self.scenario))
         with atomic_path(paths["npz"]) as tmp:
             with tmp.open("wb") as fh:
                 np.savez_compressed(fh, **{name: self[name] for name in SERIES}, stats=self.stats)
         cols = self.columns()
-        with atomic_path(paths["csv"]) as tmp:
-            with tmp.open("w", newline="") as fh:
-                w = csv.writer(fh)
-                w.writerow([c[0] for c in cols])
-                for k in range(0, self.log.shape[0], CSV_CHUNK_ROWS):
-                    w.writerows(np.column_stack([c[1][k : k + CSV_CHUNK_ROWS] for c in cols]).tolist())
+        if "csv" in formats:
+            paths["csv"] = out / "timeseries.csv"
+            with atomic_path(paths["csv"]) as tmp:
+                with tmp.open("w", newline="") as fh:
+                    w = csv.writer(fh)
+                    w.writerow([c[0] for c in cols])
+                    for k in range(0, self.log.shape[0], CSV_CHUNK_ROWS):
+                        w.writerows(np.column_stack([c[1][k : k + CSV_CHUNK_ROWS] for c in cols]).tolist())
+        if "mat" in formats:
+            from scipy.io import savemat
+
+            paths["mat"] = out / "timeseries.mat"
+            units = {name: self._column_unit(name) for name, _ in cols}
+            with atomic_path(paths["mat"]) as tmp:
+                with tmp.open("wb") as fh:
+                    savemat(fh, {**{n: c for n, c in cols}, "units": units}, do_compression=True)
+        if "parquet" in formats:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+
+            paths["parquet"] = out / "timeseries.parquet"
+            table = pa.table({n: c for n, c in cols})
+            table = table.replace_schema_metadata({"units": json.dumps({n: self._column_unit(n) for n, _ in cols})})
+            with atomic_path(paths["parquet"]) as tmp:
+                pq.write_table(table, tmp)
+        paths["metrics"] = out / "metrics.json"
         write_text(paths["metrics"], json.dumps(self.metrics(), indent=2) + "\n")
         return paths
 
+    @staticmethod
+    def _column_unit(column: str) -> str:
+        """The unit of a flat column (``p_x`` -> the unit of ``p``)."""
+        if column in SERIES:
+            return SERIES[column][2]
+        return SERIES[column.rsplit("_", 1)[0]][2]
+
 
 CSV_CHUNK_ROWS = 10_000
+EXPORT_FORMATS = ("csv", "mat", "parquet")

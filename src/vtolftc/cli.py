@@ -53,6 +53,10 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--no-plots", action="store_true", help="skip the figures")
     r.add_argument("--format", default="csv", help="time series formats, comma-separated: csv (default), mat, parquet")
 
+    an = sub.add_parser("animate", help="a 3-D animation of a saved run (GIF, or MP4 with the animation extra)")
+    an.add_argument("run_dir", help="a folder written by `vtolftc run`")
+    an.add_argument("--out", default=None, help="FILE.gif or FILE.mp4 (default RUN_DIR/animation.gif)")
+
     rr = sub.add_parser("report", help="a one-page REPORT.md for a saved run folder")
     rr.add_argument("run_dir", help="a folder written by `vtolftc run`")
 
@@ -320,6 +324,13 @@ def cmd_campaign(args, stop: StopFlag) -> int:
     return EXIT_OK
 
 
+def cmd_animate(args, stop: StopFlag) -> int:
+    from .animate import animate
+
+    print(f"wrote {animate(args.run_dir, args.out)}")
+    return EXIT_OK
+
+
 def cmd_report(args, stop: StopFlag) -> int:
     from .run_report import report
 
@@ -390,6 +401,7 @@ def main(argv: list[str] | None = None) -> int:
         "compare": cmd_compare,
         "campaign": cmd_campaign,
         "report": cmd_report,
+        "animate": cmd_animate,
         "presets": cmd_presets,
         "keys": cmd_keys,
     }[args.command]

@@ -153,6 +153,10 @@ def _reproduce(out: Path, progress, stop, progress_factory) -> ReproduceOutcome:
         plots.fig_error_comparison(trio, figs, f"fig6{x}_paper_practical_baseline")
     plots.fig_wrench(runs["practical-a_rftc"], figs, "fig7_practical_a_force_torque")
     plots.fig_rotors(runs["quad-rotor-fault_rftc"], figs, "fig8_quad_rotor_fault_rotors")
+    from .animate import render
+
+    rq = runs["quad-rotor-fault_rftc"]
+    render(rq.scenario, {k: rq[k] for k in ("t", "p", "q", "p_r", "rotor_thrust")}, figs / "fig10_quad_rotor_fault.gif")
     plots.fig_error_comparison(
         [runs["quad-rotor-fault_rftc"], runs["quad-rotor-fault_baseline"]], figs, "fig9_quad_rotor_fault_errors"
     )
@@ -259,6 +263,8 @@ def _practical_sections(runs: dict[str, SimulationResult]) -> list[str]:
     L += _side_by_side({"practical law": rq, "baseline": rqb})
     L.append("![quad-rotor-fault: rotor thrusts](figures/fig8_quad_rotor_fault_rotors.png)\n")
     L.append("![quad-rotor-fault: errors](figures/fig9_quad_rotor_fault_errors.png)\n")
+    L.append("![quad-rotor-fault: the vehicle, its rotors (rotor 1 red from its fault) and their thrust]"
+             "(figures/fig10_quad_rotor_fault.gif)\n")  # fmt: skip
 
     rr = runs["remark1-rotors_rftc"]
     mr = rr.metrics()

@@ -1,0 +1,153 @@
+"""``vtolftc animate RUN_DIR [--out FILE.gif|FILE.mp4]``: a 3-D animation of a saved run.
+
+The vehicle is drawn as its frame (the arms of its layout, to scale or enlarged to be seen) turned
+by the logged attitude, each rotor a dot with its thrust as an arrow along the body z axis (length
+in proportion to the thrust over f_max, or over the hover thrust without rotor limits), a faulted
+rotor in red from its onset; the reference and the flown trail; the time. GIF through Pillow (a
+Matplotlib dependency); MP4 through the ``imageio-ffmpeg`` extra (``pip install -e '.[animation]'``).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ConfigError, OutputError
+from .outputs import OutputFolder, atomic_path
+
+MAX_FRAMES = 200
+FPS = 15
+
+
+def _rotor_xy(layout: str, arm: float) -> np.ndarray:
+    """Rotor positions in the body frame (4, 3), in vtolftc's numbering (vtolftc.actuators)."""
+    d = arm / math.sqrt(2.0)
+    if layout == "x":
+        xy = [(d, d), (d, -d), (-d, -d), (-d, d)]
+    else:
+        xy = [(-arm, 0.0), (0.0, -arm), (arm, 0.0), (0.0, arm)]
+    return np.array([(x, y, 0.0) for x, y in xy])
+
+
+def _rot(q) -> np.ndarray:
+    w, x, y, z = q
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])  # fmt: skip
+
+
+def animate(run_dir: str | Path, out: str | Path | None = None) -> Path:
+    """Write the animation of the run saved in ``run_dir``; returns its path."""
+    import matplotlib
+
+    from .config import load_scenario
+
+    d = Path(run_dir)
+    if not (d / "timeseries.npz").is_file() or not (d / "scenario.toml").is_file():
+        raise OutputError(f"'{d}': not a run folder (it needs the timeseries.npz and scenario.toml of `vtolftc run`)")
+    path = Path(out) if out is not None else d / "animation.gif"
+    kind = path.suffix.lower()
+    if kind not in (".gif", ".mp4"):
+        raise ConfigError("--out", str(path), "a file ending in .gif or .mp4")
+    if kind == ".mp4":
+        try:
+            import imageio_ffmpeg
+        except ImportError:
+            raise ConfigError(
+                "--out", str(path), "a .gif, or the animation extra for .mp4: pip install -e '.[animation]'"
+            ) from None
+        matplotlib.rcParams["animation.ffmpeg_path"] = imageio_ffmpeg.get_ffmpeg_exe()
+    if not path.parent.is_dir():
+        raise OutputError(f"--out {path}: the folder {path.parent} does not exist")
+    scn = load_scenario(d / "scenario.toml")
+    with np.load(d / "timeseries.npz") as z:
+        series = {k: z[k] for k in ("t", "p", "q", "p_r", "rotor_thrust")}
+    inside = path.resolve().parent == d.resolve()
+    folder = OutputFolder(d, "RUN_DIR", clean=False) if inside else None
+    if folder is not None:
+        folder.open()
+    try:
+        render(scn, series, path)
+    finally:
+        if folder is not None:
+            folder.close()
+    return path
+
+
+def render(scn, series: dict, path: Path) -> Path:
+    """Draw the animation of ``series`` (t, p, q, p_r, rotor_thrust, as logged) of scenario ``scn``
+    into ``path`` (.gif or .mp4), written atomically."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib import animation
+
+    kind = Path(path).suffix.lower()
+    t, p, q, pr = series["t"], series["p"], series["q"], series["p_r"]
+    thrust = series.get("rotor_thrust")
+    if thrust is None or not np.any(thrust):
+        thrust = np.full((t.size, 4), np.nan)  # no rotor stage: no arrows
+    v, a = scn.vehicle, scn.actuators
+    full = a.f_max(v) if a.model == "rotors" else v.mass * v.gravity / 4.0
+    extent = float(max(np.ptp(np.vstack([p, pr]), axis=0).max(), 4 * v.arm))
+    scale = max(1.0, 0.06 * extent / v.arm)  # enlarged so that the frame is seen
+    body = _rotor_xy(v.layout, v.arm) * scale
+    f = scn.faults
+    onsets = f.rotor_onsets()
+    faulted = [
+        j for j in range(4)
+        if f.rotor_mode[j] != "ok" or str(f.rotor_eps[j]) not in ("0", "0.0") or str(f.rotor_bias[j]) not in ("0", "0.0")
+    ]  # fmt: skip
+    step = max(1, math.ceil(t.size / MAX_FRAMES))
+    frames = range(0, t.size, step)
+
+    fig = plt.figure(figsize=(6.4, 5.4))
+    ax = fig.add_subplot(projection="3d")
+    lo, hi = np.vstack([p, pr]).min(axis=0), np.vstack([p, pr]).max(axis=0)
+    mid, half = (lo + hi) / 2, max(np.ptp(np.vstack([p, pr]), axis=0).max() / 2, 2 * scale * v.arm)
+    ax.set_xlim(mid[0] - half, mid[0] + half)
+    ax.set_ylim(mid[1] - half, mid[1] + half)
+    ax.set_zlim(mid[2] - half, mid[2] + half)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.plot(pr[:, 0], pr[:, 1], pr[:, 2], "k--", lw=0.8, label="reference")
+    (trail,) = ax.plot([], [], [], "b-", lw=1.2, label="flown")
+    arms = [ax.plot([], [], [], "k-", lw=2)[0] for _ in range(2)]
+    dots = [ax.plot([], [], [], "o", ms=6)[0] for _ in range(4)]
+    arrows = [ax.plot([], [], [], "-", lw=2)[0] for _ in range(4)]
+    stamp = ax.text2D(0.02, 0.95, "", transform=ax.transAxes)
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(f"{scn.name}" + (f" (scale x{scale:.0f})" if scale > 1 else ""))
+
+    def draw(k):
+        r = _rot(q[k])
+        pts = p[k] + body @ r.T
+        ez = r[:, 2]
+        trail.set_data_3d(p[: k + 1, 0], p[: k + 1, 1], p[: k + 1, 2])
+        for arm_line, (i, j) in zip(arms, ((0, 2), (1, 3)), strict=True):
+            arm_line.set_data_3d(*np.array([pts[i], pts[j]]).T)
+        for j in range(4):
+            bad = j in faulted and t[k] >= onsets[j]
+            color = "red" if bad else "green"
+            dots[j].set_data_3d([pts[j, 0]], [pts[j, 1]], [pts[j, 2]])
+            dots[j].set_color(color)
+            tip = pts[j] + ez * (thrust[k, j] / full) * 2 * scale * v.arm
+            arrows[j].set_data_3d(*np.array([pts[j], tip]).T)
+            arrows[j].set_color(color)
+        stamp.set_text(f"t = {t[k]:6.2f} s")
+        return [trail, *arms, *dots, *arrows, stamp]
+
+    anim = animation.FuncAnimation(fig, draw, frames=frames, blit=False)
+    writer = animation.PillowWriter(fps=FPS) if kind == ".gif" else animation.FFMpegWriter(fps=FPS)
+    try:
+        with atomic_path(path) as tmp:  # the temporary name keeps the suffix the writer needs
+            anim.save(tmp, writer=writer)
+    finally:
+        plt.close(fig)
+    return Path(path)

@@ -229,6 +229,11 @@ class Vehicle(_Section):
         why="yaw torque per unit rotor thrust; real rotors have about 0.005 to 0.05 m",
     )
 
+    drag_linear: float = _F(
+        0.0, "float", lo=0.0, lo_open=False, hi=1e3, doc="linear (rotor) drag against the air [N s/m]; 0 = none"
+    )
+    drag_area: float = _F(0.0, "float", lo=0.0, lo_open=False, hi=100.0, doc="body Cd A [m^2] (quadratic drag)")
+
     @property
     def J(self) -> np.ndarray:
         return _as_matrix(self.inertia)
@@ -521,6 +526,20 @@ class Disturbance(_Section):
     scale: float = _F(
         1.0, "float", lo=0.0, hi=1e3, lo_open=False, hi_open=False, doc="multiplies every disturbance channel"
     )
+    # the air's velocity, felt through vehicle.drag_linear / drag_area (vtolftc.wind)
+    wind: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="steady wind [m/s], earth frame")
+    gust_amplitude: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="(1 - cos) gust: its peak [m/s], earth frame")
+    gust_start: float = _F(0.0, "float", lo=0.0, lo_open=False, doc="(1 - cos) gust: its start [s]")
+    gust_duration: float = _F(0.0, "float", lo=0.0, lo_open=False, doc="(1 - cos) gust: its length [s]; 0 = none")
+    turbulence: str = _F(
+        "none", "choice", choices=("none", "dryden"), doc="Dryden turbulence (MIL-F-8785C low altitude)"
+    )
+    dryden_altitude: float = _F(
+        10.0, "float", lo=0.0, lo_open=False, hi=300.0, doc="altitude of the Dryden model [m] (low altitude: <= 300 m)"
+    )
+    dryden_wind6: float = _F(5.0, "float", lo=0.0, lo_open=False, hi=60.0, doc="wind speed at 6 m (20 ft) [m/s]")
+    dryden_heading: float = _F(0.0, "float", doc="direction the mean wind blows towards, from +x to +y [rad]")
+    seed: float = _F(0.0, "float", lo=0.0, lo_open=False, hi=2.0**53, doc="seed of the turbulence (a whole number)")
 
 
 @dataclass(frozen=True)
@@ -768,6 +787,8 @@ def validate(scn: Scenario) -> None:
             f"a log period that keeps the log within sim.log_limit_mib = {s.log_limit_mib:g} MiB: {rows:,} rows of "
             f"{L.N_LOG} columns need {mib:,.0f} MiB (raise sim.log_dt to about {need:.3g} s, or sim.log_limit_mib)",
         )
+    if scn.disturbance.seed != int(scn.disturbance.seed):
+        raise ConfigError("disturbance.seed", scn.disturbance.seed, "a whole number >= 0")
     se = scn.sensors
     if se.seed != int(se.seed):
         raise ConfigError("sensors.seed", se.seed, "a whole number >= 0")

@@ -193,6 +193,19 @@ S_SEED = _sim.field(1)  # seed of the measurement noise
 S_DELAY = _sim.field(1)  # measurement delay in control periods (<= MAX_DELAY)
 S_STD = _sim.field(12)  # noise standard deviations: position (3), velocity (3), attitude (3, rad), rates (3)
 S_GYRO_BIAS = _sim.field(3)  # constant gyro bias [rad/s]
+S_WIND_ON = _sim.field(1)  # 1: drag from the air's velocity acts (vtolftc.wind)
+S_DRAG_LIN = _sim.field(1)  # linear (rotor) drag coefficient [N s/m]
+S_DRAG_QUAD = _sim.field(1)  # 1/2 rho Cd A [kg/m]
+S_WIND = _sim.field(3)  # steady wind [m/s], earth frame
+S_GUST = _sim.field(3)  # (1 - cos) gust amplitude [m/s]
+S_GUST_T0 = _sim.field(1)  # gust start [s]
+S_GUST_D = _sim.field(1)  # gust duration [s] (0: none)
+S_TURB_ON = _sim.field(1)  # 1: Dryden turbulence
+S_TURB_SEED = _sim.field(1)  # its seed
+S_TURB_AD = _sim.field(25)  # its discrete transition (5 x 5, row-major)
+S_TURB_LQ = _sim.field(25)  # Cholesky factor of its discrete noise covariance (5 x 5)
+S_TURB_C = _sim.field(15)  # its output map to (u, v, w) (3 x 5)
+S_TURB_HEADING = _sim.field(1)  # direction of u, from +x towards +y [rad]
 N_SIM = _sim.size
 
 ROTOR_STAGE_NONE = 0  # the wrench as commanded, then (8)-(9)
@@ -275,6 +288,7 @@ LP_COUT = _loop.field(N_COUT)  # the last controller output
 LP_REFOUT = _loop.field(N_REFOUT)  # the reference at the current time
 MAX_DELAY = 50  # control periods of measurement delay the loop can hold
 LP_N_CTRL = _loop.field(1)  # control steps taken
+LP_TURB = _loop.field(5)  # Dryden turbulence state (u: 1, v: 2, w: 2)
 LP_MEAS = _loop.field((MAX_DELAY + 1) * N_X)  # the last MAX_DELAY + 1 measurements, a ring
 N_LOOP = _loop.size
 

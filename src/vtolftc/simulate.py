@@ -50,6 +50,7 @@ from .result import ExitStatus, SimulationResult
 from .rotation import euler_to_quat, quat_to_rotation, rotation_to_euler
 from .sensors import measure, pack_sensors
 from .signals import SignalBank, eval_channels, parse_terms
+from .wind import drag_force, pack_wind, turbulence_advance, wind_velocity
 
 # ---- packing -------------------------------------------------------------------------------
 
@@ -239,10 +240,13 @@ def rotor_stage_kind(scn: Scenario, bank: SignalBank) -> int:
     return L.ROTOR_STAGE_NONE
 
 
-def pack_sim(s, faults_onset: float, stage_kind: int, sensors=None) -> np.ndarray:
+def pack_sim(s, faults_onset: float, stage_kind: int, sensors=None, wind=None) -> np.ndarray:
+    """The ``[sim]`` section (and the measurement stage and the wind: (disturbance, vehicle)) for the loop."""
     sim = np.zeros(L.N_SIM)
     if sensors is not None:
         pack_sensors(sensors, s.control_dt, sim)
+    if wind is not None:
+        pack_wind(wind[0], wind[1], s.dt, sim)
     sim[L.S_DT] = s.dt
     sim[L.S_N_STEPS] = round(s.t_final / s.dt)
     sim[L.S_CTRL_EVERY] = round(s.control_dt / s.dt)
@@ -494,6 +498,11 @@ def _run_loop_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, r
     sensed = sim[L.S_SENSORS] != 0.0
     delay = int(sim[L.S_DELAY])
     xm = np.empty(L.N_X)
+    windy = sim[L.S_WIND_ON] != 0.0
+    turbulent = windy and sim[L.S_TURB_ON] != 0.0
+    turb = lp[L.LP_TURB : L.LP_TURB + 5]
+    turb_work = np.empty(10)
+    air = np.empty(3)
     thrust_n = lp[L.LP_THRUST]
     status = int(lp[L.LP_STATUS])
     n_log = int(lp[L.LP_N_LOG])
@@ -601,8 +610,13 @@ def _run_loop_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, r
                 _user_disturbance(stage_time(k, dt, rk4_stage_half_steps(s)), xs, user_buf)
                 for i in range(6):
                     dist[i] += user_buf[i]
+            if windy:  # drag from the air's velocity at this stage
+                wind_velocity(sim, turb, stage_time(k, dt, rk4_stage_half_steps(s)), air)
+                drag_force(sim, xs[L.X_V : L.X_V + 3], air, dist)
             plant_derivative(xs, wrench3[w, 0], wrench3[w, 1:4], dist[0:3], dist[3:6], veh, r_work, ks[s])
         rk4_combine(x, ks, dt)
+        if turbulent:
+            turbulence_advance(sim, turb, k, turb_work)
         if rotor_stage:
             _advance_rotors(stats, rotor3[0], f_cmd, f_act, decay[2])
         k_next = k + 1
@@ -696,7 +710,9 @@ def pack_run(flown: Scenario, controller: str) -> PackedRun:
     law = controller_spec(controller).law
     return PackedRun(
         x=initial_state(flown.initial),
-        sim=pack_sim(flown.sim, flown.faults.first_onset(), stage_kind, flown.sensors),
+        sim=pack_sim(
+            flown.sim, flown.faults.first_onset(), stage_kind, flown.sensors, (flown.disturbance, flown.vehicle)
+        ),  # fmt: skip
         veh=veh,
         cveh=pack_model(veh, model),
         ref=pack_reference(flown.reference),

@@ -224,7 +224,7 @@ def test_run_into_its_old_folder_leaves_no_stale_figures(tmp_path, capsys):
     assert (out / "fig2_position_yaw.png").is_file()
     assert main([*base, "--no-plots"]) == EXIT_OK
     assert sorted(p.name for p in out.iterdir()) == sorted(
-        [LOCK_NAME, MANIFEST_NAME, "metrics.json", "timeseries.csv", "timeseries.npz"]
+        [LOCK_NAME, MANIFEST_NAME, "metrics.json", "scenario.toml", "timeseries.csv", "timeseries.npz"]
     )
 
 

@@ -742,7 +742,7 @@ def _sized(raw: dict) -> tuple[dict, tuple]:
     parts = {sec: _section(sec, SECTIONS[sec], raw.get(sec, {})) for sec in ("vehicle", "actuators", "sim")}
     own = _section("controller", Controller, ctrl)
     model = model_vehicle(parts["vehicle"], own.model_mass, own.model_inertia, own.model_inertia_scale)
-    derived = size(ctrl, model, parts["actuators"], parts["sim"], plant=parts["vehicle"])
+    derived = size(own, ctrl, model, parts["actuators"], parts["sim"], plant=parts["vehicle"])
     out = dict(raw)
     out["controller"] = {**ctrl, **{k: v for k, (v, _) in derived.items()}}
     return out, tuple((k, v, why) for k, (v, why) in derived.items())

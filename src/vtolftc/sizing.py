@@ -75,10 +75,11 @@ def _gain_23b(eps_bar: float) -> float:
     return s3 * eps_bar / (s3 - 3.0 * eps_bar)
 
 
-def size(raw_controller: dict, vehicle, actuators, sim, plant=None) -> dict[str, tuple[Any, str]]:
-    """The derived controller keys: {key: (value, where it came from)} for every sized key
-    that ``raw_controller`` does not set. ``vehicle``: the vehicle as the controller knows it
-    (its model mass and inertia); ``plant``: the real one, whose mass with
+def size(controller, set_keys, vehicle, actuators, sim, plant=None) -> dict[str, tuple[Any, str]]:
+    """The derived controller keys: {key: (value, where it came from)} for every sized key not in
+    ``set_keys`` (the keys the scenario sets). ``controller``: the validated [controller] record as
+    set (its values for the keys that are not derived); ``vehicle``: the vehicle as the controller
+    knows it (its model mass and inertia); ``plant``: the real one, whose mass with
     ``actuators.thrust_to_weight`` gives the rotors' f_max (default: ``vehicle``)."""
     m, g = vehicle.mass, vehicle.gravity
     J = vehicle.J
@@ -107,15 +108,15 @@ def size(raw_controller: dict, vehicle, actuators, sim, plant=None) -> dict[str,
         )
     B = mixer_rows(vehicle.layout, vehicle.arm, vehicle.anti_torque)
     auth = delta * np.abs(B[1:]).sum(axis=1)
-    rc = raw_controller
-    eps_bar = float(rc.get("eps_bar", 0.5))
-    scaling = rc.get("k_a_scaling", "none")
+    c, given = controller, set(set_keys)
+    eps_bar = c.eps_bar
+    scaling = c.k_a_scaling
     lam = float(np.linalg.eigvalsh(J).max())
 
     out: dict[str, tuple[Any, str]] = {}
     t_max = THRUST_SHARE * tw
     tilt = min(TILT_CAP, math.acos(min(1.0, TILT_HOLD / t_max)))
-    tilt_ref = float(rc.get("tilt_max", tilt)) or tilt  # the tilt the law is allowed
+    tilt_ref = (c.tilt_max if "tilt_max" in given else 0.0) or tilt  # the tilt the law is allowed
     w_auth = float(np.min(np.sqrt(AUTH_SHARE * auth[:2] / (jd[:2] * tilt_ref))))
     limits = {
         f"{LAG_W} / T, T = control_dt + rotor lag = {T:.4g} s": LAG_W / T,
@@ -138,7 +139,7 @@ def size(raw_controller: dict, vehicle, actuators, sim, plant=None) -> dict[str,
     out["ki_p"] = (w_p / INTEGRAL_P, f"w_p / {INTEGRAL_P}")
     w_f = FILTER_W * w_a
     out["filter_bandwidth"] = (w_f, f"{FILTER_W} w_a")
-    zeta = float(rc.get("filter_damping", 1.0))
+    zeta = c.filter_damping
     r_yaw = min(YAW_RATE_CAP, YAW_SHARE * auth[2] / jd[2] / (2.0 * zeta * w_f))
     out["filter_yaw_rate_max"] = (
         r_yaw,
@@ -151,12 +152,12 @@ def size(raw_controller: dict, vehicle, actuators, sim, plant=None) -> dict[str,
     )
     spare = max(0.0, THRUST_SHARE * tw - 1.0) * g
     rho_p = RHO_P_SHARE * spare
-    rp = tuple(float(v) for v in rc["rho_p"]) if "rho_p" in rc else (rho_p,) * 3
+    rp = c.rho_p if "rho_p" in given else (rho_p,) * 3
     out["rho_p"] = (
         (rho_p,) * 3,
         f"{RHO_P_SHARE} of the spare acceleration ({THRUST_SHARE} T/W - 1) g = {spare:.4g} m/s^2",
     )
-    k_p = float(rc.get("k_p", w_p))
+    k_p = c.k_p if "k_p" in given else w_p
     out["eta_floor_p"] = (
         (max(rp) + _gain_23b(eps_bar) * g) / k_p,
         "(max rho_p + g_1(g)) / k_p: the robust terms (23b)-(23c) no steeper than (23a)",
@@ -164,4 +165,4 @@ def size(raw_controller: dict, vehicle, actuators, sim, plant=None) -> dict[str,
     out["thrust_max_g"] = (t_max, f"{THRUST_SHARE} T/W (T/W = {tw:.4g})")
     out["tilt_max"] = (tilt, f"the limited thrust still holds {TILT_HOLD} m g, at most {TILT_CAP} rad")
     out["thrust_min_g"] = (max(0.3, 4.0 * f_min / (m * g) + 0.1), "max(0.3, 4 f_min / (m g) + 0.1)")
-    return {k: v for k, v in out.items() if k not in rc}
+    return {k: v for k, v in out.items() if k not in given}

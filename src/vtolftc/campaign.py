@@ -49,8 +49,9 @@ from typing import Any
 
 import numpy as np
 
-from .config import _merge, all_keys, apply_overrides, from_dict, load_raw
+from .config import _merge, _toml_value, all_keys, apply_overrides, from_dict, load_raw
 from .errors import ConfigError, OutputError, ScenarioNotFound
+from .outputs import write_text
 
 # a campaign key that is no scenario key: the rotor (0-3) that gets the faults written for rotor 1
 ROTOR_INDEX = "faults.rotor_index"
@@ -163,8 +164,8 @@ class CampaignSpec:
                     raise ConfigError(f"campaign.vary.{v.name}", value, "a key whose value has components to set")
                 vectors[v.key] = [value] * len(current)  # a whole vector: every component
             else:
-                lines.append(f"{v.key}={_toml(value)}")
-        lines += [f"{k}={_toml(vec)}" for k, vec in vectors.items()]
+                lines.append(f"{v.key}={_toml_value(value)}")
+        lines += [f"{k}={_toml_value(vec)}" for k, vec in vectors.items()]
         if ROTOR_INDEX in params:  # rotor 1's faults, as written, move to the chosen rotor
             j = int(params[ROTOR_INDEX])
             now = apply_overrides(raw, lines).get("faults", {})
@@ -172,7 +173,7 @@ class CampaignSpec:
                 vec = list(now.get(key, _default(f"faults.{key}")))
                 if len(vec) == 4 and j:
                     vec[0], vec[j] = vec[j], vec[0]
-                    lines.append(f"faults.{key}={_toml(vec)}")
+                    lines.append(f"faults.{key}={_toml_value(vec)}")
         return [*self.sets, *lines]
 
 
@@ -181,16 +182,6 @@ def _default(key: str):
 
     sec, name = key.split(".", 1)
     return getattr(SECTIONS[sec](), name)
-
-
-def _toml(v) -> str:
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml(x) for x in v) + "]"
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    return repr(float(v)) if isinstance(v, float) else repr(v)
 
 
 def shipped() -> list[str]:
@@ -324,14 +315,6 @@ def _vary(name: str, dist) -> Vary:
 # ---- flying and storing ---------------------------------------------------------------------
 
 
-def _clean_cell(v):
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    if isinstance(v, list):
-        return [_clean_cell(x) for x in v]
-    return v
-
-
 def _rows(spec: CampaignSpec, ids: list[int], threads, stop) -> list[dict] | None:
     """The rows of runs ``ids`` for every controller (None if a stop request cut them short)."""
     from .batch import simulate_batch
@@ -353,7 +336,7 @@ def _rows(spec: CampaignSpec, ids: list[int], threads, stop) -> list[dict] | Non
         for m, r in zip(meta, simulate_batch(pairs, threads=threads, stop=stop), strict=True):
             if r.status.label == "interrupted":
                 return None
-            met = {k: _clean_cell(v) for k, v in r.metrics().items() if k not in ("scenario",)}
+            met = {k: v for k, v in r.metrics().items() if k != "scenario"}  # metrics() is JSON-clean
             rows.append({**m, **met})
     return sorted(rows, key=lambda r: (r["run"], spec.controllers.index(r["controller"])))
 
@@ -440,7 +423,7 @@ def run_campaign(
                    "controllers": list(spec.controllers), "chunk_runs": chunk_runs, "format": FORMAT,
                    "recovered_rms": spec.recovered_rms, "spec": spec.text, "sets": list(spec.sets),
                    "grid": [v.name for v in spec.grid_keys], "law_bounds": spec.law_bounds()}  # fmt: skip
-            _write_atomic(manifest, json.dumps(doc, indent=2) + "\n")
+            write_text(manifest, json.dumps(doc, indent=2) + "\n")
         for tmp in (out / "chunks").glob("*.tmp"):
             tmp.unlink()  # a chunk a kill left half written
         n_chunks = math.ceil(spec.total / chunk_runs)
@@ -522,12 +505,6 @@ def dask_client(scheduler: str | None = None, workers: int | None = None):
 
 def _failures(rows: list[dict]) -> int:
     return sum(1 for r in rows if r.get("status") != "completed")
-
-
-def _write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 def read_rows(out: str | Path):

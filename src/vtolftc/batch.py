@@ -94,6 +94,7 @@ def simulate_batch(
     if threads is not None:
         set_num_threads(min(threads, before))
     results: list = [None] * n
+    wall = compile_s = 0.0
     try:
         kept = sorted(keep)
         tail = [i for i in range(n) if i not in keep]
@@ -106,19 +107,19 @@ def simulate_batch(
         for group in (tail, kept):
             if group:
                 rows = max(log_rows(flown[i].sim) if i in keep else _tail_rows(flown[i]) for i in group)
-                for i, res in zip(group, _fly([packed[i] for i in group], rows, stop, tick), strict=True):
+                flew, took, loaded = _fly([packed[i] for i in group], rows, stop, tick)
+                for i, res in zip(group, flew, strict=True):
                     results[i] = res
+                wall += took
+                compile_s += loaded
                 done[0] += len(group)
     finally:
         set_num_threads(before)
 
     total = max(sum(int(r[3][L.LP_K]) for r in results), 1)
     out = []
-    walls = {id(r[5]): r[5] for r in results}  # each group's [wall, compile] record
-    wall = sum(w[0] for w in walls.values())
-    compile_s = sum(w[1] for w in walls.values())
     for i, f in enumerate(flown):
-        code, series, st, lp_i, _, _ = results[i]
+        code, series, st, lp_i = results[i]
         steps = int(lp_i[L.LP_K])
         out.append(
             SimulationResult(
@@ -137,11 +138,10 @@ def simulate_batch(
     return out
 
 
-def _fly(packed: list, rows: int, stop, tick) -> list[tuple]:
+def _fly(packed: list, rows: int, stop, tick) -> tuple[list[tuple], float, float]:
     """Fly the packed runs to their ends in segments, each log a ring of ``rows`` rows.
 
-    Returns per run (exit code, log rows oldest first, stats, loop state, None, timing) where
-    timing = [wall s, compile s] is shared by the group."""
+    Returns ([(exit code, log rows oldest first, stats, loop state) per run], wall s, compile s)."""
     n = len(packed)
     n_terms = max(1, max(p.bank.terms.shape[0] for p in packed))
 
@@ -181,7 +181,7 @@ def _fly(packed: list, rows: int, stop, tick) -> list[tuple]:
         elif took > 0.0:
             seg = int(min(max(seg * SEGMENT_SECONDS / took, 256), 4 * seg))
         tick(int((codes != L.EXIT_RUNNING).sum()))
-    timing = [time.perf_counter() - t0 - compile_s, compile_s]
+    wall = time.perf_counter() - t0 - compile_s
     out = []
     for i in range(n):
         n_log = int(lp[i, L.LP_N_LOG])
@@ -190,5 +190,5 @@ def _fly(packed: list, rows: int, stop, tick) -> list[tuple]:
         else:  # the ring's rows, oldest first
             k = n_log % rows
             series = np.concatenate([log[i, k:], log[i, :k]])
-        out.append((int(codes[i]), series, stats[i].copy(), lp[i].copy(), None, timing))
-    return out
+        out.append((int(codes[i]), series, stats[i].copy(), lp[i].copy()))
+    return out, wall, compile_s

@@ -6,7 +6,7 @@ import pytest
 
 from vtolftc import ConfigError, Controller, load_scenario, simulate
 from vtolftc import layout as L
-from vtolftc.sensors import gauss, measure
+from vtolftc.sensors import gauss, measure, pack_sensors
 from vtolftc.simulate import pack_sim
 
 
@@ -29,7 +29,8 @@ def test_the_generator_is_a_standard_normal_per_channel_and_reproducible():
 def test_a_measurement_has_the_stated_sizes_and_rotates_in_the_body_frame():
     scn = load_scenario("practical-b", ["sensors.model='noisy'", "sensors.position_std=[0.1,0.2,0.3]",
                                         "sensors.attitude_std=[0.01,0,0]", "sensors.gyro_bias=[0.5,0,0]"])  # fmt: skip
-    sim = pack_sim(scn.sim, 0.0, 0, scn.sensors)
+    sim = pack_sim(scn.sim, 0.0, 0)
+    pack_sensors(scn.sensors, scn.sim.control_dt, sim)
     x = Controller.from_scenario(scn).initial_state()
     x[L.X_Q : L.X_Q + 4] = [np.cos(0.3), 0.0, 0.0, np.sin(0.3)]  # yawed 0.6 rad
     out = np.empty(L.N_X)

@@ -240,13 +240,9 @@ def rotor_stage_kind(scn: Scenario, bank: SignalBank) -> int:
     return L.ROTOR_STAGE_NONE
 
 
-def pack_sim(s, faults_onset: float, stage_kind: int, sensors=None, wind=None) -> np.ndarray:
-    """The ``[sim]`` section (and the measurement stage and the wind: (disturbance, vehicle)) for the loop."""
+def pack_sim(s, faults_onset: float, stage_kind: int) -> np.ndarray:
+    """The ``[sim]`` section for the loop (``pack_run`` adds the measurement stage and the wind)."""
     sim = np.zeros(L.N_SIM)
-    if sensors is not None:
-        pack_sensors(sensors, s.control_dt, sim)
-    if wind is not None:
-        pack_wind(wind[0], wind[1], s.dt, sim)
     sim[L.S_DT] = s.dt
     sim[L.S_N_STEPS] = round(s.t_final / s.dt)
     sim[L.S_CTRL_EVERY] = round(s.control_dt / s.dt)
@@ -708,11 +704,12 @@ def pack_run(flown: Scenario, controller: str) -> PackedRun:
     veh = pack_vehicle(flown.vehicle, flown.actuators)
     model = flown.model_vehicle()
     law = controller_spec(controller).law
+    sim = pack_sim(flown.sim, flown.faults.first_onset(), stage_kind)
+    pack_sensors(flown.sensors, flown.sim.control_dt, sim)
+    pack_wind(flown.disturbance, flown.vehicle, flown.sim.dt, sim)
     return PackedRun(
         x=initial_state(flown.initial),
-        sim=pack_sim(
-            flown.sim, flown.faults.first_onset(), stage_kind, flown.sensors, (flown.disturbance, flown.vehicle)
-        ),  # fmt: skip
+        sim=sim,
         veh=veh,
         cveh=pack_model(veh, model),
         ref=pack_reference(flown.reference),

@@ -62,7 +62,7 @@ def _shaping(L_: float, V: float, first: bool):
 
 
 def discretise(A, B, h: float):
-    """Exact ZOH-free discretisation of x' = A x + B n (n white, unit intensity): (Ad, chol(Qd))."""
+    """Exact discretisation of x' = A x + B n (n white, unit intensity): (Ad, chol(Qd))."""
     n = A.shape[0]
     M = np.zeros((2 * n, 2 * n))
     M[:n, :n] = -A
@@ -72,7 +72,7 @@ def discretise(A, B, h: float):
     ad = E[n:, n:].T
     qd = ad @ E[:n, n:]
     qd = 0.5 * (qd + qd.T)
-    return ad, cholesky(qd + 1e-300 * np.eye(n), lower=True)
+    return ad, cholesky(qd, lower=True)
 
 
 def pack_wind(d, vehicle, sim_dt: float, out: np.ndarray) -> None:

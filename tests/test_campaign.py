@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from vtolftc import ConfigError
@@ -163,11 +164,13 @@ def test_a_dask_localcluster_gives_the_same_rows_as_the_local_engine(tmp_path):
     run_campaign(spec, tmp_path / "here", chunk_runs=2)
     client = dask_client(workers=2)
     try:
-        res = run_campaign(spec, tmp_path / "dask", chunk_runs=2, client=client)
+        res = run_campaign(spec, tmp_path / "dask", chunk_runs=2, client=client, keep_series=1)
     finally:
         client.close()
     assert res.flown_chunks == 3
-    assert _rows(tmp_path / "dask") == _rows(tmp_path / "here")
+    assert _rows(tmp_path / "dask") == _rows(tmp_path / "here")  # keeping series changes no row
+    kept = sorted(p.name for p in (tmp_path / "dask" / "series").iterdir())  # sent back by the workers
+    assert kept == ["run-000000-baseline", "run-000000-rftc"]
 
 
 def test_an_unreachable_scheduler_is_one_clear_error(tmp_path):
@@ -208,3 +211,56 @@ def test_rotor_index_moves_rotor_ones_faults_and_inertia_scale_scales_the_model(
     assert len(seen) >= 3
     with pytest.raises(ConfigError, match="rotor indices"):
         load_spec(_spec(tmp_path, text=text.replace("choice = [0, 1, 2, 3]", "choice = [0, 4]")))
+
+
+def test_keep_series_writes_run_folders_whose_metrics_are_their_rows(tmp_path, capsys):
+    out = tmp_path / "kept"
+    assert main(["campaign", str(_spec(tmp_path)), "--out", str(out), "--keep-series", "2", "--no-report"]) == 0
+    assert "whole series of runs 0..1" in capsys.readouterr().out
+    folders = sorted(p.name for p in (out / "series").iterdir())
+    assert folders == [f"run-{i:06d}-{c}" for i in (0, 1) for c in ("baseline", "rftc")]
+    rows = {(r["run"], r["controller"]): r for r in read_rows(out).to_pylist()}
+    for i in (0, 1):
+        for c in ("rftc", "baseline"):
+            d = out / "series" / f"run-{i:06d}-{c}"
+            m = json.loads((d / "metrics.json").read_text())
+            for k, v in m.items():
+                if k not in ("scenario", "wall_time_s", "steps_per_s", "compile_time_s"):
+                    assert rows[(i, c)][k] == v, (i, c, k)
+            t = np.load(d / "timeseries.npz")["t"]  # the whole run, at sim.log_dt, not the tail ring
+            assert t[0] == 0.0 and t[-1] == pytest.approx(13.0) and len(t) == 131
+            assert (d / "timeseries.parquet").is_file() and (d / "scenario.toml").is_file()
+    assert main(["report", str(out / "series" / "run-000001-rftc")]) == 0  # a run folder like any other
+
+
+def test_keep_series_must_be_a_count(tmp_path, capsys):
+    assert main(["campaign", str(_spec(tmp_path)), "--out", str(tmp_path / "x"), "--keep-series", "-1"]) == 2
+    assert "--keep-series" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+
+
+def test_a_dask_worker_killed_mid_chunk_loses_only_that_chunk(tmp_path):
+    pytest.importorskip("distributed")
+    from vtolftc.campaign import dask_client
+
+    spec = load_spec(_spec(tmp_path, runs=6))  # 12 runs, 6 chunks of 2
+    run_campaign(spec, tmp_path / "here", chunk_runs=2)
+    client = dask_client(workers=2)
+    killed = []
+
+    def kill_a_busy_worker(done, total, failed, elapsed):
+        if killed:
+            return
+        busy = [w for w, tasks in client.processing().items() if tasks]
+        if busy:
+            pid = client.run(os.getpid, workers=busy[:1])[busy[0]]
+            os.kill(pid, signal.SIGKILL)  # its chunk is lost with it
+            killed.append(pid)
+
+    try:
+        res = run_campaign(spec, tmp_path / "dask", chunk_runs=2, client=client, progress=kill_a_busy_worker)
+    finally:
+        client.close()
+    assert killed, "no worker was busy when the first chunk came back"
+    assert res.flown_chunks == 6 and not res.interrupted
+    assert _rows(tmp_path / "dask") == _rows(tmp_path / "here")  # the lost chunk was flown again, once

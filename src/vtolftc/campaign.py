@@ -315,8 +315,9 @@ def _vary(name: str, dist) -> Vary:
 # ---- flying and storing ---------------------------------------------------------------------
 
 
-def _rows(spec: CampaignSpec, ids: list[int], threads, stop) -> list[dict] | None:
-    """The rows of runs ``ids`` for every controller (None if a stop request cut them short)."""
+def _rows(spec: CampaignSpec, ids: list[int], threads, stop, keep_series: int = 0):
+    """The rows of runs ``ids`` for every controller, and the results of the runs below ``keep_series``
+    (their whole log); rows None if a stop request cut them short."""
     from .batch import simulate_batch
 
     pairs, meta, rows = [], [], []
@@ -332,13 +333,23 @@ def _rows(spec: CampaignSpec, ids: list[int], threads, stop) -> list[dict] | Non
         for c in spec.controllers:
             pairs.append((scn, c))
             meta.append(row0)
+    kept = []
     if pairs:
-        for m, r in zip(meta, simulate_batch(pairs, threads=threads, stop=stop), strict=True):
+        keep = [j for j, m in enumerate(meta) if m["run"] < keep_series]
+        flown = simulate_batch(pairs, keep_series=keep, threads=threads, stop=stop)
+        for m, r in zip(meta, flown, strict=True):
             if r.status.label == "interrupted":
-                return None
+                return None, []
             met = {k: v for k, v in r.metrics().items() if k != "scenario"}  # metrics() is JSON-clean
             rows.append({**m, **met})
-    return sorted(rows, key=lambda r: (r["run"], spec.controllers.index(r["controller"])))
+            if m["run"] < keep_series:
+                kept.append((m["run"], r))
+    return sorted(rows, key=lambda r: (r["run"], spec.controllers.index(r["controller"]))), kept
+
+
+def series_folder(out: str | Path, run: int, controller: str) -> Path:
+    """Where ``--keep-series`` puts the whole series of (run, controller): a run folder."""
+    return Path(out) / "series" / f"run-{run:06d}-{controller}"
 
 
 def _cell(v):
@@ -383,16 +394,24 @@ def run_campaign(
     stop: Callable[[], bool] | None = None,
     progress: Callable[[int, int, int, float], None] | None = None,
     client=None,
+    keep_series: int = 0,
 ) -> CampaignOutcome:
     """Fly every run of ``spec`` not yet stored under ``out``; returns what was done.
 
     ``client``: a ``distributed.Client`` (``dask_client``) to fly the chunks on a Dask cluster,
     each chunk one batch-engine call on a worker (retried elsewhere if its worker dies); None:
     here, the batch engine over ``threads`` threads. The rows do not depend on which.
+
+    ``keep_series``: the runs with an id below it keep their whole series (at ``sim.log_dt``),
+    each (run, controller) as a run folder ``series_folder(out, run, controller)`` (metrics.json,
+    scenario.toml, timeseries.npz and .parquet: what ``vtolftc report`` and ``vtolftc animate``
+    read), written before its chunk is stored; the other runs keep only their row.
     """
     import pyarrow as pa
     import pyarrow.parquet as pq
 
+    if isinstance(keep_series, bool) or not isinstance(keep_series, int) or keep_series < 0:
+        raise ConfigError("--keep-series", keep_series, "a whole number of runs >= 0")
     out = Path(out)
     manifest = out / "campaign.json"
     if out.exists() and not out.is_dir():
@@ -443,10 +462,12 @@ def run_campaign(
         done_runs = kept * chunk_runs
         flown = 0
         interrupted = False
-        for c, ids, rows in _flown(spec, todo, threads, stop, client):
+        for c, ids, rows, kept in _flown(spec, todo, threads, stop, client, keep_series):
             if rows is None:
                 interrupted = True
                 break
+            for run, res in kept:  # before the chunk: a stored chunk always has its series
+                res.save(series_folder(out, run, res.controller), ("parquet",))
             table = pa.Table.from_pylist(rows)
             path = _chunk_path(out, c)
             tmp = path.with_suffix(".parquet.tmp")
@@ -463,24 +484,26 @@ def run_campaign(
         lock.close()
 
 
-def _flown(spec: CampaignSpec, todo: list, threads, stop, client):
-    """(chunk, run ids, rows) of each chunk as it is flown; rows None when a stop request ends it."""
+def _flown(spec: CampaignSpec, todo: list, threads, stop, client, keep_series: int):
+    """(chunk, run ids, rows, kept results) of each chunk as it is flown; rows None when a stop request ends it."""
     if client is None:
         for c, ids in todo:
             if stop is not None and stop():
-                yield c, ids, None
+                yield c, ids, None, []
                 return
-            yield c, ids, _rows(spec, ids, threads, stop)
+            yield c, ids, *_rows(spec, ids, threads, stop, keep_series)
         return
     from distributed import as_completed
 
-    futures = {client.submit(_rows, spec, ids, 1, None, pure=False, retries=3): (c, ids) for c, ids in todo}
+    futures = {
+        client.submit(_rows, spec, ids, 1, None, keep_series, pure=False, retries=3): (c, ids) for c, ids in todo
+    }
     try:
         for fut in as_completed(futures):
             if stop is not None and stop():
-                yield *futures[fut], None
+                yield *futures[fut], None, []
                 return
-            yield *futures[fut], fut.result()
+            yield *futures[fut], *fut.result()
     finally:
         client.cancel(list(futures))
 

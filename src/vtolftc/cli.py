@@ -86,6 +86,13 @@ def _parser() -> argparse.ArgumentParser:
     ca.add_argument("--workers", type=int, default=None, help="fly on a Dask LocalCluster of N worker processes")
     ca.add_argument("--scheduler", default=None, help="fly on a running Dask cluster, e.g. tcp://host:8786")
     ca.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="set a key in every run")
+    ca.add_argument(
+        "--keep-series",
+        type=int,
+        default=0,
+        metavar="K",
+        help="runs 0..K-1 also keep their whole series, each a run folder under DIR/series (default 0)",
+    )
     ca.add_argument("--no-report", action="store_true", help="skip REPORT.md at the end")
 
     sub.add_parser("presets", help="list the shipped scenarios")
@@ -295,6 +302,8 @@ def cmd_campaign(args, stop: StopFlag) -> int:
         raise ConfigError("campaign", args.dir, "one spec (the folder goes in --out)")
     if args.threads is not None and args.threads < 1:
         raise ConfigError("--threads", args.threads, "a whole number >= 1")
+    if args.keep_series < 0:
+        raise ConfigError("--keep-series", args.keep_series, "a whole number of runs >= 0")
     spec = load_spec(args.spec, args.set)
     out = Path(args.out) if args.out else Path("campaigns") / folder_name(spec.name)
     if args.workers is not None and args.workers < 1:
@@ -308,7 +317,9 @@ def cmd_campaign(args, stop: StopFlag) -> int:
     where = "here" if client is None else f"on Dask ({args.scheduler or f'{args.workers} local workers'})"
     print(f"campaign {spec.name}: {spec.total} runs x {len(spec.controllers)} controllers into {out}, {where}")
     try:
-        outcome = run_campaign(spec, out, threads=args.threads, stop=stop, progress=prog, client=client)
+        outcome = run_campaign(
+            spec, out, threads=args.threads, stop=stop, progress=prog, client=client, keep_series=args.keep_series
+        )
     finally:
         if client is not None:
             client.close()
@@ -316,6 +327,8 @@ def cmd_campaign(args, stop: StopFlag) -> int:
     for note in outcome.notes:
         print(f"vtolftc: note: {note}", file=sys.stderr)
     print(f"{outcome.flown_chunks} chunks flown, {outcome.kept_chunks} kept from before, {outcome.wall_s:.1f} s")
+    if args.keep_series:
+        print(f"whole series of runs 0..{min(args.keep_series, spec.total) - 1}: {out / 'series'} (run folders)")
     if outcome.interrupted:
         print("interrupted: the finished chunks are stored; run the same command again to resume")
         return stop.exit_code()

@@ -462,11 +462,11 @@ def run_campaign(
         done_runs = kept * chunk_runs
         flown = 0
         interrupted = False
-        for c, ids, rows, kept in _flown(spec, todo, threads, stop, client, keep_series):
+        for c, ids, rows, whole in _flown(spec, todo, threads, stop, client, keep_series):
             if rows is None:
                 interrupted = True
                 break
-            for run, res in kept:  # before the chunk: a stored chunk always has its series
+            for run, res in whole:  # before the chunk: a stored chunk always has its series
                 res.save(series_folder(out, run, res.controller), ("parquet",))
             table = pa.Table.from_pylist(rows)
             path = _chunk_path(out, c)

@@ -152,7 +152,12 @@ _impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl  # renamed in 
 if PackageCacheLocator not in _impl._locator_classes:
     _impl._locator_classes.insert(0, PackageCacheLocator)
 
-kernel = njit(cache=CACHE_FOLDER is not None, error_model="numpy")
-# small kernels called several times a step: inlined into their callers at numba's IR level, so
-# no array argument crosses a call boundary (numba's reference counting there was most of a step)
-leaf = njit(cache=CACHE_FOLDER is not None, error_model="numpy", inline="always")
+# The kernels allocate nothing and count no references (numba's ``_nrt=False``): every array
+# they see is owned by a caller for the whole call, so the reference counts numba would otherwise
+# keep at every call, view and tuple (about 100 atomic updates a step, 45 % of a step, and one
+# counter shared by the threads of a batch) have nothing to protect. A function that allocates
+# is ``allocating`` (numba's default); it may call kernels, not the other way round.
+kernel = njit(cache=CACHE_FOLDER is not None, error_model="numpy", _nrt=False)
+# small kernels called several times a step: inlined into their callers at numba's IR level
+leaf = njit(cache=CACHE_FOLDER is not None, error_model="numpy", inline="always", _nrt=False)
+allocating = njit(cache=CACHE_FOLDER is not None, error_model="numpy")

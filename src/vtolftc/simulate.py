@@ -24,7 +24,7 @@ from numba import errors, njit
 from scipy.linalg import expm
 
 from . import layout as L
-from ._jit import kernel, notice_if_uncached
+from ._jit import allocating, kernel, notice_if_uncached
 from .actuators import LAYOUTS, ROTOR_HOLD, ROTOR_MODES, allocate, rotor_thrusts, unmix
 from .config import Scenario, log_rows
 from .control.indi import indi_allocated, indi_step
@@ -433,27 +433,14 @@ def init_loop(lp, stats, ref):
     init_stats(stats)
 
 
-# The loop below reads these two globals. ``run_loop`` is compiled (and cached) with them as
+# The steps below read these two globals. ``run_loop`` is compiled (and cached) with them as
 # they are; ``loop_with_disturbance`` compiles the same code with a user function bound.
 _HAS_USER = False
 _user_disturbance = no_user_disturbance
 
 
-def _run_loop_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop):
-    """Advance one vehicle from step ``lp[LP_K]`` up to step ``k_stop`` (a segment of its run).
-
-    ``veh`` is the plant (and its rotors), ``cveh`` the vehicle as the controller knows it (its
-    model mass and inertia, ``Scenario.model_vehicle``; the same values without model mismatch).
-
-    ``x`` (N_X,), ``cs`` (controller state), ``log``, ``stats`` and the loop state ``lp``
-    (N_LOOP, ``init_loop`` before the first segment) are updated in place and hold everything
-    the next segment needs: a run flown in any number of segments is bit for bit the run
-    flown in one (``k_stop = n_steps + 1``). ``terms, start, onset, since`` are the signal
-    bank, ``rf`` (N_RF,) the rotor fault modes. ``log`` must have at least
-    ``n_steps // log_every + 2`` rows of ``N_LOG``. Setting ``lp[LP_STATUS] = EXIT_INTERRUPTED``
-    before a call logs the current state and ends the run there.
-    Returns the exit status (EXIT_RUNNING while the run goes on).
-    """
+def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop, scratch):
+    """``run_loop``'s steps, on the scratch arrays ``run_loop`` allocates (``_scratch``)."""
     dt = sim[L.S_DT]
     n = int(sim[L.S_N_STEPS])
     every = int(sim[L.S_CTRL_EVERY])
@@ -467,21 +454,16 @@ def _run_loop_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, r
     bank = (terms, start, onset, since)
 
     # scratch: written before it is read within a step
-    ks = np.empty((4, L.N_X))
-    xs = np.empty(L.N_X)
-    r_work = np.empty((3, 3))
-    sig3 = np.empty((3, L.N_CH))
-    wrench3 = np.empty((3, 4))
-    rotor3 = np.zeros((3, 4))
-    dist = np.empty(6)
-    user_buf = np.zeros(6)
-    wk = np.empty((4, 3, 3))
-    vw = np.empty((5, 3))
-    sig_log = np.empty(L.N_CH)
-    wrench_log = np.empty(4)
-    rotor_log = np.zeros(4)
-    gam = np.empty(3)
-    a_work = np.empty(4)
+    ks, xs, r_work, sig3, wrench3, rotor3, dist, user_buf, wk, vw, sig_log, wrench_log, rotor_log, gam, a_work = (
+        scratch[:15]
+    )
+    xm, turb_work, air, decay = scratch[15:]
+    for j in range(4):
+        for i in range(3):
+            rotor3[i, j] = 0.0
+        rotor_log[j] = 0.0
+    for i in range(6):
+        user_buf[i] = 0.0
     # carried from segment to segment
     cout = lp[L.LP_COUT : L.LP_COUT + L.N_COUT]
     refout = lp[L.LP_REFOUT : L.LP_REFOUT + L.N_REFOUT]  # always the reference at the current t
@@ -493,21 +475,16 @@ def _run_loop_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, r
     meas = lp[L.LP_MEAS : L.LP_MEAS + (L.MAX_DELAY + 1) * L.N_X]  # the measurement ring
     sensed = sim[L.S_SENSORS] != 0.0
     delay = int(sim[L.S_DELAY])
-    xm = np.empty(L.N_X)
     windy = sim[L.S_WIND_ON] != 0.0
     turbulent = windy and sim[L.S_TURB_ON] != 0.0
     turb = lp[L.LP_TURB : L.LP_TURB + 5]
-    turb_work = np.empty(10)
-    air = np.empty(3)
     thrust_n = lp[L.LP_THRUST]
     status = int(lp[L.LP_STATUS])
     n_log = int(lp[L.LP_N_LOG])
     k0 = int(lp[L.LP_K])
     tc = veh[L.VEH_ROTOR_TAU]
-    decay = np.zeros(3)  # exp(-(stage time - t) / time constant) at t, t + dt/2, t + dt; 0 without lag
-    if tc > 0.0:
-        for i in range(3):
-            decay[i] = math.exp(-0.5 * i * dt / tc)
+    for i in range(3):  # exp(-(stage time - t) / time constant) at t, t + dt/2, t + dt; 0 without lag
+        decay[i] = math.exp(-0.5 * i * dt / tc) if tc > 0.0 else 0.0
     rotors = (f_cmd, f_act, decay, rf, held)
 
     k_next = k0
@@ -639,7 +616,35 @@ def _run_loop_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, r
     return status
 
 
-run_loop = kernel(_run_loop_impl)
+def _run_loop_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop):
+    """Advance one vehicle from step ``lp[LP_K]`` up to step ``k_stop`` (a segment of its run).
+
+    ``veh`` is the plant (and its rotors), ``cveh`` the vehicle as the controller knows it (its
+    model mass and inertia, ``Scenario.model_vehicle``; the same values without model mismatch).
+
+    ``x`` (N_X,), ``cs`` (controller state), ``log``, ``stats`` and the loop state ``lp``
+    (N_LOOP, ``init_loop`` before the first segment) are updated in place and hold everything
+    the next segment needs: a run flown in any number of segments is bit for bit the run
+    flown in one (``k_stop = n_steps + 1``). ``terms, start, onset, since`` are the signal
+    bank, ``rf`` (N_RF,) the rotor fault modes. ``log`` must have at least
+    ``n_steps // log_every + 2`` rows of ``N_LOG``. Setting ``lp[LP_STATUS] = EXIT_INTERRUPTED``
+    before a call logs the current state and ends the run there.
+    Returns the exit status (EXIT_RUNNING while the run goes on).
+
+    The only function of the loop that allocates (its scratch, once a segment): the steps
+    themselves (``_steps``) and every kernel they call count no references (``vtolftc._jit``).
+    """
+    scratch = (
+        np.empty((4, L.N_X)), np.empty(L.N_X), np.empty((3, 3)), np.empty((3, L.N_CH)), np.empty((3, 4)),
+        np.empty((3, 4)), np.empty(6), np.empty(6), np.empty((4, 3, 3)), np.empty((5, 3)), np.empty(L.N_CH),
+        np.empty(4), np.empty(4), np.empty(3), np.empty(4), np.empty(L.N_X), np.empty(10), np.empty(3),
+        np.empty(3),
+    )  # fmt: skip
+    return _steps(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop, scratch)
+
+
+_steps = kernel(_steps_impl)
+run_loop = allocating(_run_loop_impl)
 
 
 def loop_with_disturbance(fn):
@@ -651,8 +656,10 @@ def loop_with_disturbance(fn):
             raise ConfigTypeError("disturbance_fn", fn, "a function fn(t, x, out) that numba can compile, or None")
         fn = njit(fn)
     scope = dict(globals(), _HAS_USER=True, _user_disturbance=fn)
-    impl = types.FunctionType(_run_loop_impl.__code__, scope, "run_loop_user")
-    return njit(error_model="numpy")(impl)
+    # not cached: the cache would know these by their code, which is that of the loop without fn
+    steps = njit(error_model="numpy", _nrt=False)(types.FunctionType(_steps_impl.__code__, scope, "steps_user"))
+    loop = types.FunctionType(_run_loop_impl.__code__, dict(globals(), _steps=steps), "run_loop_user")
+    return njit(error_model="numpy")(loop)
 
 
 # ---- the Python shell ----------------------------------------------------------------------

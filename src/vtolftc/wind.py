@@ -30,7 +30,7 @@ import numpy as np
 from scipy.linalg import cholesky, expm, solve_discrete_lyapunov
 
 from . import layout as L
-from ._jit import leaf
+from ._jit import allocating, leaf
 from .sensors import gauss
 
 FT = 0.3048
@@ -162,7 +162,7 @@ def drag_force(sim, v, air, out):
     out[2] -= k * r2
 
 
-@leaf
+@allocating
 def _record(sim, n, out):
     state = np.zeros(5)
     work = np.empty(10)

@@ -6,11 +6,18 @@ practical-a (1 ms, 60 s, rftc) flown N = 1, 10, 100, 1000 times, each vehicle wi
 onset (so no two runs are the same), with 1 thread and with every core; parallel efficiency =
 (all-core rate / 1-thread rate) / cores. The single run of ``simulate`` on the same scenario is
 printed for reference. Compilation is done first and kept out of every figure.
+
+Last, what the machine itself gives: N = 100 flown by one thread in each of ``cores`` separate
+processes at once (nothing shared but the hardware), their summed rate against one process
+alone. Where that ratio is no better than the threads' efficiency, the bound is the machine
+(cores that slow each other down), not the engine.
 """
 
 from __future__ import annotations
 
 import argparse
+import subprocess
+import sys
 import time
 
 import numba
@@ -46,5 +53,30 @@ def main() -> None:
         print(f"{n:>6} {rates[0]:>16,.0f} {rates[1]:>16,.0f} {eff:>10.0%}", flush=True)
 
 
+ONE_PROCESS = (
+    "import sys, time; sys.path.insert(0, {here!r}); from bench_batch import _runs; "
+    "from vtolftc.batch import simulate_batch; runs = _runs(100); simulate_batch(runs[:1], threads=1); "
+    "time.sleep({wait}); t = time.perf_counter(); res = simulate_batch(runs, threads=1); "
+    "print(sum(r.steps for r in res) / (time.perf_counter() - t))"
+)
+
+
+def _processes(n: int, wait: float) -> float:
+    """Summed vehicle-steps/s of ``n`` one-thread processes flying N = 100 each, started together."""
+    from pathlib import Path
+
+    code = ONE_PROCESS.format(here=str(Path(__file__).resolve().parent), wait=wait)
+    procs = [subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True) for _ in range(n)]
+    return sum(float(p.communicate()[0].strip().splitlines()[-1]) for p in procs)
+
+
+def machine(cores: int) -> None:
+    alone = _processes(1, 0.0)
+    together = _processes(cores, 3.0)  # every process loaded before any starts flying
+    print(f"N = 100, one thread per process: 1 process {alone:,.0f}, {cores} processes at once {together:,.0f} "
+          f"in all ({together / alone / cores:.0%} of {cores} x one)")  # fmt: skip
+
+
 if __name__ == "__main__":
     main()
+    machine(numba.config.NUMBA_NUM_THREADS)

@@ -18,6 +18,7 @@ A disturbance that is not such a sum (state-dependent, piecewise, recorded) is g
 from __future__ import annotations
 
 import ast
+import functools
 import math
 import warnings
 from dataclasses import dataclass
@@ -190,6 +191,12 @@ def _parse(text: str) -> ast.Expression:
         return ast.parse(text, mode="eval")
 
 
+@functools.lru_cache(maxsize=4096)
+def _basis(expr: str) -> tuple:
+    """``_parse_sum(expr)``'s items, kept: a campaign validates the same expressions in every run."""
+    return tuple(_parse_sum(expr).items())
+
+
 def _parse_sum(expr: str) -> dict:
     """The basis of ``expr``. Python's parser recurses on a long sum (it stops near 2,500 terms), so
     a sum it cannot parse whole is cut at its top-level signs and its parts are parsed one by one."""
@@ -217,7 +224,7 @@ def parse_terms(expr: str | float | int, field: str) -> list[tuple[int, float, f
     if len(expr) > MAX_EXPR_CHARS:
         raise ConfigError(field, expr, f"an expression of at most {MAX_EXPR_CHARS:,} characters")
     try:
-        basis = _parse_sum(expr.strip())
+        basis = _basis(expr.strip())
     except (SyntaxError, ValueError):  # ValueError: a NUL byte in the text
         raise ConfigError(field, expr, "an expression in t such as '0.4*sin(2*t + 0.2) - 0.4*exp(-0.3*t)'") from None
     except (RecursionError, MemoryError):
@@ -229,7 +236,7 @@ def parse_terms(expr: str | float | int, field: str) -> list[tuple[int, float, f
             f"a sum of c, c*t, c*sin(a*t+b), c*cos(a*t+b), c*exp(a*t+b) (found {exc})",
         ) from None
     terms = []
-    for key, c in basis.items():
+    for key, c in basis:
         if not all(math.isfinite(v) for v in (c, *key[1:])):
             raise ConfigError(field, expr, "an expression with finite coefficients")
         if c == 0.0:

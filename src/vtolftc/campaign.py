@@ -33,6 +33,7 @@ flown again); a folder that holds another spec is refused.
 from __future__ import annotations
 
 import fcntl
+import functools
 import hashlib
 import itertools
 import json
@@ -118,7 +119,7 @@ class CampaignSpec:
     def grid_keys(self) -> tuple[Vary, ...]:
         return tuple(v for v in self.vary if v.kind in GRIDS)
 
-    @property
+    @functools.cached_property
     def grid_points(self) -> list[tuple]:
         return list(itertools.product(*(v.grid for v in self.grid_keys))) or [()]
 
@@ -138,7 +139,12 @@ class CampaignSpec:
 
     def scenario(self, i: int):
         """Run i's scenario (ConfigError if its sampled values are not allowed)."""
-        return from_dict(apply_overrides(self.base_raw, self.overrides(self.params(i))), name=self.name)
+        return from_dict(apply_overrides(self._set_raw, self._lines(self.params(i))), name=self.name)
+
+    @functools.cached_property
+    def _set_raw(self) -> dict:
+        """The base with the spec's ``set`` lines applied: what every run starts from."""
+        return apply_overrides(self.base_raw, list(self.sets))
 
     def law_bounds(self) -> dict[str, float]:
         """The bounds of Assumption 1 the law is built for (run 0's), drawn on the maps."""
@@ -147,7 +153,11 @@ class CampaignSpec:
 
     def overrides(self, params: dict[str, Any]) -> list[str]:
         """``--set`` lines for these values on top of the base (a component sets its whole vector)."""
-        raw = apply_overrides(self.base_raw, list(self.sets))
+        return [*self.sets, *self._lines(params)]
+
+    def _lines(self, params: dict[str, Any]) -> list[str]:
+        """``--set`` lines for these values on top of the base and the spec's ``set`` lines."""
+        raw = self._set_raw
         vectors: dict[str, list] = {}
         lines = []
         for v in self.vary:
@@ -174,9 +184,10 @@ class CampaignSpec:
                 if len(vec) == 4 and j:
                     vec[0], vec[j] = vec[j], vec[0]
                     lines.append(f"faults.{key}={_toml_value(vec)}")
-        return [*self.sets, *lines]
+        return lines
 
 
+@functools.cache
 def _default(key: str):
     from .config import SECTIONS
 

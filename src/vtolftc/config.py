@@ -641,7 +641,8 @@ class Scenario:
         """This scenario flown by the named controller (``rftc`` or ``baseline``)."""
         from .control.registry import controller_params
 
-        return replace(self, controller=controller_params(name, self.controller))
+        c = controller_params(name, self.controller)
+        return self if c == self.controller else replace(self, controller=c)  # replace validates again
 
     def to_dict(self) -> dict:
         """Plain nested dict (TOML-ready) of every value."""

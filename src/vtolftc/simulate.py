@@ -440,7 +440,8 @@ _user_disturbance = no_user_disturbance
 
 
 def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop, scratch):
-    """``run_loop``'s steps, on the scratch arrays ``run_loop`` allocates (``_scratch``)."""
+    """``run_loop``'s steps, on the scratch arrays ``run_loop`` allocates (``scratch``, in the order
+    unpacked below). Compiled as a kernel: it allocates nothing and counts no references."""
     dt = sim[L.S_DT]
     n = int(sim[L.S_N_STEPS])
     every = int(sim[L.S_CTRL_EVERY])
@@ -635,11 +636,26 @@ def _run_loop_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, r
     themselves (``_steps``) and every kernel they call count no references (``vtolftc._jit``).
     """
     scratch = (
-        np.empty((4, L.N_X)), np.empty(L.N_X), np.empty((3, 3)), np.empty((3, L.N_CH)), np.empty((3, 4)),
-        np.empty((3, 4)), np.empty(6), np.empty(6), np.empty((4, 3, 3)), np.empty((5, 3)), np.empty(L.N_CH),
-        np.empty(4), np.empty(4), np.empty(3), np.empty(4), np.empty(L.N_X), np.empty(10), np.empty(3),
-        np.empty(3),
-    )  # fmt: skip
+        np.empty((4, L.N_X)),  # ks: the RK4 stage derivatives
+        np.empty(L.N_X),  # xs: the state at a stage
+        np.empty((3, 3)),  # r_work: R(q)
+        np.empty((3, L.N_CH)),  # sig3: the signals at t, t + h/2, t + h
+        np.empty((3, 4)),  # wrench3: the applied wrench at those times
+        np.empty((3, 4)),  # rotor3: the rotor thrusts at those times
+        np.empty(6),  # dist: the disturbance at a stage
+        np.empty(6),  # user_buf: the user disturbance at a stage
+        np.empty((4, 3, 3)),  # wk: the controller's matrices
+        np.empty((5, 3)),  # vw: the controller's vectors
+        np.empty(L.N_CH),  # sig_log, wrench_log, rotor_log: what a log row records
+        np.empty(4),
+        np.empty(4),
+        np.empty(3),  # gam: Euler angles of a log row
+        np.empty(4),  # a_work: the allocator's
+        np.empty(L.N_X),  # xm: the measured state
+        np.empty(10),  # turb_work: the turbulence filters'
+        np.empty(3),  # air: the air's velocity
+        np.empty(3),  # decay: the rotor lag factors at the three stage times
+    )
     return _steps(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop, scratch)
 
 

@@ -264,3 +264,16 @@ def test_a_dask_worker_killed_mid_chunk_loses_only_that_chunk(tmp_path):
     assert killed, "no worker was busy when the first chunk came back"
     assert res.flown_chunks == 6 and not res.interrupted
     assert _rows(tmp_path / "dask") == _rows(tmp_path / "here")  # the lost chunk was flown again, once
+
+
+def test_runs_that_end_before_the_after_fault_window_are_named_in_the_report(tmp_path, capsys):
+    text = SPEC.format(runs=1).replace('"faults.onset=1"', '"faults.onset=5"')  # window [15 s, 13 s]: empty
+    out = tmp_path / "short"
+    assert main(["campaign", str(_spec(tmp_path, text=text)), "--out", str(out)]) == 0
+    assert "after-fault window" in capsys.readouterr().err  # warned before flying
+    rows = read_rows(out).to_pylist()
+    done = {c: sum(r["status"] == "completed" for r in rows if r["controller"] == c) for c in ("rftc", "baseline")}
+    assert done["rftc"] > 0 and all(r["pos_err_rms_after_fault"] is None for r in rows)
+    summ = summary(read_rows(out), 0.05)
+    assert {c: summ[c]["no_window"] for c in done} == done and summ["rftc"]["recovered"] == 0
+    assert "window [onset + 10 s, t_final] was empty" in (out / "REPORT.md").read_text()

@@ -130,6 +130,8 @@ def test_legal_but_unintended_input_warns_once_each(capsys):
         load_scenario("paper-b", ["sim.t_final=10"])
     with pytest.warns(ScenarioWarning, match="rotor 1's fault onset 100 s"):
         load_scenario("quad-rotor-fault", ["faults.rotor_onset=[100,5,5,5]"])
+    with pytest.warns(ScenarioWarning, match=r"after-fault window .* = \[40, 35\] s is empty"):
+        load_scenario("paper-b", ["sim.t_final=35"])  # faults at 30 s: no RMS after them
     with pytest.warns(ScenarioWarning, match="keeps only 3 rows"):
         load_scenario("paper-b", ["sim.log_dt=50", "faults.onset=10"])
     assert load_scenario("paper-b").warnings() == []

@@ -305,6 +305,11 @@ def cmd_campaign(args, stop: StopFlag) -> int:
     if args.keep_series < 0:
         raise ConfigError("--keep-series", args.keep_series, "a whole number of runs >= 0")
     spec = load_spec(args.spec, args.set)
+    try:
+        for line in spec.scenario(0).warnings():  # what is legal but almost surely not meant, on run 0
+            print(f"vtolftc: warning: run 0: {line}", file=sys.stderr)
+    except ConfigError:
+        pass  # a run whose sampled values are not allowed is stored as invalid, with its reason
     out = Path(args.out) if args.out else Path("campaigns") / folder_name(spec.name)
     if args.workers is not None and args.workers < 1:
         raise ConfigError("--workers", args.workers, "a whole number >= 1")

@@ -867,6 +867,12 @@ def scenario_warnings(scn: Scenario) -> list[str]:
             out.append(
                 f"rotor {j + 1}'s fault onset {t:g} s is at or after sim.t_final = {s.t_final:g} s: it never acts"
             )
+    onset = f.first_onset()
+    if onset < s.t_final < onset + 10.0:
+        out.append(
+            f"the after-fault window [first onset + 10 s, t_final] = [{onset + 10.0:g}, {s.t_final:g}] s is empty: "
+            "pos_err_rms_after_fault will be None"
+        )
     rows = log_rows(s)
     if rows < 12:
         out.append(f"sim.log_dt = {s.log_dt:g} s keeps only {rows} rows of the time series over {s.t_final:g} s")

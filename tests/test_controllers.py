@@ -112,8 +112,8 @@ def test_compare_flies_every_controller_on_the_same_scenario(tmp_path, capsys):
             main(["compare", "quad-rotor-fault", "--controllers", bad, "--out", str(tmp_path / "x"), *sets])
             == EXIT_USAGE
         )
-        err = capsys.readouterr().err.strip().splitlines()
-        assert len(err) == 1 and "--controller" in err[0]
+        err = [line for line in capsys.readouterr().err.strip().splitlines() if "warning" not in line]
+        assert len(err) == 1 and "--controller" in err[0]  # one line (beside the scenario's warnings)
     assert not (tmp_path / "x").exists()
 
 

@@ -459,12 +459,6 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
         scratch[:15]
     )
     xm, turb_work, air, decay = scratch[15:]
-    for j in range(4):
-        for i in range(3):
-            rotor3[i, j] = 0.0
-        rotor_log[j] = 0.0
-    for i in range(6):
-        user_buf[i] = 0.0
     # carried from segment to segment
     cout = lp[L.LP_COUT : L.LP_COUT + L.N_COUT]
     refout = lp[L.LP_REFOUT : L.LP_REFOUT + L.N_REFOUT]  # always the reference at the current t
@@ -641,14 +635,14 @@ def _run_loop_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, r
         np.empty((3, 3)),  # r_work: R(q)
         np.empty((3, L.N_CH)),  # sig3: the signals at t, t + h/2, t + h
         np.empty((3, 4)),  # wrench3: the applied wrench at those times
-        np.empty((3, 4)),  # rotor3: the rotor thrusts at those times
+        np.zeros((3, 4)),  # rotor3: the rotor thrusts at those times (0 without a rotor stage)
         np.empty(6),  # dist: the disturbance at a stage
-        np.empty(6),  # user_buf: the user disturbance at a stage
+        np.zeros(6),  # user_buf: the user disturbance at a stage
         np.empty((4, 3, 3)),  # wk: the controller's matrices
         np.empty((5, 3)),  # vw: the controller's vectors
         np.empty(L.N_CH),  # sig_log, wrench_log, rotor_log: what a log row records
         np.empty(4),
-        np.empty(4),
+        np.zeros(4),
         np.empty(3),  # gam: Euler angles of a log row
         np.empty(4),  # a_work: the allocator's
         np.empty(L.N_X),  # xm: the measured state

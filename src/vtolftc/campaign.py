@@ -353,9 +353,14 @@ def _rows(spec: CampaignSpec, ids: list[int], threads, stop, keep_series: int = 
                 return None, []
             met = {k: v for k, v in r.metrics().items() if k != "scenario"}  # metrics() is JSON-clean
             rows.append({**m, **met})
-            if m["run"] < keep_series:
-                kept.append((m["run"], r))
+        kept = [(meta[j]["run"], flown[j]) for j in keep]
     return sorted(rows, key=lambda r: (r["run"], spec.controllers.index(r["controller"]))), kept
+
+
+def check_keep_series(keep_series) -> None:
+    """ConfigError unless ``keep_series`` is a whole number of runs >= 0."""
+    if isinstance(keep_series, bool) or not isinstance(keep_series, int) or keep_series < 0:
+        raise ConfigError("--keep-series", keep_series, "a whole number of runs >= 0")
 
 
 def series_folder(out: str | Path, run: int, controller: str) -> Path:
@@ -421,8 +426,7 @@ def run_campaign(
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    if isinstance(keep_series, bool) or not isinstance(keep_series, int) or keep_series < 0:
-        raise ConfigError("--keep-series", keep_series, "a whole number of runs >= 0")
+    check_keep_series(keep_series)
     out = Path(out)
     manifest = out / "campaign.json"
     if out.exists() and not out.is_dir():

@@ -289,7 +289,7 @@ class CampaignProgress:
 
 
 def cmd_campaign(args, stop: StopFlag) -> int:
-    from .campaign import load_spec, run_campaign
+    from .campaign import check_keep_series, load_spec, run_campaign
     from .campaign_report import report
     from .errors import ConfigError
 
@@ -302,8 +302,7 @@ def cmd_campaign(args, stop: StopFlag) -> int:
         raise ConfigError("campaign", args.dir, "one spec (the folder goes in --out)")
     if args.threads is not None and args.threads < 1:
         raise ConfigError("--threads", args.threads, "a whole number >= 1")
-    if args.keep_series < 0:
-        raise ConfigError("--keep-series", args.keep_series, "a whole number of runs >= 0")
+    check_keep_series(args.keep_series)  # before a Dask cluster starts or the folder is touched
     spec = load_spec(args.spec, args.set)
     try:
         for line in spec.scenario(0).warnings():  # what is legal but almost surely not meant, on run 0

@@ -29,7 +29,7 @@ MUTATIONS = [
     (
         "finite-difference second derivative := 0",
         "control/rftc.py",
-        "d2 = (d1 - cs[L.CS_GCD_PREV + i]) / h if n_seen >= 2.0 else 0.0",
+        "d2 = (d1 - cs[CS_GCD_PREV + i]) / h if n_seen >= 2.0 else 0.0",
         "d2 = 0.0",
         [f"{LAW}::test_finite_difference_estimates_are_exact_on_a_quadratic_command"],
     ),
@@ -43,7 +43,7 @@ MUTATIONS = [
     (
         "psi of (21) := psi_r",
         "control/rftc.py",
-        "        psi_21 = cs[L.CS_CMD + 4] if cs[L.CS_INIT] > 0.0 else gam[2]\n",
+        "        psi_21 = cs[CS_CMD + 4] if cs[CS_INIT] > 0.0 else gam[2]\n",
         "        psi_21 = psi_r\n",
         [f"{LAW}::test_filtered_command_extraction_uses_the_filters_yaw_not_the_reference"],
     ),

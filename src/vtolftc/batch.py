@@ -23,10 +23,12 @@ from numba import get_num_threads, njit, prange, set_num_threads
 
 from . import layout as L
 from ._jit import CACHE_FOLDER, notice_if_uncached
-from .config import Scenario, log_rows
+from .config import Scenario, as_scenario, log_rows
+from .dynamics import stage_time
 from .errors import ConfigError, ConfigTypeError
+from .loop import init_loop, run_loop
+from .packing import pack_run
 from .result import ExitStatus, SimulationResult
-from .simulate import _as_scenario, init_loop, pack_run, run_loop, stage_time
 
 SEGMENT_SECONDS = 0.2  # wall time per batch segment: how soon a stop request is seen
 TAIL_SECONDS = 10.0  # the window of the torque-reversal rate in metrics()
@@ -53,7 +55,7 @@ def _runs(runs) -> list[tuple[Scenario, str]]:
     for i, item in enumerate(runs):
         if not (isinstance(item, tuple) and len(item) == 2 and isinstance(item[1], str)):
             raise ConfigTypeError(f"runs[{i}]", item, "a (scenario, controller name) pair")
-        out.append((_as_scenario(item[0]), item[1]))
+        out.append((as_scenario(item[0]), item[1]))
     return out
 
 

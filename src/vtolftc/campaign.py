@@ -50,7 +50,7 @@ from typing import Any
 
 import numpy as np
 
-from .config import _merge, _toml_value, all_keys, apply_overrides, from_dict, load_raw
+from .config import all_keys, apply_overrides, from_dict, load_raw, merge_raw, toml_value
 from .errors import ConfigError, OutputError, ScenarioNotFound
 from .outputs import write_text
 
@@ -174,8 +174,8 @@ class CampaignSpec:
                     raise ConfigError(f"campaign.vary.{v.name}", value, "a key whose value has components to set")
                 vectors[v.key] = [value] * len(current)  # a whole vector: every component
             else:
-                lines.append(f"{v.key}={_toml_value(value)}")
-        lines += [f"{k}={_toml_value(vec)}" for k, vec in vectors.items()]
+                lines.append(f"{v.key}={toml_value(value)}")
+        lines += [f"{k}={toml_value(vec)}" for k, vec in vectors.items()]
         if ROTOR_INDEX in params:  # rotor 1's faults, as written, move to the chosen rotor
             j = int(params[ROTOR_INDEX])
             now = apply_overrides(raw, lines).get("faults", {})
@@ -183,7 +183,7 @@ class CampaignSpec:
                 vec = list(now.get(key, _default(f"faults.{key}")))
                 if len(vec) == 4 and j:
                     vec[0], vec[j] = vec[j], vec[0]
-                    lines.append(f"faults.{key}={_toml_value(vec)}")
+                    lines.append(f"faults.{key}={toml_value(vec)}")
         return lines
 
 
@@ -224,7 +224,7 @@ def load_spec(spec: str | Path, overrides: list[str] | None = None) -> CampaignS
 
     base_path = base if base in preset_names() or folder is None else str(folder / base)
     base_raw, _ = load_raw(base_path)
-    base_raw = _merge(base_raw, raw)  # scenario tables in the spec itself change the base
+    base_raw = merge_raw(base_raw, raw)  # scenario tables in the spec itself change the base
     known = {"name", "runs", "seed", "controllers", "recovered_rms", "set", "vary"}
     for k in camp:
         if k not in known:
@@ -310,14 +310,14 @@ def _vary(name: str, dist) -> Vary:
     if key == ROTOR_INDEX:
         return Vary(key, index, kind, tuple(int(a) for a in args), trunc)
     if kind in ("choice", "values"):  # every value must be one the key allows
-        from .config import _check_value
+        from .config import check_value
 
         for j, a in enumerate(args):
             if index is not None and not (isinstance(a, (int, float)) and not isinstance(a, bool)):
                 raise ConfigError(f"{where}.{kind}[{j}]", a, "a number (one component of a vector)")
             if index is None and not isinstance(_default(key), (list, tuple)) or isinstance(a, list):
                 try:
-                    _check_value(key, a)
+                    check_value(key, a)
                 except ConfigError as exc:
                     raise ConfigError(f"{where}.{kind}[{j}]", a, f"a value {key} allows ({exc})") from None
     return Vary(key, index, kind, tuple(args), trunc)

@@ -1,9 +1,12 @@
 """Command line: a thin layer over vtolftc's functions.
 
-    vtolftc run SCENARIO [--controller rftc|baseline|se3|indi|pid] [--set k=v ...] [--out DIR] [--no-plots]
+    vtolftc run SCENARIO [--controller NAME] [--set k=v ...] [--out DIR] [--no-plots]
     vtolftc check SCENARIO [--set k=v ...] [--json]
     vtolftc reproduce [--out DIR]
-    vtolftc compare SCENARIO [--controllers rftc,baseline,se3,indi,pid] [--set k=v ...] [--out DIR]
+    vtolftc compare SCENARIO [--controllers A,B,...] [--set k=v ...] [--out DIR]
+
+Controller names are those of the registry (``vtolftc.control.registry.CONTROLLERS``; see
+``vtolftc run --help``); ``compare`` flies all of them unless told otherwise.
     vtolftc presets | keys
 
 Exit statuses (the same for every command):
@@ -39,13 +42,23 @@ EXIT_ENDED_EARLY = 3
 EXIT_SIGNAL_BASE = 128  # + the signal number: 130 for SIGINT, 143 for SIGTERM
 
 
+def _controller_help() -> str:
+    from .control.registry import CONTROLLERS
+
+    return "; ".join(
+        f"{name}{' (default)' if name == 'rftc' else ''}: {c.description}" for name, c in CONTROLLERS.items()
+    )
+
+
 def _parser() -> argparse.ArgumentParser:
+    from .control.registry import CONTROLLERS
+
     p = argparse.ArgumentParser(prog="vtolftc", description="Robust fault-tolerant control of VTOL UAVs")
     sub = p.add_subparsers(dest="command", required=True)
 
     r = sub.add_parser("run", help="simulate a scenario and write metrics, time series and figures")
     r.add_argument("scenario", help="preset name (see `vtolftc presets`) or path of a TOML file")
-    r.add_argument("--controller", default="rftc", help="rftc (default), baseline, se3, indi or pid")
+    r.add_argument("--controller", default="rftc", help="one of: " + _controller_help())
     r.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", help="override a key, e.g. faults.onset=20"
     )
@@ -70,7 +83,11 @@ def _parser() -> argparse.ArgumentParser:
 
     cp = sub.add_parser("compare", help="fly one scenario with several controllers; one table, overlay figures")
     cp.add_argument("scenario")
-    cp.add_argument("--controllers", default="rftc,baseline,se3,indi,pid", help="comma-separated (default: all five)")
+    cp.add_argument(
+        "--controllers",
+        default=",".join(CONTROLLERS),
+        help=f"comma-separated (default: every registered controller, {','.join(CONTROLLERS)})",
+    )
     cp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     cp.add_argument("--out", default=None, help="output folder (default runs/compare_SCENARIO)")
 

@@ -14,7 +14,7 @@ from . import plots
 from .config import Scenario
 from .control.registry import spec as controller_spec
 from .outputs import OutputFolder, write_text
-from .report import _fmt
+from .report import fmt_value
 from .result import SimulationResult
 from .simulate import simulate
 
@@ -49,7 +49,7 @@ def table(runs: dict[str, SimulationResult]) -> str:
     lines = ["| metric | " + " | ".join(ms) + " |", "|---|" + "---|" * len(ms)]
     for key in TABLE_KEYS:
         if any(key in m for m in ms.values()):
-            lines.append(f"| {key} | " + " | ".join(_fmt(m.get(key)) for m in ms.values()) + " |")
+            lines.append(f"| {key} | " + " | ".join(fmt_value(m.get(key)) for m in ms.values()) + " |")
     return "\n".join(lines) + "\n"
 
 

@@ -23,8 +23,10 @@ from scipy.linalg import expm
 
 from . import layout as L
 from .config import Scenario
+from .control.rftc import effective_k_a
+from .packing import build_bank, pack_reference
 from .references import reference_bounds
-from .simulate import build_bank, control_at, effective_k_a, pack_reference
+from .simulate import control_at
 
 SQRT3 = math.sqrt(3.0)
 GRID = 20001

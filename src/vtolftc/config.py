@@ -14,10 +14,9 @@ from __future__ import annotations
 import difflib
 import json
 import math
-import numbers
 import tomllib
 import warnings
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields, make_dataclass, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any, ClassVar
@@ -26,163 +25,15 @@ import numpy as np
 
 from . import layout as L
 from .errors import ConfigError, ConfigTypeError, ScenarioNotFound, ScenarioWarning
+from .schema import INERTIA_RANGE, Section
+from .schema import key as _F
 from .signals import parse_terms
-
-SQRT3_3 = math.sqrt(3.0) / 3.0
-
-
-# ---- declarative fields ------------------------------------------------------------
-
-
-def _num(key: str, v: Any) -> float:
-    if isinstance(v, bool) or not isinstance(v, numbers.Real):
-        raise ConfigError(key, v, "a number")
-    v = float(v)
-    if not math.isfinite(v):
-        raise ConfigError(key, v, "a finite number")
-    return v
-
-
-def _is_list(v: Any) -> bool:
-    """A TOML array, or the tuple (or 1-D array) a record holds it as."""
-    return isinstance(v, (list, tuple)) or (isinstance(v, np.ndarray) and v.ndim == 1)
-
-
-def _vec(key: str, v: Any, n: int) -> tuple[float, ...]:
-    if not _is_list(v) or len(v) != n:
-        raise ConfigError(key, v, f"a list of {n} numbers")
-    return tuple(_num(f"{key}[{i}]", x) for i, x in enumerate(v))
-
-
-def _signal_list(key: str, v: Any, n: int) -> tuple:
-    if n == 1:
-        if _is_list(v):
-            raise ConfigError(key, v, "one number or expression in t")
-        parse_terms(v, key)
-        return v
-    if not _is_list(v) or len(v) != n:
-        raise ConfigError(key, v, f"a list of {n} numbers or expressions in t")
-    for i, x in enumerate(v):
-        parse_terms(x, f"{key}[{i}]")
-    return tuple(v)
-
-
-@dataclass(frozen=True)
-class Spec:
-    """One key: how to read it and what it may be."""
-
-    kind: str  # float | vec2 | vec3 | vec4 | onsets4 | inertia | choice | choice4 | signal | signal3 | signal4 | text
-    lo: float | None = None
-    hi: float | None = None
-    lo_open: bool = True
-    hi_open: bool = True
-    choices: tuple[str, ...] = ()
-    doc: str = ""
-    why: str = ""
-
-    def read(self, key: str, v: Any) -> Any:
-        if self.kind == "float":
-            x = _num(key, v)
-            self._range(key, x)
-            return x
-        if self.kind == "onsets4" and _is_list(v) and len(v) == 0:
-            return ()  # every rotor at faults.onset
-        if self.kind == "choice4":
-            if not _is_list(v) or len(v) != 4:
-                raise ConfigError(key, v, "a list of 4 of " + ", ".join(repr(c) for c in self.choices))
-            for i, x in enumerate(v):
-                if not isinstance(x, str) or x not in self.choices:
-                    raise ConfigError(f"{key}[{i}]", x, "one of " + ", ".join(repr(c) for c in self.choices))
-            return tuple(v)
-        if self.kind in ("vec2", "vec3", "vec4", "onsets4"):
-            xs = _vec(key, v, int(self.kind[-1]))
-            for i, x in enumerate(xs):
-                self._range(f"{key}[{i}]", x)
-            return xs
-        if self.kind == "inertia_opt" and _is_list(v) and len(v) == 0:
-            return ()  # the plant's
-        if self.kind in ("inertia", "inertia_opt"):
-            return _inertia(key, v)
-        if self.kind == "choice":
-            if not isinstance(v, str) or v not in self.choices:
-                raise ConfigError(key, v, "one of " + ", ".join(repr(c) for c in self.choices))
-            return v
-        if self.kind == "text":
-            if not isinstance(v, str):
-                raise ConfigError(key, v, "a string")
-            return v
-        if self.kind.startswith("signal"):
-            n = int(self.kind[6:] or 1)
-            return _signal_list(key, v, n)
-        raise AssertionError(self.kind)  # pragma: no cover - schema bug, not user input
-
-    def allowed(self) -> str:
-        """What the key allows, in words (empty where any value of its kind is allowed)."""
-        if self.choices:
-            return "one of " + ", ".join(repr(c) for c in self.choices)
-        if self.lo is None and self.hi is None:
-            return ""
-        lo = "-inf" if self.lo is None else f"{self.lo:g}"
-        hi = "inf" if self.hi is None else f"{self.hi:g}"
-        left = "(" if self.lo_open or self.lo is None else "["
-        right = ")" if self.hi_open or self.hi is None else "]"
-        return f"in {left}{lo}, {hi}{right}" + (f" ({self.why})" if self.why else "")
-
-    def _range(self, key: str, x: float) -> None:
-        bad_lo = self.lo is not None and (x <= self.lo if self.lo_open else x < self.lo)
-        bad_hi = self.hi is not None and (x >= self.hi if self.hi_open else x > self.hi)
-        if bad_lo or bad_hi:
-            raise ConfigError(key, x, f"a number {self.allowed()}")
-
-
-INERTIA_RANGE = (1e-8, 1e3)  # kg m^2: principal moments from a gram-scale micro drone to a heavy lifter
-
-
-def _inertia(key: str, v: Any) -> tuple[tuple[float, ...], ...]:
-    if _is_list(v) and len(v) == 3 and all(not _is_list(r) for r in v):
-        d = _vec(key, v, 3)
-        mat = np.diag(d)
-    elif _is_list(v) and len(v) == 3 and all(_is_list(r) and len(r) == 3 for r in v):
-        mat = np.array([_vec(f"{key}[{i}]", r, 3) for i, r in enumerate(v)])
-    else:
-        raise ConfigError(key, v, "3 numbers (diagonal) or a 3x3 list of lists, in kg m^2")
-    if not np.allclose(mat, mat.T, rtol=0, atol=1e-12 * max(1.0, np.abs(mat).max())):
-        raise ConfigError(key, v, "a symmetric matrix")
-    eig = np.linalg.eigvalsh(mat)
-    if eig.min() <= 0.0:
-        raise ConfigError(key, v, "a positive definite matrix (every eigenvalue > 0)")
-    lo, hi = INERTIA_RANGE
-    if eig.min() < lo or eig.max() > hi:
-        raise ConfigError(
-            key, v, f"principal moments in [{lo:g}, {hi:g}] kg m^2 (a vehicle from micro drone to heavy lifter)"
-        )
-    return tuple(tuple(float(x) for x in row) for row in mat)
-
-
-def _F(default, kind, **kw):
-    return field(default=default, metadata={"spec": Spec(kind, **kw)})
-
-
-class _Section:
-    """A section record validates every field on construction (``Vehicle(mass=-1)`` raises).
-
-    Values are normalised as the TOML reader does (lists become tuples), so a record built in
-    Python, one changed with ``dataclasses.replace`` and one read from a file are alike.
-    """
-
-    section: ClassVar[str] = ""
-
-    def __post_init__(self):
-        for f in fields(self):
-            value = f.metadata["spec"].read(f"{self.section}.{f.name}", getattr(self, f.name))
-            object.__setattr__(self, f.name, value)
-
 
 # ---- sections --------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
-class Vehicle(_Section):
+class Vehicle(Section):
     section: ClassVar[str] = "vehicle"
     mass: float = _F(
         0.85, "float", lo=1e-3, hi=1e3, lo_open=False, hi_open=False, doc="m [kg]", why="a multirotor of 1 g to 1 t"
@@ -258,7 +109,7 @@ def _as_matrix(inertia) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class Initial(_Section):
+class Initial(Section):
     section: ClassVar[str] = "initial"
     position: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="p(0) [m]")
     velocity: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="v(0) [m/s]")
@@ -267,7 +118,7 @@ class Initial(_Section):
 
 
 @dataclass(frozen=True)
-class Reference(_Section):
+class Reference(Section):
     section: ClassVar[str] = "reference"
     kind: str = _F("hover", "choice", choices=("hover", "circle", "figure8"))
     position: tuple = _F((0.0, 0.0, 5.0), "vec3", doc="hover point [m]")
@@ -282,89 +133,10 @@ class Reference(_Section):
     yaw_rate: float = _F(0.0, "float", doc="psi_r' of a ramp [rad/s]")
 
 
-@dataclass(frozen=True)
-class Controller(_Section):
-    section: ClassVar[str] = "controller"
-    c_p: float = _F(8.0, "float", lo=0.0, doc="c_p of s_p = c_p p_e + v_e")
-    k_p: float = _F(4.0, "float", lo=0.0, doc="k_p of (23a)")
-    c_a: float = _F(12.0, "float", lo=0.0, doc="c_a of (26)")
-    k_a: float = _F(12.0, "float", lo=0.0, doc="k_a of (28a)")
-    eps_bar: float = _F(
-        0.5,
-        "float",
-        lo=0.0,
-        lo_open=False,
-        hi=SQRT3_3,
-        doc="thrust efficiency bound of Assumption 1, in [0, sqrt(3)/3)",
-        why="at sqrt(3)/3 = 0.57735 the gain of (23b) divides by zero, beyond it changes sign",
-    )
-    eps_bar_tau: float = _F(
-        0.8,
-        "float",
-        lo=0.0,
-        lo_open=False,
-        hi=1.0,
-        doc="torque efficiency bound, in [0, 1)",
-        why="at 1 the gain of (28b) divides by zero, beyond it changes sign",
-    )
-    rho_p: tuple = _F((5.0, 5.0, 5.0), "vec3", lo=0.0, lo_open=False, doc="bar rho_p of Assumption 2 [m/s^2]")
-    rho_a: tuple = _F((5.0, 5.0, 5.0), "vec3", lo=0.0, lo_open=False, doc="bar rho_a of Assumption 2 [N m]")
-    alpha: float = _F(0.1, "float", lo=0.0, doc="eta(t) = exp(-alpha t); not given by the paper [1/s]")
-    derivatives: str = _F(
-        "difference",
-        "choice",
-        choices=("filter", "difference", "filtered_command"),
-        doc="estimator of gamma_c', gamma_c'': finite differences, a filter of (21), or track the filtered command",
-    )
-    filter_bandwidth: float = _F(100.0, "float", lo=0.0, doc="natural frequency of the derivative filter [rad/s]")
-    filter_damping: float = _F(1.0, "float", lo=0.0, doc="damping ratio of the derivative filter")
-    filter_yaw_rate_max: float = _F(
-        0.0,
-        "float",
-        lo=0.0,
-        lo_open=False,
-        doc="rate limit of the filtered yaw command (derivatives = 'filtered_command') [rad/s]; 0 = none",
-    )
-    on_ucz_nonpositive: str = _F("stop", "choice", choices=("stop", "continue"), doc="what a run does when u_c,z <= 0")
-    on_barrier_left: str = _F(
-        "stop", "choice", choices=("stop", "saturate"), doc="what a run does when |theta_e| >= k_theta in (26)"
-    )
-    barrier_saturation: float = _F(
-        0.99, "float", lo=0.0, hi=1.0, doc="|theta_e| / k_theta where 'saturate' holds Gamma_1"
-    )
-    # practical modifications (docs/practical.md); every default is the paper's law
-    eta_floor_p: float = _F(
-        0.0, "float", lo=0.0, lo_open=False, doc="boundary layer: eta >= this in (23b)-(23c); 0 = paper"
-    )
-    thrust_max_g: float = _F(
-        0.0,
-        "float",
-        lo=0.0,
-        lo_open=False,
-        doc="|u_c| <= thrust_max_g g after (23), i.e. T_n <= thrust_max_g m g; 0 = none",
-    )
-    tilt_max: float = _F(
-        0.0,
-        "float",
-        lo=0.0,
-        lo_open=False,
-        hi=math.pi / 2,
-        doc="angle of u_c from vertical <= tilt_max after (23) [rad]; 0 = none",
-        why="u_c,z > 0 needs a tilt below pi/2",
-    )
-    thrust_min_g: float = _F(
-        0.0, "float", lo=0.0, lo_open=False, doc="u_c,z >= thrust_min_g g with the tilt limit (keeps (21) defined)"
-    )
-    kappa_a: float = _F(
-        0.0,
-        "float",
-        lo=0.0,
-        lo_open=False,
-        hi=1.0,
-        doc="per-axis boundary layer of (28b)-(28c): (control_dt + rotor lag) slope / J_ii <= kappa_a; 0 = off",
-        why="a sampled first-order loop with a per-step gain of 2 or more is unstable",
-    )
-    model_mass: float = _F(
+# The keys of every law (declared in its module, vtolftc.control) and these, which mean the same
+# for every law: the model the law believes (model mismatch) and the sizing from the airframe.
+GENERAL_CONTROLLER_KEYS = {
+    "model_mass": _F(
         0.0,
         "float",
         lo=0.0,
@@ -372,13 +144,13 @@ class Controller(_Section):
         lo_open=False,
         hi_open=False,
         doc="the mass the law believes [kg] (model mismatch); 0 = the plant's vehicle.mass",
-    )
-    model_inertia: tuple = _F(
+    ),
+    "model_inertia": _F(
         (),
         "inertia_opt",
         doc="the inertia the law believes [kg m^2], diagonal or 3x3 (model mismatch); [] = the plant's",
-    )
-    model_inertia_scale: float = _F(
+    ),
+    "model_inertia_scale": _F(
         1.0,
         "float",
         lo=0.1,
@@ -386,63 +158,40 @@ class Controller(_Section):
         lo_open=False,
         hi_open=False,
         doc="multiplies the inertia the law believes (model_inertia, or the plant's): 1.3 = 30 % too large",
-    )
-    ki_a: float = _F(
-        0.0,
-        "float",
-        lo=0.0,
-        lo_open=False,
-        doc="integral action in (28): tau_I' = -ki_a k_a Theta s_a, |tau_I,i| <= rho_a,i [1/s]; 0 = paper",
-    )
-    ki_p: float = _F(
-        0.0,
-        "float",
-        lo=0.0,
-        lo_open=False,
-        doc="integral action in (23): u_I' = -ki_p k_p vartheta_p, |u_I,i| <= rho_p,i + eps_bar g [1/s]; 0 = paper",
-    )
-    se3_kp_pos: tuple = _F(
-        (6.5, 6.5, 15.0), "vec3", lo=0.0, lo_open=False, doc="se3: position gain K_p [1/s^2] (RotorPy's default)"
-    )
-    se3_kd_pos: tuple = _F(
-        (4.0, 4.0, 9.0), "vec3", lo=0.0, lo_open=False, doc="se3: velocity gain K_d [1/s] (RotorPy's default)"
-    )
-    se3_kp_att: float = _F(310.0, "float", lo=0.0, lo_open=False, doc="se3: attitude gain k_R [1/s^2] (RotorPy's)")
-    se3_kd_att: float = _F(57.0, "float", lo=0.0, lo_open=False, doc="se3: rate gain k_w [1/s] (RotorPy's)")
-    indi_filter_bandwidth: float = _F(
-        50.0, "float", lo=0.0, doc="indi: natural frequency of its rate and torque filters [rad/s]"
-    )
-    indi_filter_damping: float = _F(0.7, "float", lo=0.0, doc="indi: damping of its filters")
-    pid_kp_pos: tuple = _F(
-        (0.95, 0.95, 1.0), "vec3", lo=0.0, lo_open=False, doc="pid: position P [1/s] (PX4's MPC_*_P)"
-    )
-    pid_kp_vel: tuple = _F((3.0, 3.0, 4.0), "vec3", lo=0.0, lo_open=False, doc="pid: velocity P [1/s]")
-    pid_ki_vel: tuple = _F((1.0, 1.0, 2.0), "vec3", lo=0.0, lo_open=False, doc="pid: velocity I [1/s^2]")
-    pid_kp_att: tuple = _F((6.5, 6.5, 2.8), "vec3", lo=0.0, lo_open=False, doc="pid: attitude P [1/s] (PX4's MC_*_P)")
-    pid_kp_rate: tuple = _F((25.0, 25.0, 10.0), "vec3", lo=0.0, lo_open=False, doc="pid: rate P [1/s]")
-    pid_ki_rate: tuple = _F((10.0, 10.0, 5.0), "vec3", lo=0.0, lo_open=False, doc="pid: rate I [1/s^2]")
-    pid_tilt_max: float = _F(
-        0.7854, "float", lo=0.0, hi=1.5, doc="pid: tilt limit of the thrust vector [rad] (PX4's 45 deg)"
-    )
-    pid_yaw_weight: float = _F(
-        0.4, "float", lo=0.0, hi=1.0, hi_open=False, doc="pid: tilt priority, share of the yaw error (PX4's 0.4)"
-    )
-    sizing: str = _F(
+    ),
+    "sizing": _F(
         "none",
         "choice",
         choices=("none", "airframe"),
         doc="'airframe': the practical law's vehicle-dependent keys not set are derived (vtolftc.sizing)",
+    ),
+}
+
+
+def _controller_section():
+    from .control.registry import controller_keys
+
+    declared = {**controller_keys(), **GENERAL_CONTROLLER_KEYS}
+    return make_dataclass(
+        "ControllerSection",
+        [(name, Any, fld) for name, fld in declared.items()],
+        bases=(Section,),
+        frozen=True,
+        namespace={
+            "section": "controller",
+            "__doc__": "The ``[controller]`` section: every registered law's keys (vtolftc.control) and the "
+            "model and sizing keys every law shares.",
+            "__module__": __name__,
+        },
     )
-    k_a_scaling: str = _F(
-        "none",
-        "choice",
-        choices=("none", "inertia"),
-        doc="'inertia': (28a) uses k_a lambda_max(J), k_a in 1/s; 'none': k_a as the paper [N m s]",
-    )
+
+
+ControllerSection = _controller_section()
+Controller = ControllerSection  # the name this record had before the stepping API took it
 
 
 @dataclass(frozen=True)
-class Faults(_Section):
+class Faults(Section):
     section: ClassVar[str] = "faults"
     onset: float = _F(0.0, "float", lo=0.0, lo_open=False, doc="time the faults switch on [s]")
     clock: str = _F("absolute", "choice", choices=("absolute", "since_onset"), doc="what t means in the expressions")
@@ -484,7 +233,7 @@ class Faults(_Section):
 
 
 @dataclass(frozen=True)
-class Actuators(_Section):
+class Actuators(Section):
     section: ClassVar[str] = "actuators"
     model: str = _F(
         "ideal",
@@ -516,7 +265,7 @@ class Actuators(_Section):
 
 
 @dataclass(frozen=True)
-class Disturbance(_Section):
+class Disturbance(Section):
     section: ClassVar[str] = "disturbance"
     kind: str = _F("none", "choice", choices=("none", "constant", "sinusoid", "expression"))
     force: Any = _F((0.0, 0.0, 0.0), "signal3", doc="d_f, earth frame [N]: values, amplitudes or expressions")
@@ -543,7 +292,7 @@ class Disturbance(_Section):
 
 
 @dataclass(frozen=True)
-class Sensors(_Section):
+class Sensors(Section):
     """What the controller reads: the exact state (the paper), or a measurement stage."""
 
     section: ClassVar[str] = "sensors"
@@ -567,7 +316,7 @@ class Sensors(_Section):
 
 
 @dataclass(frozen=True)
-class Sim(_Section):
+class Sim(Section):
     section: ClassVar[str] = "sim"
     t_final: float = _F(
         60.0, "float", lo=0.0, hi=1e6, hi_open=False, doc="horizon [s], a whole multiple of dt (no partial step)"
@@ -592,7 +341,7 @@ SECTIONS = {
     "vehicle": Vehicle,
     "initial": Initial,
     "reference": Reference,
-    "controller": Controller,
+    "controller": ControllerSection,
     "faults": Faults,
     "actuators": Actuators,
     "disturbance": Disturbance,
@@ -611,7 +360,7 @@ class Scenario:
     vehicle: Vehicle = field(default_factory=Vehicle)
     initial: Initial = field(default_factory=Initial)
     reference: Reference = field(default_factory=Reference)
-    controller: Controller = field(default_factory=Controller)
+    controller: ControllerSection = field(default_factory=ControllerSection)
     faults: Faults = field(default_factory=Faults)
     actuators: Actuators = field(default_factory=Actuators)
     disturbance: Disturbance = field(default_factory=Disturbance)
@@ -673,13 +422,13 @@ def _plain(v):
     return v
 
 
-def _toml_value(v) -> str:
+def toml_value(v) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
     if isinstance(v, str):
         return json.dumps(v)
     if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
     if isinstance(v, float) and not math.isfinite(v):
         return "inf" if v > 0 else ("-inf" if v < 0 else "nan")
     return repr(v)
@@ -688,10 +437,10 @@ def _toml_value(v) -> str:
 def to_toml(scn: Scenario) -> str:
     """The scenario as a TOML file that ``load_scenario`` reads back to the same Scenario."""
     d = scn.to_dict()
-    lines = [f"name = {_toml_value(d['name'])}", f"description = {_toml_value(d['description'])}"]
+    lines = [f"name = {toml_value(d['name'])}", f"description = {toml_value(d['description'])}"]
     for sec in SECTIONS:
         lines.append(f"\n[{sec}]")
-        lines += [f"{k} = {_toml_value(v)}" for k, v in d[sec].items()]
+        lines += [f"{k} = {toml_value(v)}" for k, v in d[sec].items()]
     return "\n".join(lines) + "\n"
 
 
@@ -738,12 +487,15 @@ def _sized(raw: dict) -> tuple[dict, tuple]:
         return raw, ()
     if not all(isinstance(raw.get(sec, {}), dict) for sec in ("vehicle", "actuators", "sim")):
         return raw, ()  # from_dict names the section that is not a table
-    from .sizing import size
+    from .control.registry import LAWS
 
     parts = {sec: _section(sec, SECTIONS[sec], raw.get(sec, {})) for sec in ("vehicle", "actuators", "sim")}
-    own = _section("controller", Controller, ctrl)
+    own = _section("controller", ControllerSection, ctrl)
     model = model_vehicle(parts["vehicle"], own.model_mass, own.model_inertia, own.model_inertia_scale)
-    derived = size(own, ctrl, model, parts["actuators"], parts["sim"], plant=parts["vehicle"])
+    derived: dict = {}
+    for law in LAWS:  # the laws that size themselves from the airframe
+        if law.size is not None:
+            derived.update(law.size(own, ctrl, model, parts["actuators"], parts["sim"], parts["vehicle"]))
     out = dict(raw)
     out["controller"] = {**ctrl, **{k: v for k, (v, _) in derived.items()}}
     return out, tuple((k, v, why) for k, (v, why) in derived.items())
@@ -805,21 +557,11 @@ def validate(scn: Scenario) -> None:
             for i, v in enumerate(getattr(scn.disturbance, part)):
                 if isinstance(v, str):
                     raise ConfigError(f"disturbance.{part}[{i}]", v, f"a number for kind '{scn.disturbance.kind}'")
-    c = scn.controller
-    if c.tilt_max > 0.0 and c.thrust_min_g <= 0.0:
-        raise ConfigError(
-            "controller.thrust_min_g", c.thrust_min_g, "a number > 0 when controller.tilt_max is set (u_c,z > 0)"
-        )
-    if c.indi_filter_bandwidth * s.control_dt >= math.pi:
-        raise ConfigError(
-            "controller.indi_filter_bandwidth",
-            c.indi_filter_bandwidth,
-            f"a bandwidth below pi / sim.control_dt = {math.pi / s.control_dt:.4g} rad/s (the sampling limit)",
-        )
-    if c.thrust_max_g > 0.0 and c.thrust_min_g >= c.thrust_max_g:
-        raise ConfigError(
-            "controller.thrust_min_g", c.thrust_min_g, f"a number below controller.thrust_max_g = {c.thrust_max_g:g}"
-        )
+    from .control.registry import LAWS
+
+    for law in LAWS:  # each law's checks across its keys
+        if law.check is not None:
+            law.check(scn)
     a, f = scn.actuators, scn.faults
     if a.model == "rotors":
         f_max = a.f_max(scn.vehicle)
@@ -988,7 +730,7 @@ def apply_overrides(raw: dict, overrides: list[str] | None) -> dict:
         key, value = parse_override(item)
         if key not in known:
             raise ConfigError(key, value, _suggest(key))
-        _check_value(key, value)  # each --set on its own: a later one must not hide a bad one
+        check_value(key, value)  # each --set on its own: a later one must not hide a bad one
         parts = key.split(".")
         node = out
         for p in parts[:-1]:
@@ -997,7 +739,7 @@ def apply_overrides(raw: dict, overrides: list[str] | None) -> dict:
     return out
 
 
-def _check_value(key: str, value: Any) -> None:
+def check_value(key: str, value: Any) -> None:
     """The value of one dotted key, read as its field reads it (ConfigError if not allowed)."""
     if key in TOP_KEYS:
         _check_text(key, value, NAME_MAX if key == "name" else 10_000)
@@ -1007,11 +749,11 @@ def _check_value(key: str, value: Any) -> None:
     spec.read(key, value)
 
 
-def _merge(base: dict, top: dict) -> dict:
+def merge_raw(base: dict, top: dict) -> dict:
     """``top`` over ``base``, table by table (a value in ``top`` replaces the one in ``base``)."""
     out = dict(base)
     for k, v in top.items():
-        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+        out[k] = merge_raw(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
     return out
 
 
@@ -1056,7 +798,7 @@ def load_raw(scenario: str | Path, _seen: tuple[str, ...] = ()) -> tuple[dict, s
         if len(_seen) >= MAX_BASE_DEPTH:
             raise ConfigError("base", base, f"a chain of at most {MAX_BASE_DEPTH} base files (this one is deeper)")
         base_raw, _ = load_raw(base, (*_seen, str(scenario)))
-        raw = _merge(base_raw, raw)
+        raw = merge_raw(base_raw, raw)
     return raw, name
 
 
@@ -1075,3 +817,12 @@ def load_scenario(scenario: str | Path, overrides: list[str] | None = None) -> S
     for line in scn.warnings():
         warnings.warn(line, ScenarioWarning, stacklevel=2)
     return scn
+
+
+def as_scenario(scenario) -> Scenario:
+    """A Scenario as it is, or the preset or TOML file it names loaded (``load_scenario``)."""
+    if isinstance(scenario, Scenario):
+        return scenario
+    if isinstance(scenario, (str, Path)):
+        return load_scenario(scenario)
+    raise ConfigTypeError("scenario", scenario, "a vtolftc.Scenario, a preset name or the path of a TOML file")

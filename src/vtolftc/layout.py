@@ -10,11 +10,11 @@ unpacks the logs (``vtolftc.result``).
 from __future__ import annotations
 
 
-class _Record:
+class Record:
     """One record's fields in order: ``NAME = rec.field(width)`` gives each its offset, ``rec.size`` the total."""
 
-    def __init__(self):
-        self.size = 0
+    def __init__(self, start: int = 0):
+        self.size = start
         self.widths: dict[int, int] = {}  # offset -> width of the field there
 
     def field(self, width: int) -> int:
@@ -25,7 +25,7 @@ class _Record:
 
 
 # --- plant state x (13,): earth-frame position and velocity, body-to-earth quaternion, body rates
-_x = _Record()
+_x = Record()
 X_P = _x.field(3)  # p [m]
 X_V = _x.field(3)  # v [m/s]
 X_Q = _x.field(4)  # q = [w, x, y, z]
@@ -33,7 +33,7 @@ X_W = _x.field(3)  # omega [rad/s], body frame
 N_X = _x.size
 
 # --- vehicle parameters (N_VEH,)
-_veh = _Record()
+_veh = Record()
 VEH_MASS = _veh.field(1)
 VEH_G = _veh.field(1)
 VEH_J = _veh.field(9)  # J row-major
@@ -48,7 +48,7 @@ VEH_LAYOUT = _veh.field(1)  # rotor layout: 0 "plus" (12), 1 "x" (vtolftc.actuat
 N_VEH = _veh.size
 
 # --- rotor fault modes (N_RF,), see vtolftc.actuators
-_rf = _Record()
+_rf = Record()
 RF_MODE = _rf.field(4)  # ROTOR_OK / STUCK / HOLD / LOST
 RF_VALUE = _rf.field(4)  # thrust a stuck rotor is locked at [N]
 RF_ONSET = _rf.field(4)  # onset of each rotor's fault [s]
@@ -56,7 +56,7 @@ N_RF = _rf.size
 
 # --- reference parameters (N_REF,)
 N_REF_ARGS = 10  # kind-specific numbers of a reference
-_ref = _Record()
+_ref = Record()
 REF_KIND = _ref.field(1)
 REF_A = _ref.field(N_REF_ARGS)  # kind-specific numbers, see vtolftc.references
 REF_YAW_KIND = _ref.field(1)
@@ -64,7 +64,7 @@ REF_YAW_A = _ref.field(3)  # yaw numbers
 N_REF = _ref.size
 
 # reference output (N_REFOUT,): position and its derivatives, yaw and its derivatives
-_refout = _Record()
+_refout = Record()
 RO_P = _refout.field(3)
 RO_V = _refout.field(3)
 RO_A = _refout.field(3)
@@ -76,7 +76,7 @@ RO_PSI_DD = _refout.field(1)
 N_REFOUT = _refout.size
 
 # --- time-signal channels (faults and disturbances), see vtolftc.signals
-_ch = _Record()
+_ch = Record()
 CH_EPS = _ch.field(1)  # thrust loss of efficiency eps(t) of (8)
 CH_EPS_TAU = _ch.field(3)  # torque loss of efficiency eps_x, eps_y, eps_z of (9)
 CH_T_D = _ch.field(1)  # thrust bias T_d(t) of (8) [N]
@@ -87,80 +87,29 @@ CH_ROTOR_EPS = _ch.field(4)  # rotor loss of efficiency of (13)-(14)
 CH_ROTOR_BIAS = _ch.field(4)  # rotor thrust bias of (13)-(14) [N]
 N_CH = _ch.size
 
-# --- controller parameters (N_CTRL,)
-_ctrl = _Record()
-C_KIND = _ctrl.field(1)  # law code (vtolftc.control.registry.LAW_CODES): which law _control runs
-C_CP = _ctrl.field(1)
-C_KP = _ctrl.field(1)
-C_CA = _ctrl.field(1)
-C_KA = _ctrl.field(1)
-C_EPS_BAR = _ctrl.field(1)
-C_EPS_BAR_TAU = _ctrl.field(1)
-C_RHO_P = _ctrl.field(3)
-C_RHO_A = _ctrl.field(3)
-C_ALPHA = _ctrl.field(1)
-C_DERIV = _ctrl.field(1)  # 0: finite differences, 1: second-order filter, 2: filtered command (see DERIV_*)
-C_FILT_AD = _ctrl.field(4)  # filter ZOH transition matrix (row-major)
-C_FILT_BD = _ctrl.field(2)  # filter ZOH input vector
-C_FILT_WN = _ctrl.field(1)
-C_FILT_ZETA = _ctrl.field(1)
-C_UCZ_STOP = _ctrl.field(1)  # 1: stop the run when u_c,z <= 0, 0: go on
-C_BARRIER_SAT = _ctrl.field(1)  # 0: stop when the barrier of (26) is left; in (0, 1): saturate theta_e there
-# practical modifications (vtolftc.control.rftc); each value here turns its modification off
-C_ETA_FLOOR_P = _ctrl.field(1)  # boundary layer of the position loop: eta >= this in (23b)-(23c) (0: off)
-C_U_MAX = _ctrl.field(1)  # |u_c| <= this [m/s^2] after (23) (0: off)
-C_U_Z_MIN = _ctrl.field(1)  # u_c,z >= this [m/s^2] after (23) (used with the tilt limit)
-C_TAN_TILT = _ctrl.field(1)  # |u_c,xy| <= tan(tilt_max) u_c,z after (23) (0: off)
-C_KAPPA_A = _ctrl.field(1)  # per-step gain allowed to each of (28b), (28c): widens their eta per axis (0: off)
-C_TORQUE_PERIOD = _ctrl.field(1)  # time scale of the torque path for kappa_a: control_dt + rotor time constant [s]
-C_FILT_RATE = _ctrl.field(1)  # rate limit of the yaw command filter [rad/s] (0: none)
-C_KI_A = _ctrl.field(1)  # integral gain on Theta s_a of the attitude loop [1/s] (0: off)
-C_KI_P = _ctrl.field(1)  # integral gain on vartheta_p of the position loop [1/s] (0: off)
-# the SE(3) law (vtolftc.control.se3), RotorPy's SE3Control gains
-C_SE3_KP_POS = _ctrl.field(3)  # position gain K_p [1/s^2]
-C_SE3_KD_POS = _ctrl.field(3)  # velocity gain K_d [1/s]
-C_SE3_KP_ATT = _ctrl.field(1)  # attitude gain k_R [1/s^2]
-C_SE3_KD_ATT = _ctrl.field(1)  # rate gain k_w [1/s]
-# INDI (vtolftc.control.indi): the SE(3) gains above for its outer loops, and its filter
-C_INDI_AD = _ctrl.field(4)  # filter ZOH transition matrix (row-major)
-C_INDI_BD = _ctrl.field(2)  # filter ZOH input vector
-C_INDI_WN = _ctrl.field(1)  # filter natural frequency [rad/s]
-C_INDI_ZETA = _ctrl.field(1)  # filter damping
-# the PX4-style cascade (vtolftc.control.pid), physical gains
-C_PID_KP_POS = _ctrl.field(3)  # position P [1/s]
-C_PID_KP_VEL = _ctrl.field(3)  # velocity P [1/s]
-C_PID_KI_VEL = _ctrl.field(3)  # velocity I [1/s^2]
-C_PID_KP_ATT = _ctrl.field(3)  # attitude P [1/s]
-C_PID_KP_RATE = _ctrl.field(3)  # rate P [1/s]
-C_PID_KI_RATE = _ctrl.field(3)  # rate I [1/s^2]
-C_PID_TILT = _ctrl.field(1)  # tilt limit of the thrust vector [rad]
-C_PID_YAW_W = _ctrl.field(1)  # share of the yaw error the attitude P corrects at once (tilt priority)
-N_CTRL = _ctrl.size
+# --- controller parameters: the header every law's parameter record starts with. Each law
+# declares the rest of its record in its own module (``law_params()``: ``C_*`` names there) and its
+# state record (``law_state()``: ``CS_*``); the arrays the loop gets are as long as the longest
+# law's (``vtolftc.control.registry.N_CTRL``, ``N_CSTATE``).
+_ctrl = Record()
+C_KIND = _ctrl.field(1)  # law code (its place in vtolftc.control.registry.LAWS): which law control_step runs
+C_UCZ_STOP = _ctrl.field(1)  # 1: the loop stops the run when the law raises FLAG_UCZ, 0: goes on
+C_BARRIER_STOP = _ctrl.field(1)  # 1: the loop stops the run when the law raises FLAG_BARRIER, 0: goes on
+N_CTRL_HEADER = _ctrl.size
 
-DERIV_DIFFERENCE = 0
-DERIV_FILTER = 1
-DERIV_FILTERED_COMMAND = 2  # roll, pitch and yaw commands through the command filter
 
-# --- controller state (N_CSTATE,)
-_cstate = _Record()
-CS_INIT = _cstate.field(1)  # 0 before the first control step
-CS_GC_PREV = _cstate.field(2)  # previous (phi_c, theta_c)
-CS_GCD_PREV = _cstate.field(2)  # previous finite-difference rates
-CS_FILT = _cstate.field(4)  # derivative filter states (phi: z1, z2, theta: z1, z2)
-CS_CMD = _cstate.field(6)  # command filter states (phi: z1, z2, theta: z1, z2, psi: z1, z2)
-CS_IA = _cstate.field(3)  # integral torque of the attitude loop [N m] (ki_a)
-CS_IP = _cstate.field(3)  # integral force of the position loop [m/s^2] (ki_p)
-CS_INDI_INIT = _cstate.field(1)  # INDI: 0 before its first step
-CS_INDI_W = _cstate.field(6)  # INDI: filter of the body rates (x: z1, z2, y: z1, z2, z: z1, z2)
-CS_INDI_TAU = _cstate.field(6)  # INDI: filter of the actuators' torque, as omega's
-CS_INDI_ACT = _cstate.field(3)  # INDI: the torque its actuator model produces now
-CS_PID_INIT = _cstate.field(1)  # PID: 0 before its first step
-CS_PID_VI = _cstate.field(3)  # PID: velocity error integrator
-CS_PID_WI = _cstate.field(3)  # PID: rate error integrator
-N_CSTATE = _cstate.size
+def law_params() -> Record:
+    """A law's parameter record: its fields follow the header (``C_KIND`` ...)."""
+    return Record(N_CTRL_HEADER)
+
+
+def law_state() -> Record:
+    """A law's state record (``cs``), zero before a run's first step."""
+    return Record()
+
 
 # --- controller output (N_COUT,)
-_cout = _Record()
+_cout = Record()
 CO_T = _cout.field(1)  # desired thrust T_n of (20) [N]
 CO_TAU = _cout.field(3)  # desired torque tau_n of (28) [N m]
 CO_UC = _cout.field(3)  # force command u_c of (23) [m/s^2]
@@ -177,7 +126,7 @@ CO_FLAG = _cout.field(1)  # bit flags FLAG_*: u_c,z <= 0; barrier of (26) left; 
 N_COUT = _cout.size
 
 # --- simulation settings (N_SIM,)
-_sim = _Record()
+_sim = Record()
 S_DT = _sim.field(1)
 S_N_STEPS = _sim.field(1)
 S_CTRL_EVERY = _sim.field(1)  # control period in integration steps
@@ -213,7 +162,7 @@ ROTOR_STAGE_SPLIT = 1  # exact inverse of (12), rotor faults, (12) again (no lim
 ROTOR_STAGE_ALLOCATE = 2  # allocation within rotor limits, rotor lag, rotor faults, (12)
 
 # --- running statistics kept by the kernel over every control step (N_STAT,)
-_stat = _Record()
+_stat = Record()
 ST_THRUST_MAX = _stat.field(1)
 ST_TORQUE_MAX = _stat.field(3)
 ST_TORQUE_MAX_AFTER_1S = _stat.field(3)
@@ -244,7 +193,7 @@ ST_DTAU_SQ = _stat.field(3)  # sum of squared increments of tau_n between contro
 N_STAT = _stat.size
 
 # --- log row (N_LOG,), one per log instant
-_log = _Record()
+_log = Record()
 L_T = _log.field(1)
 L_P = _log.field(3)
 L_V = _log.field(3)
@@ -274,7 +223,7 @@ N_LOG = _log.size
 
 
 # --- loop state (N_LOOP,): what the compiled loop carries from one segment to the next
-_loop = _Record()
+_loop = Record()
 LP_K = _loop.field(1)  # next integration step to take
 LP_N_LOG = _loop.field(1)  # log rows written
 LP_STATUS = _loop.field(1)  # EXIT_*: EXIT_RUNNING while running; set to EXIT_INTERRUPTED to stop at the next step

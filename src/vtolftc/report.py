@@ -32,11 +32,12 @@ def _err_before(r: SimulationResult, t: float) -> tuple[float, float]:
     return float(np.linalg.norm(r.pos_err[k])), float(abs(r.yaw_err[k]))
 
 
-def _fmt(v) -> str:
+def fmt_value(v) -> str:
+    """A value for a Markdown table: 4 significant digits, "-" for None."""
     if v is None:
         return "-"
     if isinstance(v, list):
-        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+        return "[" + ", ".join(fmt_value(x) for x in v) + "]"
     if isinstance(v, float):
         return f"{v:.4g}"
     return str(v)
@@ -183,7 +184,7 @@ def _metric_keys(ms: list[dict]) -> list[str]:
 def _side_by_side(cols: dict[str, SimulationResult]) -> list[str]:
     ms = [r.metrics() for r in cols.values()]
     out = ["| metric | " + " | ".join(cols) + " |", "|---|" + "---|" * len(cols)]
-    out += [_row(k, *(_fmt(m.get(k)) for m in ms)) for k in _metric_keys(ms)]
+    out += [_row(k, *(fmt_value(m.get(k)) for m in ms)) for k in _metric_keys(ms)]
     return out + [""]
 
 
@@ -209,13 +210,13 @@ def _practical_sections(runs: dict[str, SimulationResult]) -> list[str]:
     L.append("|---|---|---|---|")
     for key, test, shown in PRACTICAL_REQUIREMENTS:
         ok = all(ms[n][key] is not None and test(ms[n][key]) for n in names)
-        L.append(_row(f"{key} {shown}", *(_fmt(ms[n][key]) for n in names), "yes" if ok else "**NO**"))
+        L.append(_row(f"{key} {shown}", *(fmt_value(ms[n][key]) for n in names), "yes" if ok else "**NO**"))
     ratios = {n: _ratio(mb[n], ms[n]) for n in names}
     ok = all(r >= BASELINE_WORSE for r in ratios.values())
     L.append(
         _row(
             f"baseline clearly worse after the fault (RMS ratio >= {BASELINE_WORSE:g})",
-            *(f"{_fmt(ratios[n])} ({_fmt(mb[n]['pos_err_rms_after_fault'])} m)" for n in names),
+            *(f"{fmt_value(ratios[n])} ({fmt_value(mb[n]['pos_err_rms_after_fault'])} m)" for n in names),
             "yes" if ok else "**NO**",
         )
     )
@@ -238,16 +239,16 @@ def _practical_sections(runs: dict[str, SimulationResult]) -> list[str]:
     L.append("### A real airframe: quad-rotor-fault\n")
     util = mq.get("rotor_utilisation_max_after_fault")
     L.append(
-        f"Rotor limits [{_fmt(mq.get('rotor_f_min'))}, {_fmt(mq.get('rotor_f_max'))}] N, rotor lag "
+        f"Rotor limits [{fmt_value(mq.get('rotor_f_min'))}, {fmt_value(mq.get('rotor_f_max'))}] N, rotor lag "
         f"{rq.scenario.actuators.time_constant:g} s; rotor 1 loses 40 % with a bias at "
         f"{rq.scenario.faults.first_onset():g} s. Practical law: status {mq['status']}, after-fault RMS "
-        f"{_fmt(mq['pos_err_rms_after_fault'])} m (requirement < 0.1 m: "
+        f"{fmt_value(mq['pos_err_rms_after_fault'])} m (requirement < 0.1 m: "
         f"{'met' if mq['status'] == 'completed' and (mq['pos_err_rms_after_fault'] or 1) < 0.1 else '**NOT met**'}); "
-        f"baseline {_fmt(mqb['pos_err_rms_after_fault'])} m. Every rotor command stays inside its limits by "
-        f"construction (the allocator); after the fault the largest command reached {_fmt(util)} of f_max "
-        f"(headroom {_fmt(None if util is None else 1.0 - util)}), the allocator cut something in "
-        f"{_fmt(mq.get('rotor_saturation_fraction'))} of the control steps, and the largest unallocated "
-        f"[T, tau_x, tau_y, tau_z] was {_fmt(mq.get('unallocated_max_abs'))}.\n"
+        f"baseline {fmt_value(mqb['pos_err_rms_after_fault'])} m. Every rotor command stays inside its limits by "
+        f"construction (the allocator); after the fault the largest command reached {fmt_value(util)} of f_max "
+        f"(headroom {fmt_value(None if util is None else 1.0 - util)}), the allocator cut something in "
+        f"{fmt_value(mq.get('rotor_saturation_fraction'))} of the control steps, and the largest unallocated "
+        f"[T, tau_x, tau_y, tau_z] was {fmt_value(mq.get('unallocated_max_abs'))}.\n"
     )
     t, cmd = rq.time, rq["rotor_cmd"]
     onset = rq.scenario.faults.first_onset()
@@ -257,8 +258,8 @@ def _practical_sections(runs: dict[str, SimulationResult]) -> list[str]:
     if first.size and later.size:
         L.append(
             f"From the log (every {rq.scenario.sim.log_dt:g} s): the largest rotor command was "
-            f"{_fmt(float(first.max()) / f_max)} of f_max in the first second after the onset and "
-            f"{_fmt(float(later.max()) / f_max)} of f_max afterwards.\n"
+            f"{fmt_value(float(first.max()) / f_max)} of f_max in the first second after the onset and "
+            f"{fmt_value(float(later.max()) / f_max)} of f_max afterwards.\n"
         )
     L += _side_by_side({"practical law": rq, "baseline": rqb})
     L.append("![quad-rotor-fault: rotor thrusts](figures/fig8_quad_rotor_fault_rotors.png)\n")
@@ -276,9 +277,9 @@ def _practical_sections(runs: dict[str, SimulationResult]) -> list[str]:
         f"Remark 1 reads, and flies the paper's law: status `{mr['status']}` at t = {rr.t_end:.4g} s "
         f"({rr.status.reason}). "
         + (
-            f"Before the onset the law already demands |tau_n| up to {_fmt(ma_tau)} N m (after 1 s, paper-a); "
+            f"Before the onset the law already demands |tau_n| up to {fmt_value(ma_tau)} N m (after 1 s, paper-a); "
             f"through the inverse of (12) that is rotor thrusts of order |tau_n| / D and |tau_n| / (4 C), i.e. "
-            f"{_fmt(max(ma_tau) / (2 * d_arm))} N, and a loss of efficiency of rotors 1 and 3 turns a share of "
+            f"{fmt_value(max(ma_tau) / (2 * d_arm))} N, and a loss of efficiency of rotors 1 and 3 turns a share of "
             f"them into thrust and torque errors of that order at the onset. The fault model of Remark 1 is "
             f"sound; it is the size of this law's demands that makes it fatal."
             if rr.status.label != "completed"
@@ -343,7 +344,7 @@ def _report(runs: dict[str, SimulationResult], checks) -> str:
     L.append(
         _row(
             f"A: position and yaw converge before the fault at {onset:g} s",
-            f"|p - p_r| = {_fmt(ea)} m, |psi - psi_r| = {_fmt(ya)} rad just before {onset:g} s "
+            f"|p - p_r| = {fmt_value(ea)} m, |psi - psi_r| = {fmt_value(ya)} rad just before {onset:g} s "
             f"(yes: below {CONVERGED_POS:g} m and {CONVERGED_YAW:g} rad)",
             "yes" if conv_a else "NO",
         )
@@ -352,9 +353,9 @@ def _report(runs: dict[str, SimulationResult], checks) -> str:
     L.append(
         _row(
             "A: converges again after the fault",
-            f"status {ma['status']}; final |p - p_r| = {_fmt(ma['pos_err_final'])} m, "
-            f"|psi - psi_r| = {_fmt(ma['yaw_err_final'])} rad; RMS over [{onset + 10:g} s, end] = "
-            f"{_fmt(ma['pos_err_rms_after_fault'])} m (yes: completed, final errors below {CONVERGED_POS:g} m and "
+            f"status {ma['status']}; final |p - p_r| = {fmt_value(ma['pos_err_final'])} m, "
+            f"|psi - psi_r| = {fmt_value(ma['yaw_err_final'])} rad; RMS over [{onset + 10:g} s, end] = "
+            f"{fmt_value(ma['pos_err_rms_after_fault'])} m (yes: completed, final errors below {CONVERGED_POS:g} m and "
             f"{CONVERGED_YAW:g} rad)",
             "yes" if rec_a else "NO",
         )
@@ -363,7 +364,7 @@ def _report(runs: dict[str, SimulationResult], checks) -> str:
     L.append(
         _row(
             "B: rftc errors converge to zero despite the fault",
-            f"status {mb['status']}; final |p - p_r| = {_fmt(mb['pos_err_final'])} m (before the fault {_fmt(eb)} m; "
+            f"status {mb['status']}; final |p - p_r| = {fmt_value(mb['pos_err_final'])} m (before the fault {fmt_value(eb)} m; "
             f"yes: completed, final error below {CONVERGED_POS:g} m)",
             "yes" if rec_b else "NO",
         )
@@ -381,9 +382,9 @@ def _report(runs: dict[str, SimulationResult], checks) -> str:
         _row(
             "A: the applied force and torque are bounded; the oscillation is of small amplitude, tolerable in real "
             "maneuvers",
-            f"thrust up to {_fmt(ma['thrust_max'])} N ({_fmt(ma['thrust_max_over_weight'])} m g); |tau_n| up to "
-            f"{_fmt(ma['torque_max_abs'])} N m, after 1 s {_fmt(ma['torque_max_abs_after_1s'])} N m; torque sign "
-            f"changes {_fmt(ma['torque_reversals_per_s'])} per s over the last 10 s (yes: |tau_n| after 1 s below "
+            f"thrust up to {fmt_value(ma['thrust_max'])} N ({fmt_value(ma['thrust_max_over_weight'])} m g); |tau_n| up to "
+            f"{fmt_value(ma['torque_max_abs'])} N m, after 1 s {fmt_value(ma['torque_max_abs_after_1s'])} N m; torque sign "
+            f"changes {fmt_value(ma['torque_reversals_per_s'])} per s over the last 10 s (yes: |tau_n| after 1 s below "
             f"10 N m and fewer than 10 sign changes per s on every axis)",
             "yes" if small else "NO",
         )
@@ -395,11 +396,11 @@ def _report(runs: dict[str, SimulationResult], checks) -> str:
         f'strict (`controller.on_barrier_left = "stop"`), scenario A stops at t = {rs.t_end:.4g} s with status '
         f"`{ms['status']}` ({rs.status.reason}). The preset therefore goes on through it with "
         f'`on_barrier_left = "saturate"` (Gamma_1 held at |theta_e| = 0.99 k_theta): in scenario A the barrier was '
-        f"left during {ma['barrier_left_steps']} control steps, the first at t = {_fmt(ma['barrier_left_first_t'])} s."
+        f"left during {ma['barrier_left_steps']} control steps, the first at t = {fmt_value(ma['barrier_left_first_t'])} s."
     )
     L.append(
         f"- u_c,z <= 0 (where (21) is meaningless) occurred in {ma['u_cz_nonpositive_steps']} control steps of A, "
-        f"{mb['u_cz_nonpositive_steps']} of B; min u_c,z: A {_fmt(ma['u_cz_min'])}, B {_fmt(mb['u_cz_min'])} m/s^2."
+        f"{mb['u_cz_nonpositive_steps']} of B; min u_c,z: A {fmt_value(ma['u_cz_min'])}, B {fmt_value(mb['u_cz_min'])} m/s^2."
     )
     L.append(
         f"- The paper gives no step size. The law only runs at a control period of about 1e-5 s with finite-difference "

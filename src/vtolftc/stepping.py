@@ -1,6 +1,6 @@
 """The control law as an object a user steps from any loop, and one plant step.
 
-``Controller`` calls the very compiled step the simulator calls (``simulate._control``, and the
+``Controller`` calls the very compiled step the simulator calls (``control.registry.control_step``, and the
 rotor allocator when ``actuators.model = "rotors"``), with the law's memory (derivative
 estimators, command filter) kept between calls: a run stepped through it reproduces the
 simulator's commands to the last bit (tested). ``plant_step`` advances the plant (4)-(7) by one
@@ -25,21 +25,12 @@ import numpy as np
 
 from . import layout as L
 from .actuators import allocate
-from .config import Scenario, Vehicle
-from .control.indi import indi_allocated
-from .control.registry import LAW_INDI
+from .config import Scenario, Vehicle, as_scenario
+from .control.registry import N_CSTATE, allocated, control_step, pack_controller
 from .control.registry import spec as controller_spec
 from .errors import ConfigError, ConfigTypeError
+from .packing import initial_state, pack_model, pack_reference, pack_vehicle
 from .references import eval_reference
-from .simulate import (
-    _as_scenario,
-    _control,
-    initial_state,
-    pack_controller,
-    pack_model,
-    pack_reference,
-    pack_vehicle,
-)
 
 QUAT_ORDERS = ("wxyz", "xyzw")
 
@@ -150,7 +141,7 @@ class Controller:
     """
 
     def __init__(self, scenario: Scenario, name: str = "rftc"):
-        self.scenario = _as_scenario(scenario).with_controller(name)  # raises for an unknown name
+        self.scenario = as_scenario(scenario).with_controller(name)  # raises for an unknown name
         self.name = name
         s = self.scenario
         self.period = s.sim.control_dt
@@ -160,7 +151,7 @@ class Controller:
         self._cp = pack_controller(s.controller, self.period, model, s.actuators, controller_spec(name).law)
         self._ref = pack_reference(s.reference)
         self._rotors = s.actuators.model == "rotors"
-        self._cs = np.zeros(L.N_CSTATE)
+        self._cs = np.zeros(N_CSTATE)
         self._wk = np.empty((4, 3, 3))
         self._vw = np.empty((5, 3))
         self._a_work = np.empty(4)
@@ -209,7 +200,7 @@ class Controller:
         else:
             raise ConfigTypeError("setpoint", setpoint, "a vtolftc.Setpoint or None")
         out = np.zeros(L.N_COUT)
-        _control(x, float(t), ref, self._cveh, self._cp, self._cs, self.period, self._wk, self._vw, out)
+        control_step(x, float(t), ref, self._cveh, self._cp, self._cs, self.period, self._wk, self._vw, out)
         thrust, tau = out[L.CO_T], out[L.CO_TAU : L.CO_TAU + 3].copy()
         f_cmd = unalloc = None
         if self._rotors:
@@ -219,8 +210,8 @@ class Controller:
                 thrust, tau, v[L.VEH_ARM], v[L.VEH_ANTI_TORQUE], v[L.VEH_F_MIN], v[L.VEH_F_MAX], f_cmd, unalloc,
                 self._a_work, v[L.VEH_LAYOUT] != 0.0,
             )  # fmt: skip
-            if cut and int(self._cp[L.C_KIND]) == LAW_INDI:
-                indi_allocated(self._cs, v, self.period, unalloc)  # actuator feedback, as in the simulator
+            if cut:
+                allocated(self._cp, self._cs, v, self.period, unalloc)  # the law's hook, as in the simulator
         flag = int(out[L.CO_FLAG])
         return Command(
             thrust=float(thrust),

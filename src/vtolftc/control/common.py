@@ -1,8 +1,12 @@
-"""Pieces more than one law computes: the gyroscopic term, a rigid-body torque, a desired attitude."""
+"""Pieces more than one law computes: the gyroscopic term, a rigid-body torque, a desired attitude,
+the exact discretisation of a second-order filter."""
 
 from __future__ import annotations
 
 import math
+
+import numpy as np
+from scipy.linalg import expm
 
 from .._jit import leaf
 
@@ -42,3 +46,15 @@ def desired_rotation(fx, fy, fz, psi, rd):
         rd[i, 1] = b2[i]
         rd[i, 2] = b3[i]
     return b3
+
+
+def derivative_filter(wn: float, zeta: float, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order-hold discretisation of z1'' = wn^2 (u - z1) - 2 zeta wn z1' at period h [s]:
+    the transition matrix (2, 2) and input vector (2,) of the state (z1, z1')."""
+    a = np.array([[0.0, 1.0], [-wn * wn, -2.0 * zeta * wn]])
+    b = np.array([[0.0], [wn * wn]])
+    big = np.zeros((3, 3))
+    big[:2, :2] = a * h
+    big[:2, 2:] = b * h
+    e = expm(big)
+    return e[:2, :2], e[:2, 2]

@@ -12,7 +12,7 @@
 
 PX4 writes its gains for normalised thrust and torque; here they are physical (1/s, 1/s^2), so one
 set of gains means the same on every airframe. No fault tolerance beyond what the integrators give.
-State (``cs``, ``layout.CS_PID*``): the velocity and rate integrators.
+State (``cs``, ``CS_PID*`` below): the velocity and rate integrators.
 """
 
 from __future__ import annotations
@@ -22,7 +22,23 @@ import math
 from .. import layout as L
 from .._jit import kernel
 from ..rotation import euler_quat, quat_to_rotation, rotation_to_euler
+from ..schema import key
 from .common import body_torque, desired_rotation
+from .law import Law
+
+PARAMS = L.law_params()  # physical gains
+C_PID_KP_POS = PARAMS.field(3)  # position P [1/s]
+C_PID_KP_VEL = PARAMS.field(3)  # velocity P [1/s]
+C_PID_KI_VEL = PARAMS.field(3)  # velocity I [1/s^2]
+C_PID_KP_ATT = PARAMS.field(3)  # attitude P [1/s]
+C_PID_KP_RATE = PARAMS.field(3)  # rate P [1/s]
+C_PID_KI_RATE = PARAMS.field(3)  # rate I [1/s^2]
+C_PID_TILT = PARAMS.field(1)  # tilt limit of the thrust vector [rad]
+C_PID_YAW_W = PARAMS.field(1)  # share of the yaw error the attitude P corrects at once (tilt priority)
+STATE = L.law_state()
+CS_PID_INIT = STATE.field(1)  # 0 before its first step
+CS_PID_VI = STATE.field(3)  # velocity error integrator
+CS_PID_WI = STATE.field(3)  # rate error integrator
 
 
 @kernel
@@ -40,15 +56,15 @@ def pid_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     """One control step of the cascade; arguments as ``rftc_step``."""
     m = veh[L.VEH_MASS]
     g = veh[L.VEH_G]
-    first = cs[L.CS_PID_INIT] == 0.0
+    first = cs[CS_PID_INIT] == 0.0
     if first:
         for i in range(6):
-            cs[L.CS_PID_VI + i] = 0.0  # velocity (3) and rate (3) integrators
+            cs[CS_PID_VI + i] = 0.0  # velocity (3) and rate (3) integrators
     a = vw[0]
     for i in range(3):
-        v_sp = ref[L.RO_V + i] + cp[L.C_PID_KP_POS + i] * (ref[L.RO_P + i] - x[L.X_P + i])
+        v_sp = ref[L.RO_V + i] + cp[C_PID_KP_POS + i] * (ref[L.RO_P + i] - x[L.X_P + i])
         e_v = v_sp - x[L.X_V + i]
-        a[i] = ref[L.RO_A + i] + cp[L.C_PID_KP_VEL + i] * e_v + cp[L.C_PID_KI_VEL + i] * cs[L.CS_PID_VI + i]
+        a[i] = ref[L.RO_A + i] + cp[C_PID_KP_VEL + i] * e_v + cp[C_PID_KI_VEL + i] * cs[CS_PID_VI + i]
         vw[1, i] = e_v
     # thrust vector and its tilt limit
     fz = m * (a[2] + g)
@@ -59,14 +75,14 @@ def pid_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
         fz = 0.1 * m * g
         limited = True
     hxy = math.sqrt(fx * fx + fy * fy)
-    hmax = math.tan(cp[L.C_PID_TILT]) * fz
+    hmax = math.tan(cp[C_PID_TILT]) * fz
     if hxy > hmax:
         fx *= hmax / hxy
         fy *= hmax / hxy
         limited = True
     if not limited:  # anti-windup: no integration while the thrust vector is limited
         for i in range(3):
-            cs[L.CS_PID_VI + i] += vw[1, i] * h
+            cs[CS_PID_VI + i] += vw[1, i] * h
     r = wk[0]
     quat_to_rotation(x[L.X_Q : L.X_Q + 4], r)
     u1 = fx * r[0, 2] + fy * r[1, 2] + fz * r[2, 2]
@@ -91,15 +107,15 @@ def pid_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
         m0, m1, m2, m3 = _qmul(r0, -r1, -r2, -r3, d0, d1, d2, d3)
         if m0 < 0.0:
             m0, m3 = -m0, -m3
-        yw = cp[L.C_PID_YAW_W]
+        yw = cp[C_PID_YAW_W]
         ang = yw * math.atan2(m3, m0)  # half the yaw angle, weighted (q_mix is a rotation about z)
         d0, d1, d2, d3 = _qmul(r0, r1, r2, r3, math.cos(ang), 0.0, 0.0, math.sin(ang))
     e0, e1, e2, e3 = _qmul(q0, -q1, -q2, -q3, d0, d1, d2, d3)  # q_e = q^-1 q_d
     sg = 1.0 if e0 >= 0.0 else -1.0
     w_sp = (
-        2.0 * cp[L.C_PID_KP_ATT + 0] * sg * e1,
-        2.0 * cp[L.C_PID_KP_ATT + 1] * sg * e2,
-        2.0 * cp[L.C_PID_KP_ATT + 2] * sg * e3,
+        2.0 * cp[C_PID_KP_ATT + 0] * sg * e1,
+        2.0 * cp[C_PID_KP_ATT + 1] * sg * e2,
+        2.0 * cp[C_PID_KP_ATT + 2] * sg * e3,
     )
     # the reference's yaw rate, from the earth z axis into the body frame (R^T e3 psi_r')
     yr = ref[L.RO_PSI_D]
@@ -109,8 +125,8 @@ def pid_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     e_w = (w_sp[0] - w0, w_sp[1] - w1, w_sp[2] - w2)
     acc = vw[1]
     for i in range(3):
-        acc[i] = cp[L.C_PID_KP_RATE + i] * e_w[i] + cp[L.C_PID_KI_RATE + i] * cs[L.CS_PID_WI + i]
-        cs[L.CS_PID_WI + i] += e_w[i] * h
+        acc[i] = cp[C_PID_KP_RATE + i] * e_w[i] + cp[C_PID_KI_RATE + i] * cs[CS_PID_WI + i]
+        cs[CS_PID_WI + i] += e_w[i] * h
     body_torque(veh[L.VEH_J : L.VEH_J + 9], acc, w0, w1, w2, out, L.CO_TAU)
     for i in range(3):
         out[L.CO_SA + i] = e_w[i]  # the rate error where rftc logs its manifold
@@ -128,4 +144,42 @@ def pid_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     out[L.CO_KTHETA] = 0.0
     out[L.CO_THETA_E] = 0.0
     out[L.CO_FLAG] = float(L.FLAG_FORCE_LIMIT) if limited else 0.0
-    cs[L.CS_PID_INIT] = 1.0
+    cs[CS_PID_INIT] = 1.0
+
+
+KEYS = {
+    "pid_kp_pos": key((0.95, 0.95, 1.0), "vec3", lo=0.0, lo_open=False, doc="pid: position P [1/s] (PX4's MPC_*_P)"),
+    "pid_kp_vel": key((3.0, 3.0, 4.0), "vec3", lo=0.0, lo_open=False, doc="pid: velocity P [1/s]"),
+    "pid_ki_vel": key((1.0, 1.0, 2.0), "vec3", lo=0.0, lo_open=False, doc="pid: velocity I [1/s^2]"),
+    "pid_kp_att": key((6.5, 6.5, 2.8), "vec3", lo=0.0, lo_open=False, doc="pid: attitude P [1/s] (PX4's MC_*_P)"),
+    "pid_kp_rate": key((25.0, 25.0, 10.0), "vec3", lo=0.0, lo_open=False, doc="pid: rate P [1/s]"),
+    "pid_ki_rate": key((10.0, 10.0, 5.0), "vec3", lo=0.0, lo_open=False, doc="pid: rate I [1/s^2]"),
+    "pid_tilt_max": key(
+        0.7854, "float", lo=0.0, hi=1.5, doc="pid: tilt limit of the thrust vector [rad] (PX4's 45 deg)"
+    ),
+    "pid_yaw_weight": key(
+        0.4, "float", lo=0.0, hi=1.0, hi_open=False, doc="pid: tilt priority, share of the yaw error (PX4's 0.4)"
+    ),
+}
+
+
+def pack(c, cp, ctx) -> None:
+    """The cascade's gains and limits of the ``[controller]`` record ``c``."""
+    for name, at in (
+        ("pid_kp_pos", C_PID_KP_POS), ("pid_kp_vel", C_PID_KP_VEL), ("pid_ki_vel", C_PID_KI_VEL),
+        ("pid_kp_att", C_PID_KP_ATT), ("pid_kp_rate", C_PID_KP_RATE), ("pid_ki_rate", C_PID_KI_RATE),
+    ):  # fmt: skip
+        cp[at : at + 3] = getattr(c, name)
+    cp[C_PID_TILT] = c.pid_tilt_max
+    cp[C_PID_YAW_W] = c.pid_yaw_weight
+
+
+LAW = Law(
+    name="pid",
+    description="PX4-style cascade: position P, velocity PI with anti-windup, tilt-priority attitude P, rate PI",
+    step=pid_step,
+    params=PARAMS,
+    state=STATE,
+    keys=KEYS,
+    pack=pack,
+)

@@ -1,73 +1,83 @@
-"""The controllers a run can name, and what each one outputs.
+"""The registry: the laws a run can fly (``LAW_MODULES``, one line each) and all that is derived from it.
 
-A controller here is a compiled step law plus a rule that turns the scenario's ``[controller]``
-section into that law's parameters. Every law writes the same controller output record
-(``vtolftc.layout.CO_*``) and declares its cascade level: ``"wrench"`` means it outputs the
-desired thrust T_n and body torque tau_n (``CO_T``, ``CO_TAU``), which the actuator stage (8)-(9),
-(12)-(14) then faults; the loop reads only those and ``CO_FLAG``.
+Everything about a law is declared in its own module (``vtolftc.control.law`` has the checklist
+for a new one). From ``LAWS`` come the named controllers (``CONTROLLERS``: each law under its own
+name, and its variants, e.g. ``baseline``), the ``[controller]`` keys, the sizes of the parameter
+and state arrays (``N_CTRL``, ``N_CSTATE``) and the two compiled dispatches the loop calls:
 
-Adding a controller (checklist):
-1. write its step function ``law_step(x, t, ref, veh, cp, cs, h, wk, vw, out)`` over the flat arrays
-   of ``vtolftc.layout`` (no I/O, no globals), writing at least ``CO_T``, ``CO_TAU``, ``CO_FLAG``;
-2. give its parameters indices in ``layout`` (``C_*``) and pack them in ``simulate.pack_controller``;
-3. give it a code in ``LAW_CODES`` and a branch in ``vtolftc.simulate._control``;
-4. add a ``ControllerSpec`` here; ``tests/test_controllers.py`` flies every entry.
+* ``control_step(x, t, ref, veh, cp, cs, h, wk, vw, out)``: the step of the law whose code is
+  ``cp[C_KIND]`` (its place in ``LAWS``);
+* ``allocated(cp, cs, veh, h, unallocated)``: that law's ``allocated`` hook, if it has one.
+
+Both are generated from ``LAWS`` as source text compiled under this file's name, so that numba
+caches them with the package (``vtolftc._jit``: the cache is keyed on the whole package's source,
+this list included).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass, replace
+import importlib
+from dataclasses import dataclass
 
-LAW_RFTC = 0
-LAW_SE3 = 1
-LAW_INDI = 2
-LAW_PID = 3
-LAW_CODES = {"rftc": LAW_RFTC, "se3": LAW_SE3, "indi": LAW_INDI, "pid": LAW_PID}
+import numpy as np
+
+from .. import layout as L
+from .._jit import kernel
+from .law import Law, PackContext
+
+# The modules of vtolftc.control that declare a law (``LAW = Law(...)``), in the order of their codes.
+LAW_MODULES = (
+    "rftc",
+    "se3",
+    "indi",
+    "pid",
+)
+
+LAWS: tuple[Law, ...] = tuple(importlib.import_module(f"{__package__}.{m}").LAW for m in LAW_MODULES)
+
+LAW_CODES = {law.name: code for code, law in enumerate(LAWS)}
+N_CTRL = max(law.params.size for law in LAWS)  # length of every parameter array the loop gets
+N_CSTATE = max(max(law.state.size for law in LAWS), 1)  # length of every state array
 
 
 @dataclass(frozen=True)
 class ControllerSpec:
+    """A named controller: the law it flies and the ``[controller]`` record it flies it with."""
+
     name: str
     law: str  # a key of LAW_CODES: the compiled law it flies
     output_level: str  # the cascade level of its output: "wrench" (thrust and body torque)
     description: str
-    params: Callable  # Controller section -> Controller section for this law
+    params: object  # Controller section -> Controller section for this controller
 
 
-def _baseline(c):
-    # Fig. 5's comparison: the same hierarchical law without its fault-tolerant terms,
-    # eps_bar = eps_bar_tau = 0 and rho_p = rho_a = 0 remove (23b), (23c), (28b), (28c).
-    return replace(c, eps_bar=0.0, eps_bar_tau=0.0, rho_p=(0.0, 0.0, 0.0), rho_a=(0.0, 0.0, 0.0))
+def _same(c):
+    return c
 
 
-CONTROLLERS: dict[str, ControllerSpec] = {
-    "rftc": ControllerSpec("rftc", "rftc", "wrench", "the paper's robust fault-tolerant law (20)-(28)", lambda c: c),
-    "baseline": ControllerSpec(
-        "baseline", "rftc", "wrench", "(20)-(28) without fault-tolerant terms (Fig. 5)", _baseline
-    ),
-    "se3": ControllerSpec(
-        "se3",
-        "se3",
-        "wrench",
-        "geometric tracking on SE(3) (Lee, Leok, McClamroch 2010), as RotorPy's SE3Control; no fault tolerance",
-        lambda c: c,
-    ),
-    "indi": ControllerSpec(
-        "indi",
-        "indi",
-        "wrench",
-        "incremental nonlinear dynamic inversion of the torque (Smeur et al. 2016) over the SE(3) outer loops",
-        lambda c: c,
-    ),
-    "pid": ControllerSpec(
-        "pid",
-        "pid",
-        "wrench",
-        "PX4-style cascade: position P, velocity PI with anti-windup, tilt-priority attitude P, rate PI",
-        lambda c: c,
-    ),
-}
+def _controllers() -> dict[str, ControllerSpec]:
+    out: dict[str, ControllerSpec] = {}
+    for law in LAWS:
+        named = [(law.name, law.description, _same)] + [(v.name, v.description, v.section) for v in law.variants]
+        for name, description, section in named:
+            if name in out:
+                raise ValueError(f"controller name {name!r} is declared twice (laws {out[name].law!r}, {law.name!r})")
+            out[name] = ControllerSpec(name, law.name, law.output_level, description, section)
+    return out
+
+
+CONTROLLERS: dict[str, ControllerSpec] = _controllers()
+
+
+def controller_keys() -> dict:
+    """Every law's ``[controller]`` keys, in the order of ``LAWS`` (a name declared twice is refused)."""
+    out: dict = {}
+    for law in LAWS:
+        for name, fld in law.keys.items():
+            if name in out:
+                raise ValueError(f"controller key {name!r} is declared by two laws (the second: {law.name!r})")
+            out[name] = fld
+    return out
 
 
 def spec(name: str) -> ControllerSpec:
@@ -79,6 +89,55 @@ def spec(name: str) -> ControllerSpec:
     return CONTROLLERS[name]
 
 
+def law(name: str) -> Law:
+    """The law the controller ``name`` flies."""
+    return LAWS[LAW_CODES[spec(name).law]]
+
+
 def controller_params(name: str, section):
     """The ``[controller]`` section as the named controller flies it."""
     return spec(name).params(section)
+
+
+def pack_controller(c, control_dt: float, vehicle, actuators=None, law: str = "rftc") -> np.ndarray:
+    """The ``[controller]`` record ``c`` as the parameters (N_CTRL,) of the compiled law ``law``
+    for a control period ``control_dt`` [s] and the vehicle the law knows (``Scenario.model_vehicle``)."""
+    cp = np.zeros(N_CTRL)
+    cp[L.C_KIND] = LAW_CODES[law]
+    cp[L.C_UCZ_STOP] = 0.0
+    cp[L.C_BARRIER_STOP] = 1.0
+    LAWS[LAW_CODES[law]].pack(c, cp, PackContext(control_dt, vehicle, actuators))
+    return cp
+
+
+# ---- the dispatches, generated from LAWS ---------------------------------------------------
+
+
+def _dispatch_source() -> str:
+    lines = ["def control_step(x, t, ref, veh, cp, cs, h, wk, vw, out):", "    kind = int(cp[C_KIND])"]
+    for code in range(len(LAWS)):
+        lines.append(f"    {'if' if code == 0 else 'elif'} kind == {code}:")
+        lines.append(f"        step_{code}(x, t, ref, veh, cp, cs, h, wk, vw, out)")
+    lines += ["", "", "def allocated(cp, cs, veh, h, unallocated):", "    kind = int(cp[C_KIND])"]
+    hooked = [code for code, law in enumerate(LAWS) if law.allocated is not None]
+    for i, code in enumerate(hooked):
+        lines.append(f"    {'if' if i == 0 else 'elif'} kind == {code}:")
+        lines.append(f"        allocated_{code}(cs, veh, h, unallocated)")
+    if not hooked:
+        lines.append("    return")
+    return "\n".join(lines) + "\n"
+
+
+def _dispatches():
+    scope = {"C_KIND": L.C_KIND, "__name__": __name__}
+    for code, lw in enumerate(LAWS):
+        scope[f"step_{code}"] = lw.step
+        if lw.allocated is not None:
+            scope[f"allocated_{code}"] = lw.allocated
+    exec(compile(_dispatch_source(), __file__, "exec"), scope)  # noqa: S102 - our own generated source
+    return kernel(scope["control_step"]), kernel(scope["allocated"])
+
+
+control_step, allocated = _dispatches()
+control_step.__doc__ = "The step of the law ``cp[C_KIND]`` (see the module's docstring)."
+allocated.__doc__ = "The ``allocated`` hook of the law ``cp[C_KIND]``, if it has one."

@@ -41,11 +41,59 @@ without the integrals a 30 % rotor loss leaves a 0.2 rad tilt error on a 72 ms-m
 from __future__ import annotations
 
 import math
+from dataclasses import replace
+
+import numpy as np
 
 from .. import layout as L
 from .._jit import kernel, leaf
+from ..errors import ConfigError
 from ..rotation import quat_to_rotation, rotation_to_euler, theta_dot_matrix, theta_inverse, theta_matrix, wrap_angle
-from .common import gyroscopic
+from ..schema import SQRT3_3, key
+from .common import derivative_filter, gyroscopic
+from .law import Law, Variant
+
+# ---- records: the law's parameters (``C_*``, after the header of ``layout``) and state (``CS_*``)
+PARAMS = L.law_params()
+C_CP = PARAMS.field(1)
+C_KP = PARAMS.field(1)
+C_CA = PARAMS.field(1)
+C_KA = PARAMS.field(1)
+C_EPS_BAR = PARAMS.field(1)
+C_EPS_BAR_TAU = PARAMS.field(1)
+C_RHO_P = PARAMS.field(3)
+C_RHO_A = PARAMS.field(3)
+C_ALPHA = PARAMS.field(1)
+C_DERIV = PARAMS.field(1)  # 0: finite differences, 1: second-order filter, 2: filtered command (see DERIV_*)
+C_FILT_AD = PARAMS.field(4)  # filter ZOH transition matrix (row-major)
+C_FILT_BD = PARAMS.field(2)  # filter ZOH input vector
+C_FILT_WN = PARAMS.field(1)
+C_FILT_ZETA = PARAMS.field(1)
+C_BARRIER_SAT = PARAMS.field(1)  # 0: stop when the barrier of (26) is left; in (0, 1): saturate theta_e there
+# practical modifications; each value here turns its modification off
+C_ETA_FLOOR_P = PARAMS.field(1)  # boundary layer of the position loop: eta >= this in (23b)-(23c) (0: off)
+C_U_MAX = PARAMS.field(1)  # |u_c| <= this [m/s^2] after (23) (0: off)
+C_U_Z_MIN = PARAMS.field(1)  # u_c,z >= this [m/s^2] after (23) (used with the tilt limit)
+C_TAN_TILT = PARAMS.field(1)  # |u_c,xy| <= tan(tilt_max) u_c,z after (23) (0: off)
+C_KAPPA_A = PARAMS.field(1)  # per-step gain allowed to each of (28b), (28c): widens their eta per axis (0: off)
+C_TORQUE_PERIOD = PARAMS.field(1)  # time scale of the torque path for kappa_a: control_dt + rotor time constant [s]
+C_FILT_RATE = PARAMS.field(1)  # rate limit of the yaw command filter [rad/s] (0: none)
+C_KI_A = PARAMS.field(1)  # integral gain on Theta s_a of the attitude loop [1/s] (0: off)
+C_KI_P = PARAMS.field(1)  # integral gain on vartheta_p of the position loop [1/s] (0: off)
+
+DERIV_DIFFERENCE = 0
+DERIV_FILTER = 1
+DERIV_FILTERED_COMMAND = 2  # roll, pitch and yaw commands through the command filter
+DERIV_CODES = {"difference": DERIV_DIFFERENCE, "filter": DERIV_FILTER, "filtered_command": DERIV_FILTERED_COMMAND}
+
+STATE = L.law_state()
+CS_INIT = STATE.field(1)  # 0 before the first control step
+CS_GC_PREV = STATE.field(2)  # previous (phi_c, theta_c)
+CS_GCD_PREV = STATE.field(2)  # previous finite-difference rates
+CS_FILT = STATE.field(4)  # derivative filter states (phi: z1, z2, theta: z1, z2)
+CS_CMD = STATE.field(6)  # command filter states (phi: z1, z2, theta: z1, z2, psi: z1, z2)
+CS_IA = STATE.field(3)  # integral torque of the attitude loop [N m] (ki_a)
+CS_IP = STATE.field(3)  # integral force of the position loop [m/s^2] (ki_p)
 
 SQRT3 = math.sqrt(3.0)
 ETA_FLOOR = 1e-300  # numerical guard only: exp(-alpha t) underflows to 0 past alpha t ~ 745
@@ -62,40 +110,40 @@ def _estimate_derivatives(cp, cs, h, phi_c, theta_c, out2):
     z1'' is therefore taken with the mid-period input (u_k + u_{k-1}) / 2. With u_k alone it
     would carry a bias of w_n^2 h / 2 times the command's rate (5 u' at w_n = 100 rad/s, h = 1 ms).
     """
-    mode = int(cp[L.C_DERIV])
-    n_seen = cs[L.CS_INIT]
+    mode = int(cp[C_DERIV])
+    n_seen = cs[CS_INIT]
     cmd = (phi_c, theta_c)
-    if mode == L.DERIV_DIFFERENCE:
+    if mode == DERIV_DIFFERENCE:
         for i in range(2):
             if n_seen == 0.0:
                 d1 = 0.0
                 d2 = 0.0
             else:
-                d1 = (cmd[i] - cs[L.CS_GC_PREV + i]) / h
-                d2 = (d1 - cs[L.CS_GCD_PREV + i]) / h if n_seen >= 2.0 else 0.0
+                d1 = (cmd[i] - cs[CS_GC_PREV + i]) / h
+                d2 = (d1 - cs[CS_GCD_PREV + i]) / h if n_seen >= 2.0 else 0.0
             out2[0, i] = d1
             out2[1, i] = d2
-            cs[L.CS_GC_PREV + i] = cmd[i]
-            cs[L.CS_GCD_PREV + i] = d1
+            cs[CS_GC_PREV + i] = cmd[i]
+            cs[CS_GCD_PREV + i] = d1
     else:
-        wn = cp[L.C_FILT_WN]
-        zeta = cp[L.C_FILT_ZETA]
-        a = cp[L.C_FILT_AD : L.C_FILT_AD + 4]
-        b = cp[L.C_FILT_BD : L.C_FILT_BD + 2]
+        wn = cp[C_FILT_WN]
+        zeta = cp[C_FILT_ZETA]
+        a = cp[C_FILT_AD : C_FILT_AD + 4]
+        b = cp[C_FILT_BD : C_FILT_BD + 2]
         for i in range(2):
-            k = L.CS_FILT + 2 * i
+            k = CS_FILT + 2 * i
             if n_seen == 0.0:
                 cs[k] = cmd[i]
                 cs[k + 1] = 0.0
             z1 = cs[k]
             z2 = cs[k + 1]
-            u_mid = 0.5 * (cmd[i] + (cs[L.CS_GC_PREV + i] if n_seen > 0.0 else cmd[i]))
+            u_mid = 0.5 * (cmd[i] + (cs[CS_GC_PREV + i] if n_seen > 0.0 else cmd[i]))
             out2[0, i] = z2
             out2[1, i] = wn * wn * (u_mid - z1) - 2.0 * zeta * wn * z2
             cs[k] = a[0] * z1 + a[1] * z2 + b[0] * cmd[i]
             cs[k + 1] = a[2] * z1 + a[3] * z2 + b[1] * cmd[i]
-            cs[L.CS_GC_PREV + i] = cmd[i]
-    cs[L.CS_INIT] = n_seen + 1.0
+            cs[CS_GC_PREV + i] = cmd[i]
+    cs[CS_INIT] = n_seen + 1.0
 
 
 @leaf
@@ -155,13 +203,13 @@ def _command_filter(cp, cs, h, cmd0, cmd1, cmd2, att0, att1, att2, out2):
     against the filter's state. Returns the three filtered commands; out2[0] = rates, out2[1] =
     accelerations.
     """
-    wn = cp[L.C_FILT_WN]
-    zeta = cp[L.C_FILT_ZETA]
-    first = cs[L.CS_INIT] == 0.0
-    c0 = _filter_axis(cs, L.CS_CMD, cmd0, att0, first, False, wn, zeta, 0.0, h, out2, 0)
-    c1 = _filter_axis(cs, L.CS_CMD + 2, cmd1, att1, first, False, wn, zeta, 0.0, h, out2, 1)
-    c2 = _filter_axis(cs, L.CS_CMD + 4, cmd2, att2, first, True, wn, zeta, cp[L.C_FILT_RATE], h, out2, 2)
-    cs[L.CS_INIT] += 1.0
+    wn = cp[C_FILT_WN]
+    zeta = cp[C_FILT_ZETA]
+    first = cs[CS_INIT] == 0.0
+    c0 = _filter_axis(cs, CS_CMD, cmd0, att0, first, False, wn, zeta, 0.0, h, out2, 0)
+    c1 = _filter_axis(cs, CS_CMD + 2, cmd1, att1, first, False, wn, zeta, 0.0, h, out2, 1)
+    c2 = _filter_axis(cs, CS_CMD + 4, cmd2, att2, first, True, wn, zeta, cp[C_FILT_RATE], h, out2, 2)
+    cs[CS_INIT] += 1.0
     return c0, c1, c2
 
 
@@ -204,9 +252,9 @@ def position_loop(x, ref, cp, cs, g, eta_p, h, out):
     """The force command (23) before the practical limits: s_p = c_p p_e + v_e, u_nom (23a),
     vartheta_p, the bias term (23c) and the efficiency term (23b), plus the practical integral
     action (``C_KI_P``). Writes s_p into ``out[CO_SP]``; returns u_c."""
-    c_p = cp[L.C_CP]
-    k_p = cp[L.C_KP]
-    eps_bar = cp[L.C_EPS_BAR]
+    c_p = cp[C_CP]
+    k_p = cp[C_KP]
+    eps_bar = cp[C_EPS_BAR]
     u_bar0 = 0.0
     u_bar1 = 0.0
     u_bar2 = 0.0
@@ -221,11 +269,11 @@ def position_loop(x, ref, cp, cs, g, eta_p, h, out):
         vartheta = ts + tv + c_p * v_e / k_p
         tq = math.tanh(vartheta / eta_p)
         out[L.CO_UC + i] = tq  # hold tanh(vartheta_p / eta) until varrho_p is known
-        u_p2 = -tq * cp[L.C_RHO_P + i]  # (23c)
-        if cp[L.C_KI_P] > 0.0:  # practical integral action, held within rho_p,i + eps_bar g
-            u_p2 += cs[L.CS_IP + i]
-            lim = cp[L.C_RHO_P + i] + eps_bar * g
-            cs[L.CS_IP + i] = min(lim, max(-lim, cs[L.CS_IP + i] - cp[L.C_KI_P] * k_p * vartheta * h))
+        u_p2 = -tq * cp[C_RHO_P + i]  # (23c)
+        if cp[C_KI_P] > 0.0:  # practical integral action, held within rho_p,i + eps_bar g
+            u_p2 += cs[CS_IP + i]
+            lim = cp[C_RHO_P + i] + eps_bar * g
+            cs[CS_IP + i] = min(lim, max(-lim, cs[CS_IP + i] - cp[C_KI_P] * k_p * vartheta * h))
         if i == 0:
             u_bar0 = u_nom + u_p2
         elif i == 1:
@@ -291,30 +339,30 @@ def attitude_torque(cp, cs, j, wxjw, th_m, tinv, s_a, varpi, eta_a, h, tau_nom, 
     """(28): tau = tau_nom (28a) + tau_a,1 (28b) + tau_a,2 (28c) into ``out[CO_TAU]``, from varpi of
     (27) and s_a of (26), with the practical boundary layer (``C_KAPPA_A``) and integral action
     (``C_KI_A``)."""
-    k_a = cp[L.C_KA]
+    k_a = cp[C_KA]
     for i in range(3):
         jv = j[3 * i] * varpi[0] + j[3 * i + 1] * varpi[1] + j[3 * i + 2] * varpi[2]
         tis = tinv[0, i] * s_a[0] + tinv[1, i] * s_a[1] + tinv[2, i] * s_a[2]  # Theta^-T s_a
         tau_nom[i] = wxjw[i] - jv - k_a * tis  # (28a)
         vth_a[i] = th_m[i, 0] * s_a[0] + th_m[i, 1] * s_a[1] + th_m[i, 2] * s_a[2]  # Theta s_a
-    eps_bar_tau = cp[L.C_EPS_BAR_TAU]
+    eps_bar_tau = cp[C_EPS_BAR_TAU]
     gain_a1 = eps_bar_tau / (1.0 - eps_bar_tau)
-    kappa = cp[L.C_KAPPA_A]
+    kappa = cp[C_KAPPA_A]
     for i in range(3):
-        rho_a = cp[L.C_RHO_A + i]
+        rho_a = cp[C_RHO_A + i]
         # practical (kappa > 0): the slope of each robust term at 0, over J_ii, times the time
         # scale T of the torque path (control period + rotor lag) is at most kappa, i.e.
         # eta_i >= T slope / (kappa J_ii); off, eta_i = eta_a
-        h_j = cp[L.C_TORQUE_PERIOD] / (kappa * j[4 * i]) if kappa > 0.0 else 0.0
+        h_j = cp[C_TORQUE_PERIOD] / (kappa * j[4 * i]) if kappa > 0.0 else 0.0
         eta_c = max(eta_a, h_j * rho_a)
         tau_a2 = -math.tanh(vth_a[i] / eta_c) * rho_a  # (28c)
         psi_a = abs(tau_nom[i] + tau_a2)  # Psi_a = diag|varrho_a|, varrho_a = tau_nom + tau_a,2
         eta_b = max(eta_a, h_j * gain_a1 * psi_a * psi_a)
         tau_a1 = -gain_a1 * psi_a * math.tanh(psi_a * vth_a[i] / eta_b)  # (28b)
         tau = tau_nom[i] + tau_a1 + tau_a2  # (28)
-        if cp[L.C_KI_A] > 0.0:  # practical integral action, held within rho_a,i
-            tau += cs[L.CS_IA + i]
-            cs[L.CS_IA + i] = min(rho_a, max(-rho_a, cs[L.CS_IA + i] - cp[L.C_KI_A] * k_a * vth_a[i] * h))
+        if cp[C_KI_A] > 0.0:  # practical integral action, held within rho_a,i
+            tau += cs[CS_IA + i]
+            cs[CS_IA + i] = min(rho_a, max(-rho_a, cs[CS_IA + i] - cp[C_KI_A] * k_a * vth_a[i] * h))
         out[L.CO_TAU + i] = tau
 
 
@@ -336,8 +384,8 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     """
     m = veh[L.VEH_MASS]
     g = veh[L.VEH_G]
-    eta0 = math.exp(-cp[L.C_ALPHA] * t)
-    eta_p = max(eta0, cp[L.C_ETA_FLOOR_P], ETA_FLOOR)  # the boundary layer is a floor on eta
+    eta0 = math.exp(-cp[C_ALPHA] * t)
+    eta_p = max(eta0, cp[C_ETA_FLOOR_P], ETA_FLOOR)  # the boundary layer is a floor on eta
     eta_a = max(eta0, ETA_FLOOR)
     flag = 0.0
 
@@ -347,7 +395,7 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     uc[0] = u_c0
     uc[1] = u_c1
     uc[2] = u_c2
-    if limit_force_command(uc, cp[L.C_U_MAX], cp[L.C_U_Z_MIN], cp[L.C_TAN_TILT]):
+    if limit_force_command(uc, cp[C_U_MAX], cp[C_U_Z_MIN], cp[C_TAN_TILT]):
         flag += L.FLAG_FORCE_LIMIT
         u_c0, u_c1, u_c2 = uc[0], uc[1], uc[2]
     u_norm = math.sqrt(u_c0 * u_c0 + u_c1 * u_c1 + u_c2 * u_c2)
@@ -363,10 +411,10 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     # (21) for the yaw that is tracked: the reference's, or with the command filter the
     # filter's yaw (the measured yaw at the start)
     psi_r = ref[L.RO_PSI]
-    filtered = int(cp[L.C_DERIV]) == L.DERIV_FILTERED_COMMAND
+    filtered = int(cp[C_DERIV]) == DERIV_FILTERED_COMMAND
     psi_21 = psi_r
     if filtered:
-        psi_21 = cs[L.CS_CMD + 4] if cs[L.CS_INIT] > 0.0 else gam[2]
+        psi_21 = cs[CS_CMD + 4] if cs[CS_INIT] > 0.0 else gam[2]
     phi_c, theta_c = attitude_command(u_c0, u_c1, u_c2, u_norm, psi_21)
     if not u_c2 > 0.0:
         flag += L.FLAG_UCZ
@@ -394,8 +442,8 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     ged = (gd0 - gcd[0], gd1 - gcd[1], gd2 - gcd[2])
 
     # (26): s_a = ged + (c_a (I + Gamma_1) + Gamma_2) ge
-    c_a = cp[L.C_CA]
-    k1, k1_d, k_th, left = barrier_gains(theta_c, gcd[1], gcdd[1], ge[1], ged[1], c_a, cp[L.C_BARRIER_SAT])
+    c_a = cp[C_CA]
+    k1, k1_d, k_th, left = barrier_gains(theta_c, gcd[1], gcdd[1], ge[1], ged[1], c_a, cp[C_BARRIER_SAT])
     if left:
         flag += L.FLAG_BARRIER
     kk = (c_a, k1, c_a)
@@ -429,3 +477,193 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     out[L.CO_KTHETA] = k_th
     out[L.CO_THETA_E] = ge[1]
     out[L.CO_FLAG] = flag
+
+
+# ---- the law's declaration (vtolftc.control.law) --------------------------------------------
+
+KEYS = {
+    "c_p": key(8.0, "float", lo=0.0, doc="c_p of s_p = c_p p_e + v_e"),
+    "k_p": key(4.0, "float", lo=0.0, doc="k_p of (23a)"),
+    "c_a": key(12.0, "float", lo=0.0, doc="c_a of (26)"),
+    "k_a": key(12.0, "float", lo=0.0, doc="k_a of (28a)"),
+    "eps_bar": key(
+        0.5,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        hi=SQRT3_3,
+        doc="thrust efficiency bound of Assumption 1, in [0, sqrt(3)/3)",
+        why="at sqrt(3)/3 = 0.57735 the gain of (23b) divides by zero, beyond it changes sign",
+    ),
+    "eps_bar_tau": key(
+        0.8,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        hi=1.0,
+        doc="torque efficiency bound, in [0, 1)",
+        why="at 1 the gain of (28b) divides by zero, beyond it changes sign",
+    ),
+    "rho_p": key((5.0, 5.0, 5.0), "vec3", lo=0.0, lo_open=False, doc="bar rho_p of Assumption 2 [m/s^2]"),
+    "rho_a": key((5.0, 5.0, 5.0), "vec3", lo=0.0, lo_open=False, doc="bar rho_a of Assumption 2 [N m]"),
+    "alpha": key(0.1, "float", lo=0.0, doc="eta(t) = exp(-alpha t); not given by the paper [1/s]"),
+    "derivatives": key(
+        "difference",
+        "choice",
+        choices=("filter", "difference", "filtered_command"),
+        doc="estimator of gamma_c', gamma_c'': finite differences, a filter of (21), or track the filtered command",
+    ),
+    "filter_bandwidth": key(100.0, "float", lo=0.0, doc="natural frequency of the derivative filter [rad/s]"),
+    "filter_damping": key(1.0, "float", lo=0.0, doc="damping ratio of the derivative filter"),
+    "filter_yaw_rate_max": key(
+        0.0,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        doc="rate limit of the filtered yaw command (derivatives = 'filtered_command') [rad/s]; 0 = none",
+    ),
+    "on_ucz_nonpositive": key("stop", "choice", choices=("stop", "continue"), doc="what a run does when u_c,z <= 0"),
+    "on_barrier_left": key(
+        "stop", "choice", choices=("stop", "saturate"), doc="what a run does when |theta_e| >= k_theta in (26)"
+    ),
+    "barrier_saturation": key(0.99, "float", lo=0.0, hi=1.0, doc="|theta_e| / k_theta where 'saturate' holds Gamma_1"),
+    "eta_floor_p": key(
+        0.0, "float", lo=0.0, lo_open=False, doc="boundary layer: eta >= this in (23b)-(23c); 0 = paper"
+    ),
+    "thrust_max_g": key(
+        0.0,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        doc="|u_c| <= thrust_max_g g after (23), i.e. T_n <= thrust_max_g m g; 0 = none",
+    ),
+    "tilt_max": key(
+        0.0,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        hi=math.pi / 2,
+        doc="angle of u_c from vertical <= tilt_max after (23) [rad]; 0 = none",
+        why="u_c,z > 0 needs a tilt below pi/2",
+    ),
+    "thrust_min_g": key(
+        0.0, "float", lo=0.0, lo_open=False, doc="u_c,z >= thrust_min_g g with the tilt limit (keeps (21) defined)"
+    ),
+    "kappa_a": key(
+        0.0,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        hi=1.0,
+        doc="per-axis boundary layer of (28b)-(28c): (control_dt + rotor lag) slope / J_ii <= kappa_a; 0 = off",
+        why="a sampled first-order loop with a per-step gain of 2 or more is unstable",
+    ),
+    "ki_a": key(
+        0.0,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        doc="integral action in (28): tau_I' = -ki_a k_a Theta s_a, |tau_I,i| <= rho_a,i [1/s]; 0 = paper",
+    ),
+    "ki_p": key(
+        0.0,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        doc="integral action in (23): u_I' = -ki_p k_p vartheta_p, |u_I,i| <= rho_p,i + eps_bar g [1/s]; 0 = paper",
+    ),
+    "k_a_scaling": key(
+        "none",
+        "choice",
+        choices=("none", "inertia"),
+        doc="'inertia': (28a) uses k_a lambda_max(J), k_a in 1/s; 'none': k_a as the paper [N m s]",
+    ),
+}
+
+
+def effective_k_a(c, vehicle) -> float:
+    """k_a as (28a) uses it: the paper's k_a, or k_a lambda_max(J) with ``k_a_scaling = 'inertia'``.
+
+    The paper's own bound (34) has the rate k_bar_a = k_a / lambda_max(J); the scaled gain
+    makes that rate k_a [1/s] for every airframe, so its discrete-time limit no longer
+    depends on the size of J.
+    """
+    if c.k_a_scaling == "inertia":
+        return c.k_a * float(np.linalg.eigvalsh(vehicle.J).max())
+    return c.k_a
+
+
+def pack(c, cp, ctx) -> None:
+    """The ``[controller]`` record ``c`` as this law's parameters; ``ctx.actuators`` (model
+    ``"rotors"``) adds its rotor time constant to the time scale of the torque path that
+    ``kappa_a`` uses."""
+    cp[L.C_UCZ_STOP] = 1.0 if c.on_ucz_nonpositive == "stop" else 0.0
+    cp[L.C_BARRIER_STOP] = 1.0 if c.on_barrier_left == "stop" else 0.0
+    cp[C_CP] = c.c_p
+    cp[C_KP] = c.k_p
+    cp[C_CA] = c.c_a
+    cp[C_KA] = effective_k_a(c, ctx.vehicle)
+    cp[C_EPS_BAR] = c.eps_bar
+    cp[C_EPS_BAR_TAU] = c.eps_bar_tau
+    cp[C_RHO_P : C_RHO_P + 3] = c.rho_p
+    cp[C_RHO_A : C_RHO_A + 3] = c.rho_a
+    cp[C_ALPHA] = c.alpha
+    cp[C_DERIV] = DERIV_CODES[c.derivatives]
+    ad, bd = derivative_filter(c.filter_bandwidth, c.filter_damping, ctx.control_dt)
+    cp[C_FILT_AD : C_FILT_AD + 4] = ad.ravel()
+    cp[C_FILT_BD : C_FILT_BD + 2] = bd
+    cp[C_FILT_WN] = c.filter_bandwidth
+    cp[C_FILT_ZETA] = c.filter_damping
+    cp[C_BARRIER_SAT] = 0.0 if c.on_barrier_left == "stop" else c.barrier_saturation
+    g = ctx.vehicle.gravity
+    cp[C_ETA_FLOOR_P] = c.eta_floor_p
+    cp[C_U_MAX] = c.thrust_max_g * g
+    cp[C_U_Z_MIN] = c.thrust_min_g * g
+    cp[C_TAN_TILT] = math.tan(c.tilt_max) if c.tilt_max > 0.0 else 0.0
+    cp[C_KAPPA_A] = c.kappa_a
+    a = ctx.actuators
+    lag = a.time_constant if a is not None and a.model == "rotors" else 0.0
+    cp[C_TORQUE_PERIOD] = ctx.control_dt + lag
+    cp[C_FILT_RATE] = c.filter_yaw_rate_max
+    cp[C_KI_A] = c.ki_a
+    cp[C_KI_P] = c.ki_p
+
+
+def check(scn) -> None:
+    """The practical limits of the force command that go together."""
+    c = scn.controller
+    if c.tilt_max > 0.0 and c.thrust_min_g <= 0.0:
+        raise ConfigError(
+            "controller.thrust_min_g", c.thrust_min_g, "a number > 0 when controller.tilt_max is set (u_c,z > 0)"
+        )
+    if c.thrust_max_g > 0.0 and c.thrust_min_g >= c.thrust_max_g:
+        raise ConfigError(
+            "controller.thrust_min_g", c.thrust_min_g, f"a number below controller.thrust_max_g = {c.thrust_max_g:g}"
+        )
+
+
+def size(c, raw, model, actuators, sim, plant) -> dict:
+    """The practical law's vehicle-dependent keys not set in ``raw``, from the airframe (``vtolftc.sizing``)."""
+    from ..sizing import size as size_from_airframe
+
+    return size_from_airframe(c, raw, model, actuators, sim, plant=plant)
+
+
+def baseline_section(c):
+    """Fig. 5's comparison: the same hierarchical law without its fault-tolerant terms:
+    eps_bar = eps_bar_tau = 0 and rho_p = rho_a = 0 remove (23b), (23c), (28b), (28c)."""
+    return replace(c, eps_bar=0.0, eps_bar_tau=0.0, rho_p=(0.0, 0.0, 0.0), rho_a=(0.0, 0.0, 0.0))
+
+
+LAW = Law(
+    name="rftc",
+    description="the paper's robust fault-tolerant law (20)-(28)",
+    step=rftc_step,
+    params=PARAMS,
+    state=STATE,
+    keys=KEYS,
+    pack=pack,
+    check=check,
+    size=size,
+    variants=(Variant("baseline", "(20)-(28) without fault-tolerant terms (Fig. 5)", baseline_section),),
+)

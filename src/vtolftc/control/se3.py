@@ -19,7 +19,16 @@ from __future__ import annotations
 from .. import layout as L
 from .._jit import kernel
 from ..rotation import quat_to_rotation, rotation_to_euler
+from ..schema import key
 from .common import body_torque, desired_rotation
+from .law import Law
+
+PARAMS = L.law_params()  # RotorPy's SE3Control gains
+C_SE3_KP_POS = PARAMS.field(3)  # position gain K_p [1/s^2]
+C_SE3_KD_POS = PARAMS.field(3)  # velocity gain K_d [1/s]
+C_SE3_KP_ATT = PARAMS.field(1)  # attitude gain k_R [1/s^2]
+C_SE3_KD_ATT = PARAMS.field(1)  # rate gain k_w [1/s]
+STATE = L.law_state()  # none
 
 
 @kernel
@@ -36,9 +45,7 @@ def geometric_outer_loop(x, ref, veh, cp, wk, vw, out):
     for i in range(3):
         p_e = x[L.X_P + i] - ref[L.RO_P + i]
         v_e = x[L.X_V + i] - ref[L.RO_V + i]
-        f[i] = m * (
-            -cp[L.C_SE3_KP_POS + i] * p_e - cp[L.C_SE3_KD_POS + i] * v_e + ref[L.RO_A + i] + (g if i == 2 else 0.0)
-        )
+        f[i] = m * (-cp[C_SE3_KP_POS + i] * p_e - cp[C_SE3_KD_POS + i] * v_e + ref[L.RO_A + i] + (g if i == 2 else 0.0))
     r = wk[0]
     quat_to_rotation(x[L.X_Q : L.X_Q + 4], r)
     u1 = f[0] * r[0, 2] + f[1] * r[1, 2] + f[2] * r[2, 2]
@@ -57,8 +64,8 @@ def geometric_outer_loop(x, ref, veh, cp, wk, vw, out):
             s[i, j] = 0.5 * (a - b)
     e_r = (-s[1, 2], s[0, 2], -s[0, 1])
     e_w = (x[L.X_W], x[L.X_W + 1], x[L.X_W + 2] - ref[L.RO_PSI_D])
-    kr = cp[L.C_SE3_KP_ATT]
-    kw = cp[L.C_SE3_KD_ATT]
+    kr = cp[C_SE3_KP_ATT]
+    kw = cp[C_SE3_KD_ATT]
     nu = vw[1]
     for i in range(3):
         nu[i] = -kr * e_r[i] - kw * e_w[i]
@@ -81,3 +88,34 @@ def se3_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     """One control step of the SE(3) law; arguments as ``rftc_step`` (``cs``, ``h`` unused)."""
     geometric_outer_loop(x, ref, veh, cp, wk, vw, out)
     body_torque(veh[L.VEH_J : L.VEH_J + 9], vw[1], x[L.X_W], x[L.X_W + 1], x[L.X_W + 2], out, L.CO_TAU)
+
+
+KEYS = {
+    "se3_kp_pos": key(
+        (6.5, 6.5, 15.0), "vec3", lo=0.0, lo_open=False, doc="se3: position gain K_p [1/s^2] (RotorPy's default)"
+    ),
+    "se3_kd_pos": key(
+        (4.0, 4.0, 9.0), "vec3", lo=0.0, lo_open=False, doc="se3: velocity gain K_d [1/s] (RotorPy's default)"
+    ),
+    "se3_kp_att": key(310.0, "float", lo=0.0, lo_open=False, doc="se3: attitude gain k_R [1/s^2] (RotorPy's)"),
+    "se3_kd_att": key(57.0, "float", lo=0.0, lo_open=False, doc="se3: rate gain k_w [1/s] (RotorPy's)"),
+}
+
+
+def pack(c, cp, ctx) -> None:
+    """The SE(3) gains of the ``[controller]`` record ``c``."""
+    cp[C_SE3_KP_POS : C_SE3_KP_POS + 3] = c.se3_kp_pos
+    cp[C_SE3_KD_POS : C_SE3_KD_POS + 3] = c.se3_kd_pos
+    cp[C_SE3_KP_ATT] = c.se3_kp_att
+    cp[C_SE3_KD_ATT] = c.se3_kd_att
+
+
+LAW = Law(
+    name="se3",
+    description="geometric tracking on SE(3) (Lee, Leok, McClamroch 2010), as RotorPy's SE3Control; no fault tolerance",
+    step=se3_step,
+    params=PARAMS,
+    state=STATE,
+    keys=KEYS,
+    pack=pack,
+)

@@ -1,0 +1,432 @@
+"""The compiled loop: one vehicle's run advanced step by step, in segments (``run_loop``).
+
+At every control instant the control law (``control.registry.control_step``) runs on the state
+as measured (the exact state, or the measurement stage's with ``[sensors]``) and its output
+(T_n, tau_n) is held (zero-order hold) for ``sim.control_dt``; the rotor stage allocates it or
+splits it over the rotors, and calls the law's ``allocated`` hook when it cut the command.
+Between control instants the plant is advanced by classical RK4 with step ``sim.dt``; faults,
+disturbances and wind are evaluated at every RK4 stage. The loop logs a row every
+``sim.log_dt`` and keeps running statistics over every control step.
+
+``run_loop`` advances one vehicle; its arguments are flat arrays, so a batch of vehicles is the
+same call inside a parallel loop over a leading axis (``vtolftc.batch``).
+"""
+
+from __future__ import annotations
+
+import math
+import types
+
+import numpy as np
+from numba import njit
+
+from . import layout as L
+from ._jit import allocating, kernel
+from .actuators import ROTOR_HOLD, allocate, rotor_thrusts, unmix
+from .control.registry import allocated, control_step
+from .dynamics import (
+    applied_wrench,
+    no_user_disturbance,
+    plant_derivative,
+    rk4_combine,
+    rk4_stage_disturbance,
+    rk4_stage_half_steps,
+    rk4_stage_state,
+    stage_inputs,
+    stage_time,
+)
+from .errors import ConfigTypeError
+from .references import eval_reference
+from .rotation import quat_to_rotation, rotation_to_euler
+from .sensors import measure
+from .signals import eval_channels
+from .wind import drag_force, turbulence_advance, wind_velocity
+
+
+@kernel
+def _log_row(row, t, x, refout, cout, sig, wrench, rotor, f_cmd, unalloc, stats, r_work, gam):
+    row[L.L_T] = t
+    for i in range(L.N_X):
+        row[L.L_P + i] = x[i]
+    quat_to_rotation(x[L.X_Q : L.X_Q + 4], r_work)
+    rotation_to_euler(r_work, gam)
+    for i in range(3):
+        row[L.L_GAMMA + i] = gam[i]
+        row[L.L_PR + i] = refout[L.RO_P + i]
+        row[L.L_VR + i] = refout[L.RO_V + i]
+        row[L.L_TAU_N + i] = cout[L.CO_TAU + i]
+        row[L.L_TAU_BAR + i] = wrench[1 + i]
+        row[L.L_UC + i] = cout[L.CO_UC + i]
+        row[L.L_GC + i] = cout[L.CO_GC + i]
+        row[L.L_GCD + i] = cout[L.CO_GCD + i]
+        row[L.L_GCDD + i] = cout[L.CO_GCDD + i]
+        row[L.L_SA + i] = cout[L.CO_SA + i]
+        row[L.L_SP + i] = cout[L.CO_SP + i]
+        row[L.L_REV + i] = stats[L.ST_REVERSALS + i]
+    row[L.L_PSIR] = refout[L.RO_PSI]
+    row[L.L_T_N] = cout[L.CO_T]
+    row[L.L_T_BAR] = wrench[0]
+    row[L.L_ETA] = cout[L.CO_ETA]
+    for i in range(L.N_CH):
+        row[L.L_SIG + i] = sig[i]
+    for i in range(4):
+        row[L.L_ROTOR + i] = rotor[i]
+        row[L.L_ROTOR_CMD + i] = f_cmd[i]
+        row[L.L_UNALLOC + i] = unalloc[i]
+
+
+@kernel
+def init_stats(stats):
+    for i in range(L.N_STAT):
+        stats[i] = 0.0
+    for j in range(4):
+        stats[L.ST_FCMD_MIN + j] = np.inf
+        stats[L.ST_FCMD_MAX + j] = -np.inf
+        stats[L.ST_ROTOR_MIN + j] = np.inf
+        stats[L.ST_ROTOR_MAX + j] = -np.inf
+        stats[L.ST_FCMD_MAX_AFTER_FAULT + j] = -np.inf
+        stats[L.ST_FCMD_MIN_AFTER_FAULT + j] = np.inf
+    stats[L.ST_UCZ_MIN] = np.inf
+    stats[L.ST_UCZ_BAD_FIRST_T] = np.nan
+    stats[L.ST_BARRIER_FIRST_T] = np.nan
+
+
+@kernel
+def _update_stats(stats, t, cout, cut, unalloc, f_cmd, rotor_stage, onset):
+    stats[L.ST_CTRL_STEPS] += 1.0
+    if cut:
+        stats[L.ST_SAT_STEPS] += 1.0
+    if t >= 1.0:
+        stats[L.ST_CTRL_STEPS_AFTER_1S] += 1.0
+        if cut:
+            stats[L.ST_SAT_STEPS_AFTER_1S] += 1.0
+    if int(cout[L.CO_FLAG]) & L.FLAG_FORCE_LIMIT:
+        stats[L.ST_FORCE_LIMIT_STEPS] += 1.0
+    if rotor_stage:
+        for j in range(4):
+            a = abs(unalloc[j])
+            if a > stats[L.ST_UNALLOC_MAX + j]:
+                stats[L.ST_UNALLOC_MAX + j] = a
+            if f_cmd[j] < stats[L.ST_FCMD_MIN + j]:
+                stats[L.ST_FCMD_MIN + j] = f_cmd[j]
+            if f_cmd[j] > stats[L.ST_FCMD_MAX + j]:
+                stats[L.ST_FCMD_MAX + j] = f_cmd[j]
+            if t >= onset:
+                if f_cmd[j] > stats[L.ST_FCMD_MAX_AFTER_FAULT + j]:
+                    stats[L.ST_FCMD_MAX_AFTER_FAULT + j] = f_cmd[j]
+                if f_cmd[j] < stats[L.ST_FCMD_MIN_AFTER_FAULT + j]:
+                    stats[L.ST_FCMD_MIN_AFTER_FAULT + j] = f_cmd[j]
+    thrust = cout[L.CO_T]
+    if thrust > stats[L.ST_THRUST_MAX]:
+        stats[L.ST_THRUST_MAX] = thrust
+    for i in range(3):
+        tau = cout[L.CO_TAU + i]
+        a = abs(tau)
+        if a > stats[L.ST_TORQUE_MAX + i]:
+            stats[L.ST_TORQUE_MAX + i] = a
+        if t >= 1.0 and a > stats[L.ST_TORQUE_MAX_AFTER_1S + i]:
+            stats[L.ST_TORQUE_MAX_AFTER_1S + i] = a
+        sgn = 1.0 if tau > 0.0 else (-1.0 if tau < 0.0 else 0.0)
+        last = stats[L.ST_LAST_SIGN + i]
+        if sgn != 0.0:
+            if last != 0.0 and sgn != last:
+                stats[L.ST_REVERSALS + i] += 1.0
+            stats[L.ST_LAST_SIGN + i] = sgn
+    ucz = cout[L.CO_UC + 2]
+    if ucz < stats[L.ST_UCZ_MIN]:
+        stats[L.ST_UCZ_MIN] = ucz
+    if not ucz > 0.0:
+        if stats[L.ST_UCZ_BAD_STEPS] == 0.0:
+            stats[L.ST_UCZ_BAD_FIRST_T] = t
+        stats[L.ST_UCZ_BAD_STEPS] += 1.0
+    if int(cout[L.CO_FLAG]) & L.FLAG_BARRIER:
+        if stats[L.ST_BARRIER_STEPS] == 0.0:
+            stats[L.ST_BARRIER_FIRST_T] = t
+        stats[L.ST_BARRIER_STEPS] += 1.0
+
+
+@kernel
+def _advance_rotors(stats, produced, f_cmd, f_act, decay):
+    """After a step: the range of the thrusts the rotors produced, and each rotor's lagged thrust
+    at the end of the step (``decay`` = exp(-dt / time constant), 0 without lag)."""
+    for j in range(4):
+        a = produced[j]
+        if a < stats[L.ST_ROTOR_MIN + j]:
+            stats[L.ST_ROTOR_MIN + j] = a
+        if a > stats[L.ST_ROTOR_MAX + j]:
+            stats[L.ST_ROTOR_MAX + j] = a
+        f_act[j] = f_cmd[j] + (f_act[j] - f_cmd[j]) * decay
+
+
+@kernel
+def pitch_of_quat(q):
+    """The Z-Y-X pitch theta of a unit quaternion: sin(theta) = -R[2, 0] = 2 (w y - x z)."""
+    s = 2.0 * (q[0] * q[2] - q[1] * q[3])
+    return math.asin(min(1.0, max(-1.0, s)))
+
+
+@kernel
+def _state_status(x, pos_err, theta, sim):
+    """Divergence checks on a state, in order of severity."""
+    for i in range(L.N_X):
+        if not math.isfinite(x[i]):
+            return L.EXIT_NONFINITE
+    i = L.X_W
+    w = math.sqrt(x[i] * x[i] + x[i + 1] * x[i + 1] + x[i + 2] * x[i + 2])
+    if w > sim[L.S_MAX_OMEGA]:
+        return L.EXIT_OMEGA_LIMIT
+    if pos_err > sim[L.S_MAX_POS_ERR]:
+        return L.EXIT_POSITION_LIMIT
+    if abs(theta) >= sim[L.S_PITCH_LIMIT]:
+        return L.EXIT_PITCH_SINGULAR
+    return L.EXIT_RUNNING
+
+
+@kernel
+def init_loop(lp, stats, ref):
+    """The loop state ``lp`` (N_LOOP,) and the statistics ``stats`` before the first step."""
+    for i in range(L.N_LOOP):
+        lp[i] = 0.0
+    lp[L.LP_STATUS] = L.EXIT_RUNNING
+    for j in range(4):
+        lp[L.LP_HELD + j] = np.nan
+    eval_reference(ref, 0.0, lp[L.LP_REFOUT : L.LP_REFOUT + L.N_REFOUT])  # the reference at the current t
+    init_stats(stats)
+
+
+# The steps below read these two globals. ``run_loop`` is compiled (and cached) with them as
+# they are; ``loop_with_disturbance`` compiles the same code with a user function bound.
+_HAS_USER = False
+_user_disturbance = no_user_disturbance
+
+
+def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop, scratch):
+    """``run_loop``'s steps, on the scratch arrays ``run_loop`` allocates (``scratch``, in the order
+    unpacked below). Compiled as a kernel: it allocates nothing and counts no references."""
+    dt = sim[L.S_DT]
+    n = int(sim[L.S_N_STEPS])
+    every = int(sim[L.S_CTRL_EVERY])
+    log_every = int(sim[L.S_LOG_EVERY])
+    h_ctrl = dt * every
+    stage_kind = int(sim[L.S_ROTOR_STAGE])
+    rotor_stage = stage_kind != L.ROTOR_STAGE_NONE
+    ucz_stop = cp[L.C_UCZ_STOP] != 0.0
+    barrier_stop = cp[L.C_BARRIER_STOP] != 0.0
+    bank = (terms, start, onset, since)
+
+    # scratch: written before it is read within a step
+    ks, xs, r_work, sig3, wrench3, rotor3, dist, user_buf, wk, vw, sig_log, wrench_log, rotor_log, gam, a_work = (
+        scratch[:15]
+    )
+    xm, turb_work, air, decay = scratch[15:]
+    # carried from segment to segment
+    cout = lp[L.LP_COUT : L.LP_COUT + L.N_COUT]
+    refout = lp[L.LP_REFOUT : L.LP_REFOUT + L.N_REFOUT]  # always the reference at the current t
+    tau_n = lp[L.LP_TAU : L.LP_TAU + 3]
+    f_cmd = lp[L.LP_F_CMD : L.LP_F_CMD + 4]  # the rotors: held command, thrust at the start of the step,
+    f_act = lp[L.LP_F_ACT : L.LP_F_ACT + 4]
+    unalloc = lp[L.LP_UNALLOC : L.LP_UNALLOC + 4]
+    held = lp[L.LP_HELD : L.LP_HELD + 4]  # held values of 'hold' rotors
+    meas = lp[L.LP_MEAS : L.LP_MEAS + (L.MAX_DELAY + 1) * L.N_X]  # the measurement ring
+    sensed = sim[L.S_SENSORS] != 0.0
+    delay = int(sim[L.S_DELAY])
+    windy = sim[L.S_WIND_ON] != 0.0
+    turbulent = windy and sim[L.S_TURB_ON] != 0.0
+    turb = lp[L.LP_TURB : L.LP_TURB + 5]
+    thrust_n = lp[L.LP_THRUST]
+    status = int(lp[L.LP_STATUS])
+    n_log = int(lp[L.LP_N_LOG])
+    k0 = int(lp[L.LP_K])
+    tc = veh[L.VEH_ROTOR_TAU]
+    for i in range(3):  # exp(-(stage time - t) / time constant) at t, t + dt/2, t + dt; 0 without lag
+        decay[i] = math.exp(-0.5 * i * dt / tc) if tc > 0.0 else 0.0
+    rotors = (f_cmd, f_act, decay, rf, held)
+
+    k_next = k0
+    for k in range(k0, min(k_stop, n + 1)):
+        k_next = k
+        t = stage_time(k, dt, 0)
+        if status == L.EXIT_RUNNING and k % every == 0:
+            n_ctrl = int(lp[L.LP_N_CTRL])
+            if sensed:  # the measurement stage: this step's measurement into the ring, the delayed one out
+                slot = n_ctrl % (delay + 1)
+                measure(x, sim, n_ctrl, meas[slot * L.N_X : (slot + 1) * L.N_X])
+                old = (n_ctrl - delay if n_ctrl >= delay else 0) % (delay + 1)
+                for i in range(L.N_X):
+                    xm[i] = meas[old * L.N_X + i]
+                control_step(xm, t, refout, cveh, cp, cs, h_ctrl, wk, vw, cout)
+            else:
+                control_step(x, t, refout, cveh, cp, cs, h_ctrl, wk, vw, cout)
+            lp[L.LP_N_CTRL] = n_ctrl + 1
+            thrust_n = cout[L.CO_T]
+            for i in range(3):
+                if t >= 1.0 and n_ctrl > 0:  # the torque's increments: its high-frequency content
+                    d = cout[L.CO_TAU + i] - tau_n[i]
+                    stats[L.ST_DTAU_SQ + i] += d * d
+                tau_n[i] = cout[L.CO_TAU + i]
+            cut = False
+            if stage_kind == L.ROTOR_STAGE_ALLOCATE:
+                cut = allocate(
+                    thrust_n,
+                    tau_n,
+                    veh[L.VEH_ARM],
+                    veh[L.VEH_ANTI_TORQUE],
+                    veh[L.VEH_F_MIN],
+                    veh[L.VEH_F_MAX],
+                    f_cmd,
+                    unalloc,
+                    a_work,
+                    veh[L.VEH_LAYOUT] != 0.0,
+                )
+                if cut:
+                    allocated(cp, cs, veh, h_ctrl, unalloc)  # the law's hook: actuator feedback of saturation
+            elif stage_kind == L.ROTOR_STAGE_SPLIT:
+                unmix(thrust_n, tau_n, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], f_cmd, veh[L.VEH_LAYOUT] != 0.0)
+            if k == 0:
+                for j in range(4):
+                    f_act[j] = f_cmd[j]  # the rotors start at their first command
+            if k < n:
+                _update_stats(stats, t, cout, cut, unalloc, f_cmd, rotor_stage, sim[L.S_FAULT_ONSET])
+            flag = int(cout[L.CO_FLAG])
+            if flag & L.FLAG_BARRIER and barrier_stop:
+                status = L.EXIT_BARRIER_LEFT
+            elif flag & L.FLAG_UCZ and ucz_stop:
+                status = L.EXIT_UCZ_NONPOSITIVE
+            elif not (
+                math.isfinite(thrust_n)
+                and math.isfinite(tau_n[0])
+                and math.isfinite(tau_n[1])
+                and math.isfinite(tau_n[2])
+            ):
+                status = L.EXIT_NONFINITE
+        if status == L.EXIT_RUNNING and k == n:
+            status = L.EXIT_COMPLETED
+        if rotor_stage:
+            for j in range(4):  # lock-in-place: capture the thrust at the first step at or after onset
+                if int(rf[L.RF_MODE + j]) == ROTOR_HOLD and t >= rf[L.RF_ONSET + j] and held[j] != held[j]:
+                    held[j] = f_act[j]
+        if k % log_every == 0 or status != L.EXIT_RUNNING:
+            eval_channels(terms, start, onset, since, t, sig_log)
+            if rotor_stage:
+                rotor_thrusts(f_cmd, f_act, decay[0], t, sig_log, rf, held, veh, rotor_log)
+            applied_wrench(thrust_n, tau_n, rotor_log, sig_log, veh, rotor_stage, wrench_log)
+            _log_row(
+                log[n_log % log.shape[0]],
+                t,
+                x,
+                refout,
+                cout,
+                sig_log,
+                wrench_log,
+                rotor_log,
+                f_cmd,
+                unalloc,
+                stats,
+                r_work,
+                gam,
+            )
+            n_log += 1
+        if status != L.EXIT_RUNNING:
+            break
+        stage_inputs(k, k > k0, dt, thrust_n, tau_n, bank, veh, rotor_stage, rotors, sig3, wrench3, rotor3)
+        for s in range(4):  # classical RK4, as dynamics.rk4_step, plus the user disturbance
+            rk4_stage_state(x, ks, s, dt, xs)
+            w = rk4_stage_disturbance(sig3, s, dist)
+            if _HAS_USER:
+                for i in range(6):
+                    user_buf[i] = 0.0
+                _user_disturbance(stage_time(k, dt, rk4_stage_half_steps(s)), xs, user_buf)
+                for i in range(6):
+                    dist[i] += user_buf[i]
+            if windy:  # drag from the air's velocity at this stage
+                wind_velocity(sim, turb, stage_time(k, dt, rk4_stage_half_steps(s)), air)
+                drag_force(sim, xs[L.X_V : L.X_V + 3], air, dist)
+            plant_derivative(xs, wrench3[w, 0], wrench3[w, 1:4], dist[0:3], dist[3:6], veh, r_work, ks[s])
+        rk4_combine(x, ks, dt)
+        if turbulent:
+            turbulence_advance(sim, turb, k, turb_work)
+        if rotor_stage:
+            _advance_rotors(stats, rotor3[0], f_cmd, f_act, decay[2])
+        k_next = k + 1
+        t_new = stage_time(k, dt, 2)
+        eval_reference(ref, t_new, refout)
+        e2 = 0.0
+        for i in range(3):
+            e = x[i] - refout[L.RO_P + i]
+            e2 += e * e
+        e = math.sqrt(e2)
+        theta = pitch_of_quat(x[L.X_Q : L.X_Q + 4])
+        status = _state_status(x, e, theta, sim)
+        if t_new >= sim[L.S_WINDOW_START]:
+            stats[L.ST_SQ_ERR_SUM] += e2
+            stats[L.ST_SQ_ERR_N] += 1.0
+        if t_new >= sim[L.S_FAULT_ONSET] and e > stats[L.ST_PEAK_AFTER_FAULT]:
+            stats[L.ST_PEAK_AFTER_FAULT] = e
+        if abs(theta) > stats[L.ST_THETA_ABS_MAX]:
+            stats[L.ST_THETA_ABS_MAX] = abs(theta)
+    lp[L.LP_K] = k_next
+    lp[L.LP_N_LOG] = n_log
+    lp[L.LP_STATUS] = status
+    lp[L.LP_THRUST] = thrust_n
+    return status
+
+
+def _run_loop_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop):
+    """Advance one vehicle from step ``lp[LP_K]`` up to step ``k_stop`` (a segment of its run).
+
+    ``veh`` is the plant (and its rotors), ``cveh`` the vehicle as the controller knows it (its
+    model mass and inertia, ``Scenario.model_vehicle``; the same values without model mismatch).
+
+    ``x`` (N_X,), ``cs`` (controller state), ``log``, ``stats`` and the loop state ``lp``
+    (N_LOOP, ``init_loop`` before the first segment) are updated in place and hold everything
+    the next segment needs: a run flown in any number of segments is bit for bit the run
+    flown in one (``k_stop = n_steps + 1``). ``terms, start, onset, since`` are the signal
+    bank, ``rf`` (N_RF,) the rotor fault modes. ``log`` must have at least
+    ``n_steps // log_every + 2`` rows of ``N_LOG``. Setting ``lp[LP_STATUS] = EXIT_INTERRUPTED``
+    before a call logs the current state and ends the run there.
+    Returns the exit status (EXIT_RUNNING while the run goes on).
+
+    The only function of the loop that allocates (its scratch, once a segment): the steps
+    themselves (``_steps``) and every kernel they call count no references (``vtolftc._jit``).
+    """
+    scratch = (
+        np.empty((4, L.N_X)),  # ks: the RK4 stage derivatives
+        np.empty(L.N_X),  # xs: the state at a stage
+        np.empty((3, 3)),  # r_work: R(q)
+        np.empty((3, L.N_CH)),  # sig3: the signals at t, t + h/2, t + h
+        np.empty((3, 4)),  # wrench3: the applied wrench at those times
+        np.zeros((3, 4)),  # rotor3: the rotor thrusts at those times (0 without a rotor stage)
+        np.empty(6),  # dist: the disturbance at a stage
+        np.zeros(6),  # user_buf: the user disturbance at a stage
+        np.empty((4, 3, 3)),  # wk: the controller's matrices
+        np.empty((5, 3)),  # vw: the controller's vectors
+        np.empty(L.N_CH),  # sig_log, wrench_log, rotor_log: what a log row records
+        np.empty(4),
+        np.zeros(4),
+        np.empty(3),  # gam: Euler angles of a log row
+        np.empty(4),  # a_work: the allocator's
+        np.empty(L.N_X),  # xm: the measured state
+        np.empty(10),  # turb_work: the turbulence filters'
+        np.empty(3),  # air: the air's velocity
+        np.empty(3),  # decay: the rotor lag factors at the three stage times
+    )
+    return _steps(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop, scratch)
+
+
+_steps = kernel(_steps_impl)
+run_loop = allocating(_run_loop_impl)
+
+
+def loop_with_disturbance(fn):
+    """The loop of ``run_loop`` compiled with ``fn(t, x, out6)`` added at every RK4 stage."""
+    from numba.core.registry import CPUDispatcher
+
+    if not isinstance(fn, CPUDispatcher):
+        if not callable(fn):
+            raise ConfigTypeError("disturbance_fn", fn, "a function fn(t, x, out) that numba can compile, or None")
+        fn = njit(fn)
+    scope = dict(globals(), _HAS_USER=True, _user_disturbance=fn)
+    # not cached: the cache would know these by their code, which is that of the loop without fn
+    steps = njit(error_model="numpy", _nrt=False)(types.FunctionType(_steps_impl.__code__, scope, "steps_user"))
+    loop = types.FunctionType(_run_loop_impl.__code__, dict(globals(), _steps=steps), "run_loop_user")
+    return njit(error_model="numpy")(loop)

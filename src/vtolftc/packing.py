@@ -1,0 +1,204 @@
+"""Packing: a Scenario as the flat arrays of ``vtolftc.layout`` that the compiled loop reads.
+
+``pack_run`` packs one run (a scenario flown by a named controller) into a ``PackedRun``; every
+other function packs one section. The controller's parameters are packed by its law
+(``vtolftc.control.registry.pack_controller``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import layout as L
+from .actuators import LAYOUTS, ROTOR_MODES
+from .config import Scenario
+from .control.registry import N_CSTATE, pack_controller
+from .control.registry import spec as controller_spec
+from .references import REFERENCE_KINDS, YAW_KINDS
+from .rotation import euler_to_quat
+from .sensors import pack_sensors
+from .signals import SignalBank, parse_terms
+from .wind import pack_wind
+
+
+def pack_vehicle(v, actuators=None) -> np.ndarray:
+    """The vehicle (and, with ``actuators.model = 'rotors'``, its rotor limits and lag)."""
+    veh = np.zeros(L.N_VEH)
+    j = v.J
+    veh[L.VEH_MASS] = v.mass
+    veh[L.VEH_G] = v.gravity
+    veh[L.VEH_J : L.VEH_J + 9] = j.ravel()
+    veh[L.VEH_JINV : L.VEH_JINV + 9] = np.linalg.inv(j).ravel()
+    veh[L.VEH_ARM] = v.arm
+    veh[L.VEH_ANTI_TORQUE] = v.anti_torque
+    veh[L.VEH_LAYOUT] = LAYOUTS[v.layout]
+    if actuators is not None and actuators.model == "rotors":
+        veh[L.VEH_ROTOR_LIMITS] = 1.0
+        veh[L.VEH_F_MIN] = actuators.f_min
+        veh[L.VEH_F_MAX] = actuators.f_max(v)
+        veh[L.VEH_ROTOR_TAU] = actuators.time_constant
+    return veh
+
+
+def pack_reference(r) -> np.ndarray:
+    ref = np.zeros(L.N_REF)
+    ref[L.REF_KIND] = REFERENCE_KINDS[r.kind]
+    a = L.REF_A
+    if r.kind == "hover":
+        ref[a : a + 3] = r.position
+    elif r.kind == "circle":
+        ref[a : a + 6] = (r.radius, r.rate, r.altitude, r.centre[0], r.centre[1], r.phase)
+    else:
+        ref[a : a + 6] = (r.amplitude[0], r.amplitude[1], r.rate, r.altitude, r.centre[0], r.centre[1])
+    ref[L.REF_YAW_KIND] = YAW_KINDS[r.yaw]
+    ref[L.REF_YAW_A : L.REF_YAW_A + 2] = (r.yaw_value, r.yaw_rate)
+    return ref
+
+
+def pack_model(veh: np.ndarray, model) -> np.ndarray:
+    """The vehicle record the controller gets: the plant's ``veh`` with the mass and inertia of
+    ``model`` (``Scenario.model_vehicle``); ``veh`` itself when they are the plant's."""
+    j = model.J
+    if model.mass == veh[L.VEH_MASS] and np.array_equal(j.ravel(), veh[L.VEH_J : L.VEH_J + 9]):
+        return veh
+    out = veh.copy()
+    out[L.VEH_MASS] = model.mass
+    out[L.VEH_J : L.VEH_J + 9] = j.ravel()
+    out[L.VEH_JINV : L.VEH_JINV + 9] = np.linalg.inv(j).ravel()
+    return out
+
+
+def _disturbance_terms(d) -> list[list]:
+    chans = []
+    for part in (d.force, d.torque):
+        for i, v in enumerate(part):
+            key = f"disturbance.{'force' if part is d.force else 'torque'}[{i}]"
+            if d.kind == "none":
+                chans.append([])
+            elif d.kind == "sinusoid":
+                amp = float(v)
+                chans.append([] if amp == 0.0 else [(2, amp, d.frequency, d.phase)])
+            else:
+                chans.append(parse_terms(v, key))
+    if d.scale != 1.0:
+        chans = [[(kind, c * d.scale, a, b) for kind, c, a, b in ch] for ch in chans]
+    return chans
+
+
+def build_bank(scn: Scenario) -> SignalBank:
+    """Every fault and disturbance channel of the scenario, in the order of ``CH_*``."""
+    f = scn.faults
+    chans = [parse_terms(f.eps, "faults.eps")]
+    chans += [parse_terms(e, f"faults.eps_tau[{i}]") for i, e in enumerate(f.eps_tau)]
+    chans += [parse_terms(f.T_d, "faults.T_d")]
+    chans += [parse_terms(e, f"faults.tau_d[{i}]") for i, e in enumerate(f.tau_d)]
+    chans += _disturbance_terms(scn.disturbance)
+    chans += [parse_terms(e, f"faults.rotor_eps[{i}]") for i, e in enumerate(f.rotor_eps)]
+    chans += [parse_terms(e, f"faults.rotor_bias[{i}]") for i, e in enumerate(f.rotor_bias)]
+    since = 1.0 if f.clock == "since_onset" else 0.0
+    onset = np.full(L.N_CH, f.onset)
+    since_v = np.full(L.N_CH, since)
+    onset[L.CH_D_F : L.CH_D_TAU + 3] = 0.0  # disturbances act from t = 0, on absolute time
+    since_v[L.CH_D_F : L.CH_D_TAU + 3] = 0.0
+    for j, t_j in enumerate(f.rotor_onsets()):
+        onset[L.CH_ROTOR_EPS + j] = t_j
+        onset[L.CH_ROTOR_BIAS + j] = t_j
+    return SignalBank.build(chans, onset, since_v)
+
+
+def pack_rotor_faults(f) -> np.ndarray:
+    """The rotor fault modes (N_RF,): mode, stuck value and onset of each rotor."""
+    rf = np.zeros(L.N_RF)
+    rf[L.RF_MODE : L.RF_MODE + 4] = [ROTOR_MODES[m] for m in f.rotor_mode]
+    rf[L.RF_VALUE : L.RF_VALUE + 4] = f.rotor_stuck_value
+    rf[L.RF_ONSET : L.RF_ONSET + 4] = f.rotor_onsets()
+    return rf
+
+
+def rotor_stage_kind(scn: Scenario, bank: SignalBank) -> int:
+    """How the desired wrench reaches the body (``layout.ROTOR_STAGE_*``)."""
+    if scn.actuators.model == "rotors":
+        return L.ROTOR_STAGE_ALLOCATE
+    lo, hi = L.CH_ROTOR_EPS, L.CH_ROTOR_BIAS + 4
+    if bank.start[hi] > bank.start[lo] or any(m != "ok" for m in scn.faults.rotor_mode):
+        return L.ROTOR_STAGE_SPLIT
+    return L.ROTOR_STAGE_NONE
+
+
+def pack_sim(s, faults_onset: float, stage_kind: int) -> np.ndarray:
+    """The ``[sim]`` section for the loop (``pack_run`` adds the measurement stage and the wind)."""
+    sim = np.zeros(L.N_SIM)
+    sim[L.S_DT] = s.dt
+    sim[L.S_N_STEPS] = round(s.t_final / s.dt)
+    sim[L.S_CTRL_EVERY] = round(s.control_dt / s.dt)
+    sim[L.S_LOG_EVERY] = round(s.log_dt / s.dt)
+    sim[L.S_MAX_POS_ERR] = s.max_pos_err
+    sim[L.S_MAX_OMEGA] = s.max_omega
+    sim[L.S_PITCH_LIMIT] = 0.5 * math.pi - s.pitch_margin
+    sim[L.S_WINDOW_START] = faults_onset + 10.0
+    sim[L.S_FAULT_ONSET] = faults_onset
+    sim[L.S_ROTOR_STAGE] = stage_kind
+    return sim
+
+
+def initial_state(init) -> np.ndarray:
+    x = np.zeros(L.N_X)
+    x[L.X_P : L.X_P + 3] = init.position
+    x[L.X_V : L.X_V + 3] = init.velocity
+    euler_to_quat(init.euler[0], init.euler[1], init.euler[2], x[L.X_Q : L.X_Q + 4])
+    x[L.X_W : L.X_W + 3] = init.omega
+    return x
+
+
+@dataclass
+class PackedRun:
+    """One run as the compiled loop takes it: every array ``run_loop`` reads, packed from a
+    scenario flown by a controller (``pack_run``). ``x`` and ``cs`` are updated in place."""
+
+    x: np.ndarray
+    sim: np.ndarray
+    veh: np.ndarray
+    cveh: np.ndarray
+    ref: np.ndarray
+    cp: np.ndarray
+    cs: np.ndarray
+    bank: SignalBank
+    rf: np.ndarray
+    stage_kind: int
+
+    @property
+    def n_steps(self) -> int:
+        return int(self.sim[L.S_N_STEPS])
+
+    def loop_args(self, log, stats, lp) -> tuple:
+        """The arguments of ``run_loop`` but the last (``k_stop``)."""
+        b = self.bank
+        return (self.x, self.sim, self.veh, self.cveh, self.ref, self.cp, self.cs,
+                b.terms, b.start, b.onset, b.since_onset, self.rf, log, stats, lp)  # fmt: skip
+
+
+def pack_run(flown: Scenario, controller: str) -> PackedRun:
+    """``flown`` (a scenario already ``with_controller(controller)``) packed for the loop."""
+    bank = build_bank(flown)
+    stage_kind = rotor_stage_kind(flown, bank)
+    veh = pack_vehicle(flown.vehicle, flown.actuators)
+    model = flown.model_vehicle()
+    law = controller_spec(controller).law
+    sim = pack_sim(flown.sim, flown.faults.first_onset(), stage_kind)
+    pack_sensors(flown.sensors, flown.sim.control_dt, sim)
+    pack_wind(flown.disturbance, flown.vehicle, flown.sim.dt, sim)
+    return PackedRun(
+        x=initial_state(flown.initial),
+        sim=sim,
+        veh=veh,
+        cveh=pack_model(veh, model),
+        ref=pack_reference(flown.reference),
+        cp=pack_controller(flown.controller, flown.sim.control_dt, model, flown.actuators, law),
+        cs=np.zeros(N_CSTATE),
+        bank=bank,
+        rf=pack_rotor_faults(flown.faults),
+        stage_kind=stage_kind,
+    )

@@ -1,0 +1,130 @@
+"""The checklist of ``vtolftc.control.law`` is true: a new law is one file plus one registry line.
+
+A copy of the package gets one new module (``control/damped.py``: the SE(3) law's outer loops with a
+rate damping of its own, a key, a parameter and a state field) and one line in
+``control/registry.py``; nothing else is edited. The copy then flies the new law through every
+entry point: ``vtolftc keys`` and ``--controller`` help name it, ``vtolftc run --controller
+damped`` and ``vtolftc compare`` (whose default is every registered controller) fly it,
+``Controller.step`` gives the simulator's first command and ``simulate_batch`` its metrics, and
+its key changes what it commands.
+"""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+NEW_LAW = '''"""A test law: the SE(3) law's outer loops with a rate damping of its own."""
+
+from .. import layout as L
+from .._jit import kernel
+from ..layout import Record
+from ..schema import key
+from . import se3
+from .common import body_torque
+from .law import Law
+
+PARAMS = Record(se3.PARAMS.size)  # the SE(3) gains, then this law's
+C_DAMP = PARAMS.field(1)
+STATE = L.law_state()
+CS_STEPS = STATE.field(1)  # control steps taken
+
+
+@kernel
+def damped_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
+    se3.geometric_outer_loop(x, ref, veh, cp, wk, vw, out)
+    nu = vw[1]
+    for i in range(3):
+        nu[i] -= cp[C_DAMP] * x[L.X_W + i]
+    body_torque(veh[L.VEH_J : L.VEH_J + 9], nu, x[L.X_W], x[L.X_W + 1], x[L.X_W + 2], out, L.CO_TAU)
+    cs[CS_STEPS] += 1.0
+
+
+KEYS = {"damped_rate_gain": key(5.0, "float", lo=0.0, lo_open=False, doc="damped: extra rate damping [1/s]")}
+
+
+def pack(c, cp, ctx):
+    se3.pack(c, cp, ctx)
+    cp[C_DAMP] = c.damped_rate_gain
+
+
+LAW = Law("damped", "SE(3) with extra rate damping (a test law)", damped_step, PARAMS, STATE, KEYS, pack)
+'''
+
+SCRIPT = r"""
+import json, subprocess, sys
+from pathlib import Path
+import numpy as np
+import vtolftc
+from vtolftc import Controller, load_scenario, simulate
+from vtolftc.batch import simulate_batch
+from vtolftc.control.registry import CONTROLLERS
+
+assert vtolftc.__file__.startswith(sys.argv[1]), vtolftc.__file__
+out = Path(sys.argv[2])
+cli = [sys.executable, "-m", "vtolftc.cli"]
+sets = ["--set", "sim.t_final=2", "--set", "initial.position=[0.5,-0.5,4.5]"]
+res = {"controllers": list(CONTROLLERS)}
+res["keys"] = subprocess.run(cli + ["keys"], capture_output=True, text=True).stdout
+res["help"] = subprocess.run(cli + ["run", "--help"], capture_output=True, text=True).stdout
+run = subprocess.run(cli + ["run", "quad-rotor-fault", "--controller", "damped", "--no-plots", "--out", str(out / "run")] + sets,
+                     capture_output=True, text=True)
+res["run_rc"] = run.returncode
+res["run_metrics"] = json.loads((out / "run" / "metrics.json").read_text())
+cmp = subprocess.run(cli + ["compare", "quad-rotor-fault", "--out", str(out / "cmp")] + sets, capture_output=True, text=True)
+res["compare_rc"] = cmp.returncode
+res["compare_md"] = (out / "cmp" / "COMPARE.md").read_text()
+scn = load_scenario("quad-rotor-fault", ["sim.t_final=2", "initial.position=[0.5,-0.5,4.5]"])
+r = simulate(scn, "damped")
+c = Controller(scn, "damped")
+cmd = c.step(0.0, c.initial_state())
+res["step_equals_simulate"] = bool(cmd.thrust == r["T_n"][0] and np.array_equal(cmd.torque, r["tau_n"][0]))
+res["state_counts_steps"] = float(c._cs[0])
+b = simulate_batch([(scn, "damped")])[0]
+timing = ("wall_time_s", "compile_time_s", "steps_per_s", "realtime_factor")
+res["batch_equals_simulate"] = {k: v for k, v in b.metrics().items() if k not in timing} == {
+    k: v for k, v in r.metrics().items() if k not in timing}
+undamped = load_scenario("quad-rotor-fault", ["sim.t_final=2", "initial.position=[0.5,-0.5,4.5]",
+                                              "controller.damped_rate_gain=0"])
+se3 = simulate(undamped, "se3")
+res["gain_zero_is_se3"] = bool(np.array_equal(simulate(undamped, "damped")["tau_n"], se3["tau_n"]))
+res["gain_changes_torque"] = not np.array_equal(r["tau_n"], se3["tau_n"])
+print(json.dumps(res))
+"""
+
+
+def test_a_new_law_is_one_file_plus_one_registry_line_and_flies_in_every_entry_point(tmp_path):
+    src = tmp_path / "src"
+    pkg = src / "vtolftc"
+    shutil.copytree(ROOT / "src" / "vtolftc", pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    (pkg / "control" / "damped.py").write_text(NEW_LAW)
+    reg = pkg / "control" / "registry.py"
+    text = reg.read_text()
+    line = '    "pid",\n'
+    assert text.count(line) == 1, "the registry's list of law modules is not as the checklist says"
+    reg.write_text(text.replace(line, line + '    "damped",\n'))  # the one registry line
+
+    env = dict(os.environ, PYTHONPATH=str(src), VTOLFTC_CACHE_DIR=str(tmp_path / "cache"))
+    env.pop("NUMBA_DISABLE_JIT", None)
+    p = subprocess.run(
+        [sys.executable, "-c", SCRIPT, str(src), str(tmp_path / "out")],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert p.returncode == 0, p.stderr[-3000:]
+    res = json.loads(p.stdout.strip().splitlines()[-1])
+    assert res["controllers"][-1] == "damped"
+    assert "controller.damped_rate_gain" in res["keys"]
+    assert "damped: SE(3) with extra rate damping" in " ".join(res["help"].split())  # argparse wraps it
+    assert res["run_rc"] == 0 and res["run_metrics"]["controller"] == "damped"
+    assert res["compare_rc"] == 0 and "damped" in res["compare_md"]
+    assert res["step_equals_simulate"] and res["state_counts_steps"] == 1.0
+    assert res["batch_equals_simulate"]
+    assert res["gain_zero_is_se3"] and res["gain_changes_torque"]

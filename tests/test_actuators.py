@@ -165,10 +165,10 @@ def test_rotor_limits_hold_over_a_whole_run():
     a = r.scenario.actuators
     f_max = a.f_max(r.scenario.vehicle)
     s = r.stats
-    assert s[L.ST_FCMD_MIN : L.ST_FCMD_MIN + 4].min() >= a.f_min
-    assert s[L.ST_FCMD_MAX : L.ST_FCMD_MAX + 4].max() <= f_max
-    assert s[L.ST_ROTOR_MIN : L.ST_ROTOR_MIN + 4].min() >= a.f_min
-    assert s[L.ST_ROTOR_MAX : L.ST_ROTOR_MAX + 4].max() <= f_max
+    assert s[L.STAT_FCMD_MIN : L.STAT_FCMD_MIN + 4].min() >= a.f_min
+    assert s[L.STAT_FCMD_MAX : L.STAT_FCMD_MAX + 4].max() <= f_max
+    assert s[L.STAT_ROTOR_MIN : L.STAT_ROTOR_MIN + 4].min() >= a.f_min
+    assert s[L.STAT_ROTOR_MAX : L.STAT_ROTOR_MAX + 4].max() <= f_max
     m = r.metrics()
     assert 0.0 <= m["rotor_saturation_fraction"] <= 1.0 and m["rotor_utilisation_max"] <= 1.0
 
@@ -194,7 +194,7 @@ def test_plain_python_matches_the_compiled_rotor_stage(tmp_path):
     env = dict(os.environ, NUMBA_DISABLE_JIT="1")
     subprocess.run([sys.executable, "-c", code, str(out)], check=True, env=env)
     fast = simulate(load_scenario("quad-rotor-fault", sets))
-    assert fast.status.label == "completed" and fast.stats[L.ST_SAT_STEPS] > 0
+    assert fast.status.label == "completed" and fast.stats[L.STAT_SAT_STEPS] > 0
     assert_allclose(fast.log, np.load(out), rtol=1e-9, atol=1e-9)
 
 

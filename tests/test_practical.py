@@ -35,7 +35,7 @@ def _flown_states(rng, n):
         _FLOWN["a"] = simulate(load_scenario("paper-a", ["sim.t_final=25", "sim.log_dt=0.05"]))
     r = _FLOWN["a"]
     for k in rng.integers(20, len(r.time), n):
-        yield float(r.time[k]), r.log[k, L.L_P : L.L_P + L.N_X].copy()
+        yield float(r.time[k]), r.log[k, L.LOG_P : L.LOG_P + L.N_X].copy()
 
 
 def test_every_modification_off_is_the_paper_law_exactly():

@@ -118,11 +118,11 @@ def simulate_batch(
     finally:
         set_num_threads(before)
 
-    total = max(sum(int(r[3][L.LP_K]) for r in results), 1)
+    total = max(sum(int(r[3][L.LOOP_K]) for r in results), 1)
     out = []
     for i, f in enumerate(flown):
         code, series, st, lp_i = results[i]
-        steps = int(lp_i[L.LP_K])
+        steps = int(lp_i[L.LOOP_K])
         out.append(
             SimulationResult(
                 scenario=f,
@@ -173,8 +173,8 @@ def _fly(packed: list, rows: int, stop, tick) -> tuple[list[tuple], float, float
     first = True
     while (codes == L.EXIT_RUNNING).any():
         if stop is not None and stop():
-            lp[codes == L.EXIT_RUNNING, L.LP_STATUS] = L.EXIT_INTERRUPTED
-        np.minimum(lp[:, L.LP_K].astype(np.int64) + seg, n_steps + 1, out=k_stop)
+            lp[codes == L.EXIT_RUNNING, L.LOOP_STATUS] = L.EXIT_INTERRUPTED
+        np.minimum(lp[:, L.LOOP_K].astype(np.int64) + seg, n_steps + 1, out=k_stop)
         ts = time.perf_counter()
         _batch_segment(*arrays, log, stats, lp, k_stop, codes)
         took = time.perf_counter() - ts
@@ -186,7 +186,7 @@ def _fly(packed: list, rows: int, stop, tick) -> tuple[list[tuple], float, float
     wall = time.perf_counter() - t0 - compile_s
     out = []
     for i in range(n):
-        n_log = int(lp[i, L.LP_N_LOG])
+        n_log = int(lp[i, L.LOOP_N_LOG])
         if n_log <= rows:
             series = log[i, :n_log].copy()
         else:  # the ring's rows, oldest first

@@ -1,10 +1,37 @@
-"""Index layout of the flat float64 arrays that cross into the compiled kernels.
+"""The flat float64 records that cross into the compiled kernels, and the index of every field.
 
 The kernels take plain arrays (no Python objects) so that a batch of vehicles is the same
-arrays with one more leading axis. Every index used by a kernel is named here, once: each record is declared field by field
-in order, ``NAME = _record.field(width)``, so no offset is ever computed by hand.
-The Python side packs frozen parameter records into these arrays (``vtolftc.config``) and
-unpacks the logs (``vtolftc.result``).
+arrays with one more leading axis. Every index used by a kernel is named once: each record is
+declared field by field in order, ``NAME = record.field(width)``, so no offset is ever computed
+by hand. The Python side packs the scenario's frozen records into these arrays
+(``vtolftc.packing``) and unpacks the logs (``vtolftc.result``).
+
+Glossary of the prefixes (one per record):
+
+====== ================================================ ===============================
+prefix record                                           declared in
+====== ================================================ ===============================
+X_     plant state x (N_X,): p, v, q (w first), omega    here
+VEH_   vehicle (N_VEH,): mass, inertia, rotor geometry   here
+RF_    rotor fault modes (N_RF,)                         here
+REF_   reference parameters (N_REF,)                     here
+RO_    reference output at t (N_REFOUT,): p_r and its    here
+       derivatives, psi_r and its derivatives
+CH_    signal channels (N_CH,): faults, disturbances     here
+C_     controller parameters (N_CTRL,)                   the header here; the rest in each
+                                                         law's module (vtolftc.control)
+CS_    controller state (N_CSTATE,)                      each law's module
+CO_    controller output (N_COUT,)                       here
+SIM_   the [sim] settings the loop reads (N_SIM,)        here
+STAT_  running statistics of a run (N_STAT,)             here
+LOG_   one row of the time-series log (N_LOG,)           here
+LOOP_  what the loop carries between segments (N_LOOP,)  here
+EXIT_  exit status codes (vtolftc.result.ExitStatus)    here
+FLAG_  bits of CO_FLAG                                   here
+====== ================================================ ===============================
+
+The fields of ``SIM_``, ``STAT_``, ``LOG_`` and ``LOOP_`` were called ``S_``, ``ST_``, ``L_``
+and ``LP_`` before; those names are kept as aliases at the end of this module.
 """
 
 from __future__ import annotations
@@ -127,34 +154,34 @@ N_COUT = _cout.size
 
 # --- simulation settings (N_SIM,)
 _sim = Record()
-S_DT = _sim.field(1)
-S_N_STEPS = _sim.field(1)
-S_CTRL_EVERY = _sim.field(1)  # control period in integration steps
-S_LOG_EVERY = _sim.field(1)  # log period in integration steps
-S_MAX_POS_ERR = _sim.field(1)
-S_MAX_OMEGA = _sim.field(1)
-S_PITCH_LIMIT = _sim.field(1)
-S_WINDOW_START = _sim.field(1)  # start of the after-fault RMS window (onset + 10 s)
-S_FAULT_ONSET = _sim.field(1)  # start of the after-fault peak window
-S_ROTOR_STAGE = _sim.field(1)  # ROTOR_STAGE_*: how the desired wrench reaches the body
-S_SENSORS = _sim.field(1)  # 1: the controller reads the measurement stage's state, 0: the exact state
-S_SEED = _sim.field(1)  # seed of the measurement noise
-S_DELAY = _sim.field(1)  # measurement delay in control periods (<= MAX_DELAY)
-S_STD = _sim.field(12)  # noise standard deviations: position (3), velocity (3), attitude (3, rad), rates (3)
-S_GYRO_BIAS = _sim.field(3)  # constant gyro bias [rad/s]
-S_WIND_ON = _sim.field(1)  # 1: drag from the air's velocity acts (vtolftc.wind)
-S_DRAG_LIN = _sim.field(1)  # linear (rotor) drag coefficient [N s/m]
-S_DRAG_QUAD = _sim.field(1)  # 1/2 rho Cd A [kg/m]
-S_WIND = _sim.field(3)  # steady wind [m/s], earth frame
-S_GUST = _sim.field(3)  # (1 - cos) gust amplitude [m/s]
-S_GUST_T0 = _sim.field(1)  # gust start [s]
-S_GUST_D = _sim.field(1)  # gust duration [s] (0: none)
-S_TURB_ON = _sim.field(1)  # 1: Dryden turbulence
-S_TURB_SEED = _sim.field(1)  # its seed
-S_TURB_AD = _sim.field(25)  # its discrete transition (5 x 5, row-major)
-S_TURB_LQ = _sim.field(25)  # Cholesky factor of its discrete noise covariance (5 x 5)
-S_TURB_C = _sim.field(15)  # its output map to (u, v, w) (3 x 5)
-S_TURB_HEADING = _sim.field(1)  # direction of u, from +x towards +y [rad]
+SIM_DT = _sim.field(1)
+SIM_N_STEPS = _sim.field(1)
+SIM_CTRL_EVERY = _sim.field(1)  # control period in integration steps
+SIM_LOG_EVERY = _sim.field(1)  # log period in integration steps
+SIM_MAX_POS_ERR = _sim.field(1)
+SIM_MAX_OMEGA = _sim.field(1)
+SIM_PITCH_LIMIT = _sim.field(1)
+SIM_WINDOW_START = _sim.field(1)  # start of the after-fault RMS window (onset + 10 s)
+SIM_FAULT_ONSET = _sim.field(1)  # start of the after-fault peak window
+SIM_ROTOR_STAGE = _sim.field(1)  # ROTOR_STAGE_*: how the desired wrench reaches the body
+SIM_SENSORS = _sim.field(1)  # 1: the controller reads the measurement stage's state, 0: the exact state
+SIM_SEED = _sim.field(1)  # seed of the measurement noise
+SIM_DELAY = _sim.field(1)  # measurement delay in control periods (<= MAX_DELAY)
+SIM_STD = _sim.field(12)  # noise standard deviations: position (3), velocity (3), attitude (3, rad), rates (3)
+SIM_GYRO_BIAS = _sim.field(3)  # constant gyro bias [rad/s]
+SIM_WIND_ON = _sim.field(1)  # 1: drag from the air's velocity acts (vtolftc.wind)
+SIM_DRAG_LIN = _sim.field(1)  # linear (rotor) drag coefficient [N s/m]
+SIM_DRAG_QUAD = _sim.field(1)  # 1/2 rho Cd A [kg/m]
+SIM_WIND = _sim.field(3)  # steady wind [m/s], earth frame
+SIM_GUST = _sim.field(3)  # (1 - cos) gust amplitude [m/s]
+SIM_GUST_T0 = _sim.field(1)  # gust start [s]
+SIM_GUST_D = _sim.field(1)  # gust duration [s] (0: none)
+SIM_TURB_ON = _sim.field(1)  # 1: Dryden turbulence
+SIM_TURB_SEED = _sim.field(1)  # its seed
+SIM_TURB_AD = _sim.field(25)  # its discrete transition (5 x 5, row-major)
+SIM_TURB_LQ = _sim.field(25)  # Cholesky factor of its discrete noise covariance (5 x 5)
+SIM_TURB_C = _sim.field(15)  # its output map to (u, v, w) (3 x 5)
+SIM_TURB_HEADING = _sim.field(1)  # direction of u, from +x towards +y [rad]
 N_SIM = _sim.size
 
 ROTOR_STAGE_NONE = 0  # the wrench as commanded, then (8)-(9)
@@ -163,82 +190,82 @@ ROTOR_STAGE_ALLOCATE = 2  # allocation within rotor limits, rotor lag, rotor fau
 
 # --- running statistics kept by the kernel over every control step (N_STAT,)
 _stat = Record()
-ST_THRUST_MAX = _stat.field(1)
-ST_TORQUE_MAX = _stat.field(3)
-ST_TORQUE_MAX_AFTER_1S = _stat.field(3)
-ST_UCZ_MIN = _stat.field(1)
-ST_THETA_ABS_MAX = _stat.field(1)
-ST_SQ_ERR_SUM = _stat.field(1)  # sum of |p_e|^2 over integration steps in the RMS window
-ST_SQ_ERR_N = _stat.field(1)
-ST_PEAK_AFTER_FAULT = _stat.field(1)
-ST_REVERSALS = _stat.field(3)  # cumulative sign changes of tau_n
-ST_LAST_SIGN = _stat.field(3)
-ST_UCZ_BAD_STEPS = _stat.field(1)
-ST_UCZ_BAD_FIRST_T = _stat.field(1)
-ST_BARRIER_STEPS = _stat.field(1)
-ST_BARRIER_FIRST_T = _stat.field(1)
-ST_CTRL_STEPS = _stat.field(1)  # control steps counted
-ST_SAT_STEPS = _stat.field(1)  # control steps in which the allocator cut something
-ST_FORCE_LIMIT_STEPS = _stat.field(1)  # control steps in which a practical force-command limit acted
-ST_UNALLOC_MAX = _stat.field(4)  # max |unallocated [T, tau]|
-ST_FCMD_MIN = _stat.field(4)  # min of each rotor command
-ST_FCMD_MAX = _stat.field(4)  # max of each rotor command
-ST_ROTOR_MIN = _stat.field(4)  # min of each rotor thrust as produced, over integration steps
-ST_ROTOR_MAX = _stat.field(4)  # max of each rotor thrust as produced
-ST_FCMD_MAX_AFTER_FAULT = _stat.field(4)  # max of each rotor command from the fault onset on
-ST_FCMD_MIN_AFTER_FAULT = _stat.field(4)  # min of each rotor command from the fault onset on
-ST_CTRL_STEPS_AFTER_1S = _stat.field(1)  # control steps from t = 1 s on
-ST_SAT_STEPS_AFTER_1S = _stat.field(1)  # of those, the steps in which the allocator cut something
-ST_DTAU_SQ = _stat.field(3)  # sum of squared increments of tau_n between control steps, from t = 1 s on
+STAT_THRUST_MAX = _stat.field(1)
+STAT_TORQUE_MAX = _stat.field(3)
+STAT_TORQUE_MAX_AFTER_1S = _stat.field(3)
+STAT_UCZ_MIN = _stat.field(1)
+STAT_THETA_ABS_MAX = _stat.field(1)
+STAT_SQ_ERR_SUM = _stat.field(1)  # sum of |p_e|^2 over integration steps in the RMS window
+STAT_SQ_ERR_N = _stat.field(1)
+STAT_PEAK_AFTER_FAULT = _stat.field(1)
+STAT_REVERSALS = _stat.field(3)  # cumulative sign changes of tau_n
+STAT_LAST_SIGN = _stat.field(3)
+STAT_UCZ_BAD_STEPS = _stat.field(1)
+STAT_UCZ_BAD_FIRST_T = _stat.field(1)
+STAT_BARRIER_STEPS = _stat.field(1)
+STAT_BARRIER_FIRST_T = _stat.field(1)
+STAT_CTRL_STEPS = _stat.field(1)  # control steps counted
+STAT_SAT_STEPS = _stat.field(1)  # control steps in which the allocator cut something
+STAT_FORCE_LIMIT_STEPS = _stat.field(1)  # control steps in which a practical force-command limit acted
+STAT_UNALLOC_MAX = _stat.field(4)  # max |unallocated [T, tau]|
+STAT_FCMD_MIN = _stat.field(4)  # min of each rotor command
+STAT_FCMD_MAX = _stat.field(4)  # max of each rotor command
+STAT_ROTOR_MIN = _stat.field(4)  # min of each rotor thrust as produced, over integration steps
+STAT_ROTOR_MAX = _stat.field(4)  # max of each rotor thrust as produced
+STAT_FCMD_MAX_AFTER_FAULT = _stat.field(4)  # max of each rotor command from the fault onset on
+STAT_FCMD_MIN_AFTER_FAULT = _stat.field(4)  # min of each rotor command from the fault onset on
+STAT_CTRL_STEPS_AFTER_1S = _stat.field(1)  # control steps from t = 1 s on
+STAT_SAT_STEPS_AFTER_1S = _stat.field(1)  # of those, the steps in which the allocator cut something
+STAT_DTAU_SQ = _stat.field(3)  # sum of squared increments of tau_n between control steps, from t = 1 s on
 N_STAT = _stat.size
 
 # --- log row (N_LOG,), one per log instant
 _log = Record()
-L_T = _log.field(1)
-L_P = _log.field(3)
-L_V = _log.field(3)
-L_Q = _log.field(4)
-L_W = _log.field(3)
-L_GAMMA = _log.field(3)
-L_PR = _log.field(3)
-L_VR = _log.field(3)
-L_PSIR = _log.field(1)
-L_T_N = _log.field(1)
-L_TAU_N = _log.field(3)
-L_T_BAR = _log.field(1)
-L_TAU_BAR = _log.field(3)
-L_UC = _log.field(3)
-L_GC = _log.field(3)
-L_GCD = _log.field(3)
-L_GCDD = _log.field(3)
-L_SA = _log.field(3)
-L_SP = _log.field(3)
-L_ETA = _log.field(1)
-L_SIG = _log.field(N_CH)  # every signal channel
-L_REV = _log.field(3)  # cumulative torque reversals
-L_ROTOR = _log.field(4)  # rotor thrusts as produced, zeros without a rotor stage
-L_ROTOR_CMD = _log.field(4)  # rotor commands after allocation
-L_UNALLOC = _log.field(4)  # unallocated wrench [T, tau]
+LOG_T = _log.field(1)
+LOG_P = _log.field(3)
+LOG_V = _log.field(3)
+LOG_Q = _log.field(4)
+LOG_W = _log.field(3)
+LOG_GAMMA = _log.field(3)
+LOG_PR = _log.field(3)
+LOG_VR = _log.field(3)
+LOG_PSIR = _log.field(1)
+LOG_T_N = _log.field(1)
+LOG_TAU_N = _log.field(3)
+LOG_T_BAR = _log.field(1)
+LOG_TAU_BAR = _log.field(3)
+LOG_UC = _log.field(3)
+LOG_GC = _log.field(3)
+LOG_GCD = _log.field(3)
+LOG_GCDD = _log.field(3)
+LOG_SA = _log.field(3)
+LOG_SP = _log.field(3)
+LOG_ETA = _log.field(1)
+LOG_SIG = _log.field(N_CH)  # every signal channel
+LOG_REV = _log.field(3)  # cumulative torque reversals
+LOG_ROTOR = _log.field(4)  # rotor thrusts as produced, zeros without a rotor stage
+LOG_ROTOR_CMD = _log.field(4)  # rotor commands after allocation
+LOG_UNALLOC = _log.field(4)  # unallocated wrench [T, tau]
 N_LOG = _log.size
 
 
 # --- loop state (N_LOOP,): what the compiled loop carries from one segment to the next
 _loop = Record()
-LP_K = _loop.field(1)  # next integration step to take
-LP_N_LOG = _loop.field(1)  # log rows written
-LP_STATUS = _loop.field(1)  # EXIT_*: EXIT_RUNNING while running; set to EXIT_INTERRUPTED to stop at the next step
-LP_THRUST = _loop.field(1)  # held desired thrust T_n [N]
-LP_TAU = _loop.field(3)  # held desired torque tau_n [N m]
-LP_F_CMD = _loop.field(4)  # held rotor commands [N]
-LP_F_ACT = _loop.field(4)  # rotor thrusts at the start of the step, after lag [N]
-LP_UNALLOC = _loop.field(4)  # unallocated [T, tau] of the last allocation
-LP_HELD = _loop.field(4)  # thrust a 'hold' rotor is locked at, NaN until captured [N]
-LP_COUT = _loop.field(N_COUT)  # the last controller output
-LP_REFOUT = _loop.field(N_REFOUT)  # the reference at the current time
+LOOP_K = _loop.field(1)  # next integration step to take
+LOOP_N_LOG = _loop.field(1)  # log rows written
+LOOP_STATUS = _loop.field(1)  # EXIT_*: EXIT_RUNNING while running; set to EXIT_INTERRUPTED to stop at the next step
+LOOP_THRUST = _loop.field(1)  # held desired thrust T_n [N]
+LOOP_TAU = _loop.field(3)  # held desired torque tau_n [N m]
+LOOP_F_CMD = _loop.field(4)  # held rotor commands [N]
+LOOP_F_ACT = _loop.field(4)  # rotor thrusts at the start of the step, after lag [N]
+LOOP_UNALLOC = _loop.field(4)  # unallocated [T, tau] of the last allocation
+LOOP_HELD = _loop.field(4)  # thrust a 'hold' rotor is locked at, NaN until captured [N]
+LOOP_COUT = _loop.field(N_COUT)  # the last controller output
+LOOP_REFOUT = _loop.field(N_REFOUT)  # the reference at the current time
 MAX_DELAY = 50  # control periods of measurement delay the loop can hold
-LP_N_CTRL = _loop.field(1)  # control steps taken
-LP_TURB = _loop.field(5)  # Dryden turbulence state (u: 1, v: 2, w: 2)
-LP_MEAS = _loop.field((MAX_DELAY + 1) * N_X)  # the last MAX_DELAY + 1 measurements, a ring
+LOOP_N_CTRL = _loop.field(1)  # control steps taken
+LOOP_TURB = _loop.field(5)  # Dryden turbulence state (u: 1, v: 2, w: 2)
+LOOP_MEAS = _loop.field((MAX_DELAY + 1) * N_X)  # the last MAX_DELAY + 1 measurements, a ring
 N_LOOP = _loop.size
 
 # --- exit status codes (see vtolftc.result.ExitStatus)
@@ -258,3 +285,11 @@ FLAG_FORCE_LIMIT = 4  # a practical limit of the force command acted
 
 LOG_WIDTHS = _log.widths  # the width of each log field, by its first column (vtolftc.result.SERIES)
 CH_WIDTHS = _ch.widths  # the width of each signal group, by its first channel
+
+
+# the names the SIM_, STAT_, LOG_ and LOOP_ fields had before (S_, ST_, L_, LP_), for code written against them
+_OLD_PREFIXES = {"SIM_": "S_", "STAT_": "ST_", "LOG_": "L_", "LOOP_": "LP_"}
+for _name in [n for n in globals() if n.startswith(tuple(_OLD_PREFIXES)) and n != "LOG_WIDTHS"]:
+    _new = _name.split("_", 1)[0] + "_"
+    globals()[_OLD_PREFIXES[_new] + _name[len(_new) :]] = globals()[_name]
+del _name, _new

@@ -45,34 +45,34 @@ from .wind import drag_force, turbulence_advance, wind_velocity
 
 @kernel
 def _log_row(row, t, x, refout, cout, sig, wrench, rotor, f_cmd, unalloc, stats, r_work, gam):
-    row[L.L_T] = t
+    row[L.LOG_T] = t
     for i in range(L.N_X):
-        row[L.L_P + i] = x[i]
+        row[L.LOG_P + i] = x[i]
     quat_to_rotation(x[L.X_Q : L.X_Q + 4], r_work)
     rotation_to_euler(r_work, gam)
     for i in range(3):
-        row[L.L_GAMMA + i] = gam[i]
-        row[L.L_PR + i] = refout[L.RO_P + i]
-        row[L.L_VR + i] = refout[L.RO_V + i]
-        row[L.L_TAU_N + i] = cout[L.CO_TAU + i]
-        row[L.L_TAU_BAR + i] = wrench[1 + i]
-        row[L.L_UC + i] = cout[L.CO_UC + i]
-        row[L.L_GC + i] = cout[L.CO_GC + i]
-        row[L.L_GCD + i] = cout[L.CO_GCD + i]
-        row[L.L_GCDD + i] = cout[L.CO_GCDD + i]
-        row[L.L_SA + i] = cout[L.CO_SA + i]
-        row[L.L_SP + i] = cout[L.CO_SP + i]
-        row[L.L_REV + i] = stats[L.ST_REVERSALS + i]
-    row[L.L_PSIR] = refout[L.RO_PSI]
-    row[L.L_T_N] = cout[L.CO_T]
-    row[L.L_T_BAR] = wrench[0]
-    row[L.L_ETA] = cout[L.CO_ETA]
+        row[L.LOG_GAMMA + i] = gam[i]
+        row[L.LOG_PR + i] = refout[L.RO_P + i]
+        row[L.LOG_VR + i] = refout[L.RO_V + i]
+        row[L.LOG_TAU_N + i] = cout[L.CO_TAU + i]
+        row[L.LOG_TAU_BAR + i] = wrench[1 + i]
+        row[L.LOG_UC + i] = cout[L.CO_UC + i]
+        row[L.LOG_GC + i] = cout[L.CO_GC + i]
+        row[L.LOG_GCD + i] = cout[L.CO_GCD + i]
+        row[L.LOG_GCDD + i] = cout[L.CO_GCDD + i]
+        row[L.LOG_SA + i] = cout[L.CO_SA + i]
+        row[L.LOG_SP + i] = cout[L.CO_SP + i]
+        row[L.LOG_REV + i] = stats[L.STAT_REVERSALS + i]
+    row[L.LOG_PSIR] = refout[L.RO_PSI]
+    row[L.LOG_T_N] = cout[L.CO_T]
+    row[L.LOG_T_BAR] = wrench[0]
+    row[L.LOG_ETA] = cout[L.CO_ETA]
     for i in range(L.N_CH):
-        row[L.L_SIG + i] = sig[i]
+        row[L.LOG_SIG + i] = sig[i]
     for i in range(4):
-        row[L.L_ROTOR + i] = rotor[i]
-        row[L.L_ROTOR_CMD + i] = f_cmd[i]
-        row[L.L_UNALLOC + i] = unalloc[i]
+        row[L.LOG_ROTOR + i] = rotor[i]
+        row[L.LOG_ROTOR_CMD + i] = f_cmd[i]
+        row[L.LOG_UNALLOC + i] = unalloc[i]
 
 
 @kernel
@@ -80,69 +80,69 @@ def init_stats(stats):
     for i in range(L.N_STAT):
         stats[i] = 0.0
     for j in range(4):
-        stats[L.ST_FCMD_MIN + j] = np.inf
-        stats[L.ST_FCMD_MAX + j] = -np.inf
-        stats[L.ST_ROTOR_MIN + j] = np.inf
-        stats[L.ST_ROTOR_MAX + j] = -np.inf
-        stats[L.ST_FCMD_MAX_AFTER_FAULT + j] = -np.inf
-        stats[L.ST_FCMD_MIN_AFTER_FAULT + j] = np.inf
-    stats[L.ST_UCZ_MIN] = np.inf
-    stats[L.ST_UCZ_BAD_FIRST_T] = np.nan
-    stats[L.ST_BARRIER_FIRST_T] = np.nan
+        stats[L.STAT_FCMD_MIN + j] = np.inf
+        stats[L.STAT_FCMD_MAX + j] = -np.inf
+        stats[L.STAT_ROTOR_MIN + j] = np.inf
+        stats[L.STAT_ROTOR_MAX + j] = -np.inf
+        stats[L.STAT_FCMD_MAX_AFTER_FAULT + j] = -np.inf
+        stats[L.STAT_FCMD_MIN_AFTER_FAULT + j] = np.inf
+    stats[L.STAT_UCZ_MIN] = np.inf
+    stats[L.STAT_UCZ_BAD_FIRST_T] = np.nan
+    stats[L.STAT_BARRIER_FIRST_T] = np.nan
 
 
 @kernel
 def _update_stats(stats, t, cout, cut, unalloc, f_cmd, rotor_stage, onset):
-    stats[L.ST_CTRL_STEPS] += 1.0
+    stats[L.STAT_CTRL_STEPS] += 1.0
     if cut:
-        stats[L.ST_SAT_STEPS] += 1.0
+        stats[L.STAT_SAT_STEPS] += 1.0
     if t >= 1.0:
-        stats[L.ST_CTRL_STEPS_AFTER_1S] += 1.0
+        stats[L.STAT_CTRL_STEPS_AFTER_1S] += 1.0
         if cut:
-            stats[L.ST_SAT_STEPS_AFTER_1S] += 1.0
+            stats[L.STAT_SAT_STEPS_AFTER_1S] += 1.0
     if int(cout[L.CO_FLAG]) & L.FLAG_FORCE_LIMIT:
-        stats[L.ST_FORCE_LIMIT_STEPS] += 1.0
+        stats[L.STAT_FORCE_LIMIT_STEPS] += 1.0
     if rotor_stage:
         for j in range(4):
             a = abs(unalloc[j])
-            if a > stats[L.ST_UNALLOC_MAX + j]:
-                stats[L.ST_UNALLOC_MAX + j] = a
-            if f_cmd[j] < stats[L.ST_FCMD_MIN + j]:
-                stats[L.ST_FCMD_MIN + j] = f_cmd[j]
-            if f_cmd[j] > stats[L.ST_FCMD_MAX + j]:
-                stats[L.ST_FCMD_MAX + j] = f_cmd[j]
+            if a > stats[L.STAT_UNALLOC_MAX + j]:
+                stats[L.STAT_UNALLOC_MAX + j] = a
+            if f_cmd[j] < stats[L.STAT_FCMD_MIN + j]:
+                stats[L.STAT_FCMD_MIN + j] = f_cmd[j]
+            if f_cmd[j] > stats[L.STAT_FCMD_MAX + j]:
+                stats[L.STAT_FCMD_MAX + j] = f_cmd[j]
             if t >= onset:
-                if f_cmd[j] > stats[L.ST_FCMD_MAX_AFTER_FAULT + j]:
-                    stats[L.ST_FCMD_MAX_AFTER_FAULT + j] = f_cmd[j]
-                if f_cmd[j] < stats[L.ST_FCMD_MIN_AFTER_FAULT + j]:
-                    stats[L.ST_FCMD_MIN_AFTER_FAULT + j] = f_cmd[j]
+                if f_cmd[j] > stats[L.STAT_FCMD_MAX_AFTER_FAULT + j]:
+                    stats[L.STAT_FCMD_MAX_AFTER_FAULT + j] = f_cmd[j]
+                if f_cmd[j] < stats[L.STAT_FCMD_MIN_AFTER_FAULT + j]:
+                    stats[L.STAT_FCMD_MIN_AFTER_FAULT + j] = f_cmd[j]
     thrust = cout[L.CO_T]
-    if thrust > stats[L.ST_THRUST_MAX]:
-        stats[L.ST_THRUST_MAX] = thrust
+    if thrust > stats[L.STAT_THRUST_MAX]:
+        stats[L.STAT_THRUST_MAX] = thrust
     for i in range(3):
         tau = cout[L.CO_TAU + i]
         a = abs(tau)
-        if a > stats[L.ST_TORQUE_MAX + i]:
-            stats[L.ST_TORQUE_MAX + i] = a
-        if t >= 1.0 and a > stats[L.ST_TORQUE_MAX_AFTER_1S + i]:
-            stats[L.ST_TORQUE_MAX_AFTER_1S + i] = a
+        if a > stats[L.STAT_TORQUE_MAX + i]:
+            stats[L.STAT_TORQUE_MAX + i] = a
+        if t >= 1.0 and a > stats[L.STAT_TORQUE_MAX_AFTER_1S + i]:
+            stats[L.STAT_TORQUE_MAX_AFTER_1S + i] = a
         sgn = 1.0 if tau > 0.0 else (-1.0 if tau < 0.0 else 0.0)
-        last = stats[L.ST_LAST_SIGN + i]
+        last = stats[L.STAT_LAST_SIGN + i]
         if sgn != 0.0:
             if last != 0.0 and sgn != last:
-                stats[L.ST_REVERSALS + i] += 1.0
-            stats[L.ST_LAST_SIGN + i] = sgn
+                stats[L.STAT_REVERSALS + i] += 1.0
+            stats[L.STAT_LAST_SIGN + i] = sgn
     ucz = cout[L.CO_UC + 2]
-    if ucz < stats[L.ST_UCZ_MIN]:
-        stats[L.ST_UCZ_MIN] = ucz
+    if ucz < stats[L.STAT_UCZ_MIN]:
+        stats[L.STAT_UCZ_MIN] = ucz
     if not ucz > 0.0:
-        if stats[L.ST_UCZ_BAD_STEPS] == 0.0:
-            stats[L.ST_UCZ_BAD_FIRST_T] = t
-        stats[L.ST_UCZ_BAD_STEPS] += 1.0
+        if stats[L.STAT_UCZ_BAD_STEPS] == 0.0:
+            stats[L.STAT_UCZ_BAD_FIRST_T] = t
+        stats[L.STAT_UCZ_BAD_STEPS] += 1.0
     if int(cout[L.CO_FLAG]) & L.FLAG_BARRIER:
-        if stats[L.ST_BARRIER_STEPS] == 0.0:
-            stats[L.ST_BARRIER_FIRST_T] = t
-        stats[L.ST_BARRIER_STEPS] += 1.0
+        if stats[L.STAT_BARRIER_STEPS] == 0.0:
+            stats[L.STAT_BARRIER_FIRST_T] = t
+        stats[L.STAT_BARRIER_STEPS] += 1.0
 
 
 @kernel
@@ -151,10 +151,10 @@ def _advance_rotors(stats, produced, f_cmd, f_act, decay):
     at the end of the step (``decay`` = exp(-dt / time constant), 0 without lag)."""
     for j in range(4):
         a = produced[j]
-        if a < stats[L.ST_ROTOR_MIN + j]:
-            stats[L.ST_ROTOR_MIN + j] = a
-        if a > stats[L.ST_ROTOR_MAX + j]:
-            stats[L.ST_ROTOR_MAX + j] = a
+        if a < stats[L.STAT_ROTOR_MIN + j]:
+            stats[L.STAT_ROTOR_MIN + j] = a
+        if a > stats[L.STAT_ROTOR_MAX + j]:
+            stats[L.STAT_ROTOR_MAX + j] = a
         f_act[j] = f_cmd[j] + (f_act[j] - f_cmd[j]) * decay
 
 
@@ -173,11 +173,11 @@ def _state_status(x, pos_err, theta, sim):
             return L.EXIT_NONFINITE
     i = L.X_W
     w = math.sqrt(x[i] * x[i] + x[i + 1] * x[i + 1] + x[i + 2] * x[i + 2])
-    if w > sim[L.S_MAX_OMEGA]:
+    if w > sim[L.SIM_MAX_OMEGA]:
         return L.EXIT_OMEGA_LIMIT
-    if pos_err > sim[L.S_MAX_POS_ERR]:
+    if pos_err > sim[L.SIM_MAX_POS_ERR]:
         return L.EXIT_POSITION_LIMIT
-    if abs(theta) >= sim[L.S_PITCH_LIMIT]:
+    if abs(theta) >= sim[L.SIM_PITCH_LIMIT]:
         return L.EXIT_PITCH_SINGULAR
     return L.EXIT_RUNNING
 
@@ -187,10 +187,10 @@ def init_loop(lp, stats, ref):
     """The loop state ``lp`` (N_LOOP,) and the statistics ``stats`` before the first step."""
     for i in range(L.N_LOOP):
         lp[i] = 0.0
-    lp[L.LP_STATUS] = L.EXIT_RUNNING
+    lp[L.LOOP_STATUS] = L.EXIT_RUNNING
     for j in range(4):
-        lp[L.LP_HELD + j] = np.nan
-    eval_reference(ref, 0.0, lp[L.LP_REFOUT : L.LP_REFOUT + L.N_REFOUT])  # the reference at the current t
+        lp[L.LOOP_HELD + j] = np.nan
+    eval_reference(ref, 0.0, lp[L.LOOP_REFOUT : L.LOOP_REFOUT + L.N_REFOUT])  # the reference at the current t
     init_stats(stats)
 
 
@@ -203,12 +203,12 @@ _user_disturbance = no_user_disturbance
 def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop, scratch):
     """``run_loop``'s steps, on the scratch arrays ``run_loop`` allocates (``scratch``, in the order
     unpacked below). Compiled as a kernel: it allocates nothing and counts no references."""
-    dt = sim[L.S_DT]
-    n = int(sim[L.S_N_STEPS])
-    every = int(sim[L.S_CTRL_EVERY])
-    log_every = int(sim[L.S_LOG_EVERY])
+    dt = sim[L.SIM_DT]
+    n = int(sim[L.SIM_N_STEPS])
+    every = int(sim[L.SIM_CTRL_EVERY])
+    log_every = int(sim[L.SIM_LOG_EVERY])
     h_ctrl = dt * every
-    stage_kind = int(sim[L.S_ROTOR_STAGE])
+    stage_kind = int(sim[L.SIM_ROTOR_STAGE])
     rotor_stage = stage_kind != L.ROTOR_STAGE_NONE
     ucz_stop = cp[L.C_UCZ_STOP] != 0.0
     barrier_stop = cp[L.C_BARRIER_STOP] != 0.0
@@ -220,23 +220,23 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
     )
     xm, turb_work, air, decay = scratch[15:]
     # carried from segment to segment
-    cout = lp[L.LP_COUT : L.LP_COUT + L.N_COUT]
-    refout = lp[L.LP_REFOUT : L.LP_REFOUT + L.N_REFOUT]  # always the reference at the current t
-    tau_n = lp[L.LP_TAU : L.LP_TAU + 3]
-    f_cmd = lp[L.LP_F_CMD : L.LP_F_CMD + 4]  # the rotors: held command, thrust at the start of the step,
-    f_act = lp[L.LP_F_ACT : L.LP_F_ACT + 4]
-    unalloc = lp[L.LP_UNALLOC : L.LP_UNALLOC + 4]
-    held = lp[L.LP_HELD : L.LP_HELD + 4]  # held values of 'hold' rotors
-    meas = lp[L.LP_MEAS : L.LP_MEAS + (L.MAX_DELAY + 1) * L.N_X]  # the measurement ring
-    sensed = sim[L.S_SENSORS] != 0.0
-    delay = int(sim[L.S_DELAY])
-    windy = sim[L.S_WIND_ON] != 0.0
-    turbulent = windy and sim[L.S_TURB_ON] != 0.0
-    turb = lp[L.LP_TURB : L.LP_TURB + 5]
-    thrust_n = lp[L.LP_THRUST]
-    status = int(lp[L.LP_STATUS])
-    n_log = int(lp[L.LP_N_LOG])
-    k0 = int(lp[L.LP_K])
+    cout = lp[L.LOOP_COUT : L.LOOP_COUT + L.N_COUT]
+    refout = lp[L.LOOP_REFOUT : L.LOOP_REFOUT + L.N_REFOUT]  # always the reference at the current t
+    tau_n = lp[L.LOOP_TAU : L.LOOP_TAU + 3]
+    f_cmd = lp[L.LOOP_F_CMD : L.LOOP_F_CMD + 4]  # the rotors: held command, thrust at the start of the step,
+    f_act = lp[L.LOOP_F_ACT : L.LOOP_F_ACT + 4]
+    unalloc = lp[L.LOOP_UNALLOC : L.LOOP_UNALLOC + 4]
+    held = lp[L.LOOP_HELD : L.LOOP_HELD + 4]  # held values of 'hold' rotors
+    meas = lp[L.LOOP_MEAS : L.LOOP_MEAS + (L.MAX_DELAY + 1) * L.N_X]  # the measurement ring
+    sensed = sim[L.SIM_SENSORS] != 0.0
+    delay = int(sim[L.SIM_DELAY])
+    windy = sim[L.SIM_WIND_ON] != 0.0
+    turbulent = windy and sim[L.SIM_TURB_ON] != 0.0
+    turb = lp[L.LOOP_TURB : L.LOOP_TURB + 5]
+    thrust_n = lp[L.LOOP_THRUST]
+    status = int(lp[L.LOOP_STATUS])
+    n_log = int(lp[L.LOOP_N_LOG])
+    k0 = int(lp[L.LOOP_K])
     tc = veh[L.VEH_ROTOR_TAU]
     for i in range(3):  # exp(-(stage time - t) / time constant) at t, t + dt/2, t + dt; 0 without lag
         decay[i] = math.exp(-0.5 * i * dt / tc) if tc > 0.0 else 0.0
@@ -247,7 +247,7 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
         k_next = k
         t = stage_time(k, dt, 0)
         if status == L.EXIT_RUNNING and k % every == 0:
-            n_ctrl = int(lp[L.LP_N_CTRL])
+            n_ctrl = int(lp[L.LOOP_N_CTRL])
             if sensed:  # the measurement stage: this step's measurement into the ring, the delayed one out
                 slot = n_ctrl % (delay + 1)
                 measure(x, sim, n_ctrl, meas[slot * L.N_X : (slot + 1) * L.N_X])
@@ -257,12 +257,12 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
                 control_step(xm, t, refout, cveh, cp, cs, h_ctrl, wk, vw, cout)
             else:
                 control_step(x, t, refout, cveh, cp, cs, h_ctrl, wk, vw, cout)
-            lp[L.LP_N_CTRL] = n_ctrl + 1
+            lp[L.LOOP_N_CTRL] = n_ctrl + 1
             thrust_n = cout[L.CO_T]
             for i in range(3):
                 if t >= 1.0 and n_ctrl > 0:  # the torque's increments: its high-frequency content
                     d = cout[L.CO_TAU + i] - tau_n[i]
-                    stats[L.ST_DTAU_SQ + i] += d * d
+                    stats[L.STAT_DTAU_SQ + i] += d * d
                 tau_n[i] = cout[L.CO_TAU + i]
             cut = False
             if stage_kind == L.ROTOR_STAGE_ALLOCATE:
@@ -286,7 +286,7 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
                 for j in range(4):
                     f_act[j] = f_cmd[j]  # the rotors start at their first command
             if k < n:
-                _update_stats(stats, t, cout, cut, unalloc, f_cmd, rotor_stage, sim[L.S_FAULT_ONSET])
+                _update_stats(stats, t, cout, cut, unalloc, f_cmd, rotor_stage, sim[L.SIM_FAULT_ONSET])
             flag = int(cout[L.CO_FLAG])
             if flag & L.FLAG_BARRIER and barrier_stop:
                 status = L.EXIT_BARRIER_LEFT
@@ -357,22 +357,22 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
         e = math.sqrt(e2)
         theta = pitch_of_quat(x[L.X_Q : L.X_Q + 4])
         status = _state_status(x, e, theta, sim)
-        if t_new >= sim[L.S_WINDOW_START]:
-            stats[L.ST_SQ_ERR_SUM] += e2
-            stats[L.ST_SQ_ERR_N] += 1.0
-        if t_new >= sim[L.S_FAULT_ONSET] and e > stats[L.ST_PEAK_AFTER_FAULT]:
-            stats[L.ST_PEAK_AFTER_FAULT] = e
-        if abs(theta) > stats[L.ST_THETA_ABS_MAX]:
-            stats[L.ST_THETA_ABS_MAX] = abs(theta)
-    lp[L.LP_K] = k_next
-    lp[L.LP_N_LOG] = n_log
-    lp[L.LP_STATUS] = status
-    lp[L.LP_THRUST] = thrust_n
+        if t_new >= sim[L.SIM_WINDOW_START]:
+            stats[L.STAT_SQ_ERR_SUM] += e2
+            stats[L.STAT_SQ_ERR_N] += 1.0
+        if t_new >= sim[L.SIM_FAULT_ONSET] and e > stats[L.STAT_PEAK_AFTER_FAULT]:
+            stats[L.STAT_PEAK_AFTER_FAULT] = e
+        if abs(theta) > stats[L.STAT_THETA_ABS_MAX]:
+            stats[L.STAT_THETA_ABS_MAX] = abs(theta)
+    lp[L.LOOP_K] = k_next
+    lp[L.LOOP_N_LOG] = n_log
+    lp[L.LOOP_STATUS] = status
+    lp[L.LOOP_THRUST] = thrust_n
     return status
 
 
 def _run_loop_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop):
-    """Advance one vehicle from step ``lp[LP_K]`` up to step ``k_stop`` (a segment of its run).
+    """Advance one vehicle from step ``lp[LOOP_K]`` up to step ``k_stop`` (a segment of its run).
 
     ``veh`` is the plant (and its rotors), ``cveh`` the vehicle as the controller knows it (its
     model mass and inertia, ``Scenario.model_vehicle``; the same values without model mismatch).
@@ -382,7 +382,7 @@ def _run_loop_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, r
     the next segment needs: a run flown in any number of segments is bit for bit the run
     flown in one (``k_stop = n_steps + 1``). ``terms, start, onset, since`` are the signal
     bank, ``rf`` (N_RF,) the rotor fault modes. ``log`` must have at least
-    ``n_steps // log_every + 2`` rows of ``N_LOG``. Setting ``lp[LP_STATUS] = EXIT_INTERRUPTED``
+    ``n_steps // log_every + 2`` rows of ``N_LOG``. Setting ``lp[LOOP_STATUS] = EXIT_INTERRUPTED``
     before a call logs the current state and ends the run there.
     Returns the exit status (EXIT_RUNNING while the run goes on).
 

@@ -131,16 +131,16 @@ def rotor_stage_kind(scn: Scenario, bank: SignalBank) -> int:
 def pack_sim(s, faults_onset: float, stage_kind: int) -> np.ndarray:
     """The ``[sim]`` section for the loop (``pack_run`` adds the measurement stage and the wind)."""
     sim = np.zeros(L.N_SIM)
-    sim[L.S_DT] = s.dt
-    sim[L.S_N_STEPS] = round(s.t_final / s.dt)
-    sim[L.S_CTRL_EVERY] = round(s.control_dt / s.dt)
-    sim[L.S_LOG_EVERY] = round(s.log_dt / s.dt)
-    sim[L.S_MAX_POS_ERR] = s.max_pos_err
-    sim[L.S_MAX_OMEGA] = s.max_omega
-    sim[L.S_PITCH_LIMIT] = 0.5 * math.pi - s.pitch_margin
-    sim[L.S_WINDOW_START] = faults_onset + 10.0
-    sim[L.S_FAULT_ONSET] = faults_onset
-    sim[L.S_ROTOR_STAGE] = stage_kind
+    sim[L.SIM_DT] = s.dt
+    sim[L.SIM_N_STEPS] = round(s.t_final / s.dt)
+    sim[L.SIM_CTRL_EVERY] = round(s.control_dt / s.dt)
+    sim[L.SIM_LOG_EVERY] = round(s.log_dt / s.dt)
+    sim[L.SIM_MAX_POS_ERR] = s.max_pos_err
+    sim[L.SIM_MAX_OMEGA] = s.max_omega
+    sim[L.SIM_PITCH_LIMIT] = 0.5 * math.pi - s.pitch_margin
+    sim[L.SIM_WINDOW_START] = faults_onset + 10.0
+    sim[L.SIM_FAULT_ONSET] = faults_onset
+    sim[L.SIM_ROTOR_STAGE] = stage_kind
     return sim
 
 
@@ -171,7 +171,7 @@ class PackedRun:
 
     @property
     def n_steps(self) -> int:
-        return int(self.sim[L.S_N_STEPS])
+        return int(self.sim[L.SIM_N_STEPS])
 
     def loop_args(self, log, stats, lp) -> tuple:
         """The arguments of ``run_loop`` but the last (``k_stop``)."""

@@ -62,47 +62,47 @@ _REASONS = {
 
 # time-series columns: name -> (first log column, unit / meaning); widths from the layout's declaration
 _SERIES_COLUMNS = {
-    "t": (L.L_T, "s"),
-    "p": (L.L_P, "m, earth frame"),
-    "v": (L.L_V, "m/s, earth frame"),
-    "q": (L.L_Q, "body-to-earth quaternion [w, x, y, z]"),
-    "omega": (L.L_W, "rad/s, body frame"),
-    "gamma": (L.L_GAMMA, "Z-Y-X Euler angles [phi, theta, psi], rad"),
-    "p_r": (L.L_PR, "m"),
-    "v_r": (L.L_VR, "m/s"),
-    "psi_r": (L.L_PSIR, "rad"),
-    "T_n": (L.L_T_N, "desired thrust (20), N"),
-    "tau_n": (L.L_TAU_N, "desired torque (28), N m"),
-    "T_bar": (L.L_T_BAR, "applied thrust (8), N"),
-    "tau_bar": (L.L_TAU_BAR, "applied torque (9), N m"),
-    "u_c": (L.L_UC, "force command (23), m/s^2"),
-    "gamma_c": (L.L_GC, "attitude command (21), rad"),
-    "gamma_c_dot": (L.L_GCD, "estimated derivative of gamma_c, rad/s"),
-    "gamma_c_ddot": (L.L_GCDD, "estimated second derivative of gamma_c, rad/s^2"),
-    "s_a": (L.L_SA, "sliding manifold (26)"),
-    "s_p": (L.L_SP, "position manifold s_p"),
-    "eta": (L.L_ETA, "eta(t) = exp(-alpha t)"),
-    "eps": (L.L_SIG + L.CH_EPS, "thrust loss of efficiency"),
-    "eps_tau": (L.L_SIG + L.CH_EPS_TAU, "torque loss of efficiency"),
-    "T_d": (L.L_SIG + L.CH_T_D, "thrust bias, N"),
-    "tau_d": (L.L_SIG + L.CH_TAU_D, "torque bias, N m"),
-    "d_f": (L.L_SIG + L.CH_D_F, "disturbance force (scenario's, without a user function), N"),
-    "d_tau": (L.L_SIG + L.CH_D_TAU, "disturbance torque (scenario's, without a user function), N m"),
-    "rotor_eps": (L.L_SIG + L.CH_ROTOR_EPS, "rotor loss of efficiency"),
-    "rotor_bias": (L.L_SIG + L.CH_ROTOR_BIAS, "rotor bias, N"),
-    "torque_reversals": (L.L_REV, "cumulative sign changes of tau_n"),
-    "rotor_thrust": (L.L_ROTOR, "rotor thrusts as produced, after lag, faults and limits (rotor stage only), N"),
-    "rotor_cmd": (L.L_ROTOR_CMD, "rotor commands after allocation (rotor stage only), N"),
+    "t": (L.LOG_T, "s"),
+    "p": (L.LOG_P, "m, earth frame"),
+    "v": (L.LOG_V, "m/s, earth frame"),
+    "q": (L.LOG_Q, "body-to-earth quaternion [w, x, y, z]"),
+    "omega": (L.LOG_W, "rad/s, body frame"),
+    "gamma": (L.LOG_GAMMA, "Z-Y-X Euler angles [phi, theta, psi], rad"),
+    "p_r": (L.LOG_PR, "m"),
+    "v_r": (L.LOG_VR, "m/s"),
+    "psi_r": (L.LOG_PSIR, "rad"),
+    "T_n": (L.LOG_T_N, "desired thrust (20), N"),
+    "tau_n": (L.LOG_TAU_N, "desired torque (28), N m"),
+    "T_bar": (L.LOG_T_BAR, "applied thrust (8), N"),
+    "tau_bar": (L.LOG_TAU_BAR, "applied torque (9), N m"),
+    "u_c": (L.LOG_UC, "force command (23), m/s^2"),
+    "gamma_c": (L.LOG_GC, "attitude command (21), rad"),
+    "gamma_c_dot": (L.LOG_GCD, "estimated derivative of gamma_c, rad/s"),
+    "gamma_c_ddot": (L.LOG_GCDD, "estimated second derivative of gamma_c, rad/s^2"),
+    "s_a": (L.LOG_SA, "sliding manifold (26)"),
+    "s_p": (L.LOG_SP, "position manifold s_p"),
+    "eta": (L.LOG_ETA, "eta(t) = exp(-alpha t)"),
+    "eps": (L.LOG_SIG + L.CH_EPS, "thrust loss of efficiency"),
+    "eps_tau": (L.LOG_SIG + L.CH_EPS_TAU, "torque loss of efficiency"),
+    "T_d": (L.LOG_SIG + L.CH_T_D, "thrust bias, N"),
+    "tau_d": (L.LOG_SIG + L.CH_TAU_D, "torque bias, N m"),
+    "d_f": (L.LOG_SIG + L.CH_D_F, "disturbance force (scenario's, without a user function), N"),
+    "d_tau": (L.LOG_SIG + L.CH_D_TAU, "disturbance torque (scenario's, without a user function), N m"),
+    "rotor_eps": (L.LOG_SIG + L.CH_ROTOR_EPS, "rotor loss of efficiency"),
+    "rotor_bias": (L.LOG_SIG + L.CH_ROTOR_BIAS, "rotor bias, N"),
+    "torque_reversals": (L.LOG_REV, "cumulative sign changes of tau_n"),
+    "rotor_thrust": (L.LOG_ROTOR, "rotor thrusts as produced, after lag, faults and limits (rotor stage only), N"),
+    "rotor_cmd": (L.LOG_ROTOR_CMD, "rotor commands after allocation (rotor stage only), N"),
     "unallocated": (
-        L.L_UNALLOC,
+        L.LOG_UNALLOC,
         "desired minus allocated [T, tau_x, tau_y, tau_z] (actuators.model = rotors), N, N m",
     ),
 }
 
 
 def _width(col: int) -> int:
-    if L.L_SIG <= col < L.L_SIG + L.N_CH:
-        return L.CH_WIDTHS[col - L.L_SIG]  # a group of signal channels
+    if L.LOG_SIG <= col < L.LOG_SIG + L.N_CH:
+        return L.CH_WIDTHS[col - L.LOG_SIG]  # a group of signal channels
     return L.LOG_WIDTHS[col]
 
 
@@ -134,7 +134,7 @@ class SimulationResult:
         status: why the run ended.
         log: (n_rows, N_LOG) time series, one row per ``sim.log_dt`` and one at the end;
             read columns by name with ``result["p"]`` etc. (see ``SERIES``).
-        stats: running statistics over every control step (``layout.ST_*``).
+        stats: running statistics over every control step (``layout.STAT_*``).
         t_end: time of the last state [s].
         steps: integration steps taken.
         wall_time_s: wall-clock time of the compiled loop [s], without ``compile_time_s``.
@@ -181,9 +181,9 @@ class SimulationResult:
         sim = self.scenario.sim
         onset = self.scenario.faults.first_onset()
         e_final = self.pos_err[-1]
-        n_win = s[L.ST_SQ_ERR_N]
-        rms = math.sqrt(s[L.ST_SQ_ERR_SUM] / n_win) if n_win > 0 else float("nan")
-        peak = s[L.ST_PEAK_AFTER_FAULT] if self.t_end >= onset else float("nan")
+        n_win = s[L.STAT_SQ_ERR_N]
+        rms = math.sqrt(s[L.STAT_SQ_ERR_SUM] / n_win) if n_win > 0 else float("nan")
+        peak = s[L.STAT_PEAK_AFTER_FAULT] if self.t_end >= onset else float("nan")
         # reversals per second over the last 10 s of the run, from the cumulative counter
         t = self.time
         rev = self["torque_reversals"]
@@ -191,7 +191,7 @@ class SimulationResult:
         k0 = int(np.searchsorted(t, t0 - 1e-9))
         span = self.t_end - t[k0]
         rate = (rev[-1] - rev[k0]) / span if span > 0 else np.full(3, np.nan)
-        ucz_bad = int(s[L.ST_UCZ_BAD_STEPS])
+        ucz_bad = int(s[L.STAT_UCZ_BAD_STEPS])
         out = {
             "scenario": self.scenario.name,
             "controller": self.controller,
@@ -210,22 +210,23 @@ class SimulationResult:
             "yaw_err_final": float(abs(self.yaw_err[-1])),
             "pos_err_rms_after_fault": rms,
             "pos_err_peak_after_fault": peak,
-            "thrust_max": s[L.ST_THRUST_MAX],
-            "thrust_max_over_weight": s[L.ST_THRUST_MAX] / (self.scenario.vehicle.mass * self.scenario.vehicle.gravity),
-            "torque_max_abs": s[L.ST_TORQUE_MAX : L.ST_TORQUE_MAX + 3].tolist(),
-            "torque_max_abs_after_1s": s[L.ST_TORQUE_MAX_AFTER_1S : L.ST_TORQUE_MAX_AFTER_1S + 3].tolist(),
+            "thrust_max": s[L.STAT_THRUST_MAX],
+            "thrust_max_over_weight": s[L.STAT_THRUST_MAX]
+            / (self.scenario.vehicle.mass * self.scenario.vehicle.gravity),
+            "torque_max_abs": s[L.STAT_TORQUE_MAX : L.STAT_TORQUE_MAX + 3].tolist(),
+            "torque_max_abs_after_1s": s[L.STAT_TORQUE_MAX_AFTER_1S : L.STAT_TORQUE_MAX_AFTER_1S + 3].tolist(),
             "torque_reversals_per_s": np.asarray(rate).tolist(),
-            "u_cz_min": s[L.ST_UCZ_MIN],
+            "u_cz_min": s[L.STAT_UCZ_MIN],
             "u_cz_nonpositive_steps": ucz_bad,
-            "u_cz_nonpositive_first_t": s[L.ST_UCZ_BAD_FIRST_T] if ucz_bad else None,
-            "barrier_left_steps": int(s[L.ST_BARRIER_STEPS]),
-            "barrier_left_first_t": s[L.ST_BARRIER_FIRST_T] if s[L.ST_BARRIER_STEPS] else None,
-            "theta_abs_max": s[L.ST_THETA_ABS_MAX],
+            "u_cz_nonpositive_first_t": s[L.STAT_UCZ_BAD_FIRST_T] if ucz_bad else None,
+            "barrier_left_steps": int(s[L.STAT_BARRIER_STEPS]),
+            "barrier_left_first_t": s[L.STAT_BARRIER_FIRST_T] if s[L.STAT_BARRIER_STEPS] else None,
+            "theta_abs_max": s[L.STAT_THETA_ABS_MAX],
             "fault_onset": onset,
-            "force_limit_fraction": s[L.ST_FORCE_LIMIT_STEPS] / max(s[L.ST_CTRL_STEPS], 1.0),
+            "force_limit_fraction": s[L.STAT_FORCE_LIMIT_STEPS] / max(s[L.STAT_CTRL_STEPS], 1.0),
             "torque_increment_rms_after_1s": (
-                np.sqrt(s[L.ST_DTAU_SQ : L.ST_DTAU_SQ + 3] / s[L.ST_CTRL_STEPS_AFTER_1S]).tolist()
-                if s[L.ST_CTRL_STEPS_AFTER_1S] > 0
+                np.sqrt(s[L.STAT_DTAU_SQ : L.STAT_DTAU_SQ + 3] / s[L.STAT_CTRL_STEPS_AFTER_1S]).tolist()
+                if s[L.STAT_CTRL_STEPS_AFTER_1S] > 0
                 else None
             ),
         }
@@ -243,30 +244,30 @@ class SimulationResult:
         vec = lambda k: s[k : k + 4].tolist()  # noqa: E731
         out.update(
             {
-                "rotor_cmd_min": vec(L.ST_FCMD_MIN),
-                "rotor_cmd_max": vec(L.ST_FCMD_MAX),
-                "rotor_cmd_max_after_fault": vec(L.ST_FCMD_MAX_AFTER_FAULT),
-                "rotor_cmd_min_after_fault": vec(L.ST_FCMD_MIN_AFTER_FAULT),
-                "rotor_thrust_min": vec(L.ST_ROTOR_MIN),
-                "rotor_thrust_max": vec(L.ST_ROTOR_MAX),
+                "rotor_cmd_min": vec(L.STAT_FCMD_MIN),
+                "rotor_cmd_max": vec(L.STAT_FCMD_MAX),
+                "rotor_cmd_max_after_fault": vec(L.STAT_FCMD_MAX_AFTER_FAULT),
+                "rotor_cmd_min_after_fault": vec(L.STAT_FCMD_MIN_AFTER_FAULT),
+                "rotor_thrust_min": vec(L.STAT_ROTOR_MIN),
+                "rotor_thrust_max": vec(L.STAT_ROTOR_MAX),
             }
         )
         if limited:
             f_max = scn.actuators.f_max(scn.vehicle)
-            after = s[L.ST_FCMD_MAX_AFTER_FAULT : L.ST_FCMD_MAX_AFTER_FAULT + 4]
+            after = s[L.STAT_FCMD_MAX_AFTER_FAULT : L.STAT_FCMD_MAX_AFTER_FAULT + 4]
             out.update(
                 {
                     "rotor_f_min": scn.actuators.f_min,
                     "rotor_f_max": f_max,
-                    "rotor_saturation_fraction": s[L.ST_SAT_STEPS] / max(s[L.ST_CTRL_STEPS], 1.0),
+                    "rotor_saturation_fraction": s[L.STAT_SAT_STEPS] / max(s[L.STAT_CTRL_STEPS], 1.0),
                     "rotor_saturation_fraction_after_1s": (
-                        s[L.ST_SAT_STEPS_AFTER_1S] / s[L.ST_CTRL_STEPS_AFTER_1S]
-                        if s[L.ST_CTRL_STEPS_AFTER_1S] > 0
+                        s[L.STAT_SAT_STEPS_AFTER_1S] / s[L.STAT_CTRL_STEPS_AFTER_1S]
+                        if s[L.STAT_CTRL_STEPS_AFTER_1S] > 0
                         else None
                     ),
-                    "rotor_utilisation_max": float(np.max(s[L.ST_FCMD_MAX : L.ST_FCMD_MAX + 4])) / f_max,
+                    "rotor_utilisation_max": float(np.max(s[L.STAT_FCMD_MAX : L.STAT_FCMD_MAX + 4])) / f_max,
                     "rotor_utilisation_max_after_fault": float(np.max(after)) / f_max,
-                    "unallocated_max_abs": vec(L.ST_UNALLOC_MAX),
+                    "unallocated_max_abs": vec(L.STAT_UNALLOC_MAX),
                 }
             )
         return out

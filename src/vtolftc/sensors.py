@@ -54,12 +54,12 @@ def gauss(seed, k, j):
 @leaf
 def measure(x, sim, k, out):
     """The measurement of state ``x`` (N_X,) at control step ``k`` into ``out`` (N_X,)."""
-    seed = sim[L.S_SEED]
-    std = sim[L.S_STD : L.S_STD + 12]
+    seed = sim[L.SIM_SEED]
+    std = sim[L.SIM_STD : L.SIM_STD + 12]
     for i in range(3):
         out[L.X_P + i] = x[L.X_P + i] + std[i] * gauss(seed, k, i)
         out[L.X_V + i] = x[L.X_V + i] + std[3 + i] * gauss(seed, k, 3 + i)
-        out[L.X_W + i] = x[L.X_W + i] + sim[L.S_GYRO_BIAS + i] + std[9 + i] * gauss(seed, k, 9 + i)
+        out[L.X_W + i] = x[L.X_W + i] + sim[L.SIM_GYRO_BIAS + i] + std[9 + i] * gauss(seed, k, 9 + i)
     r0 = std[6] * gauss(seed, k, 6)
     r1 = std[7] * gauss(seed, k, 7)
     r2 = std[8] * gauss(seed, k, 8)
@@ -81,8 +81,8 @@ def measure(x, sim, k, out):
 
 def pack_sensors(se, control_dt: float, sim: np.ndarray) -> None:
     """The ``[sensors]`` section into the simulation record ``sim`` (in place)."""
-    sim[L.S_SENSORS] = 1.0 if se.model == "noisy" else 0.0
-    sim[L.S_SEED] = se.seed
-    sim[L.S_DELAY] = round(se.delay / control_dt)
-    sim[L.S_STD : L.S_STD + 12] = [*se.position_std, *se.velocity_std, *se.attitude_std, *se.rate_std]
-    sim[L.S_GYRO_BIAS : L.S_GYRO_BIAS + 3] = se.gyro_bias
+    sim[L.SIM_SENSORS] = 1.0 if se.model == "noisy" else 0.0
+    sim[L.SIM_SEED] = se.seed
+    sim[L.SIM_DELAY] = round(se.delay / control_dt)
+    sim[L.SIM_STD : L.SIM_STD + 12] = [*se.position_std, *se.velocity_std, *se.attitude_std, *se.rate_std]
+    sim[L.SIM_GYRO_BIAS : L.SIM_GYRO_BIAS + 3] = se.gyro_bias

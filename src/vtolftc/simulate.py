@@ -93,8 +93,8 @@ def simulate(
     first = True
     while code == L.EXIT_RUNNING:
         if stop is not None and stop():
-            lp[L.LP_STATUS] = L.EXIT_INTERRUPTED
-        k0 = int(lp[L.LP_K])
+            lp[L.LOOP_STATUS] = L.EXIT_INTERRUPTED
+        k0 = int(lp[L.LOOP_K])
         ts = time.perf_counter()
         try:
             code = loop(*args, min(k0 + seg, n_steps + 1))
@@ -110,14 +110,14 @@ def simulate(
         elif segment_steps is None and took > 0.0:
             seg = int(min(max(seg * SEGMENT_SECONDS / took, 256), 4 * seg))
         if progress is not None:
-            progress(stage_time(int(lp[L.LP_K]), flown.sim.dt, 0), flown.sim.t_final)
+            progress(stage_time(int(lp[L.LOOP_K]), flown.sim.dt, 0), flown.sim.t_final)
     wall = time.perf_counter() - t0
-    k_end = int(lp[L.LP_K])
+    k_end = int(lp[L.LOOP_K])
     return SimulationResult(
         scenario=flown,
         controller=controller,
         status=ExitStatus(int(code)),
-        log=log[: int(lp[L.LP_N_LOG])].copy(),
+        log=log[: int(lp[L.LOOP_N_LOG])].copy(),
         stats=stats.copy(),
         t_end=float(stage_time(k_end, flown.sim.dt, 0)),
         steps=k_end,

@@ -77,14 +77,14 @@ def discretise(A, B, h: float):
 
 def pack_wind(d, vehicle, sim_dt: float, out: np.ndarray) -> None:
     """The wind of ``[disturbance]`` and the drag of ``[vehicle]`` into the simulation record ``out``."""
-    out[L.S_WIND_ON] = 1.0 if (vehicle.drag_linear > 0.0 or vehicle.drag_area > 0.0) else 0.0
-    out[L.S_DRAG_LIN] = vehicle.drag_linear
-    out[L.S_DRAG_QUAD] = 0.5 * 1.225 * vehicle.drag_area
-    out[L.S_WIND : L.S_WIND + 3] = d.wind
-    out[L.S_GUST : L.S_GUST + 3] = d.gust_amplitude
-    out[L.S_GUST_T0] = d.gust_start
-    out[L.S_GUST_D] = d.gust_duration
-    out[L.S_TURB_SEED] = d.seed
+    out[L.SIM_WIND_ON] = 1.0 if (vehicle.drag_linear > 0.0 or vehicle.drag_area > 0.0) else 0.0
+    out[L.SIM_DRAG_LIN] = vehicle.drag_linear
+    out[L.SIM_DRAG_QUAD] = 0.5 * 1.225 * vehicle.drag_area
+    out[L.SIM_WIND : L.SIM_WIND + 3] = d.wind
+    out[L.SIM_GUST : L.SIM_GUST + 3] = d.gust_amplitude
+    out[L.SIM_GUST_T0] = d.gust_start
+    out[L.SIM_GUST_D] = d.gust_duration
+    out[L.SIM_TURB_SEED] = d.seed
     if d.turbulence != "dryden":
         return
     p = dryden_parameters(d.dryden_altitude, d.dryden_wind6)
@@ -104,23 +104,23 @@ def pack_wind(d, vehicle, sim_dt: float, out: np.ndarray) -> None:
         lq[at : at + k, at : at + k] = l_d
         c[axis, at : at + k] = C[0] * (p[f"sigma_{key}"] / math.sqrt(var) if var > 0 else 0.0)
         at += k
-    out[L.S_TURB_ON] = 1.0
-    out[L.S_TURB_AD : L.S_TURB_AD + 25] = ad.ravel()
-    out[L.S_TURB_LQ : L.S_TURB_LQ + 25] = lq.ravel()
-    out[L.S_TURB_C : L.S_TURB_C + 15] = c.ravel()
-    out[L.S_TURB_HEADING] = d.dryden_heading
+    out[L.SIM_TURB_ON] = 1.0
+    out[L.SIM_TURB_AD : L.SIM_TURB_AD + 25] = ad.ravel()
+    out[L.SIM_TURB_LQ : L.SIM_TURB_LQ + 25] = lq.ravel()
+    out[L.SIM_TURB_C : L.SIM_TURB_C + 15] = c.ravel()
+    out[L.SIM_TURB_HEADING] = d.dryden_heading
 
 
 @leaf
 def turbulence_advance(sim, state, k, work):
     """The turbulence state (5,) one integration step on, with step k's deviates (in place)."""
-    seed = sim[L.S_TURB_SEED]
+    seed = sim[L.SIM_TURB_SEED]
     for i in range(5):
         work[i] = gauss(seed, k, CHANNEL0 + i)
     for i in range(5):
         acc = 0.0
         for j in range(5):
-            acc += sim[L.S_TURB_AD + 5 * i + j] * state[j] + sim[L.S_TURB_LQ + 5 * i + j] * work[j]
+            acc += sim[L.SIM_TURB_AD + 5 * i + j] * state[j] + sim[L.SIM_TURB_LQ + 5 * i + j] * work[j]
         work[5 + i] = acc
     for i in range(5):
         state[i] = work[5 + i]
@@ -130,22 +130,22 @@ def turbulence_advance(sim, state, k, work):
 def wind_velocity(sim, state, t, out):
     """The air's velocity (earth frame, 3) at time t: steady + gust + turbulence (held over the step)."""
     for i in range(3):
-        out[i] = sim[L.S_WIND + i]
-    t0, dur = sim[L.S_GUST_T0], sim[L.S_GUST_D]
+        out[i] = sim[L.SIM_WIND + i]
+    t0, dur = sim[L.SIM_GUST_T0], sim[L.SIM_GUST_D]
     if dur > 0.0 and t0 <= t <= t0 + dur:
         f = 0.5 * (1.0 - math.cos(2.0 * math.pi * (t - t0) / dur))
         for i in range(3):
-            out[i] += sim[L.S_GUST + i] * f
-    if sim[L.S_TURB_ON] != 0.0:
+            out[i] += sim[L.SIM_GUST + i] * f
+    if sim[L.SIM_TURB_ON] != 0.0:
         u = 0.0
         v = 0.0
         w = 0.0
         for j in range(5):
-            u += sim[L.S_TURB_C + j] * state[j]
-            v += sim[L.S_TURB_C + 5 + j] * state[j]
-            w += sim[L.S_TURB_C + 10 + j] * state[j]
-        ch = math.cos(sim[L.S_TURB_HEADING])
-        sh = math.sin(sim[L.S_TURB_HEADING])
+            u += sim[L.SIM_TURB_C + j] * state[j]
+            v += sim[L.SIM_TURB_C + 5 + j] * state[j]
+            w += sim[L.SIM_TURB_C + 10 + j] * state[j]
+        ch = math.cos(sim[L.SIM_TURB_HEADING])
+        sh = math.sin(sim[L.SIM_TURB_HEADING])
         out[0] += ch * u - sh * v
         out[1] += sh * u + ch * v
         out[2] += w
@@ -156,7 +156,7 @@ def drag_force(sim, v, air, out):
     """F = -c_lin (v - w) - q |v - w| (v - w) into ``out`` (3,) (added to what is there)."""
     r0, r1, r2 = v[0] - air[0], v[1] - air[1], v[2] - air[2]
     n = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
-    k = sim[L.S_DRAG_LIN] + sim[L.S_DRAG_QUAD] * n
+    k = sim[L.SIM_DRAG_LIN] + sim[L.SIM_DRAG_QUAD] * n
     out[0] -= k * r0
     out[1] -= k * r1
     out[2] -= k * r2

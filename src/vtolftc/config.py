@@ -387,7 +387,7 @@ class Scenario:
         return model_vehicle(self.vehicle, c.model_mass, c.model_inertia, c.model_inertia_scale)
 
     def with_controller(self, name: str) -> Scenario:
-        """This scenario flown by the named controller (``rftc`` or ``baseline``)."""
+        """This scenario flown by the named controller of the registry (``vtolftc.control.registry``)."""
         from .control.registry import controller_params
 
         c = controller_params(name, self.controller)

@@ -55,8 +55,8 @@ def simulate(
 
     Args:
         scenario: a Scenario (``vtolftc.load_scenario``), or a preset name or TOML path.
-        controller: ``"rftc"`` (the paper's law) or ``"baseline"`` (without its
-            fault-tolerant terms).
+        controller: a name of the registry (``vtolftc.control.registry.CONTROLLERS``): ``"rftc"``
+            (the paper's law, the default), ``"baseline"`` (without its fault-tolerant terms), ...
         disturbance_fn: optional extra disturbance ``fn(t, x, out)`` writing
             ``out[0:3] = d_f`` (earth frame, N) and ``out[3:6] = d_tau`` (body frame, N m) for
             time ``t`` and plant state ``x`` (13,); ``out`` is zero before each call. It is

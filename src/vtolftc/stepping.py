@@ -158,7 +158,8 @@ class Controller:
 
     @classmethod
     def from_scenario(cls, scenario: Scenario | str, name: str = "rftc") -> Controller:
-        """The controller ``name`` ("rftc", "baseline", "se3") with the scenario's vehicle, law and actuators."""
+        """The registered controller ``name`` (``vtolftc.control.registry.CONTROLLERS``) with the
+        scenario's vehicle, law and actuators."""
         return cls(scenario, name)
 
     def reset(self) -> None:

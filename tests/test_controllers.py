@@ -154,3 +154,26 @@ def test_pid_integrators_remove_the_sag_a_thrust_loss_leaves_in_se3():
     sag = 0.25 * 9.81 / scn.controller.se3_kp_pos[2]
     assert abs(se3.pos_err[-1, 2] + sag) < 0.1 * sag
     assert abs(pid.pos_err[-1, 2]) < 0.01 * sag
+
+
+def test_a_law_reads_its_own_outputs_under_its_own_names():
+    """se3 writes its attitude error e_R where rftc writes s_a of (26): ``result["e_R"]`` is that series,
+    and it is the attitude error (vee of (R_d^T R - R^T R_d) / 2) of the logged attitude and command;
+    a name no series and no law of the run has is a KeyError that lists the law's own names."""
+    from vtolftc.control.registry import CONTROLLERS, law
+    from vtolftc.rotation import rotation_of
+
+    scn = load_scenario("quad-rotor-fault", ["sim.t_final=2", "initial.position=[0.5,-0.5,4.5]"])
+    r = simulate(scn, "se3")
+    assert np.array_equal(r["e_R"], r["s_a"]) and np.array_equal(r["e_w"], r["s_p"])
+    k = len(r.time) // 2  # a row with a command well away from the attitude
+    rot, rd = rotation_of(r["gamma"][k]), rotation_of(r["gamma_c"][k])
+    s = 0.5 * (rd.T @ rot - rot.T @ rd)
+    assert np.allclose(r["e_R"][k], [-s[1, 2], s[0, 2], -s[0, 1]], atol=1e-12)
+    assert np.linalg.norm(r["e_R"][k]) > 0.0
+    with pytest.raises(KeyError, match="e_R"):
+        simulate(scn, "rftc")["e_R"]  # rftc's s_a is its manifold, not an attitude error
+    for name, c in CONTROLLERS.items():  # every law's own names point at a shared series
+        from vtolftc.result import SERIES
+
+        assert set(law(name).outputs.values()) <= set(SERIES), (name, c.law)

@@ -155,6 +155,18 @@ class SimulationResult:
     compile_time_s: float = 0.0
 
     def __getitem__(self, name: str) -> np.ndarray:
+        """The named series (``SERIES``), or one of the flown law's own names of a shared series
+        (``Law.outputs``: under ``se3``, ``"e_R"`` is the series ``"s_a"`` holds)."""
+        if name not in SERIES:
+            from .control.registry import law
+
+            own = law(self.controller).outputs
+            if name not in own:
+                raise KeyError(
+                    f"{name!r}: not a series of this run; series: {', '.join(SERIES)}; "
+                    f"{self.controller}'s own names: {', '.join(own) or 'none'}"
+                )
+            name = own[name]
         col, width, _ = SERIES[name]
         return self.log[:, col] if width == 1 else self.log[:, col : col + width]
 

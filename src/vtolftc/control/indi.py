@@ -145,4 +145,5 @@ LAW = Law(
     pack=pack,
     allocated=indi_allocated,
     check=check,
+    outputs={"e_R": "s_a", "e_w": "s_p"},  # its outer loops are the SE(3) law's
 )

@@ -28,7 +28,8 @@ Adding a law (checklist; ``tests/test_controllers.py`` flies every law of the re
 5. End the module with ``LAW = Law(name, description, step, params=PARAMS, state=STATE, keys=...,
    pack=pack)``, adding ``allocated`` (a kernel ``(cs, veh, h, unallocated)`` called after the
    rotor allocator cut the command), ``check`` (cross-key checks on the Scenario, raising
-   ConfigError), ``size`` and ``variants`` where the law needs them.
+   ConfigError), ``size``, ``variants`` and ``outputs`` (its own names of the shared output
+   series it fills with something else) where the law needs them.
 6. Add the module's name to ``registry.LAW_MODULES``.
 """
 
@@ -89,6 +90,9 @@ class Law:
             derives from the airframe with ``controller.sizing = "airframe"`` (``vtolftc.sizing``),
             or None.
         variants: further named controllers flying this law with other keys.
+        outputs: the law's own names of the shared output series it writes something else into,
+            name -> series of ``result.SERIES`` (se3 writes e_R where rftc writes s_a of (26):
+            ``{"e_R": "s_a"}``), so that ``result["e_R"]`` reads what the law means.
     """
 
     name: str
@@ -103,6 +107,7 @@ class Law:
     check: Callable | None = None
     size: Callable | None = None
     variants: tuple[Variant, ...] = field(default=())
+    outputs: Mapping[str, str] = field(default_factory=dict)
 
     def __post_init__(self):
         if self.output_level not in OUTPUT_LEVELS:

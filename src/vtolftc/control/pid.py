@@ -182,4 +182,5 @@ LAW = Law(
     state=STATE,
     keys=KEYS,
     pack=pack,
+    outputs={"e_w": "s_a", "e_q": "s_p"},  # rate error; attitude error as a rotation vector
 )

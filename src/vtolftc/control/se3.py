@@ -118,4 +118,5 @@ LAW = Law(
     state=STATE,
     keys=KEYS,
     pack=pack,
+    outputs={"e_R": "s_a", "e_w": "s_p"},
 )

@@ -7,8 +7,8 @@ Each (preset, controller) is flown with ``simulate`` (horizon ``--t-final`` if g
 preset's); its fingerprint is the SHA-256 of the whole log, of the running statistics, of its
 exit status and of its ``metrics()`` without the timing keys. ``simulate_batch`` and the stepping
 ``Controller`` are checked too: a batch of every run, and the first 200 control steps of every
-pair stepped through ``Controller.step``. Prints one line per pair and the number that differ;
-exits 1 if any does.
+pair stepped through ``Controller.step``. Prints one line per pair and the number that differ
+(pairs of a controller registered after the record are new, not compared); exits 1 if any differs.
 """
 
 from __future__ import annotations
@@ -75,10 +75,11 @@ def main() -> int:
     with open(a.file) as fh:
         old = json.load(fh)
     new = fingerprints(old["t_final"])
-    bad = [k for k in sorted(set(old["runs"]) | set(new)) if old["runs"].get(k) != new.get(k)]
+    bad = [k for k in sorted(old["runs"]) if old["runs"][k] != new.get(k)]
     for k in bad:
-        print(f"DIFFERS {k}: {old['runs'].get(k)} -> {new.get(k)}")
-    print(f"{len(new)} fingerprints, {len(bad)} differ")
+        print(f"DIFFERS {k}: {old['runs'][k]} -> {new.get(k)}")
+    added = sorted(set(new) - set(old["runs"]))  # a controller registered since the record: nothing to compare
+    print(f"{len(old['runs'])} fingerprints, {len(bad)} differ; {len(added)} new (not in the record)")
     return 1 if bad else 0
 
 

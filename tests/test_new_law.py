@@ -104,9 +104,9 @@ def test_a_new_law_is_one_file_plus_one_registry_line_and_flies_in_every_entry_p
     (pkg / "control" / "damped.py").write_text(NEW_LAW)
     reg = pkg / "control" / "registry.py"
     text = reg.read_text()
-    line = '    "pid",\n'
-    assert text.count(line) == 1, "the registry's list of law modules is not as the checklist says"
-    reg.write_text(text.replace(line, line + '    "damped",\n'))  # the one registry line
+    head = "LAW_MODULES = (\n"
+    at = text.index("\n)\n", text.index(head)) + 1  # the end of the list of law modules
+    reg.write_text(text[:at] + '    "damped",\n' + text[at:])  # the one registry line
 
     env = dict(os.environ, PYTHONPATH=str(src), VTOLFTC_CACHE_DIR=str(tmp_path / "cache"))
     env.pop("NUMBA_DISABLE_JIT", None)

@@ -279,7 +279,7 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
                     veh[L.VEH_LAYOUT] != 0.0,
                 )
                 if cut:
-                    allocated(cp, cs, veh, h_ctrl, unalloc)  # the law's hook: actuator feedback of saturation
+                    allocated(cp, cs, cveh, h_ctrl, unalloc)  # the law's hook: actuator feedback of saturation
             elif stage_kind == L.ROTOR_STAGE_SPLIT:
                 unmix(thrust_n, tau_n, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], f_cmd, veh[L.VEH_LAYOUT] != 0.0)
             if k == 0:

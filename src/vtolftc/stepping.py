@@ -212,7 +212,7 @@ class Controller:
                 self._a_work, v[L.VEH_LAYOUT] != 0.0,
             )  # fmt: skip
             if cut:
-                allocated(self._cp, self._cs, v, self.period, unalloc)  # the law's hook, as in the simulator
+                allocated(self._cp, self._cs, self._cveh, self.period, unalloc)  # the law's hook, as in the simulator
         flag = int(out[L.CO_FLAG])
         return Command(
             thrust=float(thrust),

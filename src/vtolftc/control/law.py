@@ -83,7 +83,8 @@ class Law:
         keys: its ``[controller]`` keys, name -> ``schema.key(...)`` field.
         pack: ``pack(c, cp, ctx)`` writes its parameters.
         output_level: the cascade level of its output (``OUTPUT_LEVELS``).
-        allocated: a kernel ``(cs, veh, h, unallocated)`` called after each control step in which
+        allocated: a kernel ``(cs, veh, h, unallocated)`` (``veh``: the vehicle as the law knows it)
+            called after each control step in which
             the rotor allocator cut the command (actuator feedback), or None.
         check: ``check(scenario)`` raising ConfigError for keys that do not go together, or None.
         size: ``size(c, raw, model, actuators, sim, plant)`` -> {key: (value, why)}: the keys it

@@ -31,6 +31,7 @@ LAW_MODULES = (
     "se3",
     "indi",
     "pid",
+    "l1",
 )
 
 LAWS: tuple[Law, ...] = tuple(importlib.import_module(f"{__package__}.{m}").LAW for m in LAW_MODULES)

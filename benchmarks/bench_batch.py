@@ -23,7 +23,7 @@ import time
 import numba
 
 from vtolftc import load_scenario, simulate
-from vtolftc.batch import simulate_batch
+from vtolftc.sim.batch import simulate_batch
 
 
 def _runs(n: int) -> list:
@@ -55,7 +55,7 @@ def main() -> None:
 
 ONE_PROCESS = (
     "import sys, time; sys.path.insert(0, {here!r}); from bench_batch import _runs; "
-    "from vtolftc.batch import simulate_batch; runs = _runs(100); simulate_batch(runs[:1], threads=1); "
+    "from vtolftc.sim.batch import simulate_batch; runs = _runs(100); simulate_batch(runs[:1], threads=1); "
     "time.sleep({wait}); t = time.perf_counter(); res = simulate_batch(runs, threads=1); "
     "print(sum(r.steps for r in res) / (time.perf_counter() - t))"
 )

@@ -21,8 +21,8 @@ import sys
 import numpy as np
 
 from vtolftc import Controller, load_scenario, preset_names, simulate
-from vtolftc.batch import simulate_batch
 from vtolftc.control.registry import CONTROLLERS
+from vtolftc.sim.batch import simulate_batch
 
 TIMING = ("wall_time_s", "compile_time_s", "steps_per_s", "realtime_factor")
 

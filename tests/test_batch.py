@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from vtolftc import ConfigError, load_scenario, simulate
-from vtolftc.batch import simulate_batch
 from vtolftc.errors import ConfigTypeError
+from vtolftc.sim.batch import simulate_batch
 
 TIMING = {"wall_time_s", "steps_per_s", "compile_time_s"}
 

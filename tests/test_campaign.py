@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 from vtolftc import ConfigError
-from vtolftc.campaign import load_spec, read_rows, run_campaign
-from vtolftc.campaign_report import report, summary
 from vtolftc.cli import main
 from vtolftc.errors import OutputError
+from vtolftc.studies.campaign import load_spec, read_rows, run_campaign
+from vtolftc.studies.campaign_report import report, summary
 
 SPEC = """
 base = "practical-b"
@@ -71,7 +71,7 @@ def test_a_campaign_killed_with_sigkill_resumes_to_exactly_the_full_set(tmp_path
     spec_path = _spec(tmp_path, runs=24)
     out = tmp_path / "killed"
     code = (
-        "import sys; from vtolftc.campaign import load_spec, run_campaign; "
+        "import sys; from vtolftc.studies.campaign import load_spec, run_campaign; "
         "run_campaign(load_spec(sys.argv[1]), sys.argv[2], chunk_runs=4)"
     )
     proc = subprocess.Popen([sys.executable, "-c", code, str(spec_path), str(out)], start_new_session=True)
@@ -158,7 +158,7 @@ def test_runs_must_be_positive_and_a_folder_of_another_campaign_is_refused(tmp_p
 
 def test_a_dask_localcluster_gives_the_same_rows_as_the_local_engine(tmp_path):
     pytest.importorskip("distributed")
-    from vtolftc.campaign import dask_client
+    from vtolftc.studies.campaign import dask_client
 
     spec = load_spec(_spec(tmp_path))
     run_campaign(spec, tmp_path / "here", chunk_runs=2)
@@ -241,7 +241,7 @@ def test_keep_series_must_be_a_count(tmp_path, capsys):
 
 def test_a_dask_worker_killed_mid_chunk_loses_only_that_chunk(tmp_path):
     pytest.importorskip("distributed")
-    from vtolftc.campaign import dask_client
+    from vtolftc.studies.campaign import dask_client
 
     spec = load_spec(_spec(tmp_path, runs=6))  # 12 runs, 6 chunks of 2
     run_campaign(spec, tmp_path / "here", chunk_runs=2)

@@ -5,7 +5,7 @@ import json
 import pytest
 
 from vtolftc.cli import main
-from vtolftc.report import report_runs
+from vtolftc.studies.reproduce import report_runs
 
 
 def test_run_writes_metrics_series_and_figures(tmp_path, capsys):

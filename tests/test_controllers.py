@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from vtolftc import Controller, ExitStatus, Setpoint, State, load_scenario, simulate
-from vtolftc import layout as L
 from vtolftc.control.registry import CONTROLLERS, LAW_CODES
+from vtolftc.sim import records as L
 
 
 @pytest.mark.parametrize("name", sorted(CONTROLLERS))
@@ -161,7 +161,7 @@ def test_a_law_reads_its_own_outputs_under_its_own_names():
     and it is the attitude error (vee of (R_d^T R - R^T R_d) / 2) of the logged attitude and command;
     a name no series and no law of the run has is a KeyError that lists the law's own names."""
     from vtolftc.control.registry import CONTROLLERS, law
-    from vtolftc.rotation import rotation_of
+    from vtolftc.model.rotation import rotation_of
 
     scn = load_scenario("quad-rotor-fault", ["sim.t_final=2", "initial.position=[0.5,-0.5,4.5]"])
     r = simulate(scn, "se3")
@@ -174,6 +174,6 @@ def test_a_law_reads_its_own_outputs_under_its_own_names():
     with pytest.raises(KeyError, match="e_R"):
         simulate(scn, "rftc")["e_R"]  # rftc's s_a is its manifold, not an attitude error
     for name, c in CONTROLLERS.items():  # every law's own names point at a shared series
-        from vtolftc.result import SERIES
+        from vtolftc.sim.result import SERIES
 
         assert set(law(name).outputs.values()) <= set(SERIES), (name, c.law)

@@ -9,7 +9,7 @@ from scipy.linalg import expm
 
 from vtolftc import Controller, ExitStatus, load_scenario, simulate
 from vtolftc.control import l1
-from vtolftc.rotation import rotation_of
+from vtolftc.model.rotation import rotation_of
 
 
 def _quat_to_r(q):

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from vtolftc import layout as L
 from vtolftc import load_scenario
-from vtolftc import rotation as rot
-from vtolftc.simulate import control_at, control_steps
+from vtolftc.model import rotation as rot
+from vtolftc.sim import records as L
+from vtolftc.sim.run import control_at, control_steps
 
 
 def test_force_command_at_t0_matches_hand_computation():
@@ -95,7 +95,7 @@ def test_finite_difference_estimates_are_exact_on_a_quadratic_command():
     second 2 a, from the third step on (the first steps give zeros: no history yet)."""
     from vtolftc.control.registry import N_CSTATE
     from vtolftc.control.rftc import _estimate_derivatives
-    from vtolftc.simulate import pack_controller
+    from vtolftc.sim.run import pack_controller
 
     scn = load_scenario("paper-a", ["sim.dt=1e-3", "sim.control_dt=1e-3"])
     h = scn.sim.control_dt
@@ -120,7 +120,7 @@ def test_derivative_filter_estimates_the_rate_and_acceleration_of_a_slow_command
     and the sampling (measured 0.02 on the acceleration at this h, 0.19 at h = 1 ms)."""
     from vtolftc.control.registry import N_CSTATE
     from vtolftc.control.rftc import _estimate_derivatives
-    from vtolftc.simulate import pack_controller
+    from vtolftc.sim.run import pack_controller
 
     scn = load_scenario("paper-a", ["controller.derivatives='filter'", "sim.dt=1e-4", "sim.control_dt=1e-4"])
     h = scn.sim.control_dt

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from vtolftc import ConfigError, Controller, load_scenario, simulate
-from vtolftc import layout as L
 from vtolftc.cli import main
+from vtolftc.sim import records as L
 
 SHORT = ["sim.t_final=32"]
 

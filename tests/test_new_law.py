@@ -20,10 +20,10 @@ ROOT = Path(__file__).resolve().parents[1]
 
 NEW_LAW = '''"""A test law: the SE(3) law's outer loops with a rate damping of its own."""
 
-from .. import layout as L
 from .._jit import kernel
-from ..layout import Record
-from ..schema import key
+from ..scenario.schema import key
+from ..sim import records as L
+from ..sim.records import Record
 from . import se3
 from .common import body_torque
 from .law import Law
@@ -61,7 +61,7 @@ from pathlib import Path
 import numpy as np
 import vtolftc
 from vtolftc import Controller, load_scenario, simulate
-from vtolftc.batch import simulate_batch
+from vtolftc.sim.batch import simulate_batch
 from vtolftc.control.registry import CONTROLLERS
 
 assert vtolftc.__file__.startswith(sys.argv[1]), vtolftc.__file__

@@ -6,13 +6,13 @@ import numpy as np
 from conftest import quiet
 from numpy.testing import assert_allclose
 
-from vtolftc import layout as L
 from vtolftc import load_scenario, simulate
-from vtolftc.actuators import mix, rotor_thrusts, unmix
-from vtolftc.dynamics import applied_wrench, plant_derivative, rk4_step
-from vtolftc.rotation import quat_of, quat_rotation_of
-from vtolftc.signals import parse_terms
-from vtolftc.simulate import pack_rotor_faults, pack_vehicle
+from vtolftc.model.actuators import mix, rotor_thrusts, unmix
+from vtolftc.model.dynamics import applied_wrench, plant_derivative, rk4_step
+from vtolftc.model.rotation import quat_of, quat_rotation_of
+from vtolftc.model.signals import parse_terms
+from vtolftc.sim import records as L
+from vtolftc.sim.run import pack_rotor_faults, pack_vehicle
 
 
 def _veh(inertia=(4.856e-3, 4.856e-3, 8.801e-3)):
@@ -103,7 +103,7 @@ def test_mixer_round_trip_and_rotor_faults(rng):
 
 
 def test_signal_expressions_parse_to_the_paper_terms():
-    from vtolftc.signals import SignalBank
+    from vtolftc.model.signals import SignalBank
 
     expr = "0.4*sin(2*t + 0.2) - 0.4*exp(-0.3*t)"
     bank = SignalBank.build([parse_terms(expr, "x")], [0.0], [0.0])

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from vtolftc import layout as L
 from vtolftc import load_scenario, simulate
 from vtolftc.cli import main
 from vtolftc.control.rftc import limit_force_command
-from vtolftc.report import BASELINE_WORSE, PRACTICAL_REQUIREMENTS
-from vtolftc.simulate import control_at
+from vtolftc.sim import records as L
+from vtolftc.sim.run import control_at
+from vtolftc.studies.reproduce import BASELINE_WORSE, PRACTICAL_REQUIREMENTS
 
 OFF = [
     "controller.eta_floor_p=0",
@@ -106,7 +106,7 @@ def test_limits_keep_ucz_positive_where_the_paper_law_does_not():
 
 
 def test_filtered_command_starts_at_the_measured_attitude_and_points_the_thrust_along_u_c():
-    from vtolftc import rotation as rot
+    from vtolftc.model import rotation as rot
 
     scn = load_scenario("practical-a", ["initial.euler=[0.1,-0.05,0.3]"])
     out = control_at(scn, 0.0)

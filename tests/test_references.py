@@ -3,10 +3,10 @@
 import numpy as np
 from numpy.testing import assert_allclose
 
-from vtolftc import layout as L
 from vtolftc import load_scenario
-from vtolftc.references import reference_of
-from vtolftc.simulate import pack_reference
+from vtolftc.model.references import reference_of
+from vtolftc.sim import records as L
+from vtolftc.sim.run import pack_reference
 
 
 def _check(ref):

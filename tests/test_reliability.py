@@ -15,10 +15,10 @@ from conftest import quiet
 
 from vtolftc import ExitStatus, load_scenario, simulate
 from vtolftc.cli import EXIT_ENDED_EARLY, EXIT_OK, EXIT_USAGE, main
-from vtolftc.config import Scenario, Sim, Vehicle
 from vtolftc.errors import ConfigError, ConfigTypeError, OutputError, ScenarioNotFound, ScenarioWarning
-from vtolftc.outputs import LOCK_NAME, MANIFEST_NAME, OutputFolder, write_text
-from vtolftc.signals import parse_terms
+from vtolftc.io.outputs import LOCK_NAME, MANIFEST_NAME, OutputFolder, write_text
+from vtolftc.model.signals import parse_terms
+from vtolftc.scenario.config import Scenario, Sim, Vehicle
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ["--set", "sim.t_final=0.01", "--set", "sim.dt=1e-4", "--set", "sim.control_dt=1e-4", "--set", "sim.log_dt=1e-3"]

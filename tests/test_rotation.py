@@ -5,7 +5,7 @@ import math
 import numpy as np
 from numpy.testing import assert_allclose
 
-from vtolftc import rotation as rot
+from vtolftc.model import rotation as rot
 
 
 def test_rotation_is_orthonormal_with_unit_determinant(rng):

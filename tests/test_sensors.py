@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from vtolftc import ConfigError, Controller, load_scenario, simulate
-from vtolftc import layout as L
-from vtolftc.sensors import gauss, measure, pack_sensors
-from vtolftc.simulate import pack_sim
+from vtolftc.model.sensors import gauss, measure, pack_sensors
+from vtolftc.sim import records as L
+from vtolftc.sim.run import pack_sim
 
 
 def test_exact_model_ignores_every_sensor_figure_bit_for_bit():

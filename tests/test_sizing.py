@@ -58,7 +58,7 @@ def test_explicit_keys_win_and_the_saved_scenario_is_the_same_law(tmp_path):
     lighter = _sized(load_scenario("airframe-fault"))  # 0.85 kg
     assert s["thrust_max_g"] == lighter["thrust_max_g"]  # T/W is a ratio: the same
     assert s["rho_a"][0] == pytest.approx(lighter["rho_a"][0] * 1.2 / 0.85)  # rotor margin grows with m g
-    from vtolftc.config import from_dict
+    from vtolftc.scenario.config import from_dict
 
     again = from_dict(scn.to_dict(), name=scn.name)  # what `run` saves as scenario.toml
     assert again.controller == scn.controller and again.sized == ()

@@ -7,7 +7,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from vtolftc import Command, ConfigError, Controller, Setpoint, State, load_scenario, plant_step, simulate
-from vtolftc import rotation as rot
+from vtolftc.model import rotation as rot
 
 NOMINAL = ["faults.onset=100", "disturbance.kind='none'", "sim.t_final=3", "sim.log_dt=1e-3"]
 

@@ -8,8 +8,8 @@ import pytest
 from scipy.signal import welch
 
 from vtolftc import ConfigError, load_scenario, simulate
-from vtolftc.config import Disturbance
-from vtolftc.wind import V_MIN, dryden_parameters, turbulence_record
+from vtolftc.model.wind import V_MIN, dryden_parameters, turbulence_record
+from vtolftc.scenario.config import Disturbance
 
 
 def _phi(omega, sigma, L_, V, first):

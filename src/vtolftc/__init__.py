@@ -11,11 +11,13 @@ Typical use::
     print(result.status, result.metrics()["pos_err_final"])
 """
 
-from .config import Scenario, load_scenario, preset_names
+import sys
+
+from .control.stepping import Command, Controller, Setpoint, State, plant_step
 from .errors import ConfigError, VtolftcError
-from .result import ExitStatus, SimulationResult
-from .simulate import simulate
-from .stepping import Command, Controller, Setpoint, State, plant_step
+from .scenario.config import Scenario, load_scenario, preset_names
+from .sim.result import ExitStatus, SimulationResult
+from .sim.run import simulate
 
 __all__ = [
     "Command",
@@ -33,3 +35,7 @@ __all__ = [
     "simulate",
 ]
 __version__ = "0.1.0"
+
+from . import _moved  # noqa: E402 - the modules' old names, once the package is imported
+
+_moved.install(sys.modules[__name__])

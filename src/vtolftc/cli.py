@@ -189,12 +189,12 @@ def folder_name(name: str) -> str:
 
 
 def cmd_run(args, stop: StopFlag) -> int:
-    from . import plots
-    from .config import load_scenario
     from .errors import ConfigError
-    from .outputs import OutputFolder
-    from .result import EXPORT_FORMATS
-    from .simulate import simulate
+    from .io import plots
+    from .io.outputs import OutputFolder
+    from .scenario.config import load_scenario
+    from .sim.result import EXPORT_FORMATS
+    from .sim.run import simulate
 
     formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
     for f in formats or ("",):
@@ -245,7 +245,7 @@ def cmd_run(args, stop: StopFlag) -> int:
 
 
 def _status_code(status, stop: StopFlag) -> int:
-    from .result import ExitStatus
+    from .sim.result import ExitStatus
 
     if status is ExitStatus.INTERRUPTED:
         return stop.exit_code()
@@ -253,8 +253,8 @@ def _status_code(status, stop: StopFlag) -> int:
 
 
 def cmd_check(args, stop: StopFlag) -> int:
-    from . import conditions
-    from .config import load_scenario
+    from .scenario.config import load_scenario
+    from .studies import conditions
 
     scn = load_scenario(args.scenario, args.set)
     conds = conditions.evaluate(scn)
@@ -306,9 +306,9 @@ class CampaignProgress:
 
 
 def cmd_campaign(args, stop: StopFlag) -> int:
-    from .campaign import check_keep_series, load_spec, run_campaign
-    from .campaign_report import report
     from .errors import ConfigError
+    from .studies.campaign import check_keep_series, load_spec, run_campaign
+    from .studies.campaign_report import report
 
     if args.spec == "report":
         if args.dir is None:
@@ -331,7 +331,7 @@ def cmd_campaign(args, stop: StopFlag) -> int:
         raise ConfigError("--workers", args.workers, "a whole number >= 1")
     client = None
     if args.workers is not None or args.scheduler is not None:
-        from .campaign import dask_client
+        from .studies.campaign import dask_client
 
         client = dask_client(args.scheduler, args.workers)
     prog = CampaignProgress()
@@ -359,21 +359,21 @@ def cmd_campaign(args, stop: StopFlag) -> int:
 
 
 def cmd_animate(args, stop: StopFlag) -> int:
-    from .animate import animate
+    from .io.animate import animate
 
     print(f"wrote {animate(args.run_dir, args.out)}")
     return EXIT_OK
 
 
 def cmd_report(args, stop: StopFlag) -> int:
-    from .run_report import report
+    from .studies.run_report import report
 
     print(f"wrote {report(args.run_dir)}")
     return EXIT_OK
 
 
 def cmd_reproduce(args, stop: StopFlag) -> int:
-    from .report import reproduce
+    from .studies.reproduce import reproduce
 
     outcome = reproduce(args.out, stop=stop, progress_factory=TerminalProgress)
     if outcome.interrupted:
@@ -382,8 +382,8 @@ def cmd_reproduce(args, stop: StopFlag) -> int:
 
 
 def cmd_compare(args, stop: StopFlag) -> int:
-    from .compare import compare
-    from .config import load_scenario
+    from .scenario.config import load_scenario
+    from .studies.compare import compare
 
     scn = load_scenario(args.scenario, args.set)
     names = [c.strip() for c in args.controllers.split(",") if c.strip()]
@@ -397,7 +397,7 @@ def cmd_compare(args, stop: StopFlag) -> int:
 
 
 def cmd_presets(args, stop: StopFlag) -> int:
-    from .config import load_scenario, preset_names
+    from .scenario.config import load_scenario, preset_names
 
     for name in preset_names():
         print(f"{name:<18} {load_scenario(name).description}")
@@ -407,7 +407,7 @@ def cmd_presets(args, stop: StopFlag) -> int:
 def cmd_keys(args, stop: StopFlag) -> int:
     from dataclasses import fields
 
-    from .config import SECTIONS, Scenario
+    from .scenario.config import SECTIONS, Scenario
 
     defaults = Scenario().to_dict()
     for sec, cls in SECTIONS.items():

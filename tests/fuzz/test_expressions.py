@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from vtolftc.errors import ConfigError
-from vtolftc.signals import SignalBank, parse_terms
+from vtolftc.model.signals import SignalBank, parse_terms
 
 NS = {"sin": math.sin, "cos": math.cos, "exp": math.exp, "pi": math.pi, "e": math.e, "__builtins__": {}}
 

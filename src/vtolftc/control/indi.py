@@ -30,11 +30,11 @@ from __future__ import annotations
 
 import math
 
-from .. import layout as L
 from .._jit import kernel
 from ..errors import ConfigError
-from ..layout import Record
-from ..schema import key
+from ..scenario.schema import key
+from ..sim import records as L
+from ..sim.records import Record
 from . import se3
 from .common import derivative_filter
 from .law import Law

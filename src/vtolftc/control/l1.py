@@ -44,10 +44,10 @@ from __future__ import annotations
 
 import math
 
-from .. import layout as L
 from .._jit import kernel
-from ..layout import Record
-from ..schema import key
+from ..scenario.schema import key
+from ..sim import records as L
+from ..sim.records import Record
 from . import se3
 from .common import body_torque, gyroscopic
 from .law import Law

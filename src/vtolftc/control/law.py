@@ -10,9 +10,9 @@ Adding a law (checklist; ``tests/test_controllers.py`` flies every law of the re
 ``tests/test_new_law.py`` follows this checklist in a copy of the package):
 
 1. In ``vtolftc/control/<name>.py``, declare its records over the flat arrays of
-   ``vtolftc.layout``: parameters ``C_* = PARAMS.field(width)`` on ``PARAMS = layout.law_params()``
+   ``vtolftc.sim.records``: parameters ``C_* = PARAMS.field(width)`` on ``PARAMS = records.law_params()``
    (they follow the header ``C_KIND``, ``C_UCZ_STOP``, ``C_BARRIER_STOP``), state
-   ``CS_* = STATE.field(width)`` on ``STATE = layout.law_state()`` (zero before the first step).
+   ``CS_* = STATE.field(width)`` on ``STATE = records.law_state()`` (zero before the first step).
 2. Write its step kernel ``name_step(x, t, ref, veh, cp, cs, h, wk, vw, out)`` (``@kernel``: no
    I/O, no allocation): state ``x`` (N_X,) as the law measures it, time ``t`` [s], the reference
    output ``ref`` (N_REFOUT,), the vehicle as the law knows it ``veh`` (N_VEH,), its parameters
@@ -39,7 +39,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..layout import Record
+from ..sim.records import Record
 
 OUTPUT_LEVELS = ("wrench",)  # the cascade levels a law may output: thrust and body torque
 
@@ -78,8 +78,8 @@ class Law:
         name: its ``--controller`` name.
         description: one line for ``--controller`` help, ``compare`` and the docs.
         step: its step kernel.
-        params: its parameter record (``layout.law_params()``).
-        state: its state record (``layout.law_state()``).
+        params: its parameter record (``records.law_params()``).
+        state: its state record (``records.law_state()``).
         keys: its ``[controller]`` keys, name -> ``schema.key(...)`` field.
         pack: ``pack(c, cp, ctx)`` writes its parameters.
         output_level: the cascade level of its output (``OUTPUT_LEVELS``).
@@ -88,7 +88,7 @@ class Law:
             the rotor allocator cut the command (actuator feedback), or None.
         check: ``check(scenario)`` raising ConfigError for keys that do not go together, or None.
         size: ``size(c, raw, model, actuators, sim, plant)`` -> {key: (value, why)}: the keys it
-            derives from the airframe with ``controller.sizing = "airframe"`` (``vtolftc.sizing``),
+            derives from the airframe with ``controller.sizing = "airframe"`` (``vtolftc.scenario.sizing``),
             or None.
         variants: further named controllers flying this law with other keys.
         outputs: the law's own names of the shared output series it writes something else into,

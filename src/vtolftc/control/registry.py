@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import layout as L
 from .._jit import kernel
+from ..sim import records as L
 from .law import Law, PackContext
 
 # The modules of vtolftc.control that declare a law (``LAW = Law(...)``), in the order of their codes.

@@ -45,15 +45,22 @@ from dataclasses import replace
 
 import numpy as np
 
-from .. import layout as L
 from .._jit import kernel, leaf
 from ..errors import ConfigError
-from ..rotation import quat_to_rotation, rotation_to_euler, theta_dot_matrix, theta_inverse, theta_matrix, wrap_angle
-from ..schema import SQRT3_3, key
+from ..model.rotation import (
+    quat_to_rotation,
+    rotation_to_euler,
+    theta_dot_matrix,
+    theta_inverse,
+    theta_matrix,
+    wrap_angle,
+)
+from ..scenario.schema import SQRT3_3, key
+from ..sim import records as L
 from .common import derivative_filter, gyroscopic
 from .law import Law, Variant
 
-# ---- records: the law's parameters (``C_*``, after the header of ``layout``) and state (``CS_*``)
+# ---- records: the law's parameters (``C_*``, after the header of ``sim.records``) and state (``CS_*``)
 PARAMS = L.law_params()
 C_CP = PARAMS.field(1)
 C_KP = PARAMS.field(1)
@@ -372,7 +379,7 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     the command's derivatives, the barrier manifold (26), varpi (27) and the torque (28).
 
     Args:
-        x: plant state (N_X,), see ``vtolftc.layout``.
+        x: plant state (N_X,), see ``vtolftc.sim.records``.
         t: time [s].
         ref: reference output (N_REFOUT,) at ``t``.
         veh: vehicle parameters (N_VEH,).
@@ -643,8 +650,8 @@ def check(scn) -> None:
 
 
 def size(c, raw, model, actuators, sim, plant) -> dict:
-    """The practical law's vehicle-dependent keys not set in ``raw``, from the airframe (``vtolftc.sizing``)."""
-    from ..sizing import size as size_from_airframe
+    """The practical law's vehicle-dependent keys not set in ``raw``, from the airframe (``vtolftc.scenario.sizing``)."""
+    from ..scenario.sizing import size as size_from_airframe
 
     return size_from_airframe(c, raw, model, actuators, sim, plant=plant)
 

@@ -8,7 +8,7 @@
     u2    = J (-k_R e_R - k_w e_w) + omega x J omega                 torque, body frame
 
 It has no fault-tolerant terms: a peer to compare the paper's law with. Outputs at the wrench
-level, like ``rftc_step``, into the same controller output record (``layout.CO_*``): the force
+level, like ``rftc_step``, into the same controller output record (``records.CO_*``): the force
 command F_des / m goes where (23)'s u_c goes and the Euler angles of R_d where gamma_c goes, so
 the loop, the log and the metrics read every law alike. No flag is raised: the law is defined
 for any F_des != 0, as RotorPy's is (F_des,z <= 0 asks for an upside-down attitude).
@@ -16,10 +16,10 @@ for any F_des != 0, as RotorPy's is (F_des,z <= 0 asks for an upside-down attitu
 
 from __future__ import annotations
 
-from .. import layout as L
 from .._jit import kernel
-from ..rotation import quat_to_rotation, rotation_to_euler
-from ..schema import key
+from ..model.rotation import quat_to_rotation, rotation_to_euler
+from ..scenario.schema import key
+from ..sim import records as L
 from .common import body_torque, desired_rotation
 from .law import Law
 

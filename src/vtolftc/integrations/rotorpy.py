@@ -9,10 +9,10 @@
 ``rotor_pos``, C = k_m / k_eta, rotor limits k_eta w_min^2, k_eta w_max^2 and the motor time
 constant ``tau_m``. The law's parameters come from the ``base`` scenario, by default
 ``airframe-fault``, which sizes them from that vehicle and from ``control_dt``
-(``controller.sizing = "airframe"``, ``vtolftc.sizing``); ``overrides`` (``--set`` lines) win.
+(``controller.sizing = "airframe"``, ``vtolftc.scenario.sizing``); ``overrides`` (``--set`` lines) win.
 
 ``FaultyMultirotor(quad_params, faults)`` is RotorPy's own vehicle model with vtolftc's faults
-(a ``vtolftc.config.Faults`` record: per rotor (13)-(14) and on the wrench (8)-(9)).
+(a ``vtolftc.scenario.config.Faults`` record: per rotor (13)-(14) and on the wrench (8)-(9)).
 
 RotorPy is imported only where it is used (``FaultyMultirotor``): ``RotorPyController`` reads the
 dicts RotorPy passes and needs nothing of it.
@@ -28,10 +28,10 @@ import math
 
 import numpy as np
 
-from ..config import load_scenario
+from ..control.stepping import Controller, Setpoint, State
 from ..errors import ConfigError, ConfigTypeError
-from ..rotation import quat_of, theta_of
-from ..stepping import Controller, Setpoint, State
+from ..model.rotation import quat_of, theta_of
+from ..scenario.config import load_scenario
 
 REQUIRED = (
     "mass", "Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz", "num_rotors", "rotor_pos", "rotor_directions",
@@ -135,7 +135,7 @@ class RotorPyController:
             jerk=fo.get("x_dddot", np.zeros(3)), snap=fo.get("x_ddddot", np.zeros(3)),
         )  # fmt: skip
         cmd = self.controller.step(float(t), s, sp, quat_order="xyzw")
-        from .. import layout as L
+        from ..sim import records as L
 
         out = cmd.diagnostics
         w_, x_, y_, z_ = quat_of(out[L.CO_GC : L.CO_GC + 3])
@@ -159,7 +159,7 @@ def faulty_multirotor_class():
         from rotorpy.vehicles.multirotor import Multirotor
 
         class FaultyMultirotor(Multirotor):
-            """RotorPy's ``Multirotor`` with vtolftc's faults (a ``vtolftc.config.Faults`` record).
+            """RotorPy's ``Multirotor`` with vtolftc's faults (a ``vtolftc.scenario.config.Faults`` record).
 
             Per rotor, from its onset (``faults.rotor_onset`` or ``faults.onset``): loss of
             efficiency eps_j(t) of (13)-(14), as the rotor's thrust and drag torque coefficients
@@ -174,10 +174,10 @@ def faulty_multirotor_class():
             """
 
             def __init__(self, quad_params, faults, **kwargs):
-                from ..config import Faults
+                from ..scenario.config import Faults
 
                 if not isinstance(faults, Faults):
-                    raise ConfigTypeError("faults", faults, "a vtolftc.config.Faults record")
+                    raise ConfigTypeError("faults", faults, "a vtolftc.scenario.config.Faults record")
                 super().__init__(quad_params, **kwargs)
                 self.faults = faults
                 self.t = 0.0
@@ -235,7 +235,7 @@ _FAULTY = None
 
 def _fault_bank(faults):
     """The fault channels of a Faults record: eps, eps_tau (3), T_d, tau_d (3), rotor eps (4), rotor bias (4)."""
-    from ..signals import SignalBank, parse_terms
+    from ..model.signals import SignalBank, parse_terms
 
     exprs = [("faults.eps", faults.eps)] + [(f"faults.eps_tau[{i}]", e) for i, e in enumerate(faults.eps_tau)]
     exprs += [("faults.T_d", faults.T_d)] + [(f"faults.tau_d[{i}]", e) for i, e in enumerate(faults.tau_d)]

@@ -21,12 +21,12 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy.linalg import expm
 
-from . import layout as L
-from .config import Scenario
-from .control.rftc import effective_k_a
-from .packing import build_bank, pack_reference
-from .references import reference_bounds
-from .simulate import control_at
+from ..control.rftc import effective_k_a
+from ..model.references import reference_bounds
+from ..scenario.config import Scenario
+from ..sim import records as L
+from ..sim.packing import build_bank, pack_reference
+from ..sim.run import control_at
 
 SQRT3 = math.sqrt(3.0)
 GRID = 20001

@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ConfigError
+from ..errors import ConfigError
 
 LAG_W = 0.9  # w_a T: the attitude rate against the torque path's time scale
 RATE_W = 0.1  # w_a h: the attitude rate against the control period
@@ -58,7 +58,7 @@ SIZED_KEYS = (
 
 def mixer_rows(layout: str, arm: float, anti: float) -> np.ndarray:
     """The mixer (12) of ``layout`` as a (4, 4) matrix: rotor thrusts -> [T, tau_x, tau_y, tau_z]."""
-    from .actuators import LAYOUTS, mix
+    from ..model.actuators import LAYOUTS, mix
 
     out = np.zeros((4, 4))
     col = np.zeros(4)

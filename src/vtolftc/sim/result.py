@@ -18,9 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from . import layout as L
-from .errors import ConfigError
-from .outputs import atomic_path, write_text
+from ..errors import ConfigError
+from ..io.outputs import atomic_path, write_text
+from . import records as L
 
 
 class ExitStatus(enum.IntEnum):
@@ -134,7 +134,7 @@ class SimulationResult:
         status: why the run ended.
         log: (n_rows, N_LOG) time series, one row per ``sim.log_dt`` and one at the end;
             read columns by name with ``result["p"]`` etc. (see ``SERIES``).
-        stats: running statistics over every control step (``layout.STAT_*``).
+        stats: running statistics over every control step (``records.STAT_*``).
         t_end: time of the last state [s].
         steps: integration steps taken.
         wall_time_s: wall-clock time of the compiled loop [s], without ``compile_time_s``.
@@ -158,7 +158,7 @@ class SimulationResult:
         """The named series (``SERIES``), or one of the flown law's own names of a shared series
         (``Law.outputs``: under ``se3``, ``"e_R"`` is the series ``"s_a"`` holds)."""
         if name not in SERIES:
-            from .control.registry import law
+            from ..control.registry import law
 
             own = law(self.controller).outputs
             if name not in own:
@@ -305,12 +305,12 @@ class SimulationResult:
 
         ``formats``: "csv" (timeseries.csv), "mat" (timeseries.mat: MATLAB, one variable per CSV
         column with the same name, and a struct ``units``), "parquet" (timeseries.parquet). Each
-        file is written to a temporary name and renamed into place (``vtolftc.outputs``), so a
+        file is written to a temporary name and renamed into place (``vtolftc.io.outputs``), so a
         ``metrics.json`` always stands beside complete data. The CSV is written in chunks of rows:
         its memory does not grow with the log. scenario.toml is the scenario as flown (sized values
         included): ``vtolftc run scenario.toml`` flies it again.
         """
-        from .config import to_toml
+        from ..scenario.config import to_toml
 
         bad = [f for f in formats if f not in EXPORT_FORMATS]
         if bad:

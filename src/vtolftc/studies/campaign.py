@@ -50,9 +50,9 @@ from typing import Any
 
 import numpy as np
 
-from .config import all_keys, apply_overrides, from_dict, load_raw, merge_raw, toml_value
-from .errors import ConfigError, OutputError, ScenarioNotFound
-from .outputs import write_text
+from ..errors import ConfigError, OutputError, ScenarioNotFound
+from ..io.outputs import write_text
+from ..scenario.config import all_keys, apply_overrides, from_dict, load_raw, merge_raw, toml_value
 
 # a campaign key that is no scenario key: the rotor (0-3) that gets the faults written for rotor 1
 ROTOR_INDEX = "faults.rotor_index"
@@ -189,7 +189,7 @@ class CampaignSpec:
 
 @functools.cache
 def _default(key: str):
-    from .config import SECTIONS
+    from ..scenario.config import SECTIONS
 
     sec, name = key.split(".", 1)
     return getattr(SECTIONS[sec](), name)
@@ -220,7 +220,7 @@ def load_spec(spec: str | Path, overrides: list[str] | None = None) -> CampaignS
     camp = raw.pop("campaign", None)
     if not isinstance(camp, dict):
         raise ConfigError("campaign", camp, "a [campaign] table")
-    from .config import preset_names
+    from ..scenario.config import preset_names
 
     base_path = base if base in preset_names() or folder is None else str(folder / base)
     base_raw, _ = load_raw(base_path)
@@ -236,7 +236,7 @@ def load_spec(spec: str | Path, overrides: list[str] | None = None) -> CampaignS
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError("campaign.seed", seed, "a whole number >= 0")
     ctrls = camp.get("controllers", ["rftc"])
-    from .control.registry import CONTROLLERS
+    from ..control.registry import CONTROLLERS
 
     if not isinstance(ctrls, list) or not ctrls or any(c not in CONTROLLERS for c in ctrls):
         raise ConfigError("campaign.controllers", ctrls, "a list of " + ", ".join(CONTROLLERS))
@@ -310,7 +310,7 @@ def _vary(name: str, dist) -> Vary:
     if key == ROTOR_INDEX:
         return Vary(key, index, kind, tuple(int(a) for a in args), trunc)
     if kind in ("choice", "values"):  # every value must be one the key allows
-        from .config import check_value
+        from ..scenario.config import check_value
 
         for j, a in enumerate(args):
             if index is not None and not (isinstance(a, (int, float)) and not isinstance(a, bool)):
@@ -329,7 +329,7 @@ def _vary(name: str, dist) -> Vary:
 def _rows(spec: CampaignSpec, ids: list[int], threads, stop, keep_series: int = 0):
     """The rows of runs ``ids`` for every controller, and the results of the runs below ``keep_series``
     (their whole log); rows None if a stop request cut them short."""
-    from .batch import simulate_batch
+    from ..sim.batch import simulate_batch
 
     pairs, meta, rows = [], [], []
     for i in ids:

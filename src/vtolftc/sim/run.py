@@ -1,5 +1,5 @@
-"""The runner: ``simulate`` packs a Scenario (``vtolftc.packing``), flies it through the compiled
-loop (``vtolftc.loop``) in segments and returns the whole record (``vtolftc.result``).
+"""The runner: ``simulate`` packs a Scenario (``vtolftc.sim.packing``), flies it through the compiled
+loop (``vtolftc.sim.loop``) in segments and returns the whole record (``vtolftc.sim.result``).
 
 The names of the packing and the loop stay importable from here, where they were before.
 """
@@ -13,14 +13,14 @@ from pathlib import Path
 import numpy as np
 from numba import errors
 
-from . import layout as L
-from ._jit import notice_if_uncached
-from .config import Scenario, as_scenario, log_rows
-from .control.common import derivative_filter  # noqa: F401 - importable from here as before
-from .control.registry import pack_controller  # noqa: F401
-from .control.rftc import effective_k_a  # noqa: F401
-from .dynamics import stage_time
-from .errors import ConfigError, ConfigTypeError
+from .._jit import notice_if_uncached
+from ..control.common import derivative_filter  # noqa: F401 - importable from here as before
+from ..control.registry import pack_controller  # noqa: F401
+from ..control.rftc import effective_k_a  # noqa: F401
+from ..errors import ConfigError, ConfigTypeError
+from ..model.dynamics import stage_time
+from ..scenario.config import Scenario, as_scenario, log_rows
+from . import records as L
 from .loop import init_loop, init_stats, loop_with_disturbance, pitch_of_quat, run_loop  # noqa: F401
 from .packing import (  # noqa: F401
     PackedRun,
@@ -132,10 +132,10 @@ def control_steps(scenario: Scenario, times, states, controller: str | None = No
 
     ``states`` (n, N_X), ``times`` (n,) [s], spaced by ``sim.control_dt`` as the law's estimators
     assume. The reference is the scenario's. Returns the controller outputs (n, N_COUT), layout
-    ``layout.CO_*``. The first step starts from fresh controller state (zero command derivatives).
+    ``records.CO_*``. The first step starts from fresh controller state (zero command derivatives).
     The steps are ``vtolftc.Controller.step``'s: one stepping path.
     """
-    from .stepping import Controller
+    from ..control.stepping import Controller
 
     ctrl = Controller(scenario, controller or "rftc")
     states = np.atleast_2d(np.asarray(states, dtype=np.float64))
@@ -145,7 +145,7 @@ def control_steps(scenario: Scenario, times, states, controller: str | None = No
 def control_at(scenario: Scenario, t: float = 0.0, x=None, controller: str | None = None) -> np.ndarray:
     """One control step from the scenario's initial state (or ``x``) at time ``t``.
 
-    Returns the controller output (N_COUT,), layout ``layout.CO_*``: what (20)-(28) command
+    Returns the controller output (N_COUT,), record ``records.CO_*``: what (20)-(28) command
     for that state with fresh controller state (zero command derivatives).
     """
     flown = scenario if controller is None else scenario.with_controller(controller)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ConfigError, OutputError
+from ..errors import ConfigError, OutputError
 from .outputs import OutputFolder, atomic_path
 
 MAX_FRAMES = 200
@@ -22,7 +22,7 @@ FPS = 15
 
 
 def _rotor_xy(layout: str, arm: float) -> np.ndarray:
-    """Rotor positions in the body frame (4, 3), in vtolftc's numbering (vtolftc.actuators)."""
+    """Rotor positions in the body frame (4, 3), in vtolftc's numbering (vtolftc.model.actuators)."""
     d = arm / math.sqrt(2.0)
     if layout == "x":
         xy = [(d, d), (d, -d), (-d, -d), (-d, d)]
@@ -44,7 +44,7 @@ def animate(run_dir: str | Path, out: str | Path | None = None) -> Path:
     """Write the animation of the run saved in ``run_dir``; returns its path."""
     import matplotlib
 
-    from .config import load_scenario
+    from ..scenario.config import load_scenario
 
     d = Path(run_dir)
     if not (d / "timeseries.npz").is_file() or not (d / "scenario.toml").is_file():

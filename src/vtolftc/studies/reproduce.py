@@ -15,11 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import conditions, plots
-from .config import load_scenario
-from .outputs import OutputFolder, write_text
-from .result import SimulationResult
-from .simulate import simulate
+from .. import conditions, plots
+from ..io.outputs import OutputFolder, write_text
+from ..scenario.config import load_scenario
+from ..sim.result import SimulationResult
+from ..sim.run import simulate
 
 CONVERGED_POS = 0.05  # m: what "converged" means in the report
 CONVERGED_YAW = 0.02  # rad
@@ -105,7 +105,7 @@ def reproduce(out_dir: str | Path, progress=print, stop=None, progress_factory=N
     """Run Section V and the practical presets into ``out_dir`` and write REPORT.md there.
 
     ``out_dir`` is checked, locked and cleaned of a previous reproduce's files before the first
-    run (``vtolftc.outputs.OutputFolder``; a folder with files vtolftc did not write is refused).
+    run (``vtolftc.io.outputs.OutputFolder``; a folder with files vtolftc did not write is refused).
     ``stop`` (a callable) ends the current run as ``interrupted`` and skips the rest: the runs
     done so far are kept, no REPORT.md is written. ``progress_factory(label)`` may give each run
     a ``progress(t, t_final)`` callback.
@@ -154,7 +154,7 @@ def _reproduce(out: Path, progress, stop, progress_factory) -> ReproduceOutcome:
         plots.fig_error_comparison(trio, figs, f"fig6{x}_paper_practical_baseline")
     plots.fig_wrench(runs["practical-a_rftc"], figs, "fig7_practical_a_force_torque")
     plots.fig_rotors(runs["quad-rotor-fault_rftc"], figs, "fig8_quad_rotor_fault_rotors")
-    from .animate import render
+    from ..io.animate import render
 
     rq = runs["quad-rotor-fault_rftc"]
     render(rq.scenario, {k: rq[k] for k in ("t", "p", "q", "p_r", "rotor_thrust")}, figs / "fig10_quad_rotor_fault.gif")

@@ -4,7 +4,7 @@ With ``actuators.model = "rotors"`` the desired wrench (T_n, tau_n) of a control
 allocated to four rotor thrusts within [f_min, f_max] (``allocate``), each rotor follows its
 command with a first-order lag, the rotor faults act on each rotor (``rotor_thrusts``), and
 the mixer (12) gives the wrench the body receives; the wrench-level faults (8)-(9) act after
-that (``vtolftc.dynamics.applied_wrench``). With ``model = "ideal"`` (the paper presets) and
+that (``vtolftc.model.dynamics.applied_wrench``). With ``model = "ideal"`` (the paper presets) and
 rotor faults present, the wrench is split by the exact inverse of (12) with no limits and no
 lag, which is Remark 1's reading of (12)-(14).
 
@@ -24,8 +24,8 @@ Two rotor layouts (``vehicle.layout``), D the distance from the centre to each r
 
 from __future__ import annotations
 
-from . import layout as L
-from ._jit import leaf
+from .._jit import leaf
+from ..sim import records as L
 
 ROTOR_OK = 0
 ROTOR_STUCK = 1  # locked at a given thrust from its onset

@@ -4,7 +4,7 @@ The kernels take plain arrays (no Python objects) so that a batch of vehicles is
 arrays with one more leading axis. Every index used by a kernel is named once: each record is
 declared field by field in order, ``NAME = record.field(width)``, so no offset is ever computed
 by hand. The Python side packs the scenario's frozen records into these arrays
-(``vtolftc.packing``) and unpacks the logs (``vtolftc.result``).
+(``vtolftc.sim.packing``) and unpacks the logs (``vtolftc.sim.result``).
 
 Glossary of the prefixes (one per record):
 
@@ -26,7 +26,7 @@ SIM_   the [sim] settings the loop reads (N_SIM,)        here
 STAT_  running statistics of a run (N_STAT,)             here
 LOG_   one row of the time-series log (N_LOG,)           here
 LOOP_  what the loop carries between segments (N_LOOP,)  here
-EXIT_  exit status codes (vtolftc.result.ExitStatus)    here
+EXIT_  exit status codes (vtolftc.sim.result.ExitStatus)    here
 FLAG_  bits of CO_FLAG                                   here
 ====== ================================================ ===============================
 
@@ -67,14 +67,14 @@ VEH_J = _veh.field(9)  # J row-major
 VEH_JINV = _veh.field(9)  # J^-1 row-major
 VEH_ARM = _veh.field(1)  # D of (12) [m]
 VEH_ANTI_TORQUE = _veh.field(1)  # C of (12) [m] (yaw torque per unit rotor thrust)
-VEH_F_MIN = _veh.field(1)  # rotor thrust limits [N] (vtolftc.actuators)
+VEH_F_MIN = _veh.field(1)  # rotor thrust limits [N] (vtolftc.model.actuators)
 VEH_F_MAX = _veh.field(1)
 VEH_ROTOR_TAU = _veh.field(1)  # rotor time constant [s] (0: no lag)
 VEH_ROTOR_LIMITS = _veh.field(1)  # 1: rotor thrusts are limited to [f_min, f_max]
-VEH_LAYOUT = _veh.field(1)  # rotor layout: 0 "plus" (12), 1 "x" (vtolftc.actuators)
+VEH_LAYOUT = _veh.field(1)  # rotor layout: 0 "plus" (12), 1 "x" (vtolftc.model.actuators)
 N_VEH = _veh.size
 
-# --- rotor fault modes (N_RF,), see vtolftc.actuators
+# --- rotor fault modes (N_RF,), see vtolftc.model.actuators
 _rf = Record()
 RF_MODE = _rf.field(4)  # ROTOR_OK / STUCK / HOLD / LOST
 RF_VALUE = _rf.field(4)  # thrust a stuck rotor is locked at [N]
@@ -85,7 +85,7 @@ N_RF = _rf.size
 N_REF_ARGS = 10  # kind-specific numbers of a reference
 _ref = Record()
 REF_KIND = _ref.field(1)
-REF_A = _ref.field(N_REF_ARGS)  # kind-specific numbers, see vtolftc.references
+REF_A = _ref.field(N_REF_ARGS)  # kind-specific numbers, see vtolftc.model.references
 REF_YAW_KIND = _ref.field(1)
 REF_YAW_A = _ref.field(3)  # yaw numbers
 N_REF = _ref.size
@@ -102,7 +102,7 @@ RO_PSI_D = _refout.field(1)
 RO_PSI_DD = _refout.field(1)
 N_REFOUT = _refout.size
 
-# --- time-signal channels (faults and disturbances), see vtolftc.signals
+# --- time-signal channels (faults and disturbances), see vtolftc.model.signals
 _ch = Record()
 CH_EPS = _ch.field(1)  # thrust loss of efficiency eps(t) of (8)
 CH_EPS_TAU = _ch.field(3)  # torque loss of efficiency eps_x, eps_y, eps_z of (9)
@@ -169,7 +169,7 @@ SIM_SEED = _sim.field(1)  # seed of the measurement noise
 SIM_DELAY = _sim.field(1)  # measurement delay in control periods (<= MAX_DELAY)
 SIM_STD = _sim.field(12)  # noise standard deviations: position (3), velocity (3), attitude (3, rad), rates (3)
 SIM_GYRO_BIAS = _sim.field(3)  # constant gyro bias [rad/s]
-SIM_WIND_ON = _sim.field(1)  # 1: drag from the air's velocity acts (vtolftc.wind)
+SIM_WIND_ON = _sim.field(1)  # 1: drag from the air's velocity acts (vtolftc.model.wind)
 SIM_DRAG_LIN = _sim.field(1)  # linear (rotor) drag coefficient [N s/m]
 SIM_DRAG_QUAD = _sim.field(1)  # 1/2 rho Cd A [kg/m]
 SIM_WIND = _sim.field(3)  # steady wind [m/s], earth frame
@@ -268,7 +268,7 @@ LOOP_TURB = _loop.field(5)  # Dryden turbulence state (u: 1, v: 2, w: 2)
 LOOP_MEAS = _loop.field((MAX_DELAY + 1) * N_X)  # the last MAX_DELAY + 1 measurements, a ring
 N_LOOP = _loop.size
 
-# --- exit status codes (see vtolftc.result.ExitStatus)
+# --- exit status codes (see vtolftc.sim.result.ExitStatus)
 EXIT_RUNNING = -1
 EXIT_COMPLETED = 0
 EXIT_NONFINITE = 1
@@ -283,7 +283,7 @@ FLAG_UCZ = 1
 FLAG_BARRIER = 2
 FLAG_FORCE_LIMIT = 4  # a practical limit of the force command acted
 
-LOG_WIDTHS = _log.widths  # the width of each log field, by its first column (vtolftc.result.SERIES)
+LOG_WIDTHS = _log.widths  # the width of each log field, by its first column (vtolftc.sim.result.SERIES)
 CH_WIDTHS = _ch.widths  # the width of each signal group, by its first channel
 
 

@@ -23,11 +23,11 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from . import layout as L
-from .errors import ConfigError, ConfigTypeError, ScenarioNotFound, ScenarioWarning
+from ..errors import ConfigError, ConfigTypeError, ScenarioNotFound, ScenarioWarning
+from ..model.signals import parse_terms
+from ..sim import records as L
 from .schema import INERTIA_RANGE, Section
 from .schema import key as _F
-from .signals import parse_terms
 
 # ---- sections --------------------------------------------------------------------------
 
@@ -67,7 +67,7 @@ class Vehicle(Section):
         "plus",
         "choice",
         choices=("plus", "x"),
-        doc="rotor layout: 'plus' (the paper's (12)) or 'x' (RotorPy's numbering); see vtolftc.actuators",
+        doc="rotor layout: 'plus' (the paper's (12)) or 'x' (RotorPy's numbering); see vtolftc.model.actuators",
     )
     anti_torque: float = _F(
         0.016,
@@ -163,13 +163,13 @@ GENERAL_CONTROLLER_KEYS = {
         "none",
         "choice",
         choices=("none", "airframe"),
-        doc="'airframe': the practical law's vehicle-dependent keys not set are derived (vtolftc.sizing)",
+        doc="'airframe': the practical law's vehicle-dependent keys not set are derived (vtolftc.scenario.sizing)",
     ),
 }
 
 
 def _controller_section():
-    from .control.registry import controller_keys
+    from ..control.registry import controller_keys
 
     declared = {**controller_keys(), **GENERAL_CONTROLLER_KEYS}
     return make_dataclass(
@@ -275,7 +275,7 @@ class Disturbance(Section):
     scale: float = _F(
         1.0, "float", lo=0.0, hi=1e3, lo_open=False, hi_open=False, doc="multiplies every disturbance channel"
     )
-    # the air's velocity, felt through vehicle.drag_linear / drag_area (vtolftc.wind)
+    # the air's velocity, felt through vehicle.drag_linear / drag_area (vtolftc.model.wind)
     wind: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="steady wind [m/s], earth frame")
     gust_amplitude: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="(1 - cos) gust: its peak [m/s], earth frame")
     gust_start: float = _F(0.0, "float", lo=0.0, lo_open=False, doc="(1 - cos) gust: its start [s]")
@@ -373,7 +373,7 @@ class Scenario:
         _check_text("description", self.description, 10_000)
         for sec, cls in SECTIONS.items():
             if not isinstance(getattr(self, sec), cls):
-                raise ConfigTypeError(sec, getattr(self, sec), f"a vtolftc.config.{cls.__name__} record")
+                raise ConfigTypeError(sec, getattr(self, sec), f"a vtolftc.scenario.config.{cls.__name__} record")
         validate(self)
 
     def warnings(self) -> list[str]:
@@ -388,7 +388,7 @@ class Scenario:
 
     def with_controller(self, name: str) -> Scenario:
         """This scenario flown by the named controller of the registry (``vtolftc.control.registry``)."""
-        from .control.registry import controller_params
+        from ..control.registry import controller_params
 
         c = controller_params(name, self.controller)
         return self if c == self.controller else replace(self, controller=c)  # replace validates again
@@ -481,13 +481,13 @@ def from_dict(raw: dict, name: str = "custom") -> Scenario:
 
 
 def _sized(raw: dict) -> tuple[dict, tuple]:
-    """``raw`` with the keys ``controller.sizing = "airframe"`` derives (vtolftc.sizing) filled in."""
+    """``raw`` with the keys ``controller.sizing = "airframe"`` derives (vtolftc.scenario.sizing) filled in."""
     ctrl = raw.get("controller")
     if not isinstance(ctrl, dict) or ctrl.get("sizing") != "airframe":
         return raw, ()
     if not all(isinstance(raw.get(sec, {}), dict) for sec in ("vehicle", "actuators", "sim")):
         return raw, ()  # from_dict names the section that is not a table
-    from .control.registry import LAWS
+    from ..control.registry import LAWS
 
     parts = {sec: _section(sec, SECTIONS[sec], raw.get(sec, {})) for sec in ("vehicle", "actuators", "sim")}
     own = _section("controller", ControllerSection, ctrl)
@@ -557,7 +557,7 @@ def validate(scn: Scenario) -> None:
             for i, v in enumerate(getattr(scn.disturbance, part)):
                 if isinstance(v, str):
                     raise ConfigError(f"disturbance.{part}[{i}]", v, f"a number for kind '{scn.disturbance.kind}'")
-    from .control.registry import LAWS
+    from ..control.registry import LAWS
 
     for law in LAWS:  # each law's checks across its keys
         if law.check is not None:
@@ -636,7 +636,7 @@ def _multiple(key: str, value: float, base: float, base_key: str) -> None:
 def _efficiency_range(scn: Scenario) -> None:
     """Every signal stays finite over the horizon; loss-of-efficiency signals stay in [0, 1) over
     [onset, t_final] (Assumption 1, (13)-(14))."""
-    from .signals import SignalBank
+    from ..model.signals import SignalBank
 
     f, d = scn.faults, scn.disturbance
     loe = [("faults.eps", f.eps, f.onset)]

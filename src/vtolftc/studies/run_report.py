@@ -11,8 +11,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from .errors import OutputError
-from .outputs import OutputFolder, write_text
+from ..errors import OutputError
+from ..io.outputs import OutputFolder, write_text
 
 SHOWN = (
     "pos_err_final", "yaw_err_final", "pos_err_rms_after_fault", "pos_err_peak_after_fault", "thrust_max_over_weight",
@@ -32,9 +32,9 @@ def _fmt(v) -> str:
 
 def report(run_dir: str | Path) -> Path:
     """Write ``run_dir/REPORT.md``; OutputError if ``run_dir`` holds no saved run."""
+    from ..scenario.config import load_scenario
+    from ..sim.result import ExitStatus
     from . import conditions
-    from .config import load_scenario
-    from .result import ExitStatus
 
     d = Path(run_dir)
     metrics_path, scn_path = d / "metrics.json", d / "scenario.toml"

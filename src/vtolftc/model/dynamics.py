@@ -1,6 +1,6 @@
 """Plant (4)-(7), actuator faults (8)-(9) and (12)-(14), and the fixed-step RK4 integrator.
 
-The plant state is ``x = [p, v, q, omega]`` (13,), see ``vtolftc.layout``: position and
+The plant state is ``x = [p, v, q, omega]`` (13,), see ``vtolftc.sim.records``: position and
 velocity in the earth frame (z up), the body-to-earth unit quaternion (scalar first) and the
 body rates. Thrust acts along body z. The disturbance force d_f is in the earth frame (5),
 the disturbance torque d_tau in the body frame (7).
@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import math
 
-from . import layout as L
-from ._jit import leaf
+from .._jit import leaf
+from ..sim import records as L
 from .actuators import mix, rotor_thrusts
 from .rotation import quat_to_rotation
 from .signals import eval_channels
@@ -61,7 +61,7 @@ def applied_wrench(thrust_n, tau_n, rotor, sig, veh, rotor_stage, wrench_out):
     """The wrench [T_bar, tau_bar] (4,) the body receives, into ``wrench_out``.
 
     With a rotor stage the rotor thrusts ``rotor`` (4,), faulted as in (13)-(14)
-    (``vtolftc.actuators.rotor_thrusts``), are mixed by (12); without one the desired
+    (``vtolftc.model.actuators.rotor_thrusts``), are mixed by (12); without one the desired
     (T_n, tau_n) is used as it is. Then the wrench-level faults act:
     (8) T_bar = (1 - eps) T_n + T_d,  (9) tau_bar = (I - Upsilon) tau_n + tau_d.
     """
@@ -100,7 +100,7 @@ def stage_inputs(k, reuse, h, thrust_n, tau_n, bank, veh, rotor_stage, rotors, s
 
     ``bank`` = (terms, start, onset, since_onset) of the signal channels. ``rotors`` =
     (f_cmd, f_act, decay (3,), rf, held): the rotors' held command, their thrust at t, the lag
-    factor at each stage time, the fault modes and the held values (``vtolftc.actuators``).
+    factor at each stage time, the fault modes and the held values (``vtolftc.model.actuators``).
     With ``reuse`` (every step but the first of a loop segment) the signals at t are taken from
     ``sig[2]`` as the previous step left them: its t + h is this step's t, exactly (``stage_time``),
     so the value is the one a fresh evaluation gives, and each step evaluates the signals twice,

@@ -12,7 +12,7 @@ expression is the absolute time (``clock = "absolute"``) or the time since onset
 (``clock = "since_onset"``).
 
 A disturbance that is not such a sum (state-dependent, piecewise, recorded) is given to
-``vtolftc.simulate`` as a compiled function instead; see ``vtolftc.simulate``.
+``vtolftc.sim.run`` as a compiled function instead; see ``vtolftc.sim.run``.
 """
 
 from __future__ import annotations
@@ -25,8 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._jit import leaf
-from .errors import ConfigError
+from .._jit import leaf
+from ..errors import ConfigError
 
 TERM_CONST = 0
 TERM_RAMP = 1

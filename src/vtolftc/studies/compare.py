@@ -10,13 +10,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import plots
-from .config import Scenario
-from .control.registry import spec as controller_spec
-from .outputs import OutputFolder, write_text
-from .report import fmt_value
-from .result import SimulationResult
-from .simulate import simulate
+from ..control.registry import spec as controller_spec
+from ..io import plots
+from ..io.outputs import OutputFolder, write_text
+from ..scenario.config import Scenario
+from ..sim.result import SimulationResult
+from ..sim.run import simulate
+from .reproduce import fmt_value
 
 TABLE_KEYS = (
     "status",
@@ -60,7 +60,7 @@ def compare(
     for name in controllers:
         controller_spec(name)  # an unknown name is refused before anything is written
     if len(set(controllers)) != len(controllers):
-        from .errors import ConfigError
+        from ..errors import ConfigError
 
         raise ConfigError("--controllers", ",".join(controllers), "each controller once")
     out = Path(out_dir)

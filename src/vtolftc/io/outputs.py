@@ -24,7 +24,7 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from .errors import OutputError
+from ..errors import OutputError
 
 LOCK_NAME = ".vtolftc.lock"
 MANIFEST_NAME = ".vtolftc-manifest.json"

@@ -9,8 +9,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from ..sim.result import SimulationResult  # noqa: E402
 from .outputs import atomic_path  # noqa: E402
-from .result import SimulationResult  # noqa: E402
 
 AXES = ("x", "y", "z")
 

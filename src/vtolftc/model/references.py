@@ -22,8 +22,8 @@ import math
 
 import numpy as np
 
-from . import layout as L
-from ._jit import leaf
+from .._jit import leaf
+from ..sim import records as L
 
 REFERENCE_KINDS = {"hover": 0, "circle": 1, "figure8": 2}
 YAW_KINDS = {"constant": 0, "ramp": 1}

@@ -18,7 +18,7 @@ H_u = sqrt(2 L_u / (pi V)) / (1 + s L_u / V),  H_v,w = sqrt(L / (pi V)) (1 + sqr
 so that Phi_u(omega) = sigma_u^2 2 L_u / (pi V) / (1 + (L_u omega / V)^2) with the integral of Phi over
 omega in [0, inf) equal to sigma_u^2. The filters are discretised exactly: the state advances by
 e^(A h) and a Gaussian increment with the exact covariance of integrated white noise over h (Van
-Loan), its deviates counter-based from (``disturbance.seed``, step, channel) as in vtolftc.sensors.
+Loan), its deviates counter-based from (``disturbance.seed``, step, channel) as in vtolftc.model.sensors.
 u blows along the mean wind's heading ``dryden_heading`` (from +x towards +y), v across it, w up.
 """
 
@@ -29,8 +29,8 @@ import math
 import numpy as np
 from scipy.linalg import cholesky, expm, solve_discrete_lyapunov
 
-from . import layout as L
-from ._jit import allocating, leaf
+from .._jit import allocating, leaf
+from ..sim import records as L
 from .sensors import gauss
 
 FT = 0.3048
@@ -177,7 +177,7 @@ def _record(sim, n, out):
 def turbulence_record(disturbance, dt: float, n: int) -> np.ndarray:
     """``n`` samples (n, 3) of the air's velocity the loop would see every ``dt`` (earth frame; no gust),
     from a zero turbulence state: what the simulator generates, for checks and plots."""
-    from .config import Vehicle
+    from ..scenario.config import Vehicle
 
     sim = np.zeros(L.N_SIM)
     pack_wind(disturbance, Vehicle(drag_linear=1.0), dt, sim)

@@ -23,14 +23,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import layout as L
-from .actuators import allocate
-from .config import Scenario, Vehicle, as_scenario
-from .control.registry import N_CSTATE, allocated, control_step, pack_controller
-from .control.registry import spec as controller_spec
-from .errors import ConfigError, ConfigTypeError
-from .packing import initial_state, pack_model, pack_reference, pack_vehicle
-from .references import eval_reference
+from ..errors import ConfigError, ConfigTypeError
+from ..model.actuators import allocate
+from ..model.references import eval_reference
+from ..scenario.config import Scenario, Vehicle, as_scenario
+from ..sim import records as L
+from ..sim.packing import initial_state, pack_model, pack_reference, pack_vehicle
+from .registry import N_CSTATE, allocated, control_step, pack_controller
+from .registry import spec as controller_spec
 
 QUAT_ORDERS = ("wxyz", "xyzw")
 
@@ -115,7 +115,7 @@ class Command:
             what ``controller.on_barrier_left`` makes of it ("saturate": Gamma_1 held; "stop":
             evaluated at the pole, not to be applied).
         force_limited: a practical limit of the force command acted.
-        diagnostics: the law's whole output (N_COUT,), layout ``vtolftc.layout.CO_*``.
+        diagnostics: the law's whole output (N_COUT,), layout ``vtolftc.sim.records.CO_*``.
     """
 
     thrust: float
@@ -249,11 +249,11 @@ def plant_step(
         disturbance_force: d_f, earth frame [N]; disturbance_torque: d_tau, body frame [N m].
     Returns the new state; the quaternion is renormalised, as in the simulator.
     """
-    from .dynamics import rk4_step
+    from ..model.dynamics import rk4_step
 
     v = vehicle if vehicle is not None else Vehicle()
     if not isinstance(v, Vehicle):
-        raise ConfigTypeError("vehicle", vehicle, "a vtolftc.config.Vehicle record or None")
+        raise ConfigTypeError("vehicle", vehicle, "a vtolftc.scenario.config.Vehicle record or None")
     if isinstance(dt, bool) or not isinstance(dt, (int, float, np.floating)) or not (0.0 < dt <= 1.0):
         raise ConfigError("dt", dt, "a step in (0, 1] s")
     xs = _vector("x", x, L.N_X).copy()

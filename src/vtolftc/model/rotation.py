@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from ._jit import leaf
+from .._jit import leaf
 
 
 @leaf

@@ -1,4 +1,4 @@
-"""Packing: a Scenario as the flat arrays of ``vtolftc.layout`` that the compiled loop reads.
+"""Packing: a Scenario as the flat arrays of ``vtolftc.sim.records`` that the compiled loop reads.
 
 ``pack_run`` packs one run (a scenario flown by a named controller) into a ``PackedRun``; every
 other function packs one section. The controller's parameters are packed by its law
@@ -12,16 +12,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import layout as L
-from .actuators import LAYOUTS, ROTOR_MODES
-from .config import Scenario
-from .control.registry import N_CSTATE, pack_controller
-from .control.registry import spec as controller_spec
-from .references import REFERENCE_KINDS, YAW_KINDS
-from .rotation import euler_to_quat
-from .sensors import pack_sensors
-from .signals import SignalBank, parse_terms
-from .wind import pack_wind
+from ..control.registry import N_CSTATE, pack_controller
+from ..control.registry import spec as controller_spec
+from ..model.actuators import LAYOUTS, ROTOR_MODES
+from ..model.references import REFERENCE_KINDS, YAW_KINDS
+from ..model.rotation import euler_to_quat
+from ..model.sensors import pack_sensors
+from ..model.signals import SignalBank, parse_terms
+from ..model.wind import pack_wind
+from ..scenario.config import Scenario
+from . import records as L
 
 
 def pack_vehicle(v, actuators=None) -> np.ndarray:
@@ -119,7 +119,7 @@ def pack_rotor_faults(f) -> np.ndarray:
 
 
 def rotor_stage_kind(scn: Scenario, bank: SignalBank) -> int:
-    """How the desired wrench reaches the body (``layout.ROTOR_STAGE_*``)."""
+    """How the desired wrench reaches the body (``records.ROTOR_STAGE_*``)."""
     if scn.actuators.model == "rotors":
         return L.ROTOR_STAGE_ALLOCATE
     lo, hi = L.CH_ROTOR_EPS, L.CH_ROTOR_BIAS + 4

@@ -21,11 +21,11 @@ from collections.abc import Callable, Sequence
 import numpy as np
 from numba import get_num_threads, njit, prange, set_num_threads
 
-from . import layout as L
-from ._jit import CACHE_FOLDER, notice_if_uncached
-from .config import Scenario, as_scenario, log_rows
-from .dynamics import stage_time
-from .errors import ConfigError, ConfigTypeError
+from .._jit import CACHE_FOLDER, notice_if_uncached
+from ..errors import ConfigError, ConfigTypeError
+from ..model.dynamics import stage_time
+from ..scenario.config import Scenario, as_scenario, log_rows
+from . import records as L
 from .loop import init_loop, run_loop
 from .packing import pack_run
 from .result import ExitStatus, SimulationResult

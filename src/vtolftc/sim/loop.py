@@ -9,7 +9,7 @@ disturbances and wind are evaluated at every RK4 stage. The loop logs a row ever
 ``sim.log_dt`` and keeps running statistics over every control step.
 
 ``run_loop`` advances one vehicle; its arguments are flat arrays, so a batch of vehicles is the
-same call inside a parallel loop over a leading axis (``vtolftc.batch``).
+same call inside a parallel loop over a leading axis (``vtolftc.sim.batch``).
 """
 
 from __future__ import annotations
@@ -20,11 +20,11 @@ import types
 import numpy as np
 from numba import njit
 
-from . import layout as L
-from ._jit import allocating, kernel
-from .actuators import ROTOR_HOLD, allocate, rotor_thrusts, unmix
-from .control.registry import allocated, control_step
-from .dynamics import (
+from .._jit import allocating, kernel
+from ..control.registry import allocated, control_step
+from ..errors import ConfigTypeError
+from ..model.actuators import ROTOR_HOLD, allocate, rotor_thrusts, unmix
+from ..model.dynamics import (
     applied_wrench,
     no_user_disturbance,
     plant_derivative,
@@ -35,12 +35,12 @@ from .dynamics import (
     stage_inputs,
     stage_time,
 )
-from .errors import ConfigTypeError
-from .references import eval_reference
-from .rotation import quat_to_rotation, rotation_to_euler
-from .sensors import measure
-from .signals import eval_channels
-from .wind import drag_force, turbulence_advance, wind_velocity
+from ..model.references import eval_reference
+from ..model.rotation import quat_to_rotation, rotation_to_euler
+from ..model.sensors import measure
+from ..model.signals import eval_channels
+from ..model.wind import drag_force, turbulence_advance, wind_velocity
+from . import records as L
 
 
 @kernel

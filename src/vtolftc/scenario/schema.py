@@ -1,6 +1,6 @@
 """The declaration of a scenario key: how it is read, what it may be, what it means.
 
-A section record (``vtolftc.config``) and a control law (``vtolftc.control``) declare their keys
+A section record (``vtolftc.scenario.config``) and a control law (``vtolftc.control``) declare their keys
 alike, each as a dataclass field made by ``key(default, kind, ...)``, so that an unknown key, a
 wrong type or a value out of range is reported the same way wherever the key is declared:
 ``ConfigError(key, value, allowed)``.
@@ -15,8 +15,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from .errors import ConfigError
-from .signals import parse_terms
+from ..errors import ConfigError
+from ..model.signals import parse_terms
 
 SQRT3_3 = math.sqrt(3.0) / 3.0
 

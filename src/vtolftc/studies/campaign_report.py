@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..io.outputs import write_text
 from .campaign import read_rows
-from .outputs import write_text
 
 
 def _col(table, name: str) -> np.ndarray:
@@ -163,7 +163,7 @@ def _figures(out: Path, table, man: dict, thr: float) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .outputs import atomic_path
+    from ..io.outputs import atomic_path
 
     paths = []
     ctrl = _col(table, "controller")

@@ -1,0 +1,1 @@
+"""Files and figures: run folders (lock, atomic writes, manifest), figures, animation."""

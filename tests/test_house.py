@@ -1,0 +1,99 @@
+"""The package's structure: no import cycle, no private name imported across modules, and the
+modules' old names (before the folders) still importable as the same modules."""
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+PKG = Path(__file__).resolve().parents[1] / "src" / "vtolftc"
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for p in PKG.rglob("*.py"):
+        parts = ["vtolftc", *p.relative_to(PKG).with_suffix("").parts]
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        out[".".join(parts)] = p
+    return out
+
+
+def _imports(name: str, path: Path, modules: dict) -> list[tuple[str, str | None]]:
+    """(module imported, name imported from it or None) for every import anywhere in the file."""
+    is_pkg = path.name == "__init__.py"
+    here = name.split(".") if is_pkg else name.split(".")[:-1]
+    out = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out += [(a.name, None) for a in node.names if a.name.startswith("vtolftc")]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = here[: len(here) - (node.level - 1)]
+                mod = ".".join([*base, *([node.module] if node.module else [])])
+            else:
+                mod = node.module or ""
+            if not mod.startswith("vtolftc"):
+                continue
+            for a in node.names:
+                sub = f"{mod}.{a.name}"
+                out.append((sub, None) if sub in modules else (mod, a.name))
+    return out
+
+
+def test_no_import_cycle_and_no_private_name_imported_across_modules():
+    modules = _modules()
+    graph = {m: set() for m in modules}
+    private = []
+    for m, p in modules.items():
+        for target, name in _imports(m, p, modules):
+            if target in modules and target != m:
+                graph[m].add(target)
+            if name is not None and name.startswith("_") and not name.startswith("__") and target != m:
+                private.append(f"{m} <- {target}.{name}")
+    assert private == []
+
+    def parents(m):  # importing a.b.c runs a/__init__ and a/b/__init__ first
+        parts = m.split(".")
+        return {".".join(parts[:i]) for i in range(1, len(parts))} & set(modules)
+
+    cycles, state = [], {}
+
+    def visit(m, stack):
+        state[m] = 1
+        stack.append(m)
+        for n in sorted(graph[m]):
+            if n in parents(m) or m in parents(n):
+                continue  # a package and its own modules
+            if state.get(n) == 1:
+                cycles.append(stack[stack.index(n) :] + [n])
+            elif n not in state:
+                visit(n, stack)
+        stack.pop()
+        state[m] = 2
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m, [])
+    assert cycles == []
+
+
+def test_the_old_module_names_are_the_new_modules_and_load_nothing_early():
+    """``vtolftc.config``, ``vtolftc.layout``, ``vtolftc.batch`` ... are the moved modules themselves;
+    ``vtolftc.simulate`` is still the function; importing the package loads no Matplotlib."""
+    code = (
+        "import sys, vtolftc\n"
+        "assert 'matplotlib' not in sys.modules, 'matplotlib loaded by import vtolftc'\n"
+        "from vtolftc._moved import MOVED\n"
+        "import importlib\n"
+        "for old, new in MOVED.items():\n"
+        "    a, b = importlib.import_module('vtolftc.' + old), importlib.import_module('vtolftc.' + new)\n"
+        "    assert a is b and a.__spec__.name == 'vtolftc.' + new, (old, new)\n"
+        "from vtolftc.batch import simulate_batch\n"
+        "from vtolftc.simulate import pack_vehicle\n"
+        "from vtolftc.layout import CO_T\n"
+        "assert callable(vtolftc.simulate) and vtolftc.simulate.__name__ == 'simulate'\n"
+        "print('ok')\n"
+    )
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0 and p.stdout.strip() == "ok", p.stderr[-2000:]

@@ -1,0 +1,322 @@
+"""The sections of a scenario, each a frozen record whose every key is declared once with its type,
+default, allowed range and meaning (``schema.key``): ``Vehicle``, ``Initial``, ``Reference``,
+``ControllerSection`` (every registered law's keys, vtolftc.control, and the shared model and
+sizing keys), ``Faults``, ``Actuators``, ``Disturbance``, ``Sensors``, ``Sim``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, make_dataclass, replace
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..model.signals import parse_terms
+from .schema import INERTIA_RANGE, Section
+from .schema import key as _F
+
+
+@dataclass(frozen=True)
+class Vehicle(Section):
+    section: ClassVar[str] = "vehicle"
+    mass: float = _F(
+        0.85, "float", lo=1e-3, hi=1e3, lo_open=False, hi_open=False, doc="m [kg]", why="a multirotor of 1 g to 1 t"
+    )
+    inertia: tuple = _F(
+        (4.856e-3, 4.856e-3, 8.801e-3),
+        "inertia",
+        doc=f"J [kg m^2], diagonal or 3x3; principal moments in [{INERTIA_RANGE[0]:g}, {INERTIA_RANGE[1]:g}]",
+    )
+    gravity: float = _F(
+        9.81,
+        "float",
+        lo=0.1,
+        hi=30.0,
+        lo_open=False,
+        hi_open=False,
+        doc="g [m/s^2]",
+        why="from a small moon to three Earth gravities",
+    )
+    arm: float = _F(
+        0.225,
+        "float",
+        lo=1e-3,
+        hi=10.0,
+        lo_open=False,
+        hi_open=False,
+        doc="D of (12) [m]; not given by the paper",
+        why="rotor arms of 1 mm to 10 m",
+    )
+    layout: str = _F(
+        "plus",
+        "choice",
+        choices=("plus", "x"),
+        doc="rotor layout: 'plus' (the paper's (12)) or 'x' (RotorPy's numbering); see vtolftc.model.actuators",
+    )
+    anti_torque: float = _F(
+        0.016,
+        "float",
+        lo=1e-5,
+        hi=1.0,
+        lo_open=False,
+        hi_open=False,
+        doc="C of (12) [m]; not given by the paper",
+        why="yaw torque per unit rotor thrust; real rotors have about 0.005 to 0.05 m",
+    )
+
+    drag_linear: float = _F(
+        0.0, "float", lo=0.0, lo_open=False, hi=1e3, doc="linear (rotor) drag against the air [N s/m]; 0 = none"
+    )
+    drag_area: float = _F(0.0, "float", lo=0.0, lo_open=False, hi=100.0, doc="body Cd A [m^2] (quadratic drag)")
+
+    @property
+    def J(self) -> np.ndarray:
+        return _as_matrix(self.inertia)
+
+
+def model_vehicle(vehicle: Vehicle, mass: float, inertia: tuple, inertia_scale: float = 1.0) -> Vehicle:
+    """``vehicle`` with the controller's model values (0 / () = the plant's), the inertia times ``inertia_scale``."""
+    changes: dict[str, Any] = {}
+    if mass:
+        changes["mass"] = mass
+    if inertia:
+        changes["inertia"] = inertia
+    if inertia_scale != 1.0:
+        j = _as_matrix(inertia or vehicle.inertia) * inertia_scale
+        changes["inertia"] = tuple(tuple(float(x) for x in row) for row in j)
+    return replace(vehicle, **changes) if changes else vehicle
+
+
+def _as_matrix(inertia) -> np.ndarray:
+    arr = np.array(inertia, dtype=float)
+    return np.diag(arr) if arr.ndim == 1 else arr
+
+
+@dataclass(frozen=True)
+class Initial(Section):
+    section: ClassVar[str] = "initial"
+    position: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="p(0) [m]")
+    velocity: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="v(0) [m/s]")
+    euler: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="gamma(0) = [phi, theta, psi] [rad]")
+    omega: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="omega(0) [rad/s], body frame")
+
+
+@dataclass(frozen=True)
+class Reference(Section):
+    section: ClassVar[str] = "reference"
+    kind: str = _F("hover", "choice", choices=("hover", "circle", "figure8"))
+    position: tuple = _F((0.0, 0.0, 5.0), "vec3", doc="hover point [m]")
+    radius: float = _F(5.0, "float", lo=0.0, lo_open=False, doc="circle radius [m]")
+    rate: float = _F(0.2, "float", doc="angular rate of circle or figure-eight [rad/s]")
+    altitude: float = _F(5.0, "float", doc="altitude of circle or figure-eight [m]")
+    centre: tuple = _F((0.0, 0.0), "vec2", doc="centre [m]")
+    phase: float = _F(0.0, "float", doc="circle phase at t = 0 [rad]")
+    amplitude: tuple = _F((5.0, 2.5), "vec2", doc="figure-eight amplitudes (x, y) [m]")
+    yaw: str = _F("constant", "choice", choices=("constant", "ramp"))
+    yaw_value: float = _F(0.0, "float", doc="psi_r (constant) or psi_r(0) (ramp) [rad]")
+    yaw_rate: float = _F(0.0, "float", doc="psi_r' of a ramp [rad/s]")
+
+
+# The keys of every law (declared in its module, vtolftc.control) and these, which mean the same
+# for every law: the model the law believes (model mismatch) and the sizing from the airframe.
+GENERAL_CONTROLLER_KEYS = {
+    "model_mass": _F(
+        0.0,
+        "float",
+        lo=0.0,
+        hi=1e3,
+        lo_open=False,
+        hi_open=False,
+        doc="the mass the law believes [kg] (model mismatch); 0 = the plant's vehicle.mass",
+    ),
+    "model_inertia": _F(
+        (),
+        "inertia_opt",
+        doc="the inertia the law believes [kg m^2], diagonal or 3x3 (model mismatch); [] = the plant's",
+    ),
+    "model_inertia_scale": _F(
+        1.0,
+        "float",
+        lo=0.1,
+        hi=10.0,
+        lo_open=False,
+        hi_open=False,
+        doc="multiplies the inertia the law believes (model_inertia, or the plant's): 1.3 = 30 % too large",
+    ),
+    "sizing": _F(
+        "none",
+        "choice",
+        choices=("none", "airframe"),
+        doc="'airframe': the practical law's vehicle-dependent keys not set are derived (vtolftc.scenario.sizing)",
+    ),
+}
+
+
+def _controller_section():
+    from ..control.registry import controller_keys
+
+    declared = {**controller_keys(), **GENERAL_CONTROLLER_KEYS}
+    return make_dataclass(
+        "ControllerSection",
+        [(name, Any, fld) for name, fld in declared.items()],
+        bases=(Section,),
+        frozen=True,
+        namespace={
+            "section": "controller",
+            "__doc__": "The ``[controller]`` section: every registered law's keys (vtolftc.control) and the "
+            "model and sizing keys every law shares.",
+            "__module__": __name__,
+        },
+    )
+
+
+ControllerSection = _controller_section()
+Controller = ControllerSection  # the name this record had before the stepping API took it
+
+
+@dataclass(frozen=True)
+class Faults(Section):
+    section: ClassVar[str] = "faults"
+    onset: float = _F(0.0, "float", lo=0.0, lo_open=False, doc="time the faults switch on [s]")
+    clock: str = _F("absolute", "choice", choices=("absolute", "since_onset"), doc="what t means in the expressions")
+    eps: Any = _F(0.0, "signal", doc="thrust loss of efficiency eps(t) of (8), in [0, 1)")
+    eps_tau: Any = _F((0.0, 0.0, 0.0), "signal3", doc="torque loss of efficiency eps_x,y,z(t) of (9), in [0, 1)")
+    T_d: Any = _F(0.0, "signal", doc="thrust bias T_d(t) of (8) [N]")
+    tau_d: Any = _F((0.0, 0.0, 0.0), "signal3", doc="torque bias tau_d(t) of (9) [N m]")
+    rotor_eps: Any = _F((0.0, 0.0, 0.0, 0.0), "signal4", doc="rotor loss of efficiency of (13)-(14), in [0, 1)")
+    rotor_bias: Any = _F((0.0, 0.0, 0.0, 0.0), "signal4", doc="rotor thrust bias f_j,d of (13)-(14) [N]")
+    rotor_onset: tuple = _F(
+        (), "onsets4", lo=0.0, lo_open=False, doc="onset of each rotor's fault [s] (4); [] = faults.onset for all"
+    )
+    rotor_mode: tuple = _F(
+        ("ok", "ok", "ok", "ok"),
+        "choice4",
+        choices=("ok", "stuck", "hold", "lost"),
+        doc="per rotor from its onset: ok (eps/bias act), stuck at rotor_stuck_value, hold (lock in place), lost",
+    )
+    rotor_stuck_value: tuple = _F(
+        (0.0, 0.0, 0.0, 0.0), "vec4", lo=0.0, lo_open=False, doc="thrust a 'stuck' rotor is locked at [N]"
+    )
+
+    def rotor_onsets(self) -> tuple[float, float, float, float]:
+        """Each rotor's fault onset: ``rotor_onset``, or ``onset`` for all when it is empty."""
+        return tuple(self.rotor_onset) if self.rotor_onset else (self.onset,) * 4
+
+    def first_onset(self) -> float:
+        """The earliest onset of a fault that acts (``onset`` if none does).
+
+        The after-fault windows of the metrics start here.
+        """
+        wrench = [self.eps, *self.eps_tau, self.T_d, *self.tau_d]
+        times = [self.onset] if any(parse_terms(e, "faults") for e in wrench) else []
+        for j, t in enumerate(self.rotor_onsets()):
+            acts = parse_terms(self.rotor_eps[j], "faults") or parse_terms(self.rotor_bias[j], "faults")
+            if acts or self.rotor_mode[j] != "ok":
+                times.append(t)
+        return min(times) if times else self.onset
+
+
+@dataclass(frozen=True)
+class Actuators(Section):
+    section: ClassVar[str] = "actuators"
+    model: str = _F(
+        "ideal",
+        "choice",
+        choices=("ideal", "rotors"),
+        doc="ideal: the body gets the desired wrench (paper); rotors: allocation, limits and lag of 4 rotors",
+    )
+    thrust_to_weight: float = _F(
+        2.0,
+        "float",
+        lo=0.0,
+        hi=100.0,
+        hi_open=False,
+        doc="f_max = thrust_to_weight m g / 4 per rotor (model = 'rotors')",
+    )
+    f_min: float = _F(0.0, "float", lo=0.0, lo_open=False, doc="least thrust of a rotor [N] (model = 'rotors')")
+    time_constant: float = _F(
+        0.0,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        hi=10.0,
+        hi_open=False,
+        doc="first-order rotor lag [s]; 0 = none (model = 'rotors')",
+    )
+
+    def f_max(self, vehicle: Vehicle) -> float:
+        return self.thrust_to_weight * vehicle.mass * vehicle.gravity / 4.0
+
+
+@dataclass(frozen=True)
+class Disturbance(Section):
+    section: ClassVar[str] = "disturbance"
+    kind: str = _F("none", "choice", choices=("none", "constant", "sinusoid", "expression"))
+    force: Any = _F((0.0, 0.0, 0.0), "signal3", doc="d_f, earth frame [N]: values, amplitudes or expressions")
+    torque: Any = _F((0.0, 0.0, 0.0), "signal3", doc="d_tau, body frame [N m]: values, amplitudes or expressions")
+    frequency: float = _F(1.0, "float", lo=0.0, lo_open=False, doc="sinusoid angular frequency [rad/s]")
+    phase: float = _F(0.0, "float", doc="sinusoid phase [rad]")
+    scale: float = _F(
+        1.0, "float", lo=0.0, hi=1e3, lo_open=False, hi_open=False, doc="multiplies every disturbance channel"
+    )
+    # the air's velocity, felt through vehicle.drag_linear / drag_area (vtolftc.model.wind)
+    wind: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="steady wind [m/s], earth frame")
+    gust_amplitude: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="(1 - cos) gust: its peak [m/s], earth frame")
+    gust_start: float = _F(0.0, "float", lo=0.0, lo_open=False, doc="(1 - cos) gust: its start [s]")
+    gust_duration: float = _F(0.0, "float", lo=0.0, lo_open=False, doc="(1 - cos) gust: its length [s]; 0 = none")
+    turbulence: str = _F(
+        "none", "choice", choices=("none", "dryden"), doc="Dryden turbulence (MIL-F-8785C low altitude)"
+    )
+    dryden_altitude: float = _F(
+        10.0, "float", lo=0.0, lo_open=False, hi=300.0, doc="altitude of the Dryden model [m] (low altitude: <= 300 m)"
+    )
+    dryden_wind6: float = _F(5.0, "float", lo=0.0, lo_open=False, hi=60.0, doc="wind speed at 6 m (20 ft) [m/s]")
+    dryden_heading: float = _F(0.0, "float", doc="direction the mean wind blows towards, from +x to +y [rad]")
+    seed: float = _F(0.0, "float", lo=0.0, lo_open=False, hi=2.0**53, doc="seed of the turbulence (a whole number)")
+
+
+@dataclass(frozen=True)
+class Sensors(Section):
+    """What the controller reads: the exact state (the paper), or a measurement stage."""
+
+    section: ClassVar[str] = "sensors"
+    model: str = _F(
+        "exact",
+        "choice",
+        choices=("exact", "noisy"),
+        doc="exact: the controller reads the plant state (paper); noisy: noise, gyro bias and delay below",
+    )
+    position_std: tuple = _F((0.0, 0.0, 0.0), "vec3", lo=0.0, lo_open=False, doc="white noise on p [m], per axis")
+    velocity_std: tuple = _F((0.0, 0.0, 0.0), "vec3", lo=0.0, lo_open=False, doc="white noise on v [m/s]")
+    attitude_std: tuple = _F(
+        (0.0, 0.0, 0.0), "vec3", lo=0.0, lo_open=False, doc="a random small body rotation, per axis [rad]"
+    )
+    rate_std: tuple = _F((0.0, 0.0, 0.0), "vec3", lo=0.0, lo_open=False, doc="white noise on omega [rad/s]")
+    gyro_bias: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="constant bias on omega [rad/s]")
+    delay: float = _F(
+        0.0, "float", lo=0.0, lo_open=False, doc="measurement delay [s], a whole number of control periods (<= 50)"
+    )
+    seed: float = _F(0.0, "float", lo=0.0, lo_open=False, hi=2.0**53, doc="seed of the noise (a whole number)")
+
+
+@dataclass(frozen=True)
+class Sim(Section):
+    section: ClassVar[str] = "sim"
+    t_final: float = _F(
+        60.0, "float", lo=0.0, hi=1e6, hi_open=False, doc="horizon [s], a whole multiple of dt (no partial step)"
+    )
+    dt: float = _F(1e-4, "float", lo=0.0, hi=1.0, hi_open=False, doc="RK4 step [s]")
+    control_dt: float = _F(
+        1e-4, "float", lo=0.0, hi=1.0, hi_open=False, doc="control period, a whole multiple of dt [s]"
+    )
+    log_dt: float = _F(0.01, "float", lo=0.0, doc="log period, a whole multiple of control_dt [s]")
+    log_limit_mib: float = _F(
+        1024.0,
+        "float",
+        lo=0.0,
+        doc="largest time-series log a run may keep in memory [MiB]; a run needing more is refused before it starts",
+    )
+    max_pos_err: float = _F(100.0, "float", lo=0.0, doc="stop when |p - p_r| exceeds this [m]")
+    max_omega: float = _F(1e4, "float", lo=0.0, doc="stop when |omega| exceeds this [rad/s] (a divergence guard)")
+    pitch_margin: float = _F(1e-3, "float", lo=0.0, hi=math.pi / 2, doc="stop when |theta| >= pi/2 - margin [rad]")

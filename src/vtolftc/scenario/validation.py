@@ -1,0 +1,182 @@
+"""Checks of a whole scenario across its keys (``validate``), what is legal but almost surely not
+meant (``scenario_warnings``), and the size of a run's log."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..model.signals import parse_terms
+from ..sim import records as L
+from .sections import Sim
+
+
+def validate(scn) -> None:
+    """Checks across keys: the time grid, the initial pitch, the fault ranges over the horizon."""
+    s = scn.sim
+    _multiple("sim.control_dt", s.control_dt, s.dt, "sim.dt")
+    _multiple("sim.log_dt", s.log_dt, s.control_dt, "sim.control_dt")
+    if s.control_dt > s.t_final:
+        raise ConfigError("sim.control_dt", s.control_dt, f"at most sim.t_final = {s.t_final:g}")
+    if s.t_final / s.dt > MAX_STEPS:
+        raise ConfigError(
+            "sim.dt", s.dt, f"a step giving at most {MAX_STEPS:.0e} steps over sim.t_final = {s.t_final:g}"
+        )
+    n = round(s.t_final / s.dt)
+    if abs(s.t_final / s.dt - n) > 1e-9 * max(1.0, n):
+        raise ConfigError(
+            "sim.t_final",
+            s.t_final,
+            f"a whole multiple of sim.dt = {s.dt:g} (a run takes whole steps; e.g. {n * s.dt:.10g} or {(n + 1) * s.dt:.10g})",
+        )
+    mib = log_bytes(s) / 2**20
+    if mib > s.log_limit_mib:
+        rows = log_rows(s)
+        need = s.log_dt * mib / s.log_limit_mib
+        raise ConfigError(
+            "sim.log_dt",
+            s.log_dt,
+            f"a log period that keeps the log within sim.log_limit_mib = {s.log_limit_mib:g} MiB: {rows:,} rows of "
+            f"{L.N_LOG} columns need {mib:,.0f} MiB (raise sim.log_dt to about {need:.3g} s, or sim.log_limit_mib)",
+        )
+    if scn.disturbance.seed != int(scn.disturbance.seed):
+        raise ConfigError("disturbance.seed", scn.disturbance.seed, "a whole number >= 0")
+    se = scn.sensors
+    if se.seed != int(se.seed):
+        raise ConfigError("sensors.seed", se.seed, "a whole number >= 0")
+    if se.delay > 0.0:
+        _multiple("sensors.delay", se.delay, s.control_dt, "sim.control_dt")
+        if round(se.delay / s.control_dt) > 50:
+            raise ConfigError("sensors.delay", se.delay, f"at most 50 control periods ({50 * s.control_dt:g} s)")
+    theta0 = scn.initial.euler[1]
+    if abs(theta0) >= math.pi / 2:
+        raise ConfigError("initial.euler[1]", theta0, "a pitch in (-pi/2, pi/2)")
+    if scn.disturbance.kind in ("constant", "sinusoid"):
+        for part in ("force", "torque"):
+            for i, v in enumerate(getattr(scn.disturbance, part)):
+                if isinstance(v, str):
+                    raise ConfigError(f"disturbance.{part}[{i}]", v, f"a number for kind '{scn.disturbance.kind}'")
+    from ..control.registry import LAWS
+
+    for law in LAWS:  # each law's checks across its keys
+        if law.check is not None:
+            law.check(scn)
+    a, f = scn.actuators, scn.faults
+    if a.model == "rotors":
+        f_max = a.f_max(scn.vehicle)
+        if a.f_min >= f_max:
+            raise ConfigError(
+                "actuators.f_min", a.f_min, f"a thrust below f_max = thrust_to_weight m g / 4 = {f_max:.4g} N"
+            )
+        if a.thrust_to_weight <= 1.0:
+            raise ConfigError(
+                "actuators.thrust_to_weight", a.thrust_to_weight, "a number > 1 (the rotors must lift m g)"
+            )
+        for j, (mode, v) in enumerate(zip(f.rotor_mode, f.rotor_stuck_value, strict=True)):
+            if mode == "stuck" and not a.f_min <= v <= f_max:
+                raise ConfigError(
+                    f"faults.rotor_stuck_value[{j}]", v, f"a thrust in [f_min, f_max] = [{a.f_min:g}, {f_max:.4g}] N"
+                )
+    _efficiency_range(scn)
+
+
+MAX_STEPS = 5e8  # about 12 minutes of the compiled loop
+
+
+def log_rows(s: Sim) -> int:
+    """Rows of the time-series log of a run of ``s``: one per log_dt, the first and the last."""
+    n = round(s.t_final / s.dt)
+    return n // round(s.log_dt / s.dt) + 2
+
+
+def log_bytes(s: Sim) -> int:
+    return log_rows(s) * L.N_LOG * 8
+
+
+def scenario_warnings(scn) -> list[str]:
+    """Legal settings that are almost surely not what was meant."""
+    out = []
+    s, f = scn.sim, scn.faults
+    wrench = [f.eps, *f.eps_tau, f.T_d, *f.tau_d]
+    if any(parse_terms(e, "faults") for e in wrench) and f.onset >= s.t_final:
+        out.append(f"faults.onset = {f.onset:g} s is at or after sim.t_final = {s.t_final:g} s: the faults never act")
+    for j, t in enumerate(f.rotor_onsets()):
+        acts = (
+            parse_terms(f.rotor_eps[j], "faults") or parse_terms(f.rotor_bias[j], "faults") or f.rotor_mode[j] != "ok"
+        )
+        if acts and t >= s.t_final:
+            out.append(
+                f"rotor {j + 1}'s fault onset {t:g} s is at or after sim.t_final = {s.t_final:g} s: it never acts"
+            )
+    onset = f.first_onset()
+    if onset < s.t_final < onset + 10.0:
+        out.append(
+            f"the after-fault window [first onset + 10 s, t_final] = [{onset + 10.0:g}, {s.t_final:g}] s is empty: "
+            "pos_err_rms_after_fault will be None"
+        )
+    rows = log_rows(s)
+    if rows < 12:
+        out.append(f"sim.log_dt = {s.log_dt:g} s keeps only {rows} rows of the time series over {s.t_final:g} s")
+    eig = np.sort(np.linalg.eigvalsh(scn.vehicle.J))
+    if eig[0] + eig[1] < eig[2] * (1.0 - 5e-2):
+        out.append(
+            f"vehicle.inertia: principal moments {eig.tolist()} break the triangle inequality "
+            "J1 + J2 >= J3 of a rigid body by more than 5 %"
+        )
+    return out
+
+
+def _multiple(key: str, value: float, base: float, base_key: str) -> None:
+    ratio = value / base
+    if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+        raise ConfigError(key, value, f"a whole multiple of {base_key} = {base:g}")
+
+
+def _efficiency_range(scn) -> None:
+    """Every signal stays finite over the horizon; loss-of-efficiency signals stay in [0, 1) over
+    [onset, t_final] (Assumption 1, (13)-(14))."""
+    from ..model.signals import SignalBank
+
+    f, d = scn.faults, scn.disturbance
+    loe = [("faults.eps", f.eps, f.onset)]
+    loe += [(f"faults.eps_tau[{i}]", e, f.onset) for i, e in enumerate(f.eps_tau)]
+    loe += [
+        (f"faults.rotor_eps[{i}]", e, t) for i, (e, t) in enumerate(zip(f.rotor_eps, f.rotor_onsets(), strict=True))
+    ]
+    other = [("faults.T_d", f.T_d, f.onset)]
+    other += [(f"faults.tau_d[{i}]", e, f.onset) for i, e in enumerate(f.tau_d)]
+    other += [
+        (f"faults.rotor_bias[{i}]", e, t) for i, (e, t) in enumerate(zip(f.rotor_bias, f.rotor_onsets(), strict=True))
+    ]
+    if d.kind in ("constant", "expression"):
+        other += [(f"disturbance.force[{i}]", e, 0.0) for i, e in enumerate(d.force)]
+        other += [(f"disturbance.torque[{i}]", e, 0.0) for i, e in enumerate(d.torque)]
+    since = 1.0 if f.clock == "since_onset" else 0.0
+    for key, expr, t0 in loe + other:
+        terms = parse_terms(expr, key)
+        if not terms:
+            continue
+        times = np.linspace(t0, max(t0, scn.sim.t_final), 4001)
+        sv = 0.0 if key.startswith("disturbance") else since
+        bank = SignalBank.build([terms], [t0], [sv])
+        with np.errstate(over="ignore", invalid="ignore"):
+            vals = bank.evaluate(times)[:, 0]
+        bad = ~np.isfinite(vals)
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise ConfigError(
+                key, expr, f"a signal that stays finite up to sim.t_final; it overflows at t = {times[k]:.4g} s"
+            )
+        if (key, expr, t0) not in loe:
+            continue
+        k_lo, k_hi = int(np.argmin(vals)), int(np.argmax(vals))
+        if vals[k_lo] < 0.0:
+            raise ConfigError(
+                key, expr, f"a loss of efficiency in [0, 1); it is {vals[k_lo]:.4g} at t = {times[k_lo]:.4g} s"
+            )
+        if vals[k_hi] >= 1.0:
+            raise ConfigError(
+                key, expr, f"a loss of efficiency in [0, 1); it is {vals[k_hi]:.4g} at t = {times[k_hi]:.4g} s"
+            )

@@ -100,33 +100,45 @@ def attitude_period_limit(
     return lo
 
 
-def evaluate(scn: Scenario) -> list[Condition]:
-    """Every condition for ``scn`` (flown by the controller section as it stands)."""
-    c = scn.controller
-    v = scn.model_vehicle()  # the law's conditions are written in the vehicle the law knows
-    g = v.gravity
-    out: list[Condition] = []
-    if v is not scn.vehicle:
-        p = scn.vehicle
-        dj = np.abs(v.J - p.J).max() / np.abs(p.J).max()
-        out.append(
-            Condition(
-                "model mismatch",
-                None,
-                f"law's mass {v.mass:.4g} kg vs plant's {p.mass:.4g} kg ({100 * (v.mass / p.mass - 1):+.1f} %); "
-                f"inertia off by {100 * dj:.1f} % of its largest entry",
-                "the conditions below use the law's model; the error itself acts as a disturbance",
-            )
-        )
-    times = np.linspace(0.0, scn.sim.t_final, GRID)
-    sig = build_bank(scn).evaluate(times)
-    after = times >= scn.faults.first_onset()
+@dataclass(frozen=True)
+class Signals:
+    """The scenario's fault and disturbance channels sampled over the horizon (``GRID`` times)."""
 
-    # Assumption 1
-    eps_sup = float(sig[after, L.CH_EPS].max()) if after.any() else 0.0
-    epst_sup = float(sig[after, L.CH_EPS_TAU : L.CH_EPS_TAU + 3].max()) if after.any() else 0.0
+    times: np.ndarray
+    values: np.ndarray  # (GRID, N_CH), channels ``CH_*``
+    after: np.ndarray  # times at or after the first fault onset
+
+    @classmethod
+    def of(cls, scn: Scenario) -> Signals:
+        times = np.linspace(0.0, scn.sim.t_final, GRID)
+        return cls(times, build_bank(scn).evaluate(times), times >= scn.faults.first_onset())
+
+
+def model_mismatch(scn: Scenario) -> list[Condition]:
+    """A note, when the law's mass or inertia is not the plant's (the conditions use the law's)."""
+    v, p = scn.model_vehicle(), scn.vehicle
+    if v is p:
+        return []
+    dj = np.abs(v.J - p.J).max() / np.abs(p.J).max()
+    return [
+        Condition(
+            "model mismatch",
+            None,
+            f"law's mass {v.mass:.4g} kg vs plant's {p.mass:.4g} kg ({100 * (v.mass / p.mass - 1):+.1f} %); "
+            f"inertia off by {100 * dj:.1f} % of its largest entry",
+            "the conditions below use the law's model; the error itself acts as a disturbance",
+        )
+    ]
+
+
+def assumption_1(scn: Scenario, sig: Signals) -> list[Condition]:
+    """Assumption 1 (16): the bounds in range and the scenario's losses of efficiency below them."""
+    c = scn.controller
+    after = sig.after
+    eps_sup = float(sig.values[after, L.CH_EPS].max()) if after.any() else 0.0
+    epst_sup = float(sig.values[after, L.CH_EPS_TAU : L.CH_EPS_TAU + 3].max()) if after.any() else 0.0
     ok_bounds = 0.0 <= c.eps_bar < SQRT3 / 3 and 0.0 <= c.eps_bar_tau < 1.0
-    out.append(
+    return [
         Condition(
             "Assumption 1 (16)",
             ok_bounds and eps_sup < c.eps_bar and epst_sup < c.eps_bar_tau,
@@ -134,111 +146,123 @@ def evaluate(scn: Scenario) -> list[Condition]:
             f"sup eps_i = {epst_sup:.4g} < eps_bar_tau = {c.eps_bar_tau:.4g} (< 1)",
             "the scenario's loss of efficiency stays inside the bounds the law is built for",
         )
-    )
-    f = scn.faults
-    if f.rotor_eps != (0.0,) * 4 or f.rotor_bias != (0.0,) * 4 or any(m != "ok" for m in f.rotor_mode):
-        out.append(
-            Condition(
-                "Assumption 1-2, rotor faults",
-                None,
-                "rotor-level faults (13)-(14) are present",
-                "their effect on the wrench depends on the commanded wrench; they are not in these bounds",
-            )
-        )
+    ]
 
-    # Assumption 2
-    m = v.mass
-    td_sup = float(np.abs(sig[:, L.CH_T_D]).max())
-    df_sup = np.abs(sig[:, L.CH_D_F : L.CH_D_F + 3]).max(axis=0)
+
+def rotor_faults(scn: Scenario) -> list[Condition]:
+    """A note, when rotor-level faults (13)-(14) act: Assumptions 1-2 do not bound them."""
+    f = scn.faults
+    if f.rotor_eps == (0.0,) * 4 and f.rotor_bias == (0.0,) * 4 and all(m == "ok" for m in f.rotor_mode):
+        return []
+    return [
+        Condition(
+            "Assumption 1-2, rotor faults",
+            None,
+            "rotor-level faults (13)-(14) are present",
+            "their effect on the wrench depends on the commanded wrench; they are not in these bounds",
+        )
+    ]
+
+
+def assumption_2(scn: Scenario, sig: Signals) -> list[Condition]:
+    """Assumption 2 (17): the biases and disturbances within bar rho_p and bar rho_a."""
+    c, m = scn.controller, scn.model_vehicle().mass
+    s = sig.values
+    td_sup = float(np.abs(s[:, L.CH_T_D]).max())
+    df_sup = np.abs(s[:, L.CH_D_F : L.CH_D_F + 3]).max(axis=0)
     rho_p_sup = (td_sup + df_sup) / m
-    rho_a_sup = np.abs(sig[:, L.CH_TAU_D : L.CH_TAU_D + 3] + sig[:, L.CH_D_TAU : L.CH_D_TAU + 3]).max(axis=0)
+    rho_a_sup = np.abs(s[:, L.CH_TAU_D : L.CH_TAU_D + 3] + s[:, L.CH_D_TAU : L.CH_D_TAU + 3]).max(axis=0)
     rp, ra = np.array(c.rho_p), np.array(c.rho_a)
-    out.append(
+    return [
         Condition(
             "Assumption 2 (17), rho_p",
             bool(np.all(rho_p_sup <= rp)),
             f"sup|rho_p| <= {_v(rho_p_sup)} vs bar rho_p = {_v(rp)}",
             "the thrust bias and the disturbance force are inside the bound the force command (23c) offsets",
-        )
-    )
-    out.append(
+        ),
         Condition(
             "Assumption 2 (17), rho_a",
             bool(np.all(rho_a_sup <= ra)),
             f"sup|rho_a| = {_v(rho_a_sup)} vs bar rho_a = {_v(ra)}",
             "the torque bias and the disturbance torque are inside the bound the torque (28c) offsets",
-        )
-    )
+        ),
+    ]
 
-    # Proposition 2: (24) and (25)
+
+def proposition_2(scn: Scenario) -> list[Condition]:
+    """Proposition 2: both parts of (24) and the gain bound (25)."""
+    c, g = scn.controller, scn.model_vehicle().gravity
     bounds = reference_bounds(pack_reference(scn.reference))
     axy, az = bounds["acc_xy_sup"], bounds["acc_z_sup"]
-    nrho = float(np.linalg.norm(rp))
+    nrho = float(np.linalg.norm(np.array(c.rho_p)))
     lim24 = (SQRT3 - 1.0) / 2.0
-    out.append(
+    out = [
         Condition(
             "(24) first part",
             c.eps_bar < lim24,
             f"eps_bar = {c.eps_bar:.4g} < (sqrt(3) - 1)/2 = {lim24:.4f}",
             "needed for varsigma of (24)-(25) to exist; without it Proposition 2 gives no k_p",
         )
-    )
+    ]
     vs = varsigma(c.eps_bar)
     if math.isnan(vs):
-        out.append(
+        return out + [
             Condition(
                 "(24) second part",
                 False,
                 f"varsigma undefined: 2 eps_bar^2 - 2 sqrt(3) eps_bar + 1 = "
                 f"{2 * c.eps_bar**2 - 2 * SQRT3 * c.eps_bar + 1:.4g} <= 0",
                 "Proposition 2 cannot guarantee u_c,z > 0, so (21) may be fed u_c,z <= 0",
-            )
-        )
-        out.append(
+            ),
             Condition(
                 "(25) gain bound",
                 False,
                 f"k_p = {c.k_p:.4g}; right-hand side undefined (varsigma undefined)",
                 "no k_p is guaranteed to keep u_c,z > 0",
-            )
-        )
-    else:
-        lhs = vs * axy + az + (1.0 + vs) * nrho
-        out.append(
-            Condition(
-                "(24) second part",
-                lhs < g,
-                f"varsigma sup|p_r,xy''| + sup|p_r,z''| + (1 + varsigma)|bar rho_p| = {lhs:.4g} < g = {g:.4g} "
-                f"(varsigma = {vs:.4g})",
-                "gravity must outweigh the reference acceleration and the bias bound for u_c,z > 0 to be guaranteed",
-            )
-        )
-        rhs = (g - az - vs * axy - (1.0 + vs) * nrho) / (2.0 + 2.0 * math.sqrt(2.0) * vs)
-        out.append(
-            Condition(
-                "(25) gain bound",
-                c.k_p < rhs,
-                f"k_p = {c.k_p:.4g} < {rhs:.4g}",
-                "with k_p below this bound u_c,z > 0 for every state (Proposition 2)",
-            )
-        )
+            ),
+        ]
+    lhs = vs * axy + az + (1.0 + vs) * nrho
+    rhs = (g - az - vs * axy - (1.0 + vs) * nrho) / (2.0 + 2.0 * math.sqrt(2.0) * vs)
+    return out + [
+        Condition(
+            "(24) second part",
+            lhs < g,
+            f"varsigma sup|p_r,xy''| + sup|p_r,z''| + (1 + varsigma)|bar rho_p| = {lhs:.4g} < g = {g:.4g} "
+            f"(varsigma = {vs:.4g})",
+            "gravity must outweigh the reference acceleration and the bias bound for u_c,z > 0 to be guaranteed",
+        ),
+        Condition(
+            "(25) gain bound",
+            c.k_p < rhs,
+            f"k_p = {c.k_p:.4g} < {rhs:.4g}",
+            "with k_p below this bound u_c,z > 0 for every state (Proposition 2)",
+        ),
+    ]
 
-    # Proposition 3: (29) at t = 0
-    cout = control_at(scn, 0.0)
-    th_c0 = float(cout[L.CO_GC + 1])
+
+def initial_pitch_bounds(theta_c0: float) -> tuple[float, float]:
+    """The open interval (29) puts theta(0) in, for the pitch command theta_c(0) of (21)."""
+    return -math.pi / 2 + max(0.0, 2.0 * theta_c0), math.pi / 2 + min(0.0, 2.0 * theta_c0)
+
+
+def initial_pitch(scn: Scenario) -> list[Condition]:
+    """Proposition 3: the initial pitch condition (29) at t = 0, theta_c(0) from (21)."""
+    th_c0 = float(control_at(scn, 0.0)[L.CO_GC + 1])
     th0 = scn.initial.euler[1]
-    lo = -math.pi / 2 + max(0.0, 2.0 * th_c0)
-    hi = math.pi / 2 + min(0.0, 2.0 * th_c0)
-    out.append(
+    lo, hi = initial_pitch_bounds(th_c0)
+    return [
         Condition(
             "(29) initial pitch",
             lo < th0 < hi,
             f"{lo:.4f} < theta(0) = {th0:.4f} < {hi:.4f} (theta_c(0) = {th_c0:.4f} from (21))",
             "theta(0) inside the barrier |theta_e(0)| < k_theta(0); otherwise Gamma_1 of (26) has no meaning at t = 0",
         )
-    )
+    ]
 
-    # discrete-time limit of the attitude loop
+
+def attitude_period(scn: Scenario) -> list[Condition]:
+    """The discrete-time limit of the attitude loop (``attitude_period_limit``) against control_dt."""
+    c, v = scn.controller, scn.model_vehicle()
     jd = np.diag(v.J)
     k_a = effective_k_a(c, v)
     lag = scn.actuators.time_constant if scn.actuators.model == "rotors" else 0.0
@@ -262,7 +286,7 @@ def evaluate(scn: Scenario) -> list[Condition]:
             + "; the tanh terms of (28b)-(28c) become sign functions as eta -> 0 and have no linear limit"
         )
         holds = h < robust
-    out.append(
+    return [
         Condition(
             "attitude loop control period",
             holds,
@@ -270,8 +294,22 @@ def evaluate(scn: Scenario) -> list[Condition]:
             "above this period the linearised, sampled attitude loop is unstable (necessary, not sufficient: "
             "the position loop, the command filter and saturation are not in this model)",
         )
+    ]
+
+
+def evaluate(scn: Scenario) -> list[Condition]:
+    """Every condition for ``scn`` (flown by the controller section as it stands), in the paper's order;
+    each written in the vehicle the law knows (``Scenario.model_vehicle``)."""
+    sig = Signals.of(scn)
+    return (
+        model_mismatch(scn)
+        + assumption_1(scn, sig)
+        + rotor_faults(scn)
+        + assumption_2(scn, sig)
+        + proposition_2(scn)
+        + initial_pitch(scn)
+        + attitude_period(scn)
     )
-    return out
 
 
 def _v(x) -> str:

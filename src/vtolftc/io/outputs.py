@@ -57,6 +57,23 @@ def write_text(path: str | Path, text: str) -> Path:
     return Path(path)
 
 
+def acquire_lock(folder: str | Path) -> int:
+    """Take ``folder``'s exclusive lock (``LOCK_NAME``, ``fcntl.flock``) and return its descriptor;
+    closing the descriptor releases it. OSError if the lock file cannot be opened there,
+    BlockingIOError if another process holds the lock."""
+    fd = os.open(Path(folder) / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        import fcntl
+
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except ImportError:  # pragma: no cover - not POSIX: no lock, the rest still holds
+        pass
+    except OSError:
+        os.close(fd)
+        raise BlockingIOError(f"{folder}: another process holds {LOCK_NAME}") from None
+    return fd
+
+
 def _files(folder: Path) -> list[str]:
     """Every file below ``folder`` (relative, sorted), without the lock and the manifest."""
     out = []
@@ -102,18 +119,11 @@ class OutputFolder:
         except OSError as exc:
             raise self._error(f"a folder that can be created ({exc.strerror or exc})") from None
         try:
-            fd = os.open(p / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o644)
+            fd = acquire_lock(p)
+        except BlockingIOError:
+            raise self._error("a folder no other vtolftc process is writing (another one holds its lock now)") from None
         except OSError as exc:
             raise self._error(f"a writable folder ({exc.strerror or exc})") from None
-        try:
-            import fcntl
-
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except ImportError:  # pragma: no cover - not POSIX: no lock, the rest still holds
-            pass
-        except OSError:
-            os.close(fd)
-            raise self._error("a folder no other vtolftc process is writing (another one holds its lock now)") from None
         self._lock_fd = fd
         try:
             if self.clean:

@@ -15,7 +15,6 @@ the last ``tail_rows`` rows of its log (what ``metrics()`` reads: the final stat
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -23,12 +22,12 @@ from numba import get_num_threads, njit, prange, set_num_threads
 
 from .._jit import CACHE_FOLDER, notice_if_uncached
 from ..errors import ConfigError, ConfigTypeError
-from ..model.dynamics import stage_time
 from ..scenario.config import Scenario, as_scenario, log_rows
 from . import records as L
 from .loop import init_loop, run_loop
 from .packing import pack_run
-from .result import ExitStatus, SimulationResult
+from .result import SimulationResult
+from .segments import fly_in_segments
 
 SEGMENT_SECONDS = 0.2  # wall time per batch segment: how soon a stop request is seen
 TAIL_SECONDS = 10.0  # the window of the torque-reversal rate in metrics()
@@ -122,20 +121,9 @@ def simulate_batch(
     out = []
     for i, f in enumerate(flown):
         code, series, st, lp_i = results[i]
-        steps = int(lp_i[L.LOOP_K])
+        share = wall * int(lp_i[L.LOOP_K]) / total
         out.append(
-            SimulationResult(
-                scenario=f,
-                controller=pairs[i][1],
-                status=ExitStatus(int(code)),
-                log=series,
-                stats=st,
-                t_end=float(stage_time(steps, f.sim.dt, 0)),
-                steps=steps,
-                wall_time_s=wall * steps / total,
-                rotor_stage=packed[i].stage_kind != L.ROTOR_STAGE_NONE,
-                compile_time_s=compile_s,
-            )
+            SimulationResult.from_loop(f, pairs[i][1], code, series, st, lp_i, packed[i].stage_kind, share, compile_s)
         )
     return out
 
@@ -167,23 +155,18 @@ def _fly(packed: list, rows: int, stop, tick) -> tuple[list[tuple], float, float
     n_steps = np.array([p.n_steps for p in packed], dtype=np.int64)
     codes = np.full(n, L.EXIT_RUNNING, dtype=np.int64)
     k_stop = np.zeros(n, dtype=np.int64)
-    t0 = time.perf_counter()
-    compile_s = 0.0
-    seg = 1
-    first = True
-    while (codes == L.EXIT_RUNNING).any():
-        if stop is not None and stop():
-            lp[codes == L.EXIT_RUNNING, L.LOOP_STATUS] = L.EXIT_INTERRUPTED
+
+    def advance(seg: int) -> None:
         np.minimum(lp[:, L.LOOP_K].astype(np.int64) + seg, n_steps + 1, out=k_stop)
-        ts = time.perf_counter()
         _batch_segment(*arrays, log, stats, lp, k_stop, codes)
-        took = time.perf_counter() - ts
-        if first:
-            compile_s, first, seg = took, False, 256
-        elif took > 0.0:
-            seg = int(min(max(seg * SEGMENT_SECONDS / took, 256), 4 * seg))
-        tick(int((codes != L.EXIT_RUNNING).sum()))
-    wall = time.perf_counter() - t0 - compile_s
+
+    def interrupt() -> None:
+        lp[codes == L.EXIT_RUNNING, L.LOOP_STATUS] = L.EXIT_INTERRUPTED
+
+    wall, compile_s = fly_in_segments(
+        advance, lambda: bool((codes == L.EXIT_RUNNING).any()), interrupt, seconds=SEGMENT_SECONDS, stop=stop,
+        after=lambda: tick(int((codes != L.EXIT_RUNNING).sum())),
+    )  # fmt: skip
     out = []
     for i in range(n):
         n_log = int(lp[i, L.LOOP_N_LOG])

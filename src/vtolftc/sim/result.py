@@ -20,6 +20,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..io.outputs import atomic_path, write_text
+from ..model.dynamics import stage_time
 from . import records as L
 
 
@@ -153,6 +154,35 @@ class SimulationResult:
     wall_time_s: float
     rotor_stage: bool
     compile_time_s: float = 0.0
+
+    @classmethod
+    def from_loop(
+        cls,
+        scenario,
+        controller: str,
+        code: int,
+        log,
+        stats,
+        lp,
+        stage_kind: int,
+        wall_time_s: float,
+        compile_time_s: float,
+    ) -> SimulationResult:
+        """The record of a run the loop ended with exit ``code``, loop state ``lp`` (its last step),
+        ``log`` rows oldest first and statistics ``stats``."""
+        steps = int(lp[L.LOOP_K])
+        return cls(
+            scenario=scenario,
+            controller=controller,
+            status=ExitStatus(int(code)),
+            log=log,
+            stats=stats,
+            t_end=float(stage_time(steps, scenario.sim.dt, 0)),
+            steps=steps,
+            wall_time_s=wall_time_s,
+            rotor_stage=stage_kind != L.ROTOR_STAGE_NONE,
+            compile_time_s=compile_time_s,
+        )
 
     def __getitem__(self, name: str) -> np.ndarray:
         """The named series (``SERIES``), or one of the flown law's own names of a shared series

@@ -6,7 +6,6 @@ The names of the packing and the loop stay importable from here, where they were
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -34,7 +33,8 @@ from .packing import (  # noqa: F401
     pack_vehicle,
     rotor_stage_kind,
 )
-from .result import ExitStatus, SimulationResult
+from .result import ExitStatus, SimulationResult  # noqa: F401 - ExitStatus importable from here
+from .segments import fly_in_segments
 
 SEGMENT_SECONDS = 0.05  # wall time a loop segment aims at: a stop request is seen within about this
 
@@ -84,47 +84,33 @@ def simulate(
     lp = np.zeros(L.N_LOOP)
     init_loop(lp, stats, run.ref)
     args = run.loop_args(log, stats, lp)
-    stage_kind = run.stage_kind
 
-    t0 = time.perf_counter()
-    compile_s = 0.0
-    seg = 1  # the first call loads (or compiles) the loop: it is timed apart, as compile_time_s
-    code = L.EXIT_RUNNING
-    first = True
-    while code == L.EXIT_RUNNING:
-        if stop is not None and stop():
-            lp[L.LOOP_STATUS] = L.EXIT_INTERRUPTED
-        k0 = int(lp[L.LOOP_K])
-        ts = time.perf_counter()
+    code = [L.EXIT_RUNNING]
+
+    def advance(seg: int) -> None:
+        k_stop = min(int(lp[L.LOOP_K]) + seg, n_steps + 1)
         try:
-            code = loop(*args, min(k0 + seg, n_steps + 1))
+            code[0] = loop(*args, k_stop)
         except errors.TypingError as exc:
             raise ConfigError(
                 "disturbance_fn", disturbance_fn, f"a function numba can compile: fn(t, x, out) ({str(exc)[:200]})"
             ) from None
-        took = time.perf_counter() - ts
-        if first:
-            compile_s = took
-            first = False
-            seg = segment_steps or 256
-        elif segment_steps is None and took > 0.0:
-            seg = int(min(max(seg * SEGMENT_SECONDS / took, 256), 4 * seg))
+
+    def interrupt() -> None:
+        lp[L.LOOP_STATUS] = L.EXIT_INTERRUPTED
+
+    def tick() -> None:
         if progress is not None:
             progress(stage_time(int(lp[L.LOOP_K]), flown.sim.dt, 0), flown.sim.t_final)
-    wall = time.perf_counter() - t0
-    k_end = int(lp[L.LOOP_K])
-    return SimulationResult(
-        scenario=flown,
-        controller=controller,
-        status=ExitStatus(int(code)),
-        log=log[: int(lp[L.LOOP_N_LOG])].copy(),
-        stats=stats.copy(),
-        t_end=float(stage_time(k_end, flown.sim.dt, 0)),
-        steps=k_end,
-        wall_time_s=wall - compile_s,
-        rotor_stage=stage_kind != L.ROTOR_STAGE_NONE,
-        compile_time_s=compile_s,
-    )
+
+    wall, compile_s = fly_in_segments(
+        advance, lambda: code[0] == L.EXIT_RUNNING, interrupt, seconds=SEGMENT_SECONDS,
+        segment_steps=segment_steps, stop=stop, after=tick,
+    )  # fmt: skip
+    return SimulationResult.from_loop(
+        flown, controller, code[0], log[: int(lp[L.LOOP_N_LOG])].copy(), stats.copy(), lp, run.stage_kind,
+        wall, compile_s,
+    )  # fmt: skip
 
 
 def control_steps(scenario: Scenario, times, states, controller: str | None = None) -> np.ndarray:

@@ -32,7 +32,6 @@ flown again); a folder that holds another spec is refused.
 
 from __future__ import annotations
 
-import fcntl
 import functools
 import hashlib
 import itertools
@@ -51,7 +50,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, OutputError, ScenarioNotFound
-from ..io.outputs import write_text
+from ..io.outputs import TMP_PREFIX, acquire_lock, atomic_path, write_text
 from ..scenario.config import all_keys, apply_overrides, from_dict, load_raw, merge_raw, toml_value
 
 # a campaign key that is no scenario key: the rotor (0-3) that gets the faults written for rotor 1
@@ -445,12 +444,12 @@ def run_campaign(
             )
         chunk_runs = int(old["chunk_runs"])
     (out / "chunks").mkdir(parents=True, exist_ok=True)
-    lock = open(out / ".vtolftc.lock", "w")  # noqa: SIM115 - held for the whole campaign
     try:
-        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        lock_fd = acquire_lock(out)  # held for the whole campaign
     except BlockingIOError:
-        lock.close()
         raise OutputError(f"--out {out}: another vtolftc is writing this campaign") from None
+    except OSError as exc:
+        raise OutputError(f"--out {out}: a writable folder ({exc.strerror or exc})") from None
     try:
         if not manifest.exists():
             doc = {"name": spec.name, "digest": spec.digest, "base": spec.base, "runs": spec.total,
@@ -458,8 +457,9 @@ def run_campaign(
                    "recovered_rms": spec.recovered_rms, "spec": spec.text, "sets": list(spec.sets),
                    "grid": [v.name for v in spec.grid_keys], "law_bounds": spec.law_bounds()}  # fmt: skip
             write_text(manifest, json.dumps(doc, indent=2) + "\n")
-        for tmp in (out / "chunks").glob("*.tmp"):
-            tmp.unlink()  # a chunk a kill left half written
+        for pattern in (f"{TMP_PREFIX}*", "*.tmp"):  # a chunk a kill left half written (now, and before)
+            for tmp in (out / "chunks").glob(pattern):
+                tmp.unlink()
         n_chunks = math.ceil(spec.total / chunk_runs)
         notes, todo, kept = [], [], 0
         for c in range(n_chunks):
@@ -485,9 +485,8 @@ def run_campaign(
                 res.save(series_folder(out, run, res.controller), ("parquet",))
             table = pa.Table.from_pylist(rows)
             path = _chunk_path(out, c)
-            tmp = path.with_suffix(".parquet.tmp")
-            pq.write_table(table, tmp)
-            os.replace(tmp, path)
+            with atomic_path(path) as tmp:
+                pq.write_table(table, tmp)
             flown += 1
             done_runs += len(ids)
             if progress is not None:
@@ -495,8 +494,7 @@ def run_campaign(
         return CampaignOutcome(out, spec.total * len(spec.controllers), flown, kept, interrupted,
                                time.perf_counter() - t0, notes)  # fmt: skip
     finally:
-        fcntl.flock(lock, fcntl.LOCK_UN)
-        lock.close()
+        os.close(lock_fd)  # releases the lock
 
 
 def _flown(spec: CampaignSpec, todo: list, threads, stop, client, keep_series: int):

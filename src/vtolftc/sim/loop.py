@@ -20,7 +20,7 @@ import types
 import numpy as np
 from numba import njit
 
-from .._jit import allocating, kernel
+from .._jit import allocating, kernel, leaf
 from ..control.registry import allocated, control_step
 from ..errors import ConfigTypeError
 from ..model.actuators import ROTOR_HOLD, allocate, rotor_thrusts, unmix
@@ -194,24 +194,145 @@ def init_loop(lp, stats, ref):
     init_stats(stats)
 
 
+@leaf
+def _measure_and_control(x, t, sim, cveh, cp, cs, h_ctrl, refout, wk, vw, cout, meas, xm, lp):
+    """Phase 1, at a control instant: this step's measurement into the ring and the delayed one
+    out (with ``[sensors]``), then the law on it (or on the exact state). Returns the number of
+    control steps taken before this one."""
+    n_ctrl = int(lp[L.LOOP_N_CTRL])
+    if sim[L.SIM_SENSORS] != 0.0:
+        delay = int(sim[L.SIM_DELAY])
+        slot = n_ctrl % (delay + 1)
+        measure(x, sim, n_ctrl, meas[slot * L.N_X : (slot + 1) * L.N_X])
+        old = (n_ctrl - delay if n_ctrl >= delay else 0) % (delay + 1)
+        for i in range(L.N_X):
+            xm[i] = meas[old * L.N_X + i]
+        control_step(xm, t, refout, cveh, cp, cs, h_ctrl, wk, vw, cout)
+    else:
+        control_step(x, t, refout, cveh, cp, cs, h_ctrl, wk, vw, cout)
+    lp[L.LOOP_N_CTRL] = n_ctrl + 1
+    return n_ctrl
+
+
+@leaf
+def _allocate(k, n, t, n_ctrl, sim, veh, cveh, cp, cs, h_ctrl, cout, tau_n, f_cmd, f_act, unalloc, a_work, stats):
+    """Phase 2, at a control instant: hold the law's wrench, bring it to the rotors (allocation and
+    the law's ``allocated`` hook, or the exact split), keep the control statistics; the exit status
+    the law's output asks for (EXIT_RUNNING to go on)."""
+    stage_kind = int(sim[L.SIM_ROTOR_STAGE])
+    thrust_n = cout[L.CO_T]
+    for i in range(3):
+        if t >= 1.0 and n_ctrl > 0:  # the torque's increments: its high-frequency content
+            d = cout[L.CO_TAU + i] - tau_n[i]
+            stats[L.STAT_DTAU_SQ + i] += d * d
+        tau_n[i] = cout[L.CO_TAU + i]
+    cut = False
+    if stage_kind == L.ROTOR_STAGE_ALLOCATE:
+        cut = allocate(
+            thrust_n,
+            tau_n,
+            veh[L.VEH_ARM],
+            veh[L.VEH_ANTI_TORQUE],
+            veh[L.VEH_F_MIN],
+            veh[L.VEH_F_MAX],
+            f_cmd,
+            unalloc,
+            a_work,
+            veh[L.VEH_LAYOUT] != 0.0,
+        )
+        if cut:
+            allocated(cp, cs, cveh, h_ctrl, unalloc)  # the law's hook: actuator feedback of saturation
+    elif stage_kind == L.ROTOR_STAGE_SPLIT:
+        unmix(thrust_n, tau_n, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], f_cmd, veh[L.VEH_LAYOUT] != 0.0)
+    if k == 0:
+        for j in range(4):
+            f_act[j] = f_cmd[j]  # the rotors start at their first command
+    if k < n:
+        _update_stats(stats, t, cout, cut, unalloc, f_cmd, stage_kind != L.ROTOR_STAGE_NONE, sim[L.SIM_FAULT_ONSET])
+    flag = int(cout[L.CO_FLAG])
+    if flag & L.FLAG_BARRIER and cp[L.C_BARRIER_STOP] != 0.0:
+        return L.EXIT_BARRIER_LEFT
+    if flag & L.FLAG_UCZ and cp[L.C_UCZ_STOP] != 0.0:
+        return L.EXIT_UCZ_NONPOSITIVE
+    if not (
+        math.isfinite(thrust_n) and math.isfinite(tau_n[0]) and math.isfinite(tau_n[1]) and math.isfinite(tau_n[2])
+    ):
+        return L.EXIT_NONFINITE
+    return L.EXIT_RUNNING
+
+
+@leaf
+def _log_now(row, t, x, veh, bank, rf, refout, cout, thrust_n, tau_n, f_cmd, f_act, held, decay, unalloc, stats,
+             rotor_stage, sig_log, wrench_log, rotor_log, r_work, gam):  # fmt: skip
+    """Phase 3: one log row at t (the signals, the rotors and the wrench as applied now)."""
+    terms, start, onset, since = bank
+    eval_channels(terms, start, onset, since, t, sig_log)
+    if rotor_stage:
+        rotor_thrusts(f_cmd, f_act, decay[0], t, sig_log, rf, held, veh, rotor_log)
+    applied_wrench(thrust_n, tau_n, rotor_log, sig_log, veh, rotor_stage, wrench_log)
+    _log_row(row, t, x, refout, cout, sig_log, wrench_log, rotor_log, f_cmd, unalloc, stats, r_work, gam)
+
+
+def _integrate_impl(x, k, dt, sim, veh, turb, ks, xs, sig3, wrench3, dist, user_buf, air, r_work):
+    """Phase 4: one classical RK4 step of the plant (as ``dynamics.rk4_step``) with the stage inputs
+    ``sig3``/``wrench3``, the user disturbance and the drag of the air at every stage."""
+    windy = sim[L.SIM_WIND_ON] != 0.0
+    for s in range(4):
+        rk4_stage_state(x, ks, s, dt, xs)
+        w = rk4_stage_disturbance(sig3, s, dist)
+        if _HAS_USER:
+            for i in range(6):
+                user_buf[i] = 0.0
+            _user_disturbance(stage_time(k, dt, rk4_stage_half_steps(s)), xs, user_buf)
+            for i in range(6):
+                dist[i] += user_buf[i]
+        if windy:  # drag from the air's velocity at this stage
+            wind_velocity(sim, turb, stage_time(k, dt, rk4_stage_half_steps(s)), air)
+            drag_force(sim, xs[L.X_V : L.X_V + 3], air, dist)
+        plant_derivative(xs, wrench3[w, 0], wrench3[w, 1:4], dist[0:3], dist[3:6], veh, r_work, ks[s])
+    rk4_combine(x, ks, dt)
+
+
+@leaf
+def _after_step(x, t_new, ref, refout, sim, stats):
+    """Phase 5, after a step: the reference at the new time, the error statistics, the divergence
+    checks; the exit status (EXIT_RUNNING to go on)."""
+    eval_reference(ref, t_new, refout)
+    e2 = 0.0
+    for i in range(3):
+        e = x[i] - refout[L.RO_P + i]
+        e2 += e * e
+    e = math.sqrt(e2)
+    theta = pitch_of_quat(x[L.X_Q : L.X_Q + 4])
+    status = _state_status(x, e, theta, sim)
+    if t_new >= sim[L.SIM_WINDOW_START]:
+        stats[L.STAT_SQ_ERR_SUM] += e2
+        stats[L.STAT_SQ_ERR_N] += 1.0
+    if t_new >= sim[L.SIM_FAULT_ONSET] and e > stats[L.STAT_PEAK_AFTER_FAULT]:
+        stats[L.STAT_PEAK_AFTER_FAULT] = e
+    if abs(theta) > stats[L.STAT_THETA_ABS_MAX]:
+        stats[L.STAT_THETA_ABS_MAX] = abs(theta)
+    return status
+
+
 # The steps below read these two globals. ``run_loop`` is compiled (and cached) with them as
 # they are; ``loop_with_disturbance`` compiles the same code with a user function bound.
 _HAS_USER = False
 _user_disturbance = no_user_disturbance
+_integrate = leaf(_integrate_impl)
 
 
 def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop, scratch):
     """``run_loop``'s steps, on the scratch arrays ``run_loop`` allocates (``scratch``, in the order
-    unpacked below). Compiled as a kernel: it allocates nothing and counts no references."""
+    unpacked below), each step in five inlined phases: measure and control, allocate (at control
+    instants), log, integrate, statistics. Compiled as a kernel: it allocates nothing and counts no
+    references."""
     dt = sim[L.SIM_DT]
     n = int(sim[L.SIM_N_STEPS])
     every = int(sim[L.SIM_CTRL_EVERY])
     log_every = int(sim[L.SIM_LOG_EVERY])
     h_ctrl = dt * every
-    stage_kind = int(sim[L.SIM_ROTOR_STAGE])
-    rotor_stage = stage_kind != L.ROTOR_STAGE_NONE
-    ucz_stop = cp[L.C_UCZ_STOP] != 0.0
-    barrier_stop = cp[L.C_BARRIER_STOP] != 0.0
+    rotor_stage = int(sim[L.SIM_ROTOR_STAGE]) != L.ROTOR_STAGE_NONE
     bank = (terms, start, onset, since)
 
     # scratch: written before it is read within a step
@@ -228,10 +349,7 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
     unalloc = lp[L.LOOP_UNALLOC : L.LOOP_UNALLOC + 4]
     held = lp[L.LOOP_HELD : L.LOOP_HELD + 4]  # held values of 'hold' rotors
     meas = lp[L.LOOP_MEAS : L.LOOP_MEAS + (L.MAX_DELAY + 1) * L.N_X]  # the measurement ring
-    sensed = sim[L.SIM_SENSORS] != 0.0
-    delay = int(sim[L.SIM_DELAY])
-    windy = sim[L.SIM_WIND_ON] != 0.0
-    turbulent = windy and sim[L.SIM_TURB_ON] != 0.0
+    turbulent = sim[L.SIM_WIND_ON] != 0.0 and sim[L.SIM_TURB_ON] != 0.0
     turb = lp[L.LOOP_TURB : L.LOOP_TURB + 5]
     thrust_n = lp[L.LOOP_THRUST]
     status = int(lp[L.LOOP_STATUS])
@@ -247,58 +365,11 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
         k_next = k
         t = stage_time(k, dt, 0)
         if status == L.EXIT_RUNNING and k % every == 0:
-            n_ctrl = int(lp[L.LOOP_N_CTRL])
-            if sensed:  # the measurement stage: this step's measurement into the ring, the delayed one out
-                slot = n_ctrl % (delay + 1)
-                measure(x, sim, n_ctrl, meas[slot * L.N_X : (slot + 1) * L.N_X])
-                old = (n_ctrl - delay if n_ctrl >= delay else 0) % (delay + 1)
-                for i in range(L.N_X):
-                    xm[i] = meas[old * L.N_X + i]
-                control_step(xm, t, refout, cveh, cp, cs, h_ctrl, wk, vw, cout)
-            else:
-                control_step(x, t, refout, cveh, cp, cs, h_ctrl, wk, vw, cout)
-            lp[L.LOOP_N_CTRL] = n_ctrl + 1
+            n_ctrl = _measure_and_control(x, t, sim, cveh, cp, cs, h_ctrl, refout, wk, vw, cout, meas, xm, lp)
             thrust_n = cout[L.CO_T]
-            for i in range(3):
-                if t >= 1.0 and n_ctrl > 0:  # the torque's increments: its high-frequency content
-                    d = cout[L.CO_TAU + i] - tau_n[i]
-                    stats[L.STAT_DTAU_SQ + i] += d * d
-                tau_n[i] = cout[L.CO_TAU + i]
-            cut = False
-            if stage_kind == L.ROTOR_STAGE_ALLOCATE:
-                cut = allocate(
-                    thrust_n,
-                    tau_n,
-                    veh[L.VEH_ARM],
-                    veh[L.VEH_ANTI_TORQUE],
-                    veh[L.VEH_F_MIN],
-                    veh[L.VEH_F_MAX],
-                    f_cmd,
-                    unalloc,
-                    a_work,
-                    veh[L.VEH_LAYOUT] != 0.0,
-                )
-                if cut:
-                    allocated(cp, cs, cveh, h_ctrl, unalloc)  # the law's hook: actuator feedback of saturation
-            elif stage_kind == L.ROTOR_STAGE_SPLIT:
-                unmix(thrust_n, tau_n, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], f_cmd, veh[L.VEH_LAYOUT] != 0.0)
-            if k == 0:
-                for j in range(4):
-                    f_act[j] = f_cmd[j]  # the rotors start at their first command
-            if k < n:
-                _update_stats(stats, t, cout, cut, unalloc, f_cmd, rotor_stage, sim[L.SIM_FAULT_ONSET])
-            flag = int(cout[L.CO_FLAG])
-            if flag & L.FLAG_BARRIER and barrier_stop:
-                status = L.EXIT_BARRIER_LEFT
-            elif flag & L.FLAG_UCZ and ucz_stop:
-                status = L.EXIT_UCZ_NONPOSITIVE
-            elif not (
-                math.isfinite(thrust_n)
-                and math.isfinite(tau_n[0])
-                and math.isfinite(tau_n[1])
-                and math.isfinite(tau_n[2])
-            ):
-                status = L.EXIT_NONFINITE
+            status = _allocate(
+                k, n, t, n_ctrl, sim, veh, cveh, cp, cs, h_ctrl, cout, tau_n, f_cmd, f_act, unalloc, a_work, stats
+            )
         if status == L.EXIT_RUNNING and k == n:
             status = L.EXIT_COMPLETED
         if rotor_stage:
@@ -306,64 +377,19 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
                 if int(rf[L.RF_MODE + j]) == ROTOR_HOLD and t >= rf[L.RF_ONSET + j] and held[j] != held[j]:
                     held[j] = f_act[j]
         if k % log_every == 0 or status != L.EXIT_RUNNING:
-            eval_channels(terms, start, onset, since, t, sig_log)
-            if rotor_stage:
-                rotor_thrusts(f_cmd, f_act, decay[0], t, sig_log, rf, held, veh, rotor_log)
-            applied_wrench(thrust_n, tau_n, rotor_log, sig_log, veh, rotor_stage, wrench_log)
-            _log_row(
-                log[n_log % log.shape[0]],
-                t,
-                x,
-                refout,
-                cout,
-                sig_log,
-                wrench_log,
-                rotor_log,
-                f_cmd,
-                unalloc,
-                stats,
-                r_work,
-                gam,
-            )
+            _log_now(log[n_log % log.shape[0]], t, x, veh, bank, rf, refout, cout, thrust_n, tau_n, f_cmd, f_act,
+                     held, decay, unalloc, stats, rotor_stage, sig_log, wrench_log, rotor_log, r_work, gam)  # fmt: skip
             n_log += 1
         if status != L.EXIT_RUNNING:
             break
         stage_inputs(k, k > k0, dt, thrust_n, tau_n, bank, veh, rotor_stage, rotors, sig3, wrench3, rotor3)
-        for s in range(4):  # classical RK4, as dynamics.rk4_step, plus the user disturbance
-            rk4_stage_state(x, ks, s, dt, xs)
-            w = rk4_stage_disturbance(sig3, s, dist)
-            if _HAS_USER:
-                for i in range(6):
-                    user_buf[i] = 0.0
-                _user_disturbance(stage_time(k, dt, rk4_stage_half_steps(s)), xs, user_buf)
-                for i in range(6):
-                    dist[i] += user_buf[i]
-            if windy:  # drag from the air's velocity at this stage
-                wind_velocity(sim, turb, stage_time(k, dt, rk4_stage_half_steps(s)), air)
-                drag_force(sim, xs[L.X_V : L.X_V + 3], air, dist)
-            plant_derivative(xs, wrench3[w, 0], wrench3[w, 1:4], dist[0:3], dist[3:6], veh, r_work, ks[s])
-        rk4_combine(x, ks, dt)
+        _integrate(x, k, dt, sim, veh, turb, ks, xs, sig3, wrench3, dist, user_buf, air, r_work)
         if turbulent:
             turbulence_advance(sim, turb, k, turb_work)
         if rotor_stage:
             _advance_rotors(stats, rotor3[0], f_cmd, f_act, decay[2])
         k_next = k + 1
-        t_new = stage_time(k, dt, 2)
-        eval_reference(ref, t_new, refout)
-        e2 = 0.0
-        for i in range(3):
-            e = x[i] - refout[L.RO_P + i]
-            e2 += e * e
-        e = math.sqrt(e2)
-        theta = pitch_of_quat(x[L.X_Q : L.X_Q + 4])
-        status = _state_status(x, e, theta, sim)
-        if t_new >= sim[L.SIM_WINDOW_START]:
-            stats[L.STAT_SQ_ERR_SUM] += e2
-            stats[L.STAT_SQ_ERR_N] += 1.0
-        if t_new >= sim[L.SIM_FAULT_ONSET] and e > stats[L.STAT_PEAK_AFTER_FAULT]:
-            stats[L.STAT_PEAK_AFTER_FAULT] = e
-        if abs(theta) > stats[L.STAT_THETA_ABS_MAX]:
-            stats[L.STAT_THETA_ABS_MAX] = abs(theta)
+        status = _after_step(x, stage_time(k, dt, 2), ref, refout, sim, stats)
     lp[L.LOOP_K] = k_next
     lp[L.LOOP_N_LOG] = n_log
     lp[L.LOOP_STATUS] = status
@@ -427,6 +453,10 @@ def loop_with_disturbance(fn):
         fn = njit(fn)
     scope = dict(globals(), _HAS_USER=True, _user_disturbance=fn)
     # not cached: the cache would know these by their code, which is that of the loop without fn
-    steps = njit(error_model="numpy", _nrt=False)(types.FunctionType(_steps_impl.__code__, scope, "steps_user"))
+    integrate = njit(error_model="numpy", inline="always", _nrt=False)(
+        types.FunctionType(_integrate_impl.__code__, scope, "integrate_user")
+    )
+    steps_scope = dict(globals(), _integrate=integrate)
+    steps = njit(error_model="numpy", _nrt=False)(types.FunctionType(_steps_impl.__code__, steps_scope, "steps_user"))
     loop = types.FunctionType(_run_loop_impl.__code__, dict(globals(), _steps=steps), "run_loop_user")
     return njit(error_model="numpy")(loop)

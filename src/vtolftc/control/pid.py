@@ -1,4 +1,4 @@
-"""A PX4-style cascade (``mc_pos_control``, ``mc_att_control``, ``mc_rate_control``), in physical units.
+"""A PX4-style cascade (``mc_pos_control``, ``mc_att_control``, ``mc_rate_control``), in physical units::
 
     position P:     v_sp = v_r + K_p (p_r - p)
     velocity PID:   a_sp = a_r + K_v (v_sp - v) + K_i int(v_sp - v) dt      (integration stops while the

@@ -8,27 +8,27 @@ by hand. The Python side packs the scenario's frozen records into these arrays
 
 Glossary of the prefixes (one per record):
 
-====== ================================================ ===============================
-prefix record                                           declared in
-====== ================================================ ===============================
-X_     plant state x (N_X,): p, v, q (w first), omega    here
-VEH_   vehicle (N_VEH,): mass, inertia, rotor geometry   here
-RF_    rotor fault modes (N_RF,)                         here
-REF_   reference parameters (N_REF,)                     here
-RO_    reference output at t (N_REFOUT,): p_r and its    here
-       derivatives, psi_r and its derivatives
-CH_    signal channels (N_CH,): faults, disturbances     here
-C_     controller parameters (N_CTRL,)                   the header here; the rest in each
-                                                         law's module (vtolftc.control)
-CS_    controller state (N_CSTATE,)                      each law's module
-CO_    controller output (N_COUT,)                       here
-SIM_   the [sim] settings the loop reads (N_SIM,)        here
-STAT_  running statistics of a run (N_STAT,)             here
-LOG_   one row of the time-series log (N_LOG,)           here
-LOOP_  what the loop carries between segments (N_LOOP,)  here
-EXIT_  exit status codes (vtolftc.sim.result.ExitStatus)    here
-FLAG_  bits of CO_FLAG                                   here
-====== ================================================ ===============================
+========= ================================================ ===============================
+prefix    record                                           declared in
+========= ================================================ ===============================
+``X_``    plant state x (N_X,): p, v, q (w first), omega    here
+``VEH_``  vehicle (N_VEH,): mass, inertia, rotor geometry   here
+``RF_``   rotor fault modes (N_RF,)                         here
+``REF_``  reference parameters (N_REF,)                     here
+``RO_``   reference output at t (N_REFOUT,): p_r and its    here
+          derivatives, psi_r and its derivatives
+``CH_``   signal channels (N_CH,): faults, disturbances     here
+``C_``    controller parameters (N_CTRL,)                   the header here; the rest in each
+                                                            law's module (vtolftc.control)
+``CS_``   controller state (N_CSTATE,)                      each law's module
+``CO_``   controller output (N_COUT,)                       here
+``SIM_``  the [sim] settings the loop reads (N_SIM,)        here
+``STAT_`` running statistics of a run (N_STAT,)             here
+``LOG_``  one row of the time-series log (N_LOG,)           here
+``LOOP_`` what the loop carries between segments (N_LOOP,)  here
+``EXIT_`` exit status codes (ExitStatus of sim.result)     here
+``FLAG_`` bits of CO_FLAG                                   here
+========= ================================================ ===============================
 
 The fields of ``SIM_``, ``STAT_``, ``LOG_`` and ``LOOP_`` were called ``S_``, ``ST_``, ``L_``
 and ``LP_`` before; those names are kept as aliases at the end of this module.

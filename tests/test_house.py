@@ -78,6 +78,23 @@ def test_no_import_cycle_and_no_private_name_imported_across_modules():
     assert cycles == []
 
 
+def test_the_package_imports_its_modules_by_their_new_names():
+    """The old names are for users' code: inside the package every import names a real module."""
+    from vtolftc._moved import MOVED
+
+    modules = _modules()
+    old = {f"vtolftc.{name}" for name in MOVED}
+    bad = []
+    for m, p in modules.items():
+        if p.name == "_moved.py":
+            continue
+        for target, name in _imports(m, p, modules):
+            full = f"{target}.{name}" if name is not None else target
+            if target in old or full in old:
+                bad.append(f"{m} imports {full}")
+    assert bad == []
+
+
 def test_the_old_module_names_are_the_new_modules_and_load_nothing_early():
     """``vtolftc.config``, ``vtolftc.layout``, ``vtolftc.batch`` ... are the moved modules themselves;
     ``vtolftc.simulate`` is still the function; importing the package loads no Matplotlib."""
@@ -97,3 +114,13 @@ def test_the_old_module_names_are_the_new_modules_and_load_nothing_early():
     )
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert p.returncode == 0 and p.stdout.strip() == "ok", p.stderr[-2000:]
+
+
+def test_the_docs_controller_table_is_the_registry():
+    from vtolftc.control.registry import CONTROLLERS
+
+    text = (PKG.parents[1] / "docs" / "architecture.md").read_text()
+    section = text.split("## The controllers", 1)[1].split("\n## ", 1)[0]
+    rows = [line for line in section.splitlines() if line.startswith("| `")]
+    table = [tuple(cell.strip().strip("`") for cell in row.strip("|").split("|")) for row in rows]
+    assert table == [(n, c.law, c.description) for n, c in CONTROLLERS.items()]

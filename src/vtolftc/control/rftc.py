@@ -373,6 +373,30 @@ def attitude_torque(cp, cs, j, wxjw, th_m, tinv, s_a, varpi, eta_a, h, tau_nom, 
         out[L.CO_TAU + i] = tau
 
 
+@leaf
+def _attitude_errors(tinv, w0, w1, w2, gam, gc, gcd):
+    """gamma_dot = Theta^-1 omega (6) (its first two components), the attitude error gamma - gamma_c
+    (yaw wrapped) and its rate gamma_dot - gamma_c'."""
+    gd0 = tinv[0, 0] * w0 + tinv[0, 1] * w1 + tinv[0, 2] * w2
+    gd1 = tinv[1, 0] * w0 + tinv[1, 1] * w1 + tinv[1, 2] * w2
+    gd2 = tinv[2, 0] * w0 + tinv[2, 1] * w1 + tinv[2, 2] * w2
+    ge = (gam[0] - gc[0], gam[1] - gc[1], wrap_angle(gam[2] - gc[2]))
+    ged = (gd0 - gcd[0], gd1 - gcd[1], gd2 - gcd[2])
+    return gd0, gd1, ge, ged
+
+
+@leaf
+def _varpi(th_m, thd_m, kk, kk_d, ge, ged, gcd, gcdd, out3):
+    """varpi of (27) into ``out3``: Theta (K ged + K' ge) + Theta' K ge - Theta' gamma_c' - Theta gamma_c''."""
+    for i in range(3):
+        acc = 0.0
+        for k in range(3):
+            acc += th_m[i, k] * kk[k] * ged[k]
+            acc += (thd_m[i, k] * kk[k] + th_m[i, k] * kk_d[k]) * ge[k]
+            acc -= thd_m[i, k] * gcd[k] + th_m[i, k] * gcdd[k]
+        out3[i] = acc
+
+
 @kernel
 def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     """One control step of (20)-(28): the position loop (23), the thrust (20), the extraction (21),
@@ -442,11 +466,7 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     tinv = wk[3]
     theta_inverse(phi, theta, tinv)
     w0, w1, w2 = x[L.X_W], x[L.X_W + 1], x[L.X_W + 2]
-    gd0 = tinv[0, 0] * w0 + tinv[0, 1] * w1 + tinv[0, 2] * w2  # gamma_dot = Theta^-1 omega (6)
-    gd1 = tinv[1, 0] * w0 + tinv[1, 1] * w1 + tinv[1, 2] * w2
-    gd2 = tinv[2, 0] * w0 + tinv[2, 1] * w1 + tinv[2, 2] * w2
-    ge = (gam[0] - gc[0], gam[1] - gc[1], wrap_angle(gam[2] - gc[2]))
-    ged = (gd0 - gcd[0], gd1 - gcd[1], gd2 - gcd[2])
+    gd0, gd1, ge, ged = _attitude_errors(tinv, w0, w1, w2, gam, gc, gcd)
 
     # (26): s_a = ged + (c_a (I + Gamma_1) + Gamma_2) ge
     c_a = cp[C_CA]
@@ -464,15 +484,8 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     j = veh[L.VEH_J : L.VEH_J + 9]
     wxjw = gyroscopic(j, w0, w1, w2)
 
-    # varpi of (27)
     varpi = vw[2]
-    for i in range(3):
-        acc = 0.0
-        for k in range(3):
-            acc += th_m[i, k] * kk[k] * ged[k]
-            acc += (thd_m[i, k] * kk[k] + th_m[i, k] * kk_d[k]) * ge[k]
-            acc -= thd_m[i, k] * gcd[k] + th_m[i, k] * gcdd[k]
-        varpi[i] = acc
+    _varpi(th_m, thd_m, kk, kk_d, ge, ged, gcd, gcdd, varpi)  # (27)
     attitude_torque(cp, cs, j, wxjw, th_m, tinv, s_a, varpi, eta_a, h, vw[3], vw[4], out)  # (28)
     for i in range(3):
         out[L.CO_GC + i] = gc[i]

@@ -10,6 +10,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..model.signals import parse_terms
 from ..sim import records as L
+from ..sim.windows import SETTLE_S
 from .sections import Sim
 
 
@@ -111,9 +112,9 @@ def scenario_warnings(scn) -> list[str]:
                 f"rotor {j + 1}'s fault onset {t:g} s is at or after sim.t_final = {s.t_final:g} s: it never acts"
             )
     onset = f.first_onset()
-    if onset < s.t_final < onset + 10.0:
+    if onset < s.t_final < onset + SETTLE_S:
         out.append(
-            f"the after-fault window [first onset + 10 s, t_final] = [{onset + 10.0:g}, {s.t_final:g}] s is empty: "
+            f"the after-fault window [first onset + {SETTLE_S:g} s, t_final] = [{onset + SETTLE_S:g}, {s.t_final:g}] s is empty: "
             "pos_err_rms_after_fault will be None"
         )
     rows = log_rows(s)

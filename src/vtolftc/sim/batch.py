@@ -28,9 +28,10 @@ from .loop import init_loop, run_loop
 from .packing import pack_run
 from .result import SimulationResult
 from .segments import fly_in_segments
+from .windows import TAIL_S
 
 SEGMENT_SECONDS = 0.2  # wall time per batch segment: how soon a stop request is seen
-TAIL_SECONDS = 10.0  # the window of the torque-reversal rate in metrics()
+TAIL_SECONDS = TAIL_S  # the window of the torque-reversal rate in metrics() (sim.windows)
 
 
 @njit(parallel=True, cache=CACHE_FOLDER is not None, error_model="numpy")

@@ -22,6 +22,7 @@ from ..model.signals import SignalBank, parse_terms
 from ..model.wind import pack_wind
 from ..scenario.config import Scenario
 from . import records as L
+from .windows import SETTLE_S
 
 
 def pack_vehicle(v, actuators=None) -> np.ndarray:
@@ -138,7 +139,7 @@ def pack_sim(s, faults_onset: float, stage_kind: int) -> np.ndarray:
     sim[L.SIM_MAX_POS_ERR] = s.max_pos_err
     sim[L.SIM_MAX_OMEGA] = s.max_omega
     sim[L.SIM_PITCH_LIMIT] = 0.5 * math.pi - s.pitch_margin
-    sim[L.SIM_WINDOW_START] = faults_onset + 10.0
+    sim[L.SIM_WINDOW_START] = faults_onset + SETTLE_S
     sim[L.SIM_FAULT_ONSET] = faults_onset
     sim[L.SIM_ROTOR_STAGE] = stage_kind
     return sim

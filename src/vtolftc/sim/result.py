@@ -22,6 +22,7 @@ from ..errors import ConfigError
 from ..io.outputs import atomic_path, write_text
 from ..model.dynamics import stage_time
 from . import records as L
+from .windows import TAIL_S
 
 
 class ExitStatus(enum.IntEnum):
@@ -226,10 +227,10 @@ class SimulationResult:
         n_win = s[L.STAT_SQ_ERR_N]
         rms = math.sqrt(s[L.STAT_SQ_ERR_SUM] / n_win) if n_win > 0 else float("nan")
         peak = s[L.STAT_PEAK_AFTER_FAULT] if self.t_end >= onset else float("nan")
-        # reversals per second over the last 10 s of the run, from the cumulative counter
+        # reversals per second over the last TAIL_S of the run, from the cumulative counter
         t = self.time
         rev = self["torque_reversals"]
-        t0 = max(0.0, self.t_end - 10.0)
+        t0 = max(0.0, self.t_end - TAIL_S)
         k0 = int(np.searchsorted(t, t0 - 1e-9))
         span = self.t_end - t[k0]
         rate = (rev[-1] - rev[k0]) / span if span > 0 else np.full(3, np.nan)

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from ..io.outputs import write_text
+from ..sim.windows import SETTLE_S
 from .campaign import read_rows
 
 
@@ -74,7 +75,7 @@ def summary(table, recovered_rms: float) -> dict[str, dict]:
             "torque_max_after_1s_p95": float(np.percentile(t_done, 95)) if t_done.size else float("nan"),
             "thrust_over_weight_p95": float(np.percentile(f_done, 95)) if f_done.size else float("nan"),
             "statuses": statuses,
-            "no_window": int((done & ~np.isfinite(rms)).sum()),  # completed before onset + 10 s: no RMS
+            "no_window": int((done & ~np.isfinite(rms)).sum()),  # completed before onset + SETTLE_S: no RMS
         }
     return out
 
@@ -136,7 +137,7 @@ def report(out: str | Path) -> Path:
     L.append("\nRMS and peak figures are over the completed runs (after-fault RMS of abs(p - p_r), m).\n")
     empty = {c: s["no_window"] for c, s in summ.items() if s["no_window"]}
     if empty:
-        L.append("**The after-fault window [onset + 10 s, t_final] was empty** in completed runs ("
+        L.append(f"**The after-fault window [onset + {SETTLE_S:g} s, t_final] was empty** in completed runs ("
                  + ", ".join(f"{c} {n}" for c, n in empty.items()) + "): they have no RMS and none counts as "
                  "recovered; a longer sim.t_final or an earlier onset gives them one.\n")  # fmt: skip
     L.append("End statuses:\n")

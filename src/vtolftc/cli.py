@@ -404,12 +404,21 @@ def cmd_presets(args, stop: StopFlag) -> int:
     return EXIT_OK
 
 
+KEYS_HEADER = """\
+# Every settable key: its default, its meaning and what it allows. A scenario file starts from a preset
+# (base = "practical-a") and sets what differs; a default is what a key takes when neither the file nor
+# its base sets it. The defaults alone are not a flight: [controller] and [sim] default to the paper's
+# literal law at a 1e-4 s step, which leaves its domain within a minute of hovering, so a file without
+# base must set both (as a run folder's scenario.toml does)."""
+
+
 def cmd_keys(args, stop: StopFlag) -> int:
     from dataclasses import fields
 
     from .scenario.config import SECTIONS, Scenario
 
     defaults = Scenario().to_dict()
+    print(KEYS_HEADER)
     for sec, cls in SECTIONS.items():
         for f in fields(cls):
             spec = f.metadata["spec"]
@@ -422,8 +431,9 @@ def cmd_keys(args, stop: StopFlag) -> int:
 def _one_line_warning(message, category, filename, lineno, file=None, line=None):
     if issubclass(category, VtolftcWarning):
         print(f"vtolftc: warning: {message}", file=sys.stderr)
-    else:
-        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
+    else:  # another package's warning: one line too, naming where it came from
+        first = str(message).strip().splitlines()[0] if str(message).strip() else category.__name__
+        print(f"vtolftc: warning: {category.__name__} from {Path(filename).name}: {first}", file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -441,6 +451,8 @@ def main(argv: list[str] | None = None) -> int:
     }[args.command]
     with warnings.catch_warnings():
         warnings.simplefilter("default", VtolftcWarning)  # each distinct warning once, whatever filters say
+        # a numerical problem inside a run ends it with a named status: NumPy's own warnings add nothing
+        warnings.simplefilter("ignore", RuntimeWarning)
         warnings.showwarning = _one_line_warning
         return _run_handler(handler, args)
 
@@ -458,6 +470,11 @@ def _run_handler(handler, args) -> int:
     except KeyboardInterrupt:
         print("vtolftc: interrupted", file=sys.stderr)
         return EXIT_SIGNAL_BASE + int(signal.SIGINT)
+    except BrokenPipeError:  # the reader of our output went away (`vtolftc keys | head`): nothing to say
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
     except OSError as exc:  # a write the folder checks could not foresee (a full disk, ...)
         print(f"vtolftc: error: cannot write: {exc}", file=sys.stderr)
         return EXIT_USAGE

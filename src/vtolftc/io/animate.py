@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ConfigError, OutputError
+from .mpl import pyplot
 from .outputs import OutputFolder, atomic_path
 
 MAX_FRAMES = 200
@@ -42,8 +43,6 @@ def _rot(q) -> np.ndarray:
 
 def animate(run_dir: str | Path, out: str | Path | None = None) -> Path:
     """Write the animation of the run saved in ``run_dir``; returns its path."""
-    import matplotlib
-
     from ..scenario.config import load_scenario
 
     d = Path(run_dir)
@@ -60,7 +59,7 @@ def animate(run_dir: str | Path, out: str | Path | None = None) -> Path:
             raise ConfigError(
                 "--out", str(path), "a .gif, or the animation extra for .mp4: pip install -e '.[animation]'"
             ) from None
-        matplotlib.rcParams["animation.ffmpeg_path"] = imageio_ffmpeg.get_ffmpeg_exe()
+        pyplot().rcParams["animation.ffmpeg_path"] = imageio_ffmpeg.get_ffmpeg_exe()
     if not path.parent.is_dir():
         raise OutputError(f"--out {path}: the folder {path.parent} does not exist")
     scn = load_scenario(d / "scenario.toml")
@@ -81,10 +80,8 @@ def animate(run_dir: str | Path, out: str | Path | None = None) -> Path:
 def render(scn, series: dict, path: Path) -> Path:
     """Draw the animation of ``series`` (t, p, q, p_r, rotor_thrust, as logged) of scenario ``scn``
     into ``path`` (.gif or .mp4), written atomically."""
-    import matplotlib
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()  # first: it chooses Matplotlib's folder before Matplotlib is imported
     from matplotlib import animation
 
     kind = Path(path).suffix.lower()

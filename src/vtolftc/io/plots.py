@@ -4,13 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+from ..sim.result import SimulationResult
+from .mpl import LazyPyplot
+from .outputs import atomic_path
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from ..sim.result import SimulationResult  # noqa: E402
-from .outputs import atomic_path  # noqa: E402
+plt = LazyPyplot()  # matplotlib.pyplot, imported when the first figure is drawn
 
 AXES = ("x", "y", "z")
 

@@ -321,6 +321,8 @@ def load_raw(scenario: str | Path, _seen: tuple[str, ...] = ()) -> tuple[dict, s
     theirs, key by key.
     """
     raw, name, folder = _read_scenario_file(scenario)
+    if folder is not None and "base" not in raw:
+        _check_standalone(raw, scenario)
     if "base" in raw:
         base = raw.pop("base")
         if not isinstance(base, str):
@@ -334,6 +336,28 @@ def load_raw(scenario: str | Path, _seen: tuple[str, ...] = ()) -> tuple[dict, s
         base_raw, _ = load_raw(base, (*_seen, str(scenario)))
         raw = merge_raw(base_raw, raw)
     return raw, name
+
+
+STANDALONE_SECTIONS = ("controller", "sim")  # a file without base must set these
+
+
+def _check_standalone(raw: dict, path) -> None:
+    """A file with no ``base`` flies the bare defaults of every key it does not set, and the bare
+    ``[controller]`` and ``[sim]`` are the paper's literal law at a 1e-4 s step, which leaves its
+    domain within a minute of hovering (docs/design.md): such a file must set both, as the
+    ``scenario.toml`` of every run folder does, or start from a preset. A file with an unknown
+    table is left to ``from_dict``, which names the nearest known one."""
+    if any(k not in SECTIONS and k not in TOP_KEYS for k in raw):
+        return
+    missing = [sec for sec in STANDALONE_SECTIONS if sec not in raw]
+    if missing:
+        allowed = (
+            'a preset to start from, e.g. base = "practical-a" (presets: ' + ", ".join(preset_names()) + "), "
+            "or a file that sets " + " and ".join(f"[{sec}]" for sec in STANDALONE_SECTIONS) + " itself"
+        )
+        err = ConfigError(f"{path}: base", None, allowed)
+        err.args = (f"{path}: no base and no {' or '.join(f'[{sec}]' for sec in missing)}: give {allowed}",)
+        raise err
 
 
 def load_scenario(scenario: str | Path, overrides: list[str] | None = None) -> Scenario:

@@ -16,6 +16,15 @@ from ..model.signals import parse_terms
 from .schema import INERTIA_RANGE, Section
 from .schema import key as _F
 
+# Ranges of the mission's and the state's magnitudes: wide enough for any vehicle vtolftc models, narrow
+# enough that their squares and products stay finite in float64 (a run refused here would only have
+# ended at once with an overflow).
+RANGE_POSITION = dict(lo=-1e5, hi=1e5, lo_open=False, hi_open=False, why="a mission within 100 km of the origin")
+RANGE_SPEED = dict(lo=-1e3, hi=1e3, lo_open=False, hi_open=False, why="about Mach 3")
+RANGE_ANGLE = dict(lo=-1e3, hi=1e3, lo_open=False, hi_open=False, why="angles wrap; |angle| <= 1000 rad")
+RANGE_RATE = dict(lo=-1e3, hi=1e3, lo_open=False, hi_open=False, why="ten times a racing quadrotor's flip rate")
+RANGE_WIND = dict(lo=-100.0, hi=100.0, lo_open=False, hi_open=False, why="beyond the strongest hurricane gust")
+
 
 @dataclass(frozen=True)
 class Vehicle(Section):
@@ -96,26 +105,28 @@ def _as_matrix(inertia) -> np.ndarray:
 @dataclass(frozen=True)
 class Initial(Section):
     section: ClassVar[str] = "initial"
-    position: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="p(0) [m]")
-    velocity: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="v(0) [m/s]")
-    euler: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="gamma(0) = [phi, theta, psi] [rad]")
-    omega: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="omega(0) [rad/s], body frame")
+    position: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="p(0) [m]", **RANGE_POSITION)
+    velocity: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="v(0) [m/s]", **RANGE_SPEED)
+    euler: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="gamma(0) = [phi, theta, psi] [rad]", **RANGE_ANGLE)
+    omega: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="omega(0) [rad/s], body frame", **RANGE_RATE)
 
 
 @dataclass(frozen=True)
 class Reference(Section):
     section: ClassVar[str] = "reference"
     kind: str = _F("hover", "choice", choices=("hover", "circle", "figure8"))
-    position: tuple = _F((0.0, 0.0, 5.0), "vec3", doc="hover point [m]")
-    radius: float = _F(5.0, "float", lo=0.0, lo_open=False, doc="circle radius [m]")
-    rate: float = _F(0.2, "float", doc="angular rate of circle or figure-eight [rad/s]")
-    altitude: float = _F(5.0, "float", doc="altitude of circle or figure-eight [m]")
-    centre: tuple = _F((0.0, 0.0), "vec2", doc="centre [m]")
-    phase: float = _F(0.0, "float", doc="circle phase at t = 0 [rad]")
-    amplitude: tuple = _F((5.0, 2.5), "vec2", doc="figure-eight amplitudes (x, y) [m]")
+    position: tuple = _F((0.0, 0.0, 5.0), "vec3", doc="hover point [m]", **RANGE_POSITION)
+    radius: float = _F(
+        5.0, "float", lo=0.0, lo_open=False, hi=1e5, hi_open=False, doc="circle radius [m]", why=RANGE_POSITION["why"]
+    )
+    rate: float = _F(0.2, "float", doc="angular rate of circle or figure-eight [rad/s]", **RANGE_RATE)
+    altitude: float = _F(5.0, "float", doc="altitude of circle or figure-eight [m]", **RANGE_POSITION)
+    centre: tuple = _F((0.0, 0.0), "vec2", doc="centre [m]", **RANGE_POSITION)
+    phase: float = _F(0.0, "float", doc="circle phase at t = 0 [rad]", **RANGE_ANGLE)
+    amplitude: tuple = _F((5.0, 2.5), "vec2", doc="figure-eight amplitudes (x, y) [m]", **RANGE_POSITION)
     yaw: str = _F("constant", "choice", choices=("constant", "ramp"))
-    yaw_value: float = _F(0.0, "float", doc="psi_r (constant) or psi_r(0) (ramp) [rad]")
-    yaw_rate: float = _F(0.0, "float", doc="psi_r' of a ramp [rad/s]")
+    yaw_value: float = _F(0.0, "float", doc="psi_r (constant) or psi_r(0) (ramp) [rad]", **RANGE_ANGLE)
+    yaw_rate: float = _F(0.0, "float", doc="psi_r' of a ramp [rad/s]", **RANGE_RATE)
 
 
 # The keys of every law (declared in its module, vtolftc.control) and these, which mean the same
@@ -261,8 +272,8 @@ class Disturbance(Section):
         1.0, "float", lo=0.0, hi=1e3, lo_open=False, hi_open=False, doc="multiplies every disturbance channel"
     )
     # the air's velocity, felt through vehicle.drag_linear / drag_area (vtolftc.model.wind)
-    wind: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="steady wind [m/s], earth frame")
-    gust_amplitude: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="(1 - cos) gust: its peak [m/s], earth frame")
+    wind: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="steady wind [m/s], earth frame", **RANGE_WIND)
+    gust_amplitude: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="(1 - cos) gust: its peak [m/s], earth frame", **RANGE_WIND)
     gust_start: float = _F(0.0, "float", lo=0.0, lo_open=False, doc="(1 - cos) gust: its start [s]")
     gust_duration: float = _F(0.0, "float", lo=0.0, lo_open=False, doc="(1 - cos) gust: its length [s]; 0 = none")
     turbulence: str = _F(
@@ -287,13 +298,21 @@ class Sensors(Section):
         choices=("exact", "noisy"),
         doc="exact: the controller reads the plant state (paper); noisy: noise, gyro bias and delay below",
     )
-    position_std: tuple = _F((0.0, 0.0, 0.0), "vec3", lo=0.0, lo_open=False, doc="white noise on p [m], per axis")
-    velocity_std: tuple = _F((0.0, 0.0, 0.0), "vec3", lo=0.0, lo_open=False, doc="white noise on v [m/s]")
+    position_std: tuple = _F(
+        (0.0, 0.0, 0.0), "vec3", lo=0.0, lo_open=False, hi=100.0, hi_open=False, doc="white noise on p [m], per axis"
+    )
+    velocity_std: tuple = _F(
+        (0.0, 0.0, 0.0), "vec3", lo=0.0, lo_open=False, hi=100.0, hi_open=False, doc="white noise on v [m/s]"
+    )
     attitude_std: tuple = _F(
         (0.0, 0.0, 0.0), "vec3", lo=0.0, lo_open=False, doc="a random small body rotation, per axis [rad]"
     )
-    rate_std: tuple = _F((0.0, 0.0, 0.0), "vec3", lo=0.0, lo_open=False, doc="white noise on omega [rad/s]")
-    gyro_bias: tuple = _F((0.0, 0.0, 0.0), "vec3", doc="constant bias on omega [rad/s]")
+    rate_std: tuple = _F(
+        (0.0, 0.0, 0.0), "vec3", lo=0.0, lo_open=False, hi=100.0, hi_open=False, doc="white noise on omega [rad/s]"
+    )
+    gyro_bias: tuple = _F(
+        (0.0, 0.0, 0.0), "vec3", lo=-10.0, hi=10.0, lo_open=False, hi_open=False, doc="constant bias on omega [rad/s]"
+    )
     delay: float = _F(
         0.0, "float", lo=0.0, lo_open=False, doc="measurement delay [s], a whole number of control periods (<= 50)"
     )
@@ -317,6 +336,16 @@ class Sim(Section):
         lo=0.0,
         doc="largest time-series log a run may keep in memory [MiB]; a run needing more is refused before it starts",
     )
-    max_pos_err: float = _F(100.0, "float", lo=0.0, doc="stop when |p - p_r| exceeds this [m]")
-    max_omega: float = _F(1e4, "float", lo=0.0, doc="stop when |omega| exceeds this [rad/s] (a divergence guard)")
+    max_pos_err: float = _F(
+        100.0, "float", lo=0.0, hi=1e6, hi_open=False, doc="stop when |p - p_r| exceeds this [m]", why="1000 km"
+    )
+    max_omega: float = _F(
+        1e4,
+        "float",
+        lo=0.0,
+        hi=1e6,
+        hi_open=False,
+        doc="stop when |omega| exceeds this [rad/s] (a divergence guard)",
+        why="far beyond any rotor-driven body; the squares stay finite",
+    )
     pitch_margin: float = _F(1e-3, "float", lo=0.0, hi=math.pi / 2, doc="stop when |theta| >= pi/2 - margin [rad]")

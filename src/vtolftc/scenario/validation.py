@@ -135,9 +135,13 @@ def _multiple(key: str, value: float, base: float, base_key: str) -> None:
         raise ConfigError(key, value, f"a whole multiple of {base_key} = {base:g}")
 
 
+SIGNAL_MAX = 1e6  # [N or N m]: a hundred times the weight of a one-tonne vehicle
+
+
 def _efficiency_range(scn) -> None:
     """Every signal stays finite over the horizon; loss-of-efficiency signals stay in [0, 1) over
-    [onset, t_final] (Assumption 1, (13)-(14))."""
+    [onset, t_final] (Assumption 1, (13)-(14)); every bias and disturbance (as scaled by
+    ``disturbance.scale``) within +-SIGNAL_MAX."""
     from ..model.signals import SignalBank
 
     f, d = scn.faults, scn.disturbance
@@ -154,6 +158,10 @@ def _efficiency_range(scn) -> None:
     if d.kind in ("constant", "expression"):
         other += [(f"disturbance.force[{i}]", e, 0.0) for i, e in enumerate(d.force)]
         other += [(f"disturbance.torque[{i}]", e, 0.0) for i, e in enumerate(d.torque)]
+    elif d.kind == "sinusoid":  # the values are amplitudes
+        for part in ("force", "torque"):
+            for i, amp in enumerate(getattr(d, part)):
+                _magnitude(f"disturbance.{part}[{i}]", amp, abs(float(amp)) * d.scale, "amplitude x disturbance.scale")
     since = 1.0 if f.clock == "since_onset" else 0.0
     for key, expr, t0 in loe + other:
         terms = parse_terms(expr, key)
@@ -171,6 +179,9 @@ def _efficiency_range(scn) -> None:
                 key, expr, f"a signal that stays finite up to sim.t_final; it overflows at t = {times[k]:.4g} s"
             )
         if (key, expr, t0) not in loe:
+            scale = d.scale if key.startswith("disturbance") else 1.0
+            k = int(np.argmax(np.abs(vals)))
+            _magnitude(key, expr, abs(vals[k]) * scale, f"at t = {times[k]:.4g} s" + (", scaled" if scale != 1 else ""))
             continue
         k_lo, k_hi = int(np.argmin(vals)), int(np.argmax(vals))
         if vals[k_lo] < 0.0:
@@ -181,3 +192,10 @@ def _efficiency_range(scn) -> None:
             raise ConfigError(
                 key, expr, f"a loss of efficiency in [0, 1); it is {vals[k_hi]:.4g} at t = {times[k_hi]:.4g} s"
             )
+
+
+def _magnitude(key: str, expr, size: float, where: str) -> None:
+    if size > SIGNAL_MAX:
+        raise ConfigError(
+            key, expr, f"a bias or disturbance within +-{SIGNAL_MAX:g} (N or N m); it reaches {size:.4g} ({where})"
+        )

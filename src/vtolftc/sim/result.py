@@ -219,7 +219,14 @@ class SimulationResult:
         return self["v"] - self["v_r"]
 
     def metrics(self) -> dict[str, Any]:
-        """The run's figures of merit (SI units); None where a window is empty."""
+        """The run's figures of merit (SI units); None where a window is empty.
+
+        A run that diverged may hold huge values: a metric that overflows is None, as every
+        non-finite one, with no NumPy warning; the run's ``status`` says what happened."""
+        with np.errstate(all="ignore"):
+            return self._metrics()
+
+    def _metrics(self) -> dict[str, Any]:
         s = self.stats
         sim = self.scenario.sim
         onset = self.scenario.faults.first_onset()

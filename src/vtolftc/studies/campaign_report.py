@@ -159,12 +159,10 @@ def report(out: str | Path) -> Path:
 
 
 def _figures(out: Path, table, man: dict, thr: float) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    from ..io.mpl import pyplot
     from ..io.outputs import atomic_path
+
+    plt = pyplot()
 
     paths = []
     ctrl = _col(table, "controller")

@@ -123,6 +123,21 @@ def test_a_corrupt_chunk_is_named_and_flown_again(tmp_path):
     assert _rows(out) == before
 
 
+def test_a_chunk_short_of_rows_is_flown_again(tmp_path):
+    """A chunk that reads but holds fewer rows than its runs x controllers (a writer cut short) is not kept."""
+    import pyarrow.parquet as pq
+
+    spec = load_spec(_spec(tmp_path))
+    out = tmp_path / "c"
+    run_campaign(spec, out, chunk_runs=2)
+    before = _rows(out)
+    path = out / "chunks" / "chunk-000001.parquet"
+    pq.write_table(pq.read_table(path).slice(0, 1), path)
+    res = run_campaign(spec, out)
+    assert res.flown_chunks == 1 and "1 rows" in res.notes[0]
+    assert _rows(out) == before
+
+
 BAD = [
     ('"faults.nope" = { uniform = [0, 1] }', "campaign.vary.faults.nope"),
     ('"faults.eps" = { uniform = [0.5, 0.1] }', "lo <= hi"),

@@ -1,6 +1,8 @@
 """Mutation check: each change to the law below must make the tests named beside it fail.
 
-A mutation no test notices is a missing test. Each case copies the package, applies one change
+A mutation no test notices is a missing test. (Not listed: clipping the allocator's thrust to
+[4 f_min, 4 f_max] before sharing it out is an equivalent mutant: the rotors' final clip gives the
+same thrusts, cut flag and unallocated wrench without it.) Each case copies the package, applies one change
 to its source (the text must be found exactly once, so the list follows the code), and runs the
 named tests on the copy in a subprocess with its own compile cache; the unmutated copy must pass
 the same tests, so a failure is the mutation's and not the harness's.
@@ -16,6 +18,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 LAW = "tests/test_law.py"
+SAFE = "tests/test_safeguards.py"
 
 # (name, file under src/vtolftc, text, replacement, tests that must fail)
 MUTATIONS = [
@@ -60,6 +63,112 @@ MUTATIONS = [
         "wrap_angle(gam[2] - gc[2]))",
         "(gam[2] - gc[2]))",
         [f"{LAW}::test_compiled_torque_matches_numpy_transcription[stop]"],
+    ),
+    # the safeguards of every law and stage
+    (
+        "pid anti-windup removed",
+        "control/pid.py",
+        "    if not limited:  # anti-windup: no integration while the thrust vector is limited\n",
+        "    if True:\n",
+        [f"{SAFE}::test_pid_does_not_integrate_while_its_thrust_vector_is_tilt_limited"],
+    ),
+    (
+        "pid tilt limit removed",
+        "control/pid.py",
+        "    if hxy > hmax:\n",
+        "    if False:\n",
+        [f"{SAFE}::test_pid_never_commands_a_tilt_beyond_its_limit"],
+    ),
+    (
+        "position integral unbounded",
+        "control/rftc.py",
+        "cs[CS_IP + i] = min(lim, max(-lim, cs[CS_IP + i] - cp[C_KI_P] * k_p * vartheta * h))",
+        "cs[CS_IP + i] = cs[CS_IP + i] - cp[C_KI_P] * k_p * vartheta * h",
+        [f"{SAFE}::test_the_practical_laws_integrals_are_held_within_the_bounds_they_estimate"],
+    ),
+    (
+        "attitude integral unbounded",
+        "control/rftc.py",
+        "cs[CS_IA + i] = min(rho_a, max(-rho_a, cs[CS_IA + i] - cp[C_KI_A] * k_a * vth_a[i] * h))",
+        "cs[CS_IA + i] = cs[CS_IA + i] - cp[C_KI_A] * k_a * vth_a[i] * h",
+        [f"{SAFE}::test_the_practical_laws_integrals_are_held_within_the_bounds_they_estimate"],
+    ),
+    (
+        "yaw command filter's rate limit removed",
+        "control/rftc.py",
+        "        r = min(rate_max, max(-rate_max, r))",
+        "        r = r",
+        ["tests/test_practical.py::test_the_filtered_yaw_turns_no_faster_than_its_limit"],
+    ),
+    (
+        "force command's tilt limit removed",
+        "control/rftc.py",
+        "        hmax = tan_tilt * u[2]\n        if hxy > hmax:",
+        "        hmax = tan_tilt * u[2]\n        if False:",
+        ["tests/test_practical.py::test_force_command_limits_by_hand"],
+    ),
+    (
+        "allocator: yaw kept whole",
+        "model/actuators.py",
+        "    s_y = max(hi, 0.0)",
+        "    s_y = 1.0",
+        ["tests/test_actuators.py::test_yaw_is_given_up_before_roll_and_pitch"],
+    ),
+    (
+        "allocator: roll and pitch never scaled",
+        "model/actuators.py",
+        "    if lo > hi:  # roll/pitch",
+        "    if False:  # roll/pitch",
+        ["tests/test_actuators.py::test_yaw_is_given_up_before_roll_and_pitch"],
+    ),
+    (
+        "the loop's allocated hook not called",
+        "sim/loop.py",
+        "            allocated(cp, cs, cveh, h_ctrl, unalloc)",
+        "            pass",
+        ["tests/test_stepping.py::test_replaying_logged_states_gives_the_logged_rotor_commands"],
+    ),
+    (
+        "sensor delay ring bypassed",
+        "sim/loop.py",
+        "old = (n_ctrl - delay if n_ctrl >= delay else 0) % (delay + 1)",
+        "old = slot",
+        ["tests/test_sensors.py::test_a_delay_hands_the_law_the_state_of_d_periods_before"],
+    ),
+    (
+        "noise seed ignored",
+        "model/sensors.py",
+        "    seed = sim[L.SIM_SEED]",
+        "    seed = 0.0",
+        [f"{SAFE}::test_the_noise_and_the_turbulence_follow_their_seeds"],
+    ),
+    (
+        "turbulence seed ignored",
+        "model/wind.py",
+        "    seed = sim[L.SIM_TURB_SEED]",
+        "    seed = 0.0",
+        [f"{SAFE}::test_the_noise_and_the_turbulence_follow_their_seeds"],
+    ),
+    (
+        "campaign runs seeded one off",
+        "studies/campaign.py",
+        "rng = np.random.default_rng([self.seed, i])",
+        "rng = np.random.default_rng([self.seed, i + 1])",
+        [f"{SAFE}::test_campaign_run_i_is_drawn_from_numpys_generator_seeded_with_seed_and_i"],
+    ),
+    (
+        "resume keeps a chunk short of rows",
+        "studies/campaign.py",
+        'return None if n == rows else f"{n} rows, {rows} expected"',
+        "return None",
+        ["tests/test_campaign.py::test_a_chunk_short_of_rows_is_flown_again"],
+    ),
+    (
+        "resume keeps an unreadable chunk",
+        "studies/campaign.py",
+        '        return f"unreadable ({type(exc).__name__})"',
+        "        return None",
+        ["tests/test_campaign.py::test_a_corrupt_chunk_is_named_and_flown_again"],
     ),
 ]
 

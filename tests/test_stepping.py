@@ -37,12 +37,13 @@ def test_a_run_stepped_through_the_api_is_the_simulators_bit_for_bit(name):
     [
         ("rftc", ["initial.position=[0,0,0]", "initial.velocity=[0,0,0]", "initial.euler=[0,0,0]"]),  # 7 m below
         ("indi", ["initial.position=[1,-1,4]"]),
+        ("l1", ["initial.position=[1,-1,4]"]),
     ],
 )
 def test_replaying_logged_states_gives_the_logged_rotor_commands(name, start):
     """quad-rotor-fault (allocator, limits, lag, a rotor fault): the logged states fed to step one by one
     give the logged thrust, torque and rotor commands exactly, memory included (INDI's actuator
-    feedback of the allocator's cuts too: the approach saturates rotors)."""
+    feedback of the allocator's cuts too, and L1's of its predictor: the approach saturates rotors)."""
     scn = load_scenario("quad-rotor-fault", ["sim.t_final=25", "sim.log_dt=1e-3", *start])
     log = simulate(scn, name)
     assert log.status.ok and log.metrics()["rotor_saturation_fraction"] > 0.001

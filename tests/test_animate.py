@@ -5,6 +5,7 @@ import pytest
 from PIL import Image
 
 from vtolftc.cli import main
+from vtolftc.io.animate import animate
 
 
 @pytest.fixture(scope="module")
@@ -21,14 +22,18 @@ def _red(frame) -> int:
 
 
 def test_the_gif_has_a_frame_per_log_step_and_the_faulted_rotor_turns_red(run_dir):
-    assert main(["animate", str(run_dir)]) == 0
+    seen = []
+    animate(run_dir, progress=lambda i, n: seen.append((i, n)))  # what `vtolftc animate` shows on a terminal
     gif = Image.open(run_dir / "animation.gif")
     assert gif.n_frames == len(range(0, 401, 3))  # 401 log rows, every third (at most 200 frames)
+    assert seen == [(i, gif.n_frames) for i in range(gif.n_frames)]
     gif.seek(10)  # t = 0.3 s: before the fault
     before = _red(gif)
     gif.seek(120)  # t = 3.6 s: after it
     after = _red(gif)
-    assert before == 0 and after > 20
+    gif.seek(0)
+    legend = _red(gif)  # the legend's red key, in every frame
+    assert before == legend and after > legend + 20
     assert main(["run", "crazyflie-fault", "--out", str(run_dir), "--no-plots", "--set", "sim.t_final=1"]) == 0
     assert not (run_dir / "animation.gif").exists()  # it was vtolftc's, and the new run replaced it
 

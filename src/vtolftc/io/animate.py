@@ -41,8 +41,9 @@ def _rot(q) -> np.ndarray:
     ])  # fmt: skip
 
 
-def animate(run_dir: str | Path, out: str | Path | None = None) -> Path:
-    """Write the animation of the run saved in ``run_dir``; returns its path."""
+def animate(run_dir: str | Path, out: str | Path | None = None, progress=None) -> Path:
+    """Write the animation of the run saved in ``run_dir``; returns its path. ``progress(i, n)``
+    is called after each frame i of n."""
     from ..scenario.config import load_scenario
 
     d = Path(run_dir)
@@ -70,16 +71,16 @@ def animate(run_dir: str | Path, out: str | Path | None = None) -> Path:
     if folder is not None:
         folder.open()
     try:
-        render(scn, series, path)
+        render(scn, series, path, progress)
     finally:
         if folder is not None:
             folder.close()
     return path
 
 
-def render(scn, series: dict, path: Path) -> Path:
+def render(scn, series: dict, path: Path, progress=None) -> Path:
     """Draw the animation of ``series`` (t, p, q, p_r, rotor_thrust, as logged) of scenario ``scn``
-    into ``path`` (.gif or .mp4), written atomically."""
+    into ``path`` (.gif or .mp4), written atomically; ``progress(i, n)`` after each frame."""
 
     plt = pyplot()  # first: it chooses Matplotlib's folder before Matplotlib is imported
     from matplotlib import animation
@@ -110,17 +111,27 @@ def render(scn, series: dict, path: Path) -> Path:
     ax.set_xlim(mid[0] - half, mid[0] + half)
     ax.set_ylim(mid[1] - half, mid[1] + half)
     ax.set_zlim(mid[2] - half, mid[2] + half)
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.set_zlabel("z [m]")
+    from matplotlib.lines import Line2D
+    from matplotlib.ticker import MaxNLocator
+
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # a few ticks, small: no label runs into the next
+        axis.set_major_locator(MaxNLocator(4))
+    ax.tick_params(labelsize=7)
+    ax.set_xlabel("x [m]", fontsize=8)
+    ax.set_ylabel("y [m]", fontsize=8)
+    ax.set_zlabel("z [m]", fontsize=8)
     ax.plot(pr[:, 0], pr[:, 1], pr[:, 2], "k--", lw=0.8, label="reference")
     (trail,) = ax.plot([], [], [], "b-", lw=1.2, label="flown")
     arms = [ax.plot([], [], [], "k-", lw=2)[0] for _ in range(2)]
     dots = [ax.plot([], [], [], "o", ms=6)[0] for _ in range(4)]
     arrows = [ax.plot([], [], [], "-", lw=2)[0] for _ in range(4)]
     stamp = ax.text2D(0.02, 0.95, "", transform=ax.transAxes)
-    ax.legend(loc="upper right", fontsize=8)
-    ax.set_title(f"{scn.name}" + (f" (scale x{scale:.0f})" if scale > 1 else ""))
+    rotor_keys = [
+        Line2D([], [], color="green", marker="o", lw=2, label="rotor, thrust arrow"),
+        Line2D([], [], color="red", marker="o", lw=2, label="faulted rotor (from its onset)"),
+    ]
+    ax.legend(handles=[*ax.get_legend_handles_labels()[0], *rotor_keys], loc="upper right", fontsize=7)
+    ax.set_title(f"{scn.name}" + (f" (frame enlarged x{scale:.1f})" if scale > 1.05 else ""), fontsize=9)
 
     def draw(k):
         r = _rot(q[k])
@@ -144,7 +155,7 @@ def render(scn, series: dict, path: Path) -> Path:
     writer = animation.PillowWriter(fps=FPS) if kind == ".gif" else animation.FFMpegWriter(fps=FPS)
     try:
         with atomic_path(path) as tmp:  # the temporary name keeps the suffix the writer needs
-            anim.save(tmp, writer=writer)
+            anim.save(tmp, writer=writer, progress_callback=progress)
     finally:
         plt.close(fig)
     return Path(path)

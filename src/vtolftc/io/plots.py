@@ -27,6 +27,30 @@ def _save(fig, out: Path, stem: str) -> list[Path]:
     return paths
 
 
+def _title(ax, text: str, width: int = 72) -> None:
+    """A title wrapped to the figure's width (a long scenario name never runs off the figure)."""
+    import textwrap
+
+    ax.set_title("\n".join(textwrap.wrap(text, width)), fontsize=8.5)
+
+
+def _plain_symlog(ax, values) -> None:
+    """A symlog y axis whose linear range fits the data and whose ticks read as plain numbers
+    (no "3.3x10^-1" or "-10^0"): ticks at powers of ten, labelled with %g."""
+    import numpy as np
+    from matplotlib.ticker import FuncFormatter, NullFormatter, SymmetricalLogLocator
+
+    a = np.abs(np.asarray(values, dtype=float))
+    a = a[np.isfinite(a) & (a > 0)]
+    top = float(a.max()) if a.size else 1.0
+    typical = float(np.median(a)) if a.size else 1.0
+    lin = 10.0 ** np.floor(np.log10(max(min(typical, top / 10.0), 1e-12)))
+    ax.set_yscale("symlog", linthresh=lin)
+    ax.yaxis.set_major_locator(SymmetricalLogLocator(base=10, linthresh=lin))
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+    ax.yaxis.set_minor_formatter(NullFormatter())
+
+
 def _mark_end(ax, r: SimulationResult):
     if r.status.label != "completed":
         ax.axvline(r.t_end, color="r", ls=":", lw=1)
@@ -44,7 +68,7 @@ def fig_trajectory(r: SimulationResult, out: Path, stem: str = "fig1_trajectory"
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
-    ax.set_title(f"{r.scenario.name}: trajectory ({r.status.label} at {r.t_end:.2f} s)", fontsize=9)
+    _title(ax, f"{r.scenario.name} / {r.controller}: trajectory ({r.status.label} at {r.t_end:.4g} s)", 60)
     ax.legend(fontsize=7)
     return _save(fig, out, stem)
 
@@ -63,7 +87,7 @@ def fig_position_yaw(r: SimulationResult, out: Path, stem: str = "fig2_position_
     axs[3].set_xlabel("t [s]")
     axs[0].legend(fontsize=7)
     _onset(axs, r)
-    axs[0].set_title(f"{r.scenario.name}: position and yaw", fontsize=9)
+    _title(axs[0], f"{r.scenario.name} / {r.controller}: position and yaw")
     return _save(fig, out, stem)
 
 
@@ -78,7 +102,7 @@ def fig_velocity_error(r: SimulationResult, out: Path, stem: str = "fig3_velocit
     ax.legend(fontsize=7)
     _onset([ax], r)
     _mark_end(ax, r)
-    ax.set_title(f"{r.scenario.name}: velocity errors", fontsize=9)
+    _title(ax, f"{r.scenario.name} / {r.controller}: velocity errors")
     return _save(fig, out, stem)
 
 
@@ -92,16 +116,42 @@ def fig_wrench(r: SimulationResult, out: Path, stem: str = "fig4_force_torque") 
     tb = r["tau_bar"]
     for i in range(3):
         axs[1].plot(r.time, tb[:, i], lw=0.6, label=f"tau_bar,{AXES[i]}")
-    axs[1].set_yscale("symlog", linthresh=1.0)
+    _plain_symlog(axs[1], tb)
     axs[1].set_ylabel("torque [N m] (symlog)")
     axs[1].set_xlabel("t [s]")
     axs[1].legend(fontsize=7)
     _onset(axs, r)
-    axs[0].set_title(
-        f"{r.scenario.name}: applied force and torque (samples every {r.scenario.sim.log_dt:g} s; "
+    _title(
+        axs[0],
+        f"{r.scenario.name} / {r.controller}: applied force and torque (samples every {r.scenario.sim.log_dt:g} s; "
         f"peaks over every control step are in metrics.json)",
-        fontsize=8,
     )
+    return _save(fig, out, stem)
+
+
+def fig_position_error(r: SimulationResult, out: Path, stem: str = "fig_position_error") -> list[Path]:
+    """|p - p_r| and each axis's |error| (log scale), the settled window and the recovered threshold."""
+    import numpy as np
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    e = r.pos_err
+    floor = 1e-6
+    ax.semilogy(r.time, np.maximum(np.linalg.norm(e, axis=1), floor), "k", lw=1.2, label="|p - p_r|")
+    for i in range(3):
+        ax.semilogy(r.time, np.maximum(np.abs(e[:, i]), floor), lw=0.7, label=f"|e_{AXES[i]}|")
+    m = r.scenario.metrics
+    w0 = r.scenario.faults.first_onset() + m.settle_time
+    if w0 < r.t_end:
+        ax.axvspan(w0, r.t_end, color="0.9", zorder=0, label="settled window (RMS of |p - p_r|)")
+    ax.axhline(m.recovered_rms, color="g", ls="--", lw=0.8, label=f"recovered_rms = {m.recovered_rms:g} m")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(f"position error [m] (floor {floor:g})")
+    ax.legend(fontsize=7, ncol=2)
+    _onset([ax], r)
+    _mark_end(ax, r)
+    rms = r.metrics()["pos_err_rms_settled"]
+    _title(ax, f"{r.scenario.name} / {r.controller}: position error ({r.status.label}; settled RMS "
+               + (f"{rms:.4g} m)" if rms is not None else "none: no settled window)"))  # fmt: skip
     return _save(fig, out, stem)
 
 
@@ -116,7 +166,7 @@ def fig_comparison(runs: list[SimulationResult], out: Path, stem: str = "fig5_z_
     axs[1].set_xlabel("t [s]")
     axs[0].legend(fontsize=7)
     _onset(axs, runs[0])
-    axs[0].set_title(f"{runs[0].scenario.name}: z errors by controller", fontsize=9)
+    _title(axs[0], f"{runs[0].scenario.name}: z errors by controller")
     return _save(fig, out, stem)
 
 
@@ -137,7 +187,7 @@ def fig_error_comparison(runs: list[SimulationResult], out: Path, stem: str) -> 
     axs[1].set_xlabel("t [s]")
     axs[0].legend(fontsize=6)
     _onset(axs, runs[0])
-    axs[0].set_title("position error and demanded torque (log scales; samples every sim.log_dt)", fontsize=8)
+    _title(axs[0], f"{runs[0].scenario.name}: position error and demanded torque (log scales; samples every sim.log_dt)")
     return _save(fig, out, stem)
 
 
@@ -157,21 +207,25 @@ def fig_rotors(r: SimulationResult, out: Path, stem: str = "fig_rotors") -> list
     axs[1].set_xlabel("t [s]")
     axs[0].legend(fontsize=6, ncol=3)
     _onset(axs, r)
-    axs[0].set_title(f"{r.scenario.name} / {r.controller}: rotor thrusts ({r.status.label})", fontsize=9)
+    _title(axs[0], f"{r.scenario.name} / {r.controller}: rotor thrusts ({r.status.label})")
     return _save(fig, out, stem)
 
 
 def _onset(axs, r: SimulationResult):
+    """The first fault onset: a dotted line on every axis, labelled on the first."""
     onset = r.scenario.faults.first_onset()
     if 0.0 < onset <= r.scenario.sim.t_final:
-        for ax in axs:
+        for k, ax in enumerate(axs):
             ax.axvline(onset, color="gray", ls=":", lw=0.8)
+            if k == 0:
+                ax.annotate(f"fault onset {onset:g} s", xy=(onset, 0.98), xycoords=("data", "axes fraction"),
+                            rotation=90, fontsize=7, color="0.35", va="top", ha="right")  # fmt: skip
 
 
 def run_figures(r: SimulationResult, out: Path) -> list[Path]:
     """The figures of a single run (Figs. 1-4 style)."""
     paths = []
-    for f in (fig_trajectory, fig_position_yaw, fig_velocity_error, fig_wrench):
+    for f in (fig_trajectory, fig_position_error, fig_position_yaw, fig_velocity_error, fig_wrench):
         paths += f(r, out)
     if r.rotor_stage:
         paths += fig_rotors(r, out)
@@ -190,9 +244,10 @@ def fig_rotor_comparison(runs: list[SimulationResult], out: Path, stem: str = "r
             ax.plot(r.time, cmd.min(axis=1), lw=0.8, ls="--", color=line.get_color())
     f_lim = runs[0].metrics().get("rotor_f_max")
     if f_lim is not None:
-        ax.axhline(f_lim, color="k", lw=0.6, ls=":")
-    ax.set_ylabel("rotor command [N] (max solid, min dashed)")
+        ax.axhline(f_lim, color="k", lw=0.6, ls=":", label=f"f_max = {f_lim:.3g} N")
+    ax.set_ylabel("rotor command [N]")
     ax.set_xlabel("t [s]")
     ax.legend(fontsize=6)
     _onset(np.atleast_1d(ax), runs[0])
+    _title(ax, f"{runs[0].scenario.name}: largest (solid) and smallest (dashed) rotor command of each controller")
     return _save(fig, out, stem)

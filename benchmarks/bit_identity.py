@@ -5,7 +5,9 @@
 
 Each (preset, controller) is flown with ``simulate`` (horizon ``--t-final`` if given, else the
 preset's); its fingerprint is the SHA-256 of the whole log, of the running statistics, of its
-exit status and of its ``metrics()`` without the timing keys. ``simulate_batch`` and the stepping
+exit status and of its ``metrics()`` without the timing keys (``/flight``: the same without the
+metrics, so that a change of what the metrics are shows apart from a change of the flight).
+``simulate_batch`` and the stepping
 ``Controller`` are checked too: a batch of every run, and the first 200 control steps of every
 pair stepped through ``Controller.step``. Prints one line per pair and the number that differ
 (pairs of a controller registered after the record are new, not compared); exits 1 if any differs.
@@ -48,6 +50,7 @@ def fingerprints(t_final: float | None) -> dict:
             res = simulate(scn, ctrl)
             key = f"{name}/{ctrl}"
             out[key] = _digest(res.log, res.stats, int(res.status), json.dumps(_metrics(res), sort_keys=True))
+            out[key + "/flight"] = _digest(res.log, res.stats, int(res.status))  # the flight alone, no metric
             runs.append((key, scn, ctrl))
             c = Controller(scn, ctrl)
             x = c.initial_state()

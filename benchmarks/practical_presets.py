@@ -19,7 +19,7 @@ KEYS = (
     "status",
     "t_end",
     "torque_max_abs",
-    "pos_err_rms_after_fault",
+    "pos_err_rms_settled",
     "pos_err_peak_after_fault",
     "yaw_err_final",
     "thrust_max_over_weight",
@@ -68,7 +68,7 @@ def main() -> None:
         b = simulate(scn, "baseline").metrics()
         print(_line(f"{name} / rftc", m))
         print(_line(f"{name} / baseline", b))
-        ratio = b["pos_err_rms_after_fault"] / m["pos_err_rms_after_fault"]
+        ratio = b["pos_err_rms_settled"] / m["pos_err_rms_settled"]
         extra = ""
         if "rotor_utilisation_max_after_fault" in m:
             extra = (

@@ -39,7 +39,7 @@ def main() -> None:
                 r = simulate(load_scenario(p, sets), c)
                 m = r.metrics()
                 inc = m["torque_increment_rms_after_1s"]
-                rms = m["pos_err_rms_after_fault"]
+                rms = m["pos_err_rms_settled"]
                 print(f"{p:16s} {label:6s} {c:8s} {m['status']:20s} t_end {m['t_end']:6.2f} "
                       f"rms {'-' if rms is None else f'{rms:.4g}'} "
                       f"dtau {'-' if inc is None else [float(f'{v:.3g}') for v in inc]}", flush=True)  # fmt: skip

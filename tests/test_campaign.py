@@ -101,13 +101,14 @@ def test_report_recovery_rates_match_the_rows(tmp_path):
     rows = read_rows(out).to_pylist()
     for c in ("rftc", "baseline"):
         mine = [r for r in rows if r["controller"] == c]
-        rec = sum(1 for r in mine if r["status"] == "completed" and r["pos_err_rms_after_fault"] < 0.05)
-        assert f"| {c} | 6 | {rec} | {100 * rec / 6:.1f} % |" in text
+        rec = sum(1 for r in mine if r["status"] == "completed" and r["pos_err_rms_settled"] < 0.05)
+        done = sum(1 for r in mine if r["status"] == "completed")
+        assert f"| {c} | 6 | {done} | {rec} | {100 * rec / 6:.1f} % |" in text
     s = summary(read_rows(out), 0.05)
     assert s["rftc"]["runs"] == 6 and "win rate" in text
     assert (out / "rms_histogram.png").stat().st_size > 1000 and (out / "recovery_map.png").exists() is False
     cols = read_rows(out).column_names
-    for c in ("run", "seed", "controller", "status", "param.faults.eps", "pos_err_rms_after_fault", "t_end"):
+    for c in ("run", "seed", "controller", "status", "param.faults.eps", "pos_err_rms_settled", "t_end"):
         assert c in cols
     assert json.loads((out / "summary.json").read_text())["paired"]["baseline"]["wins"] >= 0
 
@@ -240,7 +241,7 @@ def test_keep_series_writes_run_folders_whose_metrics_are_their_rows(tmp_path, c
             d = out / "series" / f"run-{i:06d}-{c}"
             m = json.loads((d / "metrics.json").read_text())
             for k, v in m.items():
-                if k not in ("scenario", "wall_time_s", "steps_per_s", "compile_time_s"):
+                if k not in ("scenario", "wall_time_s", "steps_per_s", "compile_time_s", "about"):
                     assert rows[(i, c)][k] == v, (i, c, k)
             t = np.load(d / "timeseries.npz")["t"]  # the whole run, at sim.log_dt, not the tail ring
             assert t[0] == 0.0 and t[-1] == pytest.approx(13.0) and len(t) == 131
@@ -285,10 +286,10 @@ def test_runs_that_end_before_the_after_fault_window_are_named_in_the_report(tmp
     text = SPEC.format(runs=1).replace('"faults.onset=1"', '"faults.onset=5"')  # window [15 s, 13 s]: empty
     out = tmp_path / "short"
     assert main(["campaign", str(_spec(tmp_path, text=text)), "--out", str(out)]) == 0
-    assert "after-fault window" in capsys.readouterr().err  # warned before flying
+    assert "settled window" in capsys.readouterr().err  # warned before flying
     rows = read_rows(out).to_pylist()
     done = {c: sum(r["status"] == "completed" for r in rows if r["controller"] == c) for c in ("rftc", "baseline")}
-    assert done["rftc"] > 0 and all(r["pos_err_rms_after_fault"] is None for r in rows)
+    assert done["rftc"] > 0 and all(r["pos_err_rms_settled"] is None for r in rows)
     summ = summary(read_rows(out), 0.05)
     assert {c: summ[c]["no_window"] for c in done} == done and summ["rftc"]["recovered"] == 0
-    assert "window [onset + 10 s, t_final] was empty" in (out / "REPORT.md").read_text()
+    assert "window [onset + 10 s, t_final] was empty or too short" in (out / "REPORT.md").read_text()

@@ -38,7 +38,7 @@ def test_run_writes_metrics_series_and_figures(tmp_path, capsys):
         "pos_err_final",
         "pos_err_final_xyz",
         "yaw_err_final",
-        "pos_err_rms_after_fault",
+        "pos_err_rms_settled",
         "pos_err_peak_after_fault",
         "thrust_max",
         "torque_max_abs",
@@ -54,7 +54,7 @@ def test_run_writes_metrics_series_and_figures(tmp_path, capsys):
 
 
 def test_check_reports_the_broken_conditions(capsys):
-    assert main(["check", "paper-a", "--json"]) == 0
+    assert main(["check", "paper-a", "--json"]) == 3  # the paper's own parameters break its conditions
     out = json.loads(capsys.readouterr().out)
     verdict = {c["name"]: c["holds"] for c in out["conditions"]}
     assert verdict["Assumption 1 (16)"] is True
@@ -74,10 +74,10 @@ def test_check_reports_the_broken_conditions(capsys):
                 "--json",
             ]
         )
-        == 0
+        == 3  # Assumptions 1-2 fail with these bounds: check exits 3 while any condition does
     )
     ok = {c["name"]: c["holds"] for c in json.loads(capsys.readouterr().out)["conditions"]}
-    assert ok["(24) first part"] and ok["(24) second part"] and ok["(25) gain bound"]
+    assert ok["(24) first part"] and ok["(24) second part"] and ok["(25) gain bound"] and not ok["Assumption 1 (16)"]
 
 
 def test_presets_and_keys(capsys):
@@ -118,7 +118,7 @@ def test_malformed_toml_and_missing_file(tmp_path, capsys):
     assert main(["run", str(bad)]) == 2
     assert "valid TOML" in capsys.readouterr().err
     assert main(["check", str(tmp_path / "nope.toml")]) == 2
-    assert "neither a preset" in capsys.readouterr().err
+    assert "nope.toml': no such file" in capsys.readouterr().err
     typo = tmp_path / "typo.toml"
     typo.write_text("[controler]\nk_p = 1\n")
     assert main(["check", str(typo)]) == 2

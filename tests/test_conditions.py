@@ -60,7 +60,7 @@ def test_proposition_2_against_the_formulas_of_24_and_25():
     assert first.holds  # 0.3 < (sqrt(3) - 1) / 2 = 0.366
     assert second.holds and f"{(1 + vs) * 3.0:.4g} < g" in second.numbers
     rhs = (9.81 - (1 + vs) * 3.0) / (2 + 2 * math.sqrt(2) * vs)
-    assert gain.holds is (2.0 < rhs) and f"< {rhs:.4g}" in gain.numbers
+    assert gain.holds is (2.0 < rhs) and f"{'<' if gain.holds else '>='} the bound {rhs:.4g}" in gain.numbers
     too_big = load_scenario(
         "paper-a", [*HOVER, "controller.eps_bar=0.3", "controller.rho_p=[1,2,2]", "controller.k_p=5"]
     )

@@ -101,7 +101,7 @@ def test_compare_flies_every_controller_on_the_same_scenario(tmp_path, capsys):
     sets = ["--set", "sim.t_final=3", "--set", "faults.onset=1", "--set", "faults.rotor_onset=[1,1,1,1]"]
     assert main(["compare", "quad-rotor-fault", "--controllers", "rftc,se3", "--out", str(out), *sets]) == EXIT_OK
     text = (out / "COMPARE.md").read_text()
-    assert "| metric | rftc | se3 |" in text and "pos_err_rms_after_fault" in text
+    assert "| metric | unit | window | rftc | se3 |" in text and "| pos_err_rms_settled | m |" in text
     for name in ("rftc", "se3"):
         m = json.loads((out / name / "metrics.json").read_text())
         assert m["controller"] == name and m["status"] == "completed"

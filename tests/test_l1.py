@@ -139,7 +139,7 @@ def test_under_a_30_percent_rotor_loss_l1_beats_se3_clearly(preset):
     se3, l1r = simulate(scn, "se3"), simulate(scn, "l1")
     assert se3.status is ExitStatus.COMPLETED and l1r.status is ExitStatus.COMPLETED
     m_se3, m_l1 = se3.metrics(), l1r.metrics()
-    assert m_l1["pos_err_rms_after_fault"] < 0.25 * m_se3["pos_err_rms_after_fault"]
+    assert m_l1["pos_err_rms_settled"] < 0.25 * m_se3["pos_err_rms_settled"]
     assert m_l1["pos_err_peak_after_fault"] < 0.5 * m_se3["pos_err_peak_after_fault"]
     k = len(l1r.time) // 2  # its attitude error is read under its own name
     rot, rd = rotation_of(l1r["gamma"][k]), rotation_of(l1r["gamma_c"][k])

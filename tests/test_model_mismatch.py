@@ -38,12 +38,12 @@ def test_a_mass_error_is_carried_by_the_fault_tolerant_terms_and_not_by_the_base
     sets = ["sim.t_final=50", "controller.model_mass=0.68"]  # after-fault window: from 40 s
     rftc = simulate(load_scenario("practical-b", sets), "rftc").metrics()
     base = simulate(load_scenario("practical-b", sets), "baseline").metrics()
-    assert rftc["status"] == "completed" and rftc["pos_err_rms_after_fault"] < 0.05
-    assert base["pos_err_rms_after_fault"] > 10 * rftc["pos_err_rms_after_fault"]
+    assert rftc["status"] == "completed" and rftc["pos_err_rms_settled"] < 0.05
+    assert base["pos_err_rms_settled"] > 10 * rftc["pos_err_rms_settled"]
 
 
 def test_check_names_the_mismatch_and_bad_models_are_refused(capsys):
-    assert main(["check", "practical-b", "--set", "controller.model_mass=1.02"]) == 0
+    assert main(["check", "practical-b", "--set", "controller.model_mass=1.02"]) == 3  # (24) and (25) fail
     out = capsys.readouterr().out
     assert "model mismatch" in out and "(+20.0 %)" in out
     with pytest.raises(ConfigError, match="controller.model_inertia"):

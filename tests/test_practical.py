@@ -143,19 +143,19 @@ def test_practical_presets_meet_their_numbers_at_a_coarse_horizon(name):
     m = simulate(scn).metrics()
     _check_requirements(m)
     base = simulate(scn, "baseline").metrics()
-    assert base["pos_err_rms_after_fault"] >= BASELINE_WORSE * m["pos_err_rms_after_fault"]
+    assert base["pos_err_rms_settled"] >= BASELINE_WORSE * m["pos_err_rms_settled"]
 
 
 def test_quad_rotor_fault_keeps_the_error_small_inside_the_rotor_limits():
     scn = load_scenario("quad-rotor-fault", ["sim.t_final=35"])
     r = simulate(scn)
     m = r.metrics()
-    assert m["status"] == "completed" and m["pos_err_rms_after_fault"] < 0.1
+    assert m["status"] == "completed" and m["pos_err_rms_settled"] < 0.1
     f_max = scn.actuators.f_max(scn.vehicle)
     assert m["rotor_utilisation_max"] <= 1.0 and max(m["rotor_thrust_max"]) <= f_max
     assert min(m["rotor_thrust_min"]) >= scn.actuators.f_min
     b = simulate(scn, "baseline").metrics()
-    assert b["pos_err_rms_after_fault"] > 1.5 * m["pos_err_rms_after_fault"]
+    assert b["pos_err_rms_settled"] > 1.5 * m["pos_err_rms_settled"]
 
 
 def test_presets_build_on_their_base():

@@ -130,12 +130,12 @@ def test_legal_but_unintended_input_warns_once_each(capsys):
         load_scenario("paper-b", ["sim.t_final=10"])
     with pytest.warns(ScenarioWarning, match="rotor 1's fault onset 100 s"):
         load_scenario("quad-rotor-fault", ["faults.rotor_onset=[100,5,5,5]"])
-    with pytest.warns(ScenarioWarning, match=r"after-fault window .* = \[40, 35\] s is empty"):
+    with pytest.warns(ScenarioWarning, match=r"settled window .* = \[40, 35\] s is empty"):
         load_scenario("paper-b", ["sim.t_final=35"])  # faults at 30 s: no RMS after them
     with pytest.warns(ScenarioWarning, match="keeps only 3 rows"):
         load_scenario("paper-b", ["sim.log_dt=50", "faults.onset=10"])
     assert load_scenario("paper-b").warnings() == []
-    assert main(["check", "paper-b", "--set", "sim.t_final=10"]) == EXIT_OK
+    assert main(["check", "paper-b", "--set", "sim.t_final=10"]) == 3  # the paper's parameters break (24)-(25)
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["vtolftc: warning: faults.onset = 30 s is at or after sim.t_final = 10 s: the faults never act"]
 

@@ -86,5 +86,5 @@ def test_noisy_presets_chatter_where_the_exact_ones_do_not():
     sized = simulate(load_scenario("airframe-fault", [f"sensors.{k}" for k in (
         "model='noisy'", "position_std=[0.02,0.02,0.03]", "velocity_std=[0.05,0.05,0.05]",
         "attitude_std=[0.0035,0.0035,0.0087]", "rate_std=[0.0055,0.0055,0.0055]", "delay=0.002")])).metrics()  # fmt: skip
-    assert sized["status"] == "completed" and sized["pos_err_rms_after_fault"] < 0.01
+    assert sized["status"] == "completed" and sized["pos_err_rms_settled"] < 0.01
     assert max(sized["torque_increment_rms_after_1s"]) < 0.2 and sized["rotor_saturation_fraction"] < 0.01

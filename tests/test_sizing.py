@@ -97,10 +97,10 @@ def test_the_sized_law_meets_the_requirements(preset, bound):
     scn = load_scenario(preset)
     m = simulate(scn, "rftc").metrics()
     assert m["status"] == "completed"
-    assert m["pos_err_rms_after_fault"] < bound
+    assert m["pos_err_rms_settled"] < bound
     assert m["rotor_saturation_fraction"] < 0.02
     se3 = simulate(scn, "se3").metrics()
-    assert se3["pos_err_rms_after_fault"] > 3 * m["pos_err_rms_after_fault"]
+    assert se3["pos_err_rms_settled"] > 3 * m["pos_err_rms_settled"]
 
 
 UNSEEN = {
@@ -125,7 +125,7 @@ UNSEEN = {
 def test_airframes_rates_and_faults_no_preset_uses(case):
     m = simulate(load_scenario("airframe-fault", UNSEEN[case]), "rftc").metrics()
     assert m["status"] == "completed"
-    assert m["pos_err_rms_after_fault"] < 0.1
+    assert m["pos_err_rms_settled"] < 0.1
     assert m["rotor_saturation_fraction_after_1s"] < 0.02
 
 

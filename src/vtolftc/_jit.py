@@ -115,6 +115,18 @@ def notice_if_uncached() -> None:
         )
 
 
+def is_compiled(folder: str = "sim_loop") -> bool:
+    """Whether compiled code of the package's ``folder`` (``sim_loop``: the simulation loop, a
+    folder of the cache named after the module) is on disk, so that a run loads it rather than
+    compiling it first (about 25 s on two cores)."""
+    if CACHE_FOLDER is None:
+        return False
+    try:
+        return any((CACHE_FOLDER / folder).glob("*.nbi"))
+    except OSError:
+        return False
+
+
 class PackageCacheLocator(caching._CacheLocator):
     """numba cache locator for the package's own functions: one folder per source hash."""
 

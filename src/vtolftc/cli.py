@@ -7,7 +7,7 @@
 
 Controller names are those of the registry (``vtolftc.control.registry.CONTROLLERS``; see
 ``vtolftc run --help``); ``compare`` flies all of them unless told otherwise.
-    vtolftc presets | keys
+    vtolftc presets | keys | metrics | show SCENARIO
 
 Exit statuses (the same for every command):
 
@@ -15,7 +15,8 @@ Exit statuses (the same for every command):
          compare: every controller's run reached it)
     1    internal error (a bug: the traceback is printed)
     2    bad input: a key, value, file or output folder that is not allowed; one line, no traceback
-    3    a run ended early with a named status (diverged, a limit, the law left its domain)
+    3    a run ended early with a named status (diverged, a limit, the law left its domain);
+         check: one of the paper's conditions fails (every condition is still printed)
     130  interrupted by Ctrl-C (SIGINT); 143 by SIGTERM: the data so far is written, status `interrupted`
 
 A warning (legal but almost surely unintended input) is one line on stderr.
@@ -34,11 +35,13 @@ import warnings
 from pathlib import Path
 
 from .errors import VtolftcError, VtolftcWarning
+from .io import fmt
 
 EXIT_OK = 0
 EXIT_INTERNAL = 1
 EXIT_USAGE = 2
 EXIT_ENDED_EARLY = 3
+EXIT_CONDITION_FAILS = 3  # vtolftc check: a condition of the paper fails
 EXIT_SIGNAL_BASE = 128  # + the signal number: 130 for SIGINT, 143 for SIGTERM
 
 
@@ -113,7 +116,11 @@ def _parser() -> argparse.ArgumentParser:
     ca.add_argument("--no-report", action="store_true", help="skip REPORT.md at the end")
 
     sub.add_parser("presets", help="list the shipped scenarios")
+    sh = sub.add_parser("show", help="print a preset or scenario file as TOML, its bases resolved")
+    sh.add_argument("scenario")
+    sh.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     sub.add_parser("keys", help="list every settable key with its default")
+    sub.add_parser("metrics", help="list every metric with its unit, window and meaning")
     return p
 
 
@@ -152,10 +159,19 @@ class StopFlag:
         return EXIT_SIGNAL_BASE + int(self.signum or signal.SIGINT)
 
 
-class TerminalProgress:
-    """A one-line progress report on stderr for runs longer than ``after`` seconds, on a terminal only."""
+_COMPILE_SAID = False
 
-    def __init__(self, label: str, stream=None, after: float = 2.0):
+
+class TerminalProgress:
+    """Progress of one run on stderr: a line saying the loop is being compiled (once per process,
+    when it is not on disk yet, with the seconds so far on a terminal), then, on a terminal and
+    for runs longer than ``after`` seconds, the simulated time, its share and, once it means
+    something (a second of flying measured, 1 % done), the time left."""
+
+    def __init__(self, label: str, stream=None, after: float = 2.0, compiling: bool | None = None):
+        from ._jit import CACHE_FOLDER, is_compiled
+
+        global _COMPILE_SAID
         self.label = label
         self.stream = stream or sys.stderr
         self.enabled = bool(getattr(self.stream, "isatty", lambda: False)())
@@ -163,20 +179,59 @@ class TerminalProgress:
         self.t0 = time.perf_counter()
         self.last = 0.0
         self.shown = False
+        self.started: tuple[float, float] | None = None  # (wall, simulated time) when the loop first returned
+        self.compiling = (not is_compiled()) if compiling is None else compiling
+        self._ticker = None
+        if self.compiling and not _COMPILE_SAID:
+            _COMPILE_SAID = True
+            where = f"kept in {CACHE_FOLDER}" if CACHE_FOLDER is not None else "not kept on disk"
+            print(f"vtolftc: compiling the simulation loop for this version (once; about 30 s on two cores; {where})",
+                  file=self.stream)  # fmt: skip
+            if self.enabled:
+                self._start_ticker()
+
+    def _start_ticker(self) -> None:
+        import threading
+
+        stop = threading.Event()
+
+        def tick():
+            while not stop.wait(1.0):
+                self.stream.write(f"\rcompiling: {time.perf_counter() - self.t0:.0f} s   ")
+                self.stream.flush()
+                self.shown = True
+
+        thread = threading.Thread(target=tick, daemon=True)
+        thread.start()
+        self._ticker = (stop, thread)
+
+    def _stop_ticker(self) -> None:
+        if self._ticker is not None:
+            stop, thread = self._ticker
+            stop.set()
+            thread.join()
+            self._ticker = None
 
     def __call__(self, t: float, t_final: float) -> None:
         now = time.perf_counter()
+        if self.started is None:  # the loop's first return: compiled or loaded
+            self._stop_ticker()
+            self.started = (now, t)
         el = now - self.t0
         if not self.enabled or el < self.after or now - self.last < 0.2:
             return
         self.last = now
         frac = t / t_final if t_final > 0 else 1.0
-        eta = el * (1.0 - frac) / frac if frac > 0 else float("nan")
-        self.stream.write(f"\r{self.label}: t = {t:.1f} / {t_final:g} s ({100 * frac:.0f} %), ETA {eta:.0f} s   ")
+        flown, wall = t - self.started[1], now - self.started[0]
+        line = f"\r{self.label}: t = {t:.1f} / {t_final:g} s ({100 * frac:.0f} %)"
+        if wall >= 1.0 and flown > 0 and frac >= 0.01:
+            line += f", {wall * (t_final - t) / flown:.0f} s left"
+        self.stream.write(line + "   ")
         self.stream.flush()
         self.shown = True
 
     def done(self) -> None:
+        self._stop_ticker()
         if self.shown:
             self.stream.write("\r\033[K")
             self.stream.flush()
@@ -215,33 +270,41 @@ def cmd_run(args, stop: StopFlag) -> int:
             plots.run_figures(result, out)
         result.save(out, formats)  # metrics.json last
     m = result.metrics()
+    first = "compiling the loop, once" if progress.compiling else "loading the compiled loop"
     print(
         f"{scn.name} with {args.controller}: {m['status']} at t = {m['t_end']:.4g} s ({result.status.reason}); "
         f"{m['steps']:,} steps in {m['wall_time_s']:.2f} s"
-        + (f" (+ {m['compile_time_s']:.1f} s loading the compiled loop)" if m["compile_time_s"] > 0.5 else "")
+        + (f" (+ {m['compile_time_s']:.1f} s {first})" if m["compile_time_s"] > 0.5 else "")
     )
-    for k in (
-        "pos_err_final",
-        "yaw_err_final",
-        "pos_err_rms_after_fault",
-        "pos_err_peak_after_fault",
-        "thrust_max",
-        "torque_max_abs_after_1s",
-        "torque_reversals_per_s",
-        "u_cz_min",
-        "theta_abs_max",
-        "rotor_saturation_fraction",
-        "rotor_utilisation_max_after_fault",
-        "unallocated_max_abs",
-    ):
+    about = result.metrics_about()
+    for k in RUN_SHOWN:
         if k in m:
-            print(f"  {k:<34} {m[k]}")
+            where = about[k]["window_s"]
+            span = f"  over [{where[0]:.4g}, {where[1]:.4g}] s" if where is not None and where[0] != where[1] else ""
+            print(f"  {k:<34} {fmt.value(m[k], about[k]['unit'])}{span}")
     print(
         f"wrote {out}/metrics.json, scenario.toml, timeseries.npz, "
         + ", ".join(f"timeseries.{f}" for f in formats)
         + (", figures" if plotted else " (no figures: interrupted)" if interrupted and not args.no_plots else "")
     )
     return _status_code(result.status, stop)
+
+
+RUN_SHOWN = (
+    "recovered",
+    "pos_err_final",
+    "yaw_err_final",
+    "pos_err_rms_settled",
+    "pos_err_peak_after_fault",
+    "thrust_max",
+    "torque_max_abs_after_1s",
+    "torque_reversals_per_s",
+    "u_cz_min",
+    "theta_abs_max",
+    "rotor_saturation_fraction",
+    "rotor_utilisation_max_after_fault",
+    "unallocated_max_abs",
+)
 
 
 def _status_code(status, stop: StopFlag) -> int:
@@ -277,7 +340,7 @@ def cmd_check(args, stop: StopFlag) -> int:
             print(c.line())
         broken = [c.name for c in conds if c.holds is False]
         print(f"\n{len(broken)} of {len(conds)} conditions fail" + (": " + ", ".join(broken) if broken else ""))
-    return EXIT_OK
+    return EXIT_CONDITION_FAILS if any(c.holds is False for c in conds) else EXIT_OK
 
 
 class CampaignProgress:
@@ -312,7 +375,9 @@ def cmd_campaign(args, stop: StopFlag) -> int:
 
     if args.spec == "report":
         if args.dir is None:
-            raise ConfigError("campaign report", None, "a campaign folder: vtolftc campaign report DIR")
+            from .errors import UsageError
+
+            raise UsageError("campaign report needs the campaign folder: vtolftc campaign report DIR")
         print(f"wrote {report(args.dir)}")
         return EXIT_OK
     if args.dir is not None:
@@ -361,7 +426,19 @@ def cmd_campaign(args, stop: StopFlag) -> int:
 def cmd_animate(args, stop: StopFlag) -> int:
     from .io.animate import animate
 
-    print(f"wrote {animate(args.run_dir, args.out)}")
+    tty = sys.stderr.isatty()
+
+    def progress(i: int, n: int) -> None:
+        if tty:
+            sys.stderr.write(f"\ranimate: frame {i + 1} / {n}   ")
+            sys.stderr.flush()
+
+    try:
+        path = animate(args.run_dir, args.out, progress=progress)
+    finally:
+        if tty:
+            sys.stderr.write("\r\033[K")
+    print(f"wrote {path}")
     return EXIT_OK
 
 
@@ -412,6 +489,25 @@ KEYS_HEADER = """\
 # base must set both (as a run folder's scenario.toml does)."""
 
 
+def cmd_show(args, stop: StopFlag) -> int:
+    from .scenario.config import base_chain, load_scenario, to_toml
+
+    scn = load_scenario(args.scenario, args.set)
+    chain = " <- ".join(base_chain(args.scenario))
+    print(f"# {args.scenario} as flown: every key, the chain of bases resolved ({chain})"
+          + ("; values sized from the airframe included" if scn.sized else ""))  # fmt: skip
+    print(to_toml(scn), end="")
+    return EXIT_OK
+
+
+def cmd_metrics(args, stop: StopFlag) -> int:
+    from .sim.metric_defs import table
+
+    print("# Every metric of a run (metrics.json; `about` there gives each window in seconds).")
+    print(table(), end="")
+    return EXIT_OK
+
+
 def cmd_keys(args, stop: StopFlag) -> int:
     from dataclasses import fields
 
@@ -425,6 +521,10 @@ def cmd_keys(args, stop: StopFlag) -> int:
             allowed = spec.allowed()
             doc = spec.doc + (f"; {allowed}" if allowed else "")
             print(f"{sec}.{f.name} = {json.dumps(defaults[sec][f.name])}" + (f"    # {doc}" if doc else ""))
+            if sec == "faults" and f.name == "rotor_onset":
+                from .studies.campaign import ROTOR_INDEX, ROTOR_INDEX_DOC
+
+                print(f"{ROTOR_INDEX} = 0    # {ROTOR_INDEX_DOC}")
     return EXIT_OK
 
 
@@ -447,7 +547,9 @@ def main(argv: list[str] | None = None) -> int:
         "report": cmd_report,
         "animate": cmd_animate,
         "presets": cmd_presets,
+        "show": cmd_show,
         "keys": cmd_keys,
+        "metrics": cmd_metrics,
     }[args.command]
     with warnings.catch_warnings():
         warnings.simplefilter("default", VtolftcWarning)  # each distinct warning once, whatever filters say

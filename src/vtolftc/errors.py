@@ -41,6 +41,10 @@ class ConfigTypeError(ConfigError, TypeError):
     """An argument of the Python API of the wrong type (also a ``TypeError``)."""
 
 
+class UsageError(VtolftcError, ValueError):
+    """A command line used in a way it does not allow (a missing argument, ...); the message says how."""
+
+
 class ScenarioNotFound(VtolftcError, FileNotFoundError):
     """A scenario name that is neither a preset nor a readable TOML file."""
 

@@ -135,13 +135,24 @@ class OutputFolder:
             raise
 
     def _owned(self) -> set[str]:
-        manifest = self.path / MANIFEST_NAME
+        """What vtolftc wrote here: the files of this folder's manifest and of every manifest below it
+        (a run folder inside a compare folder that ``vtolftc report`` added to), those manifests too."""
+        owned = self._manifest_files(self.path / MANIFEST_NAME)
+        for rel in _files(self.path):
+            sub = Path(rel)
+            if sub.name in (MANIFEST_NAME, LOCK_NAME) and len(sub.parts) > 1:
+                owned.add(rel)
+            if sub.name == MANIFEST_NAME and len(sub.parts) > 1:
+                owned |= {(sub.parent / f).as_posix() for f in self._manifest_files(self.path / sub)}
+        return owned
+
+    def _manifest_files(self, manifest: Path) -> set[str]:
         if not manifest.is_file():
             return set()
         try:
             return set(json.loads(manifest.read_text(encoding="utf-8"))["files"])
         except (OSError, ValueError, KeyError, TypeError):
-            raise self._error(f"a folder whose {MANIFEST_NAME} is readable (it is corrupt; remove it)") from None
+            raise self._error(f"a folder whose {manifest.relative_to(self.path)} is readable (it is corrupt; remove it)") from None
 
     def _clean(self) -> None:
         """Remove what the previous vtolftc command wrote; refuse files it did not write."""

@@ -32,6 +32,7 @@ from .sections import (  # noqa: F401 - the sections are importable from here, a
     Disturbance,
     Faults,
     Initial,
+    Metrics,
     Reference,
     Sensors,
     Sim,
@@ -50,6 +51,7 @@ SECTIONS = {
     "disturbance": Disturbance,
     "sensors": Sensors,
     "sim": Sim,
+    "metrics": Metrics,
 }
 TOP_KEYS = ("name", "description")
 
@@ -69,6 +71,7 @@ class Scenario:
     disturbance: Disturbance = field(default_factory=Disturbance)
     sensors: Sensors = field(default_factory=Sensors)
     sim: Sim = field(default_factory=Sim)
+    metrics: Metrics = field(default_factory=Metrics)
     sized: tuple = ()  # (key, value, where it came from) of each controller key sizing derived
 
     def __post_init__(self):
@@ -160,7 +163,7 @@ def _suggest(key: str) -> str:
     if not near:
         near = difflib.get_close_matches(key.split(".")[-1], [k.split(".")[-1] for k in all_keys()], n=1)
         near = [k for k in all_keys() if near and k.endswith("." + near[0])][:1]
-    return f"a known key (did you mean '{near[0]}'?)" if near else "a known key (see `vtolftc keys`)"
+    return f"no such key; did you mean '{near[0]}'?" if near else "no such key (`vtolftc keys` lists every key)"
 
 
 def from_dict(raw: dict, name: str = "custom") -> Scenario:
@@ -303,7 +306,12 @@ def _read_scenario_file(scenario: str | Path) -> tuple[dict, str, Path | None]:
         except (OSError, UnicodeDecodeError) as exc:
             raise ScenarioNotFound(f"cannot read {path}: {exc}") from None
         return _read_toml(text, str(path)), path.stem, path.parent
-    raise ScenarioNotFound(f"'{text_name}' is neither a preset ({', '.join(preset_names())}) nor a TOML file")
+    if path.suffix == ".toml" or len(path.parts) > 1:
+        where = "it is a folder" if path.is_dir() else "no such file"
+        raise ScenarioNotFound(f"'{text_name}': {where} (a scenario is a TOML file or a preset: `vtolftc presets`)")
+    raise ScenarioNotFound(
+        f"'{text_name}': no preset and no file of that name (presets: {', '.join(preset_names())})"
+    )
 
 
 MAX_BASE_DEPTH = 32
@@ -336,6 +344,20 @@ def load_raw(scenario: str | Path, _seen: tuple[str, ...] = ()) -> tuple[dict, s
         base_raw, _ = load_raw(base, (*_seen, str(scenario)))
         raw = merge_raw(base_raw, raw)
     return raw, name
+
+
+def base_chain(scenario: str | Path) -> list[str]:
+    """The scenario and the bases it starts from, in order: ``["a.toml", "quad-rotor-fault", ...]``."""
+    chain, current, seen = [str(scenario)], scenario, set()
+    while len(chain) <= MAX_BASE_DEPTH:
+        raw, _, folder = _read_scenario_file(current)
+        base = raw.get("base")
+        if not isinstance(base, str) or base in seen:
+            break
+        seen.add(base)
+        current = base if base in preset_names() or folder is None else str(folder / base)
+        chain.append(base)
+    return chain
 
 
 STANDALONE_SECTIONS = ("controller", "sim")  # a file without base must set these
@@ -371,6 +393,10 @@ def load_scenario(scenario: str | Path, overrides: list[str] | None = None) -> S
         raise ConfigTypeError("scenario", scenario, "a preset name or the path of a TOML file")
     raw, name = load_raw(scenario)
     raw = apply_overrides(raw, overrides)
+    if overrides and isinstance(raw.get("description"), str) and raw["description"]:
+        if not any(o.split("=", 1)[0].strip() == "description" for o in overrides):
+            # the preset's words no longer describe the run alone: say what was set on top of them
+            raw["description"] = f"{raw['description']} (Then set: {'; '.join(o.strip() for o in overrides)}.)"
     scn = from_dict(raw, name=raw.get("name", name) if isinstance(raw.get("name"), str) else name)
     for line in scn.warnings():
         warnings.warn(line, ScenarioWarning, stacklevel=2)

@@ -114,7 +114,14 @@ class Initial(Section):
 @dataclass(frozen=True)
 class Reference(Section):
     section: ClassVar[str] = "reference"
-    kind: str = _F("hover", "choice", choices=("hover", "circle", "figure8"))
+    kind: str = _F(
+        "hover",
+        "choice",
+        choices=("hover", "circle", "figure8"),
+        doc="hover: p_r = position; circle: p_r = [cx + radius cos(rate t + phase), cy + radius sin(rate t + phase), "
+        "altitude]; figure8: p_r = [cx + ax sin(rate t), cy + ay sin(2 rate t), altitude] with [ax, ay] = amplitude, "
+        "[cx, cy] = centre (docs/design.md, Reference trajectories)",
+    )
     position: tuple = _F((0.0, 0.0, 5.0), "vec3", doc="hover point [m]", **RANGE_POSITION)
     radius: float = _F(
         5.0, "float", lo=0.0, lo_open=False, hi=1e5, hi_open=False, doc="circle radius [m]", why=RANGE_POSITION["why"]
@@ -349,3 +356,28 @@ class Sim(Section):
         why="far beyond any rotor-driven body; the squares stay finite",
     )
     pitch_margin: float = _F(1e-3, "float", lo=0.0, hi=math.pi / 2, doc="stop when |theta| >= pi/2 - margin [rad]")
+
+
+@dataclass(frozen=True)
+class Metrics(Section):
+    """How a run is judged: the settled window and the recovered verdict (``vtolftc metrics``)."""
+
+    section: ClassVar[str] = "metrics"
+    settle_time: float = _F(
+        10.0,
+        "float",
+        lo=0.0,
+        hi=1e6,
+        lo_open=False,
+        hi_open=False,
+        doc="the settled RMS error pos_err_rms_settled is measured over [first fault onset + settle_time, end] [s]: "
+        "the time the law is given to recover",
+    )
+    recovered_rms: float = _F(
+        0.1,
+        "float",
+        lo=0.0,
+        hi=1e6,
+        hi_open=False,
+        doc="a run is recovered when it completed and pos_err_rms_settled < recovered_rms [m]",
+    )

@@ -10,7 +10,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..model.signals import parse_terms
 from ..sim import records as L
-from ..sim.windows import SETTLE_S
+from ..sim.windows import MIN_WINDOW_S, MIN_WINDOW_SAMPLES, window_too_short
 from .sections import Sim
 
 
@@ -112,10 +112,13 @@ def scenario_warnings(scn) -> list[str]:
                 f"rotor {j + 1}'s fault onset {t:g} s is at or after sim.t_final = {s.t_final:g} s: it never acts"
             )
     onset = f.first_onset()
-    if onset < s.t_final < onset + SETTLE_S:
+    w0 = onset + scn.metrics.settle_time
+    if onset < s.t_final and window_too_short(s.t_final - w0, (s.t_final - w0) / s.dt + 1):
         out.append(
-            f"the after-fault window [first onset + {SETTLE_S:g} s, t_final] = [{onset + SETTLE_S:g}, {s.t_final:g}] s is empty: "
-            "pos_err_rms_after_fault will be None"
+            f"the settled window [first onset + metrics.settle_time, t_final] = [{w0:g}, {s.t_final:g}] s is "
+            f"{'empty' if s.t_final <= w0 else 'too short'} (an RMS needs {MIN_WINDOW_S:g} s and "
+            f"{MIN_WINDOW_SAMPLES} steps): pos_err_rms_settled and recovered will be None; "
+            f"set sim.t_final >= {w0 + MIN_WINDOW_S:g} s or a shorter metrics.settle_time"
         )
     rows = log_rows(s)
     if rows < 12:

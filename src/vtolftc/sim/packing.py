@@ -129,8 +129,9 @@ def rotor_stage_kind(scn: Scenario, bank: SignalBank) -> int:
     return L.ROTOR_STAGE_NONE
 
 
-def pack_sim(s, faults_onset: float, stage_kind: int) -> np.ndarray:
-    """The ``[sim]`` section for the loop (``pack_run`` adds the measurement stage and the wind)."""
+def pack_sim(s, faults_onset: float, stage_kind: int, settle_time: float = SETTLE_S) -> np.ndarray:
+    """The ``[sim]`` section for the loop (``pack_run`` adds the measurement stage and the wind);
+    the settled window starts ``settle_time`` after the first fault onset (``metrics.settle_time``)."""
     sim = np.zeros(L.N_SIM)
     sim[L.SIM_DT] = s.dt
     sim[L.SIM_N_STEPS] = round(s.t_final / s.dt)
@@ -139,7 +140,7 @@ def pack_sim(s, faults_onset: float, stage_kind: int) -> np.ndarray:
     sim[L.SIM_MAX_POS_ERR] = s.max_pos_err
     sim[L.SIM_MAX_OMEGA] = s.max_omega
     sim[L.SIM_PITCH_LIMIT] = 0.5 * math.pi - s.pitch_margin
-    sim[L.SIM_WINDOW_START] = faults_onset + SETTLE_S
+    sim[L.SIM_WINDOW_START] = faults_onset + settle_time
     sim[L.SIM_FAULT_ONSET] = faults_onset
     sim[L.SIM_ROTOR_STAGE] = stage_kind
     return sim
@@ -188,7 +189,7 @@ def pack_run(flown: Scenario, controller: str) -> PackedRun:
     veh = pack_vehicle(flown.vehicle, flown.actuators)
     model = flown.model_vehicle()
     law = controller_spec(controller).law
-    sim = pack_sim(flown.sim, flown.faults.first_onset(), stage_kind)
+    sim = pack_sim(flown.sim, flown.faults.first_onset(), stage_kind, flown.metrics.settle_time)
     pack_sensors(flown.sensors, flown.sim.control_dt, sim)
     pack_wind(flown.disturbance, flown.vehicle, flown.sim.dt, sim)
     return PackedRun(

@@ -22,7 +22,8 @@ from ..errors import ConfigError
 from ..io.outputs import atomic_path, write_text
 from ..model.dynamics import stage_time
 from . import records as L
-from .windows import TAIL_S
+from .metric_defs import about
+from .windows import TAIL_S, window_too_short
 
 
 class ExitStatus(enum.IntEnum):
@@ -40,6 +41,12 @@ class ExitStatus(enum.IntEnum):
     @property
     def label(self) -> str:
         return self.name.lower()
+
+    def __str__(self) -> str:  # print(result.status) says "completed", not 0
+        return self.label
+
+    def __format__(self, spec: str) -> str:
+        return format(self.label, spec)
 
     @property
     def ok(self) -> bool:
@@ -124,6 +131,10 @@ def _clean(v):
         return v
     v = float(v)
     return v if math.isfinite(v) else None
+
+
+def _clean_about(about: dict) -> dict:
+    return {n: {k: _clean(v) if k == "window_s" and v is not None else v for k, v in d.items()} for n, d in about.items()}
 
 
 @dataclass(frozen=True)
@@ -231,8 +242,13 @@ class SimulationResult:
         sim = self.scenario.sim
         onset = self.scenario.faults.first_onset()
         e_final = self.pos_err[-1]
+        settle = self.scenario.metrics.settle_time
         n_win = s[L.STAT_SQ_ERR_N]
-        rms = math.sqrt(s[L.STAT_SQ_ERR_SUM] / n_win) if n_win > 0 else float("nan")
+        # one sample is not an RMS: a window under MIN_WINDOW_S or MIN_WINDOW_SAMPLES steps gives None
+        short = window_too_short(self.t_end - (onset + settle), n_win)
+        rms = math.sqrt(s[L.STAT_SQ_ERR_SUM] / n_win) if not short else float("nan")
+        # recovered: completed and settled; unknown (None) for a completed run without a window
+        recovered = False if not self.status.ok else None if short else bool(rms < self.scenario.metrics.recovered_rms)
         peak = s[L.STAT_PEAK_AFTER_FAULT] if self.t_end >= onset else float("nan")
         # reversals per second over the last TAIL_S of the run, from the cumulative counter
         t = self.time
@@ -247,10 +263,13 @@ class SimulationResult:
             "controller": self.controller,
             "status": self.status.label,
             "status_reason": self.status.reason,
+            "recovered": recovered,
             "t_end": self.t_end,
             "t_final": sim.t_final,
             "dt": sim.dt,
             "control_dt": sim.control_dt,
+            "settle_time": settle,
+            "recovered_rms": self.scenario.metrics.recovered_rms,
             "steps": self.steps,
             "wall_time_s": self.wall_time_s,
             "compile_time_s": self.compile_time_s,
@@ -258,7 +277,7 @@ class SimulationResult:
             "pos_err_final": float(np.linalg.norm(e_final)),
             "pos_err_final_xyz": e_final.tolist(),
             "yaw_err_final": float(abs(self.yaw_err[-1])),
-            "pos_err_rms_after_fault": rms,
+            "pos_err_rms_settled": rms,
             "pos_err_peak_after_fault": peak,
             "thrust_max": s[L.STAT_THRUST_MAX],
             "thrust_max_over_weight": s[L.STAT_THRUST_MAX]
@@ -282,6 +301,20 @@ class SimulationResult:
         }
         out.update(self._rotor_metrics())
         return {k: _clean(v) for k, v in out.items()}
+
+    def metrics_about(self, names=None) -> dict[str, dict]:
+        """Unit, window (and its bounds in this run [s]) and meaning of each metric (``sim.metric_defs``)."""
+        return about(
+            names if names is not None else self.metrics(),
+            self.t_end,
+            self.scenario.faults.first_onset(),
+            self.scenario.metrics.settle_time,
+        )
+
+    def metrics_document(self) -> dict[str, Any]:
+        """metrics.json: the metrics, then ``about``: each one's unit and window (``metrics_about``)."""
+        m = self.metrics()
+        return {**m, "about": _clean_about(self.metrics_about(m))}
 
     def _rotor_metrics(self) -> dict[str, Any]:
         """Rotor figures: commands, thrusts, saturation and what could not be allocated."""
@@ -387,7 +420,7 @@ class SimulationResult:
             with atomic_path(paths["parquet"]) as tmp:
                 pq.write_table(table, tmp)
         paths["metrics"] = out / "metrics.json"
-        write_text(paths["metrics"], json.dumps(self.metrics(), indent=2) + "\n")
+        write_text(paths["metrics"], json.dumps(self.metrics_document(), indent=2) + "\n")
         return paths
 
     @staticmethod

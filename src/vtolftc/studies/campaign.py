@@ -8,7 +8,8 @@ A campaign spec is TOML::
     runs = 1000                          # samples (per grid point, when there is a grid)
     seed = 7
     controllers = ["rftc", "baseline"]
-    recovered_rms = 0.1                  # [m] completed and after-fault RMS below it: recovered
+    recovered_rms = 0.1                  # [m] completed and settled RMS below it: recovered
+                                         # (default: the base's metrics.recovered_rms)
     set = ["sim.log_dt=0.05"]            # --set lines applied to every run
     [campaign.vary]
     "faults.onset" = { uniform = [10, 50] }
@@ -55,6 +56,11 @@ from ..scenario.config import all_keys, apply_overrides, from_dict, load_raw, me
 
 # a campaign key that is no scenario key: the rotor (0-3) that gets the faults written for rotor 1
 ROTOR_INDEX = "faults.rotor_index"
+ROTOR_INDEX_DOC = (
+    "campaigns only ([campaign.vary] or set): the rotor (0-3) that gets the rotor faults written for rotor 1 "
+    "(faults.rotor_eps[0], rotor_bias[0], rotor_mode[0], rotor_stuck_value[0], rotor_onset[0]), which swap with that "
+    "rotor's entries; one of 0, 1, 2, 3"
+)
 ROTOR_KEYS = ("rotor_eps", "rotor_bias", "rotor_mode", "rotor_stuck_value", "rotor_onset")
 RANDOM = ("uniform", "normal", "loguniform", "choice")
 GRIDS = ("linspace", "values")
@@ -239,14 +245,16 @@ def load_spec(spec: str | Path, overrides: list[str] | None = None) -> CampaignS
 
     if not isinstance(ctrls, list) or not ctrls or any(c not in CONTROLLERS for c in ctrls):
         raise ConfigError("campaign.controllers", ctrls, "a list of " + ", ".join(CONTROLLERS))
-    thr = camp.get("recovered_rms", 0.1)
-    if isinstance(thr, bool) or not isinstance(thr, (int, float)) or not thr > 0:
+    thr = camp.get("recovered_rms")
+    if thr is not None and (isinstance(thr, bool) or not isinstance(thr, (int, float)) or not thr > 0):
         raise ConfigError("campaign.recovered_rms", thr, "a positive number [m]")
     sets = camp.get("set", [])
     if not isinstance(sets, list) or any(not isinstance(s, str) for s in sets):
         raise ConfigError("campaign.set", sets, "a list of 'dotted.key=value' strings")
     sets = [*sets, *(overrides or [])]
     apply_overrides(base_raw, sets)  # each line checked
+    if thr is not None:  # every run's own `recovered` verdict uses the campaign's threshold
+        apply_overrides(base_raw, [f"metrics.recovered_rms={float(thr)!r}"])
     vary = tuple(_vary(k, v) for k, v in (camp.get("vary") or {}).items())
     out = CampaignSpec(
         name=str(camp.get("name", Path(name).stem)),
@@ -255,12 +263,14 @@ def load_spec(spec: str | Path, overrides: list[str] | None = None) -> CampaignS
         runs=runs,
         seed=seed,
         controllers=tuple(ctrls),
-        recovered_rms=float(thr),
+        recovered_rms=float(thr) if thr is not None else 0.0,
         sets=tuple(sets),
         vary=vary,
         text=text,
     )
-    out.scenario(0)  # the first run is a valid scenario
+    first = out.scenario(0)  # the first run is a valid scenario
+    if thr is None:  # the base scenario's metrics.recovered_rms
+        out.recovered_rms = first.metrics.recovered_rms
     doc = {"text": text, "sets": list(sets), "format": FORMAT}
     out.digest = hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()[:16]
     return out
@@ -455,7 +465,8 @@ def run_campaign(
             doc = {"name": spec.name, "digest": spec.digest, "base": spec.base, "runs": spec.total,
                    "controllers": list(spec.controllers), "chunk_runs": chunk_runs, "format": FORMAT,
                    "recovered_rms": spec.recovered_rms, "spec": spec.text, "sets": list(spec.sets),
-                   "grid": [v.name for v in spec.grid_keys], "law_bounds": spec.law_bounds()}  # fmt: skip
+                   "grid": [v.name for v in spec.grid_keys], "law_bounds": spec.law_bounds(),
+                   "sizing": spec.scenario(0).controller.sizing}  # fmt: skip
             write_text(manifest, json.dumps(doc, indent=2) + "\n")
         for pattern in (f"{TMP_PREFIX}*", "*.tmp"):  # a chunk a kill left half written (now, and before)
             for tmp in (out / "chunks").glob(pattern):

@@ -1,13 +1,17 @@
 """``vtolftc campaign report DIR``: REPORT.md and figures of a stored campaign.
 
-Per controller: runs, recovery rate (completed and after-fault RMS below the spec's
-``recovered_rms``), mean, median, p95 and CVaR95 (the mean of the worst 5 %) of the after-fault
-RMS and peak over the completed runs, the largest torque after 1 s and thrust over weight, and the
-end statuses counted. Paired: for each other controller, the share of runs in which the first
-controller of the spec has the lower after-fault RMS (a run that did not complete counts as
-infinite; runs where both failed are ties and left out). With two grid keys: a map of the
-recovery over the grid per controller, the recovered region's boundary drawn. Histograms of the
-after-fault RMS.
+REPORT.md opens with what was flown (base scenario, the law sized from the airframe or not, the
+controllers), the headline (recovery rate per controller, the first controller's paired wins)
+and where each law stops (``where_it_stops``). Then, per controller: runs, completed, recovered
+(completed and settled RMS below the spec's ``recovered_rms``), mean, median, p95 and CVaR95
+(the mean of the worst 5 %) of the settled RMS (``pos_err_rms_settled``, over [onset +
+metrics.settle_time, t_final]) and of the peak after the onset, over the completed runs; the
+largest torque after 1 s and thrust over weight; the end statuses counted. Paired: for each other
+controller, the share of runs in which the first controller of the spec has the lower settled
+RMS (a run that did not complete counts as infinite; runs where both failed are ties and left
+out). With two grid keys: a map of the recovered share over the grid per controller, and every
+controller's 0.5 boundary on one shared plot, with the law's bounds. A histogram of the settled
+RMS of the completed runs: the same runs the table counts.
 """
 
 from __future__ import annotations
@@ -17,8 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..io import fmt
 from ..io.outputs import write_text
-from ..sim.windows import SETTLE_S
 from .campaign import read_rows
 
 
@@ -41,11 +45,22 @@ def cvar95(x: np.ndarray) -> float:
     return float(x[-k:].mean())
 
 
+def _rms(table) -> np.ndarray:
+    """The settled RMS of every row (``pos_err_rms_after_fault`` in campaigns stored before it was named so)."""
+    name = "pos_err_rms_settled" if "pos_err_rms_settled" in table.column_names else "pos_err_rms_after_fault"
+    return _num(_col(table, name))
+
+
+def _recovered(table, recovered_rms: float) -> np.ndarray:
+    """Completed and settled RMS below the threshold, row by row (what every count of the report uses)."""
+    return (_col(table, "status") == "completed") & (_rms(table) < recovered_rms)
+
+
 def summary(table, recovered_rms: float) -> dict[str, dict]:
     """The per-controller figures of the report (what REPORT.md prints), from the rows."""
     ctrl = _col(table, "controller")
     status = _col(table, "status")
-    rms = _num(_col(table, "pos_err_rms_after_fault"))
+    rms = _rms(table)
     peak = _num(_col(table, "pos_err_peak_after_fault"))
     thrust = _num(_col(table, "thrust_max_over_weight"))
     torque = np.array([np.nan if v is None else max(v) for v in _col(table, "torque_max_abs_after_1s")])
@@ -63,6 +78,7 @@ def summary(table, recovered_rms: float) -> dict[str, dict]:
         t_done, f_done = t_done[np.isfinite(t_done)], f_done[np.isfinite(f_done)]
         out[c] = {
             "runs": int(sel.sum()),
+            "completed": int(done.sum()),
             "recovered": int(rec.sum()),
             "recovery_rate": float(rec.sum() / max(sel.sum(), 1)),
             "rms_mean": float(np.mean(r)) if r.size else float("nan"),
@@ -75,7 +91,7 @@ def summary(table, recovered_rms: float) -> dict[str, dict]:
             "torque_max_after_1s_p95": float(np.percentile(t_done, 95)) if t_done.size else float("nan"),
             "thrust_over_weight_p95": float(np.percentile(f_done, 95)) if f_done.size else float("nan"),
             "statuses": statuses,
-            "no_window": int((done & ~np.isfinite(rms)).sum()),  # completed before onset + SETTLE_S: no RMS
+            "no_window": int((done & ~np.isfinite(rms)).sum()),  # completed with no settled window: no RMS
         }
     return out
 
@@ -85,7 +101,7 @@ def paired(table, first: str) -> dict[str, dict]:
     ctrl = _col(table, "controller")
     run = _col(table, "run")
     status = _col(table, "status")
-    rms = _num(_col(table, "pos_err_rms_after_fault"))
+    rms = _rms(table)
     score = np.where((status == "completed") & np.isfinite(rms), rms, np.inf)
     by = {}
     for c, r, s in zip(ctrl, run, score, strict=True):
@@ -111,6 +127,16 @@ def paired(table, first: str) -> dict[str, dict]:
     return out
 
 
+def _settle_text(table) -> str:
+    st = _num(_col(table, "settle_time"))
+    st = np.unique(st[np.isfinite(st)])
+    return f"{st[0]:g} s" if st.size == 1 else ("metrics.settle_time" if st.size == 0 else f"{st.min():g}-{st.max():g} s")
+
+
+def _pct(x: float) -> str:
+    return "-" if not np.isfinite(x) else f"{100 * x:.1f} %"
+
+
 def report(out: str | Path) -> Path:
     """Write REPORT.md, summary.json and the figures into the campaign folder ``out``."""
     out = Path(out)
@@ -120,107 +146,238 @@ def report(out: str | Path) -> Path:
     ctrls = man["controllers"]
     summ = summary(table, thr)
     pair = paired(table, ctrls[0])
+    stops = where_it_stops(table, man, thr)
     figs = _figures(out, table, man, thr)
+    settle = _settle_text(table)
+    sizing = man.get("sizing")
+    law = {"airframe": "the practical law sized from the airframe (controller.sizing = \"airframe\")",
+           "none": "the law as the base sets it (hand-tuned, not sized from the airframe)"}.get(
+        sizing, "the law as the base sets it")  # fmt: skip
     L = [f"# Campaign {man['name']}\n"]
-    L.append(f"Base `{man['base']}`; {table.num_rows} rows of {man['runs']} runs x {len(ctrls)} controllers "
-             f"({', '.join(ctrls)}); recovered: completed and after-fault RMS < {thr:g} m.\n")  # fmt: skip
-    L.append(
-        "| controller | runs | recovered | rate | RMS mean | median | p95 | CVaR95 | peak p95 | torque p95 [N m] | T/W p95 |"
-    )
-    L.append("|---|---|---|---|---|---|---|---|---|---|---|")
+    L.append(f"**Flown:** base `{man['base']}`, {law}; {man['runs']} runs x {len(ctrls)} controllers "
+             f"({', '.join(ctrls)}), every controller on the same sampled scenarios; {table.num_rows} rows.\n")  # fmt: skip
+    L.append(f"**Recovered** (completed, and the RMS of abs(p - p_r) over [onset + {settle}, t_final] below {thr:g} m): "
+             + "; ".join(f"{c} {_pct(s['recovery_rate'])} ({s['recovered']} of {s['runs']})" for c, s in summ.items())
+             + ".\n")  # fmt: skip
+    if pair:
+        L.append(f"**Paired** ({ctrls[0]} against each, run by run; lower settled RMS wins, a run that did not "
+                 "complete counts as infinite): " + "; ".join(
+                     f"vs {c} {ctrls[0]} wins {p['wins']}, loses {p['losses']}, ties {p['ties']} (win rate {_pct(p['win_rate'])})"
+                     for c, p in pair.items()) + ".\n")  # fmt: skip
+    L.append("**Where each law stops:**\n")
+    L += [f"- {c}: {text}" for c, text in stops.items()]
+    L.append("\n## Per controller\n")
+    L.append("| controller | runs | completed | recovered | rate | RMS mean [m] | median [m] | p95 [m] | CVaR95 [m] | "
+             "peak p95 [m] | torque p95 [N m] | T/W p95 |")  # fmt: skip
+    L.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for c, s in summ.items():
         L.append(
-            f"| {c} | {s['runs']} | {s['recovered']} | {100 * s['recovery_rate']:.1f} % | {s['rms_mean']:.4g} | "
-            f"{s['rms_median']:.4g} | {s['rms_p95']:.4g} | {s['rms_cvar95']:.4g} | {s['peak_p95']:.4g} | "
-            f"{s['torque_max_after_1s_p95']:.4g} | {s['thrust_over_weight_p95']:.3g} |"
+            f"| {c} | {s['runs']} | {s['completed']} | {s['recovered']} | {_pct(s['recovery_rate'])} | "
+            f"{fmt.value(s['rms_mean'])} | {fmt.value(s['rms_median'])} | {fmt.value(s['rms_p95'])} | "
+            f"{fmt.value(s['rms_cvar95'])} | {fmt.value(s['peak_p95'])} | {fmt.value(s['torque_max_after_1s_p95'])} | "
+            f"{fmt.value(s['thrust_over_weight_p95'])} |"
         )
-    L.append("\nRMS and peak figures are over the completed runs (after-fault RMS of abs(p - p_r), m).\n")
+    L.append(f"\nRMS: the settled RMS of abs(p - p_r) over [onset + {settle}, t_final]; peak: the largest abs(p - p_r) "
+             "over [onset, t_final]; torque: the largest abs(tau_n) after 1 s; T/W: the largest thrust over m g. Every "
+             "figure but runs, completed and recovered is over the completed runs with a settled window.\n")  # fmt: skip
     empty = {c: s["no_window"] for c, s in summ.items() if s["no_window"]}
     if empty:
-        L.append(f"**The after-fault window [onset + {SETTLE_S:g} s, t_final] was empty** in completed runs ("
+        L.append(f"**The settled window [onset + {settle}, t_final] was empty or too short** in completed runs ("
                  + ", ".join(f"{c} {n}" for c, n in empty.items()) + "): they have no RMS and none counts as "
-                 "recovered; a longer sim.t_final or an earlier onset gives them one.\n")  # fmt: skip
+                 "recovered; a longer sim.t_final, an earlier onset or a shorter metrics.settle_time gives them one.\n")  # fmt: skip
     L.append("End statuses:\n")
     for c, s in summ.items():
         L.append(f"- {c}: " + ", ".join(f"{k} {v}" for k, v in sorted(s["statuses"].items())))
-    if pair:
-        L.append(f"\nPaired, run by run ({ctrls[0]} vs each; lower after-fault RMS wins, a failed run is infinite):\n")
-        for c, p in pair.items():
-            L.append(f"- vs {c}: {ctrls[0]} wins {p['wins']}, loses {p['losses']}, ties {p['ties']}"
-                     f" (win rate {100 * p['win_rate']:.1f} %)")  # fmt: skip
     if figs:
         L.append("\n## Figures\n")
         for f in figs:
             L.append(f"![{f.stem}]({f.name})")
     path = out / "REPORT.md"
     write_text(path, "\n".join(L) + "\n")
-    write_text(out / "summary.json", json.dumps({"summary": summ, "paired": pair}, indent=2, default=str) + "\n")
+    write_text(out / "summary.json", json.dumps({"summary": summ, "paired": pair, "where_it_stops": stops},
+                                                indent=2, default=str) + "\n")  # fmt: skip
     return path
+
+
+def _share_map(table, c: str, gx, gy, xs, ys, rec) -> np.ndarray:
+    ctrl = _col(table, "controller")
+    m = np.full((ys.size, xs.size), np.nan)
+    for i, x in enumerate(xs):
+        for j, y in enumerate(ys):
+            sel = (ctrl == c) & (gx == x) & (gy == y)
+            if sel.any():
+                m[j, i] = rec[sel].mean()
+    return m
+
+
+def where_it_stops(table, man: dict, thr: float) -> dict[str, str]:
+    """Per controller, in words: where its recovered share falls below one half. On a map of two
+    grid keys: the grid points below 0.5 and, for each value of the second key, the first value of
+    the first key where it falls; on one grid key: the first value; otherwise (random keys): the
+    varied key along which recovery falls most, from its lowest fifth to its highest."""
+    ctrl = _col(table, "controller")
+    rec = _recovered(table, thr)
+    grid = man.get("grid", [])
+    names = list(dict.fromkeys(ctrl.tolist()))
+    out = {}
+    if len(grid) == 2:
+        gx, gy = _num(_col(table, f"param.{grid[0]}")), _num(_col(table, f"param.{grid[1]}"))
+        xs, ys = np.unique(gx), np.unique(gy)
+        for c in names:
+            m = _share_map(table, c, gx, gy, xs, ys, rec)
+            below = m < 0.5
+            if not below.any():
+                out[c] = (f"recovered share >= 0.5 at every one of the {m.size} grid points (lowest {fmt.value(np.nanmin(m))}): "
+                          f"it does not stop inside {grid[0]} <= {fmt.value(xs.max())}, {grid[1]} <= {fmt.value(ys.max())}")  # fmt: skip
+                continue
+            firsts = []
+            for j in range(ys.size):
+                k = np.flatnonzero(below[j])
+                firsts.append(f"{fmt.value(xs[k[0]])}" if k.size else "-")
+            out[c] = (f"share < 0.5 at {int(below.sum())} of {m.size} grid points; first {grid[0]} below 0.5 for "
+                      f"{grid[1]} = " + ", ".join(f"{fmt.value(y)}: {f}" for y, f in zip(ys, firsts, strict=True))
+                      + " ('-': not within the grid)")  # fmt: skip
+        return out
+    if len(grid) == 1:
+        gx = _num(_col(table, f"param.{grid[0]}"))
+        xs = np.unique(gx)
+        for c in names:
+            share = np.array([rec[(ctrl == c) & (gx == x)].mean() for x in xs])
+            k = np.flatnonzero(share < 0.5)
+            out[c] = (f"share < 0.5 from {grid[0]} = {fmt.value(xs[k[0]])} (share {fmt.value(share[k[0]])})" if k.size
+                      else f"share >= 0.5 over the whole grid, {grid[0]} <= {fmt.value(xs.max())}")  # fmt: skip
+        return out
+    keys = [n[len("param."):] for n in table.column_names if n.startswith("param.")]
+    for c in names:
+        sel = ctrl == c
+        best = None
+        for k in keys:
+            v = _num(_col(table, f"param.{k}"))[sel]
+            if not np.isfinite(v).all() or np.unique(v).size < 5:
+                continue
+            lo_q, hi_q = np.quantile(v, [0.2, 0.8])
+            low, high = rec[sel][v <= lo_q].mean(), rec[sel][v >= hi_q].mean()
+            if best is None or low - high > best[1] - best[2]:
+                best = (k, low, high, v.min(), lo_q, hi_q, v.max())
+        if best is None:
+            out[c] = f"recovered {_pct(rec[sel].mean())} of its runs"
+            continue
+        k, low, high, vmin, lo_q, hi_q, vmax = best
+        out[c] = (f"recovery falls most along {k}: {_pct(low)} of the runs in its lowest fifth "
+                  f"[{fmt.value(vmin)}, {fmt.value(lo_q)}], {_pct(high)} in its highest [{fmt.value(hi_q)}, {fmt.value(vmax)}]")  # fmt: skip
+    return out
 
 
 def _figures(out: Path, table, man: dict, thr: float) -> list[Path]:
     from ..io.mpl import pyplot
-    from ..io.outputs import atomic_path
 
     plt = pyplot()
-
-    paths = []
-    ctrl = _col(table, "controller")
-    status = _col(table, "status")
-    rms = _num(_col(table, "pos_err_rms_after_fault"))
-    fig, ax = plt.subplots(figsize=(7, 4))
-    finite = rms[np.isfinite(rms) & (rms > 0)]
-    if finite.size:
-        bins = np.logspace(np.log10(finite.min()), np.log10(finite.max()) + 1e-9, 40)
-        for c in dict.fromkeys(ctrl.tolist()):
-            sel = (ctrl == c) & np.isfinite(rms) & (rms > 0)
-            ax.hist(rms[sel], bins=bins, alpha=0.5, label=f"{c} ({int((ctrl == c).sum() - sel.sum())} not completed)")
-        ax.set_xscale("log")
-        ax.axvline(thr, color="k", ls="--", lw=1, label=f"recovered < {thr:g} m")
-        ax.set_xlabel("after-fault RMS of |p - p_r| [m]")
-        ax.set_ylabel("runs")
-        ax.legend(fontsize=8)
-        p = out / "rms_histogram.png"
-        with atomic_path(p) as tmp:
-            fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
-        paths.append(p)
-    plt.close(fig)
+    paths = [p for p in (_histogram(plt, out, table, thr),) if p is not None]
     grid = man.get("grid", [])
     if len(grid) == 2:
-        gx = _num(_col(table, f"param.{grid[0]}"))
-        gy = _num(_col(table, f"param.{grid[1]}"))
-        xs, ys = np.unique(gx), np.unique(gy)
-        names = list(dict.fromkeys(ctrl.tolist()))
-        fig, axes = plt.subplots(1, len(names), figsize=(5 * len(names), 4.2), squeeze=False)
-        for ax, c in zip(axes[0], names, strict=True):
-            m = np.full((ys.size, xs.size), np.nan)
-            for i, x in enumerate(xs):
-                for j, y in enumerate(ys):
-                    sel = (ctrl == c) & (gx == x) & (gy == y)
-                    if sel.any():
-                        ok = (status[sel] == "completed") & (rms[sel] < thr)
-                        m[j, i] = ok.mean()
-            im = ax.pcolormesh(xs, ys, m, vmin=0, vmax=1, cmap="RdYlGn", shading="nearest")
-            if np.nanmin(m) < 0.5 < np.nanmax(m):
-                ax.contour(xs, ys, m, levels=[0.5], colors="k", linewidths=1.5)
-            ax.set_title(f"{c}: recovered share")
-            ax.set_xlabel(grid[0])
-            ax.set_ylabel(grid[1])
-            _bounds(ax, man, grid)
-        fig.colorbar(im, ax=axes[0].tolist(), shrink=0.8)
-        p = out / "recovery_map.png"
-        with atomic_path(p) as tmp:
-            fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
-        plt.close(fig)
-        paths.append(p)
+        paths += _maps(plt, out, table, man, thr, grid)
     return paths
 
 
-def _bounds(ax, man: dict, grid: list[str]) -> None:
-    """The law's bounds eps_bar / eps_bar_tau drawn where the map's axes are those losses."""
+def _save(plt, fig, path: Path) -> Path:
+    from ..io.outputs import atomic_path
+
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")
+    plt.close(fig)
+    return path
+
+
+def _histogram(plt, out: Path, table, thr: float) -> Path | None:
+    """The settled RMS of the completed runs with a window, per controller: the runs the table counts."""
+    ctrl = _col(table, "controller")
+    done = _col(table, "status") == "completed"
+    rms = _rms(table)
+    counted = done & np.isfinite(rms)
+    shown = counted & (rms > 0)
+    if not shown.any():
+        return None
+    fig, ax = plt.subplots(figsize=(7, 4))
+    finite = rms[shown]
+    bins = np.logspace(np.log10(finite.min()), np.log10(finite.max()) + 1e-9, 40)
+    for c in dict.fromkeys(ctrl.tolist()):
+        sel = ctrl == c
+        ax.hist(rms[sel & shown], bins=bins, alpha=0.5,
+                label=f"{c}: {int((sel & counted).sum())} completed, {int((sel & ~done).sum())} not (not shown)")  # fmt: skip
+    ax.set_xscale("log")
+    ax.axvline(thr, color="k", ls="--", lw=1, label=f"recovered below {thr:g} m")
+    ax.set_xlabel("settled RMS of |p - p_r| [m] (completed runs)")
+    ax.set_ylabel("runs")
+    ax.set_title("settled RMS of each completed run, per controller", fontsize=9)
+    ax.legend(fontsize=7)
+    return _save(plt, fig, out / "rms_histogram.png")
+
+
+def _maps(plt, out: Path, table, man: dict, thr: float, grid: list[str]) -> list[Path]:
+    """Per controller, the recovered share over the grid with its 0.5 boundary; then every
+    controller's boundary on one shared plot, with the law's bounds."""
+    from matplotlib.lines import Line2D
+
+    ctrl = _col(table, "controller")
+    rec = _recovered(table, thr)
+    gx, gy = _num(_col(table, f"param.{grid[0]}")), _num(_col(table, f"param.{grid[1]}"))
+    xs, ys = np.unique(gx), np.unique(gy)
+    names = list(dict.fromkeys(ctrl.tolist()))
+    maps = {c: _share_map(table, c, gx, gy, xs, ys, rec) for c in names}
+    cols = min(3, len(names))
+    rows = -(-len(names) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.9 * rows), squeeze=False)
+    for ax in axes.flat[len(names):]:
+        ax.set_visible(False)
+    for ax, c in zip(axes.flat, names, strict=False):
+        m = maps[c]
+        im = ax.pcolormesh(xs, ys, m, vmin=0, vmax=1, cmap="RdYlGn", shading="nearest")
+        handles = []
+        if np.nanmin(m) < 0.5 < np.nanmax(m):
+            ax.contour(xs, ys, m, levels=[0.5], colors="k", linewidths=1.5)
+            handles.append(Line2D([], [], color="k", lw=1.5, label="share 0.5"))
+        handles += _bounds(ax, man, grid)
+        ax.set_title(f"{c}: recovered share", fontsize=9)
+        ax.set_xlabel(grid[0])
+        ax.set_ylabel(grid[1])
+        if handles:
+            ax.legend(handles=handles, fontsize=6, loc="lower left")
+    fig.colorbar(im, ax=axes.ravel().tolist(), shrink=0.8, label="recovered share")
+    paths = [_save(plt, fig, out / "recovery_map.png")]
+    fig, ax = plt.subplots(figsize=(6.4, 4.8))
+    handles = []
+    for k, c in enumerate(names):
+        m, color = maps[c], f"C{k}"
+        if np.nanmin(m) < 0.5 < np.nanmax(m):
+            ax.contour(xs, ys, m, levels=[0.5], colors=[color], linewidths=1.8)
+            handles.append(Line2D([], [], color=color, lw=1.8, label=f"{c}"))
+        else:
+            side = "above" if np.nanmin(m) >= 0.5 else "below"
+            handles.append(Line2D([], [], color=color, lw=1.8, ls=":", label=f"{c}: {side} 0.5 everywhere"))
+    handles += _bounds(ax, man, grid)
+    ax.set_xlim(xs.min(), xs.max())
+    ax.set_ylim(ys.min(), ys.max())
+    ax.set_xlabel(grid[0])
+    ax.set_ylabel(grid[1])
+    ax.set_title("the line where each controller's recovered share crosses 0.5", fontsize=9)
+    ax.legend(handles=handles, fontsize=7, loc="best")
+    paths.append(_save(plt, fig, out / "recovery_boundaries.png"))
+    return paths
+
+
+def _bounds(ax, man: dict, grid: list[str]) -> list:
+    """The law's bounds eps_bar / eps_bar_tau drawn (and returned as legend entries) where the map's
+    axes are those losses."""
+    from matplotlib.lines import Line2D
+
     b = man.get("law_bounds", {})
-    lines = {"faults.eps": b.get("eps_bar"), "faults.eps_tau": b.get("eps_bar_tau")}
-    if lines.get(grid[0]) is not None:
-        ax.axvline(lines[grid[0]], color="b", ls=":", lw=1.5)
-    if lines.get(grid[1]) is not None:
-        ax.axhline(lines[grid[1]], color="b", ls=":", lw=1.5)
+    lines = {"faults.eps": ("eps_bar", b.get("eps_bar")), "faults.eps_tau": ("eps_bar_tau", b.get("eps_bar_tau"))}
+    handles = []
+    for axis, key in enumerate(grid[:2]):
+        name, value = lines.get(key, (None, None))
+        if value is None:
+            continue
+        (ax.axvline if axis == 0 else ax.axhline)(value, color="b", ls=":" if axis == 0 else "-.", lw=1.5)
+        handles.append(Line2D([], [], color="b", ls=":" if axis == 0 else "-.", lw=1.5,
+                              label=f"law's {name} = {value:g}"))  # fmt: skip
+    return handles

@@ -12,16 +12,18 @@ from pathlib import Path
 
 from ..control.registry import spec as controller_spec
 from ..io import plots
+from ..io.fmt import value as fmt_value
 from ..io.outputs import OutputFolder, write_text
 from ..scenario.config import Scenario
+from ..sim.metric_defs import METRICS, window_text
 from ..sim.result import SimulationResult
 from ..sim.run import simulate
-from .reproduce import fmt_value
 
 TABLE_KEYS = (
     "status",
+    "recovered",
     "t_end",
-    "pos_err_rms_after_fault",
+    "pos_err_rms_settled",
     "pos_err_peak_after_fault",
     "pos_err_final",
     "yaw_err_final",
@@ -44,13 +46,40 @@ class CompareOutcome:
 
 
 def table(runs: dict[str, SimulationResult]) -> str:
-    """The metrics of every run side by side, as a Markdown table."""
+    """The metrics of every run side by side, as a Markdown table: each metric's unit and window
+    beside its name (``sim.metric_defs``), 4 significant digits."""
     ms = {k: r.metrics() for k, r in runs.items()}
-    lines = ["| metric | " + " | ".join(ms) + " |", "|---|" + "---|" * len(ms)]
+    scn = next(iter(runs.values())).scenario
+    onset, settle = scn.faults.first_onset(), scn.metrics.settle_time
+    lines = ["| metric | unit | window | " + " | ".join(ms) + " |", "|---|---|---|" + "---|" * len(ms)]
     for key in TABLE_KEYS:
         if any(key in m for m in ms.values()):
-            lines.append(f"| {key} | " + " | ".join(fmt_value(m.get(key)) for m in ms.values()) + " |")
+            d = METRICS[key]
+            lines.append(f"| {key} | {d.unit} | {window_text(d.window, onset, settle)} | "
+                         + " | ".join(fmt_value(m.get(key)) for m in ms.values()) + " |")  # fmt: skip
     return "\n".join(lines) + "\n"
+
+
+def verdicts(runs: dict[str, SimulationResult]) -> str:
+    """Which runs recovered, in words, with the window and threshold that say so."""
+    any_run = next(iter(runs.values()))
+    scn = any_run.scenario
+    ms = {k: r.metrics() for k, r in runs.items()}
+    w0 = scn.faults.first_onset() + scn.metrics.settle_time
+    rec = [k for k, m in ms.items() if m["recovered"] is True]
+    failed = [f"{k} ({m['status']})" for k, m in ms.items() if m["status"] != "completed"]
+    off = [f"{k} ({fmt_value(m['pos_err_rms_settled'], 'm')})" for k, m in ms.items()
+           if m["status"] == "completed" and m["recovered"] is False]  # fmt: skip
+    unknown = [k for k, m in ms.items() if m["recovered"] is None]
+    parts = [f"Recovered (completed, and the RMS of |p - p_r| over [{w0:g} s, end] below "
+             f"metrics.recovered_rms = {scn.metrics.recovered_rms:g} m): {', '.join(rec) or 'none'}."]  # fmt: skip
+    if off:
+        parts.append(f"Completed but not recovered: {', '.join(off)}.")
+    if failed:
+        parts.append(f"Ended early: {', '.join(failed)}.")
+    if unknown:
+        parts.append(f"No settled window (the run is too short for one): {', '.join(unknown)}.")
+    return " ".join(parts).replace("|p - p_r|", "\\|p - p_r\\|") + "\n"
 
 
 def compare(
@@ -87,7 +116,10 @@ def compare(
         text = table(runs)
         head = (
             f"# {scenario.name}: {', '.join(controllers)}\n\n{scenario.description}\n\n"
-            "Every controller flew the same scenario; each run's own files are in its folder.\n\n"
+            "Every controller flew the same scenario; each run's own files are in its folder "
+            "(metrics.json there: every metric at full precision, its unit and window in `about`).\n\n"
+            + verdicts(runs)
+            + "\n"
         )
         figs = "\n![errors](position_error_and_torque.png)\n\n![z](z_errors.png)\n"
         if any(r.rotor_stage for r in rs):

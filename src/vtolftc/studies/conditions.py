@@ -16,7 +16,7 @@ Every line says the condition, its numbers, whether it holds, and what it means.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 from scipy.linalg import expm
@@ -34,14 +34,19 @@ GRID = 20001
 
 @dataclass(frozen=True)
 class Condition:
+    """One condition: its verdict, its numbers in words (every relation written as it is: a failing
+    ``a < b`` reads ``a >= b``) and as numbers (``values``: name -> float or list, for JSON)."""
+
     name: str
     holds: bool | None  # None: cannot be evaluated
     numbers: str
     meaning: str
+    values: dict = field(default_factory=dict)
 
     def __post_init__(self):
         if self.holds is not None:
             object.__setattr__(self, "holds", bool(self.holds))
+        object.__setattr__(self, "values", {k: _plain(v) for k, v in self.values.items()})
 
     def line(self) -> str:
         verdict = {True: "holds", False: "FAILS", None: "n/a"}[self.holds]
@@ -137,14 +142,18 @@ def assumption_1(scn: Scenario, sig: Signals) -> list[Condition]:
     after = sig.after
     eps_sup = float(sig.values[after, L.CH_EPS].max()) if after.any() else 0.0
     epst_sup = float(sig.values[after, L.CH_EPS_TAU : L.CH_EPS_TAU + 3].max()) if after.any() else 0.0
-    ok_bounds = 0.0 <= c.eps_bar < SQRT3 / 3 and 0.0 <= c.eps_bar_tau < 1.0
+    a, b = eps_sup < c.eps_bar, 0.0 <= c.eps_bar < SQRT3 / 3
+    d, e = epst_sup < c.eps_bar_tau, 0.0 <= c.eps_bar_tau < 1.0
     return [
         Condition(
             "Assumption 1 (16)",
-            ok_bounds and eps_sup < c.eps_bar and epst_sup < c.eps_bar_tau,
-            f"sup eps = {eps_sup:.4g} < eps_bar = {c.eps_bar:.4g} (< sqrt(3)/3 = {SQRT3 / 3:.4f}); "
-            f"sup eps_i = {epst_sup:.4g} < eps_bar_tau = {c.eps_bar_tau:.4g} (< 1)",
+            a and b and d and e,
+            f"sup eps = {eps_sup:.4g} {rel(a, '<')} eps_bar = {c.eps_bar:.4g} "
+            f"({'in' if b else 'not in'} [0, sqrt(3)/3 = {SQRT3 / 3:.4f})); "
+            f"sup eps_i = {epst_sup:.4g} {rel(d, '<')} eps_bar_tau = {c.eps_bar_tau:.4g} ({'in' if e else 'not in'} [0, 1))",
             "the scenario's loss of efficiency stays inside the bounds the law is built for",
+            {"sup_eps": eps_sup, "eps_bar": c.eps_bar, "eps_bar_max": SQRT3 / 3, "sup_eps_tau": epst_sup,
+             "eps_bar_tau": c.eps_bar_tau, "eps_bar_tau_max": 1.0},
         )
     ]
 
@@ -173,18 +182,23 @@ def assumption_2(scn: Scenario, sig: Signals) -> list[Condition]:
     rho_p_sup = (td_sup + df_sup) / m
     rho_a_sup = np.abs(s[:, L.CH_TAU_D : L.CH_TAU_D + 3] + s[:, L.CH_D_TAU : L.CH_D_TAU + 3]).max(axis=0)
     rp, ra = np.array(c.rho_p), np.array(c.rho_a)
+    p_ok, a_ok = bool(np.all(rho_p_sup <= rp)), bool(np.all(rho_a_sup <= ra))
     return [
         Condition(
             "Assumption 2 (17), rho_p",
-            bool(np.all(rho_p_sup <= rp)),
-            f"sup|rho_p| <= {_v(rho_p_sup)} vs bar rho_p = {_v(rp)}",
+            p_ok,
+            f"sup|rho_p| <= {_v(rho_p_sup)} <= bar rho_p = {_v(rp)}" if p_ok else
+            f"the bound on sup|rho_p|, {_v(rho_p_sup)}, exceeds bar rho_p = {_v(rp)} on axis {_over(rho_p_sup, rp)}",
             "the thrust bias and the disturbance force are inside the bound the force command (23c) offsets",
+            {"sup_rho_p_bound": rho_p_sup, "bar_rho_p": rp},
         ),
         Condition(
             "Assumption 2 (17), rho_a",
-            bool(np.all(rho_a_sup <= ra)),
-            f"sup|rho_a| = {_v(rho_a_sup)} vs bar rho_a = {_v(ra)}",
+            a_ok,
+            f"sup|rho_a| = {_v(rho_a_sup)} <= bar rho_a = {_v(ra)}" if a_ok else
+            f"sup|rho_a| = {_v(rho_a_sup)} exceeds bar rho_a = {_v(ra)} on axis {_over(rho_a_sup, ra)}",
             "the torque bias and the disturbance torque are inside the bound the torque (28c) offsets",
+            {"sup_rho_a": rho_a_sup, "bar_rho_a": ra},
         ),
     ]
 
@@ -200,8 +214,9 @@ def proposition_2(scn: Scenario) -> list[Condition]:
         Condition(
             "(24) first part",
             c.eps_bar < lim24,
-            f"eps_bar = {c.eps_bar:.4g} < (sqrt(3) - 1)/2 = {lim24:.4f}",
+            f"eps_bar = {c.eps_bar:.4g} {rel(c.eps_bar < lim24, '<')} (sqrt(3) - 1)/2 = {lim24:.4f}",
             "needed for varsigma of (24)-(25) to exist; without it Proposition 2 gives no k_p",
+            {"eps_bar": c.eps_bar, "limit": lim24},
         )
     ]
     vs = varsigma(c.eps_bar)
@@ -213,12 +228,14 @@ def proposition_2(scn: Scenario) -> list[Condition]:
                 f"varsigma undefined: 2 eps_bar^2 - 2 sqrt(3) eps_bar + 1 = "
                 f"{2 * c.eps_bar**2 - 2 * SQRT3 * c.eps_bar + 1:.4g} <= 0",
                 "Proposition 2 cannot guarantee u_c,z > 0, so (21) may be fed u_c,z <= 0",
+                {"radicand": 2 * c.eps_bar**2 - 2 * SQRT3 * c.eps_bar + 1},
             ),
             Condition(
                 "(25) gain bound",
                 False,
-                f"k_p = {c.k_p:.4g}; right-hand side undefined (varsigma undefined)",
+                f"k_p = {c.k_p:.4g}; no bound exists (varsigma undefined)",
                 "no k_p is guaranteed to keep u_c,z > 0",
+                {"k_p": c.k_p},
             ),
         ]
     lhs = vs * axy + az + (1.0 + vs) * nrho
@@ -227,15 +244,17 @@ def proposition_2(scn: Scenario) -> list[Condition]:
         Condition(
             "(24) second part",
             lhs < g,
-            f"varsigma sup|p_r,xy''| + sup|p_r,z''| + (1 + varsigma)|bar rho_p| = {lhs:.4g} < g = {g:.4g} "
-            f"(varsigma = {vs:.4g})",
+            f"varsigma sup|p_r,xy''| + sup|p_r,z''| + (1 + varsigma)|bar rho_p| = {lhs:.4g} {rel(lhs < g, '<')} "
+            f"g = {g:.4g} (varsigma = {vs:.4g})",
             "gravity must outweigh the reference acceleration and the bias bound for u_c,z > 0 to be guaranteed",
+            {"lhs": lhs, "g": g, "varsigma": vs},
         ),
         Condition(
             "(25) gain bound",
             c.k_p < rhs,
-            f"k_p = {c.k_p:.4g} < {rhs:.4g}",
+            f"k_p = {c.k_p:.4g} {rel(c.k_p < rhs, '<')} the bound {rhs:.4g} of (25)",
             "with k_p below this bound u_c,z > 0 for every state (Proposition 2)",
+            {"k_p": c.k_p, "bound": rhs},
         ),
     ]
 
@@ -254,8 +273,10 @@ def initial_pitch(scn: Scenario) -> list[Condition]:
         Condition(
             "(29) initial pitch",
             lo < th0 < hi,
-            f"{lo:.4f} < theta(0) = {th0:.4f} < {hi:.4f} (theta_c(0) = {th_c0:.4f} from (21))",
+            f"theta(0) = {th0:.4f} {'inside' if lo < th0 < hi else 'outside'} ({lo:.4f}, {hi:.4f}) "
+            f"(theta_c(0) = {th_c0:.4f} from (21))",
             "theta(0) inside the barrier |theta_e(0)| < k_theta(0); otherwise Gamma_1 of (26) has no meaning at t = 0",
+            {"theta_0": th0, "lower": lo, "upper": hi, "theta_c_0": th_c0},
         )
     ]
 
@@ -270,22 +291,24 @@ def attitude_period(scn: Scenario) -> list[Condition]:
     h = scn.sim.control_dt
     if c.kappa_a > 0.0:
         lim = min(attitude_period_limit(jd[i], k_a, cs[i], lag=lag, kappa=c.kappa_a) for i in range(3))
-        numbers = (
-            f"control_dt = {h:.3g} s; limit {lim:.3g} s with (28a) and the robust terms at their largest slope "
-            f"(kappa_a = {c.kappa_a:g}, rotor lag {lag:g} s)"
-        )
         holds = h < lim
+        numbers = (
+            f"control_dt = {h:.3g} s {rel(holds, '<')} the limit {lim:.3g} s with (28a) and the robust terms at their "
+            f"largest slope (kappa_a = {c.kappa_a:g}, rotor lag {lag:g} s)"
+        )
+        values = {"control_dt": h, "limit": lim}
     else:
         nominal = min(attitude_period_limit(jd[i], k_a, cs[i], lag=lag) for i in range(3))
         gain = 1.0 / (1.0 - c.eps_bar_tau)
         robust = min(attitude_period_limit(jd[i], k_a, cs[i], gain, lag=lag) for i in range(3))
+        holds = h < robust
         numbers = (
-            f"control_dt = {h:.3g} s; limit {nominal:.3g} s for (28a) alone, {robust:.3g} s when (28b) saturates "
-            f"(gain 1/(1 - eps_bar_tau) = {gain:.3g})"
+            f"control_dt = {h:.3g} s {rel(holds, '<')} the limit {robust:.3g} s when (28b) saturates "
+            f"(gain 1/(1 - eps_bar_tau) = {gain:.3g}; {nominal:.3g} s for (28a) alone)"
             + (f", rotor lag {lag:g} s" if lag else "")
             + "; the tanh terms of (28b)-(28c) become sign functions as eta -> 0 and have no linear limit"
         )
-        holds = h < robust
+        values = {"control_dt": h, "limit": robust, "limit_28a_alone": nominal}
     return [
         Condition(
             "attitude loop control period",
@@ -293,6 +316,7 @@ def attitude_period(scn: Scenario) -> list[Condition]:
             numbers,
             "above this period the linearised, sampled attitude loop is unstable (necessary, not sufficient: "
             "the position loop, the command filter and saturation are not in this model)",
+            values,
         )
     ]
 
@@ -314,6 +338,28 @@ def evaluate(scn: Scenario) -> list[Condition]:
 
 def _v(x) -> str:
     return "[" + ", ".join(f"{float(a):.4g}" for a in x) + "]"
+
+
+def _over(value, bound) -> str:
+    return ", ".join("xyz"[i] for i in range(3) if value[i] > bound[i])
+
+
+_NEGATION = {"<": ">=", "<=": ">", ">": "<=", ">=": "<"}
+
+
+def rel(holds: bool, op: str) -> str:
+    """The relation as it is: ``op`` where it holds, its negation where it does not."""
+    return op if holds else _NEGATION[op]
+
+
+def _plain(v):
+    if isinstance(v, np.ndarray):
+        return [float(x) for x in v]
+    if isinstance(v, (list, tuple)):
+        return [float(x) for x in v]
+    if isinstance(v, (bool, str)) or v is None:
+        return v
+    return float(v)
 
 
 def as_dicts(conds: list[Condition]) -> list[dict]:

@@ -16,11 +16,12 @@ from pathlib import Path
 import numpy as np
 
 from ..io import plots
+from ..io.fmt import value as fmt_value  # noqa: F401 - 4 significant digits, no rounding noise
 from ..io.outputs import OutputFolder, write_text
 from ..scenario.config import load_scenario
 from ..sim.result import SimulationResult
 from ..sim.run import simulate
-from ..sim.windows import SETTLE_S, TAIL_S
+from ..sim.windows import TAIL_S
 from . import conditions
 
 CONVERGED_POS = 0.05  # m: what "converged" means in the report
@@ -34,17 +35,6 @@ def _err_before(r: SimulationResult, t: float) -> tuple[float, float]:
     return float(np.linalg.norm(r.pos_err[k])), float(abs(r.yaw_err[k]))
 
 
-def fmt_value(v) -> str:
-    """A value for a Markdown table: 4 significant digits, "-" for None."""
-    if v is None:
-        return "-"
-    if isinstance(v, list):
-        return "[" + ", ".join(fmt_value(x) for x in v) + "]"
-    if isinstance(v, float):
-        return f"{v:.4g}"
-    return str(v)
-
-
 def _row(*cells) -> str:
     """A Markdown table row; a '|' inside a cell (as in |p - p_r|) is escaped."""
     return "| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |"
@@ -53,14 +43,14 @@ def _row(*cells) -> str:
 # The practical presets' requirements (docs/practical.md): metric, test, shown bound.
 PRACTICAL_REQUIREMENTS = (
     ("status", lambda v: v == "completed", "completed"),
-    ("pos_err_rms_after_fault", lambda v: v is not None and v < 0.05, "< 0.05 m"),
+    ("pos_err_rms_settled", lambda v: v is not None and v < 0.05, "< 0.05 m"),
     ("pos_err_peak_after_fault", lambda v: v is not None and v < 0.5, "< 0.5 m"),
     ("yaw_err_final", lambda v: v is not None and v < 0.02, "< 0.02 rad"),
     ("torque_max_abs_after_1s", lambda v: max(v) <= 5.0, "<= 5 N m each axis"),
     ("thrust_max_over_weight", lambda v: v is not None and v <= 4.0, "<= 4 m g"),
     ("torque_reversals_per_s", lambda v: None not in v and max(v) <= 10.0, "<= 10 per s each axis"),
 )
-BASELINE_WORSE = 5.0  # "clearly worse": the baseline's after-fault RMS error at least this many times larger
+BASELINE_WORSE = 5.0  # "clearly worse": the baseline's settled RMS error at least this many times larger
 
 
 @dataclass(frozen=True)
@@ -191,7 +181,7 @@ def _side_by_side(cols: dict[str, SimulationResult]) -> list[str]:
 
 
 def _ratio(worse: dict, better: dict) -> float:
-    a, b = worse.get("pos_err_rms_after_fault"), better.get("pos_err_rms_after_fault")
+    a, b = worse.get("pos_err_rms_settled"), better.get("pos_err_rms_settled")
     if a is None:  # the baseline stopped before the window: infinitely worse
         return float("inf")
     return a / b if b else float("nan")
@@ -218,7 +208,7 @@ def _practical_sections(runs: dict[str, SimulationResult]) -> list[str]:
     L.append(
         _row(
             f"baseline clearly worse after the fault (RMS ratio >= {BASELINE_WORSE:g})",
-            *(f"{fmt_value(ratios[n])} ({fmt_value(mb[n]['pos_err_rms_after_fault'])} m)" for n in names),
+            *(f"{fmt_value(ratios[n])} ({fmt_value(mb[n]['pos_err_rms_settled'])} m)" for n in names),
             "yes" if ok else "**NO**",
         )
     )
@@ -243,10 +233,10 @@ def _practical_sections(runs: dict[str, SimulationResult]) -> list[str]:
     L.append(
         f"Rotor limits [{fmt_value(mq.get('rotor_f_min'))}, {fmt_value(mq.get('rotor_f_max'))}] N, rotor lag "
         f"{rq.scenario.actuators.time_constant:g} s; rotor 1 loses 40 % with a bias at "
-        f"{rq.scenario.faults.first_onset():g} s. Practical law: status {mq['status']}, after-fault RMS "
-        f"{fmt_value(mq['pos_err_rms_after_fault'])} m (requirement < 0.1 m: "
-        f"{'met' if mq['status'] == 'completed' and (mq['pos_err_rms_after_fault'] or 1) < 0.1 else '**NOT met**'}); "
-        f"baseline {fmt_value(mqb['pos_err_rms_after_fault'])} m. Every rotor command stays inside its limits by "
+        f"{rq.scenario.faults.first_onset():g} s. Practical law: status {mq['status']}, settled RMS "
+        f"{fmt_value(mq['pos_err_rms_settled'])} m (requirement < 0.1 m: "
+        f"{'met' if mq['status'] == 'completed' and (mq['pos_err_rms_settled'] or 1) < 0.1 else '**NOT met**'}); "
+        f"baseline {fmt_value(mqb['pos_err_rms_settled'])} m. Every rotor command stays inside its limits by "
         f"construction (the allocator); after the fault the largest command reached {fmt_value(util)} of f_max "
         f"(headroom {fmt_value(None if util is None else 1.0 - util)}), the allocator cut something in "
         f"{fmt_value(mq.get('rotor_saturation_fraction'))} of the control steps, and the largest unallocated "
@@ -369,8 +359,8 @@ def _claims_section(runs: dict[str, SimulationResult]) -> list[str]:
         _row(
             "A: converges again after the fault",
             f"status {ma['status']}; final |p - p_r| = {fmt_value(ma['pos_err_final'])} m, "
-            f"|psi - psi_r| = {fmt_value(ma['yaw_err_final'])} rad; RMS over [{onset + SETTLE_S:g} s, end] = "
-            f"{fmt_value(ma['pos_err_rms_after_fault'])} m (yes: completed, final errors below {CONVERGED_POS:g} m and "
+            f"|psi - psi_r| = {fmt_value(ma['yaw_err_final'])} rad; RMS over [{onset + ma['settle_time']:g} s, end] = "
+            f"{fmt_value(ma['pos_err_rms_settled'])} m (yes: completed, final errors below {CONVERGED_POS:g} m and "
             f"{CONVERGED_YAW:g} rad)",
             "yes" if rec_a else "NO",
         )

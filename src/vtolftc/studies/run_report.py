@@ -12,29 +12,21 @@ import json
 from pathlib import Path
 
 from ..errors import OutputError
+from ..io.fmt import value as fmt_value
 from ..io.outputs import OutputFolder, write_text
 
 SHOWN = (
-    "pos_err_final", "yaw_err_final", "pos_err_rms_after_fault", "pos_err_peak_after_fault", "thrust_max_over_weight",
+    "recovered", "pos_err_final", "yaw_err_final", "pos_err_rms_settled", "pos_err_peak_after_fault", "thrust_max_over_weight",
     "torque_max_abs_after_1s", "torque_increment_rms_after_1s", "torque_reversals_per_s", "u_cz_min",
     "barrier_left_steps", "theta_abs_max", "rotor_saturation_fraction", "rotor_utilisation_max_after_fault",
     "steps", "wall_time_s", "steps_per_s",
 )  # fmt: skip
 
 
-def _fmt(v) -> str:
-    if isinstance(v, float):
-        return f"{v:.4g}"
-    if isinstance(v, list):
-        return "[" + ", ".join(_fmt(x) for x in v) + "]"
-    return "-" if v is None else str(v)
-
-
 def report(run_dir: str | Path) -> Path:
     """Write ``run_dir/REPORT.md``; OutputError if ``run_dir`` holds no saved run."""
     from ..scenario.config import load_scenario
     from ..sim.result import ExitStatus
-    from . import conditions
 
     d = Path(run_dir)
     metrics_path, scn_path = d / "metrics.json", d / "scenario.toml"
@@ -50,20 +42,58 @@ def report(run_dir: str | Path) -> Path:
     if scn.description:
         L.append(f"{scn.description}\n")
     L.append(
-        f"**Status: {m.get('status')}** at t = {_fmt(m.get('t_end'))} s of {_fmt(m.get('t_final'))} s: {reason}.\n"
+        f"**Status: {m.get('status')}** at t = {fmt_value(m.get('t_end'))} s of {fmt_value(m.get('t_final'))} s: {reason}.\n"
     )
-    L.append(f"dt = {_fmt(m.get('dt'))} s, control_dt = {_fmt(m.get('control_dt'))} s, actuators "
-             f"{m.get('actuators')}, sensors {scn.sensors.model}, fault onset {_fmt(m.get('fault_onset'))} s.\n")  # fmt: skip
-    L.append("| metric | value |\n|---|---|")
-    L += [f"| {k} | {_fmt(m[k])} |" for k in SHOWN if k in m]
-    L.append("\n## The paper's conditions for this scenario\n")
-    for c in conditions.evaluate(scn):
-        verdict = {True: "holds", False: "**fails**", None: "n/a"}[c.holds]
-        L.append(f"- {c.name}: {verdict}. {c.numbers}. {c.meaning}")
+    L.append(f"dt = {fmt_value(m.get('dt'))} s, control_dt = {fmt_value(m.get('control_dt'))} s, actuators "
+             f"{m.get('actuators')}, sensors {scn.sensors.model}, fault onset {fmt_value(m.get('fault_onset'))} s.\n")  # fmt: skip
+    about = m.get("about", {})
+    L.append("| metric | value | window |\n|---|---|---|")
+    L += [f"| {k} | {fmt_value(m[k], about.get(k, {}).get('unit'))} | {_window(about.get(k))} |" for k in SHOWN if k in m]
+    L += _conditions_section(scn, str(m.get("controller", "rftc")))
     figs = sorted(p.name for p in d.glob("*.png"))
     L.append("\n## Figures\n")
-    L += [f"![{Path(f).stem}]({f})" for f in figs] or ["(none: the run was made with --no-plots or was interrupted)"]
+    L += [f"![{Path(f).stem}]({f})" for f in figs] or [_why_no_figures(d, m)]
     out = d / "REPORT.md"
     with OutputFolder(d, "RUN_DIR", clean=False):
         write_text(out, "\n".join(L) + "\n")
     return out
+
+
+def _window(about: dict | None) -> str:
+    if not about or about.get("window") in (None, "-"):
+        return "-"
+    w = about.get("window_s")
+    return about["window"] + (f" = [{fmt_value(w[0])}, {fmt_value(w[1])}] s" if w else "")
+
+
+def _conditions_section(scn, controller: str) -> list[str]:
+    """The paper's conditions when the run flew the paper's law (or its variant); else what the
+    flown law itself checks."""
+    from ..control.registry import CONTROLLERS, law
+    from . import conditions
+
+    own = law(controller) if controller in CONTROLLERS else None
+    if own is None or own.name != "rftc":
+        what = f"the law {controller}" + (f" ({own.description})" if own is not None else "")
+        checks = "its own cross-key checks held (the run was allowed)" if own is not None and own.check else (
+            "it declares no conditions of its own")  # fmt: skip
+        return ["\n## Conditions\n",
+                f"The paper's conditions (Assumptions 1-2, (24)-(25), (29)) are those of its law, rftc; this run flew "
+                f"{what}: {checks}. `vtolftc check` evaluates the paper's conditions for rftc on this scenario.\n"]  # fmt: skip
+    out = [f"\n## The paper's conditions for this scenario ({controller})\n"]
+    for c in conditions.evaluate(scn):
+        verdict = {True: "holds", False: "**fails**", None: "n/a"}[c.holds]
+        out.append(f"- {c.name}: {verdict}. {c.numbers}. {c.meaning}")
+    return out
+
+
+def _why_no_figures(d: Path, m: dict) -> str:
+    """Why a run folder holds no figure, as far as the folder tells."""
+    if m.get("status") == "interrupted":
+        return "(none: the run was interrupted, and an interrupted run is written at once, without figures)"
+    if (d.parent / "COMPARE.md").is_file():
+        return ("(none in this folder: it is one run of `vtolftc compare`, whose figures of every controller "
+                "are in the folder above, with COMPARE.md)")  # fmt: skip
+    if (d / "animation.gif").is_file() or (d / "animation.mp4").is_file():
+        return "(no still figures: the run was made with --no-plots; its animation is in this folder)"
+    return "(none: the run was made with --no-plots, or saved by the Python API's save(), which draws none)"

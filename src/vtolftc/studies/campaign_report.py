@@ -210,6 +210,19 @@ def _share_map(table, c: str, gx, gy, xs, ys, rec) -> np.ndarray:
     return m
 
 
+def _runs(values: list[str], ys, name: str) -> str:
+    """``values`` (one per ``ys``) with consecutive equal ones joined: "a for name in [0, 0.5]; b at 0.55"."""
+    parts, j = [], 0
+    while j < len(values):
+        k = j
+        while k + 1 < len(values) and values[k + 1] == values[j]:
+            k += 1
+        span = f"{name} = {fmt.value(ys[j])}" if k == j else f"{name} in [{fmt.value(ys[j])}, {fmt.value(ys[k])}]"
+        parts.append(f"{values[j]} for {span}")
+        j = k + 1
+    return "; ".join(parts) if len(parts) > 1 else f"{values[0]} for every {name}"
+
+
 def where_it_stops(table, man: dict, thr: float) -> dict[str, str]:
     """Per controller, in words: where its recovered share falls below one half. On a map of two
     grid keys: the grid points below 0.5 and, for each value of the second key, the first value of
@@ -230,13 +243,16 @@ def where_it_stops(table, man: dict, thr: float) -> dict[str, str]:
                 out[c] = (f"recovered share >= 0.5 at every one of the {m.size} grid points (lowest {fmt.value(np.nanmin(m))}): "
                           f"it does not stop inside {grid[0]} <= {fmt.value(xs.max())}, {grid[1]} <= {fmt.value(ys.max())}")  # fmt: skip
                 continue
+            if below.all():
+                out[c] = (f"recovered share < 0.5 at every one of the {m.size} grid points, already at {grid[0]} = "
+                          f"{fmt.value(xs.min())}, {grid[1]} = {fmt.value(ys.min())}")  # fmt: skip
+                continue
             firsts = []
             for j in range(ys.size):
                 k = np.flatnonzero(below[j])
-                firsts.append(f"{fmt.value(xs[k[0]])}" if k.size else "-")
-            out[c] = (f"share < 0.5 at {int(below.sum())} of {m.size} grid points; first {grid[0]} below 0.5 for "
-                      f"{grid[1]} = " + ", ".join(f"{fmt.value(y)}: {f}" for y, f in zip(ys, firsts, strict=True))
-                      + " ('-': not within the grid)")  # fmt: skip
+                firsts.append(f"{grid[0]} = {fmt.value(xs[k[0]])}" if k.size else "nowhere on the grid")
+            out[c] = (f"share < 0.5 at {int(below.sum())} of {m.size} grid points; the smallest {grid[0]} where it "
+                      f"falls below 0.5: " + _runs(firsts, ys, grid[1]))  # fmt: skip
         return out
     if len(grid) == 1:
         gx = _num(_col(table, f"param.{grid[0]}"))
@@ -326,7 +342,7 @@ def _maps(plt, out: Path, table, man: dict, thr: float, grid: list[str]) -> list
     maps = {c: _share_map(table, c, gx, gy, xs, ys, rec) for c in names}
     cols = min(3, len(names))
     rows = -(-len(names) // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.9 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.9 * rows), squeeze=False, layout="constrained")
     for ax in axes.flat[len(names):]:
         ax.set_visible(False)
     for ax, c in zip(axes.flat, names, strict=False):
@@ -343,24 +359,26 @@ def _maps(plt, out: Path, table, man: dict, thr: float, grid: list[str]) -> list
         if handles:
             ax.legend(handles=handles, fontsize=6, loc="lower left")
     fig.colorbar(im, ax=axes.ravel().tolist(), shrink=0.8, label="recovered share")
+    styles = ["-", "--", "-.", ":", (0, (5, 1)), (0, (3, 1, 1, 1))]
     paths = [_save(plt, fig, out / "recovery_map.png")]
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
     handles = []
     for k, c in enumerate(names):
-        m, color = maps[c], f"C{k}"
+        # each its own colour, dash and width, so that two laws with one boundary both show
+        m, color, ls, lw = maps[c], f"C{k}", styles[k % len(styles)], max(3.4 - 0.45 * k, 1.0)
         if np.nanmin(m) < 0.5 < np.nanmax(m):
-            ax.contour(xs, ys, m, levels=[0.5], colors=[color], linewidths=1.8)
-            handles.append(Line2D([], [], color=color, lw=1.8, label=f"{c}"))
+            ax.contour(xs, ys, m, levels=[0.5], colors=[color], linewidths=lw, linestyles=[ls])
+            handles.append(Line2D([], [], color=color, lw=lw, ls=ls, label=f"{c}"))
         else:
             side = "above" if np.nanmin(m) >= 0.5 else "below"
-            handles.append(Line2D([], [], color=color, lw=1.8, ls=":", label=f"{c}: {side} 0.5 everywhere"))
+            handles.append(Line2D([], [], color=color, marker="s", ls="none", label=f"{c}: {side} 0.5 everywhere"))
     handles += _bounds(ax, man, grid)
     ax.set_xlim(xs.min(), xs.max())
     ax.set_ylim(ys.min(), ys.max())
     ax.set_xlabel(grid[0])
     ax.set_ylabel(grid[1])
     ax.set_title("the line where each controller's recovered share crosses 0.5", fontsize=9)
-    ax.legend(handles=handles, fontsize=7, loc="best")
+    ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     paths.append(_save(plt, fig, out / "recovery_boundaries.png"))
     return paths
 

@@ -131,8 +131,8 @@ MUTATIONS = [
     (
         "sensor delay ring bypassed",
         "sim/loop.py",
-        "old = (n_ctrl - delay if n_ctrl >= delay else 0) % (delay + 1)",
-        "old = slot",
+        "(n_ctrl - delay if n_ctrl >= delay else 0) % (delay + 1)",
+        "n_ctrl % (delay + 1)",  # the slot it writes: no delay
         ["tests/test_sensors.py::test_a_delay_hands_the_law_the_state_of_d_periods_before"],
     ),
     (

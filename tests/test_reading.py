@@ -216,3 +216,59 @@ def test_the_campaign_histogram_counts_what_the_report_counts(tmp_path, monkeypa
 def test_to_toml_holds_the_metrics_section():
     scn = load_scenario("airframe-fault", ["metrics.settle_time=4"])
     assert "[metrics]\nsettle_time = 4.0" in to_toml(scn)
+
+
+def _grid_table(share):
+    """Rows of a 2-key grid campaign whose recovered share at (x, y) is share(x, y) (0 or 1)."""
+    import pyarrow as pa
+
+    rows, run = [], 0
+    for y in (0.0, 0.5, 0.9):
+        for x in (0.0, 0.2, 0.4, 0.6):
+            for c in ("rftc", "se3"):
+                ok = share(c, x, y)
+                rows.append({"run": run, "controller": c, "status": "completed", "pos_err_rms_settled": 0.01 if ok else 1.0,
+                             "param.faults.eps": x, "param.faults.eps_tau": y, "settle_time": 10.0})  # fmt: skip
+            run += 1
+    return pa.Table.from_pylist(rows)
+
+
+def test_where_each_law_stops_on_a_map_and_its_boundaries_plot(tmp_path, monkeypatch):
+    # rftc recovers below eps = 0.4 for eps_tau < 0.9 and nowhere at 0.9; se3 nowhere
+    table = _grid_table(lambda c, x, y: c == "rftc" and x < 0.4 and y < 0.9)
+    man = {"grid": ["faults.eps", "faults.eps_tau"], "law_bounds": {"eps_bar": 0.35, "eps_bar_tau": 0.5}}
+    stops = campaign_report.where_it_stops(table, man, 0.1)
+    assert stops["rftc"] == (
+        "share < 0.5 at 8 of 12 grid points; the smallest faults.eps where it falls below 0.5: "
+        "faults.eps = 0.4 for faults.eps_tau in [0, 0.5]; faults.eps = 0 for faults.eps_tau = 0.9"
+    )
+    assert stops["se3"].startswith("recovered share < 0.5 at every one of the 12 grid points")
+    labels = {}
+
+    def keep(plt, fig, path):
+        labels[path.name] = [t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()]
+        plt.close(fig)
+        return path
+
+    monkeypatch.setattr(campaign_report, "_save", keep)
+    from vtolftc.io.mpl import pyplot
+
+    campaign_report._maps(pyplot(), tmp_path, table, man, 0.1, man["grid"])
+    shared = labels["recovery_boundaries.png"]
+    assert shared == ["rftc", "se3: below 0.5 everywhere", "law's eps_bar = 0.35", "law's eps_bar_tau = 0.5"]
+
+
+def test_the_shipped_maps_reach_each_laws_limits():
+    from vtolftc.control.registry import CONTROLLERS
+    from vtolftc.studies.campaign import load_spec
+
+    loe, rotor = load_spec("loe-map"), load_spec("rotor-loe-map")
+    grid = {v.name: v.grid for v in loe.grid_keys}
+    assert max(grid["faults.eps"]) == pytest.approx(0.57) and max(grid["faults.eps"]) < 3**-0.5
+    assert max(grid["faults.eps_tau"]) == pytest.approx(0.95)
+    assert set(loe.controllers) == set(rotor.controllers) == set(CONTROLLERS)
+    assert rotor.scenario(0).controller.sizing == "airframe"
+    # every run of random-faults has a settled window of at least 5 s
+    rf = load_spec("random-faults")
+    onset = next(v for v in rf.vary if v.name == "faults.onset")
+    assert rf.scenario(0).sim.t_final - (max(onset.args) + 10.0) >= 5.0

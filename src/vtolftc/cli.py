@@ -55,13 +55,20 @@ def _controller_help() -> str:
 
 def _parser() -> argparse.ArgumentParser:
     from .control.registry import CONTROLLERS
+    from .studies.campaign import shipped
 
     p = argparse.ArgumentParser(prog="vtolftc", description="Robust fault-tolerant control of VTOL UAVs")
     sub = p.add_subparsers(dest="command", required=True)
 
     r = sub.add_parser("run", help="simulate a scenario and write metrics, time series and figures")
     r.add_argument("scenario", help="preset name (see `vtolftc presets`) or path of a TOML file")
-    r.add_argument("--controller", default="rftc", help="one of: " + _controller_help())
+    r.add_argument(
+        "--controller",
+        default="rftc",
+        help="one of: " + _controller_help() + "; or a controller written in Python, module:factory "
+        "(factory(scenario) returns an object with step(t, state, setpoint); docs/own-controller.md)",
+    )
+    r.add_argument("--debug", action="store_true", help="print a Python controller's own traceback when it fails")
     r.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", help="override a key, e.g. faults.onset=20"
     )
@@ -98,7 +105,7 @@ def _parser() -> argparse.ArgumentParser:
         "campaign",
         help="fly a campaign spec (thousands of sampled faults) into a Parquet dataset; `campaign report DIR`",
     )
-    ca.add_argument("spec", help="a shipped campaign (loe-map, random-faults), a TOML spec, or `report`")
+    ca.add_argument("spec", help=f"a shipped campaign ({', '.join(shipped())}), a TOML spec, or `report`")
     ca.add_argument("dir", nargs="?", default=None, help="with `report`: the campaign folder")
     ca.add_argument("--out", default=None, help="campaign folder (default campaigns/NAME); a rerun resumes it")
     ca.add_argument("--resume", action="store_true", help="fly only what is missing (also what a plain rerun does)")
@@ -255,13 +262,19 @@ def cmd_run(args, stop: StopFlag) -> int:
     for f in formats or ("",):
         if f not in EXPORT_FORMATS:
             raise ConfigError("--format", f, "one or more of " + ", ".join(EXPORT_FORMATS) + ", comma-separated")
+    from .sim.callback import is_import_path, load_controller
+
     scn = load_scenario(args.scenario, args.set)
     out = Path(args.out) if args.out else Path("runs") / f"{folder_name(scn.name)}_{folder_name(args.controller)}"
-    scn.with_controller(args.controller)  # an unknown controller is refused before the folder is touched
+    if is_import_path(args.controller):  # a controller written in Python, made for this scenario
+        controller = load_controller(args.controller, scn)
+    else:
+        scn.with_controller(args.controller)  # an unknown controller is refused before the folder is touched
+        controller = args.controller
     with OutputFolder(out, "--out" if args.out else "output folder"):
         progress = TerminalProgress(f"{scn.name} with {args.controller}")
         try:
-            result = simulate(scn, controller=args.controller, stop=stop, progress=progress)
+            result = simulate(scn, controller=controller, stop=stop, progress=progress)
         finally:
             progress.done()
         interrupted = result.status.label == "interrupted"
@@ -269,6 +282,7 @@ def cmd_run(args, stop: StopFlag) -> int:
         if plotted:
             plots.run_figures(result, out)
         result.save(out, formats)  # metrics.json last
+    _say_controller_error(result, args, out)
     m = result.metrics()
     first = "compiling the loop, once" if progress.compiling else "loading the compiled loop"
     print(
@@ -305,6 +319,16 @@ RUN_SHOWN = (
     "rotor_utilisation_max_after_fault",
     "unallocated_max_abs",
 )
+
+
+def _say_controller_error(result, args, out: Path) -> None:
+    """A Python controller's mistake in one line (its traceback with --debug, and in the run folder)."""
+    if result.controller_error is None:
+        return
+    where = f"; its traceback: {out / 'controller_error.txt'}" if result.controller_traceback else ""
+    print(f"vtolftc: error: controller {args.controller}: {result.controller_error}{where}", file=sys.stderr)
+    if getattr(args, "debug", False) and result.controller_traceback:
+        print(result.controller_traceback, file=sys.stderr, end="")
 
 
 def _status_code(status, stop: StopFlag) -> int:

@@ -94,6 +94,8 @@ class Law:
         outputs: the law's own names of the shared output series it writes something else into,
             name -> series of ``result.SERIES`` (se3 writes e_R where rftc writes s_a of (26):
             ``{"e_R": "s_a"}``), so that ``result["e_R"]`` reads what the law means.
+        selectable: False for a law no scenario names (the compiled side of a Python controller,
+            ``control/external.py``): it is dispatched but not among ``CONTROLLERS``.
     """
 
     name: str
@@ -109,6 +111,7 @@ class Law:
     size: Callable | None = None
     variants: tuple[Variant, ...] = field(default=())
     outputs: Mapping[str, str] = field(default_factory=dict)
+    selectable: bool = True
 
     def __post_init__(self):
         if self.output_level not in OUTPUT_LEVELS:

@@ -32,6 +32,7 @@ LAW_MODULES = (
     "indi",
     "pid",
     "l1",
+    "external",
 )
 
 LAWS: tuple[Law, ...] = tuple(importlib.import_module(f"{__package__}.{m}").LAW for m in LAW_MODULES)
@@ -58,7 +59,7 @@ def _same(c):
 
 def _controllers() -> dict[str, ControllerSpec]:
     out: dict[str, ControllerSpec] = {}
-    for law in LAWS:
+    for law in (law for law in LAWS if law.selectable):
         named = [(law.name, law.description, _same)] + [(v.name, v.description, v.section) for v in law.variants]
         for name, description, section in named:
             if name in out:

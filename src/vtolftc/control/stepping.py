@@ -33,6 +33,7 @@ from .registry import N_CSTATE, allocated, control_step, pack_controller
 from .registry import spec as controller_spec
 
 QUAT_ORDERS = ("wxyz", "xyzw")
+_NONE = np.zeros(0)  # the diagnostics of a command a Python controller builds: none
 
 
 def _vector(name: str, v, n: int) -> np.ndarray:
@@ -104,9 +105,12 @@ class Setpoint:
 class Command:
     """One control step's output.
 
+    A controller written in Python returns ``Command.wrench(thrust, torque)`` or
+    ``Command.rotors(thrusts)`` (``vtolftc.sim.callback``).
+
     Attributes:
-        thrust: desired collective thrust T_n of (20) [N].
-        torque: desired body torque tau_n of (28) [N m] (3,).
+        thrust: desired collective thrust T_n of (20) [N] (None in ``Command.rotors``).
+        torque: desired body torque tau_n of (28) [N m] (3,) (None in ``Command.rotors``).
         rotor_thrusts: rotor thrust commands after allocation [N] (4,), with
             ``actuators.model = "rotors"``; None with ideal actuators.
         unallocated: desired minus allocated [T, tau_x, tau_y, tau_z] (4,), or None.
@@ -118,14 +122,25 @@ class Command:
         diagnostics: the law's whole output (N_COUT,), layout ``vtolftc.sim.records.CO_*``.
     """
 
-    thrust: float
-    torque: np.ndarray
+    thrust: float | None
+    torque: np.ndarray | None
     rotor_thrusts: np.ndarray | None
     unallocated: np.ndarray | None
     u_cz_nonpositive: bool
     barrier_left: bool
     force_limited: bool
     diagnostics: np.ndarray = field(repr=False)
+
+    @classmethod
+    def wrench(cls, thrust: float, torque) -> Command:
+        """A command at the wrench level, as a controller written in Python returns it: thrust along
+        body z [N] and body torque (3,) [N m]."""
+        return cls(thrust, np.asarray(torque, dtype=np.float64), None, None, False, False, False, _NONE)
+
+    @classmethod
+    def rotors(cls, thrusts) -> Command:
+        """A command at the rotor level: the four rotor thrusts [N] (vtolftc's numbering)."""
+        return cls(None, None, np.asarray(thrusts, dtype=np.float64), None, False, False, False, _NONE)
 
     @property
     def in_domain(self) -> bool:

@@ -11,6 +11,11 @@ constant ``tau_m``. The law's parameters come from the ``base`` scenario, by def
 ``airframe-fault``, which sizes them from that vehicle and from ``control_dt``
 (``controller.sizing = "airframe"``, ``vtolftc.scenario.sizing``); ``overrides`` (``--set`` lines) win.
 
+``from_rotorpy(controller, quad_params)`` goes the other way: any RotorPy controller (an object with
+``update(t, state, flat_output)``, as RotorPy's ``SE3Control``) as a vtolftc Python controller, flown
+by vtolftc's simulator, ``compare`` and faults (``vtolftc.sim.callback``); RotorPy's state dict
+(quaternion x, y, z, w) and flat outputs are built from vtolftc's at the border.
+
 ``FaultyMultirotor(quad_params, faults)`` is RotorPy's own vehicle model with vtolftc's faults
 (a ``vtolftc.scenario.config.Faults`` record: per rotor (13)-(14) and on the wrench (8)-(9)).
 
@@ -150,6 +155,55 @@ class RotorPyController:
             "cmd_v": np.asarray(sp.velocity, dtype=float),
             "cmd_acc": out[L.CO_UC : L.CO_UC + 3].copy(),
         }
+
+
+class FromRotorPy:
+    """A RotorPy controller as a vtolftc Python controller (``step(t, state, setpoint) -> Command``).
+
+    Each step builds RotorPy's state dict (``x``, ``v``, ``q`` scalar last, ``w``; ``wind`` and
+    ``rotor_speeds`` zero: vtolftc's plant does not tell them) and flat outputs from vtolftc's
+    state and setpoint (both z up, earth frame; body rates in the body frame), calls ``update`` and
+    returns, by ``level``: "wrench" (default) ``cmd_thrust`` and ``cmd_moment``; "rotors"
+    ``cmd_motor_thrusts`` (RotorPy's numbering is vtolftc's "x" layout), or ``k_eta`` times the
+    squares of ``cmd_motor_speeds`` when only those are given.
+    """
+
+    LEVELS = ("wrench", "rotors")
+
+    def __init__(self, controller, quad_params: dict | None = None, level: str = "wrench", name: str | None = None):
+        if not callable(getattr(controller, "update", None)):
+            raise ConfigTypeError("controller", controller, "a RotorPy controller: an object with update(t, state, flat_output)")
+        if level not in self.LEVELS:
+            raise ConfigError("level", level, "one of 'wrench', 'rotors'")
+        self.controller = controller
+        self.level = level
+        self.k_eta = float(quad_params["k_eta"]) if quad_params is not None and "k_eta" in quad_params else None
+        self.name = name or type(controller).__name__
+
+    def step(self, t, state, sp):
+        from ..control.stepping import Command
+
+        w, x, y, z = state.quaternion
+        st = {"x": np.asarray(state.position), "v": np.asarray(state.velocity), "q": np.array([x, y, z, w]),
+              "w": np.asarray(state.omega), "wind": np.zeros(3), "rotor_speeds": np.zeros(4)}  # fmt: skip
+        flat = {"x": np.asarray(sp.position), "x_dot": np.asarray(sp.velocity), "x_ddot": np.asarray(sp.acceleration),
+                "x_dddot": np.asarray(sp.jerk), "x_ddddot": np.asarray(sp.snap), "yaw": sp.yaw,
+                "yaw_dot": sp.yaw_rate, "yaw_ddot": sp.yaw_acceleration}  # fmt: skip
+        out = self.controller.update(t, st, flat)
+        if self.level == "wrench" and "cmd_thrust" in out and "cmd_moment" in out:
+            return Command.wrench(out["cmd_thrust"], out["cmd_moment"])
+        if "cmd_motor_thrusts" in out:
+            return Command.rotors(out["cmd_motor_thrusts"])
+        if "cmd_motor_speeds" in out and self.k_eta is not None:
+            return Command.rotors(self.k_eta * np.square(np.asarray(out["cmd_motor_speeds"], dtype=float)))
+        raise ValueError(f"update returned {sorted(out)}: none of cmd_thrust and cmd_moment, cmd_motor_thrusts, "
+                         "or cmd_motor_speeds with quad_params' k_eta")  # fmt: skip
+
+
+def from_rotorpy(controller, quad_params: dict | None = None, level: str = "wrench", name: str | None = None):
+    """Any RotorPy controller as a vtolftc Python controller (``FromRotorPy``):
+    ``simulate(scenario, from_rotorpy(SE3Control(quad_params), quad_params))``."""
+    return FromRotorPy(controller, quad_params, level, name)
 
 
 def faulty_multirotor_class():

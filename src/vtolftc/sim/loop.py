@@ -195,16 +195,21 @@ def init_loop(lp, stats, ref):
 
 
 @leaf
+def _ring_slots(n_ctrl, delay):
+    """The measurement ring's slot control step ``n_ctrl`` writes, and the slot of the measurement
+    it is given (``delay`` control periods old; the first measurement until there is one that old)."""
+    return n_ctrl % (delay + 1), (n_ctrl - delay if n_ctrl >= delay else 0) % (delay + 1)
+
+
+@leaf
 def _measure_and_control(x, t, sim, cveh, cp, cs, h_ctrl, refout, wk, vw, cout, meas, xm, lp):
     """Phase 1, at a control instant: this step's measurement into the ring and the delayed one
     out (with ``[sensors]``), then the law on it (or on the exact state). Returns the number of
     control steps taken before this one."""
     n_ctrl = int(lp[L.LOOP_N_CTRL])
     if sim[L.SIM_SENSORS] != 0.0:
-        delay = int(sim[L.SIM_DELAY])
-        slot = n_ctrl % (delay + 1)
+        slot, old = _ring_slots(n_ctrl, int(sim[L.SIM_DELAY]))
         measure(x, sim, n_ctrl, meas[slot * L.N_X : (slot + 1) * L.N_X])
-        old = (n_ctrl - delay if n_ctrl >= delay else 0) % (delay + 1)
         for i in range(L.N_X):
             xm[i] = meas[old * L.N_X + i]
         control_step(xm, t, refout, cveh, cp, cs, h_ctrl, wk, vw, cout)
@@ -415,7 +420,13 @@ def _run_loop_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, r
     The only function of the loop that allocates (its scratch, once a segment): the steps
     themselves (``_steps``) and every kernel they call count no references (``vtolftc._jit``).
     """
-    scratch = (
+    scratch = make_scratch()
+    return _steps(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop, scratch)
+
+
+def _make_scratch_impl():
+    """The scratch arrays of ``_steps`` (written before they are read within a step), in its order."""
+    return (
         np.empty((4, L.N_X)),  # ks: the RK4 stage derivatives
         np.empty(L.N_X),  # xs: the state at a stage
         np.empty((3, 3)),  # r_work: R(q)
@@ -436,11 +447,30 @@ def _run_loop_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, r
         np.empty(3),  # air: the air's velocity
         np.empty(3),  # decay: the rotor lag factors at the three stage times
     )
-    return _steps(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop, scratch)
 
 
+make_scratch = allocating(_make_scratch_impl)
 _steps = kernel(_steps_impl)
 run_loop = allocating(_run_loop_impl)
+run_steps = _steps  # the steps on a caller's scratch (``make_scratch``): one call per control period, nothing allocated
+
+
+@kernel
+def control_measurement(x, sim, lp, xm):
+    """The state the law is given at the coming control step into ``xm`` (N_X,): the measurement
+    the loop will take there (``[sensors]``, its delay ring included), or the exact state; the
+    loop's state is not changed. What a controller written in Python is shown (``sim.callback``)."""
+    if sim[L.SIM_SENSORS] == 0.0:
+        for i in range(L.N_X):
+            xm[i] = x[i]
+        return
+    n_ctrl = int(lp[L.LOOP_N_CTRL])
+    slot, old = _ring_slots(n_ctrl, int(sim[L.SIM_DELAY]))
+    if old == slot:  # this step's own measurement (no delay yet)
+        measure(x, sim, n_ctrl, xm)
+    else:
+        for i in range(L.N_X):
+            xm[i] = lp[L.LOOP_MEAS + old * L.N_X + i]
 
 
 def loop_with_disturbance(fn):

@@ -182,13 +182,15 @@ class PackedRun:
                 b.terms, b.start, b.onset, b.since_onset, self.rf, log, stats, lp)  # fmt: skip
 
 
-def pack_run(flown: Scenario, controller: str) -> PackedRun:
-    """``flown`` (a scenario already ``with_controller(controller)``) packed for the loop."""
+def pack_run(flown: Scenario, controller: str, law: str | None = None) -> PackedRun:
+    """``flown`` (a scenario already ``with_controller(controller)``) packed for the loop; ``law``
+    names the compiled law when ``controller`` is not a registered name (a Python controller flies
+    ``"python"``, ``control/external.py``)."""
     bank = build_bank(flown)
     stage_kind = rotor_stage_kind(flown, bank)
     veh = pack_vehicle(flown.vehicle, flown.actuators)
     model = flown.model_vehicle()
-    law = controller_spec(controller).law
+    law = law or controller_spec(controller).law
     sim = pack_sim(flown.sim, flown.faults.first_onset(), stage_kind, flown.metrics.settle_time)
     pack_sensors(flown.sensors, flown.sim.control_dt, sim)
     pack_wind(flown.disturbance, flown.vehicle, flown.sim.dt, sim)

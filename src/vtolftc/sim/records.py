@@ -278,6 +278,7 @@ EXIT_PITCH_SINGULAR = 4
 EXIT_UCZ_NONPOSITIVE = 5
 EXIT_BARRIER_LEFT = 6
 EXIT_INTERRUPTED = 7  # stopped from outside (Ctrl-C, SIGTERM, a caller's stop request)
+EXIT_CONTROLLER_ERROR = 8  # a controller written in Python failed (sim.callback)
 
 FLAG_UCZ = 1
 FLAG_BARRIER = 2

@@ -37,6 +37,7 @@ class ExitStatus(enum.IntEnum):
     UCZ_NONPOSITIVE = L.EXIT_UCZ_NONPOSITIVE
     BARRIER_LEFT = L.EXIT_BARRIER_LEFT
     INTERRUPTED = L.EXIT_INTERRUPTED
+    CONTROLLER_ERROR = L.EXIT_CONTROLLER_ERROR
 
     @property
     def label(self) -> str:
@@ -67,6 +68,8 @@ _REASONS = {
     ExitStatus.UCZ_NONPOSITIVE: "u_c,z <= 0: the attitude extraction (21) is meaningless",
     ExitStatus.BARRIER_LEFT: "|theta_e| >= k_theta: the barrier of the manifold (26) was left",
     ExitStatus.INTERRUPTED: "stopped from outside (Ctrl-C, SIGTERM or a stop request) before sim.t_final",
+    ExitStatus.CONTROLLER_ERROR: "the controller's own Python code failed: it raised, or returned a command "
+    "that is not allowed (the metric controller_error says how)",
 }
 
 # time-series columns: name -> (first log column, unit / meaning); widths from the layout's declaration
@@ -154,6 +157,8 @@ class SimulationResult:
         rotor_stage: whether the wrench went through the mixer (rotor faults present).
         compile_time_s: time of the loop's first call (one step): loading it from the cache, or
             compiling it (about 10 s) when the cache is cold; near 0 later in the same process.
+        controller_error: with status CONTROLLER_ERROR, what the Python controller did wrong (one
+            line); ``controller_traceback`` its traceback, when it raised.
     """
 
     scenario: Any
@@ -166,6 +171,8 @@ class SimulationResult:
     wall_time_s: float
     rotor_stage: bool
     compile_time_s: float = 0.0
+    controller_error: str | None = None
+    controller_traceback: str | None = None
 
     @classmethod
     def from_loop(
@@ -179,6 +186,8 @@ class SimulationResult:
         stage_kind: int,
         wall_time_s: float,
         compile_time_s: float,
+        controller_error: str | None = None,
+        controller_traceback: str | None = None,
     ) -> SimulationResult:
         """The record of a run the loop ended with exit ``code``, loop state ``lp`` (its last step),
         ``log`` rows oldest first and statistics ``stats``."""
@@ -194,15 +203,17 @@ class SimulationResult:
             wall_time_s=wall_time_s,
             rotor_stage=stage_kind != L.ROTOR_STAGE_NONE,
             compile_time_s=compile_time_s,
+            controller_error=controller_error,
+            controller_traceback=controller_traceback,
         )
 
     def __getitem__(self, name: str) -> np.ndarray:
         """The named series (``SERIES``), or one of the flown law's own names of a shared series
         (``Law.outputs``: under ``se3``, ``"e_R"`` is the series ``"s_a"`` holds)."""
         if name not in SERIES:
-            from ..control.registry import law
+            from ..control.registry import CONTROLLERS, law
 
-            own = law(self.controller).outputs
+            own = law(self.controller).outputs if self.controller in CONTROLLERS else {}
             if name not in own:
                 raise KeyError(
                     f"{name!r}: not a series of this run; series: {', '.join(SERIES)}; "
@@ -300,6 +311,8 @@ class SimulationResult:
             ),
         }
         out.update(self._rotor_metrics())
+        if self.controller_error is not None:  # only then: the rows of every other run keep their keys
+            out["controller_error"] = self.controller_error
         return {k: _clean(v) for k, v in out.items()}
 
     def metrics_about(self, names=None) -> dict[str, dict]:
@@ -419,6 +432,9 @@ class SimulationResult:
             table = table.replace_schema_metadata({"units": json.dumps({n: self._column_unit(n) for n, _ in cols})})
             with atomic_path(paths["parquet"]) as tmp:
                 pq.write_table(table, tmp)
+        if self.controller_traceback:  # the Python controller's own traceback, beside its data
+            write_text(out / "controller_error.txt", self.controller_traceback)
+            paths["controller_error"] = out / "controller_error.txt"
         paths["metrics"] = out / "metrics.json"
         write_text(paths["metrics"], json.dumps(self.metrics_document(), indent=2) + "\n")
         return paths

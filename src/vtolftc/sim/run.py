@@ -56,7 +56,9 @@ def simulate(
     Args:
         scenario: a Scenario (``vtolftc.load_scenario``), or a preset name or TOML path.
         controller: a name of the registry (``vtolftc.control.registry.CONTROLLERS``): ``"rftc"``
-            (the paper's law, the default), ``"baseline"`` (without its fault-tolerant terms), ...
+            (the paper's law, the default), ``"baseline"`` (without its fault-tolerant terms), ...;
+            or a controller written in Python, any object with ``step(t, state, setpoint) ->
+            Command`` (``vtolftc.sim.callback``, docs/own-controller.md).
         disturbance_fn: optional extra disturbance ``fn(t, x, out)`` writing
             ``out[0:3] = d_f`` (earth frame, N) and ``out[3:6] = d_tau`` (body frame, N m) for
             time ``t`` and plant state ``x`` (13,); ``out`` is zero before each call. It is
@@ -71,6 +73,12 @@ def simulate(
         ConfigError / ConfigTypeError: a scenario, controller or function that is not allowed.
     """
     notice_if_uncached()
+    if not isinstance(controller, str):  # a controller written in Python (the protocol of sim.callback)
+        from .callback import fly
+
+        if disturbance_fn is not None or segment_steps is not None:
+            raise ConfigTypeError("controller", controller, "a controller name when disturbance_fn or segment_steps is given")
+        return fly(as_scenario(scenario), controller, stop=stop, progress=progress)
     flown = as_scenario(scenario).with_controller(controller)  # raises ConfigError for an unknown name
     if segment_steps is not None and (
         isinstance(segment_steps, bool) or not isinstance(segment_steps, int) or segment_steps < 1

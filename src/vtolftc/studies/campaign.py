@@ -53,6 +53,7 @@ import numpy as np
 from ..errors import ConfigError, OutputError, ScenarioNotFound
 from ..io.outputs import TMP_PREFIX, acquire_lock, atomic_path, write_text
 from ..scenario.config import all_keys, apply_overrides, from_dict, load_raw, merge_raw, toml_value
+from ..sim.callback import is_import_path, load_controller
 
 # a campaign key that is no scenario key: the rotor (0-3) that gets the faults written for rotor 1
 ROTOR_INDEX = "faults.rotor_index"
@@ -119,6 +120,12 @@ class CampaignSpec:
     vary: tuple[Vary, ...]
     text: str
     digest: str = field(default="")
+
+    @property
+    def python_controllers(self) -> tuple[str, ...]:
+        """The controllers written in Python (``module:factory``): flown with ``simulate``, one run at a
+        time, each chunk in a process of its own (``vtolftc.sim.callback``)."""
+        return tuple(c for c in self.controllers if is_import_path(c))
 
     @property
     def grid_keys(self) -> tuple[Vary, ...]:
@@ -243,8 +250,15 @@ def load_spec(spec: str | Path, overrides: list[str] | None = None) -> CampaignS
     ctrls = camp.get("controllers", ["rftc"])
     from ..control.registry import CONTROLLERS
 
-    if not isinstance(ctrls, list) or not ctrls or any(c not in CONTROLLERS for c in ctrls):
-        raise ConfigError("campaign.controllers", ctrls, "a list of " + ", ".join(CONTROLLERS))
+    if not isinstance(ctrls, list) or not ctrls or any(
+        not isinstance(c, str) or (c not in CONTROLLERS and not is_import_path(c)) for c in ctrls
+    ):
+        raise ConfigError(
+            "campaign.controllers", ctrls, "a list of " + ", ".join(CONTROLLERS) + " or module:factory (a controller "
+            "written in Python, docs/own-controller.md)"
+        )
+    if len(set(ctrls)) != len(ctrls):
+        raise ConfigError("campaign.controllers", ctrls, "each controller once")
     thr = camp.get("recovered_rms")
     if thr is not None and (isinstance(thr, bool) or not isinstance(thr, (int, float)) or not thr > 0):
         raise ConfigError("campaign.recovered_rms", thr, "a positive number [m]")
@@ -269,6 +283,8 @@ def load_spec(spec: str | Path, overrides: list[str] | None = None) -> CampaignS
         text=text,
     )
     first = out.scenario(0)  # the first run is a valid scenario
+    for c in out.python_controllers:  # importable here and made for run 0, or one line naming what is wrong
+        load_controller(c, first)
     if thr is None:  # the base scenario's metrics.recovered_rms
         out.recovered_rms = first.metrics.recovered_rms
     doc = {"text": text, "sets": list(sets), "format": FORMAT}
@@ -339,8 +355,9 @@ def _rows(spec: CampaignSpec, ids: list[int], threads, stop, keep_series: int = 
     """The rows of runs ``ids`` for every controller, and the results of the runs below ``keep_series``
     (their whole log); rows None if a stop request cut them short."""
     from ..sim.batch import simulate_batch
+    from ..sim.run import simulate
 
-    pairs, meta, rows = [], [], []
+    pairs, meta, rows, python = [], [], [], []
     for i in ids:
         params = spec.params(i)
         row0 = {"run": i, "seed": spec.seed, **{f"param.{k}": _cell(v) for k, v in params.items()}}
@@ -351,9 +368,20 @@ def _rows(spec: CampaignSpec, ids: list[int], threads, stop, keep_series: int = 
                 rows.append({**row0, "controller": c, "status": "invalid", "status_reason": str(exc)})
             continue
         for c in spec.controllers:
-            pairs.append((scn, c))
-            meta.append(row0)
+            if is_import_path(c):
+                python.append((scn, c, row0))
+            else:
+                pairs.append((scn, c))
+                meta.append(row0)
     kept = []
+    for scn, c, row0 in python:  # a controller written in Python: one run at a time, its own object each
+        if stop is not None and stop():
+            return None, []
+        r = simulate(scn, load_controller(c, scn))
+        met = {k: v for k, v in r.metrics().items() if k != "scenario"}
+        rows.append({**row0, **met, "controller": c})  # the spec's name for it, as for every controller
+        if row0["run"] < keep_series:
+            kept.append((row0["run"], r))
     if pairs:
         keep = [j for j, m in enumerate(meta) if m["run"] < keep_series]
         flown = simulate_batch(pairs, keep_series=keep, threads=threads, stop=stop)
@@ -362,7 +390,7 @@ def _rows(spec: CampaignSpec, ids: list[int], threads, stop, keep_series: int = 
                 return None, []
             met = {k: v for k, v in r.metrics().items() if k != "scenario"}  # metrics() is JSON-clean
             rows.append({**m, **met})
-        kept = [(meta[j]["run"], flown[j]) for j in keep]
+        kept += [(meta[j]["run"], flown[j]) for j in keep]
     return sorted(rows, key=lambda r: (r["run"], spec.controllers.index(r["controller"]))), kept
 
 
@@ -509,7 +537,14 @@ def run_campaign(
 
 
 def _flown(spec: CampaignSpec, todo: list, threads, stop, client, keep_series: int):
-    """(chunk, run ids, rows, kept results) of each chunk as it is flown; rows None when a stop request ends it."""
+    """(chunk, run ids, rows, kept results) of each chunk as it is flown; rows None when a stop request ends it.
+
+    Here, with a controller written in Python among the spec's, the chunks are flown in parallel
+    processes (``threads`` of them, default every core), each chunk's Python runs one after another:
+    the batch engine's threads cannot run Python in parallel."""
+    if client is None and spec.python_controllers:
+        yield from _in_processes(spec, todo, threads, stop, keep_series)
+        return
     if client is None:
         for c, ids in todo:
             if stop is not None and stop():
@@ -530,6 +565,29 @@ def _flown(spec: CampaignSpec, todo: list, threads, stop, client, keep_series: i
             yield *futures[fut], *fut.result()
     finally:
         client.cancel(list(futures))
+
+
+def _in_processes(spec: CampaignSpec, todo: list, threads, stop, keep_series: int):
+    import multiprocessing
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+    workers = max(1, int(threads or os.cpu_count() or 1))
+    context = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        pending = {pool.submit(_rows, spec, ids, 1, None, keep_series): (c, ids) for c, ids in todo}
+        try:
+            while pending:
+                done, _ = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+                if stop is not None and stop():
+                    c, ids = next(iter(pending.values()))
+                    yield c, ids, None, []
+                    return
+                for fut in done:
+                    c, ids = pending.pop(fut)
+                    yield c, ids, *fut.result()
+        finally:
+            for fut in pending:
+                fut.cancel()
 
 
 def dask_client(scheduler: str | None = None, workers: int | None = None):

@@ -7,6 +7,7 @@ metrics side by side and the overlay figures (position error, demanded torque, r
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -15,6 +16,7 @@ from ..io import plots
 from ..io.fmt import value as fmt_value
 from ..io.outputs import OutputFolder, write_text
 from ..scenario.config import Scenario
+from ..sim.callback import check_protocol, controller_name, is_import_path, load_controller
 from ..sim.metric_defs import METRICS, window_text
 from ..sim.result import SimulationResult
 from ..sim.run import simulate
@@ -60,6 +62,12 @@ def table(runs: dict[str, SimulationResult]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def run_folder(name: str) -> str:
+    """The folder of a controller's run inside a comparison (a Python controller's ``module:factory``
+    with ``:`` and ``.`` written ``_``)."""
+    return re.sub(r"[^A-Za-z0-9_-]+", "_", name)
+
+
 def verdicts(runs: dict[str, SimulationResult]) -> str:
     """Which runs recovered, in words, with the window and threshold that say so."""
     any_run = next(iter(runs.values()))
@@ -85,27 +93,40 @@ def verdicts(runs: dict[str, SimulationResult]) -> str:
 def compare(
     scenario: Scenario, controllers: list[str], out_dir: str | Path, stop=None, progress=print, progress_factory=None
 ) -> CompareOutcome:
-    """Fly ``scenario`` with each of ``controllers`` and write their runs, the table and the figures."""
-    for name in controllers:
-        controller_spec(name)  # an unknown name is refused before anything is written
-    if len(set(controllers)) != len(controllers):
+    """Fly ``scenario`` with each of ``controllers`` and write their runs, the table and the figures.
+
+    A controller is a registered name, a Python controller (an object with ``step``) or its
+    ``module:factory`` (``sim.callback``);
+    each run's folder is ``out_dir/<name>`` (``:`` written ``_``)."""
+    flown: dict[str, object] = {}
+    for c in controllers:  # an unknown name or a controller that does not load is refused before anything is written
+        if not isinstance(c, str):
+            check_protocol(c)
+            flown[controller_name(c)] = c
+        elif is_import_path(c):
+            flown[c] = load_controller(c, scenario)
+        else:
+            controller_spec(c)
+            flown[c] = c
+    if len(flown) != len(controllers):
         from ..errors import ConfigError
 
-        raise ConfigError("--controllers", ",".join(controllers), "each controller once")
+        raise ConfigError("--controllers", ",".join(map(str, controllers)), "each controller once")
     out = Path(out_dir)
     runs: dict[str, SimulationResult] = {}
     with OutputFolder(out, "--out"):
-        for i, name in enumerate(controllers, 1):
-            progress(f"[{i}/{len(controllers)}] {scenario.name} with {name} ...")
-            bar = progress_factory(f"[{i}/{len(controllers)}] {name}") if progress_factory else None
+        for i, name in enumerate(flown, 1):
+            progress(f"[{i}/{len(flown)}] {scenario.name} with {name} ...")
+            bar = progress_factory(f"[{i}/{len(flown)}] {name}") if progress_factory else None
             try:
-                r = simulate(scenario, name, stop=stop, progress=bar)
+                r = simulate(scenario, flown[name], stop=stop, progress=bar)
             finally:
                 if bar is not None:
                     bar.done()
-            r.save(out / name)
+            r.save(out / run_folder(name))
             runs[name] = r
-            progress(f"      {r.status.label} at t = {r.t_end:.4g} s")
+            progress(f"      {r.status.label} at t = {r.t_end:.4g} s"
+                     + (f": {r.controller_error}" if r.controller_error else ""))  # fmt: skip
             if r.status.label == "interrupted":
                 return CompareOutcome(runs, table(runs), True)
         rs = list(runs.values())
@@ -115,7 +136,7 @@ def compare(
             plots.fig_rotor_comparison(rs, out, "rotor_commands")
         text = table(runs)
         head = (
-            f"# {scenario.name}: {', '.join(controllers)}\n\n{scenario.description}\n\n"
+            f"# {scenario.name}: {', '.join(flown)}\n\n{scenario.description}\n\n"
             "Every controller flew the same scenario; each run's own files are in its folder "
             "(metrics.json there: every metric at full precision, its unit and window in `about`).\n\n"
             + verdicts(runs)

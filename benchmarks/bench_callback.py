@@ -1,0 +1,64 @@
+"""What a controller written in Python costs per control step beyond its own code (docs/own-controller.md).
+
+    python benchmarks/bench_callback.py
+
+quad-rotor-fault (1 kHz control, one integration step per control period, rotor stage on) flown for
+60 s three ways: the built-in se3 law in the compiled loop; a Python controller whose step returns a
+constant hover command (``Command.wrench``, built once); the same controller's step called alone in
+a Python loop with the same arguments. vtolftc's own overhead per control step = (the Python-
+controller run - the built-in run - the step alone) / control steps. Best of 3, after a warm-up.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+from vtolftc import load_scenario, simulate
+from vtolftc.control.stepping import Command, Setpoint, State
+
+
+class Hover:
+    name = "hover"
+
+    def __init__(self, thrust: float):
+        self.cmd = Command.wrench(thrust, (0.0, 0.0, 0.0))
+
+    def step(self, t, state, setpoint):
+        return self.cmd
+
+
+def best(fn, n=3) -> float:
+    out = []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - t0)
+    return min(out)
+
+
+def main() -> None:
+    warnings.simplefilter("ignore")
+    scn = load_scenario("quad-rotor-fault", ["sim.t_final=60", "sim.max_pos_err=1e6"])
+    ctrl = Hover(scn.vehicle.mass * scn.vehicle.gravity)
+    steps = round(scn.sim.t_final / scn.sim.control_dt)
+    simulate(scn, "se3"), simulate(scn, ctrl)  # warm-up: load the compiled code
+    builtin = best(lambda: simulate(scn, "se3"))
+    python = best(lambda: simulate(scn, ctrl))
+    s, sp = State([0, 0, 5], [0, 0, 0], [1, 0, 0, 0], [0, 0, 0]), Setpoint([0, 0, 5])
+
+    def alone():
+        for k in range(steps):
+            ctrl.step(k * 1e-3, s, sp)
+
+    user = best(alone)
+    per = lambda x: 1e6 * x / steps  # noqa: E731
+    print(f"control steps per run: {steps:,}")
+    print(f"built-in se3, compiled loop:       {per(builtin):7.2f} us per control step")
+    print(f"Python controller (constant):      {per(python):7.2f} us per control step")
+    print(f"its step alone:                    {per(user):7.2f} us per control step")
+    print(f"vtolftc's own overhead:            {per(python - builtin - user):7.2f} us per control step")
+
+
+if __name__ == "__main__":
+    main()

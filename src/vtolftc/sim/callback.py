@@ -1,0 +1,221 @@
+"""A controller written in Python, flown by the compiled simulator: ``simulate(scenario, controller=obj)``.
+
+The protocol (docs/own-controller.md): any object with ``step(t, state, setpoint) -> Command``,
+optionally ``reset()`` (called once before the run) and ``name`` (the run's controller name; else
+its class's). ``state`` is a ``vtolftc.State`` (position, velocity, quaternion w first, body rates;
+the measured state when ``[sensors]`` is on, exactly what a built-in law is given), ``setpoint`` a
+``vtolftc.Setpoint`` (the scenario's reference at t), and the command either the wrench,
+``Command.wrench(thrust, torque)`` (thrust along body z [N], body torque [N m]), or the rotors,
+``Command.rotors(f)`` (four rotor thrusts [N], vtolftc's numbering), which is the wrench those
+thrusts make through the mixer (12) of the vehicle's layout and is allocated as any wrench (the same
+thrusts when they are inside [f_min, f_max]).
+
+The run: the plant, faults, sensors, wind, rotor stage, log and statistics are the compiled loop's,
+advanced one control period per call (``loop.run_steps`` on scratch made once), so only the user's
+``step`` is Python. A ``step`` that raises or returns something that is not a command, or a command
+that is not finite, ends the run at that instant with status ``controller_error``; the data so far is
+kept and ``SimulationResult.controller_error`` says what was wrong in one line.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import traceback
+from collections.abc import Callable
+
+import numpy as np
+
+from ..control.external import CS_EXT_T, CS_EXT_TAU
+from ..control.stepping import Setpoint, State
+from ..errors import ConfigTypeError
+from ..model.actuators import mix
+from ..model.dynamics import stage_time
+from ..scenario.validation import log_rows
+from . import records as L
+from .loop import control_measurement, init_loop, make_scratch, run_steps
+from .packing import pack_run
+from .result import SimulationResult
+
+PROGRESS_EVERY_S = 0.2  # wall time between progress calls [s]
+
+
+def controller_name(obj) -> str:
+    """The name a Python controller's runs carry: its ``name`` attribute, else its class's name."""
+    name = getattr(obj, "name", None)
+    return name if isinstance(name, str) and name else type(obj).__name__
+
+
+def check_protocol(obj) -> None:
+    """ConfigTypeError unless ``obj`` has a callable ``step`` (and ``reset``, if it has one, callable)."""
+    if not callable(getattr(obj, "step", None)):
+        raise ConfigTypeError(
+            "controller", obj, "a controller name, or an object with step(t, state, setpoint) -> Command"
+        )
+    if hasattr(obj, "reset") and not callable(obj.reset):
+        raise ConfigTypeError("controller.reset", obj.reset, "a method reset(), or no attribute reset")
+
+
+class _BadCommand(Exception):
+    pass
+
+
+def _wrench(cmd, to_wrench) -> tuple[float, np.ndarray]:
+    """(thrust, torque) of a command (``Command.wrench`` or ``Command.rotors``), or _BadCommand saying why."""
+    thrust = getattr(cmd, "thrust", _MISSING)
+    torque = getattr(cmd, "torque", _MISSING)
+    if thrust is _MISSING or torque is _MISSING:
+        raise _BadCommand(f"step returned {type(cmd).__name__}, not a vtolftc.Command (Command.wrench or Command.rotors)")
+    if thrust is None:
+        w = to_wrench(_finite(getattr(cmd, "rotor_thrusts", None), 4, "rotor_thrusts"))
+        return float(w[0]), w[1:4]
+    if not (type(torque) is np.ndarray and torque.shape == (3,) and torque.dtype == np.float64):
+        torque = _finite(torque, 3, "torque")  # the general case; Command.wrench gives the fast one
+    try:
+        thrust = float(thrust)
+    except (TypeError, ValueError):
+        raise _BadCommand(f"its thrust is {thrust!r}, not a number") from None
+    if not (math.isfinite(thrust) and math.isfinite(torque[0]) and math.isfinite(torque[1]) and math.isfinite(torque[2])):
+        raise _BadCommand(f"its command is not finite: thrust {thrust}, torque {torque.tolist()}")
+    return thrust, torque
+
+
+_MISSING = object()
+
+
+def _finite(v, n: int, what: str) -> np.ndarray:
+    try:
+        a = np.asarray(v, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise _BadCommand(f"its {what} is {v!r}, not {n} numbers") from None
+    if a.size != n:
+        raise _BadCommand(f"its {what} has {a.size} numbers, not {n}")
+    if not np.all(np.isfinite(a)):
+        raise _BadCommand(f"its {what} is not finite: {a.tolist()}")
+    return a
+
+
+def fly(
+    flown,
+    obj,
+    *,
+    stop: Callable[[], bool] | None = None,
+    progress: Callable[[float, float], None] | None = None,
+) -> SimulationResult:
+    """Fly the scenario ``flown`` with the Python controller ``obj`` (see the module's docstring)."""
+    check_protocol(obj)
+    name = controller_name(obj)
+    run = pack_run(flown, name, law="python")
+    n = run.n_steps
+    every = int(run.sim[L.SIM_CTRL_EVERY])
+    dt = flown.sim.dt
+    log = np.zeros((log_rows(flown.sim), L.N_LOG))
+    stats = np.zeros(L.N_STAT)
+    lp = np.zeros(L.N_LOOP)
+    init_loop(lp, stats, run.ref)
+    args = run.loop_args(log, stats, lp)
+    scratch = make_scratch()
+    x, sim, cs = run.x, run.sim, run.cs
+    xm = np.empty(L.N_X)
+    refout = lp[L.LOOP_REFOUT : L.LOOP_REFOUT + L.N_REFOUT]  # the reference at the current t, as the laws see it
+    v = flown.vehicle
+
+    def to_wrench(f: np.ndarray) -> np.ndarray:  # the mixer (12) of the vehicle's layout
+        w = np.empty(4)
+        mix(f, v.arm, v.anti_torque, w, v.layout == "x")
+        return w
+
+    if callable(getattr(obj, "reset", None)):
+        obj.reset()
+    error = tb = None
+    code = L.EXIT_RUNNING
+    t0 = time.perf_counter()
+    first_s = None
+    last = t0
+    while code == L.EXIT_RUNNING:
+        k = int(lp[L.LOOP_K])
+        if stop is not None and stop():
+            lp[L.LOOP_STATUS] = L.EXIT_INTERRUPTED
+            code = run_steps(*args, k + 1, scratch)
+            break
+        t = stage_time(k, dt, 0)
+        control_measurement(x, sim, lp, xm)
+        xs = xm.copy()  # the user's to keep: views of a fresh copy
+        state = State(xs[L.X_P : L.X_P + 3], xs[L.X_V : L.X_V + 3], xs[L.X_Q : L.X_Q + 4], xs[L.X_W : L.X_W + 3])
+        r = refout.copy()
+        setpoint = Setpoint(r[L.RO_P : L.RO_P + 3], r[L.RO_V : L.RO_V + 3], r[L.RO_A : L.RO_A + 3], float(r[L.RO_PSI]),
+                            float(r[L.RO_PSI_D]), float(r[L.RO_PSI_DD]), r[L.RO_J : L.RO_J + 3], r[L.RO_S : L.RO_S + 3])  # fmt: skip
+        try:
+            thrust, torque = _wrench(obj.step(t, state, setpoint), to_wrench)
+        except _BadCommand as exc:
+            error = f"{name}.step at t = {t:.6g} s: {exc}"
+        except Exception as exc:  # the user's code: its error ends the run with a named status
+            error = f"{name}.step raised at t = {t:.6g} s: {type(exc).__name__}: {exc}"
+            tb = traceback.format_exc()
+        if error is not None:
+            lp[L.LOOP_STATUS] = L.EXIT_CONTROLLER_ERROR
+            code = run_steps(*args, k + 1, scratch)  # logs this instant and ends the run
+            break
+        cs[CS_EXT_T] = thrust
+        cs[CS_EXT_TAU : CS_EXT_TAU + 3] = torque
+        ts = time.perf_counter()
+        code = run_steps(*args, min(k + every, n + 1), scratch)
+        if first_s is None:
+            first_s = time.perf_counter() - ts  # the first call compiles or loads the loop
+        now = time.perf_counter()
+        if progress is not None and now - last >= PROGRESS_EVERY_S:
+            last = now
+            progress(stage_time(int(lp[L.LOOP_K]), dt, 0), flown.sim.t_final)
+    wall = time.perf_counter() - t0 - (first_s or 0.0)
+    return SimulationResult.from_loop(
+        flown, name, code, log[: int(lp[L.LOOP_N_LOG])].copy(), stats.copy(), lp, run.stage_kind, max(wall, 0.0),
+        first_s or 0.0, controller_error=error, controller_traceback=tb,
+    )  # fmt: skip
+
+
+
+def is_import_path(name: str) -> bool:
+    """Whether a ``--controller`` value names a Python controller (``module:factory``)."""
+    return isinstance(name, str) and ":" in name
+
+
+def load_controller(path: str, scenario):
+    """The Python controller ``module:factory`` names, made for ``scenario``: ``factory(scenario)``
+    (a class taking the Scenario, or any callable returning an object with ``step``).
+
+    The module is imported as ``import module`` would from the current folder (which is put on
+    the path). Every mistake is a ConfigError naming the path and what went wrong, in one line.
+    """
+    import importlib
+    import os
+    import sys
+
+    from ..errors import ConfigError
+
+    module_name, _, attr = path.partition(":")
+    if not module_name or not attr:
+        raise ConfigError("--controller", path, "a registered name, or module:factory (e.g. mypkg.laws:MyController)")
+    if os.getcwd() not in sys.path:
+        sys.path.insert(0, os.getcwd())
+    try:
+        module = importlib.import_module(module_name)
+    except Exception as exc:  # the user's module: whatever it raised is said in one line
+        raise ConfigError("--controller", path, f"an importable module (importing {module_name!r} raised "
+                          f"{type(exc).__name__}: {exc}; it must be importable from the current folder or "
+                          "the environment, on every machine that flies it)") from None  # fmt: skip
+    factory = module
+    for part in attr.split("."):
+        if not hasattr(factory, part):
+            raise ConfigError("--controller", path, f"a name {module_name!r} defines ({attr!r} is not there)")
+        factory = getattr(factory, part)
+    if not callable(factory):
+        raise ConfigError("--controller", path, f"a class or factory taking the Scenario ({attr} is a {type(factory).__name__})")
+    try:
+        obj = factory(scenario)
+    except Exception as exc:
+        raise ConfigError("--controller", path, f"a factory that accepts the Scenario ({attr}(scenario) raised "
+                          f"{type(exc).__name__}: {exc})") from None  # fmt: skip
+    if not callable(getattr(obj, "step", None)):
+        raise ConfigError("--controller", path, f"an object with step(t, state, setpoint) ({attr}(scenario) gave a "
+                          f"{type(obj).__name__} without one)")  # fmt: skip
+    return obj

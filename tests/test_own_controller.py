@@ -1,0 +1,239 @@
+"""A controller written in Python, flown by the compiled simulator (vtolftc.sim.callback):
+equal to the built-in law it re-implements, every mistake a named status, the command line, the docs."""
+
+import json
+import re
+import textwrap
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vtolftc import Command, Controller, load_scenario, simulate
+from vtolftc.cli import main
+from vtolftc.errors import ScenarioWarning
+from vtolftc.sim.result import ExitStatus
+
+ROOT = Path(__file__).resolve().parents[1]
+PLANT = ("p", "v", "q", "omega", "T_n", "tau_n", "T_bar", "tau_bar", "rotor_cmd", "rotor_thrust")
+
+
+def _scn(name="quad-rotor-fault", *sets):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ScenarioWarning)
+        return load_scenario(name, ["sim.t_final=6", "faults.onset=2", "faults.rotor_onset=[2,2,2,2]", *sets])
+
+
+class NumpySE3:
+    """RotorPy's SE3Control as vtolftc's se3 states it (control/se3.py), written again in NumPy."""
+
+    name = "numpy_se3"
+
+    def __init__(self, scenario):
+        c, v = scenario.controller, scenario.model_vehicle()
+        self.kp, self.kd, self.kr, self.kw = np.array(c.se3_kp_pos), np.array(c.se3_kd_pos), c.se3_kp_att, c.se3_kd_att
+        self.m, self.g, self.J = v.mass, v.gravity, np.array(v.J)
+        self.resets = 0
+
+    def reset(self):
+        self.resets += 1
+
+    def step(self, t, s, sp):
+        p, vel, w = (np.asarray(a) for a in (s.position, s.velocity, s.omega))
+        qw, qx, qy, qz = s.quaternion
+        R = np.array([[1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy)],
+                      [2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx)],
+                      [2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)]])  # fmt: skip
+        f = self.m * (-self.kp * (p - sp.position) - self.kd * (vel - sp.velocity) + sp.acceleration + [0, 0, self.g])
+        b3 = f / np.linalg.norm(f)
+        b2 = np.cross(b3, [np.cos(sp.yaw), np.sin(sp.yaw), 0.0])
+        b2 /= np.linalg.norm(b2)
+        rd = np.column_stack([np.cross(b2, b3), b2, b3])
+        s_ = 0.5 * (rd.T @ R - R.T @ rd)
+        e_r = np.array([-s_[1, 2], s_[0, 2], -s_[0, 1]])
+        e_w = w - [0.0, 0.0, sp.yaw_rate]
+        return Command.wrench(f @ R[:, 2], self.J @ (-self.kr * e_r - self.kw * e_w) + np.cross(w, self.J @ w))
+
+
+@pytest.mark.parametrize("preset", ["quad-rotor-fault", "quad-rotor-fault-noisy"], ids=["exact", "noisy_delayed"])
+def test_a_numpy_se3_equals_the_built_in_se3(preset):
+    scn = _scn(preset).with_controller("se3")
+    theirs = simulate(scn, "se3")
+    ctrl = NumpySE3(scn)
+    mine = simulate(scn, ctrl)
+    assert mine.status is theirs.status is ExitStatus.COMPLETED and mine.controller == "numpy_se3"
+    assert mine.log.shape == theirs.log.shape and ctrl.resets == 1
+    for name in PLANT:
+        np.testing.assert_allclose(mine[name], theirs[name], rtol=0, atol=1e-12, err_msg=name)
+    assert not np.any(mine["u_c"]) and np.any(theirs["u_c"])  # the law's internals: a built-in law's own
+    m = mine.metrics()
+    assert m["pos_err_rms_settled"] == pytest.approx(theirs.metrics()["pos_err_rms_settled"], abs=1e-12)
+
+
+def test_a_rotor_level_command_reproduces_the_wrench_level_run():
+    scn = _scn().with_controller("se3")
+
+    class Rotors:
+        def __init__(self):
+            self.inner = Controller(scn, "se3")  # the compiled law, stepped from Python: its rotor commands
+
+        def step(self, t, s, sp):
+            return Command.rotors(self.inner.step(t, s, sp).rotor_thrusts)
+
+    theirs, mine = simulate(scn, "se3"), simulate(scn, Rotors())
+    assert mine.controller == "Rotors" and mine.status is ExitStatus.COMPLETED
+    for name in ("p", "q", "rotor_cmd"):
+        np.testing.assert_allclose(mine[name], theirs[name], rtol=0, atol=1e-9, err_msg=name)
+
+
+def test_rotorpys_se3control_flies_as_the_built_in_se3():
+    pytest.importorskip("rotorpy")
+    from rotorpy.controllers.quadrotor_control import SE3Control
+    from rotorpy.vehicles.hummingbird_params import quad_params
+
+    from vtolftc.integrations.rotorpy import from_rotorpy
+
+    scn = _scn("hummingbird-fault")
+    theirs = simulate(scn, "se3")
+    mine = simulate(scn, from_rotorpy(SE3Control(quad_params), quad_params))
+    assert mine.controller == "SE3Control" and mine.status is ExitStatus.COMPLETED
+    for name in PLANT:
+        np.testing.assert_allclose(mine[name], theirs[name], rtol=0, atol=1e-12, err_msg=name)
+
+
+class Faulty:
+    def __init__(self, scenario, mistake):
+        self.hover, self.mistake = scenario.vehicle.mass * scenario.vehicle.gravity, mistake
+
+    def step(self, t, s, sp):
+        if t < 1.0:
+            return Command.wrench(self.hover, (0.0, 0.0, 0.0))
+        return self.mistake(self)
+
+
+@pytest.mark.parametrize(
+    "mistake, words",
+    [
+        (lambda c: 1 / 0, "raised at t = 1 s: ZeroDivisionError: division by zero"),
+        (lambda c: None, "step returned NoneType, not a vtolftc.Command"),
+        (lambda c: Command.wrench(c.hover, (0.0, 0.0)), "its torque has 2 numbers, not 3"),
+        (lambda c: Command.wrench(float("nan"), (0.0, 0.0, 0.0)), "its command is not finite"),
+        (lambda c: Command.rotors([1.0, 1.0, 1.0]), "its rotor_thrusts has 3 numbers, not 4"),
+    ],
+    ids=["raises", "none", "shape", "nan", "rotors"],
+)
+def test_every_mistake_of_a_step_ends_the_run_with_controller_error_and_its_data(mistake, words, tmp_path):
+    scn = _scn("airframe-fault")
+    r = simulate(scn, Faulty(scn, mistake))
+    assert r.status is ExitStatus.CONTROLLER_ERROR and str(r.status) == "controller_error"
+    assert words in r.controller_error and r.controller_error.startswith("Faulty.step")
+    assert r.t_end == pytest.approx(1.0) and r.time[-1] == pytest.approx(1.0)  # the data up to the mistake
+    r.save(tmp_path)
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    assert m["status"] == "controller_error" and words in m["controller_error"]
+    assert (tmp_path / "controller_error.txt").exists() is (r.controller_traceback is not None)
+
+
+MODULE = '''
+from vtolftc import Command
+
+
+class Hover:
+    def __init__(self, scenario):
+        self.f = scenario.vehicle.mass * scenario.vehicle.gravity
+
+    def step(self, t, state, setpoint):
+        if t >= {fail_at}:
+            raise RuntimeError("my own bug")
+        return Command.wrench(self.f, (0.0, 0.0, 0.0))
+
+
+NOT_A_CONTROLLER = 3
+'''
+
+
+def test_the_command_line_flies_an_import_path_and_says_what_went_wrong(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "mylaws.py").write_text(MODULE.format(fail_at=1e9))
+    (tmp_path / "badlaws.py").write_text(MODULE.format(fail_at=0.5))
+    sets = ["--set", "sim.t_final=2", "--set", "sim.max_pos_err=1e6", "--set", "faults.onset=1"]
+    assert main(["run", "airframe-fault", "--controller", "mylaws:Hover", "--out", "ok", "--no-plots", *sets]) == 0
+    assert json.loads((tmp_path / "ok" / "metrics.json").read_text())["controller"] == "Hover"
+    capsys.readouterr()
+    assert main(["run", "airframe-fault", "--controller", "badlaws:Hover", "--out", "bad", "--no-plots", *sets]) == 3
+    err = capsys.readouterr().err
+    line = next(ln for ln in err.splitlines() if "controller badlaws:Hover" in ln)
+    assert "RuntimeError: my own bug" in line and "Traceback" not in err
+    assert "my own bug" in (tmp_path / "bad" / "controller_error.txt").read_text()
+    assert main(["run", "airframe-fault", "--controller", "badlaws:Hover", "--out", "dbg", "--no-plots", "--debug", *sets]) == 3
+    assert "Traceback" in capsys.readouterr().err
+    for path, words in (("nolaws:Hover", "importing 'nolaws' raised ModuleNotFoundError"),
+                        ("mylaws:Missing", "'Missing' is not there"),
+                        ("mylaws:NOT_A_CONTROLLER", "a class or factory")):  # fmt: skip
+        assert main(["run", "airframe-fault", "--controller", path, "--no-plots", *sets]) == 2
+        err = capsys.readouterr().err
+        errors = [ln for ln in err.splitlines() if not ln.startswith("vtolftc: warning:")]
+        assert len(errors) == 1 and words in errors[0] and "Traceback" not in err
+    args = ["compare", "airframe-fault", "--controllers", "se3,mylaws:Hover", "--out", "cmp", *sets]
+    assert main(args) == 0
+    assert (tmp_path / "cmp" / "mylaws_Hover" / "metrics.json").exists()
+    assert "| status | - | - | completed | completed |" in (tmp_path / "cmp" / "COMPARE.md").read_text()
+
+
+def test_the_docs_example_runs_as_written(tmp_path, monkeypatch, capsys):
+    text = (ROOT / "docs" / "own-controller.md").read_text()
+    code = re.search(r"## A PD-plus-gravity law.*?```python\n(.*?)```", text, re.S).group(1)
+    assert len(code.strip().splitlines()) <= 40
+    monkeypatch.chdir(tmp_path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        exec(compile(textwrap.dedent(code), "own-controller.md", "exec"), {"__name__": "example"})  # noqa: S102
+    out = capsys.readouterr().out
+    assert out.startswith("position_error_limit")  # the PD law is lost after the fault ...
+    assert "| recovered | - | [20 s, end] | yes | no |" in out  # ... the paper's law recovers
+    assert (tmp_path / "runs" / "compare_pd_gravity" / "COMPARE.md").exists()
+
+
+CAMPAIGN = """
+base = "quad-rotor-fault"
+[campaign]
+name = "own"
+runs = 4
+seed = 3
+controllers = ["se3", "ownlaws:NumpySE3"]
+set = ["sim.t_final=6", "faults.onset=2", "faults.rotor_onset=[2,2,2,2]", "sim.log_dt=0.1", "metrics.settle_time=2"]
+[campaign.vary]
+"faults.rotor_eps[0]" = { uniform = [0.0, 0.4] }
+"""
+
+
+def test_a_campaign_flies_a_python_controller_in_processes_as_the_law_it_re_implements(tmp_path, monkeypatch):
+    import inspect
+
+    from vtolftc.studies.campaign import load_spec, read_rows, run_campaign
+    from vtolftc.studies.campaign_report import report
+
+    monkeypatch.chdir(tmp_path)
+    source = "import numpy as np\n\nfrom vtolftc import Command\n\n\n" + inspect.getsource(NumpySE3)
+    (tmp_path / "ownlaws.py").write_text(source)
+    (tmp_path / "own.toml").write_text(CAMPAIGN)
+    spec = load_spec(tmp_path / "own.toml")
+    assert spec.python_controllers == ("ownlaws:NumpySE3",)
+    out = run_campaign(spec, tmp_path / "c", threads=2)  # two worker processes
+    assert out.flown_chunks == 1 and not out.interrupted
+    rows = read_rows(tmp_path / "c").to_pylist()
+    by = {(r["run"], r["controller"]): r for r in rows}
+    assert len(rows) == 8
+    for i in range(4):
+        mine, theirs = by[(i, "ownlaws:NumpySE3")], by[(i, "se3")]
+        assert mine["status"] == theirs["status"] == "completed"
+        assert mine["pos_err_rms_settled"] == pytest.approx(theirs["pos_err_rms_settled"], rel=0, abs=1e-12)
+    text = report(tmp_path / "c").read_text()
+    assert "ownlaws:NumpySE3 " in text and "| ownlaws:NumpySE3 | 4 | 4 |" in text
+    bad = CAMPAIGN.replace("ownlaws:NumpySE3", "nolaws:X")
+    (tmp_path / "bad.toml").write_text(bad)
+    from vtolftc import ConfigError
+
+    with pytest.raises(ConfigError, match="importing 'nolaws' raised ModuleNotFoundError"):
+        load_spec(tmp_path / "bad.toml")

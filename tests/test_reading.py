@@ -197,20 +197,23 @@ def test_the_campaign_histogram_counts_what_the_report_counts(tmp_path, monkeypa
                          "pos_err_peak_after_fault": rms, "thrust_max_over_weight": 1.0,
                          "torque_max_abs_after_1s": [0.1, 0.1, 0.1], "settle_time": 10.0})  # fmt: skip
     table = pa.Table.from_pylist(rows)
-    shown = {}
+    shown, labels = {}, []
+    from matplotlib.axes import Axes
 
-    def keep(plt, fig, path):
-        for container, text in zip(fig.axes[0].containers, fig.axes[0].get_legend().get_texts(), strict=False):
-            shown[text.get_text().split(":")[0]] = int(sum(b.get_height() for b in container))
-        plt.close(fig)
-        return path
+    hist = Axes.hist
 
-    monkeypatch.setattr(campaign_report, "_save", keep)
+    def counting(self, x, *args, **kwargs):  # the runs each controller's histogram is drawn from
+        shown[kwargs["label"].split(":")[0]] = len(x)
+        labels.append(kwargs["label"])
+        return hist(self, x, *args, **kwargs)
+
+    monkeypatch.setattr(Axes, "hist", counting)
     from vtolftc.io.mpl import pyplot
 
-    campaign_report._histogram(pyplot(), tmp_path, table, 0.1)
+    assert campaign_report._histogram(pyplot(), tmp_path, table, 0.1).stat().st_size > 1000
     summ = campaign_report.summary(table, 0.1)
     assert shown == {c: s["completed"] for c, s in summ.items()} == {"rftc": 12, "baseline": 4}
+    assert labels == ["rftc: 12 completed (drawn), 0 did not", "baseline: 4 completed (drawn), 8 did not"]
 
 
 def test_to_toml_holds_the_metrics_section():

@@ -318,8 +318,8 @@ def _histogram(plt, out: Path, table, thr: float) -> Path | None:
     bins = np.logspace(np.log10(finite.min()), np.log10(finite.max()) + 1e-9, 40)
     for c in dict.fromkeys(ctrl.tolist()):
         sel = ctrl == c
-        ax.hist(rms[sel & shown], bins=bins, alpha=0.5,
-                label=f"{c}: {int((sel & counted).sum())} completed, {int((sel & ~done).sum())} not (not shown)")  # fmt: skip
+        ax.hist(rms[sel & shown], bins=bins, histtype="step", lw=1.6,
+                label=f"{c}: {int((sel & counted).sum())} completed (drawn), {int((sel & ~done).sum())} did not")  # fmt: skip
     ax.set_xscale("log")
     ax.axvline(thr, color="k", ls="--", lw=1, label=f"recovered below {thr:g} m")
     ax.set_xlabel("settled RMS of |p - p_r| [m] (completed runs)")

@@ -237,3 +237,14 @@ def test_a_campaign_flies_a_python_controller_in_processes_as_the_law_it_re_impl
 
     with pytest.raises(ConfigError, match="importing 'nolaws' raised ModuleNotFoundError"):
         load_spec(tmp_path / "bad.toml")
+
+
+def test_the_docs_rotorpy_example_runs_as_written(tmp_path, monkeypatch):
+    pytest.importorskip("rotorpy")
+    text = (ROOT / "docs" / "own-controller.md").read_text()
+    code = re.search(r"## Any RotorPy controller\n\n```python\n(.*?)```", text, re.S).group(1)
+    scope = {"__name__": "example"}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        exec(compile(code, "own-controller.md", "exec"), scope)  # noqa: S102
+    assert scope["result"].status is ExitStatus.COMPLETED and scope["result"].controller == "SE3Control"

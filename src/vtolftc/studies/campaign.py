@@ -572,8 +572,9 @@ def _in_processes(spec: CampaignSpec, todo: list, threads, stop, keep_series: in
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     workers = max(1, int(threads or os.cpu_count() or 1))
-    context = multiprocessing.get_context("fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+    # spawn, not fork: a process whose batch engine already ran numba's OpenMP threads must not fork
+    # (GNU OpenMP aborts the child); each worker imports vtolftc and loads the compiled code from disk
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         pending = {pool.submit(_rows, spec, ids, 1, None, keep_series): (c, ids) for c, ids in todo}
         try:
             while pending:

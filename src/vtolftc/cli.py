@@ -192,7 +192,7 @@ class TerminalProgress:
         if self.compiling and not _COMPILE_SAID:
             _COMPILE_SAID = True
             where = f"kept in {CACHE_FOLDER}" if CACHE_FOLDER is not None else "not kept on disk"
-            print(f"vtolftc: compiling the simulation loop for this version (once; about 30 s on two cores; {where})",
+            print(f"vtolftc: compiling the simulation loop for this version (once; 15-30 s on two cores; {where})",
                   file=self.stream)  # fmt: skip
             if self.enabled:
                 self._start_ticker()

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import signal
 import sys
 import time
@@ -36,6 +35,7 @@ from pathlib import Path
 
 from .errors import VtolftcError, VtolftcWarning
 from .io import fmt
+from .io.outputs import folder_name  # noqa: F401 - the command line's folders, named as every writer names them
 
 EXIT_OK = 0
 EXIT_INTERNAL = 1
@@ -244,12 +244,6 @@ class TerminalProgress:
             self.stream.flush()
 
 
-def folder_name(name: str) -> str:
-    """A scenario name as one safe folder name: no separators, no '..', no control characters."""
-    slug = re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("._")
-    return slug[:100] or "scenario"
-
-
 def cmd_run(args, stop: StopFlag) -> int:
     from .errors import ConfigError
     from .io import plots
@@ -290,7 +284,7 @@ def cmd_run(args, stop: StopFlag) -> int:
         f"{m['steps']:,} steps in {m['wall_time_s']:.2f} s"
         + (f" (+ {m['compile_time_s']:.1f} s {first})" if m["compile_time_s"] > 0.5 else "")
     )
-    about = result.metrics_about()
+    about = result.metrics_about(m)
     for k in RUN_SHOWN:
         if k in m:
             where = about[k]["window_s"]

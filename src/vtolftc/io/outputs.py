@@ -20,11 +20,20 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import re
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
 from ..errors import OutputError
+
+
+def folder_name(name: str) -> str:
+    """A name (a scenario's, a controller's, a Python controller's ``module:factory``) as one safe
+    folder name: no separators, no '..', no control characters."""
+    slug = re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("._")
+    return slug[:100] or "scenario"
+
 
 LOCK_NAME = ".vtolftc.lock"
 MANIFEST_NAME = ".vtolftc-manifest.json"

@@ -317,6 +317,11 @@ def _read_scenario_file(scenario: str | Path) -> tuple[dict, str, Path | None]:
 MAX_BASE_DEPTH = 32
 
 
+def _resolve_base(base: str, folder: Path | None) -> str:
+    """A ``base`` as it is read: a preset by its name, a file relative to the file that names it."""
+    return base if folder is None or base in preset_names() else str(folder / base)
+
+
 def _seen_paths(seen: tuple[str, ...]) -> set[str]:
     return {str(Path(s).resolve()) for s in seen if s not in preset_names()}
 
@@ -335,8 +340,7 @@ def load_raw(scenario: str | Path, _seen: tuple[str, ...] = ()) -> tuple[dict, s
         base = raw.pop("base")
         if not isinstance(base, str):
             raise ConfigError("base", base, "the name of a preset or the path of a TOML file")
-        if folder is not None and base not in preset_names():
-            base = str(folder / base)
+        base = _resolve_base(base, folder)
         if base in _seen or str(Path(base).resolve()) in _seen_paths(_seen):
             raise ConfigError("base", base, "a scenario that does not (indirectly) start from itself")
         if len(_seen) >= MAX_BASE_DEPTH:
@@ -355,7 +359,7 @@ def base_chain(scenario: str | Path) -> list[str]:
         if not isinstance(base, str) or base in seen:
             break
         seen.add(base)
-        current = base if base in preset_names() or folder is None else str(folder / base)
+        current = _resolve_base(base, folder)
         chain.append(base)
     return chain
 

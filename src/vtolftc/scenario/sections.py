@@ -13,6 +13,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..model.signals import parse_terms
+from ..sim.windows import SETTLE_S
 from .schema import INERTIA_RANGE, Section
 from .schema import key as _F
 
@@ -364,7 +365,7 @@ class Metrics(Section):
 
     section: ClassVar[str] = "metrics"
     settle_time: float = _F(
-        10.0,
+        SETTLE_S,
         "float",
         lo=0.0,
         hi=1e6,

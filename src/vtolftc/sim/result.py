@@ -127,17 +127,15 @@ def _wrap(a):
 
 
 def _clean(v):
-    """JSON-ready: floats stay floats, non-finite floats become None."""
+    """JSON-ready: floats stay floats, non-finite floats become None (inside lists and dicts too)."""
+    if isinstance(v, dict):
+        return {k: _clean(x) for k, x in v.items()}
     if isinstance(v, (list, tuple)):
         return [_clean(x) for x in v]
     if isinstance(v, (bool, str, int)) or v is None:
         return v
     v = float(v)
     return v if math.isfinite(v) else None
-
-
-def _clean_about(about: dict) -> dict:
-    return {n: {k: _clean(v) if k == "window_s" and v is not None else v for k, v in d.items()} for n, d in about.items()}
 
 
 @dataclass(frozen=True)
@@ -327,7 +325,7 @@ class SimulationResult:
     def metrics_document(self) -> dict[str, Any]:
         """metrics.json: the metrics, then ``about``: each one's unit and window (``metrics_about``)."""
         m = self.metrics()
-        return {**m, "about": _clean_about(self.metrics_about(m))}
+        return {**m, "about": _clean(self.metrics_about(m))}
 
     def _rotor_metrics(self) -> dict[str, Any]:
         """Rotor figures: commands, thrusts, saturation and what could not be allocated."""

@@ -377,9 +377,10 @@ def _rows(spec: CampaignSpec, ids: list[int], threads, stop, keep_series: int = 
     for scn, c, row0 in python:  # a controller written in Python: one run at a time, its own object each
         if stop is not None and stop():
             return None, []
-        r = simulate(scn, load_controller(c, scn))
-        met = {k: v for k, v in r.metrics().items() if k != "scenario"}
-        rows.append({**row0, **met, "controller": c})  # the spec's name for it, as for every controller
+        r = simulate(scn, load_controller(c, scn), stop=stop)
+        if r.status.label == "interrupted":
+            return None, []
+        rows.append(_row(row0, r, c))
         if row0["run"] < keep_series:
             kept.append((row0["run"], r))
     if pairs:
@@ -388,10 +389,16 @@ def _rows(spec: CampaignSpec, ids: list[int], threads, stop, keep_series: int = 
         for m, r in zip(meta, flown, strict=True):
             if r.status.label == "interrupted":
                 return None, []
-            met = {k: v for k, v in r.metrics().items() if k != "scenario"}  # metrics() is JSON-clean
-            rows.append({**m, **met})
+            rows.append(_row(m, r, r.controller))
         kept += [(meta[j]["run"], flown[j]) for j in keep]
     return sorted(rows, key=lambda r: (r["run"], spec.controllers.index(r["controller"]))), kept
+
+
+def _row(head: dict, result, controller: str) -> dict:
+    """One campaign row: the run's id and varied values, every metric (JSON-clean) but the scenario's
+    name, and the controller under the spec's name for it (a Python controller's ``module:factory``)."""
+    met = {k: v for k, v in result.metrics().items() if k != "scenario"}
+    return {**head, **met, "controller": controller}
 
 
 def check_keep_series(keep_series) -> None:

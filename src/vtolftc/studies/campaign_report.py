@@ -64,11 +64,12 @@ def summary(table, recovered_rms: float) -> dict[str, dict]:
     peak = _num(_col(table, "pos_err_peak_after_fault"))
     thrust = _num(_col(table, "thrust_max_over_weight"))
     torque = np.array([np.nan if v is None else max(v) for v in _col(table, "torque_max_abs_after_1s")])
+    recovered = _recovered(table, recovered_rms)
     out = {}
     for c in dict.fromkeys(ctrl.tolist()):
         sel = ctrl == c
         done = sel & (status == "completed")
-        rec = done & (rms < recovered_rms)
+        rec = sel & recovered
         statuses: dict[str, int] = {}
         for s in status[sel]:
             statuses[s] = statuses.get(s, 0) + 1

@@ -7,14 +7,13 @@ metrics side by side and the overlay figures (position error, demanded torque, r
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..control.registry import spec as controller_spec
 from ..io import plots
 from ..io.fmt import value as fmt_value
-from ..io.outputs import OutputFolder, write_text
+from ..io.outputs import OutputFolder, folder_name, write_text
 from ..scenario.config import Scenario
 from ..sim.callback import check_protocol, controller_name, is_import_path, load_controller
 from ..sim.metric_defs import METRICS, window_text
@@ -62,12 +61,6 @@ def table(runs: dict[str, SimulationResult]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run_folder(name: str) -> str:
-    """The folder of a controller's run inside a comparison (a Python controller's ``module:factory``
-    with ``:`` and ``.`` written ``_``)."""
-    return re.sub(r"[^A-Za-z0-9_-]+", "_", name)
-
-
 def verdicts(runs: dict[str, SimulationResult]) -> str:
     """Which runs recovered, in words, with the window and threshold that say so."""
     any_run = next(iter(runs.values()))
@@ -97,7 +90,7 @@ def compare(
 
     A controller is a registered name, a Python controller (an object with ``step``) or its
     ``module:factory`` (``sim.callback``);
-    each run's folder is ``out_dir/<name>`` (``:`` written ``_``)."""
+    each run's folder is ``out_dir/<name>`` as ``io.outputs.folder_name`` writes it (``:`` as ``_``)."""
     flown: dict[str, object] = {}
     for c in controllers:  # an unknown name or a controller that does not load is refused before anything is written
         if not isinstance(c, str):
@@ -123,7 +116,7 @@ def compare(
             finally:
                 if bar is not None:
                     bar.done()
-            r.save(out / run_folder(name))
+            r.save(out / folder_name(name))
             runs[name] = r
             progress(f"      {r.status.label} at t = {r.t_end:.4g} s"
                      + (f": {r.controller_error}" if r.controller_error else ""))  # fmt: skip

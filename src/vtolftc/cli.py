@@ -53,21 +53,39 @@ def _controller_help() -> str:
     )
 
 
+OVERWRITE_HELP = "replace another vtolftc command's outputs in --out (never files vtolftc did not write)"
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("vtolftc")
+    except PackageNotFoundError:  # run from a source tree that was not installed
+        from . import __version__
+
+        return __version__
+
+
 def _parser() -> argparse.ArgumentParser:
     from .control.registry import CONTROLLERS
     from .studies.campaign import shipped
 
     p = argparse.ArgumentParser(prog="vtolftc", description="Robust fault-tolerant control of VTOL UAVs")
+    p.add_argument("--version", action="version", version=f"vtolftc {_version()}")
     sub = p.add_subparsers(dest="command", required=True)
 
     r = sub.add_parser("run", help="simulate a scenario and write metrics, time series and figures")
     r.add_argument("scenario", help="preset name (see `vtolftc presets`) or path of a TOML file")
     r.add_argument(
         "--controller",
-        default="rftc",
-        help="one of: " + _controller_help() + "; or a controller written in Python, module:factory "
-        "(factory(scenario) returns an object with step(t, state, setpoint); docs/own-controller.md)",
+        default=None,
+        help="one of: " + _controller_help() + "; or a controller written in Python, module:factory or "
+        "'module:factory(key=value, ...)' with literal values (factory(scenario, ...) returns an object with "
+        "step(t, state, setpoint); docs/own-controller.md). Default: the scenario's controller.name (rftc, "
+        "or the controller a run folder's scenario.toml recorded)",
     )
+    r.add_argument("--overwrite", action="store_true", help=OVERWRITE_HELP)
     r.add_argument("--debug", action="store_true", help="print a Python controller's own traceback when it fails")
     r.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", help="override a key, e.g. faults.onset=20"
@@ -75,6 +93,9 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--out", default=None, help="output folder (default runs/SCENARIO_CONTROLLER)")
     r.add_argument("--no-plots", action="store_true", help="skip the figures")
     r.add_argument("--format", default="csv", help="time series formats, comma-separated: csv (default), mat, parquet")
+
+    pl = sub.add_parser("plot", help="draw a saved run's figures (a --no-plots run, a campaign's kept series, an API save)")
+    pl.add_argument("run_dir", help="a run folder (scenario.toml, timeseries.npz, metrics.json)")
 
     an = sub.add_parser("animate", help="a 3-D animation of a saved run (GIF, or MP4 with the animation extra)")
     an.add_argument("run_dir", help="a folder written by `vtolftc run`")
@@ -90,6 +111,7 @@ def _parser() -> argparse.ArgumentParser:
 
     rp = sub.add_parser("reproduce", help="run Section V: figures 1-5, metrics, check, REPORT.md")
     rp.add_argument("--out", default="reproduce", help="output folder (default ./reproduce)")
+    rp.add_argument("--overwrite", action="store_true", help=OVERWRITE_HELP)
 
     cp = sub.add_parser("compare", help="fly one scenario with several controllers; one table, overlay figures")
     cp.add_argument("scenario")
@@ -100,6 +122,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     cp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     cp.add_argument("--out", default=None, help="output folder (default runs/compare_SCENARIO)")
+    cp.add_argument("--overwrite", action="store_true", help=OVERWRITE_HELP)
 
     ca = sub.add_parser(
         "campaign",
@@ -245,9 +268,10 @@ class TerminalProgress:
 
 
 def cmd_run(args, stop: StopFlag) -> int:
+    from .control import python_spec
     from .errors import ConfigError
     from .io import plots
-    from .io.outputs import OutputFolder
+    from .io.outputs import OutputFolder, writer
     from .scenario.config import load_scenario
     from .sim.result import EXPORT_FORMATS
     from .sim.run import simulate
@@ -259,16 +283,21 @@ def cmd_run(args, stop: StopFlag) -> int:
     from .sim.callback import is_import_path, load_controller
 
     scn = load_scenario(args.scenario, args.set)
-    out = Path(args.out) if args.out else Path("runs") / f"{folder_name(scn.name)}_{folder_name(args.controller)}"
-    if is_import_path(args.controller):  # a controller written in Python, made for this scenario
-        controller = load_controller(args.controller, scn)
+    name = args.controller or scn.controller.name  # a run folder's scenario.toml names the controller that flew
+    spec = None
+    if is_import_path(name):  # a controller written in Python, made for this scenario
+        controller = load_controller(name, scn)
+        name = spec = python_spec.parse(name).text
     else:
-        scn.with_controller(args.controller)  # an unknown controller is refused before the folder is touched
-        controller = args.controller
-    with OutputFolder(out, "--out" if args.out else "output folder"):
-        progress = TerminalProgress(f"{scn.name} with {args.controller}")
+        scn.with_controller(name)  # an unknown controller is refused before the folder is touched
+        controller = name
+    args.controller = name
+    out = Path(args.out) if args.out else Path("runs") / f"{folder_name(scn.name)}_{folder_name(name)}"
+    identity = writer("run", scn.name, [name])
+    with OutputFolder(out, "--out" if args.out else "output folder", identity=identity, overwrite=args.overwrite):
+        progress = TerminalProgress(f"{scn.name} with {name}")
         try:
-            result = simulate(scn, controller=controller, stop=stop, progress=progress)
+            result = simulate(scn, controller=controller, stop=stop, progress=progress, controller_spec=spec)
         finally:
             progress.done()
         interrupted = result.status.label == "interrupted"
@@ -280,13 +309,14 @@ def cmd_run(args, stop: StopFlag) -> int:
     m = result.metrics()
     first = "compiling the loop, once" if progress.compiling else "loading the compiled loop"
     print(
-        f"{scn.name} with {args.controller}: {m['status']} at t = {m['t_end']:.4g} s ({result.status.reason}); "
+        f"{scn.name} with {name}: {m['status']} at t = {m['t_end']:.4g} s ({result.status.reason}); "
         f"{m['steps']:,} steps in {m['wall_time_s']:.2f} s"
         + (f" (+ {m['compile_time_s']:.1f} s {first})" if m["compile_time_s"] > 0.5 else "")
     )
     about = result.metrics_about(m)
+    undefined = result.undefined_metrics()
     for k in RUN_SHOWN:
-        if k in m:
+        if k in m and k not in undefined:
             where = about[k]["window_s"]
             span = f"  over [{where[0]:.4g}, {where[1]:.4g}] s" if where is not None and where[0] != where[1] else ""
             print(f"  {k:<34} {fmt.value(m[k], about[k]['unit'])}{span}")
@@ -311,7 +341,7 @@ RUN_SHOWN = (
     "theta_abs_max",
     "rotor_saturation_fraction",
     "rotor_utilisation_max_after_fault",
-    "unallocated_max_abs",
+    "unallocated_max_abs_after_fault",
 )
 
 
@@ -460,6 +490,18 @@ def cmd_animate(args, stop: StopFlag) -> int:
     return EXIT_OK
 
 
+def cmd_plot(args, stop: StopFlag) -> int:
+    from .io import plots
+    from .io.outputs import OutputFolder
+    from .sim.result import SimulationResult
+
+    result = SimulationResult.load(args.run_dir)
+    with OutputFolder(args.run_dir, "RUN_DIR", clean=False):  # the figures join the folder's outputs
+        paths = plots.run_figures(result, Path(args.run_dir))
+    print(f"wrote {len(paths)} figures into {args.run_dir}: " + ", ".join(p.name for p in paths))
+    return EXIT_OK
+
+
 def cmd_report(args, stop: StopFlag) -> int:
     from .studies.run_report import report
 
@@ -470,7 +512,7 @@ def cmd_report(args, stop: StopFlag) -> int:
 def cmd_reproduce(args, stop: StopFlag) -> int:
     from .studies.reproduce import reproduce
 
-    outcome = reproduce(args.out, stop=stop, progress_factory=TerminalProgress)
+    outcome = reproduce(args.out, stop=stop, progress_factory=TerminalProgress, overwrite=args.overwrite)
     if outcome.interrupted:
         return stop.exit_code()
     return EXIT_OK if not outcome.unexpected else EXIT_ENDED_EARLY
@@ -481,9 +523,11 @@ def cmd_compare(args, stop: StopFlag) -> int:
     from .studies.compare import compare
 
     scn = load_scenario(args.scenario, args.set)
-    names = [c.strip() for c in args.controllers.split(",") if c.strip()]
+    from .control.python_spec import split_names
+
+    names = split_names(args.controllers)
     out = Path(args.out) if args.out else Path("runs") / f"compare_{folder_name(scn.name)}"
-    outcome = compare(scn, names, out, stop=stop, progress_factory=TerminalProgress)
+    outcome = compare(scn, names, out, stop=stop, progress_factory=TerminalProgress, overwrite=args.overwrite)
     print(outcome.table, end="")
     if outcome.interrupted:
         return stop.exit_code()
@@ -564,6 +608,7 @@ def main(argv: list[str] | None = None) -> int:
         "campaign": cmd_campaign,
         "report": cmd_report,
         "animate": cmd_animate,
+        "plot": cmd_plot,
         "presets": cmd_presets,
         "show": cmd_show,
         "keys": cmd_keys,

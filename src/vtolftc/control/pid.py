@@ -183,4 +183,5 @@ LAW = Law(
     keys=KEYS,
     pack=pack,
     outputs={"e_w": "s_a", "e_q": "s_p"},  # rate error; attitude error as a rotation vector
+    metrics=("force_limit_fraction",),  # its tilt limit sets FLAG_FORCE_LIMIT
 )

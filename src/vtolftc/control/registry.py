@@ -97,8 +97,17 @@ def law(name: str) -> Law:
 
 
 def controller_params(name: str, section):
-    """The ``[controller]`` section as the named controller flies it."""
-    return spec(name).params(section)
+    """The ``[controller]`` section as the named controller flies it, ``name`` recorded in it
+    (``controller.name``). Only the name differs from ``params``' record, and it is a registered
+    one, so the record is not validated again (a campaign makes thousands)."""
+    import copy
+
+    c = spec(name).params(section)
+    if c.name == name:
+        return c
+    c = copy.copy(c)
+    object.__setattr__(c, "name", name)
+    return c
 
 
 def pack_controller(c, control_dt: float, vehicle, actuators=None, law: str = "rftc") -> np.ndarray:

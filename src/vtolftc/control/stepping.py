@@ -155,9 +155,9 @@ class Controller:
     the law's derivative estimators and command filter assume it.
     """
 
-    def __init__(self, scenario: Scenario, name: str = "rftc"):
+    def __init__(self, scenario: Scenario, name: str | None = None):
         self.scenario = as_scenario(scenario).with_controller(name)  # raises for an unknown name
-        self.name = name
+        self.name = name = self.scenario.controller.name  # None: the scenario's controller.name
         s = self.scenario
         self.period = s.sim.control_dt
         self._veh = pack_vehicle(s.vehicle, s.actuators)  # the rotors the allocator drives
@@ -172,7 +172,7 @@ class Controller:
         self._a_work = np.empty(4)
 
     @classmethod
-    def from_scenario(cls, scenario: Scenario | str, name: str = "rftc") -> Controller:
+    def from_scenario(cls, scenario: Scenario | str, name: str | None = None) -> Controller:
         """The registered controller ``name`` (``vtolftc.control.registry.CONTROLLERS``) with the
         scenario's vehicle, law and actuators."""
         return cls(scenario, name)

@@ -92,12 +92,26 @@ class Scenario:
         c = self.controller
         return model_vehicle(self.vehicle, c.model_mass, c.model_inertia, c.model_inertia_scale)
 
-    def with_controller(self, name: str) -> Scenario:
-        """This scenario flown by the named controller of the registry (``vtolftc.control.registry``)."""
+    def with_controller(self, name: str | None = None) -> Scenario:
+        """This scenario flown by the named controller of the registry (``vtolftc.control.registry``;
+        None: its own ``controller.name``), that name recorded in ``controller.name``."""
         from ..control.registry import controller_params
 
-        c = controller_params(name, self.controller)
-        return self if c == self.controller else replace(self, controller=c)  # replace validates again
+        c = controller_params(self.controller.name if name is None else name, self.controller)
+        if c == self.controller:
+            return self
+        if all(getattr(c, f.name) == getattr(self.controller, f.name) for f in fields(c) if f.name != "name"):
+            return self.with_controller_record(c)  # only the (registered) name changed: valid as it is
+        return replace(self, controller=c)  # replace validates again
+
+    def with_controller_record(self, c) -> Scenario:
+        """This scenario with the ``[controller]`` record ``c``, which differs from its own only in
+        ``controller.name`` (already checked): not validated again."""
+        import copy
+
+        out = copy.copy(self)
+        object.__setattr__(out, "controller", c)
+        return out
 
     def to_dict(self) -> dict:
         """Plain nested dict (TOML-ready) of every value."""
@@ -300,6 +314,8 @@ def _read_scenario_file(scenario: str | Path) -> tuple[dict, str, Path | None]:
         text = (resources.files("vtolftc") / "presets" / f"{text_name}.toml").read_text()
         return _read_toml(text, text_name), text_name, None
     path = Path(text_name)
+    if path.is_dir() and (path / "scenario.toml").is_file():  # a run folder: the scenario it flew
+        path = path / "scenario.toml"
     if path.is_file():
         try:
             text = path.read_text(encoding="utf-8")
@@ -307,7 +323,7 @@ def _read_scenario_file(scenario: str | Path) -> tuple[dict, str, Path | None]:
             raise ScenarioNotFound(f"cannot read {path}: {exc}") from None
         return _read_toml(text, str(path)), path.stem, path.parent
     if path.suffix == ".toml" or len(path.parts) > 1:
-        where = "it is a folder" if path.is_dir() else "no such file"
+        where = "it is a folder without a scenario.toml" if path.is_dir() else "no such file"
         raise ScenarioNotFound(f"'{text_name}': {where} (a scenario is a TOML file or a preset: `vtolftc presets`)")
     raise ScenarioNotFound(
         f"'{text_name}': no preset and no file of that name (presets: {', '.join(preset_names())})"

@@ -163,6 +163,13 @@ GENERAL_CONTROLLER_KEYS = {
         hi_open=False,
         doc="multiplies the inertia the law believes (model_inertia, or the plant's): 1.3 = 30 % too large",
     ),
+    "name": _F(
+        "rftc",
+        "text",
+        doc="the controller that flies the scenario: a registered name (vtolftc run --help), or a controller "
+        "written in Python, module:factory or module:factory(key=value, ...) with literal values; "
+        "--controller overrides it, and a run folder's scenario.toml records the one that flew",
+    ),
     "sizing": _F(
         "none",
         "choice",
@@ -221,6 +228,13 @@ class Faults(Section):
     def rotor_onsets(self) -> tuple[float, float, float, float]:
         """Each rotor's fault onset: ``rotor_onset``, or ``onset`` for all when it is empty."""
         return tuple(self.rotor_onset) if self.rotor_onset else (self.onset,) * 4
+
+    def acts(self) -> bool:
+        """Whether any fault acts: a wrench or rotor fault of nonzero size, or a rotor mode other than ok."""
+        wrench = [self.eps, *self.eps_tau, self.T_d, *self.tau_d]
+        if any(parse_terms(e, "faults") for e in wrench) or any(m != "ok" for m in self.rotor_mode):
+            return True
+        return any(parse_terms(e, "faults") for e in (*self.rotor_eps, *self.rotor_bias))
 
     def first_onset(self) -> float:
         """The earliest onset of a fault that acts (``onset`` if none does).

@@ -61,6 +61,7 @@ def validate(scn) -> None:
                     raise ConfigError(f"disturbance.{part}[{i}]", v, f"a number for kind '{scn.disturbance.kind}'")
     from ..control.registry import LAWS
 
+    _check_controller_name(scn.controller.name)
     for law in LAWS:  # each law's checks across its keys
         if law.check is not None:
             law.check(scn)
@@ -202,3 +203,21 @@ def _magnitude(key: str, expr, size: float, where: str) -> None:
         raise ConfigError(
             key, expr, f"a bias or disturbance within +-{SIGNAL_MAX:g} (N or N m); it reaches {size:.4g} ({where})"
         )
+
+
+def _check_controller_name(name: str) -> None:
+    """``controller.name``: a registered controller, the text of a Python controller (parsed, not
+    imported: that happens when it flies), or the label of a Python object a run recorded."""
+    from ..control import python_spec
+    from ..control.registry import CONTROLLERS
+
+    if name in CONTROLLERS or python_spec.is_object_label(name):
+        return
+    if python_spec.is_python_spec(name):
+        python_spec.parse(name, "controller.name")
+        return
+    raise ConfigError(
+        "controller.name",
+        name,
+        "one of " + ", ".join(repr(k) for k in CONTROLLERS) + f", or a controller written in Python, {python_spec.FORM}",
+    )

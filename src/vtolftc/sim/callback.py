@@ -23,9 +23,11 @@ import math
 import time
 import traceback
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
+from ..control import python_spec
 from ..control.external import CS_EXT_T, CS_EXT_TAU
 from ..control.stepping import Setpoint, State
 from ..errors import ConfigTypeError
@@ -101,10 +103,15 @@ def fly(
     *,
     stop: Callable[[], bool] | None = None,
     progress: Callable[[float, float], None] | None = None,
+    spec: str | None = None,
 ) -> SimulationResult:
-    """Fly the scenario ``flown`` with the Python controller ``obj`` (see the module's docstring)."""
+    """Fly the scenario ``flown`` with the Python controller ``obj`` (see the module's docstring).
+
+    ``spec``: the text that made ``obj`` (``module:factory(...)``), recorded in the run's
+    ``controller.name`` so that its folder flies it again; None records ``<python NAME>``."""
     check_protocol(obj)
     name = controller_name(obj)
+    flown = flown.with_controller_record(replace(flown.controller, name=spec or python_spec.object_label(name)))
     run = pack_run(flown, name, law="python")
     n = run.n_steps
     every = int(run.sim[L.SIM_CTRL_EVERY])
@@ -175,13 +182,16 @@ def fly(
 
 
 def is_import_path(name: str) -> bool:
-    """Whether a ``--controller`` value names a Python controller (``module:factory``)."""
-    return isinstance(name, str) and ":" in name
+    """Whether a ``--controller`` value names a Python controller (``module:factory``, or the label
+    ``<python NAME>`` a run records for an object)."""
+    return python_spec.is_python_spec(name) or python_spec.is_object_label(name)
 
 
 def load_controller(path: str, scenario):
-    """The Python controller ``module:factory`` names, made for ``scenario``: ``factory(scenario)``
-    (a class taking the Scenario, or any callable returning an object with ``step``).
+    """The Python controller ``path`` names, made for ``scenario``: ``module:factory`` gives
+    ``factory(scenario)``, ``module:factory(a, key=value)`` gives ``factory(scenario, a, key=value)``,
+    the arguments read as Python literals (``vtolftc.control.python_spec``; nothing is executed to
+    read them).
 
     The module is imported as ``import module`` would from the current folder (which is put on
     the path). Every mistake is a ConfigError naming the path and what went wrong, in one line.
@@ -192,9 +202,11 @@ def load_controller(path: str, scenario):
 
     from ..errors import ConfigError
 
-    module_name, _, attr = path.partition(":")
-    if not module_name or not attr:
-        raise ConfigError("--controller", path, "a registered name, or module:factory (e.g. mypkg.laws:MyController)")
+    if python_spec.is_object_label(path):
+        raise ConfigError("controller.name", path, "a controller that can fly again: this run's was a Python object "
+                          "handed to simulate() without its controller_spec; give --controller module:factory")  # fmt: skip
+    spec = python_spec.parse(path)
+    module_name, attr = spec.module, spec.attr
     if os.getcwd() not in sys.path:
         sys.path.insert(0, os.getcwd())
     try:
@@ -210,12 +222,40 @@ def load_controller(path: str, scenario):
         factory = getattr(factory, part)
     if not callable(factory):
         raise ConfigError("--controller", path, f"a class or factory taking the Scenario ({attr} is a {type(factory).__name__})")
+    kwargs = dict(spec.kwargs)
+    _check_arguments(factory, attr, path, spec.args, kwargs)
     try:
-        obj = factory(scenario)
+        obj = factory(scenario, *spec.args, **kwargs)
     except Exception as exc:
-        raise ConfigError("--controller", path, f"a factory that accepts the Scenario ({attr}(scenario) raised "
-                          f"{type(exc).__name__}: {exc})") from None  # fmt: skip
+        raise ConfigError("--controller", path, f"a factory that accepts the Scenario{' and these arguments' if kwargs or spec.args else ''} "
+                          f"({attr}(scenario, ...) raised {type(exc).__name__}: {exc})") from None  # fmt: skip
     if not callable(getattr(obj, "step", None)):
         raise ConfigError("--controller", path, f"an object with step(t, state, setpoint) ({attr}(scenario) gave a "
                           f"{type(obj).__name__} without one)")  # fmt: skip
     return obj
+
+
+def _check_arguments(factory, attr: str, path: str, args: tuple, kwargs: dict) -> None:
+    """ConfigError, in one line, when ``factory(scenario, *args, **kwargs)`` cannot bind: a key it
+    does not take (with the nearest one it does), too many arguments, a required one missing."""
+    import difflib
+    import inspect
+
+    from ..errors import ConfigError
+
+    try:
+        sig = inspect.signature(factory)
+    except (TypeError, ValueError):
+        return  # a builtin or C callable: its own call says what is wrong
+    try:
+        sig.bind(None, *args, **kwargs)
+    except TypeError as exc:
+        params = [n for n, p in list(sig.parameters.items())[1:] if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
+        unknown = [k for k in kwargs if k not in sig.parameters]
+        if unknown and not any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values()):
+            near = difflib.get_close_matches(unknown[0], params, n=1)
+            hint = f"; did you mean {near[0]!r}?" if near else ""
+            raise ConfigError("--controller", path, f"keys of {attr} ({', '.join(params) or 'none beside the scenario'}): "
+                              f"{unknown[0]!r} is not one{hint}") from None  # fmt: skip
+        raise ConfigError("--controller", path, f"arguments {attr}(scenario, ...) accepts ({exc}); it takes "
+                          f"{', '.join(params) or 'only the scenario'}") from None  # fmt: skip

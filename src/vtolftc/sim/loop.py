@@ -112,6 +112,8 @@ def _update_stats(stats, t, cout, cut, unalloc, f_cmd, rotor_stage, onset):
             if f_cmd[j] > stats[L.STAT_FCMD_MAX + j]:
                 stats[L.STAT_FCMD_MAX + j] = f_cmd[j]
             if t >= onset:
+                if a > stats[L.STAT_UNALLOC_MAX_AFTER_FAULT + j]:
+                    stats[L.STAT_UNALLOC_MAX_AFTER_FAULT + j] = a
                 if f_cmd[j] > stats[L.STAT_FCMD_MAX_AFTER_FAULT + j]:
                     stats[L.STAT_FCMD_MAX_AFTER_FAULT + j] = f_cmd[j]
                 if f_cmd[j] < stats[L.STAT_FCMD_MIN_AFTER_FAULT + j]:

@@ -53,7 +53,9 @@ METRICS: dict[str, MetricDef] = {
     "yaw_err_final": _M("rad", "end", "abs(psi - psi_r), wrapped to [-pi, pi)"),
     "pos_err_rms_settled": _M("m", "settled", "RMS of the norm of p - p_r"),
     "pos_err_peak_after_fault": _M("m", "fault", "largest norm of p - p_r"),
-    "fault_onset": _M("s", "-", "the first fault onset (inf: no fault)"),
+    "fault_onset": _M(
+        "s", "-", "the first onset of a fault that acts (None: no fault acts, one of size zero included; the windows then start at faults.onset)"
+    ),
     "thrust_max": _M("N", "run", "largest demanded thrust T_n (20)"),
     "thrust_max_over_weight": _M("-", "run", "thrust_max / (m g)"),
     "torque_max_abs": _M("N m", "run", "largest abs(tau_n) of (28), per axis"),
@@ -81,7 +83,22 @@ METRICS: dict[str, MetricDef] = {
     "rotor_utilisation_max": _M("-", "run", "largest rotor command / f_max"),
     "rotor_utilisation_max_after_fault": _M("-", "fault", "largest rotor command / f_max"),
     "unallocated_max_abs": _M("N, N m", "run", "largest abs(desired - allocated) of [T, tau_x, tau_y, tau_z]"),
+    "unallocated_max_abs_after_fault": _M(
+        "N, N m", "fault", "largest abs(desired - allocated) of [T, tau_x, tau_y, tau_z] (the start-up left out)"
+    ),
 }
+
+# the metrics of a law's internals: defined only for the laws that declare them (``Law.metrics``),
+# None for the others (a Python controller's included)
+LAW_METRICS = (
+    "u_cz_min",
+    "u_cz_nonpositive_steps",
+    "u_cz_nonpositive_first_t",
+    "barrier_left_steps",
+    "barrier_left_first_t",
+    "force_limit_fraction",
+)
+NOT_DEFINED = "not defined for this law"
 
 WINDOWS = {
     "run": "[0, t_end]",
@@ -110,15 +127,17 @@ def window_bounds(window: str, t_end: float, onset: float, settle_time: float) -
     return [start, t_end]
 
 
-def about(names, t_end: float, onset: float, settle_time: float) -> dict[str, dict]:
-    """Unit and window (resolved to seconds) of each of ``names`` that is declared."""
+def about(names, t_end: float, onset: float, settle_time: float, undefined=()) -> dict[str, dict]:
+    """Unit and window (resolved to seconds) of each of ``names`` that is declared; those in
+    ``undefined`` (law-internal metrics the law that flew does not define) say so in their meaning."""
     out = {}
     for n in names:
         d = METRICS.get(n)
         if d is None:
             continue
+        meaning = f"{NOT_DEFINED} ({d.meaning})" if n in undefined else d.meaning
         out[n] = {"unit": d.unit, "window": WINDOWS[d.window], "window_s": window_bounds(d.window, t_end, onset, settle_time),
-                  "meaning": d.meaning}  # fmt: skip
+                  "meaning": meaning}  # fmt: skip
     return out
 
 

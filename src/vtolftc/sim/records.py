@@ -217,6 +217,7 @@ STAT_FCMD_MIN_AFTER_FAULT = _stat.field(4)  # min of each rotor command from the
 STAT_CTRL_STEPS_AFTER_1S = _stat.field(1)  # control steps from t = 1 s on
 STAT_SAT_STEPS_AFTER_1S = _stat.field(1)  # of those, the steps in which the allocator cut something
 STAT_DTAU_SQ = _stat.field(3)  # sum of squared increments of tau_n between control steps, from t = 1 s on
+STAT_UNALLOC_MAX_AFTER_FAULT = _stat.field(4)  # max |unallocated [T, tau]| from the fault onset on
 N_STAT = _stat.size
 
 # --- log row (N_LOG,), one per log instant

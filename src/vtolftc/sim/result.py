@@ -22,7 +22,7 @@ from ..errors import ConfigError
 from ..io.outputs import atomic_path, write_text
 from ..model.dynamics import stage_time
 from . import records as L
-from .metric_defs import about
+from .metric_defs import LAW_METRICS, about
 from .windows import TAIL_S, window_too_short
 
 
@@ -205,6 +205,49 @@ class SimulationResult:
             controller_traceback=controller_traceback,
         )
 
+    @classmethod
+    def load(cls, run_dir: str | Path) -> SimulationResult:
+        """The run a folder holds (``save``'s scenario.toml, timeseries.npz and metrics.json: a run of
+        ``vtolftc run``, a compare's or a campaign's kept series, one saved by the API), with its
+        log and statistics as they were; OutputError naming what is missing."""
+        from ..errors import OutputError
+        from ..scenario.config import load_scenario
+
+        d = Path(run_dir)
+        need = [d / "scenario.toml", d / "timeseries.npz", d / "metrics.json"]
+        missing = [p.name for p in need if not p.is_file()]
+        if not d.is_dir() or missing:
+            raise OutputError(f"'{d}': not a run folder (it has no {', '.join(missing) or 'files'}; a run folder holds "
+                              "the scenario.toml, timeseries.npz and metrics.json that `vtolftc run` writes)")  # fmt: skip
+        try:
+            m = json.loads((d / "metrics.json").read_text(encoding="utf-8"))
+            with np.load(d / "timeseries.npz") as z:
+                series = {name: np.asarray(z[name]) for name in SERIES if name in z.files}
+                stats = np.asarray(z["stats"], dtype=np.float64)
+        except (OSError, ValueError, KeyError) as exc:
+            raise OutputError(f"'{d}': its metrics.json or timeseries.npz is not readable ({exc})") from None
+        n = len(series["t"])
+        log = np.zeros((n, L.N_LOG))
+        for name, v in series.items():
+            col, width, _ = SERIES[name]
+            log[:, col : col + width] = v.reshape(n, width)
+        full = np.zeros(L.N_STAT)  # a folder of an older version may hold fewer statistics
+        full[: min(len(stats), L.N_STAT)] = stats[: L.N_STAT]
+        status = next((st for st in ExitStatus if st.label == m.get("status")), ExitStatus.COMPLETED)
+        return cls(
+            scenario=load_scenario(d / "scenario.toml"),
+            controller=str(m.get("controller")),
+            status=status,
+            log=log,
+            stats=full,
+            t_end=float(m.get("t_end", series["t"][-1])),
+            steps=int(m.get("steps") or 0),
+            wall_time_s=float(m.get("wall_time_s") or 0.0),
+            rotor_stage="rotor_cmd_min" in m,
+            compile_time_s=float(m.get("compile_time_s") or 0.0),
+            controller_error=m.get("controller_error"),
+        )
+
     def __getitem__(self, name: str) -> np.ndarray:
         """The named series (``SERIES``), or one of the flown law's own names of a shared series
         (``Law.outputs``: under ``se3``, ``"e_R"`` is the series ``"s_a"`` holds)."""
@@ -309,9 +352,22 @@ class SimulationResult:
             ),
         }
         out.update(self._rotor_metrics())
+        if onset == self.scenario.faults.onset and not self.scenario.faults.acts():
+            out["fault_onset"] = None  # no fault acts (a sampled size of zero): no onset to report
+        for k in self.undefined_metrics():
+            out[k] = None
         if self.controller_error is not None:  # only then: the rows of every other run keep their keys
             out["controller_error"] = self.controller_error
         return {k: _clean(v) for k, v in out.items()}
+
+    def undefined_metrics(self) -> tuple[str, ...]:
+        """The law-internal metrics (``metric_defs.LAW_METRICS``) the law that flew does not define
+        (``Law.metrics``): None in ``metrics()``. A Python controller defines none of them."""
+        from ..control.registry import CONTROLLERS, law
+
+        name = self.scenario.controller.name
+        defined = law(name).metrics if name in CONTROLLERS else ()
+        return tuple(k for k in LAW_METRICS if k not in defined)
 
     def metrics_about(self, names=None) -> dict[str, dict]:
         """Unit, window (and its bounds in this run [s]) and meaning of each metric (``sim.metric_defs``)."""
@@ -320,6 +376,7 @@ class SimulationResult:
             self.t_end,
             self.scenario.faults.first_onset(),
             self.scenario.metrics.settle_time,
+            self.undefined_metrics(),
         )
 
     def metrics_document(self) -> dict[str, Any]:
@@ -362,6 +419,9 @@ class SimulationResult:
                     "rotor_utilisation_max": float(np.max(s[L.STAT_FCMD_MAX : L.STAT_FCMD_MAX + 4])) / f_max,
                     "rotor_utilisation_max_after_fault": float(np.max(after)) / f_max,
                     "unallocated_max_abs": vec(L.STAT_UNALLOC_MAX),
+                    "unallocated_max_abs_after_fault": (
+                        vec(L.STAT_UNALLOC_MAX_AFTER_FAULT) if self.t_end >= scn.faults.first_onset() else None
+                    ),
                 }
             )
         return out

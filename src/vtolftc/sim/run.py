@@ -13,6 +13,7 @@ import numpy as np
 from numba import errors
 
 from .._jit import notice_if_uncached
+from ..control import python_spec
 from ..control.common import derivative_filter  # noqa: F401 - importable from here as before
 from ..control.registry import pack_controller  # noqa: F401
 from ..control.rftc import effective_k_a  # noqa: F401
@@ -41,12 +42,13 @@ SEGMENT_SECONDS = 0.05  # wall time a loop segment aims at: a stop request is se
 
 def simulate(
     scenario: Scenario | str | Path,
-    controller: str = "rftc",
+    controller=None,
     disturbance_fn=None,
     *,
     stop: Callable[[], bool] | None = None,
     progress: Callable[[float, float], None] | None = None,
     segment_steps: int | None = None,
+    controller_spec: str | None = None,
 ) -> SimulationResult:
     """Fly ``scenario`` with the named controller and return the whole record.
 
@@ -55,10 +57,12 @@ def simulate(
 
     Args:
         scenario: a Scenario (``vtolftc.load_scenario``), or a preset name or TOML path.
-        controller: a name of the registry (``vtolftc.control.registry.CONTROLLERS``): ``"rftc"``
-            (the paper's law, the default), ``"baseline"`` (without its fault-tolerant terms), ...;
-            or a controller written in Python, any object with ``step(t, state, setpoint) ->
-            Command`` (``vtolftc.sim.callback``, docs/own-controller.md).
+        controller: None (the default): the scenario's own ``controller.name`` (``"rftc"`` unless it
+            says otherwise); a name of the registry (``vtolftc.control.registry.CONTROLLERS``):
+            ``"rftc"`` (the paper's law), ``"baseline"`` (without its fault-tolerant terms), ...;
+            or a controller written in Python: its text ``"module:factory(key=value, ...)"``, or
+            any object with ``step(t, state, setpoint) -> Command`` (``vtolftc.sim.callback``,
+            docs/own-controller.md). The run's scenario records it in ``controller.name``.
         disturbance_fn: optional extra disturbance ``fn(t, x, out)`` writing
             ``out[0:3] = d_f`` (earth frame, N) and ``out[3:6] = d_tau`` (body frame, N m) for
             time ``t`` and plant state ``x`` (13,); ``out`` is zero before each call. It is
@@ -68,18 +72,29 @@ def simulate(
             ``INTERRUPTED`` and the data so far (the command line passes its Ctrl-C/SIGTERM flag).
         progress: called between segments with (t, t_final) [s].
         segment_steps: integration steps per segment; None adapts it to ``SEGMENT_SECONDS``.
+        controller_spec: with a Python controller object, the text that makes it
+            (``module:factory(...)``), recorded so that the run's folder can fly it again; without
+            it the run records ``<python NAME>``, which does not fly again by itself.
 
     Raises:
         ConfigError / ConfigTypeError: a scenario, controller or function that is not allowed.
     """
     notice_if_uncached()
+    scenario = as_scenario(scenario)
+    if controller is None:
+        controller = scenario.controller.name
+    if isinstance(controller, str) and (python_spec.is_python_spec(controller) or python_spec.is_object_label(controller)):
+        from .callback import load_controller
+
+        controller_spec = python_spec.parse(controller, "controller").text if python_spec.is_python_spec(controller) else controller
+        controller = load_controller(controller, scenario)  # a recorded object label: ConfigError saying so
     if not isinstance(controller, str):  # a controller written in Python (the protocol of sim.callback)
         from .callback import fly
 
         if disturbance_fn is not None or segment_steps is not None:
             raise ConfigTypeError("controller", controller, "a controller name when disturbance_fn or segment_steps is given")
-        return fly(as_scenario(scenario), controller, stop=stop, progress=progress)
-    flown = as_scenario(scenario).with_controller(controller)  # raises ConfigError for an unknown name
+        return fly(scenario, controller, stop=stop, progress=progress, spec=controller_spec)
+    flown = scenario.with_controller(controller)  # raises ConfigError for an unknown name
     if segment_steps is not None and (
         isinstance(segment_steps, bool) or not isinstance(segment_steps, int) or segment_steps < 1
     ):
@@ -131,7 +146,7 @@ def control_steps(scenario: Scenario, times, states, controller: str | None = No
     """
     from ..control.stepping import Controller
 
-    ctrl = Controller(scenario, controller or "rftc")
+    ctrl = Controller(scenario, controller or scenario.controller.name)
     states = np.atleast_2d(np.asarray(states, dtype=np.float64))
     return np.array([ctrl.step(float(t), states[i]).diagnostics for i, t in enumerate(np.asarray(times, dtype=float))])
 
@@ -142,6 +157,5 @@ def control_at(scenario: Scenario, t: float = 0.0, x=None, controller: str | Non
     Returns the controller output (N_COUT,), record ``records.CO_*``: what (20)-(28) command
     for that state with fresh controller state (zero command derivatives).
     """
-    flown = scenario if controller is None else scenario.with_controller(controller)
-    state = initial_state(flown.initial) if x is None else np.array(x, dtype=np.float64)
-    return control_steps(flown, [t], [state])[0]
+    state = initial_state(scenario.initial) if x is None else np.array(x, dtype=np.float64)
+    return control_steps(scenario, [t], [state], controller)[0]

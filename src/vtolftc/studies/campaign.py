@@ -51,7 +51,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError, OutputError, ScenarioNotFound
-from ..io.outputs import TMP_PREFIX, acquire_lock, atomic_path, write_text
+from ..io.outputs import TMP_PREFIX, acquire_lock, atomic_path, held_outputs, write_text
 from ..scenario.config import all_keys, apply_overrides, from_dict, load_raw, merge_raw, toml_value
 from ..sim.callback import is_import_path, load_controller
 
@@ -476,7 +476,8 @@ def run_campaign(
     if out.exists() and not out.is_dir():
         raise OutputError(f"--out {out}: not a folder")
     if out.exists() and any(out.iterdir()) and not manifest.exists():
-        raise OutputError(f"--out {out}: the folder holds files and no campaign; choose an empty or new folder")
+        held = held_outputs(out) or "files and no campaign"
+        raise OutputError(f"--out {out}: a new folder or one of this campaign; it holds {held}: choose another --out")
     if manifest.exists():
         try:
             old = json.loads(manifest.read_text())

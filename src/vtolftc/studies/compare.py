@@ -10,10 +10,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..control import python_spec
 from ..control.registry import spec as controller_spec
 from ..io import plots
 from ..io.fmt import value as fmt_value
-from ..io.outputs import OutputFolder, folder_name, write_text
+from ..io.outputs import OutputFolder, folder_name, write_text, writer
 from ..scenario.config import Scenario
 from ..sim.callback import check_protocol, controller_name, is_import_path, load_controller
 from ..sim.metric_defs import METRICS, window_text
@@ -34,7 +35,9 @@ TABLE_KEYS = (
     "rotor_utilisation_max_after_fault",
     "rotor_saturation_fraction",
     "rotor_saturation_fraction_after_1s",
-    "unallocated_max_abs",
+    "unallocated_max_abs_after_fault",
+    "u_cz_min",
+    "barrier_left_steps",
     "steps_per_s",
 )
 
@@ -50,14 +53,15 @@ def table(runs: dict[str, SimulationResult]) -> str:
     """The metrics of every run side by side, as a Markdown table: each metric's unit and window
     beside its name (``sim.metric_defs``), 4 significant digits."""
     ms = {k: r.metrics() for k, r in runs.items()}
+    undefined = {k: r.undefined_metrics() for k, r in runs.items()}
     scn = next(iter(runs.values())).scenario
     onset, settle = scn.faults.first_onset(), scn.metrics.settle_time
     lines = ["| metric | unit | window | " + " | ".join(ms) + " |", "|---|---|---|" + "---|" * len(ms)]
     for key in TABLE_KEYS:
-        if any(key in m for m in ms.values()):
+        if any(key in m and key not in undefined[k] for k, m in ms.items()):
             d = METRICS[key]
-            lines.append(f"| {key} | {d.unit} | {window_text(d.window, onset, settle)} | "
-                         + " | ".join(fmt_value(m.get(key)) for m in ms.values()) + " |")  # fmt: skip
+            cells = ("not defined" if key in undefined[k] else fmt_value(m.get(key)) for k, m in ms.items())
+            lines.append(f"| {key} | {d.unit} | {window_text(d.window, onset, settle)} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
@@ -83,36 +87,85 @@ def verdicts(runs: dict[str, SimulationResult]) -> str:
     return " ".join(parts).replace("|p - p_r|", "\\|p - p_r\\|") + "\n"
 
 
-def compare(
-    scenario: Scenario, controllers: list[str], out_dir: str | Path, stop=None, progress=print, progress_factory=None
-) -> CompareOutcome:
-    """Fly ``scenario`` with each of ``controllers`` and write their runs, the table and the figures.
+def ranking(runs: dict[str, SimulationResult]) -> str:
+    """Who won, as a Markdown table: the recovered runs by settled RMS with their margin below
+    ``metrics.recovered_rms``, then the completed runs that did not recover (by settled RMS), then
+    the runs that ended early (the latest end first), each with its status and time."""
+    scn = next(iter(runs.values())).scenario
+    thr = scn.metrics.recovered_rms
+    ms = {k: r.metrics() for k, r in runs.items()}
+    inf = float("inf")
 
-    A controller is a registered name, a Python controller (an object with ``step``) or its
-    ``module:factory`` (``sim.callback``);
-    each run's folder is ``out_dir/<name>`` as ``io.outputs.folder_name`` writes it (``:`` as ``_``)."""
-    flown: dict[str, object] = {}
+    def rms(m):
+        v = m.get("pos_err_rms_settled")
+        return inf if v is None else v
+
+    rec = sorted((k for k, m in ms.items() if m["recovered"] is True), key=lambda k: rms(ms[k]))
+    done = sorted((k for k, m in ms.items() if m["status"] == "completed" and m["recovered"] is not True),
+                  key=lambda k: rms(ms[k]))  # fmt: skip
+    early = sorted((k for k, m in ms.items() if m["status"] != "completed"), key=lambda k: -ms[k]["t_end"])
+    w0 = scn.faults.first_onset() + scn.metrics.settle_time
+    lines = [
+        f"| rank | controller | verdict | RMS of \\|p - p_r\\| over [{w0:g} s, end] | margin to recovered_rms = {thr:g} m |",
+        "|---|---|---|---|---|",
+    ]
+    for i, k in enumerate(rec + done + early, 1):
+        m = ms[k]
+        v = m.get("pos_err_rms_settled")
+        if k in rec:
+            verdict, margin = "recovered", f"{fmt_value(thr - v, 'm')} below ({thr / v:.3g}x)" if v > 0 else "-"
+        elif k in done:
+            verdict = "completed, not recovered" if v is not None else "completed, no settled window"
+            margin = f"{fmt_value(v - thr, 'm')} above" if v is not None else "-"
+        else:
+            verdict, margin = f"ended early: {m['status']} at t = {m['t_end']:.4g} s", "-"
+            v = None
+        lines.append(f"| {i} | {k} | {verdict} | {fmt_value(v, 'm') if v is not None else '-'} | {margin} |")
+    return "\n".join(lines) + "\n"
+
+
+def compare(
+    scenario: Scenario,
+    controllers: list,
+    out_dir: str | Path,
+    stop=None,
+    progress=print,
+    progress_factory=None,
+    overwrite: bool = False,
+) -> CompareOutcome:
+    """Fly ``scenario`` with each of ``controllers`` and write their runs, the ranking, the table and
+    the figures.
+
+    A controller is a registered name, a Python controller (an object with ``step``) or its text
+    ``module:factory(...)`` (``sim.callback``); each run's folder is ``out_dir/<name>`` as
+    ``io.outputs.folder_name`` writes it (``:`` as ``_``). ``out_dir`` holding another command's
+    outputs is refused unless ``overwrite``. Interrupted, COMPARE.md is written for the runs done
+    and says that it was."""
+    flown: dict[str, tuple] = {}  # name -> (controller, the text that makes a Python one)
     for c in controllers:  # an unknown name or a controller that does not load is refused before anything is written
         if not isinstance(c, str):
             check_protocol(c)
-            flown[controller_name(c)] = c
+            flown[controller_name(c)] = (c, None)
         elif is_import_path(c):
-            flown[c] = load_controller(c, scenario)
+            text = python_spec.parse(c).text
+            flown[text] = (load_controller(c, scenario), text)
         else:
             controller_spec(c)
-            flown[c] = c
+            flown[c] = (c, None)
     if len(flown) != len(controllers):
         from ..errors import ConfigError
 
         raise ConfigError("--controllers", ",".join(map(str, controllers)), "each controller once")
     out = Path(out_dir)
     runs: dict[str, SimulationResult] = {}
-    with OutputFolder(out, "--out"):
+    interrupted = False
+    with OutputFolder(out, "--out", identity=writer("compare", scenario.name, flown), overwrite=overwrite):
         for i, name in enumerate(flown, 1):
             progress(f"[{i}/{len(flown)}] {scenario.name} with {name} ...")
             bar = progress_factory(f"[{i}/{len(flown)}] {name}") if progress_factory else None
+            controller, text = flown[name]
             try:
-                r = simulate(scenario, flown[name], stop=stop, progress=bar)
+                r = simulate(scenario, controller, stop=stop, progress=bar, controller_spec=text)
             finally:
                 if bar is not None:
                     bar.done()
@@ -121,22 +174,32 @@ def compare(
             progress(f"      {r.status.label} at t = {r.t_end:.4g} s"
                      + (f": {r.controller_error}" if r.controller_error else ""))  # fmt: skip
             if r.status.label == "interrupted":
-                return CompareOutcome(runs, table(runs), True)
-        rs = list(runs.values())
-        plots.fig_error_comparison(rs, out, "position_error_and_torque")
-        plots.fig_comparison(rs, out, "z_errors")
-        if any(r.rotor_stage for r in rs):
-            plots.fig_rotor_comparison(rs, out, "rotor_commands")
-        text = table(runs)
-        head = (
-            f"# {scenario.name}: {', '.join(flown)}\n\n{scenario.description}\n\n"
-            "Every controller flew the same scenario; each run's own files are in its folder "
-            "(metrics.json there: every metric at full precision, its unit and window in `about`).\n\n"
-            + verdicts(runs)
-            + "\n"
-        )
-        figs = "\n![errors](position_error_and_torque.png)\n\n![z](z_errors.png)\n"
-        if any(r.rotor_stage for r in rs):
-            figs += "\n![rotors](rotor_commands.png)\n"
-        write_text(out / "COMPARE.md", head + text + figs)
-    return CompareOutcome(runs, text, False)
+                interrupted = True
+                break
+        _write_compare(scenario, runs, list(flown), out, interrupted)
+    return CompareOutcome(runs, table(runs), interrupted)
+
+
+def _write_compare(scenario: Scenario, runs: dict, asked: list[str], out: Path, interrupted: bool) -> None:
+    """COMPARE.md and the overlay figures of the runs flown (all of ``asked``, or those done before a stop)."""
+    rs = list(runs.values())
+    plots.fig_error_comparison(rs, out, "position_error_and_torque")
+    plots.fig_comparison(rs, out, "z_errors")
+    if any(r.rotor_stage for r in rs):
+        plots.fig_rotor_comparison(rs, out, "rotor_commands")
+    stopped = ""
+    if interrupted:
+        missing = [k for k in asked if k not in runs]
+        stopped = (f"**Interrupted**: {len(runs)} of {len(asked)} controllers flown, the last of them stopped "
+                   f"before the horizon; not flown: {', '.join(missing) or 'none'}. Rerun the same command for "
+                   "the whole comparison.\n\n")  # fmt: skip
+    head = (
+        f"# {scenario.name}: {', '.join(runs)}\n\n{scenario.description}\n\n" + stopped
+        + "Every controller flew the same scenario; each run's own files are in its folder "
+        "(metrics.json there: every metric at full precision, its unit and window in `about`).\n\n"
+        + "## Who won\n\n" + ranking(runs) + "\n" + verdicts(runs) + "\n## Every metric\n\n"
+    )  # fmt: skip
+    figs = "\n![errors](position_error_and_torque.png)\n\n![z](z_errors.png)\n"
+    if any(r.rotor_stage for r in rs):
+        figs += "\n![rotors](rotor_commands.png)\n"
+    write_text(out / "COMPARE.md", head + table(runs) + figs)

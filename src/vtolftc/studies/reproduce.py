@@ -17,7 +17,7 @@ import numpy as np
 
 from ..io import plots
 from ..io.fmt import value as fmt_value  # noqa: F401 - 4 significant digits, no rounding noise
-from ..io.outputs import OutputFolder, write_text
+from ..io.outputs import OutputFolder, write_text, writer
 from ..scenario.config import load_scenario
 from ..sim.result import SimulationResult
 from ..sim.run import simulate
@@ -93,7 +93,9 @@ class ReproduceOutcome:
     unexpected: tuple[str, ...]
 
 
-def reproduce(out_dir: str | Path, progress=print, stop=None, progress_factory=None) -> ReproduceOutcome:
+def reproduce(
+    out_dir: str | Path, progress=print, stop=None, progress_factory=None, overwrite: bool = False
+) -> ReproduceOutcome:
     """Run Section V and the practical presets into ``out_dir`` and write REPORT.md there.
 
     ``out_dir`` is checked, locked and cleaned of a previous reproduce's files before the first
@@ -103,7 +105,7 @@ def reproduce(out_dir: str | Path, progress=print, stop=None, progress_factory=N
     a ``progress(t, t_final)`` callback.
     """
     out = Path(out_dir)
-    with OutputFolder(out, "--out"):
+    with OutputFolder(out, "--out", identity=writer("reproduce"), overwrite=overwrite):
         return _reproduce(out, progress, stop, progress_factory)
 
 

@@ -14,12 +14,13 @@ from pathlib import Path
 from ..errors import OutputError
 from ..io.fmt import value as fmt_value
 from ..io.outputs import OutputFolder, write_text
+from ..sim.metric_defs import NOT_DEFINED
 
 SHOWN = (
     "recovered", "pos_err_final", "yaw_err_final", "pos_err_rms_settled", "pos_err_peak_after_fault", "thrust_max_over_weight",
     "torque_max_abs_after_1s", "torque_increment_rms_after_1s", "torque_reversals_per_s", "u_cz_min",
     "barrier_left_steps", "theta_abs_max", "rotor_saturation_fraction", "rotor_utilisation_max_after_fault",
-    "steps", "wall_time_s", "steps_per_s",
+    "unallocated_max_abs_after_fault", "steps", "wall_time_s", "steps_per_s",
 )  # fmt: skip
 
 
@@ -48,7 +49,7 @@ def report(run_dir: str | Path) -> Path:
              f"{m.get('actuators')}, sensors {scn.sensors.model}, fault onset {fmt_value(m.get('fault_onset'))} s.\n")  # fmt: skip
     about = m.get("about", {})
     L.append("| metric | value | window |\n|---|---|---|")
-    L += [f"| {k} | {fmt_value(m[k], about.get(k, {}).get('unit'))} | {_window(about.get(k))} |" for k in SHOWN if k in m]
+    L += [f"| {k} | {_shown(m[k], about.get(k, {}))} | {_window(about.get(k))} |" for k in SHOWN if k in m]
     L += _conditions_section(scn, str(m.get("controller", "rftc")))
     figs = sorted(p.name for p in d.glob("*.png"))
     L.append("\n## Figures\n")
@@ -57,6 +58,13 @@ def report(run_dir: str | Path) -> Path:
     with OutputFolder(d, "RUN_DIR", clean=False):
         write_text(out, "\n".join(L) + "\n")
     return out
+
+
+def _shown(v, about: dict) -> str:
+    """A metric's value for the report, or what it is not: not defined for the law that flew."""
+    if v is None and str(about.get("meaning", "")).startswith(NOT_DEFINED):
+        return NOT_DEFINED
+    return fmt_value(v, about.get("unit"))
 
 
 def _window(about: dict | None) -> str:

@@ -293,3 +293,12 @@ def test_runs_that_end_before_the_after_fault_window_are_named_in_the_report(tmp
     summ = summary(read_rows(out), 0.05)
     assert {c: summ[c]["no_window"] for c in done} == done and summ["rftc"]["recovered"] == 0
     assert "window [onset + 10 s, t_final] was empty or too short" in (out / "REPORT.md").read_text()
+
+
+def test_cvar95_is_the_mean_of_the_worst_five_percent_not_one_percentile():
+    from vtolftc.studies.campaign_report import cvar95
+
+    assert cvar95(np.arange(1.0, 101.0)) == 98.0  # mean of 96..100; the 95th percentile alone is 95.05
+    assert cvar95(np.arange(1.0, 41.0)) == 39.5  # 2 of 40 values: 39 and 40
+    assert cvar95(np.array([3.0, np.nan, 1.0, np.inf])) == 3.0  # the finite values only, at least one of them
+    assert np.isnan(cvar95(np.array([np.nan])))

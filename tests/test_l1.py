@@ -91,16 +91,21 @@ def test_the_compiled_law_equals_its_numpy_twin_step_by_step(preset):
     assert np.abs(twin.uad).max() > 1e-3  # the augmentation acted: the test compares something
 
 
-def test_the_allocated_hook_takes_the_cut_back_from_the_predictor():
-    """With rotor limits, a first step that asks for more torque than the rotors can give: the
-    predictor advances with what the rotors were commanded (u minus the cut), not with u."""
+@pytest.mark.parametrize("channel", ["torque", "thrust"])
+def test_the_allocated_hook_takes_the_cut_back_from_the_predictor(channel):
+    """With rotor limits, a first step that asks for more torque (or thrust) than the rotors can
+    give: the predictor advances with what the rotors were commanded (u minus the cut), not with u."""
     scn = load_scenario("quad-rotor-fault")
     ctrl = Controller(scn, "l1")
     x = ctrl.initial_state()
-    x[10:13] = [40.0, -30.0, 5.0]  # fast rates: the rate loop asks for a torque beyond the rotors'
+    if channel == "torque":
+        x[10:13] = [40.0, -30.0, 5.0]  # fast rates: the rate loop asks for a torque beyond the rotors'
+    else:
+        x[2] -= 30.0  # far below the reference and falling: a thrust beyond the four rotors' f_max
+        x[5] = -10.0
     cmd = ctrl.step(0.0, x)
     cut = cmd.unallocated
-    assert np.abs(cut[1:]).max() > 0.1
+    assert abs(cut[0]) > 0.1 if channel == "thrust" else np.abs(cut[1:]).max() > 0.1
     v = scn.vehicle
     r, j, h = _quat_to_r(x[6:10]), v.J, ctrl.period
     w = x[10:13]

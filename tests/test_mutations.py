@@ -164,6 +164,20 @@ MUTATIONS = [
         ["tests/test_campaign.py::test_a_chunk_short_of_rows_is_flown_again"],
     ),
     (
+        "l1's actuator feedback to its predictor with the wrong sign",
+        "control/l1.py",
+        "cs[CS_L1_ZHAT + i] -= h * cs[CS_L1_B3 + i] * unallocated[0] / m",
+        "cs[CS_L1_ZHAT + i] += h * cs[CS_L1_B3 + i] * unallocated[0] / m",
+        ["tests/test_l1.py::test_the_allocated_hook_takes_the_cut_back_from_the_predictor[thrust]"],
+    ),
+    (
+        "campaign report's CVaR95 as the single 95th-percentile value",
+        "studies/campaign_report.py",
+        "    return float(x[-k:].mean())",
+        "    return float(x[-k])",
+        ["tests/test_campaign.py::test_cvar95_is_the_mean_of_the_worst_five_percent_not_one_percentile"],
+    ),
+    (
         "resume keeps an unreadable chunk",
         "studies/campaign.py",
         '        return f"unreadable ({type(exc).__name__})"',

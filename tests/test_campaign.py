@@ -302,3 +302,28 @@ def test_cvar95_is_the_mean_of_the_worst_five_percent_not_one_percentile():
     assert cvar95(np.arange(1.0, 41.0)) == 39.5  # 2 of 40 values: 39 and 40
     assert cvar95(np.array([3.0, np.nan, 1.0, np.inf])) == 3.0  # the finite values only, at least one of them
     assert np.isnan(cvar95(np.array([np.nan])))
+
+
+def test_paired_wins_are_decided_on_recovered_first():
+    import pyarrow as pa
+
+    from vtolftc.studies.campaign_report import paired
+
+    # run: (a's status, a's RMS), (b's status, b's RMS); threshold 0.1 m
+    runs = [
+        (("completed", 0.02), ("completed", 0.05)),  # both recovered: a's lower RMS wins
+        (("completed", 50.0), ("position_error_limit", None)),  # neither recovered: both failed, not a win
+        (("completed", 0.5), ("completed", 0.08)),  # only b recovered: b wins although both completed
+        (("omega_limit", None), ("completed", 0.09)),  # only b recovered
+        (("completed", 0.03), ("completed", 0.03)),  # a tie of equal RMS
+    ]
+    rows = {"controller": [], "run": [], "status": [], "pos_err_rms_settled": []}
+    for i, pair in enumerate(runs):
+        for c, (st, rms) in zip("ab", pair, strict=True):
+            rows["controller"].append(c)
+            rows["run"].append(i)
+            rows["status"].append(st)
+            rows["pos_err_rms_settled"].append(rms)
+    p = paired(pa.table(rows), "a", 0.1)["b"]
+    assert (p["wins"], p["losses"], p["ties"], p["both_failed"]) == (1, 2, 1, 1)
+    assert p["win_rate"] == pytest.approx(1 / 3)

@@ -93,17 +93,22 @@ def summary(table, recovered_rms: float) -> dict[str, dict]:
             "thrust_over_weight_p95": float(np.percentile(f_done, 95)) if f_done.size else float("nan"),
             "statuses": statuses,
             "no_window": int((done & ~np.isfinite(rms)).sum()),  # completed with no settled window: no RMS
+            "rms_over": int(r.size),  # the completed runs with a settled window the RMS figures are taken over
+            "peak_over": int(p.size),  # the completed runs the peak figures are taken over
+            "torque_over": int(t_done.size),
         }
     return out
 
 
-def paired(table, first: str) -> dict[str, dict]:
-    """``first`` against each other controller, run by run: wins, losses, ties."""
+def paired(table, first: str, recovered_rms: float) -> dict[str, dict]:
+    """``first`` against each other controller, run by run, decided on ``recovered`` first: a run that
+    recovered beats one that did not; of two that recovered the lower settled RMS wins; two that did
+    not recover both failed (a completed run 50 m off does not beat one that left the position
+    limit), counted apart from the ties of equal RMS."""
     ctrl = _col(table, "controller")
     run = _col(table, "run")
-    status = _col(table, "status")
-    rms = _rms(table)
-    score = np.where((status == "completed") & np.isfinite(rms), rms, np.inf)
+    rec = _recovered(table, recovered_rms)
+    score = np.where(rec, _rms(table), np.inf)  # inf: not recovered
     by = {}
     for c, r, s in zip(ctrl, run, score, strict=True):
         by.setdefault(c, {})[r] = s
@@ -112,19 +117,22 @@ def paired(table, first: str) -> dict[str, dict]:
     for c, theirs in by.items():
         if c == first:
             continue
-        wins = losses = ties = 0
+        wins = losses = ties = failed = 0
         for r, s in mine.items():
             if r not in theirs:
                 continue
             o = theirs[r]
-            if s < o:
+            if s == o == np.inf:
+                failed += 1
+            elif s < o:
                 wins += 1
             elif o < s:
                 losses += 1
             else:
                 ties += 1
         n = wins + losses
-        out[c] = {"wins": wins, "losses": losses, "ties": ties, "win_rate": wins / n if n else float("nan")}
+        out[c] = {"wins": wins, "losses": losses, "ties": ties, "both_failed": failed,
+                  "win_rate": wins / n if n else float("nan")}  # fmt: skip
     return out
 
 
@@ -146,7 +154,7 @@ def report(out: str | Path) -> Path:
     thr = float(man["recovered_rms"])
     ctrls = man["controllers"]
     summ = summary(table, thr)
-    pair = paired(table, ctrls[0])
+    pair = paired(table, ctrls[0], thr)
     stops = where_it_stops(table, man, thr)
     figs = _figures(out, table, man, thr)
     settle = _settle_text(table)
@@ -161,26 +169,30 @@ def report(out: str | Path) -> Path:
              + "; ".join(f"{c} {_pct(s['recovery_rate'])} ({s['recovered']} of {s['runs']})" for c, s in summ.items())
              + ".\n")  # fmt: skip
     if pair:
-        L.append(f"**Paired** ({ctrls[0]} against each, run by run; lower settled RMS wins, a run that did not "
-                 "complete counts as infinite): " + "; ".join(
-                     f"vs {c} {ctrls[0]} wins {p['wins']}, loses {p['losses']}, ties {p['ties']} (win rate {_pct(p['win_rate'])})"
-                     for c, p in pair.items()) + ".\n")  # fmt: skip
+        L.append(f"**Paired** ({ctrls[0]} against each, run by run, on the recovered verdict first: a recovered run "
+                 "beats one that did not recover, of two recovered runs the lower settled RMS wins, two that did not "
+                 "recover both failed; the win rate is over the decided pairs): " + "; ".join(
+                     f"vs {c} {ctrls[0]} wins {p['wins']}, loses {p['losses']}, ties {p['ties']}, both failed "
+                     f"{p['both_failed']} (win rate {_pct(p['win_rate'])})" for c, p in pair.items()) + ".\n")  # fmt: skip
     L.append("**Where each law stops:**\n")
     L += [f"- {c}: {text}" for c, text in stops.items()]
     L.append("\n## Per controller\n")
-    L.append("| controller | runs | completed | recovered | rate | RMS mean [m] | median [m] | p95 [m] | CVaR95 [m] | "
-             "peak p95 [m] | torque p95 [N m] | T/W p95 |")  # fmt: skip
-    L.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    L.append("| controller | runs | completed | recovered | rate | RMS over (runs) | RMS mean [m] | median [m] | p95 [m] | "
+             "CVaR95 [m] | peak p95 [m] | torque p95 [N m] | T/W p95 |")  # fmt: skip
+    L.append("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for c, s in summ.items():
         L.append(
             f"| {c} | {s['runs']} | {s['completed']} | {s['recovered']} | {_pct(s['recovery_rate'])} | "
+            f"{s['rms_over']} completed | "
             f"{fmt.value(s['rms_mean'])} | {fmt.value(s['rms_median'])} | {fmt.value(s['rms_p95'])} | "
             f"{fmt.value(s['rms_cvar95'])} | {fmt.value(s['peak_p95'])} | {fmt.value(s['torque_max_after_1s_p95'])} | "
             f"{fmt.value(s['thrust_over_weight_p95'])} |"
         )
     L.append(f"\nRMS: the settled RMS of abs(p - p_r) over [onset + {settle}, t_final]; peak: the largest abs(p - p_r) "
-             "over [onset, t_final]; torque: the largest abs(tau_n) after 1 s; T/W: the largest thrust over m g. Every "
-             "figure but runs, completed and recovered is over the completed runs with a settled window.\n")  # fmt: skip
+             "over [onset, t_final]; torque: the largest abs(tau_n) after 1 s; T/W: the largest thrust over m g. Rate: "
+             "recovered over all runs. Every statistic of RMS, peak, torque and T/W is over the completed runs (recovered "
+             "or not; the RMS ones over those with a settled window, as many as 'RMS over' says), never over runs that "
+             "ended early.\n")  # fmt: skip
     empty = {c: s["no_window"] for c, s in summ.items() if s["no_window"]}
     if empty:
         L.append(f"**The settled window [onset + {settle}, t_final] was empty or too short** in completed runs ("

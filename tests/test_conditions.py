@@ -1,5 +1,6 @@
 """Each of the paper's conditions on its own (``studies.conditions``), against hand-computed values."""
 
+import json
 import math
 
 import numpy as np
@@ -95,7 +96,56 @@ def test_evaluate_is_the_conditions_in_the_paper_order():
     scn = load_scenario("quad-rotor-fault")
     names = [c.name for c in cond.evaluate(scn)]
     assert names == [
-        "Assumption 1 (16)", "Assumption 1-2, rotor faults", "Assumption 2 (17), rho_p", "Assumption 2 (17), rho_a",
+        "Assumption 1 (16)", "rotor faults at the wrench level", "Assumption 2 (17), rho_p", "Assumption 2 (17), rho_a",
         "(24) first part", "(24) second part", "(25) gain bound", "(29) initial pitch", "attitude loop control period",
     ]  # fmt: skip
     assert np.all([isinstance(c.numbers, str) and c.meaning for c in cond.evaluate(scn)])
+
+
+def test_rotor_faults_enter_assumptions_1_and_2_at_the_wrench_level_by_hand():
+    """Rotor 1 of an x frame loses 40 % and gains a 0.1 N bias: at hover every rotor gives f_h = m g / 4,
+    so eps_w = 0.4 f_h / (m g) = 0.1, T_d,w = 0.1 N, and the lost thrust -0.4 f_h + 0.1 N of rotor 1
+    (at (+d, -d) with d = arm / sqrt 2, spinning so that +C) is a torque [d, -d, C] times it."""
+    sets = [*HOVER, "actuators.model='rotors'", "vehicle.layout='x'", "faults.onset=1", "faults.eps=0",
+            "faults.rotor_eps=[0.4,0,0,0]", "faults.rotor_bias=[0.1,0,0,0]", "faults.eps_tau=[0,0,0]", "faults.T_d=0",
+            "faults.tau_d=[0,0,0]", "disturbance.kind='none'"]  # fmt: skip
+    scn = load_scenario("paper-a", sets)
+    sig = cond.Signals.of(scn)
+    v = scn.vehicle
+    f_h = v.mass * v.gravity / 4
+    lost = -0.4 * f_h + 0.1
+    d = v.arm / math.sqrt(2)
+    a1 = _one(cond.assumption_1(scn, sig), "Assumption 1 (16)")
+    assert a1.values["sup_eps"] == pytest.approx(0.1, rel=1e-12)
+    note = _one(cond.rotor_faults(scn, sig), "rotor faults at the wrench level")
+    np.testing.assert_allclose(note.values["sup_torque_w"], np.abs([d * lost, -d * lost, v.anti_torque * lost]), rtol=1e-12)
+    a2 = cond.assumption_2(scn, sig)
+    rho_a = _one(a2, "Assumption 2 (17), rho_a").values["sup_rho_a"]
+    np.testing.assert_allclose(rho_a, note.values["sup_torque_w"], rtol=1e-12)  # no other torque fault or disturbance
+    assert _one(a2, "Assumption 2 (17), rho_p").values["sup_rho_p_bound"][2] == pytest.approx(0.1 / v.mass, rel=1e-12)
+    lost_scn = load_scenario("paper-a", [*sets, "faults.rotor_eps=[0,0,0,0]", "faults.rotor_bias=[0,0,0,0]",
+                                          "faults.rotor_mode=['lost','ok','ok','ok']"])
+    a1 = _one(cond.assumption_1(lost_scn, cond.Signals.of(lost_scn)), "Assumption 1 (16)")
+    assert a1.values["sup_eps"] == pytest.approx(0.25, rel=1e-12)  # a lost rotor: a quarter of the hover thrust
+    assert a1.holds is (0.25 < lost_scn.controller.eps_bar)
+
+
+def test_a_failing_sufficient_condition_says_it_is_sufficient_not_necessary(capsys):
+    from vtolftc.cli import main
+
+    assert main(["check", "quad-rotor-fault"]) == 3  # (25) fails, yet the preset flies and recovers
+    out = capsys.readouterr().out
+    block = out[out.index("(25) gain bound") :].split("(29)")[0]
+    assert "sufficient, not necessary" in block
+    assert "sufficient, not necessary" not in out[out.index("attitude loop control period") :]
+    assert main(["check", "quad-rotor-fault", "--controller", "se3"]) == 0
+    assert "the paper's law, rftc" in capsys.readouterr().out
+    assert main(["check", "quad-rotor-fault", "--controller", "baseline", "--json"]) == 3
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["controller"] == "baseline"
+    assert _dict(doc, "Assumption 2 (17), rho_a")["values"]["bar_rho_a"] == [0.0, 0.0, 0.0]  # the variant's keys
+
+
+def _dict(doc, name):
+    (c,) = [c for c in doc["conditions"] if c["name"] == name]
+    return c

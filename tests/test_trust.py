@@ -297,3 +297,84 @@ def test_plot_draws_a_saved_runs_figures_from_its_folder(tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
         main(["--version"])
     assert exc.value.code == 0 and capsys.readouterr().out.startswith("vtolftc ")
+
+
+# ---- 6. and 8. verdicts and consistency -------------------------------------------------------
+
+
+def test_compare_opens_with_a_ranking_and_an_interrupted_compare_writes_what_it_flew(tmp_path, capsys):
+    from vtolftc.studies.compare import compare
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ScenarioWarning)
+        scn = load_scenario("quad-rotor-fault", ["sim.t_final=14", "faults.onset=1", "faults.rotor_onset=[1,1,1,1]",
+                                                 "metrics.settle_time=10", "metrics.recovered_rms=0.05"])  # fmt: skip
+    out = compare(scn, ["pid", "rftc", "se3"], tmp_path / "c", progress=lambda *a: None)
+    text = (tmp_path / "c" / "COMPARE.md").read_text()
+    ranked = text[text.index("## Who won") : text.index("## Every metric")]
+    rows = [ln.split(" | ")[1] for ln in ranked.splitlines() if ln.startswith("| ") and ln[2].isdigit()]
+    ms = {k: r.metrics() for k, r in out.runs.items()}
+    rec = sorted((k for k in ms if ms[k]["recovered"]), key=lambda k: ms[k]["pos_err_rms_settled"])
+    rest = [k for k in ms if not ms[k]["recovered"]]
+    assert rows[: len(rec)] == rec and sorted(rows[len(rec) :]) == sorted(rest) and rec  # recovered first, by RMS
+    started = []  # the second run is stopped at its first segment
+    part = compare(scn, ["rftc", "se3", "pid"], tmp_path / "p", stop=lambda: len(started) >= 2,
+                   progress=lambda line: started.append(line) if line.startswith("[") else None)  # fmt: skip
+    assert part.interrupted and list(part.runs) == ["rftc", "se3"]
+    text = (tmp_path / "p" / "COMPARE.md").read_text()
+    assert "**Interrupted**" in text and "not flown: " in text and (tmp_path / "p" / "rftc" / "metrics.json").is_file()
+
+
+def test_every_key_vtolftc_keys_lists_is_settable(capsys):
+    assert main(["keys"]) == EXIT_OK
+    listed = [ln.split(" = ")[0] for ln in capsys.readouterr().out.splitlines() if " = " in ln and not ln.startswith("#")]
+    from vtolftc.scenario.config import toml_value
+
+    assert "faults.rotor_index" in listed
+    flown = load_scenario("quad-rotor-fault").to_dict()
+    for key in listed:  # each set to the value it has: no key is refused
+        sec, _, name = key.partition(".")
+        value = flown.get(sec, {}).get(name, 0) if name else flown[sec]
+        load_scenario("quad-rotor-fault", [f"{key}={toml_value(value)}"])
+    moved = load_scenario("quad-rotor-fault", ["faults.rotor_index=2"]).faults
+    base = load_scenario("quad-rotor-fault").faults
+    assert moved.rotor_eps == (base.rotor_eps[2], base.rotor_eps[1], base.rotor_eps[0], base.rotor_eps[3])
+    with pytest.raises(ConfigError, match="one of 0, 1, 2, 3"):
+        load_scenario("quad-rotor-fault", ["faults.rotor_index=4"])
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["run", "{f}"], "did you mean 'vehicle'?"),
+        (["run", "{b}"], "base = 'airframe-fualt'"),
+        (["campaign", "{c}", "--out", "{d}"], "did you mean 'faults.rotor_eps'?"),
+        (["campaign", "show", "loe-mp"], "did you mean 'loe-map'?"),
+        (["report", "{d}"], "vtolftc campaign report"),
+    ],
+)
+def test_a_typo_or_a_wrong_folder_gets_a_pointer(args, words, tmp_path, capsys):
+    files = {
+        "f": ("scn.toml", 'base = "airframe-fault"\n[vehcle]\nmass = 1\n'),
+        "b": ("base.toml", 'base = "airframe-fualt"\n'),
+        "c": ("spec.toml", 'base = "airframe-fault"\n[campaign]\nname = "x"\nruns = 2\ncontrollers = ["rftc"]\n'
+              '[campaign.vary]\n"faults.rotor_ep[0]" = { uniform = [0, 0.5] }\n'),  # fmt: skip
+    }
+    paths = {}
+    for k, (name, text) in files.items():
+        (tmp_path / name).write_text(text)
+        paths[k] = str(tmp_path / name)
+    d = tmp_path / "camp"
+    _campaign_folder(d)
+    paths["d"] = str(d)
+    assert main([a.format(**paths) for a in args]) == EXIT_USAGE
+    err = [ln for ln in capsys.readouterr().err.splitlines() if not ln.startswith("vtolftc: warning:")]
+    assert len(err) == 1 and words in err[0], err
+
+
+def test_campaign_show_prints_a_shipped_spec_that_loads(tmp_path, capsys):
+    from vtolftc.studies.campaign import load_spec
+
+    assert main(["campaign", "show", "rotor-loe-map"]) == EXIT_OK
+    (tmp_path / "s.toml").write_text(capsys.readouterr().out)
+    assert load_spec(tmp_path / "s.toml").digest == load_spec("rotor-loe-map").digest

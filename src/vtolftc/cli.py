@@ -104,8 +104,11 @@ def _parser() -> argparse.ArgumentParser:
     rr = sub.add_parser("report", help="a one-page REPORT.md for a saved run folder")
     rr.add_argument("run_dir", help="a folder written by `vtolftc run`")
 
-    c = sub.add_parser("check", help="evaluate the paper's conditions for a scenario")
+    c = sub.add_parser("check", help="evaluate the paper's conditions for a scenario (or another law's own checks)")
     c.add_argument("scenario")
+    c.add_argument("--controller", default=None,
+                   help="the controller whose conditions to check (default: the scenario's controller.name); "
+                   "rftc and baseline: the paper's conditions; another law: its own checks")  # fmt: skip
     c.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     c.add_argument("--json", action="store_true", help="print JSON")
 
@@ -128,8 +131,9 @@ def _parser() -> argparse.ArgumentParser:
         "campaign",
         help="fly a campaign spec (thousands of sampled faults) into a Parquet dataset; `campaign report DIR`",
     )
-    ca.add_argument("spec", help=f"a shipped campaign ({', '.join(shipped())}), a TOML spec, or `report`")
-    ca.add_argument("dir", nargs="?", default=None, help="with `report`: the campaign folder")
+    ca.add_argument("spec", help=f"a shipped campaign ({', '.join(shipped())}), a TOML spec; or `report DIR`, "
+                    "`show NAME` (print a spec's TOML)")  # fmt: skip
+    ca.add_argument("dir", nargs="?", default=None, help="with `report`: the campaign folder; with `show`: a spec")
     ca.add_argument("--out", default=None, help="campaign folder (default campaigns/NAME); a rerun resumes it")
     ca.add_argument("--resume", action="store_true", help="fly only what is missing (also what a plain rerun does)")
     ca.add_argument("--threads", type=int, default=None, help="threads of the batch engine (default: every core)")
@@ -368,10 +372,19 @@ def cmd_check(args, stop: StopFlag) -> int:
     from .studies import conditions
 
     scn = load_scenario(args.scenario, args.set)
+    name = args.controller or scn.controller.name
+    own = _law_checks(scn, name)
+    if own is not None:  # a law that is not the paper's: its own checks, in words
+        if args.json:
+            print(json.dumps({"scenario": scn.name, "controller": name, "conditions": [], "law_checks": own}, indent=2))
+        else:
+            print(f"{scn.name} with {name}: {own}")
+        return EXIT_OK
+    scn = scn.with_controller(name)
     conds = conditions.evaluate(scn)
     sized = [{"key": f"controller.{k}", "value": v, "rule": why} for k, v, why in scn.sized]
     if args.json:
-        doc = {"scenario": scn.name, "conditions": conditions.as_dicts(conds)}
+        doc = {"scenario": scn.name, "controller": name, "conditions": conditions.as_dicts(conds)}
         if sized:
             doc["sized_from_airframe"] = sized
         print(json.dumps(doc, indent=2))
@@ -383,12 +396,32 @@ def cmd_check(args, stop: StopFlag) -> int:
                 shown = "[" + ", ".join(f"{x:.4g}" for x in v) + "]" if isinstance(v, tuple) else f"{v:.4g}"
                 print(f"  {d['key']:<32} = {shown:<28} {d['rule']}")
             print()
-        print(f"conditions of the paper for {scn.name}:")
+        print(f"conditions of the paper for {scn.name} with {name}:")
         for c in conds:
             print(c.line())
         broken = [c.name for c in conds if c.holds is False]
         print(f"\n{len(broken)} of {len(conds)} conditions fail" + (": " + ", ".join(broken) if broken else ""))
     return EXIT_CONDITION_FAILS if any(c.holds is False for c in conds) else EXIT_OK
+
+
+def _law_checks(scn, name: str) -> str | None:
+    """What ``vtolftc check --controller NAME`` says of a law that is not the paper's (None for rftc and
+    its variants, whose conditions are the paper's): the law's own cross-key checks, which every
+    scenario passes when it loads, or that a Python controller is not checked."""
+    from .control.python_spec import is_object_label, is_python_spec
+    from .control.registry import law, spec
+
+    if is_python_spec(name) or is_object_label(name):
+        return ("a controller written in Python: vtolftc checks nothing of it beyond what it returns in flight; "
+                "the paper's conditions are those of rftc (vtolftc check SCENARIO --controller rftc)")  # fmt: skip
+    spec(name)  # an unknown name: one line, exit 2
+    lw = law(name)
+    if lw.name == "rftc":
+        return None
+    checks = (f"its own checks across its keys (Law.check of control/{lw.name}.py) hold" if lw.check is not None
+              else "it declares no conditions of its own")  # fmt: skip
+    return (f"{checks}; the paper's conditions (Assumptions 1-2, (24), (25), (29), the attitude loop's period) are "
+            f"those of the paper's law, rftc (vtolftc check SCENARIO --controller rftc)")
 
 
 class CampaignProgress:
@@ -418,7 +451,7 @@ class CampaignProgress:
 
 def cmd_campaign(args, stop: StopFlag) -> int:
     from .errors import ConfigError
-    from .studies.campaign import check_keep_series, load_spec, run_campaign
+    from .studies.campaign import check_keep_series, load_spec, run_campaign, shipped
     from .studies.campaign_report import report
 
     if args.spec == "report":
@@ -427,6 +460,15 @@ def cmd_campaign(args, stop: StopFlag) -> int:
 
             raise UsageError("campaign report needs the campaign folder: vtolftc campaign report DIR")
         print(f"wrote {report(args.dir)}")
+        return EXIT_OK
+    if args.spec == "show":
+        from .studies.campaign import spec_text
+
+        if args.dir is None:
+            from .errors import UsageError
+
+            raise UsageError(f"campaign show needs a spec: vtolftc campaign show NAME ({', '.join(shipped())})")
+        print(spec_text(args.dir), end="")
         return EXIT_OK
     if args.dir is not None:
         raise ConfigError("campaign", args.dir, "one spec (the folder goes in --out)")
@@ -584,7 +626,7 @@ def cmd_keys(args, stop: StopFlag) -> int:
             doc = spec.doc + (f"; {allowed}" if allowed else "")
             print(f"{sec}.{f.name} = {json.dumps(defaults[sec][f.name])}" + (f"    # {doc}" if doc else ""))
             if sec == "faults" and f.name == "rotor_onset":
-                from .studies.campaign import ROTOR_INDEX, ROTOR_INDEX_DOC
+                from .scenario.config import ROTOR_INDEX, ROTOR_INDEX_DOC
 
                 print(f"{ROTOR_INDEX} = 0    # {ROTOR_INDEX_DOC}")
     return EXIT_OK

@@ -196,8 +196,16 @@ def from_dict(raw: dict, name: str = "custom") -> Scenario:
                 raise ConfigError(key, value, "a table")
             kwargs[key] = _section(key, SECTIONS[key], value)
         else:
-            raise ConfigError(key, value, _suggest(key))
+            raise ConfigError(key, value, _suggest_section(key))
     return Scenario(**kwargs)  # validates
+
+
+def _suggest_section(key: str) -> str:
+    """What a top-level name that is no section nor top key may have meant: the nearest section."""
+    near = difflib.get_close_matches(key, [*SECTIONS, *TOP_KEYS, "base"], n=1, cutoff=0.5)
+    if near:
+        return f"no such section or key; did you mean '{near[0]}'?"
+    return "no such section or key (sections: " + ", ".join(SECTIONS) + "; keys: " + ", ".join(TOP_KEYS) + ")"
 
 
 def _sized(raw: dict) -> tuple[dict, tuple]:
@@ -265,12 +273,44 @@ def parse_override(item: str) -> tuple[str, Any]:
     return key, value
 
 
+# a key that is no field of a section: it moves the rotor faults written for rotor 1 to another rotor
+ROTOR_INDEX = "faults.rotor_index"
+ROTOR_INDEX_DOC = (
+    "the rotor (0-3) that gets the rotor faults written for rotor 1 (faults.rotor_eps[0], rotor_bias[0], "
+    "rotor_mode[0], rotor_stuck_value[0], rotor_onset[0]), which swap with that rotor's entries, after every "
+    "other key is set (--set, or a campaign's [campaign.vary]); one of 0, 1, 2, 3"
+)
+ROTOR_KEYS = ("rotor_eps", "rotor_bias", "rotor_mode", "rotor_stuck_value", "rotor_onset")
+
+
+def rotor_index(key: str, value: Any) -> int:
+    """The value of ``faults.rotor_index`` as a rotor (ConfigError unless one of 0, 1, 2, 3)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or value not in (0, 1, 2, 3):
+        raise ConfigError(key, value, "one of 0, 1, 2, 3 (the rotor that gets rotor 1's faults)")
+    return int(value)
+
+
+def move_rotor_faults(raw: dict, j: int) -> dict:
+    """A copy of ``raw`` whose rotor faults written for rotor 1 have swapped with rotor ``j``'s."""
+    out = dict(raw)
+    faults = dict(out.get("faults", {}))
+    for key in ROTOR_KEYS:
+        vec = list(faults.get(key, getattr(Faults(), key)))
+        if len(vec) == 4 and j:
+            vec[0], vec[j] = vec[j], vec[0]
+            faults[key] = vec
+    out["faults"] = faults
+    return out
+
+
 def apply_overrides(raw: dict, overrides: list[str] | None) -> dict:
-    """A copy of ``raw`` with each ``dotted.key=value`` set; unknown keys suggest the nearest."""
+    """A copy of ``raw`` with each ``dotted.key=value`` set; unknown keys suggest the nearest.
+    ``faults.rotor_index`` (``ROTOR_INDEX_DOC``) acts last."""
     import copy
 
     out = copy.deepcopy(raw)
     known = set(all_keys())
+    moved = None
     if overrides is None:
         overrides = []
     if isinstance(overrides, str) or not isinstance(overrides, (list, tuple)):
@@ -279,6 +319,9 @@ def apply_overrides(raw: dict, overrides: list[str] | None) -> dict:
         if not isinstance(item, str):
             raise ConfigTypeError("overrides", item, "a 'dotted.key=value' string, e.g. 'faults.onset=20'")
         key, value = parse_override(item)
+        if key == ROTOR_INDEX:
+            moved = rotor_index(key, value)
+            continue
         if key not in known:
             raise ConfigError(key, value, _suggest(key))
         check_value(key, value)  # each --set on its own: a later one must not hide a bad one
@@ -287,7 +330,7 @@ def apply_overrides(raw: dict, overrides: list[str] | None) -> dict:
         for p in parts[:-1]:
             node = node.setdefault(p, {})
         node[parts[-1]] = value
-    return out
+    return out if moved is None else move_rotor_faults(out, moved)
 
 
 def check_value(key: str, value: Any) -> None:
@@ -356,7 +399,12 @@ def load_raw(scenario: str | Path, _seen: tuple[str, ...] = ()) -> tuple[dict, s
         base = raw.pop("base")
         if not isinstance(base, str):
             raise ConfigError("base", base, "the name of a preset or the path of a TOML file")
+        named = base
         base = _resolve_base(base, folder)
+        if base not in preset_names() and not Path(base).is_file():
+            near = difflib.get_close_matches(named, preset_names(), n=3, cutoff=0.6)
+            hint = f"; did you mean {', '.join(repr(n) for n in near)}?" if near else f" (presets: {', '.join(preset_names())})"
+            raise ConfigError("base", named, f"a preset or a TOML file ('{base}' is neither){hint}")
         if base in _seen or str(Path(base).resolve()) in _seen_paths(_seen):
             raise ConfigError("base", base, "a scenario that does not (indirectly) start from itself")
         if len(_seen) >= MAX_BASE_DEPTH:

@@ -33,6 +33,7 @@ flown again); a folder that holds another spec is refused.
 
 from __future__ import annotations
 
+import difflib
 import functools
 import hashlib
 import itertools
@@ -52,17 +53,9 @@ import numpy as np
 
 from ..errors import ConfigError, OutputError, ScenarioNotFound
 from ..io.outputs import TMP_PREFIX, acquire_lock, atomic_path, held_outputs, write_text
-from ..scenario.config import all_keys, apply_overrides, from_dict, load_raw, merge_raw, toml_value
+from ..scenario.config import ROTOR_INDEX, all_keys, apply_overrides, from_dict, load_raw, merge_raw, toml_value
 from ..sim.callback import is_import_path, load_controller
 
-# a campaign key that is no scenario key: the rotor (0-3) that gets the faults written for rotor 1
-ROTOR_INDEX = "faults.rotor_index"
-ROTOR_INDEX_DOC = (
-    "campaigns only ([campaign.vary] or set): the rotor (0-3) that gets the rotor faults written for rotor 1 "
-    "(faults.rotor_eps[0], rotor_bias[0], rotor_mode[0], rotor_stuck_value[0], rotor_onset[0]), which swap with that "
-    "rotor's entries; one of 0, 1, 2, 3"
-)
-ROTOR_KEYS = ("rotor_eps", "rotor_bias", "rotor_mode", "rotor_stuck_value", "rotor_onset")
 RANDOM = ("uniform", "normal", "loguniform", "choice")
 GRIDS = ("linspace", "values")
 FORMAT = 1
@@ -188,14 +181,8 @@ class CampaignSpec:
             else:
                 lines.append(f"{v.key}={toml_value(value)}")
         lines += [f"{k}={toml_value(vec)}" for k, vec in vectors.items()]
-        if ROTOR_INDEX in params:  # rotor 1's faults, as written, move to the chosen rotor
-            j = int(params[ROTOR_INDEX])
-            now = apply_overrides(raw, lines).get("faults", {})
-            for key in ROTOR_KEYS:
-                vec = list(now.get(key, _default(f"faults.{key}")))
-                if len(vec) == 4 and j:
-                    vec[0], vec[j] = vec[j], vec[0]
-                    lines.append(f"faults.{key}={toml_value(vec)}")
+        if ROTOR_INDEX in params:  # rotor 1's faults, as written, move to the chosen rotor (acts last)
+            lines.append(f"{ROTOR_INDEX}={int(params[ROTOR_INDEX])}")
         return lines
 
 
@@ -209,6 +196,20 @@ def _default(key: str):
 
 def shipped() -> list[str]:
     return sorted(p.name[:-5] for p in (resources.files("vtolftc") / "campaigns").iterdir() if p.name.endswith(".toml"))
+
+
+def spec_text(spec: str | Path) -> str:
+    """A shipped campaign's TOML (or a spec file's), as written; ScenarioNotFound naming the shipped ones."""
+    name = str(spec)
+    if name in shipped():
+        return (resources.files("vtolftc") / "campaigns" / f"{name}.toml").read_text()
+    if Path(name).is_file():
+        return Path(name).read_text(encoding="utf-8")
+    from ..errors import ScenarioNotFound
+
+    near = difflib.get_close_matches(name, shipped(), n=1)
+    hint = f"; did you mean '{near[0]}'?" if near else ""
+    raise ScenarioNotFound(f"'{name}': no shipped campaign and no file of that name (shipped: {', '.join(shipped())}){hint}")
 
 
 def load_spec(spec: str | Path, overrides: list[str] | None = None) -> CampaignSpec:
@@ -297,8 +298,10 @@ def _vary(name: str, dist) -> Vary:
     m = _INDEXED.match(name)
     key, index = (m.group(1), int(m.group(2))) if m else (name, None)
     if key not in all_keys() and key != ROTOR_INDEX:
+        near = difflib.get_close_matches(key, [*all_keys(), ROTOR_INDEX], n=1, cutoff=0.6)
+        hint = f"; did you mean '{near[0]}'?" if near else ""
         raise ConfigError(
-            where, dist, f"a settable key (see `vtolftc keys`) or {ROTOR_INDEX}, optionally with [i] for a component"
+            where, dist, f"a settable key (see `vtolftc keys`) or {ROTOR_INDEX}, optionally with [i] for a component{hint}"
         )
     if not isinstance(dist, dict):
         raise ConfigError(where, dist, "a table such as { uniform = [0, 1] }")

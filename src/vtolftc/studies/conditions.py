@@ -16,13 +16,14 @@ Every line says the condition, its numbers, whether it holds, and what it means.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 from scipy.linalg import expm
 
 from ..control.rftc import effective_k_a
 from ..model.references import reference_bounds
+from ..model.signals import parse_terms
 from ..scenario.config import Scenario
 from ..sim import records as L
 from ..sim.packing import build_bank, pack_reference
@@ -42,6 +43,7 @@ class Condition:
     numbers: str
     meaning: str
     values: dict = field(default_factory=dict)
+    sufficient: bool = False  # a sufficient condition of the paper's proofs: failing it does not mean the run fails
 
     def __post_init__(self):
         if self.holds is not None:
@@ -50,7 +52,13 @@ class Condition:
 
     def line(self) -> str:
         verdict = {True: "holds", False: "FAILS", None: "n/a"}[self.holds]
-        return f"{self.name:<34} {verdict:<6} {self.numbers}\n{'':<41}{self.meaning}"
+        return f"{self.name:<34} {verdict:<6} {self.numbers}\n{'':<41}{self.meaning}" + (
+            f"\n{'':<41}{SUFFICIENT}" if self.sufficient and self.holds is False else ""
+        )
+
+
+SUFFICIENT = ("sufficient, not necessary: the proof needs it, a flight may not (vtolftc run or compare shows "
+              "whether this one recovers)")  # fmt: skip
 
 
 def varsigma(eps_bar: float) -> float:
@@ -107,16 +115,64 @@ def attitude_period_limit(
 
 @dataclass(frozen=True)
 class Signals:
-    """The scenario's fault and disturbance channels sampled over the horizon (``GRID`` times)."""
+    """The scenario's fault and disturbance channels sampled over the horizon (``GRID`` times), and
+    the wrench-level faults its rotor faults give at hover (``rotor_wrench``)."""
 
     times: np.ndarray
     values: np.ndarray  # (GRID, N_CH), channels ``CH_*``
     after: np.ndarray  # times at or after the first fault onset
+    rotor: RotorWrench | None = None  # None: no rotor fault acts
 
     @classmethod
     def of(cls, scn: Scenario) -> Signals:
         times = np.linspace(0.0, scn.sim.t_final, GRID)
-        return cls(times, build_bank(scn).evaluate(times), times >= scn.faults.first_onset())
+        values = build_bank(scn).evaluate(times)
+        return cls(times, values, times >= scn.faults.first_onset(), rotor_wrench(scn, times, values))
+
+
+@dataclass(frozen=True)
+class RotorWrench:
+    """What rotor faults (13)-(14) are at the wrench level, at hover: every rotor commanded
+    f_h = m g / 4, the mixer (12) (or its x form) maps the lost and added thrusts to
+    T_bar = (1 - eps_w) T_n + T_d,w and a torque tau_w that does not scale with tau_n (Remark 1:
+    rho_tau has the term C (f_1,n + f_3,n), present at tau_n = 0), which adds to rho_a.
+
+    A lost rotor counts as eps_j = 1, one stuck at s as eps_j = 1 - s / f_h (a rotor held in place
+    counts as unfaulted at hover). Away from hover the shares differ: these are the hover values."""
+
+    eps: np.ndarray  # (GRID,) eps_w(t) = sum_j eps_j f_h / (m g)
+    thrust_bias: np.ndarray  # (GRID,) T_d,w(t) = sum_j f_j,d [N]
+    torque: np.ndarray  # (GRID, 3) tau_w(t) = torque rows of (12) applied to (-eps_j f_h + f_j,d) [N m]
+
+
+def rotor_wrench(scn: Scenario, times: np.ndarray, values: np.ndarray) -> RotorWrench | None:
+    """The wrench-level faults of the scenario's rotor faults at hover (``RotorWrench``), or None."""
+    from ..model.actuators import mix
+
+    f, v = scn.faults, scn.model_vehicle()
+    acting = [j for j in range(4) if f.rotor_mode[j] != "ok" or parse_terms(f.rotor_eps[j], "faults")
+              or parse_terms(f.rotor_bias[j], "faults")]  # fmt: skip
+    if not acting:
+        return None
+    f_h = v.mass * v.gravity / 4.0
+    eps = values[:, L.CH_ROTOR_EPS : L.CH_ROTOR_EPS + 4].copy()
+    bias = values[:, L.CH_ROTOR_BIAS : L.CH_ROTOR_BIAS + 4].copy()
+    onsets = f.rotor_onsets()
+    for j, mode in enumerate(f.rotor_mode):
+        on = times >= onsets[j]
+        if mode == "lost":
+            eps[on, j], bias[on, j] = 1.0, 0.0
+        elif mode == "stuck":
+            eps[on, j], bias[on, j] = 1.0 - f.rotor_stuck_value[j] / f_h, 0.0
+        elif mode == "hold":
+            eps[on, j], bias[on, j] = 0.0, 0.0
+    lost = -eps * f_h + bias  # the thrust each rotor gives less (or more) than commanded at hover
+    torque = np.empty((len(times), 3))
+    w = np.empty(4)
+    for k in range(len(times)):
+        mix(lost[k], scn.vehicle.arm, scn.vehicle.anti_torque, w, scn.vehicle.layout == "x")
+        torque[k] = w[1:]
+    return RotorWrench(eps.sum(axis=1) * f_h / (v.mass * v.gravity), bias.sum(axis=1), torque)
 
 
 def model_mismatch(scn: Scenario) -> list[Condition]:
@@ -140,35 +196,45 @@ def assumption_1(scn: Scenario, sig: Signals) -> list[Condition]:
     """Assumption 1 (16): the bounds in range and the scenario's losses of efficiency below them."""
     c = scn.controller
     after = sig.after
-    eps_sup = float(sig.values[after, L.CH_EPS].max()) if after.any() else 0.0
+    eps = sig.values[:, L.CH_EPS] + (sig.rotor.eps if sig.rotor is not None else 0.0)
+    eps_sup = float(eps[after].max()) if after.any() else 0.0
     epst_sup = float(sig.values[after, L.CH_EPS_TAU : L.CH_EPS_TAU + 3].max()) if after.any() else 0.0
     a, b = eps_sup < c.eps_bar, 0.0 <= c.eps_bar < SQRT3 / 3
     d, e = epst_sup < c.eps_bar_tau, 0.0 <= c.eps_bar_tau < 1.0
+    what = "sup eps" if sig.rotor is None else "sup eps (with the rotor faults' eps_w at hover, (12)-(14))"
+    values = {"sup_eps": eps_sup, "eps_bar": c.eps_bar, "eps_bar_max": SQRT3 / 3, "sup_eps_tau": epst_sup,
+              "eps_bar_tau": c.eps_bar_tau, "eps_bar_tau_max": 1.0}  # fmt: skip
+    if sig.rotor is not None:
+        values["sup_eps_rotor_at_hover"] = float(sig.rotor.eps[after].max()) if after.any() else 0.0
     return [
         Condition(
             "Assumption 1 (16)",
             a and b and d and e,
-            f"sup eps = {eps_sup:.4g} {rel(a, '<')} eps_bar = {c.eps_bar:.4g} "
+            f"{what} = {eps_sup:.4g} {rel(a, '<')} eps_bar = {c.eps_bar:.4g} "
             f"({'in' if b else 'not in'} [0, sqrt(3)/3 = {SQRT3 / 3:.4f})); "
             f"sup eps_i = {epst_sup:.4g} {rel(d, '<')} eps_bar_tau = {c.eps_bar_tau:.4g} ({'in' if e else 'not in'} [0, 1))",
             "the scenario's loss of efficiency stays inside the bounds the law is built for",
-            {"sup_eps": eps_sup, "eps_bar": c.eps_bar, "eps_bar_max": SQRT3 / 3, "sup_eps_tau": epst_sup,
-             "eps_bar_tau": c.eps_bar_tau, "eps_bar_tau_max": 1.0},
+            values,
         )
     ]
 
 
-def rotor_faults(scn: Scenario) -> list[Condition]:
-    """A note, when rotor-level faults (13)-(14) act: Assumptions 1-2 do not bound them."""
-    f = scn.faults
-    if f.rotor_eps == (0.0,) * 4 and f.rotor_bias == (0.0,) * 4 and all(m == "ok" for m in f.rotor_mode):
+def rotor_faults(scn: Scenario, sig: Signals) -> list[Condition]:
+    """A note, when rotor-level faults (13)-(14) act: what they are at the wrench level at hover."""
+    w = sig.rotor
+    if w is None:
         return []
+    after = sig.after if sig.after.any() else np.ones_like(sig.after)
     return [
         Condition(
-            "Assumption 1-2, rotor faults",
+            "rotor faults at the wrench level",
             None,
-            "rotor-level faults (13)-(14) are present",
-            "their effect on the wrench depends on the commanded wrench; they are not in these bounds",
+            f"at hover (every rotor at m g / 4), (12)-(14) give sup eps_w = {float(w.eps[after].max()):.4g}, "
+            f"sup|T_d,w| = {float(np.abs(w.thrust_bias).max()):.4g} N and sup|tau_w| = {_v(np.abs(w.torque).max(axis=0))} N m",
+            "Assumption 1 takes eps_w into sup eps, Assumption 2 takes T_d,w into rho_p and tau_w into rho_a "
+            "(Remark 1: the loss of a rotor's thrust is also a torque, at tau_n = 0); away from hover the shares differ",
+            {"sup_eps_w": float(w.eps[after].max()), "sup_thrust_bias_w": float(np.abs(w.thrust_bias).max()),
+             "sup_torque_w": np.abs(w.torque).max(axis=0)},  # fmt: skip
         )
     ]
 
@@ -177,10 +243,12 @@ def assumption_2(scn: Scenario, sig: Signals) -> list[Condition]:
     """Assumption 2 (17): the biases and disturbances within bar rho_p and bar rho_a."""
     c, m = scn.controller, scn.model_vehicle().mass
     s = sig.values
-    td_sup = float(np.abs(s[:, L.CH_T_D]).max())
+    w = sig.rotor
+    td_sup = float(np.abs(s[:, L.CH_T_D] + (w.thrust_bias if w is not None else 0.0)).max())
     df_sup = np.abs(s[:, L.CH_D_F : L.CH_D_F + 3]).max(axis=0)
     rho_p_sup = (td_sup + df_sup) / m
-    rho_a_sup = np.abs(s[:, L.CH_TAU_D : L.CH_TAU_D + 3] + s[:, L.CH_D_TAU : L.CH_D_TAU + 3]).max(axis=0)
+    tau = s[:, L.CH_TAU_D : L.CH_TAU_D + 3] + s[:, L.CH_D_TAU : L.CH_D_TAU + 3] + (w.torque if w is not None else 0.0)
+    rho_a_sup = np.abs(tau).max(axis=0)
     rp, ra = np.array(c.rho_p), np.array(c.rho_a)
     p_ok, a_ok = bool(np.all(rho_p_sup <= rp)), bool(np.all(rho_a_sup <= ra))
     return [
@@ -325,15 +393,20 @@ def evaluate(scn: Scenario) -> list[Condition]:
     """Every condition for ``scn`` (flown by the controller section as it stands), in the paper's order;
     each written in the vehicle the law knows (``Scenario.model_vehicle``)."""
     sig = Signals.of(scn)
-    return (
+    conds = (
         model_mismatch(scn)
         + assumption_1(scn, sig)
-        + rotor_faults(scn)
+        + rotor_faults(scn, sig)
         + assumption_2(scn, sig)
         + proposition_2(scn)
         + initial_pitch(scn)
         + attitude_period(scn)
     )
+    # the assumptions and Propositions 2-3 are what the paper's proofs need: sufficient, not necessary
+    return [replace(c, sufficient=True) if c.name.startswith(SUFFICIENT_CONDITIONS) else c for c in conds]
+
+
+SUFFICIENT_CONDITIONS = ("Assumption", "(24)", "(25)", "(29)")
 
 
 def _v(x) -> str:

@@ -31,6 +31,11 @@ def report(run_dir: str | Path) -> Path:
 
     d = Path(run_dir)
     metrics_path, scn_path = d / "metrics.json", d / "scenario.toml"
+    if d.is_dir() and (d / "campaign.json").is_file():
+        raise OutputError(f"'{d}': a campaign folder, not a run folder: `vtolftc campaign report {d}` writes its REPORT.md")
+    if d.is_dir() and (d / "COMPARE.md").is_file():
+        raise OutputError(f"'{d}': a compare folder (its COMPARE.md is its report); `vtolftc report {d}/CONTROLLER` "
+                          "reports one of its runs")  # fmt: skip
     if not d.is_dir() or not metrics_path.is_file() or not scn_path.is_file():
         raise OutputError(f"'{d}': not a run folder (it needs the metrics.json and scenario.toml of `vtolftc run`)")
     try:

@@ -124,3 +124,40 @@ def test_the_docs_controller_table_is_the_registry():
     rows = [line for line in section.splitlines() if line.startswith("| `")]
     table = [tuple(cell.strip().strip("`") for cell in row.strip("|").split("|")) for row in rows]
     assert table == [(n, c.law, c.description) for n, c in CONTROLLERS.items()]
+
+
+def _compiled_closure(modules: dict) -> set[str]:
+    """The modules that hold compiled code (they import numba's njit or the package's kernel, leaf or
+    allocating decorators), and every module of the package they import, directly or not."""
+    compiled = set()
+    deps = {}
+    for m, p in modules.items():
+        deps[m] = {t for t, _ in _imports(m, p, modules) if t in modules}
+        for node in ast.walk(ast.parse(p.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module and any(
+                (node.module.endswith("_jit") and a.name in ("kernel", "leaf", "allocating"))
+                or (node.module == "numba" and a.name == "njit")
+                for a in node.names
+            ):
+                compiled.add(m)
+    seen, todo = set(), list(compiled)
+    while todo:
+        m = todo.pop()
+        if m not in seen:
+            seen.add(m)
+            todo += deps[m]
+    return seen
+
+
+def test_the_files_left_out_of_the_compile_cache_key_hold_nothing_compiled_code_reads():
+    """``_jit.UNCOMPILED`` is left out of the cache's source hash: none of its modules may hold compiled
+    code or be imported by a module that does, or an edit there would leave stale compiled code."""
+    from vtolftc._jit import UNCOMPILED, hashed
+
+    modules = _modules()
+    closure = _compiled_closure(modules)
+    assert "vtolftc.sim.loop" in closure and "vtolftc.sim.records" in closure and "vtolftc.control.rftc" in closure
+    left_out = {m for m, p in modules.items() if not hashed(p.relative_to(PKG))}
+    assert left_out and {m.split(".")[1] for m in left_out} >= {"studies", "io"}
+    assert closure & left_out == set(), sorted(closure & left_out)
+    assert all(not hashed(Path(u)) for u in UNCOMPILED)

@@ -4,11 +4,20 @@ A mutation no test notices is a missing test. (Not listed: clipping the allocato
 [4 f_min, 4 f_max] before sharing it out is an equivalent mutant: the rotors' final clip gives the
 same thrusts, cut flag and unallocated wrench without it.) Each case copies the package, applies one change
 to its source (the text must be found exactly once, so the list follows the code), and runs the
-named tests on the copy in a subprocess with its own compile cache; the unmutated copy must pass
-the same tests, so a failure is the mutation's and not the harness's.
+named tests on the copy in a subprocess; the unmutated copy must pass the same tests the same way,
+so a failure is the mutation's and not the harness's, and a mutant counts as caught only when a
+test fails on an assertion (not on an error of the harness or the mode).
+
+Two ways of running a copy, so that no copy compiles the package cold (a cold compile is 20-30 s):
+a mutation of compiled code runs its tests with numba's JIT off (``NUMBA_DISABLE_JIT=1``: the same
+source executed by Python, the tests named here take well under a second to a few seconds that
+way); a mutation of a module that holds no compiled code (``vtolftc._jit.UNCOMPILED``: the compile
+cache's key leaves it out) runs compiled, on a copy of the unmutated copy's compile cache, which
+starts from this session's own.
 """
 
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -27,7 +36,7 @@ MUTATIONS = [
         "control/rftc.py",
         "    g2 = abs(ratio)\n",
         "    g2 = 0.0 * abs(ratio)\n",
-        [f"{LAW}::test_compiled_torque_matches_numpy_transcription"],
+        [f"{LAW}::test_compiled_torque_matches_numpy_transcription[stop]"],
     ),
     (
         "finite-difference second derivative := 0",
@@ -126,7 +135,7 @@ MUTATIONS = [
         "sim/loop.py",
         "            allocated(cp, cs, cveh, h_ctrl, unalloc)",
         "            pass",
-        ["tests/test_stepping.py::test_replaying_logged_states_gives_the_logged_rotor_commands"],
+        ["tests/test_stepping.py::test_replaying_logged_states_gives_the_logged_rotor_commands[indi-start1]"],
     ),
     (
         "sensor delay ring bypassed",
@@ -189,11 +198,20 @@ MUTATIONS = [
 RUNNER = (
     "import sys, vtolftc, pytest; "
     "assert vtolftc.__file__.startswith(sys.argv[1]), vtolftc.__file__; "
-    "sys.exit(pytest.main(['-q', '-x', '-p', 'no:cacheprovider', *sys.argv[2:]]))"
+    "sys.exit(pytest.main(['-q', '-x', '-p', 'no:cacheprovider', '-o', 'addopts=', *sys.argv[2:]]))"
 )
 
 
-def _run_on_copy(tmp_path: Path, mutation: tuple | None, tests: list[str]) -> subprocess.CompletedProcess:
+def compiled(rel: str) -> bool:
+    """Whether a file of the package (its path under vtolftc/) can change compiled code."""
+    from vtolftc._jit import hashed
+
+    return hashed(Path(rel))
+
+
+def _run_on_copy(tmp_path: Path, mutation: tuple | None, tests: list[str], jit: bool, cache: Path | None = None):
+    """The named tests on a copy of the package (with ``mutation`` applied): compiled on a copy of
+    ``cache`` when ``jit``, else with numba's JIT off."""
     src = tmp_path / "src"
     shutil.copytree(ROOT / "src" / "vtolftc", src / "vtolftc", ignore=shutil.ignore_patterns("__pycache__"))
     if mutation is not None:
@@ -204,6 +222,10 @@ def _run_on_copy(tmp_path: Path, mutation: tuple | None, tests: list[str]) -> su
         path.write_text(text.replace(old, new))
     env = dict(os.environ, PYTHONPATH=str(src), VTOLFTC_CACHE_DIR=str(tmp_path / "cache"))
     env.pop("NUMBA_DISABLE_JIT", None)
+    if not jit:
+        env["NUMBA_DISABLE_JIT"] = "1"
+    elif cache is not None and cache.is_dir():
+        shutil.copytree(cache, tmp_path / "cache" / cache.name)
     return subprocess.run(
         [sys.executable, "-c", RUNNER, str(src), *tests],
         cwd=ROOT,
@@ -216,25 +238,41 @@ def _run_on_copy(tmp_path: Path, mutation: tuple | None, tests: list[str]) -> su
 
 @pytest.fixture(scope="module")
 def outcomes(tmp_path_factory):
-    """Every copy (the unmutated one first) run two at a time: each compiles the package cold."""
+    """Every copy run two at a time; the unmutated ones first (one with the JIT off, one compiled whose
+    cache the compiled mutants then start from)."""
     from concurrent.futures import ThreadPoolExecutor
 
-    jobs = {"unmutated": (None, sorted({t for m in MUTATIONS for t in m[4]}))}
-    jobs.update({m[0]: ((m[1], m[2], m[3]), m[4]) for m in MUTATIONS})
+    from vtolftc._jit import CACHE_FOLDER
+
+    by_mode = {jit: sorted({t for m in MUTATIONS if compiled(m[1]) != jit for t in m[4]}) for jit in (False, True)}
     with ThreadPoolExecutor(max_workers=2) as pool:
-        futures = {
-            name: pool.submit(_run_on_copy, tmp_path_factory.mktemp("mutant"), mutation, tests)
-            for name, (mutation, tests) in jobs.items()
+        first = {
+            "unmutated, compiled": pool.submit(_run_on_copy, tmp_path_factory.mktemp("u"), None, by_mode[True], True,
+                                               CACHE_FOLDER),  # fmt: skip
+            "unmutated, JIT off": pool.submit(_run_on_copy, tmp_path_factory.mktemp("u"), None, by_mode[False], False),
         }
-        return {name: f.result() for name, f in futures.items()}
+        python = {m[0]: pool.submit(_run_on_copy, tmp_path_factory.mktemp("m"), m[1:4], m[4], False)
+                  for m in MUTATIONS if compiled(m[1])}  # fmt: skip
+        warm = first["unmutated, compiled"].result()
+        base = tmp_path_factory.getbasetemp()
+        cache = next((p.parent for p in base.glob("u*/cache/*/") if p.is_dir()), None)
+        cached = {m[0]: pool.submit(_run_on_copy, tmp_path_factory.mktemp("m"), m[1:4], m[4], True, cache)
+                  for m in MUTATIONS if not compiled(m[1])}  # fmt: skip
+        out = {"unmutated, compiled": warm, **{k: f.result() for k, f in {**first, **python, **cached}.items()}}
+    return out
 
 
-def test_the_unmutated_copy_passes_every_mutation_test(outcomes):
-    out = outcomes["unmutated"]
+@pytest.mark.parametrize("mode", ["unmutated, compiled", "unmutated, JIT off"])
+def test_the_unmutated_copy_passes_every_mutation_test(outcomes, mode):
+    out = outcomes[mode]
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+
+
+FAILED_ON_ASSERT = re.compile(r"^E\s+(assert\b|AssertionError|Failed:)", re.M)
 
 
 @pytest.mark.parametrize("name, rel, old, new, tests", MUTATIONS, ids=[m[0] for m in MUTATIONS])
 def test_the_mutation_is_caught(outcomes, name, rel, old, new, tests):
     out = outcomes[name]
     assert out.returncode == 1, f"{name}: expected failing tests, got exit {out.returncode}\n{out.stdout[-3000:]}"
+    assert FAILED_ON_ASSERT.search(out.stdout), f"{name}: the tests failed, but not on an assertion\n{out.stdout[-3000:]}"

@@ -155,7 +155,10 @@ def test_keys_lists_the_campaign_rotor_index(capsys):
     assert "faults.rotor_index = 0" in out and "metrics.settle_time = 10.0" in out
 
 
-def test_first_contact_messages(capsys):
+def test_first_contact_messages(capsys, monkeypatch):
+    import vtolftc.cli
+
+    monkeypatch.setattr(vtolftc.cli, "_COMPILE_SAID", False)  # whatever ran before in this process
     stream = _Tty()
     TerminalProgress("x", stream=stream, compiling=True)
     TerminalProgress("x", stream=stream, compiling=True)

@@ -170,52 +170,52 @@ class Gain:
 
 def test_a_python_controller_with_literal_arguments_is_recorded_and_reruns(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
-    (tmp_path / "ownlaws.py").write_text(MODULE)
-    text = "ownlaws:Gain(k_p=[4, 4, 6], k_att=30.0)"
+    (tmp_path / "trustlaws_a.py").write_text(MODULE)
+    text = "trustlaws_a:Gain(k_p=[4, 4, 6], k_att=30.0)"
     assert main(["run", "quad-rotor-fault", "--controller", text, "--out", "a", *FAST]) == EXIT_OK
     assert load_scenario(tmp_path / "a").controller.name == text  # the canonical text, recorded
-    other = ["run", "quad-rotor-fault", "--controller", "ownlaws:Gain(k_p=[1, 1, 1], k_att=30.0)", "--out", "o", *FAST]
+    other = ["run", "quad-rotor-fault", "--controller", "trustlaws_a:Gain(k_p=[1, 1, 1], k_att=30.0)", "--out", "o", *FAST]
     assert main(other) == EXIT_OK
     assert main(["run", "a", "--out", "b", "--no-plots"]) == EXIT_OK
     assert _metrics(tmp_path / "b") == _metrics(tmp_path / "a") != _metrics(tmp_path / "o")  # the arguments flew
-    for bad, words in (("ownlaws:Gain(katt=300)", "did you mean 'k_att'?"),
-                       ("ownlaws:Gain(k=open('x'))", "Python literals"),
-                       ("ownlaws:Gain(1, 2, 3, 4)", "arguments Gain(scenario, ...) accepts"),
-                       ("ownlaws:Gain(k_p=[1,", "module:factory")):  # fmt: skip
+    for bad, words in (("trustlaws_a:Gain(katt=300)", "did you mean 'k_att'?"),
+                       ("trustlaws_a:Gain(k=open('x'))", "Python literals"),
+                       ("trustlaws_a:Gain(1, 2, 3, 4)", "arguments Gain(scenario, ...) accepts"),
+                       ("trustlaws_a:Gain(k_p=[1,", "module:factory")):  # fmt: skip
         capsys.readouterr()
         assert main(["run", "quad-rotor-fault", "--controller", bad, "--out", "x", *FAST]) == EXIT_USAGE
         err = [ln for ln in capsys.readouterr().err.splitlines() if not ln.startswith("vtolftc: warning:")]
         assert len(err) == 1 and words in err[0] and "Traceback" not in err[0], err
-    (tmp_path / "ownlaws.py").unlink()  # gone at rerun: one line naming the import path
-    monkeypatch.delitem(sys.modules, "ownlaws")
+    (tmp_path / "trustlaws_a.py").unlink()  # gone at rerun: one line naming the import path
+    monkeypatch.delitem(sys.modules, "trustlaws_a")  # imported by the runs above, in this process
     capsys.readouterr()
     assert main(["run", "a", "--out", "c", "--no-plots"]) == EXIT_USAGE
     err = [ln for ln in capsys.readouterr().err.splitlines() if not ln.startswith("vtolftc: warning:")]
-    assert len(err) == 1 and "ownlaws:Gain" in err[0] and "importing 'ownlaws'" in err[0]
+    assert len(err) == 1 and "trustlaws_a:Gain" in err[0] and "importing 'trustlaws_a'" in err[0]
     assert not (tmp_path / "c").exists()
 
 
 def test_compare_flies_python_controllers_with_commas_in_their_arguments(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
-    (tmp_path / "ownlaws.py").write_text(MODULE)
-    names = "se3,ownlaws:Gain(k_p=[4, 4, 6])"
+    (tmp_path / "trustlaws_d.py").write_text(MODULE)
+    names = "se3,trustlaws_d:Gain(k_p=[4, 4, 6])"
     assert main(["compare", "quad-rotor-fault", "--controllers", names, "--out", "cmp", *FAST[:-1]]) == EXIT_OK
-    flown = load_scenario(tmp_path / "cmp" / "ownlaws_Gain_k_p_4_4_6").controller.name
-    assert flown == "ownlaws:Gain(k_p=[4, 4, 6])"
+    flown = load_scenario(tmp_path / "cmp" / "trustlaws_d_Gain_k_p_4_4_6").controller.name
+    assert flown == "trustlaws_d:Gain(k_p=[4, 4, 6])"
 
 
 def test_an_object_handed_to_simulate_is_recorded_as_such_and_does_not_fly_again_by_itself(tmp_path, monkeypatch):
     monkeypatch.syspath_prepend(str(tmp_path))
-    (tmp_path / "ownlaws2.py").write_text(MODULE)
-    import ownlaws2
+    (tmp_path / "trustlaws_b.py").write_text(MODULE)
+    import trustlaws_b
 
     scn = load_scenario("quad-rotor-fault", ["sim.t_final=0.2"])
-    r = simulate(scn, ownlaws2.Gain(scn))
+    r = simulate(scn, trustlaws_b.Gain(scn))
     assert r.scenario.controller.name == "<python Gain>"
     r.save(tmp_path / "api")
     with pytest.raises(ConfigError, match="controller_spec"):
         simulate(tmp_path / "api")
-    r2 = simulate(scn, ownlaws2.Gain(scn), controller_spec="ownlaws2:Gain")
+    r2 = simulate(scn, trustlaws_b.Gain(scn), controller_spec="trustlaws_b:Gain")
     r2.save(tmp_path / "api2")
     again = simulate(tmp_path / "api2")  # flies the recorded text
     assert np.array_equal(again.log, r2.log)
@@ -250,10 +250,10 @@ def test_law_internal_metrics_are_none_for_the_laws_that_do_not_define_them(tmp_
                 assert m[k] is None and about[k]["meaning"].startswith(NOT_DEFINED), (name, k)
     assert simulate(scn, "rftc").metrics()["u_cz_min"] > 0  # the paper's law: u_c,z of (23), defined
     monkeypatch.syspath_prepend(str(tmp_path))
-    (tmp_path / "ownlaws3.py").write_text(MODULE)
-    import ownlaws3
+    (tmp_path / "trustlaws_c.py").write_text(MODULE)
+    import trustlaws_c
 
-    m = simulate(scn, ownlaws3.Gain(scn)).metrics()
+    m = simulate(scn, trustlaws_c.Gain(scn)).metrics()
     assert all(m[k] is None for k in LAW_METRICS)  # a Python controller has no u_c, no barrier
 
 

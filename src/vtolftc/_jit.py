@@ -5,10 +5,13 @@ compiled code is kept.
 a diverging run ends with a named exit status rather than an exception deep in a kernel.
 
 Compiled code is kept on disk between processes, in a folder named after a hash of the
-whole package's source (every ``.py`` file under ``vtolftc/``). numba's own cache checks only
-the file of the cached function, so after an edit of a callee in another file it would load
-a stale loop; here any edit anywhere in the package gives a new folder, and nothing stale is
-ever run. The folder is the first writable one of: ``$VTOLFTC_CACHE_DIR``,
+package's source (every ``.py`` file under ``vtolftc/`` but those of ``UNCOMPILED``). numba's own
+cache checks only the file of the cached function, so after an edit of a callee in another file
+it would load a stale loop; here any edit of a file compiled code can depend on gives a new
+folder, and nothing stale is ever run. ``UNCOMPILED`` names the folders and modules that hold no
+compiled code and that no compiled module imports (the studies, the files and figures, the
+integrations, the command line: ``tests/test_house.py`` checks it from the imports), so an edit
+there, which cannot change compiled code, keeps the compiled code on disk. The folder is the first writable one of: ``$VTOLFTC_CACHE_DIR``,
 ``$NUMBA_CACHE_DIR/vtolftc``, ``$XDG_CACHE_HOME/vtolftc`` (or ``~/.cache/vtolftc``), and
 ``<tempdir>/vtolftc-cache-<uid>``. Where none is writable, the package compiles in memory in
 every process (about 10 s) and says so once with a ``CacheWarning`` (``notice_if_uncached``).
@@ -31,10 +34,21 @@ from .errors import CacheWarning
 PACKAGE_DIR = Path(__file__).resolve().parent
 
 
+# the parts of the package with no compiled code that no compiled module imports (paths under vtolftc/)
+UNCOMPILED = ("studies", "io", "integrations", "cli.py", "_moved.py")
+
+
+def hashed(rel: Path) -> bool:
+    """Whether a file of the package (its path under ``vtolftc/``) is in ``source_hash``."""
+    return rel.parts[0] not in UNCOMPILED
+
+
 def source_hash() -> str:
-    """SHA-256 of every ``.py`` file of the package (names and contents), hex."""
+    """SHA-256 of every ``.py`` file of the package compiled code can depend on (names and contents), hex."""
     h = hashlib.sha256()
     for path in sorted(PACKAGE_DIR.rglob("*.py")):
+        if not hashed(path.relative_to(PACKAGE_DIR)):
+            continue
         h.update(str(path.relative_to(PACKAGE_DIR)).encode())
         h.update(b"\0")
         h.update(path.read_bytes())

@@ -10,7 +10,7 @@ and state arrays (``N_CTRL``, ``N_CSTATE``) and the two compiled dispatches the 
 * ``allocated(cp, cs, veh, h, unallocated)``: that law's ``allocated`` hook, if it has one.
 
 Both are generated from ``LAWS`` as source text compiled under this file's name, so that numba
-caches them with the package (``vtolftc._jit``: the cache is keyed on the whole package's source,
+caches them with the package (``vtolftc._jit``: the cache is keyed on the package's source,
 this list included).
 """
 

@@ -18,13 +18,13 @@ import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
-from numba import get_num_threads, njit, prange, set_num_threads
+from numba import get_num_threads, set_num_threads
 
-from .._jit import CACHE_FOLDER, notice_if_uncached
+from .._jit import notice_if_uncached
 from ..errors import ConfigError, ConfigTypeError
 from ..scenario.config import Scenario, as_scenario, log_rows
 from . import records as L
-from .loop import init_loop, run_loop
+from .loop import batch_segment, init_loop
 from .packing import pack_run
 from .result import SimulationResult
 from .segments import fly_in_segments
@@ -32,15 +32,6 @@ from .windows import TAIL_S
 
 SEGMENT_SECONDS = 0.2  # wall time per batch segment: how soon a stop request is seen
 TAIL_SECONDS = TAIL_S  # the window of the torque-reversal rate in metrics() (sim.windows)
-
-
-@njit(parallel=True, cache=CACHE_FOLDER is not None, error_model="numpy")
-def _batch_segment(X, SIM, VEH, CVEH, REF, CP, CS, TERMS, START, ONSET, SINCE, RF, LOG, STATS, LP, K_STOP, codes):
-    """Every run i not yet ended advanced to step ``K_STOP[i]`` by ``run_loop``, in parallel."""
-    for i in prange(X.shape[0]):
-        if codes[i] == L.EXIT_RUNNING:
-            codes[i] = run_loop(X[i], SIM[i], VEH[i], CVEH[i], REF[i], CP[i], CS[i], TERMS[i], START[i], ONSET[i],
-                                SINCE[i], RF[i], LOG[i], STATS[i], LP[i], K_STOP[i])  # fmt: skip
 
 
 def _tail_rows(scn: Scenario) -> int:
@@ -159,7 +150,7 @@ def _fly(packed: list, rows: int, stop, tick) -> tuple[list[tuple], float, float
 
     def advance(seg: int) -> None:
         np.minimum(lp[:, L.LOOP_K].astype(np.int64) + seg, n_steps + 1, out=k_stop)
-        _batch_segment(*arrays, log, stats, lp, k_stop, codes)
+        batch_segment(*arrays, log, stats, lp, k_stop, codes)
 
     def interrupt() -> None:
         lp[codes == L.EXIT_RUNNING, L.LOOP_STATUS] = L.EXIT_INTERRUPTED

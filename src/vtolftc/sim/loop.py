@@ -18,9 +18,9 @@ import math
 import types
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
-from .._jit import allocating, kernel, leaf
+from .._jit import CACHE_FOLDER, allocating, kernel, leaf
 from ..control.registry import allocated, control_step
 from ..errors import ConfigTypeError
 from ..model.actuators import ROTOR_HOLD, allocate, rotor_thrusts, unmix
@@ -492,3 +492,13 @@ def loop_with_disturbance(fn):
     steps = njit(error_model="numpy", _nrt=False)(types.FunctionType(_steps_impl.__code__, steps_scope, "steps_user"))
     loop = types.FunctionType(_run_loop_impl.__code__, dict(globals(), _steps=steps), "run_loop_user")
     return njit(error_model="numpy")(loop)
+
+
+@njit(parallel=True, cache=CACHE_FOLDER is not None, error_model="numpy")
+def batch_segment(X, SIM, VEH, CVEH, REF, CP, CS, TERMS, START, ONSET, SINCE, RF, LOG, STATS, LP, K_STOP, codes):
+    """The batch engine's segment (``sim.batch``): every run i not yet ended advanced to step
+    ``K_STOP[i]`` by ``run_loop``, in parallel over numba's threads (``prange``)."""
+    for i in prange(X.shape[0]):
+        if codes[i] == L.EXIT_RUNNING:
+            codes[i] = run_loop(X[i], SIM[i], VEH[i], CVEH[i], REF[i], CP[i], CS[i], TERMS[i], START[i], ONSET[i],
+                                SINCE[i], RF[i], LOG[i], STATS[i], LP[i], K_STOP[i])  # fmt: skip

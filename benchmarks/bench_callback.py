@@ -15,7 +15,7 @@ import time
 import warnings
 
 from vtolftc import load_scenario, simulate
-from vtolftc.control.stepping import Command, Setpoint, State
+from vtolftc.sim.stepping import Command, Setpoint, State
 
 
 class Hover:

@@ -9,7 +9,7 @@ from numpy.testing import assert_allclose
 from vtolftc import load_scenario, simulate
 from vtolftc.model.actuators import ROTOR_HOLD, ROTOR_LOST, ROTOR_STUCK, allocate, mix, rotor_thrusts, unmix
 from vtolftc.sim import records as L
-from vtolftc.sim.run import pack_rotor_faults, pack_vehicle
+from vtolftc.sim.packing import pack_rotor_faults, pack_vehicle
 
 ARM, ANTI, F_MIN, F_MAX = 0.225, 0.0383, 0.0, 5.0
 

@@ -95,20 +95,46 @@ def test_the_package_imports_its_modules_by_their_new_names():
     assert bad == []
 
 
-def test_the_old_module_names_are_the_new_modules_and_load_nothing_early():
-    """``vtolftc.config``, ``vtolftc.layout``, ``vtolftc.batch`` ... are the moved modules themselves;
-    ``vtolftc.simulate`` is still the function; importing the package loads no Matplotlib."""
+def test_the_old_module_names_are_the_new_modules_warn_and_load_nothing_early():
+    """``vtolftc.config``, ``vtolftc.layout``, ``vtolftc.sim.records`` ... are the moved modules themselves
+    and each warns (DeprecationWarning naming the new module); so do the old record prefixes and
+    ``sim.run``'s re-exports; ``vtolftc.simulate`` is still the function; importing the package loads
+    no Matplotlib and warns of nothing."""
     code = (
-        "import sys, vtolftc\n"
+        "import sys, warnings\n"
+        "warnings.simplefilter('error', DeprecationWarning)\n"
+        "import vtolftc\n"
         "assert 'matplotlib' not in sys.modules, 'matplotlib loaded by import vtolftc'\n"
         "from vtolftc._moved import MOVED\n"
         "import importlib\n"
         "for old, new in MOVED.items():\n"
-        "    a, b = importlib.import_module('vtolftc.' + old), importlib.import_module('vtolftc.' + new)\n"
+        "    if old == 'simulate':\n"
+        "        continue  # bound at once: vtolftc.simulate stays the function\n"
+        "    b = importlib.import_module('vtolftc.' + new)\n"
+        "    sys.modules.pop('vtolftc.' + old, None)\n"
+        "    with warnings.catch_warnings(record=True) as w:\n"
+        "        warnings.simplefilter('always')\n"
+        "        a = importlib.import_module('vtolftc.' + old)\n"
         "    assert a is b and a.__spec__.name == 'vtolftc.' + new, (old, new)\n"
+        "    assert any(x.category is DeprecationWarning and 'vtolftc.' + new in str(x.message) for x in w), old\n"
+        "warnings.simplefilter('ignore', DeprecationWarning)\n"
         "from vtolftc.batch import simulate_batch\n"
         "from vtolftc.simulate import pack_vehicle\n"
         "from vtolftc.layout import CO_T\n"
+        "warnings.simplefilter('error', DeprecationWarning)\n"
+        "for name in ('ST_THRUST_MAX', 'S_DT'):\n"
+        "    try:\n"
+        "        getattr(importlib.import_module('vtolftc.base.records'), name)\n"
+        "    except DeprecationWarning as e:\n"
+        "        assert 'STAT_THRUST_MAX' in str(e) or 'SIM_DT' in str(e), e\n"
+        "    else:\n"
+        "        raise AssertionError(name + ' did not warn')\n"
+        "try:\n"
+        "    from vtolftc.sim.run import pack_vehicle\n"
+        "except DeprecationWarning as e:\n"
+        "    assert 'vtolftc.sim.packing' in str(e), e\n"
+        "else:\n"
+        "    raise AssertionError('sim.run.pack_vehicle did not warn')\n"
         "assert callable(vtolftc.simulate) and vtolftc.simulate.__name__ == 'simulate'\n"
         "print('ok')\n"
     )
@@ -156,8 +182,29 @@ def test_the_files_left_out_of_the_compile_cache_key_hold_nothing_compiled_code_
 
     modules = _modules()
     closure = _compiled_closure(modules)
-    assert "vtolftc.sim.loop" in closure and "vtolftc.sim.records" in closure and "vtolftc.control.rftc" in closure
+    assert "vtolftc.sim.loop" in closure and "vtolftc.base.records" in closure and "vtolftc.control.rftc" in closure
     left_out = {m for m, p in modules.items() if not hashed(p.relative_to(PKG))}
     assert left_out and {m.split(".")[1] for m in left_out} >= {"studies", "io"}
     assert closure & left_out == set(), sorted(closure & left_out)
     assert all(not hashed(Path(u)) for u in UNCOMPILED)
+
+
+def test_the_packages_keep_the_layers_docs_architecture_md_states():
+    """Every import (lazy ones too) goes from a package to one below it in the order the architecture
+    page states, or stays inside its own package: no package-level cycle (scenario/ above control/,
+    sim/ above scenario/, base/ at the bottom)."""
+    text = (PKG.parents[1] / "docs" / "architecture.md").read_text()
+    line = next(ln for ln in text.splitlines() if ln.startswith("Layers, bottom to top:"))
+    order = [u.strip().strip("`").rstrip("/") for u in line.split(":", 1)[1].split("<")]
+    modules = _modules()
+    unit = lambda m: m.split(".")[1] if m.count(".") >= 1 else "__init__"  # noqa: E731
+    assert {unit(m) for m in modules} <= set(order) | {"__init__"}, sorted({unit(m) for m in modules} - set(order))
+    upward = []
+    for m, p in modules.items():
+        if p.name == "__init__.py" and m == "vtolftc":
+            continue  # the package's face imports from every layer
+        for target, _ in _imports(m, p, modules):
+            u, t = unit(m), unit(target) if target != "vtolftc" else "__init__"
+            if t in order and u in order and order.index(t) > order.index(u):
+                upward.append(f"{m} ({u}) imports {target} ({t})")
+    assert upward == []

@@ -93,9 +93,8 @@ def test_robust_position_term_obeys_lemma3_in_the_compiled_law(rng):
 def test_finite_difference_estimates_are_exact_on_a_quadratic_command():
     """DERIV_DIFFERENCE: on gamma_c(t) = a t^2 + b t the first difference is 2 a t - a h + b and the
     second 2 a, from the third step on (the first steps give zeros: no history yet)."""
-    from vtolftc.control.registry import N_CSTATE
+    from vtolftc.control.registry import N_CSTATE, pack_controller
     from vtolftc.control.rftc import _estimate_derivatives
-    from vtolftc.sim.run import pack_controller
 
     scn = load_scenario("paper-a", ["sim.dt=1e-3", "sim.control_dt=1e-3"])
     h = scn.sim.control_dt
@@ -118,9 +117,8 @@ def test_derivative_filter_estimates_the_rate_and_acceleration_of_a_slow_command
     """DERIV_FILTER (w_n = 100 rad/s, h = 0.1 ms): on phi_c = sin t, theta_c = 0.5 cos t the estimates
     settle on the true derivatives within the filter's lag (2 zeta / w_n = 0.02 s: 0.02 on a unit rate)
     and the sampling (measured 0.02 on the acceleration at this h, 0.19 at h = 1 ms)."""
-    from vtolftc.control.registry import N_CSTATE
+    from vtolftc.control.registry import N_CSTATE, pack_controller
     from vtolftc.control.rftc import _estimate_derivatives
-    from vtolftc.sim.run import pack_controller
 
     scn = load_scenario("paper-a", ["controller.derivatives='filter'", "sim.dt=1e-4", "sim.control_dt=1e-4"])
     h = scn.sim.control_dt

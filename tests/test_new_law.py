@@ -21,9 +21,9 @@ ROOT = Path(__file__).resolve().parents[1]
 NEW_LAW = '''"""A test law: the SE(3) law's outer loops with a rate damping of its own."""
 
 from .._jit import kernel
-from ..scenario.schema import key
-from ..sim import records as L
-from ..sim.records import Record
+from ..base.schema import key
+from ..base import records as L
+from ..base.records import Record
 from . import se3
 from .common import body_torque
 from .law import Law

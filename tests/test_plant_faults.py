@@ -7,12 +7,12 @@ from conftest import quiet
 from numpy.testing import assert_allclose
 
 from vtolftc import load_scenario, simulate
+from vtolftc.base.expressions import parse_terms
 from vtolftc.model.actuators import mix, rotor_thrusts, unmix
 from vtolftc.model.dynamics import applied_wrench, plant_derivative, rk4_step
 from vtolftc.model.rotation import quat_of, quat_rotation_of
-from vtolftc.model.signals import parse_terms
 from vtolftc.sim import records as L
-from vtolftc.sim.run import pack_rotor_faults, pack_vehicle
+from vtolftc.sim.packing import pack_rotor_faults, pack_vehicle
 
 
 def _veh(inertia=(4.856e-3, 4.856e-3, 8.801e-3)):

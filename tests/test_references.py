@@ -6,7 +6,7 @@ from numpy.testing import assert_allclose
 from vtolftc import load_scenario
 from vtolftc.model.references import reference_of
 from vtolftc.sim import records as L
-from vtolftc.sim.run import pack_reference
+from vtolftc.sim.packing import pack_reference
 
 
 def _check(ref):

@@ -14,10 +14,10 @@ import pytest
 from conftest import quiet
 
 from vtolftc import ExitStatus, load_scenario, simulate
+from vtolftc.base.expressions import parse_terms
+from vtolftc.base.outputs import LOCK_NAME, MANIFEST_NAME, OutputFolder, write_text
 from vtolftc.cli import EXIT_ENDED_EARLY, EXIT_OK, EXIT_USAGE, main
 from vtolftc.errors import ConfigError, ConfigTypeError, OutputError, ScenarioNotFound, ScenarioWarning
-from vtolftc.io.outputs import LOCK_NAME, MANIFEST_NAME, OutputFolder, write_text
-from vtolftc.model.signals import parse_terms
 from vtolftc.scenario.config import Scenario, Sim, Vehicle
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from vtolftc import ConfigError, load_scenario
+from vtolftc.base.schema import Spec
 from vtolftc.errors import ScenarioNotFound
 from vtolftc.scenario import config
-from vtolftc.scenario.schema import Spec
 from vtolftc.scenario.sections import ControllerSection, Sim, Vehicle
 
 

@@ -7,7 +7,7 @@ import pytest
 from vtolftc import ConfigError, Controller, load_scenario, simulate
 from vtolftc.model.sensors import gauss, measure, pack_sensors
 from vtolftc.sim import records as L
-from vtolftc.sim.run import pack_sim
+from vtolftc.sim.packing import pack_sim
 
 
 def test_exact_model_ignores_every_sensor_figure_bit_for_bit():

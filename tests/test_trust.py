@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 from vtolftc import Controller, load_scenario, simulate
+from vtolftc.base.outputs import LOCK_NAME, MANIFEST_NAME, OutputFolder, write_text, writer
 from vtolftc.cli import EXIT_OK, EXIT_USAGE, main
 from vtolftc.control.registry import CONTROLLERS
 from vtolftc.errors import ConfigError, ScenarioWarning
-from vtolftc.io.outputs import LOCK_NAME, MANIFEST_NAME, OutputFolder, write_text, writer
 from vtolftc.sim.metric_defs import LAW_METRICS, NOT_DEFINED
 from vtolftc.sim.result import SimulationResult
 from vtolftc.sim.run import control_at

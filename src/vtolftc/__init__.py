@@ -13,11 +13,11 @@ Typical use::
 
 import sys
 
-from .control.stepping import Command, Controller, Setpoint, State, plant_step
 from .errors import ConfigError, VtolftcError
 from .scenario.config import Scenario, load_scenario, preset_names
 from .sim.result import ExitStatus, SimulationResult
 from .sim.run import simulate
+from .sim.stepping import Command, Controller, Setpoint, State, plant_step
 
 __all__ = [
     "Command",
@@ -39,3 +39,7 @@ __version__ = "0.1.0"
 from . import _moved  # noqa: E402 - the modules' old names, once the package is imported
 
 _moved.install(sys.modules[__name__])
+
+
+def __getattr__(name: str):  # vtolftc.config and the other old module names: they warn, then work
+    return _moved.attribute(name)

@@ -33,9 +33,9 @@ import traceback
 import warnings
 from pathlib import Path
 
+from .base.outputs import folder_name  # noqa: F401 - the command line's folders, named as every writer names them
 from .errors import VtolftcError, VtolftcWarning
 from .io import fmt
-from .io.outputs import folder_name  # noqa: F401 - the command line's folders, named as every writer names them
 
 EXIT_OK = 0
 EXIT_INTERNAL = 1
@@ -272,10 +272,10 @@ class TerminalProgress:
 
 
 def cmd_run(args, stop: StopFlag) -> int:
+    from .base.outputs import OutputFolder, writer
     from .control import python_spec
     from .errors import ConfigError
     from .io import plots
-    from .io.outputs import OutputFolder, writer
     from .scenario.config import load_scenario
     from .sim.result import EXPORT_FORMATS
     from .sim.run import simulate
@@ -533,8 +533,8 @@ def cmd_animate(args, stop: StopFlag) -> int:
 
 
 def cmd_plot(args, stop: StopFlag) -> int:
+    from .base.outputs import OutputFolder
     from .io import plots
-    from .io.outputs import OutputFolder
     from .sim.result import SimulationResult
 
     result = SimulationResult.load(args.run_dir)

@@ -1,2 +1,2 @@
-"""Control laws. Each law is a compiled step function over flat arrays (``vtolftc.sim.records``);
+"""Control laws. Each law is a compiled step function over flat arrays (``vtolftc.base.records``);
 ``vtolftc.control.registry`` names them for the Python side."""

@@ -10,7 +10,7 @@ name (``Law.selectable`` is False): ``simulate(scenario, controller=obj)`` flies
 from __future__ import annotations
 
 from .._jit import kernel
-from ..sim import records as L
+from ..base import records as L
 from .law import Law
 
 PARAMS = L.law_params()  # none

@@ -31,10 +31,10 @@ from __future__ import annotations
 import math
 
 from .._jit import kernel
+from ..base import records as L
+from ..base.records import Record
+from ..base.schema import key
 from ..errors import ConfigError
-from ..scenario.schema import key
-from ..sim import records as L
-from ..sim.records import Record
 from . import se3
 from .common import derivative_filter
 from .law import Law

@@ -45,9 +45,9 @@ from __future__ import annotations
 import math
 
 from .._jit import kernel
-from ..scenario.schema import key
-from ..sim import records as L
-from ..sim.records import Record
+from ..base import records as L
+from ..base.records import Record
+from ..base.schema import key
 from . import se3
 from .common import body_torque, gyroscopic
 from .law import Law

@@ -10,7 +10,7 @@ Adding a law (checklist; ``tests/test_controllers.py`` flies every law of the re
 ``tests/test_new_law.py`` follows this checklist in a copy of the package):
 
 1. In ``vtolftc/control/<name>.py``, declare its records over the flat arrays of
-   ``vtolftc.sim.records``: parameters ``C_* = PARAMS.field(width)`` on ``PARAMS = records.law_params()``
+   ``vtolftc.base.records``: parameters ``C_* = PARAMS.field(width)`` on ``PARAMS = records.law_params()``
    (they follow the header ``C_KIND``, ``C_UCZ_STOP``, ``C_BARRIER_STOP``), state
    ``CS_* = STATE.field(width)`` on ``STATE = records.law_state()`` (zero before the first step).
 2. Write its step kernel ``name_step(x, t, ref, veh, cp, cs, h, wk, vw, out)`` (``@kernel``: no
@@ -41,7 +41,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from ..sim.records import Record
+from ..base.records import Record
 
 OUTPUT_LEVELS = ("wrench",)  # the cascade levels a law may output: thrust and body torque
 
@@ -90,7 +90,7 @@ class Law:
             the rotor allocator cut the command (actuator feedback), or None.
         check: ``check(scenario)`` raising ConfigError for keys that do not go together, or None.
         size: ``size(c, raw, model, actuators, sim, plant)`` -> {key: (value, why)}: the keys it
-            derives from the airframe with ``controller.sizing = "airframe"`` (``vtolftc.scenario.sizing``),
+            derives from the airframe with ``controller.sizing = "airframe"`` (``vtolftc.control.sizing``),
             or None.
         variants: further named controllers flying this law with other keys.
         outputs: the law's own names of the shared output series it writes something else into,

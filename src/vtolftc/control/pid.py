@@ -20,9 +20,9 @@ from __future__ import annotations
 import math
 
 from .._jit import kernel
+from ..base import records as L
+from ..base.schema import key
 from ..model.rotation import euler_quat, quat_to_rotation, rotation_to_euler
-from ..scenario.schema import key
-from ..sim import records as L
 from .common import body_torque, desired_rotation
 from .law import Law
 

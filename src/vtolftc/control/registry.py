@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._jit import kernel
-from ..sim import records as L
+from ..base import records as L
 from .law import Law, PackContext
 
 # The modules of vtolftc.control that declare a law (``LAW = Law(...)``), in the order of their codes.

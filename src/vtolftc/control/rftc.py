@@ -46,6 +46,8 @@ from dataclasses import replace
 import numpy as np
 
 from .._jit import kernel, leaf
+from ..base import records as L
+from ..base.schema import SQRT3_3, key
 from ..errors import ConfigError
 from ..model.rotation import (
     quat_to_rotation,
@@ -55,8 +57,6 @@ from ..model.rotation import (
     theta_matrix,
     wrap_angle,
 )
-from ..scenario.schema import SQRT3_3, key
-from ..sim import records as L
 from .common import derivative_filter, gyroscopic
 from .law import Law, Variant
 
@@ -403,7 +403,7 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     the command's derivatives, the barrier manifold (26), varpi (27) and the torque (28).
 
     Args:
-        x: plant state (N_X,), see ``vtolftc.sim.records``.
+        x: plant state (N_X,), see ``vtolftc.base.records``.
         t: time [s].
         ref: reference output (N_REFOUT,) at ``t``.
         veh: vehicle parameters (N_VEH,).
@@ -663,8 +663,8 @@ def check(scn) -> None:
 
 
 def size(c, raw, model, actuators, sim, plant) -> dict:
-    """The practical law's vehicle-dependent keys not set in ``raw``, from the airframe (``vtolftc.scenario.sizing``)."""
-    from ..scenario.sizing import size as size_from_airframe
+    """The practical law's vehicle-dependent keys not set in ``raw``, from the airframe (``vtolftc.control.sizing``)."""
+    from .sizing import size as size_from_airframe
 
     return size_from_airframe(c, raw, model, actuators, sim, plant=plant)
 

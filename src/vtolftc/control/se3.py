@@ -17,9 +17,9 @@ for any F_des != 0, as RotorPy's is (F_des,z <= 0 asks for an upside-down attitu
 from __future__ import annotations
 
 from .._jit import kernel
+from ..base import records as L
+from ..base.schema import key
 from ..model.rotation import quat_to_rotation, rotation_to_euler
-from ..scenario.schema import key
-from ..sim import records as L
 from .common import body_torque, desired_rotation
 from .law import Law
 

@@ -9,7 +9,7 @@
 ``rotor_pos``, C = k_m / k_eta, rotor limits k_eta w_min^2, k_eta w_max^2 and the motor time
 constant ``tau_m``. The law's parameters come from the ``base`` scenario, by default
 ``airframe-fault``, which sizes them from that vehicle and from ``control_dt``
-(``controller.sizing = "airframe"``, ``vtolftc.scenario.sizing``); ``overrides`` (``--set`` lines) win.
+(``controller.sizing = "airframe"``, ``vtolftc.control.sizing``); ``overrides`` (``--set`` lines) win.
 
 ``from_rotorpy(controller, quad_params)`` goes the other way: any RotorPy controller (an object with
 ``update(t, state, flat_output)``, as RotorPy's ``SE3Control``) as a vtolftc Python controller, flown
@@ -33,10 +33,10 @@ import math
 
 import numpy as np
 
-from ..control.stepping import Controller, Setpoint, State
 from ..errors import ConfigError, ConfigTypeError
 from ..model.rotation import quat_of, theta_of
 from ..scenario.config import load_scenario
+from ..sim.stepping import Controller, Setpoint, State
 
 REQUIRED = (
     "mass", "Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz", "num_rotors", "rotor_pos", "rotor_directions",
@@ -140,7 +140,7 @@ class RotorPyController:
             jerk=fo.get("x_dddot", np.zeros(3)), snap=fo.get("x_ddddot", np.zeros(3)),
         )  # fmt: skip
         cmd = self.controller.step(float(t), s, sp, quat_order="xyzw")
-        from ..sim import records as L
+        from ..base import records as L
 
         out = cmd.diagnostics
         w_, x_, y_, z_ = quat_of(out[L.CO_GC : L.CO_GC + 3])
@@ -181,7 +181,7 @@ class FromRotorPy:
         self.name = name or type(controller).__name__
 
     def step(self, t, state, sp):
-        from ..control.stepping import Command
+        from ..sim.stepping import Command
 
         w, x, y, z = state.quaternion
         st = {"x": np.asarray(state.position), "v": np.asarray(state.velocity), "q": np.array([x, y, z, w]),

@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..base.outputs import OutputFolder, atomic_path
 from ..errors import ConfigError, OutputError
 from .mpl import pyplot
-from .outputs import OutputFolder, atomic_path
 
 MAX_FRAMES = 200
 FPS = 15

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..base.outputs import atomic_path
 from ..sim.result import SimulationResult
 from .mpl import LazyPyplot
-from .outputs import atomic_path
 
 plt = LazyPyplot()  # matplotlib.pyplot, imported when the first figure is drawn
 

@@ -25,7 +25,7 @@ Two rotor layouts (``vehicle.layout``), D the distance from the centre to each r
 from __future__ import annotations
 
 from .._jit import leaf
-from ..sim import records as L
+from ..base import records as L
 
 ROTOR_OK = 0
 ROTOR_STUCK = 1  # locked at a given thrust from its onset

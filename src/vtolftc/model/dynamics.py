@@ -1,6 +1,6 @@
 """Plant (4)-(7), actuator faults (8)-(9) and (12)-(14), and the fixed-step RK4 integrator.
 
-The plant state is ``x = [p, v, q, omega]`` (13,), see ``vtolftc.sim.records``: position and
+The plant state is ``x = [p, v, q, omega]`` (13,), see ``vtolftc.base.records``: position and
 velocity in the earth frame (z up), the body-to-earth unit quaternion (scalar first) and the
 body rates. Thrust acts along body z. The disturbance force d_f is in the earth frame (5),
 the disturbance torque d_tau in the body frame (7).
@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 
 from .._jit import leaf
-from ..sim import records as L
+from ..base import records as L
 from .actuators import mix, rotor_thrusts
 from .rotation import quat_to_rotation
 from .signals import eval_channels

@@ -23,7 +23,7 @@ import math
 import numpy as np
 
 from .._jit import leaf
-from ..sim import records as L
+from ..base import records as L
 
 REFERENCE_KINDS = {"hover": 0, "circle": 1, "figure8": 2}
 YAW_KINDS = {"constant": 0, "ramp": 1}

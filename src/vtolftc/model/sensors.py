@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from .._jit import leaf
-from ..sim import records as L
+from ..base import records as L
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 _M1 = np.uint64(0xBF58476D1CE4E5B9)

@@ -30,7 +30,7 @@ import numpy as np
 from scipy.linalg import cholesky, expm, solve_discrete_lyapunov
 
 from .._jit import allocating, leaf
-from ..sim import records as L
+from ..base import records as L
 from .sensors import gauss
 
 FT = 0.3048
@@ -177,10 +177,10 @@ def _record(sim, n, out):
 def turbulence_record(disturbance, dt: float, n: int) -> np.ndarray:
     """``n`` samples (n, 3) of the air's velocity the loop would see every ``dt`` (earth frame; no gust),
     from a zero turbulence state: what the simulator generates, for checks and plots."""
-    from ..scenario.config import Vehicle
+    from types import SimpleNamespace
 
     sim = np.zeros(L.N_SIM)
-    pack_wind(disturbance, Vehicle(drag_linear=1.0), dt, sim)
+    pack_wind(disturbance, SimpleNamespace(drag_linear=1.0, drag_area=0.0), dt, sim)  # any drag: the wind is on
     out = np.empty((n, 3))
     _record(sim, n, out)
     return out

@@ -209,7 +209,7 @@ def _suggest_section(key: str) -> str:
 
 
 def _sized(raw: dict) -> tuple[dict, tuple]:
-    """``raw`` with the keys ``controller.sizing = "airframe"`` derives (vtolftc.scenario.sizing) filled in."""
+    """``raw`` with the keys ``controller.sizing = "airframe"`` derives (vtolftc.control.sizing) filled in."""
     ctrl = raw.get("controller")
     if not isinstance(ctrl, dict) or ctrl.get("sizing") != "airframe":
         return raw, ()

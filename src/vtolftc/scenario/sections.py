@@ -12,10 +12,10 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ..model.signals import parse_terms
-from ..sim.windows import SETTLE_S
-from .schema import INERTIA_RANGE, Section
-from .schema import key as _F
+from ..base.expressions import parse_terms
+from ..base.schema import INERTIA_RANGE, Section
+from ..base.schema import key as _F
+from ..base.windows import SETTLE_S
 
 # Ranges of the mission's and the state's magnitudes: wide enough for any vehicle vtolftc models, narrow
 # enough that their squares and products stay finite in float64 (a run refused here would only have
@@ -174,7 +174,7 @@ GENERAL_CONTROLLER_KEYS = {
         "none",
         "choice",
         choices=("none", "airframe"),
-        doc="'airframe': the practical law's vehicle-dependent keys not set are derived (vtolftc.scenario.sizing)",
+        doc="'airframe': the practical law's vehicle-dependent keys not set are derived (vtolftc.control.sizing)",
     ),
 }
 

@@ -7,10 +7,10 @@ import math
 
 import numpy as np
 
+from ..base import records as L
+from ..base.expressions import parse_terms
+from ..base.windows import MIN_WINDOW_S, MIN_WINDOW_SAMPLES, window_too_short
 from ..errors import ConfigError
-from ..model.signals import parse_terms
-from ..sim import records as L
-from ..sim.windows import MIN_WINDOW_S, MIN_WINDOW_SAMPLES, window_too_short
 from .sections import Sim
 
 

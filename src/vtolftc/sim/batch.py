@@ -21,14 +21,14 @@ import numpy as np
 from numba import get_num_threads, set_num_threads
 
 from .._jit import notice_if_uncached
+from ..base import records as L
+from ..base.windows import TAIL_S
 from ..errors import ConfigError, ConfigTypeError
 from ..scenario.config import Scenario, as_scenario, log_rows
-from . import records as L
 from .loop import batch_segment, init_loop
 from .packing import pack_run
 from .result import SimulationResult
 from .segments import fly_in_segments
-from .windows import TAIL_S
 
 SEGMENT_SECONDS = 0.2  # wall time per batch segment: how soon a stop request is seen
 TAIL_SECONDS = TAIL_S  # the window of the torque-reversal rate in metrics() (sim.windows)

@@ -27,17 +27,17 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..base import records as L
 from ..control import python_spec
 from ..control.external import CS_EXT_T, CS_EXT_TAU
-from ..control.stepping import Setpoint, State
 from ..errors import ConfigTypeError
 from ..model.actuators import mix
 from ..model.dynamics import stage_time
 from ..scenario.validation import log_rows
-from . import records as L
 from .loop import control_measurement, init_loop, make_scratch, run_steps
 from .packing import pack_run
 from .result import SimulationResult
+from .stepping import Setpoint, State
 
 PROGRESS_EVERY_S = 0.2  # wall time between progress calls [s]
 

@@ -21,6 +21,7 @@ import numpy as np
 from numba import njit, prange
 
 from .._jit import CACHE_FOLDER, allocating, kernel, leaf
+from ..base import records as L
 from ..control.registry import allocated, control_step
 from ..errors import ConfigTypeError
 from ..model.actuators import ROTOR_HOLD, allocate, rotor_thrusts, unmix
@@ -40,7 +41,6 @@ from ..model.rotation import quat_to_rotation, rotation_to_euler
 from ..model.sensors import measure
 from ..model.signals import eval_channels
 from ..model.wind import drag_force, turbulence_advance, wind_velocity
-from . import records as L
 
 
 @kernel

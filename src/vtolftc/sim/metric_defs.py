@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .windows import TAIL_S
+from ..base.windows import TAIL_S
 
 
 @dataclass(frozen=True)

@@ -1,4 +1,4 @@
-"""Packing: a Scenario as the flat arrays of ``vtolftc.sim.records`` that the compiled loop reads.
+"""Packing: a Scenario as the flat arrays of ``vtolftc.base.records`` that the compiled loop reads.
 
 ``pack_run`` packs one run (a scenario flown by a named controller) into a ``PackedRun``; every
 other function packs one section. The controller's parameters are packed by its law
@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..base import records as L
+from ..base.windows import SETTLE_S
 from ..control.registry import N_CSTATE, pack_controller
 from ..control.registry import spec as controller_spec
 from ..model.actuators import LAYOUTS, ROTOR_MODES
@@ -21,8 +23,6 @@ from ..model.sensors import pack_sensors
 from ..model.signals import SignalBank, parse_terms
 from ..model.wind import pack_wind
 from ..scenario.config import Scenario
-from . import records as L
-from .windows import SETTLE_S
 
 
 def pack_vehicle(v, actuators=None) -> np.ndarray:

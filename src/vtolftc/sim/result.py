@@ -18,12 +18,12 @@ from typing import Any
 
 import numpy as np
 
+from ..base import records as L
+from ..base.outputs import atomic_path, write_text
+from ..base.windows import TAIL_S, window_too_short
 from ..errors import ConfigError
-from ..io.outputs import atomic_path, write_text
 from ..model.dynamics import stage_time
-from . import records as L
 from .metric_defs import LAW_METRICS, about
-from .windows import TAIL_S, window_too_short
 
 
 class ExitStatus(enum.IntEnum):
@@ -447,7 +447,7 @@ class SimulationResult:
 
         ``formats``: "csv" (timeseries.csv), "mat" (timeseries.mat: MATLAB, one variable per CSV
         column with the same name, and a struct ``units``), "parquet" (timeseries.parquet). Each
-        file is written to a temporary name and renamed into place (``vtolftc.io.outputs``), so a
+        file is written to a temporary name and renamed into place (``vtolftc.base.outputs``), so a
         ``metrics.json`` always stands beside complete data. The CSV is written in chunks of rows:
         its memory does not grow with the log. scenario.toml is the scenario as flown (sized values
         included): ``vtolftc run scenario.toml`` flies it again.

@@ -1,7 +1,8 @@
 """The runner: ``simulate`` packs a Scenario (``vtolftc.sim.packing``), flies it through the compiled
 loop (``vtolftc.sim.loop``) in segments and returns the whole record (``vtolftc.sim.result``).
 
-The names of the packing and the loop stay importable from here, where they were before.
+The names of the packing, the loop and a few laws' helpers that were importable from here still are,
+each with a DeprecationWarning naming its module (``REEXPORTED``); a later version removes them.
 """
 
 from __future__ import annotations
@@ -13,28 +14,14 @@ import numpy as np
 from numba import errors
 
 from .._jit import notice_if_uncached
+from ..base import records as L
 from ..control import python_spec
-from ..control.common import derivative_filter  # noqa: F401 - importable from here as before
-from ..control.registry import pack_controller  # noqa: F401
-from ..control.rftc import effective_k_a  # noqa: F401
 from ..errors import ConfigError, ConfigTypeError
 from ..model.dynamics import stage_time
 from ..scenario.config import Scenario, as_scenario, log_rows
-from . import records as L
-from .loop import init_loop, init_stats, loop_with_disturbance, pitch_of_quat, run_loop  # noqa: F401
-from .packing import (  # noqa: F401
-    PackedRun,
-    build_bank,
-    initial_state,
-    pack_model,
-    pack_reference,
-    pack_rotor_faults,
-    pack_run,
-    pack_sim,
-    pack_vehicle,
-    rotor_stage_kind,
-)
-from .result import ExitStatus, SimulationResult  # noqa: F401 - ExitStatus importable from here
+from .loop import init_loop, loop_with_disturbance, run_loop
+from .packing import initial_state, pack_run
+from .result import SimulationResult
 from .segments import fly_in_segments
 
 SEGMENT_SECONDS = 0.05  # wall time a loop segment aims at: a stop request is seen within about this
@@ -144,7 +131,7 @@ def control_steps(scenario: Scenario, times, states, controller: str | None = No
     ``records.CO_*``. The first step starts from fresh controller state (zero command derivatives).
     The steps are ``vtolftc.Controller.step``'s: one stepping path.
     """
-    from ..control.stepping import Controller
+    from .stepping import Controller
 
     ctrl = Controller(scenario, controller or scenario.controller.name)
     states = np.atleast_2d(np.asarray(states, dtype=np.float64))
@@ -159,3 +146,34 @@ def control_at(scenario: Scenario, t: float = 0.0, x=None, controller: str | Non
     """
     state = initial_state(scenario.initial) if x is None else np.array(x, dtype=np.float64)
     return control_steps(scenario, [t], [state], controller)[0]
+
+
+# names importable from here before they had modules of their own: name -> module under vtolftc
+REEXPORTED = {
+    "derivative_filter": "control.common",
+    "pack_controller": "control.registry",
+    "effective_k_a": "control.rftc",
+    "init_stats": "sim.loop",
+    "pitch_of_quat": "sim.loop",
+    "PackedRun": "sim.packing",
+    "build_bank": "sim.packing",
+    "pack_model": "sim.packing",
+    "pack_reference": "sim.packing",
+    "pack_rotor_faults": "sim.packing",
+    "pack_sim": "sim.packing",
+    "pack_vehicle": "sim.packing",
+    "rotor_stage_kind": "sim.packing",
+    "ExitStatus": "sim.result",
+}
+
+
+def __getattr__(name: str):
+    if name in REEXPORTED:
+        import importlib
+        import warnings
+
+        where = f"vtolftc.{REEXPORTED[name]}"
+        warnings.warn(f"vtolftc.sim.run.{name} is {where}.{name}: import it from there (this name goes in a later "
+                      "version)", DeprecationWarning, stacklevel=2)  # fmt: skip
+        return getattr(importlib.import_module(where), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

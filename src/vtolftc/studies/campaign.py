@@ -51,8 +51,8 @@ from typing import Any
 
 import numpy as np
 
+from ..base.outputs import TMP_PREFIX, acquire_lock, atomic_path, held_outputs, write_text
 from ..errors import ConfigError, OutputError, ScenarioNotFound
-from ..io.outputs import TMP_PREFIX, acquire_lock, atomic_path, held_outputs, write_text
 from ..scenario.config import ROTOR_INDEX, all_keys, apply_overrides, from_dict, load_raw, merge_raw, toml_value
 from ..sim.callback import is_import_path, load_controller
 

@@ -21,8 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..base.outputs import write_text
 from ..io import fmt
-from ..io.outputs import write_text
 from .campaign import read_rows
 
 
@@ -309,7 +309,7 @@ def _figures(out: Path, table, man: dict, thr: float) -> list[Path]:
 
 
 def _save(plt, fig, path: Path) -> Path:
-    from ..io.outputs import atomic_path
+    from ..base.outputs import atomic_path
 
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=110, bbox_inches="tight", format="png")

@@ -10,11 +10,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..base.outputs import OutputFolder, folder_name, write_text, writer
 from ..control import python_spec
 from ..control.registry import spec as controller_spec
 from ..io import plots
 from ..io.fmt import value as fmt_value
-from ..io.outputs import OutputFolder, folder_name, write_text, writer
 from ..scenario.config import Scenario
 from ..sim.callback import check_protocol, controller_name, is_import_path, load_controller
 from ..sim.metric_defs import METRICS, window_text

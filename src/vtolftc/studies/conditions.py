@@ -21,11 +21,11 @@ from dataclasses import asdict, dataclass, field, replace
 import numpy as np
 from scipy.linalg import expm
 
+from ..base import records as L
+from ..base.expressions import parse_terms
 from ..control.rftc import effective_k_a
 from ..model.references import reference_bounds
-from ..model.signals import parse_terms
 from ..scenario.config import Scenario
-from ..sim import records as L
 from ..sim.packing import build_bank, pack_reference
 from ..sim.run import control_at
 

@@ -15,13 +15,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ..base.outputs import OutputFolder, write_text, writer
+from ..base.windows import TAIL_S
 from ..io import plots
 from ..io.fmt import value as fmt_value  # noqa: F401 - 4 significant digits, no rounding noise
-from ..io.outputs import OutputFolder, write_text, writer
 from ..scenario.config import load_scenario
 from ..sim.result import SimulationResult
 from ..sim.run import simulate
-from ..sim.windows import TAIL_S
 from . import conditions
 
 CONVERGED_POS = 0.05  # m: what "converged" means in the report
@@ -99,7 +99,7 @@ def reproduce(
     """Run Section V and the practical presets into ``out_dir`` and write REPORT.md there.
 
     ``out_dir`` is checked, locked and cleaned of a previous reproduce's files before the first
-    run (``vtolftc.io.outputs.OutputFolder``; a folder with files vtolftc did not write is refused).
+    run (``vtolftc.base.outputs.OutputFolder``; a folder with files vtolftc did not write is refused).
     ``stop`` (a callable) ends the current run as ``interrupted`` and skips the rest: the runs
     done so far are kept, no REPORT.md is written. ``progress_factory(label)`` may give each run
     a ``progress(t, t_final)`` callback.

@@ -11,9 +11,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from ..base.outputs import OutputFolder, write_text
 from ..errors import OutputError
 from ..io.fmt import value as fmt_value
-from ..io.outputs import OutputFolder, write_text
 from ..sim.metric_defs import NOT_DEFINED
 
 SHOWN = (

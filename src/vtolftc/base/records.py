@@ -289,9 +289,19 @@ LOG_WIDTHS = _log.widths  # the width of each log field, by its first column (vt
 CH_WIDTHS = _ch.widths  # the width of each signal group, by its first channel
 
 
-# the names the SIM_, STAT_, LOG_ and LOOP_ fields had before (S_, ST_, L_, LP_), for code written against them
+# the names the SIM_, STAT_, LOG_ and LOOP_ fields had before (S_, ST_, L_, LP_), for code written
+# against them: read through the module's __getattr__, each with a DeprecationWarning naming the new one
 _OLD_PREFIXES = {"SIM_": "S_", "STAT_": "ST_", "LOG_": "L_", "LOOP_": "LP_"}
-for _name in [n for n in globals() if n.startswith(tuple(_OLD_PREFIXES)) and n != "LOG_WIDTHS"]:
-    _new = _name.split("_", 1)[0] + "_"
-    globals()[_OLD_PREFIXES[_new] + _name[len(_new) :]] = globals()[_name]
-del _name, _new
+_NEW_OF_OLD = {old: new for new, old in _OLD_PREFIXES.items()}
+
+
+def __getattr__(name: str):
+    for old in sorted(_NEW_OF_OLD, key=len, reverse=True):  # ST_ before S_
+        if name.startswith(old):
+            new = _NEW_OF_OLD[old] + name[len(old) :]
+            if new in globals() and new != "LOG_WIDTHS":
+                import warnings
+
+                warnings.warn(f"vtolftc records: {name} is now {new}", DeprecationWarning, stacklevel=2)
+                return globals()[new]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -16,7 +16,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..errors import ConfigError
-from ..model.signals import parse_terms
+from .expressions import parse_terms
 
 SQRT3_3 = math.sqrt(3.0) / 3.0
 

@@ -23,14 +23,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..base import records as L
+from ..control.registry import N_CSTATE, allocated, control_step, pack_controller
+from ..control.registry import spec as controller_spec
 from ..errors import ConfigError, ConfigTypeError
 from ..model.actuators import allocate
 from ..model.references import eval_reference
 from ..scenario.config import Scenario, Vehicle, as_scenario
-from ..sim import records as L
-from ..sim.packing import initial_state, pack_model, pack_reference, pack_vehicle
-from .registry import N_CSTATE, allocated, control_step, pack_controller
-from .registry import spec as controller_spec
+from .packing import initial_state, pack_model, pack_reference, pack_vehicle
 
 QUAT_ORDERS = ("wxyz", "xyzw")
 _NONE = np.zeros(0)  # the diagnostics of a command a Python controller builds: none
@@ -119,7 +119,7 @@ class Command:
             what ``controller.on_barrier_left`` makes of it ("saturate": Gamma_1 held; "stop":
             evaluated at the pole, not to be applied).
         force_limited: a practical limit of the force command acted.
-        diagnostics: the law's whole output (N_COUT,), layout ``vtolftc.sim.records.CO_*``.
+        diagnostics: the law's whole output (N_COUT,), layout ``vtolftc.base.records.CO_*``.
     """
 
     thrust: float | None

@@ -41,6 +41,15 @@ def _spec(tmp_path: Path, runs: int = 3, text: str | None = None) -> Path:
     return p
 
 
+def _brief_spec(tmp_path: Path) -> Path:
+    """SPEC flown for 0.1 s: what the chunk bookkeeping tests need (rows, not recoveries), and quick
+    enough to fly with numba's JIT off (the mutation copies do)."""
+    sets = '"sim.t_final=13", "faults.onset=1", "sim.log_dt=0.1"'
+    text = SPEC.format(runs=3).replace(sets, '"sim.t_final=0.1", "faults.onset=0.05", "sim.log_dt=0.01"')
+    assert text != SPEC.format(runs=3)
+    return _spec(tmp_path, text=text)
+
+
 def _rows(out: Path) -> list[dict]:
     skip = {"wall_time_s", "steps_per_s", "compile_time_s"}
     return [{k: v for k, v in r.items() if k not in skip} for r in read_rows(out).to_pylist()]
@@ -114,7 +123,7 @@ def test_report_recovery_rates_match_the_rows(tmp_path):
 
 
 def test_a_corrupt_chunk_is_named_and_flown_again(tmp_path):
-    spec = load_spec(_spec(tmp_path))
+    spec = load_spec(_brief_spec(tmp_path))
     out = tmp_path / "c"
     run_campaign(spec, out, chunk_runs=2)
     before = _rows(out)
@@ -128,7 +137,7 @@ def test_a_chunk_short_of_rows_is_flown_again(tmp_path):
     """A chunk that reads but holds fewer rows than its runs x controllers (a writer cut short) is not kept."""
     import pyarrow.parquet as pq
 
-    spec = load_spec(_spec(tmp_path))
+    spec = load_spec(_brief_spec(tmp_path))
     out = tmp_path / "c"
     run_campaign(spec, out, chunk_runs=2)
     before = _rows(out)

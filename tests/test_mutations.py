@@ -8,12 +8,10 @@ named tests on the copy in a subprocess; the unmutated copy must pass the same t
 so a failure is the mutation's and not the harness's, and a mutant counts as caught only when a
 test fails on an assertion (not on an error of the harness or the mode).
 
-Two ways of running a copy, so that no copy compiles the package cold (a cold compile is 20-30 s):
-a mutation of compiled code runs its tests with numba's JIT off (``NUMBA_DISABLE_JIT=1``: the same
-source executed by Python, the tests named here take well under a second to a few seconds that
-way); a mutation of a module that holds no compiled code (``vtolftc._jit.UNCOMPILED``: the compile
-cache's key leaves it out) runs compiled, on a copy of the unmutated copy's compile cache, which
-starts from this session's own.
+No copy compiles anything: each runs its tests with numba's JIT off (``NUMBA_DISABLE_JIT=1``), the
+same source executed by Python (a cold compile is 20-30 s a copy; the tests named here take well
+under a second to about ten seconds each that way). A mutant whose test would fail only because
+Python and compiled code differ is not counted: the unmutated copy runs the same way and must pass.
 """
 
 import os
@@ -202,16 +200,8 @@ RUNNER = (
 )
 
 
-def compiled(rel: str) -> bool:
-    """Whether a file of the package (its path under vtolftc/) can change compiled code."""
-    from vtolftc._jit import hashed
-
-    return hashed(Path(rel))
-
-
-def _run_on_copy(tmp_path: Path, mutation: tuple | None, tests: list[str], jit: bool, cache: Path | None = None):
-    """The named tests on a copy of the package (with ``mutation`` applied): compiled on a copy of
-    ``cache`` when ``jit``, else with numba's JIT off."""
+def _run_on_copy(tmp_path: Path, mutation: tuple | None, tests: list[str]) -> subprocess.CompletedProcess:
+    """The named tests on a copy of the package (with ``mutation`` applied), numba's JIT off."""
     src = tmp_path / "src"
     shutil.copytree(ROOT / "src" / "vtolftc", src / "vtolftc", ignore=shutil.ignore_patterns("__pycache__"))
     if mutation is not None:
@@ -220,12 +210,7 @@ def _run_on_copy(tmp_path: Path, mutation: tuple | None, tests: list[str], jit: 
         text = path.read_text()
         assert text.count(old) == 1, f"the mutation's text is not in {rel} exactly once: {old!r}"
         path.write_text(text.replace(old, new))
-    env = dict(os.environ, PYTHONPATH=str(src), VTOLFTC_CACHE_DIR=str(tmp_path / "cache"))
-    env.pop("NUMBA_DISABLE_JIT", None)
-    if not jit:
-        env["NUMBA_DISABLE_JIT"] = "1"
-    elif cache is not None and cache.is_dir():
-        shutil.copytree(cache, tmp_path / "cache" / cache.name)
+    env = dict(os.environ, PYTHONPATH=str(src), VTOLFTC_CACHE_DIR=str(tmp_path / "cache"), NUMBA_DISABLE_JIT="1")
     return subprocess.run(
         [sys.executable, "-c", RUNNER, str(src), *tests],
         cwd=ROOT,
@@ -238,33 +223,21 @@ def _run_on_copy(tmp_path: Path, mutation: tuple | None, tests: list[str], jit: 
 
 @pytest.fixture(scope="module")
 def outcomes(tmp_path_factory):
-    """Every copy run two at a time; the unmutated ones first (one with the JIT off, one compiled whose
-    cache the compiled mutants then start from)."""
+    """Every copy (the unmutated one first) run two at a time."""
     from concurrent.futures import ThreadPoolExecutor
 
-    from vtolftc._jit import CACHE_FOLDER
-
-    by_mode = {jit: sorted({t for m in MUTATIONS if compiled(m[1]) != jit for t in m[4]}) for jit in (False, True)}
+    jobs = {"unmutated": (None, sorted({t for m in MUTATIONS for t in m[4]}))}
+    jobs.update({m[0]: ((m[1], m[2], m[3]), m[4]) for m in MUTATIONS})
     with ThreadPoolExecutor(max_workers=2) as pool:
-        first = {
-            "unmutated, compiled": pool.submit(_run_on_copy, tmp_path_factory.mktemp("u"), None, by_mode[True], True,
-                                               CACHE_FOLDER),  # fmt: skip
-            "unmutated, JIT off": pool.submit(_run_on_copy, tmp_path_factory.mktemp("u"), None, by_mode[False], False),
+        futures = {
+            name: pool.submit(_run_on_copy, tmp_path_factory.mktemp("mutant"), mutation, tests)
+            for name, (mutation, tests) in jobs.items()
         }
-        python = {m[0]: pool.submit(_run_on_copy, tmp_path_factory.mktemp("m"), m[1:4], m[4], False)
-                  for m in MUTATIONS if compiled(m[1])}  # fmt: skip
-        warm = first["unmutated, compiled"].result()
-        base = tmp_path_factory.getbasetemp()
-        cache = next((p.parent for p in base.glob("u*/cache/*/") if p.is_dir()), None)
-        cached = {m[0]: pool.submit(_run_on_copy, tmp_path_factory.mktemp("m"), m[1:4], m[4], True, cache)
-                  for m in MUTATIONS if not compiled(m[1])}  # fmt: skip
-        out = {"unmutated, compiled": warm, **{k: f.result() for k, f in {**first, **python, **cached}.items()}}
-    return out
+        return {name: f.result() for name, f in futures.items()}
 
 
-@pytest.mark.parametrize("mode", ["unmutated, compiled", "unmutated, JIT off"])
-def test_the_unmutated_copy_passes_every_mutation_test(outcomes, mode):
-    out = outcomes[mode]
+def test_the_unmutated_copy_passes_every_mutation_test(outcomes):
+    out = outcomes["unmutated"]
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
 
 

@@ -21,10 +21,15 @@ def _save(fig, out: Path, stem: str) -> list[Path]:
         fig.tight_layout()
         for p in paths:
             with atomic_path(p) as tmp:
-                fig.savefig(tmp, dpi=130, format=p.suffix[1:])
+                fig.savefig(tmp, dpi=130, format=p.suffix[1:], bbox_inches="tight")  # legends outside included
     finally:
         plt.close(fig)
     return paths
+
+
+def _legend(ax, fontsize: float = 7, **kw) -> None:
+    """The legend beside the axes, to their right, never over the lines it labels."""
+    ax.legend(fontsize=fontsize, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, **kw)
 
 
 def _title(ax, text: str, width: int = 72) -> None:
@@ -69,7 +74,7 @@ def fig_trajectory(r: SimulationResult, out: Path, stem: str = "fig1_trajectory"
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
     _title(ax, f"{r.scenario.name} / {r.controller}: trajectory ({r.status.label} at {r.t_end:.4g} s)", 60)
-    ax.legend(fontsize=7)
+    _legend(ax, 7)
     return _save(fig, out, stem)
 
 
@@ -85,7 +90,7 @@ def fig_position_yaw(r: SimulationResult, out: Path, stem: str = "fig2_position_
     axs[3].plot(t, r["gamma"][:, 2], "b", lw=1)
     axs[3].set_ylabel("psi [rad]")
     axs[3].set_xlabel("t [s]")
-    axs[0].legend(fontsize=7)
+    _legend(axs[0], 7)
     _onset(axs, r)
     _title(axs[0], f"{r.scenario.name} / {r.controller}: position and yaw")
     return _save(fig, out, stem)
@@ -99,7 +104,7 @@ def fig_velocity_error(r: SimulationResult, out: Path, stem: str = "fig3_velocit
         ax.plot(r.time, ve[:, i], lw=1, label=f"v_e,{AXES[i]}")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("v - v_r [m/s]")
-    ax.legend(fontsize=7)
+    _legend(ax, 7)
     _onset([ax], r)
     _mark_end(ax, r)
     _title(ax, f"{r.scenario.name} / {r.controller}: velocity errors")
@@ -112,14 +117,14 @@ def fig_wrench(r: SimulationResult, out: Path, stem: str = "fig4_force_torque") 
     axs[0].plot(r.time, r["T_bar"], "b", lw=0.8, label="applied T_bar")
     axs[0].axhline(r.scenario.vehicle.mass * r.scenario.vehicle.gravity, color="k", ls="--", lw=0.8, label="m g")
     axs[0].set_ylabel("thrust [N]")
-    axs[0].legend(fontsize=7)
+    _legend(axs[0], 7)
     tb = r["tau_bar"]
     for i in range(3):
         axs[1].plot(r.time, tb[:, i], lw=0.6, label=f"tau_bar,{AXES[i]}")
     _plain_symlog(axs[1], tb)
     axs[1].set_ylabel("torque [N m] (symlog)")
     axs[1].set_xlabel("t [s]")
-    axs[1].legend(fontsize=7)
+    _legend(axs[1], 7)
     _onset(axs, r)
     _title(
         axs[0],
@@ -146,7 +151,7 @@ def fig_position_error(r: SimulationResult, out: Path, stem: str = "fig_position
     ax.axhline(m.recovered_rms, color="g", ls="--", lw=0.8, label=f"recovered_rms = {m.recovered_rms:g} m")
     ax.set_xlabel("t [s]")
     ax.set_ylabel(f"position error [m] (floor {floor:g})")
-    ax.legend(fontsize=7, ncol=2)
+    _legend(ax, 7)
     _onset([ax], r)
     _mark_end(ax, r)
     rms = r.metrics()["pos_err_rms_settled"]
@@ -164,7 +169,7 @@ def fig_comparison(runs: list[SimulationResult], out: Path, stem: str = "fig5_z_
     axs[0].set_ylabel("p_z - p_r,z [m]")
     axs[1].set_ylabel("v_z - v_r,z [m/s]")
     axs[1].set_xlabel("t [s]")
-    axs[0].legend(fontsize=7)
+    _legend(axs[0], 7)
     _onset(axs, runs[0])
     _title(axs[0], f"{runs[0].scenario.name}: z errors by controller")
     return _save(fig, out, stem)
@@ -185,7 +190,7 @@ def fig_error_comparison(runs: list[SimulationResult], out: Path, stem: str) -> 
     axs[0].set_ylabel("|p - p_r| [m]")
     axs[1].set_ylabel("max_i |tau_n,i| [N m]")
     axs[1].set_xlabel("t [s]")
-    axs[0].legend(fontsize=6)
+    _legend(axs[0], 6)
     _onset(axs, runs[0])
     _title(axs[0], f"{runs[0].scenario.name}: position error and demanded torque (log scales; samples every sim.log_dt)")
     return _save(fig, out, stem)
@@ -205,7 +210,7 @@ def fig_rotors(r: SimulationResult, out: Path, stem: str = "fig_rotors") -> list
     axs[0].set_ylabel("command [N]")
     axs[1].set_ylabel("produced [N]")
     axs[1].set_xlabel("t [s]")
-    axs[0].legend(fontsize=6, ncol=3)
+    _legend(axs[0], 6)
     _onset(axs, r)
     _title(axs[0], f"{r.scenario.name} / {r.controller}: rotor thrusts ({r.status.label})")
     return _save(fig, out, stem)
@@ -247,7 +252,7 @@ def fig_rotor_comparison(runs: list[SimulationResult], out: Path, stem: str = "r
         ax.axhline(f_lim, color="k", lw=0.6, ls=":", label=f"f_max = {f_lim:.3g} N")
     ax.set_ylabel("rotor command [N]")
     ax.set_xlabel("t [s]")
-    ax.legend(fontsize=6)
+    _legend(ax, 6)
     _onset(np.atleast_1d(ax), runs[0])
     _title(ax, f"{runs[0].scenario.name}: largest (solid) and smallest (dashed) rotor command of each controller")
     return _save(fig, out, stem)

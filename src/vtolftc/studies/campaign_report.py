@@ -338,7 +338,7 @@ def _histogram(plt, out: Path, table, thr: float) -> Path | None:
     ax.set_xlabel("settled RMS of |p - p_r| [m] (completed runs)")
     ax.set_ylabel("runs")
     ax.set_title("settled RMS of each completed run, per controller", fontsize=9)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0))  # beside the bars, never over them
     return _save(plt, fig, out / "rms_histogram.png")
 
 

@@ -96,7 +96,8 @@ def _conditions_section(scn, controller: str) -> list[str]:
     out = [f"\n## The paper's conditions for this scenario ({controller})\n"]
     for c in conditions.evaluate(scn):
         verdict = {True: "holds", False: "**fails**", None: "n/a"}[c.holds]
-        out.append(f"- {c.name}: {verdict}. {c.numbers}. {c.meaning}")
+        note = f" ({conditions.SUFFICIENT})" if c.sufficient and c.holds is False else ""
+        out.append(f"- {c.name}: {verdict}. {c.numbers}. {c.meaning}{note}")
     return out
 
 

@@ -16,7 +16,7 @@ from conftest import quiet
 from vtolftc import ExitStatus, load_scenario, simulate
 from vtolftc.base.expressions import parse_terms
 from vtolftc.base.outputs import LOCK_NAME, MANIFEST_NAME, OutputFolder, write_text
-from vtolftc.cli import EXIT_ENDED_EARLY, EXIT_OK, EXIT_USAGE, main
+from vtolftc.cli import EXIT_CONDITION_FAILS, EXIT_ENDED_EARLY, EXIT_OK, EXIT_USAGE, main
 from vtolftc.errors import ConfigError, ConfigTypeError, OutputError, ScenarioNotFound, ScenarioWarning
 from vtolftc.scenario.config import Scenario, Sim, Vehicle
 
@@ -301,6 +301,9 @@ def test_a_signal_stops_the_run_with_consistent_files(tmp_path, sig, code):
 
 
 def test_without_a_writable_cache_the_tool_still_runs_and_says_so_once(tmp_path):
+    """No folder to keep compiled code in: the command compiles in memory, works, and says so in one
+    line (``vtolftc check`` steps the laws' compiled dispatch at t = 0: a compile of about 10 s where
+    a run's whole loop is about 30 s)."""
     blocker = tmp_path / "a_file"
     blocker.write_text("not a folder")
     tmpdir = tmp_path / "tmp"
@@ -313,14 +316,9 @@ def test_without_a_writable_cache_the_tool_still_runs_and_says_so_once(tmp_path)
             sys.executable,
             "-m",
             "vtolftc.cli",
-            "run",
-            "paper-b",
-            "--controller",
-            "baseline",
-            "--no-plots",
-            "--out",
-            str(tmp_path / "o"),
-            *TINY,
+            "check",
+            "quad-rotor-fault",
+            "--json",
         ],
         cwd=ROOT,
         env=env,
@@ -328,6 +326,13 @@ def test_without_a_writable_cache_the_tool_still_runs_and_says_so_once(tmp_path)
         text=True,
         timeout=300,
     )
-    assert out.returncode == EXIT_OK, out.stderr
+    assert out.returncode == EXIT_CONDITION_FAILS, out.stderr  # quad-rotor-fault's (25) fails: it ran to the end
+    doc = json.loads(out.stdout)
+    assert _initial_pitch(doc)["values"]["theta_c_0"] == pytest.approx(0.0, abs=1e-9)  # a compiled step's output
     notes = [ln for ln in out.stderr.splitlines() if "no writable cache folder" in ln]
     assert len(notes) == 1 and notes[0].startswith("vtolftc: warning:") and "Traceback" not in out.stderr
+
+
+def _initial_pitch(doc: dict) -> dict:
+    (c,) = [c for c in doc["conditions"] if c["name"] == "(29) initial pitch"]
+    return c

@@ -78,9 +78,10 @@ def animate(run_dir: str | Path, out: str | Path | None = None, progress=None) -
     return path
 
 
-def render(scn, series: dict, path: Path, progress=None) -> Path:
+def render(scn, series: dict, path: Path, progress=None, max_frames: int = MAX_FRAMES) -> Path:
     """Draw the animation of ``series`` (t, p, q, p_r, rotor_thrust, as logged) of scenario ``scn``
-    into ``path`` (.gif or .mp4), written atomically; ``progress(i, n)`` after each frame."""
+    into ``path`` (.gif or .mp4), written atomically, in at most ``max_frames`` frames (about 80 ms
+    each on two cores); ``progress(i, n)`` after each frame."""
 
     plt = pyplot()  # first: it chooses Matplotlib's folder before Matplotlib is imported
     from matplotlib import animation
@@ -101,7 +102,7 @@ def render(scn, series: dict, path: Path, progress=None) -> Path:
         j for j in range(4)
         if f.rotor_mode[j] != "ok" or str(f.rotor_eps[j]) not in ("0", "0.0") or str(f.rotor_bias[j]) not in ("0", "0.0")
     ]  # fmt: skip
-    step = max(1, math.ceil(t.size / MAX_FRAMES))
+    step = max(1, math.ceil(t.size / max_frames))
     frames = range(0, t.size, step)
 
     fig = plt.figure(figsize=(6.4, 5.4))

@@ -65,6 +65,9 @@ class ReportRun:
     expect: str | None = "completed"
 
 
+REPORT_GIF_FRAMES = 100  # fig10's animation: a frame every 0.6 s of its 60 s (200 frames were half of reproduce's time)
+
+
 def report_runs() -> list[ReportRun]:
     """Every run of the report."""
     strict = ("controller.on_barrier_left='stop'", "controller.on_ucz_nonpositive='stop'")
@@ -151,7 +154,8 @@ def _reproduce(out: Path, progress, stop, progress_factory) -> ReproduceOutcome:
     from ..io.animate import render
 
     rq = runs["quad-rotor-fault_rftc"]
-    render(rq.scenario, {k: rq[k] for k in ("t", "p", "q", "p_r", "rotor_thrust")}, figs / "fig10_quad_rotor_fault.gif")
+    series = {k: rq[k] for k in ("t", "p", "q", "p_r", "rotor_thrust")}
+    render(rq.scenario, series, figs / "fig10_quad_rotor_fault.gif", max_frames=REPORT_GIF_FRAMES)
     plots.fig_error_comparison(
         [runs["quad-rotor-fault_rftc"], runs["quad-rotor-fault_baseline"]], figs, "fig9_quad_rotor_fault_errors"
     )

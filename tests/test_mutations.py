@@ -210,7 +210,8 @@ def _run_on_copy(tmp_path: Path, mutation: tuple | None, tests: list[str]) -> su
         text = path.read_text()
         assert text.count(old) == 1, f"the mutation's text is not in {rel} exactly once: {old!r}"
         path.write_text(text.replace(old, new))
-    env = dict(os.environ, PYTHONPATH=str(src), VTOLFTC_CACHE_DIR=str(tmp_path / "cache"), NUMBA_DISABLE_JIT="1")
+    env = dict(os.environ, PYTHONPATH=str(src), VTOLFTC_CACHE_DIR=str(tmp_path / "cache"), NUMBA_DISABLE_JIT="1",
+               PYTEST_DISABLE_PLUGIN_AUTOLOAD="1")  # fmt: skip
     return subprocess.run(
         [sys.executable, "-c", RUNNER, str(src), *tests],
         cwd=ROOT,

@@ -285,6 +285,17 @@ FLAG_UCZ = 1
 FLAG_BARRIER = 2
 FLAG_FORCE_LIMIT = 4  # a practical limit of the force command acted
 
+# the metrics of a law's internals, read from CO_UC (u_c,z of (23)) and CO_FLAG (the barrier of (26), the
+# force command's limit): a law declares which it defines (Law.metrics); the others are None in its runs
+LAW_METRICS = (
+    "u_cz_min",
+    "u_cz_nonpositive_steps",
+    "u_cz_nonpositive_first_t",
+    "barrier_left_steps",
+    "barrier_left_first_t",
+    "force_limit_fraction",
+)
+
 LOG_WIDTHS = _log.widths  # the width of each log field, by its first column (vtolftc.sim.result.SERIES)
 CH_WIDTHS = _ch.widths  # the width of each signal group, by its first channel
 

@@ -30,7 +30,7 @@ Adding a law (checklist; ``tests/test_controllers.py`` flies every law of the re
    rotor allocator cut the command), ``check`` (cross-key checks on the Scenario, raising
    ConfigError), ``size``, ``variants``, ``outputs`` (its own names of the shared output
    series it fills with something else) and ``metrics`` (which of the law-internal metrics of
-   ``sim.metric_defs.LAW_METRICS`` it defines, by what it writes to ``CO_UC`` and ``CO_FLAG``)
+   ``base.records.LAW_METRICS`` it defines, by what it writes to ``CO_UC`` and ``CO_FLAG``)
    where the law needs them.
 6. Add the module's name to ``registry.LAW_MODULES``.
 """
@@ -98,7 +98,7 @@ class Law:
             ``{"e_R": "s_a"}``), so that ``result["e_R"]`` reads what the law means.
         selectable: False for a law no scenario names (the compiled side of a Python controller,
             ``control/external.py``): it is dispatched but not among ``CONTROLLERS``.
-        metrics: the metrics of a law's internals (``sim.metric_defs.LAW_METRICS``: u_c,z of (23),
+        metrics: the metrics of a law's internals (``base.records.LAW_METRICS``: u_c,z of (23),
             the barrier of (26), the force command's limit) that this law defines; the others are
             None in its runs, "not defined for this law" in ``about`` and the reports.
     """

@@ -675,16 +675,6 @@ def baseline_section(c):
     return replace(c, eps_bar=0.0, eps_bar_tau=0.0, rho_p=(0.0, 0.0, 0.0), rho_a=(0.0, 0.0, 0.0))
 
 
-# what this law's own output defines: u_c of (23) in CO_UC, the barrier of (26) and the force limit in CO_FLAG
-METRICS = (
-    "u_cz_min",
-    "u_cz_nonpositive_steps",
-    "u_cz_nonpositive_first_t",
-    "barrier_left_steps",
-    "barrier_left_first_t",
-    "force_limit_fraction",
-)
-
 LAW = Law(
     name="rftc",
     description="the paper's robust fault-tolerant law (20)-(28)",
@@ -694,7 +684,7 @@ LAW = Law(
     keys=KEYS,
     pack=pack,
     check=check,
-    metrics=METRICS,
+    metrics=L.LAW_METRICS,  # its output defines u_c of (23), the barrier of (26) and the force limit
     size=size,
     variants=(Variant("baseline", "(20)-(28) without fault-tolerant terms (Fig. 5)", baseline_section),),
 )

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..base import records as L
 from ..base.windows import TAIL_S
 
 
@@ -88,16 +89,7 @@ METRICS: dict[str, MetricDef] = {
     ),
 }
 
-# the metrics of a law's internals: defined only for the laws that declare them (``Law.metrics``),
-# None for the others (a Python controller's included)
-LAW_METRICS = (
-    "u_cz_min",
-    "u_cz_nonpositive_steps",
-    "u_cz_nonpositive_first_t",
-    "barrier_left_steps",
-    "barrier_left_first_t",
-    "force_limit_fraction",
-)
+LAW_METRICS = L.LAW_METRICS  # the metrics of a law's internals (base.records): defined by the laws that declare them
 NOT_DEFINED = "not defined for this law"
 
 WINDOWS = {

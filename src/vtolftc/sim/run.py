@@ -70,11 +70,11 @@ def simulate(
     scenario = as_scenario(scenario)
     if controller is None:
         controller = scenario.controller.name
-    if isinstance(controller, str) and (python_spec.is_python_spec(controller) or python_spec.is_object_label(controller)):
+    if python_spec.is_python_spec(controller) or python_spec.is_object_label(controller):  # its text
         from .callback import load_controller
 
-        controller_spec = python_spec.parse(controller, "controller").text if python_spec.is_python_spec(controller) else controller
-        controller = load_controller(controller, scenario)  # a recorded object label: ConfigError saying so
+        text, controller = controller, load_controller(controller, scenario)  # a recorded <python NAME> raises
+        controller_spec = python_spec.parse(text).text
     if not isinstance(controller, str):  # a controller written in Python (the protocol of sim.callback)
         from .callback import fly
 

@@ -30,7 +30,7 @@ def _files(d: Path) -> dict[str, bytes]:
 
 
 def _cmp_args(d):
-    return ["compare", "quad-rotor-fault", "--controllers", "rftc,se3", "--out", str(d), *FAST[:-1]]
+    return ["compare", "quad-rotor-fault", "--controllers", "rftc,se3", "--out", str(d), *FAST]
 
 
 # ---- 1. nothing lost --------------------------------------------------------------------------
@@ -92,6 +92,7 @@ def test_a_rerun_replaces_its_own_outputs_and_overwrite_replaces_another_command
     d = tmp_path / "out"
     assert main(_cmp_args(d)) == EXIT_OK
     assert (d / "COMPARE.md").is_file() and (d / "se3" / "metrics.json").is_file()
+    assert not list(d.glob("*.png")) and "No figures: compare --no-plots" in (d / "COMPARE.md").read_text()
     assert main(_cmp_args(d)) == EXIT_OK  # the same command again: its own outputs, replaced
     assert main(["run", "quad-rotor-fault", "--out", str(d), *FAST]) == EXIT_USAGE
     assert main(["run", "quad-rotor-fault", "--out", str(d), *FAST, "--overwrite"]) == EXIT_OK
@@ -199,7 +200,7 @@ def test_compare_flies_python_controllers_with_commas_in_their_arguments(tmp_pat
     monkeypatch.chdir(tmp_path)
     (tmp_path / "trustlaws_d.py").write_text(MODULE)
     names = "se3,trustlaws_d:Gain(k_p=[4, 4, 6])"
-    assert main(["compare", "quad-rotor-fault", "--controllers", names, "--out", "cmp", *FAST[:-1]]) == EXIT_OK
+    assert main(["compare", "quad-rotor-fault", "--controllers", names, "--out", "cmp", *FAST]) == EXIT_OK
     flown = load_scenario(tmp_path / "cmp" / "trustlaws_d_Gain_k_p_4_4_6").controller.name
     assert flown == "trustlaws_d:Gain(k_p=[4, 4, 6])"
 
@@ -309,7 +310,7 @@ def test_compare_opens_with_a_ranking_and_an_interrupted_compare_writes_what_it_
         warnings.simplefilter("ignore", ScenarioWarning)
         scn = load_scenario("quad-rotor-fault", ["sim.t_final=14", "faults.onset=1", "faults.rotor_onset=[1,1,1,1]",
                                                  "metrics.settle_time=10", "metrics.recovered_rms=0.05"])  # fmt: skip
-    out = compare(scn, ["pid", "rftc", "se3"], tmp_path / "c", progress=lambda *a: None)
+    out = compare(scn, ["pid", "rftc", "se3"], tmp_path / "c", progress=lambda *a: None, plots=False)
     text = (tmp_path / "c" / "COMPARE.md").read_text()
     ranked = text[text.index("## Who won") : text.index("## Every metric")]
     rows = [ln.split(" | ")[1] for ln in ranked.splitlines() if ln.startswith("| ") and ln[2].isdigit()]
@@ -319,7 +320,7 @@ def test_compare_opens_with_a_ranking_and_an_interrupted_compare_writes_what_it_
     assert rows[: len(rec)] == rec and sorted(rows[len(rec) :]) == sorted(rest) and rec  # recovered first, by RMS
     started = []  # the second run is stopped at its first segment
     part = compare(scn, ["rftc", "se3", "pid"], tmp_path / "p", stop=lambda: len(started) >= 2,
-                   progress=lambda line: started.append(line) if line.startswith("[") else None)  # fmt: skip
+                   progress=lambda line: started.append(line) if line.startswith("[") else None, plots=False)  # fmt: skip
     assert part.interrupted and list(part.runs) == ["rftc", "se3"]
     text = (tmp_path / "p" / "COMPARE.md").read_text()
     assert "**Interrupted**" in text and "not flown: " in text and (tmp_path / "p" / "rftc" / "metrics.json").is_file()

@@ -126,6 +126,7 @@ def _parser() -> argparse.ArgumentParser:
     cp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     cp.add_argument("--out", default=None, help="output folder (default runs/compare_SCENARIO)")
     cp.add_argument("--overwrite", action="store_true", help=OVERWRITE_HELP)
+    cp.add_argument("--no-plots", action="store_true", help="skip the overlay figures")
 
     ca = sub.add_parser(
         "campaign",
@@ -569,11 +570,12 @@ def cmd_compare(args, stop: StopFlag) -> int:
 
     names = split_names(args.controllers)
     out = Path(args.out) if args.out else Path("runs") / f"compare_{folder_name(scn.name)}"
-    outcome = compare(scn, names, out, stop=stop, progress_factory=TerminalProgress, overwrite=args.overwrite)
+    outcome = compare(scn, names, out, stop=stop, progress_factory=TerminalProgress, overwrite=args.overwrite,
+                      plots=not args.no_plots)  # fmt: skip
     print(outcome.table, end="")
     if outcome.interrupted:
         return stop.exit_code()
-    print(f"wrote {out}/COMPARE.md, figures and each run's folder")
+    print(f"wrote {out}/COMPARE.md, " + ("" if args.no_plots else "figures and ") + "each run's folder")
     return EXIT_OK if all(r.status.ok for r in outcome.runs.values()) else EXIT_ENDED_EARLY
 
 

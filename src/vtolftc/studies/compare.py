@@ -132,6 +132,7 @@ def compare(
     progress=print,
     progress_factory=None,
     overwrite: bool = False,
+    plots: bool = True,
 ) -> CompareOutcome:
     """Fly ``scenario`` with each of ``controllers`` and write their runs, the ranking, the table and
     the figures.
@@ -140,7 +141,7 @@ def compare(
     ``module:factory(...)`` (``sim.callback``); each run's folder is ``out_dir/<name>`` as
     ``io.outputs.folder_name`` writes it (``:`` as ``_``). ``out_dir`` holding another command's
     outputs is refused unless ``overwrite``. Interrupted, COMPARE.md is written for the runs done
-    and says that it was."""
+    and says that it was. ``plots=False``: no overlay figures (COMPARE.md says so)."""
     flown: dict[str, tuple] = {}  # name -> (controller, the text that makes a Python one)
     for c in controllers:  # an unknown name or a controller that does not load is refused before anything is written
         if not isinstance(c, str):
@@ -176,17 +177,19 @@ def compare(
             if r.status.label == "interrupted":
                 interrupted = True
                 break
-        _write_compare(scenario, runs, list(flown), out, interrupted)
+        _write_compare(scenario, runs, list(flown), out, interrupted, plots)
     return CompareOutcome(runs, table(runs), interrupted)
 
 
-def _write_compare(scenario: Scenario, runs: dict, asked: list[str], out: Path, interrupted: bool) -> None:
-    """COMPARE.md and the overlay figures of the runs flown (all of ``asked``, or those done before a stop)."""
+def _write_compare(scenario: Scenario, runs: dict, asked: list[str], out: Path, interrupted: bool, draw: bool) -> None:
+    """COMPARE.md and (``draw``) the overlay figures of the runs flown (all of ``asked``, or those done
+    before a stop)."""
     rs = list(runs.values())
-    plots.fig_error_comparison(rs, out, "position_error_and_torque")
-    plots.fig_comparison(rs, out, "z_errors")
-    if any(r.rotor_stage for r in rs):
-        plots.fig_rotor_comparison(rs, out, "rotor_commands")
+    if draw:
+        plots.fig_error_comparison(rs, out, "position_error_and_torque")
+        plots.fig_comparison(rs, out, "z_errors")
+        if any(r.rotor_stage for r in rs):
+            plots.fig_rotor_comparison(rs, out, "rotor_commands")
     stopped = ""
     if interrupted:
         missing = [k for k in asked if k not in runs]
@@ -202,4 +205,6 @@ def _write_compare(scenario: Scenario, runs: dict, asked: list[str], out: Path, 
     figs = "\n![errors](position_error_and_torque.png)\n\n![z](z_errors.png)\n"
     if any(r.rotor_stage for r in rs):
         figs += "\n![rotors](rotor_commands.png)\n"
+    if not draw:
+        figs = "\n(No figures: compare --no-plots; `vtolftc plot DIR/CONTROLLER` draws a run's own.)\n"
     write_text(out / "COMPARE.md", head + table(runs) + figs)

@@ -297,7 +297,9 @@ def test_plot_draws_a_saved_runs_figures_from_its_folder(tmp_path, capsys):
     assert "not a run folder" in capsys.readouterr().err
     with pytest.raises(SystemExit) as exc:
         main(["--version"])
-    assert exc.value.code == 0 and capsys.readouterr().out.startswith("vtolftc ")
+    import vtolftc
+
+    assert exc.value.code == 0 and capsys.readouterr().out.strip() == f"vtolftc {vtolftc.__version__}"  # pyproject's too
 
 
 # ---- 6. and 8. verdicts and consistency -------------------------------------------------------

@@ -34,7 +34,7 @@ __all__ = [
     "preset_names",
     "simulate",
 ]
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 from . import _moved  # noqa: E402 - the modules' old names, once the package is imported
 

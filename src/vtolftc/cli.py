@@ -409,10 +409,10 @@ def _law_checks(scn, name: str) -> str | None:
     """What ``vtolftc check --controller NAME`` says of a law that is not the paper's (None for rftc and
     its variants, whose conditions are the paper's): the law's own cross-key checks, which every
     scenario passes when it loads, or that a Python controller is not checked."""
-    from .control.python_spec import is_object_label, is_python_spec
+    from .control.python_spec import names_python
     from .control.registry import law, spec
 
-    if is_python_spec(name) or is_object_label(name):
+    if names_python(name):
         return ("a controller written in Python: vtolftc checks nothing of it beyond what it returns in flight; "
                 "the paper's conditions are those of rftc (vtolftc check SCENARIO --controller rftc)")  # fmt: skip
     spec(name)  # an unknown name: one line, exit 2

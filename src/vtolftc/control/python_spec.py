@@ -49,6 +49,11 @@ def is_object_label(text: Any) -> bool:
     return isinstance(text, str) and text.startswith("<python ") and text.endswith(">")
 
 
+def names_python(text: Any) -> bool:
+    """Whether a controller name is a Python controller's: its text, or the label of a recorded object."""
+    return is_python_spec(text) or is_object_label(text)
+
+
 def object_label(name: str) -> str:
     """How a run records a Python controller given as an object (its ``name``)."""
     return f"<python {name}>"

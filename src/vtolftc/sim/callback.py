@@ -184,7 +184,7 @@ def fly(
 def is_import_path(name: str) -> bool:
     """Whether a ``--controller`` value names a Python controller (``module:factory``, or the label
     ``<python NAME>`` a run records for an object)."""
-    return python_spec.is_python_spec(name) or python_spec.is_object_label(name)
+    return python_spec.names_python(name)
 
 
 def load_controller(path: str, scenario):

@@ -70,7 +70,7 @@ def simulate(
     scenario = as_scenario(scenario)
     if controller is None:
         controller = scenario.controller.name
-    if python_spec.is_python_spec(controller) or python_spec.is_object_label(controller):  # its text
+    if python_spec.names_python(controller):  # a Python controller's text
         from .callback import load_controller
 
         text, controller = controller, load_controller(controller, scenario)  # a recorded <python NAME> raises

@@ -352,7 +352,7 @@ class SimulationResult:
             ),
         }
         out.update(self._rotor_metrics())
-        if onset == self.scenario.faults.onset and not self.scenario.faults.acts():
+        if not self.scenario.faults.acts():
             out["fault_onset"] = None  # no fault acts (a sampled size of zero): no onset to report
         for k in self.undefined_metrics():
             out[k] = None
@@ -361,7 +361,7 @@ class SimulationResult:
         return {k: _clean(v) for k, v in out.items()}
 
     def undefined_metrics(self) -> tuple[str, ...]:
-        """The law-internal metrics (``metric_defs.LAW_METRICS``) the law that flew does not define
+        """The law-internal metrics (``base.records.LAW_METRICS``) the law that flew does not define
         (``Law.metrics``): None in ``metrics()``. A Python controller defines none of them."""
         from ..control.registry import CONTROLLERS, law
 

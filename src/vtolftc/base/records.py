@@ -36,17 +36,36 @@ and ``LP_`` before; those names are kept as aliases at the end of this module.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
+
+class Field(NamedTuple):
+    """A named field of a record: where it starts, how wide it is, what it holds."""
+
+    name: str
+    offset: int
+    width: int  # MAX_ROTORS for a per-rotor field, of which a vehicle of n rotors uses the first n
+    unit: str  # its unit and meaning, in words
+    per_rotor: bool
+
 
 class Record:
-    """One record's fields in order: ``NAME = rec.field(width)`` gives each its offset, ``rec.size`` the total."""
+    """One record's fields in order: ``NAME = rec.field(width)`` gives each its offset, ``rec.size`` the total.
+
+    A field given a ``name`` (and ``unit``) is also listed in ``rec.named``: the log's columns, the
+    units of its exports and its per-rotor slicing are derived from that one declaration
+    (``vtolftc.sim.result.SERIES``)."""
 
     def __init__(self, start: int = 0):
         self.size = start
         self.widths: dict[int, int] = {}  # offset -> width of the field there
+        self.named: dict[str, Field] = {}
 
-    def field(self, width: int) -> int:
+    def field(self, width: int, name: str | None = None, unit: str = "", per_rotor: bool = False) -> int:
         at = self.size
         self.widths[at] = width
+        if name is not None:
+            self.named[name] = Field(name, at, width, unit, per_rotor)
         self.size += width
         return at
 
@@ -60,6 +79,7 @@ X_W = _x.field(3)  # omega [rad/s], body frame
 N_X = _x.size
 
 # --- vehicle parameters (N_VEH,)
+MAX_ROTORS = 8  # the most rotors a vehicle may have: every per-rotor field is this wide, the first n used
 _veh = Record()
 VEH_MASS = _veh.field(1)
 VEH_G = _veh.field(1)
@@ -71,14 +91,19 @@ VEH_F_MIN = _veh.field(1)  # rotor thrust limits [N] (vtolftc.model.actuators)
 VEH_F_MAX = _veh.field(1)
 VEH_ROTOR_TAU = _veh.field(1)  # rotor time constant [s] (0: no lag)
 VEH_ROTOR_LIMITS = _veh.field(1)  # 1: rotor thrusts are limited to [f_min, f_max]
-VEH_LAYOUT = _veh.field(1)  # rotor layout: 0 "plus" (12), 1 "x" (vtolftc.model.actuators)
+VEH_LAYOUT = _veh.field(1)  # LAYOUT_*: 0 "plus" (12), 1 "x" in closed form, 2 the effectiveness matrix VEH_B
+VEH_N_ROTORS = _veh.field(1)  # n, the number of rotors (<= MAX_ROTORS)
+VEH_B = _veh.field(4 * MAX_ROTORS)  # effectiveness B (4 x MAX_ROTORS, row-major): rotor thrusts -> [T, tau]
+VEH_ISOLATE = _veh.field(1)  # 1: a lost, stuck or held rotor leaves the allocation at its onset (oracle)
+VEH_ALLOC_W = _veh.field(4)  # the allocator's priority weights of [T, tau_x, tau_y, tau_z], in its units
+VEH_ALLOC_S = _veh.field(4)  # the scale of each of [T, tau_x, tau_y, tau_z] the weights divide [N, N m]
 N_VEH = _veh.size
 
 # --- rotor fault modes (N_RF,), see vtolftc.model.actuators
 _rf = Record()
-RF_MODE = _rf.field(4)  # ROTOR_OK / STUCK / HOLD / LOST
-RF_VALUE = _rf.field(4)  # thrust a stuck rotor is locked at [N]
-RF_ONSET = _rf.field(4)  # onset of each rotor's fault [s]
+RF_MODE = _rf.field(MAX_ROTORS)  # ROTOR_OK / STUCK / HOLD / LOST
+RF_VALUE = _rf.field(MAX_ROTORS)  # thrust a stuck rotor is locked at [N]
+RF_ONSET = _rf.field(MAX_ROTORS)  # onset of each rotor's fault [s]
 N_RF = _rf.size
 
 # --- reference parameters (N_REF,)
@@ -104,14 +129,14 @@ N_REFOUT = _refout.size
 
 # --- time-signal channels (faults and disturbances), see vtolftc.model.signals
 _ch = Record()
-CH_EPS = _ch.field(1)  # thrust loss of efficiency eps(t) of (8)
-CH_EPS_TAU = _ch.field(3)  # torque loss of efficiency eps_x, eps_y, eps_z of (9)
-CH_T_D = _ch.field(1)  # thrust bias T_d(t) of (8) [N]
-CH_TAU_D = _ch.field(3)  # torque bias tau_d(t) of (9) [N m]
-CH_D_F = _ch.field(3)  # disturbance force d_f of (5), earth frame [N]
-CH_D_TAU = _ch.field(3)  # disturbance torque d_tau of (7), body frame [N m]
-CH_ROTOR_EPS = _ch.field(4)  # rotor loss of efficiency of (13)-(14)
-CH_ROTOR_BIAS = _ch.field(4)  # rotor thrust bias of (13)-(14) [N]
+CH_EPS = _ch.field(1, "eps", "thrust loss of efficiency")  # thrust loss of efficiency eps(t) of (8)
+CH_EPS_TAU = _ch.field(3, "eps_tau", "torque loss of efficiency")  # torque loss of efficiency eps_x, eps_y, eps_z of (9)
+CH_T_D = _ch.field(1, "T_d", "thrust bias, N")  # thrust bias T_d(t) of (8) [N]
+CH_TAU_D = _ch.field(3, "tau_d", "torque bias, N m")  # torque bias tau_d(t) of (9) [N m]
+CH_D_F = _ch.field(3, "d_f", "disturbance force (scenario's, without a user function), N")  # disturbance force d_f of (5), earth frame [N]
+CH_D_TAU = _ch.field(3, "d_tau", "disturbance torque (scenario's, without a user function), N m")  # disturbance torque d_tau of (7), body frame [N m]
+CH_ROTOR_EPS = _ch.field(MAX_ROTORS, "rotor_eps", "rotor loss of efficiency", per_rotor=True)  # rotor loss of efficiency of (13)-(14)
+CH_ROTOR_BIAS = _ch.field(MAX_ROTORS, "rotor_bias", "rotor bias, N", per_rotor=True)  # rotor thrust bias of (13)-(14) [N]
 N_CH = _ch.size
 
 # --- controller parameters: the header every law's parameter record starts with. Each law
@@ -208,12 +233,12 @@ STAT_CTRL_STEPS = _stat.field(1)  # control steps counted
 STAT_SAT_STEPS = _stat.field(1)  # control steps in which the allocator cut something
 STAT_FORCE_LIMIT_STEPS = _stat.field(1)  # control steps in which a practical force-command limit acted
 STAT_UNALLOC_MAX = _stat.field(4)  # max |unallocated [T, tau]|
-STAT_FCMD_MIN = _stat.field(4)  # min of each rotor command
-STAT_FCMD_MAX = _stat.field(4)  # max of each rotor command
-STAT_ROTOR_MIN = _stat.field(4)  # min of each rotor thrust as produced, over integration steps
-STAT_ROTOR_MAX = _stat.field(4)  # max of each rotor thrust as produced
-STAT_FCMD_MAX_AFTER_FAULT = _stat.field(4)  # max of each rotor command from the fault onset on
-STAT_FCMD_MIN_AFTER_FAULT = _stat.field(4)  # min of each rotor command from the fault onset on
+STAT_FCMD_MIN = _stat.field(MAX_ROTORS)  # min of each rotor command
+STAT_FCMD_MAX = _stat.field(MAX_ROTORS)  # max of each rotor command
+STAT_ROTOR_MIN = _stat.field(MAX_ROTORS)  # min of each rotor thrust as produced, over integration steps
+STAT_ROTOR_MAX = _stat.field(MAX_ROTORS)  # max of each rotor thrust as produced
+STAT_FCMD_MAX_AFTER_FAULT = _stat.field(MAX_ROTORS)  # max of each rotor command from the fault onset on
+STAT_FCMD_MIN_AFTER_FAULT = _stat.field(MAX_ROTORS)  # min of each rotor command from the fault onset on
 STAT_CTRL_STEPS_AFTER_1S = _stat.field(1)  # control steps from t = 1 s on
 STAT_SAT_STEPS_AFTER_1S = _stat.field(1)  # of those, the steps in which the allocator cut something
 STAT_DTAU_SQ = _stat.field(3)  # sum of squared increments of tau_n between control steps, from t = 1 s on
@@ -222,31 +247,35 @@ N_STAT = _stat.size
 
 # --- log row (N_LOG,), one per log instant
 _log = Record()
-LOG_T = _log.field(1)
-LOG_P = _log.field(3)
-LOG_V = _log.field(3)
-LOG_Q = _log.field(4)
-LOG_W = _log.field(3)
-LOG_GAMMA = _log.field(3)
-LOG_PR = _log.field(3)
-LOG_VR = _log.field(3)
-LOG_PSIR = _log.field(1)
-LOG_T_N = _log.field(1)
-LOG_TAU_N = _log.field(3)
-LOG_T_BAR = _log.field(1)
-LOG_TAU_BAR = _log.field(3)
-LOG_UC = _log.field(3)
-LOG_GC = _log.field(3)
-LOG_GCD = _log.field(3)
-LOG_GCDD = _log.field(3)
-LOG_SA = _log.field(3)
-LOG_SP = _log.field(3)
-LOG_ETA = _log.field(1)
+LOG_T = _log.field(1, "t", "s")
+LOG_P = _log.field(3, "p", "m, earth frame")
+LOG_V = _log.field(3, "v", "m/s, earth frame")
+LOG_Q = _log.field(4, "q", "body-to-earth quaternion [w, x, y, z]")
+LOG_W = _log.field(3, "omega", "rad/s, body frame")
+LOG_GAMMA = _log.field(3, "gamma", "Z-Y-X Euler angles [phi, theta, psi], rad")
+LOG_PR = _log.field(3, "p_r", "m")
+LOG_VR = _log.field(3, "v_r", "m/s")
+LOG_PSIR = _log.field(1, "psi_r", "rad")
+LOG_T_N = _log.field(1, "T_n", "desired thrust (20), N")
+LOG_TAU_N = _log.field(3, "tau_n", "desired torque (28), N m")
+LOG_T_BAR = _log.field(1, "T_bar", "applied thrust (8), N")
+LOG_TAU_BAR = _log.field(3, "tau_bar", "applied torque (9), N m")
+LOG_UC = _log.field(3, "u_c", "force command (23), m/s^2")
+LOG_GC = _log.field(3, "gamma_c", "attitude command (21), rad")
+LOG_GCD = _log.field(3, "gamma_c_dot", "estimated derivative of gamma_c, rad/s")
+LOG_GCDD = _log.field(3, "gamma_c_ddot", "estimated second derivative of gamma_c, rad/s^2")
+LOG_SA = _log.field(3, "s_a", "sliding manifold (26)")
+LOG_SP = _log.field(3, "s_p", "position manifold s_p")
+LOG_ETA = _log.field(1, "eta", "eta(t) = exp(-alpha t)")
 LOG_SIG = _log.field(N_CH)  # every signal channel
-LOG_REV = _log.field(3)  # cumulative torque reversals
-LOG_ROTOR = _log.field(4)  # rotor thrusts as produced, zeros without a rotor stage
-LOG_ROTOR_CMD = _log.field(4)  # rotor commands after allocation
-LOG_UNALLOC = _log.field(4)  # unallocated wrench [T, tau]
+LOG_REV = _log.field(3, "torque_reversals", "cumulative sign changes of tau_n")  # cumulative torque reversals
+LOG_ROTOR = _log.field(
+    MAX_ROTORS, "rotor_thrust", "rotor thrusts as produced, after lag, faults and limits (rotor stage only), N", True
+)  # rotor thrusts as produced, zeros without a rotor stage
+LOG_ROTOR_CMD = _log.field(MAX_ROTORS, "rotor_cmd", "rotor commands after allocation (rotor stage only), N", True)  # rotor commands after allocation
+LOG_UNALLOC = _log.field(
+    4, "unallocated", "desired minus allocated [T, tau_x, tau_y, tau_z] (actuators.model = rotors), N, N m"
+)  # unallocated wrench [T, tau]
 N_LOG = _log.size
 
 
@@ -257,10 +286,10 @@ LOOP_N_LOG = _loop.field(1)  # log rows written
 LOOP_STATUS = _loop.field(1)  # EXIT_*: EXIT_RUNNING while running; set to EXIT_INTERRUPTED to stop at the next step
 LOOP_THRUST = _loop.field(1)  # held desired thrust T_n [N]
 LOOP_TAU = _loop.field(3)  # held desired torque tau_n [N m]
-LOOP_F_CMD = _loop.field(4)  # held rotor commands [N]
-LOOP_F_ACT = _loop.field(4)  # rotor thrusts at the start of the step, after lag [N]
+LOOP_F_CMD = _loop.field(MAX_ROTORS)  # held rotor commands [N]
+LOOP_F_ACT = _loop.field(MAX_ROTORS)  # rotor thrusts at the start of the step, after lag [N]
 LOOP_UNALLOC = _loop.field(4)  # unallocated [T, tau] of the last allocation
-LOOP_HELD = _loop.field(4)  # thrust a 'hold' rotor is locked at, NaN until captured [N]
+LOOP_HELD = _loop.field(MAX_ROTORS)  # thrust a 'hold' rotor is locked at, NaN until captured [N]
 LOOP_COUT = _loop.field(N_COUT)  # the last controller output
 LOOP_REFOUT = _loop.field(N_REFOUT)  # the reference at the current time
 MAX_DELAY = 50  # control periods of measurement delay the loop can hold
@@ -296,8 +325,34 @@ LAW_METRICS = (
     "force_limit_fraction",
 )
 
-LOG_WIDTHS = _log.widths  # the width of each log field, by its first column (vtolftc.sim.result.SERIES)
+LOG_WIDTHS = _log.widths  # the width of each log field, by its first column
 CH_WIDTHS = _ch.widths  # the width of each signal group, by its first channel
+
+
+def stats_of_older(stats) -> list[float]:
+    """Statistics a run folder of an older version holds, in today's layout (N_STAT,): before 0.3 every
+    per-rotor field was 4 wide, and statistics added since are missing (0 here, as a fresh record's)."""
+    if len(stats) == N_STAT:
+        return list(stats)
+    out = [0.0] * N_STAT
+    at = 0
+    for offset, width in _stat.widths.items():
+        old = 4 if width == MAX_ROTORS else width
+        for i in range(min(old, max(len(stats) - at, 0))):
+            out[offset + i] = float(stats[at + i])
+        at += old
+    return out
+
+
+def log_series() -> dict[str, Field]:
+    """Every named column group of a log row, in order (the signal channels' groups in place of
+    ``LOG_SIG``), each at its log offset: what ``vtolftc.sim.result.SERIES`` serves and exports."""
+    out: dict[str, Field] = {}
+    for name, fl in _log.named.items():
+        out[name] = fl
+        if name == "eta":  # LOG_SIG follows: the channels, each group named in its own record
+            out.update({n: c._replace(offset=LOG_SIG + c.offset) for n, c in _ch.named.items()})
+    return out
 
 
 # the names the SIM_, STAT_, LOG_ and LOOP_ fields had before (S_, ST_, L_, LP_), for code written

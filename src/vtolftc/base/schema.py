@@ -17,6 +17,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from .expressions import parse_terms
+from .records import MAX_ROTORS
 
 SQRT3_3 = math.sqrt(3.0) / 3.0
 
@@ -44,8 +45,8 @@ def _vec(key: str, v: Any, n: int) -> tuple[float, ...]:
     return tuple(_num(f"{key}[{i}]", x) for i, x in enumerate(v))
 
 
-def _signal_list(key: str, v: Any, n: int) -> tuple:
-    if n == 1:
+def _signal_list(key: str, v: Any, n: int, per_rotor: bool = False) -> tuple:
+    if n == 1 and not per_rotor:
         if _is_list(v):
             raise ConfigError(key, v, "one number or expression in t")
         parse_terms(v, key)
@@ -61,7 +62,10 @@ def _signal_list(key: str, v: Any, n: int) -> tuple:
 class Spec:
     """One key: how to read it and what it may be."""
 
-    kind: str  # float | vec2 | vec3 | vec4 | onsets4 | inertia | choice | choice4 | signal | signal3 | signal4 | text
+    # float | vec2 | vec3 | inertia | choice | signal | signal3 | text, or one entry per rotor (1 to
+    # MAX_ROTORS of them; Scenario checks the number against the vehicle's): rotor_values (numbers),
+    # rotor_onsets (numbers, or [] for all at faults.onset), rotor_choices, rotor_signals, rows3 (lists of 3)
+    kind: str
     lo: float | None = None
     hi: float | None = None
     lo_open: bool = True
@@ -75,20 +79,29 @@ class Spec:
             x = _num(key, v)
             self._range(key, x)
             return x
-        if self.kind == "onsets4" and _is_list(v) and len(v) == 0:
-            return ()  # every rotor at faults.onset
-        if self.kind == "choice4":
-            if not _is_list(v) or len(v) != 4:
-                raise ConfigError(key, v, "a list of 4 of " + ", ".join(repr(c) for c in self.choices))
+        if (self.kind.startswith("rotor_") or self.kind == "rows3") and _is_list(v) and len(v) == 0:
+            return ()  # a per-rotor key: nothing on any rotor (rotor_onsets: every rotor at faults.onset); rows3: none
+        if self.kind.startswith("rotor_") or self.kind == "rows3":
+            if not _is_list(v) or not 1 <= len(v) <= MAX_ROTORS:
+                raise ConfigError(key, v, f"a list of one entry per rotor (up to {MAX_ROTORS}), or [] for none")
+        if self.kind == "rotor_choices":
             for i, x in enumerate(v):
                 if not isinstance(x, str) or x not in self.choices:
                     raise ConfigError(f"{key}[{i}]", x, "one of " + ", ".join(repr(c) for c in self.choices))
             return tuple(v)
-        if self.kind in ("vec2", "vec3", "vec4", "onsets4"):
-            xs = _vec(key, v, int(self.kind[-1]))
+        if self.kind == "rows3":
+            rows = tuple(_vec(f"{key}[{i}]", r, 3) for i, r in enumerate(v))
+            for i, r in enumerate(rows):
+                for c, x in enumerate(r):
+                    self._range(f"{key}[{i}][{c}]", x)
+            return rows
+        if self.kind in ("vec2", "vec3", "vec4w", "rotor_values", "rotor_onsets"):
+            xs = _vec(key, v, int(self.kind[3]) if self.kind.startswith("vec") else len(v))
             for i, x in enumerate(xs):
                 self._range(f"{key}[{i}]", x)
             return xs
+        if self.kind == "rotor_signals":
+            return _signal_list(key, v, len(v), per_rotor=True)
         if self.kind == "inertia_opt" and _is_list(v) and len(v) == 0:
             return ()  # the plant's
         if self.kind in ("inertia", "inertia_opt"):

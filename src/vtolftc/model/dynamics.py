@@ -15,7 +15,7 @@ import math
 
 from .._jit import leaf
 from ..base import records as L
-from .actuators import mix, rotor_thrusts
+from .actuators import mix_vehicle, rotor_thrusts
 from .rotation import quat_to_rotation
 from .signals import eval_channels
 
@@ -60,15 +60,16 @@ def plant_derivative(x, thrust, tau, d_f, d_tau, veh, r_work, out):
 def applied_wrench(thrust_n, tau_n, rotor, sig, veh, rotor_stage, wrench_out):
     """The wrench [T_bar, tau_bar] (4,) the body receives, into ``wrench_out``.
 
-    With a rotor stage the rotor thrusts ``rotor`` (4,), faulted as in (13)-(14)
-    (``vtolftc.model.actuators.rotor_thrusts``), are mixed by (12); without one the desired
+    With a rotor stage the rotor thrusts ``rotor`` (n,), faulted as in (13)-(14)
+    (``vtolftc.model.actuators.rotor_thrusts``), are mixed by (12) (any airframe: its effectiveness
+    matrix, ``vtolftc.model.airframe``); without one the desired
     (T_n, tau_n) is used as it is. Then the wrench-level faults act:
     (8) T_bar = (1 - eps) T_n + T_d,  (9) tau_bar = (I - Upsilon) tau_n + tau_d.
     """
     t_n = thrust_n
     tx, ty, tz = tau_n[0], tau_n[1], tau_n[2]
     if rotor_stage:
-        mix(rotor, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], wrench_out, veh[L.VEH_LAYOUT] != 0.0)
+        mix_vehicle(rotor, veh, wrench_out)
         t_n, tx, ty, tz = wrench_out[0], wrench_out[1], wrench_out[2], wrench_out[3]
     wrench_out[0] = (1.0 - sig[L.CH_EPS]) * t_n + sig[L.CH_T_D]
     wrench_out[1] = (1.0 - sig[L.CH_EPS_TAU + 0]) * tx + sig[L.CH_TAU_D + 0]

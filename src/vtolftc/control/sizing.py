@@ -7,8 +7,9 @@ airframe", gives the reasoning). A key the scenario sets itself (in any file of 
 chain or by ``--set``) is not derived: explicit keys win.
 
 The rules, with h = control_dt, T = h + rotor time constant (the time scale of the torque
-path), f_h = m g / 4 the hover thrust of a rotor, delta = min(f_h - f_min, f_max - f_h) the
-margin every rotor has around hover, and B the mixer (12) of the layout:
+path), n the number of rotors, f_h = m g / n the hover thrust of a rotor, delta = min(f_h - f_min, f_max - f_h) the
+margin every rotor has around hover, and B the effectiveness matrix of the airframe
+(``vtolftc.model.airframe``; the mixer (12) for the quadrotors):
 
 * authority at hover: A_i = delta sum_j |B_ij| for roll, pitch, yaw (the torque the rotors
   make about axis i with the thrust held at hover);
@@ -23,7 +24,10 @@ margin every rotor has around hover, and B the mixer (12) of the layout:
   are no steeper than the nominal (23a) (g_1 the gain of (23b) at varrho_p = g);
 * limits: thrust_max_g = THRUST_SHARE T/W (the rest is kept for the torque); tilt_max the
   angle at which the limited thrust still holds TILT_HOLD m g, at most TILT_CAP; thrust_min_g =
-  max(0.3, 4 f_min / (m g) + 0.1).
+  max(0.3, n f_min / (m g) + 0.1).
+
+The rules size the law for all n rotors; a vehicle that loses one flies on the same gains with
+less authority (docs/multirotors.md).
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
+from ..model import airframe
 
 LAG_W = 0.9  # w_a T: the attitude rate against the torque path's time scale
 RATE_W = 0.1  # w_a h: the attitude rate against the control period
@@ -56,20 +61,6 @@ SIZED_KEYS = (
 )  # fmt: skip
 
 
-def mixer_rows(layout: str, arm: float, anti: float) -> np.ndarray:
-    """The mixer (12) of ``layout`` as a (4, 4) matrix: rotor thrusts -> [T, tau_x, tau_y, tau_z]."""
-    from ..model.actuators import LAYOUTS, mix
-
-    out = np.zeros((4, 4))
-    col = np.zeros(4)
-    for j in range(4):
-        f = np.zeros(4)
-        f[j] = 1.0
-        mix(f, arm, anti, col, LAYOUTS[layout] == 1)
-        out[:, j] = col
-    return out
-
-
 def _gain_23b(eps_bar: float) -> float:
     s3 = math.sqrt(3.0)
     return s3 * eps_bar / (s3 - 3.0 * eps_bar)
@@ -89,16 +80,18 @@ def size(controller, set_keys, vehicle, actuators, sim, plant=None) -> dict[str,
     T = h + tau_m
     f_max = actuators.f_max(plant if plant is not None else vehicle)
     f_min = actuators.f_min
-    f_h = m * g / 4.0
+    B = airframe.effectiveness(vehicle)
+    n = B.shape[1]
+    f_h = m * g / n
     delta = min(f_h - f_min, f_max - f_h)
     if not delta > 0.0:
         raise ConfigError(
             "actuators.thrust_to_weight",
             actuators.thrust_to_weight,
-            f"a value that lets the rotors hover with a margin (f_min = {f_min:.4g} N < m g / 4 = {f_h:.4g} N"
+            f"a value that lets the rotors hover with a margin (f_min = {f_min:.4g} N < m g / {n} = {f_h:.4g} N"
             f" < f_max = {f_max:.4g} N) to size the law from the airframe",
         )
-    tw = 4.0 * f_max / (m * g)  # thrust-to-weight as the controller knows the mass
+    tw = n * f_max / (m * g)  # thrust-to-weight as the controller knows the mass
     if not THRUST_SHARE * tw > TILT_HOLD:
         raise ConfigError(
             "actuators.thrust_to_weight",
@@ -106,7 +99,6 @@ def size(controller, set_keys, vehicle, actuators, sim, plant=None) -> dict[str,
             f"more than {TILT_HOLD / THRUST_SHARE:.3g} to size the law from the airframe"
             f" ({THRUST_SHARE} of it must hold {TILT_HOLD} m g)",
         )
-    B = mixer_rows(vehicle.layout, vehicle.arm, vehicle.anti_torque)
     auth = delta * np.abs(B[1:]).sum(axis=1)
     c, given = controller, set(set_keys)
     eps_bar = c.eps_bar
@@ -164,5 +156,5 @@ def size(controller, set_keys, vehicle, actuators, sim, plant=None) -> dict[str,
     )
     out["thrust_max_g"] = (t_max, f"{THRUST_SHARE} T/W (T/W = {tw:.4g})")
     out["tilt_max"] = (tilt, f"the limited thrust still holds {TILT_HOLD} m g, at most {TILT_CAP} rad")
-    out["thrust_min_g"] = (max(0.3, 4.0 * f_min / (m * g) + 0.1), "max(0.3, 4 f_min / (m g) + 0.1)")
+    out["thrust_min_g"] = (max(0.3, n * f_min / (m * g) + 0.1), f"max(0.3, {n} f_min / (m g) + 0.1)")
     return {k: v for k, v in out.items() if k not in given}

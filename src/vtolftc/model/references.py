@@ -13,6 +13,10 @@ Kinds (``REF_KIND``) and their numbers (``REF_A + i``):
 * ``figure8``: [amp_x, amp_y, rate, altitude, centre_x, centre_y]:
   p = [cx + ax sin(w t), cy + ay sin(2 w t), altitude]
 
+A circle or figure-eight with a start time t_s (``REF_A + 6``, ``reference.start``) is flown in
+t - t_s from t_s on and holds its starting point before it: the reference's velocity and
+acceleration step at t_s from 0 to the curve's (what a mission that hovers, then sets off, asks).
+
 Yaw kinds (``REF_YAW_KIND``): ``constant`` [psi]; ``ramp`` [psi0, rate]: psi = psi0 + rate t.
 """
 
@@ -67,11 +71,19 @@ def eval_reference(ref, t, out):
         out[L.RO_P + 2] = ref[a + 2]
     elif kind == 1:
         r, w, h, cx, cy, ph = ref[a], ref[a + 1], ref[a + 2], ref[a + 3], ref[a + 4], ref[a + 5]
+        if ref[a + 6] > 0.0 and t < ref[a + 6]:  # before the start: the starting point, still
+            w, t = 0.0, 0.0
+        else:
+            t = t - ref[a + 6]
         _harmonic(out, 0, cx, r, w, w * t + ph, True)
         _harmonic(out, 1, cy, r, w, w * t + ph, False)
         out[L.RO_P + 2] = h
     else:
         ax, ay, w, h, cx, cy = ref[a], ref[a + 1], ref[a + 2], ref[a + 3], ref[a + 4], ref[a + 5]
+        if ref[a + 6] > 0.0 and t < ref[a + 6]:
+            w, t = 0.0, 0.0
+        else:
+            t = t - ref[a + 6]
         _harmonic(out, 0, cx, ax, w, w * t, False)
         _harmonic(out, 1, cy, ay, 2.0 * w, 2.0 * w * t, False)
         out[L.RO_P + 2] = h

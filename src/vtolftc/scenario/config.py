@@ -23,6 +23,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from ..base import records as L
 from ..errors import ConfigError, ConfigTypeError, ScenarioNotFound, ScenarioWarning
 from .sections import (  # noqa: F401 - the sections are importable from here, as before
     GENERAL_CONTROLLER_KEYS,
@@ -80,6 +81,8 @@ class Scenario:
         for sec, cls in SECTIONS.items():
             if not isinstance(getattr(self, sec), cls):
                 raise ConfigTypeError(sec, getattr(self, sec), f"a vtolftc.scenario.config.{cls.__name__} record")
+        # the per-rotor fault keys left at their default take the vehicle's number of rotors
+        object.__setattr__(self, "faults", self.faults.for_rotors(self.vehicle.n_rotors))
         validate(self)
 
     def warnings(self) -> list[str]:
@@ -276,17 +279,18 @@ def parse_override(item: str) -> tuple[str, Any]:
 # a key that is no field of a section: it moves the rotor faults written for rotor 1 to another rotor
 ROTOR_INDEX = "faults.rotor_index"
 ROTOR_INDEX_DOC = (
-    "the rotor (0-3) that gets the rotor faults written for rotor 1 (faults.rotor_eps[0], rotor_bias[0], "
-    "rotor_mode[0], rotor_stuck_value[0], rotor_onset[0]), which swap with that rotor's entries, after every "
-    "other key is set (--set, or a campaign's [campaign.vary]); one of 0, 1, 2, 3"
+    "the rotor (0 to n - 1, n the vehicle's rotors) that gets the rotor faults written for rotor 1 "
+    "(faults.rotor_eps[0], rotor_bias[0], rotor_mode[0], rotor_stuck_value[0], rotor_onset[0]), which swap "
+    "with that rotor's entries, after every other key is set (--set, or a campaign's [campaign.vary])"
 )
 ROTOR_KEYS = ("rotor_eps", "rotor_bias", "rotor_mode", "rotor_stuck_value", "rotor_onset")
 
 
 def rotor_index(key: str, value: Any) -> int:
-    """The value of ``faults.rotor_index`` as a rotor (ConfigError unless one of 0, 1, 2, 3)."""
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or value not in (0, 1, 2, 3):
-        raise ConfigError(key, value, "one of 0, 1, 2, 3 (the rotor that gets rotor 1's faults)")
+    """The value of ``faults.rotor_index`` as a rotor (ConfigError unless an index 0 to MAX_ROTORS - 1;
+    ``move_rotor_faults`` checks it against the vehicle's lists)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or value not in range(L.MAX_ROTORS):
+        raise ConfigError(key, value, f"a rotor index 0 to {L.MAX_ROTORS - 1} (the rotor that gets rotor 1's faults)")
     return int(value)
 
 
@@ -295,10 +299,15 @@ def move_rotor_faults(raw: dict, j: int) -> dict:
     out = dict(raw)
     faults = dict(out.get("faults", {}))
     for key in ROTOR_KEYS:
-        vec = list(faults.get(key, getattr(Faults(), key)))
-        if len(vec) == 4 and j:
-            vec[0], vec[j] = vec[j], vec[0]
-            faults[key] = vec
+        if key not in faults:  # at its default: nothing on any rotor, nothing to move
+            continue
+        vec = list(faults[key])
+        if not vec:
+            continue
+        if j >= len(vec):
+            raise ConfigError(ROTOR_INDEX, j, f"a rotor index 0 to {len(vec) - 1} (faults.{key} has {len(vec)} entries)")
+        vec[0], vec[j] = vec[j], vec[0]
+        faults[key] = vec
     out["faults"] = faults
     return out
 

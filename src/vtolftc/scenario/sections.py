@@ -13,9 +13,12 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..base.expressions import parse_terms
+from ..base.records import MAX_ROTORS
 from ..base.schema import INERTIA_RANGE, Section
 from ..base.schema import key as _F
 from ..base.windows import SETTLE_S
+from ..errors import ConfigError
+from ..model.airframe import LAYOUT_NAMES, n_rotors
 
 # Ranges of the mission's and the state's magnitudes: wide enough for any vehicle vtolftc models, narrow
 # enough that their squares and products stay finite in float64 (a run refused here would only have
@@ -61,8 +64,35 @@ class Vehicle(Section):
     layout: str = _F(
         "plus",
         "choice",
-        choices=("plus", "x"),
-        doc="rotor layout: 'plus' (the paper's (12)) or 'x' (RotorPy's numbering); see vtolftc.model.actuators",
+        choices=LAYOUT_NAMES,
+        doc="rotor layout: 'plus' (the paper's (12)) or 'x' (RotorPy's numbering), 'hex-plus', 'hex-x', 'octo-plus', "
+        "'octo-x' (rotors on a ring of radius arm, counter-clockwise from the front), or 'custom' "
+        "(rotor_positions); see vtolftc.model.airframe",
+    )
+    spin: str = _F(
+        "",
+        "text",
+        doc="each rotor's spin, one letter per rotor: P (drag torque +C f about body z) or N; '' = the layout's "
+        "(PNPN, PNPNPN, PNPNPNPN), e.g. 'PPNNPN' for Du et al.'s fault-tolerant hexacopter",
+    )
+    rotor_positions: tuple = _F(
+        (),
+        "rows3",
+        lo=-10.0,
+        hi=10.0,
+        lo_open=False,
+        hi_open=False,
+        doc="layout 'custom': each rotor's position [x, y, z] [m], body frame (x forward, z up), 4 to 8 rotors",
+        why="a multirotor within 10 m of its centre",
+    )
+    rotor_axes: tuple = _F(
+        (),
+        "rows3",
+        lo=-1.0,
+        hi=1.0,
+        lo_open=False,
+        hi_open=False,
+        doc="each rotor's thrust axis [x, y, z] in the body frame (normalised; [] = all +z): a tilt or cant",
     )
     anti_torque: float = _F(
         0.016,
@@ -80,9 +110,42 @@ class Vehicle(Section):
     )
     drag_area: float = _F(0.0, "float", lo=0.0, lo_open=False, hi=100.0, doc="body Cd A [m^2] (quadratic drag)")
 
+    def __post_init__(self):
+        super().__post_init__()
+        _check_rotors(self)
+
     @property
     def J(self) -> np.ndarray:
         return _as_matrix(self.inertia)
+
+    @property
+    def n_rotors(self) -> int:
+        """How many rotors the layout has (vtolftc.model.airframe)."""
+        return n_rotors(self)
+
+
+def _check_rotors(v: Vehicle) -> None:
+    """The rotor table: positions for 'custom' only, one spin letter and one axis per rotor."""
+    if v.layout == "custom" and not v.rotor_positions:
+        raise ConfigError("vehicle.rotor_positions", [], "4 to 8 rotor positions [x, y, z] for layout 'custom'")
+    if v.layout != "custom" and v.rotor_positions:
+        raise ConfigError("vehicle.rotor_positions", [list(r) for r in v.rotor_positions],
+                          f"[] for layout '{v.layout}' (its rotors come from arm; layout 'custom' takes a table)")  # fmt: skip
+    n = n_rotors(v)
+    if not 4 <= n <= MAX_ROTORS:
+        raise ConfigError("vehicle.rotor_positions", [list(r) for r in v.rotor_positions], f"4 to {MAX_ROTORS} rotors")
+    if v.spin and (len(v.spin) != n or set(v.spin) - {"P", "N"}):
+        raise ConfigError("vehicle.spin", v.spin, f"{n} letters P or N, one per rotor (layout '{v.layout}' has {n})")
+    if v.layout == "custom" and not v.spin:
+        raise ConfigError("vehicle.spin", v.spin, f"{n} letters P or N, one per rotor, for layout 'custom'")
+    if v.rotor_axes:
+        if len(v.rotor_axes) != n:
+            raise ConfigError("vehicle.rotor_axes", [list(r) for r in v.rotor_axes], f"{n} axes, one per rotor, or []")
+        for j, a in enumerate(v.rotor_axes):
+            norm = math.sqrt(sum(x * x for x in a))
+            if not norm > 0.0 or a[2] / norm < 0.5:
+                raise ConfigError(f"vehicle.rotor_axes[{j}]", list(a),
+                                  "an axis within 60 deg of body +z (a multirotor's thrust is along body z)")  # fmt: skip
 
 
 def model_vehicle(vehicle: Vehicle, mass: float, inertia: tuple, inertia_scale: float = 1.0) -> Vehicle:
@@ -132,6 +195,11 @@ class Reference(Section):
     centre: tuple = _F((0.0, 0.0), "vec2", doc="centre [m]", **RANGE_POSITION)
     phase: float = _F(0.0, "float", doc="circle phase at t = 0 [rad]", **RANGE_ANGLE)
     amplitude: tuple = _F((5.0, 2.5), "vec2", doc="figure-eight amplitudes (x, y) [m]", **RANGE_POSITION)
+    start: float = _F(
+        0.0, "float", lo=0.0, hi=1e6, lo_open=False, hi_open=False, why="a time within the longest horizon",
+        doc="when the circle or figure-eight sets off [s]; before it the reference holds its starting point "
+        "(its velocity steps at start)",
+    )
     yaw: str = _F("constant", "choice", choices=("constant", "ramp"))
     yaw_value: float = _F(0.0, "float", doc="psi_r (constant) or psi_r(0) (ramp) [rad]", **RANGE_ANGLE)
     yaw_rate: float = _F(0.0, "float", doc="psi_r' of a ramp [rad/s]", **RANGE_RATE)
@@ -210,24 +278,42 @@ class Faults(Section):
     eps_tau: Any = _F((0.0, 0.0, 0.0), "signal3", doc="torque loss of efficiency eps_x,y,z(t) of (9), in [0, 1)")
     T_d: Any = _F(0.0, "signal", doc="thrust bias T_d(t) of (8) [N]")
     tau_d: Any = _F((0.0, 0.0, 0.0), "signal3", doc="torque bias tau_d(t) of (9) [N m]")
-    rotor_eps: Any = _F((0.0, 0.0, 0.0, 0.0), "signal4", doc="rotor loss of efficiency of (13)-(14), in [0, 1)")
-    rotor_bias: Any = _F((0.0, 0.0, 0.0, 0.0), "signal4", doc="rotor thrust bias f_j,d of (13)-(14) [N]")
+    # per rotor: one entry per rotor of the vehicle; [] (the default) is nothing on any rotor
+    rotor_eps: Any = _F(
+        (), "rotor_signals", doc="rotor loss of efficiency of (13)-(14), in [0, 1), one per rotor; [] = none"
+    )
+    rotor_bias: Any = _F((), "rotor_signals", doc="rotor thrust bias f_j,d of (13)-(14) [N], one per rotor; [] = none")
     rotor_onset: tuple = _F(
-        (), "onsets4", lo=0.0, lo_open=False, doc="onset of each rotor's fault [s] (4); [] = faults.onset for all"
+        (), "rotor_onsets", lo=0.0, lo_open=False, doc="onset of each rotor's fault [s], one per rotor; [] = faults.onset for all"
     )
     rotor_mode: tuple = _F(
-        ("ok", "ok", "ok", "ok"),
-        "choice4",
+        (),
+        "rotor_choices",
         choices=("ok", "stuck", "hold", "lost"),
-        doc="per rotor from its onset: ok (eps/bias act), stuck at rotor_stuck_value, hold (lock in place), lost",
+        doc="per rotor from its onset: ok (eps/bias act), stuck at rotor_stuck_value, hold (lock in place), lost; "
+        "[] = all ok",
     )
     rotor_stuck_value: tuple = _F(
-        (0.0, 0.0, 0.0, 0.0), "vec4", lo=0.0, lo_open=False, doc="thrust a 'stuck' rotor is locked at [N]"
+        (), "rotor_values", lo=0.0, lo_open=False, doc="thrust a 'stuck' rotor is locked at [N], one per rotor; [] = 0"
     )
 
-    def rotor_onsets(self) -> tuple[float, float, float, float]:
+    def rotor_onsets(self) -> tuple[float, ...]:
         """Each rotor's fault onset: ``rotor_onset``, or ``onset`` for all when it is empty."""
-        return tuple(self.rotor_onset) if self.rotor_onset else (self.onset,) * 4
+        return tuple(self.rotor_onset) if self.rotor_onset else (self.onset,) * len(self.rotor_mode)
+
+    def for_rotors(self, n: int) -> Faults:
+        """These faults on a vehicle of ``n`` rotors: each per-rotor key left empty (nothing on any rotor)
+        takes n neutral entries; one of another length than n is a ConfigError naming n."""
+        changes = {}
+        for name, neutral in ROTOR_KEYS.items():
+            v = getattr(self, name)
+            if len(v) == n or (name == "rotor_onset" and not v):
+                continue
+            if not v:
+                changes[name] = (neutral,) * n
+            else:
+                raise ConfigError(f"faults.{name}", list(v), f"a list of {n} entries, one per rotor (the vehicle has {n})")
+        return replace(self, **changes) if changes else self
 
     def acts(self) -> bool:
         """Whether any fault acts: a wrench or rotor fault of nonzero size, or a rotor mode other than ok."""
@@ -250,6 +336,9 @@ class Faults(Section):
         return min(times) if times else self.onset
 
 
+ROTOR_KEYS = {"rotor_eps": 0.0, "rotor_bias": 0.0, "rotor_onset": None, "rotor_mode": "ok", "rotor_stuck_value": 0.0}
+
+
 @dataclass(frozen=True)
 class Actuators(Section):
     section: ClassVar[str] = "actuators"
@@ -257,7 +346,7 @@ class Actuators(Section):
         "ideal",
         "choice",
         choices=("ideal", "rotors"),
-        doc="ideal: the body gets the desired wrench (paper); rotors: allocation, limits and lag of 4 rotors",
+        doc="ideal: the body gets the desired wrench (paper); rotors: allocation, limits and lag of the vehicle's rotors",
     )
     thrust_to_weight: float = _F(
         2.0,
@@ -265,7 +354,7 @@ class Actuators(Section):
         lo=0.0,
         hi=100.0,
         hi_open=False,
-        doc="f_max = thrust_to_weight m g / 4 per rotor (model = 'rotors')",
+        doc="f_max = thrust_to_weight m g / n per rotor, n rotors (model = 'rotors')",
     )
     f_min: float = _F(0.0, "float", lo=0.0, lo_open=False, doc="least thrust of a rotor [N] (model = 'rotors')")
     time_constant: float = _F(
@@ -277,9 +366,30 @@ class Actuators(Section):
         hi_open=False,
         doc="first-order rotor lag [s]; 0 = none (model = 'rotors')",
     )
+    isolate: str = _F(
+        "auto",
+        "choice",
+        choices=("auto", "onset", "never"),
+        doc="when a lost, stuck or held rotor leaves the allocation: 'onset' = at its fault's onset, known as the "
+        "scenario states it (an oracle: no detection delay); 'never' = the allocator keeps commanding it; 'auto' = "
+        "'onset' for a vehicle of more than 4 rotors, 'never' for a quadrotor (3 rotors cannot hold yaw)",
+    )
+    allocation_weights: tuple = _F(
+        (100.0, 100.0, 100.0, 1.0),
+        "vec4w",
+        lo=0.0,
+        hi=1e6,
+        hi_open=False,
+        doc="priority of [T, tau_x, tau_y, tau_z] when the wrench does not fit the rotors (any airframe but the "
+        "closed-form quadrotors): weights of the allocator's least squares, each per its full range",
+    )
 
     def f_max(self, vehicle: Vehicle) -> float:
-        return self.thrust_to_weight * vehicle.mass * vehicle.gravity / 4.0
+        return self.thrust_to_weight * vehicle.mass * vehicle.gravity / n_rotors(vehicle)
+
+    def isolates(self, vehicle: Vehicle) -> bool:
+        """Whether a lost, stuck or held rotor leaves the allocation at its onset (``isolate``)."""
+        return self.isolate == "onset" or (self.isolate == "auto" and n_rotors(vehicle) > 4)
 
 
 @dataclass(frozen=True)

@@ -70,7 +70,7 @@ def validate(scn) -> None:
         f_max = a.f_max(scn.vehicle)
         if a.f_min >= f_max:
             raise ConfigError(
-                "actuators.f_min", a.f_min, f"a thrust below f_max = thrust_to_weight m g / 4 = {f_max:.4g} N"
+                "actuators.f_min", a.f_min, f"a thrust below f_max = thrust_to_weight m g / {scn.vehicle.n_rotors} = {f_max:.4g} N",
             )
         if a.thrust_to_weight <= 1.0:
             raise ConfigError(

@@ -6,9 +6,10 @@ its class's). ``state`` is a ``vtolftc.State`` (position, velocity, quaternion w
 the measured state when ``[sensors]`` is on, exactly what a built-in law is given), ``setpoint`` a
 ``vtolftc.Setpoint`` (the scenario's reference at t), and the command either the wrench,
 ``Command.wrench(thrust, torque)`` (thrust along body z [N], body torque [N m]), or the rotors,
-``Command.rotors(f)`` (four rotor thrusts [N], vtolftc's numbering), which is the wrench those
-thrusts make through the mixer (12) of the vehicle's layout and is allocated as any wrench (the same
-thrusts when they are inside [f_min, f_max]).
+``Command.rotors(f)`` (one thrust per rotor of the vehicle [N], vtolftc's numbering,
+``vtolftc.model.airframe``), which is the wrench those thrusts make through the vehicle's mixer
+(12) (its effectiveness matrix) and is allocated as any wrench (the same thrusts when they are inside
+[f_min, f_max] and the vehicle has four rotors; with more, the least-norm ones that make that wrench).
 
 The run: the plant, faults, sensors, wind, rotor stage, log and statistics are the compiled loop's,
 advanced one control period per call (``loop.run_steps`` on scratch made once), so only the user's
@@ -31,7 +32,7 @@ from ..base import records as L
 from ..control import python_spec
 from ..control.external import CS_EXT_T, CS_EXT_TAU
 from ..errors import ConfigTypeError
-from ..model.actuators import mix
+from ..model.actuators import mix_vehicle
 from ..model.dynamics import stage_time
 from ..scenario.validation import log_rows
 from .loop import control_measurement, init_loop, make_scratch, run_steps
@@ -62,14 +63,14 @@ class _BadCommand(Exception):
     pass
 
 
-def _wrench(cmd, to_wrench) -> tuple[float, np.ndarray]:
+def _wrench(cmd, to_wrench, n_rotors) -> tuple[float, np.ndarray]:
     """(thrust, torque) of a command (``Command.wrench`` or ``Command.rotors``), or _BadCommand saying why."""
     thrust = getattr(cmd, "thrust", _MISSING)
     torque = getattr(cmd, "torque", _MISSING)
     if thrust is _MISSING or torque is _MISSING:
         raise _BadCommand(f"step returned {type(cmd).__name__}, not a vtolftc.Command (Command.wrench or Command.rotors)")
     if thrust is None:
-        w = to_wrench(_finite(getattr(cmd, "rotor_thrusts", None), 4, "rotor_thrusts"))
+        w = to_wrench(_finite(getattr(cmd, "rotor_thrusts", None), n_rotors, "rotor_thrusts"))
         return float(w[0]), w[1:4]
     if not (type(torque) is np.ndarray and torque.shape == (3,) and torque.dtype == np.float64):
         torque = _finite(torque, 3, "torque")  # the general case; Command.wrench gives the fast one
@@ -125,11 +126,11 @@ def fly(
     x, sim, cs = run.x, run.sim, run.cs
     xm = np.empty(L.N_X)
     refout = lp[L.LOOP_REFOUT : L.LOOP_REFOUT + L.N_REFOUT]  # the reference at the current t, as the laws see it
-    v = flown.vehicle
+    n_rotors = flown.vehicle.n_rotors
 
-    def to_wrench(f: np.ndarray) -> np.ndarray:  # the mixer (12) of the vehicle's layout
+    def to_wrench(f: np.ndarray) -> np.ndarray:  # the vehicle's mixer (12)
         w = np.empty(4)
-        mix(f, v.arm, v.anti_torque, w, v.layout == "x")
+        mix_vehicle(f, run.veh, w)
         return w
 
     if callable(getattr(obj, "reset", None)):
@@ -153,7 +154,7 @@ def fly(
         setpoint = Setpoint(r[L.RO_P : L.RO_P + 3], r[L.RO_V : L.RO_V + 3], r[L.RO_A : L.RO_A + 3], float(r[L.RO_PSI]),
                             float(r[L.RO_PSI_D]), float(r[L.RO_PSI_DD]), r[L.RO_J : L.RO_J + 3], r[L.RO_S : L.RO_S + 3])  # fmt: skip
         try:
-            thrust, torque = _wrench(obj.step(t, state, setpoint), to_wrench)
+            thrust, torque = _wrench(obj.step(t, state, setpoint), to_wrench, n_rotors)
         except _BadCommand as exc:
             error = f"{name}.step at t = {t:.6g} s: {exc}"
         except Exception as exc:  # the user's code: its error ends the run with a named status

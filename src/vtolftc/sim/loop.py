@@ -24,7 +24,7 @@ from .._jit import CACHE_FOLDER, allocating, kernel, leaf
 from ..base import records as L
 from ..control.registry import allocated, control_step
 from ..errors import ConfigTypeError
-from ..model.actuators import ROTOR_HOLD, allocate, rotor_thrusts, unmix
+from ..model.actuators import ALLOC_WORK, LAYOUT_MATRIX, ROTOR_HOLD, allocate_wrench, rotor_thrusts, unmix, unmix_matrix
 from ..model.dynamics import (
     applied_wrench,
     no_user_disturbance,
@@ -69,9 +69,10 @@ def _log_row(row, t, x, refout, cout, sig, wrench, rotor, f_cmd, unalloc, stats,
     row[L.LOG_ETA] = cout[L.CO_ETA]
     for i in range(L.N_CH):
         row[L.LOG_SIG + i] = sig[i]
-    for i in range(4):
+    for i in range(L.MAX_ROTORS):
         row[L.LOG_ROTOR + i] = rotor[i]
         row[L.LOG_ROTOR_CMD + i] = f_cmd[i]
+    for i in range(4):
         row[L.LOG_UNALLOC + i] = unalloc[i]
 
 
@@ -79,7 +80,7 @@ def _log_row(row, t, x, refout, cout, sig, wrench, rotor, f_cmd, unalloc, stats,
 def init_stats(stats):
     for i in range(L.N_STAT):
         stats[i] = 0.0
-    for j in range(4):
+    for j in range(L.MAX_ROTORS):
         stats[L.STAT_FCMD_MIN + j] = np.inf
         stats[L.STAT_FCMD_MAX + j] = -np.inf
         stats[L.STAT_ROTOR_MIN + j] = np.inf
@@ -92,7 +93,7 @@ def init_stats(stats):
 
 
 @kernel
-def _update_stats(stats, t, cout, cut, unalloc, f_cmd, rotor_stage, onset):
+def _update_stats(stats, t, cout, cut, unalloc, f_cmd, rotor_stage, onset, n_rot):
     stats[L.STAT_CTRL_STEPS] += 1.0
     if cut:
         stats[L.STAT_SAT_STEPS] += 1.0
@@ -107,13 +108,14 @@ def _update_stats(stats, t, cout, cut, unalloc, f_cmd, rotor_stage, onset):
             a = abs(unalloc[j])
             if a > stats[L.STAT_UNALLOC_MAX + j]:
                 stats[L.STAT_UNALLOC_MAX + j] = a
+            if t >= onset and a > stats[L.STAT_UNALLOC_MAX_AFTER_FAULT + j]:
+                stats[L.STAT_UNALLOC_MAX_AFTER_FAULT + j] = a
+        for j in range(n_rot):
             if f_cmd[j] < stats[L.STAT_FCMD_MIN + j]:
                 stats[L.STAT_FCMD_MIN + j] = f_cmd[j]
             if f_cmd[j] > stats[L.STAT_FCMD_MAX + j]:
                 stats[L.STAT_FCMD_MAX + j] = f_cmd[j]
             if t >= onset:
-                if a > stats[L.STAT_UNALLOC_MAX_AFTER_FAULT + j]:
-                    stats[L.STAT_UNALLOC_MAX_AFTER_FAULT + j] = a
                 if f_cmd[j] > stats[L.STAT_FCMD_MAX_AFTER_FAULT + j]:
                     stats[L.STAT_FCMD_MAX_AFTER_FAULT + j] = f_cmd[j]
                 if f_cmd[j] < stats[L.STAT_FCMD_MIN_AFTER_FAULT + j]:
@@ -148,10 +150,10 @@ def _update_stats(stats, t, cout, cut, unalloc, f_cmd, rotor_stage, onset):
 
 
 @kernel
-def _advance_rotors(stats, produced, f_cmd, f_act, decay):
+def _advance_rotors(stats, produced, f_cmd, f_act, decay, n_rot):
     """After a step: the range of the thrusts the rotors produced, and each rotor's lagged thrust
     at the end of the step (``decay`` = exp(-dt / time constant), 0 without lag)."""
-    for j in range(4):
+    for j in range(n_rot):
         a = produced[j]
         if a < stats[L.STAT_ROTOR_MIN + j]:
             stats[L.STAT_ROTOR_MIN + j] = a
@@ -190,7 +192,7 @@ def init_loop(lp, stats, ref):
     for i in range(L.N_LOOP):
         lp[i] = 0.0
     lp[L.LOOP_STATUS] = L.EXIT_RUNNING
-    for j in range(4):
+    for j in range(L.MAX_ROTORS):
         lp[L.LOOP_HELD + j] = np.nan
     eval_reference(ref, 0.0, lp[L.LOOP_REFOUT : L.LOOP_REFOUT + L.N_REFOUT])  # the reference at the current t
     init_stats(stats)
@@ -222,7 +224,8 @@ def _measure_and_control(x, t, sim, cveh, cp, cs, h_ctrl, refout, wk, vw, cout, 
 
 
 @leaf
-def _allocate(k, n, t, n_ctrl, sim, veh, cveh, cp, cs, h_ctrl, cout, tau_n, f_cmd, f_act, unalloc, a_work, stats):
+def _allocate(k, n, t, n_ctrl, sim, veh, cveh, cp, cs, h_ctrl, cout, tau_n, f_cmd, f_act, unalloc, a_work, stats, rf,
+              held):  # fmt: skip
     """Phase 2, at a control instant: hold the law's wrench, bring it to the rotors (allocation and
     the law's ``allocated`` hook, or the exact split), keep the control statistics; the exit status
     the law's output asks for (EXIT_RUNNING to go on)."""
@@ -234,28 +237,22 @@ def _allocate(k, n, t, n_ctrl, sim, veh, cveh, cp, cs, h_ctrl, cout, tau_n, f_cm
             stats[L.STAT_DTAU_SQ + i] += d * d
         tau_n[i] = cout[L.CO_TAU + i]
     cut = False
+    n_rot = int(veh[L.VEH_N_ROTORS])
     if stage_kind == L.ROTOR_STAGE_ALLOCATE:
-        cut = allocate(
-            thrust_n,
-            tau_n,
-            veh[L.VEH_ARM],
-            veh[L.VEH_ANTI_TORQUE],
-            veh[L.VEH_F_MIN],
-            veh[L.VEH_F_MAX],
-            f_cmd,
-            unalloc,
-            a_work,
-            veh[L.VEH_LAYOUT] != 0.0,
-        )
+        cut = allocate_wrench(thrust_n, tau_n, veh, t, rf, held, f_act, f_cmd, unalloc, a_work)
         if cut:
             allocated(cp, cs, cveh, h_ctrl, unalloc)  # the law's hook: actuator feedback of saturation
     elif stage_kind == L.ROTOR_STAGE_SPLIT:
-        unmix(thrust_n, tau_n, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], f_cmd, veh[L.VEH_LAYOUT] != 0.0)
+        if int(veh[L.VEH_LAYOUT]) == LAYOUT_MATRIX:
+            unmix_matrix(thrust_n, tau_n, veh, f_cmd, a_work)
+        else:
+            unmix(thrust_n, tau_n, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], f_cmd, veh[L.VEH_LAYOUT] != 0.0)
     if k == 0:
-        for j in range(4):
+        for j in range(n_rot):
             f_act[j] = f_cmd[j]  # the rotors start at their first command
     if k < n:
-        _update_stats(stats, t, cout, cut, unalloc, f_cmd, stage_kind != L.ROTOR_STAGE_NONE, sim[L.SIM_FAULT_ONSET])
+        _update_stats(stats, t, cout, cut, unalloc, f_cmd, stage_kind != L.ROTOR_STAGE_NONE, sim[L.SIM_FAULT_ONSET],
+                      n_rot)  # fmt: skip
     flag = int(cout[L.CO_FLAG])
     if flag & L.FLAG_BARRIER and cp[L.C_BARRIER_STOP] != 0.0:
         return L.EXIT_BARRIER_LEFT
@@ -351,10 +348,11 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
     cout = lp[L.LOOP_COUT : L.LOOP_COUT + L.N_COUT]
     refout = lp[L.LOOP_REFOUT : L.LOOP_REFOUT + L.N_REFOUT]  # always the reference at the current t
     tau_n = lp[L.LOOP_TAU : L.LOOP_TAU + 3]
-    f_cmd = lp[L.LOOP_F_CMD : L.LOOP_F_CMD + 4]  # the rotors: held command, thrust at the start of the step,
-    f_act = lp[L.LOOP_F_ACT : L.LOOP_F_ACT + 4]
+    f_cmd = lp[L.LOOP_F_CMD : L.LOOP_F_CMD + L.MAX_ROTORS]  # the rotors: held command, thrust at the start of the step,
+    f_act = lp[L.LOOP_F_ACT : L.LOOP_F_ACT + L.MAX_ROTORS]
     unalloc = lp[L.LOOP_UNALLOC : L.LOOP_UNALLOC + 4]
-    held = lp[L.LOOP_HELD : L.LOOP_HELD + 4]  # held values of 'hold' rotors
+    held = lp[L.LOOP_HELD : L.LOOP_HELD + L.MAX_ROTORS]  # held values of 'hold' rotors
+    n_rot = int(veh[L.VEH_N_ROTORS])
     meas = lp[L.LOOP_MEAS : L.LOOP_MEAS + (L.MAX_DELAY + 1) * L.N_X]  # the measurement ring
     turbulent = sim[L.SIM_WIND_ON] != 0.0 and sim[L.SIM_TURB_ON] != 0.0
     turb = lp[L.LOOP_TURB : L.LOOP_TURB + 5]
@@ -374,13 +372,12 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
         if status == L.EXIT_RUNNING and k % every == 0:
             n_ctrl = _measure_and_control(x, t, sim, cveh, cp, cs, h_ctrl, refout, wk, vw, cout, meas, xm, lp)
             thrust_n = cout[L.CO_T]
-            status = _allocate(
-                k, n, t, n_ctrl, sim, veh, cveh, cp, cs, h_ctrl, cout, tau_n, f_cmd, f_act, unalloc, a_work, stats
-            )
+            status = _allocate(k, n, t, n_ctrl, sim, veh, cveh, cp, cs, h_ctrl, cout, tau_n, f_cmd, f_act, unalloc,
+                               a_work, stats, rf, held)  # fmt: skip
         if status == L.EXIT_RUNNING and k == n:
             status = L.EXIT_COMPLETED
         if rotor_stage:
-            for j in range(4):  # lock-in-place: capture the thrust at the first step at or after onset
+            for j in range(n_rot):  # lock-in-place: capture the thrust at the first step at or after onset
                 if int(rf[L.RF_MODE + j]) == ROTOR_HOLD and t >= rf[L.RF_ONSET + j] and held[j] != held[j]:
                     held[j] = f_act[j]
         if k % log_every == 0 or status != L.EXIT_RUNNING:
@@ -394,7 +391,7 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
         if turbulent:
             turbulence_advance(sim, turb, k, turb_work)
         if rotor_stage:
-            _advance_rotors(stats, rotor3[0], f_cmd, f_act, decay[2])
+            _advance_rotors(stats, rotor3[0], f_cmd, f_act, decay[2], n_rot)
         k_next = k + 1
         status = _after_step(x, stage_time(k, dt, 2), ref, refout, sim, stats)
     lp[L.LOOP_K] = k_next
@@ -434,16 +431,16 @@ def _make_scratch_impl():
         np.empty((3, 3)),  # r_work: R(q)
         np.empty((3, L.N_CH)),  # sig3: the signals at t, t + h/2, t + h
         np.empty((3, 4)),  # wrench3: the applied wrench at those times
-        np.zeros((3, 4)),  # rotor3: the rotor thrusts at those times (0 without a rotor stage)
+        np.zeros((3, L.MAX_ROTORS)),  # rotor3: the rotor thrusts at those times (0 without a rotor stage)
         np.empty(6),  # dist: the disturbance at a stage
         np.zeros(6),  # user_buf: the user disturbance at a stage
         np.empty((4, 3, 3)),  # wk: the controller's matrices
         np.empty((5, 3)),  # vw: the controller's vectors
         np.empty(L.N_CH),  # sig_log, wrench_log, rotor_log: what a log row records
         np.empty(4),
-        np.zeros(4),
+        np.zeros(L.MAX_ROTORS),
         np.empty(3),  # gam: Euler angles of a log row
-        np.empty(4),  # a_work: the allocator's
+        np.empty(ALLOC_WORK),  # a_work: the allocator's
         np.empty(L.N_X),  # xm: the measured state
         np.empty(10),  # turb_work: the turbulence filters'
         np.empty(3),  # air: the air's velocity

@@ -83,6 +83,11 @@ METRICS: dict[str, MetricDef] = {
     "rotor_saturation_fraction_after_1s": _M("-", "after_1s", "share of control steps with a rotor command at a limit"),
     "rotor_utilisation_max": _M("-", "run", "largest rotor command / f_max"),
     "rotor_utilisation_max_after_fault": _M("-", "fault", "largest rotor command / f_max"),
+    "rotor_isolation": _M(
+        "-", "-", "how a faulted rotor leaves the allocation (actuators.isolate): 'oracle' (at the fault's onset as the "
+        "scenario states it, no detection) or 'never'"
+    ),
+    "rotors_isolated": _M("-", "run", "the rotors (1-based) taken out of the allocation during the run"),
     "unallocated_max_abs": _M("N, N m", "run", "largest abs(desired - allocated) of [T, tau_x, tau_y, tau_z]"),
     "unallocated_max_abs_after_fault": _M(
         "N, N m", "fault", "largest abs(desired - allocated) of [T, tau_x, tau_y, tau_z] (the start-up left out)"

@@ -16,7 +16,8 @@ from ..base import records as L
 from ..base.windows import SETTLE_S
 from ..control.registry import N_CSTATE, pack_controller
 from ..control.registry import spec as controller_spec
-from ..model.actuators import LAYOUTS, ROTOR_MODES
+from ..model import airframe
+from ..model.actuators import LAYOUT_MATRIX, LAYOUTS, ROTOR_MODES
 from ..model.references import REFERENCE_KINDS, YAW_KINDS
 from ..model.rotation import euler_to_quat
 from ..model.sensors import pack_sensors
@@ -26,7 +27,8 @@ from ..scenario.config import Scenario
 
 
 def pack_vehicle(v, actuators=None) -> np.ndarray:
-    """The vehicle (and, with ``actuators.model = 'rotors'``, its rotor limits and lag)."""
+    """The vehicle: mass, inertia, its rotors' effectiveness (``vtolftc.model.airframe``) and, with
+    ``actuators.model = 'rotors'``, their limits, lag, isolation and the allocator's priority."""
     veh = np.zeros(L.N_VEH)
     j = v.J
     veh[L.VEH_MASS] = v.mass
@@ -35,12 +37,23 @@ def pack_vehicle(v, actuators=None) -> np.ndarray:
     veh[L.VEH_JINV : L.VEH_JINV + 9] = np.linalg.inv(j).ravel()
     veh[L.VEH_ARM] = v.arm
     veh[L.VEH_ANTI_TORQUE] = v.anti_torque
-    veh[L.VEH_LAYOUT] = LAYOUTS[v.layout]
+    veh[L.VEH_LAYOUT] = LAYOUTS[v.layout] if airframe.closed_form(v) else LAYOUT_MATRIX
+    n = v.n_rotors
+    veh[L.VEH_N_ROTORS] = n
+    b = airframe.effectiveness(v)
+    for i in range(4):
+        veh[L.VEH_B + i * L.MAX_ROTORS : L.VEH_B + i * L.MAX_ROTORS + n] = b[i]
+    veh[L.VEH_ALLOC_W : L.VEH_ALLOC_W + 4] = 1.0
+    veh[L.VEH_ALLOC_S : L.VEH_ALLOC_S + 4] = 1.0
     if actuators is not None and actuators.model == "rotors":
         veh[L.VEH_ROTOR_LIMITS] = 1.0
         veh[L.VEH_F_MIN] = actuators.f_min
         veh[L.VEH_F_MAX] = actuators.f_max(v)
         veh[L.VEH_ROTOR_TAU] = actuators.time_constant
+        veh[L.VEH_ISOLATE] = 1.0 if actuators.isolates(v) else 0.0
+        veh[L.VEH_ALLOC_W : L.VEH_ALLOC_W + 4] = actuators.allocation_weights
+        # each component's scale: what the rotors make of it with every one at f_max in its favour
+        veh[L.VEH_ALLOC_S : L.VEH_ALLOC_S + 4] = np.maximum(np.abs(b).sum(axis=1) * veh[L.VEH_F_MAX], 1e-12)
     return veh
 
 
@@ -51,9 +64,9 @@ def pack_reference(r) -> np.ndarray:
     if r.kind == "hover":
         ref[a : a + 3] = r.position
     elif r.kind == "circle":
-        ref[a : a + 6] = (r.radius, r.rate, r.altitude, r.centre[0], r.centre[1], r.phase)
+        ref[a : a + 7] = (r.radius, r.rate, r.altitude, r.centre[0], r.centre[1], r.phase, r.start)
     else:
-        ref[a : a + 6] = (r.amplitude[0], r.amplitude[1], r.rate, r.altitude, r.centre[0], r.centre[1])
+        ref[a : a + 7] = (r.amplitude[0], r.amplitude[1], r.rate, r.altitude, r.centre[0], r.centre[1], r.start)
     ref[L.REF_YAW_KIND] = YAW_KINDS[r.yaw]
     ref[L.REF_YAW_A : L.REF_YAW_A + 2] = (r.yaw_value, r.yaw_rate)
     return ref
@@ -97,8 +110,9 @@ def build_bank(scn: Scenario) -> SignalBank:
     chans += [parse_terms(f.T_d, "faults.T_d")]
     chans += [parse_terms(e, f"faults.tau_d[{i}]") for i, e in enumerate(f.tau_d)]
     chans += _disturbance_terms(scn.disturbance)
-    chans += [parse_terms(e, f"faults.rotor_eps[{i}]") for i, e in enumerate(f.rotor_eps)]
-    chans += [parse_terms(e, f"faults.rotor_bias[{i}]") for i, e in enumerate(f.rotor_bias)]
+    pad = [[]] * (L.MAX_ROTORS - len(f.rotor_eps))  # the channels of rotors the vehicle does not have: none
+    chans += [parse_terms(e, f"faults.rotor_eps[{i}]") for i, e in enumerate(f.rotor_eps)] + pad
+    chans += [parse_terms(e, f"faults.rotor_bias[{i}]") for i, e in enumerate(f.rotor_bias)] + pad
     since = 1.0 if f.clock == "since_onset" else 0.0
     onset = np.full(L.N_CH, f.onset)
     since_v = np.full(L.N_CH, since)
@@ -113,9 +127,10 @@ def build_bank(scn: Scenario) -> SignalBank:
 def pack_rotor_faults(f) -> np.ndarray:
     """The rotor fault modes (N_RF,): mode, stuck value and onset of each rotor."""
     rf = np.zeros(L.N_RF)
-    rf[L.RF_MODE : L.RF_MODE + 4] = [ROTOR_MODES[m] for m in f.rotor_mode]
-    rf[L.RF_VALUE : L.RF_VALUE + 4] = f.rotor_stuck_value
-    rf[L.RF_ONSET : L.RF_ONSET + 4] = f.rotor_onsets()
+    n = len(f.rotor_mode)
+    rf[L.RF_MODE : L.RF_MODE + n] = [ROTOR_MODES[m] for m in f.rotor_mode]
+    rf[L.RF_VALUE : L.RF_VALUE + n] = f.rotor_stuck_value
+    rf[L.RF_ONSET : L.RF_ONSET + n] = f.rotor_onsets()
     return rf
 
 
@@ -123,7 +138,7 @@ def rotor_stage_kind(scn: Scenario, bank: SignalBank) -> int:
     """How the desired wrench reaches the body (``records.ROTOR_STAGE_*``)."""
     if scn.actuators.model == "rotors":
         return L.ROTOR_STAGE_ALLOCATE
-    lo, hi = L.CH_ROTOR_EPS, L.CH_ROTOR_BIAS + 4
+    lo, hi = L.CH_ROTOR_EPS, L.CH_ROTOR_BIAS + L.MAX_ROTORS
     if bank.start[hi] > bank.start[lo] or any(m != "ok" for m in scn.faults.rotor_mode):
         return L.ROTOR_STAGE_SPLIT
     return L.ROTOR_STAGE_NONE

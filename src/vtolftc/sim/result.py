@@ -72,54 +72,12 @@ _REASONS = {
     "that is not allowed (the metric controller_error says how)",
 }
 
-# time-series columns: name -> (first log column, unit / meaning); widths from the layout's declaration
-_SERIES_COLUMNS = {
-    "t": (L.LOG_T, "s"),
-    "p": (L.LOG_P, "m, earth frame"),
-    "v": (L.LOG_V, "m/s, earth frame"),
-    "q": (L.LOG_Q, "body-to-earth quaternion [w, x, y, z]"),
-    "omega": (L.LOG_W, "rad/s, body frame"),
-    "gamma": (L.LOG_GAMMA, "Z-Y-X Euler angles [phi, theta, psi], rad"),
-    "p_r": (L.LOG_PR, "m"),
-    "v_r": (L.LOG_VR, "m/s"),
-    "psi_r": (L.LOG_PSIR, "rad"),
-    "T_n": (L.LOG_T_N, "desired thrust (20), N"),
-    "tau_n": (L.LOG_TAU_N, "desired torque (28), N m"),
-    "T_bar": (L.LOG_T_BAR, "applied thrust (8), N"),
-    "tau_bar": (L.LOG_TAU_BAR, "applied torque (9), N m"),
-    "u_c": (L.LOG_UC, "force command (23), m/s^2"),
-    "gamma_c": (L.LOG_GC, "attitude command (21), rad"),
-    "gamma_c_dot": (L.LOG_GCD, "estimated derivative of gamma_c, rad/s"),
-    "gamma_c_ddot": (L.LOG_GCDD, "estimated second derivative of gamma_c, rad/s^2"),
-    "s_a": (L.LOG_SA, "sliding manifold (26)"),
-    "s_p": (L.LOG_SP, "position manifold s_p"),
-    "eta": (L.LOG_ETA, "eta(t) = exp(-alpha t)"),
-    "eps": (L.LOG_SIG + L.CH_EPS, "thrust loss of efficiency"),
-    "eps_tau": (L.LOG_SIG + L.CH_EPS_TAU, "torque loss of efficiency"),
-    "T_d": (L.LOG_SIG + L.CH_T_D, "thrust bias, N"),
-    "tau_d": (L.LOG_SIG + L.CH_TAU_D, "torque bias, N m"),
-    "d_f": (L.LOG_SIG + L.CH_D_F, "disturbance force (scenario's, without a user function), N"),
-    "d_tau": (L.LOG_SIG + L.CH_D_TAU, "disturbance torque (scenario's, without a user function), N m"),
-    "rotor_eps": (L.LOG_SIG + L.CH_ROTOR_EPS, "rotor loss of efficiency"),
-    "rotor_bias": (L.LOG_SIG + L.CH_ROTOR_BIAS, "rotor bias, N"),
-    "torque_reversals": (L.LOG_REV, "cumulative sign changes of tau_n"),
-    "rotor_thrust": (L.LOG_ROTOR, "rotor thrusts as produced, after lag, faults and limits (rotor stage only), N"),
-    "rotor_cmd": (L.LOG_ROTOR_CMD, "rotor commands after allocation (rotor stage only), N"),
-    "unallocated": (
-        L.LOG_UNALLOC,
-        "desired minus allocated [T, tau_x, tau_y, tau_z] (actuators.model = rotors), N, N m",
-    ),
-}
-
-
-def _width(col: int) -> int:
-    if L.LOG_SIG <= col < L.LOG_SIG + L.N_CH:
-        return L.CH_WIDTHS[col - L.LOG_SIG]  # a group of signal channels
-    return L.LOG_WIDTHS[col]
-
-
-# name -> (first log column, width, unit / meaning)
-SERIES = {name: (col, _width(col), unit) for name, (col, unit) in _SERIES_COLUMNS.items()}
+# name -> (first log column, width, unit / meaning), from the log record's declaration
+# (``base.records.log_series``); a per-rotor series (PER_ROTOR) is MAX_ROTORS wide in the log, of
+# which a run serves and exports the vehicle's n
+_FIELDS = L.log_series()
+SERIES = {name: (fl.offset, fl.width, fl.unit) for name, fl in _FIELDS.items()}
+PER_ROTOR = tuple(name for name, fl in _FIELDS.items() if fl.per_rotor)
 
 
 def _wrap(a):
@@ -230,9 +188,9 @@ class SimulationResult:
         log = np.zeros((n, L.N_LOG))
         for name, v in series.items():
             col, width, _ = SERIES[name]
-            log[:, col : col + width] = v.reshape(n, width)
-        full = np.zeros(L.N_STAT)  # a folder of an older version may hold fewer statistics
-        full[: min(len(stats), L.N_STAT)] = stats[: L.N_STAT]
+            v = v.reshape(n, -1)[:, :width]  # a per-rotor series holds the vehicle's n <= width
+            log[:, col : col + v.shape[1]] = v
+        full = np.asarray(L.stats_of_older(stats))  # a folder of an older version: in today's layout
         status = next((st for st in ExitStatus if st.label == m.get("status")), ExitStatus.COMPLETED)
         return cls(
             scenario=load_scenario(d / "scenario.toml"),
@@ -262,7 +220,14 @@ class SimulationResult:
                 )
             name = own[name]
         col, width, _ = SERIES[name]
+        if name in PER_ROTOR:
+            width = self.n_rotors
         return self.log[:, col] if width == 1 else self.log[:, col : col + width]
+
+    @property
+    def n_rotors(self) -> int:
+        """How many rotors the vehicle has: the width of the per-rotor series and metrics."""
+        return self.scenario.vehicle.n_rotors
 
     @property
     def time(self) -> np.ndarray:
@@ -392,7 +357,9 @@ class SimulationResult:
         out: dict[str, Any] = {"actuators": scn.actuators.model}
         if not self.rotor_stage:
             return out
-        vec = lambda k: s[k : k + 4].tolist()  # noqa: E731
+        n = self.n_rotors
+        vec = lambda k: s[k : k + n].tolist()  # noqa: E731 - one per rotor
+        wrench = lambda k: s[k : k + 4].tolist()  # noqa: E731 - [T, tau_x, tau_y, tau_z]
         out.update(
             {
                 "rotor_cmd_min": vec(L.STAT_FCMD_MIN),
@@ -405,7 +372,7 @@ class SimulationResult:
         )
         if limited:
             f_max = scn.actuators.f_max(scn.vehicle)
-            after = s[L.STAT_FCMD_MAX_AFTER_FAULT : L.STAT_FCMD_MAX_AFTER_FAULT + 4]
+            after = s[L.STAT_FCMD_MAX_AFTER_FAULT : L.STAT_FCMD_MAX_AFTER_FAULT + n]
             out.update(
                 {
                     "rotor_f_min": scn.actuators.f_min,
@@ -416,29 +383,38 @@ class SimulationResult:
                         if s[L.STAT_CTRL_STEPS_AFTER_1S] > 0
                         else None
                     ),
-                    "rotor_utilisation_max": float(np.max(s[L.STAT_FCMD_MAX : L.STAT_FCMD_MAX + 4])) / f_max,
+                    "rotor_utilisation_max": float(np.max(s[L.STAT_FCMD_MAX : L.STAT_FCMD_MAX + n])) / f_max,
                     "rotor_utilisation_max_after_fault": float(np.max(after)) / f_max,
-                    "unallocated_max_abs": vec(L.STAT_UNALLOC_MAX),
+                    "unallocated_max_abs": wrench(L.STAT_UNALLOC_MAX),
                     "unallocated_max_abs_after_fault": (
-                        vec(L.STAT_UNALLOC_MAX_AFTER_FAULT) if self.t_end >= scn.faults.first_onset() else None
+                        wrench(L.STAT_UNALLOC_MAX_AFTER_FAULT) if self.t_end >= scn.faults.first_onset() else None
                     ),
                 }
             )
+            f = scn.faults
+            oracle = scn.actuators.isolates(scn.vehicle)
+            out["rotor_isolation"] = "oracle" if oracle else "never"
+            out["rotors_isolated"] = [
+                j + 1 for j, (mode, t) in enumerate(zip(f.rotor_mode, f.rotor_onsets(), strict=True))
+                if oracle and mode != "ok" and t <= self.t_end
+            ]  # fmt: skip
         return out
 
     # ---- export ----------------------------------------------------------------------------
 
     def columns(self) -> list[tuple[str, np.ndarray]]:
         """Flat (name, column) pairs, e.g. ('p_x', ...), for CSV and tables."""
-        axes = {3: "xyz", 4: "1234"}
         cols = []
         for name, (col, width, _) in SERIES.items():
             if width == 1:
                 cols.append((name, self.log[:, col]))
+                continue
+            if name in PER_ROTOR:  # rotor_cmd_1 ... rotor_cmd_n
+                labels = [str(j + 1) for j in range(self.n_rotors)]
             else:
-                labels = {"q": "wxyz", "unallocated": ("T", "x", "y", "z")}.get(name, axes[width])
-                for i in range(width):
-                    cols.append((f"{name}_{labels[i]}", self.log[:, col + i]))
+                labels = {"q": "wxyz", "unallocated": ("T", "x", "y", "z")}.get(name, "xyz")
+            for i, lab in enumerate(labels):
+                cols.append((f"{name}_{lab}", self.log[:, col + i]))
         return cols
 
     def save(self, out_dir: str | Path, formats: tuple[str, ...] = ("csv",)) -> dict[str, Path]:

@@ -27,10 +27,10 @@ from ..base import records as L
 from ..control.registry import N_CSTATE, allocated, control_step, pack_controller
 from ..control.registry import spec as controller_spec
 from ..errors import ConfigError, ConfigTypeError
-from ..model.actuators import allocate
+from ..model.actuators import ALLOC_WORK, allocate_wrench
 from ..model.references import eval_reference
 from ..scenario.config import Scenario, Vehicle, as_scenario
-from .packing import initial_state, pack_model, pack_reference, pack_vehicle
+from .packing import initial_state, pack_model, pack_reference, pack_rotor_faults, pack_vehicle
 
 QUAT_ORDERS = ("wxyz", "xyzw")
 _NONE = np.zeros(0)  # the diagnostics of a command a Python controller builds: none
@@ -111,8 +111,8 @@ class Command:
     Attributes:
         thrust: desired collective thrust T_n of (20) [N] (None in ``Command.rotors``).
         torque: desired body torque tau_n of (28) [N m] (3,) (None in ``Command.rotors``).
-        rotor_thrusts: rotor thrust commands after allocation [N] (4,), with
-            ``actuators.model = "rotors"``; None with ideal actuators.
+        rotor_thrusts: rotor thrust commands after allocation [N] (n,), one per rotor of the vehicle,
+            with ``actuators.model = "rotors"``; None with ideal actuators.
         unallocated: desired minus allocated [T, tau_x, tau_y, tau_z] (4,), or None.
         u_cz_nonpositive: u_c,z <= 0: the extraction (21) is meaningless this step.
         barrier_left: |theta_e| >= k_theta: the state is outside the barrier of (26); the torque is
@@ -139,7 +139,8 @@ class Command:
 
     @classmethod
     def rotors(cls, thrusts) -> Command:
-        """A command at the rotor level: the four rotor thrusts [N] (vtolftc's numbering)."""
+        """A command at the rotor level: the vehicle's n rotor thrusts [N] (vtolftc's numbering,
+        ``vtolftc.model.airframe``)."""
         return cls(None, None, np.asarray(thrusts, dtype=np.float64), None, False, False, False, _NONE)
 
     @property
@@ -169,7 +170,11 @@ class Controller:
         self._cs = np.zeros(N_CSTATE)
         self._wk = np.empty((4, 3, 3))
         self._vw = np.empty((5, 3))
-        self._a_work = np.empty(4)
+        self._a_work = np.empty(ALLOC_WORK)
+        self._rf = pack_rotor_faults(s.faults)  # a rotor leaves the allocation at its onset (actuators.isolate)
+        self._held = np.full(L.MAX_ROTORS, np.nan)
+        self._f_prev = np.zeros(L.MAX_ROTORS)
+        self.n_rotors = s.vehicle.n_rotors
 
     @classmethod
     def from_scenario(cls, scenario: Scenario | str, name: str | None = None) -> Controller:
@@ -220,12 +225,11 @@ class Controller:
         thrust, tau = out[L.CO_T], out[L.CO_TAU : L.CO_TAU + 3].copy()
         f_cmd = unalloc = None
         if self._rotors:
-            f_cmd, unalloc = np.zeros(4), np.zeros(4)
-            v = self._veh
-            cut = allocate(
-                thrust, tau, v[L.VEH_ARM], v[L.VEH_ANTI_TORQUE], v[L.VEH_F_MIN], v[L.VEH_F_MAX], f_cmd, unalloc,
-                self._a_work, v[L.VEH_LAYOUT] != 0.0,
-            )  # fmt: skip
+            f_all, unalloc = np.zeros(L.MAX_ROTORS), np.zeros(4)
+            cut = allocate_wrench(thrust, tau, self._veh, float(t), self._rf, self._held, self._f_prev, f_all, unalloc,
+                                  self._a_work)  # fmt: skip
+            self._f_prev[:] = f_all
+            f_cmd = f_all[: self.n_rotors].copy()
             if cut:
                 allocated(self._cp, self._cs, self._cveh, self.period, unalloc)  # the law's hook, as in the simulator
         flag = int(out[L.CO_FLAG])

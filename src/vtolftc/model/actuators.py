@@ -160,7 +160,10 @@ def rotor_thrusts(f_cmd, f_act, decay, t, sig, rf, held, veh, out):
     limits = veh[L.VEH_ROTOR_LIMITS] != 0.0
     f_min = veh[L.VEH_F_MIN]
     f_max = veh[L.VEH_F_MAX]
-    for j in range(int(veh[L.VEH_N_ROTORS])):
+    n = int(veh[L.VEH_N_ROTORS])
+    for j in range(MR):  # a fixed trip count (the compiler unrolls it), the vehicle's n rotors
+        if j >= n:
+            continue
         f = f_cmd[j] + (f_act[j] - f_cmd[j]) * decay
         mode = int(rf[L.RF_MODE + j])
         if mode != ROTOR_OK and t >= rf[L.RF_ONSET + j]:
@@ -180,7 +183,7 @@ def rotor_thrusts(f_cmd, f_act, decay, t, sig, rf, held, veh, out):
 # ---- any airframe: the effectiveness matrix ------------------------------------------------------
 
 
-@leaf
+@kernel
 def mix_matrix(f, veh, out):
     """B f: the n rotor thrusts ``f`` to [T, tau_x, tau_y, tau_z] into ``out``, B = veh[VEH_B]."""
     n = int(veh[L.VEH_N_ROTORS])
@@ -296,7 +299,7 @@ def _within(work, n, f, f_min, f_max):
 
 @kernel
 def _weighted_active_set(veh, n, v, f_min, f_max, f, work):
-    """min ||W (B f - v)||^2 + eps ||(f - u_d) / f_max||^2 over f_min <= f <= f_max, by the primal active-set
+    """min norm(W (B f - v))^2 + eps norm((f - u_d) / f_max)^2 over f_min <= f <= f_max, by the primal active-set
     method (Haerkegaard 2002's WLS): the rotors out of the allocation (state 2) stay where they are."""
     eps = ALLOC_EPS / (f_max * f_max)
     for j in range(n):  # the normal matrix and B^T W^2 v + eps u_d
@@ -387,7 +390,7 @@ def allocate_matrix(thrust, tau, veh, fixed, f_min, f_max, f, unallocated, work)
     1. T is clipped to what the free rotors can make (their thrust column sums times f_min, f_max);
     2. the least-norm thrusts f = B_F^+ v (v the wrench less the fixed rotors') are taken as they are
        when they lie within the limits: the wrench exactly, thrusts shared evenly;
-    3. else the weighted least squares min ||W (B f - v)||^2 + eps ||(f - f_pn) / f_max||^2 within the
+    3. else the weighted least squares min norm(W (B f - v))^2 + eps norm((f - f_pn) / f_max)^2 within the
        limits is solved by the active-set method (Haerkegaard, "Efficient active set algorithms for
        solving constrained least squares problems in aircraft control allocation", CDC 2002), W =
        diag(VEH_ALLOC_W / VEH_ALLOC_S): the weights set the priority (yaw's weight the smallest), the
@@ -480,7 +483,8 @@ def isolated(t, rf, held, f_act, n, fixed):
 @kernel
 def allocate_wrench(thrust, tau, veh, t, rf, held, f_act, f, unallocated, work):
     """The rotor stage's allocation: the quadrotors of (12) in closed form (``allocate``) while every rotor
-    is in the allocation, else ``allocate_matrix`` (any airframe; a rotor out, ``isolated``)."""
+    is in the allocation, else ``allocate_matrix`` (any airframe; a rotor out, ``isolated``). Compiled on
+    its own, not inlined: a call per control step keeps every loop that calls it small to compile."""
     layout = int(veh[L.VEH_LAYOUT])
     n = int(veh[L.VEH_N_ROTORS])
     fixed = work[_W_FIX : _W_FIX + MR]

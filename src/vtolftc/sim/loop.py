@@ -110,7 +110,9 @@ def _update_stats(stats, t, cout, cut, unalloc, f_cmd, rotor_stage, onset, n_rot
                 stats[L.STAT_UNALLOC_MAX + j] = a
             if t >= onset and a > stats[L.STAT_UNALLOC_MAX_AFTER_FAULT + j]:
                 stats[L.STAT_UNALLOC_MAX_AFTER_FAULT + j] = a
-        for j in range(n_rot):
+        for j in range(L.MAX_ROTORS):
+            if j >= n_rot:
+                continue
             if f_cmd[j] < stats[L.STAT_FCMD_MIN + j]:
                 stats[L.STAT_FCMD_MIN + j] = f_cmd[j]
             if f_cmd[j] > stats[L.STAT_FCMD_MAX + j]:
@@ -153,7 +155,9 @@ def _update_stats(stats, t, cout, cut, unalloc, f_cmd, rotor_stage, onset, n_rot
 def _advance_rotors(stats, produced, f_cmd, f_act, decay, n_rot):
     """After a step: the range of the thrusts the rotors produced, and each rotor's lagged thrust
     at the end of the step (``decay`` = exp(-dt / time constant), 0 without lag)."""
-    for j in range(n_rot):
+    for j in range(L.MAX_ROTORS):  # a fixed trip count (the compiler unrolls it), the vehicle's n rotors
+        if j >= n_rot:
+            continue
         a = produced[j]
         if a < stats[L.STAT_ROTOR_MIN + j]:
             stats[L.STAT_ROTOR_MIN + j] = a
@@ -377,8 +381,8 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
         if status == L.EXIT_RUNNING and k == n:
             status = L.EXIT_COMPLETED
         if rotor_stage:
-            for j in range(n_rot):  # lock-in-place: capture the thrust at the first step at or after onset
-                if int(rf[L.RF_MODE + j]) == ROTOR_HOLD and t >= rf[L.RF_ONSET + j] and held[j] != held[j]:
+            for j in range(L.MAX_ROTORS):  # lock-in-place: capture the thrust at the first step at or after onset
+                if j < n_rot and int(rf[L.RF_MODE + j]) == ROTOR_HOLD and t >= rf[L.RF_ONSET + j] and held[j] != held[j]:
                     held[j] = f_act[j]
         if k % log_every == 0 or status != L.EXIT_RUNNING:
             _log_now(log[n_log % log.shape[0]], t, x, veh, bank, rf, refout, cout, thrust_n, tau_n, f_cmd, f_act,

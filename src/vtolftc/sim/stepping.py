@@ -27,7 +27,7 @@ from ..base import records as L
 from ..control.registry import N_CSTATE, allocated, control_step, pack_controller
 from ..control.registry import spec as controller_spec
 from ..errors import ConfigError, ConfigTypeError
-from ..model.actuators import ALLOC_WORK, allocate_wrench
+from ..model.actuators import ALLOC_WORK, ROTOR_HOLD, allocate_wrench
 from ..model.references import eval_reference
 from ..scenario.config import Scenario, Vehicle, as_scenario
 from .packing import initial_state, pack_model, pack_reference, pack_rotor_faults, pack_vehicle
@@ -183,8 +183,10 @@ class Controller:
         return cls(scenario, name)
 
     def reset(self) -> None:
-        """Forget the law's memory: the next step is a first step."""
+        """Forget the law's memory (and the rotors' held thrusts): the next step is a first step."""
         self._cs[:] = 0.0
+        self._held[:] = np.nan
+        self._f_prev[:] = 0.0
 
     def setpoint_at(self, t: float) -> Setpoint:
         """The scenario's own reference at ``t``."""
@@ -225,6 +227,9 @@ class Controller:
         thrust, tau = out[L.CO_T], out[L.CO_TAU : L.CO_TAU + 3].copy()
         f_cmd = unalloc = None
         if self._rotors:
+            for j in range(self.n_rotors):  # a 'hold' rotor keeps the command it had at its onset
+                if self._rf[L.RF_MODE + j] == ROTOR_HOLD and t >= self._rf[L.RF_ONSET + j] and np.isnan(self._held[j]):
+                    self._held[j] = self._f_prev[j]
             f_all, unalloc = np.zeros(L.MAX_ROTORS), np.zeros(4)
             cut = allocate_wrench(thrust, tau, self._veh, float(t), self._rf, self._held, self._f_prev, f_all, unalloc,
                                   self._a_work)  # fmt: skip

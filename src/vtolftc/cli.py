@@ -370,14 +370,19 @@ def _status_code(status, stop: StopFlag) -> int:
 
 def cmd_check(args, stop: StopFlag) -> int:
     from .scenario.config import load_scenario
-    from .studies import conditions
+    from .studies import conditions, controllability
 
     scn = load_scenario(args.scenario, args.set)
     name = args.controller or scn.controller.name
+    table = controllability.of_scenario(scn)  # the airframe's, whatever the law (None without rotor limits)
+    ctl = {"controllability": [c.as_dict() for c in table]} if table is not None else {}
+    if not args.json and table is not None:
+        print("\n".join(controllability.lines(scn, table)) + "\n")
     own = _law_checks(scn, name)
     if own is not None:  # a law that is not the paper's: its own checks, in words
         if args.json:
-            print(json.dumps({"scenario": scn.name, "controller": name, "conditions": [], "law_checks": own}, indent=2))
+            doc = {"scenario": scn.name, "controller": name, "conditions": [], "law_checks": own, **ctl}
+            print(json.dumps(doc, indent=2))
         else:
             print(f"{scn.name} with {name}: {own}")
         return EXIT_OK
@@ -385,7 +390,7 @@ def cmd_check(args, stop: StopFlag) -> int:
     conds = conditions.evaluate(scn)
     sized = [{"key": f"controller.{k}", "value": v, "rule": why} for k, v, why in scn.sized]
     if args.json:
-        doc = {"scenario": scn.name, "controller": name, "conditions": conditions.as_dicts(conds)}
+        doc = {"scenario": scn.name, "controller": name, "conditions": conditions.as_dicts(conds), **ctl}
         if sized:
             doc["sized_from_airframe"] = sized
         print(json.dumps(doc, indent=2))

@@ -133,7 +133,7 @@ class Signals:
 @dataclass(frozen=True)
 class RotorWrench:
     """What rotor faults (13)-(14) are at the wrench level, at hover: every rotor commanded
-    f_h = m g / 4, the mixer (12) (or its x form) maps the lost and added thrusts to
+    f_h = m g / n, the effectiveness matrix B (the mixer (12) for the quadrotors) maps the lost and added thrusts to
     T_bar = (1 - eps_w) T_n + T_d,w and a torque tau_w that does not scale with tau_n (Remark 1:
     rho_tau has the term C (f_1,n + f_3,n), present at tau_n = 0), which adds to rho_a.
 
@@ -142,21 +142,22 @@ class RotorWrench:
 
     eps: np.ndarray  # (GRID,) eps_w(t) = sum_j eps_j f_h / (m g)
     thrust_bias: np.ndarray  # (GRID,) T_d,w(t) = sum_j f_j,d [N]
-    torque: np.ndarray  # (GRID, 3) tau_w(t) = torque rows of (12) applied to (-eps_j f_h + f_j,d) [N m]
+    torque: np.ndarray  # (GRID, 3) tau_w(t) = torque rows of B applied to (-eps_j f_h + f_j,d) [N m]
 
 
 def rotor_wrench(scn: Scenario, times: np.ndarray, values: np.ndarray) -> RotorWrench | None:
     """The wrench-level faults of the scenario's rotor faults at hover (``RotorWrench``), or None."""
-    from ..model.actuators import mix
+    from ..model.airframe import effectiveness
 
     f, v = scn.faults, scn.model_vehicle()
-    acting = [j for j in range(4) if f.rotor_mode[j] != "ok" or parse_terms(f.rotor_eps[j], "faults")
+    n = scn.vehicle.n_rotors
+    acting = [j for j in range(n) if f.rotor_mode[j] != "ok" or parse_terms(f.rotor_eps[j], "faults")
               or parse_terms(f.rotor_bias[j], "faults")]  # fmt: skip
     if not acting:
         return None
-    f_h = v.mass * v.gravity / 4.0
-    eps = values[:, L.CH_ROTOR_EPS : L.CH_ROTOR_EPS + 4].copy()
-    bias = values[:, L.CH_ROTOR_BIAS : L.CH_ROTOR_BIAS + 4].copy()
+    f_h = v.mass * v.gravity / n
+    eps = values[:, L.CH_ROTOR_EPS : L.CH_ROTOR_EPS + n].copy()
+    bias = values[:, L.CH_ROTOR_BIAS : L.CH_ROTOR_BIAS + n].copy()
     onsets = f.rotor_onsets()
     for j, mode in enumerate(f.rotor_mode):
         on = times >= onsets[j]
@@ -167,11 +168,7 @@ def rotor_wrench(scn: Scenario, times: np.ndarray, values: np.ndarray) -> RotorW
         elif mode == "hold":
             eps[on, j], bias[on, j] = 0.0, 0.0
     lost = -eps * f_h + bias  # the thrust each rotor gives less (or more) than commanded at hover
-    torque = np.empty((len(times), 3))
-    w = np.empty(4)
-    for k in range(len(times)):
-        mix(lost[k], scn.vehicle.arm, scn.vehicle.anti_torque, w, scn.vehicle.layout == "x")
-        torque[k] = w[1:]
+    torque = lost @ effectiveness(scn.vehicle)[1:].T
     return RotorWrench(eps.sum(axis=1) * f_h / (v.mass * v.gravity), bias.sum(axis=1), torque)
 
 
@@ -229,7 +226,7 @@ def rotor_faults(scn: Scenario, sig: Signals) -> list[Condition]:
         Condition(
             "rotor faults at the wrench level",
             None,
-            f"at hover (every rotor at m g / 4), (12)-(14) give sup eps_w = {float(w.eps[after].max()):.4g}, "
+            f"at hover (every rotor at m g / {scn.vehicle.n_rotors}), (12)-(14) give sup eps_w = {float(w.eps[after].max()):.4g}, "
             f"sup|T_d,w| = {float(np.abs(w.thrust_bias).max()):.4g} N and sup|tau_w| = {_v(np.abs(w.torque).max(axis=0))} N m",
             "Assumption 1 takes eps_w into sup eps, Assumption 2 takes T_d,w into rho_p and tau_w into rho_a "
             "(Remark 1: the loss of a rotor's thrust is also a torque, at tau_n = 0); away from hover the shares differ",

@@ -52,6 +52,7 @@ from typing import Any
 import numpy as np
 
 from ..base.outputs import TMP_PREFIX, acquire_lock, atomic_path, held_outputs, write_text
+from ..base.records import MAX_ROTORS
 from ..errors import ConfigError, OutputError, ScenarioNotFound
 from ..scenario.config import ROTOR_INDEX, all_keys, apply_overrides, from_dict, load_raw, merge_raw, toml_value
 from ..sim.callback import is_import_path, load_controller
@@ -271,6 +272,11 @@ def load_spec(spec: str | Path, overrides: list[str] | None = None) -> CampaignS
     if thr is not None:  # every run's own `recovered` verdict uses the campaign's threshold
         apply_overrides(base_raw, [f"metrics.recovered_rms={float(thr)!r}"])
     vary = tuple(_vary(k, v) for k, v in (camp.get("vary") or {}).items())
+    n = from_dict(apply_overrides(base_raw, sets)).vehicle.n_rotors
+    for v in vary:  # a rotor the base vehicle has
+        if v.key == ROTOR_INDEX and max(v.args) >= n:
+            raise ConfigError(f"campaign.vary.{v.key}.{v.kind}", list(v.args),
+                              f"rotor indices 0 to {n - 1} (the base vehicle has {n} rotors)")  # fmt: skip
     out = CampaignSpec(
         name=str(camp.get("name", Path(name).stem)),
         base=base,
@@ -333,8 +339,8 @@ def _vary(name: str, dist) -> Vary:
         if kind != "normal" or not ok or not trunc[0] < trunc[1]:
             raise ConfigError(f"{where}.truncate", trunc, "[lo, hi] with lo < hi, for a normal")
         trunc = (float(trunc[0]), float(trunc[1]))
-    if key == ROTOR_INDEX and (kind not in ("choice", "values") or any(a not in (0, 1, 2, 3) for a in args)):
-        raise ConfigError(f"{where}.{kind}", args, "a choice (or values) of rotor indices 0, 1, 2, 3")
+    if key == ROTOR_INDEX and (kind not in ("choice", "values") or any(a not in range(MAX_ROTORS) for a in args)):
+        raise ConfigError(f"{where}.{kind}", args, f"a choice (or values) of rotor indices 0 to {MAX_ROTORS - 1}")
     if key == ROTOR_INDEX:
         return Vary(key, index, kind, tuple(int(a) for a in args), trunc)
     if kind in ("choice", "values"):  # every value must be one the key allows

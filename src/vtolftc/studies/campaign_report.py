@@ -36,6 +36,25 @@ def _num(a: np.ndarray) -> np.ndarray:
     return np.array([np.nan if v is None else float(v) for v in a])
 
 
+def _numeric(a: np.ndarray) -> bool:
+    """Whether every value of a column is a number (or missing): a varied key such as vehicle.layout is not."""
+    return all(v is None or (isinstance(v, (int, float)) and not isinstance(v, bool)) for v in a)
+
+
+def by_value(table, man: dict, thr: float) -> dict[str, dict[str, dict[str, float]]]:
+    """The recovered share per controller for each value of each grid key: {key: {value: {controller:
+    share}}} (what REPORT.md tabulates where the grid has a key that is no number or more than two keys)."""
+    ctrl = _col(table, "controller")
+    rec = _recovered(table, thr)
+    names = list(dict.fromkeys(ctrl.tolist()))
+    out = {}
+    for k in man.get("grid", []):
+        col = _col(table, f"param.{k}")
+        vals = list(dict.fromkeys(col.tolist()))
+        out[k] = {str(v): {c: float(rec[(ctrl == c) & (col == v)].mean()) for c in names} for v in vals}
+    return out
+
+
 def cvar95(x: np.ndarray) -> float:
     """Mean of the worst 5 % (at least one value)."""
     x = np.sort(x[np.isfinite(x)])
@@ -193,6 +212,16 @@ def report(out: str | Path) -> Path:
              "recovered over all runs. Every statistic of RMS, peak, torque and T/W is over the completed runs (recovered "
              "or not; the RMS ones over those with a settled window, as many as 'RMS over' says), never over runs that "
              "ended early.\n")  # fmt: skip
+    grid = man.get("grid", [])
+    marg = by_value(table, man, thr) if len(grid) > 2 or not all(_numeric(_col(table, f"param.{k}")) for k in grid) else {}
+    if marg:
+        L.append("\n## Recovered share by the value of each grid key\n")
+        L.append("| key | value | " + " | ".join(ctrls) + " |")
+        L.append("|---|---|" + "---|" * len(ctrls))
+        for k, vals in marg.items():
+            for v, shares in vals.items():
+                L.append(f"| {k} | {v} | " + " | ".join(_pct(shares[c]) for c in ctrls) + " |")
+        L.append("\nEach share over every grid point and run with that value (the other keys at all their values).\n")
     empty = {c: s["no_window"] for c, s in summ.items() if s["no_window"]}
     if empty:
         L.append(f"**The settled window [onset + {settle}, t_final] was empty or too short** in completed runs ("
@@ -207,7 +236,8 @@ def report(out: str | Path) -> Path:
             L.append(f"![{f.stem}]({f.name})")
     path = out / "REPORT.md"
     write_text(path, "\n".join(L) + "\n")
-    write_text(out / "summary.json", json.dumps({"summary": summ, "paired": pair, "where_it_stops": stops},
+    write_text(out / "summary.json", json.dumps({"summary": summ, "paired": pair, "where_it_stops": stops,
+                                                 **({"by_value": marg} if marg else {})},
                                                 indent=2, default=str) + "\n")  # fmt: skip
     return path
 
@@ -246,7 +276,7 @@ def where_it_stops(table, man: dict, thr: float) -> dict[str, str]:
     grid = man.get("grid", [])
     names = list(dict.fromkeys(ctrl.tolist()))
     out = {}
-    if len(grid) == 2:
+    if len(grid) == 2 and all(_numeric(_col(table, f"param.{k}")) for k in grid):
         gx, gy = _num(_col(table, f"param.{grid[0]}")), _num(_col(table, f"param.{grid[1]}"))
         xs, ys = np.unique(gx), np.unique(gy)
         for c in names:
@@ -267,7 +297,7 @@ def where_it_stops(table, man: dict, thr: float) -> dict[str, str]:
             out[c] = (f"share < 0.5 at {int(below.sum())} of {m.size} grid points; the smallest {grid[0]} where it "
                       f"falls below 0.5: " + _runs(firsts, ys, grid[1]))  # fmt: skip
         return out
-    if len(grid) == 1:
+    if len(grid) == 1 and _numeric(_col(table, f"param.{grid[0]}")):
         gx = _num(_col(table, f"param.{grid[0]}"))
         xs = np.unique(gx)
         for c in names:
@@ -281,6 +311,8 @@ def where_it_stops(table, man: dict, thr: float) -> dict[str, str]:
         sel = ctrl == c
         best = None
         for k in keys:
+            if not _numeric(_col(table, f"param.{k}")):
+                continue  # a key of names (vehicle.layout, ...): REPORT.md's table by value says it
             v = _num(_col(table, f"param.{k}"))[sel]
             if not np.isfinite(v).all() or np.unique(v).size < 5:
                 continue
@@ -303,7 +335,7 @@ def _figures(out: Path, table, man: dict, thr: float) -> list[Path]:
     plt = pyplot()
     paths = [p for p in (_histogram(plt, out, table, thr),) if p is not None]
     grid = man.get("grid", [])
-    if len(grid) == 2:
+    if len(grid) == 2 and all(_numeric(_col(table, f"param.{k}")) for k in grid):
         paths += _maps(plt, out, table, man, thr, grid)
     return paths
 

@@ -33,6 +33,7 @@ import math
 
 import numpy as np
 
+from ..base.records import MAX_ROTORS
 from ..errors import ConfigError, ConfigTypeError
 from ..model.rotation import quat_of, theta_of
 from ..scenario.config import load_scenario
@@ -42,16 +43,23 @@ REQUIRED = (
     "mass", "Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz", "num_rotors", "rotor_pos", "rotor_directions",
     "k_eta", "k_m", "rotor_speed_min", "rotor_speed_max", "tau_m",
 )  # fmt: skip
-ROTOR_KEYS = ("r1", "r2", "r3", "r4")
-# the controller's scenario holds no fault and no disturbance: inside RotorPy, RotorPy's vehicle has them
-NO_FAULTS = (
-    "faults.eps=0", "faults.eps_tau=[0,0,0]", "faults.T_d=0", "faults.tau_d=[0,0,0]", "faults.rotor_eps=[0,0,0,0]",
-    "faults.rotor_bias=[0,0,0,0]", "faults.rotor_mode=['ok','ok','ok','ok']", "disturbance.kind='none'",
-)  # fmt: skip
+ROTOR_KEYS = ("r1", "r2", "r3", "r4")  # RotorPy's quadrotors' rotor names (its "x" layout, vtolftc's numbering)
 
 
-def _layout(pos: np.ndarray, dirs: np.ndarray) -> tuple[str, float]:
-    """("x" or "plus", D) of rotor positions (4, 3) in vtolftc's numbering, or ConfigError."""
+def no_faults(n: int) -> tuple[str, ...]:
+    """``--set`` lines of a controller's scenario with no fault and no disturbance, for ``n`` rotors: inside
+    RotorPy, RotorPy's vehicle has them."""
+    zeros, oks = "[" + ",".join(["0"] * n) + "]", "[" + ",".join(["'ok'"] * n) + "]"
+    return ("faults.eps=0", "faults.eps_tau=[0,0,0]", "faults.T_d=0", "faults.tau_d=[0,0,0]",
+            f"faults.rotor_eps={zeros}", f"faults.rotor_bias={zeros}", f"faults.rotor_mode={oks}",
+            "disturbance.kind='none'")  # fmt: skip
+
+
+
+
+def _quad_layout(pos: np.ndarray, dirs: np.ndarray) -> tuple[str, float] | None:
+    """("x" or "plus", D) where rotor positions (4, 3) and directions are one of vtolftc's closed-form
+    quadrotors in its numbering (spin +, -, +, -), else None (the rotors are then a "custom" table)."""
     arm = float(np.mean(np.linalg.norm(pos[:, :2], axis=1)))
     d = arm / math.sqrt(2.0)
     shapes = {
@@ -60,18 +68,33 @@ def _layout(pos: np.ndarray, dirs: np.ndarray) -> tuple[str, float]:
     }
     for name, xy in shapes.items():
         if np.allclose(pos[:, :2], xy, atol=1e-3 * arm) and np.allclose(pos[:, 2], 0.0, atol=1e-3 * arm):
-            if not np.array_equal(np.sign(dirs), [1, -1, 1, -1]):
-                raise ConfigError("quad_params['rotor_directions']", dirs.tolist(), "[1, -1, 1, -1]")
-            return name, arm
-    raise ConfigError(
-        "quad_params['rotor_pos']",
-        {k: v.tolist() for k, v in zip(ROTOR_KEYS, pos, strict=True)},
-        "four rotors in RotorPy's x layout (r1 +x+y, r2 +x-y, r3 -x-y, r4 -x+y) or a plus layout, in the body xy plane",
-    )
+            if np.array_equal(np.sign(dirs), [1, -1, 1, -1]):
+                return name, arm
+    return None
+
+
+def _rotors(qp: dict) -> tuple[np.ndarray, np.ndarray]:
+    """RotorPy's rotor positions (n, 3), in the order of its ``rotor_pos`` dict (RotorPy's own), and
+    directions (n,), checked against ``num_rotors``."""
+    n = qp["num_rotors"]
+    if not isinstance(n, (int, np.integer)) or not 4 <= n <= MAX_ROTORS:
+        raise ConfigError("quad_params['num_rotors']", n, f"a number of rotors from 4 to {MAX_ROTORS}")
+    rp = qp["rotor_pos"]
+    if not isinstance(rp, dict) or len(rp) != n:
+        raise ConfigError("quad_params['rotor_pos']", f"<{len(rp) if isinstance(rp, dict) else type(rp).__name__}"
+                          " entries>", f"a dict of num_rotors = {n} positions [x, y, z] [m]")  # fmt: skip
+    pos = np.array([np.asarray(v, dtype=float).reshape(3) for v in rp.values()])
+    dirs = np.asarray(qp["rotor_directions"], dtype=float).ravel()
+    if dirs.size != n or not np.all(np.abs(dirs) == 1.0):
+        raise ConfigError("quad_params['rotor_directions']", dirs.tolist(), f"{n} entries, each 1 or -1")
+    return pos, dirs
 
 
 def scenario_overrides(quad_params: dict) -> list[str]:
-    """``--set`` lines that put RotorPy's vehicle into a vtolftc scenario."""
+    """``--set`` lines that put RotorPy's vehicle into a vtolftc scenario: RotorPy's quadrotors as
+    vtolftc's "x" or "plus" (the closed-form mixer (12)), any other ``num_rotors`` (4 to 8) as a
+    "custom" rotor table of ``rotor_pos`` and ``rotor_directions`` (+1: drag torque +C f about
+    body z, vtolftc's "P")."""
     if not isinstance(quad_params, dict):
         raise ConfigTypeError("quad_params", quad_params, "RotorPy's quad_params dict")
     missing = [k for k in REQUIRED if k not in quad_params]
@@ -80,10 +103,16 @@ def scenario_overrides(quad_params: dict) -> list[str]:
             "quad_params", f"<dict without {missing[0]!r}>", f"a dict with the keys {', '.join(REQUIRED)}"
         )
     qp = quad_params
-    if qp["num_rotors"] != 4 or not all(k in qp["rotor_pos"] for k in ROTOR_KEYS):
-        raise ConfigError("quad_params['num_rotors']", qp["num_rotors"], "4 rotors named r1..r4")
-    pos = np.array([np.asarray(qp["rotor_pos"][k], dtype=float) for k in ROTOR_KEYS])
-    layout, arm = _layout(pos, np.asarray(qp["rotor_directions"], dtype=float))
+    pos, dirs = _rotors(qp)
+    n = len(pos)
+    quad = _quad_layout(pos, dirs) if n == 4 else None
+    if quad is not None:
+        layout = [f"vehicle.layout='{quad[0]}'", f"vehicle.arm={quad[1]!r}"]
+    else:
+        spin = "".join("P" if d > 0 else "N" for d in dirs)
+        arm = float(np.mean(np.linalg.norm(pos[:, :2], axis=1)))
+        layout = ["vehicle.layout='custom'", f"vehicle.rotor_positions={pos.tolist()}", f"vehicle.spin='{spin}'",
+                  f"vehicle.arm={arm!r}"]  # fmt: skip
     inertia = [[qp["Ixx"], qp["Ixy"], qp["Ixz"]], [qp["Ixy"], qp["Iyy"], qp["Iyz"]], [qp["Ixz"], qp["Iyz"], qp["Izz"]]]
     f_max = qp["k_eta"] * qp["rotor_speed_max"] ** 2
     f_min = qp["k_eta"] * qp["rotor_speed_min"] ** 2
@@ -92,11 +121,10 @@ def scenario_overrides(quad_params: dict) -> list[str]:
         f"vehicle.mass={m!r}",
         f"vehicle.inertia={[[float(v) for v in row] for row in inertia]}",
         "vehicle.gravity=9.81",  # RotorPy's
-        f"vehicle.layout='{layout}'",
-        f"vehicle.arm={arm!r}",
+        *layout,
         f"vehicle.anti_torque={float(qp['k_m'] / qp['k_eta'])!r}",
         "actuators.model='rotors'",
-        f"actuators.thrust_to_weight={4.0 * f_max / (m * 9.81)!r}",
+        f"actuators.thrust_to_weight={n * f_max / (m * 9.81)!r}",
         f"actuators.f_min={float(f_min)!r}",
         f"actuators.time_constant={float(qp['tau_m'])!r}",
         "controller.se3_kp_att=" + repr(float(qp.get("kp_att", 310.0))),
@@ -114,14 +142,23 @@ class RotorPyController:
             assume it. None: the base scenario's ``sim.control_dt``.
         base: the scenario the law's parameters come from (default: sized from ``quad_params``);
             overrides: ``--set`` lines on top.
+        faults: the faults of the vehicle RotorPy flies (``FaultyMultirotor``'s), or None: only their rotor
+            modes and onsets are read, so that a rotor lost, stuck or held leaves the allocation at its
+            onset (``actuators.isolate``, an oracle: the scenario's own fault time); the law sees no fault.
     """
 
     def __init__(self, quad_params: dict, controller: str = "rftc", control_dt: float | None = None,
-                 base: str = "airframe-fault", overrides: tuple[str, ...] = ()):  # fmt: skip
+                 base: str = "airframe-fault", overrides: tuple[str, ...] = (), faults=None):  # fmt: skip
         sets = scenario_overrides(quad_params)
+        n = int(quad_params["num_rotors"])
         if control_dt is not None:
             sets += [f"sim.dt={control_dt!r}", f"sim.control_dt={control_dt!r}", f"sim.log_dt={control_dt!r}"]
-        self.scenario = load_scenario(base, [*sets, *NO_FAULTS, *overrides])
+        sets += no_faults(n)
+        if faults is not None:
+            f = _as_faults(faults).for_rotors(n)
+            sets += [f"faults.rotor_mode={list(f.rotor_mode)}", f"faults.rotor_onset={list(f.rotor_onsets())}",
+                     f"faults.rotor_stuck_value={list(f.rotor_stuck_value)}"]  # fmt: skip
+        self.scenario = load_scenario(base, [*sets, *overrides])
         self.controller = Controller.from_scenario(self.scenario, controller)
         self.k_eta = float(quad_params["k_eta"])
 
@@ -178,6 +215,7 @@ class FromRotorPy:
         self.controller = controller
         self.level = level
         self.k_eta = float(quad_params["k_eta"]) if quad_params is not None and "k_eta" in quad_params else None
+        self.n_rotors = int(quad_params.get("num_rotors", 4)) if quad_params is not None else 4
         self.name = name or type(controller).__name__
 
     def step(self, t, state, sp):
@@ -185,7 +223,7 @@ class FromRotorPy:
 
         w, x, y, z = state.quaternion
         st = {"x": np.asarray(state.position), "v": np.asarray(state.velocity), "q": np.array([x, y, z, w]),
-              "w": np.asarray(state.omega), "wind": np.zeros(3), "rotor_speeds": np.zeros(4)}  # fmt: skip
+              "w": np.asarray(state.omega), "wind": np.zeros(3), "rotor_speeds": np.zeros(self.n_rotors)}  # fmt: skip
         flat = {"x": np.asarray(sp.position), "x_dot": np.asarray(sp.velocity), "x_ddot": np.asarray(sp.acceleration),
                 "x_dddot": np.asarray(sp.jerk), "x_ddddot": np.asarray(sp.snap), "yaw": sp.yaw,
                 "yaw_dot": sp.yaw_rate, "yaw_ddot": sp.yaw_acceleration}  # fmt: skip
@@ -228,16 +266,59 @@ def faulty_multirotor_class():
             """
 
             def __init__(self, quad_params, faults, **kwargs):
-                from ..scenario.config import Faults
-
-                if not isinstance(faults, Faults):
-                    raise ConfigTypeError("faults", faults, "a vtolftc.scenario.config.Faults record")
-                super().__init__(quad_params, **kwargs)
+                qp = quad_params
+                if qp.get("num_rotors") != 4:
+                    # RotorPy 3.0's Multirotor inverts its 4 x n allocation matrix when it is built, which
+                    # only a quadrotor's is: built as a stand-in quadrotor, then given the n rotors
+                    # (geometry, directions) and the least-norm inverse of that matrix (read only by its
+                    # cmd_ctbm / cmd_ctbr abstractions)
+                    pos, dirs = _rotors(qp)
+                    square = {k: np.array([x, y, 0.0]) for k, (x, y) in zip(ROTOR_KEYS, ((1, 1), (1, -1), (-1, -1), (-1, 1)), strict=True)}
+                    stand_in = dict(qp, num_rotors=4, rotor_directions=np.array([1, -1, 1, -1]), rotor_pos=square)
+                    super().__init__(stand_in, **kwargs)
+                    self.num_rotors, self.rotor_pos, self.rotor_dir = len(pos), qp["rotor_pos"], dirs
+                    self.extract_geometry()
+                    lever = np.cross(pos, [0.0, 0.0, 1.0])[:, :2].T
+                    self.f_to_TM = np.vstack([np.ones(len(pos)), lever, (self.k_m / self.k_eta) * dirs])
+                    self.TM_to_f = np.linalg.pinv(self.f_to_TM)
+                else:
+                    super().__init__(qp, **kwargs)
+                faults = _as_faults(faults).for_rotors(self.num_rotors)  # a list of another length: one line naming n
                 self.faults = faults
                 self.t = 0.0
                 self._bank = _fault_bank(faults)
                 self._sig = np.zeros(self._bank.onset.size)
-                self._locked = np.full(4, np.nan)  # the speed of a stuck or held rotor, once it acts
+                self._locked = np.full(self.num_rotors, np.nan)  # the speed of a stuck or held rotor, once it acts
+
+            def _pack(self, state):
+                """RotorPy's state vector for n rotors (RotorPy 3.0's own packing is written for 4)."""
+                return np.concatenate([state["x"], state["v"], state["q"], state["w"], state["wind"],
+                                       np.asarray(state["rotor_speeds"], dtype=float)])  # fmt: skip
+
+            def _advance(self, state, control, t_step):
+                """RotorPy's ``Multirotor.step`` (its dynamics ``_s_dot_fn``, integrator and speed limits) with
+                the state packed for n rotors."""
+                import scipy.integrate
+
+                cmd = np.clip(self.get_cmd_motor_speeds(state, control), self.rotor_speed_min, self.rotor_speed_max)
+                sol = scipy.integrate.solve_ivp(lambda t, s: self._s_dot_fn(t, s, cmd), (0.0, t_step), self._pack(state),
+                                                **self.integrator_kwargs)  # fmt: skip
+                out = Multirotor._unpack_state(sol["y"][:, -1].copy())
+                out["q"] = out["q"] / np.linalg.norm(out["q"])
+                if self._enable_ground and self._on_ground(out):
+                    out = self._handle_vehicle_on_ground(out)
+                out["rotor_speeds"] = np.clip(
+                    out["rotor_speeds"] + np.random.normal(scale=np.abs(self.motor_noise), size=(self.num_rotors,)),
+                    self.rotor_speed_min, self.rotor_speed_max,
+                )  # fmt: skip
+                return out
+
+            def statedot(self, state, control, t_step):
+                if self.num_rotors == 4:
+                    return super().statedot(state, control, t_step)
+                cmd = np.clip(self.get_cmd_motor_speeds(state, control), self.rotor_speed_min, self.rotor_speed_max)
+                s_dot = self._s_dot_fn(0.0, self._pack(state), cmd)
+                return {"vdot": s_dot[3:6], "wdot": s_dot[10:13]}
 
             def step(self, state, control, t_step):
                 self._sig = self._bank.evaluate([self.t])[0]
@@ -249,14 +330,15 @@ def faulty_multirotor_class():
                             self._locked[j] = min(max(w, self.rotor_speed_min), self.rotor_speed_max)
                         elif mode == "hold":
                             self._locked[j] = float(state["rotor_speeds"][j])
-                out = super().step(state, control, t_step)
+                out = super().step(state, control, t_step) if self.num_rotors == 4 else self._advance(state, control, t_step)
                 self.t += t_step
                 return out
 
             def compute_body_wrench(self, body_rates, rotor_speeds, body_airspeed_vector):
                 s = self._sig
-                eps_r = np.array(s[8:12])
-                bias = np.array(s[12:16])
+                n = self.num_rotors
+                eps_r = np.array(s[8 : 8 + n])
+                bias = np.array(s[8 + n : 8 + 2 * n])
                 speeds = np.array(rotor_speeds, dtype=float)
                 onsets = self.faults.rotor_onsets()
                 for j, mode in enumerate(self.faults.rotor_mode):
@@ -287,8 +369,16 @@ def faulty_multirotor_class():
 _FAULTY = None
 
 
+def _as_faults(faults):
+    from ..scenario.config import Faults
+
+    if not isinstance(faults, Faults):
+        raise ConfigTypeError("faults", faults, "a vtolftc.scenario.config.Faults record")
+    return faults
+
+
 def _fault_bank(faults):
-    """The fault channels of a Faults record: eps, eps_tau (3), T_d, tau_d (3), rotor eps (4), rotor bias (4)."""
+    """The fault channels of a Faults record: eps, eps_tau (3), T_d, tau_d (3), rotor eps (n), rotor bias (n)."""
     from ..model.signals import SignalBank, parse_terms
 
     exprs = [("faults.eps", faults.eps)] + [(f"faults.eps_tau[{i}]", e) for i, e in enumerate(faults.eps_tau)]
@@ -297,7 +387,7 @@ def _fault_bank(faults):
     exprs += [(f"faults.rotor_bias[{i}]", e) for i, e in enumerate(faults.rotor_bias)]
     onsets = [faults.onset] * 8 + list(faults.rotor_onsets()) * 2
     since = 1.0 if faults.clock == "since_onset" else 0.0
-    return SignalBank.build([parse_terms(e, k) for k, e in exprs], onsets, [since] * 16)
+    return SignalBank.build([parse_terms(e, k) for k, e in exprs], onsets, [since] * len(exprs))
 
 
 def __getattr__(name):  # ``from vtolftc.integrations.rotorpy import FaultyMultirotor``

@@ -16,20 +16,11 @@ import numpy as np
 
 from ..base.outputs import OutputFolder, atomic_path
 from ..errors import ConfigError, OutputError
+from ..model import airframe
 from .mpl import pyplot
 
 MAX_FRAMES = 200
 FPS = 15
-
-
-def _rotor_xy(layout: str, arm: float) -> np.ndarray:
-    """Rotor positions in the body frame (4, 3), in vtolftc's numbering (vtolftc.model.actuators)."""
-    d = arm / math.sqrt(2.0)
-    if layout == "x":
-        xy = [(d, d), (d, -d), (-d, -d), (-d, d)]
-    else:
-        xy = [(-arm, 0.0), (0.0, -arm), (arm, 0.0), (0.0, arm)]
-    return np.array([(x, y, 0.0) for x, y in xy])
 
 
 def _rot(q) -> np.ndarray:
@@ -88,18 +79,19 @@ def render(scn, series: dict, path: Path, progress=None, max_frames: int = MAX_F
 
     kind = Path(path).suffix.lower()
     t, p, q, pr = series["t"], series["p"], series["q"], series["p_r"]
+    v, a = scn.vehicle, scn.actuators
+    n = v.n_rotors
     thrust = series.get("rotor_thrust")
     if thrust is None or not np.any(thrust):
-        thrust = np.full((t.size, 4), np.nan)  # no rotor stage: no arrows
-    v, a = scn.vehicle, scn.actuators
-    full = a.f_max(v) if a.model == "rotors" else v.mass * v.gravity / 4.0
+        thrust = np.full((t.size, n), np.nan)  # no rotor stage: no arrows
+    full = a.f_max(v) if a.model == "rotors" else v.mass * v.gravity / n
     extent = float(max(np.ptp(np.vstack([p, pr]), axis=0).max(), 4 * v.arm))
     scale = max(1.0, 0.06 * extent / v.arm)  # enlarged so that the frame is seen
-    body = _rotor_xy(v.layout, v.arm) * scale
+    body = airframe.positions(v) * scale
     f = scn.faults
     onsets = f.rotor_onsets()
     faulted = [
-        j for j in range(4)
+        j for j in range(n)
         if f.rotor_mode[j] != "ok" or str(f.rotor_eps[j]) not in ("0", "0.0") or str(f.rotor_bias[j]) not in ("0", "0.0")
     ]  # fmt: skip
     step = max(1, math.ceil(t.size / max_frames))
@@ -124,8 +116,8 @@ def render(scn, series: dict, path: Path, progress=None, max_frames: int = MAX_F
     ax.plot(pr[:, 0], pr[:, 1], pr[:, 2], "k--", lw=0.8, label="reference")
     (trail,) = ax.plot([], [], [], "b-", lw=1.2, label="flown")
     arms = [ax.plot([], [], [], "k-", lw=2)[0] for _ in range(2)]
-    dots = [ax.plot([], [], [], "o", ms=6)[0] for _ in range(4)]
-    arrows = [ax.plot([], [], [], "-", lw=2)[0] for _ in range(4)]
+    dots = [ax.plot([], [], [], "o", ms=6)[0] for _ in range(n)]
+    arrows = [ax.plot([], [], [], "-", lw=2)[0] for _ in range(n)]
     stamp = ax.text2D(0.02, 0.95, "", transform=ax.transAxes)
     rotor_keys = [
         Line2D([], [], color="green", marker="o", lw=2, label="rotor, thrust arrow"),
@@ -141,7 +133,7 @@ def render(scn, series: dict, path: Path, progress=None, max_frames: int = MAX_F
         trail.set_data_3d(p[: k + 1, 0], p[: k + 1, 1], p[: k + 1, 2])
         for arm_line, (i, j) in zip(arms, ((0, 2), (1, 3)), strict=True):
             arm_line.set_data_3d(*np.array([pts[i], pts[j]]).T)
-        for j in range(4):
+        for j in range(n):
             bad = j in faulted and t[k] >= onsets[j]
             color = "red" if bad else "green"
             dots[j].set_data_3d([pts[j, 0]], [pts[j, 1]], [pts[j, 2]])

@@ -199,7 +199,7 @@ def fig_error_comparison(runs: list[SimulationResult], out: Path, stem: str) -> 
 def fig_rotors(r: SimulationResult, out: Path, stem: str = "fig_rotors") -> list[Path]:
     """Rotor commands after allocation and the thrusts the rotors produce, with the limits."""
     fig, axs = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
-    for j in range(4):
+    for j in range(r.n_rotors):
         axs[0].plot(r.time, r["rotor_cmd"][:, j], lw=0.8, label=f"f_{j + 1}")
         axs[1].plot(r.time, r["rotor_thrust"][:, j], lw=0.8, label=f"f_{j + 1}")
     a = r.scenario.actuators

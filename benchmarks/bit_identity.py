@@ -4,9 +4,11 @@
     python benchmarks/bit_identity.py check FILE                  # compare with them, print the differences
 
 Each (preset, controller) is flown with ``simulate`` (horizon ``--t-final`` if given, else the
-preset's); its fingerprint is the SHA-256 of the whole log, of the running statistics, of its
-exit status and of its ``metrics()`` without the timing keys (``/flight``: the same without the
-metrics, so that a change of what the metrics are shows apart from a change of the flight).
+preset's); its fingerprint is the SHA-256 of every named series (``SimulationResult[name]`` for
+each of ``SERIES``: a per-rotor one at the vehicle's n rotors, so that the log's layout may grow
+without a flight changing its fingerprint), of its exit status and of its ``metrics()`` without
+the timing keys (``/flight``: the same without the metrics, so that a change of what the metrics
+are shows apart from a change of the flight).
 ``simulate_batch`` and the stepping
 ``Controller`` are checked too: a batch of every run, and the first 200 control steps of every
 pair stepped through ``Controller.step``. Prints one line per pair and the number that differ
@@ -25,6 +27,7 @@ import numpy as np
 from vtolftc import Controller, load_scenario, preset_names, simulate
 from vtolftc.control.registry import CONTROLLERS
 from vtolftc.sim.batch import simulate_batch
+from vtolftc.sim.result import SERIES
 
 TIMING = ("wall_time_s", "compile_time_s", "steps_per_s", "realtime_factor")
 
@@ -49,8 +52,9 @@ def fingerprints(t_final: float | None) -> dict:
         for ctrl in CONTROLLERS:
             res = simulate(scn, ctrl)
             key = f"{name}/{ctrl}"
-            out[key] = _digest(res.log, res.stats, int(res.status), json.dumps(_metrics(res), sort_keys=True))
-            out[key + "/flight"] = _digest(res.log, res.stats, int(res.status))  # the flight alone, no metric
+            series = [res[name] for name in SERIES]
+            out[key] = _digest(*series, int(res.status), json.dumps(_metrics(res), sort_keys=True))
+            out[key + "/flight"] = _digest(*series, int(res.status))  # the flight alone, no metric
             runs.append((key, scn, ctrl))
             c = Controller(scn, ctrl)
             x = c.initial_state()
@@ -59,7 +63,7 @@ def fingerprints(t_final: float | None) -> dict:
             print(key, out[key], flush=True)
     batch = simulate_batch([(s, c) for _, s, c in runs])
     for (key, _, _), res in zip(runs, batch, strict=True):
-        out[key + "/batch"] = _digest(res.stats, int(res.status), json.dumps(_metrics(res), sort_keys=True))
+        out[key + "/batch"] = _digest(int(res.status), json.dumps(_metrics(res), sort_keys=True))
     return out
 
 

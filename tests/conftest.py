@@ -16,3 +16,26 @@ def quiet(name="paper-b", *extra):
         ["faults.onset=1e3", "disturbance.kind='none'", "sim.dt=1e-4", "sim.control_dt=1e-4", *extra],
     )
 
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _compiled_once(tmp_path_factory):
+    """The simulation loop compiled by one test process at a time: under pytest-xdist the first worker
+    compiles it into the on-disk cache while the others wait on a lock, then load it, rather than
+    every worker compiling the same code at once on the same cores."""
+    import fcntl
+
+    from vtolftc._jit import CACHE_FOLDER, is_compiled
+
+    if CACHE_FOLDER is None or is_compiled():
+        return
+    lock = tmp_path_factory.getbasetemp().parent / "vtolftc-compile.lock"
+    with open(lock, "w") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            if not is_compiled():
+                from vtolftc import simulate
+
+                simulate(quiet("paper-b", "sim.t_final=1e-3"))
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)

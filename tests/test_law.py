@@ -243,10 +243,11 @@ def test_compiled_torque_matches_numpy_transcription(rng, barrier):
     h = 1e-3
     sets = ["sim.dt=1e-3", "sim.control_dt=1e-3", f"controller.on_barrier_left='{barrier}'"]
     checked = {"derivs": 0, "wrap": 0, "saturated": 0}
+    scenarios = {psi_r: load_scenario("paper-a", [*sets, f"reference.yaw_value={psi_r}"]) for psi_r in (-3.05, math.pi / 3)}
     for n in range(100):
         wrap = n % 2 == 1
         psi_r = -3.05 if wrap else math.pi / 3
-        scn = load_scenario("paper-a", [*sets, f"reference.yaw_value={psi_r}"])
+        scn = scenarios[psi_r]
         rho_sat = scn.controller.barrier_saturation if barrier == "saturate" else 0.0
         x0 = np.zeros(L.N_X)
         x0[0:3] = np.array([5.0, 0.0, 5.0]) + rng.uniform(-0.5, 0.5, 3)

@@ -13,6 +13,7 @@ import pytest
 from vtolftc import Command, Controller, load_scenario, simulate
 from vtolftc.cli import main
 from vtolftc.errors import ScenarioWarning
+from vtolftc.model import airframe
 from vtolftc.sim.result import ExitStatus
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -85,6 +86,46 @@ def test_a_rotor_level_command_reproduces_the_wrench_level_run():
     assert mine.controller == "Rotors" and mine.status is ExitStatus.COMPLETED
     for name in ("p", "q", "rotor_cmd"):
         np.testing.assert_allclose(mine[name], theirs[name], rtol=0, atol=1e-9, err_msg=name)
+
+
+def test_a_python_controller_flies_a_hexacopter_through_its_lost_rotor_as_the_built_in_law():
+    """At wrench level through the constrained allocator (rotor 2 out at 10 s), and at rotor level
+    with six thrusts: each the built-in se3's run."""
+    scn = load_scenario("hexa-fault", ["sim.t_final=13"]).with_controller("se3")
+    theirs = simulate(scn, "se3")
+    mine = simulate(scn, NumpySE3(scn))
+    assert mine.status is theirs.status is ExitStatus.COMPLETED and mine.n_rotors == 6
+    for name in (n for n in PLANT if not n.startswith("rotor_")):
+        np.testing.assert_allclose(mine[name], theirs[name], rtol=0, atol=1e-9, err_msg=name)
+    # six rotors for four wrench components: the wrench they make is the law's to 1e-9, their split along
+    # B's null space is set by the allocator's small regularisation (eps = 1e-6) and amplifies rounding
+    B = airframe.effectiveness(scn.vehicle)
+    np.testing.assert_allclose(mine["rotor_cmd"] @ B.T, theirs["rotor_cmd"] @ B.T, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(mine["rotor_cmd"], theirs["rotor_cmd"], rtol=0, atol=1e-5)
+    assert np.all(mine["rotor_cmd"][mine.time > 10.01, 1] == 0.0)
+
+    class Rotors:
+        def __init__(self):
+            self.inner = Controller(scn, "se3")
+
+        def step(self, t, s, sp):
+            return Command.rotors(self.inner.step(t, s, sp).rotor_thrusts)
+
+    # the same rounding, amplified along the null space while rotors saturate after the loss, flown on for
+    # 3 s through the closed loop: the run agrees to 1e-6 (on a quad, with no null space, to 1e-9)
+    six = simulate(scn, Rotors())
+    for name in ("p", "q"):
+        np.testing.assert_allclose(six[name], theirs[name], rtol=0, atol=1e-6, err_msg=name)
+    before = six.time < 10.0
+    made, want = six["rotor_cmd"] @ B.T, theirs["rotor_cmd"] @ B.T
+    np.testing.assert_allclose(made[before], want[before], rtol=0, atol=1e-9)
+
+    class Four:
+        def step(self, t, s, sp):
+            return Command.rotors([5.0, 5.0, 5.0, 5.0])
+
+    bad = simulate(scn, Four())  # four thrusts for six rotors: the run ends, saying so
+    assert bad.status is ExitStatus.CONTROLLER_ERROR and "6" in bad.controller_error
 
 
 def test_rotorpys_se3control_flies_as_the_built_in_se3():

@@ -57,9 +57,15 @@ def test_quad_params_missing_a_key_or_of_another_layout_is_named():
     del qp["k_m"]
     with pytest.raises(ConfigError, match="k_m"):
         scenario_overrides(qp)
+    three = dict(HUMMINGBIRD, rotor_pos={k: v for k, v in list(HUMMINGBIRD["rotor_pos"].items())[:3]})
+    with pytest.raises(ConfigError, match="num_rotors = 4"):
+        scenario_overrides(three)
+    with pytest.raises(ConfigError, match="rotor_directions"):
+        scenario_overrides(dict(HUMMINGBIRD, rotor_directions=[1, -1, 1]))
+    # a quadrotor that is not one of vtolftc's closed-form frames flies as a rotor table
     odd = dict(HUMMINGBIRD, rotor_pos={k: v * np.array([1.0, 0.5, 1.0]) for k, v in HUMMINGBIRD["rotor_pos"].items()})
-    with pytest.raises(ConfigError, match="rotor_pos"):
-        scenario_overrides(odd)
+    sets = scenario_overrides(odd)
+    assert "vehicle.layout='custom'" in sets and "vehicle.spin='PNPN'" in sets
     with pytest.raises(ConfigError):
         RotorPyController(HUMMINGBIRD, "nope")
 
@@ -158,3 +164,39 @@ def test_the_readmes_rotorpy_example_runs_as_written():
     assert res["exit"].name == "TIMEOUT"
     err = np.linalg.norm(res["state"]["x"] - res["flat"]["x"], axis=1)[res["time"] >= 4.0]
     assert err.max() < 0.1
+
+
+def _hexacopter():
+    """A 2 kg hexacopter as RotorPy describes one: six rotors on a ring (hexa-fault's airframe, PPNNPN)."""
+    d, k_eta = 0.275, 6.54e-6
+    pos = {f"r{j + 1}": np.array([d * np.cos(np.pi * (2 * j + 1) / 6), d * np.sin(np.pi * (2 * j + 1) / 6), 0.0])
+           for j in range(6)}  # fmt: skip
+    return dict(HUMMINGBIRD, mass=2.0, Ixx=0.03, Iyy=0.03, Izz=0.055, num_rotors=6, rotor_pos=pos,
+                rotor_directions=np.array([1, 1, -1, -1, 1, -1]), k_eta=k_eta, k_m=0.016 * k_eta,
+                rotor_speed_min=0, rotor_speed_max=1000, tau_m=0.04, rotor_radius=0.127)  # fmt: skip
+
+
+def test_a_hexacopter_in_rotorpys_environment_holds_position_and_yaw_through_a_lost_rotor():
+    from vtolftc import load_scenario
+    from vtolftc.integrations.rotorpy import FaultyMultirotor
+
+    qp = _hexacopter()
+    sets = scenario_overrides(qp)
+    assert "vehicle.layout='custom'" in sets and "vehicle.spin='PPNNPN'" in sets
+    faults = load_scenario("hexa-fault", ["faults.onset=0.5"]).faults  # rotor 2 lost at 0.5 s
+    hover = np.sqrt(qp["mass"] * 9.81 / 6 / qp["k_eta"])
+    x0 = {"x": np.array([0.0, 0.0, 1.0]), "v": np.zeros(3), "q": np.array([0, 0, 0, 1.0]), "w": np.zeros(3),
+          "wind": np.zeros(3), "rotor_speeds": np.full(6, hover)}  # fmt: skip
+    ctrl = RotorPyController(qp, "rftc", 1 / RATE, faults=faults)  # rotor 2 leaves the allocation at 0.5 s
+    env = Environment(vehicle=FaultyMultirotor(qp, faults, initial_state=x0), controller=ctrl,
+                      trajectory=HoverTraj(x0=np.array([0.0, 0.0, 1.0])), sim_rate=RATE)  # fmt: skip
+    res = env.run(t_final=3.0, plot=False, verbose=False)
+    assert res["exit"].name == "TIMEOUT"
+    t = res["time"]
+    e = np.linalg.norm(res["state"]["x"] - res["flat"]["x"], axis=1)
+    q = res["state"]["q"]  # x, y, z, w
+    yaw = np.arctan2(2 * (q[:, 3] * q[:, 2] + q[:, 0] * q[:, 1]), 1 - 2 * (q[:, 1] ** 2 + q[:, 2] ** 2))
+    assert res["control"]["cmd_motor_speeds"].shape[1] == 6
+    assert np.all(res["control"]["cmd_motor_speeds"][t >= 0.51, 1] == 0.0)  # rotor 2 commanded nothing
+    assert e[t >= 0.5].max() > 1e-3  # the loss was felt
+    assert e[t >= 0.5].max() < 0.05 and e[-1] < 0.01 and abs(yaw[-1]) < 0.01

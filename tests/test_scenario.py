@@ -26,8 +26,10 @@ from vtolftc.scenario.sections import ControllerSection, Sim, Vehicle
         (Spec("vec3"), [1, 2], False),
         (Spec("choice", choices=("a", "b")), "b", True),
         (Spec("choice", choices=("a", "b")), "c", False),
-        (Spec("choice4", choices=("ok", "lost")), ["ok", "ok", "lost", "ok"], True),
-        (Spec("choice4", choices=("ok", "lost")), ["ok", "ok", "gone", "ok"], False),
+        (Spec("rotor_choices", choices=("ok", "lost")), ["ok", "ok", "lost", "ok"], True),
+        (Spec("rotor_choices", choices=("ok", "lost")), ["ok", "ok", "lost", "ok", "ok", "ok"], True),
+        (Spec("rotor_choices", choices=("ok", "lost")), ["ok", "ok", "gone", "ok"], False),
+        (Spec("rotor_choices", choices=("ok", "lost")), ["ok"] * 9, False),  # more than MAX_ROTORS
         (Spec("inertia"), [1e-3, 1e-3, 2e-3], True),
         (Spec("inertia"), [[1e-3, 1e-4, 0], [0, 1e-3, 0], [0, 0, 2e-3]], False),  # not symmetric
         (Spec("inertia"), [[1e-3, 2e-3, 0], [2e-3, 1e-3, 0], [0, 0, 2e-3]], False),  # not positive definite

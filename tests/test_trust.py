@@ -342,7 +342,7 @@ def test_every_key_vtolftc_keys_lists_is_settable(capsys):
     moved = load_scenario("quad-rotor-fault", ["faults.rotor_index=2"]).faults
     base = load_scenario("quad-rotor-fault").faults
     assert moved.rotor_eps == (base.rotor_eps[2], base.rotor_eps[1], base.rotor_eps[0], base.rotor_eps[3])
-    with pytest.raises(ConfigError, match="one of 0, 1, 2, 3"):
+    with pytest.raises(ConfigError, match="a rotor index 0 to 3"):
         load_scenario("quad-rotor-fault", ["faults.rotor_index=4"])
 
 

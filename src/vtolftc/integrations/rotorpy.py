@@ -290,34 +290,10 @@ def faulty_multirotor_class():
                 self._sig = np.zeros(self._bank.onset.size)
                 self._locked = np.full(self.num_rotors, np.nan)  # the speed of a stuck or held rotor, once it acts
 
-            def _pack(self, state):
-                """RotorPy's state vector for n rotors (RotorPy 3.0's own packing is written for 4)."""
-                return np.concatenate([state["x"], state["v"], state["q"], state["w"], state["wind"],
-                                       np.asarray(state["rotor_speeds"], dtype=float)])  # fmt: skip
-
-            def _advance(self, state, control, t_step):
-                """RotorPy's ``Multirotor.step`` (its dynamics ``_s_dot_fn``, integrator and speed limits) with
-                the state packed for n rotors."""
-                import scipy.integrate
-
-                cmd = np.clip(self.get_cmd_motor_speeds(state, control), self.rotor_speed_min, self.rotor_speed_max)
-                sol = scipy.integrate.solve_ivp(lambda t, s: self._s_dot_fn(t, s, cmd), (0.0, t_step), self._pack(state),
-                                                **self.integrator_kwargs)  # fmt: skip
-                out = Multirotor._unpack_state(sol["y"][:, -1].copy())
-                out["q"] = out["q"] / np.linalg.norm(out["q"])
-                if self._enable_ground and self._on_ground(out):
-                    out = self._handle_vehicle_on_ground(out)
-                out["rotor_speeds"] = np.clip(
-                    out["rotor_speeds"] + np.random.normal(scale=np.abs(self.motor_noise), size=(self.num_rotors,)),
-                    self.rotor_speed_min, self.rotor_speed_max,
-                )  # fmt: skip
-                return out
-
             def statedot(self, state, control, t_step):
                 if self.num_rotors == 4:
                     return super().statedot(state, control, t_step)
-                cmd = np.clip(self.get_cmd_motor_speeds(state, control), self.rotor_speed_min, self.rotor_speed_max)
-                s_dot = self._s_dot_fn(0.0, self._pack(state), cmd)
+                s_dot = self._s_dot_fn(0.0, _pack_state(state), _commanded_speeds(self, state, control))
                 return {"vdot": s_dot[3:6], "wdot": s_dot[10:13]}
 
             def step(self, state, control, t_step):
@@ -330,7 +306,7 @@ def faulty_multirotor_class():
                             self._locked[j] = min(max(w, self.rotor_speed_min), self.rotor_speed_max)
                         elif mode == "hold":
                             self._locked[j] = float(state["rotor_speeds"][j])
-                out = super().step(state, control, t_step) if self.num_rotors == 4 else self._advance(state, control, t_step)
+                out = super().step(state, control, t_step) if self.num_rotors == 4 else _advance(self, state, control, t_step)
                 self.t += t_step
                 return out
 
@@ -367,6 +343,34 @@ def faulty_multirotor_class():
 
 
 _FAULTY = None
+
+
+def _pack_state(state) -> np.ndarray:
+    """RotorPy's state vector for n rotors (RotorPy 3.0's own packing is written for 4)."""
+    return np.concatenate([state["x"], state["v"], state["q"], state["w"], state["wind"],
+                           np.asarray(state["rotor_speeds"], dtype=float)])  # fmt: skip
+
+
+def _commanded_speeds(vehicle, state, control) -> np.ndarray:
+    return np.clip(vehicle.get_cmd_motor_speeds(state, control), vehicle.rotor_speed_min, vehicle.rotor_speed_max)
+
+
+def _advance(vehicle, state, control, t_step) -> dict:
+    """RotorPy's ``Multirotor.step`` for n rotors: its dynamics ``_s_dot_fn``, its integrator, its rotor speed
+    limits and motor noise, with the state packed for n rotors."""
+    import scipy.integrate
+    from rotorpy.vehicles.multirotor import Multirotor
+
+    cmd = _commanded_speeds(vehicle, state, control)
+    sol = scipy.integrate.solve_ivp(lambda t, s: vehicle._s_dot_fn(t, s, cmd), (0.0, t_step), _pack_state(state),
+                                    **vehicle.integrator_kwargs)  # fmt: skip
+    out = Multirotor._unpack_state(sol["y"][:, -1].copy())
+    out["q"] = out["q"] / np.linalg.norm(out["q"])
+    if vehicle._enable_ground and vehicle._on_ground(out):
+        out = vehicle._handle_vehicle_on_ground(out)
+    noise = np.random.normal(scale=np.abs(vehicle.motor_noise), size=(vehicle.num_rotors,))
+    out["rotor_speeds"] = np.clip(out["rotor_speeds"] + noise, vehicle.rotor_speed_min, vehicle.rotor_speed_max)
+    return out
 
 
 def _as_faults(faults):

@@ -75,7 +75,8 @@ run = subprocess.run(cli + ["run", "quad-rotor-fault", "--controller", "damped",
                      capture_output=True, text=True)
 res["run_rc"] = run.returncode
 res["run_metrics"] = json.loads((out / "run" / "metrics.json").read_text())
-cmp = subprocess.run(cli + ["compare", "quad-rotor-fault", "--out", str(out / "cmp")] + sets, capture_output=True, text=True)
+cmp = subprocess.run(cli + ["compare", "quad-rotor-fault", "--no-plots", "--out", str(out / "cmp")] + sets, capture_output=True,
+                     text=True)
 res["compare_rc"] = cmp.returncode
 res["compare_md"] = (out / "cmp" / "COMPARE.md").read_text()
 scn = load_scenario("quad-rotor-fault", ["sim.t_final=2", "initial.position=[0.5,-0.5,4.5]"])

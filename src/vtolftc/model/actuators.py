@@ -481,10 +481,9 @@ def isolated(t, rf, held, f_act, n, fixed):
 
 
 @kernel
-def allocate_wrench(thrust, tau, veh, t, rf, held, f_act, f, unallocated, work):
-    """The rotor stage's allocation: the quadrotors of (12) in closed form (``allocate``) while every rotor
-    is in the allocation, else ``allocate_matrix`` (any airframe; a rotor out, ``isolated``). Compiled on
-    its own, not inlined: a call per control step keeps every loop that calls it small to compile."""
+def _allocate_any(thrust, tau, veh, t, rf, held, f_act, f, unallocated, work):
+    """``allocate_wrench`` for every airframe and isolation: the closed form while a quadrotor of (12) has
+    every rotor in the allocation, else ``allocate_matrix`` with the rotors out of it (``isolated``)."""
     layout = int(veh[L.VEH_LAYOUT])
     n = int(veh[L.VEH_N_ROTORS])
     fixed = work[_W_FIX : _W_FIX + MR]
@@ -498,3 +497,16 @@ def allocate_wrench(thrust, tau, veh, t, rf, held, f_act, f, unallocated, work):
         for j in range(n):
             fixed[j] = np.nan
     return allocate_matrix(thrust, tau, veh, fixed, veh[L.VEH_F_MIN], veh[L.VEH_F_MAX], f, unallocated, work)
+
+
+@leaf
+def allocate_wrench(thrust, tau, veh, t, rf, held, f_act, f, unallocated, work):
+    """The rotor stage's allocation: the quadrotors of (12) in closed form (``allocate``) while every rotor
+    is in the allocation, else ``allocate_matrix`` (any airframe; a rotor out, ``isolated``). A quadrotor
+    that never isolates a rotor takes the closed form inlined, as before any other airframe existed (its
+    steps per second unchanged); everything else is one call of the compiled ``_allocate_any``, so that
+    the loops that inline this stay small to compile."""
+    if int(veh[L.VEH_LAYOUT]) != LAYOUT_MATRIX and veh[L.VEH_ISOLATE] == 0.0:
+        return allocate(thrust, tau, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], veh[L.VEH_F_MIN], veh[L.VEH_F_MAX], f,
+                        unallocated, work, veh[L.VEH_LAYOUT] != 0.0)  # fmt: skip
+    return _allocate_any(thrust, tau, veh, t, rf, held, f_act, f, unallocated, work)

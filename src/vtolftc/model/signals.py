@@ -68,14 +68,8 @@ class SignalBank:
 @leaf
 def eval_channels(terms, start, onset, since_onset, t, out):
     """Every channel at time ``t`` into ``out`` (n_channels,)."""
-    n = onset.shape[0]
-    last = start[n]
-    for ch in range(n):
+    for ch in range(onset.shape[0]):
         s0 = start[ch]
-        if s0 == last:  # no term from here on (the per-rotor channels of rotors a vehicle lacks, ...): zeros
-            for k in range(ch, n):
-                out[k] = 0.0
-            break
         s1 = start[ch + 1]
         if s0 == s1 or t < onset[ch]:
             out[ch] = 0.0

@@ -12,7 +12,7 @@ from vtolftc.io.animate import animate
 def run_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("anim") / "r"
     sets = ["--set", "sim.t_final=4", "--set", "faults.onset=2", "--set", "faults.rotor_onset=[2,2,2,2]",
-            "--set", "sim.log_dt=0.04"]  # fmt: skip
+            "--set", "sim.log_dt=0.1"]  # fmt: skip
     assert main(["run", "crazyflie-fault", "--out", str(out), "--no-plots", *sets]) == 0
     return out
 
@@ -26,11 +26,11 @@ def test_the_gif_has_a_frame_per_log_step_and_the_faulted_rotor_turns_red(run_di
     seen = []
     animate(run_dir, progress=lambda i, n: seen.append((i, n)))  # what `vtolftc animate` shows on a terminal
     gif = Image.open(run_dir / "animation.gif")
-    assert gif.n_frames == 101  # 101 log rows, a frame each (at most 200 frames)
+    assert gif.n_frames == 41  # 41 log rows, a frame each (at most 200 frames)
     assert seen == [(i, gif.n_frames) for i in range(gif.n_frames)]
-    gif.seek(8)  # t = 0.32 s: before the fault
+    gif.seek(3)  # t = 0.3 s: before the fault
     before = _red(gif)
-    gif.seek(90)  # t = 3.6 s: after it
+    gif.seek(36)  # t = 3.6 s: after it
     after = _red(gif)
     gif.seek(0)
     legend = _red(gif)  # the legend's red key, in every frame

@@ -51,7 +51,7 @@ def test_the_practical_laws_integrals_are_held_within_the_bounds_they_estimate()
     ctrl = Controller(scn, "rftc")
     x = _hover_state((3.0, -3.0, 2.0))
     x[6:10] = [math.cos(0.15), math.sin(0.15), 0.0, 0.0]  # 0.3 rad of roll
-    for k in range(20_000):
+    for k in range(3_000):  # both reach their bounds within 1,000 steps here
         ctrl.step(k * ctrl.period, x, Setpoint((0.0, 0.0, 5.0)))
     ip = np.abs(ctrl._cs[rftc.CS_IP : rftc.CS_IP + 3])
     ia = np.abs(ctrl._cs[rftc.CS_IA : rftc.CS_IA + 3])

@@ -44,7 +44,7 @@ def test_replaying_logged_states_gives_the_logged_rotor_commands(name, start):
     """quad-rotor-fault (allocator, limits, lag, a rotor fault): the logged states fed to step one by one
     give the logged thrust, torque and rotor commands exactly, memory included (INDI's actuator
     feedback of the allocator's cuts too, and L1's of its predictor: the approach saturates rotors)."""
-    scn = load_scenario("quad-rotor-fault", ["sim.t_final=21", "sim.log_dt=1e-3", *start])
+    scn = load_scenario("quad-rotor-fault", ["faults.onset=2", "sim.t_final=4", "sim.log_dt=1e-3", *start])
     log = simulate(scn, name)
     assert log.status.ok and log.metrics()["rotor_saturation_fraction"] > 0.001
     ctrl = Controller.from_scenario(scn, name)

@@ -481,19 +481,22 @@ def isolated(t, rf, held, f_act, n, fixed):
 
 
 @kernel
+def any_isolated(t, rf, n):
+    """Whether ``isolated`` takes any of the n rotors out of the allocation at time ``t``."""
+    for j in range(n):
+        if int(rf[L.RF_MODE + j]) != ROTOR_OK and t >= rf[L.RF_ONSET + j]:
+            return True
+    return False
+
+
+@kernel
 def _allocate_any(thrust, tau, veh, t, rf, held, f_act, f, unallocated, work):
-    """``allocate_wrench`` for every airframe and isolation: the closed form while a quadrotor of (12) has
-    every rotor in the allocation, else ``allocate_matrix`` with the rotors out of it (``isolated``)."""
-    layout = int(veh[L.VEH_LAYOUT])
+    """``allocate_matrix`` with the rotors ``isolated`` takes out (where ``actuators.isolate`` is on)."""
     n = int(veh[L.VEH_N_ROTORS])
     fixed = work[_W_FIX : _W_FIX + MR]
-    out = False
     if veh[L.VEH_ISOLATE] != 0.0:
-        out = isolated(t, rf, held, f_act, n, fixed)
-    if layout != LAYOUT_MATRIX and not out:
-        return allocate(thrust, tau, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], veh[L.VEH_F_MIN], veh[L.VEH_F_MAX], f,
-                        unallocated, work, layout != 0)  # fmt: skip
-    if not out:
+        isolated(t, rf, held, f_act, n, fixed)
+    else:
         for j in range(n):
             fixed[j] = np.nan
     return allocate_matrix(thrust, tau, veh, fixed, veh[L.VEH_F_MIN], veh[L.VEH_F_MAX], f, unallocated, work)
@@ -501,12 +504,12 @@ def _allocate_any(thrust, tau, veh, t, rf, held, f_act, f, unallocated, work):
 
 @leaf
 def allocate_wrench(thrust, tau, veh, t, rf, held, f_act, f, unallocated, work):
-    """The rotor stage's allocation: the quadrotors of (12) in closed form (``allocate``) while every rotor
-    is in the allocation, else ``allocate_matrix`` (any airframe; a rotor out, ``isolated``). A quadrotor
-    that never isolates a rotor takes the closed form inlined, as before any other airframe existed (its
-    steps per second unchanged); everything else is one call of the compiled ``_allocate_any``, so that
-    the loops that inline this stay small to compile."""
-    if int(veh[L.VEH_LAYOUT]) != LAYOUT_MATRIX and veh[L.VEH_ISOLATE] == 0.0:
+    """The rotor stage's allocation: the quadrotors of (12) in closed form (``allocate``, inlined) while
+    every rotor is in the allocation, else ``allocate_matrix`` (any airframe; a rotor out, ``isolated``),
+    one call of the compiled ``_allocate_any``, so that the loops that inline this stay small to
+    compile and a quadrotor's step is the closed form's, as before any other airframe existed."""
+    layout = int(veh[L.VEH_LAYOUT])
+    if layout != LAYOUT_MATRIX and (veh[L.VEH_ISOLATE] == 0.0 or not any_isolated(t, rf, int(veh[L.VEH_N_ROTORS]))):
         return allocate(thrust, tau, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], veh[L.VEH_F_MIN], veh[L.VEH_F_MAX], f,
-                        unallocated, work, veh[L.VEH_LAYOUT] != 0.0)  # fmt: skip
+                        unallocated, work, layout != LAYOUT_PLUS)  # fmt: skip
     return _allocate_any(thrust, tau, veh, t, rf, held, f_act, f, unallocated, work)

@@ -35,6 +35,7 @@ import numpy as np
 
 from ..base.records import MAX_ROTORS
 from ..errors import ConfigError, ConfigTypeError
+from ..model import airframe
 from ..model.rotation import quat_of, theta_of
 from ..scenario.config import load_scenario
 from ..sim.stepping import Controller, Setpoint, State
@@ -61,13 +62,8 @@ def _quad_layout(pos: np.ndarray, dirs: np.ndarray) -> tuple[str, float] | None:
     """("x" or "plus", D) where rotor positions (4, 3) and directions are one of vtolftc's closed-form
     quadrotors in its numbering (spin +, -, +, -), else None (the rotors are then a "custom" table)."""
     arm = float(np.mean(np.linalg.norm(pos[:, :2], axis=1)))
-    d = arm / math.sqrt(2.0)
-    shapes = {
-        "x": np.array([[d, d], [d, -d], [-d, -d], [-d, d]]),
-        "plus": np.array([[-arm, 0.0], [0.0, -arm], [arm, 0.0], [0.0, arm]]),
-    }
-    for name, xy in shapes.items():
-        if np.allclose(pos[:, :2], xy, atol=1e-3 * arm) and np.allclose(pos[:, 2], 0.0, atol=1e-3 * arm):
+    for name in airframe.QUAD_LAYOUTS:
+        if np.allclose(pos, airframe.quad_positions(name, arm), atol=1e-3 * arm):
             if np.array_equal(np.sign(dirs), [1, -1, 1, -1]):
                 return name, arm
     return None

@@ -48,6 +48,7 @@ DEFAULT_SPIN = {"plus": "PNPN", "x": "PNPN", "hex-plus": "PNPNPN", "hex-x": "PNP
 _QUAD_DIRS = {"plus": ((-1.0, 0.0), (0.0, -1.0), (1.0, 0.0), (0.0, 1.0)),
               "x": ((1.0, 1.0), (1.0, -1.0), (-1.0, -1.0), (-1.0, 1.0))}  # fmt: skip
 _INV_SQRT2 = 0.7071067811865476
+QUAD_LAYOUTS = tuple(_QUAD_DIRS)  # the closed-form quadrotors, spinning P, N, P, N
 
 
 def n_rotors(vehicle) -> int:
@@ -74,8 +75,13 @@ def positions(vehicle) -> np.ndarray:
         n, half = RING_LAYOUTS[vehicle.layout]
         ang = [2.0 * math.pi * (j + half) / n for j in range(n)]
         return np.array([[d * math.cos(a), d * math.sin(a), 0.0] for a in ang])
-    c = d * _INV_SQRT2 if vehicle.layout == "x" else d
-    return np.array([[c * x, c * y, 0.0] for x, y in _QUAD_DIRS[vehicle.layout]])
+    return quad_positions(vehicle.layout, d)
+
+
+def quad_positions(layout: str, arm: float) -> np.ndarray:
+    """r_j (4, 3) [m] of the closed-form quadrotor ``layout`` ("plus" or "x") with arm D, in (12)'s order."""
+    c = arm * _INV_SQRT2 if layout == "x" else arm
+    return np.array([[c * x, c * y, 0.0] for x, y in _QUAD_DIRS[layout]])
 
 
 def axes(vehicle) -> np.ndarray:
@@ -107,4 +113,4 @@ def lateral_force_at_hover(vehicle) -> np.ndarray:
     return f * nv[:, :2].sum(axis=0)
 
 
-__all__ = ["MAX_ROTORS", "LAYOUT_NAMES", "n_rotors", "spins", "positions", "axes", "effectiveness", "closed_form"]
+__all__ = ["MAX_ROTORS", "LAYOUT_NAMES", "QUAD_LAYOUTS", "n_rotors", "spins", "positions", "quad_positions", "axes", "effectiveness", "closed_form"]

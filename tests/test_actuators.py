@@ -69,9 +69,10 @@ def test_yaw_is_given_up_before_roll_and_pitch():
     assert_allclose(un[1:3], [0.3, 0.2], atol=1e-12)
 
 
-def _rotor(f_cmd, f_act, decay, t, sig, rf, held, veh):
+def _rotor(f_cmd, f_act, decay, t, sig, rf, held, veh, decay_down=None):
     out = np.empty(4)
-    rotor_thrusts(np.asarray(f_cmd, float), np.asarray(f_act, float), decay, t, sig, rf, held, veh, out)
+    down = decay if decay_down is None else decay_down
+    rotor_thrusts(np.asarray(f_cmd, float), np.asarray(f_act, float), decay, down, t, sig, rf, held, veh, out)
     return out
 
 

@@ -24,7 +24,7 @@ def _fly_free(x, veh, n, h, thrust=0.0, tau=(0.0, 0.0, 0.0)):
     sig = np.zeros((3, L.N_CH))
     wrench = np.tile(np.array([thrust, *tau]), (3, 1))
     for _ in range(n):
-        rk4_step(x, h, veh, sig, wrench, ks, xs, r, dist)
+        rk4_step(x, h, veh, sig, wrench, np.zeros((3, L.MAX_ROTORS)), ks, xs, r, dist)
     return x
 
 
@@ -56,7 +56,7 @@ def test_hover_is_an_equilibrium():
     x[2] = 5.0
     x[6] = 1.0
     out = np.empty(L.N_X)
-    plant_derivative(x, 0.85 * 9.81, np.zeros(3), np.zeros(3), np.zeros(3), veh, np.empty((3, 3)), out)
+    plant_derivative(x, 0.85 * 9.81, np.zeros(3), np.zeros(L.MAX_ROTORS), np.zeros(3), np.zeros(3), veh, np.empty((3, 3)), out)
     assert_allclose(out, 0.0, atol=1e-15)
     x2 = _fly_free(x.copy(), veh, 1000, 1e-3, thrust=0.85 * 9.81)
     assert_allclose(x2, x, atol=1e-12)
@@ -93,7 +93,7 @@ def test_mixer_round_trip_and_rotor_faults(rng):
     fn = np.empty(4)
     unmix(9.0, tau, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], fn, False)
     rf = pack_rotor_faults(load_scenario("paper-a").faults)
-    rotor_thrusts(fn, fn, 0.0, 40.0, sig, rf, np.full(4, np.nan), veh, rotors)
+    rotor_thrusts(fn, fn, 0.0, 0.0, 40.0, sig, rf, np.full(4, np.nan), veh, rotors)
     applied_wrench(9.0, tau, rotors, np.zeros(L.N_CH), veh, True, out)
     expect = fn * [0.8, 1, 0.8, 1] + [0.1, 0, -0.05, 0]
     assert_allclose(rotors, expect, rtol=1e-14)

@@ -89,7 +89,8 @@ VEH_ARM = _veh.field(1)  # D of (12) [m]
 VEH_ANTI_TORQUE = _veh.field(1)  # C of (12) [m] (yaw torque per unit rotor thrust)
 VEH_F_MIN = _veh.field(1)  # rotor thrust limits [N] (vtolftc.model.actuators)
 VEH_F_MAX = _veh.field(1)
-VEH_ROTOR_TAU = _veh.field(1)  # rotor time constant [s] (0: no lag)
+VEH_ROTOR_TAU = _veh.field(1)  # rotor time constant [s] (0: no lag), spinning up (the command above the thrust)
+VEH_ROTOR_TAU_DOWN = _veh.field(1)  # its time constant spinning down [s] (the command below the thrust)
 VEH_ROTOR_LIMITS = _veh.field(1)  # 1: rotor thrusts are limited to [f_min, f_max]
 VEH_LAYOUT = _veh.field(1)  # LAYOUT_*: 0 "plus" (12), 1 "x" in closed form, 2 the effectiveness matrix VEH_B
 VEH_N_ROTORS = _veh.field(1)  # n, the number of rotors (<= MAX_ROTORS)
@@ -97,6 +98,11 @@ VEH_B = _veh.field(4 * MAX_ROTORS)  # effectiveness B (4 x MAX_ROTORS, row-major
 VEH_ISOLATE = _veh.field(1)  # 1: a lost, stuck or held rotor leaves the allocation at its onset (oracle)
 VEH_ALLOC_W = _veh.field(4)  # the allocator's priority weights of [T, tau_x, tau_y, tau_z], in its units
 VEH_ALLOC_S = _veh.field(4)  # the scale of each of [T, tau_x, tau_y, tau_z] the weights divide [N, N m]
+VEH_RATE_DRAG_ON = _veh.field(1)  # 1: the body's rotational drag acts (VEH_RATE_DRAG_*)
+VEH_RATE_DRAG_LIN = _veh.field(3)  # its linear coefficient per body axis [N m s/rad]
+VEH_RATE_DRAG_QUAD = _veh.field(3)  # its quadratic coefficient per body axis [N m s^2/rad^2]
+VEH_GYRO_ON = _veh.field(1)  # 1: the rotors' gyroscopic torque acts (VEH_GYRO)
+VEH_GYRO = _veh.field(3 * MAX_ROTORS)  # g_j (3 x MAX_ROTORS, row-major): rotor j's angular momentum is g_j sqrt(f_j) [N m s]
 N_VEH = _veh.size
 
 # --- rotor fault modes (N_RF,), see vtolftc.model.actuators
@@ -194,6 +200,7 @@ SIM_SEED = _sim.field(1)  # seed of the measurement noise
 SIM_DELAY = _sim.field(1)  # measurement delay in control periods (<= MAX_DELAY)
 SIM_STD = _sim.field(12)  # noise standard deviations: position (3), velocity (3), attitude (3, rad), rates (3)
 SIM_GYRO_BIAS = _sim.field(3)  # constant gyro bias [rad/s]
+SIM_GYRO_RANGE = _sim.field(1)  # the gyro's full scale [rad/s]: measured rates clip to +-this (0: unlimited)
 SIM_WIND_ON = _sim.field(1)  # 1: drag from the air's velocity acts (vtolftc.model.wind)
 SIM_DRAG_LIN = _sim.field(1)  # linear (rotor) drag coefficient [N s/m]
 SIM_DRAG_QUAD = _sim.field(1)  # 1/2 rho Cd A [kg/m]

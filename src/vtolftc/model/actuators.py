@@ -146,12 +146,15 @@ def allocate(thrust, tau, arm, anti, f_min, f_max, f, unallocated, work, xl):
 
 
 @leaf
-def rotor_thrusts(f_cmd, f_act, decay, t, sig, rf, held, veh, out):
+def rotor_thrusts(f_cmd, f_act, decay_up, decay_down, t, sig, rf, held, veh, out):
     """The thrust each of the n rotors produces at time ``t``, into ``out``.
 
     The rotor follows its held command with a first-order lag: ``out = f_cmd + (f_act -
     f_cmd) decay``, where ``f_act`` is its thrust at the start of the step and ``decay`` =
-    exp(-(t - t_step) / time_constant) (0 without lag), which is exact for a held command.
+    exp(-(t - t_step) / time_constant) (0 without lag), which is exact for a held command:
+    ``decay_up`` with the spin-up time constant where the command is above the thrust, ``decay_down``
+    with the spin-down one where it is below (the lagged thrust moves monotonically towards the
+    command within a step, so the direction holds the whole step).
     Then its fault, from its onset ``rf[RF_ONSET + j]`` on: ``stuck`` at ``rf[RF_VALUE + j]``,
     ``hold`` at ``held[j]`` (the thrust it had at the onset, once captured), ``lost`` at 0;
     else loss of efficiency and bias (13)-(14), f_j = (1 - eps_j) f_j + f_j,d. With rotor limits
@@ -164,7 +167,7 @@ def rotor_thrusts(f_cmd, f_act, decay, t, sig, rf, held, veh, out):
     for j in range(MR):  # a fixed trip count (the compiler unrolls it), the vehicle's n rotors
         if j >= n:
             continue
-        f = f_cmd[j] + (f_act[j] - f_cmd[j]) * decay
+        f = f_cmd[j] + (f_act[j] - f_cmd[j]) * (decay_up if f_cmd[j] >= f_act[j] else decay_down)
         mode = int(rf[L.RF_MODE + j])
         if mode != ROTOR_OK and t >= rf[L.RF_ONSET + j]:
             if mode == ROTOR_STUCK:

@@ -29,6 +29,12 @@ Named layouts (``vehicle.layout``), D = ``vehicle.arm``:
 "P" means the rotor's drag torque on the body is +C f about body z (a propeller turning clockwise
 seen from above); "N" the opposite. ``vehicle.rotor_axes`` (n x 3, optional for any layout) tilts
 each thrust axis.
+
+A spinning rotor also carries angular momentum: turning at Omega_j = sqrt(f_j / k_f) (k_f =
+``vehicle.thrust_coefficient``) about -s_j n_j (the drag torque opposes the rotor's spin, and the
+body takes it), it has h_j = -s_j I_r Omega_j n_j, I_r = ``vehicle.rotor_inertia``; the body then feels
+the gyroscopic torque -omega x sum_j h_j (``vtolftc.model.dynamics.plant_derivative``).
+``gyro_vectors`` gives g_j = -s_j n_j I_r / sqrt(k_f), so that h_j = g_j sqrt(f_j).
 """
 
 from __future__ import annotations
@@ -99,6 +105,14 @@ def effectiveness(vehicle) -> np.ndarray:
     return np.vstack([nv[:, 2], torque.T])
 
 
+def gyro_vectors(vehicle) -> np.ndarray:
+    """g_j (n, 3) [N m s / sqrt(N)]: rotor j's angular momentum is g_j sqrt(f_j) (zeros without rotor inertia)."""
+    if not vehicle.rotor_inertia > 0.0:
+        return np.zeros((n_rotors(vehicle), 3))
+    scale = vehicle.rotor_inertia / math.sqrt(vehicle.thrust_coefficient)
+    return -(spins(vehicle) * scale)[:, None] * axes(vehicle)
+
+
 def closed_form(vehicle) -> bool:
     """Whether the vehicle is one of the quadrotors whose mixer (12) the kernels evaluate in closed form
     (``vtolftc.model.actuators.mix``): "plus" or "x", spin "PNPN", untilted. Every other airframe
@@ -113,4 +127,5 @@ def lateral_force_at_hover(vehicle) -> np.ndarray:
     return f * nv[:, :2].sum(axis=0)
 
 
-__all__ = ["MAX_ROTORS", "LAYOUT_NAMES", "QUAD_LAYOUTS", "n_rotors", "spins", "positions", "quad_positions", "axes", "effectiveness", "closed_form"]
+__all__ = ["MAX_ROTORS", "LAYOUT_NAMES", "QUAD_LAYOUTS", "n_rotors", "spins", "positions", "quad_positions", "axes",
+           "effectiveness", "gyro_vectors", "closed_form"]

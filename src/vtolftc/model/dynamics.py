@@ -19,13 +19,19 @@ from .actuators import mix_vehicle, rotor_thrusts
 from .rotation import quat_to_rotation
 from .signals import eval_channels
 
+MR = L.MAX_ROTORS
+
 
 @leaf
-def plant_derivative(x, thrust, tau, d_f, d_tau, veh, r_work, out):
+def plant_derivative(x, thrust, tau, rotor, d_f, d_tau, veh, r_work, out):
     """dx/dt of (4)-(7) for applied thrust T_bar and torque tau_bar, into ``out`` (13,).
 
     (4) p' = v;  (5) m v' = -m g e3 + T_bar R e3 + d_f;
-    (6) as the quaternion kinematics q' = q (x) [0, omega] / 2;  (7) J w' = -w x J w + tau + d_tau.
+    (6) as the quaternion kinematics q' = q (x) [0, omega] / 2;  (7) J w' = -w x J w + tau + d_tau,
+    to which a spinning vehicle's two terms add where the vehicle has them (both off in the paper):
+    the body's rotational drag -(k1_i w_i + k2_i |w_i| w_i) per axis (``vehicle.rate_drag_*``) and
+    the rotors' gyroscopic torque -w x h, h = sum_j g_j sqrt(f_j) their angular momentum at the
+    thrusts ``rotor`` (MAX_ROTORS,) they produce (``vtolftc.model.airframe.gyro_vectors``).
     """
     m = veh[L.VEH_MASS]
     g = veh[L.VEH_G]
@@ -50,6 +56,25 @@ def plant_derivative(x, thrust, tau, d_f, d_tau, veh, r_work, out):
     m0 = -(wy * jw2 - wz * jw1) + tau[0] + d_tau[0]
     m1 = -(wz * jw0 - wx * jw2) + tau[1] + d_tau[1]
     m2 = -(wx * jw1 - wy * jw0) + tau[2] + d_tau[2]
+    if veh[L.VEH_RATE_DRAG_ON] != 0.0:
+        kl = veh[L.VEH_RATE_DRAG_LIN : L.VEH_RATE_DRAG_LIN + 3]
+        kq = veh[L.VEH_RATE_DRAG_QUAD : L.VEH_RATE_DRAG_QUAD + 3]
+        m0 -= (kl[0] + kq[0] * abs(wx)) * wx
+        m1 -= (kl[1] + kq[1] * abs(wy)) * wy
+        m2 -= (kl[2] + kq[2] * abs(wz)) * wz
+    if veh[L.VEH_GYRO_ON] != 0.0:
+        h0 = 0.0
+        h1 = 0.0
+        h2 = 0.0
+        g = L.VEH_GYRO
+        for j in range(int(veh[L.VEH_N_ROTORS])):
+            om = math.sqrt(max(rotor[j], 0.0))
+            h0 += veh[g + j] * om
+            h1 += veh[g + MR + j] * om
+            h2 += veh[g + 2 * MR + j] * om
+        m0 -= wy * h2 - wz * h1
+        m1 -= wz * h0 - wx * h2
+        m2 -= wx * h1 - wy * h0
     ji = veh[L.VEH_JINV : L.VEH_JINV + 9]
     out[w] = ji[0] * m0 + ji[1] * m1 + ji[2] * m2
     out[w + 1] = ji[3] * m0 + ji[4] * m1 + ji[5] * m2
@@ -100,8 +125,9 @@ def stage_inputs(k, reuse, h, thrust_n, tau_n, bank, veh, rotor_stage, rotors, s
     """Signals, rotor thrusts and applied wrench at the RK4 stage times of step ``k``: t, t + h/2, t + h.
 
     ``bank`` = (terms, start, onset, since_onset) of the signal channels. ``rotors`` =
-    (f_cmd, f_act, decay (3,), rf, held): the rotors' held command, their thrust at t, the lag
-    factor at each stage time, the fault modes and the held values (``vtolftc.model.actuators``).
+    (f_cmd, f_act, decay (2, 3), rf, held): the rotors' held command, their thrust at t, the lag
+    factors spinning up and down at each stage time, the fault modes and the held values
+    (``vtolftc.model.actuators``).
     With ``reuse`` (every step but the first of a loop segment) the signals at t are taken from
     ``sig[2]`` as the previous step left them: its t + h is this step's t, exactly (``stage_time``),
     so the value is the one a fresh evaluation gives, and each step evaluates the signals twice,
@@ -125,7 +151,7 @@ def stage_inputs(k, reuse, h, thrust_n, tau_n, bank, veh, rotor_stage, rotors, s
 def _rotor_stages(k, h, rotors, sig, veh, rotor):
     f_cmd, f_act, decay, rf, held = rotors
     for i in range(3):
-        rotor_thrusts(f_cmd, f_act, decay[i], stage_time(k, h, i), sig[i], rf, held, veh, rotor[i])
+        rotor_thrusts(f_cmd, f_act, decay[0, i], decay[1, i], stage_time(k, h, i), sig[i], rf, held, veh, rotor[i])
 
 
 @leaf
@@ -164,14 +190,15 @@ def rk4_combine(x, ks, h):
 
 
 @leaf
-def rk4_step(x, h, veh, sig, wrench, ks, xs, r_work, dist):
+def rk4_step(x, h, veh, sig, wrench, rotor, ks, xs, r_work, dist):
     """Advance ``x`` in place by one classical RK4 step of length ``h`` (no user disturbance).
 
-    ``sig`` and ``wrench`` hold the signals and applied wrench at t, t + h/2, t + h
-    (``stage_inputs``). The runner's loop does the same stages with a user disturbance added.
+    ``sig``, ``wrench`` and ``rotor`` hold the signals, the applied wrench and the rotor thrusts at
+    t, t + h/2, t + h (``stage_inputs``). The runner's loop does the same stages with a user
+    disturbance added.
     """
     for s in range(4):
         rk4_stage_state(x, ks, s, h, xs)
         w = rk4_stage_disturbance(sig, s, dist)
-        plant_derivative(xs, wrench[w, 0], wrench[w, 1:4], dist[0:3], dist[3:6], veh, r_work, ks[s])
+        plant_derivative(xs, wrench[w, 0], wrench[w, 1:4], rotor[w], dist[0:3], dist[3:6], veh, r_work, ks[s])
     rk4_combine(x, ks, h)

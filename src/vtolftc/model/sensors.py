@@ -3,7 +3,7 @@
 With ``sensors.model = "noisy"`` the controller reads, at each control step k, a measurement of the
 plant state: p + n_p, v + n_v, the attitude turned by a small random body rotation
 q (x) exp(n_att / 2), and omega + b_g + n_w, with n ~ N(0, diag(std^2)) per axis and b_g a constant
-gyro bias; ``sensors.delay`` (whole control periods) hands it the measurement of D steps before
+gyro bias, each rate clipped to the gyro's range (``sensors.gyro_range_dps``, 0 = unlimited); ``sensors.delay`` (whole control periods) hands it the measurement of D steps before
 (the first one until D have been taken). The logged state stays the plant's.
 
 The noise is counter-based: the normal deviate of channel j at control step k is a pure function of
@@ -56,10 +56,14 @@ def measure(x, sim, k, out):
     """The measurement of state ``x`` (N_X,) at control step ``k`` into ``out`` (N_X,)."""
     seed = sim[L.SIM_SEED]
     std = sim[L.SIM_STD : L.SIM_STD + 12]
+    full_scale = sim[L.SIM_GYRO_RANGE]
     for i in range(3):
         out[L.X_P + i] = x[L.X_P + i] + std[i] * gauss(seed, k, i)
         out[L.X_V + i] = x[L.X_V + i] + std[3 + i] * gauss(seed, k, 3 + i)
-        out[L.X_W + i] = x[L.X_W + i] + sim[L.SIM_GYRO_BIAS + i] + std[9 + i] * gauss(seed, k, 9 + i)
+        w = x[L.X_W + i] + sim[L.SIM_GYRO_BIAS + i] + std[9 + i] * gauss(seed, k, 9 + i)
+        if full_scale > 0.0 and abs(w) > full_scale:  # the gyro saturates at its range
+            w = math.copysign(full_scale, w)
+        out[L.X_W + i] = w
     r0 = std[6] * gauss(seed, k, 6)
     r1 = std[7] * gauss(seed, k, 7)
     r2 = std[8] * gauss(seed, k, 8)
@@ -86,3 +90,4 @@ def pack_sensors(se, control_dt: float, sim: np.ndarray) -> None:
     sim[L.SIM_DELAY] = round(se.delay / control_dt)
     sim[L.SIM_STD : L.SIM_STD + 12] = [*se.position_std, *se.velocity_std, *se.attitude_std, *se.rate_std]
     sim[L.SIM_GYRO_BIAS : L.SIM_GYRO_BIAS + 3] = se.gyro_bias
+    sim[L.SIM_GYRO_RANGE] = math.radians(se.gyro_range_dps)

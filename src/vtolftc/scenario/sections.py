@@ -109,6 +109,47 @@ class Vehicle(Section):
         0.0, "float", lo=0.0, lo_open=False, hi=1e3, doc="linear (rotor) drag against the air [N s/m]; 0 = none"
     )
     drag_area: float = _F(0.0, "float", lo=0.0, lo_open=False, hi=100.0, doc="body Cd A [m^2] (quadratic drag)")
+    # what a spinning body feels (a quadrotor that lost a rotor spins in yaw: Mueller and D'Andrea, ICRA 2014)
+    rate_drag_linear: tuple = _F(
+        (0.0, 0.0, 0.0),
+        "vec3",
+        lo=0.0,
+        lo_open=False,
+        hi=10.0,
+        hi_open=False,
+        doc="rotational drag, linear, per body axis: tau_i = -k_i omega_i [N m s/rad]; 0 = none (the paper's (7)). "
+        "Mueller and D'Andrea (ICRA 2014) model the yaw drag so; it sets the yaw rate of a relaxed hover",
+    )
+    rate_drag_quadratic: tuple = _F(
+        (0.0, 0.0, 0.0),
+        "vec3",
+        lo=0.0,
+        lo_open=False,
+        hi=10.0,
+        hi_open=False,
+        doc="rotational drag, quadratic, per body axis: tau_i = -k_i |omega_i| omega_i [N m s^2/rad^2]; 0 = none",
+    )
+    rotor_inertia: float = _F(
+        0.0,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        hi=1.0,
+        hi_open=False,
+        doc="I_r, each rotor's (propeller and motor bell) moment of inertia about its axis [kg m^2]: the rotors' "
+        "gyroscopic torque -omega x sum h_j; 0 = none (the paper's (7)). Needs thrust_coefficient and "
+        "actuators.model = 'rotors'",
+    )
+    thrust_coefficient: float = _F(
+        0.0,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        hi=10.0,
+        hi_open=False,
+        doc="k_f of f = k_f Omega^2 [N s^2/rad^2]: a rotor's speed from its thrust (RotorPy's k_eta); "
+        "0 = not given (only rotor_inertia needs it)",
+    )
 
     def __post_init__(self):
         super().__post_init__()
@@ -364,7 +405,17 @@ class Actuators(Section):
         lo_open=False,
         hi=10.0,
         hi_open=False,
-        doc="first-order rotor lag [s]; 0 = none (model = 'rotors')",
+        doc="first-order rotor lag [s] spinning up (the command above the thrust); 0 = none (model = 'rotors')",
+    )
+    time_constant_down: float = _F(
+        0.0,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        hi=10.0,
+        hi_open=False,
+        doc="its lag spinning down [s] (the command below the thrust; an ESC without active braking is slower "
+        "so); 0 = time_constant (model = 'rotors')",
     )
     isolate: str = _F(
         "auto",
@@ -448,6 +499,16 @@ class Sensors(Section):
     delay: float = _F(
         0.0, "float", lo=0.0, lo_open=False, doc="measurement delay [s], a whole number of control periods (<= 50)"
     )
+    gyro_range_dps: float = _F(
+        0.0,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        hi=1e5,
+        hi_open=False,
+        doc="the gyro's full-scale range [deg/s]: each measured body rate is clipped to +-range, as a MEMS "
+        "gyro's reading saturates (e.g. 2000 for the ICM-20602 class); 0 = unlimited (model = 'noisy')",
+    )
     seed: float = _F(0.0, "float", lo=0.0, lo_open=False, hi=2.0**53, doc="seed of the noise (a whole number)")
 
 
@@ -477,7 +538,9 @@ class Sim(Section):
         lo=0.0,
         hi=1e6,
         hi_open=False,
-        doc="stop when |omega| exceeds this [rad/s] (a divergence guard)",
+        doc="stop when |omega| exceeds this [rad/s]: a divergence guard (the run is stopped before omega's squares "
+        "in (7) overflow), not a physical limit; the default is hundreds of times the yaw rate of a "
+        "quadrotor spinning on three rotors (relaxed hover: a few tens of rad/s), so it ends no legitimately spinning flight",
         why="far beyond any rotor-driven body; the squares stay finite",
     )
     pitch_margin: float = _F(1e-3, "float", lo=0.0, hi=math.pi / 2, doc="stop when |theta| >= pi/2 - margin [rad]")

@@ -51,6 +51,19 @@ def validate(scn) -> None:
         _multiple("sensors.delay", se.delay, s.control_dt, "sim.control_dt")
         if round(se.delay / s.control_dt) > 50:
             raise ConfigError("sensors.delay", se.delay, f"at most 50 control periods ({50 * s.control_dt:g} s)")
+    if se.gyro_range_dps > 0.0 and se.model != "noisy":
+        raise ConfigError("sensors.gyro_range_dps", se.gyro_range_dps,
+                          "0 with sensors.model = 'exact' (a gyro range clips measured rates: set model = 'noisy', "
+                          "its noise may be 0)")  # fmt: skip
+    v = scn.vehicle
+    if v.rotor_inertia > 0.0:
+        if not v.thrust_coefficient > 0.0:
+            raise ConfigError("vehicle.thrust_coefficient", v.thrust_coefficient,
+                              "k_f > 0 [N s^2/rad^2] with vehicle.rotor_inertia > 0 (the rotors' speeds come from it)")  # fmt: skip
+        if scn.actuators.model != "rotors":
+            raise ConfigError("vehicle.rotor_inertia", v.rotor_inertia,
+                              "0 with actuators.model = 'ideal' (the gyroscopic torque needs the rotor thrusts: "
+                              "set actuators.model = 'rotors')")  # fmt: skip
     theta0 = scn.initial.euler[1]
     if abs(theta0) >= math.pi / 2:
         raise ConfigError("initial.euler[1]", theta0, "a pitch in (-pi/2, pi/2)")

@@ -152,9 +152,9 @@ def _update_stats(stats, t, cout, cut, unalloc, f_cmd, rotor_stage, onset, n_rot
 
 
 @kernel
-def _advance_rotors(stats, produced, f_cmd, f_act, decay, n_rot):
+def _advance_rotors(stats, produced, f_cmd, f_act, decay_up, decay_down, n_rot):
     """After a step: the range of the thrusts the rotors produced, and each rotor's lagged thrust
-    at the end of the step (``decay`` = exp(-dt / time constant), 0 without lag)."""
+    at the end of the step (``decay_*`` = exp(-dt / time constant) spinning up and down, 0 without lag)."""
     for j in range(L.MAX_ROTORS):  # a fixed trip count (the compiler unrolls it), the vehicle's n rotors
         if j >= n_rot:
             continue
@@ -163,7 +163,7 @@ def _advance_rotors(stats, produced, f_cmd, f_act, decay, n_rot):
             stats[L.STAT_ROTOR_MIN + j] = a
         if a > stats[L.STAT_ROTOR_MAX + j]:
             stats[L.STAT_ROTOR_MAX + j] = a
-        f_act[j] = f_cmd[j] + (f_act[j] - f_cmd[j]) * decay
+        f_act[j] = f_cmd[j] + (f_act[j] - f_cmd[j]) * (decay_up if f_cmd[j] >= f_act[j] else decay_down)
 
 
 @kernel
@@ -276,14 +276,14 @@ def _log_now(row, t, x, veh, bank, rf, refout, cout, thrust_n, tau_n, f_cmd, f_a
     terms, start, onset, since = bank
     eval_channels(terms, start, onset, since, t, sig_log)
     if rotor_stage:
-        rotor_thrusts(f_cmd, f_act, decay[0], t, sig_log, rf, held, veh, rotor_log)
+        rotor_thrusts(f_cmd, f_act, decay[0, 0], decay[1, 0], t, sig_log, rf, held, veh, rotor_log)
     applied_wrench(thrust_n, tau_n, rotor_log, sig_log, veh, rotor_stage, wrench_log)
     _log_row(row, t, x, refout, cout, sig_log, wrench_log, rotor_log, f_cmd, unalloc, stats, r_work, gam)
 
 
-def _integrate_impl(x, k, dt, sim, veh, turb, ks, xs, sig3, wrench3, dist, user_buf, air, r_work):
+def _integrate_impl(x, k, dt, sim, veh, turb, ks, xs, sig3, wrench3, rotor3, dist, user_buf, air, r_work):
     """Phase 4: one classical RK4 step of the plant (as ``dynamics.rk4_step``) with the stage inputs
-    ``sig3``/``wrench3``, the user disturbance and the drag of the air at every stage."""
+    ``sig3``/``wrench3``/``rotor3``, the user disturbance and the drag of the air at every stage."""
     windy = sim[L.SIM_WIND_ON] != 0.0
     for s in range(4):
         rk4_stage_state(x, ks, s, dt, xs)
@@ -297,7 +297,7 @@ def _integrate_impl(x, k, dt, sim, veh, turb, ks, xs, sig3, wrench3, dist, user_
         if windy:  # drag from the air's velocity at this stage
             wind_velocity(sim, turb, stage_time(k, dt, rk4_stage_half_steps(s)), air)
             drag_force(sim, xs[L.X_V : L.X_V + 3], air, dist)
-        plant_derivative(xs, wrench3[w, 0], wrench3[w, 1:4], dist[0:3], dist[3:6], veh, r_work, ks[s])
+        plant_derivative(xs, wrench3[w, 0], wrench3[w, 1:4], rotor3[w], dist[0:3], dist[3:6], veh, r_work, ks[s])
     rk4_combine(x, ks, dt)
 
 
@@ -364,9 +364,10 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
     status = int(lp[L.LOOP_STATUS])
     n_log = int(lp[L.LOOP_N_LOG])
     k0 = int(lp[L.LOOP_K])
-    tc = veh[L.VEH_ROTOR_TAU]
-    for i in range(3):  # exp(-(stage time - t) / time constant) at t, t + dt/2, t + dt; 0 without lag
-        decay[i] = math.exp(-0.5 * i * dt / tc) if tc > 0.0 else 0.0
+    for d in range(2):  # spinning up, down: exp(-(stage time - t) / time constant) at t, t + dt/2, t + dt; 0 without lag
+        tc = veh[L.VEH_ROTOR_TAU] if d == 0 else veh[L.VEH_ROTOR_TAU_DOWN]
+        for i in range(3):
+            decay[d, i] = math.exp(-0.5 * i * dt / tc) if tc > 0.0 else 0.0
     rotors = (f_cmd, f_act, decay, rf, held)
 
     k_next = k0
@@ -391,11 +392,11 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
         if status != L.EXIT_RUNNING:
             break
         stage_inputs(k, k > k0, dt, thrust_n, tau_n, bank, veh, rotor_stage, rotors, sig3, wrench3, rotor3)
-        _integrate(x, k, dt, sim, veh, turb, ks, xs, sig3, wrench3, dist, user_buf, air, r_work)
+        _integrate(x, k, dt, sim, veh, turb, ks, xs, sig3, wrench3, rotor3, dist, user_buf, air, r_work)
         if turbulent:
             turbulence_advance(sim, turb, k, turb_work)
         if rotor_stage:
-            _advance_rotors(stats, rotor3[0], f_cmd, f_act, decay[2], n_rot)
+            _advance_rotors(stats, rotor3[0], f_cmd, f_act, decay[0, 2], decay[1, 2], n_rot)
         k_next = k + 1
         status = _after_step(x, stage_time(k, dt, 2), ref, refout, sim, stats)
     lp[L.LOOP_K] = k_next
@@ -448,7 +449,7 @@ def _make_scratch_impl():
         np.empty(L.N_X),  # xm: the measured state
         np.empty(10),  # turb_work: the turbulence filters'
         np.empty(3),  # air: the air's velocity
-        np.empty(3),  # decay: the rotor lag factors at the three stage times
+        np.empty((2, 3)),  # decay: the rotor lag factors spinning up and down at the three stage times
     )
 
 

@@ -45,11 +45,19 @@ def pack_vehicle(v, actuators=None) -> np.ndarray:
         veh[L.VEH_B + i * L.MAX_ROTORS : L.VEH_B + i * L.MAX_ROTORS + n] = b[i]
     veh[L.VEH_ALLOC_W : L.VEH_ALLOC_W + 4] = 1.0
     veh[L.VEH_ALLOC_S : L.VEH_ALLOC_S + 4] = 1.0
+    veh[L.VEH_RATE_DRAG_LIN : L.VEH_RATE_DRAG_LIN + 3] = v.rate_drag_linear
+    veh[L.VEH_RATE_DRAG_QUAD : L.VEH_RATE_DRAG_QUAD + 3] = v.rate_drag_quadratic
+    veh[L.VEH_RATE_DRAG_ON] = 1.0 if any(v.rate_drag_linear) or any(v.rate_drag_quadratic) else 0.0
     if actuators is not None and actuators.model == "rotors":
         veh[L.VEH_ROTOR_LIMITS] = 1.0
         veh[L.VEH_F_MIN] = actuators.f_min
         veh[L.VEH_F_MAX] = actuators.f_max(v)
         veh[L.VEH_ROTOR_TAU] = actuators.time_constant
+        veh[L.VEH_ROTOR_TAU_DOWN] = actuators.time_constant_down or actuators.time_constant
+        g = airframe.gyro_vectors(v)  # the rotors' angular momentum needs their thrusts: the rotor stage
+        for i in range(3):
+            veh[L.VEH_GYRO + i * L.MAX_ROTORS : L.VEH_GYRO + i * L.MAX_ROTORS + n] = g[:, i]
+        veh[L.VEH_GYRO_ON] = 1.0 if v.rotor_inertia > 0.0 else 0.0
         veh[L.VEH_ISOLATE] = 1.0 if actuators.isolates(v) else 0.0
         veh[L.VEH_ALLOC_W : L.VEH_ALLOC_W + 4] = actuators.allocation_weights
         # each component's scale: what the rotors make of it with every one at f_max in its favour

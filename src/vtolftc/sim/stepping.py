@@ -269,7 +269,8 @@ def plant_step(
         x: state (13,) ``[p, v, q (w first), omega]``; not modified.
         thrust: thrust along body z [N]; torque: body torque (3,) [N m]; both as the body receives
             them (apply faults before, if any).
-        vehicle: mass, inertia, gravity (the default vehicle of vtolftc if None).
+        vehicle: mass, inertia, gravity and rotational drag (the default vehicle of vtolftc if None); the
+            rotors' gyroscopic torque is not applied here (it needs rotor thrusts: ``simulate``).
         disturbance_force: d_f, earth frame [N]; disturbance_torque: d_tau, body frame [N m].
     Returns the new state; the quaternion is renormalised, as in the simulator.
     """
@@ -290,7 +291,7 @@ def plant_step(
     sig[:, L.CH_D_F : L.CH_D_F + 3] = _vector("disturbance_force", disturbance_force, 3)
     sig[:, L.CH_D_TAU : L.CH_D_TAU + 3] = _vector("disturbance_torque", disturbance_torque, 3)
     rk4_step(
-        xs, float(dt), pack_vehicle(v), sig, wrench, np.empty((4, L.N_X)), np.empty(L.N_X), np.empty((3, 3)),
-        np.empty(6),
+        xs, float(dt), pack_vehicle(v), sig, wrench, np.zeros((3, L.MAX_ROTORS)), np.empty((4, L.N_X)),
+        np.empty(L.N_X), np.empty((3, 3)), np.empty(6),
     )  # fmt: skip
     return xs

@@ -39,3 +39,22 @@ def _compiled_once(tmp_path_factory):
                 simulate(quiet("paper-b", "sim.t_final=1e-3"))
         finally:
             fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+# The files whose tests take longest (each compiles a copy of the package, or flies the main job), in
+# the order they are handed out: pytest-xdist's --dist loadfile gives files to the workers in collection
+# order, so the long ones go first and the short ones fill in behind them, not after them.
+LONGEST_FIRST = (
+    "test_new_law.py",
+    "test_cli.py",
+    "test_mutations.py",
+    "test_runs.py",
+    "test_reliability.py",
+    "test_rotorpy.py",
+    "test_trust.py",
+)
+
+
+def pytest_collection_modifyitems(items):
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: each file keeps its order

@@ -156,7 +156,17 @@ BAD = [
     ('"faults.eps" = { values = [] }', "non-empty"),
     ('"faults.clock" = { uniform = [0, 1] }', "faults.clock"),
     ('"faults.eps" = { gauss = [0, 1] }', "one of uniform"),
+    ('"sensors.seed" = { integers = [5, 1] }', "two whole numbers with lo <= hi"),
+    ('"sensors.seed" = { integers = [0, 1.5] }', "two whole numbers with lo <= hi"),
 ]
+
+
+def test_integers_give_each_run_a_whole_number_within_both_ends():
+    spec = load_spec("fdi-false-alarms")
+    seeds = [spec.params(i)["sensors.seed"] for i in range(200)]
+    assert all(isinstance(v, int) and 0 <= v <= 1_000_000 for v in seeds)
+    assert len(set(seeds)) == 200  # each run its own noise
+    assert seeds == [spec.params(i)["sensors.seed"] for i in range(200)]  # from (seed, i) alone
 
 
 @pytest.mark.parametrize("line, words", BAD)

@@ -214,6 +214,19 @@ SIM_TURB_AD = _sim.field(25)  # its discrete transition (5 x 5, row-major)
 SIM_TURB_LQ = _sim.field(25)  # Cholesky factor of its discrete noise covariance (5 x 5)
 SIM_TURB_C = _sim.field(15)  # its output map to (u, v, w) (3 x 5)
 SIM_TURB_HEADING = _sim.field(1)  # direction of u, from +x towards +y [rad]
+SIM_FDI_ON = _sim.field(1)  # 1: the rotor-loss detector runs at every control step (vtolftc.model.fdi)
+SIM_FDI_ISOLATE = _sim.field(1)  # 1: a rotor leaves the allocation at its detection (the detector's verdicts)
+SIM_FDI_TAU = _sim.field(1)  # time constant of the residual's low-pass filter [s]
+SIM_FDI_THRESHOLD = _sim.field(1)  # fraction of a rotor's expected thrust that must be missing
+SIM_FDI_MAX_SHARE = _sim.field(1)  # the largest such fraction a rotor lost is taken to show
+SIM_FDI_BASE_TAU = _sim.field(1)  # time constant of the residual's slow baseline [s] (0: none)
+SIM_FDI_MIN_EXPECTED = _sim.field(1)  # least expected (filtered) thrust of a rotor judged [N]
+SIM_FDI_FIT = _sim.field(1)  # least share of the residual the rotor's column must explain
+SIM_FDI_PERSIST = _sim.field(1)  # how long a verdict must hold before it is a detection [s]
+SIM_FDI_ARM = _sim.field(1)  # the detector judges from this time on [s]
+SIM_FDI_HOVER = _sim.field(1)  # hover thrust per rotor, as the controller knows the vehicle [N]
+SIM_FDI_NOISE = _sim.field(3)  # the filtered torque residual's noise from the gyro's, per body axis [N m]
+SIM_FDI_MODEL_ERR = _sim.field(1)  # the residual's model error, a share of a rotor's torque at hover
 N_SIM = _sim.size
 
 ROTOR_STAGE_NONE = 0  # the wrench as commanded, then (8)-(9)
@@ -250,6 +263,11 @@ STAT_CTRL_STEPS_AFTER_1S = _stat.field(1)  # control steps from t = 1 s on
 STAT_SAT_STEPS_AFTER_1S = _stat.field(1)  # of those, the steps in which the allocator cut something
 STAT_DTAU_SQ = _stat.field(3)  # sum of squared increments of tau_n between control steps, from t = 1 s on
 STAT_UNALLOC_MAX_AFTER_FAULT = _stat.field(4)  # max |unallocated [T, tau]| from the fault onset on
+STAT_FDI_FIRST_T = _stat.field(1)  # time of the detector's first detection [s] (NaN: none)
+STAT_FDI_FIRST_ROTOR = _stat.field(1)  # the rotor it named (0-based; NaN: none)
+STAT_FDI_N = _stat.field(1)  # rotors detected
+STAT_FDI_MASK = _stat.field(1)  # which: the sum of 2^j over the rotors j detected
+STAT_FDI_PEAK = _stat.field(1)  # largest missing fraction a well-fitting rotor showed before any detection
 N_STAT = _stat.size
 
 # --- log row (N_LOG,), one per log instant
@@ -303,6 +321,16 @@ MAX_DELAY = 50  # control periods of measurement delay the loop can hold
 LOOP_N_CTRL = _loop.field(1)  # control steps taken
 LOOP_TURB = _loop.field(5)  # Dryden turbulence state (u: 1, v: 2, w: 2)
 LOOP_MEAS = _loop.field((MAX_DELAY + 1) * N_X)  # the last MAX_DELAY + 1 measurements, a ring
+LOOP_FDI_OMEGA = _loop.field(3)  # the detector: the body rates it measured last [rad/s]
+LOOP_FDI_ZM = _loop.field(3)  # filtered J domega/dt + omega x J omega [N m]
+LOOP_FDI_BASE = _loop.field(3)  # the residual's slow baseline (what drifts: disturbance torques, model errors) [N m]
+LOOP_FDI_ZF = _loop.field(MAX_ROTORS)  # filtered expected rotor thrusts [N]
+LOOP_FDI_FE = _loop.field(MAX_ROTORS)  # expected rotor thrusts (the commands through the rotors' lag) [N]
+LOOP_FDI_RING = _loop.field((MAX_DELAY + 1) * MAX_ROTORS)  # their interval means, as old as the measurement
+LOOP_FDI_CAND = _loop.field(1)  # the rotor the residual points at now (-1: none)
+LOOP_FDI_HOLD = _loop.field(1)  # for how many control steps running it has pointed at it
+LOOP_FDI_HELD_CMD = _loop.field(MAX_ROTORS)  # the rotor commands held over the period now ending [N]
+LOOP_FDI_RF = _loop.field(N_RF)  # the detector's verdicts as rotor fault modes: LOST from its detection
 N_LOOP = _loop.size
 
 # --- exit status codes (see vtolftc.sim.result.ExitStatus)

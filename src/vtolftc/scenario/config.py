@@ -32,6 +32,7 @@ from .sections import (  # noqa: F401 - the sections are importable from here, a
     ControllerSection,
     Disturbance,
     Faults,
+    Fdi,
     Initial,
     Metrics,
     Reference,
@@ -51,6 +52,7 @@ SECTIONS = {
     "actuators": Actuators,
     "disturbance": Disturbance,
     "sensors": Sensors,
+    "fdi": Fdi,
     "sim": Sim,
     "metrics": Metrics,
 }
@@ -71,6 +73,7 @@ class Scenario:
     actuators: Actuators = field(default_factory=Actuators)
     disturbance: Disturbance = field(default_factory=Disturbance)
     sensors: Sensors = field(default_factory=Sensors)
+    fdi: Fdi = field(default_factory=Fdi)
     sim: Sim = field(default_factory=Sim)
     metrics: Metrics = field(default_factory=Metrics)
     sized: tuple = ()  # (key, value, where it came from) of each controller key sizing derived

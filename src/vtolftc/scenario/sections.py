@@ -1,7 +1,7 @@
 """The sections of a scenario, each a frozen record whose every key is declared once with its type,
 default, allowed range and meaning (``schema.key``): ``Vehicle``, ``Initial``, ``Reference``,
 ``ControllerSection`` (every registered law's keys, vtolftc.control, and the shared model and
-sizing keys), ``Faults``, ``Actuators``, ``Disturbance``, ``Sensors``, ``Sim``.
+sizing keys), ``Faults``, ``Actuators``, ``Disturbance``, ``Sensors``, ``Fdi``, ``Sim``.
 """
 
 from __future__ import annotations
@@ -420,10 +420,11 @@ class Actuators(Section):
     isolate: str = _F(
         "auto",
         "choice",
-        choices=("auto", "onset", "never"),
+        choices=("auto", "onset", "detection", "never"),
         doc="when a lost, stuck or held rotor leaves the allocation: 'onset' = at its fault's onset, known as the "
-        "scenario states it (an oracle: no detection delay); 'never' = the allocator keeps commanding it; 'auto' = "
-        "'onset' for a vehicle of more than 4 rotors, 'never' for a quadrotor (3 rotors cannot hold yaw)",
+        "scenario states it (an oracle: no detection delay); 'detection' = when the detector of [fdi] names it "
+        "(fdi.model = 'on'); 'never' = the allocator keeps commanding it; 'auto' = for a vehicle of more than 4 "
+        "rotors 'detection' with [fdi] on, else 'onset', and 'never' for a quadrotor (3 rotors cannot hold yaw)",
     )
     allocation_weights: tuple = _F(
         (100.0, 100.0, 100.0, 1.0),
@@ -439,8 +440,12 @@ class Actuators(Section):
         return self.thrust_to_weight * vehicle.mass * vehicle.gravity / n_rotors(vehicle)
 
     def isolates(self, vehicle: Vehicle) -> bool:
-        """Whether a lost, stuck or held rotor leaves the allocation at its onset (``isolate``)."""
-        return self.isolate == "onset" or (self.isolate == "auto" and n_rotors(vehicle) > 4)
+        """Whether a lost, stuck or held rotor leaves the allocation, at its onset or its detection (``isolate``)."""
+        return self.isolate in ("onset", "detection") or (self.isolate == "auto" and n_rotors(vehicle) > 4)
+
+    def isolates_at_detection(self, vehicle: Vehicle, fdi: Fdi) -> bool:
+        """Whether the rotors that leave the allocation leave at their detection by ``[fdi]``, not at their onset."""
+        return fdi.model == "on" and self.isolate in ("detection", "auto") and self.isolates(vehicle)
 
 
 @dataclass(frozen=True)
@@ -510,6 +515,88 @@ class Sensors(Section):
         "gyro's reading saturates (e.g. 2000 for the ICM-20602 class); 0 = unlimited (model = 'noisy')",
     )
     seed: float = _F(0.0, "float", lo=0.0, lo_open=False, hi=2.0**53, doc="seed of the noise (a whole number)")
+
+
+@dataclass(frozen=True)
+class Fdi(Section):
+    """Rotor-loss detection and isolation from the measured rates and the rotor commands (vtolftc.model.fdi)."""
+
+    section: ClassVar[str] = "fdi"
+    model: str = _F(
+        "off",
+        "choice",
+        choices=("off", "on"),
+        doc="on: the detector runs at every control step (needs actuators.model = 'rotors'); its verdicts take "
+        "rotors out of the allocation where actuators.isolate says (metrics fdi_detected_t, fdi_rotor, fdi_delay_s)",
+    )
+    loss_threshold: float = _F(
+        0.85,
+        "float",
+        lo=0.0,
+        hi=2.0,
+        hi_open=False,
+        doc="share of a rotor's expected thrust that must be missing for a detection: a complete loss shows 1; "
+        "the worst partial fault of the shipped presets and campaigns about 0.75 (random-faults: 60 % loss and "
+        "-0.3 N bias at hover), which is left to the robust law",
+    )
+    max_share: float = _F(
+        1.5,
+        "float",
+        lo=1.0,
+        lo_open=False,
+        hi=10.0,
+        doc="the largest missing share a rotor lost is taken to show (1 within noise and disturbance): a larger one "
+        "means the residual is another rotor's too (the nearest single rotor shows about 1.8 when two adjacent "
+        "rotors of an octocopter are lost), and the pairs are fitted",
+    )
+    baseline_time_constant: float = _F(
+        0.5,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        hi=100.0,
+        doc="the residual's slow baseline, subtracted [s]: what drifts (a disturbance torque such as (47)'s, a "
+        "partial fault the robust law carries, a model error) leaves the residual; frozen while a rotor is a "
+        "candidate; 0 = none",
+    )
+    min_expected: float = _F(
+        0.7,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        hi=10.0,
+        doc="a rotor is judged only while its expected thrust is at least this share of hover thrust per rotor "
+        "(a bias weighs more on a rotor commanded little)",
+    )
+    fit: float = _F(
+        0.8,
+        "float",
+        lo=0.0,
+        hi=1.0,
+        hi_open=False,
+        doc="least share of the torque residual's weighted square the rotor's (or the pair's) column must explain",
+    )
+    filter_time_constant: float = _F(
+        0.02,
+        "float",
+        lo=0.0,
+        hi=1.0,
+        hi_open=False,
+        doc="the residual's first-order low-pass filter [s]: shorter detects sooner in exact sensors, longer "
+        "holds a verdict steady through gyro noise",
+    )
+    persistence: float = _F(
+        0.02,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        hi=10.0,
+        hi_open=False,
+        doc="how long a verdict must hold, control step after control step, before it is a detection [s]",
+    )
+    arm_time: float = _F(
+        1.0, "float", lo=0.0, lo_open=False, doc="the detector judges from this time on [s] (its filters settle first)"
+    )
 
 
 @dataclass(frozen=True)

@@ -64,6 +64,16 @@ def validate(scn) -> None:
             raise ConfigError("vehicle.rotor_inertia", v.rotor_inertia,
                               "0 with actuators.model = 'ideal' (the gyroscopic torque needs the rotor thrusts: "
                               "set actuators.model = 'rotors')")  # fmt: skip
+    if scn.fdi.model == "on" and scn.actuators.model != "rotors":
+        raise ConfigError("fdi.model", scn.fdi.model,
+                          "'off' with actuators.model = 'ideal' (the detector compares the body's rates with the rotor "
+                          "commands: set actuators.model = 'rotors')")  # fmt: skip
+    if scn.actuators.isolate == "detection" and scn.fdi.model != "on":
+        raise ConfigError("actuators.isolate", "detection",
+                          "'auto', 'onset' or 'never' with fdi.model = 'off' (rotors leave at their detection only "
+                          "where the detector runs: set fdi.model = 'on')")  # fmt: skip
+    if scn.fdi.persistence < s.control_dt:
+        raise ConfigError("fdi.persistence", scn.fdi.persistence, f">= sim.control_dt ({s.control_dt:g} s)")
     theta0 = scn.initial.euler[1]
     if abs(theta0) >= math.pi / 2:
         raise ConfigError("initial.euler[1]", theta0, "a pitch in (-pi/2, pi/2)")

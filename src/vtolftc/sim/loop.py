@@ -36,6 +36,7 @@ from ..model.dynamics import (
     stage_inputs,
     stage_time,
 )
+from ..model.fdi import FDI_WORK, fdi_step
 from ..model.references import eval_reference
 from ..model.rotation import quat_to_rotation, rotation_to_euler
 from ..model.sensors import measure
@@ -90,6 +91,8 @@ def init_stats(stats):
     stats[L.STAT_UCZ_MIN] = np.inf
     stats[L.STAT_UCZ_BAD_FIRST_T] = np.nan
     stats[L.STAT_BARRIER_FIRST_T] = np.nan
+    stats[L.STAT_FDI_FIRST_T] = np.nan
+    stats[L.STAT_FDI_FIRST_ROTOR] = np.nan
 
 
 @kernel
@@ -198,6 +201,7 @@ def init_loop(lp, stats, ref):
     lp[L.LOOP_STATUS] = L.EXIT_RUNNING
     for j in range(L.MAX_ROTORS):
         lp[L.LOOP_HELD + j] = np.nan
+    lp[L.LOOP_FDI_CAND] = -1.0
     eval_reference(ref, 0.0, lp[L.LOOP_REFOUT : L.LOOP_REFOUT + L.N_REFOUT])  # the reference at the current t
     init_stats(stats)
 
@@ -347,7 +351,7 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
     ks, xs, r_work, sig3, wrench3, rotor3, dist, user_buf, wk, vw, sig_log, wrench_log, rotor_log, gam, a_work = (
         scratch[:15]
     )
-    xm, turb_work, air, decay = scratch[15:]
+    xm, turb_work, air, decay, fdi_work = scratch[15:]
     # carried from segment to segment
     cout = lp[L.LOOP_COUT : L.LOOP_COUT + L.N_COUT]
     refout = lp[L.LOOP_REFOUT : L.LOOP_REFOUT + L.N_REFOUT]  # always the reference at the current t
@@ -369,6 +373,10 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
         for i in range(3):
             decay[d, i] = math.exp(-0.5 * i * dt / tc) if tc > 0.0 else 0.0
     rotors = (f_cmd, f_act, decay, rf, held)
+    fdi = sim[L.SIM_FDI_ON] != 0.0
+    # the rotors the allocation takes out: the detector's verdicts, or the scenario's faults (an oracle)
+    rf_alloc = lp[L.LOOP_FDI_RF : L.LOOP_FDI_RF + L.N_RF] if sim[L.SIM_FDI_ISOLATE] != 0.0 else rf[L.RF_MODE : L.N_RF]
+    x_fdi = xm if sim[L.SIM_SENSORS] != 0.0 else x
 
     k_next = k0
     for k in range(k0, min(k_stop, n + 1)):
@@ -378,7 +386,9 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
             n_ctrl = _measure_and_control(x, t, sim, cveh, cp, cs, h_ctrl, refout, wk, vw, cout, meas, xm, lp)
             thrust_n = cout[L.CO_T]
             status = _allocate(k, n, t, n_ctrl, sim, veh, cveh, cp, cs, h_ctrl, cout, tau_n, f_cmd, f_act, unalloc,
-                               a_work, stats, rf, held)  # fmt: skip
+                               a_work, stats, rf_alloc, held)  # fmt: skip
+            if fdi:
+                fdi_step(x_fdi, t, n_ctrl, f_cmd, sim, cveh, lp, stats, fdi_work)
         if status == L.EXIT_RUNNING and k == n:
             status = L.EXIT_COMPLETED
         if rotor_stage:
@@ -450,6 +460,7 @@ def _make_scratch_impl():
         np.empty(10),  # turb_work: the turbulence filters'
         np.empty(3),  # air: the air's velocity
         np.empty((2, 3)),  # decay: the rotor lag factors spinning up and down at the three stage times
+        np.empty(FDI_WORK),  # fdi_work: the detector's
     )
 
 

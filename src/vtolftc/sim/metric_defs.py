@@ -71,6 +71,15 @@ METRICS: dict[str, MetricDef] = {
     "theta_abs_max": _M("rad", "run", "largest abs(theta) (integration steps)"),
     "force_limit_fraction": _M("-", "run", "share of control steps whose force command met its limit"),
     "actuators": _M("-", "-", "actuators.model: ideal (no rotor limits) or rotors"),
+    "fdi_detected_t": _M("s", "run", "time of the detector's first detection ([fdi]; None: none)"),
+    "fdi_rotor": _M("-", "run", "the rotor it named first (1-based; None: none)"),
+    "fdi_rotors": _M("-", "run", "every rotor it named (1-based)"),
+    "fdi_delay_s": _M("s", "run", "fdi_detected_t minus the onset of the first rotor lost (None: no loss or none detected)"),
+    "fdi_false_alarm": _M("-", "run", "whether it named a rotor that was not lost, or named one before any was"),
+    "fdi_peak_share": _M(
+        "-", "run", "largest missing share of expected thrust a well-fitting rotor showed before any detection "
+        "(fault-free: the margin to fdi.loss_threshold)"
+    ),
     "rotor_cmd_min": _M("N", "run", "smallest rotor command per rotor, after allocation"),
     "rotor_cmd_max": _M("N", "run", "largest rotor command per rotor, after allocation"),
     "rotor_cmd_max_after_fault": _M("N", "fault", "largest rotor command per rotor"),

@@ -18,6 +18,7 @@ from ..control.registry import N_CSTATE, pack_controller
 from ..control.registry import spec as controller_spec
 from ..model import airframe
 from ..model.actuators import LAYOUT_MATRIX, LAYOUTS, ROTOR_MODES
+from ..model.fdi import pack_fdi
 from ..model.references import REFERENCE_KINDS, YAW_KINDS
 from ..model.rotation import euler_to_quat
 from ..model.sensors import pack_sensors
@@ -216,6 +217,7 @@ def pack_run(flown: Scenario, controller: str, law: str | None = None) -> Packed
     law = law or controller_spec(controller).law
     sim = pack_sim(flown.sim, flown.faults.first_onset(), stage_kind, flown.metrics.settle_time)
     pack_sensors(flown.sensors, flown.sim.control_dt, sim)
+    pack_fdi(flown, sim)
     pack_wind(flown.disturbance, flown.vehicle, flown.sim.dt, sim)
     return PackedRun(
         x=initial_state(flown.initial),

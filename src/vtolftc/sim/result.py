@@ -393,12 +393,43 @@ class SimulationResult:
             )
             f = scn.faults
             oracle = scn.actuators.isolates(scn.vehicle)
-            out["rotor_isolation"] = "oracle" if oracle else "never"
-            out["rotors_isolated"] = [
-                j + 1 for j, (mode, t) in enumerate(zip(f.rotor_mode, f.rotor_onsets(), strict=True))
-                if oracle and mode != "ok" and t <= self.t_end
-            ]  # fmt: skip
+            if scn.actuators.isolates_at_detection(scn.vehicle, scn.fdi):
+                out["rotor_isolation"] = "detection"
+                out["rotors_isolated"] = self._fdi_rotors()
+            else:
+                out["rotor_isolation"] = "oracle" if oracle else "never"
+                out["rotors_isolated"] = [
+                    j + 1 for j, (mode, t) in enumerate(zip(f.rotor_mode, f.rotor_onsets(), strict=True))
+                    if oracle and mode != "ok" and t <= self.t_end
+                ]  # fmt: skip
+            if scn.fdi.model == "on":
+                out.update(self._fdi_metrics())
         return out
+
+    def _fdi_rotors(self) -> list[int]:
+        """The rotors the detector named (1-based), from its mask."""
+        mask = int(self.stats[L.STAT_FDI_MASK])
+        return [j + 1 for j in range(self.n_rotors) if mask >> j & 1]
+
+    def _fdi_metrics(self) -> dict[str, Any]:
+        """What the detector of [fdi] found: when, which rotor, how late after the first complete loss."""
+        s = self.stats
+        f = self.scenario.faults
+        lost = [(t, j + 1) for j, (mode, t) in enumerate(zip(f.rotor_mode, f.rotor_onsets(), strict=True))
+                if mode == "lost" and t <= self.t_end]  # fmt: skip
+        first_t = s[L.STAT_FDI_FIRST_T] if s[L.STAT_FDI_N] > 0 else None
+        onset = min(lost)[0] if lost else None
+        named = self._fdi_rotors()
+        return {
+            "fdi_detected_t": first_t,
+            "fdi_rotor": int(s[L.STAT_FDI_FIRST_ROTOR]) + 1 if first_t is not None else None,
+            "fdi_rotors": named,
+            "fdi_delay_s": first_t - onset if first_t is not None and onset is not None else None,
+            "fdi_false_alarm": bool(
+                any(r not in {j for _, j in lost} for r in named) or (first_t is not None and (onset is None or first_t < onset))
+            ),
+            "fdi_peak_share": s[L.STAT_FDI_PEAK],
+        }
 
     # ---- export ----------------------------------------------------------------------------
 

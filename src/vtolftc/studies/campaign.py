@@ -19,7 +19,8 @@ A campaign spec is TOML::
     "faults.rotor_index" = { choice = [0, 1, 2, 3] }    # rotor 1's faults go to this rotor
 
 Distributions: ``uniform = [lo, hi]``, ``normal = [mu, sigma]`` (``truncate = [lo, hi]``
-optional), ``loguniform = [lo, hi]``, ``choice = [...]``; grids: ``linspace = [lo, hi, n]``,
+optional), ``loguniform = [lo, hi]``, ``choice = [...]``, ``integers = [lo, hi]`` (a whole number, both ends
+included: a seed per run); grids: ``linspace = [lo, hi, n]``,
 ``values = [...]``. The product of the grids is the map; every grid point gets ``runs`` samples
 of the random keys. Run i's parameters depend only on (seed, i), so any number of threads or
 chunks gives the same rows, and every controller flies the same sampled scenarios (paired).
@@ -57,7 +58,7 @@ from ..errors import ConfigError, OutputError, ScenarioNotFound
 from ..scenario.config import ROTOR_INDEX, all_keys, apply_overrides, from_dict, load_raw, merge_raw, toml_value
 from ..sim.callback import is_import_path, load_controller
 
-RANDOM = ("uniform", "normal", "loguniform", "choice")
+RANDOM = ("uniform", "normal", "loguniform", "choice", "integers")
 GRIDS = ("linspace", "values")
 FORMAT = 1
 TIMING_KEYS = ("wall_time_s", "steps_per_s", "compile_time_s")
@@ -94,6 +95,8 @@ class Vary:
             return float(math.exp(rng.uniform(math.log(a[0]), math.log(a[1]))))
         if self.kind == "choice":
             return a[int(rng.integers(len(a)))]
+        if self.kind == "integers":
+            return int(rng.integers(a[0], a[1] + 1))
         for _ in range(10_000):  # normal, truncated by rejection
             v = float(rng.normal(a[0], a[1]))
             if self.truncate is None or self.truncate[0] <= v <= self.truncate[1]:
@@ -326,6 +329,10 @@ def _vary(name: str, dist) -> Vary:
         raise ConfigError(f"{where}.{kind}", args, "two numbers")
     if kind in ("uniform", "loguniform") and not args[0] <= args[1]:
         raise ConfigError(f"{where}.{kind}", args, "[lo, hi] with lo <= hi")
+    if kind == "integers" and not (
+        len(args) == 2 and all(isinstance(a, int) and not isinstance(a, bool) for a in args) and args[0] <= args[1]
+    ):
+        raise ConfigError(f"{where}.{kind}", args, "[lo, hi], two whole numbers with lo <= hi")
     if kind == "loguniform" and not args[0] > 0:
         raise ConfigError(f"{where}.{kind}", args, "[lo, hi] with 0 < lo <= hi")
     if kind == "normal" and not args[1] >= 0:

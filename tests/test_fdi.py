@@ -1,0 +1,148 @@
+"""The rotor-loss detector of [fdi] (vtolftc.model.fdi): detection, isolation, no false alarms."""
+
+
+import numpy as np
+import pytest
+
+from vtolftc import load_scenario, simulate
+from vtolftc.base import records as L
+from vtolftc.errors import ConfigError
+from vtolftc.model.fdi import _expected
+from vtolftc.scenario.config import preset_names
+
+# quad-rotor-fault-noisy's measurement stage (estimator-grade noise, gyro bias, 2 ms delay)
+NOISY = [
+    "sensors.model=noisy",
+    "sensors.position_std=[0.02,0.02,0.03]",
+    "sensors.velocity_std=[0.05,0.05,0.05]",
+    "sensors.attitude_std=[0.0035,0.0035,0.0087]",
+    "sensors.rate_std=[0.0055,0.0055,0.0055]",
+    "sensors.gyro_bias=[0.001,-0.001,0.0005]",
+    "sensors.delay=0.002",
+    "sensors.seed=1",
+]
+HOVER = ["reference.kind=hover", "reference.position=[5,0,5]"]
+
+
+def _lost(rotor, *extra, t_final=20.5):
+    """quad-rotor-fault-sized with rotor ``rotor`` (0-based) lost at 20 s and nothing else wrong."""
+    modes = ["'ok'"] * 4
+    modes[rotor] = "'lost'"
+    return load_scenario(
+        "quad-rotor-fault-sized",
+        [f"faults.rotor_mode=[{','.join(modes)}]", "faults.rotor_eps=[0,0,0,0]", "faults.rotor_bias=[0,0,0,0]",
+         f"sim.t_final={t_final}", "metrics.settle_time=0.1", "fdi.model=on", *extra],
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize("rotor", range(4))
+@pytest.mark.parametrize("where", ["hover", "circle"])
+def test_a_lost_rotor_is_detected_and_named_within_0_1_s_with_noisy_sensors(where, rotor):
+    m = simulate(_lost(rotor, *NOISY, *(HOVER if where == "hover" else []))).metrics()
+    assert m["fdi_rotors"] == [rotor + 1] and m["fdi_rotor"] == rotor + 1
+    assert 0.0 < m["fdi_delay_s"] < 0.1
+    assert m["fdi_false_alarm"] is False
+    assert m["fdi_detected_t"] == pytest.approx(20.0 + m["fdi_delay_s"])
+
+
+def _rotor_presets():
+    return [p for p in preset_names() if load_scenario(p).actuators.model == "rotors"]
+
+
+@pytest.mark.parametrize("preset", _rotor_presets())
+def test_no_partial_fault_of_a_shipped_preset_triggers_it_and_every_complete_loss_is_named(preset):
+    for extra in ([], NOISY):
+        scn = load_scenario(preset, ["fdi.model=on", *extra])
+        m = simulate(scn).metrics()
+        lost = [j + 1 for j, mode in enumerate(scn.faults.rotor_mode) if mode == "lost"]
+        assert m["fdi_rotors"] == lost, (preset, extra)
+        assert m["fdi_false_alarm"] is False
+        if lost:
+            assert 0.0 < m["fdi_delay_s"] < 0.1
+        else:
+            assert m["fdi_detected_t"] is None and m["fdi_peak_share"] < scn.fdi.loss_threshold - 0.2
+
+
+@pytest.mark.parametrize("preset", ["hexa-fault", "octo-fault"])
+def test_a_hexa_and_an_octo_fly_through_their_losses_with_the_rotors_out_at_their_detection(preset):
+    scn = load_scenario(preset, ["fdi.model=on"])
+    m = simulate(scn).metrics()
+    assert m["rotor_isolation"] == "detection"
+    assert m["rotors_isolated"] == m["fdi_rotors"] == [j + 1 for j, mode in enumerate(scn.faults.rotor_mode)
+                                                      if mode == "lost"]  # fmt: skip
+    assert m["status"] == "completed" and m["pos_err_rms_settled"] < 0.05 and m["yaw_err_final"] < 0.05
+    oracle = simulate(load_scenario(preset)).metrics()
+    assert oracle["rotor_isolation"] == "oracle"
+    assert m["pos_err_peak_after_fault"] > oracle["pos_err_peak_after_fault"]  # the detection delay costs a little
+
+
+def test_two_adjacent_rotors_lost_at_once_are_named_as_a_pair_not_as_the_single_rotor_nearest_their_sum():
+    named = simulate(load_scenario("octo-fault", ["fdi.model=on"])).metrics()
+    assert named["fdi_rotors"] == [1, 2] and named["fdi_false_alarm"] is False
+    # the single rotor between the pair's columns shows about 1.8 of its thrust missing, and before the
+    # pair's shares reach the threshold it is the best hypothesis for a while: with a fast filter and a
+    # short persistence only the upper bound on a single rotor's share keeps it from being named (and
+    # the wrong expectations that follow name more)
+    fast = ["fdi.model=on", "fdi.filter_time_constant=0.01", "fdi.persistence=0.01"]
+    assert simulate(load_scenario("octo-fault", fast)).metrics()["fdi_rotors"] == [1, 2]
+    loose = simulate(load_scenario("octo-fault", [*fast, "fdi.max_share=9"])).metrics()
+    assert loose["fdi_false_alarm"] is True and loose["fdi_rotors"] != [1, 2]
+
+
+def test_the_baseline_keeps_the_disturbance_torque_out_of_the_missing_share():
+    # quad-rotor-fault-sized flies through (47)'s torque (up to 0.3 N m, slow): with the baseline each
+    # lost rotor's missing share at its detection is 1 within 0.1; without, (47) shifts some by more
+    shares = {}
+    for base in (0.5, 0.0):
+        shares[base] = [simulate(_lost(j, *HOVER, f"fdi.baseline_time_constant={base}")).metrics()["fdi_peak_share"]
+                        for j in range(4)]  # fmt: skip
+    assert all(abs(s - 1.0) < 0.1 for s in shares[0.5]), shares
+    assert max(abs(s - 1.0) for s in shares[0.0]) > 0.1, shares
+
+
+def test_the_persistence_delays_the_detection_by_its_length():
+    d = [simulate(_lost(0, *HOVER, f"fdi.persistence={p}")).metrics()["fdi_delay_s"] for p in (0.02, 0.05)]
+    assert d[1] - d[0] == pytest.approx(0.03, abs=0.002)
+
+
+def test_a_rotor_expected_to_make_less_than_min_expected_of_hover_is_not_judged():
+    m = simulate(_lost(0, *HOVER, "fdi.min_expected=3")).metrics()  # T/W 2.5: no rotor ever expected at 3x hover
+    assert m["fdi_detected_t"] is None
+
+
+def test_the_expected_thrust_is_the_exact_mean_of_the_lagged_rotor_over_the_period():
+    veh = np.zeros(L.N_VEH)
+    veh[L.VEH_N_ROTORS] = 2
+    veh[L.VEH_ROTOR_TAU] = 0.03
+    veh[L.VEH_ROTOR_TAU_DOWN] = 0.08
+    h = 0.002
+    held = np.zeros(L.MAX_ROTORS)
+    held[:2] = (3.0, 0.5)  # rotor 0 spins up towards 3 N, rotor 1 down towards 0.5 N
+    fe = np.zeros(L.MAX_ROTORS)
+    fe[:2] = (1.0, 2.0)
+    rf = np.zeros(L.N_RF)
+    means = np.zeros(L.MAX_ROTORS)
+    _expected(np.full(L.MAX_ROTORS, 7.0), veh, h, fe, held, rf, means)
+    s = np.linspace(0.0, h, 20_001)
+    for j, (c, f0, tc) in enumerate([(3.0, 1.0, 0.03), (0.5, 2.0, 0.08)]):
+        f = c + (f0 - c) * np.exp(-s / tc)
+        assert means[j] == pytest.approx(np.trapezoid(f, s) / h, rel=1e-9)
+        assert fe[j] == pytest.approx(f[-1], rel=1e-12)
+    assert held[0] == 7.0  # the new command is held over the next period
+    rf[L.RF_MODE + 1] = 3  # a rotor named lost is expected to make nothing
+    _expected(np.full(L.MAX_ROTORS, 7.0), veh, h, fe, held, rf, means)
+    assert means[1] == 0.0 and means[0] > 0.0
+
+
+@pytest.mark.parametrize(
+    "sets, field",
+    [
+        (["fdi.model=on", "actuators.model=ideal"], "fdi.model"),
+        (["actuators.isolate=detection"], "actuators.isolate"),
+        (["fdi.model=on", "fdi.persistence=0.0001"], "fdi.persistence"),
+    ],
+)
+def test_a_detector_that_cannot_work_is_refused_naming_the_key(sets, field):
+    with pytest.raises(ConfigError) as e:
+        load_scenario("hexa-fault", sets)
+    assert e.value.field == field

@@ -7,7 +7,7 @@ import pytest
 from vtolftc import load_scenario, simulate
 from vtolftc.base import records as L
 from vtolftc.errors import ConfigError
-from vtolftc.model.fdi import _expected
+from vtolftc.model.fdi import _expected, lag_factors
 from vtolftc.scenario.config import preset_names
 
 # quad-rotor-fault-noisy's measurement stage (estimator-grade noise, gyro bias, 2 ms delay)
@@ -111,18 +111,17 @@ def test_a_rotor_expected_to_make_less_than_min_expected_of_hover_is_not_judged(
 
 
 def test_the_expected_thrust_is_the_exact_mean_of_the_lagged_rotor_over_the_period():
-    veh = np.zeros(L.N_VEH)
-    veh[L.VEH_N_ROTORS] = 2
-    veh[L.VEH_ROTOR_TAU] = 0.03
-    veh[L.VEH_ROTOR_TAU_DOWN] = 0.08
     h = 0.002
+    sim = np.zeros(L.N_SIM)
+    for i, tc in enumerate((0.03, 0.08)):  # spinning up, down
+        sim[L.SIM_FDI_LAG + i], sim[L.SIM_FDI_LAG_MEAN + i] = lag_factors(tc, h)
     held = np.zeros(L.MAX_ROTORS)
     held[:2] = (3.0, 0.5)  # rotor 0 spins up towards 3 N, rotor 1 down towards 0.5 N
     fe = np.zeros(L.MAX_ROTORS)
     fe[:2] = (1.0, 2.0)
     rf = np.zeros(L.N_RF)
     means = np.zeros(L.MAX_ROTORS)
-    _expected(np.full(L.MAX_ROTORS, 7.0), veh, h, fe, held, rf, means)
+    _expected(np.full(L.MAX_ROTORS, 7.0), sim, 2, fe, held, rf, means)
     s = np.linspace(0.0, h, 20_001)
     for j, (c, f0, tc) in enumerate([(3.0, 1.0, 0.03), (0.5, 2.0, 0.08)]):
         f = c + (f0 - c) * np.exp(-s / tc)
@@ -130,8 +129,9 @@ def test_the_expected_thrust_is_the_exact_mean_of_the_lagged_rotor_over_the_peri
         assert fe[j] == pytest.approx(f[-1], rel=1e-12)
     assert held[0] == 7.0  # the new command is held over the next period
     rf[L.RF_MODE + 1] = 3  # a rotor named lost is expected to make nothing
-    _expected(np.full(L.MAX_ROTORS, 7.0), veh, h, fe, held, rf, means)
+    _expected(np.full(L.MAX_ROTORS, 7.0), sim, 2, fe, held, rf, means)
     assert means[1] == 0.0 and means[0] > 0.0
+    assert lag_factors(0.0, h) == (0.0, 0.0)  # without lag the rotor is at its command: the mean is it
 
 
 @pytest.mark.parametrize(

@@ -224,9 +224,9 @@ SIM_FDI_MIN_EXPECTED = _sim.field(1)  # least expected (filtered) thrust of a ro
 SIM_FDI_FIT = _sim.field(1)  # least share of the residual the rotor's column must explain
 SIM_FDI_PERSIST = _sim.field(1)  # how long a verdict must hold before it is a detection [s]
 SIM_FDI_ARM = _sim.field(1)  # the detector judges from this time on [s]
-SIM_FDI_HOVER = _sim.field(1)  # hover thrust per rotor, as the controller knows the vehicle [N]
-SIM_FDI_NOISE = _sim.field(3)  # the filtered torque residual's noise from the gyro's, per body axis [N m]
-SIM_FDI_MODEL_ERR = _sim.field(1)  # the residual's model error, a share of a rotor's torque at hover
+SIM_FDI_W = _sim.field(3)  # the least squares' weight of each torque axis (vtolftc.model.fdi.axis_weights) [1/(N m)^2]
+SIM_FDI_LAG = _sim.field(2)  # the rotors' lag over a control period, spinning up and down: exp(-h / tau)
+SIM_FDI_LAG_MEAN = _sim.field(2)  # the same lag's mean over the period: tau / h (1 - exp(-h / tau)); 0 without lag
 N_SIM = _sim.size
 
 ROTOR_STAGE_NONE = 0  # the wrench as commanded, then (8)-(9)

@@ -146,6 +146,13 @@ def allocate(thrust, tau, arm, anti, f_min, f_max, f, unallocated, work, xl):
 
 
 @leaf
+def lag_decay(cmd, thrust, decay_up, decay_down):
+    """The lag factor a rotor follows its held command ``cmd`` with from ``thrust``: ``decay_up``
+    (the spin-up time constant's) where the command is at or above the thrust, else ``decay_down``."""
+    return decay_up if cmd >= thrust else decay_down
+
+
+@leaf
 def rotor_thrusts(f_cmd, f_act, decay_up, decay_down, t, sig, rf, held, veh, out):
     """The thrust each of the n rotors produces at time ``t``, into ``out``.
 
@@ -167,7 +174,7 @@ def rotor_thrusts(f_cmd, f_act, decay_up, decay_down, t, sig, rf, held, veh, out
     for j in range(MR):  # a fixed trip count (the compiler unrolls it), the vehicle's n rotors
         if j >= n:
             continue
-        f = f_cmd[j] + (f_act[j] - f_cmd[j]) * (decay_up if f_cmd[j] >= f_act[j] else decay_down)
+        f = f_cmd[j] + (f_act[j] - f_cmd[j]) * lag_decay(f_cmd[j], f_act[j], decay_up, decay_down)
         mode = int(rf[L.RF_MODE + j])
         if mode != ROTOR_OK and t >= rf[L.RF_ONSET + j]:
             if mode == ROTOR_STUCK:

@@ -14,8 +14,7 @@ expected to make nothing). Both pass through one first-order low-pass filter (ti
 ``fdi.filter_time_constant``), the expectation as old as the measurement (``sensors.delay``). A
 rotor j that stops producing thrust leaves the residual r = tau_meas - tau_exp = -B_tau,j f_e,j:
 a vector along its own column. For each rotor the least squares fit r ~ -mu_j B_tau,j (each
-torque axis weighted by 1 / its largest column entry, so that yaw counts as much as roll and
-pitch) gives mu_j, the thrust the residual says is missing, its share phi_j = mu_j / f_e,j of the
+torque axis weighted by 1 / the variance of what is not a loss on it: ``axis_weights``) gives mu_j, the thrust the residual says is missing, its share phi_j = mu_j / f_e,j of the
 filtered expected thrust, and the share of |r|^2 the column explains. Each pair of rotors is fitted
 the same way (two rotors lost at once). A hypothesis counts only where every rotor in it is expected
 to make at least ``fdi.min_expected`` of hover thrust, its columns explain at least ``fdi.fit`` of
@@ -42,28 +41,11 @@ import numpy as np
 
 from .._jit import kernel
 from ..base import records as L
-from .actuators import ROTOR_LOST
+from .actuators import ROTOR_LOST, lag_decay
+from .airframe import effectiveness
 
 MR = L.MAX_ROTORS
-FDI_WORK = MR + 12  # the scratch fdi_step needs
-
-
-@kernel
-def _weights(veh, sim, n, w):
-    """The least squares' weight per torque axis, 1 / the variance of what is not a rotor's loss on it:
-    the gyro noise through the filtered derivative (``SIM_FDI_NOISE``) and a model error of
-    ``SIM_FDI_MODEL_ERR`` of the largest torque one rotor makes on that axis at hover (0 for an
-    axis no rotor moves). Without noise each axis counts by its own scale, so yaw counts as much as
-    roll and pitch; with it, an axis whose noise hides a rotor's torque (yaw, on a large frame)
-    counts little."""
-    hover = sim[L.SIM_FDI_HOVER]
-    for i in range(3):
-        m = 0.0
-        for j in range(n):
-            m = max(m, abs(veh[L.VEH_B + (1 + i) * MR + j]))
-        e = sim[L.SIM_FDI_MODEL_ERR] * m * hover
-        v = e * e + sim[L.SIM_FDI_NOISE + i] ** 2
-        w[i] = 1.0 / v if m > 0.0 and v > 0.0 else 0.0
+FDI_WORK = MR + 9  # the scratch fdi_step needs
 
 
 @kernel
@@ -85,28 +67,21 @@ def _col(veh, w, j, k):
 
 
 @kernel
-def _expected(f_cmd, veh, h, fe, held, rf, means):
+def _expected(f_cmd, sim, n, fe, held, rf, means):
     """Each rotor's mean thrust over the period just ended (``held``: the command then, ``fe``: its
-    thrust at the start, updated to the end), exact for a first-order lag; 0 for a rotor named lost."""
-    n = int(veh[L.VEH_N_ROTORS])
+    thrust at the start, updated to the end), exact for a first-order lag (``lag_factors``); 0 for a
+    rotor named lost."""
     for j in range(n):
         c = held[j]
         f0 = fe[j]
-        tc = veh[L.VEH_ROTOR_TAU] if c >= f0 else veh[L.VEH_ROTOR_TAU_DOWN]
-        if tc > 0.0:
-            e = math.exp(-h / tc)
-            means[j] = c + (f0 - c) * tc / h * (1.0 - e)
-            fe[j] = c + (f0 - c) * e
-        else:
-            means[j] = c
-            fe[j] = c
-        if int(rf[L.RF_MODE + j]) == ROTOR_LOST:
-            means[j] = 0.0
+        mean = lag_decay(c, f0, sim[L.SIM_FDI_LAG_MEAN], sim[L.SIM_FDI_LAG_MEAN + 1])
+        fe[j] = c + (f0 - c) * lag_decay(c, f0, sim[L.SIM_FDI_LAG], sim[L.SIM_FDI_LAG + 1])
+        means[j] = 0.0 if int(rf[L.RF_MODE + j]) == ROTOR_LOST else c + (f0 - c) * mean
         held[j] = f_cmd[j]
 
 
 @kernel
-def _detect(lp, stats, sim, zf, j, t):
+def _detect(lp, stats, zf, j, t):
     """Rotor ``j`` named lost at ``t``: in the detector's fault record, its expectation gone."""
     lp[L.LOOP_FDI_RF + L.RF_MODE + j] = ROTOR_LOST
     lp[L.LOOP_FDI_RF + L.RF_ONSET + j] = t
@@ -210,7 +185,7 @@ def fdi_step(xm, t, n_ctrl, f_cmd, sim, veh, lp, stats, work):
             om[i] = w[i]
         return 0
     means = work[0:MR]
-    _expected(f_cmd, veh, h, fe, held, rf, means)
+    _expected(f_cmd, sim, n, fe, held, rf, means)
     delay = int(sim[L.SIM_DELAY])
     slot = n_ctrl % (delay + 1)
     old = (n_ctrl - delay if n_ctrl >= delay else 0) % (delay + 1)
@@ -238,8 +213,7 @@ def fdi_step(xm, t, n_ctrl, f_cmd, sim, veh, lp, stats, work):
             base[i] = b * base[i] + (1.0 - b) * raw
     if not armed:
         return 0
-    wt = work[MR + 9 : MR + 12]
-    _weights(veh, sim, n, wt)
+    wt = sim[L.SIM_FDI_W : L.SIM_FDI_W + 3]
     rr = wt[0] * r[0] * r[0] + wt[1] * r[1] * r[1] + wt[2] * r[2] * r[2]
     if not rr > 0.0:
         return 0
@@ -260,10 +234,10 @@ def fdi_step(xm, t, n_ctrl, f_cmd, sim, veh, lp, stats, work):
     lp[L.LOOP_FDI_CAND] = -1.0
     lp[L.LOOP_FDI_HOLD] = 0.0
     if cand < MR:
-        _detect(lp, stats, sim, zf, cand, t)
+        _detect(lp, stats, zf, cand, t)
         return 1
-    _detect(lp, stats, sim, zf, (cand - MR) // MR, t)
-    _detect(lp, stats, sim, zf, (cand - MR) % MR, t)
+    _detect(lp, stats, zf, (cand - MR) // MR, t)
+    _detect(lp, stats, zf, (cand - MR) % MR, t)
     return 2
 
 
@@ -278,16 +252,40 @@ def pack_fdi(flown, sim) -> None:
     sim[L.SIM_FDI_BASE_TAU] = fd.baseline_time_constant
     model = flown.model_vehicle()  # hover thrust per rotor as the controller knows the vehicle
     hover = model.mass * model.gravity / model.n_rotors
-    sim[L.SIM_FDI_HOVER] = hover
     sim[L.SIM_FDI_MIN_EXPECTED] = fd.min_expected * hover
-    sim[L.SIM_FDI_MODEL_ERR] = MODEL_ERROR
-    sim[L.SIM_FDI_NOISE : L.SIM_FDI_NOISE + 3] = residual_noise(flown, model)
+    sim[L.SIM_FDI_W : L.SIM_FDI_W + 3] = axis_weights(effectiveness(flown.vehicle), hover, residual_noise(flown, model))
+    a = flown.actuators
+    h = flown.sim.control_dt
+    for i, tc in enumerate((a.time_constant, a.time_constant_down or a.time_constant)):
+        sim[L.SIM_FDI_LAG + i], sim[L.SIM_FDI_LAG_MEAN + i] = lag_factors(tc, h)
     sim[L.SIM_FDI_FIT] = fd.fit
     sim[L.SIM_FDI_PERSIST] = fd.persistence
     sim[L.SIM_FDI_ARM] = fd.arm_time
 
 
-MODEL_ERROR = 0.1  # the residual's model error, a share of one rotor's torque at hover (_weights)
+MODEL_ERROR = 0.1  # the residual's model error, a share of one rotor's torque at hover (axis_weights)
+
+
+def lag_factors(tc: float, h: float) -> tuple[float, float]:
+    """A first-order lag of time constant ``tc`` over a period ``h`` under a held command c, from f0:
+    f(h) = c + (f0 - c) e and the period's mean c + (f0 - c) m; returns (e, m) = (exp(-h/tc),
+    tc/h (1 - exp(-h/tc))), (0, 0) without lag."""
+    if tc <= 0.0:
+        return 0.0, 0.0
+    e = math.exp(-h / tc)
+    return e, tc / h * (1.0 - e)
+
+
+def axis_weights(b: np.ndarray, hover: float, noise: np.ndarray) -> np.ndarray:
+    """The least squares' weight per torque axis, 1 / the variance of what is not a rotor's loss on it:
+    the gyro noise through the filtered derivative (``noise``, ``residual_noise``) and a model error of
+    MODEL_ERROR of the largest torque one rotor makes on that axis at ``hover`` (``b``: the 4 x n
+    effectiveness; 0 for an axis no rotor moves). Without noise each axis counts by its own scale, so
+    yaw counts as much as roll and pitch; with it, an axis whose noise hides a rotor's torque (yaw, on
+    a large frame) counts little."""
+    m = np.abs(b[1:4]).max(axis=1)
+    v = (MODEL_ERROR * m * hover) ** 2 + np.asarray(noise) ** 2
+    return np.where((m > 0.0) & (v > 0.0), 1.0 / np.where(v > 0.0, v, 1.0), 0.0)
 
 
 def residual_noise(flown, model) -> np.ndarray:

@@ -24,7 +24,16 @@ from .._jit import CACHE_FOLDER, allocating, kernel, leaf
 from ..base import records as L
 from ..control.registry import allocated, control_step
 from ..errors import ConfigTypeError
-from ..model.actuators import ALLOC_WORK, LAYOUT_MATRIX, ROTOR_HOLD, allocate_wrench, rotor_thrusts, unmix, unmix_matrix
+from ..model.actuators import (
+    ALLOC_WORK,
+    LAYOUT_MATRIX,
+    ROTOR_HOLD,
+    allocate_wrench,
+    lag_decay,
+    rotor_thrusts,
+    unmix,
+    unmix_matrix,
+)
 from ..model.dynamics import (
     applied_wrench,
     no_user_disturbance,
@@ -166,7 +175,7 @@ def _advance_rotors(stats, produced, f_cmd, f_act, decay_up, decay_down, n_rot):
             stats[L.STAT_ROTOR_MIN + j] = a
         if a > stats[L.STAT_ROTOR_MAX + j]:
             stats[L.STAT_ROTOR_MAX + j] = a
-        f_act[j] = f_cmd[j] + (f_act[j] - f_cmd[j]) * (decay_up if f_cmd[j] >= f_act[j] else decay_down)
+        f_act[j] = f_cmd[j] + (f_act[j] - f_cmd[j]) * lag_decay(f_cmd[j], f_act[j], decay_up, decay_down)
 
 
 @kernel

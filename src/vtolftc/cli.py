@@ -370,7 +370,7 @@ def _status_code(status, stop: StopFlag) -> int:
 
 def cmd_check(args, stop: StopFlag) -> int:
     from .scenario.config import load_scenario
-    from .studies import conditions, controllability
+    from .studies import conditions, controllability, rotor_loss
 
     scn = load_scenario(args.scenario, args.set)
     name = args.controller or scn.controller.name
@@ -378,6 +378,11 @@ def cmd_check(args, stop: StopFlag) -> int:
     ctl = {"controllability": [c.as_dict() for c in table]} if table is not None else {}
     if not args.json and table is not None:
         print("\n".join(controllability.lines(scn, table)) + "\n")
+    hovers = rotor_loss.of_scenario(scn)  # a quadrotor's relaxed hovers (None for other airframes)
+    if hovers is not None:
+        ctl["relaxed_hover"] = [dict(h.as_dict(), tw_spin_up=su) for h, su in zip(*hovers, strict=True)]
+        if not args.json:
+            print("\n".join(rotor_loss.lines(scn, hovers)) + "\n")
     own = _law_checks(scn, name)
     if own is not None:  # a law that is not the paper's: its own checks, in words
         if args.json:

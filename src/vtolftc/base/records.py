@@ -103,6 +103,7 @@ VEH_RATE_DRAG_LIN = _veh.field(3)  # its linear coefficient per body axis [N m s
 VEH_RATE_DRAG_QUAD = _veh.field(3)  # its quadratic coefficient per body axis [N m s^2/rad^2]
 VEH_GYRO_ON = _veh.field(1)  # 1: the rotors' gyroscopic torque acts (VEH_GYRO)
 VEH_GYRO = _veh.field(3 * MAX_ROTORS)  # g_j (3 x MAX_ROTORS, row-major): rotor j's angular momentum is g_j sqrt(f_j) [N m s]
+VEH_OUT = _veh.field(MAX_ROTORS)  # 1: rotor j is out of the allocation now (detected, or the oracle): the loop writes it where rotors leave
 N_VEH = _veh.size
 
 # --- rotor fault modes (N_RF,), see vtolftc.model.actuators

@@ -101,6 +101,9 @@ class Law:
         metrics: the metrics of a law's internals (``base.records.LAW_METRICS``: u_c,z of (23),
             the barrier of (26), the force command's limit) that this law defines; the others are
             None in its runs, "not defined for this law" in ``about`` and the reports.
+        rotor_loss: the law flies on after a rotor is lost: it reads which rotors are out of the
+            allocation (``veh[VEH_OUT]``), [fdi] runs for it (``fdi.model = "auto"``) and a quadrotor's
+            faulted rotor leaves the allocation (``actuators.isolate = "auto"``).
     """
 
     name: str
@@ -118,6 +121,7 @@ class Law:
     outputs: Mapping[str, str] = field(default_factory=dict)
     selectable: bool = True
     metrics: tuple[str, ...] = ()
+    rotor_loss: bool = False
 
     def __post_init__(self):
         if self.output_level not in OUTPUT_LEVELS:

@@ -32,6 +32,7 @@ LAW_MODULES = (
     "indi",
     "pid",
     "l1",
+    "ftc",
     "external",
 )
 

@@ -390,6 +390,22 @@ def _weighted_active_set(veh, n, v, f_min, f_max, f, work):
         work[_W_STATE + worst] = 0.0
 
 
+MAKES_TOL = 1e-9  # a wrench component is made when its error is below this share of its scale (VEH_ALLOC_S)
+
+
+@kernel
+def _makes(veh, n, v, f, work):
+    """Whether the free rotors' thrusts ``f`` make the wrench ``v`` (what they must add) within MAKES_TOL."""
+    for a in range(4):
+        acc = -v[a]
+        for j in range(n):
+            if work[_W_STATE + j] != 2.0:
+                acc += veh[L.VEH_B + a * MR + j] * f[j]
+        if abs(acc) > MAKES_TOL * veh[L.VEH_ALLOC_S + a]:
+            return False
+    return True
+
+
 @kernel
 def allocate_matrix(thrust, tau, veh, fixed, f_min, f_max, f, unallocated, work):
     """The n rotor thrusts ``f`` for the wrench (T, tau) within [f_min, f_max], for any effectiveness B.
@@ -406,7 +422,9 @@ def allocate_matrix(thrust, tau, veh, fixed, f_min, f_max, f, unallocated, work)
        diag(VEH_ALLOC_W / VEH_ALLOC_S): the weights set the priority (yaw's weight the smallest), the
        redundancy of n > 4 rotors is used to keep the wrench whole;
     4. from there, the free rotors are moved to make the wrench exactly when they can within the
-       limits (the wrench fits): then nothing was cut.
+       limits (the wrench fits): then nothing was cut. With fewer free rotors than the wrench has
+       components (a quadrotor's three), the wrench fits when the weighted solution makes it (a law that
+       asks for the yaw the three rotors make of the rest: ``vtolftc.control.ftc``).
 
     ``unallocated`` (4,) receives the desired minus the produced [T, tau]; ``work`` (ALLOC_WORK,) is
     scratch. Returns True if anything was cut.
@@ -445,6 +463,7 @@ def allocate_matrix(thrust, tau, veh, fixed, f_min, f_max, f, unallocated, work)
         if not exact:
             for j in range(n):
                 f[j] = work[_W_KEEP + j]
+            exact = _makes(veh, n, v, f, work)  # fewer free rotors than the wrench has components, v in their range
         cut = cut or not exact
     for j in range(n):
         if work[_W_STATE + j] != 2.0:
@@ -497,6 +516,15 @@ def any_isolated(t, rf, n):
         if int(rf[L.RF_MODE + j]) != ROTOR_OK and t >= rf[L.RF_ONSET + j]:
             return True
     return False
+
+
+@kernel
+def mark_out(t, rf, n, veh):
+    """``veh[VEH_OUT + j]`` = 1 for each of the n rotors out of the allocation at ``t`` by the fault record
+    ``rf`` (the scenario's, an oracle, or the detector's verdicts), 0 for the others: what a law that flies
+    on after a rotor is lost reads (``vtolftc.control.ftc``)."""
+    for j in range(n):
+        veh[L.VEH_OUT + j] = 1.0 if int(rf[L.RF_MODE + j]) != ROTOR_OK and t >= rf[L.RF_ONSET + j] else 0.0
 
 
 @kernel

@@ -244,8 +244,8 @@ def fdi_step(xm, t, n_ctrl, f_cmd, sim, veh, lp, stats, work):
 def pack_fdi(flown, sim) -> None:
     """The ``[fdi]`` section of the scenario ``flown`` into the simulation record ``sim`` (in place)."""
     fd = flown.fdi
-    sim[L.SIM_FDI_ON] = 1.0 if fd.model == "on" else 0.0
-    sim[L.SIM_FDI_ISOLATE] = 1.0 if flown.actuators.isolates_at_detection(flown.vehicle, fd) else 0.0
+    sim[L.SIM_FDI_ON] = 1.0 if flown.fdi_on() else 0.0
+    sim[L.SIM_FDI_ISOLATE] = 1.0 if flown.isolates_at_detection() else 0.0
     sim[L.SIM_FDI_TAU] = fd.filter_time_constant
     sim[L.SIM_FDI_THRESHOLD] = fd.loss_threshold
     sim[L.SIM_FDI_MAX_SHARE] = fd.max_share

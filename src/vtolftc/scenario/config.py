@@ -98,6 +98,27 @@ class Scenario:
         c = self.controller
         return model_vehicle(self.vehicle, c.model_mass, c.model_inertia, c.model_inertia_scale)
 
+    def flies_on_rotor_loss(self) -> bool:
+        """Whether the scenario's controller flies on after a rotor is lost (``Law.rotor_loss``: ftc)."""
+        from ..control.registry import CONTROLLERS, law
+
+        return self.controller.name in CONTROLLERS and law(self.controller.name).rotor_loss
+
+    def fdi_on(self) -> bool:
+        """Whether the detector of [fdi] runs (``fdi.model``: 'on', or 'auto' for a law that flies on after a rotor
+        is lost, with rotors)."""
+        if self.fdi.model == "auto":
+            return self.actuators.model == "rotors" and self.flies_on_rotor_loss()
+        return self.fdi.model == "on"
+
+    def isolates(self) -> bool:
+        """Whether a faulted rotor leaves the allocation (``actuators.isolate``), at its onset or its detection."""
+        return self.actuators.isolates(self.vehicle, self.flies_on_rotor_loss())
+
+    def isolates_at_detection(self) -> bool:
+        """Whether the rotors that leave the allocation leave at their detection by [fdi], not at their onset."""
+        return self.actuators.isolates_at_detection(self.vehicle, self.fdi_on(), self.flies_on_rotor_loss())
+
     def with_controller(self, name: str | None = None) -> Scenario:
         """This scenario flown by the named controller of the registry (``vtolftc.control.registry``;
         None: its own ``controller.name``), that name recorded in ``controller.name``."""

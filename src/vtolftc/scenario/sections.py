@@ -424,7 +424,8 @@ class Actuators(Section):
         doc="when a lost, stuck or held rotor leaves the allocation: 'onset' = at its fault's onset, known as the "
         "scenario states it (an oracle: no detection delay); 'detection' = when the detector of [fdi] names it "
         "(fdi.model = 'on'); 'never' = the allocator keeps commanding it; 'auto' = for a vehicle of more than 4 "
-        "rotors 'detection' with [fdi] on, else 'onset', and 'never' for a quadrotor (3 rotors cannot hold yaw)",
+        "rotors, or a quadrotor flown by a law that flies on three rotors (ftc), 'detection' with [fdi] on, else "
+        "'onset'; 'never' for a quadrotor under any other law (3 rotors cannot hold yaw)",
     )
     allocation_weights: tuple = _F(
         (100.0, 100.0, 100.0, 1.0),
@@ -439,13 +440,15 @@ class Actuators(Section):
     def f_max(self, vehicle: Vehicle) -> float:
         return self.thrust_to_weight * vehicle.mass * vehicle.gravity / n_rotors(vehicle)
 
-    def isolates(self, vehicle: Vehicle) -> bool:
-        """Whether a lost, stuck or held rotor leaves the allocation, at its onset or its detection (``isolate``)."""
-        return self.isolate in ("onset", "detection") or (self.isolate == "auto" and n_rotors(vehicle) > 4)
+    def isolates(self, vehicle: Vehicle, flies_on: bool = False) -> bool:
+        """Whether a lost, stuck or held rotor leaves the allocation, at its onset or its detection (``isolate``);
+        ``flies_on``: the law flies a quadrotor on three rotors (``Scenario.isolates``)."""
+        auto = n_rotors(vehicle) > 4 or flies_on
+        return self.isolate in ("onset", "detection") or (self.isolate == "auto" and auto)
 
-    def isolates_at_detection(self, vehicle: Vehicle, fdi: Fdi) -> bool:
+    def isolates_at_detection(self, vehicle: Vehicle, fdi_on: bool, flies_on: bool = False) -> bool:
         """Whether the rotors that leave the allocation leave at their detection by ``[fdi]``, not at their onset."""
-        return fdi.model == "on" and self.isolate in ("detection", "auto") and self.isolates(vehicle)
+        return fdi_on and self.isolate in ("detection", "auto") and self.isolates(vehicle, flies_on)
 
 
 @dataclass(frozen=True)
@@ -523,11 +526,12 @@ class Fdi(Section):
 
     section: ClassVar[str] = "fdi"
     model: str = _F(
-        "off",
+        "auto",
         "choice",
-        choices=("off", "on"),
+        choices=("auto", "off", "on"),
         doc="on: the detector runs at every control step (needs actuators.model = 'rotors'); its verdicts take "
-        "rotors out of the allocation where actuators.isolate says (metrics fdi_detected_t, fdi_rotor, fdi_delay_s)",
+        "rotors out of the allocation where actuators.isolate says (metrics fdi_detected_t, fdi_rotor, fdi_delay_s); "
+        "auto: on for a law that flies on after a rotor is lost (ftc) with actuators.model = 'rotors', else off",
     )
     loss_threshold: float = _F(
         0.85,

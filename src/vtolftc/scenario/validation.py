@@ -68,7 +68,7 @@ def validate(scn) -> None:
         raise ConfigError("fdi.model", scn.fdi.model,
                           "'off' with actuators.model = 'ideal' (the detector compares the body's rates with the rotor "
                           "commands: set actuators.model = 'rotors')")  # fmt: skip
-    if scn.actuators.isolate == "detection" and scn.fdi.model != "on":
+    if scn.actuators.isolate == "detection" and not scn.fdi_on():
         raise ConfigError("actuators.isolate", "detection",
                           "'auto', 'onset' or 'never' with fdi.model = 'off' (rotors leave at their detection only "
                           "where the detector runs: set fdi.model = 'on')")  # fmt: skip

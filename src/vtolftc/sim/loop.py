@@ -30,6 +30,7 @@ from ..model.actuators import (
     ROTOR_HOLD,
     allocate_wrench,
     lag_decay,
+    mark_out,
     rotor_thrusts,
     unmix,
     unmix_matrix,
@@ -386,12 +387,15 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
     # the rotors the allocation takes out: the detector's verdicts, or the scenario's faults (an oracle)
     rf_alloc = lp[L.LOOP_FDI_RF : L.LOOP_FDI_RF + L.N_RF] if sim[L.SIM_FDI_ISOLATE] != 0.0 else rf[L.RF_MODE : L.N_RF]
     x_fdi = xm if sim[L.SIM_SENSORS] != 0.0 else x
+    isolating = rotor_stage and veh[L.VEH_ISOLATE] != 0.0  # then the law is told which rotors are out
 
     k_next = k0
     for k in range(k0, min(k_stop, n + 1)):
         k_next = k
         t = stage_time(k, dt, 0)
         if status == L.EXIT_RUNNING and k % every == 0:
+            if isolating:
+                mark_out(t, rf_alloc, n_rot, cveh)
             n_ctrl = _measure_and_control(x, t, sim, cveh, cp, cs, h_ctrl, refout, wk, vw, cout, meas, xm, lp)
             thrust_n = cout[L.CO_T]
             status = _allocate(k, n, t, n_ctrl, sim, veh, cveh, cp, cs, h_ctrl, cout, tau_n, f_cmd, f_act, unalloc,

@@ -27,9 +27,10 @@ from ..model.wind import pack_wind
 from ..scenario.config import Scenario
 
 
-def pack_vehicle(v, actuators=None) -> np.ndarray:
+def pack_vehicle(v, actuators=None, isolate: bool | None = None) -> np.ndarray:
     """The vehicle: mass, inertia, its rotors' effectiveness (``vtolftc.model.airframe``) and, with
-    ``actuators.model = 'rotors'``, their limits, lag, isolation and the allocator's priority."""
+    ``actuators.model = 'rotors'``, their limits, lag, isolation (``isolate``: the scenario's
+    ``Scenario.isolates()``; None: ``actuators.isolates(v)``) and the allocator's priority."""
     veh = np.zeros(L.N_VEH)
     j = v.J
     veh[L.VEH_MASS] = v.mass
@@ -59,7 +60,7 @@ def pack_vehicle(v, actuators=None) -> np.ndarray:
         for i in range(3):
             veh[L.VEH_GYRO + i * L.MAX_ROTORS : L.VEH_GYRO + i * L.MAX_ROTORS + n] = g[:, i]
         veh[L.VEH_GYRO_ON] = 1.0 if v.rotor_inertia > 0.0 else 0.0
-        veh[L.VEH_ISOLATE] = 1.0 if actuators.isolates(v) else 0.0
+        veh[L.VEH_ISOLATE] = 1.0 if (actuators.isolates(v) if isolate is None else isolate) else 0.0
         veh[L.VEH_ALLOC_W : L.VEH_ALLOC_W + 4] = actuators.allocation_weights
         # each component's scale: what the rotors make of it with every one at f_max in its favour
         veh[L.VEH_ALLOC_S : L.VEH_ALLOC_S + 4] = np.maximum(np.abs(b).sum(axis=1) * veh[L.VEH_F_MAX], 1e-12)
@@ -212,7 +213,7 @@ def pack_run(flown: Scenario, controller: str, law: str | None = None) -> Packed
     ``"python"``, ``control/external.py``)."""
     bank = build_bank(flown)
     stage_kind = rotor_stage_kind(flown, bank)
-    veh = pack_vehicle(flown.vehicle, flown.actuators)
+    veh = pack_vehicle(flown.vehicle, flown.actuators, flown.isolates())
     model = flown.model_vehicle()
     law = law or controller_spec(controller).law
     sim = pack_sim(flown.sim, flown.faults.first_onset(), stage_kind, flown.metrics.settle_time)

@@ -392,8 +392,8 @@ class SimulationResult:
                 }
             )
             f = scn.faults
-            oracle = scn.actuators.isolates(scn.vehicle)
-            if scn.actuators.isolates_at_detection(scn.vehicle, scn.fdi):
+            oracle = scn.isolates()
+            if scn.isolates_at_detection():
                 out["rotor_isolation"] = "detection"
                 out["rotors_isolated"] = self._fdi_rotors()
             else:
@@ -402,7 +402,7 @@ class SimulationResult:
                     j + 1 for j, (mode, t) in enumerate(zip(f.rotor_mode, f.rotor_onsets(), strict=True))
                     if oracle and mode != "ok" and t <= self.t_end
                 ]  # fmt: skip
-            if scn.fdi.model == "on":
+            if scn.fdi_on():
                 out.update(self._fdi_metrics())
         return out
 

@@ -27,9 +27,11 @@ from ..base import records as L
 from ..control.registry import N_CSTATE, allocated, control_step, pack_controller
 from ..control.registry import spec as controller_spec
 from ..errors import ConfigError, ConfigTypeError
-from ..model.actuators import ALLOC_WORK, ROTOR_HOLD, allocate_wrench
+from ..model.actuators import ALLOC_WORK, ROTOR_HOLD, ROTOR_LOST, allocate_wrench, mark_out
+from ..model.fdi import FDI_WORK, fdi_step, pack_fdi
 from ..model.references import eval_reference
 from ..scenario.config import Scenario, Vehicle, as_scenario
+from .loop import init_stats
 from .packing import initial_state, pack_model, pack_reference, pack_rotor_faults, pack_vehicle
 
 QUAT_ORDERS = ("wxyz", "xyzw")
@@ -161,7 +163,7 @@ class Controller:
         self.name = name = self.scenario.controller.name  # None: the scenario's controller.name
         s = self.scenario
         self.period = s.sim.control_dt
-        self._veh = pack_vehicle(s.vehicle, s.actuators)  # the rotors the allocator drives
+        self._veh = pack_vehicle(s.vehicle, s.actuators, s.isolates())  # the rotors the allocator drives
         model = s.model_vehicle()
         self._cveh = pack_model(self._veh, model)  # the vehicle as the law knows it
         self._cp = pack_controller(s.controller, self.period, model, s.actuators, controller_spec(name).law)
@@ -175,6 +177,30 @@ class Controller:
         self._held = np.full(L.MAX_ROTORS, np.nan)
         self._f_prev = np.zeros(L.MAX_ROTORS)
         self.n_rotors = s.vehicle.n_rotors
+        # the detector of [fdi], as in the simulator, on the states this controller is given (no delay of its
+        # own: they are what the caller measured) and the commands it allocates
+        self._fdi = self._rotors and s.fdi_on()
+        self._fdi_sim = np.zeros(L.N_SIM)
+        self._fdi_sim[L.SIM_DT] = self.period
+        self._fdi_sim[L.SIM_CTRL_EVERY] = 1.0
+        pack_fdi(s, self._fdi_sim)
+        self._lp = np.zeros(L.N_LOOP)
+        self._stats = np.zeros(L.N_STAT)
+        self._fdi_work = np.empty(FDI_WORK)
+        self._n_ctrl = 0
+        self._reset_fdi()
+
+    def _reset_fdi(self) -> None:
+        self._lp[:] = 0.0
+        self._lp[L.LOOP_FDI_CAND] = -1.0
+        init_stats(self._stats)
+        self._n_ctrl = 0
+
+    @property
+    def detected(self) -> list[tuple[int, float]]:
+        """The rotors the detector of [fdi] named so far: (rotor, 1-based; time [s]), in rotor order."""
+        rf = self._lp[L.LOOP_FDI_RF : L.LOOP_FDI_RF + L.N_RF]
+        return [(j + 1, float(rf[L.RF_ONSET + j])) for j in range(self.n_rotors) if rf[L.RF_MODE + j] == ROTOR_LOST]
 
     @classmethod
     def from_scenario(cls, scenario: Scenario | str, name: str | None = None) -> Controller:
@@ -187,6 +213,7 @@ class Controller:
         self._cs[:] = 0.0
         self._held[:] = np.nan
         self._f_prev[:] = 0.0
+        self._reset_fdi()
 
     def setpoint_at(self, t: float) -> Setpoint:
         """The scenario's own reference at ``t``."""
@@ -223,6 +250,10 @@ class Controller:
         else:
             raise ConfigTypeError("setpoint", setpoint, "a vtolftc.Setpoint or None")
         out = np.zeros(L.N_COUT)
+        # the rotors out of the allocation: the detector's verdicts, or the scenario's faults (an oracle)
+        rf = self._lp[L.LOOP_FDI_RF : L.LOOP_FDI_RF + L.N_RF] if self._fdi_sim[L.SIM_FDI_ISOLATE] != 0.0 else self._rf
+        if self._rotors and self._veh[L.VEH_ISOLATE] != 0.0:
+            mark_out(float(t), rf, self.n_rotors, self._cveh)  # what a law that flies on after a loss reads
         control_step(x, float(t), ref, self._cveh, self._cp, self._cs, self.period, self._wk, self._vw, out)
         thrust, tau = out[L.CO_T], out[L.CO_TAU : L.CO_TAU + 3].copy()
         f_cmd = unalloc = None
@@ -231,12 +262,16 @@ class Controller:
                 if self._rf[L.RF_MODE + j] == ROTOR_HOLD and t >= self._rf[L.RF_ONSET + j] and np.isnan(self._held[j]):
                     self._held[j] = self._f_prev[j]
             f_all, unalloc = np.zeros(L.MAX_ROTORS), np.zeros(4)
-            cut = allocate_wrench(thrust, tau, self._veh, float(t), self._rf, self._held, self._f_prev, f_all, unalloc,
+            cut = allocate_wrench(thrust, tau, self._veh, float(t), rf, self._held, self._f_prev, f_all, unalloc,
                                   self._a_work)  # fmt: skip
             self._f_prev[:] = f_all
             f_cmd = f_all[: self.n_rotors].copy()
             if cut:
                 allocated(self._cp, self._cs, self._cveh, self.period, unalloc)  # the law's hook, as in the simulator
+            if self._fdi:
+                fdi_step(x, float(t), self._n_ctrl, f_all, self._fdi_sim, self._cveh, self._lp, self._stats,
+                         self._fdi_work)  # fmt: skip
+            self._n_ctrl += 1
         flag = int(out[L.CO_FLAG])
         return Command(
             thrust=float(thrust),

@@ -1,0 +1,322 @@
+"""``ftc``: the law for every fault this project knows, partial or a rotor lost.
+
+One controller, three parts, switched by what the vehicle knows of its rotors (``veh[VEH_OUT]``, written
+by the loop from the detector of ``[fdi]``, which is on for this law unless ``fdi.model = "off"``):
+
+1. **Partial faults, all rotors in the allocation: the L1-augmented SE(3) law** (``vtolftc.control.l1``,
+   its keys ``se3_*`` and ``l1_*``). Measured on ``random-faults`` (1,000 runs of loss of efficiency and
+   bias, docs/rotor-loss.md) it recovers more runs than every other law of the registry, the paper's
+   included, so it is the part that carries partial faults; a rotor loss below ``fdi.loss_threshold``
+   of its thrust stays with it.
+2. **A quadrotor that lost one rotor: relaxed hover** (Mueller and D'Andrea, ICRA 2014 and IJRR 2016;
+   ``vtolftc.control.relaxed_hover`` computes, at packing, each rotor's equilibrium (RH1)-(RH2): the spin
+   omega_bar about a body-fixed primary axis n_bar and the three thrusts). The vehicle gives up yaw and
+   spins; the position loop's force F_des (PD with its own, softer gains ``ftc_kp_pos``/``ftc_kd_pos``,
+   an integral term, the circle the centre of mass runs at the spin's frequency taken out: ``_circle``)
+   sets the earth direction the primary axis is to point along, n_des = F_des / |F_des|:
+
+       n      = R^T n_des                                 n_des seen from the body
+       n_x,y' = -k_n (n - n_bar)_x,y                      the reduced attitude (Sun et al., RA-L 2018)
+       omega_d: the body rates that make it, spin as it is; tau_x,y from (7) with a rate loop k_w
+       T      = |F_des| / n_z                             the thrust's component along n_des is |F_des|
+       f_R    = M^-1 [T, tau_x, tau_y],  tau_z = B_z,R f_R  yaw is what the three rotors make
+
+   (``primary_axis_torque``). With the axis held the spin settles by itself at omega_bar (the equilibrium
+   is stable in yaw: ``relaxed_hover.spin_rate``). The wrench (T, tau) goes to the rotor stage, whose
+   allocator has taken the lost rotor out: it reproduces f_R while it fits the rotors' limits, and cuts
+   by its priority where it does not. The switch is made once, at the control step after the detection;
+   the position loop's integral starts at zero, and the thrust the L1 law sent last seeds the circle.
+3. **Six or more rotors: reallocation.** The allocator takes the detected rotor out (``actuators.isolate``)
+   and the L1-augmented SE(3) law flies on, yaw kept where the airframe allows it (``vtolftc check``).
+
+Two rotors lost on a quadrotor (the opposing pair of Sun et al., T-RO 2021) is not flown: the law
+stays in its first part, and the run ends as any other law's would.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+
+from .._jit import kernel
+from ..base import records as L
+from ..base.records import Record
+from ..base.schema import key
+from ..model import airframe
+from . import l1, relaxed_hover
+from .l1 import l1_step
+from .law import Law
+from .se3 import geometric_outer_loop
+
+# each rotor's relaxed hover, a block of the parameters
+RH_VALID = 0  # 1: the airframe has a relaxed hover without this rotor
+RH_W = 1  # omega_bar (3) [rad/s]
+RH_N = 4  # n_bar (3), n_z > 0
+RH_H = 7  # the rotors' angular momentum at f_bar (3) [N m s]
+RH_MINV = 10  # M^-1 (3 x 3), row-major: [T, tau_x, tau_y] -> the three remaining rotors
+RH_BZ = 19  # the yaw row of B on the three remaining rotors (3)
+RH_SIZE = 22
+
+PARAMS = Record(l1.PARAMS.size)  # the L1-augmented SE(3) law's, then relaxed hover's
+C_FTC_KP = PARAMS.field(3)  # relaxed hover's position gain [1/s^2]
+C_FTC_KD = PARAMS.field(3)  # its velocity gain [1/s]
+C_FTC_KI = PARAMS.field(1)  # its position integral gain [1/s^3]
+C_FTC_IMAX = PARAMS.field(1)  # the integral term's bound [m/s^2]
+C_FTC_TILT = PARAMS.field(1)  # tan of the primary axis' largest tilt from the vertical
+C_FTC_K_AXIS = PARAMS.field(1)  # k_n: the primary axis' rate [1/s]
+C_FTC_K_RATE = PARAMS.field(1)  # k_w: the body rates' [1/s]
+C_FTC_RH = PARAMS.field(4 * RH_SIZE)  # one block per rotor that may be lost (quadrotors)
+STATE = Record(l1.STATE.size)
+CS_FTC_MODE = STATE.field(1)  # 0: all rotors (L1 SE(3)); 1 + j: relaxed hover without rotor j
+CS_FTC_INT = STATE.field(3)  # the integral of the position error [m s]
+CS_FTC_T = STATE.field(1)  # the collective thrust of the last step [N]
+
+
+@kernel
+def primary_axis_torque(w0, w1, w2, n0, n1, n2, veh, cp, blk, tau):
+    """The roll and pitch torque of relaxed hover into ``tau[0:2]`` [N m] (``tau[2]`` = 0): body rates
+    (w0, w1, w2) [rad/s], n the desired primary axis seen from the body (unit), ``blk`` the lost rotor's block
+    of the parameters ``cp``.
+
+    The reduced attitude is steered as Sun, Sijbers, Wang and de Visser do (RA-L 2018): n' = -omega x n, so the
+    rates that make n_x,y' = -k_n (n - n_bar)_x,y with the spin omega_z as it is are
+
+        p_d = (n_y' + r n_x) / n_z,   q_d = (r n_y - n_x') / n_z;
+
+    the rate loop asks omega_x,y' = k_w (omega_d - omega)_x,y + omega_d' (its rate with r held) and the torque
+    is (7) solved for it, tau = J omega' + omega x (J omega + h) + D(omega) (h the rotors' momentum at f_bar).
+    """
+    kn = cp[C_FTC_K_AXIS]
+    nz = max(n2, 0.1)
+    ex = -kn * (n0 - cp[blk + RH_N])
+    ey = -kn * (n1 - cp[blk + RH_N + 1])
+    pd = (ey + w2 * n0) / nz
+    qd = (w2 * n1 - ex) / nz
+    d0 = -(w1 * n2 - w2 * n1)  # n' = -omega x n
+    d1 = -(w2 * n0 - w0 * n2)
+    d2 = -(w0 * n1 - w1 * n0)
+    kw = cp[C_FTC_K_RATE]
+    ax = kw * (pd - w0) + (-kn * d1 + w2 * d0 - pd * d2) / nz
+    ay = kw * (qd - w1) + (w2 * d1 + kn * d0 - qd * d2) / nz
+    j = veh[L.VEH_J : L.VEH_J + 9]
+    hx = j[0] * w0 + j[1] * w1 + j[2] * w2 + cp[blk + RH_H]  # J omega + h
+    hy = j[3] * w0 + j[4] * w1 + j[5] * w2 + cp[blk + RH_H + 1]
+    hz = j[6] * w0 + j[7] * w1 + j[8] * w2 + cp[blk + RH_H + 2]
+    tau[0] = j[0] * ax + j[1] * ay + (w1 * hz - w2 * hy)
+    tau[1] = j[3] * ax + j[4] * ay + (w2 * hx - w0 * hz)
+    tau[2] = 0.0
+    if veh[L.VEH_RATE_DRAG_ON] != 0.0:
+        tau[0] += veh[L.VEH_RATE_DRAG_LIN] * w0 + veh[L.VEH_RATE_DRAG_QUAD] * abs(w0) * w0
+        tau[1] += veh[L.VEH_RATE_DRAG_LIN + 1] * w1 + veh[L.VEH_RATE_DRAG_QUAD + 1] * abs(w1) * w1
+
+
+CIRCLE_SPIN = 0.3  # the circle is taken out of the position error once the spin is this share of the hover's
+
+
+@kernel
+def _circle(x, veh, cp, cs, blk, r, f):
+    """F_des without the centre of mass' circle: spinning at s about the earth direction n_e, the thrust's part
+    across n_e, a = (T / m) (z_B - (z_B . n_e) n_e), turns with the body (a' = s n_e x a), so the centre of mass
+    runs p_c = -a / s^2, v_c = -(n_e x a) / s about its mean, at the spin's frequency. The position loop is to
+    move the mean: p - p_c, v - v_c in its PD term, i.e. F_des + m (K_p p_c + K_d v_c); left in, the circle
+    reaches the axis at the spin's frequency, which the body sees as a constant error, and the hover drifts
+    off its equilibrium. Only once the spin is CIRCLE_SPIN of the hover's (the circle's radius is then small)."""
+    nbx = cp[blk + RH_N]
+    nby = cp[blk + RH_N + 1]
+    nbz = cp[blk + RH_N + 2]
+    sb = cp[blk + RH_W] * nbx + cp[blk + RH_W + 1] * nby + cp[blk + RH_W + 2] * nbz
+    sp = x[L.X_W] * nbx + x[L.X_W + 1] * nby + x[L.X_W + 2] * nbz
+    if not abs(sp) > CIRCLE_SPIN * abs(sb):
+        return
+    ne0 = r[0, 0] * nbx + r[0, 1] * nby + r[0, 2] * nbz
+    ne1 = r[1, 0] * nbx + r[1, 1] * nby + r[1, 2] * nbz
+    ne2 = r[2, 0] * nbx + r[2, 1] * nby + r[2, 2] * nbz
+    c = r[0, 2] * ne0 + r[1, 2] * ne1 + r[2, 2] * ne2
+    k = cs[CS_FTC_T] / veh[L.VEH_MASS]
+    a0 = k * (r[0, 2] - c * ne0)
+    a1 = k * (r[1, 2] - c * ne1)
+    a2 = k * (r[2, 2] - c * ne2)
+    s2 = sp * sp
+    m = veh[L.VEH_MASS]
+    f[0] += m * (cp[C_FTC_KP] * (-a0 / s2) - cp[C_FTC_KD] * (ne1 * a2 - ne2 * a1) / sp)
+    f[1] += m * (cp[C_FTC_KP + 1] * (-a1 / s2) - cp[C_FTC_KD + 1] * (ne2 * a0 - ne0 * a2) / sp)
+    f[2] += m * (cp[C_FTC_KP + 2] * (-a2 / s2) - cp[C_FTC_KD + 2] * (ne0 * a1 - ne1 * a0) / sp)
+
+
+@kernel
+def _force(x, ref, veh, cp, cs, h, f):
+    """Relaxed hover's force command F_des (earth frame) [N] into ``f``: PD with its own (softer) gains, the
+    integral term, the tilt bound."""
+    m = veh[L.VEH_MASS]
+    ki = cp[C_FTC_KI]
+    imax = cp[C_FTC_IMAX]
+    for i in range(3):
+        p_e = x[L.X_P + i] - ref[L.RO_P + i]
+        v_e = x[L.X_V + i] - ref[L.RO_V + i]
+        f[i] = m * (-cp[C_FTC_KP + i] * p_e - cp[C_FTC_KD + i] * v_e + ref[L.RO_A + i] + (veh[L.VEH_G] if i == 2 else 0.0))
+        if ki > 0.0:
+            cs[CS_FTC_INT + i] = min(max(cs[CS_FTC_INT + i] + h * p_e, -imax / ki), imax / ki)
+            f[i] -= m * ki * cs[CS_FTC_INT + i]
+
+
+@kernel
+def _relaxed_hover(x, ref, veh, cp, cs, h, wk, vw, out, lost):
+    """One control step of relaxed hover without rotor ``lost`` (see the module's doc)."""
+    geometric_outer_loop(x, ref, veh, cp, wk, vw, out)  # R in wk[0] and the diagnostics; F_des again below
+    m = veh[L.VEH_MASS]
+    f = vw[0]
+    _force(x, ref, veh, cp, cs, h, f)
+    blk = C_FTC_RH + lost * RH_SIZE
+    r = wk[0]
+    _circle(x, veh, cp, cs, blk, r, f)
+    tilt = cp[C_FTC_TILT]  # the primary axis' tilt bounded: the horizontal force at most tan(tilt) F_z
+    fz = max(f[2], 0.1 * m * veh[L.VEH_G])
+    fxy = math.sqrt(f[0] * f[0] + f[1] * f[1])
+    if fxy > tilt * fz:
+        f[0] *= tilt * fz / fxy
+        f[1] *= tilt * fz / fxy
+    f[2] = fz
+    fn = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
+    nb = vw[2]
+    for i in range(3):
+        nb[i] = (r[0, i] * f[0] + r[1, i] * f[1] + r[2, i] * f[2]) / fn  # n = R^T n_des
+        out[L.CO_UC + i] = f[i] / m
+    a = vw[3]
+    w0, w1, w2 = x[L.X_W], x[L.X_W + 1], x[L.X_W + 2]
+    primary_axis_torque(w0, w1, w2, nb[0], nb[1], nb[2], veh, cp, blk, a)
+    thrust = fn / max(nb[2], 0.5)  # its component along n_des is |F_des|
+    tz = 0.0
+    for i in range(3):  # yaw: what the three rotors make of (T, tau_x, tau_y)
+        mi = blk + RH_MINV + 3 * i
+        tz += cp[blk + RH_BZ + i] * (cp[mi] * thrust + cp[mi + 1] * a[0] + cp[mi + 2] * a[1])
+    out[L.CO_T] = thrust
+    out[L.CO_TAU] = a[0]
+    out[L.CO_TAU + 1] = a[1]
+    out[L.CO_TAU + 2] = tz
+    cs[CS_FTC_T] = thrust
+    for i in range(3):
+        out[L.CO_SA + i] = nb[i] - cp[blk + RH_N + i]  # the primary axis' error where rftc logs its manifold
+    out[L.CO_SP] = w0 - cp[blk + RH_W]  # the rates' error from the hover's
+    out[L.CO_SP + 1] = w1 - cp[blk + RH_W + 1]
+    out[L.CO_SP + 2] = w2 - cp[blk + RH_W + 2]
+
+
+@kernel
+def ftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
+    """One control step of ``ftc``; arguments as ``rftc_step``."""
+    mode = int(cs[CS_FTC_MODE])
+    if mode == 0 and int(veh[L.VEH_N_ROTORS]) == 4:
+        n_out = 0
+        lost = -1
+        for j in range(4):
+            if veh[L.VEH_OUT + j] != 0.0:
+                n_out += 1
+                lost = j
+        if n_out == 1 and cp[C_FTC_RH + lost * RH_SIZE + RH_VALID] != 0.0:
+            # the switch: the thrust the L1 law sent last seeds the circle's estimate; the integral starts at 0
+            # (what L1 learnt in the detection delay is the loss' transient, not a fault to carry)
+            mode = 1 + lost
+            cs[CS_FTC_MODE] = mode
+            cs[CS_FTC_T] = out[L.CO_T]
+    if mode == 0:
+        l1_step(x, t, ref, veh, cp, cs, h, wk, vw, out)
+    else:
+        _relaxed_hover(x, ref, veh, cp, cs, h, wk, vw, out, mode - 1)
+
+
+KEYS = {
+    "ftc_spin_max": key(
+        30.0, "float", lo=0.0, hi=1e3,
+        doc="ftc: the fastest spin a relaxed hover may have [rad/s]; below a MEMS gyro's range (2000 deg/s = "
+        "34.9 rad/s, sensors.gyro_range_dps). A 450-class quad without yaw drag needs about 25",
+    ),
+    "ftc_axis_gain": key(
+        0.0, "float", lo=0.0, lo_open=False,
+        doc="ftc: relaxed hover, k_n: the rate at which the primary axis is steered to n_bar [1/s]; "
+        "0 = ftc_rate_gain / AXIS_SEPARATION (5)",
+    ),
+    "ftc_rate_gain": key(
+        0.0, "float", lo=0.0, lo_open=False,
+        doc="ftc: relaxed hover, k_w: the body-rate loop's gain [1/s]; 0 = RATE_LAG (1.25) / (actuators.time_constant "
+        "+ sim.control_dt), at most 60",
+    ),
+    "ftc_kp_pos": key(
+        (2.0, 2.0, 6.0), "vec3", lo=0.0, lo_open=False,
+        doc="ftc: relaxed hover's position gain [1/s^2] (softer than se3_kp_pos: the spin axis turns slowly)",
+    ),
+    "ftc_kd_pos": key((2.5, 2.5, 4.5), "vec3", lo=0.0, lo_open=False, doc="ftc: relaxed hover's velocity gain [1/s]"),
+    "ftc_ki_pos": key(1.0, "float", lo=0.0, lo_open=False, doc="ftc: relaxed hover's position integral gain [1/s^3]"),
+    "ftc_integral_max": key(2.0, "float", lo=0.0, lo_open=False, doc="ftc: the bound of the integral term [m/s^2]"),
+    "ftc_tilt_max": key(0.5, "float", lo=0.0, hi=1.4, doc="ftc: the primary axis' largest tilt from the vertical [rad]"),
+}  # fmt: skip
+
+RATE_LAG = 1.25  # k_w (tau + h): the rate loop against the torque path's time scale
+RATE_CAP = 60.0  # [1/s]
+AXIS_SEPARATION = 5.0  # k_w / k_n
+
+
+def gains(c, control_dt: float, actuators) -> tuple[float, float]:
+    """(k_n, k_w) [1/s] of relaxed hover: as set, or from the torque path's lag (``KEYS``)."""
+    tau = actuators.time_constant if actuators is not None and actuators.model == "rotors" else 0.0
+    kw = c.ftc_rate_gain or min(RATE_CAP, RATE_LAG / (tau + control_dt))
+    return c.ftc_axis_gain or kw / AXIS_SEPARATION, kw
+
+
+@functools.lru_cache(maxsize=64)
+def _hover(vehicle, lost: int, f_min: float, f_max: float, spin_max: float):
+    return relaxed_hover.equilibrium(vehicle, lost, f_min, f_max, spin_max)
+
+
+def relaxed_hovers(vehicle, f_min: float, f_max: float, spin_max: float) -> tuple:
+    """Each rotor's relaxed hover (``relaxed_hover.equilibrium``, None where there is none) for a quadrotor. The
+    one without an upper thrust limit is the one with it wherever its thrusts are below f_max, so that a
+    campaign over the thrust-to-weight ratio computes each airframe's hovers once."""
+    out = []
+    for lost in range(4):
+        free = _hover(vehicle, lost, f_min, math.inf, spin_max)
+        out.append(free if free is not None and free.f.max() <= f_max else _hover(vehicle, lost, f_min, f_max, spin_max))
+    return tuple(out)
+
+
+def pack(c, cp, ctx) -> None:
+    """The L1-augmented SE(3) law's parameters, then relaxed hover's: its gains and, for a quadrotor with
+    rotors, each rotor's equilibrium."""
+    l1.pack(c, cp, ctx)
+    cp[C_FTC_KP : C_FTC_KP + 3] = c.ftc_kp_pos
+    cp[C_FTC_KD : C_FTC_KD + 3] = c.ftc_kd_pos
+    cp[C_FTC_KI] = c.ftc_ki_pos
+    cp[C_FTC_IMAX] = c.ftc_integral_max
+    cp[C_FTC_TILT] = math.tan(c.ftc_tilt_max)
+    cp[C_FTC_K_AXIS], cp[C_FTC_K_RATE] = gains(c, ctx.control_dt, ctx.actuators)
+    v, a = ctx.vehicle, ctx.actuators
+    if v.n_rotors != 4 or a is None or a.model != "rotors":
+        return
+    b = airframe.effectiveness(v)
+    gv = airframe.gyro_vectors(v)
+    for lost, eq in enumerate(relaxed_hovers(v, a.f_min, a.f_max(v), c.ftc_spin_max)):
+        if eq is None:
+            continue
+        blk = C_FTC_RH + lost * RH_SIZE
+        cp[blk + RH_VALID] = 1.0
+        cp[blk + RH_W : blk + RH_W + 3] = eq.omega
+        cp[blk + RH_N : blk + RH_N + 3] = eq.axis
+        cp[blk + RH_H : blk + RH_H + 3] = gv.T @ np.sqrt(eq.f)
+        cp[blk + RH_MINV : blk + RH_MINV + 9] = relaxed_hover.reduced_map(b, lost).ravel()
+        cp[blk + RH_BZ : blk + RH_BZ + 3] = np.delete(b[3], lost)
+
+
+LAW = Law(
+    name="ftc",
+    description="fault-tolerant for every fault here: L1 SE(3) for partial faults, the detector, relaxed hover "
+    "on three rotors (Mueller and D'Andrea 2014), reallocation for six or more",
+    step=ftc_step,
+    params=PARAMS,
+    state=STATE,
+    keys=KEYS,
+    pack=pack,
+    allocated=l1.l1_allocated,
+    outputs={"e_R": "s_a", "e_w": "s_p"},
+    rotor_loss=True,
+)

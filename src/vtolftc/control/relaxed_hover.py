@@ -1,0 +1,292 @@
+"""Relaxed hover: how a multirotor hovers on the rotors it has left, spinning, and how to hold it there.
+
+Computed once, at packing (NumPy and SciPy), for the law ``ftc`` (``vtolftc.control.ftc``) and for
+``vtolftc check``. The method is Mueller and D'Andrea's ("Stability and control of a quadrocopter
+despite the complete loss of one, two, or three propellers", ICRA 2014; "Relaxed hover solutions for
+multicopters: application to algorithmic redundancy and novel vehicles", IJRR 2016); the equations are
+written here in vtolftc's conventions (z up, body rates omega, thrust along body z, the rotors of
+``vtolftc.model.airframe``).
+
+**Equilibrium.** With rotor ``lost`` producing nothing, a relaxed hover is a constant body rate
+omega_bar about a body-fixed primary axis n_bar = omega_bar / |omega_bar| that points up in the earth
+frame, with constant rotor thrusts f_bar (the remaining rotors) such that
+
+    B_tau f_bar - omega_bar x (J omega_bar + h(f_bar)) - D(omega_bar) = 0      (7) with omega' = 0   (RH1)
+    (B_T f_bar) n_bar,z = m g                                                 (5) averaged over a turn (RH2)
+
+B_tau, B_T the torque and thrust rows of the effectiveness matrix, h(f) = sum_j g_j sqrt(f_j) the
+rotors' angular momentum (``airframe.gyro_vectors``; 0 without rotor inertia) and D the body's
+rotational drag (``vehicle.rate_drag_*``). The thrust's component across n_bar turns with the body
+and averages out: the centre of mass runs a circle of radius (B_T f_bar) |n_bar x e3| / (m |omega_bar|^2)
+(millimetres at the spin rates below). (RH1)-(RH2) are 4 equations in the 6 unknowns (f_bar, omega_bar);
+of that two-dimensional family vtolftc takes the solution with the least sum of squared thrusts
+(the most even thrusts, the least power) whose spin |omega_bar| does not exceed ``spin_max`` and
+whose thrusts lie within [f_min, f_max] (``equilibrium``; SLSQP). Without rotational drag the yaw
+torque of the remaining rotors must vanish by itself (the rotor opposite the lost one then makes the
+other two's sum); with drag the yaw torque is what the drag balances at the spin rate.
+
+**Stability.** The reduced attitude is (omega, n_x, n_y): the body rates and the first two body
+components of the desired primary axis n (a fixed earth direction seen from the body, n' = -omega x n,
+n_z = sqrt(1 - n_x^2 - n_y^2)). The law (``vtolftc.control.ftc``) sets the roll and pitch torques; the
+collective thrust is the position loop's, and the yaw torque is what the three rotors make of
+(T, tau_x, tau_y): yaw is given up. With the axis held, the spin settles by itself where the
+equilibrium is stable in yaw (``spin_rate`` > 0: a faster spin asks for more roll and pitch torque,
+which the three rotors make with less yaw torque). ``closed_loop`` linearises (7), the kinematics, the
+rotors' lag and a given law about the equilibrium (central differences) for its eigenvalues.
+
+**The bound.** The least thrust-to-weight ratio at which the airframe has a relaxed hover after losing
+the rotor at all: n max_j f_j / (m g) minimised over the family (RH1)-(RH2) (``tw_bound``). Below it
+no law holds the vehicle; above it the margin left for control is what the law flies on.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model import airframe
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """A relaxed hover after losing rotor ``lost`` (0-based).
+
+    Attributes:
+        lost: the rotor that makes nothing.
+        f: (n,) the rotor thrusts [N] (0 for ``lost``).
+        omega: (3,) the body rate [rad/s]; n = omega / |omega| the primary axis (body frame).
+        torque: (3,) B_tau f [N m], what the rotors make.
+        residual: the largest |RH1|, |RH2| at the solution [N m, N].
+    """
+
+    lost: int
+    f: np.ndarray
+    omega: np.ndarray
+    torque: np.ndarray
+    residual: float
+
+    @property
+    def axis(self) -> np.ndarray:
+        """n_bar: the primary axis, the unit body vector along omega_bar with n_z > 0 (it points up)."""
+        return self.omega / (math.copysign(1.0, self.omega[2]) * np.linalg.norm(self.omega))
+
+    @property
+    def spin(self) -> float:
+        return float(np.linalg.norm(self.omega))
+
+
+def _drag(vehicle, w: np.ndarray) -> np.ndarray:
+    k1 = np.asarray(vehicle.rate_drag_linear, dtype=float)
+    k2 = np.asarray(vehicle.rate_drag_quadratic, dtype=float)
+    return k1 * w + k2 * np.abs(w) * w
+
+
+def _momentum(gv: np.ndarray, f: np.ndarray) -> np.ndarray:
+    return gv.T @ np.sqrt(np.maximum(f, 0.0))
+
+
+def angular_acceleration(vehicle, b: np.ndarray, gv: np.ndarray, f: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """omega' of (7) with the rotors' gyroscopic torque and the rotational drag: J^-1 (B_tau f - omega x (J omega
+    + h(f)) - D(omega))."""
+    j = vehicle.J
+    return np.linalg.solve(j, b[1:4] @ f - np.cross(w, j @ w + _momentum(gv, f)) - _drag(vehicle, w))
+
+
+def residuals(vehicle, f: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """(RH1) [N m] and (RH2) [N] at the rotor thrusts ``f`` (n,) and the body rate ``w`` (3,)."""
+    b = airframe.effectiveness(vehicle)
+    tau = vehicle.J @ angular_acceleration(vehicle, b, airframe.gyro_vectors(vehicle), f, w)
+    nz = abs(w[2]) / max(float(np.linalg.norm(w)), 1e-300)  # the mean thrust lies along the axis that points up
+    return np.r_[tau, (b[0] @ f) * nz - vehicle.mass * vehicle.gravity]
+
+
+_GYRO_ITER = 8  # fixed-point passes for the rotors' angular momentum (a few percent of the torque at most)
+
+
+def _along(vehicle, b, gv, lost, nvec):
+    """For the primary axes ``nvec`` (k, 3; n_z > 0): every spin rate s (both signs) that solves (RH1)-(RH2)
+    with omega = s n, and the thrusts of the rotors left. Returns s (k, 2) (NaN where none) and f (k, 2, n-1).
+
+    For a given axis (RH1) is linear in the thrusts, f_R = B_tau,R^-1 (s^2 n x J n + D(s n) + s n x h(f)), so
+    the collective B_T f_R is a quadratic in s (the gyroscopic term by fixed-point passes) and (RH2) its root."""
+    tinv = np.linalg.inv(np.delete(b[1:4], lost, axis=1))  # torque -> the three rotors' thrusts
+    tr = np.delete(b[0], lost) @ tinv  # torque -> collective thrust
+    j = vehicle.J
+    k1 = np.asarray(vehicle.rate_drag_linear, dtype=float)
+    k2 = np.asarray(vehicle.rate_drag_quadratic, dtype=float)
+    mg = vehicle.mass * vehicle.gravity
+    nz = nvec[:, 2]
+    gyro = np.cross(nvec, nvec @ j.T)  # n x J n
+    ss = np.full((len(nvec), 2), np.nan)
+    ff = np.full((len(nvec), 2, b.shape[1] - 1), np.nan)
+    gr = np.delete(gv, lost, axis=0)
+    for col, sign in enumerate((1.0, -1.0)):
+        extra = np.zeros_like(nvec)  # s n x h(f) / s, from the last pass
+        s = np.full(len(nvec), np.nan)
+        for _ in range(_GYRO_ITER if gv.any() else 1):
+            c2 = gyro @ tr + sign * (k2 * np.abs(nvec) * nvec) @ tr
+            c1 = (k1 * nvec) @ tr + extra @ tr
+            # c2 s^2 + c1 s - mg / n_z = 0 with sign(s) = sign
+            disc = c1 * c1 + 4.0 * c2 * mg / nz
+            with np.errstate(invalid="ignore", divide="ignore"):
+                r1 = (-c1 + np.sqrt(disc)) / (2.0 * c2)
+                r2 = (-c1 - np.sqrt(disc)) / (2.0 * c2)
+                lin = mg / nz / c1
+            r1 = np.where(np.abs(c2) < 1e-300, lin, r1)
+            r2 = np.where(np.abs(c2) < 1e-300, np.nan, r2)
+            s = np.where(np.sign(r1) == sign, r1, np.where(np.sign(r2) == sign, r2, np.nan))
+            if not gv.any():
+                break
+            tau = s[:, None] ** 2 * gyro + _drag(vehicle, s[:, None] * nvec) + s[:, None] * extra
+            f = np.maximum(np.nan_to_num(tau @ tinv.T), 0.0)
+            extra = np.cross(nvec, np.sqrt(f) @ gr)
+        tau = s[:, None] ** 2 * gyro + _drag(vehicle, s[:, None] * nvec) + s[:, None] * extra
+        ss[:, col] = s
+        ff[:, col] = tau @ tinv.T
+    return ss, ff
+
+
+def _axes(polar: np.ndarray, azimuth: np.ndarray) -> np.ndarray:
+    return np.stack([np.sin(polar) * np.cos(azimuth), np.sin(polar) * np.sin(azimuth), np.cos(polar)], axis=-1)
+
+
+_RESTARTS = 4
+
+
+def _simplex(y: np.ndarray) -> np.ndarray:
+    """A small simplex about (polar, azimuth) ``y`` (its first grid cell's size)."""
+    return np.array([y, y + [0.01, 0.0], y + [0.0, 0.035]])
+
+
+def _search(vehicle, lost, f_min, f_max, spin_max, cost):
+    """The axis (polar, azimuth) and spin of the family (RH1)-(RH2) that minimise ``cost(f)`` (k, n-1) -> (k,)
+    with the thrusts in [f_min, f_max] and |s| <= spin_max: a grid of axes, then Nelder-Mead from its best."""
+    from scipy.optimize import minimize
+
+    b = airframe.effectiveness(vehicle)
+    gv = airframe.gyro_vectors(vehicle)
+    fh = vehicle.mass * vehicle.gravity / (b.shape[1] - 1)
+
+    def score(pol, az):
+        with np.errstate(invalid="ignore", over="ignore"):  # axes without a solution give NaN, dropped below
+            s, f = _along(vehicle, b, gv, lost, _axes(pol, az))
+        bad = np.isnan(s) | (np.abs(s) > spin_max) | np.any(f < f_min - 1e-9 * fh, axis=2)
+        bad |= np.any(f > f_max + 1e-9 * fh, axis=2)
+        c = np.where(bad, np.inf, cost(np.nan_to_num(f)))
+        k = np.argmin(c, axis=1)
+        i = np.arange(len(k))
+        return c[i, k], s[i, k], f[i, k]
+
+    pol, az = np.meshgrid(np.linspace(1e-3, 1.4, 141), np.linspace(0.0, 2.0 * math.pi, 181))
+    c, s, f = score(pol.ravel(), az.ravel())
+    i = int(np.argmin(c))
+    if not np.isfinite(c[i]):
+        return None
+    start = np.array([pol.ravel()[i], az.ravel()[i]])
+    y, best = start, c[i]
+    for _ in range(_RESTARTS):  # the optimum often lies on the spin bound, where a simplex stalls: restart it
+        r = minimize(lambda z: score(np.array([z[0]]), np.array([z[1]]))[0][0], y, method="Nelder-Mead",
+                     options={"xatol": 1e-12, "fatol": 0.0, "maxiter": 400, "initial_simplex": _simplex(y)})  # fmt: skip
+        if not (np.isfinite(r.fun) and r.fun <= best):
+            break
+        done = best - r.fun <= 1e-15 * max(best, 1.0)
+        y, best = r.x, r.fun
+        if done:
+            break
+    c, s, f = score(np.array([y[0]]), np.array([y[1]]))
+    return float(c[0]), float(s[0]) * _axes(y[0], y[1]), f[0]
+
+
+def equilibrium(vehicle, lost: int, f_min: float, f_max: float, spin_max: float) -> Equilibrium | None:
+    """The relaxed hover of ``vehicle`` after losing rotor ``lost`` (0-based), or None if it has none with
+    thrusts in [f_min, f_max] and a spin rate of at most ``spin_max`` [rad/s] (see the module's doc)."""
+    if vehicle.n_rotors != 4:
+        raise ValueError("a relaxed hover on three rotors needs a quadrotor")
+    best = _search(vehicle, lost, f_min, f_max, spin_max, lambda f: np.sum(f * f, axis=-1))
+    if best is None:
+        return None
+    _, w, fr = best
+    f = np.insert(fr, lost, 0.0)
+    b = airframe.effectiveness(vehicle)
+    return Equilibrium(lost, f, w, b[1:4] @ f, float(np.max(np.abs(residuals(vehicle, f, w)))))
+
+
+def tw_bound(vehicle, lost: int, f_min: float, spin_max: float) -> float:
+    """The least thrust-to-weight ratio n f_max / (m g) at which a relaxed hover exists after losing rotor
+    ``lost`` with a spin of at most ``spin_max`` (inf if none at all)."""
+    best = _search(vehicle, lost, f_min, math.inf, spin_max, lambda f: np.max(f, axis=-1))
+    if best is None:
+        return math.inf
+    return float(4 * best[2].max() / (vehicle.mass * vehicle.gravity))
+
+
+def reduced_map(b: np.ndarray, lost: int) -> np.ndarray:
+    """M^-1 (3, 3): [T, tau_x, tau_y] -> the thrusts of the three remaining rotors (in their order)."""
+    m = np.delete(b[0:3], lost, axis=1)
+    return np.linalg.inv(m)
+
+
+def yaw_balance(vehicle, lost: int, nvec: np.ndarray, spin: float) -> float:
+    """J_zz omega_z' [N m] with the primary axis held at ``nvec`` (body, unit, n_z > 0) and the spin ``spin``
+    [rad/s] along it: the rotors make the roll and pitch torque that holds omega = spin n (RH1's x, y rows) and
+    the thrust of (RH2); yaw is what the three rotors then make, less what the spin needs. Zero at the
+    equilibrium; its slope in the spin, negative, is why the spin settles by itself (``spin_rate``)."""
+    b = airframe.effectiveness(vehicle)
+    gv = airframe.gyro_vectors(vehicle)
+    j = vehicle.J
+    w = spin * np.asarray(nvec, dtype=float)
+    mg = vehicle.mass * vehicle.gravity
+    minv = reduced_map(b, lost)
+    f = np.zeros(4)
+    for _ in range(_GYRO_ITER if gv.any() else 1):
+        need = np.cross(w, j @ w + _momentum(gv, f)) + _drag(vehicle, w)
+        f = np.insert(minv @ np.r_[mg / nvec[2], need[0:2]], lost, 0.0)
+    need = np.cross(w, j @ w + _momentum(gv, f)) + _drag(vehicle, w)
+    return float(b[3] @ f - need[2])
+
+
+def spin_rate(vehicle, eq: Equilibrium) -> float:
+    """The rate [1/s] at which a spin error decays with the primary axis held at n_bar: -(d yaw_balance / d s)
+    / J_zz about the equilibrium (negative: the spin runs away, and a law must hold it)."""
+    n0 = eq.axis
+    s0 = float(eq.omega @ n0)
+    e = 1e-5 * max(abs(s0), 1.0)
+    slope = (yaw_balance(vehicle, eq.lost, n0, s0 + e) - yaw_balance(vehicle, eq.lost, n0, s0 - e)) / (2 * e)
+    return -slope / vehicle.J[2, 2]
+
+
+def closed_loop(vehicle, eq: Equilibrium, torque, time_constant: float) -> np.ndarray:
+    """The Jacobian (8, 8) of relaxed hover's attitude closed loop about ``eq``: state (omega (3), n_x, n_y, the
+    three remaining rotors' thrusts), n the desired primary axis seen from the body (the earth direction
+    held), the rotors first-order lags of ``time_constant`` [s] (none at 0: their rows are then the
+    commands'). ``torque(omega, n) -> (tau_x, tau_y)`` is the law's roll and pitch torque; the collective
+    thrust is m g / n_z; the rotors follow through ``reduced_map``. Its eigenvalues say whether the law
+    holds the equilibrium (all real parts negative)."""
+    b = airframe.effectiveness(vehicle)
+    gv = airframe.gyro_vectors(vehicle)
+    minv = reduced_map(b, eq.lost)
+    mg = vehicle.mass * vehicle.gravity
+
+    def command(w, n):
+        tx, ty = torque(w, n)
+        return minv @ np.array([mg / n[2], tx, ty])
+
+    def deriv(z):
+        w = z[0:3]
+        nz = math.sqrt(max(1.0 - z[3] ** 2 - z[4] ** 2, 0.0))
+        n = np.array([z[3], z[4], nz])
+        fa = z[5:8] if time_constant > 0.0 else command(w, n)
+        wd = angular_acceleration(vehicle, b, gv, np.insert(fa, eq.lost, 0.0), w)
+        fd = (command(w, n) - z[5:8]) / time_constant if time_constant > 0.0 else -z[5:8]
+        return np.r_[wd, -np.cross(w, n)[0:2], fd]
+
+    z0 = np.r_[eq.omega, eq.axis[0:2], np.delete(eq.f, eq.lost)]
+    steps = np.r_[[1e-6 * max(eq.spin, 1.0)] * 3, [1e-7] * 2, [1e-6 * max(eq.f.max(), 1.0)] * 3]
+    a = np.zeros((8, 8))
+    for i in range(8):
+        d = np.zeros(8)
+        d[i] = steps[i]
+        a[:, i] = (deriv(z0 + d) - deriv(z0 - d)) / (2 * steps[i])
+    return a

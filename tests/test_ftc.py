@@ -1,0 +1,248 @@
+"""ftc: a rotor lost completely, detected, isolated and flown on (relaxed hover on three rotors, reallocation on
+six); the relaxed hover's equilibrium against a hand computation, its stability, the bounds `check` prints."""
+
+import math
+
+import numpy as np
+import pytest
+
+from vtolftc import Controller, load_scenario, simulate
+from vtolftc.control import ftc, relaxed_hover
+from vtolftc.model import airframe
+from vtolftc.model.actuators import ALLOC_WORK, allocate_matrix
+from vtolftc.sim.packing import pack_vehicle
+from vtolftc.studies import rotor_loss
+
+LOST = ['"lost"', '"ok"', '"ok"', '"ok"']
+
+
+def _mode(j: int, n: int = 4) -> str:
+    modes = ['"ok"'] * n
+    modes[j] = '"lost"'
+    return "faults.rotor_mode=[" + ",".join(modes) + "]"
+
+
+def _after_loss(res, scn):
+    """Over the run after the first onset: the lowest altitude below the reference [m], the rotor commands' range."""
+    t = res.time
+    a = t >= scn.faults.first_onset()
+    dz = float((res["p"][a, 2] - res["p_r"][a, 2]).min())
+    cmd = res["rotor_cmd"][a]
+    return dz, float(cmd.min()), float(cmd.max())
+
+
+# ---- the equilibrium -------------------------------------------------------------------------
+
+
+def test_equilibrium_without_drag_is_the_hand_computed_one():
+    """The x-quad of rotor-loss without yaw drag, rotor 1 (front right) lost. By symmetry f2 = f4 = a, f3 = b and
+    n_x = n_y; no drag: the yaw torque C (b - 2a) must vanish, b = 2a; (RH2): 4 a n_z = m g; (RH1)'s roll row:
+    (J_z - J_p) s^2 n_z n_y = tau_x = -c b (c = D / sqrt 2), at the spin bound s (the least squared thrusts
+    want the least tilt, the fastest spin). A fixed point in n_z, computed here by hand."""
+    v = load_scenario("rotor-loss", ["vehicle.rate_drag_linear=[0,0,0]"]).vehicle
+    s_max = 30.0
+    c = v.arm / math.sqrt(2.0)
+    jp, jz = v.J[0, 0], v.J[2, 2]
+    mg = v.mass * v.gravity
+    nz = 1.0
+    for _ in range(100):
+        nx = -c * mg / (2.0 * (jz - jp) * s_max**2 * nz**2)
+        nz = math.sqrt(1.0 - 2.0 * nx * nx)
+    a = mg / (4.0 * nz)
+    eq = relaxed_hover.equilibrium(v, 0, 0.0, 5.2115625, s_max)
+    np.testing.assert_allclose(eq.f, [0.0, a, 2.0 * a, a], rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(eq.axis, [nx, nx, nz], atol=1e-6)
+    assert abs(abs(eq.spin) - s_max) < 1e-6 and eq.residual < 1e-9
+
+
+@pytest.mark.parametrize(
+    "preset, sets",
+    [
+        ("rotor-loss", []),
+        ("hummingbird-rotor-loss", []),
+        ("rotor-loss", ["vehicle.layout=plus", "vehicle.rotor_inertia=3e-5", "vehicle.thrust_coefficient=1.2e-5"]),
+        ("rotor-loss", ["vehicle.rate_drag_linear=[0,0,0]", "vehicle.rate_drag_quadratic=[0,0,2e-4]"]),
+    ],
+)
+def test_equilibrium_solves_the_hover_equations_within_the_limits(preset, sets):
+    """Yaw drag, rotor inertia (the gyroscopic torque), quadratic drag, the plus layout: for every rotor, (7) with
+    omega' = 0 and the averaged (5) hold at the equilibrium, the spin is within its bound and the thrusts within
+    [f_min, f_max]; the rotor lost makes nothing."""
+    scn = load_scenario(preset, sets)
+    v, act = scn.vehicle, scn.actuators
+    f_max = act.f_max(v)
+    for lost in range(4):
+        eq = relaxed_hover.equilibrium(v, lost, act.f_min, f_max, 30.0)
+        r = relaxed_hover.residuals(v, eq.f, eq.omega)
+        assert np.abs(r).max() < 1e-8 * v.mass * v.gravity
+        assert eq.f[lost] == 0.0 and eq.spin <= 30.0 + 1e-9
+        assert np.all(eq.f >= act.f_min - 1e-12) and np.all(eq.f <= f_max + 1e-12)
+        assert eq.axis[2] > 0.9
+
+
+def test_the_thrust_to_weight_bounds():
+    """The spin-up bound of a quadrotor (plus or x) is 2: with no roll or pitch torque only the pair whose torques
+    cancel carries thrust. The hover bound: a relaxed hover exists just above it, none just below."""
+    for layout in ("x", "plus"):
+        v = load_scenario("rotor-loss", [f"vehicle.layout={layout}"]).vehicle
+        for lost in range(4):
+            assert rotor_loss.spin_up_bound(v, lost) == pytest.approx(2.0, rel=1e-9)
+    v = load_scenario("rotor-loss").vehicle
+    bound = relaxed_hover.tw_bound(v, 0, 0.0, 30.0)
+    hover = v.mass * v.gravity / 4
+    assert 1.0 < bound < 2.0
+    assert relaxed_hover.equilibrium(v, 0, 0.0, 1.01 * bound * hover, 30.0) is not None
+    assert relaxed_hover.equilibrium(v, 0, 0.0, 0.99 * bound * hover, 30.0) is None
+
+
+@pytest.mark.parametrize("preset", ["rotor-loss", "airframe-fault", "hummingbird-fault", "quad-rotor-fault-sized"])
+def test_ftcs_attitude_loop_is_stable_about_every_rotors_hover(preset):
+    """Each preset quadrotor with rotors: ftc's attitude loop, linearised about each rotor's relaxed hover with the
+    rotors' lag, has every eigenvalue in the left half-plane, and the spin settles by itself with the axis held."""
+    scn = load_scenario(preset, ["vehicle.rate_drag_linear=[0,0,2.75e-3]"])
+    rows, spin_up = rotor_loss.of_scenario(scn)
+    for h in rows:
+        assert h.exists and h.eig_max < -0.5 and h.spin_rate > 0.1, h
+    text = "\n".join(rotor_loss.lines(scn, (rows, spin_up)))
+    assert text.count("survivable") == 4 and "not survivable" not in text
+
+
+def test_check_says_the_crazyflie_cannot_survive_a_rotor_loss():
+    """crazyflie-fault has T/W 1.95, below the spin-up bound 2 and with no relaxed hover at a spin the law allows:
+    `check` says so, for every rotor."""
+    scn = load_scenario("crazyflie-fault")
+    rows, spin_up = rotor_loss.of_scenario(scn)
+    assert not any(h.exists for h in rows) and min(spin_up) == pytest.approx(2.0)
+    assert "\n".join(rotor_loss.lines(scn, (rows, spin_up))).count("not survivable") == 4
+
+
+# ---- flying it -------------------------------------------------------------------------------
+
+
+ROTOR_LOSS_PRESETS = [
+    ("rotor-loss", 0.2),
+    ("rotor-loss-circle", 0.2),
+    ("rotor-loss-noisy", 0.35),
+    ("hummingbird-rotor-loss", 0.2),
+    ("hexa-rotor-loss", 0.2),
+]
+
+
+@pytest.mark.parametrize("preset, rms", ROTOR_LOSS_PRESETS)
+def test_ftc_flies_through_a_rotor_loss(preset, rms):
+    """The issue's numbers: completed; settled RMS below 0.2 m (0.35 m noisy); peak after the loss below 1.5 m;
+    never more than 1 m below the reference; the rotor commands within their limits; the lost rotor named
+    within 0.1 s."""
+    scn = load_scenario(preset)
+    res = simulate(scn)
+    m = res.metrics()
+    assert m["status"] == "completed"
+    assert m["pos_err_rms_settled"] < rms and m["pos_err_peak_after_fault"] < 1.5
+    dz, lo, hi = _after_loss(res, scn)
+    assert dz > -1.0 and lo >= scn.actuators.f_min and hi <= scn.actuators.f_max(scn.vehicle) + 1e-12
+    lost = [j + 1 for j, mode in enumerate(scn.faults.rotor_mode) if mode == "lost"]
+    assert m["fdi_rotors"] == lost and 0.0 < m["fdi_delay_s"] < 0.1 and m["rotor_isolation"] == "detection"
+
+
+@pytest.mark.parametrize(
+    "sets",
+    [
+        ["vehicle.layout=plus", _mode(3), "vehicle.rate_drag_linear=[0,0,0]"],  # plus, no yaw drag, rotor 4
+        ["vehicle.mass=1.4", "vehicle.inertia=[0.012,0.012,0.021]", "vehicle.arm=0.3", _mode(1), "faults.onset=17.71"],
+        ["actuators.thrust_to_weight=3.3", "actuators.time_constant=0.045", _mode(2), "faults.onset=6.2"],
+        ["vehicle.rotor_inertia=2e-5", "vehicle.thrust_coefficient=1e-5", "controller.model_mass=0.93"],
+    ],
+    ids=["plus-no-drag", "heavier-frame", "slower-rotors", "rotor-inertia-mass-error"],
+)
+def test_ftc_flies_through_a_rotor_loss_no_preset_names(sets):
+    scn = load_scenario("rotor-loss", sets)
+    res = simulate(scn)
+    m = res.metrics()
+    assert m["status"] == "completed" and m["pos_err_rms_settled"] < 0.05 and m["pos_err_peak_after_fault"] < 1.5
+    assert _after_loss(res, scn)[0] > -1.0
+
+
+def test_relaxed_hover_settles_at_the_computed_equilibrium():
+    """Started in rotor-loss's relaxed hover (its spin, the primary axis up), ftc stays there: the spin within
+    0.5 % of omega_bar and the primary axis within 0.005 of n_bar over the last 5 s. Not without taking the
+    circle the centre of mass runs out of the position error (``ftc._circle``): left in, it settles elsewhere."""
+    base = load_scenario("rotor-loss")
+    eq = ftc.relaxed_hovers(base.vehicle, 0.0, base.actuators.f_max(base.vehicle), 30.0)[0]
+    n = eq.axis
+    euler = [math.atan2(n[1], n[2]), -math.asin(n[0]), 0.0]  # R^T e3 = n_bar: the axis points up
+    scn = load_scenario("rotor-loss", ["faults.onset=0", "actuators.isolate=onset", "fdi.model=off", "sim.t_final=12",
+                                       f"initial.euler={euler}", f"initial.omega={eq.omega.tolist()}"])  # fmt: skip
+    res = simulate(scn)
+    late = res.time >= 7.0
+    w = res["omega"][late]
+    assert np.abs(w - eq.omega).max() < 0.005 * eq.spin
+    assert np.abs(res["s_a"][late]).max() < 0.005  # n - n_bar, as the law logs it
+    assert res.metrics()["rotor_isolation"] == "oracle"
+
+
+def test_the_integral_term_carries_a_mass_error():
+    """The law's mass 12 % above the vehicle's: relaxed hover settles on its reference with the integral term, and
+    stays about (delta m) g / (m k_p,z) off without it."""
+    sets = ["controller.model_mass=0.95"]
+    with_i = simulate(load_scenario("rotor-loss", sets)).metrics()["pos_err_rms_settled"]
+    without = simulate(load_scenario("rotor-loss", [*sets, "controller.ftc_ki_pos=0"])).metrics()["pos_err_rms_settled"]
+    assert with_i < 0.02 and without > 0.1
+
+
+@pytest.mark.parametrize("name", ["rftc", "se3", "l1", "indi", "pid"])
+def test_every_other_law_loses_the_vehicle(name):
+    m = simulate(load_scenario("rotor-loss"), name).metrics()
+    assert m["status"] != "completed" or m["pos_err_peak_after_fault"] > 10.0
+
+
+def test_ftc_without_a_rotor_loss_is_l1_to_the_last_bit():
+    """Partial faults only (quad-rotor-fault-sized: a rotor losing 40 % plus a bias, the wind (47)): the detector
+    runs for ftc and names nothing, and ftc flies the L1-augmented SE(3) law's flight exactly."""
+    scn = load_scenario("quad-rotor-fault-sized", ["sim.t_final=30"])
+    a, b = simulate(scn, "ftc"), simulate(scn, "l1")
+    assert a.metrics()["fdi_detected_t"] is None and "fdi_detected_t" not in b.metrics()
+    assert np.array_equal(a.log, b.log)
+
+
+def test_the_detector_is_on_for_ftc_and_its_oracle_without_it():
+    """fdi.model = 'auto' runs the detector for ftc only; with it off, ftc's quadrotor loses its rotor at the
+    fault's onset (the oracle, named so in the metrics) and still flies on."""
+    on = load_scenario("rotor-loss")
+    assert on.fdi_on() and on.isolates_at_detection() and not on.with_controller("l1").fdi_on()
+    assert not on.with_controller("l1").isolates()  # a quadrotor under another law keeps commanding the rotor
+    m = simulate(load_scenario("rotor-loss", ["fdi.model=off"])).metrics()
+    assert m["rotor_isolation"] == "oracle" and m["status"] == "completed" and "fdi_detected_t" not in m
+
+
+def test_a_rotor_loss_stepped_through_the_api_is_the_simulators_bit_for_bit():
+    """The logged states of a rotor-loss run fed to Controller.step one by one: the detector, the switch and relaxed
+    hover give the logged commands exactly; the controller says which rotor it found, when."""
+    scn = load_scenario("rotor-loss", ["faults.onset=2", "sim.t_final=4", "sim.log_dt=1e-3", "metrics.settle_time=1"])
+    log = simulate(scn)
+    ctrl = Controller.from_scenario(scn)
+    states = np.column_stack([log["p"], log["v"], log["q"], log["omega"]])
+    got = np.array([np.concatenate([[c.thrust], c.torque, c.rotor_thrusts])
+                    for c in (ctrl.step(t, s) for t, s in zip(log.time, states, strict=True))])  # fmt: skip
+    want = np.column_stack([log["T_n"], log["tau_n"], log["rotor_cmd"]])
+    assert np.array_equal(got, want)
+    assert ctrl.detected == [(1, pytest.approx(log.metrics()["fdi_detected_t"]))]
+    ctrl.reset()
+    assert ctrl.detected == []
+
+
+def test_three_rotors_make_a_wrench_whose_yaw_is_theirs_without_a_cut():
+    """The allocator with rotor 1 out: a wrench whose yaw is what the three rotors make of its thrust, roll and
+    pitch (as ftc asks) is made exactly and is not a cut; one asking for another yaw is cut, yaw last."""
+    scn = load_scenario("rotor-loss")
+    veh = pack_vehicle(scn.vehicle, scn.actuators, True)
+    b = airframe.effectiveness(scn.vehicle)
+    fr = np.array([2.5, 3.1, 2.7])
+    w = np.delete(b, 0, axis=1) @ fr
+    fixed = np.full(8, np.nan)
+    fixed[0] = 0.0
+    f, un, work = np.zeros(8), np.zeros(4), np.empty(ALLOC_WORK)
+    f_max = scn.actuators.f_max(scn.vehicle)
+    assert not allocate_matrix(w[0], w[1:4].copy(), veh, fixed, 0.0, f_max, f, un, work)
+    np.testing.assert_allclose(f[:4], [0.0, *fr], atol=1e-9)
+    assert allocate_matrix(w[0], np.array([w[1], w[2], w[3] + 0.05]), veh, fixed, 0.0, f_max, f, un, work)
+    assert abs(un[3]) > 0.04 and np.abs(un[:3]).max() < 1e-3

@@ -139,7 +139,8 @@ def test_ftc_flies_through_a_rotor_loss(preset, rms):
     assert m["status"] == "completed"
     assert m["pos_err_rms_settled"] < rms and m["pos_err_peak_after_fault"] < 1.5
     dz, lo, hi = _after_loss(res, scn)
-    assert dz > -1.0 and lo >= scn.actuators.f_min and hi <= scn.actuators.f_max(scn.vehicle) + 1e-12
+    assert m["alt_drop_max_after_fault"] < 1.0 and m["alt_drop_max_after_fault"] >= -dz - 1e-12  # every step vs the log
+    assert lo >= scn.actuators.f_min and hi <= scn.actuators.f_max(scn.vehicle) + 1e-12
     lost = [j + 1 for j, mode in enumerate(scn.faults.rotor_mode) if mode == "lost"]
     assert m["fdi_rotors"] == lost and 0.0 < m["fdi_delay_s"] < 0.1 and m["rotor_isolation"] == "detection"
 
@@ -159,7 +160,7 @@ def test_ftc_flies_through_a_rotor_loss_no_preset_names(sets):
     res = simulate(scn)
     m = res.metrics()
     assert m["status"] == "completed" and m["pos_err_rms_settled"] < 0.05 and m["pos_err_peak_after_fault"] < 1.5
-    assert _after_loss(res, scn)[0] > -1.0
+    assert m["alt_drop_max_after_fault"] < 1.0
 
 
 def test_relaxed_hover_settles_at_the_computed_equilibrium():
@@ -178,6 +179,16 @@ def test_relaxed_hover_settles_at_the_computed_equilibrium():
     assert np.abs(w - eq.omega).max() < 0.005 * eq.spin
     assert np.abs(res["s_a"][late]).max() < 0.005  # n - n_bar, as the law logs it
     assert res.metrics()["rotor_isolation"] == "oracle"
+
+
+def test_the_altitude_drop_is_the_logs_lowest_point_below_the_reference():
+    """alt_drop_max_after_fault, kept at every integration step, against the log at every step."""
+    scn = load_scenario("rotor-loss", ["actuators.thrust_to_weight=2.0", "sim.log_dt=1e-3", "sim.t_final=14"])
+    res = simulate(scn)
+    a = res.time >= scn.faults.first_onset()
+    want = float((res["p_r"][a, 2] - res["p"][a, 2]).max())
+    assert want > 1.0 and res.metrics()["alt_drop_max_after_fault"] == pytest.approx(want, abs=1e-6)
+    assert simulate(load_scenario("rotor-loss", ["faults.onset=50"])).metrics()["alt_drop_max_after_fault"] is None
 
 
 def test_the_integral_term_carries_a_mass_error():
@@ -246,3 +257,45 @@ def test_three_rotors_make_a_wrench_whose_yaw_is_theirs_without_a_cut():
     np.testing.assert_allclose(f[:4], [0.0, *fr], atol=1e-9)
     assert allocate_matrix(w[0], np.array([w[1], w[2], w[3] + 0.05]), veh, fixed, 0.0, f_max, f, un, work)
     assert abs(un[3]) > 0.04 and np.abs(un[:3]).max() < 1e-3
+
+
+# ---- the offline replay and check ------------------------------------------------------------
+
+
+def test_the_replay_of_a_saved_run_finds_what_the_detector_found_in_flight(tmp_path, capsys):
+    """`vtolftc fdi RUN_DIR` over a rotor-loss run logged at every control step: rotor 1 at the very time the
+    detector named it in flight (exact sensors); with a threshold above what the loss showed, nothing; a run
+    logged more coarsely and a key that is not the detector's are one-line errors."""
+    from vtolftc.cli import main
+    from vtolftc.errors import ConfigError
+    from vtolftc.studies.fdi_replay import replay
+
+    scn = load_scenario("rotor-loss", ["faults.onset=2", "sim.t_final=3", "sim.log_dt=1e-3", "metrics.settle_time=0.5"])
+    res = simulate(scn)
+    res.save(tmp_path / "run", formats=())
+    r = replay(tmp_path / "run")
+    assert r.detections == [(1, res.metrics()["fdi_detected_t"])] and r.exact and r.first_loss == 2.0
+    assert r.peak_share > scn.fdi.loss_threshold
+    high = replay(tmp_path / "run", [f"fdi.loss_threshold={min(r.peak_share + 0.05, 2.0)}"])
+    assert high.detections == [] and high.peak_share < high.threshold
+    assert main(["fdi", str(tmp_path / "run")]) == 0
+    assert "rotor 1 detected at t = 2.056 s, 0.056 s after the first complete loss" in capsys.readouterr().out
+    with pytest.raises(ConfigError, match="an \\[fdi\\] key"):
+        replay(tmp_path / "run", ["sim.dt=1e-4"])
+    simulate(load_scenario("rotor-loss", ["faults.onset=2", "sim.t_final=3", "metrics.settle_time=0.5"])).save(
+        tmp_path / "coarse", formats=())
+    with pytest.raises(ConfigError, match="sim.log_dt=0.001"):
+        replay(tmp_path / "coarse")
+
+
+def test_check_json_has_each_rotors_relaxed_hover(capsys):
+    import json
+
+    from vtolftc.cli import main
+
+    assert main(["check", "rotor-loss", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    rows = doc["relaxed_hover"]
+    assert [r["rotor"] for r in rows] == [1, 2, 3, 4] and all(r["exists"] for r in rows)
+    assert all(r["tw_spin_up"] == pytest.approx(2.0) and 1.5 < r["tw_bound"] < 1.6 for r in rows)
+    assert all(abs(abs(r["spin"]) - 30.0) < 1e-6 and r["eig_max"] < 0 for r in rows)

@@ -4,7 +4,7 @@ and motor lag): the adapter against RotorPy's SE3Control, and the paper's law fl
 import numpy as np
 import pytest
 
-from vtolftc import ConfigError
+from vtolftc import ConfigError, load_scenario
 from vtolftc.errors import ConfigTypeError
 
 pytest.importorskip("rotorpy")
@@ -200,3 +200,29 @@ def test_a_hexacopter_in_rotorpys_environment_holds_position_and_yaw_through_a_l
     assert np.all(res["control"]["cmd_motor_speeds"][t >= 0.51, 1] == 0.0)  # rotor 2 commanded nothing
     assert e[t >= 0.5].max() > 1e-3  # the loss was felt
     assert e[t >= 0.5].max() < 0.05 and e[-1] < 0.01 and abs(yaw[-1]) < 0.01
+
+
+def test_ftc_survives_a_rotor_lost_inside_rotorpy():
+    """RotorPy's hummingbird, its own vehicle and rotor model (FaultyMultirotor: rotor 1 makes nothing from 3 s),
+    hovering at 2 m: ftc's detector names rotor 1 within 0.1 s from the states RotorPy hands it and the commands it
+    sent, and relaxed hover holds the vehicle within 0.6 m of its hover point to the end, 0.1 m from 10 s. RotorPy's
+    rotor drag damps the spin (it settles near 16 rad/s, not the 29 the law's model of the airframe, without yaw
+    drag, predicts): the law holds the vehicle through that model error, and the spin shows yaw is given up."""
+    from vtolftc.integrations.rotorpy import FaultyMultirotor
+
+    qp = HUMMINGBIRD
+    faults = load_scenario("rotor-loss", ["faults.onset=3.0"]).faults
+    hover = np.sqrt(qp["mass"] * 9.81 / 4 / qp["k_eta"])
+    x0 = {"x": np.array([0.0, 0.0, 2.0]), "v": np.zeros(3), "q": np.array([0, 0, 0, 1.0]), "w": np.zeros(3),
+          "wind": np.zeros(3), "rotor_speeds": np.full(4, hover)}  # fmt: skip
+    ctrl = RotorPyController(qp, "ftc", 1 / RATE)
+    env = Environment(vehicle=FaultyMultirotor(qp, faults, initial_state=x0), controller=ctrl,
+                      trajectory=HoverTraj(x0=np.array([0.0, 0.0, 2.0])), sim_rate=RATE)  # fmt: skip
+    res = env.run(t_final=12.0, plot=False, verbose=False)
+    assert res["exit"].name == "TIMEOUT"
+    (rotor, t_det), *others = ctrl.controller.detected
+    assert rotor == 1 and not others and 3.0 < t_det < 3.1
+    t = res["time"]
+    e = np.linalg.norm(res["state"]["x"] - res["flat"]["x"], axis=1)
+    assert e[t >= 3.0].max() < 0.6 and e[t >= 10.0].max() < 0.1
+    assert np.abs(res["state"]["w"][t >= 6.0, 2]).min() > 10.0  # it spins: yaw given up

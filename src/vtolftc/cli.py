@@ -2,6 +2,7 @@
 
     vtolftc run SCENARIO [--controller NAME] [--set k=v ...] [--out DIR] [--no-plots]
     vtolftc check SCENARIO [--set k=v ...] [--json]
+    vtolftc fdi RUN_DIR [--set fdi.k=v ...] [--json]
     vtolftc reproduce [--out DIR]
     vtolftc compare SCENARIO [--controllers A,B,...] [--set k=v ...] [--out DIR]
 
@@ -104,6 +105,13 @@ def _parser() -> argparse.ArgumentParser:
     rr = sub.add_parser("report", help="a one-page REPORT.md for a saved run folder")
     rr.add_argument("run_dir", help="a folder written by `vtolftc run`")
 
+    fd = sub.add_parser("fdi", help="replay the rotor-loss detector [fdi] over a saved run's logged rates and rotor "
+                        "commands: which rotors it names, when")  # fmt: skip
+    fd.add_argument("run_dir", metavar="RUN_DIR", help="a run folder logged at every control step (sim.log_dt = "
+                    "sim.control_dt)")  # fmt: skip
+    fd.add_argument("--set", action="append", default=[], metavar="fdi.KEY=VALUE",
+                    help="replay with another [fdi] setting, e.g. fdi.loss_threshold=0.9 (repeatable)")  # fmt: skip
+    fd.add_argument("--json", action="store_true", help="print the result as JSON")
     c = sub.add_parser("check", help="evaluate the paper's conditions for a scenario (or another law's own checks)")
     c.add_argument("scenario")
     c.add_argument("--controller", default=None,
@@ -543,6 +551,14 @@ def cmd_animate(args, stop: StopFlag) -> int:
     return EXIT_OK
 
 
+def cmd_fdi(args, stop: StopFlag) -> int:
+    from .studies.fdi_replay import replay
+
+    r = replay(args.run_dir, args.set)
+    print(json.dumps(r.as_dict(), indent=2) if args.json else "\n".join(r.lines()))
+    return EXIT_OK
+
+
 def cmd_plot(args, stop: StopFlag) -> int:
     from .base.outputs import OutputFolder
     from .io import plots
@@ -663,6 +679,7 @@ def main(argv: list[str] | None = None) -> int:
         "report": cmd_report,
         "animate": cmd_animate,
         "plot": cmd_plot,
+        "fdi": cmd_fdi,
         "presets": cmd_presets,
         "show": cmd_show,
         "keys": cmd_keys,

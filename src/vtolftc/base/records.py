@@ -244,6 +244,7 @@ STAT_THETA_ABS_MAX = _stat.field(1)
 STAT_SQ_ERR_SUM = _stat.field(1)  # sum of |p_e|^2 over integration steps in the settled window
 STAT_SQ_ERR_N = _stat.field(1)
 STAT_PEAK_AFTER_FAULT = _stat.field(1)
+STAT_DROP_AFTER_FAULT = _stat.field(1)  # largest p_r,z - p_z after the first fault onset [m] (0: never below)
 STAT_REVERSALS = _stat.field(3)  # cumulative sign changes of tau_n
 STAT_LAST_SIGN = _stat.field(3)
 STAT_UCZ_BAD_STEPS = _stat.field(1)

@@ -152,19 +152,15 @@ def _axes(polar: np.ndarray, azimuth: np.ndarray) -> np.ndarray:
     return np.stack([np.sin(polar) * np.cos(azimuth), np.sin(polar) * np.sin(azimuth), np.cos(polar)], axis=-1)
 
 
-_RESTARTS = 4
-
-
-def _simplex(y: np.ndarray) -> np.ndarray:
-    """A small simplex about (polar, azimuth) ``y`` (its first grid cell's size)."""
-    return np.array([y, y + [0.01, 0.0], y + [0.0, 0.035]])
+_GRID = (41, 51)  # the first grid of axes: polar angle in (0, 1.4] rad, azimuth over the turn
+_ZOOM = 15  # each further grid: this many points a side, over two cells of the last about its best
+_ZOOMS = 12  # each shrinks the cell seven times: 1e-11 of the first in the end
 
 
 def _search(vehicle, lost, f_min, f_max, spin_max, cost):
     """The axis (polar, azimuth) and spin of the family (RH1)-(RH2) that minimise ``cost(f)`` (k, n-1) -> (k,)
-    with the thrusts in [f_min, f_max] and |s| <= spin_max: a grid of axes, then Nelder-Mead from its best."""
-    from scipy.optimize import minimize
-
+    with the thrusts in [f_min, f_max] and |s| <= spin_max: a grid of axes, then grids zoomed about the best
+    point (the optimum often lies on the spin bound, where the cost is not smooth and a simplex stalls)."""
     b = airframe.effectiveness(vehicle)
     gv = airframe.gyro_vectors(vehicle)
     fh = vehicle.mass * vehicle.gravity / (b.shape[1] - 1)
@@ -179,22 +175,21 @@ def _search(vehicle, lost, f_min, f_max, spin_max, cost):
         i = np.arange(len(k))
         return c[i, k], s[i, k], f[i, k]
 
-    pol, az = np.meshgrid(np.linspace(1e-3, 1.4, 141), np.linspace(0.0, 2.0 * math.pi, 181))
-    c, s, f = score(pol.ravel(), az.ravel())
+    dp, da = 1.4 / (_GRID[0] - 1), 2.0 * math.pi / (_GRID[1] - 1)
+    pol, az = np.meshgrid(np.linspace(1e-3, 1.4, _GRID[0]), np.linspace(0.0, 2.0 * math.pi, _GRID[1]))
+    pol, az = pol.ravel(), az.ravel()
+    c, _, _ = score(pol, az)
     i = int(np.argmin(c))
     if not np.isfinite(c[i]):
         return None
-    start = np.array([pol.ravel()[i], az.ravel()[i]])
-    y, best = start, c[i]
-    for _ in range(_RESTARTS):  # the optimum often lies on the spin bound, where a simplex stalls: restart it
-        r = minimize(lambda z: score(np.array([z[0]]), np.array([z[1]]))[0][0], y, method="Nelder-Mead",
-                     options={"xatol": 1e-12, "fatol": 0.0, "maxiter": 400, "initial_simplex": _simplex(y)})  # fmt: skip
-        if not (np.isfinite(r.fun) and r.fun <= best):
-            break
-        done = best - r.fun <= 1e-15 * max(best, 1.0)
-        y, best = r.x, r.fun
-        if done:
-            break
+    y = (pol[i], az[i])
+    for _ in range(_ZOOMS):
+        pg, ag = np.meshgrid(np.linspace(y[0] - dp, y[0] + dp, _ZOOM), np.linspace(y[1] - da, y[1] + da, _ZOOM))
+        pg, ag = np.clip(pg.ravel(), 1e-6, 1.5), ag.ravel()
+        c, _, _ = score(pg, ag)
+        i = int(np.argmin(c))
+        y = (pg[i], ag[i])
+        dp, da = 2.0 * dp / (_ZOOM - 1), 2.0 * da / (_ZOOM - 1)
     c, s, f = score(np.array([y[0]]), np.array([y[1]]))
     return float(c[0]), float(s[0]) * _axes(y[0], y[1]), f[0]
 

@@ -330,8 +330,12 @@ def _after_step(x, t_new, ref, refout, sim, stats):
     if t_new >= sim[L.SIM_WINDOW_START]:
         stats[L.STAT_SQ_ERR_SUM] += e2
         stats[L.STAT_SQ_ERR_N] += 1.0
-    if t_new >= sim[L.SIM_FAULT_ONSET] and e > stats[L.STAT_PEAK_AFTER_FAULT]:
-        stats[L.STAT_PEAK_AFTER_FAULT] = e
+    if t_new >= sim[L.SIM_FAULT_ONSET]:
+        if e > stats[L.STAT_PEAK_AFTER_FAULT]:
+            stats[L.STAT_PEAK_AFTER_FAULT] = e
+        drop = refout[L.RO_P + 2] - x[L.X_P + 2]
+        if drop > stats[L.STAT_DROP_AFTER_FAULT]:
+            stats[L.STAT_DROP_AFTER_FAULT] = drop
     if abs(theta) > stats[L.STAT_THETA_ABS_MAX]:
         stats[L.STAT_THETA_ABS_MAX] = abs(theta)
     return status

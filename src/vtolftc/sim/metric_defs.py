@@ -54,6 +54,7 @@ METRICS: dict[str, MetricDef] = {
     "yaw_err_final": _M("rad", "end", "abs(psi - psi_r), wrapped to [-pi, pi)"),
     "pos_err_rms_settled": _M("m", "settled", "RMS of the norm of p - p_r"),
     "pos_err_peak_after_fault": _M("m", "fault", "largest norm of p - p_r"),
+    "alt_drop_max_after_fault": _M("m", "fault", "largest p_r,z - p_z: how far below its reference the vehicle went (0: never below)"),
     "fault_onset": _M(
         "s", "-", "the first onset of a fault that acts (None: no fault acts, one of size zero included; the windows then start at faults.onset)"
     ),

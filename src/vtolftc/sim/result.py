@@ -267,6 +267,7 @@ class SimulationResult:
         # recovered: completed and settled; unknown (None) for a completed run without a window
         recovered = False if not self.status.ok else None if short else bool(rms < self.scenario.metrics.recovered_rms)
         peak = s[L.STAT_PEAK_AFTER_FAULT] if self.t_end >= onset else float("nan")
+        drop = s[L.STAT_DROP_AFTER_FAULT] if self.t_end >= onset else float("nan")
         # reversals per second over the last TAIL_S of the run, from the cumulative counter
         t = self.time
         rev = self["torque_reversals"]
@@ -296,6 +297,7 @@ class SimulationResult:
             "yaw_err_final": float(abs(self.yaw_err[-1])),
             "pos_err_rms_settled": rms,
             "pos_err_peak_after_fault": peak,
+            "alt_drop_max_after_fault": drop,
             "thrust_max": s[L.STAT_THRUST_MAX],
             "thrust_max_over_weight": s[L.STAT_THRUST_MAX]
             / (self.scenario.vehicle.mass * self.scenario.vehicle.gravity),

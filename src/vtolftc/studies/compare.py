@@ -27,6 +27,7 @@ TABLE_KEYS = (
     "t_end",
     "pos_err_rms_settled",
     "pos_err_peak_after_fault",
+    "alt_drop_max_after_fault",
     "pos_err_final",
     "yaw_err_final",
     "thrust_max_over_weight",

@@ -299,3 +299,15 @@ def test_check_json_has_each_rotors_relaxed_hover(capsys):
     assert [r["rotor"] for r in rows] == [1, 2, 3, 4] and all(r["exists"] for r in rows)
     assert all(r["tw_spin_up"] == pytest.approx(2.0) and 1.5 < r["tw_bound"] < 1.6 for r in rows)
     assert all(abs(abs(r["spin"]) - 30.0) < 1e-6 and r["eig_max"] < 0 for r in rows)
+
+
+def test_the_switch_to_relaxed_hover_is_bumpless():
+    """At the control step of the switch the command is the L1 law's last (thrust, roll and pitch torque), and
+    the step between the two laws is taken up over the rotors' time constant: a tenth of it left 2.3 time
+    constants on."""
+    scn = load_scenario("rotor-loss", ["sim.log_dt=1e-3", "sim.t_final=11", "metrics.settle_time=0.5"])
+    res = simulate(scn)
+    k = int(np.searchsorted(res.time, res.metrics()["fdi_detected_t"] + 1e-9))  # the first step after the detection
+    cmd = np.column_stack([res["T_n"], res["tau_n"][:, :2]])
+    assert np.array_equal(cmd[k], cmd[k - 1])
+    assert np.abs(cmd[k + 1] - cmd[k]).max() < 0.2 * np.abs(cmd[k + 70] - cmd[k]).max()

@@ -24,8 +24,8 @@ by the loop from the detector of ``[fdi]``, which is on for this law unless ``fd
    (``primary_axis_torque``). With the axis held the spin settles by itself at omega_bar (the equilibrium
    is stable in yaw: ``relaxed_hover.spin_rate``). The wrench (T, tau) goes to the rotor stage, whose
    allocator has taken the lost rotor out: it reproduces f_R while it fits the rotors' limits, and cuts
-   by its priority where it does not. The switch is made once, at the control step after the detection;
-   the position loop's integral starts at zero, and the thrust the L1 law sent last seeds the circle.
+   by its priority where it does not. The switch is made once, at the control step after the detection,
+   bumpless: the position loop's integral starts where F_des is the thrust the L1 law sent last.
 3. **Six or more rotors: reallocation.** The allocator takes the detected rotor out (``actuators.isolate``)
    and the L1-augmented SE(3) law flies on, yaw kept where the airframe allows it (``vtolftc check``).
 
@@ -67,11 +67,15 @@ C_FTC_IMAX = PARAMS.field(1)  # the integral term's bound [m/s^2]
 C_FTC_TILT = PARAMS.field(1)  # tan of the primary axis' largest tilt from the vertical
 C_FTC_K_AXIS = PARAMS.field(1)  # k_n: the primary axis' rate [1/s]
 C_FTC_K_RATE = PARAMS.field(1)  # k_w: the body rates' [1/s]
+C_FTC_BUMP_DECAY = PARAMS.field(1)  # exp(-h / the rotors' time constant): the switch's step decays so
 C_FTC_RH = PARAMS.field(4 * RH_SIZE)  # one block per rotor that may be lost (quadrotors)
 STATE = Record(l1.STATE.size)
 CS_FTC_MODE = STATE.field(1)  # 0: all rotors (L1 SE(3)); 1 + j: relaxed hover without rotor j
 CS_FTC_INT = STATE.field(3)  # the integral of the position error [m s]
 CS_FTC_T = STATE.field(1)  # the collective thrust of the last step [N]
+CS_FTC_SEED = STATE.field(1)  # 1 at the switch: the command's step is to be taken up
+CS_FTC_TAU_PREV = STATE.field(2)  # the L1 law's last roll and pitch torque [N m]
+CS_FTC_BUMP = STATE.field(3)  # what is left of the step at the switch: thrust [N], roll and pitch torque [N m]
 
 
 @kernel
@@ -147,8 +151,8 @@ def _circle(x, veh, cp, cs, blk, r, f):
 
 @kernel
 def _force(x, ref, veh, cp, cs, h, f):
-    """Relaxed hover's force command F_des (earth frame) [N] into ``f``: PD with its own (softer) gains, the
-    integral term, the tilt bound."""
+    """Relaxed hover's force command F_des (earth frame) [N] into ``f``: PD with its own (softer) gains and the
+    integral term (from zero at the switch)."""
     m = veh[L.VEH_MASS]
     ki = cp[C_FTC_KI]
     imax = cp[C_FTC_IMAX]
@@ -159,6 +163,23 @@ def _force(x, ref, veh, cp, cs, h, f):
         if ki > 0.0:
             cs[CS_FTC_INT + i] = min(max(cs[CS_FTC_INT + i] + h * p_e, -imax / ki), imax / ki)
             f[i] -= m * ki * cs[CS_FTC_INT + i]
+
+
+@kernel
+def _bumpless(thrust, a, cs, cp):
+    """The switch without a step: at the first step of relaxed hover the difference between what the L1 law sent
+    last and what relaxed hover asks (collective thrust, roll and pitch torque) is kept, then decays by
+    ``C_FTC_BUMP_DECAY`` a step (the rotors' time constant); ``a[0:2]`` gets its torque part added."""
+    if cs[CS_FTC_SEED] != 0.0:
+        cs[CS_FTC_BUMP] = cs[CS_FTC_T] - thrust
+        cs[CS_FTC_BUMP + 1] = cs[CS_FTC_TAU_PREV] - a[0]
+        cs[CS_FTC_BUMP + 2] = cs[CS_FTC_TAU_PREV + 1] - a[1]
+        cs[CS_FTC_SEED] = 0.0
+    else:
+        for i in range(3):
+            cs[CS_FTC_BUMP + i] *= cp[C_FTC_BUMP_DECAY]
+    a[0] += cs[CS_FTC_BUMP + 1]
+    a[1] += cs[CS_FTC_BUMP + 2]
 
 
 @kernel
@@ -187,6 +208,8 @@ def _relaxed_hover(x, ref, veh, cp, cs, h, wk, vw, out, lost):
     w0, w1, w2 = x[L.X_W], x[L.X_W + 1], x[L.X_W + 2]
     primary_axis_torque(w0, w1, w2, nb[0], nb[1], nb[2], veh, cp, blk, a)
     thrust = fn / max(nb[2], 0.5)  # its component along n_des is |F_des|
+    _bumpless(thrust, a, cs, cp)
+    thrust += cs[CS_FTC_BUMP]
     tz = 0.0
     for i in range(3):  # yaw: what the three rotors make of (T, tau_x, tau_y)
         mi = blk + RH_MINV + 3 * i
@@ -215,13 +238,15 @@ def ftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
                 n_out += 1
                 lost = j
         if n_out == 1 and cp[C_FTC_RH + lost * RH_SIZE + RH_VALID] != 0.0:
-            # the switch: the thrust the L1 law sent last seeds the circle's estimate; the integral starts at 0
-            # (what L1 learnt in the detection delay is the loss' transient, not a fault to carry)
+            # the switch: the step from what the L1 law sent last is taken up (bumpless)
             mode = 1 + lost
             cs[CS_FTC_MODE] = mode
-            cs[CS_FTC_T] = out[L.CO_T]
+            cs[CS_FTC_SEED] = 1.0
     if mode == 0:
         l1_step(x, t, ref, veh, cp, cs, h, wk, vw, out)
+        cs[CS_FTC_T] = out[L.CO_T]  # what it sent: the switch starts from it, and the circle's estimate
+        cs[CS_FTC_TAU_PREV] = out[L.CO_TAU]
+        cs[CS_FTC_TAU_PREV + 1] = out[L.CO_TAU + 1]
     else:
         _relaxed_hover(x, ref, veh, cp, cs, h, wk, vw, out, mode - 1)
 
@@ -290,6 +315,8 @@ def pack(c, cp, ctx) -> None:
     cp[C_FTC_IMAX] = c.ftc_integral_max
     cp[C_FTC_TILT] = math.tan(c.ftc_tilt_max)
     cp[C_FTC_K_AXIS], cp[C_FTC_K_RATE] = gains(c, ctx.control_dt, ctx.actuators)
+    tau = ctx.actuators.time_constant if ctx.actuators is not None and ctx.actuators.model == "rotors" else 0.0
+    cp[C_FTC_BUMP_DECAY] = math.exp(-ctx.control_dt / tau) if tau > 0.0 else 0.0
     v, a = ctx.vehicle, ctx.actuators
     if v.n_rotors != 4 or a is None or a.model != "rotors":
         return

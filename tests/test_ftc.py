@@ -100,10 +100,10 @@ def test_ftcs_attitude_loop_is_stable_about_every_rotors_hover(preset):
     """Each preset quadrotor with rotors: ftc's attitude loop, linearised about each rotor's relaxed hover with the
     rotors' lag, has every eigenvalue in the left half-plane, and the spin settles by itself with the axis held."""
     scn = load_scenario(preset, ["vehicle.rate_drag_linear=[0,0,2.75e-3]"])
-    rows, spin_up = rotor_loss.of_scenario(scn)
-    for h in rows:
+    table = rotor_loss.of_scenario(scn)
+    for h in table[0]:
         assert h.exists and h.eig_max < -0.5 and h.spin_rate > 0.1, h
-    text = "\n".join(rotor_loss.lines(scn, (rows, spin_up)))
+    text = "\n".join(rotor_loss.lines(scn, table))
     assert text.count("survivable") == 4 and "not survivable" not in text
 
 
@@ -111,9 +111,22 @@ def test_check_says_the_crazyflie_cannot_survive_a_rotor_loss():
     """crazyflie-fault has T/W 1.95, below the spin-up bound 2 and with no relaxed hover at a spin the law allows:
     `check` says so, for every rotor."""
     scn = load_scenario("crazyflie-fault")
-    rows, spin_up = rotor_loss.of_scenario(scn)
+    table = rotor_loss.of_scenario(scn)
+    rows, spin_up, _ = table
     assert not any(h.exists for h in rows) and min(spin_up) == pytest.approx(2.0)
-    assert "\n".join(rotor_loss.lines(scn, (rows, spin_up))).count("not survivable") == 4
+    assert "\n".join(rotor_loss.lines(scn, table)).count("not survivable") == 4
+
+
+def test_two_opposite_rotors_need_the_spin_the_yaw_drag_sets():
+    """rotor-loss's opposite pairs (1-3, 2-4 of the x layout, each spinning one way): the two rotors left make a
+    yaw torque C m g that only the yaw drag balances, at C m g / k_z = 116 rad/s, beyond the law's spin bound
+    and a 2000 deg/s gyro; without yaw drag, at no spin."""
+    v = load_scenario("rotor-loss").vehicle
+    pairs = rotor_loss.opposing_pairs(v)
+    assert [(j, k) for j, k, _ in pairs] == [(0, 2), (1, 3)]
+    assert all(s == pytest.approx(v.anti_torque * v.mass * v.gravity / 2.75e-3) for _, _, s in pairs)
+    assert all(math.isinf(s) for _, _, s in rotor_loss.opposing_pairs(
+        load_scenario("rotor-loss", ["vehicle.rate_drag_linear=[0,0,0]"]).vehicle))  # fmt: skip
 
 
 # ---- flying it -------------------------------------------------------------------------------
@@ -197,7 +210,22 @@ def test_the_integral_term_carries_a_mass_error():
     sets = ["controller.model_mass=0.95"]
     with_i = simulate(load_scenario("rotor-loss", sets)).metrics()["pos_err_rms_settled"]
     without = simulate(load_scenario("rotor-loss", [*sets, "controller.ftc_ki_pos=0"])).metrics()["pos_err_rms_settled"]
+    bounded = simulate(load_scenario("rotor-loss", [*sets, "controller.ftc_integral_max=0.2"])).metrics()
     assert with_i < 0.02 and without > 0.1
+    assert 0.05 < bounded["pos_err_rms_settled"] < without  # the bound holds the integral below what it needs
+
+
+def test_the_primary_axis_tilt_is_bounded():
+    """ftc_tilt_max bounds the force command's tilt from the vertical in relaxed hover (here 0.1 rad, against the
+    0.2 rad or more the loss' transient asks for)."""
+    scn = load_scenario("rotor-loss", ["controller.ftc_tilt_max=0.1", "sim.t_final=14", "sim.log_dt=1e-3"])
+    res = simulate(scn)
+    after = res.time > res.metrics()["fdi_detected_t"] + 2e-3
+    uc = res["u_c"][after]
+    tilt = np.arctan2(np.hypot(uc[:, 0], uc[:, 1]), uc[:, 2])
+    free = simulate(load_scenario("rotor-loss", ["sim.t_final=14", "sim.log_dt=1e-3"]))
+    uf = free["u_c"][free.time > free.metrics()["fdi_detected_t"] + 2e-3]
+    assert tilt.max() <= 0.1 + 1e-9 and np.arctan2(np.hypot(uf[:, 0], uf[:, 1]), uf[:, 2]).max() > 0.2
 
 
 @pytest.mark.parametrize("name", ["rftc", "se3", "l1", "indi", "pid"])

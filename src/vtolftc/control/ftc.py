@@ -5,8 +5,8 @@ by the loop from the detector of ``[fdi]``, which is on for this law unless ``fd
 
 1. **Partial faults, all rotors in the allocation: the L1-augmented SE(3) law** (``vtolftc.control.l1``,
    its keys ``se3_*`` and ``l1_*``). Measured on ``random-faults`` (1,000 runs of loss of efficiency and
-   bias, docs/rotor-loss.md) it recovers more runs than every other law of the registry, the paper's
-   included, so it is the part that carries partial faults; a rotor loss below ``fdi.loss_threshold``
+   bias) it recovers more runs than every other law of the registry, the paper's included (797 against
+   rftc's 626), so it is the part that carries partial faults; a rotor loss below ``fdi.loss_threshold``
    of its thrust stays with it.
 2. **A quadrotor that lost one rotor: relaxed hover** (Mueller and D'Andrea, ICRA 2014 and IJRR 2016;
    ``vtolftc.control.relaxed_hover`` computes, at packing, each rotor's equilibrium (RH1)-(RH2): the spin
@@ -25,7 +25,8 @@ by the loop from the detector of ``[fdi]``, which is on for this law unless ``fd
    is stable in yaw: ``relaxed_hover.spin_rate``). The wrench (T, tau) goes to the rotor stage, whose
    allocator has taken the lost rotor out: it reproduces f_R while it fits the rotors' limits, and cuts
    by its priority where it does not. The switch is made once, at the control step after the detection,
-   bumpless: the position loop's integral starts where F_des is the thrust the L1 law sent last.
+   bumpless: that step sends the L1 law's last thrust and roll and pitch torque, and the difference decays
+   over the rotors' time constant (``_bumpless``); the position loop's integral starts at zero.
 3. **Six or more rotors: reallocation.** The allocator takes the detected rotor out (``actuators.isolate``)
    and the L1-augmented SE(3) law flies on, yaw kept where the airframe allows it (``vtolftc check``).
 

@@ -57,6 +57,27 @@ def spin_up_bound(vehicle, lost: int) -> float:
     return b.shape[1] + 1 if kappa <= 0.0 else (b.shape[1] + 1) / kappa
 
 
+def opposing_pairs(vehicle) -> list[tuple[int, int, float]]:
+    """For each pair of opposite rotors (r_j = -r_k) spinning the same way, the yaw spin [rad/s] a relaxed hover
+    on the two others needs (0-based rotors; inf without yaw drag): those two spin the same way too, so their
+    yaw torque, about C m g, is balanced by the body's yaw drag alone, k1 s + k2 s^2 = C m g (Mueller and
+    D'Andrea 2014, two propellers lost; n_z taken as 1, so a lower bound)."""
+    r = airframe.positions(vehicle)
+    s = airframe.spins(vehicle)
+    k1, k2 = vehicle.rate_drag_linear[2], vehicle.rate_drag_quadratic[2]
+    need = vehicle.anti_torque * vehicle.mass * vehicle.gravity
+    out = []
+    for j in range(len(r)):
+        for k in range(j + 1, len(r)):
+            if np.allclose(r[j], -r[k]) and s[j] == s[k]:
+                if k2 > 0.0:
+                    spin = (-k1 + math.sqrt(k1 * k1 + 4.0 * k2 * need)) / (2.0 * k2)
+                else:
+                    spin = need / k1 if k1 > 0.0 else math.inf
+                out.append((j, k, spin))
+    return out
+
+
 def _ftc_torque(scn):
     """ftc's roll and pitch torque of relaxed hover, as a function (lost, omega, n) -> (tau_x, tau_y)."""
     from ..control import ftc
@@ -77,8 +98,9 @@ def _ftc_torque(scn):
     return torque
 
 
-def of_scenario(scn) -> tuple[list[Hover], list[float]] | None:
-    """Each rotor's relaxed hover and spin-up bound for a quadrotor with rotor limits, else None."""
+def of_scenario(scn) -> tuple[list[Hover], list[float], list] | None:
+    """Each rotor's relaxed hover and spin-up bound, and the spin each opposite pair's loss needs
+    (``opposing_pairs``), for a quadrotor with rotor limits; else None."""
     v, a = scn.model_vehicle(), scn.actuators
     if v.n_rotors != 4 or a.model != "rotors":
         return None
@@ -99,12 +121,12 @@ def of_scenario(scn) -> tuple[list[Hover], list[float]] | None:
             spin_rate=relaxed_hover.spin_rate(v, eq), eig_max=float(np.linalg.eigvals(jac).real.max()),
             tw_bound=bound,
         ))  # fmt: skip
-    return rows, [spin_up_bound(v, j) for j in range(4)]
+    return rows, [spin_up_bound(v, j) for j in range(4)], opposing_pairs(v)
 
 
-def lines(scn, table: tuple[list[Hover], list[float]]) -> list[str]:
-    """The table in words, one line per rotor."""
-    rows, spin_up = table
+def lines(scn, table: tuple[list[Hover], list[float], list]) -> list[str]:
+    """The table in words, one line per rotor and per opposite pair."""
+    rows, spin_up, pairs = table
     tw = scn.actuators.thrust_to_weight
     out = [f"relaxed hover on three rotors (Mueller and D'Andrea 2014; spin at most {scn.controller.ftc_spin_max:g} rad/s), "
            f"T/W {tw:.3g}; ftc's attitude loop linearised with the rotors' lag:"]  # fmt: skip
@@ -119,6 +141,14 @@ def lines(scn, table: tuple[list[Hover], list[float]]) -> list[str]:
         out.append(f"{what:<16} spin {h.spin:7.2f} rad/s, axis {h.tilt_deg:5.1f} deg off body z, thrusts "
                    f"[{', '.join(f'{f:.3g}' for f in h.thrusts)}] N ({h.thrust_share_max:.0%} of f_max), spin settles "
                    f"at {h.spin_rate:.3g}/s, loop {h.eig_max:.3g}/s; {bounds}: {fate}")  # fmt: skip
+    gyro = scn.sensors.gyro_range_dps
+    for j, k, spin in pairs:
+        where = f"beyond ftc_spin_max ({scn.controller.ftc_spin_max:g} rad/s)" if spin > scn.controller.ftc_spin_max \
+            else "within ftc_spin_max"  # fmt: skip
+        if gyro > 0.0 and spin > math.radians(gyro):
+            where += f" and the gyro's range ({math.radians(gyro):.3g} rad/s)"
+        out.append(f"  rotors {j + 1} and {k + 1} lost: the two left spin the same way; their yaw torque needs a spin of "
+                   f"at least {spin:.3g} rad/s against the yaw drag, {where}; ftc does not fly two rotors lost")  # fmt: skip
     return out
 
 

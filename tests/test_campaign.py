@@ -346,3 +346,21 @@ def test_paired_wins_are_decided_on_recovered_first():
     p = paired(pa.table(rows), "a", 0.1)["b"]
     assert (p["wins"], p["losses"], p["ties"], p["both_failed"]) == (1, 2, 1, 1)
     assert p["win_rate"] == pytest.approx(1 / 3)
+
+
+def test_a_later_controllers_own_metrics_reach_its_rows(tmp_path):
+    """ftc after rftc: the rows keep ftc's detector metrics (fdi_*), which rftc's rows do not have, and rftc's
+    law-internal ones (u_cz_min), which ftc's are None in: a column for every metric any controller reports."""
+    text = SPEC.format(runs=1).replace('controllers = ["rftc", "baseline"]', 'controllers = ["rftc", "ftc"]')
+    text = text.replace('base = "practical-b"', 'base = "rotor-loss"').replace(
+        '"faults.eps" = { uniform = [0.0, 0.5] }', '"faults.rotor_index" = { values = [0, 2] }')
+    text = text.replace('"faults.eps_tau[2]" = { values = [0.0, 0.6] }\n', "").replace(
+        '"sim.t_final=13", "faults.onset=1"', '"sim.t_final=13", "faults.onset=1", "metrics.settle_time=5"')
+    out = tmp_path / "c"
+    run_campaign(load_spec(_spec(tmp_path, text=text)), out, threads=1)
+    rows = _rows(out)
+    ftc = [r for r in rows if r["controller"] == "ftc"]
+    rftc = [r for r in rows if r["controller"] == "rftc"]
+    assert len(ftc) == 2 and all(r["fdi_rotor"] == 1 + r["param.faults.rotor_index"] for r in ftc)
+    assert all(r["fdi_detected_t"] is None and r["u_cz_min"] is not None for r in rftc)
+    assert all(r["u_cz_min"] is None for r in ftc)

@@ -7,7 +7,9 @@ by the loop from the detector of ``[fdi]``, which is on for this law unless ``fd
    its keys ``se3_*`` and ``l1_*``). Measured on ``random-faults`` (1,000 runs of loss of efficiency and
    bias) it recovers more runs than every other law of the registry, the paper's included (797 against
    rftc's 626), so it is the part that carries partial faults; a rotor loss below ``fdi.loss_threshold``
-   of its thrust stays with it.
+   of its thrust stays with it. Not on every fault class: on ``loe-map`` (wrench-level loss of
+   efficiency up to 0.95 in the torque) the paper's law recovers 380 of 400 points and this part 240
+   (docs/rotor-loss.md).
 2. **A quadrotor that lost one rotor: relaxed hover** (Mueller and D'Andrea, ICRA 2014 and IJRR 2016;
    ``vtolftc.control.relaxed_hover`` computes, at packing, each rotor's equilibrium (RH1)-(RH2): the spin
    omega_bar about a body-fixed primary axis n_bar and the three thrusts). The vehicle gives up yaw and

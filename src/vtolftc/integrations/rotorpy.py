@@ -129,7 +129,12 @@ def scenario_overrides(quad_params: dict) -> list[str]:
 
 
 class RotorPyController:
-    """A RotorPy controller that flies a vtolftc controller ("rftc", "baseline", "se3").
+    """A RotorPy controller that flies a vtolftc controller ("rftc", "baseline", "se3", ..., "ftc").
+
+    With "ftc" the rotor-loss detector of ``[fdi]`` runs inside ``update`` on the states RotorPy hands it and
+    the commands it sent (``self.controller.detected`` lists what it named), and a rotor it names leaves the
+    allocation then: the law needs no fault from the caller (tests/test_rotorpy.py flies RotorPy's
+    hummingbird through the loss of rotor 1).
 
     Args:
         quad_params: RotorPy's vehicle dict (``rotorpy.vehicles.*_params.quad_params``).
@@ -140,7 +145,8 @@ class RotorPyController:
             overrides: ``--set`` lines on top.
         faults: the faults of the vehicle RotorPy flies (``FaultyMultirotor``'s), or None: only their rotor
             modes and onsets are read, so that a rotor lost, stuck or held leaves the allocation at its
-            onset (``actuators.isolate``, an oracle: the scenario's own fault time); the law sees no fault.
+            onset (``actuators.isolate``, an oracle: the scenario's own fault time) where the detector does
+            not run; the law sees no fault.
     """
 
     def __init__(self, quad_params: dict, controller: str = "rftc", control_dt: float | None = None,

@@ -417,6 +417,16 @@ def _row(head: dict, result, controller: str) -> dict:
     return {**head, **met, "controller": controller}
 
 
+def chunk_table(rows: list[dict]):
+    """The rows as one Arrow table with a column for every key any row has (None where a row has none): the
+    controllers of a campaign report different metrics (ftc's fdi_*, a law's own), and Arrow's from_pylist
+    takes its columns from the first row alone, which dropped every later controller's own metrics."""
+    import pyarrow as pa
+
+    keys = list(dict.fromkeys(k for r in rows for k in r))
+    return pa.Table.from_pylist([{k: r.get(k) for k in keys} for r in rows])
+
+
 def check_keep_series(keep_series) -> None:
     """ConfigError unless ``keep_series`` is a whole number of runs >= 0."""
     if isinstance(keep_series, bool) or not isinstance(keep_series, int) or keep_series < 0:
@@ -483,7 +493,6 @@ def run_campaign(
     scenario.toml, timeseries.npz and .parquet: what ``vtolftc report`` and ``vtolftc animate``
     read), written before its chunk is stored; the other runs keep only their row.
     """
-    import pyarrow as pa
     import pyarrow.parquet as pq
 
     check_keep_series(keep_series)
@@ -546,7 +555,7 @@ def run_campaign(
                 break
             for run, res in whole:  # before the chunk: a stored chunk always has its series
                 res.save(series_folder(out, run, res.controller), ("parquet",))
-            table = pa.Table.from_pylist(rows)
+            table = chunk_table(rows)
             path = _chunk_path(out, c)
             with atomic_path(path) as tmp:
                 pq.write_table(table, tmp)

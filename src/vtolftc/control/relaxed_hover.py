@@ -21,7 +21,9 @@ and averages out: the centre of mass runs a circle of radius (B_T f_bar) |n_bar 
 (millimetres at the spin rates below). (RH1)-(RH2) are 4 equations in the 6 unknowns (f_bar, omega_bar);
 of that two-dimensional family vtolftc takes the solution with the least sum of squared thrusts
 (the most even thrusts, the least power) whose spin |omega_bar| does not exceed ``spin_max`` and
-whose thrusts lie within [f_min, f_max] (``equilibrium``; SLSQP). Without rotational drag the yaw
+whose thrusts lie within [f_min, f_max] (``equilibrium``: for a given axis (RH1) is linear in the
+thrusts and (RH2) a quadratic in the spin, so the family is searched over the axis, on a grid zoomed
+about its best point, ``_search``). Without rotational drag the yaw
 torque of the remaining rotors must vanish by itself (the rotor opposite the lost one then makes the
 other two's sum); with drag the yaw torque is what the drag balances at the spin rate.
 

@@ -151,6 +151,61 @@ class Command:
         return not (self.u_cz_nonpositive or self.barrier_left)
 
 
+class Detector:
+    """The rotor-loss detector of ``[fdi]`` (``vtolftc.model.fdi.fdi_step``, the simulator's) stepped from
+    outside, one control step a call: ``Controller.step`` runs it on the states it is given, ``vtolftc fdi``
+    over a saved run's log.
+
+    Args:
+        scenario: the scenario whose ``[fdi]``, airframe and control period it takes (its detector is
+            packed whether ``fdi.model`` is on or not).
+        cveh: the vehicle as the law knows it (``pack_model``).
+    """
+
+    def __init__(self, scenario: Scenario, cveh: np.ndarray):
+        self.sim = np.zeros(L.N_SIM)
+        self.sim[L.SIM_DT] = scenario.sim.control_dt
+        self.sim[L.SIM_CTRL_EVERY] = 1.0
+        pack_fdi(scenario, self.sim)
+        self.cveh = cveh
+        self.n_rotors = scenario.vehicle.n_rotors
+        self.isolates = self.sim[L.SIM_FDI_ISOLATE] != 0.0  # its verdicts take rotors out of the allocation
+        self._lp = np.zeros(L.N_LOOP)
+        self._stats = np.zeros(L.N_STAT)
+        self._work = np.empty(FDI_WORK)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every verdict and filter: the next step is a first step."""
+        self._lp[:] = 0.0
+        self._lp[L.LOOP_FDI_CAND] = -1.0
+        init_stats(self._stats)
+        self.steps = 0
+
+    def step(self, x: np.ndarray, t: float, f_cmd: np.ndarray) -> None:
+        """One control step: ``x`` (N_X,) the state as measured at ``t`` [s], ``f_cmd`` (MAX_ROTORS,) the rotor
+        commands just allocated (held over the coming period)."""
+        fdi_step(x, t, self.steps, f_cmd, self.sim, self.cveh, self._lp, self._stats, self._work)
+        self.steps += 1
+
+    @property
+    def rf(self) -> np.ndarray:
+        """Its verdicts as a rotor fault record (N_RF,): LOST from each detection (a view)."""
+        return self._lp[L.LOOP_FDI_RF : L.LOOP_FDI_RF + L.N_RF]
+
+    @property
+    def detected(self) -> list[tuple[int, float]]:
+        """The rotors named so far: (rotor, 1-based; time [s]), in order of time."""
+        rf = self.rf
+        found = [(j + 1, float(rf[L.RF_ONSET + j])) for j in range(self.n_rotors) if rf[L.RF_MODE + j] == ROTOR_LOST]
+        return sorted(found, key=lambda d: (d[1], d[0]))
+
+    @property
+    def peak_share(self) -> float:
+        """The largest missing share a well-fitting single rotor showed before the first detection."""
+        return float(self._stats[L.STAT_FDI_PEAK])
+
+
 class Controller:
     """A named controller of the registry, sized by a scenario, stepped from outside.
 
@@ -180,27 +235,12 @@ class Controller:
         # the detector of [fdi], as in the simulator, on the states this controller is given (no delay of its
         # own: they are what the caller measured) and the commands it allocates
         self._fdi = self._rotors and s.fdi_on()
-        self._fdi_sim = np.zeros(L.N_SIM)
-        self._fdi_sim[L.SIM_DT] = self.period
-        self._fdi_sim[L.SIM_CTRL_EVERY] = 1.0
-        pack_fdi(s, self._fdi_sim)
-        self._lp = np.zeros(L.N_LOOP)
-        self._stats = np.zeros(L.N_STAT)
-        self._fdi_work = np.empty(FDI_WORK)
-        self._n_ctrl = 0
-        self._reset_fdi()
-
-    def _reset_fdi(self) -> None:
-        self._lp[:] = 0.0
-        self._lp[L.LOOP_FDI_CAND] = -1.0
-        init_stats(self._stats)
-        self._n_ctrl = 0
+        self._detector = Detector(s, self._cveh)
 
     @property
     def detected(self) -> list[tuple[int, float]]:
-        """The rotors the detector of [fdi] named so far: (rotor, 1-based; time [s]), in rotor order."""
-        rf = self._lp[L.LOOP_FDI_RF : L.LOOP_FDI_RF + L.N_RF]
-        return [(j + 1, float(rf[L.RF_ONSET + j])) for j in range(self.n_rotors) if rf[L.RF_MODE + j] == ROTOR_LOST]
+        """The rotors the detector of [fdi] named so far: (rotor, 1-based; time [s]), in order of time."""
+        return self._detector.detected
 
     @classmethod
     def from_scenario(cls, scenario: Scenario | str, name: str | None = None) -> Controller:
@@ -213,7 +253,7 @@ class Controller:
         self._cs[:] = 0.0
         self._held[:] = np.nan
         self._f_prev[:] = 0.0
-        self._reset_fdi()
+        self._detector.reset()
 
     def setpoint_at(self, t: float) -> Setpoint:
         """The scenario's own reference at ``t``."""
@@ -251,7 +291,7 @@ class Controller:
             raise ConfigTypeError("setpoint", setpoint, "a vtolftc.Setpoint or None")
         out = np.zeros(L.N_COUT)
         # the rotors out of the allocation: the detector's verdicts, or the scenario's faults (an oracle)
-        rf = self._lp[L.LOOP_FDI_RF : L.LOOP_FDI_RF + L.N_RF] if self._fdi_sim[L.SIM_FDI_ISOLATE] != 0.0 else self._rf
+        rf = self._detector.rf if self._detector.isolates else self._rf
         if self._rotors and self._veh[L.VEH_ISOLATE] != 0.0:
             mark_out(float(t), rf, self.n_rotors, self._cveh)  # what a law that flies on after a loss reads
         control_step(x, float(t), ref, self._cveh, self._cp, self._cs, self.period, self._wk, self._vw, out)
@@ -269,9 +309,7 @@ class Controller:
             if cut:
                 allocated(self._cp, self._cs, self._cveh, self.period, unalloc)  # the law's hook, as in the simulator
             if self._fdi:
-                fdi_step(x, float(t), self._n_ctrl, f_all, self._fdi_sim, self._cveh, self._lp, self._stats,
-                         self._fdi_work)  # fmt: skip
-            self._n_ctrl += 1
+                self._detector.step(x, float(t), f_all)
         flag = int(out[L.CO_FLAG])
         return Command(
             thrust=float(thrust),

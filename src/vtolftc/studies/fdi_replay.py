@@ -2,7 +2,7 @@
 
 The detector (``vtolftc.model.fdi``) reads, at each control step, the body rates and the rotor commands just
 allocated. A run folder logs both (``omega``, ``rotor_cmd``); when it logged every control step
-(``sim.log_dt = sim.control_dt``) the replay steps the very compiled ``fdi_step`` the loop steps, row by row,
+(``sim.log_dt = sim.control_dt``) the replay steps the very compiled ``fdi_step`` the loop steps (``sim.stepping.Detector``), row by row,
 and says which rotors it names, when, and how close the others came (the largest missing share a
 well-fitting single rotor showed before the first detection). ``--set fdi.KEY=VALUE`` replays it with
 other settings (a threshold, a filter): what a flight-log user asks of a detector before trusting it.
@@ -81,10 +81,9 @@ def _with_fdi(scn, overrides: list[str]):
 
 def replay(run_dir: str | Path, overrides: list[str] | None = None) -> Replay:
     """The detector of ``[fdi]`` over the run folder's logged rates and rotor commands (module doc)."""
-    from ..model.fdi import FDI_WORK, fdi_step, pack_fdi
-    from ..sim.loop import init_stats
     from ..sim.packing import pack_model, pack_vehicle
     from ..sim.result import SimulationResult
+    from ..sim.stepping import Detector
 
     res = SimulationResult.load(run_dir)
     scn = _with_fdi(res.scenario, list(overrides or []))
@@ -95,16 +94,7 @@ def replay(run_dir: str | Path, overrides: list[str] | None = None) -> Replay:
     if not math.isclose(scn.sim.log_dt, h, rel_tol=1e-9):
         raise ConfigError("RUN_DIR", str(run_dir), f"a run logged at every control step (its sim.log_dt = "
                           f"{scn.sim.log_dt:g} s, sim.control_dt = {h:g} s: fly it again with --set sim.log_dt={h:g})")  # fmt: skip
-    sim = np.zeros(L.N_SIM)
-    sim[L.SIM_DT] = h
-    sim[L.SIM_CTRL_EVERY] = 1.0
-    pack_fdi(scn, sim)
-    cveh = pack_model(pack_vehicle(scn.vehicle, scn.actuators, scn.isolates()), scn.model_vehicle())
-    lp = np.zeros(L.N_LOOP)
-    lp[L.LOOP_FDI_CAND] = -1.0
-    stats = np.zeros(L.N_STAT)
-    init_stats(stats)
-    work = np.empty(FDI_WORK)
+    det = Detector(scn, pack_model(pack_vehicle(scn.vehicle, scn.actuators, scn.isolates()), scn.model_vehicle()))
     n = scn.vehicle.n_rotors
     t = res.time
     ks = np.rint(t / h)
@@ -113,11 +103,8 @@ def replay(run_dir: str | Path, overrides: list[str] | None = None) -> Replay:
     states = np.column_stack([res["p"], res["v"], res["q"], res["omega"]])
     cmd = np.zeros((len(t), L.MAX_ROTORS))
     cmd[:, :n] = res["rotor_cmd"]
-    for i, k in enumerate(rows):
-        fdi_step(states[k], float(t[k]), i, cmd[k], sim, cveh, lp, stats, work)
-    rf = lp[L.LOOP_FDI_RF : L.LOOP_FDI_RF + L.N_RF]
-    found = sorted(((j + 1, float(rf[L.RF_ONSET + j])) for j in range(n) if rf[L.RF_MODE + j] != 0.0),
-                   key=lambda d: (d[1], d[0]))  # fmt: skip
+    for k in rows:
+        det.step(states[k], float(t[k]), cmd[k])
     lost = [o for mode, o in zip(scn.faults.rotor_mode, scn.faults.rotor_onsets(), strict=True) if mode == "lost"]
-    return Replay(str(run_dir), found, float(stats[L.STAT_FDI_PEAK]), scn.fdi.loss_threshold,
-                  min(lost) if lost else None, scn.sensors.model != "noisy", len(rows))  # fmt: skip
+    return Replay(str(run_dir), det.detected, det.peak_share, scn.fdi.loss_threshold,
+                  min(lost) if lost else None, scn.sensors.model != "noisy", det.steps)  # fmt: skip

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..control import relaxed_hover
+from ..control import ftc, relaxed_hover
 from ..model import airframe
 
 
@@ -80,7 +80,6 @@ def opposing_pairs(vehicle) -> list[tuple[int, int, float]]:
 
 def _ftc_torque(scn):
     """ftc's roll and pitch torque of relaxed hover, as a function (lost, omega, n) -> (tau_x, tau_y)."""
-    from ..control import ftc
     from ..control.registry import pack_controller
     from ..sim.packing import pack_model, pack_vehicle
 
@@ -108,9 +107,8 @@ def of_scenario(scn) -> tuple[list[Hover], list[float], list] | None:
     f_max = a.f_max(v)
     torque = _ftc_torque(scn)
     rows = []
-    for lost in range(4):
+    for lost, eq in enumerate(ftc.relaxed_hovers(v, a.f_min, f_max, spin_max)):  # the hovers ftc packs, cached
         bound = relaxed_hover.tw_bound(v, lost, a.f_min, spin_max)
-        eq = relaxed_hover.equilibrium(v, lost, a.f_min, f_max, spin_max)
         if eq is None:
             rows.append(Hover(lost + 1, False, tw_bound=bound))
             continue

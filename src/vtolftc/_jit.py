@@ -35,7 +35,7 @@ PACKAGE_DIR = Path(__file__).resolve().parent
 
 
 # the parts of the package with no compiled code that no compiled module imports (paths under vtolftc/)
-UNCOMPILED = ("studies", "io", "integrations", "cli.py", "_moved.py")
+UNCOMPILED = ("studies", "io", "integrations", "flight", "cli.py", "_moved.py")
 
 
 def hashed(rel: Path) -> bool:

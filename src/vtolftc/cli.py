@@ -68,6 +68,17 @@ def _version() -> str:
         return __version__
 
 
+def _add_export_parser(sub) -> None:
+    ex = sub.add_parser("export-c", help="write a scenario's law as a C99 folder a flight computer builds (make -C DIR)")
+    ex.add_argument("scenario", help="preset name or path of a TOML file")
+    ex.add_argument("--controller", default=None, help="the controller to export (default: the scenario's "
+                    "controller.name); one with a C law: every built-in one")  # fmt: skip
+    ex.add_argument("--precision", default="float", help="float (default: what flight computers run) or double")
+    ex.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a key, e.g. vehicle.mass=1.2")
+    ex.add_argument("--out", required=True, help="the folder to write")
+    ex.add_argument("--overwrite", action="store_true", help=OVERWRITE_HELP)
+
+
 def _parser() -> argparse.ArgumentParser:
     from .control.registry import CONTROLLERS
     from .studies.campaign import shipped
@@ -112,6 +123,7 @@ def _parser() -> argparse.ArgumentParser:
     fd.add_argument("--set", action="append", default=[], metavar="fdi.KEY=VALUE",
                     help="replay with another [fdi] setting, e.g. fdi.loss_threshold=0.9 (repeatable)")  # fmt: skip
     fd.add_argument("--json", action="store_true", help="print the result as JSON")
+    _add_export_parser(sub)
     c = sub.add_parser("check", help="evaluate the paper's conditions for a scenario (or another law's own checks)")
     c.add_argument("scenario")
     c.add_argument("--controller", default=None,
@@ -561,6 +573,25 @@ def cmd_fdi(args, stop: StopFlag) -> int:
     return EXIT_OK
 
 
+def cmd_export_c(args, stop: StopFlag) -> int:
+    from .base.outputs import OutputFolder, writer
+    from .errors import ConfigError
+    from .flight.export import PRECISIONS, clean_build, export_c
+    from .scenario.config import load_scenario
+
+    if args.precision not in PRECISIONS:
+        raise ConfigError("--precision", args.precision, "one of 'float', 'double'")
+    scn = load_scenario(args.scenario, args.set)
+    name = args.controller or scn.controller.name
+    scn.with_controller(name)  # an unknown controller is refused before the folder is touched
+    clean_build(Path(args.out))  # an exported folder built since: its build products go with the old export
+    with OutputFolder(Path(args.out), "--out", identity=writer("export-c", scn.name, [name]), overwrite=args.overwrite):
+        m = export_c(scn, name, args.precision, Path(args.out))
+    print(f"{m['scenario']} with {m['controller']} ({m['law']}, {m['precision']}, {m['n_rotors']} rotors) "
+          f"written to {args.out}: build it with `make -C {args.out}`")  # fmt: skip
+    return EXIT_OK
+
+
 def cmd_plot(args, stop: StopFlag) -> int:
     from .base.outputs import OutputFolder
     from .io import plots
@@ -682,6 +713,7 @@ def main(argv: list[str] | None = None) -> int:
         "animate": cmd_animate,
         "plot": cmd_plot,
         "fdi": cmd_fdi,
+        "export-c": cmd_export_c,
         "presets": cmd_presets,
         "show": cmd_show,
         "keys": cmd_keys,

@@ -103,7 +103,7 @@ CS_IA = STATE.field(3)  # integral torque of the attitude loop [N m] (ki_a)
 CS_IP = STATE.field(3)  # integral force of the position loop [m/s^2] (ki_p)
 
 SQRT3 = math.sqrt(3.0)
-ETA_FLOOR = 1e-300  # numerical guard only: exp(-alpha t) underflows to 0 past alpha t ~ 745
+ETA_FLOOR = 1e-300  # numerical guard only: exp(-alpha t) underflows to 0 past alpha t ~ 745 (float32 C build: 1e-30, past alpha t ~ 87)
 
 
 @leaf

@@ -214,6 +214,12 @@ def mix_vehicle(f, veh, out):
         mix(f, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], out, layout != 0)
 
 
+# tolerances of the allocator's arithmetic in float64; the float32 C build uses its own (vtolftc.flight.csource.SINGLE)
+CHOLESKY_TOL = 1e-13  # a pivot below this share of its diagonal is zero: B_F has rank < 4
+MULTIPLIER_TOL = 1e-12  # a bound's multiplier above -this counts as nonnegative (the active set is optimal)
+TINY = 1e-300  # a floor that only keeps a quotient finite
+
+
 @kernel
 def _cholesky(a, off, k):
     """In place, the lower Cholesky factor of the k x k matrix at ``a[off:]`` (row-major); False if it
@@ -222,7 +228,7 @@ def _cholesky(a, off, k):
         s = a[off + j * k + j]
         for m in range(j):
             s -= a[off + j * k + m] * a[off + j * k + m]
-        if not s > 1e-13 * (1.0 + abs(a[off + j * k + j])):
+        if not s > CHOLESKY_TOL * (1.0 + abs(a[off + j * k + j])):
             return False
         d = math.sqrt(s)
         a[off + j * k + j] = d
@@ -373,7 +379,7 @@ def _weighted_active_set(veh, n, v, f_min, f_max, f, work):
             work[_W_STATE + jb] = 1.0 if up else -1.0
             continue
         worst = -1  # a full step: optimal unless a bound's multiplier has the wrong sign
-        lam_min = -1e-12
+        lam_min = -MULTIPLIER_TOL
         for j in range(n):
             st = work[_W_STATE + j]
             if st == 0.0 or st == 2.0:
@@ -453,7 +459,7 @@ def allocate_matrix(thrust, tau, veh, fixed, f_min, f_max, f, unallocated, work)
     if not (exact and _within(work, n, f, f_min, f_max)):
         for j in range(n):  # preferred: the least-norm thrusts, or an even share where B_F has rank < 4
             if work[_W_STATE + j] != 2.0:
-                work[_W_UD + j] = f[j] if exact else v[0] / max(t_hi / f_max, 1e-300)
+                work[_W_UD + j] = f[j] if exact else v[0] / max(t_hi / f_max, TINY)
         _weighted_active_set(veh, n, v, f_min, f_max, f, work)
         for j in range(n):
             work[_W_KEEP + j] = f[j]

@@ -46,6 +46,7 @@ from .airframe import effectiveness
 
 MR = L.MAX_ROTORS
 FDI_WORK = MR + 9  # the scratch fdi_step needs
+SINGULAR_TOL = 1e-9  # a 2 x 2 normal matrix whose determinant is below this share of its diagonal's product is singular (float32 C build: vtolftc.flight.csource.SINGLE)
 
 
 @kernel
@@ -148,7 +149,7 @@ def _best_hypothesis(veh, sim, rf, zf, r, wt, n, rr):
             a12 = _col(veh, wt, j, k)
             a22 = _col(veh, wt, k, k)
             det = a11 * a22 - a12 * a12
-            if not det > 1e-9 * a11 * a22:
+            if not det > SINGULAR_TOL * a11 * a22:
                 continue  # the two columns are (nearly) parallel: not told apart
             rj = _dot(veh, r, wt, j)
             rk = _dot(veh, r, wt, k)

@@ -182,6 +182,13 @@ class Detector:
         init_stats(self._stats)
         self.steps = 0
 
+    @property
+    def stats0(self) -> np.ndarray:
+        """Its statistics before a first step (N_STAT,)."""
+        s = np.zeros(L.N_STAT)
+        init_stats(s)
+        return s
+
     def step(self, x: np.ndarray, t: float, f_cmd: np.ndarray) -> None:
         """One control step: ``x`` (N_X,) the state as measured at ``t`` [s], ``f_cmd`` (MAX_ROTORS,) the rotor
         commands just allocated (held over the coming period)."""
@@ -321,6 +328,18 @@ class Controller:
             force_limited=bool(flag & L.FLAG_FORCE_LIMIT),
             diagnostics=out,
         )
+
+    def packed(self) -> dict:
+        """The arrays this controller steps with, as the simulator packs them (copies): what ``vtolftc export-c``
+        writes as numbers. ``veh``: the airframe the allocator drives; ``law_veh``: the vehicle as the law knows
+        it; ``cp``: the law's parameters; ``rf``: the rotor faults the allocation takes rotors out for (an
+        oracle, ``actuators.isolate``); ``fdi_sim``: the detector's settings; ``fdi_stats0``: its statistics
+        before a first step; and the flags ``rotors``, ``fdi``, ``fdi_isolates``."""
+        return {
+            "veh": self._veh.copy(), "law_veh": self._cveh.copy(), "cp": self._cp.copy(), "rf": self._rf.copy(),
+            "fdi_sim": self._detector.sim.copy(), "fdi_stats0": self._detector.stats0.copy(),
+            "rotors": bool(self._rotors), "fdi": bool(self._fdi), "fdi_isolates": bool(self._detector.isolates),
+        }  # fmt: skip
 
     def initial_state(self) -> np.ndarray:
         """The scenario's initial state as a (13,) array (quaternion w first)."""

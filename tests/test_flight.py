@@ -9,7 +9,6 @@ The tests that need a compiler or a cross tool say so in one line where it is ab
 """
 
 import ctypes
-import math
 import shutil
 import subprocess
 
@@ -20,8 +19,7 @@ from vtolftc import Controller, load_scenario, simulate
 from vtolftc.base import records as L
 from vtolftc.cli import main
 from vtolftc.control import registry
-from vtolftc.flight import CController
-from vtolftc.flight import csource
+from vtolftc.flight import CController, csource
 from vtolftc.flight.export import export_c
 from vtolftc.flight.transpile import INT, REAL, Transpiler
 from vtolftc.flight.twin import compiler

@@ -36,12 +36,21 @@ PORTED = tuple(law.name for law in registry.LAWS if law.selectable)  # every law
 # The constants whose float64 value means nothing in float32 (a floor below its range, a tolerance below its
 # rounding), and the value the float build uses instead: the float64 build keeps the package's own.
 SINGLE = {
-    "vtolftc.control.rftc.ETA_FLOOR": (1e-30, "1e-300 is 0 in float32: eta, and x / eta, would break past alpha t ~ 87"),
-    "vtolftc.model.actuators.CHOLESKY_TOL": (1e-5, "float32 rounds at 6e-8: a rank-deficient B_F B_F^T leaves pivots near 1e-7"),
+    "vtolftc.control.rftc.ETA_FLOOR": (
+        1e-30,
+        "1e-300 is 0 in float32: eta, and x / eta, would break past alpha t ~ 87",
+    ),
+    "vtolftc.model.actuators.CHOLESKY_TOL": (
+        1e-5,
+        "float32 rounds at 6e-8: a rank-deficient B_F B_F^T leaves pivots near 1e-7",
+    ),
     "vtolftc.model.actuators.MULTIPLIER_TOL": (1e-6, "the multipliers carry float32 rounding of their terms"),
     "vtolftc.model.actuators.MAKES_TOL": (1e-5, "a wrench made exactly in float32 still errs by ~1e-7 of its scale"),
     "vtolftc.model.actuators.TINY": (1e-30, "1e-300 is 0 in float32"),
-    "vtolftc.model.fdi.SINGULAR_TOL": (1e-5, "a float32 determinant of parallel columns is ~1e-7 of the diagonal's product"),
+    "vtolftc.model.fdi.SINGULAR_TOL": (
+        1e-5,
+        "a float32 determinant of parallel columns is ~1e-7 of the diagonal's product",
+    ),
 }
 
 A = ("a", ())
@@ -131,7 +140,11 @@ def law_source(law) -> str:
         "void vtl_law_step(vt_real *x, vt_real t, vt_real *ref, vt_real *veh, vt_real *cp, vt_real *cs, vt_real h,\n"
         f"                  vt_real *wk, vt_real *vw, vt_real *out) {{\n    {step.cname}(x, t, ref, veh, cp, cs, h, wk, vw, out);\n}}\n"
     )
-    call = f"{hook.cname}(cs, veh, h, unallocated);" if hook is not None else "(void)cs;\n    (void)veh;\n    (void)h;\n    (void)unallocated;"
+    call = (
+        f"{hook.cname}(cs, veh, h, unallocated);"
+        if hook is not None
+        else "(void)cs;\n    (void)veh;\n    (void)h;\n    (void)unallocated;"
+    )
     out.append(
         "void vtl_law_allocated(vt_real *cp, vt_real *cs, vt_real *veh, vt_real h, vt_real *unallocated) {\n"
         f"    (void)cp;\n    {call}\n}}\n"
@@ -141,7 +154,9 @@ def law_source(law) -> str:
         "                         vt_real *f_act, vt_real *f, vt_real *unallocated, vt_real *work) {\n"
         f"    return {alloc.cname}(thrust, tau, veh, t, rf, held, f_act, f, unallocated, work);\n}}\n"
     )
-    out.append(f"void vtl_mark_out(vt_real t, vt_real *rf, int n, vt_real *veh) {{\n    {mark.cname}(t, rf, n, veh);\n}}\n")
+    out.append(
+        f"void vtl_mark_out(vt_real t, vt_real *rf, int n, vt_real *veh) {{\n    {mark.cname}(t, rf, n, veh);\n}}\n"
+    )
     out.append(
         "void vtl_fdi_step(vt_real *xm, vt_real t, int n_ctrl, vt_real *f_cmd, vt_real *sim, vt_real *veh, vt_real *lp,\n"
         "                  vt_real *stats, vt_real *work) {\n"

@@ -109,13 +109,16 @@ DEMO_SOURCE = """/*
  * demo.c: the exported law stepped from a program.
  *
  *   ./demo          steps it for 1 s from rest 0.5 m below the setpoint and prints every 100th command;
+ *   ./demo --time N steps it N times (the same start) and prints the mean time of a step [ns];
  *   ./demo -        replays lines read from stdin, one control step each:
  *                     t p[3] v[3] q[4] omega[3] p_r[3] v_r[3] a_r[3] psi_r psi_r' psi_r''
  *                   and prints for each: thrust torque[3] rotor_thrusts[n_rotors] flags
  *                   (17 significant digits in double, 9 in float).
  */
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #include "vtolftc_params.h"
 
@@ -140,7 +143,7 @@ int main(int argc, char **argv) {
     vt_state s;
     vt_setpoint sp;
     vt_output o;
-    double v[29];
+    double v[26];
     int i;
     int k;
     memset(&s, 0, sizeof s);
@@ -148,7 +151,7 @@ int main(int argc, char **argv) {
     vt_init(&ctx, &VT_PARAMS);
     if (argc > 1 && strcmp(argv[1], "-") == 0) {
         for (;;) {
-            for (i = 0; i < 29; ++i) {
+            for (i = 0; i < 26; ++i) {
                 if (scanf("%lf", &v[i]) != 1) {
                     return i == 0 ? 0 : 1;
                 }
@@ -170,6 +173,22 @@ int main(int argc, char **argv) {
             vt_step(&ctx, (vt_real)v[0], &s, &sp, &o);
             print(&o);
         }
+    }
+    if (argc > 2 && strcmp(argv[1], "--time") == 0) {
+        long n = atol(argv[2]);
+        long m;
+        clock_t c0;
+        double sum = 0.0;
+        s.quaternion[0] = (vt_real)1.0;
+        s.position[2] = (vt_real)-0.5;
+        c0 = clock();
+        for (m = 0; m < n; ++m) {
+            vt_step(&ctx, (vt_real)((double)m * (double)VT_PARAMS.control_dt), &s, &sp, &o);
+            sum += (double)o.thrust;
+        }
+        printf("%.1f ns per step (%ld steps; checksum %g)\\n",
+               1e9 * (double)(clock() - c0) / CLOCKS_PER_SEC / (double)n, n, sum);
+        return 0;
     }
     printf("%s with %s: %d rotors, control period %g s\\n", VT_PARAMS.scenario, VT_PARAMS.controller,
            VT_PARAMS.n_rotors, (double)VT_PARAMS.control_dt);
@@ -242,11 +261,11 @@ it) and the state as your estimator gives it.
 """
 
 
-BUILT = ("*.o", "*.su", "libvtolftc.a", "demo", "build-twin")  # what the folder's Makefile and the twin build there
+BUILT = ("*.o", "*.su", "*.ci", "libvtolftc.a", "demo")  # what the folder's Makefile builds there
 
 
 def clean_build(folder: Path) -> None:
-    """Remove what building an exported folder made (its Makefile's products, the twin's library), so that
+    """Remove what building an exported folder made (its Makefile's products), so that
     exporting into it again replaces a folder vtolftc wrote; a folder without export.json is left alone."""
     folder = Path(folder)
     if not (folder / "export.json").is_file():

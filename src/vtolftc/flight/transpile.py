@@ -346,7 +346,9 @@ class Spec:
                 return self.expr(e.operand, pre)
         if isinstance(e, ast.BoolOp):
             op = "&&" if isinstance(e.op, ast.And) else "||"
-            parts = [paren(self.expr(v, pre), PREC["atom"] if isinstance(v, ast.BoolOp) else PREC[op] + 1) for v in e.values]
+            parts = [
+                paren(self.expr(v, pre), PREC["atom"] if isinstance(v, ast.BoolOp) else PREC[op] + 1) for v in e.values
+            ]
             return f" {op} ".join(parts), PREC[op]
         if isinstance(e, ast.Compare):
             parts = []
@@ -561,7 +563,9 @@ class Spec:
         if isinstance(st, ast.For):
             var = self.cnames[st.target.id]
             a = [self.expr(x, pre)[0] for x in st.iter.args]
-            start, stop, step = ("0", a[0], 1) if len(a) == 1 else (a[0], a[1], 1) if len(a) == 2 else (a[0], a[1], None)
+            start, stop, step = (
+                ("0", a[0], 1) if len(a) == 1 else (a[0], a[1], 1) if len(a) == 2 else (a[0], a[1], None)
+            )
             if step is None:
                 sv = st.iter.args[2]
                 if isinstance(sv, ast.UnaryOp) and isinstance(sv.op, ast.USub) and isinstance(sv.operand, ast.Constant):

@@ -1,8 +1,8 @@
 """``CController``: an exported C folder stepped from Python, as ``vtolftc.Controller`` is.
 
-It builds the folder's sources as a shared library with the system C compiler (``$CC``, else ``cc``)
-the first time, into ``<folder>/build-twin`` (or a temporary folder where that cannot be written), and
-loads it with ctypes. ``step(t, state, setpoint)`` returns the same ``Command`` as ``Controller.step``:
+It builds the folder's sources as a shared library with the system C compiler (``$CC``, else ``cc``),
+the strict flags of the folder's Makefile and ``-fPIC`` (``build``; nothing is written into the folder),
+and loads it with ctypes. ``step(t, state, setpoint)`` returns the same ``Command`` as ``Controller.step``:
 the twin test of a port is one loop over states calling both (docs/flight.md). Nothing is compiled
 when vtolftc is installed: only here, when asked.
 """
@@ -57,39 +57,50 @@ def _structs(real):
     return State_, Setpoint_, Output_
 
 
+def _cache() -> Path:
+    place = Path(os.environ.get("VTOLFTC_TWIN_DIR") or Path(tempfile.gettempdir()) / f"vtolftc-twin-{os.getuid()}")
+    place.mkdir(parents=True, exist_ok=True)
+    return place
+
+
+def _compile(cmd: list[str], target: Path, what: str) -> None:
+    tmp = target.with_suffix(f".{os.getpid()}.tmp")
+    done = subprocess.run([*cmd, "-o", str(tmp)], capture_output=True, text=True)
+    if done.returncode != 0:
+        first = (done.stderr.strip().splitlines() or ["(no message)"])[0]
+        raise BuildError(f"{cmd[0]} could not build {what}: {first}")
+    os.replace(tmp, target)
+
+
 def build(folder: Path, precision: str | None = None, cc: str | None = None) -> Path:
-    """The folder's shared library (built once per source and precision)."""
+    """The folder's shared library, built with the strict flags of its Makefile (``-std=c99 -Wall -Wextra
+    -Werror -pedantic -O2``) and ``-fPIC``. Each object is kept by the hash of its source, the folder's
+    headers, the flags and the compiler (in ``$VTOLFTC_TWIN_DIR``, else a folder of the temporary
+    directory), so that folders exported from other scenarios build only their own parameters."""
     folder = Path(folder)
     manifest = json.loads((folder / "export.json").read_text())
     precision = precision or manifest["precision"]
     cc = cc or compiler()
     if not cc:
         raise BuildError("no C compiler: set CC or install one (cc)")
-    sources = [folder / s for s in manifest["sources"]]
-    h = hashlib.sha256(precision.encode() + cc.encode())
-    for f in sorted(folder.glob("*.[ch]")):
-        h.update(f.name.encode() + f.read_bytes())
-    name = f"libvtolftc-{precision}-{h.hexdigest()[:12]}.so"
-    place = folder / "build-twin"
-    try:
-        place.mkdir(exist_ok=True)
-        writable = os.access(place, os.W_OK)
-    except OSError:
-        writable = False
-    if not writable:  # a read-only folder: build beside the other temporary files
-        place = Path(tempfile.gettempdir()) / f"vtolftc-twin-{os.getuid()}"
-        place.mkdir(parents=True, exist_ok=True)
-    lib = place / name
-    if lib.exists():
-        return lib
-    cmd = [*cc.split(), "-std=c99", "-O2", "-shared", "-fPIC", "-Wall", "-Wextra", "-Werror", "-pedantic"]
-    cmd += (["-DVT_FLOAT"] if precision == "float" else []) + ["-I", str(folder)] + [str(s) for s in sources]
-    tmp = lib.with_suffix(f".{os.getpid()}.tmp")
-    done = subprocess.run([*cmd, "-o", str(tmp), "-lm"], capture_output=True, text=True)
-    if done.returncode != 0:
-        first = (done.stderr.strip().splitlines() or ["(no message)"])[0]
-        raise BuildError(f"{cc} could not build {folder}: {first}")
-    os.replace(tmp, lib)
+    flags = [*cc.split(), "-std=c99", "-O2", "-fPIC", "-Wall", "-Wextra", "-Werror", "-pedantic"]
+    flags += ["-DVT_FLOAT"] if precision == "float" else []
+    head = hashlib.sha256(" ".join(flags).encode())  # the folder's own path is not part of an object's key
+    flags += ["-I", str(folder)]
+    for f in sorted(folder.glob("*.h")):
+        head.update(f.name.encode() + f.read_bytes())
+    place = _cache()
+    objs = []
+    for src in manifest["sources"]:
+        h = head.copy()
+        h.update((folder / src).read_bytes())
+        obj = place / f"{Path(src).stem}-{h.hexdigest()[:16]}.o"
+        if not obj.exists():
+            _compile([*flags, "-c", str(folder / src)], obj, f"{folder / src}")
+        objs.append(obj)
+    lib = place / ("libvtolftc-" + hashlib.sha256("".join(o.name for o in objs).encode()).hexdigest()[:16] + ".so")
+    if not lib.exists():
+        _compile([*cc.split(), "-shared", *map(str, objs), "-lm"], lib, f"{folder}")
     return lib
 
 
@@ -123,7 +134,10 @@ class CController:
         self._lib.vt_init(self._ctx, ctypes.byref(self._params))
         self._dtype = np.float32 if self.precision == "float" else np.float64
         self._size = ctypes.sizeof(self._real)
-        self._outp = ctypes.byref(self._out)
+        self._outp = ctypes.addressof(self._out)
+        self._state_at = ctypes.addressof(self._state)
+        self._setpoint_at = ctypes.addressof(self._setpoint)
+        assert ctypes.sizeof(self._S) == L.N_X * self._size and ctypes.sizeof(self._P) == L.N_REFOUT * self._size
         buf = (ctypes.c_char * ctypes.sizeof(self._out)).from_buffer(self._out)
         self._head = np.frombuffer(buf, dtype=self._dtype, count=8 + L.MAX_ROTORS)  # views of the output struct
         self._diag = np.frombuffer(buf, dtype=self._dtype, count=L.N_COUT, offset=self._O.diagnostics.offset)
@@ -156,15 +170,12 @@ class CController:
         sp = self.setpoint_at(t) if setpoint is None else setpoint
         if not isinstance(sp, Setpoint):
             raise ConfigError("setpoint", setpoint, "a vtolftc.Setpoint or None")
-        r = sp.as_array()
-        dt = self._dtype
-        s_in = np.concatenate((x[L.X_P : L.X_P + 3], x[L.X_V : L.X_V + 3], x[L.X_Q : L.X_Q + 4], x[L.X_W : L.X_W + 3]))
-        ctypes.memmove(ctypes.addressof(self._state), s_in.astype(dt).ctypes.data, 13 * self._size)
-        r_in = np.concatenate((r[L.RO_P : L.RO_P + 3], r[L.RO_V : L.RO_V + 3], r[L.RO_A : L.RO_A + 3],
-                               r[L.RO_J : L.RO_J + 3], r[L.RO_S : L.RO_S + 3], r[L.RO_PSI : L.RO_PSI + 1],
-                               r[L.RO_PSI_D : L.RO_PSI_D + 1], r[L.RO_PSI_DD : L.RO_PSI_DD + 1]))  # fmt: skip
-        ctypes.memmove(ctypes.addressof(self._setpoint), r_in.astype(dt).ctypes.data, 18 * self._size)
-        self._lib.vt_step(self._ctx, float(t), ctypes.byref(self._state), ctypes.byref(self._setpoint), self._outp)
+        # vt_state is x's own layout [p, v, q, omega] and vt_setpoint the reference record's (RO_*)
+        xs = x.astype(self._dtype, copy=False)
+        rs = sp.as_array().astype(self._dtype, copy=False)
+        ctypes.memmove(self._state_at, xs.ctypes.data, L.N_X * self._size)
+        ctypes.memmove(self._setpoint_at, rs.ctypes.data, L.N_REFOUT * self._size)
+        self._lib.vt_step(self._ctx, float(t), self._state_at, self._setpoint_at, self._outp)
         o = self._out
         head = self._head.astype(np.float64)  # thrust, torque (3), rotor thrusts (MAX_ROTORS), unallocated (4)
         n = self.n_rotors

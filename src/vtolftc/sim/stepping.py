@@ -39,13 +39,16 @@ _NONE = np.zeros(0)  # the diagnostics of a command a Python controller builds: 
 
 
 def _vector(name: str, v, n: int) -> np.ndarray:
-    try:
-        a = np.asarray(v, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
-        raise ConfigTypeError(name, v, f"{n} numbers") from None
+    if type(v) is np.ndarray and v.dtype == np.float64:  # the common case, without asarray's checks
+        a = v.reshape(-1)
+    else:
+        try:
+            a = np.asarray(v, dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError):
+            raise ConfigTypeError(name, v, f"{n} numbers") from None
     if a.size != n:
         raise ConfigError(name, v, f"{n} numbers (got {a.size})")
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise ConfigError(name, v, f"{n} finite numbers")
     return a
 

@@ -60,9 +60,10 @@ def test_every_record_field_the_c_reads_is_generated_from_the_records():
 
 
 @needs_cc
-@pytest.mark.parametrize("precision", ["double", "float"])
-def test_every_law_builds_clean_under_strict_c99(tmp_path, precision):
-    flags = STRICT + (["-DVT_FLOAT"] if precision == "float" else [])
+def test_every_law_builds_clean_under_strict_c99_in_float(tmp_path):
+    """In float (each law's double build is strict too: CController builds with these flags, and
+    tests/test_flight_twin.py builds every law)."""
+    flags = STRICT + ["-DVT_FLOAT", "-Wdouble-promotion"]
     for law in csource.PORTED:
         for src in (f"law_{law}.c", "vtolftc.c"):
             done = subprocess.run([CC, *flags, "-O2", "-c", str(csource.C_DIR / src), "-o", str(tmp_path / "x.o")],

@@ -95,15 +95,15 @@ static void vt_quat_to_rotation(const vt_real *q, vt_real *out) {
     x = q[1];
     y = q[2];
     z = q[3];
-    out[(0) * 3 + 0] = VT_R(1.0) - VT_R(2.0) * (y * y + z * z);
-    out[(0) * 3 + 1] = VT_R(2.0) * (x * y - w * z);
-    out[(0) * 3 + 2] = VT_R(2.0) * (x * z + w * y);
-    out[(1) * 3 + 0] = VT_R(2.0) * (x * y + w * z);
-    out[(1) * 3 + 1] = VT_R(1.0) - VT_R(2.0) * (x * x + z * z);
-    out[(1) * 3 + 2] = VT_R(2.0) * (y * z - w * x);
-    out[(2) * 3 + 0] = VT_R(2.0) * (x * z - w * y);
-    out[(2) * 3 + 1] = VT_R(2.0) * (y * z + w * x);
-    out[(2) * 3 + 2] = VT_R(1.0) - VT_R(2.0) * (x * x + y * y);
+    out[0] = VT_R(1.0) - VT_R(2.0) * (y * y + z * z);
+    out[1] = VT_R(2.0) * (x * y - w * z);
+    out[2] = VT_R(2.0) * (x * z + w * y);
+    out[3] = VT_R(2.0) * (x * y + w * z);
+    out[4] = VT_R(1.0) - VT_R(2.0) * (x * x + z * z);
+    out[5] = VT_R(2.0) * (y * z - w * x);
+    out[6] = VT_R(2.0) * (x * z - w * y);
+    out[7] = VT_R(2.0) * (y * z + w * x);
+    out[8] = VT_R(1.0) - VT_R(2.0) * (x * x + y * y);
 }
 
 /* vtolftc.control.common.desired_rotation
@@ -142,9 +142,9 @@ static void vt_desired_rotation(vt_real fx, vt_real fy, vt_real fz, vt_real psi,
     b1[1] = b2[2] * b3[0] - b2[0] * b3[2];
     b1[2] = b2[0] * b3[1] - b2[1] * b3[0];
     for (i = 0; i < 3; ++i) {
-        rd[(i) * 3 + 0] = b1[i];
-        rd[(i) * 3 + 1] = b2[i];
-        rd[(i) * 3 + 2] = b3[i];
+        rd[i * 3] = b1[i];
+        rd[i * 3 + 1] = b2[i];
+        rd[i * 3 + 2] = b3[i];
     }
     ret_[0] = b3[0];
     ret_[1] = b3[1];
@@ -160,15 +160,15 @@ static void vt_desired_rotation(vt_real fx, vt_real fy, vt_real fz, vt_real psi,
  */
 static void vt_rotation_to_euler(const vt_real *r, vt_real *out) {
     vt_real s;
-    s = -r[(2) * 3 + 0];
+    s = -r[6];
     if (s > VT_R(1.0)) {
         s = VT_R(1.0);
     } else if (s < -VT_R(1.0)) {
         s = -VT_R(1.0);
     }
-    out[0] = VT_ATAN2(r[(2) * 3 + 1], r[(2) * 3 + 2]);
+    out[0] = VT_ATAN2(r[7], r[8]);
     out[1] = VT_ASIN(s);
-    out[2] = VT_ATAN2(r[(1) * 3 + 0], r[(0) * 3 + 0]);
+    out[2] = VT_ATAN2(r[3], r[0]);
 }
 
 /* vtolftc.control.se3.geometric_outer_loop
@@ -202,40 +202,40 @@ static void vt_geometric_outer_loop(const vt_real *x, const vt_real *ref, const 
     vt_real t1_[3];
     m = veh[VT_VEH_MASS];
     g = veh[VT_VEH_G];
-    f = vw + (0) * 3;
+    f = vw;
     for (i = 0; i < 3; ++i) {
         p_e = x[VT_X_P + i] - ref[VT_RO_P + i];
         v_e = x[VT_X_V + i] - ref[VT_RO_V + i];
         f[i] = m * (-cp[VT_SE3_C_SE3_KP_POS + i] * p_e - cp[VT_SE3_C_SE3_KD_POS + i] * v_e + ref[VT_RO_A + i] + (i == 2 ? g : VT_R(0.0)));
     }
-    r = wk + (0) * 9;
+    r = wk;
     vt_quat_to_rotation(x + VT_X_Q, r);
-    u1 = f[0] * r[(0) * 3 + 2] + f[1] * r[(1) * 3 + 2] + f[2] * r[(2) * 3 + 2];
+    u1 = f[0] * r[2] + f[1] * r[5] + f[2] * r[8];
     /* columns b1_d, b2_d, b3_d */
-    rd = wk + (1) * 9;
+    rd = wk + 9;
     vt_desired_rotation(f[0], f[1], f[2], ref[VT_RO_PSI], rd, t1_);
     /* S = (R_d^T R - R^T R_d) / 2 and its vee map [-S12, S02, -S01] */
-    s = wk + (2) * 9;
+    s = wk + 18;
     for (i = 0; i < 3; ++i) {
         for (j = 0; j < 3; ++j) {
             a = VT_R(0.0);
             b = VT_R(0.0);
             for (k = 0; k < 3; ++k) {
-                a += rd[(k) * 3 + i] * r[(k) * 3 + j];
-                b += r[(k) * 3 + i] * rd[(k) * 3 + j];
+                a += rd[k * 3 + i] * r[k * 3 + j];
+                b += r[k * 3 + i] * rd[k * 3 + j];
             }
-            s[(i) * 3 + j] = VT_R(0.5) * (a - b);
+            s[i * 3 + j] = VT_R(0.5) * (a - b);
         }
     }
-    e_r[0] = -s[(1) * 3 + 2];
-    e_r[1] = s[(0) * 3 + 2];
-    e_r[2] = -s[(0) * 3 + 1];
+    e_r[0] = -s[5];
+    e_r[1] = s[2];
+    e_r[2] = -s[1];
     e_w[0] = x[VT_X_W];
     e_w[1] = x[VT_X_W + 1];
     e_w[2] = x[VT_X_W + 2] - ref[VT_RO_PSI_D];
     kr = cp[VT_SE3_C_SE3_KP_ATT];
     kw = cp[VT_SE3_C_SE3_KD_ATT];
-    nu = vw + (1) * 3;
+    nu = vw + 3;
     for (i = 0; i < 3; ++i) {
         nu[i] = -kr * e_r[i] - kw * e_w[i];
         out[VT_CO_UC + i] = f[i] / m;
@@ -313,10 +313,10 @@ static void vt_l1_step(const vt_real *x, vt_real t, const vt_real *ref, const vt
     w1 = x[VT_X_W + 1];
     w2 = x[VT_X_W + 2];
     /* M_b */
-    vt_body_torque(j, vw + (1) * 3, w0, w1, w2, out, VT_CO_TAU);
+    vt_body_torque(j, vw + 3, w0, w1, w2, out, VT_CO_TAU);
     m = veh[VT_VEH_MASS];
     g = veh[VT_VEH_G];
-    r = wk + (0) * 9;
+    r = wk;
     zh = cs + VT_L1_CS_L1_ZHAT;
     uad = cs + VT_L1_CS_L1_UAD;
     /* the predictor starts at the measured state, u_ad at zero */
@@ -333,14 +333,14 @@ static void vt_l1_step(const vt_real *x, vt_real t, const vt_real *ref, const vt
     kv = cp[VT_L1_C_L1_K_V];
     kw = cp[VT_L1_C_L1_K_W];
     /* z~ of the velocity channels; vw[3]: of the rates */
-    zt = vw + (2) * 3;
-    ztw = vw + (3) * 3;
+    zt = vw + 6;
+    ztw = vw + 9;
     for (i = 0; i < 3; ++i) {
         zt[i] = zh[i] - x[VT_X_V + i];
         ztw[i] = zh[3 + i] - x[VT_X_W + i];
     }
     /* [sigma^_m; sigma^_um] = -[B B_perp]^-1 k z~: the velocity rows of [B B_perp] are R [e3 e1 e2] / m, the rate rows J^-1, so sigma^_m,f = -m k_v (R e3) . z~_v and sigma^_m,M = -J k_w z~_w */
-    sig_f = -m * kv * (r[(0) * 3 + 2] * zt[0] + r[(1) * 3 + 2] * zt[1] + r[(2) * 3 + 2] * zt[2]);
+    sig_f = -m * kv * (r[2] * zt[0] + r[5] * zt[1] + r[8] * zt[2]);
     df = cp[VT_L1_C_L1_DECAY_F];
     dm = cp[VT_L1_C_L1_DECAY_M];
     uad[0] = df * uad[0] + (VT_R(1.0) - df) * -sig_f;
@@ -357,9 +357,9 @@ static void vt_l1_step(const vt_real *x, vt_real t, const vt_real *ref, const vt
     lv = cp[VT_L1_C_L1_LAM_V];
     lw = cp[VT_L1_C_L1_LAM_W];
     for (i = 0; i < 3; ++i) {
-        acc = r[(i) * 3 + 2] * f / m - (i == 2 ? g : VT_R(0.0));
+        acc = r[i * 3 + 2] * f / m - (i == 2 ? g : VT_R(0.0));
         zh[i] += h * (acc - kv * zt[i] - lv * zt[i]);
-        cs[VT_L1_CS_L1_B3 + i] = r[(i) * 3 + 2];
+        cs[VT_L1_CS_L1_B3 + i] = r[i * 3 + 2];
     }
     vt_gyroscopic(j, w0, w1, w2, t1_);
     wxjw[0] = t1_[0];
@@ -430,14 +430,14 @@ static void vt_circle(const vt_real *x, const vt_real *veh, const vt_real *cp, c
     if (!(VT_FABS(sp) > VT_FTC_CIRCLE_SPIN * VT_FABS(sb))) {
         return;
     }
-    ne0 = r[(0) * 3 + 0] * nbx + r[(0) * 3 + 1] * nby + r[(0) * 3 + 2] * nbz;
-    ne1 = r[(1) * 3 + 0] * nbx + r[(1) * 3 + 1] * nby + r[(1) * 3 + 2] * nbz;
-    ne2 = r[(2) * 3 + 0] * nbx + r[(2) * 3 + 1] * nby + r[(2) * 3 + 2] * nbz;
-    c = r[(0) * 3 + 2] * ne0 + r[(1) * 3 + 2] * ne1 + r[(2) * 3 + 2] * ne2;
+    ne0 = r[0] * nbx + r[1] * nby + r[2] * nbz;
+    ne1 = r[3] * nbx + r[4] * nby + r[5] * nbz;
+    ne2 = r[6] * nbx + r[7] * nby + r[8] * nbz;
+    c = r[2] * ne0 + r[5] * ne1 + r[8] * ne2;
     k = cs[VT_FTC_CS_FTC_T] / veh[VT_VEH_MASS];
-    a0 = k * (r[(0) * 3 + 2] - c * ne0);
-    a1 = k * (r[(1) * 3 + 2] - c * ne1);
-    a2 = k * (r[(2) * 3 + 2] - c * ne2);
+    a0 = k * (r[2] - c * ne0);
+    a1 = k * (r[5] - c * ne1);
+    a2 = k * (r[8] - c * ne2);
     s2 = sp * sp;
     m = veh[VT_VEH_MASS];
     f[0] += m * (cp[VT_FTC_C_FTC_KP] * (-a0 / s2) - cp[VT_FTC_C_FTC_KD] * (ne1 * a2 - ne2 * a1) / sp);
@@ -550,10 +550,10 @@ static void vt_relaxed_hover(const vt_real *x, const vt_real *ref, const vt_real
     /* R in wk[0] and the diagnostics; F_des again below */
     vt_geometric_outer_loop(x, ref, veh, cp, wk, vw, out);
     m = veh[VT_VEH_MASS];
-    f = vw + (0) * 3;
+    f = vw;
     vt_force(x, ref, veh, cp, cs, h, f);
     blk = VT_FTC_C_FTC_RH + lost * VT_FTC_RH_SIZE;
-    r = wk + (0) * 9;
+    r = wk;
     vt_circle(x, veh, cp, cs, blk, r, f);
     /* the primary axis' tilt bounded: the horizontal force at most tan(tilt) F_z */
     tilt = cp[VT_FTC_C_FTC_TILT];
@@ -565,13 +565,13 @@ static void vt_relaxed_hover(const vt_real *x, const vt_real *ref, const vt_real
     }
     f[2] = fz;
     fn = VT_SQRT(f[0] * f[0] + f[1] * f[1] + f[2] * f[2]);
-    nb = vw + (2) * 3;
+    nb = vw + 6;
     for (i = 0; i < 3; ++i) {
         /* n = R^T n_des */
-        nb[i] = (r[(0) * 3 + i] * f[0] + r[(1) * 3 + i] * f[1] + r[(2) * 3 + i] * f[2]) / fn;
+        nb[i] = (r[i] * f[0] + r[i + 3] * f[1] + r[i + 6] * f[2]) / fn;
         out[VT_CO_UC + i] = f[i] / m;
     }
-    a = vw + (3) * 3;
+    a = vw + 9;
     w0 = x[VT_X_W];
     w1 = x[VT_X_W + 1];
     w2 = x[VT_X_W + 2];

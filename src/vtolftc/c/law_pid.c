@@ -93,9 +93,9 @@ static void vt_desired_rotation(vt_real fx, vt_real fy, vt_real fz, vt_real psi,
     b1[1] = b2[2] * b3[0] - b2[0] * b3[2];
     b1[2] = b2[0] * b3[1] - b2[1] * b3[0];
     for (i = 0; i < 3; ++i) {
-        rd[(i) * 3 + 0] = b1[i];
-        rd[(i) * 3 + 1] = b2[i];
-        rd[(i) * 3 + 2] = b3[i];
+        rd[i * 3] = b1[i];
+        rd[i * 3 + 1] = b2[i];
+        rd[i * 3 + 2] = b3[i];
     }
     ret_[0] = b3[0];
     ret_[1] = b3[1];
@@ -150,15 +150,15 @@ static void vt_quat_to_rotation(const vt_real *q, vt_real *out) {
     x = q[1];
     y = q[2];
     z = q[3];
-    out[(0) * 3 + 0] = VT_R(1.0) - VT_R(2.0) * (y * y + z * z);
-    out[(0) * 3 + 1] = VT_R(2.0) * (x * y - w * z);
-    out[(0) * 3 + 2] = VT_R(2.0) * (x * z + w * y);
-    out[(1) * 3 + 0] = VT_R(2.0) * (x * y + w * z);
-    out[(1) * 3 + 1] = VT_R(1.0) - VT_R(2.0) * (x * x + z * z);
-    out[(1) * 3 + 2] = VT_R(2.0) * (y * z - w * x);
-    out[(2) * 3 + 0] = VT_R(2.0) * (x * z - w * y);
-    out[(2) * 3 + 1] = VT_R(2.0) * (y * z + w * x);
-    out[(2) * 3 + 2] = VT_R(1.0) - VT_R(2.0) * (x * x + y * y);
+    out[0] = VT_R(1.0) - VT_R(2.0) * (y * y + z * z);
+    out[1] = VT_R(2.0) * (x * y - w * z);
+    out[2] = VT_R(2.0) * (x * z + w * y);
+    out[3] = VT_R(2.0) * (x * y + w * z);
+    out[4] = VT_R(1.0) - VT_R(2.0) * (x * x + z * z);
+    out[5] = VT_R(2.0) * (y * z - w * x);
+    out[6] = VT_R(2.0) * (x * z - w * y);
+    out[7] = VT_R(2.0) * (y * z + w * x);
+    out[8] = VT_R(1.0) - VT_R(2.0) * (x * x + y * y);
 }
 
 /* vtolftc.model.rotation.rotation_to_euler
@@ -169,15 +169,15 @@ static void vt_quat_to_rotation(const vt_real *q, vt_real *out) {
  */
 static void vt_rotation_to_euler(const vt_real *r, vt_real *out) {
     vt_real s;
-    s = -r[(2) * 3 + 0];
+    s = -r[6];
     if (s > VT_R(1.0)) {
         s = VT_R(1.0);
     } else if (s < -VT_R(1.0)) {
         s = -VT_R(1.0);
     }
-    out[0] = VT_ATAN2(r[(2) * 3 + 1], r[(2) * 3 + 2]);
+    out[0] = VT_ATAN2(r[7], r[8]);
     out[1] = VT_ASIN(s);
-    out[2] = VT_ATAN2(r[(1) * 3 + 0], r[(0) * 3 + 0]);
+    out[2] = VT_ATAN2(r[3], r[0]);
 }
 
 /* vtolftc.control.common.gyroscopic
@@ -290,12 +290,12 @@ static void vt_pid_step(const vt_real *x, vt_real t, const vt_real *ref, const v
             cs[VT_PID_CS_PID_VI + i] = VT_R(0.0);
         }
     }
-    a = vw + (0) * 3;
+    a = vw;
     for (i = 0; i < 3; ++i) {
         v_sp = ref[VT_RO_V + i] + cp[VT_PID_C_PID_KP_POS + i] * (ref[VT_RO_P + i] - x[VT_X_P + i]);
         e_v = v_sp - x[VT_X_V + i];
         a[i] = ref[VT_RO_A + i] + cp[VT_PID_C_PID_KP_VEL + i] * e_v + cp[VT_PID_C_PID_KI_VEL + i] * cs[VT_PID_CS_PID_VI + i];
-        vw[(1) * 3 + i] = e_v;
+        vw[i + 3] = e_v;
     }
     /* thrust vector and its tilt limit */
     fz = m * (a[2] + g);
@@ -316,14 +316,14 @@ static void vt_pid_step(const vt_real *x, vt_real t, const vt_real *ref, const v
     /* anti-windup: no integration while the thrust vector is limited */
     if (!limited) {
         for (i = 0; i < 3; ++i) {
-            cs[VT_PID_CS_PID_VI + i] += vw[(1) * 3 + i] * h;
+            cs[VT_PID_CS_PID_VI + i] += vw[i + 3] * h;
         }
     }
-    r = wk + (0) * 9;
+    r = wk;
     vt_quat_to_rotation(x + VT_X_Q, r);
-    u1 = fx * r[(0) * 3 + 2] + fy * r[(1) * 3 + 2] + fz * r[(2) * 3 + 2];
+    u1 = fx * r[2] + fy * r[5] + fz * r[8];
     /* desired attitude: b3_d along F, yaw psi_r (as the SE(3) law), as a quaternion */
-    rd = wk + (1) * 9;
+    rd = wk + 9;
     vt_desired_rotation(fx, fy, fz, ref[VT_RO_PSI], rd, t1_);
     b3[0] = t1_[0];
     b3[1] = t1_[1];
@@ -340,9 +340,9 @@ static void vt_pid_step(const vt_real *x, vt_real t, const vt_real *ref, const v
     q2 = x[VT_X_Q + 2];
     q3 = x[VT_X_Q + 3];
     /* tilt priority: the shortest rotation taking the current thrust axis R e3 to b3_d, applied to q */
-    ez[0] = r[(0) * 3 + 2];
-    ez[1] = r[(1) * 3 + 2];
-    ez[2] = r[(2) * 3 + 2];
+    ez[0] = r[2];
+    ez[1] = r[5];
+    ez[2] = r[8];
     cx[0] = ez[1] * b3[2] - ez[2] * b3[1];
     cx[1] = ez[2] * b3[0] - ez[0] * b3[2];
     cx[2] = ez[0] * b3[1] - ez[1] * b3[0];
@@ -391,9 +391,9 @@ static void vt_pid_step(const vt_real *x, vt_real t, const vt_real *ref, const v
     w_sp[2] = VT_R(2.0) * cp[VT_PID_C_PID_KP_ATT + 2] * sg * e3;
     /* the reference's yaw rate, from the earth z axis into the body frame (R^T e3 psi_r') */
     yr = ref[VT_RO_PSI_D];
-    t8_[0] = w_sp[0] + r[(2) * 3 + 0] * yr;
-    t8_[1] = w_sp[1] + r[(2) * 3 + 1] * yr;
-    t8_[2] = w_sp[2] + r[(2) * 3 + 2] * yr;
+    t8_[0] = w_sp[0] + r[6] * yr;
+    t8_[1] = w_sp[1] + r[7] * yr;
+    t8_[2] = w_sp[2] + r[8] * yr;
     w_sp[0] = t8_[0];
     w_sp[1] = t8_[1];
     w_sp[2] = t8_[2];
@@ -403,7 +403,7 @@ static void vt_pid_step(const vt_real *x, vt_real t, const vt_real *ref, const v
     e_w[0] = w_sp[0] - w0;
     e_w[1] = w_sp[1] - w1;
     e_w[2] = w_sp[2] - w2;
-    acc = vw + (1) * 3;
+    acc = vw + 3;
     for (i = 0; i < 3; ++i) {
         acc[i] = cp[VT_PID_C_PID_KP_RATE + i] * e_w[i] + cp[VT_PID_C_PID_KI_RATE + i] * cs[VT_PID_CS_PID_WI + i];
         cs[VT_PID_CS_PID_WI + i] += e_w[i] * h;

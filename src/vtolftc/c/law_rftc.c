@@ -224,8 +224,8 @@ static vt_real vt_filter_axis(vt_real *cs, int k, vt_real cmd, vt_real start, bo
     z1 = cs[k];
     z2 = cs[k + 1];
     u = unwrap ? z1 + vt_wrap_angle(cmd - z1) : cmd;
-    out2[(0) * 3 + i] = z2;
-    out2[(1) * 3 + i] = vt_filter_rate(z1, z2, u, wn, zeta, rate_max);
+    out2[i] = z2;
+    out2[i + 3] = vt_filter_rate(z1, z2, u, wn, zeta, rate_max);
     command = z1;
     n_sub = vt_imax(1, (int)VT_CEIL(wn * h / VT_R(0.25)));
     hs = h / n_sub;
@@ -291,9 +291,9 @@ static void vt_attitude_errors(const vt_real *tinv, vt_real w0, vt_real w1, vt_r
     vt_real gd2;
     vt_real ge[3];
     vt_real ged[3];
-    gd0 = tinv[(0) * 3 + 0] * w0 + tinv[(0) * 3 + 1] * w1 + tinv[(0) * 3 + 2] * w2;
-    gd1 = tinv[(1) * 3 + 0] * w0 + tinv[(1) * 3 + 1] * w1 + tinv[(1) * 3 + 2] * w2;
-    gd2 = tinv[(2) * 3 + 0] * w0 + tinv[(2) * 3 + 1] * w1 + tinv[(2) * 3 + 2] * w2;
+    gd0 = tinv[0] * w0 + tinv[1] * w1 + tinv[2] * w2;
+    gd1 = tinv[3] * w0 + tinv[4] * w1 + tinv[5] * w2;
+    gd2 = tinv[6] * w0 + tinv[7] * w1 + tinv[8] * w2;
     ge[0] = gam[0] - gc[0];
     ge[1] = gam[1] - gc[1];
     ge[2] = vt_wrap_angle(gam[2] - gc[2]);
@@ -432,15 +432,15 @@ static void vt_quat_to_rotation(const vt_real *q, vt_real *out) {
     x = q[1];
     y = q[2];
     z = q[3];
-    out[(0) * 3 + 0] = VT_R(1.0) - VT_R(2.0) * (y * y + z * z);
-    out[(0) * 3 + 1] = VT_R(2.0) * (x * y - w * z);
-    out[(0) * 3 + 2] = VT_R(2.0) * (x * z + w * y);
-    out[(1) * 3 + 0] = VT_R(2.0) * (x * y + w * z);
-    out[(1) * 3 + 1] = VT_R(1.0) - VT_R(2.0) * (x * x + z * z);
-    out[(1) * 3 + 2] = VT_R(2.0) * (y * z - w * x);
-    out[(2) * 3 + 0] = VT_R(2.0) * (x * z - w * y);
-    out[(2) * 3 + 1] = VT_R(2.0) * (y * z + w * x);
-    out[(2) * 3 + 2] = VT_R(1.0) - VT_R(2.0) * (x * x + y * y);
+    out[0] = VT_R(1.0) - VT_R(2.0) * (y * y + z * z);
+    out[1] = VT_R(2.0) * (x * y - w * z);
+    out[2] = VT_R(2.0) * (x * z + w * y);
+    out[3] = VT_R(2.0) * (x * y + w * z);
+    out[4] = VT_R(1.0) - VT_R(2.0) * (x * x + z * z);
+    out[5] = VT_R(2.0) * (y * z - w * x);
+    out[6] = VT_R(2.0) * (x * z - w * y);
+    out[7] = VT_R(2.0) * (y * z + w * x);
+    out[8] = VT_R(1.0) - VT_R(2.0) * (x * x + y * y);
 }
 
 /* vtolftc.model.rotation.rotation_to_euler
@@ -451,15 +451,15 @@ static void vt_quat_to_rotation(const vt_real *q, vt_real *out) {
  */
 static void vt_rotation_to_euler(const vt_real *r, vt_real *out) {
     vt_real s;
-    s = -r[(2) * 3 + 0];
+    s = -r[6];
     if (s > VT_R(1.0)) {
         s = VT_R(1.0);
     } else if (s < -VT_R(1.0)) {
         s = -VT_R(1.0);
     }
-    out[0] = VT_ATAN2(r[(2) * 3 + 1], r[(2) * 3 + 2]);
+    out[0] = VT_ATAN2(r[7], r[8]);
     out[1] = VT_ASIN(s);
-    out[2] = VT_ATAN2(r[(1) * 3 + 0], r[(0) * 3 + 0]);
+    out[2] = VT_ATAN2(r[3], r[0]);
 }
 
 /* vtolftc.control.rftc._estimate_derivatives
@@ -501,8 +501,8 @@ static void vt_estimate_derivatives(const vt_real *cp, vt_real *cs, vt_real h, v
                 d1 = (cmd[i] - cs[VT_RFTC_CS_GC_PREV + i]) / h;
                 d2 = n_seen >= VT_R(2.0) ? (d1 - cs[VT_RFTC_CS_GCD_PREV + i]) / h : VT_R(0.0);
             }
-            out2[(0) * 3 + i] = d1;
-            out2[(1) * 3 + i] = d2;
+            out2[i] = d1;
+            out2[i + 3] = d2;
             cs[VT_RFTC_CS_GC_PREV + i] = cmd[i];
             cs[VT_RFTC_CS_GCD_PREV + i] = d1;
         }
@@ -520,8 +520,8 @@ static void vt_estimate_derivatives(const vt_real *cp, vt_real *cs, vt_real h, v
             z1 = cs[k];
             z2 = cs[k + 1];
             u_mid = VT_R(0.5) * (cmd[i] + (n_seen > VT_R(0.0) ? cs[VT_RFTC_CS_GC_PREV + i] : cmd[i]));
-            out2[(0) * 3 + i] = z2;
-            out2[(1) * 3 + i] = wn * wn * (u_mid - z1) - VT_R(2.0) * zeta * wn * z2;
+            out2[i] = z2;
+            out2[i + 3] = wn * wn * (u_mid - z1) - VT_R(2.0) * zeta * wn * z2;
             cs[k] = a[0] * z1 + a[1] * z2 + b[0] * cmd[i];
             cs[k + 1] = a[2] * z1 + a[3] * z2 + b[1] * cmd[i];
             cs[VT_RFTC_CS_GC_PREV + i] = cmd[i];
@@ -545,15 +545,15 @@ static void vt_theta_inverse(vt_real phi, vt_real theta, vt_real *out) {
     ct = VT_COS(theta);
     st = VT_SIN(theta);
     tt = st / ct;
-    out[(0) * 3 + 0] = VT_R(1.0);
-    out[(0) * 3 + 1] = sf * tt;
-    out[(0) * 3 + 2] = cf * tt;
-    out[(1) * 3 + 0] = VT_R(0.0);
-    out[(1) * 3 + 1] = cf;
-    out[(1) * 3 + 2] = -sf;
-    out[(2) * 3 + 0] = VT_R(0.0);
-    out[(2) * 3 + 1] = sf / ct;
-    out[(2) * 3 + 2] = cf / ct;
+    out[0] = VT_R(1.0);
+    out[1] = sf * tt;
+    out[2] = cf * tt;
+    out[3] = VT_R(0.0);
+    out[4] = cf;
+    out[5] = -sf;
+    out[6] = VT_R(0.0);
+    out[7] = sf / ct;
+    out[8] = cf / ct;
 }
 
 /* vtolftc.model.rotation.theta_matrix
@@ -569,15 +569,15 @@ static void vt_theta_matrix(vt_real phi, vt_real theta, vt_real *out) {
     sf = VT_SIN(phi);
     ct = VT_COS(theta);
     st = VT_SIN(theta);
-    out[(0) * 3 + 0] = VT_R(1.0);
-    out[(0) * 3 + 1] = VT_R(0.0);
-    out[(0) * 3 + 2] = -st;
-    out[(1) * 3 + 0] = VT_R(0.0);
-    out[(1) * 3 + 1] = cf;
-    out[(1) * 3 + 2] = sf * ct;
-    out[(2) * 3 + 0] = VT_R(0.0);
-    out[(2) * 3 + 1] = -sf;
-    out[(2) * 3 + 2] = cf * ct;
+    out[0] = VT_R(1.0);
+    out[1] = VT_R(0.0);
+    out[2] = -st;
+    out[3] = VT_R(0.0);
+    out[4] = cf;
+    out[5] = sf * ct;
+    out[6] = VT_R(0.0);
+    out[7] = -sf;
+    out[8] = cf * ct;
 }
 
 /* vtolftc.model.rotation.theta_dot_matrix
@@ -593,15 +593,15 @@ static void vt_theta_dot_matrix(vt_real phi, vt_real theta, vt_real phi_dot, vt_
     sf = VT_SIN(phi);
     ct = VT_COS(theta);
     st = VT_SIN(theta);
-    out[(0) * 3 + 0] = VT_R(0.0);
-    out[(0) * 3 + 1] = VT_R(0.0);
-    out[(0) * 3 + 2] = -theta_dot * ct;
-    out[(1) * 3 + 0] = VT_R(0.0);
-    out[(1) * 3 + 1] = -phi_dot * sf;
-    out[(1) * 3 + 2] = phi_dot * cf * ct - theta_dot * sf * st;
-    out[(2) * 3 + 0] = VT_R(0.0);
-    out[(2) * 3 + 1] = -phi_dot * cf;
-    out[(2) * 3 + 2] = -phi_dot * sf * ct - theta_dot * cf * st;
+    out[0] = VT_R(0.0);
+    out[1] = VT_R(0.0);
+    out[2] = -theta_dot * ct;
+    out[3] = VT_R(0.0);
+    out[4] = -phi_dot * sf;
+    out[5] = phi_dot * cf * ct - theta_dot * sf * st;
+    out[6] = VT_R(0.0);
+    out[7] = -phi_dot * cf;
+    out[8] = -phi_dot * sf * ct - theta_dot * cf * st;
 }
 
 /* vtolftc.control.rftc._varpi
@@ -615,9 +615,9 @@ static void vt_varpi(const vt_real *th_m, const vt_real *thd_m, const vt_real *k
     for (i = 0; i < 3; ++i) {
         acc = VT_R(0.0);
         for (k = 0; k < 3; ++k) {
-            acc += th_m[(i) * 3 + k] * kk[k] * ged[k];
-            acc += (thd_m[(i) * 3 + k] * kk[k] + th_m[(i) * 3 + k] * kk_d[k]) * ge[k];
-            acc -= thd_m[(i) * 3 + k] * gcd[k] + th_m[(i) * 3 + k] * gcdd[k];
+            acc += th_m[i * 3 + k] * kk[k] * ged[k];
+            acc += (thd_m[i * 3 + k] * kk[k] + th_m[i * 3 + k] * kk_d[k]) * ge[k];
+            acc -= thd_m[i * 3 + k] * gcd[k] + th_m[i * 3 + k] * gcdd[k];
         }
         out3[i] = acc;
     }
@@ -649,11 +649,11 @@ static void vt_attitude_torque(const vt_real *cp, vt_real *cs, const vt_real *j,
     for (i = 0; i < 3; ++i) {
         jv = j[3 * i] * varpi[0] + j[3 * i + 1] * varpi[1] + j[3 * i + 2] * varpi[2];
         /* Theta^-T s_a */
-        tis = tinv[(0) * 3 + i] * s_a[0] + tinv[(1) * 3 + i] * s_a[1] + tinv[(2) * 3 + i] * s_a[2];
+        tis = tinv[i] * s_a[0] + tinv[i + 3] * s_a[1] + tinv[i + 6] * s_a[2];
         /* (28a) */
         tau_nom[i] = wxjw[i] - jv - k_a * tis;
         /* Theta s_a */
-        vth_a[i] = th_m[(i) * 3 + 0] * s_a[0] + th_m[(i) * 3 + 1] * s_a[1] + th_m[(i) * 3 + 2] * s_a[2];
+        vth_a[i] = th_m[i * 3] * s_a[0] + th_m[i * 3 + 1] * s_a[1] + th_m[i * 3 + 2] * s_a[2];
     }
     eps_bar_tau = cp[VT_RFTC_C_EPS_BAR_TAU];
     gain_a1 = eps_bar_tau / (VT_R(1.0) - eps_bar_tau);
@@ -777,7 +777,7 @@ static void vt_rftc_step(const vt_real *x, vt_real t, const vt_real *ref, const 
     /* (20) */
     thrust = m * u_norm;
     /* the measured attitude (6): Z-Y-X Euler angles of R(q) */
-    r = wk + (0) * 9;
+    r = wk;
     vt_quat_to_rotation(x + VT_X_Q, r);
     gam = out + VT_CO_GAMMA;
     vt_rotation_to_euler(r, gam);
@@ -805,25 +805,25 @@ static void vt_rftc_step(const vt_real *x, vt_real t, const vt_real *ref, const 
         gc[0] = phi_c;
         gc[1] = theta_c;
         gc[2] = psi_c;
-        gcd[0] = vw[(0) * 3 + 0];
-        gcd[1] = vw[(0) * 3 + 1];
-        gcd[2] = vw[(0) * 3 + 2];
-        gcdd[0] = vw[(1) * 3 + 0];
-        gcdd[1] = vw[(1) * 3 + 1];
-        gcdd[2] = vw[(1) * 3 + 2];
+        gcd[0] = vw[0];
+        gcd[1] = vw[1];
+        gcd[2] = vw[2];
+        gcdd[0] = vw[3];
+        gcdd[1] = vw[4];
+        gcdd[2] = vw[5];
     } else {
         vt_estimate_derivatives(cp, cs, h, phi_c, theta_c, vw);
         gc[0] = phi_c;
         gc[1] = theta_c;
         gc[2] = psi_r;
-        gcd[0] = vw[(0) * 3 + 0];
-        gcd[1] = vw[(0) * 3 + 1];
+        gcd[0] = vw[0];
+        gcd[1] = vw[1];
         gcd[2] = ref[VT_RO_PSI_D];
-        gcdd[0] = vw[(1) * 3 + 0];
-        gcdd[1] = vw[(1) * 3 + 1];
+        gcdd[0] = vw[3];
+        gcdd[1] = vw[4];
         gcdd[2] = ref[VT_RO_PSI_DD];
     }
-    tinv = wk + (3) * 9;
+    tinv = wk + 27;
     vt_theta_inverse(phi, theta, tinv);
     w0 = x[VT_X_W];
     w1 = x[VT_X_W + 1];
@@ -856,8 +856,8 @@ static void vt_rftc_step(const vt_real *x, vt_real t, const vt_real *ref, const 
     s_a[0] = ged[0] + kk[0] * ge[0];
     s_a[1] = ged[1] + kk[1] * ge[1];
     s_a[2] = ged[2] + kk[2] * ge[2];
-    th_m = wk + (1) * 9;
-    thd_m = wk + (2) * 9;
+    th_m = wk + 9;
+    thd_m = wk + 18;
     vt_theta_matrix(phi, theta, th_m);
     vt_theta_dot_matrix(phi, theta, gd0, gd1, thd_m);
     j = veh + VT_VEH_J;
@@ -865,11 +865,11 @@ static void vt_rftc_step(const vt_real *x, vt_real t, const vt_real *ref, const 
     wxjw[0] = t6_[0];
     wxjw[1] = t6_[1];
     wxjw[2] = t6_[2];
-    varpi = vw + (2) * 3;
+    varpi = vw + 6;
     /* (27) */
     vt_varpi(th_m, thd_m, kk, kk_d, ge, ged, gcd, gcdd, varpi);
     /* (28) */
-    vt_attitude_torque(cp, cs, j, wxjw, th_m, tinv, s_a, varpi, eta_a, h, vw + (3) * 3, vw + (4) * 3, out);
+    vt_attitude_torque(cp, cs, j, wxjw, th_m, tinv, s_a, varpi, eta_a, h, vw + 9, vw + 12, out);
     for (i = 0; i < 3; ++i) {
         out[VT_CO_GC + i] = gc[i];
         out[VT_CO_GCD + i] = gcd[i];

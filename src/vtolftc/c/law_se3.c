@@ -70,15 +70,15 @@ static void vt_quat_to_rotation(const vt_real *q, vt_real *out) {
     x = q[1];
     y = q[2];
     z = q[3];
-    out[(0) * 3 + 0] = VT_R(1.0) - VT_R(2.0) * (y * y + z * z);
-    out[(0) * 3 + 1] = VT_R(2.0) * (x * y - w * z);
-    out[(0) * 3 + 2] = VT_R(2.0) * (x * z + w * y);
-    out[(1) * 3 + 0] = VT_R(2.0) * (x * y + w * z);
-    out[(1) * 3 + 1] = VT_R(1.0) - VT_R(2.0) * (x * x + z * z);
-    out[(1) * 3 + 2] = VT_R(2.0) * (y * z - w * x);
-    out[(2) * 3 + 0] = VT_R(2.0) * (x * z - w * y);
-    out[(2) * 3 + 1] = VT_R(2.0) * (y * z + w * x);
-    out[(2) * 3 + 2] = VT_R(1.0) - VT_R(2.0) * (x * x + y * y);
+    out[0] = VT_R(1.0) - VT_R(2.0) * (y * y + z * z);
+    out[1] = VT_R(2.0) * (x * y - w * z);
+    out[2] = VT_R(2.0) * (x * z + w * y);
+    out[3] = VT_R(2.0) * (x * y + w * z);
+    out[4] = VT_R(1.0) - VT_R(2.0) * (x * x + z * z);
+    out[5] = VT_R(2.0) * (y * z - w * x);
+    out[6] = VT_R(2.0) * (x * z - w * y);
+    out[7] = VT_R(2.0) * (y * z + w * x);
+    out[8] = VT_R(1.0) - VT_R(2.0) * (x * x + y * y);
 }
 
 /* vtolftc.control.common.desired_rotation
@@ -117,9 +117,9 @@ static void vt_desired_rotation(vt_real fx, vt_real fy, vt_real fz, vt_real psi,
     b1[1] = b2[2] * b3[0] - b2[0] * b3[2];
     b1[2] = b2[0] * b3[1] - b2[1] * b3[0];
     for (i = 0; i < 3; ++i) {
-        rd[(i) * 3 + 0] = b1[i];
-        rd[(i) * 3 + 1] = b2[i];
-        rd[(i) * 3 + 2] = b3[i];
+        rd[i * 3] = b1[i];
+        rd[i * 3 + 1] = b2[i];
+        rd[i * 3 + 2] = b3[i];
     }
     ret_[0] = b3[0];
     ret_[1] = b3[1];
@@ -135,15 +135,15 @@ static void vt_desired_rotation(vt_real fx, vt_real fy, vt_real fz, vt_real psi,
  */
 static void vt_rotation_to_euler(const vt_real *r, vt_real *out) {
     vt_real s;
-    s = -r[(2) * 3 + 0];
+    s = -r[6];
     if (s > VT_R(1.0)) {
         s = VT_R(1.0);
     } else if (s < -VT_R(1.0)) {
         s = -VT_R(1.0);
     }
-    out[0] = VT_ATAN2(r[(2) * 3 + 1], r[(2) * 3 + 2]);
+    out[0] = VT_ATAN2(r[7], r[8]);
     out[1] = VT_ASIN(s);
-    out[2] = VT_ATAN2(r[(1) * 3 + 0], r[(0) * 3 + 0]);
+    out[2] = VT_ATAN2(r[3], r[0]);
 }
 
 /* vtolftc.control.se3.geometric_outer_loop
@@ -177,40 +177,40 @@ static void vt_geometric_outer_loop(const vt_real *x, const vt_real *ref, const 
     vt_real t1_[3];
     m = veh[VT_VEH_MASS];
     g = veh[VT_VEH_G];
-    f = vw + (0) * 3;
+    f = vw;
     for (i = 0; i < 3; ++i) {
         p_e = x[VT_X_P + i] - ref[VT_RO_P + i];
         v_e = x[VT_X_V + i] - ref[VT_RO_V + i];
         f[i] = m * (-cp[VT_SE3_C_SE3_KP_POS + i] * p_e - cp[VT_SE3_C_SE3_KD_POS + i] * v_e + ref[VT_RO_A + i] + (i == 2 ? g : VT_R(0.0)));
     }
-    r = wk + (0) * 9;
+    r = wk;
     vt_quat_to_rotation(x + VT_X_Q, r);
-    u1 = f[0] * r[(0) * 3 + 2] + f[1] * r[(1) * 3 + 2] + f[2] * r[(2) * 3 + 2];
+    u1 = f[0] * r[2] + f[1] * r[5] + f[2] * r[8];
     /* columns b1_d, b2_d, b3_d */
-    rd = wk + (1) * 9;
+    rd = wk + 9;
     vt_desired_rotation(f[0], f[1], f[2], ref[VT_RO_PSI], rd, t1_);
     /* S = (R_d^T R - R^T R_d) / 2 and its vee map [-S12, S02, -S01] */
-    s = wk + (2) * 9;
+    s = wk + 18;
     for (i = 0; i < 3; ++i) {
         for (j = 0; j < 3; ++j) {
             a = VT_R(0.0);
             b = VT_R(0.0);
             for (k = 0; k < 3; ++k) {
-                a += rd[(k) * 3 + i] * r[(k) * 3 + j];
-                b += r[(k) * 3 + i] * rd[(k) * 3 + j];
+                a += rd[k * 3 + i] * r[k * 3 + j];
+                b += r[k * 3 + i] * rd[k * 3 + j];
             }
-            s[(i) * 3 + j] = VT_R(0.5) * (a - b);
+            s[i * 3 + j] = VT_R(0.5) * (a - b);
         }
     }
-    e_r[0] = -s[(1) * 3 + 2];
-    e_r[1] = s[(0) * 3 + 2];
-    e_r[2] = -s[(0) * 3 + 1];
+    e_r[0] = -s[5];
+    e_r[1] = s[2];
+    e_r[2] = -s[1];
     e_w[0] = x[VT_X_W];
     e_w[1] = x[VT_X_W + 1];
     e_w[2] = x[VT_X_W + 2] - ref[VT_RO_PSI_D];
     kr = cp[VT_SE3_C_SE3_KP_ATT];
     kw = cp[VT_SE3_C_SE3_KD_ATT];
-    nu = vw + (1) * 3;
+    nu = vw + 3;
     for (i = 0; i < 3; ++i) {
         nu[i] = -kr * e_r[i] - kw * e_w[i];
         out[VT_CO_UC + i] = f[i] / m;
@@ -274,7 +274,7 @@ static void vt_se3_step(const vt_real *x, vt_real t, const vt_real *ref, const v
     (void)cs;
     (void)h;
     vt_geometric_outer_loop(x, ref, veh, cp, wk, vw, out);
-    vt_body_torque(veh + VT_VEH_J, vw + (1) * 3, x[VT_X_W], x[VT_X_W + 1], x[VT_X_W + 2], out, VT_CO_TAU);
+    vt_body_torque(veh + VT_VEH_J, vw + 3, x[VT_X_W], x[VT_X_W + 1], x[VT_X_W + 2], out, VT_CO_TAU);
 }
 
 /* vtolftc.model.actuators._patterns

@@ -426,15 +426,25 @@ class Spec:
             if self.type_of(i) not in (INT, BOOL):
                 raise self.err(e, f"index {ast.unparse(i)} is not an integer")
         dims = list(tail)
-        off = self.expr(ids[0], pre)[0]
-        for k, i in enumerate(ids[1:]):
-            off = f"({off}) * {dims[k]} + {paren(self.expr(i, pre), PREC['+'] + 1)}"
+        shape = [None, *dims]  # the sizes below each index: the stride of index k is the product of shape[k + 1:]
+        strides = [int(np.prod(shape[k + 1 : len(ids)] or [1])) for k in range(len(ids))]
         rest = dims[len(ids) - 1 :] if len(ids) <= len(dims) else []
+        stride = int(np.prod(rest)) if rest else 1
+        const = 0
+        terms = []
+        for i, st in zip(ids, strides, strict=True):
+            if isinstance(i, ast.Constant) and isinstance(i.value, int):
+                const += i.value * st * stride
+                continue
+            code = self.expr(i, pre)
+            total = st * stride
+            terms.append(code[0] if total == 1 else f"{paren(code, PREC['*'])} * {total}")
+        if const or not terms:
+            terms.append(str(const))
+        off = " + ".join(terms)
         if len(ids) == len(dims) + 1:
             return f"{base}[{off}]", PREC["atom"]
-        stride = int(np.prod(rest)) if rest else 1
-        scaled = off if stride == 1 else f"({off}) * {stride}"
-        return f"{base} + {scaled}", PREC["+"]
+        return (base, PREC["atom"]) if off == "0" else (f"{base} + {off}" if len(terms) == 1 else f"{base} + ({off})", PREC["+"])
 
     def _tuple_array(self, e, parts, pre) -> str:
         """A tuple value as a C array (a tuple local is one already)."""

@@ -18,25 +18,32 @@ def quiet(name="paper-b", *extra):
 
 
 
-@pytest.fixture(scope="session", autouse=True)
-def _compiled_once(tmp_path_factory):
+@pytest.fixture(scope="module", autouse=True)
+def _compiled_once(request, tmp_path_factory):
     """The simulation loop compiled by one test process at a time: under pytest-xdist the first worker
     compiles it into the on-disk cache while the others wait on a lock, then load it, rather than
-    every worker compiling the same code at once on the same cores."""
+    every worker compiling the same code at once on the same cores. A test file that never runs the
+    compiled loop in this process says so (``COMPILED_LOOP = False``) and runs at once: handed out
+    early (``LONGEST_FIRST``), such files keep a worker busy while another compiles."""
     import fcntl
 
     from vtolftc._jit import CACHE_FOLDER, is_compiled
 
-    if CACHE_FOLDER is None or is_compiled():
+    if not getattr(request.module, "COMPILED_LOOP", True) or CACHE_FOLDER is None or is_compiled():
         return
-    lock = tmp_path_factory.getbasetemp().parent / "vtolftc-compile.lock"
-    with open(lock, "w") as fh:
+    shared = tmp_path_factory.getbasetemp().parent  # the same folder for every worker of this session
+    if (shared / "vtolftc-compiled").exists():
+        return
+    with open(shared / "vtolftc-compile.lock", "w") as fh:
         fcntl.flock(fh, fcntl.LOCK_EX)
         try:
-            if not is_compiled():
+            if not (shared / "vtolftc-compiled").exists():
+                # the loop itself, not another function of its module: ``is_compiled`` is true as soon as
+                # any of them is on disk (a Python controller's loop, the batch engine)
                 from vtolftc import simulate
 
                 simulate(quiet("paper-b", "sim.t_final=1e-3"))
+                (shared / "vtolftc-compiled").touch()
         finally:
             fcntl.flock(fh, fcntl.LOCK_UN)
 
@@ -45,8 +52,10 @@ def _compiled_once(tmp_path_factory):
 # the order they are handed out: pytest-xdist's --dist loadfile gives files to the workers in collection
 # order, so the long ones go first and the short ones fill in behind them, not after them.
 LONGEST_FIRST = (
+    "test_cli.py",  # compiles the loop (the first to need it) while the next files, which need none, run
     "test_new_law.py",
-    "test_cli.py",
+    "test_docs.py",
+    "test_house.py",
     "test_mutations.py",
     "test_runs.py",
     "test_reliability.py",

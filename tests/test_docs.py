@@ -6,6 +6,8 @@ from pathlib import Path
 
 import pytest
 
+COMPILED_LOOP = False  # nothing here runs the compiled loop in this process (conftest._compiled_once)
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

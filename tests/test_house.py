@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+COMPILED_LOOP = False  # nothing here runs the compiled loop in this process (conftest._compiled_once)
+
 PKG = Path(__file__).resolve().parents[1] / "src" / "vtolftc"
 
 

@@ -21,6 +21,7 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+COMPILED_LOOP = False  # its copies run in subprocesses of their own (conftest._compiled_once)
 
 NEW_LAW = '''"""A test law: the SE(3) law's outer loops with a rate damping of its own."""
 
@@ -110,6 +111,7 @@ import numpy as np
 from vtolftc import Controller, load_scenario
 from vtolftc.base import records as L
 from vtolftc.control import damped
+
 
 assert numba.config.DISABLE_JIT == 0
 c = Controller(load_scenario("quad-rotor-fault", ["sim.t_final=0.2", "initial.position=[0.5,-0.5,4.5]"]), "damped")

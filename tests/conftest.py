@@ -56,7 +56,7 @@ LONGEST_FIRST = (
     "test_new_law.py",
     "test_docs.py",
     "test_house.py",
-    "test_mutations.py",
+    "test_mutations.py",  # its subprocesses run with the JIT off: it too works while the loop compiles
     "test_runs.py",
     "test_reliability.py",
     "test_rotorpy.py",

@@ -24,6 +24,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+COMPILED_LOOP = False  # its copies run with the JIT off in subprocesses (conftest._compiled_once)
 LAW = "tests/test_law.py"
 SAFE = "tests/test_safeguards.py"
 

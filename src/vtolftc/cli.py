@@ -5,6 +5,7 @@
     vtolftc fdi RUN_DIR [--set fdi.k=v ...] [--json]
     vtolftc reproduce [--out DIR]
     vtolftc compare SCENARIO [--controllers A,B,...] [--set k=v ...] [--out DIR]
+    vtolftc export-c SCENARIO [--controller NAME] [--precision float|double] [--set k=v ...] --out DIR
 
 Controller names are those of the registry (``vtolftc.control.registry.CONTROLLERS``; see
 ``vtolftc run --help``); ``compare`` flies all of them unless told otherwise.

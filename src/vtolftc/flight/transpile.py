@@ -784,10 +784,7 @@ class Transpiler:
         base = cname or func.__name__.lstrip("_")
         name = base
         k = 2
-        while name in self.names and self.names[name] is not func:
-            name = f"{func.__name__.lstrip('_')}_{k}"
-            k += 1
-        while name in self.names:  # the same function with other types
+        while name in self.names:  # another function of the same name, or this one with other types
             name = f"{base}_{k}"
             k += 1
         self.names[name] = func

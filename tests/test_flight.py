@@ -216,3 +216,22 @@ def test_the_arm_build_under_qemu_replays_a_recorded_run_as_the_x86_build(tmp_pa
     scale = np.maximum(np.max(np.abs(a), axis=0), 1e-300)
     assert np.all(np.abs(b - a) <= rtol * scale)
     assert np.ptp(a[:, 4:8]) > 0  # the rotor commands moved: the fault was in the replay
+
+
+@needs_cc
+def test_the_docs_recipe_for_checking_a_port_runs_as_written(tmp_path, monkeypatch):
+    """docs/flight.md's twin recipe, on a crazyflie-fault export in a folder named as it names it."""
+    from pathlib import Path
+
+    text = (Path(__file__).parents[1] / "docs" / "flight.md").read_text()
+    start = text.index("    import numpy as np", text.index("## Checking a port of your own"))
+    lines = []
+    for ln in text[start:].splitlines():
+        if ln and not ln.startswith("    "):
+            break  # the indented block ends at the first line of text
+        lines.append(ln[4:])
+    block = "\n".join(lines)
+    assert "c.step(t, x, sp)" in block and "assert np.allclose" in block
+    monkeypatch.chdir(tmp_path)
+    assert main(["export-c", "crazyflie-fault", "--out", "cf"]) == 0
+    exec(compile(block, "docs/flight.md", "exec"), {})

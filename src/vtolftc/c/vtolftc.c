@@ -4,7 +4,7 @@
  *   1. the rotors out of the allocation (the detector's verdicts, or the scenario's faults as an
  *      oracle) are marked for a law that flies on after a rotor is lost;
  *   2. the law's step (law_<name>.c): thrust and body torque;
- *   3. with a rotor stage, the rotor allocator (thrust first, then roll and pitch, yaw last, within
+ *   3. with a rotor stage (vtolftc_stage.c), the rotor allocator (thrust first, then roll and pitch, yaw last, within
  *      the rotor limits), the law's hook when the allocator cut the command, and the rotor-loss
  *      detector of [fdi] on the state just measured and the commands just allocated.
  */

@@ -2,7 +2,7 @@
  * vtolftc.h: a vtolftc control law, in C99, for a flight computer.
  *
  * The law is the one vtolftc simulates and tests, translated from its compiled source (the
- * law_<name>.c beside this header is generated from it, never edited by hand); the numbers of one
+ * law_<name>.c and vtolftc_stage.c beside this header are generated from it, never edited by hand); the numbers of one
  * airframe and scenario (gains, sizing, the rotors' allocation matrix) are in vtolftc_params.c,
  * written by `vtolftc export-c`.
  *

@@ -1,5 +1,5 @@
 /*
- * vtolftc_internal.h: what the generated law_<name>.c and vtolftc.c share. Not part of the API.
+ * vtolftc_internal.h: what the generated law_<name>.c and vtolftc_stage.c and vtolftc.c share. Not part of the API.
  *
  * The math of the precision chosen (float or double: VT_FLOAT), and Python's semantics where C's
  * differ: min and max return the first argument unless the second is strictly beyond it, and the
@@ -82,7 +82,7 @@ static inline vt_real vt_mod(vt_real a, vt_real b) {
     return r;
 }
 
-/* the entry points of the generated law_<name>.c */
+/* the entry points of the generated law_<name>.c (the law) and vtolftc_stage.c (the rotor stage) */
 void vtl_law_step(vt_real *x, vt_real t, vt_real *ref, vt_real *veh, vt_real *cp, vt_real *cs, vt_real h,
                   vt_real *wk, vt_real *vw, vt_real *out);
 void vtl_law_allocated(vt_real *cp, vt_real *cs, vt_real *veh, vt_real h, vt_real *unallocated);

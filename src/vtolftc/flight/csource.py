@@ -5,10 +5,12 @@ Both come from the declarations the compiled code uses, so they cannot drift fro
 * ``vtolftc_records.h``: every field of the flat records (``vtolftc.base.records``: ``VT_X_P``,
   ``VT_CO_T``, ...) and of each law's parameter and state records (``VT_RFTC_C_CP``, ...), and the
   sizes of the arrays;
-* ``law_<name>.c``: the law's step and its ``allocated`` hook, the rotor allocator of the rotor stage
+* ``law_<name>.c``: the law's step and its ``allocated`` hook;
+* ``vtolftc_stage.c``: what every law shares, the rotor allocator of the rotor stage
   (``vtolftc.model.actuators.allocate_wrench``), the marking of rotors out of the allocation and the
-  rotor-loss detector (``vtolftc.model.fdi.fdi_step``), each translated from its Python source by
-  ``vtolftc.flight.transpile`` with every function it calls.
+  rotor-loss detector (``vtolftc.model.fdi.fdi_step``);
+
+each translated from its Python source by ``vtolftc.flight.transpile`` with every function it calls.
 
 ``python -m vtolftc.flight.csource`` rewrites the files of ``vtolftc/c``; ``tests/test_flight.py``
 checks that they are what it writes.
@@ -106,35 +108,15 @@ def _defined(header: str) -> set[str]:
 
 
 def law_source(law) -> str:
-    """``law_<name>.c``: the law ``law`` (a ``vtolftc.control.law.Law``) and the rotor stage, translated."""
+    """``law_<name>.c``: the law ``law`` (a ``vtolftc.control.law.Law``), translated."""
     tr = Transpiler(_module_names())
     step = tr.spec(law.step.py_func, STEP_ARGS)
     hook = tr.spec(law.allocated.py_func, ALLOCATED_ARGS) if law.allocated is not None else None
-    alloc = tr.spec(actuators.allocate_wrench.py_func, ALLOCATE_ARGS)
-    mark = tr.spec(actuators.mark_out.py_func, MARK_ARGS)
-    det = tr.spec(fdi.fdi_step.py_func, FDI_ARGS)
-    known = _defined(records_header())
-    out = [HEADER.format(v=__version__).rstrip()]
-    out.append(
-        f"/*\n * law_{law.name}.c: {law.description}.\n *\n * Translated function by function from "
-        f"{_law_module(law)} and the rotor stage (vtolftc.model.actuators,\n * vtolftc.model.fdi): each "
-        "function's comment names the Python function it is and carries its docstring.\n */"
+    head = (
+        f"law_{law.name}.c: {law.description}.\n *\n * Translated function by function from {_law_module(law)}: "
+        "each function's comment names\n * the Python function it is and carries its docstring."
     )
-    out += ['#include "vtolftc_internal.h"', ""]
-    body = tr.functions_c()
-    consts = []
-    for m, (v, src) in sorted(tr.constants.items()):
-        if m in known:
-            continue
-        if src in SINGLE:
-            single, why = SINGLE[src]
-            consts += ["#ifdef VT_FLOAT", f"#define {m} VT_R({single!r})  /* {src} in float32: {why} */", "#else",
-                       f"#define {m} {v}  /* {src} */", "#endif"]  # fmt: skip
-        else:
-            consts.append(f"#define {m} {v}  /* {src} */")
-    if consts:
-        out += ["/* the module constants the functions read */", *consts, ""]
-    out.append(body)
+    out = _translated(tr, head)
     out.append("/* ---- the entry points vtolftc.c calls (vtolftc_internal.h) ---- */\n")
     out.append(
         "void vtl_law_step(vt_real *x, vt_real t, vt_real *ref, vt_real *veh, vt_real *cp, vt_real *cs, vt_real h,\n"
@@ -149,6 +131,24 @@ def law_source(law) -> str:
         "void vtl_law_allocated(vt_real *cp, vt_real *cs, vt_real *veh, vt_real h, vt_real *unallocated) {\n"
         f"    (void)cp;\n    {call}\n}}\n"
     )
+    return "\n".join(out)
+
+
+def stage_source() -> str:
+    """``vtolftc_stage.c``: the rotor stage every law shares, translated: the allocator
+    (``vtolftc.model.actuators.allocate_wrench``), the marking of rotors out of the allocation and the
+    rotor-loss detector (``vtolftc.model.fdi.fdi_step``)."""
+    tr = Transpiler(_module_names())
+    alloc = tr.spec(actuators.allocate_wrench.py_func, ALLOCATE_ARGS)
+    mark = tr.spec(actuators.mark_out.py_func, MARK_ARGS)
+    det = tr.spec(fdi.fdi_step.py_func, FDI_ARGS)
+    head = (
+        "vtolftc_stage.c: the rotor stage of every law: the allocator, the rotors out of the allocation, the\n"
+        " * rotor-loss detector.\n *\n * Translated function by function from vtolftc.model.actuators and "
+        "vtolftc.model.fdi: each function's\n * comment names the Python function it is and carries its docstring."
+    )
+    out = _translated(tr, head)
+    out.append("/* ---- the entry points vtolftc.c calls (vtolftc_internal.h) ---- */\n")
     out.append(
         "bool vtl_allocate_wrench(vt_real thrust, vt_real *tau, vt_real *veh, vt_real t, vt_real *rf, vt_real *held,\n"
         "                         vt_real *f_act, vt_real *f, vt_real *unallocated, vt_real *work) {\n"
@@ -165,9 +165,30 @@ def law_source(law) -> str:
     return "\n".join(out)
 
 
+def _translated(tr: Transpiler, head: str) -> list[str]:
+    """The header, the constants and the functions of a generated file (its entry points follow)."""
+    known = _defined(records_header())
+    out = [HEADER.format(v=__version__).rstrip(), f"/*\n * {head}\n */", '#include "vtolftc_internal.h"', ""]
+    body = tr.functions_c()
+    consts = []
+    for m, (v, src) in sorted(tr.constants.items()):
+        if m in known:
+            continue
+        if src in SINGLE:
+            single, why = SINGLE[src]
+            consts += ["#ifdef VT_FLOAT", f"#define {m} VT_R({single!r})  /* {src} in float32: {why} */", "#else",
+                       f"#define {m} {v}  /* {src} */", "#endif"]  # fmt: skip
+        else:
+            consts.append(f"#define {m} {v}  /* {src} */")
+    if consts:
+        out += ["/* the module constants the functions read */", *consts, ""]
+    out.append(body)
+    return out
+
+
 def generated() -> dict[str, str]:
     """Every generated file of ``vtolftc/c``, name -> text."""
-    files = {"vtolftc_records.h": records_header()}
+    files = {"vtolftc_records.h": records_header(), "vtolftc_stage.c": stage_source()}
     for law in registry.LAWS:
         if law.selectable:
             files[f"law_{law.name}.c"] = law_source(law)

@@ -83,7 +83,7 @@ WARN = -std=c99 -Wall -Wextra -Werror -pedantic
 ifeq ($(PRECISION),float)
 DEFS = -DVT_FLOAT
 endif
-SRC = vtolftc.c law_{law}.c vtolftc_params.c
+SRC = vtolftc.c law_{law}.c vtolftc_stage.c vtolftc_params.c
 OBJ = $(SRC:.c=.o)
 
 all: libvtolftc.a demo
@@ -294,7 +294,8 @@ def export_c(scn, controller: str | None, precision: str, out: Path) -> dict:
     out = Path(out)
     for f in STATIC:
         shutil.copyfile(C_DIR / f, out / f)
-    shutil.copyfile(C_DIR / "vtolftc_records.h", out / "vtolftc_records.h")
+    for f in ("vtolftc_records.h", "vtolftc_stage.c"):
+        shutil.copyfile(C_DIR / f, out / f)
     shutil.copyfile(C_DIR / f"law_{spec.law}.c", out / f"law_{spec.law}.c")
     (out / "vtolftc_params.c").write_text(params_source(flown, name, packed))
     (out / "vtolftc_params.h").write_text(PARAMS_HEADER)
@@ -312,7 +313,7 @@ def export_c(scn, controller: str | None, precision: str, out: Path) -> dict:
         "rotors": packed["rotors"],
         "max_rotors": L.MAX_ROTORS,
         "n_cout": L.N_COUT,
-        "sources": ["vtolftc.c", f"law_{spec.law}.c", "vtolftc_params.c"],
+        "sources": ["vtolftc.c", f"law_{spec.law}.c", "vtolftc_stage.c", "vtolftc_params.c"],
     }
     (out / "export.json").write_text(json.dumps(manifest, indent=2) + "\n")
     return manifest

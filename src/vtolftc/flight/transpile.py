@@ -444,7 +444,11 @@ class Spec:
         off = " + ".join(terms)
         if len(ids) == len(dims) + 1:
             return f"{base}[{off}]", PREC["atom"]
-        return (base, PREC["atom"]) if off == "0" else (f"{base} + {off}" if len(terms) == 1 else f"{base} + ({off})", PREC["+"])
+        return (
+            (base, PREC["atom"])
+            if off == "0"
+            else (f"{base} + {off}" if len(terms) == 1 else f"{base} + ({off})", PREC["+"])
+        )
 
     def _tuple_array(self, e, parts, pre) -> str:
         """A tuple value as a C array (a tuple local is one already)."""

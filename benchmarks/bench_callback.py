@@ -3,10 +3,11 @@
     python benchmarks/bench_callback.py
 
 quad-rotor-fault (1 kHz control, one integration step per control period, rotor stage on) flown for
-60 s three ways: the built-in se3 law in the compiled loop; a Python controller whose step returns a
+20 s three ways: the built-in se3 law in the compiled loop; a Python controller whose step returns a
 constant hover command (``Command.wrench``, built once); the same controller's step called alone in
 a Python loop with the same arguments. vtolftc's own overhead per control step = (the Python-
-controller run - the built-in run - the step alone) / control steps. Best of 3, after a warm-up.
+controller run - the built-in run - the step alone) / control steps. Best of 9, after a warm-up (this
+machine's processes vary by a factor of two from one minute to the next: compare figures of one sitting).
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ class Hover:
         return self.cmd
 
 
-def best(fn, n=3) -> float:
+def best(fn, n=9) -> float:
     out = []
     for _ in range(n):
         t0 = time.perf_counter()
@@ -39,7 +40,7 @@ def best(fn, n=3) -> float:
 
 def main() -> None:
     warnings.simplefilter("ignore")
-    scn = load_scenario("quad-rotor-fault", ["sim.t_final=60", "sim.max_pos_err=1e6"])
+    scn = load_scenario("quad-rotor-fault", ["sim.t_final=20", "sim.max_pos_err=1e6"])
     ctrl = Hover(scn.vehicle.mass * scn.vehicle.gravity)
     steps = round(scn.sim.t_final / scn.sim.control_dt)
     simulate(scn, "se3"), simulate(scn, ctrl)  # warm-up: load the compiled code

@@ -6,6 +6,7 @@ import re
 import textwrap
 import warnings
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -70,6 +71,40 @@ def test_a_numpy_se3_equals_the_built_in_se3(preset):
     assert not np.any(mine["u_c"]) and np.any(theirs["u_c"])  # the law's internals: a built-in law's own
     m = mine.metrics()
     assert m["pos_err_rms_settled"] == pytest.approx(theirs.metrics()["pos_err_rms_settled"], abs=1e-12)
+
+
+def test_a_command_of_any_form_flies_the_run_command_wrench_flies():
+    """Command.wrench takes the bridge's fast path (its finiteness checked in compiled code); any
+    other object with thrust and torque the general one: the same commands, the same run."""
+    scn = _scn().with_controller("se3")
+
+    class As:
+        def __init__(self, form):
+            self.inner, self.form = NumpySE3(scn), form
+
+        def step(self, t, s, sp):
+            return self.form(self.inner.step(t, s, sp))
+
+    fast = simulate(scn, As(lambda c: c))
+    for form in (lambda c: SimpleNamespace(thrust=c.thrust, torque=tuple(c.torque)),
+                 lambda c: Command.wrench(float(c.thrust), c.torque.tolist())):  # fmt: skip
+        other = simulate(scn, As(form))
+        assert other.status is fast.status is ExitStatus.COMPLETED
+        np.testing.assert_array_equal(other.log, fast.log)
+
+
+def test_the_bridge_takes_only_the_arrays_it_was_built_for():
+    from vtolftc.sim.bridge import NDIM, START, address_table
+
+    arrays = [np.zeros((2,) * d, dtype=np.int64 if i == START else np.float64) for i, d in enumerate(NDIM)]
+    assert address_table(arrays[:15], arrays[15:-1], arrays[-1]).size == 4 * len(NDIM)
+    for i, bad in ((0, np.zeros(4)[::2]), (START, np.zeros(2)), (7, np.zeros(4))):
+        wrong = list(arrays)
+        wrong[i] = bad
+        with pytest.raises(ValueError, match=f"array {i} is"):
+            address_table(wrong[:15], wrong[15:-1], wrong[-1])
+    with pytest.raises(ValueError, match="35 arrays"):
+        address_table(arrays[:15], arrays[15:-2], arrays[-1])
 
 
 def test_a_rotor_level_command_reproduces_the_wrench_level_run():
@@ -160,9 +195,10 @@ class Faulty:
         (lambda c: None, "step returned NoneType, not a vtolftc.Command"),
         (lambda c: Command.wrench(c.hover, (0.0, 0.0)), "its torque has 2 numbers, not 3"),
         (lambda c: Command.wrench(float("nan"), (0.0, 0.0, 0.0)), "its command is not finite"),
+        (lambda c: Command.wrench(c.hover, (0.0, 0.0, float("inf"))), "torque [0.0, 0.0, inf]"),
         (lambda c: Command.rotors([1.0, 1.0, 1.0]), "its rotor_thrusts has 3 numbers, not 4"),
     ],
-    ids=["raises", "none", "shape", "nan", "rotors"],
+    ids=["raises", "none", "shape", "nan", "inf_torque", "rotors"],
 )
 def test_every_mistake_of_a_step_ends_the_run_with_controller_error_and_its_data(mistake, words, tmp_path):
     scn = _scn("airframe-fault")

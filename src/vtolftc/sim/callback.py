@@ -30,15 +30,23 @@ import numpy as np
 
 from ..base import records as L
 from ..control import python_spec
-from ..control.external import CS_EXT_T, CS_EXT_TAU
 from ..errors import ConfigTypeError
 from ..model.actuators import mix_vehicle
 from ..model.dynamics import stage_time
 from ..scenario.validation import log_rows
-from .loop import control_measurement, init_loop, make_scratch, run_steps
+from .bridge import IO_REF, IO_T, IO_X, N_IO, NOT_FINITE, address_table, period
+from .loop import init_loop, make_scratch, run_steps
 from .packing import pack_run
 from .result import SimulationResult
-from .stepping import Setpoint, State
+from .stepping import Command, Setpoint, State
+
+_F64 = np.dtype(np.float64)
+_REAL = frozenset((float, np.float64))
+# the fields of bridge.io
+_P, _V, _Q, _W = (slice(IO_X + i, IO_X + i + m) for i, m in ((L.X_P, 3), (L.X_V, 3), (L.X_Q, 4), (L.X_W, 3)))
+_RP, _RV, _RA, _RJ, _RS = (slice(IO_REF + i, IO_REF + i + 3) for i in (L.RO_P, L.RO_V, L.RO_A, L.RO_J, L.RO_S))
+_TAIL = slice(IO_REF + L.RO_PSI, IO_T + 1)  # yaw, its two derivatives, t
+assert (L.RO_PSI_D, L.RO_PSI_DD, IO_T) == (L.RO_PSI + 1, L.RO_PSI + 2, IO_REF + L.RO_PSI + 3)
 
 PROGRESS_EVERY_S = 0.2  # wall time between progress calls [s]
 
@@ -116,16 +124,14 @@ def fly(
     run = pack_run(flown, name, law="python")
     n = run.n_steps
     every = int(run.sim[L.SIM_CTRL_EVERY])
-    dt = flown.sim.dt
     log = np.zeros((log_rows(flown.sim), L.N_LOG))
     stats = np.zeros(L.N_STAT)
     lp = np.zeros(L.N_LOOP)
     init_loop(lp, stats, run.ref)
     args = run.loop_args(log, stats, lp)
     scratch = make_scratch()
-    x, sim, cs = run.x, run.sim, run.cs
-    xm = np.empty(L.N_X)
-    refout = lp[L.LOOP_REFOUT : L.LOOP_REFOUT + L.N_REFOUT]  # the reference at the current t, as the laws see it
+    io = np.empty(N_IO)  # what the user is shown at a control step (bridge.IO_*)
+    tab = address_table(args, scratch, io)  # args, scratch and io are held until the run ends
     n_rotors = flown.vehicle.n_rotors
 
     def to_wrench(f: np.ndarray) -> np.ndarray:  # the vehicle's mixer (12)
@@ -136,48 +142,60 @@ def fly(
     if callable(getattr(obj, "reset", None)):
         obj.reset()
     error = tb = None
-    code = L.EXIT_RUNNING
     t0 = time.perf_counter()
-    first_s = None
+    code = period(tab, -1, 0.0, 0.0, 0.0, 0.0)  # the first step's state and reference; loads the compiled code
+    first_s = time.perf_counter() - t0
     last = t0
+    k = 0
+    new = object.__new__
     while code == L.EXIT_RUNNING:
-        k = int(lp[L.LOOP_K])
         if stop is not None and stop():
             lp[L.LOOP_STATUS] = L.EXIT_INTERRUPTED
             code = run_steps(*args, k + 1, scratch)
             break
-        t = stage_time(k, dt, 0)
-        control_measurement(x, sim, lp, xm)
-        xs = xm.copy()  # the user's to keep: views of a fresh copy
-        state = State(xs[L.X_P : L.X_P + 3], xs[L.X_V : L.X_V + 3], xs[L.X_Q : L.X_Q + 4], xs[L.X_W : L.X_W + 3])
-        r = refout.copy()
-        setpoint = Setpoint(r[L.RO_P : L.RO_P + 3], r[L.RO_V : L.RO_V + 3], r[L.RO_A : L.RO_A + 3], float(r[L.RO_PSI]),
-                            float(r[L.RO_PSI_D]), float(r[L.RO_PSI_DD]), r[L.RO_J : L.RO_J + 3], r[L.RO_S : L.RO_S + 3])  # fmt: skip
+        c = io.copy()  # the user's to keep: views of a fresh copy
+        yaw, yaw_rate, yaw_acc, t = c[_TAIL].tolist()
+        state = new(State)  # State(...) and Setpoint(...) without the dataclasses' __init__ (frozen: slow)
+        d = state.__dict__
+        d["position"], d["velocity"], d["quaternion"], d["omega"] = c[_P], c[_V], c[_Q], c[_W]
+        setpoint = new(Setpoint)
+        d = setpoint.__dict__
+        d["position"], d["velocity"], d["acceleration"] = c[_RP], c[_RV], c[_RA]
+        d["yaw"], d["yaw_rate"], d["yaw_acceleration"], d["jerk"], d["snap"] = yaw, yaw_rate, yaw_acc, c[_RJ], c[_RS]
         try:
-            thrust, torque = _wrench(obj.step(t, state, setpoint), to_wrench, n_rotors)
-        except _BadCommand as exc:
-            error = f"{name}.step at t = {t:.6g} s: {exc}"
+            cmd = obj.step(t, state, setpoint)
         except Exception as exc:  # the user's code: its error ends the run with a named status
             error = f"{name}.step raised at t = {t:.6g} s: {type(exc).__name__}: {exc}"
             tb = traceback.format_exc()
+        else:
+            torque = cmd.torque if type(cmd) is Command else None
+            if type(torque) is np.ndarray and type(cmd.thrust) in _REAL and torque.dtype is _F64 and torque.shape == (3,):
+                thrust, (tx, ty, tz) = float(cmd.thrust), torque.tolist()  # Command.wrench: finite is checked compiled
+            else:
+                try:
+                    thrust, torque = _wrench(cmd, to_wrench, n_rotors)
+                    tx, ty, tz = torque.tolist()
+                except _BadCommand as exc:
+                    error = f"{name}.step at t = {t:.6g} s: {exc}"
+        if error is None:
+            k_stop = min(k + every, n + 1)
+            code = period(tab, k_stop, thrust, tx, ty, tz)  # Python floats: numba types them fastest
+            if code == NOT_FINITE:
+                error = f"{name}.step at t = {t:.6g} s: its command is not finite: thrust {thrust}, torque {[tx, ty, tz]}"
+            k = k_stop
         if error is not None:
             lp[L.LOOP_STATUS] = L.EXIT_CONTROLLER_ERROR
-            code = run_steps(*args, k + 1, scratch)  # logs this instant and ends the run
+            code = run_steps(*args, int(lp[L.LOOP_K]) + 1, scratch)  # logs this instant and ends the run
             break
-        cs[CS_EXT_T] = thrust
-        cs[CS_EXT_TAU : CS_EXT_TAU + 3] = torque
-        ts = time.perf_counter()
-        code = run_steps(*args, min(k + every, n + 1), scratch)
-        if first_s is None:
-            first_s = time.perf_counter() - ts  # the first call compiles or loads the loop
-        now = time.perf_counter()
-        if progress is not None and now - last >= PROGRESS_EVERY_S:
-            last = now
-            progress(stage_time(int(lp[L.LOOP_K]), dt, 0), flown.sim.t_final)
-    wall = time.perf_counter() - t0 - (first_s or 0.0)
+        if progress is not None:
+            now = time.perf_counter()
+            if now - last >= PROGRESS_EVERY_S:
+                last = now
+                progress(stage_time(int(lp[L.LOOP_K]), flown.sim.dt, 0), flown.sim.t_final)
+    wall = time.perf_counter() - t0 - first_s
     return SimulationResult.from_loop(
         flown, name, code, log[: int(lp[L.LOOP_N_LOG])].copy(), stats.copy(), lp, run.stage_kind, max(wall, 0.0),
-        first_s or 0.0, controller_error=error, controller_traceback=tb,
+        first_s, controller_error=error, controller_traceback=tb,
     )  # fmt: skip
 
 

@@ -137,3 +137,26 @@ def test_a_loop_of_each_is_vectorised_where_the_c_librarys_is_not(name):
     packed = re.compile(r"^\s*v?(mul|add|fmadd\w*|sub)pd\s", re.M)  # SIMD float64 arithmetic: SSE2/AVX/AVX-512
     assert len(packed.findall(ours.inspect_asm(ours.signatures[0]))) >= 10
     assert not packed.findall(lib.inspect_asm(lib.signatures[0]))
+
+
+def test_the_same_source_run_by_python_gives_the_compiled_values():
+    """With numba's JIT off (the mutation tests, a debugger) the functions are Python on the same bits."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    x = [0.0, -0.0, 1e-310, 0.3, -2.5, 17.0, 709.5, -744.0, 1e5]
+    code = ("import json, sys; from vtolftc.base import elementary as el; x = json.loads(sys.argv[1]); "
+            "print(json.dumps([[f(v) for v in x] for f in (el.exp, el.tanh, el.sin, el.cos)] "
+            "+ [[el.atan2(v, 0.7) for v in x]]))")  # fmt: skip
+    out = subprocess.run([sys.executable, "-c", code, json.dumps(x)], capture_output=True, text=True, check=True,
+                         env=dict(os.environ, NUMBA_DISABLE_JIT="1"))  # fmt: skip
+    python = json.loads(out.stdout)
+    for row, name in zip(python[:4], ("exp", "tanh", "sin", "cos"), strict=True):
+        got = np.empty(len(x))
+        _loop(getattr(el, name))(np.array(x), got)
+        assert row == got.tolist(), name
+    got = np.empty(len(x))
+    _loop2(el.atan2)(np.array(x), np.full(len(x), 0.7), got)
+    assert python[4] == got.tolist()

@@ -103,7 +103,7 @@ def test_the_bridge_takes_only_the_arrays_it_was_built_for():
         wrong[i] = bad
         with pytest.raises(ValueError, match=f"array {i} is"):
             address_table(wrong[:15], wrong[15:-1], wrong[-1])
-    with pytest.raises(ValueError, match="35 arrays"):
+    with pytest.raises(ValueError, match="35 arrays, the compiled side takes 36"):
         address_table(arrays[:15], arrays[15:-2], arrays[-1])
 
 

@@ -125,3 +125,47 @@ def test_bad_input_to_the_api_is_a_config_error(call):
     ctrl = Controller.from_scenario(load_scenario("practical-b"))
     with pytest.raises(ConfigError):
         call(ctrl)
+
+
+def _command_fields(c: Command) -> np.ndarray:
+    return np.concatenate([[c.thrust], c.torque, c.rotor_thrusts, c.unallocated, c.diagnostics,
+                           [c.u_cz_nonpositive, c.barrier_left, c.force_limited]])  # fmt: skip
+
+
+@pytest.mark.parametrize("preset, name", [("quad-rotor-fault", "l1"), ("rotor-loss", "ftc")])
+def test_states_and_setpoints_of_any_form_give_the_same_commands_to_the_last_bit(preset, name):
+    """float64 arrays take Controller.step's compiled gathers; lists, tuples and a non-unit quaternion the
+    checks and normalisation of State.as_array and Setpoint.as_array: the same commands, detector and all
+    (rotor-loss: the detector names the lost rotor and the law flies on)."""
+    scn = load_scenario(preset, ["sim.t_final=11"])
+    scn = load_scenario(preset, ["sim.t_final=11", f"sim.log_dt={scn.sim.control_dt}"])  # a row per control step
+    log = simulate(scn, name)
+    fast, slow = Controller.from_scenario(scn, name), Controller.from_scenario(scn, name)
+    for k, t in enumerate(log.time):
+        p, v, q, w = log["p"][k], log["v"][k], log["q"][k], log["omega"][k]
+        q = q * (1.0 + 1e-6) if k % 3 == 0 else q  # normalised, on both sides
+        sp = fast.setpoint_at(t)
+        if k % 2:  # the quaternion as RotorPy orders it
+            a = fast.step(t, State(p, v, np.r_[q[1:], q[0]], w), sp, quat_order="xyzw")
+        else:
+            a = fast.step(t, np.concatenate([p, v, q, w]), sp)
+        lists = Setpoint(*(np.asarray(f).tolist() for f in (sp.position, sp.velocity, sp.acceleration)), float(sp.yaw),
+                         float(sp.yaw_rate), float(sp.yaw_acceleration), tuple(sp.jerk), tuple(sp.snap))  # fmt: skip
+        if k % 2:
+            b = slow.step(t, State(p.tolist(), tuple(v), np.r_[q[1:], q[0]].tolist(), w.tolist()), lists, "xyzw")
+        else:
+            b = slow.step(t, State(p.tolist(), tuple(v), q.tolist(), w.tolist()), lists)
+        assert np.array_equal(_command_fields(a), _command_fields(b), equal_nan=True), t
+    assert fast.detected == slow.detected
+    if preset == "rotor-loss":
+        assert [r for r, _ in fast.detected] == [1]
+
+
+def test_a_commands_arrays_are_the_callers_to_keep():
+    ctrl = Controller.from_scenario(load_scenario("quad-rotor-fault"))
+    x = ctrl.initial_state()
+    first = ctrl.step(0.0, x)
+    kept = _command_fields(first).copy()
+    x[0] += 0.5
+    second = ctrl.step(0.001, x)
+    assert np.array_equal(_command_fields(first), kept) and not np.array_equal(_command_fields(second), kept)

@@ -31,33 +31,44 @@ truncated where the next term is below 2^-60 of the result on the reduced range.
 from __future__ import annotations
 
 import math
+import struct
 
-from numba import types
+from numba import config, types
 from numba.extending import intrinsic
 
 from .._jit import leaf
 
+if config.DISABLE_JIT:  # the same source run by Python (NUMBA_DISABLE_JIT=1)
 
-@intrinsic
-def _bits(typingctx, x):
-    """The IEEE-754 bits of the float64 ``x`` as an int64."""
-    sig = types.int64(types.float64)
+    def _bits(x):
+        """The IEEE-754 bits of the float64 ``x`` as an int64."""
+        return struct.unpack("<q", struct.pack("<d", x))[0]
 
-    def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], context.get_value_type(types.int64))
+    def _from_bits(i):
+        """The float64 whose IEEE-754 bits are the int64 ``i``."""
+        return struct.unpack("<d", struct.pack("<q", i))[0]
 
-    return sig, codegen
+else:
 
+    @intrinsic
+    def _bits(typingctx, x):
+        """The IEEE-754 bits of the float64 ``x`` as an int64."""
+        sig = types.int64(types.float64)
 
-@intrinsic
-def _from_bits(typingctx, i):
-    """The float64 whose IEEE-754 bits are the int64 ``i``."""
-    sig = types.float64(types.int64)
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], context.get_value_type(types.int64))
 
-    def codegen(context, builder, signature, args):
-        return builder.bitcast(args[0], context.get_value_type(types.float64))
+        return sig, codegen
 
-    return sig, codegen
+    @intrinsic
+    def _from_bits(typingctx, i):
+        """The float64 whose IEEE-754 bits are the int64 ``i``."""
+        sig = types.float64(types.int64)
+
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], context.get_value_type(types.float64))
+
+        return sig, codegen
 
 
 SHIFT = 6755399441055744.0  # 1.5 2^52: (x + SHIFT) - SHIFT is x rounded to an integer (|x| < 2^51)

@@ -22,7 +22,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import carray
 
+from .._jit import allocating, kernel
 from ..base import records as L
 from ..control.registry import N_CSTATE, allocated, control_step, pack_controller
 from ..control.registry import spec as controller_spec
@@ -31,6 +33,8 @@ from ..model.actuators import ALLOC_WORK, ROTOR_HOLD, ROTOR_LOST, allocate_wrenc
 from ..model.fdi import FDI_WORK, fdi_step, pack_fdi
 from ..model.references import eval_reference
 from ..scenario.config import Scenario, Vehicle, as_scenario
+from . import addresses
+from .addresses import WIDTH, f64_at
 from .loop import init_stats
 from .packing import initial_state, pack_model, pack_reference, pack_rotor_faults, pack_vehicle
 
@@ -216,6 +220,111 @@ class Detector:
         return float(self._stats[L.STAT_FDI_PEAK])
 
 
+_new = object.__new__
+_F64 = np.dtype(np.float64)
+_REAL = frozenset((float, np.float64))
+_FAST = 0  # what the compiled gathers return when the arguments need nothing more
+
+
+def _vec(a, n: int) -> bool:
+    """Whether ``a`` is a float64 ndarray of shape (n,): what the compiled gathers take as it is."""
+    return type(a) is np.ndarray and a.dtype is _F64 and a.shape == (n,)
+
+
+@kernel
+def _gather_state(p, v, q, w, xyzw, x):
+    """``State.as_array`` for a state whose fields are all finite and whose quaternion's norm is within 1e-9
+    of 1 (taken as it is): the (N_X,) array into ``x``, and _FAST; else 1 (``as_array`` then says what is
+    wrong, or normalises)."""
+    for i in range(3):
+        x[L.X_P + i] = p[i]
+        x[L.X_V + i] = v[i]
+        x[L.X_W + i] = w[i]
+    for i in range(4):
+        x[L.X_Q + i] = q[(i + 3) % 4] if xyzw else q[i]
+    n2 = 0.0
+    for i in range(4):
+        n2 += x[L.X_Q + i] * x[L.X_Q + i]
+    ok = abs(math.sqrt(n2) - 1.0) <= 1e-9
+    for i in range(L.N_X):
+        ok = ok and math.isfinite(x[i])
+    return _FAST if ok else 1
+
+
+@kernel
+def _gather_setpoint(pos, vel, acc, jerk, snap, yaw, yaw_rate, yaw_acc, r):
+    """``Setpoint.as_array`` for a setpoint of finite float64 fields: into ``r`` (N_REFOUT,), and _FAST; else 1."""
+    for i in range(L.N_REFOUT):
+        r[i] = 0.0
+    for i in range(3):
+        r[L.RO_P + i] = pos[i]
+        r[L.RO_V + i] = vel[i]
+        r[L.RO_A + i] = acc[i]
+        r[L.RO_J + i] = jerk[i]
+        r[L.RO_S + i] = snap[i]
+    r[L.RO_PSI] = yaw
+    r[L.RO_PSI_D] = yaw_rate
+    r[L.RO_PSI_DD] = yaw_acc
+    ok = True
+    for i in range(L.N_REFOUT):
+        ok = ok and math.isfinite(r[i])
+    return _FAST if ok else 1
+
+
+# Controller.step's arrays handed over once (sim.addresses): the airframe, the law's vehicle, parameters and
+# memory, its matrices and vectors, the allocator's work, the rotors the allocation takes out (the detector's
+# verdicts or the scenario's faults), the scenario's faults, the held thrusts, the last commands, the
+# detector's settings, loop state, statistics and work
+_TABLE_NDIM = (1, 1, 1, 1, 3, 2, 1, 1, 1, 1, 1, 1, 1, 1, 1)
+# step modes (bits)
+_ISOLATING, _ROTORS, _FDI = 1, 2, 4
+_BUF = L.N_COUT + L.MAX_ROTORS + 4  # a step's output: the law's, the rotor commands, the unallocated wrench
+
+
+@allocating
+def _controller_step(tab, x, ref, buf, t, period, steps, mode):
+    """One step of ``Controller``: the law, then the rotor stage's allocation, the law's hook and the detector
+    as the simulator's loop runs them (``loop._steps``). ``buf`` (_BUF,) takes the law's output, the rotor
+    commands and the unallocated wrench. Returns whether the allocation cut the command."""
+    W = WIDTH
+    veh = carray(f64_at(tab[0 * W]), (tab[0 * W + 1],))
+    cveh = carray(f64_at(tab[1 * W]), (tab[1 * W + 1],))
+    cp = carray(f64_at(tab[2 * W]), (tab[2 * W + 1],))
+    cs = carray(f64_at(tab[3 * W]), (tab[3 * W + 1],))
+    wk = carray(f64_at(tab[4 * W]), (tab[4 * W + 1], tab[4 * W + 2], tab[4 * W + 3]))
+    vw = carray(f64_at(tab[5 * W]), (tab[5 * W + 1], tab[5 * W + 2]))
+    a_work = carray(f64_at(tab[6 * W]), (tab[6 * W + 1],))
+    rf_alloc = carray(f64_at(tab[7 * W]), (tab[7 * W + 1],))
+    rf = carray(f64_at(tab[8 * W]), (tab[8 * W + 1],))
+    held = carray(f64_at(tab[9 * W]), (tab[9 * W + 1],))
+    f_prev = carray(f64_at(tab[10 * W]), (tab[10 * W + 1],))
+    d_sim = carray(f64_at(tab[11 * W]), (tab[11 * W + 1],))
+    d_lp = carray(f64_at(tab[12 * W]), (tab[12 * W + 1],))
+    d_stats = carray(f64_at(tab[13 * W]), (tab[13 * W + 1],))
+    d_work = carray(f64_at(tab[14 * W]), (tab[14 * W + 1],))
+    out = buf[0 : L.N_COUT]
+    f_all = buf[L.N_COUT : L.N_COUT + L.MAX_ROTORS]
+    unalloc = buf[L.N_COUT + L.MAX_ROTORS : L.N_COUT + L.MAX_ROTORS + 4]
+    n_rot = int(veh[L.VEH_N_ROTORS])
+    if mode & _ISOLATING:
+        mark_out(t, rf_alloc, n_rot, cveh)  # what a law that flies on after a loss reads
+    control_step(x, t, ref, cveh, cp, cs, period, wk, vw, out)
+    cut = False
+    if mode & _ROTORS:
+        for j in range(n_rot):  # a 'hold' rotor keeps the command it had at its onset
+            if rf[L.RF_MODE + j] == ROTOR_HOLD and t >= rf[L.RF_ONSET + j] and held[j] != held[j]:
+                held[j] = f_prev[j]
+        cut = allocate_wrench(out[L.CO_T], out[L.CO_TAU : L.CO_TAU + 3], veh, t, rf_alloc, held, f_prev, f_all, unalloc,
+                              a_work)  # fmt: skip
+        for j in range(L.MAX_ROTORS):
+            f_prev[j] = f_all[j]
+        if cut:
+            allocated(cp, cs, cveh, period, unalloc)  # the law's hook, as in the simulator
+        if mode & _FDI:
+            fdi_step(x, t, steps, f_all, d_sim, cveh, d_lp, d_stats, d_work)
+    return cut
+
+
 class Controller:
     """A named controller of the registry, sized by a scenario, stepped from outside.
 
@@ -246,6 +355,14 @@ class Controller:
         # own: they are what the caller measured) and the commands it allocates
         self._fdi = self._rotors and s.fdi_on()
         self._detector = Detector(s, self._cveh)
+        d = self._detector
+        # the rotors out of the allocation: the detector's verdicts, or the scenario's faults (an oracle)
+        rf = d.rf if d.isolates else self._rf
+        self._tab = addresses.table((self._veh, self._cveh, self._cp, self._cs, self._wk, self._vw, self._a_work, rf,
+                                     self._rf, self._held, self._f_prev, d.sim, d._lp, d._stats, d._work),
+                                    _TABLE_NDIM)  # fmt: skip
+        isolating = self._rotors and self._veh[L.VEH_ISOLATE] != 0.0
+        self._mode = (_ISOLATING if isolating else 0) | (_ROTORS if self._rotors else 0) | (_FDI if self._fdi else 0)
 
     @property
     def detected(self) -> list[tuple[int, float]]:
@@ -287,50 +404,61 @@ class Controller:
             raise ConfigError("quat_order", quat_order, "one of 'wxyz', 'xyzw'")
         if isinstance(t, bool) or not isinstance(t, (int, float, np.floating)) or not math.isfinite(t):
             raise ConfigError("t", t, "a finite time in seconds")
-        if isinstance(state, State):
-            x = state.as_array(quat_order)
-        else:
-            a = _vector("state", state, L.N_X)
-            x = State(a[0:3], a[3:6], a[6:10], a[10:13]).as_array(quat_order)
-        if setpoint is None:
-            ref = np.empty(L.N_REFOUT)
-            eval_reference(self._ref, float(t), ref)
-        elif isinstance(setpoint, Setpoint):
-            ref = setpoint.as_array()
-        else:
-            raise ConfigTypeError("setpoint", setpoint, "a vtolftc.Setpoint or None")
-        out = np.zeros(L.N_COUT)
-        # the rotors out of the allocation: the detector's verdicts, or the scenario's faults (an oracle)
-        rf = self._detector.rf if self._detector.isolates else self._rf
-        if self._rotors and self._veh[L.VEH_ISOLATE] != 0.0:
-            mark_out(float(t), rf, self.n_rotors, self._cveh)  # what a law that flies on after a loss reads
-        control_step(x, float(t), ref, self._cveh, self._cp, self._cs, self.period, self._wk, self._vw, out)
-        thrust, tau = out[L.CO_T], out[L.CO_TAU : L.CO_TAU + 3].copy()
-        f_cmd = unalloc = None
-        if self._rotors:
-            for j in range(self.n_rotors):  # a 'hold' rotor keeps the command it had at its onset
-                if self._rf[L.RF_MODE + j] == ROTOR_HOLD and t >= self._rf[L.RF_ONSET + j] and np.isnan(self._held[j]):
-                    self._held[j] = self._f_prev[j]
-            f_all, unalloc = np.zeros(L.MAX_ROTORS), np.zeros(4)
-            cut = allocate_wrench(thrust, tau, self._veh, float(t), rf, self._held, self._f_prev, f_all, unalloc,
-                                  self._a_work)  # fmt: skip
-            self._f_prev[:] = f_all
-            f_cmd = f_all[: self.n_rotors].copy()
-            if cut:
-                allocated(self._cp, self._cs, self._cveh, self.period, unalloc)  # the law's hook, as in the simulator
-            if self._fdi:
-                self._detector.step(x, float(t), f_all)
+        x = self._state_array(state, quat_order)
+        ref = self._setpoint_array(t, setpoint)
+        t = float(t)
+        buf = np.zeros(_BUF)  # fresh each step: the command's arrays are views of it, the caller's to keep
+        d = self._detector
+        _controller_step(self._tab, x, ref, buf, t, self.period, d.steps, self._mode)
+        if self._fdi:
+            d.steps += 1
+        out = buf[0 : L.N_COUT]
         flag = int(out[L.CO_FLAG])
-        return Command(
-            thrust=float(thrust),
-            torque=tau,
-            rotor_thrusts=f_cmd,
-            unallocated=unalloc,
+        cmd = _new(Command)  # Command(...) without the frozen dataclass's __init__ (slow)
+        cmd.__dict__.update(
+            thrust=float(out[L.CO_T]),
+            torque=out[L.CO_TAU : L.CO_TAU + 3].copy(),
+            rotor_thrusts=buf[L.N_COUT : L.N_COUT + self.n_rotors] if self._rotors else None,
+            unallocated=buf[L.N_COUT + L.MAX_ROTORS :] if self._rotors else None,
             u_cz_nonpositive=bool(flag & L.FLAG_UCZ),
             barrier_left=bool(flag & L.FLAG_BARRIER),
             force_limited=bool(flag & L.FLAG_FORCE_LIMIT),
             diagnostics=out,
         )
+        return cmd
+
+    @staticmethod
+    def _state_array(state, quat_order: str) -> np.ndarray:
+        """The (N_X,) array of ``state`` (a State or 13 numbers), quaternion w first; ConfigError naming a bad field."""
+        if type(state) is State:
+            p, v, q, w = state.position, state.velocity, state.quaternion, state.omega
+            if _vec(p, 3) and _vec(v, 3) and _vec(q, 4) and _vec(w, 3):
+                x = np.empty(L.N_X)
+                if _gather_state(p, v, q, w, quat_order == "xyzw", x) == _FAST:
+                    return x
+            return state.as_array(quat_order)  # says what is wrong, or normalises the quaternion
+        if isinstance(state, State):
+            return state.as_array(quat_order)
+        a = state if _vec(state, L.N_X) else _vector("state", state, L.N_X)
+        s = State(a[L.X_P : L.X_P + 3], a[L.X_V : L.X_V + 3], a[L.X_Q : L.X_Q + 4], a[L.X_W : L.X_W + 3])
+        return Controller._state_array(s, quat_order)
+
+    def _setpoint_array(self, t, setpoint) -> np.ndarray:
+        """The (N_REFOUT,) reference of ``setpoint``, or the scenario's own at ``t`` for None."""
+        ref = np.empty(L.N_REFOUT)
+        if setpoint is None:
+            eval_reference(self._ref, float(t), ref)
+            return ref
+        if not isinstance(setpoint, Setpoint):
+            raise ConfigTypeError("setpoint", setpoint, "a vtolftc.Setpoint or None")
+        sp = setpoint
+        if (type(sp.yaw) in _REAL and type(sp.yaw_rate) in _REAL and type(sp.yaw_acceleration) in _REAL
+                and _vec(sp.position, 3) and _vec(sp.velocity, 3) and _vec(sp.acceleration, 3) and _vec(sp.jerk, 3)
+                and _vec(sp.snap, 3)):  # fmt: skip
+            if _gather_setpoint(sp.position, sp.velocity, sp.acceleration, sp.jerk, sp.snap, float(sp.yaw),
+                                float(sp.yaw_rate), float(sp.yaw_acceleration), ref) == _FAST:  # fmt: skip
+                return ref
+        return sp.as_array()  # says what is wrong
 
     def packed(self) -> dict:
         """The arrays this controller steps with, as the simulator packs them (copies): what ``vtolftc export-c``

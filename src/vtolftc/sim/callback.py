@@ -12,7 +12,8 @@ the measured state when ``[sensors]`` is on, exactly what a built-in law is give
 [f_min, f_max] and the vehicle has four rotors; with more, the least-norm ones that make that wrench).
 
 The run: the plant, faults, sensors, wind, rotor stage, log and statistics are the compiled loop's,
-advanced one control period per call (``loop.run_steps`` on scratch made once), so only the user's
+advanced one control period per call (``bridge.period``: the command in, ``loop.run_steps`` on
+scratch made once, the next state and reference out, in one compiled call), so only the user's
 ``step`` is Python. A ``step`` that raises or returns something that is not a command, or a command
 that is not finite, ends the run at that instant with status ``controller_error``; the data so far is
 kept and ``SimulationResult.controller_error`` says what was wrong in one line.

@@ -1,11 +1,15 @@
 """Vehicle-steps per second of the batch engine (``vtolftc.batch.simulate_batch``).
 
-    python benchmarks/bench_batch.py [--max-n 1000]
+    python benchmarks/bench_batch.py [--max-n 1000] [--big 10000 --big-seconds 6]
 
 practical-a (1 ms, 60 s, rftc) flown N = 1, 10, 100, 1000 times, each vehicle with its own fault
 onset (so no two runs are the same), with 1 thread and with every core; parallel efficiency =
 (all-core rate / 1-thread rate) / cores. The single run of ``simulate`` on the same scenario is
-printed for reference. Compilation is done first and kept out of every figure.
+printed for reference. Compilation is done first and kept out of every figure. ``--big N`` adds N
+vehicles on shorter flights (``--big-seconds``). Each row's memory per vehicle is the peak that
+``tracemalloc`` sees during a third, untimed all-core run (packing, the stacked arrays, the
+results), over N.
+The machine's instruction sets are printed first.
 
 Last, what the machine itself gives: N = 100 flown by one thread in each of ``cores`` separate
 processes at once (nothing shared but the hardware), their summed rate against one process
@@ -26,31 +30,51 @@ from vtolftc import load_scenario, simulate
 from vtolftc.sim.batch import simulate_batch
 
 
-def _runs(n: int) -> list:
-    return [(load_scenario("practical-a", [f"faults.onset={20 + 20 * i / max(n, 1):.6f}"]), "rftc") for i in range(n)]
+def _runs(n: int, seconds: float = 60.0) -> list:
+    return [(load_scenario("practical-a", [f"sim.t_final={seconds}", f"faults.onset={seconds * (1 + i / max(n, 1)) / 3:.6f}"]),
+             "rftc") for i in range(n)]  # fmt: skip
+
+
+def _isa() -> str:
+    try:
+        flags = next(line for line in open("/proc/cpuinfo") if line.startswith("flags")).split()
+    except (OSError, StopIteration):
+        return "unknown"
+    return " ".join(f for f in ("sse2", "avx", "avx2", "fma", "avx512f") if f in flags)
 
 
 def main() -> None:
+    import tracemalloc
+    import warnings
+
     ap = argparse.ArgumentParser()
     ap.add_argument("--max-n", type=int, default=1000)
-    n_max = ap.parse_args().max_n
+    ap.add_argument("--big", type=int, default=0, help="also fly this many vehicles on --big-seconds flights")
+    ap.add_argument("--big-seconds", type=float, default=6.0)
+    a = ap.parse_args()
+    warnings.simplefilter("ignore")  # the short flights' notes (a settled window too short for an RMS)
     cores = numba.config.NUMBA_NUM_THREADS
+    print(f"instruction sets: {_isa()}")
     simulate_batch(_runs(2), threads=1)  # compile / load, kept out of the figures
     single = simulate(load_scenario("practical-a"))
     print(f"simulate, one run: {single.steps / single.wall_time_s:,.0f} steps/s")
-    print(f"{'N':>6} {'1 thread':>16} {f'{cores} threads':>16} {'efficiency':>11}")
-    for n in (1, 10, 100, 1000):
-        if n > n_max:
-            break
-        runs = _runs(n)
+    print(f"{'N':>6} {'flight':>7} {'1 thread':>16} {f'{cores} threads':>16} {'efficiency':>11} {'kB/vehicle':>11}")
+    rows = [(n, 60.0) for n in (1, 10, 100, 1000) if n <= a.max_n] + ([(a.big, a.big_seconds)] if a.big else [])
+    for n, seconds in rows:
+        runs = _runs(n, seconds)
         rates = []
         for threads in (1, cores):
             t0 = time.perf_counter()
             res = simulate_batch(runs, threads=threads)
             wall = time.perf_counter() - t0
             rates.append(sum(r.steps for r in res) / wall)
+        del res
+        tracemalloc.start()  # a third run, not timed (tracemalloc slows the packing)
+        simulate_batch(runs, threads=cores)
+        peak = tracemalloc.get_traced_memory()[1]
+        tracemalloc.stop()
         eff = rates[1] / rates[0] / cores
-        print(f"{n:>6} {rates[0]:>16,.0f} {rates[1]:>16,.0f} {eff:>10.0%}", flush=True)
+        print(f"{n:>6} {seconds:>6g}s {rates[0]:>16,.0f} {rates[1]:>16,.0f} {eff:>10.0%} {peak / n / 1e3:>11.1f}", flush=True)
 
 
 ONE_PROCESS = (

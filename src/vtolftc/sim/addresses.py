@@ -4,8 +4,8 @@ numba's dispatcher types and unboxes every argument of every call: about 0.1 us 
 tuple of arrays is typed in Python (about 3 us for 20). A function called from Python once per
 control step with many arrays that live as long as its caller (a run's loop state, a controller's
 parameters and memory) takes instead one int64 array, ``table(arrays)``, and rebuilds each array in
-compiled code with ``numba.carray(f64_at(tab[WIDTH * i]), shape)``: no copy, no allocation, the
-caller's memory. ``sim.bridge`` (a Python controller's run) and ``sim.stepping.Controller`` use it.
+compiled code (``vector(tab, i)``, ``matrix``, ``block``, ``int_vector``: ``numba.carray`` over the
+address): no copy, no allocation, the caller's memory. ``sim.bridge`` (a Python controller's run) and ``sim.stepping.Controller`` use it.
 
 The arrays must be C-contiguous and outlive every call that reads the table; their dtypes and
 dimensions are the compiled function's to know (``table`` checks what it is told).
@@ -16,8 +16,10 @@ from __future__ import annotations
 import ctypes
 
 import numpy as np
-from numba import config, types
+from numba import carray, config, types
 from numba.extending import intrinsic
+
+from .._jit import allocating_leaf
 
 WIDTH = 4  # a table row: address, then up to three extents
 
@@ -63,3 +65,27 @@ def _pointer(dtype, ctype):
 
 f64_at = _pointer(types.float64, ctypes.c_double)  # f64_at(address): a float64 pointer, for numba.carray
 i64_at = _pointer(types.int64, ctypes.c_int64)  # i64_at(address): an int64 pointer
+
+
+@allocating_leaf
+def vector(tab, i):
+    """The table's float64 array ``i`` of one dimension, over its owner's memory."""
+    return carray(f64_at(tab[WIDTH * i]), (tab[WIDTH * i + 1],))
+
+
+@allocating_leaf
+def matrix(tab, i):
+    """The table's float64 array ``i`` of two dimensions."""
+    return carray(f64_at(tab[WIDTH * i]), (tab[WIDTH * i + 1], tab[WIDTH * i + 2]))
+
+
+@allocating_leaf
+def block(tab, i):
+    """The table's float64 array ``i`` of three dimensions."""
+    return carray(f64_at(tab[WIDTH * i]), (tab[WIDTH * i + 1], tab[WIDTH * i + 2], tab[WIDTH * i + 3]))
+
+
+@allocating_leaf
+def int_vector(tab, i):
+    """The table's int64 array ``i`` of one dimension."""
+    return carray(i64_at(tab[WIDTH * i]), (tab[WIDTH * i + 1],))

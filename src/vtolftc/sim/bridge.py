@@ -22,14 +22,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import carray
 
 from .._jit import allocating
 from ..base import records as L
 from ..control.external import CS_EXT_T, CS_EXT_TAU
 from ..model.dynamics import stage_time
 from . import addresses
-from .addresses import WIDTH, f64_at, i64_at
+from .addresses import block, int_vector, matrix, vector
 from .loop import control_measurement, run_steps
 
 NOT_FINITE = -2  # not a loop status (EXIT_*): the command was not finite; nothing was done
@@ -55,23 +54,22 @@ def address_table(loop_args: tuple, scratch: tuple, io: np.ndarray) -> np.ndarra
 @allocating
 def period(tab, k_stop, thrust, tx, ty, tz):
     """See the module's docstring. ``tab``: ``address_table``'s."""
-    W = WIDTH
-    x = carray(f64_at(tab[0 * W]), (tab[0 * W + 1],))
-    sim = carray(f64_at(tab[1 * W]), (tab[1 * W + 1],))
-    veh = carray(f64_at(tab[2 * W]), (tab[2 * W + 1],))
-    cveh = carray(f64_at(tab[3 * W]), (tab[3 * W + 1],))
-    ref = carray(f64_at(tab[4 * W]), (tab[4 * W + 1],))
-    cp = carray(f64_at(tab[5 * W]), (tab[5 * W + 1],))
-    cs = carray(f64_at(tab[6 * W]), (tab[6 * W + 1],))
-    terms = carray(f64_at(tab[7 * W]), (tab[7 * W + 1], tab[7 * W + 2]))
-    start = carray(i64_at(tab[8 * W]), (tab[8 * W + 1],))
-    onset = carray(f64_at(tab[9 * W]), (tab[9 * W + 1],))
-    since = carray(f64_at(tab[10 * W]), (tab[10 * W + 1],))
-    rf = carray(f64_at(tab[11 * W]), (tab[11 * W + 1],))
-    log = carray(f64_at(tab[12 * W]), (tab[12 * W + 1], tab[12 * W + 2]))
-    stats = carray(f64_at(tab[13 * W]), (tab[13 * W + 1],))
-    lp = carray(f64_at(tab[14 * W]), (tab[14 * W + 1],))
-    io = carray(f64_at(tab[35 * W]), (tab[35 * W + 1],))
+    x = vector(tab, 0)
+    sim = vector(tab, 1)
+    veh = vector(tab, 2)
+    cveh = vector(tab, 3)
+    ref = vector(tab, 4)
+    cp = vector(tab, 5)
+    cs = vector(tab, 6)
+    terms = matrix(tab, 7)
+    start = int_vector(tab, 8)
+    onset = vector(tab, 9)
+    since = vector(tab, 10)
+    rf = vector(tab, 11)
+    log = matrix(tab, 12)
+    stats = vector(tab, 13)
+    lp = vector(tab, 14)
+    io = vector(tab, 35)
     if k_stop >= 0:
         if not (math.isfinite(thrust) and math.isfinite(tx) and math.isfinite(ty) and math.isfinite(tz)):
             return NOT_FINITE
@@ -79,28 +77,10 @@ def period(tab, k_stop, thrust, tx, ty, tz):
         cs[CS_EXT_TAU] = tx
         cs[CS_EXT_TAU + 1] = ty
         cs[CS_EXT_TAU + 2] = tz
-        scratch = (
-            carray(f64_at(tab[15 * W]), (tab[15 * W + 1], tab[15 * W + 2])),
-            carray(f64_at(tab[16 * W]), (tab[16 * W + 1],)),
-            carray(f64_at(tab[17 * W]), (tab[17 * W + 1], tab[17 * W + 2])),
-            carray(f64_at(tab[18 * W]), (tab[18 * W + 1], tab[18 * W + 2])),
-            carray(f64_at(tab[19 * W]), (tab[19 * W + 1], tab[19 * W + 2])),
-            carray(f64_at(tab[20 * W]), (tab[20 * W + 1], tab[20 * W + 2])),
-            carray(f64_at(tab[21 * W]), (tab[21 * W + 1],)),
-            carray(f64_at(tab[22 * W]), (tab[22 * W + 1],)),
-            carray(f64_at(tab[23 * W]), (tab[23 * W + 1], tab[23 * W + 2], tab[23 * W + 3])),
-            carray(f64_at(tab[24 * W]), (tab[24 * W + 1], tab[24 * W + 2])),
-            carray(f64_at(tab[25 * W]), (tab[25 * W + 1],)),
-            carray(f64_at(tab[26 * W]), (tab[26 * W + 1],)),
-            carray(f64_at(tab[27 * W]), (tab[27 * W + 1],)),
-            carray(f64_at(tab[28 * W]), (tab[28 * W + 1],)),
-            carray(f64_at(tab[29 * W]), (tab[29 * W + 1],)),
-            carray(f64_at(tab[30 * W]), (tab[30 * W + 1],)),
-            carray(f64_at(tab[31 * W]), (tab[31 * W + 1],)),
-            carray(f64_at(tab[32 * W]), (tab[32 * W + 1],)),
-            carray(f64_at(tab[33 * W]), (tab[33 * W + 1], tab[33 * W + 2])),
-            carray(f64_at(tab[34 * W]), (tab[34 * W + 1],)),
-        )
+        scratch = (matrix(tab, 15), vector(tab, 16), matrix(tab, 17), matrix(tab, 18), matrix(tab, 19), matrix(tab, 20),
+                   vector(tab, 21), vector(tab, 22), block(tab, 23), matrix(tab, 24), vector(tab, 25), vector(tab, 26),
+                   vector(tab, 27), vector(tab, 28), vector(tab, 29), vector(tab, 30), vector(tab, 31), vector(tab, 32),
+                   matrix(tab, 33), vector(tab, 34))  # loop.make_scratch's, in its order (SCRATCH_NDIM)  # fmt: skip
         status = run_steps(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop,
                            scratch)  # fmt: skip
     else:

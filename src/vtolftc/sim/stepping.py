@@ -22,7 +22,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import carray
 
 from .._jit import allocating, kernel
 from ..base import records as L
@@ -34,7 +33,7 @@ from ..model.fdi import FDI_WORK, fdi_step, pack_fdi
 from ..model.references import eval_reference
 from ..scenario.config import Scenario, Vehicle, as_scenario
 from . import addresses
-from .addresses import WIDTH, f64_at
+from .addresses import block, matrix, vector
 from .loop import init_stats
 from .packing import initial_state, pack_model, pack_reference, pack_rotor_faults, pack_vehicle
 
@@ -286,22 +285,21 @@ def _controller_step(tab, x, ref, buf, t, period, steps, mode):
     """One step of ``Controller``: the law, then the rotor stage's allocation, the law's hook and the detector
     as the simulator's loop runs them (``loop._steps``). ``buf`` (_BUF,) takes the law's output, the rotor
     commands and the unallocated wrench. Returns whether the allocation cut the command."""
-    W = WIDTH
-    veh = carray(f64_at(tab[0 * W]), (tab[0 * W + 1],))
-    cveh = carray(f64_at(tab[1 * W]), (tab[1 * W + 1],))
-    cp = carray(f64_at(tab[2 * W]), (tab[2 * W + 1],))
-    cs = carray(f64_at(tab[3 * W]), (tab[3 * W + 1],))
-    wk = carray(f64_at(tab[4 * W]), (tab[4 * W + 1], tab[4 * W + 2], tab[4 * W + 3]))
-    vw = carray(f64_at(tab[5 * W]), (tab[5 * W + 1], tab[5 * W + 2]))
-    a_work = carray(f64_at(tab[6 * W]), (tab[6 * W + 1],))
-    rf_alloc = carray(f64_at(tab[7 * W]), (tab[7 * W + 1],))
-    rf = carray(f64_at(tab[8 * W]), (tab[8 * W + 1],))
-    held = carray(f64_at(tab[9 * W]), (tab[9 * W + 1],))
-    f_prev = carray(f64_at(tab[10 * W]), (tab[10 * W + 1],))
-    d_sim = carray(f64_at(tab[11 * W]), (tab[11 * W + 1],))
-    d_lp = carray(f64_at(tab[12 * W]), (tab[12 * W + 1],))
-    d_stats = carray(f64_at(tab[13 * W]), (tab[13 * W + 1],))
-    d_work = carray(f64_at(tab[14 * W]), (tab[14 * W + 1],))
+    veh = vector(tab, 0)
+    cveh = vector(tab, 1)
+    cp = vector(tab, 2)
+    cs = vector(tab, 3)
+    wk = block(tab, 4)
+    vw = matrix(tab, 5)
+    a_work = vector(tab, 6)
+    rf_alloc = vector(tab, 7)
+    rf = vector(tab, 8)
+    held = vector(tab, 9)
+    f_prev = vector(tab, 10)
+    d_sim = vector(tab, 11)
+    d_lp = vector(tab, 12)
+    d_stats = vector(tab, 13)
+    d_work = vector(tab, 14)
     out = buf[0 : L.N_COUT]
     f_all = buf[L.N_COUT : L.N_COUT + L.MAX_ROTORS]
     unalloc = buf[L.N_COUT + L.MAX_ROTORS : L.N_COUT + L.MAX_ROTORS + 4]

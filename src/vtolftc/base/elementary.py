@@ -38,37 +38,31 @@ from numba.extending import intrinsic
 
 from .._jit import leaf
 
-if config.DISABLE_JIT:  # the same source run by Python (NUMBA_DISABLE_JIT=1)
 
-    def _bits(x):
-        """The IEEE-754 bits of the float64 ``x`` as an int64."""
-        return struct.unpack("<q", struct.pack("<d", x))[0]
+def _bitcast(src, dst, src_format: str, dst_format: str):
+    """A function from a ``src`` value to the ``dst`` value of the same 64 IEEE-754 bits: a bit cast
+    in compiled code, ``struct`` in the same source run by Python (NUMBA_DISABLE_JIT=1)."""
+    if config.DISABLE_JIT:
 
-    def _from_bits(i):
-        """The float64 whose IEEE-754 bits are the int64 ``i``."""
-        return struct.unpack("<d", struct.pack("<q", i))[0]
+        def cast(v):
+            return struct.unpack(dst_format, struct.pack(src_format, v))[0]
 
-else:
+        return cast
 
     @intrinsic
-    def _bits(typingctx, x):
-        """The IEEE-754 bits of the float64 ``x`` as an int64."""
-        sig = types.int64(types.float64)
+    def cast(typingctx, v):
+        sig = dst(src)
 
         def codegen(context, builder, signature, args):
-            return builder.bitcast(args[0], context.get_value_type(types.int64))
+            return builder.bitcast(args[0], context.get_value_type(dst))
 
         return sig, codegen
 
-    @intrinsic
-    def _from_bits(typingctx, i):
-        """The float64 whose IEEE-754 bits are the int64 ``i``."""
-        sig = types.float64(types.int64)
+    return cast
 
-        def codegen(context, builder, signature, args):
-            return builder.bitcast(args[0], context.get_value_type(types.float64))
 
-        return sig, codegen
+_bits = _bitcast(types.float64, types.int64, "<d", "<q")  # the bits of a float64, as an int64
+_from_bits = _bitcast(types.int64, types.float64, "<q", "<d")  # the float64 of those bits
 
 
 SHIFT = 6755399441055744.0  # 1.5 2^52: (x + SHIFT) - SHIFT is x rounded to an integer (|x| < 2^51)

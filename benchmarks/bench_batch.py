@@ -25,6 +25,7 @@ import sys
 import time
 
 import numba
+from machine import instruction_sets
 
 from vtolftc import load_scenario, simulate
 from vtolftc.sim.batch import simulate_batch
@@ -33,14 +34,6 @@ from vtolftc.sim.batch import simulate_batch
 def _runs(n: int, seconds: float = 60.0) -> list:
     return [(load_scenario("practical-a", [f"sim.t_final={seconds}", f"faults.onset={seconds * (1 + i / max(n, 1)) / 3:.6f}"]),
              "rftc") for i in range(n)]  # fmt: skip
-
-
-def _isa() -> str:
-    try:
-        flags = next(line for line in open("/proc/cpuinfo") if line.startswith("flags")).split()
-    except (OSError, StopIteration):
-        return "unknown"
-    return " ".join(f for f in ("sse2", "avx", "avx2", "fma", "avx512f") if f in flags)
 
 
 def main() -> None:
@@ -54,7 +47,7 @@ def main() -> None:
     a = ap.parse_args()
     warnings.simplefilter("ignore")  # the short flights' notes (a settled window too short for an RMS)
     cores = numba.config.NUMBA_NUM_THREADS
-    print(f"instruction sets: {_isa()}")
+    print(f"instruction sets: {instruction_sets()}")
     simulate_batch(_runs(2), threads=1)  # compile / load, kept out of the figures
     single = simulate(load_scenario("practical-a"))
     print(f"simulate, one run: {single.steps / single.wall_time_s:,.0f} steps/s")

@@ -15,6 +15,7 @@ import math
 import time
 
 import numpy as np
+from machine import instruction_sets
 from numba import njit
 
 from vtolftc.base import elementary as el
@@ -64,18 +65,10 @@ def _ns(fn, x, out) -> float:
     return 1e9 * best / x.size
 
 
-def _isa() -> str:
-    try:
-        flags = next(line for line in open("/proc/cpuinfo") if line.startswith("flags")).split()
-    except (OSError, StopIteration):
-        return "unknown"
-    return " ".join(f for f in ("sse2", "avx", "avx2", "fma", "avx512f") if f in flags)
-
-
 def main() -> None:
     x = np.random.default_rng(0).uniform(-3.0, 3.0, N)
     out = np.empty(N)
-    print(f"instruction sets: {_isa()}; {N:,} arguments in [-3, 3]; ns per element")
+    print(f"instruction sets: {instruction_sets()}; {N:,} arguments in [-3, 3]; ns per element")
     print(f"{'':8s} {'vtolftc vector':>15s} {'C lib vector':>13s} {'ratio':>6s}   {'vtolftc scalar':>15s} {'C lib scalar':>13s}")
     for name in ("exp", "tanh", "sin", "cos", "atan2"):
         ours, lib = getattr(el, name), getattr(math, name)

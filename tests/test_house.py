@@ -156,14 +156,14 @@ def test_the_docs_controller_table_is_the_registry():
 
 def _compiled_closure(modules: dict) -> set[str]:
     """The modules that hold compiled code (they import numba's njit or the package's kernel, leaf or
-    allocating decorators), and every module of the package they import, directly or not."""
+    allocating(_leaf) decorators), and every module of the package they import, directly or not."""
     compiled = set()
     deps = {}
     for m, p in modules.items():
         deps[m] = {t for t, _ in _imports(m, p, modules) if t in modules}
         for node in ast.walk(ast.parse(p.read_text())):
             if isinstance(node, ast.ImportFrom) and node.module and any(
-                (node.module.endswith("_jit") and a.name in ("kernel", "leaf", "allocating"))
+                (node.module.endswith("_jit") and a.name in ("kernel", "leaf", "allocating", "allocating_leaf"))
                 or (node.module == "numba" and a.name == "njit")
                 for a in node.names
             ):

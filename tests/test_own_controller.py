@@ -5,6 +5,7 @@ import json
 import re
 import textwrap
 import warnings
+import weakref
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -93,18 +94,64 @@ def test_a_command_of_any_form_flies_the_run_command_wrench_flies():
         np.testing.assert_array_equal(other.log, fast.log)
 
 
+def test_what_a_controller_keeps_is_never_overwritten_and_what_it_lets_go_is_reused():
+    scn = _scn("quad-rotor-fault-noisy", "sim.t_final=0.3")
+
+    class Watch(NumpySE3):
+        def __init__(self, scenario, keep):
+            super().__init__(scenario)
+            self.keep, self.kept, self.seen, self.same, self.last = keep, [], [], [], None
+
+        def step(self, t, s, sp):
+            arrays = (s.position, s.velocity, s.quaternion, s.omega, sp.position, sp.velocity, sp.acceleration)
+            self.seen.append([a.copy() for a in arrays] + [np.array([sp.yaw, sp.yaw_rate, t])])
+            self.same.append(self.last is not None and self.last[0]() is s and self.last[1]() is sp)
+            self.last = weakref.ref(s), weakref.ref(sp)  # holds neither
+            if self.keep == "arrays":
+                self.kept.append(arrays)
+            elif self.keep == "views":
+                self.kept.append((s.omega[1:], sp.velocity[:2]))
+            elif self.keep == "objects":
+                self.kept.append((s, sp))
+            return super().step(t, s, sp)
+
+    let_go = Watch(scn, None)
+    ref = simulate(scn, let_go)
+    assert all(let_go.same[1:])  # one State and one Setpoint for the whole run, written in place
+    assert len(let_go.seen) == 301 and not np.array_equal(let_go.seen[0][0], let_go.seen[-1][0])
+    for keep in ("arrays", "views", "objects"):
+        ctrl = Watch(scn, keep)
+        run = simulate(scn, ctrl)
+        np.testing.assert_array_equal(run.log, ref.log)
+        assert not any(ctrl.same)  # each step's objects are fresh while the last ones are held
+        for held, seen in zip(ctrl.kept, ctrl.seen, strict=True):
+            if keep == "views":
+                np.testing.assert_array_equal(held[0], seen[3][1:])
+                np.testing.assert_array_equal(held[1], seen[5][:2])
+            else:
+                arrays = held if keep == "arrays" else (held[0].position, held[0].velocity, held[0].quaternion,
+                                                        held[0].omega, held[1].position, held[1].velocity,
+                                                        held[1].acceleration)  # fmt: skip
+                for a, b in zip(arrays, seen, strict=False):
+                    np.testing.assert_array_equal(a, b)
+                if keep == "objects":
+                    np.testing.assert_array_equal([held[1].yaw, held[1].yaw_rate], seen[-1][:2])
+        for a, b in zip(ctrl.seen, let_go.seen, strict=True):
+            np.testing.assert_array_equal(np.concatenate(a), np.concatenate(b))
+
+
 def test_the_bridge_takes_only_the_arrays_it_was_built_for():
     from vtolftc.sim.bridge import NDIM, START, address_table
 
     arrays = [np.zeros((2,) * d, dtype=np.int64 if i == START else np.float64) for i, d in enumerate(NDIM)]
-    assert address_table(arrays[:15], arrays[15:-1], arrays[-1]).size == 4 * len(NDIM)
+    assert address_table(arrays[:15], arrays[15:]).size == 4 * len(NDIM)
     for i, bad in ((0, np.zeros(4)[::2]), (START, np.zeros(2)), (7, np.zeros(4))):
         wrong = list(arrays)
         wrong[i] = bad
         with pytest.raises(ValueError, match=f"array {i} is"):
-            address_table(wrong[:15], wrong[15:-1], wrong[-1])
+            address_table(wrong[:15], wrong[15:])
     with pytest.raises(ValueError, match="35 arrays, the compiled side takes 36"):
-        address_table(arrays[:15], arrays[15:-2], arrays[-1])
+        address_table(arrays[:15], arrays[15:-1])
 
 
 def test_a_rotor_level_command_reproduces_the_wrench_level_run():

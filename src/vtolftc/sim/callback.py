@@ -17,11 +17,19 @@ scratch made once, the next state and reference out, in one compiled call), so o
 ``step`` is Python. A ``step`` that raises or returns something that is not a command, or a command
 that is not finite, ends the run at that instant with status ``controller_error``; the data so far is
 kept and ``SimulationResult.controller_error`` says what was wrong in one line.
+
+The arrays of ``state`` and ``setpoint`` are the user's to keep: the compiled side never writes an
+array the user still holds. It writes the next step's values into the same buffer, and hands over the
+same two objects, only when the user kept nothing of the last ones (no reference to either object, to
+any of their arrays or to a view of them: ``sys.getrefcount``, ``_Views.kept``); otherwise into a
+fresh buffer with fresh objects. Making nine NumPy views and two objects costs about 1.9 us a step,
+more than the rest of the bridge together.
 """
 
 from __future__ import annotations
 
 import math
+import sys
 import time
 import traceback
 from collections.abc import Callable
@@ -70,6 +78,39 @@ def check_protocol(obj) -> None:
 
 class _BadCommand(Exception):
     pass
+
+
+class _Views:
+    """The ``State`` and ``Setpoint`` a Python controller is shown, views of one buffer ``io`` (bridge.IO_*).
+
+    ``kept()``: whether anything but this record holds either object, one of their arrays, or a view of
+    the buffer (the references counted against those counted when they were made)."""
+
+    def __init__(self):
+        self.io = io = np.empty(N_IO)  # what the user is shown at a control step (bridge.IO_*)
+        self.state = state = object.__new__(State)  # without the dataclasses' __init__ (frozen: slow)
+        d = state.__dict__
+        d["position"], d["velocity"], d["quaternion"], d["omega"] = io[_P], io[_V], io[_Q], io[_W]
+        self.setpoint = setpoint = object.__new__(Setpoint)
+        self.sp = d = setpoint.__dict__
+        d["position"], d["velocity"], d["acceleration"], d["jerk"], d["snap"] = (io[_RP], io[_RV], io[_RA], io[_RJ],
+                                                                                 io[_RS])  # fmt: skip
+        self.held = (io, state, setpoint, *state.__dict__.values(), d["position"], d["velocity"], d["acceleration"],
+                     d["jerk"], d["snap"])  # fmt: skip
+        del io, state, setpoint  # counted as the run's loop will count them: held by this record alone
+        self.mine = self._count()
+
+    def _count(self) -> int:
+        return sum(map(sys.getrefcount, self.held))
+
+    def kept(self) -> bool:
+        return self._count() != self.mine
+
+    def show(self) -> float:
+        """The buffer's yaw and its derivatives into the setpoint; returns the buffer's t."""
+        d = self.sp
+        d["yaw"], d["yaw_rate"], d["yaw_acceleration"], t = self.io[_TAIL].tolist()
+        return t
 
 
 def _wrench(cmd, to_wrench, n_rotors) -> tuple[float, np.ndarray]:
@@ -131,8 +172,7 @@ def fly(
     init_loop(lp, stats, run.ref)
     args = run.loop_args(log, stats, lp)
     scratch = make_scratch()
-    io = np.empty(N_IO)  # what the user is shown at a control step (bridge.IO_*)
-    tab = address_table(args, scratch, io)  # args, scratch and io are held until the run ends
+    tab = address_table(args, scratch)  # args and scratch are held until the run ends
     n_rotors = flown.vehicle.n_rotors
 
     def to_wrench(f: np.ndarray) -> np.ndarray:  # the vehicle's mixer (12)
@@ -144,27 +184,19 @@ def fly(
         obj.reset()
     error = tb = None
     t0 = time.perf_counter()
-    code = period(tab, -1, 0.0, 0.0, 0.0, 0.0)  # the first step's state and reference; loads the compiled code
+    shown = _Views()
+    code = period(tab, -1, 0.0, 0.0, 0.0, 0.0, shown.io)  # the first step's state and reference; loads the code
     first_s = time.perf_counter() - t0
     last = t0
     k = 0
-    new = object.__new__
     while code == L.EXIT_RUNNING:
         if stop is not None and stop():
             lp[L.LOOP_STATUS] = L.EXIT_INTERRUPTED
             code = run_steps(*args, k + 1, scratch)
             break
-        c = io.copy()  # the user's to keep: views of a fresh copy
-        yaw, yaw_rate, yaw_acc, t = c[_TAIL].tolist()
-        state = new(State)  # State(...) and Setpoint(...) without the dataclasses' __init__ (frozen: slow)
-        d = state.__dict__
-        d["position"], d["velocity"], d["quaternion"], d["omega"] = c[_P], c[_V], c[_Q], c[_W]
-        setpoint = new(Setpoint)
-        d = setpoint.__dict__
-        d["position"], d["velocity"], d["acceleration"] = c[_RP], c[_RV], c[_RA]
-        d["yaw"], d["yaw_rate"], d["yaw_acceleration"], d["jerk"], d["snap"] = yaw, yaw_rate, yaw_acc, c[_RJ], c[_RS]
+        t = shown.show()
         try:
-            cmd = obj.step(t, state, setpoint)
+            cmd = obj.step(t, shown.state, shown.setpoint)
         except Exception as exc:  # the user's code: its error ends the run with a named status
             error = f"{name}.step raised at t = {t:.6g} s: {type(exc).__name__}: {exc}"
             tb = traceback.format_exc()
@@ -180,7 +212,9 @@ def fly(
                     error = f"{name}.step at t = {t:.6g} s: {exc}"
         if error is None:
             k_stop = min(k + every, n + 1)
-            code = period(tab, k_stop, thrust, tx, ty, tz)  # Python floats: numba types them fastest
+            if shown.kept():  # the user holds part of this step's: the next is written elsewhere
+                shown = _Views()
+            code = period(tab, k_stop, thrust, tx, ty, tz, shown.io)  # Python floats: numba types them fastest
             if code == NOT_FINITE:
                 error = f"{name}.step at t = {t:.6g} s: its command is not finite: thrust {thrust}, torque {[tx, ty, tz]}"
             k = k_stop

@@ -382,7 +382,7 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
     ks, xs, r_work, sig3, wrench3, rotor3, dist, user_buf, wk, vw, sig_log, wrench_log, rotor_log, gam, a_work = (
         scratch[:15]
     )
-    xm, turb_work, air, decay, fdi_work = scratch[15:]
+    xm, turb_work, air, decay, fdi_work, carried = scratch[15:]
     # carried from segment to segment
     cout = lp[L.LOOP_COUT : L.LOOP_COUT + L.N_COUT]
     refout = lp[L.LOOP_REFOUT : L.LOOP_REFOUT + L.N_REFOUT]  # always the reference at the current t
@@ -399,8 +399,10 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
     status = int(lp[L.LOOP_STATUS])
     n_log = int(lp[L.LOOP_N_LOG])
     k0 = int(lp[L.LOOP_K])
-    for d in range(2):  # spinning up, down: exp(-(stage time - t) / time constant) at t, t + dt/2, t + dt; 0 without lag
-        tc = veh[L.VEH_ROTOR_TAU] if d == 0 else veh[L.VEH_ROTOR_TAU_DOWN]
+    # scratch held from the last segment (run_steps' callers) that ended at k0: its signals at k0's t and lag factors
+    resumed = carried[0] == k0
+    for d in range(0 if resumed else 2):  # spinning up, down: exp(-(stage time - t) / time constant) at t, t + dt/2,
+        tc = veh[L.VEH_ROTOR_TAU] if d == 0 else veh[L.VEH_ROTOR_TAU_DOWN]  # t + dt; 0 without lag
         for i in range(3):
             decay[d, i] = math.exp(-0.5 * i * dt / tc) if tc > 0.0 else 0.0
     rotors = (f_cmd, f_act, decay, rf, held)
@@ -439,7 +441,7 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
             n_log += 1
         if status != L.EXIT_RUNNING:
             break
-        stage_inputs(k, k > k0, dt, thrust_n, tau_n, bank, veh, rotor_stage, rotors, sig3, wrench3, rotor3)
+        stage_inputs(k, k > k0 or resumed, dt, thrust_n, tau_n, bank, veh, rotor_stage, rotors, sig3, wrench3, rotor3)
         _integrate(x, k, dt, sim, veh, turb, ks, xs, sig3, wrench3, rotor3, dist, user_buf, air, r_work)
         if turbulent:
             turbulence_advance(sim, turb, k, turb_work)
@@ -447,6 +449,8 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
             _advance_rotors(stats, rotor3[0], f_cmd, f_act, decay[0, 2], decay[1, 2], n_rot)
         k_next = k + 1
         status = _after_step(x, stage_time(k, dt, 2), ref, refout, sim, stats)
+    if k_next > k0:
+        carried[0] = k_next  # sig3[2] holds the signals at k_next's t
     lp[L.LOOP_K] = k_next
     lp[L.LOOP_N_LOG] = n_log
     lp[L.LOOP_STATUS] = status
@@ -499,13 +503,15 @@ def _make_scratch_impl():
         np.empty(3),  # air: the air's velocity
         np.empty((2, 3)),  # decay: the rotor lag factors spinning up and down at the three stage times
         np.empty(FDI_WORK),  # fdi_work: the detector's
+        np.full(1, -1.0),  # carried: the step whose t sig3[2] and decay hold from the last segment (-1: none)
     )
 
 
 make_scratch = allocating(_make_scratch_impl)
 _steps = kernel(_steps_impl)
 run_loop = allocating(_run_loop_impl)
-run_steps = _steps  # the steps on a caller's scratch (``make_scratch``): one call per control period, nothing allocated
+run_steps = _steps  # the steps on a caller's scratch (``make_scratch``, one per run): one call per control period,
+# nothing allocated; a segment that starts where the last one on the same scratch ended reuses its signals at t
 
 
 @kernel

@@ -7,7 +7,7 @@ import pytest
 from vtolftc import load_scenario, simulate
 from vtolftc.base import records as L
 from vtolftc.errors import ConfigError
-from vtolftc.model.fdi import _expected, _measured_torque, lag_factors
+from vtolftc.model.fdi import _expected, _measured_torque, baseline_every, lag_factors
 from vtolftc.scenario.config import preset_names
 
 # quad-rotor-fault-noisy's measurement stage (estimator-grade noise, gyro bias, 2 ms delay)
@@ -98,6 +98,27 @@ def test_the_baseline_keeps_the_disturbance_torque_out_of_the_missing_share():
                         for j in range(4)]  # fmt: skip
     assert all(abs(s - 1.0) < 0.1 for s in shares[0.5]), shares
     assert max(abs(s - 1.0) for s in shares[0.0]) > 0.1, shares
+
+
+def test_the_baseline_follows_the_residual_of_before_the_loss_so_a_pair_on_slowly_braking_rotors_is_named():
+    # rotor-pair-loss on rotors that spin up in 50 ms and down in 100 ms: a baseline that follows the
+    # residual of now takes in part of the loss's residual while the filter builds it up, and the pair's
+    # shares stay below fdi.loss_threshold (the vehicle is lost); following the residual of 0.1 s ago,
+    # the pair is named and ftc holds the vehicle
+    slow = ["actuators.time_constant=0.05", "actuators.time_constant_down=0.1", "sim.t_final=14"]
+    now = simulate(load_scenario("rotor-pair-loss", [*slow, "fdi.baseline_delay=0"])).metrics()
+    assert now["fdi_rotors"] == [] and now["fdi_peak_share"] < 0.85 and now["pos_err_peak_after_fault"] > 10.0
+    late = simulate(load_scenario("rotor-pair-loss", slow)).metrics()
+    assert late["fdi_rotors"] == [1, 3] and late["fdi_delay_s"] < 0.1 and late["pos_err_peak_after_fault"] < 2.0
+
+
+def test_the_baseline_delay_line_samples_whole_control_periods_and_at_least_the_delay():
+    # 16 samples; every n control steps: n = ceil(delay / (16 h)), so 16 n h >= delay > 16 (n - 1) h
+    assert [baseline_every(d, 1e-3) for d in (0.0, 0.001, 0.016, 0.0161, 0.032, 0.1)] == [0, 1, 1, 2, 2, 7]
+    assert baseline_every(0.1, 2e-3) == 4 and baseline_every(0.1, 1e-4) == 63
+    for d, h in ((0.1, 1e-3), (0.05, 2e-3), (0.3, 1e-4)):
+        n = baseline_every(d, h)
+        assert L.FDI_LINE_SLOTS * n * h >= d > L.FDI_LINE_SLOTS * (n - 1) * h
 
 
 def test_the_measured_torque_is_7_solved_for_tau_with_the_body_rate_drag():

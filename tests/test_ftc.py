@@ -416,7 +416,9 @@ def test_the_replay_of_a_saved_run_finds_what_the_detector_found_in_flight(tmp_p
     high = replay(tmp_path / "run", [f"fdi.loss_threshold={min(r.peak_share + 0.05, 2.0)}"])
     assert high.detections == [] and high.peak_share < high.threshold
     assert main(["fdi", str(tmp_path / "run")]) == 0
-    assert "rotor 1 detected at t = 2.056 s, 0.056 s after the first complete loss" in capsys.readouterr().out
+    t = res.metrics()["fdi_detected_t"]
+    assert 2.04 < t < 2.07  # the flight's own detection, printed as the replay found it
+    assert f"rotor 1 detected at t = {t:.3f} s, {t - 2.0:.3f} s after the first complete loss" in capsys.readouterr().out
     with pytest.raises(ConfigError, match="an \\[fdi\\] key"):
         replay(tmp_path / "run", ["sim.dt=1e-4"])
     simulate(load_scenario("rotor-loss", ["faults.onset=2", "sim.t_final=3", "metrics.settle_time=0.5"])).save(

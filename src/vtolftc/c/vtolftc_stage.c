@@ -50,6 +50,7 @@
 #define VT_ACTUATORS_W_UD 36  /* vtolftc.model.actuators._W_UD */
 #define VT_ACTUATORS_W_V 24  /* vtolftc.model.actuators._W_V */
 #define VT_ACTUATORS_W_Y 20  /* vtolftc.model.actuators._W_Y */
+#define VT_FDI_LINE_SLOTS 16  /* vtolftc.base.records.FDI_LINE_SLOTS */
 #define VT_FDI_MR 8  /* vtolftc.model.fdi.MR */
 #define VT_FDI_ROTOR_LOST 3  /* vtolftc.model.fdi.ROTOR_LOST */
 #ifdef VT_FLOAT
@@ -954,7 +955,13 @@ static int vt_fdi_step(const vt_real *xm, vt_real t, int n_ctrl, const vt_real *
     vt_real tb;
     vt_real b;
     bool armed;
+    int every;
+    vt_real *line;
+    vt_real *out;
+    bool sample;
+    int at;
     vt_real raw;
+    vt_real follow;
     const vt_real *wt;
     vt_real rr;
     int cand;
@@ -1004,15 +1011,32 @@ static int vt_fdi_step(const vt_real *xm, vt_real t, int n_ctrl, const vt_real *
     tb = sim[VT_SIM_FDI_BASE_TAU];
     b = tb > VT_R(0.0) ? VT_EXP(-h / tb) : VT_R(1.0);
     armed = t >= sim[VT_SIM_FDI_ARM];
+    every = (int)sim[VT_SIM_FDI_BASE_EVERY];
+    line = lp + VT_LOOP_FDI_LINE;
+    out = lp + VT_LOOP_FDI_LINE_OUT;
+    sample = every > 0 && vt_imod(n_ctrl, every) == 0;
+    /* the line's slot a sample goes to */
+    at = every > 0 ? 3 * vt_imod(vt_ifloordiv(n_ctrl, every), VT_FDI_LINE_SLOTS) : 0;
     for (i = 0; i < 3; ++i) {
         raw = zm[i];
         for (j = 0; j < n; ++j) {
             raw -= veh[VT_VEH_B + (1 + i) * VT_FDI_MR + j] * zf[j];
         }
         r[i] = raw - base[i];
-        /* the baseline follows what drifts, not a candidate's residual */
+        /* the baseline follows the residual of baseline_delay ago, held between samples (the */
+        if (every > 0) {
+            /* line starts empty: zeros, which hold the baseline at its start, 0, until it is full) */
+            if (sample) {
+                out[i] = line[at + i];
+                line[at + i] = raw;
+            }
+            follow = out[i];
+        } else {
+            follow = raw;
+        }
         if (lp[VT_LOOP_FDI_CAND] < VT_R(0.0)) {
-            base[i] = b * base[i] + (VT_R(1.0) - b) * raw;
+            /* what drifts, not a candidate's residual */
+            base[i] = b * base[i] + (VT_R(1.0) - b) * follow;
         }
     }
     if (!armed) {

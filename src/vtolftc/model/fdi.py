@@ -13,7 +13,12 @@ spin builds up, and a 100 ms spin-down delayed the detection by 6 s), B_tau the 
 effectiveness matrix, omega_bar the mean of the two rates, f_e each rotor's exact mean thrust over the period under a held command
 and a first-order lag, as ``actuators.rotor_thrusts``; each rotor the detector has named is
 expected to make nothing). Both pass through one first-order low-pass filter (time constant
-``fdi.filter_time_constant``), the expectation as old as the measurement (``sensors.delay``). A
+``fdi.filter_time_constant``), the expectation as old as the measurement (``sensors.delay``), and
+a slow baseline of the residual is subtracted (``fdi.baseline_time_constant``): what drifts. The
+baseline follows the residual as it was ``fdi.baseline_delay`` ago (a delay line of
+``L.FDI_LINE_SLOTS`` samples, ``baseline_every`` control steps apart) and is frozen while a rotor is
+a candidate: a loss is judged against the residual from before it. Following the residual of now, it took in the loss's own residual while the filter built
+it up (at 0.5 s, a tenth in the 50 ms that takes) and kept a lost pair's shares below the threshold. A
 rotor j that stops producing thrust leaves the residual r = tau_meas - tau_exp = -B_tau,j f_e,j:
 a vector along its own column. For each rotor the least squares fit r ~ -mu_j B_tau,j (each
 torque axis weighted by 1 / the variance of what is not a loss on it: ``axis_weights``) gives mu_j, the thrust the residual says is missing, its share phi_j = mu_j / f_e,j of the
@@ -211,13 +216,25 @@ def fdi_step(xm, t, n_ctrl, f_cmd, sim, veh, lp, stats, work):
     tb = sim[L.SIM_FDI_BASE_TAU]
     b = math.exp(-h / tb) if tb > 0.0 else 1.0
     armed = t >= sim[L.SIM_FDI_ARM]
+    every = int(sim[L.SIM_FDI_BASE_EVERY])
+    line = lp[L.LOOP_FDI_LINE : L.LOOP_FDI_LINE + L.FDI_LINE_SLOTS * 3]
+    out = lp[L.LOOP_FDI_LINE_OUT : L.LOOP_FDI_LINE_OUT + 3]
+    sample = every > 0 and n_ctrl % every == 0
+    at = 3 * ((n_ctrl // every) % L.FDI_LINE_SLOTS) if every > 0 else 0  # the line's slot a sample goes to
     for i in range(3):
         raw = zm[i]
         for j in range(n):
             raw -= veh[L.VEH_B + (1 + i) * MR + j] * zf[j]
         r[i] = raw - base[i]
-        if lp[L.LOOP_FDI_CAND] < 0.0:  # the baseline follows what drifts, not a candidate's residual
-            base[i] = b * base[i] + (1.0 - b) * raw
+        if every > 0:  # the baseline follows the residual of baseline_delay ago, held between samples (the
+            if sample:  # line starts empty: zeros, which hold the baseline at its start, 0, until it is full)
+                out[i] = line[at + i]
+                line[at + i] = raw
+            follow = out[i]
+        else:
+            follow = raw
+        if lp[L.LOOP_FDI_CAND] < 0.0:
+            base[i] = b * base[i] + (1.0 - b) * follow  # what drifts, not a candidate's residual
     if not armed:
         return 0
     wt = sim[L.SIM_FDI_W : L.SIM_FDI_W + 3]
@@ -257,6 +274,7 @@ def pack_fdi(flown, sim) -> None:
     sim[L.SIM_FDI_THRESHOLD] = fd.loss_threshold
     sim[L.SIM_FDI_MAX_SHARE] = fd.max_share
     sim[L.SIM_FDI_BASE_TAU] = fd.baseline_time_constant
+    sim[L.SIM_FDI_BASE_EVERY] = baseline_every(fd.baseline_delay, flown.sim.control_dt)
     model = flown.model_vehicle()  # hover thrust per rotor as the controller knows the vehicle
     hover = model.mass * model.gravity / model.n_rotors
     sim[L.SIM_FDI_MIN_EXPECTED] = fd.min_expected * hover
@@ -268,6 +286,14 @@ def pack_fdi(flown, sim) -> None:
     sim[L.SIM_FDI_FIT] = fd.fit
     sim[L.SIM_FDI_PERSIST] = fd.persistence
     sim[L.SIM_FDI_ARM] = fd.arm_time
+
+
+def baseline_every(delay: float, h: float) -> int:
+    """Control steps between the samples of the baseline's delay line (``L.FDI_LINE_SLOTS`` of them) for a
+    delay of at least ``delay`` [s] at the control period ``h`` [s]; 0 for none."""
+    if delay <= 0.0:
+        return 0
+    return max(1, math.ceil(delay / (L.FDI_LINE_SLOTS * h) - 1e-9))
 
 
 MODEL_ERROR = 0.1  # the residual's model error, a share of one rotor's torque at hover (axis_weights)

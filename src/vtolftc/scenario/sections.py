@@ -563,6 +563,17 @@ class Fdi(Section):
         "partial fault the robust law carries, a model error) leaves the residual; frozen while a rotor is a "
         "candidate; 0 = none",
     )
+    baseline_delay: float = _F(
+        0.1,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        hi=10.0,
+        doc="the baseline follows the residual as it was this long ago [s] (rounded up to 16 samples of whole "
+        "control periods): a loss is judged against the residual from before it. Without the delay the baseline "
+        "takes in the loss's own residual while the filter builds it up, and a pair lost on slowly braking rotors "
+        "never reached loss_threshold; 0 = follows the residual now",
+    )
     min_expected: float = _F(
         0.7,
         "float",

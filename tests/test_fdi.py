@@ -100,16 +100,16 @@ def test_the_baseline_keeps_the_disturbance_torque_out_of_the_missing_share():
     assert max(abs(s - 1.0) for s in shares[0.0]) > 0.1, shares
 
 
-def test_the_baseline_follows_the_residual_of_before_the_loss_so_a_pair_on_slowly_braking_rotors_is_named():
-    # rotor-pair-loss on rotors that spin up in 50 ms and down in 100 ms: a baseline that follows the
-    # residual of now takes in part of the loss's residual while the filter builds it up, and the pair's
-    # shares stay below fdi.loss_threshold (the vehicle is lost); following the residual of 0.1 s ago,
-    # the pair is named and ftc holds the vehicle
-    slow = ["actuators.time_constant=0.05", "actuators.time_constant_down=0.1", "sim.t_final=14"]
-    now = simulate(load_scenario("rotor-pair-loss", [*slow, "fdi.baseline_delay=0"])).metrics()
-    assert now["fdi_rotors"] == [] and now["fdi_peak_share"] < 0.85 and now["pos_err_peak_after_fault"] > 10.0
-    late = simulate(load_scenario("rotor-pair-loss", slow)).metrics()
-    assert late["fdi_rotors"] == [1, 3] and late["fdi_delay_s"] < 0.1 and late["pos_err_peak_after_fault"] < 2.0
+def test_the_baseline_follows_the_residual_of_before_the_loss_so_a_loss_shows_its_whole_share():
+    # rotor 1 of quad-rotor-fault-sized loses 90 % of its thrust at 20 s (ftc, exact sensors): a baseline that
+    # follows the residual of now takes in part of the loss's residual while the filter builds it up, so the
+    # rotor shows 0.81 and is not named although the loss is above fdi.loss_threshold (0.85); following the
+    # residual of 0.1 s ago it shows 0.88 and is named
+    sets = ["faults.rotor_bias=[0,0,0,0]", "faults.rotor_eps=[0.9,0,0,0]", "faults.onset=20", "sim.t_final=21"]
+    now = simulate(load_scenario("quad-rotor-fault-sized", [*sets, "fdi.baseline_delay=0"]), "ftc").metrics()
+    assert now["fdi_rotors"] == [] and now["fdi_peak_share"] < 0.83
+    late = simulate(load_scenario("quad-rotor-fault-sized", sets), "ftc").metrics()
+    assert late["fdi_rotors"] == [1] and abs(late["fdi_peak_share"] - 0.9) < 0.03 and late["fdi_detected_t"] < 20.1
 
 
 def test_the_baseline_delay_line_samples_whole_control_periods_and_at_least_the_delay():

@@ -177,6 +177,13 @@ def test_the_pair_law_is_stable_about_each_pairs_hover(preset):
     assert text.count("lost: spin") == 2 and "ftc does not fly it" not in text
 
 
+def test_a_pair_lost_on_rotors_that_brake_slowly_is_held():
+    # rotor-pair-loss on rotors that spin up in 30 ms and down in 150 ms: the pair's LQR designed on the
+    # spin-up lag lost the vehicle (settled RMS 11 m); on the slower lag it holds
+    m = simulate(load_scenario("rotor-pair-loss", ["actuators.time_constant_down=0.15"])).metrics()
+    assert m["fdi_rotors"] == [1, 3] and m["pos_err_peak_after_fault"] < 0.3 and m["pos_err_rms_settled"] < 0.1
+
+
 def test_the_compiled_pair_law_is_the_designs_linear_law():
     """ftc's compiled pair_torque at states off the hover is u_bar - K (z - z_bar) of the design
     (relaxed_hover.pair_law), the thrust estimates of its state included."""

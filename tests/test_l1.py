@@ -125,6 +125,20 @@ def test_the_filter_cutoffs_stay_below_the_rotor_bandwidth():
     assert l1.cutoffs(fast.controller, fast.actuators) == (l1.CUTOFF_FORCE, l1.CUTOFF_MOMENT)
     ideal = load_scenario("paper-a", ["controller.l1_cutoff_moment=3"])
     assert l1.cutoffs(ideal.controller, ideal.actuators) == (l1.CUTOFF_FORCE, 3.0)
+    braking = load_scenario("quad-rotor-fault", ["actuators.time_constant_down=0.1"])  # 30 ms up, 100 ms down
+    assert l1.cutoffs(braking.controller, braking.actuators) == pytest.approx((5.0, 5.0))  # 1 / (2 x 0.1 s)
+
+
+def test_rotors_that_brake_slowly_do_not_make_l1_chatter_from_limit_to_limit():
+    # quad-rotor-fault-noisy on rotors that spin down in 100 ms: cutoffs sized on the 30 ms spin-up drove
+    # the rotor commands from f_min to f_max (standard deviation 1.3 N about a 2 N hover) until the vehicle
+    # left the position limit; sized on the spin-down they hold it
+    scn = load_scenario("quad-rotor-fault-noisy", ["actuators.time_constant_down=0.1", "sim.log_dt=0.001"])
+    res = simulate(scn, "l1")
+    cols = dict(res.columns())
+    calm = (cols["t"] > 3.0) & (cols["t"] < scn.faults.onset)
+    spread = np.mean([cols[f"rotor_cmd_{j}"][calm].std() for j in range(1, 5)])
+    assert res.status.ok and spread < 0.7 and res.metrics()["pos_err_rms_settled"] < 0.1, spread
 
 
 def test_the_adaptation_gain_is_phi_inverse_times_the_transition():

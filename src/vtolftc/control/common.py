@@ -48,10 +48,13 @@ def desired_rotation(fx, fy, fz, psi, rd):
     return b3
 
 
-def rotor_lag(actuators) -> float:
-    """The rotors' time constant [s] a law sizes against (``actuators.time_constant``): 0 without a rotor stage
-    (``actuators`` None, or its model "ideal")."""
-    return actuators.time_constant if actuators is not None and actuators.model == "rotors" else 0.0
+def rotor_lag(actuators, slower: bool = False) -> float:
+    """The rotors' time constant [s] a law sizes against: spinning up (``actuators.time_constant``), or with
+    ``slower`` the slower of up and down (``actuators.time_constant_down``, 0: the same); 0 without a rotor
+    stage (``actuators`` None, or its model "ideal")."""
+    if actuators is None or actuators.model != "rotors":
+        return 0.0
+    return max(actuators.time_constant, actuators.time_constant_down) if slower else actuators.time_constant
 
 
 def derivative_filter(wn: float, zeta: float, h: float) -> tuple[np.ndarray, np.ndarray]:

@@ -419,8 +419,11 @@ def _pair(vehicle, lost: tuple[int, int], f_min: float, f_max: float, spin_max: 
 
 def pair_laws(vehicle, actuators, spin_max: float, scales) -> list:
     """For each opposite pair of a quadrotor (``relaxed_hover.opposite_pairs``): its ``PairLaw``, None where the
-    airframe has no relaxed hover without it or the LQR does not hold it."""
-    return [_pair(vehicle, lost, actuators.f_min, actuators.f_max(vehicle), spin_max, rotor_lag(actuators), tuple(scales))
+    airframe has no relaxed hover without it or the LQR does not hold it. The LQR's model lag is the slower of
+    spinning up and down: designed on a 30 ms spin-up, it lost rotor-pair-loss on rotors that brake in 150 ms
+    (docs/design.md, "Rotors that brake slowly")."""
+    tau = rotor_lag(actuators, slower=True)
+    return [_pair(vehicle, lost, actuators.f_min, actuators.f_max(vehicle), spin_max, tau, tuple(scales))
             for lost in relaxed_hover.opposite_pairs(vehicle)]  # fmt: skip
 
 

@@ -178,9 +178,12 @@ def cutoffs(c, actuators) -> tuple[float, float]:
     C(s) must stay below the bandwidth of what it acts through: measured on the Crazyflie preset
     (72 ms rotors) under a 30 % rotor loss, a moment cutoff of 1 / (0.9 tau) diverges, 1 / (1.2 tau)
     recovers to 0.16 m and 1 / (2 tau) to 0.002 m RMS; hence 1 / (2 tau), capped where the lag is
-    short (docs/design.md).
+    short (docs/design.md). The slower of the spin-up and spin-down lags: C(s) acts through both, and
+    a cutoff sized on a 30 ms spin-up over a 100 ms spin-down chattered from f_min to f_max (rotor
+    commands' standard deviation 1.3-1.5 N at a 2 N hover, noisy sensors; docs/design.md, "Rotors that
+    brake slowly").
     """
-    tau = rotor_lag(actuators)
+    tau = rotor_lag(actuators, slower=True)
 
     def auto(ceiling: float) -> float:
         return min(ceiling, 1.0 / (LAG_MARGIN * tau)) if tau > 0.0 else ceiling

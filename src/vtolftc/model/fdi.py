@@ -17,9 +17,9 @@ expected to make nothing). Both pass through one first-order low-pass filter (ti
 a slow baseline of the residual is subtracted (``fdi.baseline_time_constant``): what drifts. The
 baseline follows the residual as it was ``fdi.baseline_delay`` ago (a delay line of
 ``L.FDI_LINE_SLOTS`` samples, ``baseline_every`` control steps apart) and is frozen while a rotor is
-a candidate: a loss is judged against the residual from before it. Following the residual of now, it took in the loss's own residual while the filter built
-it up (at 0.5 s, a tenth in the 50 ms that takes) and kept a lost pair's shares below the threshold. A
-rotor j that stops producing thrust leaves the residual r = tau_meas - tau_exp = -B_tau,j f_e,j:
+a candidate: a loss is judged against the residual from before it. Following the residual of now, it
+took in part of the loss's own residual while the filter built it up (at 0.5 s, a tenth in the 50 ms
+that takes), and a 90 % loss showed 0.81. A rotor j that stops producing thrust leaves the residual r = tau_meas - tau_exp = -B_tau,j f_e,j:
 a vector along its own column. For each rotor the least squares fit r ~ -mu_j B_tau,j (each
 torque axis weighted by 1 / the variance of what is not a loss on it: ``axis_weights``) gives mu_j, the thrust the residual says is missing, its share phi_j = mu_j / f_e,j of the
 filtered expected thrust, and the share of |r|^2 the column explains. Each pair of rotors is fitted

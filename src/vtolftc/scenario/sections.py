@@ -571,8 +571,8 @@ class Fdi(Section):
         hi=10.0,
         doc="the baseline follows the residual as it was this long ago [s] (rounded up to 16 samples of whole "
         "control periods): a loss is judged against the residual from before it. Without the delay the baseline "
-        "takes in the loss's own residual while the filter builds it up, and a pair lost on slowly braking rotors "
-        "never reached loss_threshold; 0 = follows the residual now",
+        "takes in part of the loss's own residual while the filter builds it up, and a loss shows less than it is "
+        "(a 90 % loss 0.81); 0 = follows the residual now",
     )
     min_expected: float = _F(
         0.7,

@@ -113,6 +113,10 @@ def test_report_recovery_rates_match_the_rows(tmp_path):
         rec = sum(1 for r in mine if r["status"] == "completed" and r["pos_err_rms_settled"] < 0.05)
         done = sum(1 for r in mine if r["status"] == "completed")
         assert f"| {c} | 6 | {done} | {rec} | {100 * rec / 6:.1f} % |" in text
+        # each row's own verdict is the campaign's threshold's (0.05 m), not the base preset's (0.1 m)
+        assert all(r["recovered_rms"] == 0.05 for r in mine)
+        assert [r["recovered"] for r in mine] == [r["status"] == "completed" and r["pos_err_rms_settled"] < 0.05
+                                                  for r in mine]  # fmt: skip
     s = summary(read_rows(out), 0.05)
     assert s["rftc"]["runs"] == 6 and "win rate" in text
     assert (out / "rms_histogram.png").stat().st_size > 1000 and (out / "recovery_map.png").exists() is False

@@ -272,8 +272,8 @@ def load_spec(spec: str | Path, overrides: list[str] | None = None) -> CampaignS
         raise ConfigError("campaign.set", sets, "a list of 'dotted.key=value' strings")
     sets = [*sets, *(overrides or [])]
     apply_overrides(base_raw, sets)  # each line checked
-    if thr is not None:  # every run's own `recovered` verdict uses the campaign's threshold
-        apply_overrides(base_raw, [f"metrics.recovered_rms={float(thr)!r}"])
+    if thr is not None:  # every run's own `recovered` verdict uses the campaign's threshold (in the base, not in
+        base_raw = apply_overrides(base_raw, [f"metrics.recovered_rms={float(thr)!r}"])  # `sets`: the digest stays)
     vary = tuple(_vary(k, v) for k, v in (camp.get("vary") or {}).items())
     n = from_dict(apply_overrides(base_raw, sets)).vehicle.n_rotors
     for v in vary:  # a rotor the base vehicle has

@@ -177,6 +177,17 @@ def test_the_pair_law_is_stable_about_each_pairs_hover(preset):
     assert text.count("lost: spin") == 2 and "ftc does not fly it" not in text
 
 
+def test_relaxed_hovers_rate_gain_counts_the_measurements_delay():
+    # k_w = 1.25 / (rotor lag + control period + measurement delay), by hand; rotor-loss-noisy with a 20 ms old
+    # measurement: sized without the delay the three-rotor hover drifted to 8 m settled RMS
+    scn = load_scenario("rotor-loss-noisy", ["sensors.delay=0.02"])
+    assert scn.measurement_delay() == 0.02 and load_scenario("rotor-loss").measurement_delay() == 0.0
+    k_n, k_w = ftc.gains(scn.controller, 0.001, scn.actuators, scn.measurement_delay())
+    assert k_w == pytest.approx(1.25 / (0.03 + 0.001 + 0.02)) and k_n == pytest.approx(k_w / 5.0)
+    m = simulate(scn).metrics()
+    assert m["fdi_rotors"] == [1] and m["pos_err_rms_settled"] < 0.1 and m["pos_err_peak_after_fault"] < 2.5
+
+
 def test_a_pair_lost_on_rotors_that_brake_slowly_is_held():
     # rotor-pair-loss on rotors that spin up in 30 ms and down in 150 ms: the pair's LQR designed on the
     # spin-up lag lost the vehicle (settled RMS 11 m); on the slower lag it holds

@@ -367,7 +367,7 @@ KEYS = {
     "ftc_rate_gain": key(
         0.0, "float", lo=0.0, lo_open=False,
         doc="ftc: relaxed hover, k_w: the body-rate loop's gain [1/s]; 0 = RATE_LAG (1.25) / (actuators.time_constant "
-        "+ sim.control_dt), at most 60",
+        "+ sim.control_dt + the measurement's delay, sensors.delay), at most 60",
     ),
     "ftc_kp_pos": key(
         (2.0, 2.0, 6.0), "vec3", lo=0.0, lo_open=False,
@@ -389,9 +389,11 @@ RATE_CAP = 60.0  # [1/s]
 AXIS_SEPARATION = 5.0  # k_w / k_n
 
 
-def gains(c, control_dt: float, actuators) -> tuple[float, float]:
-    """(k_n, k_w) [1/s] of relaxed hover: as set, or from the torque path's lag (``KEYS``)."""
-    kw = c.ftc_rate_gain or min(RATE_CAP, RATE_LAG / (rotor_lag(actuators) + control_dt))
+def gains(c, control_dt: float, actuators, delay: float = 0.0) -> tuple[float, float]:
+    """(k_n, k_w) [1/s] of relaxed hover: as set, or from the torque path's lag (``KEYS``): the rotors', the
+    control period and the measurement's delay ``delay`` [s]. Without the delay a 20 ms old measurement
+    left rotor-loss-noisy's three-rotor hover at 8 m settled RMS; with it, 0.07 m."""
+    kw = c.ftc_rate_gain or min(RATE_CAP, RATE_LAG / (rotor_lag(actuators) + control_dt + delay))
     return c.ftc_axis_gain or kw / AXIS_SEPARATION, kw
 
 
@@ -436,7 +438,7 @@ def pack(c, cp, ctx) -> None:
     cp[C_FTC_KI] = c.ftc_ki_pos
     cp[C_FTC_IMAX] = c.ftc_integral_max
     cp[C_FTC_TILT] = math.tan(c.ftc_tilt_max)
-    cp[C_FTC_K_AXIS], cp[C_FTC_K_RATE] = gains(c, ctx.control_dt, ctx.actuators)
+    cp[C_FTC_K_AXIS], cp[C_FTC_K_RATE] = gains(c, ctx.control_dt, ctx.actuators, ctx.measurement_delay)
     tau = rotor_lag(ctx.actuators)
     cp[C_FTC_BUMP_DECAY] = math.exp(-ctx.control_dt / tau) if tau > 0.0 else 0.0
     v, a = ctx.vehicle, ctx.actuators

@@ -54,11 +54,13 @@ class PackContext:
         control_dt: the control period h [s].
         vehicle: the vehicle as the law knows it (``Scenario.model_vehicle()``: model mass and inertia).
         actuators: the ``[actuators]`` record (its ``model`` and rotor ``time_constant``).
+        measurement_delay: how old [s] the state the law is given is (``Scenario.measurement_delay``).
     """
 
     control_dt: float
     vehicle: Any
     actuators: Any
+    measurement_delay: float = 0.0
 
 
 @dataclass(frozen=True)

@@ -111,14 +111,16 @@ def controller_params(name: str, section):
     return c
 
 
-def pack_controller(c, control_dt: float, vehicle, actuators=None, law: str = "rftc") -> np.ndarray:
+def pack_controller(c, control_dt: float, vehicle, actuators=None, law: str = "rftc",
+                    measurement_delay: float = 0.0) -> np.ndarray:
     """The ``[controller]`` record ``c`` as the parameters (N_CTRL,) of the compiled law ``law``
-    for a control period ``control_dt`` [s] and the vehicle the law knows (``Scenario.model_vehicle``)."""
+    for a control period ``control_dt`` [s], the vehicle the law knows (``Scenario.model_vehicle``) and
+    the age of the state it is given (``Scenario.measurement_delay``)."""
     cp = np.zeros(N_CTRL)
     cp[L.C_KIND] = LAW_CODES[law]
     cp[L.C_UCZ_STOP] = 0.0
     cp[L.C_BARRIER_STOP] = 1.0
-    LAWS[LAW_CODES[law]].pack(c, cp, PackContext(control_dt, vehicle, actuators))
+    LAWS[LAW_CODES[law]].pack(c, cp, PackContext(control_dt, vehicle, actuators, measurement_delay))
     return cp
 
 

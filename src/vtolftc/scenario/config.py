@@ -98,6 +98,11 @@ class Scenario:
         c = self.controller
         return model_vehicle(self.vehicle, c.model_mass, c.model_inertia, c.model_inertia_scale)
 
+    def measurement_delay(self) -> float:
+        """How old [s] the state the controller is given is: ``sensors.delay`` with the noisy measurement stage,
+        else 0 (the exact stage hands it the plant's state of now)."""
+        return self.sensors.delay if self.sensors.model == "noisy" else 0.0
+
     def flies_on_rotor_loss(self) -> bool:
         """Whether the scenario's controller flies on after a rotor is lost (``Law.rotor_loss``: ftc)."""
         from ..control.registry import CONTROLLERS, law

@@ -338,7 +338,8 @@ class Controller:
         self._veh = pack_vehicle(s.vehicle, s.actuators, s.isolates())  # the rotors the allocator drives
         model = s.model_vehicle()
         self._cveh = pack_model(self._veh, model)  # the vehicle as the law knows it
-        self._cp = pack_controller(s.controller, self.period, model, s.actuators, controller_spec(name).law)
+        self._cp = pack_controller(s.controller, self.period, model, s.actuators, controller_spec(name).law,
+                                   s.measurement_delay())
         self._ref = pack_reference(s.reference)
         self._rotors = s.actuators.model == "rotors"
         self._cs = np.zeros(N_CSTATE)

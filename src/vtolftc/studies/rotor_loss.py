@@ -118,7 +118,7 @@ def _ftc_torque(scn):
     flown = scn.with_controller("ftc")
     model = flown.model_vehicle()
     veh = pack_model(pack_vehicle(flown.vehicle, flown.actuators, flown.isolates()), model)
-    cp = pack_controller(flown.controller, flown.sim.control_dt, model, flown.actuators, "ftc")
+    cp = pack_controller(flown.controller, flown.sim.control_dt, model, flown.actuators, "ftc", flown.measurement_delay())
 
     def torque(lost, w, n):
         out = np.zeros(3)

@@ -6,7 +6,9 @@ quad-rotor-fault (1 kHz control, one integration step per control period, rotor 
 20 s three ways: the built-in se3 law in the compiled loop; a Python controller whose step returns a
 constant hover command (``Command.wrench``, built once); the same controller's step called alone in
 a Python loop with the same arguments. vtolftc's own overhead per control step = (the Python-
-controller run - the built-in run - the step alone) / control steps. Best of 9, after a warm-up (this
+controller run - the built-in run - the step alone) / control steps. The same again for a controller
+that reads an element of every array it is shown (and keeps none of them), with NumPy arrays in the
+state its step alone is given. Best of 9, after a warm-up (this
 machine's processes vary by a factor of two from one minute to the next: compare figures of one sitting).
 """
 
@@ -14,6 +16,8 @@ from __future__ import annotations
 
 import time
 import warnings
+
+import numpy as np
 
 from vtolftc import load_scenario, simulate
 from vtolftc.sim.stepping import Command, Setpoint, State
@@ -29,6 +33,17 @@ class Hover:
         return self.cmd
 
 
+class Reader(Hover):
+    """Reads an element of every array it is shown, keeps none of them."""
+
+    name = "reader"
+
+    def step(self, t, state, setpoint):
+        self.seen = (state.position[2] + state.velocity[2] + state.quaternion[0] + state.omega[2]
+                     + setpoint.position[2] + setpoint.velocity[2] + setpoint.acceleration[2] + setpoint.yaw)  # fmt: skip
+        return self.cmd
+
+
 def best(fn, n=9) -> float:
     out = []
     for _ in range(n):
@@ -41,24 +56,27 @@ def best(fn, n=9) -> float:
 def main() -> None:
     warnings.simplefilter("ignore")
     scn = load_scenario("quad-rotor-fault", ["sim.t_final=20", "sim.max_pos_err=1e6"])
-    ctrl = Hover(scn.vehicle.mass * scn.vehicle.gravity)
+    hover = scn.vehicle.mass * scn.vehicle.gravity
     steps = round(scn.sim.t_final / scn.sim.control_dt)
-    simulate(scn, "se3"), simulate(scn, ctrl)  # warm-up: load the compiled code
+    simulate(scn, "se3"), simulate(scn, Hover(hover))  # warm-up: load the compiled code
     builtin = best(lambda: simulate(scn, "se3"))
-    python = best(lambda: simulate(scn, ctrl))
-    s, sp = State([0, 0, 5], [0, 0, 0], [1, 0, 0, 0], [0, 0, 0]), Setpoint([0, 0, 5])
-
-    def alone():
-        for k in range(steps):
-            ctrl.step(k * 1e-3, s, sp)
-
-    user = best(alone)
     per = lambda x: 1e6 * x / steps  # noqa: E731
     print(f"control steps per run: {steps:,}")
     print(f"built-in se3, compiled loop:       {per(builtin):7.2f} us per control step")
-    print(f"Python controller (constant):      {per(python):7.2f} us per control step")
-    print(f"its step alone:                    {per(user):7.2f} us per control step")
-    print(f"vtolftc's own overhead:            {per(python - builtin - user):7.2f} us per control step")
+    a = np.array
+    s = State(a([0.0, 0.0, 5.0]), a([0.0, 0.0, 0.0]), a([1.0, 0.0, 0.0, 0.0]), a([0.0, 0.0, 0.0]))
+    sp = Setpoint(a([0.0, 0.0, 5.0]), a([0.0, 0.0, 0.0]), a([0.0, 0.0, 0.0]))
+    for label, ctrl in (("constant", Hover(hover)), ("reading", Reader(hover))):
+        python = best(lambda: simulate(scn, ctrl))  # noqa: B023
+
+        def alone():
+            for k in range(steps):
+                ctrl.step(k * 1e-3, s, sp)  # noqa: B023
+
+        user = best(alone)
+        print(f"Python controller ({label}):{' ' * (14 - len(label))}{per(python):7.2f} us per control step")
+        print(f"its step alone:                    {per(user):7.2f} us per control step")
+        print(f"vtolftc's own overhead:            {per(python - builtin - user):7.2f} us per control step")
 
 
 if __name__ == "__main__":

@@ -1,11 +1,11 @@
 """Relaxed hover: how a multirotor hovers on the rotors it has left, spinning, and how to hold it there.
 
-Computed once, at packing (NumPy and SciPy), for the law ``ftc`` (``vtolftc.control.ftc``) and for
-``vtolftc check``. The method is Mueller and D'Andrea's ("Stability and control of a quadrocopter
-despite the complete loss of one, two, or three propellers", ICRA 2014; "Relaxed hover solutions for
-multicopters: application to algorithmic redundancy and novel vehicles", IJRR 2016); the equations are
-written here in vtolftc's conventions (z up, body rates omega, thrust along body z, the rotors of
-``vtolftc.model.airframe``).
+Computed once, at packing (NumPy and SciPy; the search over the primary axis is one compiled pass per
+grid, ``_score``), for the law ``ftc`` (``vtolftc.control.ftc``) and for ``vtolftc check``. The method
+is Mueller and D'Andrea's ("Stability and control of a quadrocopter despite the complete loss of one,
+two, or three propellers", ICRA 2014; "Relaxed hover solutions for multicopters: application to
+algorithmic redundancy and novel vehicles", IJRR 2016); the equations are written here in vtolftc's
+conventions (z up, body rates omega, thrust along body z, the rotors of ``vtolftc.model.airframe``).
 
 **Equilibrium.** With rotor ``lost`` producing nothing, a relaxed hover is a constant body rate
 omega_bar about a body-fixed primary axis n_bar = omega_bar / |omega_bar| that points up in the earth
@@ -48,6 +48,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._jit import kernel
 from ..model import airframe
 
 
@@ -107,47 +108,108 @@ def residuals(vehicle, f: np.ndarray, w: np.ndarray) -> np.ndarray:
 _GYRO_ITER = 8  # fixed-point passes for the rotors' angular momentum (a few percent of the torque at most)
 
 
-def _along(vehicle, b, gv, lost, nvec):
-    """For the primary axes ``nvec`` (k, 3; n_z > 0): every spin rate s (both signs) that solves (RH1)-(RH2)
-    with omega = s n, and the thrusts of the rotors left. Returns s (k, 2) (NaN where none) and f (k, 2, n-1).
+class _Left:
+    """What the search needs of the rotors left after losing ``lost``, computed once a search."""
+
+    def __init__(self, vehicle, b, gv, lost):
+        self.tinv = np.linalg.inv(np.delete(b[1:4], lost, axis=1))  # torque -> the three rotors' thrusts
+        self.tr = np.delete(b[0], lost) @ self.tinv  # torque -> collective thrust
+        self.gr = np.ascontiguousarray(np.delete(gv, lost, axis=0))
+        self.passes = _GYRO_ITER if gv.any() else 1
+        self.j = np.ascontiguousarray(vehicle.J, dtype=float)
+        self.k1 = np.asarray(vehicle.rate_drag_linear, dtype=float)
+        self.k2 = np.asarray(vehicle.rate_drag_quadratic, dtype=float)
+        self.mg = vehicle.mass * vehicle.gravity
+
+
+@kernel
+def _spin_along(n, sign, tinv, tr, gr, j, k1, k2, mg, passes, f):
+    """The spin rate s of sign ``sign`` that solves (RH1)-(RH2) with omega = s n about the unit axis ``n``
+    (n_z > 0), NaN where there is none, and the thrusts of the three rotors left into ``f``.
 
     For a given axis (RH1) is linear in the thrusts, f_R = B_tau,R^-1 (s^2 n x J n + D(s n) + s n x h(f)), so
     the collective B_T f_R is a quadratic in s (the gyroscopic term by fixed-point passes) and (RH2) its root."""
-    tinv = np.linalg.inv(np.delete(b[1:4], lost, axis=1))  # torque -> the three rotors' thrusts
-    tr = np.delete(b[0], lost) @ tinv  # torque -> collective thrust
-    j = vehicle.J
-    k1 = np.asarray(vehicle.rate_drag_linear, dtype=float)
-    k2 = np.asarray(vehicle.rate_drag_quadratic, dtype=float)
-    mg = vehicle.mass * vehicle.gravity
-    nz = nvec[:, 2]
-    gyro = np.cross(nvec, nvec @ j.T)  # n x J n
-    ss = np.full((len(nvec), 2), np.nan)
-    ff = np.full((len(nvec), 2, b.shape[1] - 1), np.nan)
-    gr = np.delete(gv, lost, axis=0)
-    for col, sign in enumerate((1.0, -1.0)):
-        extra = np.zeros_like(nvec)  # s n x h(f) / s, from the last pass
-        s = np.full(len(nvec), np.nan)
-        for _ in range(_GYRO_ITER if gv.any() else 1):
-            c2 = gyro @ tr + sign * (k2 * np.abs(nvec) * nvec) @ tr
-            c1 = (k1 * nvec) @ tr + extra @ tr
-            # c2 s^2 + c1 s - mg / n_z = 0 with sign(s) = sign
-            disc = c1 * c1 + 4.0 * c2 * mg / nz
-            with np.errstate(invalid="ignore", divide="ignore"):
-                r1 = (-c1 + np.sqrt(disc)) / (2.0 * c2)
-                r2 = (-c1 - np.sqrt(disc)) / (2.0 * c2)
-                lin = mg / nz / c1
-            r1 = np.where(np.abs(c2) < 1e-300, lin, r1)
-            r2 = np.where(np.abs(c2) < 1e-300, np.nan, r2)
-            s = np.where(np.sign(r1) == sign, r1, np.where(np.sign(r2) == sign, r2, np.nan))
-            if not gv.any():
-                break
-            tau = s[:, None] ** 2 * gyro + _drag(vehicle, s[:, None] * nvec) + s[:, None] * extra
-            f = np.maximum(np.nan_to_num(tau @ tinv.T), 0.0)
-            extra = np.cross(nvec, np.sqrt(f) @ gr)
-        tau = s[:, None] ** 2 * gyro + _drag(vehicle, s[:, None] * nvec) + s[:, None] * extra
-        ss[:, col] = s
-        ff[:, col] = tau @ tinv.T
-    return ss, ff
+    jn0 = j[0, 0] * n[0] + j[0, 1] * n[1] + j[0, 2] * n[2]
+    jn1 = j[1, 0] * n[0] + j[1, 1] * n[1] + j[1, 2] * n[2]
+    jn2 = j[2, 0] * n[0] + j[2, 1] * n[1] + j[2, 2] * n[2]
+    gy0 = n[1] * jn2 - n[2] * jn1  # n x J n
+    gy1 = n[2] * jn0 - n[0] * jn2
+    gy2 = n[0] * jn1 - n[1] * jn0
+    c2 = gy0 * tr[0] + gy1 * tr[1] + gy2 * tr[2]
+    for i in range(3):
+        c2 += sign * k2[i] * abs(n[i]) * n[i] * tr[i]
+    lin1 = k1[0] * n[0] * tr[0] + k1[1] * n[1] * tr[1] + k1[2] * n[2] * tr[2]
+    e0 = e1 = e2 = 0.0  # s n x h(f) / s, from the last pass
+    s = np.nan
+    for _ in range(passes):
+        c1 = lin1 + e0 * tr[0] + e1 * tr[1] + e2 * tr[2]
+        # c2 s^2 + c1 s - mg / n_z = 0 with sign(s) = sign
+        r1 = r2 = np.nan  # no root (tested so, not by a NaN of numba's, so that it also runs uncompiled)
+        disc = c1 * c1 + 4.0 * c2 * mg / n[2]
+        if abs(c2) < 1e-300:
+            if c1 != 0.0:
+                r1 = mg / n[2] / c1
+        elif disc >= 0.0:
+            root = math.sqrt(disc)
+            r1, r2 = (-c1 + root) / (2.0 * c2), (-c1 - root) / (2.0 * c2)
+        s = r1 if r1 * sign > 0.0 else (r2 if r2 * sign > 0.0 else np.nan)
+        if passes == 1:  # no rotor inertia: no gyroscopic term
+            break
+        _thrusts_at(s, n, gy0, gy1, gy2, e0, e1, e2, tinv, k1, k2, f)
+        h0 = h1 = h2 = 0.0
+        for r in range(3):
+            om = math.sqrt(max(f[r], 0.0)) if f[r] == f[r] else 0.0
+            h0 += om * gr[r, 0]
+            h1 += om * gr[r, 1]
+            h2 += om * gr[r, 2]
+        e0, e1, e2 = n[1] * h2 - n[2] * h1, n[2] * h0 - n[0] * h2, n[0] * h1 - n[1] * h0
+    _thrusts_at(s, n, gy0, gy1, gy2, e0, e1, e2, tinv, k1, k2, f)
+    return s
+
+
+@kernel
+def _thrusts_at(s, n, gy0, gy1, gy2, e0, e1, e2, tinv, k1, k2, f):
+    """f_R = B_tau,R^-1 (s^2 n x J n + D(s n) + s e) into ``f`` (3,)."""
+    w0, w1, w2 = s * n[0], s * n[1], s * n[2]
+    t0 = s * s * gy0 + (k1[0] * w0 + k2[0] * abs(w0) * w0) + s * e0
+    t1 = s * s * gy1 + (k1[1] * w1 + k2[1] * abs(w1) * w1) + s * e1
+    t2 = s * s * gy2 + (k1[2] * w2 + k2[2] * abs(w2) * w2) + s * e2
+    for r in range(3):
+        f[r] = tinv[r, 0] * t0 + tinv[r, 1] * t1 + tinv[r, 2] * t2
+
+
+@kernel
+def _score(pol, az, tinv, tr, gr, j, k1, k2, mg, passes, f_lo, f_hi, spin_max, use_max, c, s, f, work):
+    """For each axis (polar ``pol``, azimuth ``az``), the better of its two spins (``_spin_along``): the cost
+    ``c`` (the thrusts' sum of squares, or their largest with ``use_max``; inf where the spin or a thrust is
+    out of its bounds), the spin ``s`` and the thrusts ``f`` (k, 3). ``work`` (6,): scratch."""
+    n = work[0:3]
+    fs = work[3:6]
+    for k in range(pol.shape[0]):
+        n[0] = math.sin(pol[k]) * math.cos(az[k])
+        n[1] = math.sin(pol[k]) * math.sin(az[k])
+        n[2] = math.cos(pol[k])
+        c[k] = np.inf
+        s[k] = np.nan
+        for r in range(3):
+            f[k, r] = np.nan
+        for sign in (1.0, -1.0):
+            sk = _spin_along(n, sign, tinv, tr, gr, j, k1, k2, mg, passes, fs)
+            if not (abs(sk) <= spin_max):  # NaN: no spin of this sign
+                continue
+            ck = 0.0
+            for r in range(3):
+                if not (f_lo <= fs[r] <= f_hi):
+                    ck = np.inf
+                elif use_max:
+                    ck = max(ck, fs[r])
+                else:
+                    ck += fs[r] * fs[r]
+            if ck < c[k]:
+                c[k] = ck
+                s[k] = sk
+                for r in range(3):
+                    f[k, r] = fs[r]
 
 
 def _axes(polar: np.ndarray, azimuth: np.ndarray) -> np.ndarray:
@@ -159,23 +221,21 @@ _ZOOM = 15  # each further grid: this many points a side, over two cells of the 
 _ZOOMS = 12  # each shrinks the cell seven times: 1e-11 of the first in the end
 
 
-def _search(vehicle, lost, f_min, f_max, spin_max, cost):
-    """The axis (polar, azimuth) and spin of the family (RH1)-(RH2) that minimise ``cost(f)`` (k, n-1) -> (k,)
-    with the thrusts in [f_min, f_max] and |s| <= spin_max: a grid of axes, then grids zoomed about the best
-    point (the optimum often lies on the spin bound, where the cost is not smooth and a simplex stalls)."""
+def _search(vehicle, lost, f_min, f_max, spin_max, use_max):
+    """The axis (polar, azimuth) and spin of the family (RH1)-(RH2) that minimise the thrusts' sum of squares
+    (or, ``use_max``, their largest) with the thrusts in [f_min, f_max] and |s| <= spin_max: a grid of axes,
+    then grids zoomed about the best point (the optimum often lies on the spin bound, where the cost is not
+    smooth and a simplex stalls). Returns (cost, omega (3,), thrusts of the rotors left (3,)) or None."""
     b = airframe.effectiveness(vehicle)
-    gv = airframe.gyro_vectors(vehicle)
+    left = _Left(vehicle, b, airframe.gyro_vectors(vehicle), lost)
     fh = vehicle.mass * vehicle.gravity / (b.shape[1] - 1)
+    bounds = (f_min - 1e-9 * fh, f_max + 1e-9 * fh, spin_max, use_max)
 
     def score(pol, az):
-        with np.errstate(invalid="ignore", over="ignore"):  # axes without a solution give NaN, dropped below
-            s, f = _along(vehicle, b, gv, lost, _axes(pol, az))
-        bad = np.isnan(s) | (np.abs(s) > spin_max) | np.any(f < f_min - 1e-9 * fh, axis=2)
-        bad |= np.any(f > f_max + 1e-9 * fh, axis=2)
-        c = np.where(bad, np.inf, cost(np.nan_to_num(f)))
-        k = np.argmin(c, axis=1)
-        i = np.arange(len(k))
-        return c[i, k], s[i, k], f[i, k]
+        c, s, f = np.empty(len(pol)), np.empty(len(pol)), np.empty((len(pol), 3))
+        _score(pol, az, left.tinv, left.tr, left.gr, left.j, left.k1, left.k2, left.mg, left.passes, *bounds, c, s, f,
+               np.empty(6))  # fmt: skip
+        return c, s, f
 
     dp, da = 1.4 / (_GRID[0] - 1), 2.0 * math.pi / (_GRID[1] - 1)
     pol, az = np.meshgrid(np.linspace(1e-3, 1.4, _GRID[0]), np.linspace(0.0, 2.0 * math.pi, _GRID[1]))
@@ -201,7 +261,7 @@ def equilibrium(vehicle, lost: int, f_min: float, f_max: float, spin_max: float)
     thrusts in [f_min, f_max] and a spin rate of at most ``spin_max`` [rad/s] (see the module's doc)."""
     if vehicle.n_rotors != 4:
         raise ValueError("a relaxed hover on three rotors needs a quadrotor")
-    best = _search(vehicle, lost, f_min, f_max, spin_max, lambda f: np.sum(f * f, axis=-1))
+    best = _search(vehicle, lost, f_min, f_max, spin_max, False)
     if best is None:
         return None
     _, w, fr = best
@@ -213,7 +273,7 @@ def equilibrium(vehicle, lost: int, f_min: float, f_max: float, spin_max: float)
 def tw_bound(vehicle, lost: int, f_min: float, spin_max: float) -> float:
     """The least thrust-to-weight ratio n f_max / (m g) at which a relaxed hover exists after losing rotor
     ``lost`` with a spin of at most ``spin_max`` (inf if none at all)."""
-    best = _search(vehicle, lost, f_min, math.inf, spin_max, lambda f: np.max(f, axis=-1))
+    best = _search(vehicle, lost, f_min, math.inf, spin_max, True)
     if best is None:
         return math.inf
     return float(4 * best[2].max() / (vehicle.mass * vehicle.gravity))

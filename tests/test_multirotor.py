@@ -239,6 +239,29 @@ def test_check_prints_every_single_and_double_loss_and_json_holds_the_numbers(ca
     assert two["verdict"] == C.CONTROLLABLE and two["acai"] > 0 and isinstance(two["acai_without_yaw"], float)
 
 
+
+@pytest.mark.parametrize(
+    "sets, said",
+    [
+        ([], "loses rotor 2: controllable; yaw can be kept"),  # PPNNPN, rotor 2: ACAI > 0
+        (['faults.rotor_mode=["ok","ok","ok","ok","ok","lost"]'], "ACAI < 0, a yaw torque remains"),
+        (['vehicle.spin="PNPNPN"'], "ACAI = 0, no margin for a yaw torque in one sense"),
+        (['faults.rotor_mode=["lost","lost","ok","ok","ok","ok"]'], "loses rotor 1 and 2: not controllable"),
+    ],
+)
+def test_check_says_what_follows_the_scenarios_own_loss(capsys, sets, said):
+    """The row of the scenario's own lost rotors, in words that tell the three cases of docs/multirotors.md
+    apart, and in --json as its numbers; a scenario that loses no rotor gets no such line or key."""
+    args = [a for s in sets for a in ("--set", s)]
+    main(["check", "hexa-fault", *args])
+    lines = [ln for ln in capsys.readouterr().out.splitlines() if "this scenario loses" in ln]
+    assert len(lines) == 1 and said in lines[0], lines
+    main(["check", "hexa-fault", *args, "--json"])
+    own = json.loads(capsys.readouterr().out)["scenario_loss"]
+    assert (own["acai"] > 0) == ("controllable;" in said) and (own["acai"] == 0.0) == ("ACAI = 0" in said)
+    main(["check", "hexa-fault", "--set", 'faults.rotor_mode=["ok","ok","ok","ok","ok","ok"]', "--json"])
+    assert "scenario_loss" not in json.loads(capsys.readouterr().out)
+
 # ---- flights --------------------------------------------------------------------------------------
 
 

@@ -397,6 +397,9 @@ def cmd_check(args, stop: StopFlag) -> int:
     name = args.controller or scn.controller.name
     table = controllability.of_scenario(scn)  # the airframe's, whatever the law (None without rotor limits)
     ctl = {"controllability": [c.as_dict() for c in table]} if table is not None else {}
+    own_loss = controllability.scenario_loss(scn, table) if table is not None else None
+    if own_loss is not None:
+        ctl["scenario_loss"] = own_loss.as_dict()
     if not args.json and table is not None:
         print("\n".join(controllability.lines(scn, table)) + "\n")
     hovers = rotor_loss.of_scenario(scn)  # a quadrotor's relaxed hovers (None for other airframes)

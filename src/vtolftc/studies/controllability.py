@@ -142,7 +142,37 @@ def lines(scn, table: list[Loss]) -> list[str]:
     for c in table:
         what = "all rotors" if not c.lost else "rotor " + " and ".join(str(j) for j in c.lost) + " lost"
         out.append(f"  {what:<24} ACAI {c.acai:>9.4g}   without yaw {c.acai_no_yaw:>9.4g}   {c.verdict}")
+    own = scenario_loss(scn, table)
+    if own is not None and n > 4:  # a quadrotor's is the relaxed-hover section's
+        out.append(f"  this scenario loses rotor {' and '.join(str(j) for j in own.lost)}: {own.verdict}; "
+                   + AFTER[_kind(own)])  # fmt: skip
     return out
 
 
-__all__ = ["acai", "losses", "of_scenario", "lines", "Loss", "CONTROLLABLE", "YAW_GIVEN_UP", "NOT_CONTROLLABLE"]
+# what was measured to follow each kind of loss (docs/multirotors.md, the multirotor-map campaign)
+AFTER = {
+    "keeps yaw": "yaw can be kept on the rotors left",
+    "on the boundary": ("ACAI = 0, no margin for a yaw torque in one sense: yaw drifts (in multirotor-map rftc and "
+                        "pid held their position so, the other laws mostly not; docs/multirotors.md)"),
+    "spins up": ("ACAI < 0, a yaw torque remains that no allocation cancels: the vehicle spins up in yaw, and "
+                 "none of multirotor-map's laws held its position after such a loss (docs/multirotors.md)"),
+    "lost": "no allocation holds its thrust and tilt",
+}
+
+
+def _kind(loss: Loss) -> str:
+    if loss.verdict == CONTROLLABLE:
+        return "keeps yaw"
+    if loss.verdict == YAW_GIVEN_UP:
+        return "on the boundary" if loss.acai == 0.0 else "spins up"
+    return "lost"
+
+
+def scenario_loss(scn, table: list[Loss]) -> Loss | None:
+    """The row of ``table`` for the rotors the scenario loses (``faults.rotor_mode`` "lost"), None if it loses
+    none or more than the table has (one, or two for six rotors or more)."""
+    lost = tuple(j + 1 for j, m in enumerate(scn.faults.rotor_mode) if m == "lost")
+    return next((c for c in table if lost and c.lost == lost), None)
+
+
+__all__ = ["acai", "losses", "of_scenario", "lines", "scenario_loss", "Loss", "CONTROLLABLE", "YAW_GIVEN_UP", "NOT_CONTROLLABLE"]

@@ -206,3 +206,24 @@ def test_a_base_that_names_itself_is_an_error(tmp_path, capsys):
     (tmp_path / "c.toml").write_text('base = "practical-a"\n[sim]\nt_final = 5.0\n')
     scn = load_scenario(str(tmp_path / "c.toml"))
     assert scn.sim.t_final == 5.0 and scn.controller == load_scenario("practical-a").controller
+
+
+PURE_DELAY = ["sensors.model='noisy'", "sensors.position_std=[0,0,0]", "sensors.velocity_std=[0,0,0]",
+              "sensors.attitude_std=[0,0,0]", "sensors.rate_std=[0,0,0]", "sensors.gyro_bias=[0,0,0]"]  # fmt: skip
+
+
+def test_the_torque_paths_time_scale_counts_the_measurements_delay():
+    """kappa_a's T = control_dt + rotor lag + sensors.delay (by hand), and with it practical-a flies a 5 ms old
+    state, which it lost at its barrier (26) when T left the delay out (docs/practical.md, "A delayed
+    measurement")."""
+    from vtolftc import Controller
+    from vtolftc.control import rftc
+
+    for preset, sets, lag in [("practical-a", [], 0.0), ("quad-rotor-fault", [], 0.03)]:
+        for d in (0.0, 0.005):
+            scn = load_scenario(preset, sets + (PURE_DELAY + [f"sensors.delay={d}"] if d else []))
+            cp = Controller(scn, "rftc").packed()["cp"]
+            assert cp[rftc.C_TORQUE_PERIOD] == pytest.approx(scn.sim.control_dt + lag + d, rel=1e-15)
+    res = simulate(load_scenario("practical-a", PURE_DELAY + ["sensors.delay=0.005"]), "rftc")
+    assert res.status.label == "completed"
+    assert res.metrics()["pos_err_rms_settled"] < 0.02

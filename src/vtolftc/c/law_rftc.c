@@ -612,7 +612,7 @@ static void vt_attitude_torque(const vt_real *cp, vt_real *cs, const vt_real *j,
     kappa = cp[VT_RFTC_C_KAPPA_A];
     for (i = 0; i < 3; ++i) {
         rho_a = cp[VT_RFTC_C_RHO_A + i];
-        /* practical (kappa > 0): the slope of each robust term at 0, over J_ii, times the time scale T of the torque path (control period + rotor lag) is at most kappa, i.e. eta_i >= T slope / (kappa J_ii); off, eta_i = eta_a */
+        /* practical (kappa > 0): the slope of each robust term at 0, over J_ii, times the time scale T of the torque path (control period + rotor lag + measurement delay) is at most kappa, i.e. eta_i >= T slope / (kappa J_ii); off, eta_i = eta_a */
         h_j = kappa > VT_R(0.0) ? cp[VT_RFTC_C_TORQUE_PERIOD] / (kappa * j[4 * i]) : VT_R(0.0);
         eta_c = vt_max(eta_a, h_j * rho_a);
         /* (28c) */

@@ -83,7 +83,7 @@ C_U_MAX = PARAMS.field(1)  # |u_c| <= this [m/s^2] after (23) (0: off)
 C_U_Z_MIN = PARAMS.field(1)  # u_c,z >= this [m/s^2] after (23) (used with the tilt limit)
 C_TAN_TILT = PARAMS.field(1)  # |u_c,xy| <= tan(tilt_max) u_c,z after (23) (0: off)
 C_KAPPA_A = PARAMS.field(1)  # per-step gain allowed to each of (28b), (28c): widens their eta per axis (0: off)
-C_TORQUE_PERIOD = PARAMS.field(1)  # time scale of the torque path for kappa_a: control_dt + rotor time constant [s]
+C_TORQUE_PERIOD = PARAMS.field(1)  # time scale of the torque path for kappa_a: control_dt + rotor lag + measurement delay [s]
 C_FILT_RATE = PARAMS.field(1)  # rate limit of the yaw command filter [rad/s] (0: none)
 C_KI_A = PARAMS.field(1)  # integral gain on Theta s_a of the attitude loop [1/s] (0: off)
 C_KI_P = PARAMS.field(1)  # integral gain on vartheta_p of the position loop [1/s] (0: off)
@@ -358,7 +358,7 @@ def attitude_torque(cp, cs, j, wxjw, th_m, tinv, s_a, varpi, eta_a, h, tau_nom, 
     for i in range(3):
         rho_a = cp[C_RHO_A + i]
         # practical (kappa > 0): the slope of each robust term at 0, over J_ii, times the time
-        # scale T of the torque path (control period + rotor lag) is at most kappa, i.e.
+        # scale T of the torque path (control period + rotor lag + measurement delay) is at most kappa, i.e.
         # eta_i >= T slope / (kappa J_ii); off, eta_i = eta_a
         h_j = cp[C_TORQUE_PERIOD] / (kappa * j[4 * i]) if kappa > 0.0 else 0.0
         eta_c = max(eta_a, h_j * rho_a)
@@ -615,8 +615,10 @@ def effective_k_a(c, vehicle) -> float:
 
 def pack(c, cp, ctx) -> None:
     """The ``[controller]`` record ``c`` as this law's parameters; ``ctx.actuators`` (model
-    ``"rotors"``) adds its rotor time constant to the time scale of the torque path that
-    ``kappa_a`` uses."""
+    ``"rotors"``) adds its rotor time constant, and ``ctx.measurement_delay`` the age of the state the law
+    is given (``sensors.delay``), to the time scale of the torque path that ``kappa_a`` uses: a delay
+    lags the loop as a lag of the same length does at low frequency, and without it the robust terms'
+    boundary layers were too thin for 5-20 ms (docs/practical.md, "A delayed measurement")."""
     cp[L.C_UCZ_STOP] = 1.0 if c.on_ucz_nonpositive == "stop" else 0.0
     cp[L.C_BARRIER_STOP] = 1.0 if c.on_barrier_left == "stop" else 0.0
     cp[C_CP] = c.c_p
@@ -641,7 +643,7 @@ def pack(c, cp, ctx) -> None:
     cp[C_U_Z_MIN] = c.thrust_min_g * g
     cp[C_TAN_TILT] = math.tan(c.tilt_max) if c.tilt_max > 0.0 else 0.0
     cp[C_KAPPA_A] = c.kappa_a
-    cp[C_TORQUE_PERIOD] = ctx.control_dt + rotor_lag(ctx.actuators)
+    cp[C_TORQUE_PERIOD] = ctx.control_dt + rotor_lag(ctx.actuators) + ctx.measurement_delay
     cp[C_FILT_RATE] = c.filter_yaw_rate_max
     cp[C_KI_A] = c.ki_a
     cp[C_KI_P] = c.ki_p

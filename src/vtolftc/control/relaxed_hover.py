@@ -144,7 +144,7 @@ def _spin_along(n, sign, tinv, tr, gr, j, k1, k2, mg, passes, f):
     for _ in range(passes):
         c1 = lin1 + e0 * tr[0] + e1 * tr[1] + e2 * tr[2]
         # c2 s^2 + c1 s - mg / n_z = 0 with sign(s) = sign
-        r1 = r2 = np.nan  # no root (tested so, not by a NaN of numba's, so that it also runs uncompiled)
+        r1 = r2 = np.nan  # no real root: tested for, not left to sqrt's NaN, which uncompiled Python raises on
         disc = c1 * c1 + 4.0 * c2 * mg / n[2]
         if abs(c2) < 1e-300:
             if c1 != 0.0:

@@ -175,4 +175,6 @@ def scenario_loss(scn, table: list[Loss]) -> Loss | None:
     return next((c for c in table if lost and c.lost == lost), None)
 
 
-__all__ = ["acai", "losses", "of_scenario", "lines", "scenario_loss", "Loss", "CONTROLLABLE", "YAW_GIVEN_UP", "NOT_CONTROLLABLE"]
+__all__ = [
+    "acai", "losses", "of_scenario", "lines", "scenario_loss", "Loss", "CONTROLLABLE", "YAW_GIVEN_UP", "NOT_CONTROLLABLE",
+]  # fmt: skip

@@ -179,37 +179,40 @@ def _thrusts_at(s, n, gy0, gy1, gy2, e0, e1, e2, tinv, k1, k2, f):
 
 
 @kernel
-def _score(pol, az, tinv, tr, gr, j, k1, k2, mg, passes, f_lo, f_hi, spin_max, use_max, c, s, f, work):
-    """For each axis (polar ``pol``, azimuth ``az``), the better of its two spins (``_spin_along``): the cost
-    ``c`` (the thrusts' sum of squares, or their largest with ``use_max``; inf where the spin or a thrust is
-    out of its bounds), the spin ``s`` and the thrusts ``f`` (k, 3). ``work`` (6,): scratch."""
+def _score(pols, azs, tinv, tr, gr, j, k1, k2, mg, passes, f_lo, f_hi, spin_max, use_max, c, s, f, work):
+    """For each axis of the grid polar ``pols`` x azimuth ``azs`` (point k = ia len(pols) + ip, the order of
+    ``np.meshgrid(pols, azs)`` raveled), the better of its two spins (``_spin_along``): the cost ``c`` (the
+    thrusts' sum of squares, or their largest with ``use_max``; inf where the spin or a thrust is out of its
+    bounds), the spin ``s`` and the thrusts ``f`` (k, 3). ``work`` (6,): scratch."""
     n = work[0:3]
     fs = work[3:6]
-    for k in range(pol.shape[0]):
-        n[0] = math.sin(pol[k]) * math.cos(az[k])
-        n[1] = math.sin(pol[k]) * math.sin(az[k])
-        n[2] = math.cos(pol[k])
-        c[k] = np.inf
-        s[k] = np.nan
-        for r in range(3):
-            f[k, r] = np.nan
-        for sign in (1.0, -1.0):
-            sk = _spin_along(n, sign, tinv, tr, gr, j, k1, k2, mg, passes, fs)
-            if not (abs(sk) <= spin_max):  # NaN: no spin of this sign
-                continue
-            ck = 0.0
+    for ia in range(azs.shape[0]):
+        for ip in range(pols.shape[0]):
+            k = ia * pols.shape[0] + ip
+            n[0] = math.sin(pols[ip]) * math.cos(azs[ia])
+            n[1] = math.sin(pols[ip]) * math.sin(azs[ia])
+            n[2] = math.cos(pols[ip])
+            c[k] = np.inf
+            s[k] = np.nan
             for r in range(3):
-                if not (f_lo <= fs[r] <= f_hi):
-                    ck = np.inf
-                elif use_max:
-                    ck = max(ck, fs[r])
-                else:
-                    ck += fs[r] * fs[r]
-            if ck < c[k]:
-                c[k] = ck
-                s[k] = sk
+                f[k, r] = np.nan
+            for sign in (1.0, -1.0):
+                sk = _spin_along(n, sign, tinv, tr, gr, j, k1, k2, mg, passes, fs)
+                if not (abs(sk) <= spin_max):  # NaN: no spin of this sign
+                    continue
+                ck = 0.0
                 for r in range(3):
-                    f[k, r] = fs[r]
+                    if not (f_lo <= fs[r] <= f_hi):
+                        ck = np.inf
+                    elif use_max:
+                        ck = max(ck, fs[r])
+                    else:
+                        ck += fs[r] * fs[r]
+                if ck < c[k]:
+                    c[k] = ck
+                    s[k] = sk
+                    for r in range(3):
+                        f[k, r] = fs[r]
 
 
 def _axes(polar: np.ndarray, azimuth: np.ndarray) -> np.ndarray:
@@ -231,29 +234,24 @@ def _search(vehicle, lost, f_min, f_max, spin_max, use_max):
     fh = vehicle.mass * vehicle.gravity / (b.shape[1] - 1)
     bounds = (f_min - 1e-9 * fh, f_max + 1e-9 * fh, spin_max, use_max)
 
-    def score(pol, az):
-        c, s, f = np.empty(len(pol)), np.empty(len(pol)), np.empty((len(pol), 3))
-        _score(pol, az, left.tinv, left.tr, left.gr, left.j, left.k1, left.k2, left.mg, left.passes, *bounds, c, s, f,
-               np.empty(6))  # fmt: skip
-        return c, s, f
+    def score(pols, azs):  # the grid pols x azs: its best point (polar, azimuth) and its cost, spin, thrusts
+        k = len(pols) * len(azs)
+        c, s, f = np.empty(k), np.empty(k), np.empty((k, 3))
+        _score(pols, azs, left.tinv, left.tr, left.gr, left.j, left.k1, left.k2, left.mg, left.passes, *bounds, c, s,
+               f, np.empty(6))  # fmt: skip
+        i = int(np.argmin(c))  # the first of equal costs, as over the raveled grid
+        return (pols[i % len(pols)], azs[i // len(pols)]), c[i], s[i], f[i]
 
     dp, da = 1.4 / (_GRID[0] - 1), 2.0 * math.pi / (_GRID[1] - 1)
-    pol, az = np.meshgrid(np.linspace(1e-3, 1.4, _GRID[0]), np.linspace(0.0, 2.0 * math.pi, _GRID[1]))
-    pol, az = pol.ravel(), az.ravel()
-    c, _, _ = score(pol, az)
-    i = int(np.argmin(c))
-    if not np.isfinite(c[i]):
+    y, c, _, _ = score(np.linspace(1e-3, 1.4, _GRID[0]), np.linspace(0.0, 2.0 * math.pi, _GRID[1]))
+    if not np.isfinite(c):
         return None
-    y = (pol[i], az[i])
     for _ in range(_ZOOMS):
-        pg, ag = np.meshgrid(np.linspace(y[0] - dp, y[0] + dp, _ZOOM), np.linspace(y[1] - da, y[1] + da, _ZOOM))
-        pg, ag = np.clip(pg.ravel(), 1e-6, 1.5), ag.ravel()
-        c, _, _ = score(pg, ag)
-        i = int(np.argmin(c))
-        y = (pg[i], ag[i])
+        pols = np.clip(np.linspace(y[0] - dp, y[0] + dp, _ZOOM), 1e-6, 1.5)
+        y, _, _, _ = score(pols, np.linspace(y[1] - da, y[1] + da, _ZOOM))
         dp, da = 2.0 * dp / (_ZOOM - 1), 2.0 * da / (_ZOOM - 1)
-    c, s, f = score(np.array([y[0]]), np.array([y[1]]))
-    return float(c[0]), float(s[0]) * _axes(y[0], y[1]), f[0]
+    _, c, s, f = score(np.array([y[0]]), np.array([y[1]]))
+    return float(c), float(s) * _axes(y[0], y[1]), f
 
 
 def equilibrium(vehicle, lost: int, f_min: float, f_max: float, spin_max: float) -> Equilibrium | None:

@@ -239,7 +239,6 @@ def test_check_prints_every_single_and_double_loss_and_json_holds_the_numbers(ca
     assert two["verdict"] == C.CONTROLLABLE and two["acai"] > 0 and isinstance(two["acai_without_yaw"], float)
 
 
-
 @pytest.mark.parametrize(
     "sets, said",
     [
@@ -261,6 +260,7 @@ def test_check_says_what_follows_the_scenarios_own_loss(capsys, sets, said):
     assert (own["acai"] > 0) == ("controllable;" in said) and (own["acai"] == 0.0) == ("ACAI = 0" in said)
     main(["check", "hexa-fault", "--set", 'faults.rotor_mode=["ok","ok","ok","ok","ok","ok"]', "--json"])
     assert "scenario_loss" not in json.loads(capsys.readouterr().out)
+
 
 # ---- flights --------------------------------------------------------------------------------------
 

@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from vtolftc import load_scenario, simulate
+from vtolftc import Controller, load_scenario, simulate
 from vtolftc.cli import main
+from vtolftc.control import rftc
 from vtolftc.control.rftc import limit_force_command
 from vtolftc.sim import records as L
 from vtolftc.sim.run import control_at
@@ -216,12 +217,9 @@ def test_the_torque_paths_time_scale_counts_the_measurements_delay():
     """kappa_a's T = control_dt + rotor lag + sensors.delay (by hand), and with it practical-a flies a 5 ms old
     state, which it lost at its barrier (26) when T left the delay out (docs/practical.md, "A delayed
     measurement")."""
-    from vtolftc import Controller
-    from vtolftc.control import rftc
-
-    for preset, sets, lag in [("practical-a", [], 0.0), ("quad-rotor-fault", [], 0.03)]:
+    for preset, lag in [("practical-a", 0.0), ("quad-rotor-fault", 0.03)]:
         for d in (0.0, 0.005):
-            scn = load_scenario(preset, sets + (PURE_DELAY + [f"sensors.delay={d}"] if d else []))
+            scn = load_scenario(preset, PURE_DELAY + [f"sensors.delay={d}"] if d else [])
             cp = Controller(scn, "rftc").packed()["cp"]
             assert cp[rftc.C_TORQUE_PERIOD] == pytest.approx(scn.sim.control_dt + lag + d, rel=1e-15)
     res = simulate(load_scenario("practical-a", PURE_DELAY + ["sensors.delay=0.005"]), "rftc")

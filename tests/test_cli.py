@@ -1,6 +1,7 @@
 """Every command, and every kind of bad input: one line, exit status 2, no traceback."""
 
 import json
+import sys
 
 import pytest
 
@@ -149,3 +150,22 @@ def test_reproduce_writes_figures_report_and_metrics(tmp_path, capsys, monkeypat
     b = json.loads((tmp_path / "paper-b_baseline" / "metrics.json").read_text())
     assert b["pos_err_final_xyz"][2] < -1.0  # the baseline sinks after the fault
     assert f"[{len(report_runs())}/{len(report_runs())}]" in capsys.readouterr().out
+
+
+def test_check_says_at_a_terminal_that_it_compiles_the_step_first(monkeypatch):
+    """On a fresh install ``check`` compiles the controllers' step for about a minute: at a terminal it says so
+    first, in one line; with the step compiled, or to a stream that is not a terminal, it says nothing."""
+    import io
+
+    import vtolftc._jit as jit
+    from vtolftc import cli
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    for compiled, stream, said in [(False, Terminal(), 1), (True, Terminal(), 0), (False, io.StringIO(), 0)]:
+        monkeypatch.setattr(jit, "is_compiled", lambda folder="sim_loop", c=compiled: c)
+        monkeypatch.setattr(sys, "stderr", stream)
+        cli._say_if_compiling_the_step()
+        assert stream.getvalue().count("compiling the controllers' step") == said

@@ -389,12 +389,25 @@ def _status_code(status, stop: StopFlag) -> int:
     return EXIT_OK if status.ok else EXIT_ENDED_EARLY
 
 
+def _say_if_compiling_the_step() -> None:
+    """At a terminal, one line before ``check`` compiles the controllers' step (``Controller.step``, which the
+    conditions step at t = 0): on a fresh install that takes about a minute, and without it ``check`` is
+    silent all that time. Not when stderr is not a terminal: scripts and tests read stderr."""
+    from ._jit import CACHE_FOLDER, is_compiled
+
+    if not is_compiled("sim_stepping") and getattr(sys.stderr, "isatty", lambda: False)():
+        where = f"kept in {CACHE_FOLDER}" if CACHE_FOLDER is not None else "not kept on disk"
+        print(f"vtolftc: compiling the controllers' step for this version (once; about a minute on two cores; {where})",
+              file=sys.stderr)  # fmt: skip
+
+
 def cmd_check(args, stop: StopFlag) -> int:
     from .scenario.config import load_scenario
     from .studies import conditions, controllability, rotor_loss
 
     scn = load_scenario(args.scenario, args.set)
     name = args.controller or scn.controller.name
+    _say_if_compiling_the_step()
     table = controllability.of_scenario(scn)  # the airframe's, whatever the law (None without rotor limits)
     ctl = {"controllability": [c.as_dict() for c in table]} if table is not None else {}
     own_loss = controllability.scenario_loss(scn, table) if table is not None else None

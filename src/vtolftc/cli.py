@@ -218,6 +218,13 @@ class StopFlag:
 _COMPILE_SAID = False
 
 
+def _kept() -> str:
+    """Where compiled code goes, for the notices that say it is being compiled."""
+    from ._jit import CACHE_FOLDER
+
+    return f"kept in {CACHE_FOLDER}" if CACHE_FOLDER is not None else "not kept on disk"
+
+
 class TerminalProgress:
     """Progress of one run on stderr: a line saying the loop is being compiled (once per process,
     when it is not on disk yet, with the seconds so far on a terminal), then, on a terminal and
@@ -225,7 +232,7 @@ class TerminalProgress:
     something (a second of flying measured, 1 % done), the time left."""
 
     def __init__(self, label: str, stream=None, after: float = 2.0, compiling: bool | None = None):
-        from ._jit import CACHE_FOLDER, is_compiled
+        from ._jit import is_compiled
 
         global _COMPILE_SAID
         self.label = label
@@ -240,8 +247,7 @@ class TerminalProgress:
         self._ticker = None
         if self.compiling and not _COMPILE_SAID:
             _COMPILE_SAID = True
-            where = f"kept in {CACHE_FOLDER}" if CACHE_FOLDER is not None else "not kept on disk"
-            print(f"vtolftc: compiling the simulation loop for this version (once; 15-30 s on two cores; {where})",
+            print(f"vtolftc: compiling the simulation loop for this version (once; 15-30 s on two cores; {_kept()})",
                   file=self.stream)  # fmt: skip
             if self.enabled:
                 self._start_ticker()
@@ -393,11 +399,10 @@ def _say_if_compiling_the_step() -> None:
     """At a terminal, one line before ``check`` compiles the controllers' step (``Controller.step``, which the
     conditions step at t = 0): on a fresh install that takes about a minute, and without it ``check`` is
     silent all that time. Not when stderr is not a terminal: scripts and tests read stderr."""
-    from ._jit import CACHE_FOLDER, is_compiled
+    from ._jit import is_compiled
 
     if not is_compiled("sim_stepping") and getattr(sys.stderr, "isatty", lambda: False)():
-        where = f"kept in {CACHE_FOLDER}" if CACHE_FOLDER is not None else "not kept on disk"
-        print(f"vtolftc: compiling the controllers' step for this version (once; about a minute on two cores; {where})",
+        print(f"vtolftc: compiling the controllers' step for this version (once; about a minute on two cores; {_kept()})",
               file=sys.stderr)  # fmt: skip
 
 

@@ -5,10 +5,11 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 from conftest import quiet
 from numpy.testing import assert_allclose
 
-from vtolftc import ExitStatus, simulate
+from vtolftc import ConfigError, ExitStatus, simulate
 
 
 def test_baseline_converges_on_hover_without_faults():
@@ -86,6 +87,10 @@ def test_compiled_matches_plain_python():
 
 
 def test_user_disturbance_function_is_applied():
+    """A user's ``disturbance_fn`` is added at every RK4 stage: 0.5 N along earth x flies as the scenario's own
+    constant disturbance of 0.5 N, bit for bit. The loop that calls it is compiled once: a second function in the
+    same process (pulling the other way, plain Python) is the one that acts, and a function numba cannot compile
+    is named."""
     from numba import njit
 
     @njit
@@ -93,7 +98,20 @@ def test_user_disturbance_function_is_applied():
         out[:] = 0.0
         out[0] = 0.5  # N along earth x
 
+    def pull(t, x, out):  # plain Python: compiled by simulate
+        out[0] = -0.5
+
+    def broken(t, x, out):
+        out[0] = float(object())  # no type numba knows
+
     base = quiet("paper-b", "sim.t_final=3", "initial.position=[0,0,5]")
     r0 = simulate(base, "baseline")
     r1 = simulate(base, "baseline", disturbance_fn=push)
+    same = simulate(quiet("paper-b", "sim.t_final=3", "initial.position=[0,0,5]", "disturbance.kind='constant'",
+                          "disturbance.force=[0.5,0,0]", "disturbance.torque=[0,0,0]"), "baseline")  # fmt: skip
+    assert np.array_equal(r1.pos_err, same.pos_err) and np.array_equal(r1["q"], same["q"])
     assert r1.pos_err[-1, 0] > r0.pos_err[-1, 0] + 1e-3  # pushed along +x, the error follows
+    r2 = simulate(base, "baseline", disturbance_fn=pull)
+    assert r2.pos_err[-1, 0] < r0.pos_err[-1, 0] - 1e-3
+    with pytest.raises(ConfigError, match="disturbance_fn"):
+        simulate(base, "baseline", disturbance_fn=broken)

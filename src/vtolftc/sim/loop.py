@@ -18,12 +18,16 @@ import math
 import types
 
 import numpy as np
-from numba import njit, prange
+from llvmlite import ir
+from numba import carray, cfunc, njit, prange
+from numba import types as nb
+from numba.core import errors as nb_errors
+from numba.extending import intrinsic
 
 from .._jit import CACHE_FOLDER, allocating, kernel, leaf
 from ..base import records as L
 from ..control.registry import allocated, control_step
-from ..errors import ConfigTypeError
+from ..errors import ConfigError, ConfigTypeError
 from ..model.actuators import (
     ALLOC_WORK,
     LAYOUT_MATRIX,
@@ -359,10 +363,12 @@ def _after_step(x, t_new, ref, refout, sim, stats):
 
 
 # The steps below read these two globals. ``run_loop`` is compiled (and cached) with them as
-# they are; ``loop_with_disturbance`` compiles the same code with a user function bound.
+# they are; ``run_loop_user`` is the same code compiled (and cached) with them bound to the user's
+# function of ``loop_with_disturbance``, called through its address.
 _HAS_USER = False
 _user_disturbance = no_user_disturbance
 _integrate = leaf(_integrate_impl)
+USER_ADDRESS = 6  # user_buf[USER_ADDRESS]: the address of the user's compiled function (run_loop_user)
 
 
 def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop, scratch):
@@ -490,7 +496,7 @@ def _make_scratch_impl():
         np.empty((3, 4)),  # wrench3: the applied wrench at those times
         np.zeros((3, L.MAX_ROTORS)),  # rotor3: the rotor thrusts at those times (0 without a rotor stage)
         np.empty(6),  # dist: the disturbance at a stage
-        np.zeros(6),  # user_buf: the user disturbance at a stage
+        np.zeros(USER_ADDRESS + 1),  # user_buf: the user disturbance at a stage, and where the user's function is
         np.empty((4, 3, 3)),  # wk: the controller's matrices
         np.empty((5, 3)),  # vw: the controller's vectors
         np.zeros(L.N_CH),  # sig_log, wrench_log, rotor_log: what a log row records
@@ -532,23 +538,86 @@ def control_measurement(x, sim, lp, xm):
             xm[i] = lp[L.LOOP_MEAS + old * L.N_X + i]
 
 
+@intrinsic
+def _call_c(typingctx, address, t, x, out):
+    """Call the C function ``void f(double t, double *x, double *out)`` at ``address`` (a float64 holding
+    the integer address, exact below 2**53) with the data of the arrays ``x`` and ``out``."""
+    sig = nb.void(address, t, x, out)
+
+    def codegen(context, builder, signature, args):
+        addr, tt, xa, oa = args
+        xp = context.make_array(signature.args[2])(context, builder, xa).data
+        op = context.make_array(signature.args[3])(context, builder, oa).data
+        fnty = ir.FunctionType(ir.VoidType(), [ir.DoubleType(), xp.type, op.type])
+        fptr = builder.inttoptr(builder.fptoui(addr, ir.IntType(64)), fnty.as_pointer())
+        builder.call(fptr, [tt, xp, op])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@leaf
+def _user_at_address(t, x, user_buf):
+    """The user's disturbance at a stage: the function whose address ``user_buf[USER_ADDRESS]`` holds
+    writes [d_f (earth), d_tau (body)] into ``user_buf[0:6]``."""
+    _call_c(user_buf[USER_ADDRESS], t, x, user_buf)
+
+
+def _clone(impl, scope: dict, name: str):
+    """``impl`` with the globals ``scope``, named ``name`` (so that numba's cache keeps it apart)."""
+    f = types.FunctionType(impl.__code__, scope, name)
+    f.__qualname__ = name
+    f.__doc__ = impl.__doc__
+    return f
+
+
+_integrate_user = leaf(_clone(_integrate_impl, dict(globals(), _HAS_USER=True, _user_disturbance=_user_at_address),
+                              "_integrate_user"))  # fmt: skip
+_steps_user = kernel(_clone(_steps_impl, dict(globals(), _integrate=_integrate_user), "_steps_user"))
+
+
+@allocating
+def run_loop_user(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop, address):
+    """``run_loop`` with the user's disturbance added at every RK4 stage: the compiled function at ``address``
+    (``loop_with_disturbance``). Compiled once and kept on disk like ``run_loop``; only the user's function is
+    compiled for each run."""
+    scratch = make_scratch()
+    scratch[7][USER_ADDRESS] = address
+    return _steps_user(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop,
+                       scratch)  # fmt: skip
+
+
+_USER_SIG = nb.void(nb.float64, nb.CPointer(nb.float64), nb.CPointer(nb.float64))
+
+
 def loop_with_disturbance(fn):
-    """The loop of ``run_loop`` compiled with ``fn(t, x, out6)`` added at every RK4 stage."""
+    """``run_loop``'s call, with ``fn(t, x, out6)`` added at every RK4 stage (``run_loop_user``): ``fn`` is
+    compiled (if it is not already a numba function) behind a C entry point, whose address the loop calls."""
     from numba.core.registry import CPUDispatcher
 
+    given = fn
     if not isinstance(fn, CPUDispatcher):
         if not callable(fn):
             raise ConfigTypeError("disturbance_fn", fn, "a function fn(t, x, out) that numba can compile, or None")
         fn = njit(fn)
-    scope = dict(globals(), _HAS_USER=True, _user_disturbance=fn)
-    # not cached: the cache would know these by their code, which is that of the loop without fn
-    integrate = njit(error_model="numpy", inline="always", _nrt=False)(
-        types.FunctionType(_integrate_impl.__code__, scope, "integrate_user")
-    )
-    steps_scope = dict(globals(), _integrate=integrate)
-    steps = njit(error_model="numpy", _nrt=False)(types.FunctionType(_steps_impl.__code__, steps_scope, "steps_user"))
-    loop = types.FunctionType(_run_loop_impl.__code__, dict(globals(), _steps=steps), "run_loop_user")
-    return njit(error_model="numpy")(loop)
+
+    def entry(t, xp, outp):
+        fn(t, carray(xp, (L.N_X,)), carray(outp, (6,)))
+
+    try:
+        c_entry = cfunc(_USER_SIG)(entry)
+    except nb_errors.TypingError as exc:
+        why = " ".join(ln.strip() for ln in str(exc).splitlines() if ln.strip() and not ln.startswith("Failed in"))
+        raise ConfigError("disturbance_fn", given, f"a function numba can compile: fn(t, x, out) ({why[:200]})") from None
+    address = float(c_entry.address)
+    if address >= 2.0**53:
+        raise RuntimeError(f"the address of the user's function ({c_entry.address:#x}) does not fit a float64")
+
+    def loop(*args):
+        return run_loop_user(*args, address)
+
+    loop.c_entry = c_entry  # the compiled entry lives as long as the loop that calls it
+    return loop
 
 
 @njit(parallel=True, cache=CACHE_FOLDER is not None, error_model="numpy")

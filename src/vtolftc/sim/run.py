@@ -11,12 +11,11 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from numba import errors
 
 from .._jit import notice_if_uncached
 from ..base import records as L
 from ..control import python_spec
-from ..errors import ConfigError, ConfigTypeError
+from ..errors import ConfigTypeError
 from ..model.dynamics import stage_time
 from ..scenario.config import Scenario, as_scenario, log_rows
 from .loop import init_loop, loop_with_disturbance, run_loop
@@ -54,7 +53,8 @@ def simulate(
             ``out[0:3] = d_f`` (earth frame, N) and ``out[3:6] = d_tau`` (body frame, N m) for
             time ``t`` and plant state ``x`` (13,); ``out`` is zero before each call. It is
             compiled with numba (nopython) and added at every RK4 stage to the scenario's own
-            disturbance.
+            disturbance. The loop that calls it is compiled once and kept on disk (about 35 s the
+            first time); each new function then costs only its own compile.
         stop: called between segments; when it returns True the run ends there with status
             ``INTERRUPTED`` and the data so far (the command line passes its Ctrl-C/SIGTERM flag).
         progress: called between segments with (t, t_final) [s].
@@ -99,12 +99,7 @@ def simulate(
 
     def advance(seg: int) -> None:
         k_stop = min(int(lp[L.LOOP_K]) + seg, n_steps + 1)
-        try:
-            code[0] = loop(*args, k_stop)
-        except errors.TypingError as exc:
-            raise ConfigError(
-                "disturbance_fn", disturbance_fn, f"a function numba can compile: fn(t, x, out) ({str(exc)[:200]})"
-            ) from None
+        code[0] = loop(*args, k_stop)
 
     def interrupt() -> None:
         lp[L.LOOP_STATUS] = L.EXIT_INTERRUPTED

@@ -91,7 +91,7 @@ def test_faulty_multirotor_applies_the_rotor_fault_from_its_onset():
     f0, m0 = v.compute_body_wrench(np.zeros(3), w, np.zeros(3))  # before the onset: RotorPy's own
     np.testing.assert_allclose(f0, [0, 0, 4 * qp["k_eta"] * 1e6])
     v.t = 1.0
-    v._sig = v._bank.evaluate([v.t])[0]
+    v.signals_now()
     f1, m1 = v.compute_body_wrench(np.zeros(3), w, np.zeros(3))
     lost = 0.3 * qp["k_eta"] * 1e6
     assert np.isclose(f1[2], f0[2] - lost + 0.2)  # (13)-(14): (1 - eps) f + f_d

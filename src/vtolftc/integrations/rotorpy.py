@@ -289,8 +289,8 @@ def faulty_multirotor_class():
                 self.faults = faults
                 self.t = 0.0
                 self._bank = _fault_bank(faults)
-                self._sig = np.zeros(self._bank.onset.size)
                 self._locked = np.full(self.num_rotors, np.nan)  # the speed of a stuck or held rotor, once it acts
+                self.signals_now()
 
             def statedot(self, state, control, t_step):
                 if self.num_rotors == 4:
@@ -299,7 +299,7 @@ def faulty_multirotor_class():
                 return {"vdot": s_dot[3:6], "wdot": s_dot[10:13]}
 
             def step(self, state, control, t_step):
-                self._sig = self._bank.evaluate([self.t])[0]
+                self.signals_now()
                 onsets = self.faults.rotor_onsets()
                 for j, mode in enumerate(self.faults.rotor_mode):
                     if self.t >= onsets[j] and np.isnan(self._locked[j]):
@@ -312,13 +312,15 @@ def faulty_multirotor_class():
                 self.t += t_step
                 return out
 
-            def compute_body_wrench(self, body_rates, rotor_speeds, body_airspeed_vector):
-                s = self._sig
+            def signals_now(self):
+                """The faults at ``self.t`` (a step's start), as ``compute_body_wrench`` applies them over the step,
+                worked out once a step: each rotor's speed factor sqrt(1 - eps_j), its bias, the rotors locked."""
+                s = self._bank.evaluate([self.t])[0]
                 n = self.num_rotors
                 eps_r = np.array(s[8 : 8 + n])
                 bias = np.array(s[8 + n : 8 + 2 * n])
-                speeds = np.array(rotor_speeds, dtype=float)
                 onsets = self.faults.rotor_onsets()
+                locked = []
                 for j, mode in enumerate(self.faults.rotor_mode):
                     if mode == "ok" or self.t < onsets[j]:
                         continue
@@ -326,19 +328,28 @@ def faulty_multirotor_class():
                     if mode == "lost":
                         eps_r[j] = 1.0
                     else:
-                        speeds[j] = self._locked[j]
-                speeds = speeds * np.sqrt(np.clip(1.0 - eps_r, 0.0, 1.0))
-                f, m = super().compute_body_wrench(body_rates, speeds, body_airspeed_vector)
-                if np.any(bias != 0.0):
+                        locked.append(j)
+                self._speed_factor = np.sqrt(np.clip(1.0 - eps_r, 0.0, 1.0))
+                self._locked_now = np.array(locked, dtype=int)
+                self._bias = bias if np.any(bias != 0.0) else None
+                self._body = (1.0 - s[0], s[4], 1.0 - np.array(s[1:4]), np.array(s[5:8]))
+
+            def compute_body_wrench(self, body_rates, rotor_speeds, body_airspeed_vector):
+                speeds = np.array(rotor_speeds, dtype=float)
+                if self._locked_now.size:
+                    speeds[self._locked_now] = self._locked[self._locked_now]
+                f, m = super().compute_body_wrench(body_rates, speeds * self._speed_factor, body_airspeed_vector)
+                bias = self._bias
+                if bias is not None:
                     forces = np.zeros((3, self.num_rotors))
                     forces[2] = bias
                     m = m - np.einsum("ijk, ik->j", Multirotor.hat_map(self.rotor_geometry), forces)
                     m[2] += float(np.sum(self.rotor_dir * (self.k_m / self.k_eta) * bias))
                     f = f + np.array([0.0, 0.0, bias.sum()])
+                thrust_kept, thrust_bias, torque_kept, torque_bias = self._body
                 f = f.copy()
-                f[2] = (1.0 - s[0]) * f[2] + s[4]
-                m = (1.0 - np.array(s[1:4])) * m + np.array(s[5:8])
-                return f, m
+                f[2] = thrust_kept * f[2] + thrust_bias
+                return f, torque_kept * m + torque_bias
 
         _FAULTY = FaultyMultirotor
     return _FAULTY

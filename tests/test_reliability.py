@@ -16,7 +16,7 @@ from conftest import quiet
 from vtolftc import ExitStatus, load_scenario, simulate
 from vtolftc.base.expressions import parse_terms
 from vtolftc.base.outputs import LOCK_NAME, MANIFEST_NAME, OutputFolder, write_text
-from vtolftc.cli import EXIT_CONDITION_FAILS, EXIT_ENDED_EARLY, EXIT_OK, EXIT_USAGE, main
+from vtolftc.cli import EXIT_ENDED_EARLY, EXIT_OK, EXIT_USAGE, main
 from vtolftc.errors import ConfigError, ConfigTypeError, OutputError, ScenarioNotFound, ScenarioWarning
 from vtolftc.scenario.config import Scenario, Sim, Vehicle
 
@@ -302,8 +302,12 @@ def test_a_signal_stops_the_run_with_consistent_files(tmp_path, sig, code):
 
 def test_without_a_writable_cache_the_tool_still_runs_and_says_so_once(tmp_path):
     """No folder to keep compiled code in: the command compiles in memory, works, and says so in one
-    line (``vtolftc check`` steps the laws' compiled dispatch at t = 0: a compile of about 10 s where
-    a run's whole loop is about 30 s)."""
+    line. ``vtolftc fdi`` over a saved rotor loss compiles only the detector's step (a few seconds; ``check``
+    compiles every law's step, about 35 s), and its verdict is that compiled step's output."""
+    run = tmp_path / "run"
+    flown = simulate(load_scenario("rotor-loss", ["faults.onset=2", "sim.t_final=5", "sim.log_dt=1e-3"]))
+    flown.save(run, formats=())
+    t_det = flown.metrics()["fdi_detected_t"]
     blocker = tmp_path / "a_file"
     blocker.write_text("not a folder")
     tmpdir = tmp_path / "tmp"
@@ -312,27 +316,14 @@ def test_without_a_writable_cache_the_tool_still_runs_and_says_so_once(tmp_path)
     env = {k: v for k, v in os.environ.items() if k not in ("VTOLFTC_CACHE_DIR", "NUMBA_CACHE_DIR", "XDG_CACHE_HOME")}
     env.update(HOME=str(blocker / "home"), TMPDIR=str(tmpdir))
     out = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "vtolftc.cli",
-            "check",
-            "quad-rotor-fault",
-            "--json",
-        ],
+        [sys.executable, "-m", "vtolftc.cli", "fdi", str(run), "--json"],
         cwd=ROOT,
         env=env,
         capture_output=True,
         text=True,
         timeout=300,
     )
-    assert out.returncode == EXIT_CONDITION_FAILS, out.stderr  # quad-rotor-fault's (25) fails: it ran to the end
-    doc = json.loads(out.stdout)
-    assert _initial_pitch(doc)["values"]["theta_c_0"] == pytest.approx(0.0, abs=1e-9)  # a compiled step's output
+    assert out.returncode == EXIT_OK, out.stderr
+    assert json.loads(out.stdout)["detections"] == [{"rotor": 1, "t": t_det}]  # the compiled detector's verdict
     notes = [ln for ln in out.stderr.splitlines() if "no writable cache folder" in ln]
     assert len(notes) == 1 and notes[0].startswith("vtolftc: warning:") and "Traceback" not in out.stderr
-
-
-def _initial_pitch(doc: dict) -> dict:
-    (c,) = [c for c in doc["conditions"] if c["name"] == "(29) initial pitch"]
-    return c

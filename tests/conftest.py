@@ -48,19 +48,24 @@ def _compiled_once(request, tmp_path_factory):
             fcntl.flock(fh, fcntl.LOCK_UN)
 
 
-# The files whose tests take longest (each compiles a copy of the package, or flies the main job), in
-# the order they are handed out: pytest-xdist's --dist loadfile gives files to the workers in collection
-# order, so the long ones go first and the short ones fill in behind them, not after them.
+# The files whose tests take longest (measured 2026-12-24, warm cache: rotorpy 140 s, flight_twin 84 s, mutations
+# 58 s, cli 47 s, own_controller 36 s; the whole suite 567 s of tests), in the order they are handed out:
+# pytest-xdist's --dist loadfile gives files to the workers in collection order (with --no-loadscope-reorder in
+# pyproject's addopts; by default it orders them by their number of tests), so the long ones go first and the
+# short ones fill in behind them, not after them.
 LONGEST_FIRST = (
-    "test_cli.py",  # compiles the loop (the first to need it) while the next files, which need none, run
-    "test_new_law.py",
-    "test_docs.py",
-    "test_house.py",
-    "test_mutations.py",  # its subprocesses run with the JIT off: it too works while the loop compiles
-    "test_runs.py",
-    "test_reliability.py",
+    "test_cli.py",  # compiles the loop (the first to need it) while the next file, which needs none, runs
+    "test_mutations.py",  # its subprocesses run with the JIT off: it works while the loop compiles
     "test_rotorpy.py",
-    "test_trust.py",
+    "test_flight_twin.py",
+    "test_own_controller.py",
+    "test_campaign.py",
+    "test_flight.py",
+    "test_reliability.py",
+    "test_docs.py",
+    "test_new_law.py",
+    "test_hostile.py",
+    "test_reading.py",
 )
 
 

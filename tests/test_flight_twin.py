@@ -114,7 +114,10 @@ def test_every_controller_with_a_c_law_is_its_compiled_law(tmp_path, controller)
     _twin(tmp_path, "quad-rotor-fault", controller, n=2_000)
 
 
+# the presets flown by the C law, each over 30 s with its fault at 10 s (practical-b's own 60 s, fault at 30 s, took
+# twice as long and tests nothing more)
 FLOWN = ("practical-b", "airframe-fault", "crazyflie-fault")
+FLOWN_SETS = ["faults.onset=10", "sim.t_final=30"]
 FLOAT_METRICS = ("pos_err_rms_settled", "pos_err_peak_after_fault", "alt_drop_max_after_fault", "thrust_max",
                  "theta_abs_max", "rotor_utilisation_max")  # fmt: skip
 
@@ -122,8 +125,9 @@ FLOAT_METRICS = ("pos_err_rms_settled", "pos_err_peak_after_fault", "alt_drop_ma
 @needs_cc
 @pytest.mark.parametrize("preset", FLOWN)
 def test_the_c_law_flying_the_simulators_plant_gives_simulates_log_and_float_its_metrics(tmp_path, preset):
-    folder = _export(tmp_path, preset)
-    scn = load_scenario(preset)
+    folder = _export(tmp_path, preset, sets=FLOWN_SETS)
+    scn = load_scenario(preset, FLOWN_SETS)
+    assert scn.sim.t_final == 30.0 and scn.faults.onset == 10.0
     ref = simulate(scn)
     double = simulate(scn, controller=CController(folder, "double"))
     assert double.status.label == ref.status.label == "completed"

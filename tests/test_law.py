@@ -125,12 +125,14 @@ def test_derivative_filter_estimates_the_rate_and_acceleration_of_a_slow_command
     cp = pack_controller(scn.controller, h, scn.vehicle)
     cs = np.zeros(N_CSTATE)
     out = np.zeros((2, 3))
-    for k in range(30000):
-        t = k * h
-        _estimate_derivatives(cp, cs, h, math.sin(t), 0.5 * math.cos(t), out)
-        if t > 0.5:
-            assert_allclose(out[0, :2], [math.cos(t), -0.5 * math.sin(t)], atol=0.04)
-            assert_allclose(out[1, :2], [-math.sin(t), -0.5 * math.cos(t)], atol=0.06)
+    t = np.arange(30000) * h
+    est = np.empty((t.size, 2, 2))
+    for k in range(t.size):
+        _estimate_derivatives(cp, cs, h, math.sin(t[k]), 0.5 * math.cos(t[k]), out)
+        est[k] = out[:, :2]
+    late = t > 0.5  # every step past the filter's settling, each checked
+    assert_allclose(est[late, 0], np.column_stack([np.cos(t), -0.5 * np.sin(t)])[late], atol=0.04)
+    assert_allclose(est[late, 1], np.column_stack([-np.sin(t), -0.5 * np.cos(t)])[late], atol=0.06)
 
 
 def test_filtered_command_extraction_uses_the_filters_yaw_not_the_reference():

@@ -89,8 +89,8 @@ def test_compiled_matches_plain_python():
 def test_user_disturbance_function_is_applied():
     """A user's ``disturbance_fn`` is added at every RK4 stage: 0.5 N along earth x flies as the scenario's own
     constant disturbance of 0.5 N, bit for bit. The loop that calls it is compiled once: a second function in the
-    same process (pulling the other way, plain Python) is the one that acts, and a function numba cannot compile
-    is named."""
+    same process (pulling the other way, plain Python) is the one that acts; a function numba cannot compile, or
+    one that raises in flight, is named."""
     from numba import njit
 
     @njit
@@ -104,6 +104,9 @@ def test_user_disturbance_function_is_applied():
     def broken(t, x, out):
         out[0] = float(object())  # no type numba knows
 
+    def beyond(t, x, out):  # plain Python, so compiled with its bounds checked
+        out[6 if t > 0.2 else 0] = 1.0
+
     base = quiet("paper-b", "sim.t_final=3", "initial.position=[0,0,5]")
     r0 = simulate(base, "baseline")
     r1 = simulate(base, "baseline", disturbance_fn=push)
@@ -115,3 +118,5 @@ def test_user_disturbance_function_is_applied():
     assert r2.pos_err[-1, 0] < r0.pos_err[-1, 0] - 1e-3
     with pytest.raises(ConfigError, match="disturbance_fn"):
         simulate(base, "baseline", disturbance_fn=broken)
+    with pytest.raises(ConfigError, match=r"disturbance_fn = .*beyond.*it raised at t = 0\.200"):
+        simulate(base, "baseline", disturbance_fn=beyond)  # an IndexError in compiled code: named, not ignored

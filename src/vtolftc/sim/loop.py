@@ -369,6 +369,7 @@ _HAS_USER = False
 _user_disturbance = no_user_disturbance
 _integrate = leaf(_integrate_impl)
 USER_ADDRESS = 6  # user_buf[USER_ADDRESS]: the address of the user's compiled function (run_loop_user)
+USER_RAISED = 7  # user_buf[USER_RAISED]: the time [s] of the first stage at which it raised (NaN: it has not)
 
 
 def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop, scratch):
@@ -496,7 +497,8 @@ def _make_scratch_impl():
         np.empty((3, 4)),  # wrench3: the applied wrench at those times
         np.zeros((3, L.MAX_ROTORS)),  # rotor3: the rotor thrusts at those times (0 without a rotor stage)
         np.empty(6),  # dist: the disturbance at a stage
-        np.zeros(USER_ADDRESS + 1),  # user_buf: the user disturbance at a stage, and where the user's function is
+        np.zeros(USER_RAISED + 1),  # user_buf: the user disturbance at a stage; where the user's function is, and
+        # whether it raised
         np.empty((4, 3, 3)),  # wk: the controller's matrices
         np.empty((5, 3)),  # vw: the controller's vectors
         np.zeros(L.N_CH),  # sig_log, wrench_log, rotor_log: what a log row records
@@ -577,14 +579,18 @@ _steps_user = kernel(_clone(_steps_impl, dict(globals(), _integrate=_integrate_u
 
 
 @allocating
-def run_loop_user(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop, address):
-    """``run_loop`` with the user's disturbance added at every RK4 stage: the compiled function at ``address``
-    (``loop_with_disturbance``). Compiled once and kept on disk like ``run_loop``; only the user's function is
-    compiled for each run."""
+def run_loop_user(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop, user):
+    """``run_loop`` with the user's disturbance added at every RK4 stage: the compiled function at the address
+    ``user[0]`` (``loop_with_disturbance``); ``user[1]`` receives the time it first raised at (NaN: it did not).
+    Compiled once and kept on disk like ``run_loop``; only the user's function is compiled for each run."""
     scratch = make_scratch()
-    scratch[7][USER_ADDRESS] = address
-    return _steps_user(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop,
-                       scratch)  # fmt: skip
+    user_buf = scratch[7]
+    user_buf[USER_ADDRESS] = user[0]
+    user_buf[USER_RAISED] = np.nan
+    status = _steps_user(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop,
+                         scratch)  # fmt: skip
+    user[1] = user_buf[USER_RAISED]
+    return status
 
 
 _USER_SIG = nb.void(nb.float64, nb.CPointer(nb.float64), nb.CPointer(nb.float64))
@@ -592,32 +598,52 @@ _USER_SIG = nb.void(nb.float64, nb.CPointer(nb.float64), nb.CPointer(nb.float64)
 
 def loop_with_disturbance(fn):
     """``run_loop``'s call, with ``fn(t, x, out6)`` added at every RK4 stage (``run_loop_user``): ``fn`` is
-    compiled (if it is not already a numba function) behind a C entry point, whose address the loop calls."""
+    compiled (if it is not already a numba function; then with bounds checked) behind a C entry point, whose
+    address the loop calls. The entry hands ``fn`` an array of its own to write; where ``fn`` raises, it writes
+    NaN (the run ends there, ``nonfinite_state``) and the time, which ``raised_at(loop)`` then tells."""
     from numba.core.registry import CPUDispatcher
 
     given = fn
     if not isinstance(fn, CPUDispatcher):
         if not callable(fn):
             raise ConfigTypeError("disturbance_fn", fn, "a function fn(t, x, out) that numba can compile, or None")
-        fn = njit(fn)
+        fn = njit(boundscheck=True)(fn)
 
     def entry(t, xp, outp):
-        fn(t, carray(xp, (L.N_X,)), carray(outp, (6,)))
+        buf = carray(outp, (USER_RAISED + 1,))
+        out = np.zeros(6)
+        try:
+            fn(t, carray(xp, (L.N_X,)), out)
+        except Exception:  # noqa: BLE001 - any exception of the user's code ends the run, named by raised_at
+            for i in range(6):
+                out[i] = np.nan
+            if buf[USER_RAISED] != buf[USER_RAISED]:
+                buf[USER_RAISED] = t
+        for i in range(6):
+            buf[i] = out[i]
 
     try:
         c_entry = cfunc(_USER_SIG)(entry)
     except nb_errors.TypingError as exc:
         why = " ".join(ln.strip() for ln in str(exc).splitlines() if ln.strip() and not ln.startswith("Failed in"))
         raise ConfigError("disturbance_fn", given, f"a function numba can compile: fn(t, x, out) ({why[:200]})") from None
-    address = float(c_entry.address)
-    if address >= 2.0**53:
+    if c_entry.address >= 2**53:
         raise RuntimeError(f"the address of the user's function ({c_entry.address:#x}) does not fit a float64")
+    user = np.array([float(c_entry.address), np.nan])
 
     def loop(*args):
-        return run_loop_user(*args, address)
+        return run_loop_user(*args, user)
 
     loop.c_entry = c_entry  # the compiled entry lives as long as the loop that calls it
+    loop.user = user
+    loop.given = given
     return loop
+
+
+def raised_at(loop) -> float | None:
+    """The time [s] at which the user's disturbance function of ``loop_with_disturbance`` first raised, or None."""
+    t = float(loop.user[1])
+    return None if t != t else t
 
 
 @njit(parallel=True, cache=CACHE_FOLDER is not None, error_model="numpy")

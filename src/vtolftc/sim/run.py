@@ -15,10 +15,10 @@ import numpy as np
 from .._jit import notice_if_uncached
 from ..base import records as L
 from ..control import python_spec
-from ..errors import ConfigTypeError
+from ..errors import ConfigError, ConfigTypeError
 from ..model.dynamics import stage_time
 from ..scenario.config import Scenario, as_scenario, log_rows
-from .loop import init_loop, loop_with_disturbance, run_loop
+from .loop import init_loop, loop_with_disturbance, raised_at, run_loop
 from .packing import initial_state, pack_run
 from .result import SimulationResult
 from .segments import fly_in_segments
@@ -112,6 +112,9 @@ def simulate(
         advance, lambda: code[0] == L.EXIT_RUNNING, interrupt, seconds=SEGMENT_SECONDS,
         segment_steps=segment_steps, stop=stop, after=tick,
     )  # fmt: skip
+    if disturbance_fn is not None and (t_raised := raised_at(loop)) is not None:
+        raise ConfigError("disturbance_fn", disturbance_fn, f"a function that returns: it raised at t = {t_raised:.6g} s "
+                          "(numba's compiled code does not keep what it raised: run it at that t and state in Python)")  # fmt: skip
     return SimulationResult.from_loop(
         flown, controller, code[0], log[: int(lp[L.LOOP_N_LOG])].copy(), stats.copy(), lp, run.stage_kind,
         wall, compile_s,

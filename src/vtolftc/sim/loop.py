@@ -636,7 +636,6 @@ def loop_with_disturbance(fn):
 
     loop.c_entry = c_entry  # the compiled entry lives as long as the loop that calls it
     loop.user = user
-    loop.given = given
     return loop
 
 

@@ -4,7 +4,8 @@ A mutation no test notices is a missing test. (Not listed: clipping the allocato
 [4 f_min, 4 f_max] before sharing it out is an equivalent mutant: the rotors' final clip gives the
 same thrusts, cut flag and unallocated wrench without it.) Each case copies the package, applies one change
 to its source (the text must be found exactly once, so the list follows the code), and runs the
-named tests on the copy in a subprocess; the unmutated copy must pass the same tests the same way,
+named tests on the copy in a process of its own (forked, two at a time, from one that imported what every copy
+shares: ``SERVER``); the unmutated copy must pass the same tests the same way,
 so a failure is the mutation's and not the harness's, and a mutant counts as caught only when a
 test fails on an assertion (not on an error of the harness or the mode).
 
@@ -14,11 +15,13 @@ under a second to about ten seconds each that way). A mutant whose test would fa
 Python and compiled code differ is not counted: the unmutated copy runs the same way and must pass.
 """
 
+import json
 import os
 import re
 import shutil
 import subprocess
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -194,16 +197,54 @@ MUTATIONS = [
     ),
 ]
 
-RUNNER = (
-    "import sys, vtolftc, pytest; "
-    "assert vtolftc.__file__.startswith(sys.argv[1]), vtolftc.__file__; "
-    "sys.exit(pytest.main(['-q', '-x', '-p', 'no:cacheprovider', '-o', 'addopts=', *sys.argv[2:]]))"
-)
+# One process imports what every copy shares (NumPy, numba, SciPy, pytest: about 0.7 s of each copy's second),
+# then forks a child for each copy, two at a time: the child imports the copy's vtolftc, runs its tests with
+# their output in a file, and exits with pytest's status. Reads [[name, src, cache, out_file, [tests]], ...]
+# from stdin; prints {name: exit status}.
+SERVER = r"""
+import json, os, sys, traceback
+import numpy, numba, scipy.linalg, pytest
+jobs = json.loads(sys.stdin.read())
+running, status = {}, {}
+def reap():
+    pid, st = os.wait()
+    status[running.pop(pid)] = os.waitstatus_to_exitcode(st)
+for name, src, cache, out_file, tests in jobs:
+    while len(running) >= 2:
+        reap()
+    pid = os.fork()
+    if pid == 0:
+        fd = os.open(out_file, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        os.dup2(fd, 1)
+        os.dup2(fd, 2)
+        os.environ.update(VTOLFTC_CACHE_DIR=cache, PYTHONPATH=src)  # a process the tests start imports the copy too
+        sys.path.insert(0, src)
+        code = 3
+        try:
+            import vtolftc
+            assert vtolftc.__file__.startswith(src), vtolftc.__file__
+            code = int(pytest.main(["-q", "-x", "-p", "no:cacheprovider", "-o", "addopts=", *tests]))
+        except BaseException:
+            traceback.print_exc()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    running[pid] = name
+while running:
+    reap()
+print(json.dumps(status))
+"""
 
 
-def _run_on_copy(tmp_path: Path, mutation: tuple | None, tests: list[str]) -> subprocess.CompletedProcess:
-    """The named tests on a copy of the package (with ``mutation`` applied), numba's JIT off."""
-    src = tmp_path / "src"
+@dataclass(frozen=True)
+class Outcome:
+    returncode: int
+    stdout: str  # its output and errors, in order
+
+
+def _copy(folder: Path, mutation: tuple | None) -> Path:
+    """A copy of the package under ``folder``/src (with ``mutation`` applied); returns that src."""
+    src = folder / "src"
     shutil.copytree(ROOT / "src" / "vtolftc", src / "vtolftc", ignore=shutil.ignore_patterns("__pycache__"))
     if mutation is not None:
         rel, old, new = mutation
@@ -211,36 +252,30 @@ def _run_on_copy(tmp_path: Path, mutation: tuple | None, tests: list[str]) -> su
         text = path.read_text()
         assert text.count(old) == 1, f"the mutation's text is not in {rel} exactly once: {old!r}"
         path.write_text(text.replace(old, new))
-    env = dict(os.environ, PYTHONPATH=str(src), VTOLFTC_CACHE_DIR=str(tmp_path / "cache"), NUMBA_DISABLE_JIT="1",
-               PYTEST_DISABLE_PLUGIN_AUTOLOAD="1")  # fmt: skip
-    return subprocess.run(
-        [sys.executable, "-c", RUNNER, str(src), *tests],
-        cwd=ROOT,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    return src
 
 
 @pytest.fixture(scope="module")
 def outcomes(tmp_path_factory):
-    """Every copy (the unmutated one first) run two at a time."""
-    from concurrent.futures import ThreadPoolExecutor
-
+    """Every copy (the unmutated one first) run two at a time, numba's JIT off."""
     jobs = {"unmutated": (None, sorted({t for m in MUTATIONS for t in m[4]}))}
     jobs.update({m[0]: ((m[1], m[2], m[3]), m[4]) for m in MUTATIONS})
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        futures = {
-            name: pool.submit(_run_on_copy, tmp_path_factory.mktemp("mutant"), mutation, tests)
-            for name, (mutation, tests) in jobs.items()
-        }
-        return {name: f.result() for name, f in futures.items()}
+    spec = []
+    for name, (mutation, tests) in jobs.items():
+        folder = tmp_path_factory.mktemp("mutant")
+        spec.append([name, str(_copy(folder, mutation)), str(folder / "cache"), str(folder / "out.txt"), tests])
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1", PYTEST_DISABLE_PLUGIN_AUTOLOAD="1")
+    env.pop("PYTHONPATH", None)
+    server = subprocess.run([sys.executable, "-c", SERVER], input=json.dumps(spec), cwd=ROOT, env=env,
+                            capture_output=True, text=True, timeout=900)  # fmt: skip
+    assert server.returncode == 0, server.stderr[-3000:]
+    status = json.loads(server.stdout.splitlines()[-1])
+    return {name: Outcome(status[name], Path(out_file).read_text()) for name, _, _, out_file, _ in spec}
 
 
 def test_the_unmutated_copy_passes_every_mutation_test(outcomes):
     out = outcomes["unmutated"]
-    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    assert out.returncode == 0, out.stdout[-3000:]
 
 
 FAILED_ON_ASSERT = re.compile(r"^E\s+(assert\b|AssertionError|Failed:)", re.M)

@@ -120,3 +120,5 @@ def test_user_disturbance_function_is_applied():
         simulate(base, "baseline", disturbance_fn=broken)
     with pytest.raises(ConfigError, match=r"disturbance_fn = .*beyond.*it raised at t = 0\.200"):
         simulate(base, "baseline", disturbance_fn=beyond)  # an IndexError in compiled code: named, not ignored
+    with pytest.raises(ConfigError, match=r"it raised at t = 0\.200"):
+        simulate(base, "baseline", disturbance_fn=beyond, segment_steps=500)  # in the 5th segment of 500 steps

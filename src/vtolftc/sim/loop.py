@@ -584,7 +584,7 @@ def run_loop_user(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf
     ``user[0]`` (``loop_with_disturbance``); ``user[1]`` receives the time it first raised at (NaN: it did not).
     Compiled once and kept on disk like ``run_loop``; only the user's function is compiled for each run."""
     scratch = make_scratch()
-    user_buf = scratch[7]
+    user_buf = scratch[7]  # make_scratch's user_buf
     user_buf[USER_ADDRESS] = user[0]
     user_buf[USER_RAISED] = np.nan
     status = _steps_user(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop,

@@ -313,26 +313,9 @@ def faulty_multirotor_class():
                 return out
 
             def signals_now(self):
-                """The faults at ``self.t`` (a step's start), as ``compute_body_wrench`` applies them over the step,
-                worked out once a step: each rotor's speed factor sqrt(1 - eps_j), its bias, the rotors locked."""
-                s = self._bank.evaluate([self.t])[0]
-                n = self.num_rotors
-                eps_r = np.array(s[8 : 8 + n])
-                bias = np.array(s[8 + n : 8 + 2 * n])
-                onsets = self.faults.rotor_onsets()
-                locked = []
-                for j, mode in enumerate(self.faults.rotor_mode):
-                    if mode == "ok" or self.t < onsets[j]:
-                        continue
-                    eps_r[j] = bias[j] = 0.0
-                    if mode == "lost":
-                        eps_r[j] = 1.0
-                    else:
-                        locked.append(j)
-                self._speed_factor = np.sqrt(np.clip(1.0 - eps_r, 0.0, 1.0))
-                self._locked_now = np.array(locked, dtype=int)
-                self._bias = bias if np.any(bias != 0.0) else None
-                self._body = (1.0 - s[0], s[4], 1.0 - np.array(s[1:4]), np.array(s[5:8]))
+                """The faults at ``self.t`` (a step's start), worked out once a step (``_step_faults``)."""
+                self._speed_factor, self._locked_now, self._bias, self._body = _step_faults(
+                    self.faults, self._bank, self.t, self.num_rotors)
 
             def compute_body_wrench(self, body_rates, rotor_speeds, body_airspeed_vector):
                 speeds = np.array(rotor_speeds, dtype=float)
@@ -356,6 +339,28 @@ def faulty_multirotor_class():
 
 
 _FAULTY = None
+
+
+def _step_faults(faults, bank, t: float, n: int):
+    """What ``FaultyMultirotor.compute_body_wrench`` applies over a step that starts at ``t``: each of the n rotors'
+    speed factor sqrt(1 - eps_j), the rotors locked (stuck or held: their indices), the rotor biases (None where
+    all are zero), and the body's (1 - eps_T, T_d, 1 - Upsilon, tau_d) of (8)-(9)."""
+    s = bank.evaluate([t])[0]
+    eps_r = np.array(s[8 : 8 + n])
+    bias = np.array(s[8 + n : 8 + 2 * n])
+    onsets = faults.rotor_onsets()
+    locked = []
+    for j, mode in enumerate(faults.rotor_mode):
+        if mode == "ok" or t < onsets[j]:
+            continue
+        eps_r[j] = bias[j] = 0.0
+        if mode == "lost":
+            eps_r[j] = 1.0
+        else:
+            locked.append(j)
+    body = (1.0 - s[0], s[4], 1.0 - np.array(s[1:4]), np.array(s[5:8]))
+    return (np.sqrt(np.clip(1.0 - eps_r, 0.0, 1.0)), np.array(locked, dtype=int),
+            bias if np.any(bias != 0.0) else None, body)  # fmt: skip
 
 
 def _pack_state(state) -> np.ndarray:

@@ -103,13 +103,6 @@ def applied_wrench(thrust_n, tau_n, rotor, sig, veh, rotor_stage, wrench_out):
 
 
 @leaf
-def no_user_disturbance(t, x, out):
-    """The default user disturbance: none. ``out`` (6,) = [d_f (earth), d_tau (body)]."""
-    for i in range(6):
-        out[i] = 0.0
-
-
-@leaf
 def stage_time(k, h, half_steps):
     """Time of step ``k`` plus ``half_steps`` half steps: (2k + half_steps) (h/2).
 

@@ -15,7 +15,6 @@ same call inside a parallel loop over a leading axis (``vtolftc.sim.batch``).
 from __future__ import annotations
 
 import math
-import types
 
 import numpy as np
 from llvmlite import ir
@@ -41,7 +40,6 @@ from ..model.actuators import (
 )
 from ..model.dynamics import (
     applied_wrench,
-    no_user_disturbance,
     plant_derivative,
     rk4_combine,
     rk4_stage_disturbance,
@@ -316,6 +314,38 @@ def _log_now(row, t, x, veh, bank, rf, refout, cout, thrust_n, tau_n, f_cmd, f_a
     _log_row(row, t, x, refout, cout, sig_log, wrench_log, rotor_log, f_cmd, unalloc, stats, r_work, gam)
 
 
+# The scratch's user_buf (``make_scratch``): [0:6] the user's disturbance at a stage; [USER_ADDRESS] the address of
+# the user's compiled function (``loop_with_disturbance``; 0: none, the loop calls nothing); [USER_RAISED] the time
+# [s] of the first stage at which it raised (NaN: it has not)
+USER_ADDRESS = 6
+USER_RAISED = 7
+
+
+@intrinsic
+def _call_c(typingctx, address, t, x, out):
+    """Call the C function ``void f(double t, double *x, double *out)`` at ``address`` (a float64 holding
+    the integer address, exact below 2**53) with the data of the arrays ``x`` and ``out``."""
+    sig = nb.void(address, t, x, out)
+
+    def codegen(context, builder, signature, args):
+        addr, tt, xa, oa = args
+        xp = context.make_array(signature.args[2])(context, builder, xa).data
+        op = context.make_array(signature.args[3])(context, builder, oa).data
+        fnty = ir.FunctionType(ir.VoidType(), [ir.DoubleType(), xp.type, op.type])
+        fptr = builder.inttoptr(builder.fptoui(addr, ir.IntType(64)), fnty.as_pointer())
+        builder.call(fptr, [tt, xp, op])
+        return context.get_dummy_value()
+
+    return sig, codegen
+
+
+@leaf
+def _user_at_address(t, x, user_buf):
+    """The user's disturbance at a stage: the function whose address ``user_buf[USER_ADDRESS]`` holds
+    writes [d_f (earth), d_tau (body)] into ``user_buf[0:6]``."""
+    _call_c(user_buf[USER_ADDRESS], t, x, user_buf)
+
+
 def _integrate_impl(x, k, dt, sim, veh, turb, ks, xs, sig3, wrench3, rotor3, dist, user_buf, air, r_work):
     """Phase 4: one classical RK4 step of the plant (as ``dynamics.rk4_step``) with the stage inputs
     ``sig3``/``wrench3``/``rotor3``, the user disturbance and the drag of the air at every stage."""
@@ -323,10 +353,8 @@ def _integrate_impl(x, k, dt, sim, veh, turb, ks, xs, sig3, wrench3, rotor3, dis
     for s in range(4):
         rk4_stage_state(x, ks, s, dt, xs)
         w = rk4_stage_disturbance(sig3, s, dist)
-        if _HAS_USER:
-            for i in range(6):
-                user_buf[i] = 0.0
-            _user_disturbance(stage_time(k, dt, rk4_stage_half_steps(s)), xs, user_buf)
+        if user_buf[USER_ADDRESS] != 0.0:  # a user's function (loop_with_disturbance)
+            _user_at_address(stage_time(k, dt, rk4_stage_half_steps(s)), xs, user_buf)
             for i in range(6):
                 dist[i] += user_buf[i]
         if windy:  # drag from the air's velocity at this stage
@@ -362,14 +390,7 @@ def _after_step(x, t_new, ref, refout, sim, stats):
     return status
 
 
-# The steps below read these two globals. ``run_loop`` is compiled (and cached) with them as
-# they are; ``run_loop_user`` is the same code compiled (and cached) with them bound to the user's
-# function of ``loop_with_disturbance``, called through its address.
-_HAS_USER = False
-_user_disturbance = no_user_disturbance
 _integrate = leaf(_integrate_impl)
-USER_ADDRESS = 6  # user_buf[USER_ADDRESS]: the address of the user's compiled function (run_loop_user)
-USER_RAISED = 7  # user_buf[USER_RAISED]: the time [s] of the first stage at which it raised (NaN: it has not)
 
 
 def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop, scratch):
@@ -540,67 +561,15 @@ def control_measurement(x, sim, lp, xm):
             xm[i] = lp[L.LOOP_MEAS + old * L.N_X + i]
 
 
-@intrinsic
-def _call_c(typingctx, address, t, x, out):
-    """Call the C function ``void f(double t, double *x, double *out)`` at ``address`` (a float64 holding
-    the integer address, exact below 2**53) with the data of the arrays ``x`` and ``out``."""
-    sig = nb.void(address, t, x, out)
-
-    def codegen(context, builder, signature, args):
-        addr, tt, xa, oa = args
-        xp = context.make_array(signature.args[2])(context, builder, xa).data
-        op = context.make_array(signature.args[3])(context, builder, oa).data
-        fnty = ir.FunctionType(ir.VoidType(), [ir.DoubleType(), xp.type, op.type])
-        fptr = builder.inttoptr(builder.fptoui(addr, ir.IntType(64)), fnty.as_pointer())
-        builder.call(fptr, [tt, xp, op])
-        return context.get_dummy_value()
-
-    return sig, codegen
-
-
-@leaf
-def _user_at_address(t, x, user_buf):
-    """The user's disturbance at a stage: the function whose address ``user_buf[USER_ADDRESS]`` holds
-    writes [d_f (earth), d_tau (body)] into ``user_buf[0:6]``."""
-    _call_c(user_buf[USER_ADDRESS], t, x, user_buf)
-
-
-def _clone(impl, scope: dict, name: str):
-    """``impl`` with the globals ``scope``, named ``name`` (so that numba's cache keeps it apart)."""
-    f = types.FunctionType(impl.__code__, scope, name)
-    f.__qualname__ = name
-    f.__doc__ = impl.__doc__
-    return f
-
-
-_integrate_user = leaf(_clone(_integrate_impl, dict(globals(), _HAS_USER=True, _user_disturbance=_user_at_address),
-                              "_integrate_user"))  # fmt: skip
-_steps_user = kernel(_clone(_steps_impl, dict(globals(), _integrate=_integrate_user), "_steps_user"))
-
-
-@allocating
-def run_loop_user(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop, user):
-    """``run_loop`` with the user's disturbance added at every RK4 stage: the compiled function at the address
-    ``user[0]`` (``loop_with_disturbance``); ``user[1]`` receives the time it first raised at (NaN: it did not).
-    Compiled once and kept on disk like ``run_loop``; only the user's function is compiled for each run."""
-    scratch = make_scratch()
-    user_buf = scratch[7]  # make_scratch's user_buf
-    user_buf[USER_ADDRESS] = user[0]
-    user_buf[USER_RAISED] = np.nan
-    status = _steps_user(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop,
-                         scratch)  # fmt: skip
-    user[1] = user_buf[USER_RAISED]
-    return status
-
-
 _USER_SIG = nb.void(nb.float64, nb.CPointer(nb.float64), nb.CPointer(nb.float64))
 
 
 def loop_with_disturbance(fn):
-    """``run_loop``'s call, with ``fn(t, x, out6)`` added at every RK4 stage (``run_loop_user``): ``fn`` is
-    compiled (if it is not already a numba function; then with bounds checked) behind a C entry point, whose
-    address the loop calls. The entry hands ``fn`` an array of its own to write; where ``fn`` raises, it writes
-    NaN (the run ends there, ``nonfinite_state``) and the time, which ``raised_at(loop)`` then tells."""
+    """``run_loop``'s call, with ``fn(t, x, out6)`` added at every RK4 stage: ``fn`` is compiled (if it is not
+    already a numba function; then with bounds checked) behind a C entry point, whose address the loop's own
+    steps (``run_steps``, on a scratch kept for the run) are handed in their scratch and call: nothing else is
+    compiled. The entry hands ``fn`` an array of its own to write; where ``fn`` raises, it writes NaN (the run
+    ends there, ``nonfinite_state``) and the time, which ``raised_at(loop)`` then tells."""
     from numba.core.registry import CPUDispatcher
 
     given = fn
@@ -627,21 +596,24 @@ def loop_with_disturbance(fn):
     except nb_errors.TypingError as exc:
         why = " ".join(ln.strip() for ln in str(exc).splitlines() if ln.strip() and not ln.startswith("Failed in"))
         raise ConfigError("disturbance_fn", given, f"a function numba can compile: fn(t, x, out) ({why[:200]})") from None
-    if c_entry.address >= 2**53:
+    if not 0 < c_entry.address < 2**53:
         raise RuntimeError(f"the address of the user's function ({c_entry.address:#x}) does not fit a float64")
-    user = np.array([float(c_entry.address), np.nan])
+    scratch = make_scratch()  # the run's, from segment to segment (a segment resumes where the last one ended)
+    user_buf = scratch[7]  # make_scratch's user_buf
+    user_buf[USER_ADDRESS] = float(c_entry.address)
+    user_buf[USER_RAISED] = np.nan
 
     def loop(*args):
-        return run_loop_user(*args, user)
+        return run_steps(*args, scratch)
 
     loop.c_entry = c_entry  # the compiled entry lives as long as the loop that calls it
-    loop.user = user
+    loop.user_buf = user_buf
     return loop
 
 
 def raised_at(loop) -> float | None:
     """The time [s] at which the user's disturbance function of ``loop_with_disturbance`` first raised, or None."""
-    t = float(loop.user[1])
+    t = float(loop.user_buf[USER_RAISED])
     return None if t != t else t
 
 

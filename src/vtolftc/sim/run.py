@@ -53,8 +53,8 @@ def simulate(
             ``out[0:3] = d_f`` (earth frame, N) and ``out[3:6] = d_tau`` (body frame, N m) for
             time ``t`` and plant state ``x`` (13,); ``out`` is zero before each call. It is
             compiled with numba (nopython) and added at every RK4 stage to the scenario's own
-            disturbance. The loop that calls it is compiled once and kept on disk (about 35 s the
-            first time); each new function then costs only its own compile.
+            disturbance; the simulator's compiled loop calls it, so a new function costs only its own
+            compile. A function that raises ends the run: ConfigError with the time.
         stop: called between segments; when it returns True the run ends there with status
             ``INTERRUPTED`` and the data so far (the command line passes its Ctrl-C/SIGTERM flag).
         progress: called between segments with (t, t_final) [s].

@@ -339,13 +339,6 @@ def _call_c(typingctx, address, t, x, out):
     return sig, codegen
 
 
-@leaf
-def _user_at_address(t, x, user_buf):
-    """The user's disturbance at a stage: the function whose address ``user_buf[USER_ADDRESS]`` holds
-    writes [d_f (earth), d_tau (body)] into ``user_buf[0:6]``."""
-    _call_c(user_buf[USER_ADDRESS], t, x, user_buf)
-
-
 def _integrate_impl(x, k, dt, sim, veh, turb, ks, xs, sig3, wrench3, rotor3, dist, user_buf, air, r_work):
     """Phase 4: one classical RK4 step of the plant (as ``dynamics.rk4_step``) with the stage inputs
     ``sig3``/``wrench3``/``rotor3``, the user disturbance and the drag of the air at every stage."""
@@ -353,8 +346,8 @@ def _integrate_impl(x, k, dt, sim, veh, turb, ks, xs, sig3, wrench3, rotor3, dis
     for s in range(4):
         rk4_stage_state(x, ks, s, dt, xs)
         w = rk4_stage_disturbance(sig3, s, dist)
-        if user_buf[USER_ADDRESS] != 0.0:  # a user's function (loop_with_disturbance)
-            _user_at_address(stage_time(k, dt, rk4_stage_half_steps(s)), xs, user_buf)
+        if user_buf[USER_ADDRESS] != 0.0:  # a user's function (loop_with_disturbance): [d_f, d_tau] into user_buf[0:6]
+            _call_c(user_buf[USER_ADDRESS], stage_time(k, dt, rk4_stage_half_steps(s)), xs, user_buf)
             for i in range(6):
                 dist[i] += user_buf[i]
         if windy:  # drag from the air's velocity at this stage

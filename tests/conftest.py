@@ -24,46 +24,60 @@ def _compiled_once(request, tmp_path_factory):
     compiles it into the on-disk cache while the others wait on a lock, then load it, rather than
     every worker compiling the same code at once on the same cores. A test file that never runs the
     compiled loop in this process says so (``COMPILED_LOOP = False``) and runs at once: handed out
-    early (``LONGEST_FIRST``), such files keep a worker busy while another compiles."""
-    import fcntl
+    early (``LONGEST_FIRST``), such files keep a worker busy while another compiles. A file that flies
+    the batch engine, in this process or in processes it starts (``COMPILED_BATCH = True``), has it
+    compiled the same way first (15 s, which each process would otherwise spend at once)."""
+    from vtolftc import simulate
+    from vtolftc._jit import CACHE_FOLDER
+    from vtolftc.sim.batch import simulate_batch
 
-    from vtolftc._jit import CACHE_FOLDER, is_compiled
-
-    if not getattr(request.module, "COMPILED_LOOP", True) or CACHE_FOLDER is None or is_compiled():
+    if not getattr(request.module, "COMPILED_LOOP", True) or CACHE_FOLDER is None:
         return
     shared = tmp_path_factory.getbasetemp().parent  # the same folder for every worker of this session
-    if (shared / "vtolftc-compiled").exists():
+    tiny = quiet("paper-b", "sim.t_final=1e-3")
+    _once(shared, "sim.loop._run_loop_impl", lambda: simulate(tiny))
+    if getattr(request.module, "COMPILED_BATCH", False):
+        _once(shared, "sim.loop.batch_segment", lambda: simulate_batch([(tiny, "rftc")]))
+
+
+def _once(shared, function, compile_it):
+    """Compile ``function`` (``is_compiled``'s name) by calling ``compile_it``, in one worker at a time."""
+    import fcntl
+
+    from vtolftc._jit import is_compiled
+
+    done = shared / f"vtolftc-compiled-{function}"
+    if done.exists() or is_compiled(function):
         return
-    with open(shared / "vtolftc-compile.lock", "w") as fh:
+    with open(shared / f"vtolftc-compile-{function}.lock", "w") as fh:
         fcntl.flock(fh, fcntl.LOCK_EX)
         try:
-            if not (shared / "vtolftc-compiled").exists():
-                # the loop itself, not another function of its module: ``is_compiled`` is true as soon as
-                # any of them is on disk (a Python controller's loop, the batch engine)
-                from vtolftc import simulate
-
-                simulate(quiet("paper-b", "sim.t_final=1e-3"))
-                (shared / "vtolftc-compiled").touch()
+            if not done.exists():
+                compile_it()
+                done.touch()
         finally:
             fcntl.flock(fh, fcntl.LOCK_UN)
 
 
-# The files whose tests take longest (measured 2026-12-24, warm cache: rotorpy 140 s, flight_twin 84 s, mutations
-# 58 s, cli 47 s, own_controller 36 s; the whole suite 567 s of tests), in the order they are handed out:
-# pytest-xdist's --dist loadfile gives files to the workers in collection order (with --no-loadscope-reorder in
-# pyproject's addopts; by default it orders them by their number of tests), so the long ones go first and the
-# short ones fill in behind them, not after them.
+# The order the files are handed out in (pytest-xdist's --dist loadfile gives them to the workers in collection
+# order, with --no-loadscope-reorder in pyproject's addopts; by default it orders them by their number of tests).
+# On an empty cache the first worker spends about a minute compiling the loop in test_cli; the next files need no
+# compiled loop (``COMPILED_LOOP = False``: 75-80 s of tests) and keep the other worker busy meanwhile, rather than
+# waiting on the lock or compiling the same functions a second time. Then the longest files (measured 2026-12-24,
+# warm cache: rotorpy 100-140 s, cli 63 s, flight_twin 51 s, own_controller 31 s, flight 27 s, campaign 25 s of
+# the suite's 550 s of tests), so that the short ones fill in behind them, not after them.
 LONGEST_FIRST = (
-    "test_cli.py",  # compiles the loop (the first to need it) while the next file, which needs none, runs
-    "test_mutations.py",  # its subprocesses run with the JIT off: it works while the loop compiles
+    "test_cli.py",
+    "test_mutations.py",  # its subprocesses run with the JIT off
+    "test_new_law.py",
+    "test_docs.py",
+    "test_house.py",
     "test_rotorpy.py",
     "test_flight_twin.py",
     "test_own_controller.py",
-    "test_campaign.py",
     "test_flight.py",
+    "test_campaign.py",
     "test_reliability.py",
-    "test_docs.py",
-    "test_new_law.py",
     "test_hostile.py",
     "test_reading.py",
 )

@@ -7,6 +7,8 @@ from vtolftc import ConfigError, load_scenario, simulate
 from vtolftc.errors import ConfigTypeError
 from vtolftc.sim.batch import simulate_batch
 
+COMPILED_BATCH = True  # flies the batch engine (conftest._compiled_once)
+
 TIMING = {"wall_time_s", "steps_per_s", "compile_time_s"}
 
 

@@ -18,6 +18,8 @@ from vtolftc.errors import OutputError
 from vtolftc.studies.campaign import load_spec, read_rows, run_campaign
 from vtolftc.studies.campaign_report import report, summary
 
+COMPILED_BATCH = True  # flies the batch engine (conftest._compiled_once)
+
 SPEC = """
 base = "practical-b"
 [campaign]

@@ -165,7 +165,7 @@ def test_check_says_at_a_terminal_that_it_compiles_the_step_first(monkeypatch):
             return True
 
     for compiled, stream, said in [(False, Terminal(), 1), (True, Terminal(), 0), (False, io.StringIO(), 0)]:
-        monkeypatch.setattr(jit, "is_compiled", lambda folder="sim_loop", c=compiled: c)
+        monkeypatch.setattr(jit, "is_compiled", lambda function="sim.loop._run_loop_impl", c=compiled: c)
         monkeypatch.setattr(sys, "stderr", stream)
         cli._say_if_compiling_the_step()
         assert stream.getvalue().count("compiling the controllers' step") == said

@@ -18,6 +18,8 @@ from vtolftc.errors import ScenarioWarning
 from vtolftc.model import airframe
 from vtolftc.sim.result import ExitStatus
 
+COMPILED_BATCH = True  # flies the batch engine (conftest._compiled_once)
+
 ROOT = Path(__file__).resolve().parents[1]
 PLANT = ("p", "v", "q", "omega", "T_n", "tau_n", "T_bar", "tau_bar", "rotor_cmd", "rotor_thrust")
 

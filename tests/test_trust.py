@@ -19,6 +19,8 @@ from vtolftc.sim.metric_defs import LAW_METRICS, NOT_DEFINED
 from vtolftc.sim.result import SimulationResult
 from vtolftc.sim.run import control_at
 
+COMPILED_BATCH = True  # flies the batch engine (conftest._compiled_once)
+
 FAST = ["--set", "sim.t_final=0.3", "--set", "faults.onset=0.1", "--set", "faults.rotor_onset=[0.1,0.1,0.1,0.1]",
         "--no-plots"]  # fmt: skip
 TIMING = {"wall_time_s", "compile_time_s", "steps_per_s"}

@@ -129,14 +129,16 @@ def notice_if_uncached() -> None:
         )
 
 
-def is_compiled(folder: str = "sim_loop") -> bool:
-    """Whether compiled code of the package's ``folder`` (``sim_loop``: the simulation loop, a
-    folder of the cache named after the module) is on disk, so that a run loads it rather than
-    compiling it first (about 25 s on two cores)."""
+def is_compiled(function: str = "sim.loop._run_loop_impl") -> bool:
+    """Whether the compiled code of one of the package's functions (its module's path under ``vtolftc``
+    and its name: ``sim.loop._run_loop_impl``, the simulation loop) is on disk, so that a call loads it
+    rather than compiling it first (the loop: about a minute on a fresh install). The function's own
+    index file, not any of its module's: the module's small functions are on disk long before it is."""
     if CACHE_FOLDER is None:
         return False
+    *module, name = function.split(".")
     try:
-        return any((CACHE_FOLDER / folder).glob("*.nbi"))
+        return any((CACHE_FOLDER / "_".join(module)).glob(f"{module[-1]}.{name}-*.nbi"))
     except OSError:
         return False
 

@@ -247,7 +247,7 @@ class TerminalProgress:
         self._ticker = None
         if self.compiling and not _COMPILE_SAID:
             _COMPILE_SAID = True
-            print(f"vtolftc: compiling the simulation loop for this version (once; 15-30 s on two cores; {_kept()})",
+            print(f"vtolftc: compiling the simulation loop for this version (once; about a minute; {_kept()})",
                   file=self.stream)  # fmt: skip
             if self.enabled:
                 self._start_ticker()
@@ -401,7 +401,7 @@ def _say_if_compiling_the_step() -> None:
     silent all that time. Not when stderr is not a terminal: scripts and tests read stderr."""
     from ._jit import is_compiled
 
-    if not is_compiled("sim_stepping") and getattr(sys.stderr, "isatty", lambda: False)():
+    if not is_compiled("sim.stepping._controller_step") and getattr(sys.stderr, "isatty", lambda: False)():
         print(f"vtolftc: compiling the controllers' step for this version (once; about a minute on two cores; {_kept()})",
               file=sys.stderr)  # fmt: skip
 

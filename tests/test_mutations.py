@@ -4,9 +4,9 @@ A mutation no test notices is a missing test. (Not listed: clipping the allocato
 [4 f_min, 4 f_max] before sharing it out is an equivalent mutant: the rotors' final clip gives the
 same thrusts, cut flag and unallocated wrench without it.) Each case copies the package, applies one change
 to its source (the text must be found exactly once, so the list follows the code), and runs the
-named tests on the copy in a process of its own (forked, two at a time, from one that imported what every copy
-shares: ``SERVER``); the unmutated copy must pass the same tests the same way,
-so a failure is the mutation's and not the harness's, and a mutant counts as caught only when a
+named tests on the copy in a process of its own (forked from one that imported what every copy shares,
+``SERVER``: one per core, one at a time under pytest-xdist); the unmutated copy must pass the same tests the same
+way, so a failure is the mutation's and not the harness's, and a mutant counts as caught only when a
 test fails on an assertion (not on an error of the harness or the mode).
 
 No copy compiles anything: each runs its tests with numba's JIT off (``NUMBA_DISABLE_JIT=1``), the
@@ -198,19 +198,19 @@ MUTATIONS = [
 ]
 
 # One process imports what every copy shares (NumPy, numba, SciPy, pytest: about 0.7 s of each copy's second),
-# then forks a child for each copy, two at a time: the child imports the copy's vtolftc, runs its tests with
-# their output in a file, and exits with pytest's status. Reads [[name, src, cache, out_file, [tests]], ...]
-# from stdin; prints {name: exit status}.
+# then forks a child for each copy, ``at_once`` at a time: the child imports the copy's vtolftc, runs its tests
+# with their output in a file, and exits with pytest's status. Reads {"at_once": n, "jobs": [[name, src, cache,
+# out_file, [tests]], ...]} from stdin; prints {name: exit status}.
 SERVER = r"""
 import json, os, sys, traceback
 import numpy, numba, scipy.linalg, pytest
-jobs = json.loads(sys.stdin.read())
+spec = json.loads(sys.stdin.read())
 running, status = {}, {}
 def reap():
     pid, st = os.wait()
     status[running.pop(pid)] = os.waitstatus_to_exitcode(st)
-for name, src, cache, out_file, tests in jobs:
-    while len(running) >= 2:
+for name, src, cache, out_file, tests in spec["jobs"]:
+    while len(running) >= spec["at_once"]:
         reap()
     pid = os.fork()
     if pid == 0:
@@ -257,7 +257,9 @@ def _copy(folder: Path, mutation: tuple | None) -> Path:
 
 @pytest.fixture(scope="module")
 def outcomes(tmp_path_factory):
-    """Every copy (the unmutated one first) run two at a time, numba's JIT off."""
+    """Every copy (the unmutated one first), numba's JIT off: one at a time under pytest-xdist (its workers keep
+    every core busy already: a second copy at once would slow the worker beside it, which on an empty cache is
+    compiling the loop), else one per core."""
     jobs = {"unmutated": (None, sorted({t for m in MUTATIONS for t in m[4]}))}
     jobs.update({m[0]: ((m[1], m[2], m[3]), m[4]) for m in MUTATIONS})
     spec = []
@@ -266,8 +268,9 @@ def outcomes(tmp_path_factory):
         spec.append([name, str(_copy(folder, mutation)), str(folder / "cache"), str(folder / "out.txt"), tests])
     env = dict(os.environ, NUMBA_DISABLE_JIT="1", PYTEST_DISABLE_PLUGIN_AUTOLOAD="1")
     env.pop("PYTHONPATH", None)
-    server = subprocess.run([sys.executable, "-c", SERVER], input=json.dumps(spec), cwd=ROOT, env=env,
-                            capture_output=True, text=True, timeout=900)  # fmt: skip
+    at_once = 1 if os.environ.get("PYTEST_XDIST_WORKER") else max(1, os.cpu_count() or 1)
+    server = subprocess.run([sys.executable, "-c", SERVER], input=json.dumps({"at_once": at_once, "jobs": spec}),
+                            cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)  # fmt: skip
     assert server.returncode == 0, server.stderr[-3000:]
     status = json.loads(server.stdout.splitlines()[-1])
     return {name: Outcome(status[name], Path(out_file).read_text()) for name, _, _, out_file, _ in spec}

@@ -20,12 +20,27 @@ from vtolftc.integrations.rotorpy import RotorPyController, scenario_overrides  
 RATE = 500
 
 
+class _Unread:
+    """Stands in for RotorPy's IMU and motion capture in the flights below, whose controllers read the true
+    state (RotorPy's default, ``use_mocap=False``): their noisy measurements are drawn and recorded each step but
+    nothing reads them (a quarter of each flight's time). The README's example keeps RotorPy's own sensors."""
+
+    with_artifacts = False
+
+    def measurement(self, state, *_, **__):
+        return {k: np.zeros(3) for k in ("accel", "gyro", "x", "v", "w")} | {"q": np.array([0, 0, 0, 1.0])}
+
+
+def _environment(vehicle, controller, hover_at):
+    return Environment(vehicle=vehicle, controller=controller, trajectory=HoverTraj(x0=np.asarray(hover_at, float)),
+                       imu=_Unread(), mocap=_Unread(), sim_rate=RATE)  # fmt: skip
+
+
 def _fly(qp, controller, t_final=2.0):
     hover = np.sqrt(qp["mass"] * 9.81 / 4 / qp["k_eta"])
     x0 = {"x": np.array([0.2, -0.1, 0.9]), "v": np.zeros(3), "q": np.array([0, 0, 0, 1.0]), "w": np.zeros(3),
           "wind": np.zeros(3), "rotor_speeds": np.full(4, hover)}  # fmt: skip
-    env = Environment(vehicle=Multirotor(qp, initial_state=x0), controller=controller,
-                      trajectory=HoverTraj(x0=np.array([0.0, 0.0, 1.0])), sim_rate=RATE)  # fmt: skip
+    env = _environment(Multirotor(qp, initial_state=x0), controller, [0.0, 0.0, 1.0])
     return env.run(t_final=t_final, plot=False, verbose=False)
 
 
@@ -139,8 +154,7 @@ def test_the_sized_law_rejects_a_rotor_fault_inside_rotorpy_better_than_se3contr
         hover = np.sqrt(qp["mass"] * 9.81 / 4 / qp["k_eta"])
         x0 = {"x": np.array([0.0, 0.0, 1.0]), "v": np.zeros(3), "q": np.array([0, 0, 0, 1.0]), "w": np.zeros(3),
               "wind": np.zeros(3), "rotor_speeds": np.full(4, hover)}  # fmt: skip
-        env = Environment(vehicle=FaultyMultirotor(qp, _faults(), initial_state=x0), controller=ctrl,
-                          trajectory=HoverTraj(x0=np.array([0.0, 0.0, 1.0])), sim_rate=RATE)  # fmt: skip
+        env = _environment(FaultyMultirotor(qp, _faults(), initial_state=x0), ctrl, [0.0, 0.0, 1.0])
         res = env.run(t_final=7.0, plot=False, verbose=False)
         assert res["exit"].name == "TIMEOUT"
         e = np.linalg.norm(res["state"]["x"] - res["flat"]["x"], axis=1)[res["time"] >= 1.0]
@@ -188,8 +202,7 @@ def test_a_hexacopter_in_rotorpys_environment_holds_position_and_yaw_through_a_l
     x0 = {"x": np.array([0.0, 0.0, 1.0]), "v": np.zeros(3), "q": np.array([0, 0, 0, 1.0]), "w": np.zeros(3),
           "wind": np.zeros(3), "rotor_speeds": np.full(6, hover)}  # fmt: skip
     ctrl = RotorPyController(qp, "rftc", 1 / RATE, faults=faults)  # rotor 2 leaves the allocation at 0.5 s
-    env = Environment(vehicle=FaultyMultirotor(qp, faults, initial_state=x0), controller=ctrl,
-                      trajectory=HoverTraj(x0=np.array([0.0, 0.0, 1.0])), sim_rate=RATE)  # fmt: skip
+    env = _environment(FaultyMultirotor(qp, faults, initial_state=x0), ctrl, [0.0, 0.0, 1.0])
     res = env.run(t_final=3.0, plot=False, verbose=False)
     assert res["exit"].name == "TIMEOUT"
     t = res["time"]
@@ -216,8 +229,7 @@ def test_ftc_survives_a_rotor_lost_inside_rotorpy():
     x0 = {"x": np.array([0.0, 0.0, 2.0]), "v": np.zeros(3), "q": np.array([0, 0, 0, 1.0]), "w": np.zeros(3),
           "wind": np.zeros(3), "rotor_speeds": np.full(4, hover)}  # fmt: skip
     ctrl = RotorPyController(qp, "ftc", 1 / RATE)
-    env = Environment(vehicle=FaultyMultirotor(qp, faults, initial_state=x0), controller=ctrl,
-                      trajectory=HoverTraj(x0=np.array([0.0, 0.0, 2.0])), sim_rate=RATE)  # fmt: skip
+    env = _environment(FaultyMultirotor(qp, faults, initial_state=x0), ctrl, [0.0, 0.0, 2.0])
     res = env.run(t_final=12.0, plot=False, verbose=False)
     assert res["exit"].name == "TIMEOUT"
     (rotor, t_det), *others = ctrl.controller.detected

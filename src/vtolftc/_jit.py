@@ -14,7 +14,7 @@ integrations, the command line: ``tests/test_house.py`` checks it from the impor
 there, which cannot change compiled code, keeps the compiled code on disk. The folder is the first writable one of: ``$VTOLFTC_CACHE_DIR``,
 ``$NUMBA_CACHE_DIR/vtolftc``, ``$XDG_CACHE_HOME/vtolftc`` (or ``~/.cache/vtolftc``), and
 ``<tempdir>/vtolftc-cache-<uid>``. Where none is writable, the package compiles in memory in
-every process (about 10 s) and says so once with a ``CacheWarning`` (``notice_if_uncached``).
+every process (the loop alone: about a minute) and says so once with a ``CacheWarning`` (``notice_if_uncached``).
 Folders of other source hashes that were not used for a week are removed.
 """
 
@@ -123,7 +123,7 @@ def notice_if_uncached() -> None:
         _noticed = True
         warnings.warn(
             "no writable cache folder (tried " + ", ".join(_TRIED) + "): compiled code is not kept between "
-            "processes and every run compiles first (about 10 s); set VTOLFTC_CACHE_DIR to a writable folder",
+            "processes and every process compiles the loop first (about a minute); set VTOLFTC_CACHE_DIR to a writable folder",
             CacheWarning,
             stacklevel=3,
         )

@@ -112,7 +112,7 @@ class SimulationResult:
         wall_time_s: wall-clock time of the compiled loop [s], without ``compile_time_s``.
         rotor_stage: whether the wrench went through the mixer (rotor faults present).
         compile_time_s: time of the loop's first call (one step): loading it from the cache, or
-            compiling it (about 10 s) when the cache is cold; near 0 later in the same process.
+            compiling it (about a minute) when the cache is cold; near 0 later in the same process.
         controller_error: with status CONTROLLER_ERROR, what the Python controller did wrong (one
             line); ``controller_traceback`` its traceback, when it raised.
     """

@@ -315,7 +315,7 @@ def _log_now(row, t, x, veh, bank, rf, refout, cout, thrust_n, tau_n, f_cmd, f_a
 
 
 # The scratch's user_buf (``make_scratch``): [0:6] the user's disturbance at a stage; [USER_ADDRESS] the address of
-# the user's compiled function (``loop_with_disturbance``; 0: none, the loop calls nothing); [USER_RAISED] the time
+# the user's compiled function (``UserDisturbanceLoop``; 0: none, the loop calls nothing); [USER_RAISED] the time
 # [s] of the first stage at which it raised (NaN: it has not)
 USER_ADDRESS = 6
 USER_RAISED = 7
@@ -346,7 +346,7 @@ def _integrate_impl(x, k, dt, sim, veh, turb, ks, xs, sig3, wrench3, rotor3, dis
     for s in range(4):
         rk4_stage_state(x, ks, s, dt, xs)
         w = rk4_stage_disturbance(sig3, s, dist)
-        if user_buf[USER_ADDRESS] != 0.0:  # a user's function (loop_with_disturbance): [d_f, d_tau] into user_buf[0:6]
+        if user_buf[USER_ADDRESS] != 0.0:  # a user's function (UserDisturbanceLoop): [d_f, d_tau] into user_buf[0:6]
             _call_c(user_buf[USER_ADDRESS], stage_time(k, dt, rk4_stage_half_steps(s)), xs, user_buf)
             for i in range(6):
                 dist[i] += user_buf[i]
@@ -530,6 +530,7 @@ def _make_scratch_impl():
 
 
 make_scratch = allocating(_make_scratch_impl)
+SCRATCH_USER_BUF = 7  # user_buf's place in make_scratch's tuple (``_steps_impl`` unpacks it there)
 _steps = kernel(_steps_impl)
 run_loop = allocating(_run_loop_impl)
 run_steps = _steps  # the steps on a caller's scratch (``make_scratch``, one per run): one call per control period,
@@ -557,57 +558,55 @@ def control_measurement(x, sim, lp, xm):
 _USER_SIG = nb.void(nb.float64, nb.CPointer(nb.float64), nb.CPointer(nb.float64))
 
 
-def loop_with_disturbance(fn):
-    """``run_loop``'s call, with ``fn(t, x, out6)`` added at every RK4 stage: ``fn`` is compiled (if it is not
-    already a numba function; then with bounds checked) behind a C entry point, whose address the loop's own
-    steps (``run_steps``, on a scratch kept for the run) are handed in their scratch and call: nothing else is
-    compiled. The entry hands ``fn`` an array of its own to write; where ``fn`` raises, it writes NaN (the run
-    ends there, ``nonfinite_state``) and the time, which ``raised_at(loop)`` then tells."""
-    from numba.core.registry import CPUDispatcher
+class UserDisturbanceLoop:
+    """``run_loop``'s call, with a user's ``fn(t, x, out6)`` added at every RK4 stage: ``fn`` is compiled (if it
+    is not already a numba function; then with bounds checked) behind a C entry point, whose address the loop's
+    own steps (``run_steps``, on a scratch kept for the run: a segment resumes where the last one ended) are
+    handed in their scratch's user_buf and call: nothing else is compiled. The entry hands ``fn`` an array of
+    its own to write; where ``fn`` raises, it writes NaN (the run ends there, ``nonfinite_state``) and the
+    time, which ``raised_at()`` then tells."""
 
-    given = fn
-    if not isinstance(fn, CPUDispatcher):
-        if not callable(fn):
-            raise ConfigTypeError("disturbance_fn", fn, "a function fn(t, x, out) that numba can compile, or None")
-        fn = njit(boundscheck=True)(fn)
+    def __init__(self, fn):
+        from numba.core.registry import CPUDispatcher
 
-    def entry(t, xp, outp):
-        buf = carray(outp, (USER_RAISED + 1,))
-        out = np.zeros(6)
-        try:
-            fn(t, carray(xp, (L.N_X,)), out)
-        except Exception:  # noqa: BLE001 - any exception of the user's code ends the run, named by raised_at
+        given = fn
+        if not isinstance(fn, CPUDispatcher):
+            if not callable(fn):
+                raise ConfigTypeError("disturbance_fn", fn, "a function fn(t, x, out) that numba can compile, or None")
+            fn = njit(boundscheck=True)(fn)
+
+        def entry(t, xp, outp):
+            buf = carray(outp, (USER_RAISED + 1,))
+            out = np.zeros(6)
+            try:
+                fn(t, carray(xp, (L.N_X,)), out)
+            except Exception:  # noqa: BLE001 - any exception of the user's code ends the run, named by raised_at
+                for i in range(6):
+                    out[i] = np.nan
+                if buf[USER_RAISED] != buf[USER_RAISED]:
+                    buf[USER_RAISED] = t
             for i in range(6):
-                out[i] = np.nan
-            if buf[USER_RAISED] != buf[USER_RAISED]:
-                buf[USER_RAISED] = t
-        for i in range(6):
-            buf[i] = out[i]
+                buf[i] = out[i]
 
-    try:
-        c_entry = cfunc(_USER_SIG)(entry)
-    except nb_errors.TypingError as exc:
-        why = " ".join(ln.strip() for ln in str(exc).splitlines() if ln.strip() and not ln.startswith("Failed in"))
-        raise ConfigError("disturbance_fn", given, f"a function numba can compile: fn(t, x, out) ({why[:200]})") from None
-    if not 0 < c_entry.address < 2**53:
-        raise RuntimeError(f"the address of the user's function ({c_entry.address:#x}) does not fit a float64")
-    scratch = make_scratch()  # the run's, from segment to segment (a segment resumes where the last one ended)
-    user_buf = scratch[7]  # make_scratch's user_buf
-    user_buf[USER_ADDRESS] = float(c_entry.address)
-    user_buf[USER_RAISED] = np.nan
+        try:
+            self.c_entry = cfunc(_USER_SIG)(entry)  # lives as long as the loop that calls it
+        except nb_errors.TypingError as exc:
+            why = " ".join(ln.strip() for ln in str(exc).splitlines() if ln.strip() and not ln.startswith("Failed in"))
+            raise ConfigError("disturbance_fn", given, f"a function numba can compile: fn(t, x, out) ({why[:200]})") from None
+        if not 0 < self.c_entry.address < 2**53:
+            raise RuntimeError(f"the address of the user's function ({self.c_entry.address:#x}) does not fit a float64")
+        self.scratch = make_scratch()
+        self.user_buf = self.scratch[SCRATCH_USER_BUF]
+        self.user_buf[USER_ADDRESS] = float(self.c_entry.address)
+        self.user_buf[USER_RAISED] = np.nan
 
-    def loop(*args):
-        return run_steps(*args, scratch)
+    def __call__(self, *args):
+        return run_steps(*args, self.scratch)
 
-    loop.c_entry = c_entry  # the compiled entry lives as long as the loop that calls it
-    loop.user_buf = user_buf
-    return loop
-
-
-def raised_at(loop) -> float | None:
-    """The time [s] at which the user's disturbance function of ``loop_with_disturbance`` first raised, or None."""
-    t = float(loop.user_buf[USER_RAISED])
-    return None if t != t else t
+    def raised_at(self) -> float | None:
+        """The time [s] at which the user's function first raised, or None."""
+        t = float(self.user_buf[USER_RAISED])
+        return None if t != t else t
 
 
 @njit(parallel=True, cache=CACHE_FOLDER is not None, error_model="numpy")

@@ -18,7 +18,7 @@ from ..control import python_spec
 from ..errors import ConfigError, ConfigTypeError
 from ..model.dynamics import stage_time
 from ..scenario.config import Scenario, as_scenario, log_rows
-from .loop import init_loop, loop_with_disturbance, raised_at, run_loop
+from .loop import UserDisturbanceLoop, init_loop, run_loop
 from .packing import initial_state, pack_run
 from .result import SimulationResult
 from .segments import fly_in_segments
@@ -86,7 +86,7 @@ def simulate(
         isinstance(segment_steps, bool) or not isinstance(segment_steps, int) or segment_steps < 1
     ):
         raise ConfigTypeError("segment_steps", segment_steps, "a whole number of steps >= 1, or None")
-    loop = run_loop if disturbance_fn is None else loop_with_disturbance(disturbance_fn)
+    loop = run_loop if disturbance_fn is None else UserDisturbanceLoop(disturbance_fn)
     run = pack_run(flown, controller)
     n_steps = run.n_steps
     log = np.zeros((log_rows(flown.sim), L.N_LOG))
@@ -112,7 +112,7 @@ def simulate(
         advance, lambda: code[0] == L.EXIT_RUNNING, interrupt, seconds=SEGMENT_SECONDS,
         segment_steps=segment_steps, stop=stop, after=tick,
     )  # fmt: skip
-    if disturbance_fn is not None and (t_raised := raised_at(loop)) is not None:
+    if disturbance_fn is not None and (t_raised := loop.raised_at()) is not None:
         raise ConfigError("disturbance_fn", disturbance_fn, f"a function that returns: it raised at t = {t_raised:.6g} s "
                           "(numba's compiled code does not keep what it raised: run it at that t and state in Python)")  # fmt: skip
     return SimulationResult.from_loop(

@@ -34,10 +34,9 @@ def _compiled_once(request, tmp_path_factory):
     if not getattr(request.module, "COMPILED_LOOP", True) or CACHE_FOLDER is None:
         return
     shared = tmp_path_factory.getbasetemp().parent  # the same folder for every worker of this session
-    tiny = quiet("paper-b", "sim.t_final=1e-3")
-    _once(shared, "sim.loop._run_loop_impl", lambda: simulate(tiny))
+    _once(shared, "sim.loop._run_loop_impl", lambda: simulate(quiet("paper-b", "sim.t_final=1e-3")))
     if getattr(request.module, "COMPILED_BATCH", False):
-        _once(shared, "sim.loop.batch_segment", lambda: simulate_batch([(tiny, "rftc")]))
+        _once(shared, "sim.loop.batch_segment", lambda: simulate_batch([(quiet("paper-b", "sim.t_final=1e-3"), "rftc")]))
 
 
 def _once(shared, function, compile_it):

@@ -3,6 +3,7 @@ over their whole range and at their edges, and vectorised by the compiler."""
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 
@@ -15,6 +16,7 @@ from vtolftc.base import elementary as el
 MAX_ULP = {"exp": 1, "tanh": 4, "sin": 2, "cos": 2, "atan2": 2}
 
 
+@functools.cache  # one compiled loop per function and process, whichever test asks first (each compile ~0.4 s)
 def _loop(f):
     @njit(error_model="numpy")
     def g(x, out):
@@ -24,6 +26,7 @@ def _loop(f):
     return g
 
 
+@functools.cache
 def _loop2(f):
     @njit(error_model="numpy")
     def g(y, x, out):

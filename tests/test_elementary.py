@@ -13,6 +13,8 @@ from numba import njit
 
 from vtolftc.base import elementary as el
 
+COMPILED_LOOP = False  # its own small loops only (conftest._compiled_once)
+
 MAX_ULP = {"exp": 1, "tanh": 4, "sin": 2, "cos": 2, "atan2": 2}
 
 

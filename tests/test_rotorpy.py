@@ -23,7 +23,7 @@ RATE = 500
 class _Unread:
     """Stands in for RotorPy's IMU and motion capture in the flights below, whose controllers read the true
     state (RotorPy's default, ``use_mocap=False``): their noisy measurements are drawn and recorded each step but
-    nothing reads them (a quarter of each flight's time). The README's example keeps RotorPy's own sensors."""
+    nothing reads them (19-29 % of a flight's time, measured). The README's example keeps RotorPy's own sensors."""
 
     with_artifacts = False
 

@@ -300,6 +300,66 @@ def test_a_signal_stops_the_run_with_consistent_files(tmp_path, sig, code):
     assert leftovers == []
 
 
+SIGNAL_WHILE_COMPILING = r"""
+import os, signal, sys, time
+from numba import njit
+from numba.core import event
+from vtolftc.cli import StopFlag
+
+class Interrupt(event.Listener):  # the signal arrives while numba compiles
+    def on_start(self, ev):
+        os.kill(os.getpid(), getattr(signal, sys.argv[1]))
+    def on_end(self, ev):
+        pass
+
+@njit
+def fresh(x):
+    return x + 1.0
+
+t0 = time.perf_counter()
+with StopFlag() as stop:
+    event.register("numba:compile", Interrupt())
+    try:
+        fresh(1.0)
+        print("compiled to the end")
+    except KeyboardInterrupt:
+        print("raised at once", stop.exit_code(), fresh.signatures == [])
+with StopFlag() as stop:  # not compiling: the first signal only asks the run to stop
+    os.kill(os.getpid(), signal.SIGINT)
+    time.sleep(0.05)
+    print("flag", stop())
+"""
+
+
+@pytest.mark.parametrize("sig, code", [("SIGINT", 130), ("SIGTERM", 143)])
+def test_a_signal_while_numba_compiles_stops_at_once(sig, code):
+    """The loop's first compile takes about a minute on a fresh install, and nothing has been flown while it
+    runs: the first Ctrl-C (or SIGTERM) stops the command there, rather than after the compile (it once took the
+    whole minute); once flying, the first signal only asks the run to stop at its next segment."""
+    out = subprocess.run([sys.executable, "-c", SIGNAL_WHILE_COMPILING, sig], cwd=ROOT, capture_output=True,
+                         text=True, timeout=120)  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split("\n")[:2] == [f"raised at once {code} True", "flag True"], out.stdout
+
+
+def test_an_interrupted_command_exits_with_its_signals_status(capsys):
+    """KeyboardInterrupt out of a command (a second signal, or one while compiling) exits 128 + the signal that
+    stopped it, with one line and no traceback."""
+    from vtolftc.cli import _run_handler
+
+    def stopped_by(signum):
+        def handler(args, stop):
+            stop.signum = signum
+            raise KeyboardInterrupt
+
+        return handler
+
+    assert _run_handler(stopped_by(signal.SIGTERM), None) == 143
+    assert _run_handler(stopped_by(signal.SIGINT), None) == 130
+    err = capsys.readouterr().err
+    assert err.count("vtolftc: interrupted") == 2 and "Traceback" not in err
+
+
 def test_without_a_writable_cache_the_tool_still_runs_and_says_so_once(tmp_path):
     """No folder to keep compiled code in: the command compiles in memory, works, and says so in one
     line. ``vtolftc fdi`` over a saved rotor loss compiles only the detector's step (a few seconds; ``check``

@@ -184,7 +184,9 @@ class StopFlag:
     """Ctrl-C (SIGINT) and SIGTERM set a flag that the running simulation reads between segments.
 
     A second signal while the first is being handled raises KeyboardInterrupt at once (every
-    file is written atomically, so nothing torn is left). Use as a context manager.
+    file is written atomically, so nothing torn is left), and so does the first while numba compiles
+    (the loop's first compile takes about a minute on a fresh install: nothing has been flown, so nothing
+    is lost by not waiting for it). Use as a context manager.
     """
 
     def __init__(self):
@@ -198,6 +200,8 @@ class StopFlag:
         if self.signum is not None:
             raise KeyboardInterrupt
         self.signum = signum
+        if _compiling(frame):
+            raise KeyboardInterrupt
 
     def __enter__(self) -> StopFlag:
         for s in (signal.SIGINT, signal.SIGTERM):
@@ -213,6 +217,16 @@ class StopFlag:
 
     def exit_code(self) -> int:
         return EXIT_SIGNAL_BASE + int(self.signum or signal.SIGINT)
+
+
+def _compiling(frame) -> bool:
+    """Whether ``frame`` is inside numba compiling (or loading) a function for a call."""
+    while frame is not None:
+        code = frame.f_code
+        if code.co_name == "_compile_for_args" and "numba" in code.co_filename:
+            return True
+        frame = frame.f_back
+    return False
 
 
 _COMPILE_SAID = False
@@ -749,18 +763,20 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run_handler(handler, args) -> int:
+    stop = StopFlag()
     try:
         from ._jit import notice_if_uncached
 
         notice_if_uncached()
-        with StopFlag() as stop:
+        with stop:
             return handler(args, stop)
     except VtolftcError as exc:
         print(f"vtolftc: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
-        print("vtolftc: interrupted", file=sys.stderr)
-        return EXIT_SIGNAL_BASE + int(signal.SIGINT)
+        print("\nvtolftc: interrupted" if getattr(sys.stderr, "isatty", lambda: False)() else "vtolftc: interrupted",
+              file=sys.stderr)  # fmt: skip
+        return stop.exit_code()
     except BrokenPipeError:  # the reader of our output went away (`vtolftc keys | head`): nothing to say
         import os
 

@@ -5,7 +5,7 @@ A mutation no test notices is a missing test. (Not listed: clipping the allocato
 same thrusts, cut flag and unallocated wrench without it.) Each case copies the package, applies one change
 to its source (the text must be found exactly once, so the list follows the code), and runs the
 named tests on the copy in a process of its own (forked from one that imported what every copy shares,
-``SERVER``: one per core, one at a time under pytest-xdist); the unmutated copy must pass the same tests the same
+``SERVER``: one per core up to four, one at a time under pytest-xdist); the unmutated copy must pass the same tests the same
 way, so a failure is the mutation's and not the harness's, and a mutant counts as caught only when a
 test fails on an assertion (not on an error of the harness or the mode).
 
@@ -236,6 +236,9 @@ print(json.dumps(status))
 """
 
 
+AT_ONCE_MAX = 4  # copies at once when run alone: each is a pytest process of a few hundred MB
+
+
 @dataclass(frozen=True)
 class Outcome:
     returncode: int
@@ -259,7 +262,7 @@ def _copy(folder: Path, mutation: tuple | None) -> Path:
 def outcomes(tmp_path_factory):
     """Every copy (the unmutated one first), numba's JIT off: one at a time under pytest-xdist (its workers keep
     every core busy already: a second copy at once would slow the worker beside it, which on an empty cache is
-    compiling the loop), else one per core."""
+    compiling the loop), else one per core, at most AT_ONCE_MAX."""
     jobs = {"unmutated": (None, sorted({t for m in MUTATIONS for t in m[4]}))}
     jobs.update({m[0]: ((m[1], m[2], m[3]), m[4]) for m in MUTATIONS})
     spec = []
@@ -268,7 +271,7 @@ def outcomes(tmp_path_factory):
         spec.append([name, str(_copy(folder, mutation)), str(folder / "cache"), str(folder / "out.txt"), tests])
     env = dict(os.environ, NUMBA_DISABLE_JIT="1", PYTEST_DISABLE_PLUGIN_AUTOLOAD="1")
     env.pop("PYTHONPATH", None)
-    at_once = 1 if os.environ.get("PYTEST_XDIST_WORKER") else max(1, os.cpu_count() or 1)
+    at_once = 1 if os.environ.get("PYTEST_XDIST_WORKER") else min(AT_ONCE_MAX, os.cpu_count() or 1)
     server = subprocess.run([sys.executable, "-c", SERVER], input=json.dumps({"at_once": at_once, "jobs": spec}),
                             cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)  # fmt: skip
     assert server.returncode == 0, server.stderr[-3000:]

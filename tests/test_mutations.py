@@ -5,9 +5,9 @@ A mutation no test notices is a missing test. (Not listed: clipping the allocato
 same thrusts, cut flag and unallocated wrench without it.) Each case copies the package, applies one change
 to its source (the text must be found exactly once, so the list follows the code), and runs the
 named tests on the copy in a process of its own (forked from one that imported what every copy shares,
-``SERVER``: one per core up to four, one at a time under pytest-xdist); the unmutated copy must pass the same tests the same
-way, so a failure is the mutation's and not the harness's, and a mutant counts as caught only when a
-test fails on an assertion (not on an error of the harness or the mode).
+``SERVER``: one per core up to four, one at a time under pytest-xdist); the unmutated copy must pass the
+same tests the same way, so a failure is the mutation's and not the harness's, and a mutant counts as
+caught only when a test fails on an assertion (not on an error of the harness or the mode).
 
 No copy compiles anything: each runs its tests with numba's JIT off (``NUMBA_DISABLE_JIT=1``), the
 same source executed by Python (a cold compile is 20-30 s a copy; the tests named here take well

@@ -316,7 +316,6 @@ class Interrupt(event.Listener):  # the signal arrives while numba compiles
 def fresh(x):
     return x + 1.0
 
-t0 = time.perf_counter()
 with StopFlag() as stop:
     event.register("numba:compile", Interrupt())
     try:

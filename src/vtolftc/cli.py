@@ -774,8 +774,8 @@ def _run_handler(handler, args) -> int:
         print(f"vtolftc: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
-        print("\nvtolftc: interrupted" if getattr(sys.stderr, "isatty", lambda: False)() else "vtolftc: interrupted",
-              file=sys.stderr)  # fmt: skip
+        at_terminal = getattr(sys.stderr, "isatty", lambda: False)()  # a new line after the ^C or a progress line
+        print(("\n" if at_terminal else "") + "vtolftc: interrupted", file=sys.stderr)
         return stop.exit_code()
     except BrokenPipeError:  # the reader of our output went away (`vtolftc keys | head`): nothing to say
         import os

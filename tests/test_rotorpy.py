@@ -18,6 +18,14 @@ from rotorpy.vehicles.multirotor import Multirotor  # noqa: E402
 from vtolftc.integrations.rotorpy import RotorPyController, scenario_overrides  # noqa: E402
 
 RATE = 500
+# RotorPy integrates each of its steps with solve_ivp, which by default guesses a first step at every call: after
+# a fault, 2-5 RK45 steps per 2 ms step (14-32 evaluations of the dynamics). Its period as the first step is one
+# RK45 step (7 evaluations) under the same error control, which still shrinks a step that fails it. Measured in
+# one process, best of 2: the crazyflie's rotor fault 25.6 s -> 18.5 s with its RMS errors equal to 1e-15
+# relative, ftc's lost rotor 21.0 s -> 11.5 s with its path within 2e-8 m; the hummingbird's flight without a
+# fault is the same to the last bit (there the guess is the period already). The README's example keeps
+# RotorPy's default.
+ONE_STEP = {"method": "RK45", "first_step": 1 / RATE}
 
 
 class _Unread:
@@ -40,7 +48,7 @@ def _fly(qp, controller, t_final=2.0):
     hover = np.sqrt(qp["mass"] * 9.81 / 4 / qp["k_eta"])
     x0 = {"x": np.array([0.2, -0.1, 0.9]), "v": np.zeros(3), "q": np.array([0, 0, 0, 1.0]), "w": np.zeros(3),
           "wind": np.zeros(3), "rotor_speeds": np.full(4, hover)}  # fmt: skip
-    env = _environment(Multirotor(qp, initial_state=x0), controller, [0.0, 0.0, 1.0])
+    env = _environment(Multirotor(qp, initial_state=x0, integrator_kwargs=ONE_STEP), controller, [0.0, 0.0, 1.0])
     return env.run(t_final=t_final, plot=False, verbose=False)
 
 
@@ -154,7 +162,9 @@ def test_the_sized_law_rejects_a_rotor_fault_inside_rotorpy_better_than_se3contr
         hover = np.sqrt(qp["mass"] * 9.81 / 4 / qp["k_eta"])
         x0 = {"x": np.array([0.0, 0.0, 1.0]), "v": np.zeros(3), "q": np.array([0, 0, 0, 1.0]), "w": np.zeros(3),
               "wind": np.zeros(3), "rotor_speeds": np.full(4, hover)}  # fmt: skip
-        env = _environment(FaultyMultirotor(qp, _faults(), initial_state=x0), ctrl, [0.0, 0.0, 1.0])
+        env = _environment(
+            FaultyMultirotor(qp, _faults(), initial_state=x0, integrator_kwargs=ONE_STEP), ctrl, [0.0, 0.0, 1.0]
+        )
         res = env.run(t_final=7.0, plot=False, verbose=False)
         assert res["exit"].name == "TIMEOUT"
         e = np.linalg.norm(res["state"]["x"] - res["flat"]["x"], axis=1)[res["time"] >= 1.0]
@@ -202,7 +212,9 @@ def test_a_hexacopter_in_rotorpys_environment_holds_position_and_yaw_through_a_l
     x0 = {"x": np.array([0.0, 0.0, 1.0]), "v": np.zeros(3), "q": np.array([0, 0, 0, 1.0]), "w": np.zeros(3),
           "wind": np.zeros(3), "rotor_speeds": np.full(6, hover)}  # fmt: skip
     ctrl = RotorPyController(qp, "rftc", 1 / RATE, faults=faults)  # rotor 2 leaves the allocation at 0.5 s
-    env = _environment(FaultyMultirotor(qp, faults, initial_state=x0), ctrl, [0.0, 0.0, 1.0])
+    env = _environment(
+        FaultyMultirotor(qp, faults, initial_state=x0, integrator_kwargs=ONE_STEP), ctrl, [0.0, 0.0, 1.0]
+    )
     res = env.run(t_final=3.0, plot=False, verbose=False)
     assert res["exit"].name == "TIMEOUT"
     t = res["time"]
@@ -229,7 +241,9 @@ def test_ftc_survives_a_rotor_lost_inside_rotorpy():
     x0 = {"x": np.array([0.0, 0.0, 2.0]), "v": np.zeros(3), "q": np.array([0, 0, 0, 1.0]), "w": np.zeros(3),
           "wind": np.zeros(3), "rotor_speeds": np.full(4, hover)}  # fmt: skip
     ctrl = RotorPyController(qp, "ftc", 1 / RATE)
-    env = _environment(FaultyMultirotor(qp, faults, initial_state=x0), ctrl, [0.0, 0.0, 2.0])
+    env = _environment(
+        FaultyMultirotor(qp, faults, initial_state=x0, integrator_kwargs=ONE_STEP), ctrl, [0.0, 0.0, 2.0]
+    )
     res = env.run(t_final=12.0, plot=False, verbose=False)
     assert res["exit"].name == "TIMEOUT"
     (rotor, t_det), *others = ctrl.controller.detected

@@ -19,6 +19,13 @@ by vtolftc's simulator, ``compare`` and faults (``vtolftc.sim.callback``); Rotor
 ``FaultyMultirotor(quad_params, faults)`` is RotorPy's own vehicle model with vtolftc's faults
 (a ``vtolftc.scenario.config.Faults`` record: per rotor (13)-(14) and on the wrench (8)-(9)).
 
+RotorPy's vehicles integrate each step with SciPy's ``solve_ivp``, which guesses its first step at every
+call; after a fault the guess is short (2-5 RK45 steps per 2 ms step, measured). RotorPy's own keyword
+``integrator_kwargs={"method": "RK45", "first_step": 1 / sim_rate}`` (of ``Multirotor``, and so of
+``FaultyMultirotor``) starts from the period under the same error control: ftc's lost rotor on the hummingbird
+flew in 11.5 s instead of 21.0 s, its path within 2e-8 m of the default's over 12 s (tests/test_rotorpy.py,
+``ONE_STEP``).
+
 RotorPy is imported only where it is used (``FaultyMultirotor``): ``RotorPyController`` reads the
 dicts RotorPy passes and needs nothing of it.
 

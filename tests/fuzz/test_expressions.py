@@ -11,6 +11,7 @@ import math
 import numpy as np
 import pytest
 
+from vtolftc.base.expressions import evaluate_terms
 from vtolftc.errors import ConfigError
 from vtolftc.model.signals import SignalBank, parse_terms
 
@@ -61,6 +62,24 @@ def test_random_valid_sums_evaluate_like_python(seed):
         got = _evaluate(parse_terms(expr, "x"), times)
         want = np.array([eval(expr, dict(NS, t=float(t))) for t in times])  # noqa: S307 - the reference
         np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-10, err_msg=expr)
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_numpys_evaluation_of_the_terms_is_the_loops_to_the_last_bits(seed):
+    """``evaluate_terms`` (NumPy, what validation checks a signal's range with) against the loop's kernel (the C
+    library's functions) over 4,001 times up to 600 s: within 1e-13 of the terms' summed size; an exp that
+    overflows is inf in both."""
+    rng = np.random.default_rng(200 + seed)
+    times = np.linspace(0.0, 600.0, 4001)
+    for _ in range(100):
+        expr = "+".join(_term(rng) for _ in range(int(rng.integers(1, 8))))
+        terms = parse_terms(expr, "x")
+        size = sum(abs(c) * (max(1.0, times[-1]) if k == 1 else 1.0) for k, c, _, _ in terms)
+        np.testing.assert_allclose(evaluate_terms(terms, times), _evaluate(terms, times), rtol=0,
+                                   atol=1e-13 * max(size, 1e-300), err_msg=expr)  # fmt: skip
+    over = parse_terms("2*exp(3*t) - 1", "x")
+    np.testing.assert_array_equal(evaluate_terms(over, [0.0, 300.0]), _evaluate(over, [0.0, 300.0]))
+    assert np.isinf(evaluate_terms(over, [300.0])[0])
 
 
 TOKENS = [

@@ -1,6 +1,7 @@
 """Signal expressions: a short expression in ``t`` parsed, safely (Python's ``ast``, no ``eval``),
 into a sum of terms c, c*t, c*sin(a*t + b), c*cos(a*t + b), c*exp(a*t) (``parse_terms``); the
-compiled evaluation of those terms is ``vtolftc.model.signals``.
+compiled evaluation of those terms is ``vtolftc.model.signals``, the loop's; ``evaluate_terms`` is NumPy's,
+over a whole grid of times at once, for the checks of a scenario's signals before it flies.
 """
 
 from __future__ import annotations
@@ -9,6 +10,8 @@ import ast
 import functools
 import math
 import warnings
+
+import numpy as np
 
 from ..errors import ConfigError
 
@@ -234,3 +237,27 @@ def parse_terms(expr: str | float | int, field: str) -> list[tuple[int, float, f
         else:
             terms.append((_FUNCS[key[0]], c, key[1], key[2]))
     return terms
+
+
+def evaluate_terms(terms: list[tuple[int, float, float, float]], tau: np.ndarray) -> np.ndarray:
+    """The sum of ``terms`` (``parse_terms``) at each of ``tau`` [s], by NumPy, every term over the whole grid at once.
+
+    What ``vtolftc.scenario.validation`` checks a signal's range with over the horizon (thousands of times, and as
+    fast with numba's JIT off). The loop evaluates the same terms with the C library's functions
+    (``vtolftc.model.signals.eval_channels``); NumPy's may differ from those in the last bits (tested: within
+    1e-13 of the largest term's size). An ``exp`` that overflows is inf here, as there."""
+    tau = np.asarray(tau, dtype=np.float64)
+    acc = np.zeros_like(tau)
+    with np.errstate(over="ignore", invalid="ignore"):
+        for kind, c, a, b in terms:
+            if kind == TERM_CONST:
+                acc += c
+            elif kind == TERM_RAMP:
+                acc += c * tau
+            elif kind == TERM_SIN:
+                acc += c * np.sin(a * tau + b)
+            elif kind == TERM_COS:
+                acc += c * np.cos(a * tau + b)
+            else:
+                acc += c * np.exp(a * tau)
+    return acc

@@ -8,7 +8,7 @@ import math
 import numpy as np
 
 from ..base import records as L
-from ..base.expressions import parse_terms
+from ..base.expressions import evaluate_terms, parse_terms
 from ..base.windows import MIN_WINDOW_S, MIN_WINDOW_SAMPLES, window_too_short
 from ..errors import ConfigError
 from .sections import Sim
@@ -169,8 +169,6 @@ def _efficiency_range(scn) -> None:
     """Every signal stays finite over the horizon; loss-of-efficiency signals stay in [0, 1) over
     [onset, t_final] (Assumption 1, (13)-(14)); every bias and disturbance (as scaled by
     ``disturbance.scale``) within +-SIGNAL_MAX."""
-    from ..model.signals import SignalBank
-
     f, d = scn.faults, scn.disturbance
     loe = [("faults.eps", f.eps, f.onset)]
     loe += [(f"faults.eps_tau[{i}]", e, f.onset) for i, e in enumerate(f.eps_tau)]
@@ -189,16 +187,14 @@ def _efficiency_range(scn) -> None:
         for part in ("force", "torque"):
             for i, amp in enumerate(getattr(d, part)):
                 _magnitude(f"disturbance.{part}[{i}]", amp, abs(float(amp)) * d.scale, "amplitude x disturbance.scale")
-    since = 1.0 if f.clock == "since_onset" else 0.0
+    since = f.clock == "since_onset"
     for key, expr, t0 in loe + other:
         terms = parse_terms(expr, key)
         if not terms:
             continue
-        times = np.linspace(t0, max(t0, scn.sim.t_final), 4001)
-        sv = 0.0 if key.startswith("disturbance") else since
-        bank = SignalBank.build([terms], [t0], [sv])
-        with np.errstate(over="ignore", invalid="ignore"):
-            vals = bank.evaluate(times)[:, 0]
+        times = np.linspace(t0, max(t0, scn.sim.t_final), 4001)  # from the onset: the channel acts on all of them
+        since_onset = since and not key.startswith("disturbance")
+        vals = evaluate_terms(terms, times - t0 if since_onset else times)  # t in the expression, as the loop's
         bad = ~np.isfinite(vals)
         if bad.any():
             k = int(np.argmax(bad))

@@ -14,6 +14,7 @@ dimensions are the compiled function's to know (``table`` checks what it is told
 from __future__ import annotations
 
 import ctypes
+import functools
 
 import numpy as np
 from numba import carray, config, types
@@ -44,10 +45,10 @@ def table(arrays, ndims, int64_at=()) -> np.ndarray:
 
 
 def _pointer(dtype, ctype):
-    if config.DISABLE_JIT:  # the same source run by Python (NUMBA_DISABLE_JIT=1): numba.carray takes ctypes pointers
+    if config.DISABLE_JIT:  # the same source run by Python (NUMBA_DISABLE_JIT=1): the address and its C type
 
         def as_ctypes(address):
-            return ctypes.cast(int(address), ctypes.POINTER(ctype))
+            return int(address), ctype
 
         return as_ctypes
 
@@ -63,6 +64,20 @@ def _pointer(dtype, ctype):
     return at
 
 
+if config.DISABLE_JIT:
+
+    @functools.lru_cache(maxsize=4096)
+    def _carray(pointer, shape):
+        """A NumPy view of ``shape`` over the memory at the address, as ``numba.carray`` makes one (which from Python
+        is about 50 us a call: the step API rebuilds its 17 arrays every step). A view reads the memory where it
+        is, so one made before is the same view."""
+        address, ctype = pointer
+        return np.ctypeslib.as_array(ctypes.cast(address, ctypes.POINTER(ctype)), tuple(int(n) for n in shape))
+
+else:
+    _carray = carray
+
+
 f64_at = _pointer(types.float64, ctypes.c_double)  # f64_at(address): a float64 pointer, for numba.carray
 i64_at = _pointer(types.int64, ctypes.c_int64)  # i64_at(address): an int64 pointer
 
@@ -70,22 +85,22 @@ i64_at = _pointer(types.int64, ctypes.c_int64)  # i64_at(address): an int64 poin
 @allocating_leaf
 def vector(tab, i):
     """The table's float64 array ``i`` of one dimension, over its owner's memory."""
-    return carray(f64_at(tab[WIDTH * i]), (tab[WIDTH * i + 1],))
+    return _carray(f64_at(tab[WIDTH * i]), (tab[WIDTH * i + 1],))
 
 
 @allocating_leaf
 def matrix(tab, i):
     """The table's float64 array ``i`` of two dimensions."""
-    return carray(f64_at(tab[WIDTH * i]), (tab[WIDTH * i + 1], tab[WIDTH * i + 2]))
+    return _carray(f64_at(tab[WIDTH * i]), (tab[WIDTH * i + 1], tab[WIDTH * i + 2]))
 
 
 @allocating_leaf
 def block(tab, i):
     """The table's float64 array ``i`` of three dimensions."""
-    return carray(f64_at(tab[WIDTH * i]), (tab[WIDTH * i + 1], tab[WIDTH * i + 2], tab[WIDTH * i + 3]))
+    return _carray(f64_at(tab[WIDTH * i]), (tab[WIDTH * i + 1], tab[WIDTH * i + 2], tab[WIDTH * i + 3]))
 
 
 @allocating_leaf
 def int_vector(tab, i):
     """The table's int64 array ``i`` of one dimension."""
-    return carray(i64_at(tab[WIDTH * i]), (tab[WIDTH * i + 1],))
+    return _carray(i64_at(tab[WIDTH * i]), (tab[WIDTH * i + 1],))

@@ -187,3 +187,23 @@ def test_a_detector_that_cannot_work_is_refused_naming_the_key(sets, field):
     with pytest.raises(ConfigError) as e:
         load_scenario("hexa-fault", sets)
     assert e.value.field == field
+
+
+def test_a_rotor_lost_before_the_detector_arms_is_warned_of_and_named_once_it_may_judge_from_the_start():
+    """fdi.arm_time: a loss before it is warned of (the baseline takes it in: rotor-loss lost at 0.5 s is never
+    named); no warning at or after it, or where no detector runs; with the detector judging from 0, a rotor lost
+    at 0 s is named within 0.1 s and the vehicle held."""
+
+    def lost_early(*sets):
+        return [w for w in load_scenario("rotor-loss", list(sets)).warnings() if "fdi.arm_time" in w]
+
+    (w,) = lost_early("faults.onset=0.5")
+    assert w.startswith("rotor 1 is lost at 0.5 s, before fdi.arm_time = 1 s") and "fdi.arm_time <= 0.5" in w
+    assert lost_early("faults.onset=1") == lost_early("faults.onset=0.5", "fdi.arm_time=0.5") == []
+    assert lost_early("faults.onset=0.5", "controller.name=rftc") == []  # no detector runs for rftc
+    late = simulate(load_scenario("rotor-loss", ["faults.onset=0.5", "sim.t_final=3"]))
+    assert late.metrics()["fdi_detected_t"] is None  # what the warning is about
+    r = simulate(load_scenario("rotor-loss", ["faults.onset=0", "fdi.arm_time=0", "sim.t_final=3"]))
+    m = r.metrics()
+    assert r.status.ok and m["fdi_rotor"] == 1 and m["fdi_detected_t"] < 0.1
+    assert np.abs(r["p"] - [0.0, 0.0, 2.0]).max() < 0.5

@@ -610,7 +610,12 @@ class Fdi(Section):
         doc="how long a verdict must hold, control step after control step, before it is a detection [s]",
     )
     arm_time: float = _F(
-        1.0, "float", lo=0.0, lo_open=False, doc="the detector judges from this time on [s] (its filters settle first)"
+        1.0,
+        "float",
+        lo=0.0,
+        lo_open=False,
+        doc="the detector judges from this time on [s] (its filters settle first, so that a start with a wrong model "
+        "names no rotor); a rotor lost well before it may never be named (a warning says so)",
     )
 
 

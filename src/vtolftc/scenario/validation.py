@@ -135,6 +135,15 @@ def scenario_warnings(scn) -> list[str]:
             out.append(
                 f"rotor {j + 1}'s fault onset {t:g} s is at or after sim.t_final = {s.t_final:g} s: it never acts"
             )
+    arm = scn.fdi.arm_time
+    if scn.fdi_on():
+        for j, (t, mode) in enumerate(zip(f.rotor_onsets(), f.rotor_mode, strict=True)):
+            if mode == "lost" and t < min(arm, s.t_final):
+                out.append(
+                    f"rotor {j + 1} is lost at {t:g} s, before fdi.arm_time = {arm:g} s: the detector judges nothing "
+                    "before then and meanwhile its baseline takes the loss in, so the rotor may never be named "
+                    f"(docs/rotor-loss.md, Limits); set fdi.arm_time <= {t:g} if the start is calm"
+                )
     onset = f.first_onset()
     w0 = onset + scn.metrics.settle_time
     if onset < s.t_final and window_too_short(s.t_final - w0, (s.t_final - w0) / s.dt + 1):

@@ -169,3 +169,10 @@ def test_a_commands_arrays_are_the_callers_to_keep():
     x[0] += 0.5
     second = ctrl.step(0.001, x)
     assert np.array_equal(_command_fields(first), kept) and not np.array_equal(_command_fields(second), kept)
+
+
+def test_a_controller_says_what_it_is():
+    assert repr(Controller.from_scenario("hexa-rotor-loss")) == (
+        "Controller('ftc', scenario='hexa-rotor-loss', 6 rotors, period=0.001 s, detector on)"
+    )
+    assert repr(Controller.from_scenario("paper-a")) == "Controller('rftc', scenario='paper-a', ideal actuators, period=1e-05 s)"

@@ -363,6 +363,11 @@ class Controller:
         isolating = self._rotors and self._veh[L.VEH_ISOLATE] != 0.0
         self._mode = (_ISOLATING if isolating else 0) | (_ROTORS if self._rotors else 0) | (_FDI if self._fdi else 0)
 
+    def __repr__(self) -> str:
+        rotors = f"{self.n_rotors} rotors" if self._rotors else "ideal actuators"
+        fdi = ", detector on" if self._fdi else ""
+        return f"Controller({self.name!r}, scenario={self.scenario.name!r}, {rotors}, period={self.period:g} s{fdi})"
+
     @property
     def detected(self) -> list[tuple[int, float]]:
         """The rotors the detector of [fdi] named so far: (rotor, 1-based; time [s]), in order of time."""

@@ -47,10 +47,10 @@ def table(arrays, ndims, int64_at=()) -> np.ndarray:
 def _pointer(dtype, ctype):
     if config.DISABLE_JIT:  # the same source run by Python (NUMBA_DISABLE_JIT=1): the address and its C type
 
-        def as_ctypes(address):
+        def address_and_type(address):  # what _carray below takes
             return int(address), ctype
 
-        return as_ctypes
+        return address_and_type
 
     @intrinsic
     def at(typingctx, address):

@@ -61,10 +61,10 @@ def _once(shared, function, compile_it):
 # The order the files are handed out in (pytest-xdist's --dist loadfile gives them to the workers in collection
 # order, with --no-loadscope-reorder in pyproject's addopts; by default it orders them by their number of tests).
 # On an empty cache the first worker spends about a minute compiling the loop in test_cli; the next files need no
-# compiled loop (``COMPILED_LOOP = False``: 95-100 s of tests) and keep the other worker busy meanwhile, rather than
+# compiled loop (``COMPILED_LOOP = False``: 70-75 s of tests) and keep the other worker busy meanwhile, rather than
 # waiting on the lock or compiling the same functions a second time. Then the longest files (measured 2026-12-24,
-# warm cache: rotorpy 100-140 s, cli 63 s, flight_twin 51 s, own_controller 31 s, flight 27 s, campaign 25 s of
-# the suite's 550 s of tests), so that the short ones fill in behind them, not after them.
+# warm cache: rotorpy 100-140 s (75 s since its flights start solve_ivp from the period), cli 63 s, flight_twin
+# 51 s, own_controller 31 s, flight 27 s, campaign 25 s of the suite's 550 s of tests), so that the short ones fill in behind them, not after them.
 LONGEST_FIRST = (
     "test_cli.py",
     "test_mutations.py",  # its subprocesses run with the JIT off
@@ -72,6 +72,10 @@ LONGEST_FIRST = (
     "test_docs.py",
     "test_house.py",
     "test_elementary.py",
+    "test_conditions.py",
+    "test_rotation.py",
+    "test_references.py",
+    "test_expressions.py",
     "test_rotorpy.py",
     "test_flight_twin.py",
     "test_own_controller.py",

@@ -8,6 +8,8 @@ from vtolftc.model.references import reference_of
 from vtolftc.sim import records as L
 from vtolftc.sim.packing import pack_reference
 
+COMPILED_LOOP = False  # small kernels of their own only: run while another worker compiles the loop (conftest)
+
 
 def _check(ref):
     h = 1e-4

@@ -7,6 +7,8 @@ from numpy.testing import assert_allclose
 
 from vtolftc.model import rotation as rot
 
+COMPILED_LOOP = False  # small kernels of their own only: run while another worker compiles the loop (conftest)
+
 
 def test_rotation_is_orthonormal_with_unit_determinant(rng):
     for _ in range(50):

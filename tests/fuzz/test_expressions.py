@@ -15,6 +15,8 @@ from vtolftc.base.expressions import evaluate_terms
 from vtolftc.errors import ConfigError
 from vtolftc.model.signals import SignalBank, parse_terms
 
+COMPILED_LOOP = False  # small kernels of their own only: run while another worker compiles the loop (conftest)
+
 NS = {"sin": math.sin, "cos": math.cos, "exp": math.exp, "pi": math.pi, "e": math.e, "__builtins__": {}}
 
 

@@ -9,7 +9,7 @@ import pytest
 from vtolftc import load_scenario
 from vtolftc.studies import conditions as cond
 
-COMPILED_LOOP = False  # small kernels of their own only: run while another worker compiles the loop (conftest)
+COMPILED_LOOP = False  # no simulation loop (the step API, compiled here if need be): run while another worker compiles the loop (conftest)
 
 HOVER = ["reference.kind='hover'", "reference.position=[0,0,5]", "initial.position=[0,0,5]", "sim.t_final=10"]
 

@@ -348,6 +348,20 @@ def test_every_key_vtolftc_keys_lists_is_settable(capsys):
         load_scenario("quad-rotor-fault", ["faults.rotor_index=4"])
 
 
+def test_rotor_index_refuses_to_move_a_healthy_rotor_one_onto_another_rotors_fault():
+    """hexa-rotor-loss loses rotor 2: faults.rotor_index = 3 would swap rotor 1's healthy entries with rotor 4's, and a
+    campaign varying it would fly rotor 2's loss in every run; refused, naming the rotor that has the fault. Where
+    no rotor has a fault, or rotor 1 has it, the index moves as before."""
+    with pytest.raises(ConfigError) as e:
+        load_scenario("hexa-rotor-loss", ["faults.rotor_index=3"])
+    assert e.value.field == "faults.rotor_index" and "rotor 1 has none (rotor 2 has)" in str(e.value)
+    assert load_scenario("hexa-rotor-loss", ["faults.rotor_index=0"]).faults.rotor_mode[1] == "lost"
+    lost_first = ["faults.rotor_mode=['lost','ok','ok','ok','ok','ok']", "faults.rotor_index=3"]
+    assert load_scenario("hexa-rotor-loss", lost_first).faults.rotor_mode == ("ok", "ok", "ok", "lost", "ok", "ok")
+    healthy = ["faults.rotor_mode=[]", "faults.rotor_eps=[0,0,0,0,0,0]", "faults.rotor_index=3"]
+    assert set(load_scenario("hexa-rotor-loss", healthy).faults.rotor_mode) == {"ok"}
+
+
 @pytest.mark.parametrize(
     "args, words",
     [

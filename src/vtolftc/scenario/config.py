@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from ..base import records as L
+from ..base.expressions import parse_terms
 from ..errors import ConfigError, ConfigTypeError, ScenarioNotFound, ScenarioWarning
 from .sections import (  # noqa: F401 - the sections are importable from here, as before
     GENERAL_CONTROLLER_KEYS,
@@ -310,7 +311,8 @@ ROTOR_INDEX = "faults.rotor_index"
 ROTOR_INDEX_DOC = (
     "the rotor (0 to n - 1, n the vehicle's rotors) that gets the rotor faults written for rotor 1 "
     "(faults.rotor_eps[0], rotor_bias[0], rotor_mode[0], rotor_stuck_value[0], rotor_onset[0]), which swap "
-    "with that rotor's entries, after every other key is set (--set, or a campaign's [campaign.vary])"
+    "with that rotor's entries, after every other key is set (--set, or a campaign's [campaign.vary]); refused "
+    "where rotor 1 has no fault and another rotor has one"
 )
 ROTOR_KEYS = ("rotor_eps", "rotor_bias", "rotor_mode", "rotor_stuck_value", "rotor_onset")
 
@@ -323,10 +325,39 @@ def rotor_index(key: str, value: Any) -> int:
     return int(value)
 
 
+def _writes_a_fault(faults: dict, i: int) -> bool:
+    """Whether the raw [faults] table writes a fault for rotor ``i`` (0-based): a loss of efficiency, a bias, or a
+    mode other than 'ok'. A value that does not read counts (its own check names it)."""
+    for key in ("rotor_eps", "rotor_bias", "rotor_mode"):
+        vec = faults.get(key)
+        if not isinstance(vec, (list, tuple)) or i >= len(vec):
+            continue
+        if key == "rotor_mode":
+            if vec[i] != "ok":
+                return True
+            continue
+        try:
+            if parse_terms(vec[i], f"faults.{key}[{i}]"):
+                return True
+        except ConfigError:
+            return True
+    return False
+
+
 def move_rotor_faults(raw: dict, j: int) -> dict:
-    """A copy of ``raw`` whose rotor faults written for rotor 1 have swapped with rotor ``j``'s."""
+    """A copy of ``raw`` whose rotor faults written for rotor 1 have swapped with rotor ``j``'s. Refused where rotor
+    1 has none and another rotor has one: the move would take a healthy rotor's entries there (or that fault to
+    rotor 1), and a campaign varying the index would fly the same rotor's fault in every run."""
     out = dict(raw)
     faults = dict(out.get("faults", {}))
+    if j != 0 and not _writes_a_fault(faults, 0):
+        faulted = [i + 1 for i in range(1, L.MAX_ROTORS) if _writes_a_fault(faults, i)]
+        if faulted:
+            raise ConfigError(
+                ROTOR_INDEX, j, f"a rotor to move rotor 1's faults to, and rotor 1 has none (rotor {faulted[0]} has): "
+                "write the fault for rotor 1 (faults.rotor_eps[0], rotor_bias[0], rotor_mode[0]) and let "
+                f"{ROTOR_INDEX} move it",
+            )
     for key in ROTOR_KEYS:
         if key not in faults:  # at its default: nothing on any rotor, nothing to move
             continue

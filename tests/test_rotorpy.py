@@ -17,6 +17,7 @@ from rotorpy.vehicles.multirotor import Multirotor  # noqa: E402
 
 from vtolftc.integrations.rotorpy import RotorPyController, scenario_overrides  # noqa: E402
 
+COMPILED_LOOP = False  # the step API only (RotorPyController): run while another worker compiles the loop (conftest)
 RATE = 500
 # RotorPy integrates each of its steps with solve_ivp, which by default guesses a first step at every call: after
 # a fault, 2-5 RK45 steps per 2 ms step (14-32 evaluations of the dynamics). Its period as the first step is one

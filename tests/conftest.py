@@ -60,11 +60,12 @@ def _once(shared, function, compile_it):
 
 # The order the files are handed out in (pytest-xdist's --dist loadfile gives them to the workers in collection
 # order, with --no-loadscope-reorder in pyproject's addopts; by default it orders them by their number of tests).
-# On an empty cache the first worker spends about a minute compiling the loop in test_cli; the next files need no
-# compiled loop (``COMPILED_LOOP = False``: 70-75 s of tests) and keep the other worker busy meanwhile, rather than
-# waiting on the lock or compiling the same functions a second time. Then the longest files (measured 2026-12-24,
-# warm cache: rotorpy 100-140 s (75 s since its flights start solve_ivp from the period), cli 63 s, flight_twin
-# 51 s, own_controller 31 s, flight 27 s, campaign 25 s of the suite's 550 s of tests), so that the short ones fill in behind them, not after them.
+# On an empty cache the first worker spends 100-120 s compiling the loop in test_cli; the next files need no
+# compiled loop (``COMPILED_LOOP = False``: the mutation check, the new-law copy, the docs, the house, and small
+# files, 70-75 s of tests, then test_rotorpy's 75 s, which steps the law through the step API only) and keep the
+# other worker busy meanwhile, rather than waiting on the lock or compiling the same functions a second time. Then
+# the longest files (measured 2026-12-24, warm cache: cli 63 s, flight_twin 51 s, own_controller 31 s, flight 27 s,
+# campaign 25 s of the suite's 8.3 minutes of CPU), so that the short ones fill in behind them, not after them.
 LONGEST_FIRST = (
     "test_cli.py",
     "test_mutations.py",  # its subprocesses run with the JIT off

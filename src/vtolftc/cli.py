@@ -219,6 +219,11 @@ class StopFlag:
         return EXIT_SIGNAL_BASE + int(self.signum or signal.SIGINT)
 
 
+def _at_terminal(stream) -> bool:
+    """Whether ``stream`` is a terminal (False for one that cannot say, such as a test's StringIO)."""
+    return bool(getattr(stream, "isatty", lambda: False)())
+
+
 def _compiling(frame) -> bool:
     """Whether ``frame`` is inside numba compiling (or loading) a function for a call."""
     while frame is not None:
@@ -251,7 +256,7 @@ class TerminalProgress:
         global _COMPILE_SAID
         self.label = label
         self.stream = stream or sys.stderr
-        self.enabled = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.enabled = _at_terminal(self.stream)
         self.after = after
         self.t0 = time.perf_counter()
         self.last = 0.0
@@ -415,7 +420,7 @@ def _say_if_compiling_the_step() -> None:
     silent all that time. Not when stderr is not a terminal: scripts and tests read stderr."""
     from ._jit import is_compiled
 
-    if not is_compiled("sim.stepping._controller_step") and getattr(sys.stderr, "isatty", lambda: False)():
+    if not is_compiled("sim.stepping._controller_step") and _at_terminal(sys.stderr):
         print(f"vtolftc: compiling the controllers' step for this version (once; about a minute on two cores; {_kept()})",
               file=sys.stderr)  # fmt: skip
 
@@ -497,7 +502,7 @@ class CampaignProgress:
 
     def __init__(self, stream=None):
         self.stream = stream or sys.stderr
-        self.enabled = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.enabled = _at_terminal(self.stream)
         self.failures = 0
         self.shown = False
 
@@ -774,8 +779,8 @@ def _run_handler(handler, args) -> int:
         print(f"vtolftc: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
-        at_terminal = getattr(sys.stderr, "isatty", lambda: False)()  # a new line after the ^C or a progress line
-        print(("\n" if at_terminal else "") + "vtolftc: interrupted", file=sys.stderr)
+        newline = "\n" if _at_terminal(sys.stderr) else ""  # after the ^C or a progress line
+        print(newline + "vtolftc: interrupted", file=sys.stderr)
         return stop.exit_code()
     except BrokenPipeError:  # the reader of our output went away (`vtolftc keys | head`): nothing to say
         import os

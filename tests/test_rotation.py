@@ -82,3 +82,16 @@ def test_kernels_index_records_by_name_only():
             if raw.search(code) and "``" not in line:
                 hits.append(f"{path.name}:{n}: {line.strip()}")
     assert hits == []
+
+
+def test_wrap_angle_is_pythons_modulo_to_the_bit(rng):
+    """The compiled wrap skips the modulo for angles in range: the same bits as (a + pi) % 2 pi - pi
+    everywhere, in range, at its edges and far outside it."""
+    edges = [0.0, -0.0, math.pi, -math.pi, math.nextafter(math.pi, 0.0), math.nextafter(-math.pi, -4.0),
+             2 * math.pi, -2 * math.pi, 3 * math.pi, 1e-300, -1e-300, 5e-324, 1e17, -1e17, math.inf, -math.inf, math.nan]
+    for a in [*edges, *rng.uniform(-4.0, 4.0, 400), *rng.uniform(-1e4, 1e4, 100)]:
+        a = float(a)
+        want = (a + math.pi) % (2.0 * math.pi) - math.pi
+        got = rot.wrap_angle(a)
+        assert np.float64(got).tobytes() == np.float64(want).tobytes(), (a, got, want)
+        assert math.isnan(got) or -math.pi <= got <= math.pi, (a, got)  # pi: rounding, for a just below -pi

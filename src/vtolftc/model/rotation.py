@@ -140,10 +140,21 @@ def theta_inverse(phi: float, theta: float, out: np.ndarray) -> None:
     out[2, 2] = cf / ct
 
 
+_TWO_PI = 2.0 * math.pi
+
+
 @leaf
 def wrap_angle(a: float) -> float:
-    """Angle wrapped to [-pi, pi)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
+    """Angle wrapped to [-pi, pi]: (a + pi) mod 2 pi - pi, with Python's float modulo (pi only by rounding,
+    for an angle just below -pi).
+
+    An angle already in range skips the modulo, which numba compiles to a call of the C library's
+    ``fmod`` (1.5 % of a quad-rotor-fault run's time, two calls a control step): for 0 < x < 2 pi,
+    x mod 2 pi is x itself, so the result is the same to the bit either way."""
+    x = a + math.pi
+    if 0.0 < x < _TWO_PI:
+        return x - math.pi
+    return x % _TWO_PI - math.pi
 
 
 # --- allocating helpers for tests and the Python shell -------------------------------

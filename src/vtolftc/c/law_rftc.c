@@ -16,6 +16,7 @@
 #define VT_RFTC_ETA_FLOOR VT_R(1e-300)  /* vtolftc.control.rftc.ETA_FLOOR */
 #endif
 #define VT_RFTC_SQRT3 VT_R(1.7320508075688772)  /* vtolftc.control.rftc.SQRT3 */
+#define VT_ROTATION_TWO_PI VT_R(6.283185307179586)  /* vtolftc.model.rotation._TWO_PI */
 
 /* vtolftc.control.rftc.position_loop
  *
@@ -126,10 +127,20 @@ static void vt_attitude_command(vt_real u_c0, vt_real u_c1, vt_real u_c2, vt_rea
 
 /* vtolftc.model.rotation.wrap_angle
  *
- * Angle wrapped to [-pi, pi).
+ * Angle wrapped to [-pi, pi]: (a + pi) mod 2 pi - pi, with Python's float modulo (pi only by rounding,
+ * for an angle just below -pi).
+ *
+ * An angle already in range skips the modulo, which numba compiles to a call of the C library's
+ * ``fmod`` (1.5 % of a quad-rotor-fault run's time, two calls a control step): for 0 < x < 2 pi,
+ * x mod 2 pi is x itself, so the result is the same to the bit either way.
  */
 static vt_real vt_wrap_angle(vt_real a) {
-    return vt_mod(a + VT_R(3.141592653589793), VT_R(2.0) * VT_R(3.141592653589793)) - VT_R(3.141592653589793);
+    vt_real x;
+    x = a + VT_R(3.141592653589793);
+    if ((VT_R(0.0) < x) && (x < VT_ROTATION_TWO_PI)) {
+        return x - VT_R(3.141592653589793);
+    }
+    return vt_mod(x, VT_ROTATION_TWO_PI) - VT_R(3.141592653589793);
 }
 
 /* vtolftc.control.rftc._filter_rate

@@ -65,6 +65,62 @@ def test_a_tilted_rotor_puts_its_thrust_and_its_lever_on_the_right_rows():
     assert_allclose(airframe.lateral_force_at_hover(v)[1], 1.535 * 9.8 / (3 + math.cos(tilt)) * math.sin(tilt))
 
 
+
+def _cant(preset, deg, spec=()):
+    """Each rotor of ``preset`` (with ``spec``) tilted by ``deg`` about its arm, towards its own drag torque
+    (a yaw cant)."""
+    v = load_scenario(preset, list(spec)).vehicle
+    r, s, d = airframe.positions(v), airframe.spins(v), math.radians(deg)
+    axes = []
+    for j in range(v.n_rotors):
+        a = math.atan2(r[j, 1], r[j, 0])
+        axes.append([-s[j] * math.sin(d) * math.sin(a), s[j] * math.sin(d) * math.cos(a), math.cos(d)])
+    return ["vehicle.rotor_axes=" + json.dumps(axes)]
+
+
+def test_tilted_rotors_push_the_body_along_their_axes_where_the_rotor_stage_makes_the_thrusts(rng):
+    from vtolftc.model.dynamics import plant_derivative
+    from vtolftc.model.rotation import quat_rotation_of
+
+    scn = load_scenario("hexa-fault", _cant("hexa-fault", 10.0))
+    veh = pack_vehicle(scn.vehicle, scn.actuators)
+    nv = airframe.axes(scn.vehicle)
+    m, g = scn.vehicle.mass, scn.vehicle.gravity
+    for _ in range(20):  # (5) with R [f_x, f_y, T]: the force sum_j f_j n_j, rotated, by hand
+        x = np.zeros(L.N_X)
+        q = rng.normal(size=4)
+        x[L.X_Q : L.X_Q + 4] = q / np.linalg.norm(q)
+        f = np.zeros(L.MAX_ROTORS)
+        f[:6] = rng.uniform(0.0, 6.0, 6)
+        d_f = rng.normal(size=3)
+        out = np.empty(L.N_X)
+        plant_derivative(x, f[:6] @ nv[:, 2], np.zeros(3), f, d_f, np.zeros(3), veh, np.empty((3, 3)), out)
+        want = (quat_rotation_of(x[L.X_Q : L.X_Q + 4]) @ (nv.T @ f[:6]) + d_f) / m - [0.0, 0.0, g]
+        assert_allclose(out[L.X_V : L.X_V + 3], want, rtol=1e-12, atol=1e-12)
+    upright = pack_vehicle(load_scenario("hexa-fault").vehicle, scn.actuators)
+    assert upright[L.VEH_LATERAL_ON] == 0.0 and veh[L.VEH_LATERAL_ON] == 1.0
+
+
+def test_a_canted_octocopter_that_loses_a_rotor_is_pushed_sideways_and_the_robust_law_holds_it():
+    # octo-x PNPNPNPN with a 10 deg yaw cant: the pushes cancel at hover (equal thrusts), not once rotor 1 is lost
+    spec = ["faults.rotor_mode=['lost', 'ok', 'ok', 'ok', 'ok', 'ok', 'ok', 'ok']"]
+    canted = load_scenario("octo-fault", [*spec, *_cant("octo-fault", 10.0, spec)])
+    assert_allclose(airframe.lateral_force_at_hover(canted.vehicle), 0.0, atol=1e-12)
+    upright = load_scenario("octo-fault", spec)
+    assert simulate(upright, "se3").metrics()["pos_err_rms_settled"] < 1e-3
+    assert simulate(canted, "se3").metrics()["pos_err_rms_settled"] > 0.02  # no integral action: held off by the push
+    rftc = simulate(canted, "rftc").metrics()
+    assert rftc["status"] == "completed" and rftc["pos_err_rms_settled"] < 0.01
+
+
+def test_tilted_rotors_without_a_rotor_stage_are_warned_of():
+    tilted = "vehicle.rotor_axes=" + json.dumps([[0.1, 0.0, 1.0]] * 6)
+    ideal = load_scenario("hexa-fault", [tilted, "actuators.model='ideal'"]).warnings()
+    assert any("rotor_axes" in w and "actuators.model = 'rotors'" in w for w in ideal)
+    assert not any("rotor_axes" in w for w in load_scenario("hexa-fault", [tilted]).warnings())
+    upright = "vehicle.rotor_axes=" + json.dumps([[0.0, 0.0, 1.0]] * 6)  # axes given, none tilted
+    assert not any("rotor_axes" in w for w in load_scenario("hexa-fault", [upright, "actuators.model='ideal'"]).warnings())
+
 # ---- per-rotor keys -------------------------------------------------------------------------------
 
 

@@ -211,6 +211,19 @@ def mix_matrix(f, veh, out):
 
 
 @leaf
+def lateral_push(f, veh):
+    """The body-x/y force [N] of tilted rotors at the thrusts ``f``: sum_j f_j (n_j,x, n_j,y), from
+    ``veh[VEH_LATERAL]`` (vtolftc.model.airframe: it cancels only where the thrusts match the tilts)."""
+    n = int(veh[L.VEH_N_ROTORS])
+    fx = 0.0
+    fy = 0.0
+    for j in range(n):
+        fx += veh[L.VEH_LATERAL + j] * f[j]
+        fy += veh[L.VEH_LATERAL + MR + j] * f[j]
+    return fx, fy
+
+
+@leaf
 def mix_vehicle(f, veh, out):
     """The vehicle's mixer: (12) in closed form for the quadrotors of ``mix``, else ``mix_matrix``."""
     layout = int(veh[L.VEH_LAYOUT])

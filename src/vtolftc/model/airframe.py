@@ -12,8 +12,10 @@ along body z, so the effectiveness matrix B (4 x n) maps the rotor thrusts to
 
 With n_j = e3 (untilted rotors) this is the paper's (12) for the four rotors of "plus" and its
 "x" form (``vtolftc.model.actuators``). The body-x/y force of a tilted rotor, f_j (n_j,x, n_j,y),
-is not applied by the plant (5): it cancels in the symmetric cant patterns multirotors use, and
-``vtolftc check`` reports what it would be at hover.
+is outside B (the laws command thrust along body z and torque): the plant applies it where the
+rotor stage makes the thrusts (``vtolftc.model.dynamics.plant_derivative``), so the laws meet it
+as a disturbance. It cancels at hover in the symmetric cant patterns multirotors use, not once a
+rotor is lost; ``vtolftc check`` prints it at hover.
 
 Named layouts (``vehicle.layout``), D = ``vehicle.arm``:
 
@@ -121,7 +123,7 @@ def closed_form(vehicle) -> bool:
 
 
 def lateral_force_at_hover(vehicle) -> np.ndarray:
-    """The body-x/y force [N] tilted rotors would put on the body at equal thrusts lifting m g (not applied)."""
+    """The body-x/y force [N] tilted rotors put on the body at equal thrusts lifting m g."""
     nv = axes(vehicle)
     f = vehicle.mass * vehicle.gravity / nv[:, 2].sum()
     return f * nv[:, :2].sum(axis=0)

@@ -2,7 +2,8 @@
 
 The plant state is ``x = [p, v, q, omega]`` (13,), see ``vtolftc.base.records``: position and
 velocity in the earth frame (z up), the body-to-earth unit quaternion (scalar first) and the
-body rates. Thrust acts along body z. The disturbance force d_f is in the earth frame (5),
+body rates. Thrust acts along body z; tilted rotors (``vehicle.rotor_axes``) add their body-x/y
+push where the rotor stage makes their thrusts. The disturbance force d_f is in the earth frame (5),
 the disturbance torque d_tau in the body frame (7).
 
 The control (T_n, tau_n) is held over each control period; faults and disturbances are
@@ -15,7 +16,7 @@ import math
 
 from .._jit import leaf
 from ..base import records as L
-from .actuators import mix_vehicle, rotor_thrusts
+from .actuators import lateral_push, mix_vehicle, rotor_thrusts
 from .rotation import quat_to_rotation
 from .signals import eval_channels
 
@@ -32,6 +33,9 @@ def plant_derivative(x, thrust, tau, rotor, d_f, d_tau, veh, r_work, out):
     the body's rotational drag -(k1_i w_i + k2_i |w_i| w_i) per axis (``vehicle.rate_drag_*``) and
     the rotors' gyroscopic torque -w x h, h = sum_j g_j sqrt(f_j) their angular momentum at the
     thrusts ``rotor`` (MAX_ROTORS,) they produce (``vtolftc.model.airframe.gyro_vectors``).
+    Tilted rotors also push along body x and y: (5) takes R [f_x, f_y, T_bar], (f_x, f_y) =
+    sum_j f_j (n_j,x, n_j,y) at those thrusts (``actuators.lateral_push``; zero at hover for a symmetric
+    cant, not after a rotor is lost). The wrench-level faults (8)-(9) act on T_bar and tau only.
     """
     m = veh[L.VEH_MASS]
     g = veh[L.VEH_G]
@@ -40,9 +44,15 @@ def plant_derivative(x, thrust, tau, rotor, d_f, d_tau, veh, r_work, out):
     out[p] = x[v]
     out[p + 1] = x[v + 1]
     out[p + 2] = x[v + 2]
-    out[v] = (thrust * r_work[0, 2] + d_f[0]) / m
-    out[v + 1] = (thrust * r_work[1, 2] + d_f[1]) / m
-    out[v + 2] = (thrust * r_work[2, 2] + d_f[2]) / m - g
+    if veh[L.VEH_LATERAL_ON] != 0.0:  # tilted rotors: their body-x/y push, R [fx, fy, T]
+        fx, fy = lateral_push(rotor, veh)
+        out[v] = (fx * r_work[0, 0] + fy * r_work[0, 1] + thrust * r_work[0, 2] + d_f[0]) / m
+        out[v + 1] = (fx * r_work[1, 0] + fy * r_work[1, 1] + thrust * r_work[1, 2] + d_f[1]) / m
+        out[v + 2] = (fx * r_work[2, 0] + fy * r_work[2, 1] + thrust * r_work[2, 2] + d_f[2]) / m - g
+    else:
+        out[v] = (thrust * r_work[0, 2] + d_f[0]) / m
+        out[v + 1] = (thrust * r_work[1, 2] + d_f[1]) / m
+        out[v + 2] = (thrust * r_work[2, 2] + d_f[2]) / m - g
     qw, qx, qy, qz = x[q], x[q + 1], x[q + 2], x[q + 3]
     wx, wy, wz = x[w], x[w + 1], x[w + 2]
     out[q] = 0.5 * (-qx * wx - qy * wy - qz * wz)

@@ -92,7 +92,8 @@ class Vehicle(Section):
         hi=1.0,
         lo_open=False,
         hi_open=False,
-        doc="each rotor's thrust axis [x, y, z] in the body frame (normalised; [] = all +z): a tilt or cant",
+        doc="each rotor's thrust axis [x, y, z] in the body frame (normalised; [] = all +z): a tilt or cant; with the "
+        "rotor stage its body-x/y push acts on the plant",
     )
     anti_torque: float = _F(
         0.016,

@@ -144,6 +144,12 @@ def scenario_warnings(scn) -> list[str]:
                     "before then and meanwhile its baseline takes the loss in, so the rotor may never be named "
                     f"(docs/rotor-loss.md, Limits); set fdi.arm_time <= {t:g} if the start is calm"
                 )
+    v = scn.vehicle
+    if v.rotor_axes and scn.actuators.model != "rotors" and any(a[0] != 0.0 or a[1] != 0.0 for a in v.rotor_axes):
+        out.append(
+            f"vehicle.rotor_axes tilts rotors, but actuators.model = {scn.actuators.model!r} applies the wrench without "
+            "rotor thrusts, so their body-x/y push is not simulated; set actuators.model = 'rotors'"
+        )
     onset = f.first_onset()
     w0 = onset + scn.metrics.settle_time
     if onset < s.t_final and window_too_short(s.t_final - w0, (s.t_final - w0) / s.dt + 1):

@@ -60,6 +60,10 @@ def pack_vehicle(v, actuators=None, isolate: bool | None = None) -> np.ndarray:
         for i in range(3):
             veh[L.VEH_GYRO + i * L.MAX_ROTORS : L.VEH_GYRO + i * L.MAX_ROTORS + n] = g[:, i]
         veh[L.VEH_GYRO_ON] = 1.0 if v.rotor_inertia > 0.0 else 0.0
+        lateral = airframe.axes(v)[:, :2]  # a tilted rotor's body-x/y push: the rotor stage's thrusts make it
+        for i in range(2):
+            veh[L.VEH_LATERAL + i * L.MAX_ROTORS : L.VEH_LATERAL + i * L.MAX_ROTORS + n] = lateral[:, i]
+        veh[L.VEH_LATERAL_ON] = 1.0 if np.any(lateral != 0.0) else 0.0
         veh[L.VEH_ISOLATE] = 1.0 if (actuators.isolates(v) if isolate is None else isolate) else 0.0
         veh[L.VEH_ALLOC_W : L.VEH_ALLOC_W + 4] = actuators.allocation_weights
         # each component's scale: what the rotors make of it with every one at f_max in its favour

@@ -497,7 +497,8 @@ def plant_step(
         thrust: thrust along body z [N]; torque: body torque (3,) [N m]; both as the body receives
             them (apply faults before, if any).
         vehicle: mass, inertia, gravity and rotational drag (the default vehicle of vtolftc if None); the
-            rotors' gyroscopic torque is not applied here (it needs rotor thrusts: ``simulate``).
+            rotors' gyroscopic torque and a tilted rotor's body-x/y push are not applied here (they need
+            rotor thrusts: ``simulate``).
         disturbance_force: d_f, earth frame [N]; disturbance_torque: d_tau, body frame [N m].
     Returns the new state; the quaternion is renormalised, as in the simulator.
     """

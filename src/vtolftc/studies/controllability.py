@@ -137,8 +137,8 @@ def lines(scn, table: list[Loss]) -> list[str]:
     out = [head]
     if v.rotor_axes:
         fx, fy = airframe.lateral_force_at_hover(v)
-        out.append(f"  tilted rotors: a body-x/y force of [{fx:.4g}, {fy:.4g}] N at hover (equal thrusts), which the "
-                   "plant (5) does not apply")  # fmt: skip
+        out.append(f"  tilted rotors: a body-x/y force of [{fx:.4g}, {fy:.4g}] N at hover (equal thrusts); the plant "
+                   "applies it, the laws meet it as a disturbance")  # fmt: skip
     for c in table:
         what = "all rotors" if not c.lost else "rotor " + " and ".join(str(j) for j in c.lost) + " lost"
         out.append(f"  {what:<24} ACAI {c.acai:>9.4g}   without yaw {c.acai_no_yaw:>9.4g}   {c.verdict}")

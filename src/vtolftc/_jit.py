@@ -190,5 +190,8 @@ kernel = njit(cache=CACHE_FOLDER is not None, error_model="numpy", _nrt=False)
 # small kernels called several times a step: inlined into their callers at numba's IR level
 leaf = njit(cache=CACHE_FOLDER is not None, error_model="numpy", inline="always", _nrt=False)
 allocating = njit(cache=CACHE_FOLDER is not None, error_model="numpy")
+# the simulation loop: an allocating function that releases the GIL while it flies, so that runs in
+# threads fly on separate cores (``vtolftc.studies.flights``); it touches no Python object
+releasing = njit(cache=CACHE_FOLDER is not None, error_model="numpy", nogil=True)
 # small functions that make an array over a caller's memory (numba.carray, ``sim.addresses``), inlined
 allocating_leaf = njit(cache=CACHE_FOLDER is not None, error_model="numpy", inline="always")

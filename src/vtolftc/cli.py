@@ -55,6 +55,7 @@ def _controller_help() -> str:
     )
 
 
+RUNS_HELP = "runs flown at once (default: every core); each the same to the bit as flown alone"
 OVERWRITE_HELP = "replace another vtolftc command's outputs in --out (never files vtolftc did not write)"
 
 
@@ -136,6 +137,7 @@ def _parser() -> argparse.ArgumentParser:
     rp = sub.add_parser("reproduce", help="run Section V: figures 1-5, metrics, check, REPORT.md")
     rp.add_argument("--out", default="reproduce", help="output folder (default ./reproduce)")
     rp.add_argument("--overwrite", action="store_true", help=OVERWRITE_HELP)
+    rp.add_argument("--threads", type=int, default=None, help=RUNS_HELP)
 
     cp = sub.add_parser("compare", help="fly one scenario with several controllers; one table, overlay figures")
     cp.add_argument("scenario")
@@ -148,6 +150,7 @@ def _parser() -> argparse.ArgumentParser:
     cp.add_argument("--out", default=None, help="output folder (default runs/compare_SCENARIO)")
     cp.add_argument("--overwrite", action="store_true", help=OVERWRITE_HELP)
     cp.add_argument("--no-plots", action="store_true", help="skip the overlay figures")
+    cp.add_argument("--threads", type=int, default=None, help=RUNS_HELP)
 
     ca = sub.add_parser(
         "campaign",
@@ -545,8 +548,7 @@ def cmd_campaign(args, stop: StopFlag) -> int:
         return EXIT_OK
     if args.dir is not None:
         raise ConfigError("campaign", args.dir, "one spec (the folder goes in --out)")
-    if args.threads is not None and args.threads < 1:
-        raise ConfigError("--threads", args.threads, "a whole number >= 1")
+    _threads(args)
     check_keep_series(args.keep_series)  # before a Dask cluster starts or the folder is touched
     spec = load_spec(args.spec, args.set)
     try:
@@ -651,10 +653,20 @@ def cmd_report(args, stop: StopFlag) -> int:
     return EXIT_OK
 
 
+def _threads(args) -> int | None:
+    """``--threads``, checked: None (every core) or a whole number >= 1."""
+    from .errors import ConfigError
+
+    if args.threads is not None and args.threads < 1:
+        raise ConfigError("--threads", args.threads, "a whole number >= 1")
+    return args.threads
+
+
 def cmd_reproduce(args, stop: StopFlag) -> int:
     from .studies.reproduce import reproduce
 
-    outcome = reproduce(args.out, stop=stop, progress_factory=TerminalProgress, overwrite=args.overwrite)
+    outcome = reproduce(args.out, stop=stop, progress_factory=TerminalProgress, overwrite=args.overwrite,
+                        threads=_threads(args))  # fmt: skip
     if outcome.interrupted:
         return stop.exit_code()
     return EXIT_OK if not outcome.unexpected else EXIT_ENDED_EARLY
@@ -664,13 +676,14 @@ def cmd_compare(args, stop: StopFlag) -> int:
     from .scenario.config import load_scenario
     from .studies.compare import compare
 
+    threads = _threads(args)
     scn = load_scenario(args.scenario, args.set)
     from .control.python_spec import split_names
 
     names = split_names(args.controllers)
     out = Path(args.out) if args.out else Path("runs") / f"compare_{folder_name(scn.name)}"
     outcome = compare(scn, names, out, stop=stop, progress_factory=TerminalProgress, overwrite=args.overwrite,
-                      plots=not args.no_plots)  # fmt: skip
+                      plots=not args.no_plots, threads=threads)  # fmt: skip
     print(outcome.table, end="")
     if outcome.interrupted:
         return stop.exit_code()

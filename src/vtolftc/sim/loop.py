@@ -23,7 +23,7 @@ from numba import types as nb
 from numba.core import errors as nb_errors
 from numba.extending import intrinsic
 
-from .._jit import CACHE_FOLDER, allocating, kernel, leaf
+from .._jit import CACHE_FOLDER, allocating, kernel, leaf, releasing
 from ..base import records as L
 from ..control.registry import allocated, control_step
 from ..errors import ConfigError, ConfigTypeError
@@ -532,7 +532,7 @@ def _make_scratch_impl():
 make_scratch = allocating(_make_scratch_impl)
 SCRATCH_USER_BUF = 7  # user_buf's place in make_scratch's tuple (``_steps_impl`` unpacks it there)
 _steps = kernel(_steps_impl)
-run_loop = allocating(_run_loop_impl)
+run_loop = releasing(_run_loop_impl)  # without the GIL: runs in threads fly at once
 run_steps = _steps  # the steps on a caller's scratch (``make_scratch``, one per run): one call per control period,
 # nothing allocated; a segment that starts where the last one on the same scratch ended reuses its signals at t
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from .._jit import is_compiled
 from ..base.outputs import OutputFolder, folder_name, write_text, writer
 from ..control import python_spec
 from ..control.registry import spec as controller_spec
@@ -20,6 +21,7 @@ from ..sim.callback import check_protocol, controller_name, is_import_path, load
 from ..sim.metric_defs import METRICS, window_text
 from ..sim.result import SimulationResult
 from ..sim.run import simulate
+from .flights import cores, fly_each
 
 TABLE_KEYS = (
     "status",
@@ -134,6 +136,7 @@ def compare(
     progress_factory=None,
     overwrite: bool = False,
     plots: bool = True,
+    threads: int | None = None,
 ) -> CompareOutcome:
     """Fly ``scenario`` with each of ``controllers`` and write their runs, the ranking, the table and
     the figures.
@@ -142,7 +145,9 @@ def compare(
     ``module:factory(...)`` (``sim.callback``); each run's folder is ``out_dir/<name>`` as
     ``io.outputs.folder_name`` writes it (``:`` as ``_``). ``out_dir`` holding another command's
     outputs is refused unless ``overwrite``. Interrupted, COMPARE.md is written for the runs done
-    and says that it was. ``plots=False``: no overlay figures (COMPARE.md says so)."""
+    and says that it was. ``plots=False``: no overlay figures (COMPARE.md says so). ``threads``: runs
+    flown at once (default: every core; ``vtolftc.studies.flights``), each the same to the bit as
+    alone; a loop not compiled yet is compiled by the first run, flown alone."""
     flown: dict[str, tuple] = {}  # name -> (controller, the text that makes a Python one)
     for c in controllers:  # an unknown name or a controller that does not load is refused before anything is written
         if not isinstance(c, str):
@@ -162,22 +167,36 @@ def compare(
     runs: dict[str, SimulationResult] = {}
     interrupted = False
     with OutputFolder(out, "--out", identity=writer("compare", scenario.name, flown), overwrite=overwrite):
-        for i, name in enumerate(flown, 1):
-            progress(f"[{i}/{len(flown)}] {scenario.name} with {name} ...")
-            bar = progress_factory(f"[{i}/{len(flown)}] {name}") if progress_factory else None
-            controller, text = flown[name]
-            try:
-                r = simulate(scenario, controller, stop=stop, progress=bar, controller_spec=text)
-            finally:
-                if bar is not None:
-                    bar.done()
-            r.save(out / folder_name(name))
-            runs[name] = r
-            progress(f"      {r.status.label} at t = {r.t_end:.4g} s"
-                     + (f": {r.controller_error}" if r.controller_error else ""))  # fmt: skip
-            if r.status.label == "interrupted":
-                interrupted = True
+        names = list(flown)
+        label = [f"[{i}/{len(names)}]" for i in range(1, len(names) + 1)]
+
+        def started(_, i):
+            progress(f"{label[i]} {scenario.name} with {names[i]} ...")
+
+        def flier(alone: bool):
+            def fly(i):
+                bar = progress_factory(f"{label[i]} {names[i]}") if alone and progress_factory else None
+                controller, text = flown[names[i]]
+                try:
+                    return simulate(scenario, controller, stop=stop, progress=bar, controller_spec=text)
+                finally:
+                    if bar is not None:
+                        bar.done()
+
+            return fly
+
+        first = 0 if is_compiled() else 1  # the loop's compile, by the first run alone (its progress says so)
+        done: dict[int, SimulationResult] = {}
+        for todo, width in ((range(first), 1), (range(first, len(names)), cores() if threads is None else threads)):
+            for _, i, r in fly_each(list(todo), flier(width == 1), width, stop, started):
+                r.save(out / folder_name(names[i]))
+                done[i] = r
+                progress(f"      {label[i]} {r.status.label} at t = {r.t_end:.4g} s"
+                         + (f": {r.controller_error}" if r.controller_error else ""))  # fmt: skip
+                interrupted = interrupted or r.status.label == "interrupted"
+            if interrupted:
                 break
+        runs = {names[i]: done[i] for i in sorted(done)}  # in the order asked, whichever ended first
         _write_compare(scenario, runs, list(flown), out, interrupted, plots)
     return CompareOutcome(runs, table(runs), interrupted)
 

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._jit import is_compiled
 from ..base.outputs import OutputFolder, write_text, writer
 from ..base.windows import TAIL_S
 from ..io import plots
@@ -23,6 +24,7 @@ from ..scenario.config import load_scenario
 from ..sim.result import SimulationResult
 from ..sim.run import simulate
 from . import conditions
+from .flights import cores, fly_each
 
 CONVERGED_POS = 0.05  # m: what "converged" means in the report
 CONVERGED_YAW = 0.02  # rad
@@ -97,46 +99,64 @@ class ReproduceOutcome:
 
 
 def reproduce(
-    out_dir: str | Path, progress=print, stop=None, progress_factory=None, overwrite: bool = False
+    out_dir: str | Path, progress=print, stop=None, progress_factory=None, overwrite: bool = False,
+    threads: int | None = None,
 ) -> ReproduceOutcome:
     """Run Section V and the practical presets into ``out_dir`` and write REPORT.md there.
 
     ``out_dir`` is checked, locked and cleaned of a previous reproduce's files before the first
     run (``vtolftc.base.outputs.OutputFolder``; a folder with files vtolftc did not write is refused).
-    ``stop`` (a callable) ends the current run as ``interrupted`` and skips the rest: the runs
-    done so far are kept, no REPORT.md is written. ``progress_factory(label)`` may give each run
-    a ``progress(t, t_final)`` callback.
+    ``stop`` (a callable) ends the runs flying as ``interrupted`` and starts no other: the runs
+    done so far are kept, no REPORT.md is written. ``threads``: runs flown at once (default: every
+    core this process may use; ``vtolftc.studies.flights``), each the same to the bit as alone; a
+    loop not compiled yet is compiled by the first run, flown alone. ``progress_factory(label)`` may
+    give a run flown alone a ``progress(t, t_final)`` callback.
     """
     out = Path(out_dir)
     with OutputFolder(out, "--out", identity=writer("reproduce"), overwrite=overwrite):
-        return _reproduce(out, progress, stop, progress_factory)
+        return _reproduce(out, progress, stop, progress_factory, cores() if threads is None else threads)
 
 
-def _reproduce(out: Path, progress, stop, progress_factory) -> ReproduceOutcome:
+def _reproduce(out: Path, progress, stop, progress_factory, threads: int) -> ReproduceOutcome:
     jobs = report_runs()
+    scns = [load_scenario(job.scenario, list(job.overrides)) for job in jobs]
     runs: dict[str, SimulationResult] = {}
-    unexpected = []
-    for i, job in enumerate(jobs, 1):
-        scn = load_scenario(job.scenario, list(job.overrides))
-        t0 = time.perf_counter()
-        progress(
-            f"[{i}/{len(jobs)}] {scn.name} with {job.controller}: {round(scn.sim.t_final / scn.sim.dt):,} steps ..."
-        )
-        bar = progress_factory(f"[{i}/{len(jobs)}] {job.key}") if progress_factory else None
-        try:
-            r = simulate(scn, controller=job.controller, stop=stop, progress=bar)
-        finally:
-            if bar is not None:
-                bar.done()
-        r.save(out / job.key)
-        runs[job.key] = r
-        progress(f"      {r.status.label} at t = {r.t_end:.3f} s in {time.perf_counter() - t0:.1f} s")
-        if r.status.label == "interrupted":
+    unexpected: dict[int, str] = {}
+    label = [f"[{i}/{len(jobs)}]" for i in range(1, len(jobs) + 1)]
+
+    def started(_, i):
+        scn = scns[i]
+        progress(f"{label[i]} {scn.name} with {jobs[i].controller}: {round(scn.sim.t_final / scn.sim.dt):,} steps ...")
+
+    def flier(alone: bool):
+        def fly(i):
+            bar = progress_factory(f"{label[i]} {jobs[i].key}") if alone and progress_factory else None
+            t0 = time.perf_counter()
+            try:
+                r = simulate(scns[i], controller=jobs[i].controller, stop=stop, progress=bar)
+            finally:
+                if bar is not None:
+                    bar.done()
+            return r, time.perf_counter() - t0
+
+        return fly
+
+    first = 0 if is_compiled() else 1  # the loop's compile, by the first run alone (its progress says so)
+    interrupted = False
+    for todo, width in ((range(first), 1), (range(first, len(jobs)), threads)):
+        for _, i, (r, seconds) in fly_each(list(todo), flier(width == 1), width, stop, started):
+            job = jobs[i]
+            r.save(out / job.key)
+            runs[job.key] = r
+            progress(f"      {label[i]} {r.status.label} at t = {r.t_end:.3f} s in {seconds:.1f} s")
+            interrupted = interrupted or r.status.label == "interrupted"
+            if job.expect is not None and r.status.label not in (job.expect, "interrupted"):
+                unexpected[i] = f"{job.key}: expected {job.expect}, got {r.status.label} at t = {r.t_end:.4g} s"
+                progress(f"      UNEXPECTED: {unexpected[i]}")
+        if interrupted:
             progress(f"interrupted: {len(runs)} of {len(jobs)} runs written to {out}; REPORT.md not written")
-            return ReproduceOutcome(None, True, tuple(unexpected))
-        if job.expect is not None and r.status.label != job.expect:
-            unexpected.append(f"{job.key}: expected {job.expect}, got {r.status.label} at t = {r.t_end:.4g} s")
-            progress(f"      UNEXPECTED: {unexpected[-1]}")
+            return ReproduceOutcome(None, True, tuple(unexpected[i] for i in sorted(unexpected)))
+    unexpected = [unexpected[i] for i in sorted(unexpected)]
 
     progress("figures ...")
     ra, rb, rbb = runs["paper-a_rftc"], runs["paper-b_rftc"], runs["paper-b_baseline"]

@@ -10,7 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from .._jit import is_compiled
 from ..base.outputs import OutputFolder, folder_name, write_text, writer
 from ..control import python_spec
 from ..control.registry import spec as controller_spec
@@ -21,7 +20,7 @@ from ..sim.callback import check_protocol, controller_name, is_import_path, load
 from ..sim.metric_defs import METRICS, window_text
 from ..sim.result import SimulationResult
 from ..sim.run import simulate
-from .flights import cores, fly_each
+from .flights import fly_runs
 
 TABLE_KEYS = (
     "status",
@@ -170,32 +169,22 @@ def compare(
         names = list(flown)
         label = [f"[{i}/{len(names)}]" for i in range(1, len(names) + 1)]
 
-        def started(_, i):
-            progress(f"{label[i]} {scenario.name} with {names[i]} ...")
+        def fly(i, bar):
+            controller, text = flown[names[i]]
+            return simulate(scenario, controller, stop=stop, progress=bar, controller_spec=text)
 
-        def flier(alone: bool):
-            def fly(i):
-                bar = progress_factory(f"{label[i]} {names[i]}") if alone and progress_factory else None
-                controller, text = flown[names[i]]
-                try:
-                    return simulate(scenario, controller, stop=stop, progress=bar, controller_spec=text)
-                finally:
-                    if bar is not None:
-                        bar.done()
+        def bar(i):
+            return progress_factory(f"{label[i]} {names[i]}")
 
-            return fly
-
-        first = 0 if is_compiled() else 1  # the loop's compile, by the first run alone (its progress says so)
         done: dict[int, SimulationResult] = {}
-        for todo, width in ((range(first), 1), (range(first, len(names)), cores() if threads is None else threads)):
-            for _, i, r in fly_each(list(todo), flier(width == 1), width, stop, started):
-                r.save(out / folder_name(names[i]))
-                done[i] = r
-                progress(f"      {label[i]} {r.status.label} at t = {r.t_end:.4g} s"
-                         + (f": {r.controller_error}" if r.controller_error else ""))  # fmt: skip
-                interrupted = interrupted or r.status.label == "interrupted"
-            if interrupted:
-                break
+        for i, r in fly_runs(len(names), fly, threads, stop,
+                             started=lambda i: progress(f"{label[i]} {scenario.name} with {names[i]} ..."),
+                             bar=None if progress_factory is None else bar):  # fmt: skip
+            r.save(out / folder_name(names[i]))
+            done[i] = r
+            progress(f"      {label[i]} {r.status.label} at t = {r.t_end:.4g} s"
+                     + (f": {r.controller_error}" if r.controller_error else ""))  # fmt: skip
+            interrupted = interrupted or r.status.label == "interrupted"
         runs = {names[i]: done[i] for i in sorted(done)}  # in the order asked, whichever ended first
         _write_compare(scenario, runs, list(flown), out, interrupted, plots)
     return CompareOutcome(runs, table(runs), interrupted)

@@ -1,12 +1,14 @@
 """Several runs at once, on threads: the compiled loop releases the GIL while it flies (``_jit.releasing``),
 so ``reproduce`` and ``compare`` fly their runs on every core the process may use, each run the same
-to the bit as flown alone (its arrays are its own; tested)."""
+to the bit as flown alone (its arrays are its own; tests/test_flights.py)."""
 
 from __future__ import annotations
 
 import os
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+
+from .._jit import is_compiled
 
 
 def cores() -> int:
@@ -55,3 +57,26 @@ def fly_each(jobs: Sequence, fly: Callable, threads: int, stop=None, started: Ca
                 i, job = flying.pop(future)
                 yield i, job, future.result()
                 begin()
+
+
+def fly_runs(count: int, fly: Callable, threads: int | None, stop=None, started=None, bar=None) -> Iterator:
+    """``(i, fly(i, progress))`` for runs 0 to ``count`` - 1 as each ends (``fly_each``): ``threads`` at
+    once (None: every core), after run 0 alone in the caller's thread where the loop is not compiled
+    yet (it compiles it; Ctrl-C then exits at once). ``started(i)`` as run i begins; ``progress`` is
+    ``bar(i)`` for a run flown alone (a terminal's progress line: one at a time), else None; its
+    ``done()`` is called when the run ends."""
+    width = cores() if threads is None else threads
+    first = min(count, 0 if is_compiled() else 1)
+    for todo, w in ((range(first), 1), (range(first, count), width)):
+        alone = min(w, len(todo)) <= 1
+
+        def one(i, alone=alone):
+            progress = bar(i) if alone and bar is not None else None
+            try:
+                return fly(i, progress)
+            finally:
+                if progress is not None:
+                    progress.done()
+
+        for _, i, result in fly_each(list(todo), one, w, stop, None if started is None else lambda _, i: started(i)):
+            yield i, result

@@ -15,7 +15,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .._jit import is_compiled
 from ..base.outputs import OutputFolder, write_text, writer
 from ..base.windows import TAIL_S
 from ..io import plots
@@ -24,7 +23,7 @@ from ..scenario.config import load_scenario
 from ..sim.result import SimulationResult
 from ..sim.run import simulate
 from . import conditions
-from .flights import cores, fly_each
+from .flights import fly_runs
 
 CONVERGED_POS = 0.05  # m: what "converged" means in the report
 CONVERGED_YAW = 0.02  # rad
@@ -114,48 +113,41 @@ def reproduce(
     """
     out = Path(out_dir)
     with OutputFolder(out, "--out", identity=writer("reproduce"), overwrite=overwrite):
-        return _reproduce(out, progress, stop, progress_factory, cores() if threads is None else threads)
+        return _reproduce(out, progress, stop, progress_factory, threads)
 
 
-def _reproduce(out: Path, progress, stop, progress_factory, threads: int) -> ReproduceOutcome:
+def _reproduce(out: Path, progress, stop, progress_factory, threads: int | None) -> ReproduceOutcome:
     jobs = report_runs()
     scns = [load_scenario(job.scenario, list(job.overrides)) for job in jobs]
     runs: dict[str, SimulationResult] = {}
     unexpected: dict[int, str] = {}
     label = [f"[{i}/{len(jobs)}]" for i in range(1, len(jobs) + 1)]
 
-    def started(_, i):
+    def started(i):
         scn = scns[i]
         progress(f"{label[i]} {scn.name} with {jobs[i].controller}: {round(scn.sim.t_final / scn.sim.dt):,} steps ...")
 
-    def flier(alone: bool):
-        def fly(i):
-            bar = progress_factory(f"{label[i]} {jobs[i].key}") if alone and progress_factory else None
-            t0 = time.perf_counter()
-            try:
-                r = simulate(scns[i], controller=jobs[i].controller, stop=stop, progress=bar)
-            finally:
-                if bar is not None:
-                    bar.done()
-            return r, time.perf_counter() - t0
+    def fly(i, bar):
+        t0 = time.perf_counter()
+        return simulate(scns[i], controller=jobs[i].controller, stop=stop, progress=bar), time.perf_counter() - t0
 
-        return fly
+    def bar(i):
+        return progress_factory(f"{label[i]} {jobs[i].key}")
 
-    first = 0 if is_compiled() else 1  # the loop's compile, by the first run alone (its progress says so)
     interrupted = False
-    for todo, width in ((range(first), 1), (range(first, len(jobs)), threads)):
-        for _, i, (r, seconds) in fly_each(list(todo), flier(width == 1), width, stop, started):
-            job = jobs[i]
-            r.save(out / job.key)
-            runs[job.key] = r
-            progress(f"      {label[i]} {r.status.label} at t = {r.t_end:.3f} s in {seconds:.1f} s")
-            interrupted = interrupted or r.status.label == "interrupted"
-            if job.expect is not None and r.status.label not in (job.expect, "interrupted"):
-                unexpected[i] = f"{job.key}: expected {job.expect}, got {r.status.label} at t = {r.t_end:.4g} s"
-                progress(f"      UNEXPECTED: {unexpected[i]}")
-        if interrupted:
-            progress(f"interrupted: {len(runs)} of {len(jobs)} runs written to {out}; REPORT.md not written")
-            return ReproduceOutcome(None, True, tuple(unexpected[i] for i in sorted(unexpected)))
+    for i, (r, seconds) in fly_runs(len(jobs), fly, threads, stop, started,
+                                    bar=None if progress_factory is None else bar):  # fmt: skip
+        job = jobs[i]
+        r.save(out / job.key)
+        runs[job.key] = r
+        progress(f"      {label[i]} {r.status.label} at t = {r.t_end:.3f} s in {seconds:.1f} s")
+        interrupted = interrupted or r.status.label == "interrupted"
+        if job.expect is not None and r.status.label not in (job.expect, "interrupted"):
+            unexpected[i] = f"{job.key}: expected {job.expect}, got {r.status.label} at t = {r.t_end:.4g} s"
+            progress(f"      UNEXPECTED: {unexpected[i]}")
+    if interrupted:
+        progress(f"interrupted: {len(runs)} of {len(jobs)} runs written to {out}; REPORT.md not written")
+        return ReproduceOutcome(None, True, tuple(unexpected[i] for i in sorted(unexpected)))
     unexpected = [unexpected[i] for i in sorted(unexpected)]
 
     progress("figures ...")

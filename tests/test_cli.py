@@ -127,12 +127,13 @@ def test_malformed_toml_and_missing_file(tmp_path, capsys):
 
 
 def test_reproduce_writes_figures_report_and_metrics(tmp_path, capsys, monkeypatch):
-    """The main job end to end (about 60 s): Figs. 1-5, every run's metrics, check, REPORT.md. Its
+    """The main job end to end (about 45 s): Figs. 1-5, every run's metrics, check, REPORT.md. Its
     animation with 10 frames rather than 100 (a quarter of the job's time; test_animate checks the frames)."""
     from vtolftc.studies import reproduce
 
     monkeypatch.setattr(reproduce, "REPORT_GIF_FRAMES", 10)
-    assert main(["reproduce", "--out", str(tmp_path)]) == 0
+    # one run at a time: the suite's workers use every core already (runs on threads: test_flights.py)
+    assert main(["reproduce", "--out", str(tmp_path), "--threads", "1"]) == 0
     assert (tmp_path / "figures" / "fig10_quad_rotor_fault.gif").stat().st_size > 1000
     for stem in (
         "fig1_trajectory",

@@ -98,3 +98,27 @@ def test_a_compare_on_two_threads_is_the_compare_on_one_to_the_bit(tmp_path):
     assert [line for line in said if line.startswith("[")] == [f"[{i}/5] hexa-fault with {law} ..." for i, law in
                                                               enumerate(laws, 1)]  # fmt: skip
     assert sorted(line.split()[0] for line in said if not line.startswith("[")) == sorted(f"[{i}/5]" for i in range(1, 6))
+
+
+class _Hover:
+    """A Python controller: the hover thrust, no torque."""
+
+    name = "hover"
+
+    def __init__(self, scenario):
+        v = scenario.model_vehicle()
+        self.thrust = v.mass * v.gravity
+
+    def step(self, t, state, sp):
+        from vtolftc import Command
+
+        return Command.wrench(self.thrust, [0.0, 0.0, 0.0])
+
+
+def test_a_compare_with_a_python_controller_flies_one_run_at_a_time(tmp_path):
+    scn = load_scenario("airframe-fault", ["sim.t_final=2.0"])
+    said = []
+    out = compare(scn, ["rftc", _Hover(scn), "se3"], tmp_path, progress=said.append, plots=False, threads=2)
+    assert list(out.runs) == ["rftc", "hover", "se3"]
+    assert [line.split()[0] for line in said if "[" in line.split()[0]] == ["[1/3]", "[1/3]", "[2/3]", "[2/3]", "[3/3]",
+                                                                           "[3/3]"]  # fmt: skip

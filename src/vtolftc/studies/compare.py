@@ -146,7 +146,8 @@ def compare(
     outputs is refused unless ``overwrite``. Interrupted, COMPARE.md is written for the runs done
     and says that it was. ``plots=False``: no overlay figures (COMPARE.md says so). ``threads``: runs
     flown at once (default: every core; ``vtolftc.studies.flights``), each the same to the bit as
-    alone; a loop not compiled yet is compiled by the first run, flown alone."""
+    alone; a loop not compiled yet is compiled by the first run, flown alone; with a Python controller
+    among them, one at a time."""
     flown: dict[str, tuple] = {}  # name -> (controller, the text that makes a Python one)
     for c in controllers:  # an unknown name or a controller that does not load is refused before anything is written
         if not isinstance(c, str):
@@ -176,8 +177,12 @@ def compare(
         def bar(i):
             return progress_factory(f"{label[i]} {names[i]}")
 
+        # a Python controller is called back at every control step and needs the GIL each time: beside another
+        # run it waits for it (measured: airframe-fault, rftc, se3, pid and the docs' PDGravity 5.1 s alone, 8.2 s
+        # on two threads), so a compare with one flies one run at a time
+        width = 1 if any(not isinstance(c, str) for c, _ in flown.values()) else threads
         done: dict[int, SimulationResult] = {}
-        for i, r in fly_runs(len(names), fly, threads, stop,
+        for i, r in fly_runs(len(names), fly, width, stop,
                              started=lambda i: progress(f"{label[i]} {scenario.name} with {names[i]} ..."),
                              bar=None if progress_factory is None else bar):  # fmt: skip
             r.save(out / folder_name(names[i]))

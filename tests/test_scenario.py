@@ -101,6 +101,24 @@ def test_a_file_starts_from_its_base_and_overrides_key_by_key(tmp_path):
     assert scn.controller == paper.controller and scn.vehicle == paper.vehicle
 
 
+def test_a_file_without_its_own_name_is_named_after_its_file_not_its_base(tmp_path):
+    # it was named (and so foldered: runs/<name>_<controller>) as its base, and a run of the base
+    # replaced the user's run in that folder
+    y6 = tmp_path / "y6.toml"
+    y6.write_text('base = "hexa-fault"\n[vehicle]\nspin = "PNPNPN"\n[sim]\nt_final = 3.0\n')
+    scn = load_scenario(y6)
+    base = load_scenario("hexa-fault")
+    assert scn.name == "y6"
+    assert scn.description == f"{base.description} (y6 starts from hexa-fault and sets vehicle.spin, sim.t_final)"
+    bare = tmp_path / "bare.toml"
+    bare.write_text('base = "y6.toml"\n')
+    assert load_scenario(bare).name == "bare"
+    assert load_scenario(bare).description == f"{scn.description} (bare starts from y6.toml)"
+    named = tmp_path / "named.toml"
+    named.write_text('base = "y6.toml"\nname = "mine"\ndescription = "my words"\n')
+    assert (load_scenario(named).name, load_scenario(named).description) == ("mine", "my words")
+
+
 def test_a_cycle_of_bases_and_a_missing_file_are_one_line_errors(tmp_path):
     a, b = tmp_path / "a.toml", tmp_path / "b.toml"
     a.write_text('base = "b.toml"\n')

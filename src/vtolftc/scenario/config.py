@@ -479,8 +479,25 @@ def load_raw(scenario: str | Path, _seen: tuple[str, ...] = ()) -> tuple[dict, s
         if len(_seen) >= MAX_BASE_DEPTH:
             raise ConfigError("base", base, f"a chain of at most {MAX_BASE_DEPTH} base files (this one is deeper)")
         base_raw, _ = load_raw(base, (*_seen, str(scenario)))
-        raw = merge_raw(base_raw, raw)
+        raw = merge_raw(base_raw, _own_words(raw, base_raw, name, named))
     return raw, name
+
+
+def _own_words(own: dict, base_raw: dict, name: str, base: str) -> dict:
+    """A file that starts from a base without a ``name`` or ``description`` of its own: named after its
+    file (not its base, whose run folders it would share and replace), and described as its base
+    with what it sets on top."""
+    own = dict(own)
+    own.setdefault("name", name)
+    if "description" not in own:
+        keys: list[str] = []
+        for sec, tab in own.items():
+            if sec not in TOP_KEYS:
+                keys += [f"{sec}.{k}" for k in tab] if isinstance(tab, dict) else [sec]
+        said = base_raw.get("description")
+        lead = f"{said} (" if isinstance(said, str) and said else "("
+        own["description"] = f"{lead}{name} starts from {base}" + (f" and sets {', '.join(keys)})" if keys else ")")
+    return own
 
 
 def base_chain(scenario: str | Path) -> list[str]:

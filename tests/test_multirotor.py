@@ -120,6 +120,14 @@ def test_tilted_rotors_without_a_rotor_stage_are_warned_of():
     assert not any("rotor_axes" in w for w in load_scenario("hexa-fault", [tilted]).warnings())
     upright = "vehicle.rotor_axes=" + json.dumps([[0.0, 0.0, 1.0]] * 6)  # axes given, none tilted
     assert not any("rotor_axes" in w for w in load_scenario("hexa-fault", [upright, "actuators.model='ideal'"]).warnings())
+    # the warning, the packed flag and check's line ask one question (airframe.tilted) of the same axes
+    for axes, leans in ((tilted, True), (upright, False)):
+        scn = load_scenario("hexa-fault", [axes])
+        assert airframe.tilted(scn.vehicle) is leans
+        assert pack_vehicle(scn.vehicle, scn.actuators)[L.VEH_LATERAL_ON] == float(leans)
+        said = [line for line in C.lines(scn, C.of_scenario(scn)) if "tilted rotors" in line]
+        assert said == (["  tilted rotors: a body-x/y force of [1.962, 0] N at hover (equal thrusts); the plant applies "
+                         "it, the laws meet it as a disturbance"] if leans else [])  # fmt: skip
 
 # ---- per-rotor keys -------------------------------------------------------------------------------
 

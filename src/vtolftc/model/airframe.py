@@ -100,6 +100,12 @@ def axes(vehicle) -> np.ndarray:
     return a / np.linalg.norm(a, axis=1, keepdims=True)
 
 
+def tilted(vehicle) -> bool:
+    """Whether a rotor's thrust axis leans off body z, so that its thrust also pushes the body along x or y:
+    the plant applies that push (with the rotor stage), ``check`` reports it, and an ideal actuator drops it."""
+    return bool(np.any(axes(vehicle)[:, :2] != 0.0))
+
+
 def effectiveness(vehicle) -> np.ndarray:
     """B (4, n): rotor thrusts [N] -> [T, tau_x, tau_y, tau_z] [N, N m] (see the module's doc)."""
     r, nv, s = positions(vehicle), axes(vehicle), spins(vehicle)
@@ -130,4 +136,4 @@ def lateral_force_at_hover(vehicle) -> np.ndarray:
 
 
 __all__ = ["MAX_ROTORS", "LAYOUT_NAMES", "QUAD_LAYOUTS", "n_rotors", "spins", "positions", "quad_positions", "axes",
-           "effectiveness", "gyro_vectors", "closed_form"]
+           "tilted", "effectiveness", "gyro_vectors", "closed_form"]

@@ -11,6 +11,7 @@ from ..base import records as L
 from ..base.expressions import evaluate_terms, parse_terms
 from ..base.windows import MIN_WINDOW_S, MIN_WINDOW_SAMPLES, window_too_short
 from ..errors import ConfigError
+from ..model import airframe
 from .sections import Sim
 
 
@@ -145,7 +146,7 @@ def scenario_warnings(scn) -> list[str]:
                     f"(docs/rotor-loss.md, Limits); set fdi.arm_time <= {t:g} if the start is calm"
                 )
     v = scn.vehicle
-    if v.rotor_axes and scn.actuators.model != "rotors" and any(a[0] != 0.0 or a[1] != 0.0 for a in v.rotor_axes):
+    if scn.actuators.model != "rotors" and airframe.tilted(v):
         out.append(
             f"vehicle.rotor_axes tilts rotors, but actuators.model = {scn.actuators.model!r} applies the wrench without "
             "rotor thrusts, so their body-x/y push is not simulated; set actuators.model = 'rotors'"

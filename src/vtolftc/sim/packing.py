@@ -63,7 +63,7 @@ def pack_vehicle(v, actuators=None, isolate: bool | None = None) -> np.ndarray:
         lateral = airframe.axes(v)[:, :2]  # a tilted rotor's body-x/y push: the rotor stage's thrusts make it
         for i in range(2):
             veh[L.VEH_LATERAL + i * L.MAX_ROTORS : L.VEH_LATERAL + i * L.MAX_ROTORS + n] = lateral[:, i]
-        veh[L.VEH_LATERAL_ON] = 1.0 if np.any(lateral != 0.0) else 0.0
+        veh[L.VEH_LATERAL_ON] = 1.0 if airframe.tilted(v) else 0.0
         veh[L.VEH_ISOLATE] = 1.0 if (actuators.isolates(v) if isolate is None else isolate) else 0.0
         veh[L.VEH_ALLOC_W : L.VEH_ALLOC_W + 4] = actuators.allocation_weights
         # each component's scale: what the rotors make of it with every one at f_max in its favour

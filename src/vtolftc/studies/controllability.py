@@ -135,7 +135,7 @@ def lines(scn, table: list[Loss]) -> list[str]:
             f"[{scn.actuators.f_min:g}, {scn.actuators.f_max(v):.4g}] N; ACAI (Du et al. 2015) of "
             f"[T, tau] and of [T, tau_x, tau_y], N / N m:")  # fmt: skip
     out = [head]
-    if v.rotor_axes:
+    if airframe.tilted(v):
         fx, fy = airframe.lateral_force_at_hover(v)
         out.append(f"  tilted rotors: a body-x/y force of [{fx:.4g}, {fy:.4g}] N at hover (equal thrusts); the plant "
                    "applies it, the laws meet it as a disturbance")  # fmt: skip

@@ -152,3 +152,10 @@ def test_bad_input_to_sizing_is_named():
     with pytest.raises(ConfigError, match="controller.sizing"):
         load_scenario("airframe-fault", ["controller.sizing='vehicle'"])
     assert main(["check", "airframe-fault", "--set", "actuators.thrust_to_weight=0.9"]) == 2
+    # every rotor on the z axis: no lever, so no torque and no authority to size a gain from (it divided by zero)
+    on_axis = ["vehicle.layout='custom'", "vehicle.rotor_positions=" + str([[0.0, 0.0, 0.01 * j] for j in range(6)]),
+               "vehicle.spin='PNPNPN'", "faults.rotor_mode=[]"]  # fmt: skip
+    with pytest.raises(ConfigError, match=r"vehicle.rotor_positions = .*torque about body x to size the law"):
+        load_scenario("hexa-fault", on_axis)
+    assert main(["check", "hexa-fault", "--controller", "se3", *[a for s in on_axis for a in ("--set", s)]]) == 2
+    assert load_scenario("hexa-fault", [*on_axis, "controller.sizing='none'"]).vehicle.n_rotors == 6  # unsized: flies

@@ -101,6 +101,14 @@ def size(controller, set_keys, vehicle, actuators, sim, plant=None) -> dict[str,
             f" ({THRUST_SHARE} of it must hold {TILT_HOLD} m g)",
         )
     auth = delta * np.abs(B[1:]).sum(axis=1)
+    if not np.all(auth > 0.0):  # every rotor on the axis: no lever, no torque, nothing to size a gain from
+        axis = "xyz"[int(np.argmin(auth))]
+        key = "vehicle.rotor_positions" if vehicle.layout == "custom" else "vehicle.layout"
+        raise ConfigError(
+            key, vehicle.rotor_positions if vehicle.layout == "custom" else vehicle.layout,
+            f"rotors that make a torque about body {axis} to size the law from the airframe (these make none at "
+            "hover; `vtolftc check` prints the airframe's controllability)",
+        )
     c, given = controller, set(set_keys)
     eps_bar = c.eps_bar
     scaling = c.k_a_scaling

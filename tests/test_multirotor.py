@@ -151,6 +151,31 @@ def test_a_wrong_length_is_one_line_and_exit_2(capsys):
     assert "a list of 6 entries" in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
 
 
+def test_another_rotor_count_drops_the_bases_empty_rotor_lists_and_names_one_that_holds_a_fault(tmp_path):
+    # hexa-fault's rotor_eps, rotor_bias and rotor_stuck_value are six zeros: they said nothing, and a file that
+    # made it an octocopter was refused for a list it never wrote
+    octo = tmp_path / "octo.toml"
+    octo.write_text('base = "hexa-fault"\n[vehicle]\nlayout = "octo-x"\n[faults]\nrotor_mode = []\n')
+    s = load_scenario(octo)
+    assert s.vehicle.n_rotors == 8 and s.vehicle.spin == ""  # PPNNPN was the hexacopter's: the layout's own
+    assert s.faults.rotor_eps == s.faults.rotor_bias == s.faults.rotor_stuck_value == (0.0,) * 8
+    assert s.faults.rotor_mode == ("ok",) * 8
+    same = load_scenario("hexa-fault", ["vehicle.layout='octo-x'", "faults.rotor_mode=[]"])  # the same by --set
+    assert (same.faults, same.vehicle.spin) == (s.faults, "")
+    # a list that holds a fault cannot be read for other rotors: named, with where it came from
+    octo.write_text('base = "hexa-fault"\n[vehicle]\nlayout = "octo-x"\n')
+    with pytest.raises(ConfigError, match=r"faults.rotor_mode = .*'lost'.*these are hexa-fault's, for its 6 rotors"):
+        load_scenario(octo)
+    with pytest.raises(ConfigError, match=r"faults.rotor_eps = \[0.3, .*airframe-fault's, for its 4 rotors"):
+        load_scenario("airframe-fault", ["vehicle.layout='hex-x'"])
+    # a list the file (or a --set) writes itself keeps its length, and a wrong one is refused as ever
+    with pytest.raises(ConfigError, match=r"faults.rotor_eps.*a list of 8 entries"):
+        load_scenario("hexa-fault", ["vehicle.layout='octo-x'", "faults.rotor_mode=[]", "faults.rotor_eps=[0,0,0,0,0,0]"])
+    with pytest.raises(ConfigError, match="vehicle.spin"):
+        load_scenario("hexa-fault", ["vehicle.layout='octo-x'", "faults.rotor_mode=[]", "vehicle.spin='PPNNPN'"])
+    assert load_scenario("hexa-fault", ["vehicle.spin='PNPNPN'"]).vehicle.spin == "PNPNPN"  # the same count: as set
+
+
 # ---- the allocator --------------------------------------------------------------------------------
 
 

@@ -26,6 +26,7 @@ from typing import Any
 from ..base import records as L
 from ..base.expressions import parse_terms
 from ..errors import ConfigError, ConfigTypeError, ScenarioNotFound, ScenarioWarning
+from ..model import airframe
 from .sections import (  # noqa: F401 - the sections are importable from here, as before
     GENERAL_CONTROLLER_KEYS,
     Actuators,
@@ -372,6 +373,66 @@ def move_rotor_faults(raw: dict, j: int) -> dict:
     return out
 
 
+def _rotor_count(raw: dict) -> int | None:
+    """How many rotors the raw ``[vehicle]`` describes (None where it does not read: validation names it)."""
+    v = raw.get("vehicle", {})
+    if not isinstance(v, dict):
+        return None
+    layout = v.get("layout", Vehicle.layout)
+    if layout == "custom":
+        positions = v.get("rotor_positions", [])
+        return len(positions) if isinstance(positions, list) else None
+    if layout in airframe.RING_LAYOUTS:
+        return airframe.RING_LAYOUTS[layout][0]
+    return 4 if layout in airframe.QUAD_LAYOUTS else None
+
+
+def _says_nothing(key: str, entry: Any) -> bool:
+    """Whether one entry of a per-rotor fault list puts nothing on its rotor."""
+    if key == "rotor_mode":
+        return entry == "ok"
+    if key == "rotor_stuck_value":
+        return not isinstance(entry, bool) and entry == 0
+    try:
+        return not parse_terms(entry, f"faults.{key}")
+    except ConfigError:
+        return False
+
+
+def refit_rotor_lists(before: dict, after: dict, set_here: set[str], source: str) -> dict:
+    """``after`` (``before``, called ``source`` in errors, with the keys ``set_here`` set, dotted) where those
+    keys changed the number of rotors: every per-rotor list they did not set themselves and that says nothing
+    (no fault on any rotor), and a named layout's spin, are taken back to their defaults (``[]``, ``""``: the
+    same nothing for the new count), so that a file that starts from a hexacopter and flies an octocopter does
+    not restate six zeros as eight. A list that holds a fault cannot be read for other rotors: ConfigError,
+    naming it and where it came from."""
+    n_was, n_now = _rotor_count(before), _rotor_count(after)
+    if n_was is None or n_now is None or n_was == n_now:
+        return after
+    out = dict(after)
+    faults = out.get("faults")
+    if isinstance(faults, dict):
+        faults = dict(faults)
+        for key in ROTOR_KEYS:
+            vec = faults.get(key)
+            if f"faults.{key}" in set_here or not isinstance(vec, list) or len(vec) != n_was:
+                continue
+            if key != "rotor_onset" and all(_says_nothing(key, e) for e in vec):
+                faults[key] = []
+            else:
+                raise ConfigError(
+                    f"faults.{key}", vec, f"{n_now} entries, one per rotor: these are {source}'s, for its {n_was} "
+                    f"rotors; set faults.{key} for the vehicle's {n_now} (or [] for none)",
+                )
+        out["faults"] = faults
+    vehicle = out.get("vehicle")
+    if isinstance(vehicle, dict) and "vehicle.spin" not in set_here and vehicle.get("layout") != "custom":
+        spin = vehicle.get("spin")
+        if isinstance(spin, str) and len(spin) == n_was:
+            out["vehicle"] = {**vehicle, "spin": ""}  # the layout's own pattern
+    return out
+
+
 def apply_overrides(raw: dict, overrides: list[str] | None) -> dict:
     """A copy of ``raw`` with each ``dotted.key=value`` set; unknown keys suggest the nearest.
     ``faults.rotor_index`` (``ROTOR_INDEX_DOC``) acts last."""
@@ -399,6 +460,8 @@ def apply_overrides(raw: dict, overrides: list[str] | None) -> dict:
         for p in parts[:-1]:
             node = node.setdefault(p, {})
         node[parts[-1]] = value
+    set_here = {parse_override(item)[0] for item in overrides}
+    out = refit_rotor_lists(raw, out, set_here, raw["name"] if isinstance(raw.get("name"), str) else "the scenario")
     return out if moved is None else move_rotor_faults(out, moved)
 
 
@@ -479,8 +542,16 @@ def load_raw(scenario: str | Path, _seen: tuple[str, ...] = ()) -> tuple[dict, s
         if len(_seen) >= MAX_BASE_DEPTH:
             raise ConfigError("base", base, f"a chain of at most {MAX_BASE_DEPTH} base files (this one is deeper)")
         base_raw, _ = load_raw(base, (*_seen, str(scenario)))
-        raw = merge_raw(base_raw, _own_words(raw, base_raw, name, named))
+        own = _own_words(raw, base_raw, name, named)
+        raw = refit_rotor_lists(base_raw, merge_raw(base_raw, own), _dotted_keys(own), named)
     return raw, name
+
+
+def _dotted_keys(raw: dict) -> set[str]:
+    """The keys a raw scenario table sets, dotted: ``{"name", "vehicle.layout", ...}``."""
+    return {f"{sec}.{k}" for sec, tab in raw.items() if isinstance(tab, dict) for k in tab} | {
+        sec for sec, tab in raw.items() if not isinstance(tab, dict)
+    }
 
 
 def _own_words(own: dict, base_raw: dict, name: str, base: str) -> dict:

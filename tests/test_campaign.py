@@ -370,3 +370,28 @@ def test_a_later_controllers_own_metrics_reach_its_rows(tmp_path):
     assert len(ftc) == 2 and all(r["fdi_rotor"] == 1 + r["param.faults.rotor_index"] for r in ftc)
     assert all(r["fdi_detected_t"] is None and r["u_cz_min"] is not None for r in rftc)
     assert all(r["u_cz_min"] is None for r in ftc)
+
+
+def test_refused_runs_are_counted_apart_with_their_reason_and_in_no_rate(tmp_path, capsys):
+    # a run whose sampled scenario is not allowed flies no law: it counted as a failure of every law (16.7 %
+    # recovered, "both failed" in the pairs, "where each law stops" at the refused value) and no line said why
+    sets = '"sim.t_final=13", "faults.onset=1", "sim.log_dt=0.1"'
+    text = SPEC.format(runs=2).replace(sets, '"sim.t_final=0.1", "faults.onset=0.05", "sim.log_dt=0.01"')
+    text = text.replace('"faults.eps" = { uniform = [0.0, 0.5] }', '"faults.eps" = { values = [0.2, 1.5] }')
+    assert "1.5" in text
+    out = tmp_path / "r"
+    assert main(["campaign", str(_spec(tmp_path, text=text)), "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "UserWarning" not in err and not (out / "recovery_map.png").exists()  # one eps flown: no map to draw
+    assert "vtolftc: warning: 4 of 8 runs were refused, so no law flew them" in err and "faults.eps = 1.5" in err
+    rows = read_rows(out).to_pylist()
+    gone = sorted({r["run"] for r in rows if r["status"] == "invalid"})
+    assert len(gone) == 4 and all(r["param.faults.eps"] == 1.5 for r in rows if r["run"] in gone)
+    report_text = (out / "REPORT.md").read_text()
+    assert "**Refused:** 4 of 8 runs" in report_text and "faults.eps = 1.5: a loss of efficiency in [0, 1)" in report_text
+    for c in ("rftc", "baseline"):  # the table's runs are the 4 flown; none refused among its statuses
+        assert f"| {c} | 4 |" in report_text and "invalid" not in report_text.split("End statuses:")[1]
+    said = json.loads((out / "summary.json").read_text())
+    assert said["refused"]["runs"] == 4 and said["refused"]["reasons"][0]["runs"] == gone
+    assert said["paired"]["baseline"]["both_failed"] + said["paired"]["baseline"]["wins"] + said["paired"]["baseline"][
+        "losses"] + said["paired"]["baseline"]["ties"] == 4  # fmt: skip

@@ -527,8 +527,8 @@ class CampaignProgress:
 
 def cmd_campaign(args, stop: StopFlag) -> int:
     from .errors import ConfigError
-    from .studies.campaign import check_keep_series, load_spec, run_campaign, shipped
-    from .studies.campaign_report import report
+    from .studies.campaign import check_keep_series, load_spec, read_rows, run_campaign, shipped
+    from .studies.campaign_report import refused, report
 
     if args.spec == "report":
         if args.dir is None:
@@ -583,6 +583,11 @@ def cmd_campaign(args, stop: StopFlag) -> int:
     if outcome.interrupted:
         print("interrupted: the finished chunks are stored; run the same command again to resume")
         return stop.exit_code()
+    gone = refused(read_rows(out))
+    if gone:
+        n = sum(len(runs) for _, runs in gone)
+        print(f"vtolftc: warning: {n} of {spec.total} runs were refused, so no law flew them (status invalid; REPORT.md "
+              f"lists the reasons), e.g. run {gone[0][1][0]}: {gone[0][0]}", file=sys.stderr)  # fmt: skip
     if not args.no_report:
         print(f"wrote {report(out)}")
     return EXIT_OK

@@ -11,7 +11,8 @@ controller, the share of runs in which the first controller of the spec has the 
 RMS (a run that did not complete counts as infinite; runs where both failed are ties and left
 out). With two grid keys: a map of the recovered share over the grid per controller, and every
 controller's 0.5 boundary on one shared plot, with the law's bounds. A histogram of the settled
-RMS of the completed runs: the same runs the table counts.
+RMS of the completed runs: the same runs the table counts. A run whose sampled scenario was refused
+(status ``invalid``) was flown by no law: it is counted apart, with its reason, and in no rate or figure.
 """
 
 from __future__ import annotations
@@ -165,13 +166,56 @@ def _pct(x: float) -> str:
     return "-" if not np.isfinite(x) else f"{100 * x:.1f} %"
 
 
+REFUSED = "invalid"  # the status of a run whose sampled scenario was not allowed: nothing was flown
+
+
+def refused(table) -> list[tuple[str, list[int]]]:
+    """The runs whose scenario was refused (status ``invalid``), by reason, the most common first:
+    [(reason, run ids)]. Every controller of such a run was refused for the same reason."""
+    status, reason, run = _col(table, "status"), _col(table, "status_reason"), _col(table, "run")
+    by: dict[str, set[int]] = {}
+    for s, why, r in zip(status, reason, run, strict=True):
+        if s == REFUSED:
+            by.setdefault(str(why), set()).add(int(r))
+    return sorted(((why, sorted(rs)) for why, rs in by.items()), key=lambda item: (-len(item[1]), item[0]))
+
+
+def _flown(table):
+    """The rows of the runs that were flown (a refused run is no flight of any law: it counts in no rate)."""
+    import pyarrow.compute as pc
+
+    return table.filter(pc.fill_null(pc.not_equal(table.column("status"), REFUSED), True))
+
+
+def _refused_lines(gone: list[tuple[str, list[int]]], n_runs: int) -> list[str]:
+    n = sum(len(rs) for _, rs in gone)
+    out = [f"**Refused:** {n} of {n_runs} runs: their sampled scenario is not allowed (status {REFUSED}), so no law "
+           "flew them, and they count in no figure of this report (the dataset's `status_reason` says why, run by "
+           "run):\n"]  # fmt: skip
+    for why, rs in gone[:5]:
+        out.append(f"- {len(rs)} run{'' if len(rs) == 1 else 's'} (run {', '.join(map(str, rs[:5]))}"
+                   f"{', ...' if len(rs) > 5 else ''}): {why}")  # fmt: skip
+    if len(gone) > 5:
+        out.append(f"- and {len(gone) - 5} more reasons")
+    return [*out, ""]
+
+
 def report(out: str | Path) -> Path:
-    """Write REPORT.md, summary.json and the figures into the campaign folder ``out``."""
+    """Write REPORT.md, summary.json and the figures into the campaign folder ``out``: every figure over the
+    runs flown; the runs whose scenario was refused counted apart, with their reasons."""
     out = Path(out)
-    table = read_rows(out)
+    everything = read_rows(out)
+    gone = refused(everything)
+    table = _flown(everything)
     man = json.loads((out / "campaign.json").read_text())
     thr = float(man["recovered_rms"])
     ctrls = man["controllers"]
+    n_runs = len(set(_col(everything, "run").tolist()))
+    refusals = {"refused": {"runs": sum(len(rs) for _, rs in gone), "reasons": [{"reason": why, "runs": rs} for why, rs in gone]}}
+    if table.num_rows == 0:  # nothing was flown: the reasons are the whole report
+        write_text(out / "REPORT.md", "\n".join([f"# Campaign {man['name']}\n", *_refused_lines(gone, n_runs)]))
+        write_text(out / "summary.json", json.dumps(refusals, indent=2) + "\n")
+        return out / "REPORT.md"
     summ = summary(table, thr)
     pair = paired(table, ctrls[0], thr)
     stops = where_it_stops(table, man, thr)
@@ -183,7 +227,9 @@ def report(out: str | Path) -> Path:
         sizing, "the law as the base sets it")  # fmt: skip
     L = [f"# Campaign {man['name']}\n"]
     L.append(f"**Flown:** base `{man['base']}`, {law}; {man['runs']} runs x {len(ctrls)} controllers "
-             f"({', '.join(ctrls)}), every controller on the same sampled scenarios; {table.num_rows} rows.\n")  # fmt: skip
+             f"({', '.join(ctrls)}), every controller on the same sampled scenarios; {everything.num_rows} rows.\n")  # fmt: skip
+    if gone:
+        L += _refused_lines(gone, n_runs)
     L.append(f"**Recovered** (completed, and the RMS of abs(p - p_r) over [onset + {settle}, t_final] below {thr:g} m): "
              + "; ".join(f"{c} {_pct(s['recovery_rate'])} ({s['recovered']} of {s['runs']})" for c, s in summ.items())
              + ".\n")  # fmt: skip
@@ -236,7 +282,7 @@ def report(out: str | Path) -> Path:
             L.append(f"![{f.stem}]({f.name})")
     path = out / "REPORT.md"
     write_text(path, "\n".join(L) + "\n")
-    write_text(out / "summary.json", json.dumps({"summary": summ, "paired": pair, "where_it_stops": stops,
+    write_text(out / "summary.json", json.dumps({"summary": summ, "paired": pair, "where_it_stops": stops, **refusals,
                                                  **({"by_value": marg} if marg else {})},
                                                 indent=2, default=str) + "\n")  # fmt: skip
     return path
@@ -335,7 +381,10 @@ def _figures(out: Path, table, man: dict, thr: float) -> list[Path]:
     plt = pyplot()
     paths = [p for p in (_histogram(plt, out, table, thr),) if p is not None]
     grid = man.get("grid", [])
-    if len(grid) == 2 and all(_numeric(_col(table, f"param.{k}")) for k in grid):
+    spans = len(grid) == 2 and all(  # a map needs two values of each key among the runs flown
+        _numeric(_col(table, f"param.{k}")) and np.unique(_num(_col(table, f"param.{k}"))).size > 1 for k in grid
+    )
+    if spans:
         paths += _maps(plt, out, table, man, thr, grid)
     return paths
 

@@ -45,3 +45,30 @@ def test_bad_animation_requests_are_one_line(run_dir, tmp_path, capsys):
     assert main(["animate", str(run_dir), "--out", str(tmp_path / "a.avi")]) == 2
     assert "ending in .gif or .mp4" in capsys.readouterr().err
     assert main(["animate", str(run_dir), "--out", str(tmp_path / "missing" / "a.gif")]) == 2
+
+
+def test_every_rotor_has_its_arm_from_the_centre_and_its_arrow_along_its_own_axis():
+    # the frame was drawn as a quadrotor's two crossing lines (rotors 1-3 and 2-4) for any rotor count, and the
+    # arrows along body z whatever a rotor's tilt
+    import math
+
+    from vtolftc import load_scenario
+    from vtolftc.io.animate import frame
+    from vtolftc.model import airframe
+
+    tilt = [[0.0, 0.0, 1.0]] * 5 + [[0.6, 0.0, 0.8]]
+    scn = load_scenario("hexa-fault", [f"vehicle.rotor_axes={tilt}"])
+    body, axes = airframe.positions(scn.vehicle), airframe.axes(scn.vehicle)
+    p = np.array([1.0, 2.0, 3.0])
+    yaw = math.pi / 2  # body x to earth y
+    q = [math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)]
+    thrust = np.array([1.0, 2.0, 0.0, 4.0, np.nan, 3.0])
+    arms, arrows = frame(p, q, body, axes, thrust, 4.0, 0.5)
+    turn = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    assert arms.shape == arrows.shape == (6, 2, 3)
+    np.testing.assert_allclose(arms[:, 0], np.tile(p, (6, 1)))  # every arm from the centre ...
+    np.testing.assert_allclose(arms[:, 1], p + body @ turn.T, atol=1e-15)  # ... to its own rotor, turned
+    np.testing.assert_allclose(arrows[:, 0], arms[:, 1])
+    np.testing.assert_allclose(arrows[5, 1] - arrows[5, 0], turn @ [0.6, 0.0, 0.8] * 3.0 / 4.0 * 0.5, atol=1e-15)
+    np.testing.assert_allclose(arrows[3, 1] - arrows[3, 0], [0.0, 0.0, 0.5], atol=1e-15)  # upright, at full thrust
+    assert np.isnan(arrows[4, 1]).all()  # no thrust logged: no arrow

@@ -1,7 +1,7 @@
 """``vtolftc animate RUN_DIR [--out FILE.gif|FILE.mp4]``: a 3-D animation of a saved run.
 
-The vehicle is drawn as its frame (the arms of its layout, to scale or enlarged to be seen) turned
-by the logged attitude, each rotor a dot with its thrust as an arrow along the body z axis (length
+The vehicle is drawn as its frame (an arm from the centre to each rotor, to scale or enlarged to be seen)
+turned by the logged attitude, each rotor a dot with its thrust as an arrow along its own axis (length
 in proportion to the thrust over f_max, or over the hover thrust without rotor limits), a faulted
 rotor in red from its onset; the reference and the flown trail; the time. GIF through Pillow (a
 Matplotlib dependency); MP4 through the ``imageio-ffmpeg`` extra (``pip install -e '.[animation]'``).
@@ -30,6 +30,18 @@ def _rot(q) -> np.ndarray:
         [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
         [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
     ])  # fmt: skip
+
+
+def frame(p, q, body: np.ndarray, axes: np.ndarray, thrust, full: float, length: float):
+    """One frame's geometry, earth frame: each rotor's arm from the centre ``p`` (n, 2, 3: centre, rotor),
+    for the attitude ``q`` (body to earth, w first), the rotors at ``body`` (n, 3, body frame, as drawn) and
+    each one's thrust arrow (n, 2, 3: rotor, tip) along its own axis ``axes`` (n, 3), ``length`` at a thrust
+    of ``full`` (a NaN thrust: no arrow to draw)."""
+    r = _rot(q)
+    pts = p + body @ r.T
+    arms = np.stack([np.broadcast_to(p, pts.shape), pts], axis=1)
+    tips = pts + (axes @ r.T) * (np.asarray(thrust, dtype=float) / full * length)[:, None]
+    return arms, np.stack([pts, tips], axis=1)
 
 
 def animate(run_dir: str | Path, out: str | Path | None = None, progress=None) -> Path:
@@ -85,9 +97,11 @@ def render(scn, series: dict, path: Path, progress=None, max_frames: int = MAX_F
     if thrust is None or not np.any(thrust):
         thrust = np.full((t.size, n), np.nan)  # no rotor stage: no arrows
     full = a.f_max(v) if a.model == "rotors" else v.mass * v.gravity / n
-    extent = float(max(np.ptp(np.vstack([p, pr]), axis=0).max(), 4 * v.arm))
-    scale = max(1.0, 0.06 * extent / v.arm)  # enlarged so that the frame is seen
+    reach = float(np.linalg.norm(airframe.positions(v), axis=1).max())  # the frame's size: its farthest rotor
+    extent = float(max(np.ptp(np.vstack([p, pr]), axis=0).max(), 4 * reach))
+    scale = max(1.0, 0.06 * extent / reach)  # enlarged so that the frame is seen
     body = airframe.positions(v) * scale
+    axes_b = airframe.axes(v)
     f = scn.faults
     onsets = f.rotor_onsets()
     faulted = [
@@ -100,7 +114,7 @@ def render(scn, series: dict, path: Path, progress=None, max_frames: int = MAX_F
     fig = plt.figure(figsize=(6.4, 5.4))
     ax = fig.add_subplot(projection="3d")
     lo, hi = np.vstack([p, pr]).min(axis=0), np.vstack([p, pr]).max(axis=0)
-    mid, half = (lo + hi) / 2, max(np.ptp(np.vstack([p, pr]), axis=0).max() / 2, 2 * scale * v.arm)
+    mid, half = (lo + hi) / 2, max(np.ptp(np.vstack([p, pr]), axis=0).max() / 2, 2 * scale * reach)
     ax.set_xlim(mid[0] - half, mid[0] + half)
     ax.set_ylim(mid[1] - half, mid[1] + half)
     ax.set_zlim(mid[2] - half, mid[2] + half)
@@ -115,7 +129,7 @@ def render(scn, series: dict, path: Path, progress=None, max_frames: int = MAX_F
     ax.set_zlabel("z [m]", fontsize=8)
     ax.plot(pr[:, 0], pr[:, 1], pr[:, 2], "k--", lw=0.8, label="reference")
     (trail,) = ax.plot([], [], [], "b-", lw=1.2, label="flown")
-    arms = [ax.plot([], [], [], "k-", lw=2)[0] for _ in range(2)]
+    arms = [ax.plot([], [], [], "k-", lw=2)[0] for _ in range(n)]
     dots = [ax.plot([], [], [], "o", ms=6)[0] for _ in range(n)]
     arrows = [ax.plot([], [], [], "-", lw=2)[0] for _ in range(n)]
     stamp = ax.text2D(0.02, 0.95, "", transform=ax.transAxes)
@@ -127,19 +141,15 @@ def render(scn, series: dict, path: Path, progress=None, max_frames: int = MAX_F
     ax.set_title(f"{scn.name}" + (f" (frame enlarged x{scale:.1f})" if scale > 1.05 else ""), fontsize=9)
 
     def draw(k):
-        r = _rot(q[k])
-        pts = p[k] + body @ r.T
-        ez = r[:, 2]
+        arm_segs, arrow_segs = frame(p[k], q[k], body, axes_b, thrust[k], full, 2 * scale * reach)
         trail.set_data_3d(p[: k + 1, 0], p[: k + 1, 1], p[: k + 1, 2])
-        for arm_line, (i, j) in zip(arms, ((0, 2), (1, 3)), strict=True):
-            arm_line.set_data_3d(*np.array([pts[i], pts[j]]).T)
         for j in range(n):
             bad = j in faulted and t[k] >= onsets[j]
             color = "red" if bad else "green"
-            dots[j].set_data_3d([pts[j, 0]], [pts[j, 1]], [pts[j, 2]])
+            arms[j].set_data_3d(*arm_segs[j].T)
+            dots[j].set_data_3d(*arm_segs[j, 1:].T)
             dots[j].set_color(color)
-            tip = pts[j] + ez * (thrust[k, j] / full) * 2 * scale * v.arm
-            arrows[j].set_data_3d(*np.array([pts[j], tip]).T)
+            arrows[j].set_data_3d(*arrow_segs[j].T)
             arrows[j].set_color(color)
         stamp.set_text(f"t = {t[k]:6.2f} s")
         return [trail, *arms, *dots, *arrows, stamp]

@@ -117,6 +117,11 @@ def test_a_file_without_its_own_name_is_named_after_its_file_not_its_base(tmp_pa
     named = tmp_path / "named.toml"
     named.write_text('base = "y6.toml"\nname = "mine"\ndescription = "my words"\n')
     assert (load_scenario(named).name, load_scenario(named).description) == ("mine", "my words")
+    # a file name a name may not be (too long, a control character) gives a name that may be, not an error
+    # about a name the user never wrote
+    for stem, name in (("a" * 230, "a" * config.NAME_MAX), ("tab\there", "tabhere")):
+        (tmp_path / f"{stem}.toml").write_text('base = "y6.toml"\n')
+        assert load_scenario(tmp_path / f"{stem}.toml").name == name
 
 
 def test_a_cycle_of_bases_and_a_missing_file_are_one_line_errors(tmp_path):

@@ -483,6 +483,12 @@ def merge_raw(base: dict, top: dict) -> dict:
     return out
 
 
+def _name_of_file(path: Path) -> str:
+    """The name a scenario file without a ``name`` of its own takes: its stem, as a name may be (no control
+    characters, at most NAME_MAX characters)."""
+    return "".join(ch for ch in path.stem if ord(ch) >= 32 and ord(ch) != 127)[:NAME_MAX] or "scenario"
+
+
 def _read_scenario_file(scenario: str | Path) -> tuple[dict, str, Path | None]:
     text_name = str(scenario)
     if text_name in preset_names():
@@ -496,7 +502,7 @@ def _read_scenario_file(scenario: str | Path) -> tuple[dict, str, Path | None]:
             text = path.read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as exc:
             raise ScenarioNotFound(f"cannot read {path}: {exc}") from None
-        return _read_toml(text, str(path)), path.stem, path.parent
+        return _read_toml(text, str(path)), _name_of_file(path), path.parent
     if path.suffix == ".toml" or len(path.parts) > 1:
         where = "it is a folder without a scenario.toml" if path.is_dir() else "no such file"
         raise ScenarioNotFound(f"'{text_name}': {where} (a scenario is a TOML file or a preset: `vtolftc presets`)")

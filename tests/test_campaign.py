@@ -395,3 +395,13 @@ def test_refused_runs_are_counted_apart_with_their_reason_and_in_no_rate(tmp_pat
     assert said["refused"]["runs"] == 4 and said["refused"]["reasons"][0]["runs"] == gone
     assert said["paired"]["baseline"]["both_failed"] + said["paired"]["baseline"]["wins"] + said["paired"]["baseline"][
         "losses"] + said["paired"]["baseline"]["ties"] == 4  # fmt: skip
+    # a folder of refused runs alone (its chunks cut to them): the reasons are the whole report
+    import pyarrow.compute as pc
+    import pyarrow.parquet as pq
+
+    for path in (out / "chunks").glob("chunk-*.parquet"):
+        t = pq.read_table(path)
+        pq.write_table(t.filter(pc.equal(t.column("status"), "invalid")), path)
+    only = report(out).read_text()
+    assert "**Refused:** 4 of 4 runs" in only and "Recovered" not in only
+    assert json.loads((out / "summary.json").read_text())["refused"]["runs"] == 4

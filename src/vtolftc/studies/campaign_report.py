@@ -255,9 +255,9 @@ def report(out: str | Path) -> Path:
         )
     L.append(f"\nRMS: the settled RMS of abs(p - p_r) over [onset + {settle}, t_final]; peak: the largest abs(p - p_r) "
              "over [onset, t_final]; torque: the largest abs(tau_n) after 1 s; T/W: the largest thrust over m g. Rate: "
-             "recovered over all runs. Every statistic of RMS, peak, torque and T/W is over the completed runs (recovered "
-             "or not; the RMS ones over those with a settled window, as many as 'RMS over' says), never over runs that "
-             "ended early.\n")  # fmt: skip
+             "recovered over all runs flown (a refused run is none). Every statistic of RMS, peak, torque and T/W is "
+             "over the completed runs (recovered or not; the RMS ones over those with a settled window, as many as "
+             "'RMS over' says), never over runs that ended early.\n")  # fmt: skip
     grid = man.get("grid", [])
     marg = by_value(table, man, thr) if len(grid) > 2 or not all(_numeric(_col(table, f"param.{k}")) for k in grid) else {}
     if marg:

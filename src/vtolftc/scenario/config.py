@@ -399,7 +399,7 @@ def _says_nothing(key: str, entry: Any) -> bool:
         return False
 
 
-def refit_rotor_lists(before: dict, after: dict, set_here: set[str], source: str) -> dict:
+def _refit_rotor_lists(before: dict, after: dict, set_here: set[str], source: str) -> dict:
     """``after`` (``before``, called ``source`` in errors, with the keys ``set_here`` set, dotted) where those
     keys changed the number of rotors: every per-rotor list they did not set themselves and that says nothing
     (no fault on any rotor), and a named layout's spin, are taken back to their defaults (``[]``, ``""``: the
@@ -461,7 +461,7 @@ def apply_overrides(raw: dict, overrides: list[str] | None) -> dict:
             node = node.setdefault(p, {})
         node[parts[-1]] = value
     set_here = {parse_override(item)[0] for item in overrides}
-    out = refit_rotor_lists(raw, out, set_here, raw["name"] if isinstance(raw.get("name"), str) else "the scenario")
+    out = _refit_rotor_lists(raw, out, set_here, raw["name"] if isinstance(raw.get("name"), str) else "the scenario")
     return out if moved is None else move_rotor_faults(out, moved)
 
 
@@ -549,7 +549,7 @@ def load_raw(scenario: str | Path, _seen: tuple[str, ...] = ()) -> tuple[dict, s
             raise ConfigError("base", base, f"a chain of at most {MAX_BASE_DEPTH} base files (this one is deeper)")
         base_raw, _ = load_raw(base, (*_seen, str(scenario)))
         own = _own_words(raw, base_raw, name, named)
-        raw = refit_rotor_lists(base_raw, merge_raw(base_raw, own), _dotted_keys(own), named)
+        raw = _refit_rotor_lists(base_raw, merge_raw(base_raw, own), _dotted_keys(own), named)
     return raw, name
 
 

@@ -468,3 +468,36 @@ def test_the_switch_to_relaxed_hover_is_bumpless():
     cmd = np.column_stack([res["T_n"], res["tau_n"][:, :2]])
     assert np.array_equal(cmd[k], cmd[k - 1])
     assert np.abs(cmd[k + 1] - cmd[k]).max() < 0.2 * np.abs(cmd[k + 70] - cmd[k]).max()
+
+
+# ---- six or more rotors: yaw given up where the rotors left cannot hold it -------------------------
+
+
+@pytest.mark.parametrize("preset, spin", [("hexa-fault", "PNPNPN"), ("hexa-fault", "PPNNPN"), ("octo-fault", "")])
+def test_yaw_is_given_up_after_exactly_the_losses_check_says_leave_no_yaw(preset, spin):
+    """Du et al.'s verdicts: PNPNPN loses yaw after every single loss (ACAI 0, the opposite rotor idles),
+    PPNNPN after rotor 5 or 6 only, an octo-x PNPNPNPN after none; ftc's linear programs agree with check's
+    ACAI case by case."""
+    from vtolftc.studies import controllability as C
+
+    scn = load_scenario(preset, [f"vehicle.spin='{spin}'"] if spin else [])
+    v, a = scn.vehicle, scn.actuators
+    mine = ftc.yaw_lost_without(v, a.f_min, a.f_max(v))
+    checks = [c for c in C.of_scenario(scn) if len(c.lost) == 1]
+    assert mine == tuple(c.verdict == C.YAW_GIVEN_UP for c in checks)
+    assert mine == {"PNPNPN": (True,) * 6, "PPNNPN": (False,) * 4 + (True,) * 2, "": (False,) * 8}[spin]
+
+
+def test_ftc_gives_up_yaw_on_a_standard_hexacopter_that_lost_a_rotor_and_holds_its_position():
+    """hexa-fault on the standard PNPNPN spin: rotor 2 lost at 10 s, detected, out of the allocation. ftc kept the
+    scenario's yaw (the L1-augmented SE(3) law) and left its position by metres (measured 9.7 m settled RMS);
+    with the heading it has as its yaw reference it holds the circle within millimetres, its yaw let go."""
+    scn = load_scenario("hexa-fault", ["vehicle.spin='PNPNPN'"])
+    m = simulate(scn, "ftc").metrics()
+    assert m["status"] == "completed" and m["rotor_isolation"] == "detection" and m["fdi_rotors"] == [2]
+    assert m["pos_err_rms_settled"] < 0.01 and m["pos_err_peak_after_fault"] < 0.5
+    assert abs(m["yaw_err_final"]) > 0.05  # yaw given up, not held
+    kept = simulate(scn, "l1").metrics()  # the law ftc flew on before: yaw kept, the rotor out at its onset
+    assert not kept["pos_err_rms_settled"] < 0.1
+    upright = simulate(load_scenario("hexa-fault"), "ftc").metrics()  # PPNNPN: yaw kept as before
+    assert abs(upright["yaw_err_final"]) < 0.05 and upright["pos_err_rms_settled"] < 0.05

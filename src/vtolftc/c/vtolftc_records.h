@@ -208,8 +208,8 @@
 #define VT_FLAG_FORCE_LIMIT 4
 
 /* the sizes of the arrays every law gets (vtolftc.control.registry) and of the scratch */
-#define VT_N_CTRL 181
-#define VT_N_CSTATE 27
+#define VT_N_CTRL 189
+#define VT_N_CSTATE 45
 #define VT_ALLOC_WORK 212
 #define VT_FDI_WORK 17
 #define VT_ROTOR_HOLD 2
@@ -300,6 +300,7 @@
 #define VT_FTC_C_FTC_BUMP_DECAY 28
 #define VT_FTC_C_FTC_RH 29
 #define VT_FTC_C_FTC_PAIR 117
+#define VT_FTC_C_FTC_YAW_FREE 181
 #define VT_FTC_CS_FTC_MODE 14
 #define VT_FTC_CS_FTC_INT 15
 #define VT_FTC_CS_FTC_T 18
@@ -307,6 +308,7 @@
 #define VT_FTC_CS_FTC_TAU_PREV 20
 #define VT_FTC_CS_FTC_BUMP 22
 #define VT_FTC_CS_FTC_FEST 25
+#define VT_FTC_CS_FTC_REF 27
 
 /* vtolftc.control.external: the parameters (C_) and state (CS_) of law 'python', code 6 */
 #define VT_EXTERNAL_CS_EXT_T 0

@@ -44,6 +44,15 @@ by the loop from the detector of ``[fdi]``, which is on for this law unless ``fd
 
 4. **Six or more rotors: reallocation.** The allocator takes the detected rotor out (``actuators.isolate``)
    and the L1-augmented SE(3) law flies on, yaw kept where the airframe allows it (``vtolftc check``).
+5. **Six or more rotors, one lost, where yaw cannot be held without it: yaw given up.** The standard
+   PNPNPN hexacopter after any single loss: the rotors left just make the hover, with no yaw torque of
+   one sign to spare (ACAI 0, Du et al. 2015). Which losses these are is decided at packing
+   (``yaw_lost_without``: the least and the most yaw torque the rotors left make at hover, two linear
+   programs a rotor). After such a loss the L1-augmented SE(3) law flies on with the heading the vehicle
+   has as its yaw reference and no yaw rate (``_yaw_free``). So its attitude error is the thrust
+   direction's alone, and its yaw torque only damps the yaw rate. Kept on the scenario's yaw, the
+   geometric attitude error mixes a large yaw error into roll and pitch, and the vehicle leaves its
+   position (docs/multirotors.md measures both).
 
 Any other loss on a quadrotor (two neighbouring rotors, three, or a pair whose airframe has no relaxed
 hover) is not flown: the law stays in its first part, and the run ends as any other law's would.
@@ -100,6 +109,7 @@ C_FTC_K_RATE = PARAMS.field(1)  # k_w: the body rates' [1/s]
 C_FTC_BUMP_DECAY = PARAMS.field(1)  # exp(-h / the rotors' time constant): the switch's step decays so
 C_FTC_RH = PARAMS.field(4 * RH_SIZE)  # one block per rotor that may be lost (quadrotors)
 C_FTC_PAIR = PARAMS.field(MAX_PAIRS * RP_SIZE)  # one block per opposite pair that may be lost (quadrotors)
+C_FTC_YAW_FREE = PARAMS.field(L.MAX_ROTORS)  # 1: without this rotor yaw cannot be held (more than four rotors)
 STATE = Record(l1.STATE.size)
 CS_FTC_MODE = STATE.field(1)  # 0: all rotors (L1 SE(3)); 1 + j: relaxed hover without rotor j; 5 + p: without pair p
 CS_FTC_INT = STATE.field(3)  # the integral of the position error [m s]
@@ -108,7 +118,9 @@ CS_FTC_SEED = STATE.field(1)  # 1 at the switch: the command's step is to be tak
 CS_FTC_TAU_PREV = STATE.field(2)  # the L1 law's last roll and pitch torque [N m]
 CS_FTC_BUMP = STATE.field(3)  # what is left of the step at the switch: thrust [N], roll and pitch torque [N m]
 CS_FTC_FEST = STATE.field(2)  # two rotors left: their thrusts [N], the commands through the rotors' lag
+CS_FTC_REF = STATE.field(L.N_REFOUT)  # yaw given up: the reference the L1 law is given (the heading it has)
 MODE_PAIR = 5  # CS_FTC_MODE of the first pair
+MODE_YAW_FREE = MODE_PAIR + MAX_PAIRS  # more than four rotors, one lost, yaw given up
 
 
 @kernel
@@ -321,10 +333,37 @@ def _pair_hover(x, ref, veh, cp, cs, h, wk, vw, out, pair):
 
 
 @kernel
+def _yaw_free(x, t, ref, veh, cp, cs, h, wk, vw, out):
+    """One control step of the L1-augmented SE(3) law with yaw given up (part 5 of the module's doc): its
+    reference is the scenario's with the heading the vehicle has and no yaw rate, so that its attitude error
+    is the thrust direction's alone and its yaw torque only damps the yaw rate (which the allocator, yaw
+    last, gives what the rotors left allow)."""
+    rc = cs[CS_FTC_REF : CS_FTC_REF + L.N_REFOUT]
+    for i in range(L.N_REFOUT):
+        rc[i] = ref[i]
+    qw, qx, qy, qz = x[L.X_Q], x[L.X_Q + 1], x[L.X_Q + 2], x[L.X_Q + 3]
+    rc[L.RO_PSI] = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))  # Z-Y-X yaw
+    rc[L.RO_PSI_D] = 0.0
+    rc[L.RO_PSI_DD] = 0.0
+    l1_step(x, t, rc, veh, cp, cs, h, wk, vw, out)
+
+
+@kernel
 def ftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     """One control step of ``ftc``; arguments as ``rftc_step``."""
     mode = int(cs[CS_FTC_MODE])
-    if mode == 0 and int(veh[L.VEH_N_ROTORS]) == 4:
+    n_rot = int(veh[L.VEH_N_ROTORS])
+    if mode == 0 and n_rot > 4:  # one rotor out where yaw cannot be held without it: yaw given up, once
+        n_out = 0
+        lost = -1
+        for j in range(L.MAX_ROTORS):
+            if j < n_rot and veh[L.VEH_OUT + j] != 0.0:
+                n_out += 1
+                lost = j
+        if n_out == 1 and cp[C_FTC_YAW_FREE + lost] != 0.0:
+            mode = MODE_YAW_FREE
+            cs[CS_FTC_MODE] = mode
+    if mode == 0 and n_rot == 4:
         n_out = 0
         lost = -1
         for j in range(4):
@@ -349,8 +388,10 @@ def ftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
         cs[CS_FTC_TAU_PREV + 1] = out[L.CO_TAU + 1]
     elif mode < MODE_PAIR:
         _relaxed_hover(x, ref, veh, cp, cs, h, wk, vw, out, mode - 1)
-    else:
+    elif mode < MODE_YAW_FREE:
         _pair_hover(x, ref, veh, cp, cs, h, wk, vw, out, mode - MODE_PAIR)
+    else:
+        _yaw_free(x, t, ref, veh, cp, cs, h, wk, vw, out)
 
 
 KEYS = {
@@ -429,6 +470,34 @@ def pair_laws(vehicle, actuators, spin_max: float, scales) -> list:
             for lost in relaxed_hover.opposite_pairs(vehicle)]  # fmt: skip
 
 
+YAW_ROOM = 1e-6  # a yaw torque this share of the most the rotors make, or less, cannot be held against
+
+
+@functools.lru_cache(maxsize=64)
+def yaw_lost_without(vehicle, f_min: float, f_max: float) -> tuple[bool, ...]:
+    """For each rotor: whether, without it, the rotors left can hover (T = m g, no roll or pitch torque, each
+    within [f_min, f_max]) but cannot make a yaw torque of both signs there, so that yaw is to be given up:
+    the standard PNPNPN hexacopter after any single loss (its ACAI is 0, docs/multirotors.md). Two linear
+    programs a rotor (the least and the most yaw torque at hover); False where hover itself is out of reach or
+    yaw can be held both ways."""
+    from scipy.optimize import linprog
+
+    b = airframe.effectiveness(vehicle)
+    n = b.shape[1]
+    scale = float(np.abs(b[3]).sum() * f_max)
+    out = []
+    for lost in range(n):
+        keep = [j for j in range(n) if j != lost]
+        eq = b[:3, keep]
+        rhs = [vehicle.mass * vehicle.gravity, 0.0, 0.0]
+        room = []
+        for sign in (1.0, -1.0):  # the most yaw torque of each sign
+            res = linprog(-sign * b[3, keep], A_eq=eq, b_eq=rhs, bounds=[(f_min, f_max)] * len(keep), method="highs")
+            room.append(sign * float(b[3, keep] @ res.x) if res.status == 0 else None)
+        out.append(room[0] is not None and min(room) <= YAW_ROOM * scale)
+    return tuple(out)
+
+
 def pack(c, cp, ctx) -> None:
     """The L1-augmented SE(3) law's parameters, then relaxed hover's: its gains and, for a quadrotor with
     rotors, each rotor's equilibrium."""
@@ -442,6 +511,9 @@ def pack(c, cp, ctx) -> None:
     tau = rotor_lag(ctx.actuators)
     cp[C_FTC_BUMP_DECAY] = math.exp(-ctx.control_dt / tau) if tau > 0.0 else 0.0
     v, a = ctx.vehicle, ctx.actuators
+    if v.n_rotors > 4 and a is not None and a.model == "rotors":
+        for lost, free in enumerate(yaw_lost_without(v, a.f_min, a.f_max(v))):
+            cp[C_FTC_YAW_FREE + lost] = 1.0 if free else 0.0
     if v.n_rotors != 4 or a is None or a.model != "rotors":
         return
     b = airframe.effectiveness(v)
@@ -475,7 +547,8 @@ def pack(c, cp, ctx) -> None:
 LAW = Law(
     name="ftc",
     description="fault-tolerant for every fault here: L1 SE(3) for partial faults, the detector, relaxed hover "
-    "on three rotors or two opposite ones (Mueller and D'Andrea 2014), reallocation for six or more",
+    "on three rotors or two opposite ones (Mueller and D'Andrea 2014), reallocation for six or more (yaw given "
+    "up where the rotors left cannot hold it)",
     step=ftc_step,
     params=PARAMS,
     state=STATE,

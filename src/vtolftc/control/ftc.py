@@ -111,7 +111,8 @@ C_FTC_RH = PARAMS.field(4 * RH_SIZE)  # one block per rotor that may be lost (qu
 C_FTC_PAIR = PARAMS.field(MAX_PAIRS * RP_SIZE)  # one block per opposite pair that may be lost (quadrotors)
 C_FTC_YAW_FREE = PARAMS.field(L.MAX_ROTORS)  # 1: without this rotor yaw cannot be held (more than four rotors)
 STATE = Record(l1.STATE.size)
-CS_FTC_MODE = STATE.field(1)  # 0: all rotors (L1 SE(3)); 1 + j: relaxed hover without rotor j; 5 + p: without pair p
+CS_FTC_MODE = STATE.field(1)  # 0: all rotors (L1 SE(3)); 1 + j: relaxed hover without rotor j; 5 + p: without pair
+# p; MODE_YAW_FREE: more than four rotors, yaw given up
 CS_FTC_INT = STATE.field(3)  # the integral of the position error [m s]
 CS_FTC_T = STATE.field(1)  # the collective thrust of the last step [N]
 CS_FTC_SEED = STATE.field(1)  # 1 at the switch: the command's step is to be taken up
@@ -500,7 +501,7 @@ def yaw_lost_without(vehicle, f_min: float, f_max: float) -> tuple[bool, ...]:
 
 def pack(c, cp, ctx) -> None:
     """The L1-augmented SE(3) law's parameters, then relaxed hover's: its gains and, for a quadrotor with
-    rotors, each rotor's equilibrium."""
+    rotors, each rotor's equilibrium; for more rotors, the losses after which yaw is given up."""
     l1.pack(c, cp, ctx)
     cp[C_FTC_KP : C_FTC_KP + 3] = c.ftc_kp_pos
     cp[C_FTC_KD : C_FTC_KD + 3] = c.ftc_kd_pos

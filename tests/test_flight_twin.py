@@ -96,12 +96,17 @@ def test_the_double_build_gives_the_compiled_laws_commands_over_10000_states(tmp
 
 
 @needs_cc
-@pytest.mark.parametrize("preset, mode", [("rotor-loss", 1), ("rotor-pair-loss", ftc.MODE_PAIR)])
-def test_the_double_build_flies_ftcs_relaxed_hovers_as_the_compiled_law(tmp_path, preset, mode):
+@pytest.mark.parametrize(
+    "preset, mode, spin",
+    [("rotor-loss", 1, ()), ("rotor-pair-loss", ftc.MODE_PAIR, ()),
+     ("hexa-rotor-loss", ftc.MODE_YAW_FREE, ("vehicle.spin='PNPNPN'",))],
+)  # fmt: skip
+def test_the_double_build_flies_ftcs_relaxed_hovers_as_the_compiled_law(tmp_path, preset, mode, spin):
     """With the oracle (fdi.model = "off": the rotors out at the onset, whatever the random states' rates) the
-    states past the onset reach relaxed hover on three rotors, or on two: the C law there is the compiled one."""
-    _twin(tmp_path, preset, n=4_000, sets=["fdi.model=off"])
-    py = Controller(load_scenario(preset, ["fdi.model=off"]))
+    states past the onset reach relaxed hover on three rotors, or on two, or a PNPNPN hexacopter's yaw given
+    up: the C law there is the compiled one."""
+    _twin(tmp_path, preset, n=4_000, sets=["fdi.model=off", *spin])
+    py = Controller(load_scenario(preset, ["fdi.model=off", *spin]))
     rng = np.random.default_rng(7)
     for t, x, sp in _random_states(py, 4_000, rng):
         py.step(t, x, sp)

@@ -151,6 +151,21 @@ def test_a_wrong_length_is_one_line_and_exit_2(capsys):
     assert "a list of 6 entries" in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
 
 
+def test_an_airframe_that_cannot_hold_yaw_with_every_rotor_in_is_warned_of_before_it_flies():
+    # six rotors spinning one way: their drag torque at hover has nothing to cancel it (check: ACAI -0.31 N m)
+    said = load_scenario("hexa-fault", ["vehicle.spin='PPPPPP'"]).warnings()
+    assert [w for w in said if "cannot hold yaw" in w] == [
+        "with every rotor in, the airframe cannot hold yaw: at hover its rotors (spin PPPPPP) leave a yaw torque of "
+        "0.314 N m that no thrusts cancel, so it turns or spins up from the start; `vtolftc check` prints its "
+        "controllability"
+    ]
+    # 6 x C m g / 6 = 0.016 m x 19.62 N: the drag torque of six equal thrusts, by hand
+    assert airframe.yaw_room_at_hover(load_scenario("hexa-fault", ["vehicle.spin='PPPPPP'"]).vehicle, 0.0, 6.54) == \
+        pytest.approx(-0.016 * 2.0 * 9.81)  # fmt: skip
+    for spin in ("PNPNPN", "PPNNPN"):  # the standard pattern and Du et al.'s: yaw held with every rotor in
+        assert not any("cannot hold yaw" in w for w in load_scenario("hexa-fault", [f"vehicle.spin='{spin}'"]).warnings())
+
+
 def test_another_rotor_count_drops_the_bases_empty_rotor_lists_and_names_one_that_holds_a_fault(tmp_path):
     # hexa-fault's rotor_eps, rotor_bias and rotor_stuck_value are six zeros: they said nothing, and a file that
     # made it an octocopter was refused for a list it never wrote

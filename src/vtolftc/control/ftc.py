@@ -471,32 +471,15 @@ def pair_laws(vehicle, actuators, spin_max: float, scales) -> list:
             for lost in relaxed_hover.opposite_pairs(vehicle)]  # fmt: skip
 
 
-YAW_ROOM = 1e-6  # a yaw torque this share of the most the rotors make, or less, cannot be held against
-
-
 @functools.lru_cache(maxsize=64)
 def yaw_lost_without(vehicle, f_min: float, f_max: float) -> tuple[bool, ...]:
-    """For each rotor: whether, without it, the rotors left can hover (T = m g, no roll or pitch torque, each
-    within [f_min, f_max]) but cannot make a yaw torque of both signs there, so that yaw is to be given up:
-    the standard PNPNPN hexacopter after any single loss (its ACAI is 0, docs/multirotors.md). Two linear
-    programs a rotor (the least and the most yaw torque at hover); False where hover itself is out of reach or
-    yaw can be held both ways."""
-    from scipy.optimize import linprog
-
-    b = airframe.effectiveness(vehicle)
-    n = b.shape[1]
-    scale = float(np.abs(b[3]).sum() * f_max)
-    out = []
-    for lost in range(n):
-        keep = [j for j in range(n) if j != lost]
-        eq = b[:3, keep]
-        rhs = [vehicle.mass * vehicle.gravity, 0.0, 0.0]
-        room = []
-        for sign in (1.0, -1.0):  # the most yaw torque of each sign
-            res = linprog(-sign * b[3, keep], A_eq=eq, b_eq=rhs, bounds=[(f_min, f_max)] * len(keep), method="highs")
-            room.append(sign * float(b[3, keep] @ res.x) if res.status == 0 else None)
-        out.append(room[0] is not None and min(room) <= YAW_ROOM * scale)
-    return tuple(out)
+    """For each rotor: whether, without it, the rotors left can hover but cannot make a yaw torque of both
+    signs there (``airframe.yaw_room_at_hover`` at most ``airframe.YAW_ROOM`` of the most the rotors make),
+    so that yaw is to be given up: the standard PNPNPN hexacopter after any single loss (its ACAI is 0,
+    docs/multirotors.md). False where hover itself is out of reach or yaw can be held both ways."""
+    scale = float(np.abs(airframe.effectiveness(vehicle)[3]).sum() * f_max)
+    rooms = [airframe.yaw_room_at_hover(vehicle, f_min, f_max, lost) for lost in range(vehicle.n_rotors)]
+    return tuple(room is not None and room <= airframe.YAW_ROOM * scale for room in rooms)
 
 
 def pack(c, cp, ctx) -> None:

@@ -128,6 +128,30 @@ def closed_form(vehicle) -> bool:
     return vehicle.layout in _QUAD_DIRS and vehicle.spin in ("", "PNPN") and not vehicle.rotor_axes
 
 
+YAW_ROOM = 1e-6  # a yaw torque this share of the most the rotors make, or less, is none to hold yaw with
+
+
+def yaw_room_at_hover(vehicle, f_min: float, f_max: float, lost: int | None = None) -> float | None:
+    """The yaw torque [N m] the rotors (all, or all but ``lost``, 0-based) can make of either sign while they
+    hover (T = m g, no roll or pitch torque, each thrust within [f_min, f_max]): the smaller of the most yaw
+    torque of each sign, two linear programs. Negative where hover needs a yaw torque of one sign (one the
+    vehicle spins up with), about 0 where hover leaves no yaw torque of one sign to spare (the standard PNPNPN
+    hexacopter after any single loss), None where hover itself is out of reach."""
+    from scipy.optimize import linprog
+
+    b = effectiveness(vehicle)
+    keep = [j for j in range(b.shape[1]) if j != lost]
+    rhs = [vehicle.mass * vehicle.gravity, 0.0, 0.0]
+    most = []
+    for sign in (1.0, -1.0):
+        res = linprog(-sign * b[3, keep], A_eq=b[:3, keep], b_eq=rhs, bounds=[(f_min, f_max)] * len(keep),
+                      method="highs")  # fmt: skip
+        if res.status != 0:
+            return None
+        most.append(sign * float(b[3, keep] @ res.x))
+    return min(most)
+
+
 def lateral_force_at_hover(vehicle) -> np.ndarray:
     """The body-x/y force [N] tilted rotors put on the body at equal thrusts lifting m g."""
     nv = axes(vehicle)
@@ -136,4 +160,4 @@ def lateral_force_at_hover(vehicle) -> np.ndarray:
 
 
 __all__ = ["MAX_ROTORS", "LAYOUT_NAMES", "QUAD_LAYOUTS", "n_rotors", "spins", "positions", "quad_positions", "axes",
-           "tilted", "effectiveness", "gyro_vectors", "closed_form"]
+           "tilted", "effectiveness", "gyro_vectors", "closed_form", "yaw_room_at_hover"]

@@ -146,6 +146,17 @@ def scenario_warnings(scn) -> list[str]:
                     f"(docs/rotor-loss.md, Limits); set fdi.arm_time <= {t:g} if the start is calm"
                 )
     v = scn.vehicle
+    if scn.actuators.model == "rotors":  # the most yaw torque of each sign at hover, every rotor in
+        f_max = scn.actuators.f_max(v)
+        room = airframe.yaw_room_at_hover(v, scn.actuators.f_min, f_max)
+        if room is not None and room <= airframe.YAW_ROOM * float(np.abs(airframe.effectiveness(v)[3]).sum()) * f_max:
+            spin = "".join("P" if x > 0 else "N" for x in airframe.spins(v))
+            why = (f"a yaw torque of {-room:.3g} N m that no thrusts cancel" if room < 0.0
+                   else "no yaw torque of one sign to spare")  # fmt: skip
+            out.append(
+                f"with every rotor in, the airframe cannot hold yaw: at hover its rotors (spin {spin}) leave {why}, "
+                "so it turns or spins up from the start; `vtolftc check` prints its controllability"
+            )
     if scn.actuators.model != "rotors" and airframe.tilted(v):
         out.append(
             f"vehicle.rotor_axes tilts rotors, but actuators.model = {scn.actuators.model!r} applies the wrench without "

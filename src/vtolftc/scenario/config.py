@@ -326,21 +326,24 @@ def rotor_index(key: str, value: Any) -> int:
     return int(value)
 
 
+def _says_nothing(key: str, entry: Any) -> bool:
+    """Whether one entry of a per-rotor fault list puts nothing on its rotor."""
+    if key == "rotor_mode":
+        return entry == "ok"
+    if key == "rotor_stuck_value":
+        return not isinstance(entry, bool) and entry == 0
+    try:
+        return not parse_terms(entry, f"faults.{key}")
+    except ConfigError:
+        return False
+
+
 def _writes_a_fault(faults: dict, i: int) -> bool:
     """Whether the raw [faults] table writes a fault for rotor ``i`` (0-based): a loss of efficiency, a bias, or a
     mode other than 'ok'. A value that does not read counts (its own check names it)."""
     for key in ("rotor_eps", "rotor_bias", "rotor_mode"):
         vec = faults.get(key)
-        if not isinstance(vec, (list, tuple)) or i >= len(vec):
-            continue
-        if key == "rotor_mode":
-            if vec[i] != "ok":
-                return True
-            continue
-        try:
-            if parse_terms(vec[i], f"faults.{key}[{i}]"):
-                return True
-        except ConfigError:
+        if isinstance(vec, (list, tuple)) and i < len(vec) and not _says_nothing(key, vec[i]):
             return True
     return False
 
@@ -385,18 +388,6 @@ def _rotor_count(raw: dict) -> int | None:
     if layout in airframe.RING_LAYOUTS:
         return airframe.RING_LAYOUTS[layout][0]
     return 4 if layout in airframe.QUAD_LAYOUTS else None
-
-
-def _says_nothing(key: str, entry: Any) -> bool:
-    """Whether one entry of a per-rotor fault list puts nothing on its rotor."""
-    if key == "rotor_mode":
-        return entry == "ok"
-    if key == "rotor_stuck_value":
-        return not isinstance(entry, bool) and entry == 0
-    try:
-        return not parse_terms(entry, f"faults.{key}")
-    except ConfigError:
-        return False
 
 
 def _refit_rotor_lists(before: dict, after: dict, set_here: set[str], source: str) -> dict:
@@ -549,15 +540,16 @@ def load_raw(scenario: str | Path, _seen: tuple[str, ...] = ()) -> tuple[dict, s
             raise ConfigError("base", base, f"a chain of at most {MAX_BASE_DEPTH} base files (this one is deeper)")
         base_raw, _ = load_raw(base, (*_seen, str(scenario)))
         own = _own_words(raw, base_raw, name, named)
-        raw = _refit_rotor_lists(base_raw, merge_raw(base_raw, own), _dotted_keys(own), named)
+        raw = _refit_rotor_lists(base_raw, merge_raw(base_raw, own), set(_dotted_keys(own)), named)
     return raw, name
 
 
-def _dotted_keys(raw: dict) -> set[str]:
-    """The keys a raw scenario table sets, dotted: ``{"name", "vehicle.layout", ...}``."""
-    return {f"{sec}.{k}" for sec, tab in raw.items() if isinstance(tab, dict) for k in tab} | {
-        sec for sec, tab in raw.items() if not isinstance(tab, dict)
-    }
+def _dotted_keys(raw: dict) -> list[str]:
+    """The keys a raw scenario table sets, dotted, in its order: ``["name", "vehicle.layout", ...]``."""
+    out: list[str] = []
+    for sec, tab in raw.items():
+        out += [f"{sec}.{k}" for k in tab] if isinstance(tab, dict) else [sec]
+    return out
 
 
 def _own_words(own: dict, base_raw: dict, name: str, base: str) -> dict:
@@ -567,10 +559,7 @@ def _own_words(own: dict, base_raw: dict, name: str, base: str) -> dict:
     own = dict(own)
     own.setdefault("name", name)
     if "description" not in own:
-        keys: list[str] = []
-        for sec, tab in own.items():
-            if sec not in TOP_KEYS:
-                keys += [f"{sec}.{k}" for k in tab] if isinstance(tab, dict) else [sec]
+        keys = [k for k in _dotted_keys(own) if k not in TOP_KEYS]
         said = base_raw.get("description")
         lead = f"{said} (" if isinstance(said, str) and said else "("
         own["description"] = f"{lead}{name} starts from {base}" + (f" and sets {', '.join(keys)})" if keys else ")")

@@ -474,12 +474,10 @@ def pair_laws(vehicle, actuators, spin_max: float, scales) -> list:
 @functools.lru_cache(maxsize=64)
 def yaw_lost_without(vehicle, f_min: float, f_max: float) -> tuple[bool, ...]:
     """For each rotor: whether, without it, the rotors left can hover but cannot make a yaw torque of both
-    signs there (``airframe.yaw_room_at_hover`` at most ``airframe.YAW_ROOM`` of the most the rotors make),
-    so that yaw is to be given up: the standard PNPNPN hexacopter after any single loss (its ACAI is 0,
-    docs/multirotors.md). False where hover itself is out of reach or yaw can be held both ways."""
-    scale = float(np.abs(airframe.effectiveness(vehicle)[3]).sum() * f_max)
-    rooms = [airframe.yaw_room_at_hover(vehicle, f_min, f_max, lost) for lost in range(vehicle.n_rotors)]
-    return tuple(room is not None and room <= airframe.YAW_ROOM * scale for room in rooms)
+    signs there (``airframe.unheld_yaw``), so that yaw is to be given up: the standard PNPNPN hexacopter after
+    any single loss (its ACAI is 0, docs/multirotors.md). False where hover itself is out of reach or yaw can
+    be held both ways."""
+    return tuple(airframe.unheld_yaw(vehicle, f_min, f_max, lost) is not None for lost in range(vehicle.n_rotors))
 
 
 def pack(c, cp, ctx) -> None:

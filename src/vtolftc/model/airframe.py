@@ -152,6 +152,14 @@ def yaw_room_at_hover(vehicle, f_min: float, f_max: float, lost: int | None = No
     return min(most)
 
 
+def unheld_yaw(vehicle, f_min: float, f_max: float, lost: int | None = None) -> float | None:
+    """``yaw_room_at_hover`` where it is too little to hold yaw with (at most ``YAW_ROOM`` of the most yaw torque
+    the rotors make), else None (yaw held both ways, or hover out of reach)."""
+    room = yaw_room_at_hover(vehicle, f_min, f_max, lost)
+    scale = float(np.abs(effectiveness(vehicle)[3]).sum() * f_max)
+    return room if room is not None and room <= YAW_ROOM * scale else None
+
+
 def lateral_force_at_hover(vehicle) -> np.ndarray:
     """The body-x/y force [N] tilted rotors put on the body at equal thrusts lifting m g."""
     nv = axes(vehicle)
@@ -160,4 +168,4 @@ def lateral_force_at_hover(vehicle) -> np.ndarray:
 
 
 __all__ = ["MAX_ROTORS", "LAYOUT_NAMES", "QUAD_LAYOUTS", "n_rotors", "spins", "positions", "quad_positions", "axes",
-           "tilted", "effectiveness", "gyro_vectors", "closed_form", "yaw_room_at_hover"]
+           "tilted", "effectiveness", "gyro_vectors", "closed_form", "yaw_room_at_hover", "unheld_yaw"]

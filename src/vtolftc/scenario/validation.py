@@ -147,9 +147,8 @@ def scenario_warnings(scn) -> list[str]:
                 )
     v = scn.vehicle
     if scn.actuators.model == "rotors":  # the most yaw torque of each sign at hover, every rotor in
-        f_max = scn.actuators.f_max(v)
-        room = airframe.yaw_room_at_hover(v, scn.actuators.f_min, f_max)
-        if room is not None and room <= airframe.YAW_ROOM * float(np.abs(airframe.effectiveness(v)[3]).sum()) * f_max:
+        room = airframe.unheld_yaw(v, scn.actuators.f_min, scn.actuators.f_max(v))
+        if room is not None:
             spin = "".join("P" if x > 0 else "N" for x in airframe.spins(v))
             why = (f"a yaw torque of {-room:.3g} N m that no thrusts cancel" if room < 0.0
                    else "no yaw torque of one sign to spare")  # fmt: skip

@@ -113,17 +113,23 @@ def test_signal_expressions_parse_to_the_paper_terms():
     assert_allclose(onset.evaluate([10.0, 30.0, 35.0])[:, 0], [0.0, 0.0, 5.0])
 
 
-def test_the_channels_after_the_last_with_terms_are_left_as_they_are():
-    """eval_channels stops at the first channel from which none has terms (it does not write that tail: the
-    loop's buffers hold 0 there); an empty channel before one with terms is written 0; a run's log has every
-    signal all the same, as the bank evaluates it."""
+def test_the_loop_evaluates_the_channels_up_to_the_last_with_terms():
+    """The loop is given the bank's head (``SignalBank.head``): the channels up to the last one with terms.
+    eval_channels writes those (an empty one before the last: 0) and leaves the tail as it is (the loop's
+    buffers hold 0 there); a bank with no terms gives none. A run's log has every signal all the same, as
+    the whole bank evaluates it."""
     from vtolftc.model.signals import SignalBank, eval_channels
 
     bank = SignalBank.build([[], parse_terms("2", "x"), [], parse_terms("t", "x"), []], [0.0] * 5, [0.0] * 5)
+    assert bank.in_use() == 4
+    terms, start, onset, since = bank.head()
+    assert start.tolist() == bank.start[:5].tolist() and onset.shape == since.shape == (4,)
     out = np.full(5, np.nan)
-    eval_channels(bank.terms, bank.start, bank.onset, bank.since_onset, 3.0, out)
+    eval_channels(terms, start, onset, since, 3.0, out)
     assert out[0:4].tolist() == [0.0, 2.0, 0.0, 3.0] and np.isnan(out[4])
-    assert bank.evaluate([3.0]).tolist() == [[0.0, 2.0, 0.0, 3.0, 0.0]]  # evaluate's buffer starts at 0
+    assert bank.evaluate([3.0]).tolist() == [[0.0, 2.0, 0.0, 3.0, 0.0]]  # the whole bank, every channel written
+    silent = SignalBank.build([[], []], [0.0] * 2, [0.0] * 2)
+    assert silent.in_use() == 0 and silent.head()[2].shape == (0,)
     fault = load_scenario("quad-rotor-fault")  # rotor 1's loss of efficiency and bias, the wind (47)
     res = simulate(fault)
     want = build_bank(fault).evaluate(res.time)

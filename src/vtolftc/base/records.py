@@ -106,6 +106,7 @@ VEH_GYRO = _veh.field(3 * MAX_ROTORS)  # g_j (3 x MAX_ROTORS, row-major): rotor 
 VEH_OUT = _veh.field(MAX_ROTORS)  # 1: rotor j is out of the allocation now (detected, or the oracle): the loop writes it where rotors leave
 VEH_LATERAL_ON = _veh.field(1)  # 1: tilted rotors push the body along its x and y (VEH_LATERAL)
 VEH_LATERAL = _veh.field(2 * MAX_ROTORS)  # (n_j,x, n_j,y) (2 x MAX_ROTORS, row-major): rotor j's thrust f_j pushes f_j n_j,x, f_j n_j,y along body x, y
+VEH_PLANT_TERMS = _veh.field(1)  # 1: any of VEH_RATE_DRAG_ON, VEH_GYRO_ON, VEH_LATERAL_ON (one test a stage for a vehicle with none)
 N_VEH = _veh.size
 
 # --- rotor fault modes (N_RF,), see vtolftc.model.actuators

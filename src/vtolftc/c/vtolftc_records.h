@@ -35,7 +35,8 @@
 #define VT_VEH_OUT 102
 #define VT_VEH_LATERAL_ON 110
 #define VT_VEH_LATERAL 111
-#define VT_N_VEH 127
+#define VT_VEH_PLANT_TERMS 127
+#define VT_N_VEH 128
 #define VT_RF_MODE 0
 #define VT_RF_VALUE 8
 #define VT_RF_ONSET 16

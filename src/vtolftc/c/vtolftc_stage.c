@@ -702,10 +702,8 @@ static bool vt_any_isolated(vt_real t, const vt_real *rf, int n) {
  * compile and a quadrotor's step is the closed form's, as before any other airframe existed.
  */
 static bool vt_allocate_wrench(vt_real thrust, const vt_real *tau, const vt_real *veh, vt_real t, const vt_real *rf, const vt_real *held, const vt_real *f_act, vt_real *f, vt_real *unallocated, vt_real *work) {
-    int layout;
-    layout = (int)veh[VT_VEH_LAYOUT];
-    if (layout != VT_ACTUATORS_LAYOUT_MATRIX && (veh[VT_VEH_ISOLATE] == VT_R(0.0) || !vt_any_isolated(t, rf, (int)veh[VT_VEH_N_ROTORS]))) {
-        return vt_allocate(thrust, tau, veh[VT_VEH_ARM], veh[VT_VEH_ANTI_TORQUE], veh[VT_VEH_F_MIN], veh[VT_VEH_F_MAX], f, unallocated, work, layout != VT_ACTUATORS_LAYOUT_PLUS);
+    if (veh[VT_VEH_LAYOUT] != VT_ACTUATORS_LAYOUT_MATRIX && (veh[VT_VEH_ISOLATE] == VT_R(0.0) || !vt_any_isolated(t, rf, (int)veh[VT_VEH_N_ROTORS]))) {
+        return vt_allocate(thrust, tau, veh[VT_VEH_ARM], veh[VT_VEH_ANTI_TORQUE], veh[VT_VEH_F_MIN], veh[VT_VEH_F_MAX], f, unallocated, work, veh[VT_VEH_LAYOUT] != VT_ACTUATORS_LAYOUT_PLUS);
     }
     return vt_allocate_any(thrust, tau, veh, t, rf, held, f_act, f, unallocated, work);
 }

@@ -167,19 +167,22 @@ def rotor_thrusts(f_cmd, f_act, decay_up, decay_down, t, sig, rf, held, veh, out
     else loss of efficiency and bias (13)-(14), f_j = (1 - eps_j) f_j + f_j,d. With rotor limits
     on, the result is clipped to [f_min, f_max]: no rotor produces more than it can.
     """
-    n = int(veh[L.VEH_N_ROTORS])
-    if n == 4:  # a quadrotor: a constant trip count, unrolled without a test per rotor
+    # read once, not at each rotor: the stores into ``out`` could alias ``veh`` for the compiler
+    f_lo = veh[L.VEH_F_MIN] if veh[L.VEH_ROTOR_LIMITS] != 0.0 else -np.inf
+    f_hi = veh[L.VEH_F_MAX] if veh[L.VEH_ROTOR_LIMITS] != 0.0 else np.inf
+    if veh[L.VEH_N_ROTORS] == 4.0:  # a quadrotor: a constant trip count, unrolled without a test per rotor
         for j in range(4):
-            out[j] = _rotor_thrust(j, f_cmd, f_act, decay_up, decay_down, t, sig, rf, held, veh)
+            out[j] = _rotor_thrust(j, f_cmd, f_act, decay_up, decay_down, t, sig, rf, held, f_lo, f_hi)
     else:
+        n = int(veh[L.VEH_N_ROTORS])
         for j in range(MR):  # a fixed trip count (the compiler unrolls it), the vehicle's n rotors
             if j < n:
-                out[j] = _rotor_thrust(j, f_cmd, f_act, decay_up, decay_down, t, sig, rf, held, veh)
+                out[j] = _rotor_thrust(j, f_cmd, f_act, decay_up, decay_down, t, sig, rf, held, f_lo, f_hi)
 
 
 @leaf
-def _rotor_thrust(j, f_cmd, f_act, decay_up, decay_down, t, sig, rf, held, veh):
-    """Rotor j's thrust of ``rotor_thrusts``."""
+def _rotor_thrust(j, f_cmd, f_act, decay_up, decay_down, t, sig, rf, held, f_lo, f_hi):
+    """Rotor j's thrust of ``rotor_thrusts``, clipped to [f_lo, f_hi] (+-inf without rotor limits)."""
     f = f_cmd[j] + (f_act[j] - f_cmd[j]) * lag_decay(f_cmd[j], f_act[j], decay_up, decay_down)
     mode = int(rf[L.RF_MODE + j])
     if mode != ROTOR_OK and t >= rf[L.RF_ONSET + j]:
@@ -191,9 +194,7 @@ def _rotor_thrust(j, f_cmd, f_act, decay_up, decay_down, t, sig, rf, held, veh):
             f = held[j]
     else:
         f = (1.0 - sig[L.CH_ROTOR_EPS + j]) * f + sig[L.CH_ROTOR_BIAS + j]
-    if veh[L.VEH_ROTOR_LIMITS] != 0.0:
-        f = min(max(f, veh[L.VEH_F_MIN]), veh[L.VEH_F_MAX])
-    return f
+    return min(max(f, f_lo), f_hi)
 
 
 # ---- any airframe: the effectiveness matrix ------------------------------------------------------
@@ -226,11 +227,10 @@ def lateral_push(f, veh):
 @leaf
 def mix_vehicle(f, veh, out):
     """The vehicle's mixer: (12) in closed form for the quadrotors of ``mix``, else ``mix_matrix``."""
-    layout = int(veh[L.VEH_LAYOUT])
-    if layout == LAYOUT_MATRIX:
+    if veh[L.VEH_LAYOUT] == LAYOUT_MATRIX:  # compared as floats: no conversion on the quadrotor's path
         mix_matrix(f, veh, out)
     else:
-        mix(f, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], out, layout != 0)
+        mix(f, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], out, veh[L.VEH_LAYOUT] != LAYOUT_PLUS)
 
 
 # tolerances of the allocator's arithmetic in float64; the float32 C build uses its own (vtolftc.flight.csource.SINGLE)
@@ -571,8 +571,7 @@ def allocate_wrench(thrust, tau, veh, t, rf, held, f_act, f, unallocated, work):
     every rotor is in the allocation, else ``allocate_matrix`` (any airframe; a rotor out, ``isolated``),
     one call of the compiled ``_allocate_any``, so that the loops that inline this stay small to
     compile and a quadrotor's step is the closed form's, as before any other airframe existed."""
-    layout = int(veh[L.VEH_LAYOUT])
-    if layout != LAYOUT_MATRIX and (veh[L.VEH_ISOLATE] == 0.0 or not any_isolated(t, rf, int(veh[L.VEH_N_ROTORS]))):
+    if veh[L.VEH_LAYOUT] != LAYOUT_MATRIX and (veh[L.VEH_ISOLATE] == 0.0 or not any_isolated(t, rf, int(veh[L.VEH_N_ROTORS]))):
         return allocate(thrust, tau, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], veh[L.VEH_F_MIN], veh[L.VEH_F_MAX], f,
-                        unallocated, work, layout != LAYOUT_PLUS)  # fmt: skip
+                        unallocated, work, veh[L.VEH_LAYOUT] != LAYOUT_PLUS)  # fmt: skip
     return _allocate_any(thrust, tau, veh, t, rf, held, f_act, f, unallocated, work)

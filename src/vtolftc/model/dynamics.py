@@ -39,12 +39,13 @@ def plant_derivative(x, thrust, tau, rotor, d_f, d_tau, veh, r_work, out):
     """
     m = veh[L.VEH_MASS]
     g = veh[L.VEH_G]
+    extra = veh[L.VEH_PLANT_TERMS] != 0.0  # any term below beyond (4)-(7): one test for a vehicle with none
     quat_to_rotation(x[L.X_Q : L.X_Q + 4], r_work)
     p, v, q, w = L.X_P, L.X_V, L.X_Q, L.X_W
     out[p] = x[v]
     out[p + 1] = x[v + 1]
     out[p + 2] = x[v + 2]
-    if veh[L.VEH_LATERAL_ON] != 0.0:  # tilted rotors: their body-x/y push, R [fx, fy, T]
+    if extra and veh[L.VEH_LATERAL_ON] != 0.0:  # tilted rotors: their body-x/y push, R [fx, fy, T]
         fx, fy = lateral_push(rotor, veh)
         out[v] = (fx * r_work[0, 0] + fy * r_work[0, 1] + thrust * r_work[0, 2] + d_f[0]) / m
         out[v + 1] = (fx * r_work[1, 0] + fy * r_work[1, 1] + thrust * r_work[1, 2] + d_f[1]) / m
@@ -66,25 +67,26 @@ def plant_derivative(x, thrust, tau, rotor, d_f, d_tau, veh, r_work, out):
     m0 = -(wy * jw2 - wz * jw1) + tau[0] + d_tau[0]
     m1 = -(wz * jw0 - wx * jw2) + tau[1] + d_tau[1]
     m2 = -(wx * jw1 - wy * jw0) + tau[2] + d_tau[2]
-    if veh[L.VEH_RATE_DRAG_ON] != 0.0:
-        kl = veh[L.VEH_RATE_DRAG_LIN : L.VEH_RATE_DRAG_LIN + 3]
-        kq = veh[L.VEH_RATE_DRAG_QUAD : L.VEH_RATE_DRAG_QUAD + 3]
-        m0 -= (kl[0] + kq[0] * abs(wx)) * wx
-        m1 -= (kl[1] + kq[1] * abs(wy)) * wy
-        m2 -= (kl[2] + kq[2] * abs(wz)) * wz
-    if veh[L.VEH_GYRO_ON] != 0.0:
-        h0 = 0.0
-        h1 = 0.0
-        h2 = 0.0
-        g = L.VEH_GYRO
-        for j in range(int(veh[L.VEH_N_ROTORS])):
-            om = math.sqrt(max(rotor[j], 0.0))
-            h0 += veh[g + j] * om
-            h1 += veh[g + MR + j] * om
-            h2 += veh[g + 2 * MR + j] * om
-        m0 -= wy * h2 - wz * h1
-        m1 -= wz * h0 - wx * h2
-        m2 -= wx * h1 - wy * h0
+    if extra:
+        if veh[L.VEH_RATE_DRAG_ON] != 0.0:
+            kl = veh[L.VEH_RATE_DRAG_LIN : L.VEH_RATE_DRAG_LIN + 3]
+            kq = veh[L.VEH_RATE_DRAG_QUAD : L.VEH_RATE_DRAG_QUAD + 3]
+            m0 -= (kl[0] + kq[0] * abs(wx)) * wx
+            m1 -= (kl[1] + kq[1] * abs(wy)) * wy
+            m2 -= (kl[2] + kq[2] * abs(wz)) * wz
+        if veh[L.VEH_GYRO_ON] != 0.0:
+            h0 = 0.0
+            h1 = 0.0
+            h2 = 0.0
+            g = L.VEH_GYRO
+            for j in range(int(veh[L.VEH_N_ROTORS])):
+                om = math.sqrt(max(rotor[j], 0.0))
+                h0 += veh[g + j] * om
+                h1 += veh[g + MR + j] * om
+                h2 += veh[g + 2 * MR + j] * om
+            m0 -= wy * h2 - wz * h1
+            m1 -= wz * h0 - wx * h2
+            m2 -= wx * h1 - wy * h0
     ji = veh[L.VEH_JINV : L.VEH_JINV + 9]
     out[w] = ji[0] * m0 + ji[1] * m1 + ji[2] * m2
     out[w + 1] = ji[3] * m0 + ji[4] * m1 + ji[5] * m2
@@ -140,7 +142,7 @@ def stage_inputs(k, reuse, h, thrust_n, tau_n, bank, veh, rotor_stage, rotors, s
     terms, start, onset, since = bank
     for i in range(3):
         if i == 0 and reuse:
-            for c in range(sig.shape[1]):
+            for c in range(onset.shape[0]):  # the channels evaluated (SignalBank.head): the others stay 0
                 sig[0, c] = sig[2, c]
         else:
             eval_channels(terms, start, onset, since, stage_time(k, h, i), sig[i])

@@ -57,27 +57,32 @@ class SignalBank:
             since_onset=np.asarray(since_onset, dtype=np.float64),
         )
 
+    def in_use(self) -> int:
+        """How many channels the loop evaluates: up to the last one with terms (0: none has any)."""
+        with_terms = np.flatnonzero(np.diff(self.start))
+        return int(with_terms[-1]) + 1 if with_terms.size else 0
+
+    def head(self, m: int | None = None) -> tuple:
+        """``(terms, start, onset, since_onset)`` of the first ``m`` channels (default ``in_use()``), as views:
+        the arrays the loop evaluates. The channels after them are 0 in every buffer the loop writes the
+        signals into (zeroed where it is made), so they are not evaluated at every step: a quadrotor's
+        channels of rotors 5-8, and those of every rotor in a scenario without rotor faults."""
+        m = self.in_use() if m is None else m
+        return self.terms, self.start[: m + 1], self.onset[:m], self.since_onset[:m]
+
     def evaluate(self, times) -> np.ndarray:
         """Every channel at each time: (len(times), n_channels)."""
         times = np.atleast_1d(np.asarray(times, dtype=np.float64))
-        out = np.zeros((times.size, self.onset.size))  # zeros: eval_channels does not write an empty tail
+        out = np.empty((times.size, self.onset.size))
         eval_grid(self.terms, self.start, self.onset, self.since_onset, times, out)
         return out
 
 
 @leaf
 def eval_channels(terms, start, onset, since_onset, t, out):
-    """Every channel at time ``t`` into ``out`` (n_channels,).
-
-    The channels after the last one with terms are not written: ``out`` must hold 0 there, as every
-    buffer this is called with does (zeroed where it is made). A quadrotor's channels of rotors 5-8,
-    and those of every rotor in a scenario without rotor faults, are such a tail, evaluated twice a
-    step."""
-    end = start[onset.shape[0]]
+    """Every channel of ``onset`` (n_channels,) at time ``t`` into ``out[:n_channels]``."""
     for ch in range(onset.shape[0]):
         s0 = start[ch]
-        if s0 == end:  # this channel and every later one: no terms, 0
-            break
         s1 = start[ch + 1]
         if s0 == s1 or t < onset[ch]:
             out[ch] = 0.0

@@ -126,6 +126,7 @@ def _fly(packed: list, rows: int, stop, tick) -> tuple[list[tuple], float, float
     Returns ([(exit code, log rows oldest first, stats, loop state) per run], wall s, compile s)."""
     n = len(packed)
     n_terms = max(1, max(p.bank.terms.shape[0] for p in packed))
+    m = max(p.bank.in_use() for p in packed)  # the channels any run evaluates (SignalBank.head)
 
     def stack(get):
         return np.ascontiguousarray(np.stack([get(p) for p in packed]))
@@ -141,7 +142,7 @@ def _fly(packed: list, rows: int, stop, tick) -> tuple[list[tuple], float, float
     arrays = (
         stack(lambda p: p.x), stack(lambda p: p.sim), stack(lambda p: p.veh), stack(lambda p: p.cveh),
         stack(lambda p: p.ref), stack(lambda p: p.cp), stack(lambda p: p.cs), terms,
-        stack(lambda p: p.bank.start), stack(lambda p: p.bank.onset), stack(lambda p: p.bank.since_onset),
+        stack(lambda p: p.bank.head(m)[1]), stack(lambda p: p.bank.head(m)[2]), stack(lambda p: p.bank.head(m)[3]),
         stack(lambda p: p.rf),
     )  # fmt: skip
     n_steps = np.array([p.n_steps for p in packed], dtype=np.int64)

@@ -343,11 +343,12 @@ def _integrate_impl(x, k, dt, sim, veh, turb, ks, xs, sig3, wrench3, rotor3, dis
     """Phase 4: one classical RK4 step of the plant (as ``dynamics.rk4_step``) with the stage inputs
     ``sig3``/``wrench3``/``rotor3``, the user disturbance and the drag of the air at every stage."""
     windy = sim[L.SIM_WIND_ON] != 0.0
+    user = user_buf[USER_ADDRESS]  # read once a step: the user's function writes user_buf[0:6] only
     for s in range(4):
         rk4_stage_state(x, ks, s, dt, xs)
         w = rk4_stage_disturbance(sig3, s, dist)
-        if user_buf[USER_ADDRESS] != 0.0:  # a user's function (UserDisturbanceLoop): [d_f, d_tau] into user_buf[0:6]
-            _call_c(user_buf[USER_ADDRESS], stage_time(k, dt, rk4_stage_half_steps(s)), xs, user_buf)
+        if user != 0.0:  # a user's function (UserDisturbanceLoop): [d_f, d_tau] into user_buf[0:6]
+            _call_c(user, stage_time(k, dt, rk4_stage_half_steps(s)), xs, user_buf)
             for i in range(6):
                 dist[i] += user_buf[i]
         if windy:  # drag from the air's velocity at this stage

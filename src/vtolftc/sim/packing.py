@@ -68,6 +68,7 @@ def pack_vehicle(v, actuators=None, isolate: bool | None = None) -> np.ndarray:
         veh[L.VEH_ALLOC_W : L.VEH_ALLOC_W + 4] = actuators.allocation_weights
         # each component's scale: what the rotors make of it with every one at f_max in its favour
         veh[L.VEH_ALLOC_S : L.VEH_ALLOC_S + 4] = np.maximum(np.abs(b).sum(axis=1) * veh[L.VEH_F_MAX], 1e-12)
+    veh[L.VEH_PLANT_TERMS] = max(veh[L.VEH_RATE_DRAG_ON], veh[L.VEH_GYRO_ON], veh[L.VEH_LATERAL_ON])
     return veh
 
 
@@ -206,9 +207,8 @@ class PackedRun:
 
     def loop_args(self, log, stats, lp) -> tuple:
         """The arguments of ``run_loop`` but the last (``k_stop``)."""
-        b = self.bank
         return (self.x, self.sim, self.veh, self.cveh, self.ref, self.cp, self.cs,
-                b.terms, b.start, b.onset, b.since_onset, self.rf, log, stats, lp)  # fmt: skip
+                *self.bank.head(), self.rf, log, stats, lp)  # fmt: skip
 
 
 def pack_run(flown: Scenario, controller: str, law: str | None = None) -> PackedRun:

@@ -10,8 +10,9 @@ added or removed work, and a gap in steps per second that the count does not sho
 Each side is compiled for a CPU valgrind can run (``NUMBA_CPU_NAME=haswell``, AVX2: valgrind has no
 AVX-512), into its own cache folder, then flown under cachegrind once and three times; the difference of
 the two counts over the steps of two flights is what a step costs, without the start-up: whole flights
-(with each flight's Python: packing, the result), the step itself (the compiled code, numba's, which has no
-symbols, and the C library's sin, tanh, ... it calls), and each of those. Needs ``valgrind`` (``apt-get install valgrind``); about a minute a side after compiling.
+(with each flight's Python: packing, the result), the step itself (the compiled code, numba's, which has
+no symbols, and the C library's sin, tanh, ... it calls), and each of those. Needs ``valgrind``
+(``apt-get install valgrind``: a benchmark's tool, not the package's); a minute a side after compiling.
 """
 
 from __future__ import annotations
@@ -81,11 +82,21 @@ def main() -> int:
         return 2
     here = Path(__file__).resolve().parents[1] / "src"
     sides = {"this": here} | {f"other{i + 1}": Path(s).resolve() for i, s in enumerate(a.other_src)}
+    for src in sides.values():
+        if not (src / "vtolftc" / "__init__.py").is_file():
+            print(f"ir_steps: {src} has no vtolftc package: give the src folder of a checkout", file=sys.stderr)
+            return 2
     per_step = {}
     with tempfile.TemporaryDirectory() as tmp:
         for name, src in sides.items():
             (Path(tmp) / name).mkdir()
-            counts, steps = _side(src, Path(tmp) / name, a.scenario, a.law)
+            try:
+                counts, steps = _side(src, Path(tmp) / name, a.scenario, a.law)
+            except subprocess.CalledProcessError as exc:
+                tail = (exc.stderr or b"")[-600:]
+                tail = tail.decode(errors="replace") if isinstance(tail, bytes) else tail
+                print(f"ir_steps: flying {a.scenario} with {a.law} from {src} failed:\n{tail}", file=sys.stderr)
+                return 1
             per_step[name] = {k: v / steps for k, v in counts.items()}
     print(f"instructions per step, {a.scenario} with {a.law} (valgrind, code compiled for haswell):")
     names = list(per_step)

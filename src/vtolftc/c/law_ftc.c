@@ -701,44 +701,38 @@ static void vt_ftc_step(const vt_real *x, vt_real t, const vt_real *ref, const v
     int blk;
     mode = (int)cs[VT_FTC_CS_FTC_MODE];
     n_rot = (int)veh[VT_VEH_N_ROTORS];
-    /* one rotor out where yaw cannot be held without it: yaw given up, once */
-    if (mode == 0 && n_rot > 4) {
+    if (mode == 0) {
         n_out = 0;
         lost = -1;
-        for (j = 0; j < VT_MAX_ROTORS; ++j) {
-            if (j < n_rot && veh[VT_VEH_OUT + j] != VT_R(0.0)) {
-                n_out += 1;
-                lost = j;
-            }
-        }
-        if (n_out == 1 && cp[VT_FTC_C_FTC_YAW_FREE + lost] != VT_R(0.0)) {
-            mode = VT_FTC_MODE_YAW_FREE;
-            cs[VT_FTC_CS_FTC_MODE] = (vt_real)mode;
-        }
-    }
-    if (mode == 0 && n_rot == 4) {
-        n_out = 0;
-        lost = -1;
-        for (j = 0; j < 4; ++j) {
+        /* the rotors out of the allocation now (detected, or the oracle's) */
+        for (j = 0; j < n_rot; ++j) {
             if (veh[VT_VEH_OUT + j] != VT_R(0.0)) {
                 n_out += 1;
                 lost = j;
             }
         }
-        if (n_out == 1 && cp[VT_FTC_C_FTC_RH + lost * VT_FTC_RH_SIZE + VT_FTC_RH_VALID] != VT_R(0.0)) {
-            mode = 1 + lost;
-        } else if (n_out == 2) {
-            for (p = 0; p < VT_FTC_MAX_PAIRS; ++p) {
-                blk = VT_FTC_C_FTC_PAIR + p * VT_FTC_RP_SIZE;
-                if (cp[blk + VT_FTC_RP_VALID] != VT_R(0.0) && veh[VT_VEH_OUT + (int)cp[blk + VT_FTC_RP_LOST]] != VT_R(0.0) && veh[VT_VEH_OUT + (int)cp[blk + VT_FTC_RP_LOST + 1]] != VT_R(0.0)) {
-                    mode = VT_FTC_MODE_PAIR + p;
+        /* one rotor out where yaw cannot be held without it: yaw given up, once */
+        if (n_rot > 4) {
+            if (n_out == 1 && cp[VT_FTC_C_FTC_YAW_FREE + lost] != VT_R(0.0)) {
+                mode = VT_FTC_MODE_YAW_FREE;
+                cs[VT_FTC_CS_FTC_MODE] = (vt_real)mode;
+            }
+        } else if (n_rot == 4) {
+            if (n_out == 1 && cp[VT_FTC_C_FTC_RH + lost * VT_FTC_RH_SIZE + VT_FTC_RH_VALID] != VT_R(0.0)) {
+                mode = 1 + lost;
+            } else if (n_out == 2) {
+                for (p = 0; p < VT_FTC_MAX_PAIRS; ++p) {
+                    blk = VT_FTC_C_FTC_PAIR + p * VT_FTC_RP_SIZE;
+                    if (cp[blk + VT_FTC_RP_VALID] != VT_R(0.0) && veh[VT_VEH_OUT + (int)cp[blk + VT_FTC_RP_LOST]] != VT_R(0.0) && veh[VT_VEH_OUT + (int)cp[blk + VT_FTC_RP_LOST + 1]] != VT_R(0.0)) {
+                        mode = VT_FTC_MODE_PAIR + p;
+                    }
                 }
             }
-        }
-        /* the switch: the step from what the L1 law sent last is taken up (bumpless) */
-        if (mode != 0) {
-            cs[VT_FTC_CS_FTC_MODE] = (vt_real)mode;
-            cs[VT_FTC_CS_FTC_SEED] = VT_R(1.0);
+            /* the switch: the step from what the L1 law sent last is taken up (bumpless) */
+            if (mode != 0) {
+                cs[VT_FTC_CS_FTC_MODE] = (vt_real)mode;
+                cs[VT_FTC_CS_FTC_SEED] = VT_R(1.0);
+            }
         }
     }
     if (mode == 0) {

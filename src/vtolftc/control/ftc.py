@@ -354,34 +354,29 @@ def ftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     """One control step of ``ftc``; arguments as ``rftc_step``."""
     mode = int(cs[CS_FTC_MODE])
     n_rot = int(veh[L.VEH_N_ROTORS])
-    if mode == 0 and n_rot > 4:  # one rotor out where yaw cannot be held without it: yaw given up, once
+    if mode == 0:
         n_out = 0
         lost = -1
-        for j in range(L.MAX_ROTORS):
-            if j < n_rot and veh[L.VEH_OUT + j] != 0.0:
-                n_out += 1
-                lost = j
-        if n_out == 1 and cp[C_FTC_YAW_FREE + lost] != 0.0:
-            mode = MODE_YAW_FREE
-            cs[CS_FTC_MODE] = mode
-    if mode == 0 and n_rot == 4:
-        n_out = 0
-        lost = -1
-        for j in range(4):
+        for j in range(n_rot):  # the rotors out of the allocation now (detected, or the oracle's)
             if veh[L.VEH_OUT + j] != 0.0:
                 n_out += 1
                 lost = j
-        if n_out == 1 and cp[C_FTC_RH + lost * RH_SIZE + RH_VALID] != 0.0:
-            mode = 1 + lost
-        elif n_out == 2:
-            for p in range(MAX_PAIRS):
-                blk = C_FTC_PAIR + p * RP_SIZE
-                if cp[blk + RP_VALID] != 0.0 and veh[L.VEH_OUT + int(cp[blk + RP_LOST])] != 0.0 \
-                        and veh[L.VEH_OUT + int(cp[blk + RP_LOST + 1])] != 0.0:  # fmt: skip
-                    mode = MODE_PAIR + p
-        if mode != 0:  # the switch: the step from what the L1 law sent last is taken up (bumpless)
-            cs[CS_FTC_MODE] = mode
-            cs[CS_FTC_SEED] = 1.0
+        if n_rot > 4:  # one rotor out where yaw cannot be held without it: yaw given up, once
+            if n_out == 1 and cp[C_FTC_YAW_FREE + lost] != 0.0:
+                mode = MODE_YAW_FREE
+                cs[CS_FTC_MODE] = mode
+        elif n_rot == 4:
+            if n_out == 1 and cp[C_FTC_RH + lost * RH_SIZE + RH_VALID] != 0.0:
+                mode = 1 + lost
+            elif n_out == 2:
+                for p in range(MAX_PAIRS):
+                    blk = C_FTC_PAIR + p * RP_SIZE
+                    if cp[blk + RP_VALID] != 0.0 and veh[L.VEH_OUT + int(cp[blk + RP_LOST])] != 0.0 \
+                            and veh[L.VEH_OUT + int(cp[blk + RP_LOST + 1])] != 0.0:  # fmt: skip
+                        mode = MODE_PAIR + p
+            if mode != 0:  # the switch: the step from what the L1 law sent last is taken up (bumpless)
+                cs[CS_FTC_MODE] = mode
+                cs[CS_FTC_SEED] = 1.0
     if mode == 0:
         l1_step(x, t, ref, veh, cp, cs, h, wk, vw, out)
         cs[CS_FTC_T] = out[L.CO_T]  # what it sent: the switch starts from it, and the circle's estimate

@@ -167,9 +167,9 @@ def rotor_thrusts(f_cmd, f_act, decay_up, decay_down, t, sig, rf, held, veh, out
     else loss of efficiency and bias (13)-(14), f_j = (1 - eps_j) f_j + f_j,d. With rotor limits
     on, the result is clipped to [f_min, f_max]: no rotor produces more than it can.
     """
-    # read once, not at each rotor: the stores into ``out`` could alias ``veh`` for the compiler
-    f_lo = veh[L.VEH_F_MIN] if veh[L.VEH_ROTOR_LIMITS] != 0.0 else -np.inf
-    f_hi = veh[L.VEH_F_MAX] if veh[L.VEH_ROTOR_LIMITS] != 0.0 else np.inf
+    f_lo, f_hi = -np.inf, np.inf  # read once, not at each rotor: the stores into ``out`` could alias ``veh``
+    if veh[L.VEH_ROTOR_LIMITS] != 0.0:
+        f_lo, f_hi = veh[L.VEH_F_MIN], veh[L.VEH_F_MAX]
     if veh[L.VEH_N_ROTORS] == 4.0:  # a quadrotor: a constant trip count, unrolled without a test per rotor
         for j in range(4):
             out[j] = _rotor_thrust(j, f_cmd, f_act, decay_up, decay_down, t, sig, rf, held, f_lo, f_hi)

@@ -15,7 +15,7 @@ from vtolftc.base import elementary as el
 
 COMPILED_LOOP = False  # its own small loops only (conftest._compiled_once)
 
-MAX_ULP = {"exp": 1, "tanh": 4, "sin": 2, "cos": 2, "atan2": 2}
+MAX_ULP = {"exp": 1, "tanh": 4, "sin": 2, "cos": 2, "atan2": 2, "atan": 2, "asin": 3, "tan": 3}
 
 
 @functools.cache  # one compiled loop per function and process, whichever test asks first (each compile ~0.4 s)
@@ -61,7 +61,7 @@ def _reference(name: str, x: np.ndarray) -> np.ndarray:
             out[i] = f(v)
         except OverflowError:
             out[i] = math.inf
-        except ValueError:  # sin, cos of +-inf
+        except ValueError:  # sin, cos, tan of +-inf, asin beyond [-1, 1]
             out[i] = math.nan
     return out
 
@@ -72,14 +72,19 @@ RANGES = {
     "tanh": lambda rng, n: np.r_[rng.uniform(-25.0, 25.0, n), _magnitudes(rng, -320, 2, n)],
     "sin": lambda rng, n: np.r_[rng.uniform(-10.0, 10.0, n), _magnitudes(rng, -320, math.log10(el.TRIG_DOMAIN), n)],
     "cos": lambda rng, n: np.r_[rng.uniform(-10.0, 10.0, n), _magnitudes(rng, -320, math.log10(el.TRIG_DOMAIN), n)],
+    "tan": lambda rng, n: np.r_[rng.uniform(-10.0, 10.0, n), _magnitudes(rng, -320, math.log10(el.TRIG_DOMAIN), n),
+                                 np.pi / 2 + rng.uniform(-1e-6, 1e-6, n)],
+    "atan": lambda rng, n: np.r_[rng.uniform(-3.0, 3.0, n), _magnitudes(rng, -320, 308, n)],
+    "asin": lambda rng, n: np.r_[rng.uniform(-1.0, 1.0, n), _magnitudes(rng, -320, 0, n), 1.0 - np.abs(_magnitudes(rng, -16, -1, n))],
 }
 
 EDGES = np.array([0.0, -0.0, 5e-324, -5e-324, 2.2250738585072014e-308, -1e-310, 1e-8, math.inf, -math.inf, math.nan,
                   709.782712893384, 709.7827128933841, -708.3964185322641, -745.1332191019411, -745.1332191019412,
-                  1e300, -1e300, 19.9, 20.0, 20.1, math.pi / 4, math.pi / 2, math.pi, 1e5, el.TRIG_DOMAIN])  # fmt: skip
+                  1e300, -1e300, 19.9, 20.0, 20.1, math.pi / 4, math.pi / 2, math.pi, 1e5, el.TRIG_DOMAIN, 1.0, -1.0, 0.5,
+                  1.0 - 2.0**-53, -1.0 + 2.0**-53, 1.0 + 2.0**-52])  # fmt: skip
 
 
-@pytest.mark.parametrize("name", ["exp", "tanh", "sin", "cos"])
+@pytest.mark.parametrize("name", ["exp", "tanh", "sin", "cos", "tan", "atan", "asin"])
 def test_each_function_is_within_its_ulps_of_the_c_library_over_its_whole_range(name):
     rng = np.random.default_rng(7)
     x = RANGES[name](rng, 40_000)
@@ -90,12 +95,12 @@ def test_each_function_is_within_its_ulps_of_the_c_library_over_its_whole_range(
     assert np.all(np.isfinite(got))
 
 
-@pytest.mark.parametrize("name", ["exp", "tanh", "sin", "cos"])
+@pytest.mark.parametrize("name", ["exp", "tanh", "sin", "cos", "tan", "atan", "asin"])
 def test_each_function_gives_the_c_librarys_value_at_its_edges(name):
     got = np.empty_like(EDGES)
     _loop(getattr(el, name))(EDGES, got)
     want = _reference(name, EDGES)
-    if name in ("sin", "cos"):  # beyond the domain: NaN by design (the C library reduces exactly)
+    if name in ("sin", "cos", "tan"):  # beyond the domain: NaN by design (the C library reduces exactly)
         want = np.where(np.abs(EDGES) <= el.TRIG_DOMAIN, want, math.nan)
     err = _ulps(got, want)
     assert err.max() <= MAX_ULP[name], f"{name}: {err.max()} ulp at x = {EDGES[np.argmax(err)]!r}"
@@ -130,7 +135,7 @@ def test_atan2_is_within_its_ulps_of_the_c_library_in_every_quadrant_and_at_its_
     assert np.array_equal(np.isnan(got), np.isnan(want))
 
 
-@pytest.mark.parametrize("name", ["exp", "tanh", "sin", "cos", "atan2"])
+@pytest.mark.parametrize("name", ["exp", "tanh", "sin", "cos", "tan", "atan", "asin", "atan2"])
 def test_a_loop_of_each_is_vectorised_where_the_c_librarys_is_not(name):
     f = getattr(el, name)
     ours = _loop2(f) if name == "atan2" else _loop(f)

@@ -28,6 +28,7 @@ from pathlib import Path
 
 from numba import njit
 from numba.core import caching
+from numba.core.compiler import Compiler
 
 from .errors import CacheWarning
 
@@ -195,3 +196,18 @@ allocating = njit(cache=CACHE_FOLDER is not None, error_model="numpy")
 releasing = njit(cache=CACHE_FOLDER is not None, error_model="numpy", nogil=True)
 # small functions that make an array over a caller's memory (numba.carray, ``sim.addresses``), inlined
 allocating_leaf = njit(cache=CACHE_FOLDER is not None, error_model="numpy", inline="always")
+
+
+class _NoAliasCompiler(Compiler):
+    """numba's compiler with every array argument declared not to alias another (LLVM ``noalias``)."""
+
+    def __init__(self, typingctx, targetctx, library, args, return_type, flags, locals):
+        flags.noalias = True
+        super().__init__(typingctx, targetctx, library, args, return_type, flags, locals)
+
+
+# a loop over the lanes of a block (``vtolftc.sim.lane_kernels``): its arrays are declared not to alias,
+# so that LLVM vectorises the loop without a run-time check per pair of arrays (it gives up past a few).
+# The contract: no two array arguments of such a function share memory (each is its own allocation).
+lanes = njit(cache=CACHE_FOLDER is not None, error_model="numpy", _nrt=False, nogil=True,
+             pipeline_class=_NoAliasCompiler)  # fmt: skip

@@ -1,4 +1,4 @@
-"""Elementary functions the compiler can inline and vectorise: exp, tanh, sin, cos, atan2.
+"""Elementary functions the compiler can inline and vectorise: exp, tanh, sin, cos, tan, atan2, atan, asin.
 
 numba compiles ``math.exp``, ``math.tanh``, ``math.sin``, ``math.cos`` and ``math.atan2`` to calls of
 the C library: a loop that calls them stays scalar, one call at a time (LLVM has no vector form of
@@ -17,6 +17,8 @@ Accuracy (measured by the tests, in units in the last place of the C library's r
   angle or phase of a flight); NaN beyond it and for +-inf, so that a misuse shows rather than
   a silently inaccurate value (the C library reduces any argument exactly, with a branch).
 * ``atan2``: at most 2 ulp; the C library's values at +-0 and +-inf in either argument.
+* ``atan`` (atan2(x, 1)): at most 2 ulp; ``asin`` (atan2(x, sqrt((1 - x)(1 + x)))): at most 3 ulp,
+  NaN for |x| > 1; ``tan`` (sin/cos of one reduction): at most 3 ulp on the domain of sin and cos.
 
 ``sqrt`` needs nothing: ``math.sqrt`` is an LLVM intrinsic, one instruction, vectorised as it is.
 
@@ -222,3 +224,28 @@ def atan2(y, x):
     th = ((PI_HI - th) + PI_LO) if math.copysign(1.0, x) < 0.0 else th  # x < 0, or x = -0
     th = math.copysign(th, y)
     return th if (x == x and y == y) else x + y
+
+
+@leaf
+def atan(x):
+    """atan x for every float64: atan2(x, 1) (at most 2 ulp from the C library's; +-pi/2 at +-inf)."""
+    return atan2(x, 1.0)
+
+
+@leaf
+def asin(x):
+    """asin x for |x| <= 1, NaN beyond: atan2(x, sqrt((1 - x)(1 + x))) (both factors exact or within
+    half an ulp, so the cosine keeps its relative accuracy up to |x| = 1)."""
+    return atan2(x, math.sqrt((1.0 - x) * (1.0 + x)))
+
+
+@leaf
+def tan(x):
+    """tan x for |x| <= TRIG_DOMAIN, NaN beyond: sin x / cos x from one reduction (near an odd multiple
+    of pi/2 the cosine is the reduced sine, so the ratio keeps its relative accuracy)."""
+    r, q = _reduce_pio2(x)
+    s = _sin_reduced(r)
+    c = _cos_reduced(r)
+    v = -c / s if q & 1 else s / c
+    v = v if x != 0.0 else x  # tan(-0) = -0
+    return v if abs(x) <= TRIG_DOMAIN else math.nan

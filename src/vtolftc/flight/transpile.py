@@ -281,10 +281,27 @@ class Spec:
             if tail:
                 raise self.err(e, "a slice of a multi-dimensional array")
             return vt
+        if isinstance(idx, ast.Tuple) and any(isinstance(i, ast.Slice) for i in idx.elts):
+            return self._sliced_type(e, idx.elts, tail)
         n = len(idx.elts) if isinstance(idx, ast.Tuple) else 1
         if n > len(tail) + 1:
             raise self.err(e, "too many indices")
         return REAL if n == len(tail) + 1 else ("a", tail[n:])
+
+    def _sliced_type(self, e, ids, tail):
+        """The type of ``a[i, j:k, ...]``: an array of the sliced dimensions and those not indexed (the
+        sizes after its first must be known). Written in lane form only (``vtolftc.flight.lanes``): the
+        C has no such views."""
+        dims = [None, *tail]
+        if len(ids) > len(dims):
+            raise self.err(e, "too many indices")
+        full = [i.lower is None and i.upper is None and i.step is None for i in ids if isinstance(i, ast.Slice)]
+        sliced = [d for i, d in zip(ids, dims, strict=False) if isinstance(i, ast.Slice)]
+        kept = [d if f else None for d, f in zip(sliced, full, strict=True)] + dims[len(ids) :]
+        rest = kept[1:]
+        if any(d is None for d in rest):
+            raise self.err(e, "a view whose trailing sizes are not known")
+        return ("a", tuple(rest))
 
     def _call_type(self, e):
         f = e.func
@@ -774,6 +791,8 @@ def _c_comment(doc: str, where: str) -> list[str]:
 class Transpiler:
     """Translates the kernels reached from the roots it is given (``spec``) and the constants they read."""
 
+    spec_class = Spec  # what ``spec`` makes: a C function (``vtolftc.flight.lanes`` infers the types only)
+
     def __init__(self, module_names: dict | None = None):
         self.specs: dict[tuple, Spec] = {}
         self.order: list[Spec] = []  # callees before their callers
@@ -792,7 +811,7 @@ class Transpiler:
             name = f"{base}_{k}"
             k += 1
         self.names[name] = func
-        s = Spec(self, func, argtypes, "vt_" + name if not name.startswith("vt_") else name)
+        s = self.spec_class(self, func, argtypes, "vt_" + name if not name.startswith("vt_") else name)
         self.specs[key] = s
         self.order.append(s)
         return s

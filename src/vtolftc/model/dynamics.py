@@ -78,12 +78,12 @@ def plant_derivative(x, thrust, tau, rotor, d_f, d_tau, veh, r_work, out):
             h0 = 0.0
             h1 = 0.0
             h2 = 0.0
-            g = L.VEH_GYRO
-            for j in range(int(veh[L.VEH_N_ROTORS])):
-                om = math.sqrt(max(rotor[j], 0.0))
-                h0 += veh[g + j] * om
-                h1 += veh[g + MR + j] * om
-                h2 += veh[g + 2 * MR + j] * om
+            gy = L.VEH_GYRO
+            for r in range(int(veh[L.VEH_N_ROTORS])):
+                om = math.sqrt(max(rotor[r], 0.0))
+                h0 += veh[gy + r] * om
+                h1 += veh[gy + MR + r] * om
+                h2 += veh[gy + 2 * MR + r] * om
             m0 -= wy * h2 - wz * h1
             m1 -= wz * h0 - wx * h2
             m2 -= wx * h1 - wy * h0

@@ -103,6 +103,10 @@ CS_IA = STATE.field(3)  # integral torque of the attitude loop [N m] (ki_a)
 CS_IP = STATE.field(3)  # integral force of the position loop [m/s^2] (ki_p)
 
 SQRT3 = math.sqrt(3.0)
+FILTER_SUBSTEPS = 4  # the command filter's RK4 substeps a control period, at most (``check``: w_n h <= 1)
+FILTER_SUBSTEP = 0.25  # w_n times a substep's length, at most
+# the loops of a bounded trip count, for their lane form (vtolftc.flight.lanes): run to the bound, each pass guarded
+LANE_BOUNDS = {"n_sub": FILTER_SUBSTEPS}
 ETA_FLOOR = 1e-300  # numerical guard only: exp(-alpha t) underflows to 0 past alpha t ~ 745 (float32 C build: 1e-30, past alpha t ~ 87)
 
 
@@ -179,7 +183,7 @@ def _filter_axis(cs, k, cmd, start, first, unwrap, wn, zeta, rate_max, h, out2, 
     out2[0, i] = z2
     out2[1, i] = _filter_rate(z1, z2, u, wn, zeta, rate_max)
     command = z1
-    n_sub = max(1, int(math.ceil(wn * h / 0.25)))
+    n_sub = max(1, int(math.ceil(wn * h / FILTER_SUBSTEP)))  # <= FILTER_SUBSTEPS (check)
     hs = h / n_sub
     for _ in range(n_sub):  # RK4 of (z1, z2) with u held
         a1 = z2
@@ -650,8 +654,15 @@ def pack(c, cp, ctx) -> None:
 
 
 def check(scn) -> None:
-    """The practical limits of the force command that go together."""
+    """The practical limits of the force command that go together, and a command filter the control
+    period can integrate (w_n h <= FILTER_SUBSTEPS FILTER_SUBSTEP: above, it is faster than the samples)."""
     c = scn.controller
+    most = FILTER_SUBSTEPS * FILTER_SUBSTEP * (1.0 - 1e-9) / scn.sim.control_dt  # the margin: h's rounding
+    if c.filter_bandwidth > most:
+        raise ConfigError(
+            "controller.filter_bandwidth", c.filter_bandwidth,
+            f"at most {most:g} rad/s at sim.control_dt = {scn.sim.control_dt:g} s (one radian a control period)",
+        )  # fmt: skip
     if c.tilt_max > 0.0 and c.thrust_min_g <= 0.0:
         raise ConfigError(
             "controller.thrust_min_g", c.thrust_min_g, "a number > 0 when controller.tilt_max is set (u_c,z > 0)"

@@ -53,6 +53,16 @@ TARGET = Path(__file__).resolve().parent.parent / "sim" / "lane_kernels.py"
 ELEMENTARY = ("exp", "tanh", "sin", "cos", "atan2", "asin", "atan", "tan")  # math -> vtolftc.base.elementary
 KEPT = ("sqrt", "fabs", "copysign", "floor", "ceil", "isnan", "isfinite", "isinf")  # math's own: intrinsics
 LANE = "lane_"  # the lane argument (no kernel has a name of this form)
+OFF = "__o"  # an array argument's offset (in numbers) into its block: the C's pointer arithmetic
+WIDTH = "LANES"  # the lanes of a block: a constant of the generated module
+LANES = 16  # its value: 2 x 8 float64 of AVX-512, 4 x 4 of AVX2
+RECORDS = "vtolftc.base.records"
+# record fields that gate whole branches (the drag, gyroscopic and tilt terms of the plant): LLVM will not
+# vectorise a loop whose lanes may each take them, so a block whose lanes all hold 0 there runs a variant
+# of its root compiled with 0 (the branch gone), named with VARIANT
+SWITCHES = ("VEH_PLANT_TERMS",)
+VARIANT = "__off"
+UNROLL_NODES = 40_000  # a loop is unrolled up to this many syntax nodes in all (the largest, RK4's four stages: ~2,000)
 SCALARS = (REAL, INT, "b")
 A = ("a", ())
 # the plant's RK4 step (``vtolftc.model.dynamics.rk4_step``): x, h, veh, sig (3, N_CH), wrench (3, 4),
@@ -60,8 +70,8 @@ A = ("a", ())
 RK4_ARGS = (A, REAL, A, ("a", (L.N_CH,)), ("a", (4,)), ("a", (L.MAX_ROTORS,)), ("a", (L.N_X,)), A, ("a", (3,)), A)
 
 
-def roots() -> list[tuple[str, object, tuple]]:
-    """(block name, kernel, argument types) of every root written in lane form: each law's step and
+def roots() -> list[tuple]:
+    """(block name, kernel, argument types[, switches]) of every root written in lane form: each law's step and
     ``allocated`` hook, the rotor stage's allocator, marking and detector, and the plant's RK4 step."""
     out = []
     for law in registry.LAWS:
@@ -72,9 +82,42 @@ def roots() -> list[tuple[str, object, tuple]]:
     out.append(("allocate_wrench", actuators.allocate_wrench.py_func, ALLOCATE_ARGS))
     out.append(("mark_out", actuators.mark_out.py_func, MARK_ARGS))
     out.append(("fdi_step", fdi.fdi_step.py_func, FDI_ARGS))
-    out.append(("rk4_step", dynamics.rk4_step.py_func, RK4_ARGS))
+    out.append(("rk4_step", dynamics.rk4_step.py_func, RK4_ARGS, {"veh": ("VEH_PLANT_TERMS",)}))
     out.append(("eval_reference", references.eval_reference.py_func, (A, REAL, A)))
     return out
+
+
+def _flat(statements) -> list:
+    out = []
+    for st in statements:
+        out += st if isinstance(st, list) else [st]
+    return out
+
+
+def _full(i) -> bool:
+    return isinstance(i, ast.Slice) and i.lower is None and i.upper is None and i.step is None
+
+
+def _add(a, b):
+    if isinstance(a, ast.Constant) and isinstance(b, ast.Constant):
+        return ast.Constant(a.value + b.value)
+    if isinstance(b, ast.Constant) and b.value == 0:
+        return a
+    if isinstance(a, ast.Constant) and a.value == 0:
+        return b
+    return ast.BinOp(a, ast.Add(), b)
+
+
+def _mul(a, b):
+    if isinstance(a, ast.Constant) and isinstance(b, ast.Constant):
+        return ast.Constant(a.value * b.value)
+    if isinstance(a, ast.Constant) and a.value == 0:
+        return a
+    if isinstance(a, ast.Constant) and a.value == 1:
+        return b
+    if isinstance(b, ast.Constant) and b.value == 1:
+        return a
+    return ast.BinOp(a, ast.Mult(), b)
 
 
 def _alias(module: str) -> str:
@@ -84,24 +127,133 @@ def _alias(module: str) -> str:
 class _Lanes(ast.NodeTransformer):
     """One function's body in lane form (``spec``'s types decide which subscripts read one number)."""
 
-    def __init__(self, writer: LaneWriter, spec: Spec):
+    def __init__(self, writer: LaneWriter, spec: Spec, assume: dict | None = None, variants: frozenset = frozenset()):
         self.w = writer
         self.spec = spec
+        self.assume = assume or {}  # switch field -> the value a variant is compiled with
+        self.variants = variants  # the functions (ids of their specs) that have that variant
+        self.consts: dict[str, int] = {}  # locals that hold a compile-time int here (a loop's pass, q = L.X_Q)
+        self.rotor_counts: set[str] = set()
+        self.assigned: dict[str, int] = {}
+        for n in ast.walk(spec.fdef):
+            if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store):
+                self.assigned[n.id] = self.assigned.get(n.id, 0) + 1
 
-    def _scalar_subscript(self, node) -> bool:
+    def _start(self, e, vt):
+        """The flat element offset of subscript ``e`` of an array of type ``vt`` (translated index expressions)."""
+        ids = list(e.slice.elts) if isinstance(e.slice, ast.Tuple) else [e.slice]
+        dims = [None, *vt[1]]
+        start = ast.Constant(0)
+        for k, i in enumerate(ids):
+            sliced = isinstance(i, ast.Slice)
+            if sliced:
+                if i.step is not None or any(not _full(j) for j in ids[k + 1 :]):
+                    raise self.spec.err(e, "a view that is not contiguous")
+                i = i.lower if i.lower is not None else ast.Constant(0)
+            start = _add(start, _mul(self.visit(i), ast.Constant(math.prod(dims[k + 1 :]))))
+            if sliced:
+                break
+        return start
+
+    def _view(self, e):
+        """(base array, element offset) of an array expression: a name, or a view of one."""
+        if isinstance(e, ast.Name):
+            return ast.Name(e.id, ast.Load()), ast.Name(e.id + OFF, ast.Load())
+        if isinstance(e, ast.Subscript) and isinstance(e.value, ast.Name):
+            start = self._start(e, self.spec.type_of(e.value))
+            return ast.Name(e.value.id, ast.Load()), _add(ast.Name(e.value.id + OFF, ast.Load()), start)
+        raise self.spec.err(e, f"array expression {ast.unparse(e)}: only a name or a view of one")
+
+    def visit_Subscript(self, node):
+        field = node.slice.attr if isinstance(node.slice, ast.Attribute) else None
+        if field in SWITCHES:
+            self.w.reads.setdefault(id(self.spec), set()).add(field)
+            if field in self.assume:
+                return ast.Constant(self.assume[field])
         try:
             vt = self.spec.type_of(node.value)
         except TranspileError:
-            return False
-        return is_array(vt) and not isinstance(node.slice, ast.Slice) and self.spec.type_of(node) in SCALARS
+            vt = None
+        if not is_array(vt):  # a tuple's element
+            return self.generic_visit(node)
+        if self.spec.type_of(node) not in SCALARS:
+            raise self.spec.err(node, "a view is passed to a function or named, nothing else")
+        base, off = self._view(node)  # one number: its place in the flat block, then the lane
+        return ast.Subscript(base, _add(_mul(off, ast.Name(WIDTH, ast.Load())), ast.Name(LANE, ast.Load())), node.ctx)
 
-    def visit_Subscript(self, node):
-        scalar = self._scalar_subscript(node)
-        node = self.generic_visit(node)
-        if scalar:
-            idx = node.slice.elts if isinstance(node.slice, ast.Tuple) else [node.slice]
-            node.slice = ast.Tuple([*idx, ast.Name(LANE, ast.Load())], ast.Load())
-        return node
+    def visit_Assign(self, node):
+        if len(node.targets) == 1 and isinstance(node.targets[0], ast.Name):
+            name = node.targets[0].id
+            if is_array(self.spec.env.get(name)):  # a named view: its array and its offset
+                base, off = self._view(node.value)
+                return [ast.Assign([ast.Name(name, ast.Store())], base), ast.Assign([ast.Name(name + OFF, ast.Store())], off)]
+            v = self._constant(node.value)
+            if v is not None and self.assigned.get(name, 0) <= 1:
+                self.consts[name] = v
+            if self._rotor_count(node.value):
+                self.rotor_counts.add(name)
+        for tg in node.targets:
+            if isinstance(tg, ast.Tuple) and any(is_array(self.spec.env.get(getattr(t, "id", None))) for t in tg.elts):
+                raise self.spec.err(node, "arrays unpacked from a tuple")
+        return self.generic_visit(node)
+
+    def _constant(self, e):
+        """The int value of a compile-time constant expression (literals, module constants, + - *), or None."""
+        if isinstance(e, ast.Constant) and isinstance(e.value, int) and not isinstance(e.value, bool):
+            return e.value
+        if isinstance(e, (ast.Name, ast.Attribute)) and not (isinstance(e, ast.Name) and e.id in self.spec.env):
+            v = self.spec.glob(e)
+            return v if isinstance(v, int) and not isinstance(v, bool) else None
+        if isinstance(e, ast.Name) and e.id in self.consts:
+            return self.consts[e.id]
+        if isinstance(e, ast.UnaryOp) and isinstance(e.op, ast.USub):
+            v = self._constant(e.operand)
+            return None if v is None else -v
+        if isinstance(e, ast.BinOp) and isinstance(e.op, (ast.Add, ast.Sub, ast.Mult)):
+            a, b = self._constant(e.left), self._constant(e.right)
+            if a is None or b is None:
+                return None
+            return a + b if isinstance(e.op, ast.Add) else a - b if isinstance(e.op, ast.Sub) else a * b
+        return None
+
+    def _rotor_count(self, e) -> bool:
+        """Whether ``e`` is the vehicle's rotor count (it reads VEH_N_ROTORS, or is a local set from it)."""
+        for n in ast.walk(e):
+            if isinstance(n, ast.Attribute) and n.attr == "VEH_N_ROTORS":
+                return True
+            if isinstance(n, ast.Name) and n.id in self.rotor_counts:
+                return True
+        return False
+
+    def visit_For(self, node):
+        """A loop of a known trip count, unrolled: a loop in the lane loop keeps it scalar (LLVM vectorises
+        innermost loops only). A loop over the rotors (to the rotor count) runs to MAX_ROTORS, each pass
+        guarded by the count; any other loop is kept (and keeps its block scalar)."""
+        args = node.iter.args
+        bounds = [self._constant(a) for a in args]
+        guard = None
+        declared = self.spec.globals.get("LANE_BOUNDS", {})  # a module's loops of a bounded trip count
+        if len(args) == 1 and bounds[0] is None:
+            most = L.MAX_ROTORS if self._rotor_count(args[0]) else None
+            if isinstance(args[0], ast.Name) and args[0].id in declared:
+                most = declared[args[0].id]
+            if most is not None:
+                count = self.visit(copy.deepcopy(args[0]))
+                guard = ast.Compare(ast.Name(node.target.id, ast.Load()), [ast.Lt()], [count])
+                bounds = [most]
+        if any(b is None for b in bounds) or any(isinstance(n, (ast.Break, ast.Continue)) for n in ast.walk(node)):
+            return self.generic_visit(node)
+        passes = range(*bounds)
+        if len(passes) * sum(1 for _ in ast.walk(node)) > UNROLL_NODES:
+            return self.generic_visit(node)
+        out = []
+        for v in passes:
+            out.append(ast.Assign([ast.Name(node.target.id, ast.Store())], ast.Constant(v)))
+            self.consts[node.target.id] = v
+            body = _flat(self.visit(copy.deepcopy(st)) for st in node.body)
+            out += [ast.If(copy.deepcopy(guard), body, [])] if guard is not None else body
+        self.consts.pop(node.target.id, None)
+        return out
 
     def visit_Call(self, node):
         f = node.func
@@ -117,10 +269,15 @@ class _Lanes(ast.NodeTransformer):
         py = _python_function(obj)
         if py is None or obj in (min, max, abs, int, float, bool):
             return self.generic_visit(node)
-        callee = self.w.tr.spec(py, tuple(spec.type_of(a) for a in node.args))
+        argtypes = tuple(spec.type_of(a) for a in node.args)
+        callee = self.w.tr.spec(py, argtypes)
         self.w.reached(callee)
-        node = self.generic_visit(node)
-        node.func = ast.Name(self.w.name_of(callee), ast.Load())
+        self.w.calls.setdefault(id(self.spec), set()).add(id(callee))
+        args = []
+        for a, t in zip(node.args, argtypes, strict=True):
+            args += list(self._view(a)) if is_array(t) else [self.visit(a)]
+        node.args = args
+        node.func = ast.Name(self.w.name_of(callee) + (VARIANT if id(callee) in self.variants else ""), ast.Load())
         if self.w.laned(callee):
             node.args.append(ast.Name(LANE, ast.Load()))
         return node
@@ -160,11 +317,13 @@ class _TypesOnly(Transpiler):
 class LaneWriter:
     """Writes the lane form of the kernels reached from ``roots()``, callees first."""
 
-    def __init__(self, roots_: list[tuple[str, object, tuple]]):
+    def __init__(self, roots_: list[tuple]):
         self.tr = _TypesOnly()
-        self.roots = [(name, self.tr.spec(f, at)) for name, f, at in roots_]
+        self.roots = [(r[0], self.tr.spec(r[1], r[2]), r[3] if len(r) > 3 else {}) for r in roots_]
+        self.reads: dict[int, set[str]] = {}  # spec -> the switch fields its own body reads
+        self.calls: dict[int, set[int]] = {}  # spec -> the specs it calls
         self.modules: set[str] = set()
-        self.todo: list[Spec] = [s for _, s in self.roots]  # reached from a root with its final types
+        self.todo: list[Spec] = [r[1] for r in self.roots]  # reached from a root with its final types
         self.seen: set[int] = {id(s) for s in self.todo}
 
     def reached(self, spec: Spec) -> None:
@@ -179,46 +338,76 @@ class LaneWriter:
         """``ln_`` and the C function's name (``vt_``): no kernel's local has a name of that form."""
         return "ln_" + spec.cname.removeprefix("vt_")
 
-    def function(self, spec: Spec) -> str:
+    def function(self, spec: Spec, assume: dict | None = None, variants: frozenset = frozenset()) -> str:
         fdef = copy.deepcopy(spec.fdef)
         fdef.decorator_list = [ast.Name("leaf", ast.Load())]
-        fdef.name = self.name_of(spec)
+        fdef.name = self.name_of(spec) + (VARIANT if assume else "")
         body = fdef.body
         if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
             body = body[1:]
         self.modules.add(spec.func.__module__)
-        body = [_Lanes(self, spec).visit(st) for st in body]
+        lanes = _Lanes(self, spec, assume, variants)
+        body = _flat(lanes.visit(st) for st in body)
         where = f"{spec.func.__module__}.{spec.func.__name__}"
-        clash = [n for n in spec.env if n == LANE or n.startswith("ln_")]
+        clash = [n for n in spec.env if n == LANE or n.startswith("ln_") or n.endswith(OFF)]
         if clash:
             raise TranspileError(f"{where}: a local named {clash[0]!r}, a name of the lane form")
         doc = f"{where}, lane {LANE}." if self.laned(spec) else f"{where} (numbers only: no lane)."
+        if assume:
+            doc = doc[:-1] + ", " + ", ".join(f"{k} = {v}" for k, v in assume.items()) + " (a block's variant)."
         fdef.body = [ast.Expr(ast.Constant(doc)), *body]
-        if self.laned(spec):
-            fdef.args.args.append(ast.arg(LANE))
+        params = []
+        for a, t in zip(fdef.args.args, spec.argtypes, strict=True):
+            params += [a, ast.arg(a.arg + OFF)] if is_array(t) else [a]
+        fdef.args.args = params + ([ast.arg(LANE)] if self.laned(spec) else [])
         fdef.returns = None
         for a in fdef.args.args:
             a.annotation = None
         return ast.unparse(ast.fix_missing_locations(fdef))
 
-    def block(self, name: str, spec: Spec) -> str:
+    def _depending(self, root: Spec) -> frozenset:
+        """The functions reached from ``root`` that read a switch field, themselves or through a callee."""
+        reach, todo = set(), [id(root)]
+        while todo:
+            k = todo.pop()
+            if k not in reach:
+                reach.add(k)
+                todo += self.calls.get(k, ())
+        dep = {k for k in reach if self.reads.get(k)}
+        grew = True
+        while grew:
+            grew = False
+            for k in reach - dep:
+                if self.calls.get(k, set()) & dep:
+                    dep.add(k)
+                    grew = True
+        return frozenset(dep)
+
+    def block(self, name: str, spec: Spec, switches: dict | None = None) -> str:
         params = list(spec.params)
-        first = next(p for p, t in zip(params, spec.argtypes, strict=True) if is_array(t))
-        args = [f"{p}[{LANE}]" if not is_array(t) else p for p, t in zip(params, spec.argtypes, strict=True)]
+        args = [f"{p}[{LANE}]" if not is_array(t) else f"{p}, 0" for p, t in zip(params, spec.argtypes, strict=True)]
         if is_tuple(spec.ret):
             raise TranspileError(f"{name}: a root returning a tuple has no block form")
         call = f"{self.name_of(spec)}({', '.join([*args, LANE])})"
         sig = ", ".join(params + (["ret_"] if spec.ret is not None else []))
         scalars = [p for p, t in zip(params, spec.argtypes, strict=True) if not is_array(t)]
         doc = (
-            f"{spec.func.__module__}.{spec.func.__name__} on every lane of a block: each array with a last axis "
-            f"of W lanes{', ' + ', '.join(scalars) + ' (W,)' if scalars else ''}"
-            f"{', the results into ret_ (W,)' if spec.ret is not None else ''}."
+            f"{spec.func.__module__}.{spec.func.__name__} on every lane of a block: each array flat, each of its "
+            f"numbers LANES lanes side by side{', ' + ', '.join(scalars) + ' (LANES,)' if scalars else ''}"
+            f"{', the results into ret_ (LANES,)' if spec.ret is not None else ''}."
         )
         stmt = f"ret_[{LANE}] = {call}" if spec.ret is not None else call
+        loop = f"for {LANE} in range({WIDTH}):\n        {stmt}\n"
+        if not switches:
+            return f"@lanes\ndef {name}_block({sig}):\n    {doc!r}\n    {loop}"
+        tests = " and ".join(f"{arr}[{_alias(RECORDS)}.{f} * {WIDTH} + {LANE}] == 0.0" for arr, fs in switches.items()
+                             for f in fs)  # fmt: skip
+        plain = loop.replace(f"{self.name_of(spec)}(", f"{self.name_of(spec)}{VARIANT}(").replace("\n    ", "\n        ")
         return (
             f"@lanes\ndef {name}_block({sig}):\n    {doc!r}\n"
-            f"    for {LANE} in range({first}.shape[-1]):\n        {stmt}\n"
+            f"    off = True  # every lane without the switched terms: the variant compiled without them\n"
+            f"    for {LANE} in range({WIDTH}):\n        off = off and {tests}\n"
+            f"    if off:\n        {plain}    else:\n        {loop.replace(chr(10) + '    ', chr(10) + '        ')}"
         )
 
     def source(self) -> str:
@@ -228,7 +417,12 @@ class LaneWriter:
             funcs.append(self.function(self.todo[k]))
             k += 1
         funcs.reverse()  # callees before their callers, as in the C
-        blocks = [self.block(name, s) for name, s in self.roots]
+        for _, root, switches in self.roots:
+            if switches:
+                dep = self._depending(root)
+                fields = {f: 0.0 for fs in switches.values() for f in fs}
+                funcs += [self.function(s, fields, dep) for s in reversed(self.todo) if id(s) in dep]
+        blocks = [self.block(name, s, sw) for name, s, sw in self.roots]
         mods = sorted(self.modules - {"vtolftc.base.elementary"})
         head = [
             f'"""The kernels in lane form, generated by vtolftc.flight.lanes from the package\'s source '
@@ -241,11 +435,12 @@ class LaneWriter:
             "from .._jit import lanes, leaf",
             "from ..base import elementary as _elementary",
         ]
+        tail = [f"{WIDTH} = {LANES}  # the lanes of a block: every array is flat, a number's lanes side by side"]
         for m in mods:
             pkg, _, last = m.rpartition(".")
             rel = ".." + pkg.removeprefix("vtolftc.") if pkg != "vtolftc" else ".."
             head.append(f"from {rel} import {last} as {_alias(m)}")
-        return "\n".join(head) + "\n\n\n" + "\n\n\n".join(funcs + blocks) + "\n"
+        return "\n".join(head) + "\n\n" + "\n".join(tail) + "\n\n\n" + "\n\n\n".join(funcs + blocks) + "\n"
 
 
 def with_elementary(kernel, _memo: dict | None = None):
@@ -262,16 +457,17 @@ def with_elementary(kernel, _memo: dict | None = None):
     shim = types.ModuleType("math_elementary")
     for name in dir(math):
         setattr(shim, name, getattr(elementary, name) if name in ELEMENTARY else getattr(math, name))
-    py = kernel.py_func
+    py = getattr(kernel, "py_func", kernel)  # with NUMBA_DISABLE_JIT=1 a kernel is its Python function
     scope = dict(py.__globals__)
     scope["math"] = shim
     twin = types.FunctionType(py.__code__, scope, py.__name__, py.__defaults__, py.__closure__)
-    options = {k: v for k, v in kernel.targetoptions.items() if k in ("inline", "error_model", "_nrt")}
+    options = {k: v for k, v in getattr(kernel, "targetoptions", {}).items() if k in ("inline", "error_model", "_nrt")}
     memo[kernel] = njit(**options)(twin)  # before its callees: a module's functions see each other
     for name, value in py.__globals__.items():
-        f = getattr(value, "py_func", None) if hasattr(value, "targetoptions") else None
-        if f is not None and f.__module__.startswith("vtolftc.") and f.__module__ != elementary.__name__:
-            scope[name] = with_elementary(value, memo)
+        f = getattr(value, "py_func", value)
+        if (isinstance(f, types.FunctionType) and f.__module__.startswith("vtolftc.")
+                and f.__module__ != elementary.__name__ and not f.__module__.startswith("vtolftc.flight")):
+            scope[name] = with_elementary(value, memo)  # fmt: skip
     return memo[kernel]
 
 
@@ -286,7 +482,11 @@ def closed_loop(packed: list, law: str, steps: int, h: float, kernels: str = "la
     not an engine: ``kernels`` is ``"lanes"`` (the runs as the lanes of one block), ``"twin"`` (each
     run alone through ``with_elementary``'s kernels) or ``"scalar"`` (each alone through the package's
     own). Returns the final states (N_X, runs) and the final law outputs (N_COUT, runs)."""
-    w = len(packed)
+    n = len(packed)
+    if not 1 <= n <= LANES:
+        raise ValueError(f"packed: {n} runs; a block holds 1 to {LANES}")
+    packed = list(packed) + [packed[-1]] * (LANES - n)  # a short block is filled with copies of its last run
+    w = LANES
 
     def lanes_of(get, shape=()):
         return np.ascontiguousarray(np.stack([get(p) for p in packed], axis=-1)) if get else np.zeros((*shape, w))
@@ -302,14 +502,17 @@ def closed_loop(packed: list, law: str, steps: int, h: float, kernels: str = "la
         from ..sim import lane_kernels as lk
 
         step = getattr(lk, f"{law}_step_block")
+        flat = [a.reshape(-1) for a in (x, ref, cveh, veh, cp, cs, out, refout, wk, vw, sig, wrench, rotor, ks, xs,
+                                         r_work, dist)]  # fmt: skip
+        fx, fref, fcveh, fveh, fcp, fcs, fout, frefout, fwk, fvw, fsig, fwrench, frotor, fks, fxs, frw, fdist = flat
         for k in range(steps):
             t = np.full(w, k * h)
-            lk.eval_reference_block(ref, t, refout)
-            step(x, t, refout, cveh, cp, cs, hs, wk, vw, out)
+            lk.eval_reference_block(fref, t, frefout)
+            step(fx, t, frefout, fcveh, fcp, fcs, hs, fwk, fvw, fout)
             wrench[:, 0] = out[L.CO_T]
             wrench[:, 1:4] = out[L.CO_TAU : L.CO_TAU + 3]
-            lk.rk4_step_block(x, hs, veh, sig, wrench, rotor, ks, xs, r_work, dist)
-        return x, out
+            lk.rk4_step_block(fx, hs, fveh, fsig, fwrench, frotor, fks, fxs, frw, fdist)
+        return x[:, :n].copy(), out[:, :n].copy()
     if kernels not in ("twin", "scalar"):
         raise ValueError(f"kernels: {kernels!r} is not one of 'lanes', 'twin', 'scalar'")
     fs = (_law(law).step, references.eval_reference, dynamics.rk4_step)
@@ -317,7 +520,7 @@ def closed_loop(packed: list, law: str, steps: int, h: float, kernels: str = "la
     step, reference, rk4 = (with_elementary(f, memo) for f in fs) if kernels == "twin" else fs
     x, cs = np.ascontiguousarray(x.T), np.ascontiguousarray(cs.T)
     out = np.zeros((w, L.N_COUT))
-    for j, p in enumerate(packed):
+    for j, p in enumerate(packed[:n]):
         ro, wr = np.zeros(L.N_REFOUT), np.zeros((3, 4))
         scratch = (np.zeros((4, 3, 3)), np.zeros((5, 3)), np.zeros((3, L.N_CH)), np.zeros((3, L.MAX_ROTORS)),
                    np.zeros((4, L.N_X)), np.zeros(L.N_X), np.zeros((3, 3)), np.zeros(6))  # fmt: skip
@@ -329,7 +532,7 @@ def closed_loop(packed: list, law: str, steps: int, h: float, kernels: str = "la
             wr[:, 0] = out[j, L.CO_T]
             wr[:, 1:4] = out[j, L.CO_TAU : L.CO_TAU + 3]
             rk4(x[j], h, p.veh, sig1, wr, rot1, ks1, xs1, rw1, d1)
-    return np.ascontiguousarray(x.T), np.ascontiguousarray(out.T)
+    return np.ascontiguousarray(x[:n].T), np.ascontiguousarray(out[:n].T)
 
 
 def generated() -> str:

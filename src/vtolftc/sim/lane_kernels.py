@@ -21,223 +21,501 @@ from ..model import fdi as _fdi
 from ..model import references as _references
 from ..model import rotation as _rotation
 
+LANES = 16  # the lanes of a block: every array is flat, a number's lanes side by side
+
 
 @leaf
-def ln_cholesky_solve(a, off, k, b, boff, lane_):
+def ln_cholesky_solve(a, a__o, off, k, b, b__o, boff, lane_):
     """vtolftc.model.actuators._cholesky_solve, lane lane_."""
     for i in range(k):
-        s = b[boff + i, lane_]
+        s = b[(b__o + (boff + i)) * LANES + lane_]
         for m in range(i):
-            s -= a[off + i * k + m, lane_] * b[boff + m, lane_]
-        b[boff + i, lane_] = s / a[off + i * k + i, lane_]
+            s -= a[(a__o + (off + i * k + m)) * LANES + lane_] * b[(b__o + (boff + m)) * LANES + lane_]
+        b[(b__o + (boff + i)) * LANES + lane_] = s / a[(a__o + (off + i * k + i)) * LANES + lane_]
     for i in range(k - 1, -1, -1):
-        s = b[boff + i, lane_]
+        s = b[(b__o + (boff + i)) * LANES + lane_]
         for m in range(i + 1, k):
-            s -= a[off + m * k + i, lane_] * b[boff + m, lane_]
-        b[boff + i, lane_] = s / a[off + i * k + i, lane_]
+            s -= a[(a__o + (off + m * k + i)) * LANES + lane_] * b[(b__o + (boff + m)) * LANES + lane_]
+        b[(b__o + (boff + i)) * LANES + lane_] = s / a[(a__o + (off + i * k + i)) * LANES + lane_]
 
 
 @leaf
-def ln_cholesky(a, off, k, lane_):
+def ln_cholesky(a, a__o, off, k, lane_):
     """vtolftc.model.actuators._cholesky, lane lane_."""
     for j in range(k):
-        s = a[off + j * k + j, lane_]
+        s = a[(a__o + (off + j * k + j)) * LANES + lane_]
         for m in range(j):
-            s -= a[off + j * k + m, lane_] * a[off + j * k + m, lane_]
-        if not s > _actuators.CHOLESKY_TOL * (1.0 + abs(a[off + j * k + j, lane_])):
+            s -= a[(a__o + (off + j * k + m)) * LANES + lane_] * a[(a__o + (off + j * k + m)) * LANES + lane_]
+        if not s > _actuators.CHOLESKY_TOL * (1.0 + abs(a[(a__o + (off + j * k + j)) * LANES + lane_])):
             return False
         d = math.sqrt(s)
-        a[off + j * k + j, lane_] = d
+        a[(a__o + (off + j * k + j)) * LANES + lane_] = d
         for i in range(j + 1, k):
-            s = a[off + i * k + j, lane_]
+            s = a[(a__o + (off + i * k + j)) * LANES + lane_]
             for m in range(j):
-                s -= a[off + i * k + m, lane_] * a[off + j * k + m, lane_]
-            a[off + i * k + j, lane_] = s / d
+                s -= a[(a__o + (off + i * k + m)) * LANES + lane_] * a[(a__o + (off + j * k + m)) * LANES + lane_]
+            a[(a__o + (off + i * k + j)) * LANES + lane_] = s / d
     return True
 
 
 @leaf
-def ln_mix_matrix(f, veh, out, lane_):
+def ln_mix_matrix(f, f__o, veh, veh__o, out, out__o, lane_):
     """vtolftc.model.actuators.mix_matrix, lane lane_."""
-    n = int(veh[_records.VEH_N_ROTORS, lane_])
-    for i in range(4):
-        acc = 0.0
-        for j in range(n):
-            acc += veh[_records.VEH_B + i * _actuators.MR + j, lane_] * f[j, lane_]
-        out[i, lane_] = acc
+    n = int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_])
+    i = 0
+    acc = 0.0
+    j = 0
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 1
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 2
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 3
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 4
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 5
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 6
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 7
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    out[(out__o + i) * LANES + lane_] = acc
+    i = 1
+    acc = 0.0
+    j = 0
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 1
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 2
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 3
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 4
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 5
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 6
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 7
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    out[(out__o + i) * LANES + lane_] = acc
+    i = 2
+    acc = 0.0
+    j = 0
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 1
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 2
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 3
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 4
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 5
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 6
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 7
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    out[(out__o + i) * LANES + lane_] = acc
+    i = 3
+    acc = 0.0
+    j = 0
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 1
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 2
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 3
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 4
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 5
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 6
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 7
+    if j < n:
+        acc += veh[(veh__o + (_records.VEH_B + i * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    out[(out__o + i) * LANES + lane_] = acc
 
 
 @leaf
-def ln_makes(veh, n, v, f, work, lane_):
+def ln_makes(veh, veh__o, n, v, v__o, f, f__o, work, work__o, lane_):
     """vtolftc.model.actuators._makes, lane lane_."""
-    for a in range(4):
-        acc = -v[a, lane_]
-        for j in range(n):
-            if work[_actuators._W_STATE + j, lane_] != 2.0:
-                acc += veh[_records.VEH_B + a * _actuators.MR + j, lane_] * f[j, lane_]
-        if abs(acc) > _actuators.MAKES_TOL * veh[_records.VEH_ALLOC_S + a, lane_]:
-            return False
+    a = 0
+    acc = -v[(v__o + a) * LANES + lane_]
+    for j in range(n):
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    if abs(acc) > _actuators.MAKES_TOL * veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]:
+        return False
+    a = 1
+    acc = -v[(v__o + a) * LANES + lane_]
+    for j in range(n):
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    if abs(acc) > _actuators.MAKES_TOL * veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]:
+        return False
+    a = 2
+    acc = -v[(v__o + a) * LANES + lane_]
+    for j in range(n):
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    if abs(acc) > _actuators.MAKES_TOL * veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]:
+        return False
+    a = 3
+    acc = -v[(v__o + a) * LANES + lane_]
+    for j in range(n):
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    if abs(acc) > _actuators.MAKES_TOL * veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]:
+        return False
     return True
 
 
 @leaf
-def ln_weighted_active_set(veh, n, v, f_min, f_max, f, work, lane_):
+def ln_weighted_active_set(veh, veh__o, n, v, v__o, f_min, f_max, f, f__o, work, work__o, lane_):
     """vtolftc.model.actuators._weighted_active_set, lane lane_."""
     eps = _actuators.ALLOC_EPS / (f_max * f_max)
     for j in range(n):
-        if work[_actuators._W_STATE + j, lane_] == 2.0:
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 2.0:
             continue
-        q = eps * work[_actuators._W_UD + j, lane_]
-        for a in range(4):
-            c = veh[_records.VEH_ALLOC_W + a, lane_] / veh[_records.VEH_ALLOC_S + a, lane_]
-            q += c * c * veh[_records.VEH_B + a * _actuators.MR + j, lane_] * v[a, lane_]
-        work[_actuators._W_Q + j, lane_] = q
+        q = eps * work[(work__o + (_actuators._W_UD + j)) * LANES + lane_]
+        a = 0
+        c = veh[(veh__o + (_records.VEH_ALLOC_W + a)) * LANES + lane_] / veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]
+        q += c * c * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * v[(v__o + a) * LANES + lane_]
+        a = 1
+        c = veh[(veh__o + (_records.VEH_ALLOC_W + a)) * LANES + lane_] / veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]
+        q += c * c * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * v[(v__o + a) * LANES + lane_]
+        a = 2
+        c = veh[(veh__o + (_records.VEH_ALLOC_W + a)) * LANES + lane_] / veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]
+        q += c * c * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * v[(v__o + a) * LANES + lane_]
+        a = 3
+        c = veh[(veh__o + (_records.VEH_ALLOC_W + a)) * LANES + lane_] / veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]
+        q += c * c * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * v[(v__o + a) * LANES + lane_]
+        work[(work__o + (_actuators._W_Q + j)) * LANES + lane_] = q
         for m in range(n):
             acc = eps if m == j else 0.0
-            for a in range(4):
-                c = veh[_records.VEH_ALLOC_W + a, lane_] / veh[_records.VEH_ALLOC_S + a, lane_]
-                acc += c * c * veh[_records.VEH_B + a * _actuators.MR + j, lane_] * veh[_records.VEH_B + a * _actuators.MR + m, lane_]
-            work[_actuators._W_M + j * _actuators.MR + m, lane_] = acc
+            a = 0
+            c = veh[(veh__o + (_records.VEH_ALLOC_W + a)) * LANES + lane_] / veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]
+            acc += c * c * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + m)) * LANES + lane_]
+            a = 1
+            c = veh[(veh__o + (_records.VEH_ALLOC_W + a)) * LANES + lane_] / veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]
+            acc += c * c * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + m)) * LANES + lane_]
+            a = 2
+            c = veh[(veh__o + (_records.VEH_ALLOC_W + a)) * LANES + lane_] / veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]
+            acc += c * c * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + m)) * LANES + lane_]
+            a = 3
+            c = veh[(veh__o + (_records.VEH_ALLOC_W + a)) * LANES + lane_] / veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]
+            acc += c * c * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + m)) * LANES + lane_]
+            work[(work__o + (_actuators._W_M + j * _actuators.MR + m)) * LANES + lane_] = acc
     for j in range(n):
-        if work[_actuators._W_STATE + j, lane_] == 2.0:
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 2.0:
             continue
-        u = work[_actuators._W_UD + j, lane_]
-        work[_actuators._W_STATE + j, lane_] = -1.0 if u <= f_min else 1.0 if u >= f_max else 0.0
-        f[j, lane_] = min(max(u, f_min), f_max)
+        u = work[(work__o + (_actuators._W_UD + j)) * LANES + lane_]
+        work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = -1.0 if u <= f_min else 1.0 if u >= f_max else 0.0
+        f[(f__o + j) * LANES + lane_] = min(max(u, f_min), f_max)
     for _ in range(_actuators._ALLOC_ITER):
         k = 0
         for j in range(n):
-            if work[_actuators._W_STATE + j, lane_] == 0.0:
-                work[_actuators._W_IDX + k, lane_] = j
+            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
+                work[(work__o + (_actuators._W_IDX + k)) * LANES + lane_] = j
                 k += 1
         for a in range(k):
-            ja = int(work[_actuators._W_IDX + a, lane_])
-            r = work[_actuators._W_Q + ja, lane_]
+            ja = int(work[(work__o + (_actuators._W_IDX + a)) * LANES + lane_])
+            r = work[(work__o + (_actuators._W_Q + ja)) * LANES + lane_]
             for m in range(n):
-                if work[_actuators._W_STATE + m, lane_] != 2.0:
-                    r -= work[_actuators._W_M + ja * _actuators.MR + m, lane_] * f[m, lane_]
-            work[_actuators._W_R + a, lane_] = r
+                if work[(work__o + (_actuators._W_STATE + m)) * LANES + lane_] != 2.0:
+                    r -= work[(work__o + (_actuators._W_M + ja * _actuators.MR + m)) * LANES + lane_] * f[(f__o + m) * LANES + lane_]
+            work[(work__o + (_actuators._W_R + a)) * LANES + lane_] = r
             for b in range(k):
-                work[_actuators._W_L + a * k + b, lane_] = work[_actuators._W_M + ja * _actuators.MR + int(work[_actuators._W_IDX + b, lane_]), lane_]
+                work[(work__o + (_actuators._W_L + a * k + b)) * LANES + lane_] = work[(work__o + (_actuators._W_M + ja * _actuators.MR + int(work[(work__o + (_actuators._W_IDX + b)) * LANES + lane_]))) * LANES + lane_]
         if k > 0:
-            ln_cholesky(work, _actuators._W_L, k, lane_)
-            ln_cholesky_solve(work, _actuators._W_L, k, work, _actuators._W_R, lane_)
+            ln_cholesky(work, work__o, _actuators._W_L, k, lane_)
+            ln_cholesky_solve(work, work__o, _actuators._W_L, k, work, work__o, _actuators._W_R, lane_)
         alpha = 1.0
         block = -1
         for a in range(k):
-            ja = int(work[_actuators._W_IDX + a, lane_])
-            p = work[_actuators._W_R + a, lane_]
-            if f[ja, lane_] + p < f_min and p < 0.0:
-                s = (f_min - f[ja, lane_]) / p
+            ja = int(work[(work__o + (_actuators._W_IDX + a)) * LANES + lane_])
+            p = work[(work__o + (_actuators._W_R + a)) * LANES + lane_]
+            if f[(f__o + ja) * LANES + lane_] + p < f_min and p < 0.0:
+                s = (f_min - f[(f__o + ja) * LANES + lane_]) / p
                 if s < alpha:
                     alpha, block = (s, a)
-            elif f[ja, lane_] + p > f_max and p > 0.0:
-                s = (f_max - f[ja, lane_]) / p
+            elif f[(f__o + ja) * LANES + lane_] + p > f_max and p > 0.0:
+                s = (f_max - f[(f__o + ja) * LANES + lane_]) / p
                 if s < alpha:
                     alpha, block = (s, a)
         for a in range(k):
-            ja = int(work[_actuators._W_IDX + a, lane_])
-            f[ja, lane_] += alpha * work[_actuators._W_R + a, lane_]
+            ja = int(work[(work__o + (_actuators._W_IDX + a)) * LANES + lane_])
+            f[(f__o + ja) * LANES + lane_] += alpha * work[(work__o + (_actuators._W_R + a)) * LANES + lane_]
         if block >= 0:
-            jb = int(work[_actuators._W_IDX + block, lane_])
-            up = work[_actuators._W_R + block, lane_] > 0.0
-            f[jb, lane_] = f_max if up else f_min
-            work[_actuators._W_STATE + jb, lane_] = 1.0 if up else -1.0
+            jb = int(work[(work__o + (_actuators._W_IDX + block)) * LANES + lane_])
+            up = work[(work__o + (_actuators._W_R + block)) * LANES + lane_] > 0.0
+            f[(f__o + jb) * LANES + lane_] = f_max if up else f_min
+            work[(work__o + (_actuators._W_STATE + jb)) * LANES + lane_] = 1.0 if up else -1.0
             continue
         worst = -1
         lam_min = -_actuators.MULTIPLIER_TOL
         for j in range(n):
-            st = work[_actuators._W_STATE + j, lane_]
+            st = work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_]
             if st == 0.0 or st == 2.0:
                 continue
-            g = -work[_actuators._W_Q + j, lane_]
+            g = -work[(work__o + (_actuators._W_Q + j)) * LANES + lane_]
             for m in range(n):
-                if work[_actuators._W_STATE + m, lane_] != 2.0:
-                    g += work[_actuators._W_M + j * _actuators.MR + m, lane_] * f[m, lane_]
+                if work[(work__o + (_actuators._W_STATE + m)) * LANES + lane_] != 2.0:
+                    g += work[(work__o + (_actuators._W_M + j * _actuators.MR + m)) * LANES + lane_] * f[(f__o + m) * LANES + lane_]
             lam = g if st < 0.0 else -g
             if lam < lam_min:
                 lam_min, worst = (lam, j)
         if worst < 0:
             return
-        work[_actuators._W_STATE + worst, lane_] = 0.0
+        work[(work__o + (_actuators._W_STATE + worst)) * LANES + lane_] = 0.0
 
 
 @leaf
-def ln_within(work, n, f, f_min, f_max, lane_):
+def ln_within(work, work__o, n, f, f__o, f_min, f_max, lane_):
     """vtolftc.model.actuators._within, lane lane_."""
     for j in range(n):
-        if work[_actuators._W_STATE + j, lane_] == 0.0 and (f[j, lane_] < f_min or f[j, lane_] > f_max):
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0 and (f[(f__o + j) * LANES + lane_] < f_min or f[(f__o + j) * LANES + lane_] > f_max):
             return False
     return True
 
 
 @leaf
-def ln_min_norm(veh, n, v, work, f, toward, lane_):
+def ln_min_norm(veh, veh__o, n, v, v__o, work, work__o, f, f__o, toward, lane_):
     """vtolftc.model.actuators._min_norm, lane lane_."""
-    for a in range(4):
-        for b in range(4):
-            acc = 0.0
-            for j in range(n):
-                if work[_actuators._W_STATE + j, lane_] == 0.0:
-                    acc += veh[_records.VEH_B + a * _actuators.MR + j, lane_] * veh[_records.VEH_B + b * _actuators.MR + j, lane_]
-            work[_actuators._W_G + 4 * a + b, lane_] = acc
-    if not ln_cholesky(work, _actuators._W_G, 4, lane_):
-        return False
-    for a in range(4):
-        acc = v[a, lane_]
-        for j in range(n):
-            st = work[_actuators._W_STATE + j, lane_]
-            if st == 1.0 or st == -1.0 or (st == 0.0 and toward):
-                acc -= veh[_records.VEH_B + a * _actuators.MR + j, lane_] * f[j, lane_]
-        work[_actuators._W_Y + a, lane_] = acc
-    ln_cholesky_solve(work, _actuators._W_G, 4, work, _actuators._W_Y, lane_)
+    a = 0
+    b = 0
+    acc = 0.0
     for j in range(n):
-        if work[_actuators._W_STATE + j, lane_] == 0.0:
-            acc = f[j, lane_] if toward else 0.0
-            for a in range(4):
-                acc += veh[_records.VEH_B + a * _actuators.MR + j, lane_] * work[_actuators._W_Y + a, lane_]
-            f[j, lane_] = acc
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
+            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
+    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
+    b = 1
+    acc = 0.0
+    for j in range(n):
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
+            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
+    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
+    b = 2
+    acc = 0.0
+    for j in range(n):
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
+            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
+    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
+    b = 3
+    acc = 0.0
+    for j in range(n):
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
+            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
+    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
+    a = 1
+    b = 0
+    acc = 0.0
+    for j in range(n):
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
+            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
+    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
+    b = 1
+    acc = 0.0
+    for j in range(n):
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
+            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
+    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
+    b = 2
+    acc = 0.0
+    for j in range(n):
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
+            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
+    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
+    b = 3
+    acc = 0.0
+    for j in range(n):
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
+            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
+    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
+    a = 2
+    b = 0
+    acc = 0.0
+    for j in range(n):
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
+            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
+    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
+    b = 1
+    acc = 0.0
+    for j in range(n):
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
+            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
+    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
+    b = 2
+    acc = 0.0
+    for j in range(n):
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
+            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
+    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
+    b = 3
+    acc = 0.0
+    for j in range(n):
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
+            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
+    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
+    a = 3
+    b = 0
+    acc = 0.0
+    for j in range(n):
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
+            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
+    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
+    b = 1
+    acc = 0.0
+    for j in range(n):
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
+            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
+    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
+    b = 2
+    acc = 0.0
+    for j in range(n):
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
+            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
+    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
+    b = 3
+    acc = 0.0
+    for j in range(n):
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
+            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
+    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
+    if not ln_cholesky(work, work__o, _actuators._W_G, 4, lane_):
+        return False
+    a = 0
+    acc = v[(v__o + a) * LANES + lane_]
+    for j in range(n):
+        st = work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_]
+        if st == 1.0 or st == -1.0 or (st == 0.0 and toward):
+            acc -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    work[(work__o + (_actuators._W_Y + a)) * LANES + lane_] = acc
+    a = 1
+    acc = v[(v__o + a) * LANES + lane_]
+    for j in range(n):
+        st = work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_]
+        if st == 1.0 or st == -1.0 or (st == 0.0 and toward):
+            acc -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    work[(work__o + (_actuators._W_Y + a)) * LANES + lane_] = acc
+    a = 2
+    acc = v[(v__o + a) * LANES + lane_]
+    for j in range(n):
+        st = work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_]
+        if st == 1.0 or st == -1.0 or (st == 0.0 and toward):
+            acc -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    work[(work__o + (_actuators._W_Y + a)) * LANES + lane_] = acc
+    a = 3
+    acc = v[(v__o + a) * LANES + lane_]
+    for j in range(n):
+        st = work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_]
+        if st == 1.0 or st == -1.0 or (st == 0.0 and toward):
+            acc -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    work[(work__o + (_actuators._W_Y + a)) * LANES + lane_] = acc
+    ln_cholesky_solve(work, work__o, _actuators._W_G, 4, work, work__o, _actuators._W_Y, lane_)
+    for j in range(n):
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
+            acc = f[(f__o + j) * LANES + lane_] if toward else 0.0
+            a = 0
+            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * work[(work__o + (_actuators._W_Y + a)) * LANES + lane_]
+            a = 1
+            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * work[(work__o + (_actuators._W_Y + a)) * LANES + lane_]
+            a = 2
+            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * work[(work__o + (_actuators._W_Y + a)) * LANES + lane_]
+            a = 3
+            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * work[(work__o + (_actuators._W_Y + a)) * LANES + lane_]
+            f[(f__o + j) * LANES + lane_] = acc
     return True
 
 
 @leaf
-def ln_circle(x, veh, cp, cs, blk, r, f, lane_):
+def ln_circle(x, x__o, veh, veh__o, cp, cp__o, cs, cs__o, blk, r, r__o, f, f__o, lane_):
     """vtolftc.control.ftc._circle, lane lane_."""
-    nbx = cp[blk + _ftc.RH_N, lane_]
-    nby = cp[blk + _ftc.RH_N + 1, lane_]
-    nbz = cp[blk + _ftc.RH_N + 2, lane_]
-    sb = cp[blk + _ftc.RH_W, lane_] * nbx + cp[blk + _ftc.RH_W + 1, lane_] * nby + cp[blk + _ftc.RH_W + 2, lane_] * nbz
-    sp = x[_records.X_W, lane_] * nbx + x[_records.X_W + 1, lane_] * nby + x[_records.X_W + 2, lane_] * nbz
+    nbx = cp[(cp__o + (blk + _ftc.RH_N)) * LANES + lane_]
+    nby = cp[(cp__o + (blk + _ftc.RH_N + 1)) * LANES + lane_]
+    nbz = cp[(cp__o + (blk + _ftc.RH_N + 2)) * LANES + lane_]
+    sb = cp[(cp__o + (blk + _ftc.RH_W)) * LANES + lane_] * nbx + cp[(cp__o + (blk + _ftc.RH_W + 1)) * LANES + lane_] * nby + cp[(cp__o + (blk + _ftc.RH_W + 2)) * LANES + lane_] * nbz
+    sp = x[(x__o + _records.X_W) * LANES + lane_] * nbx + x[(x__o + (_records.X_W + 1)) * LANES + lane_] * nby + x[(x__o + (_records.X_W + 2)) * LANES + lane_] * nbz
     if not abs(sp) > _ftc.CIRCLE_SPIN * abs(sb):
         return
-    ne0 = r[0, 0, lane_] * nbx + r[0, 1, lane_] * nby + r[0, 2, lane_] * nbz
-    ne1 = r[1, 0, lane_] * nbx + r[1, 1, lane_] * nby + r[1, 2, lane_] * nbz
-    ne2 = r[2, 0, lane_] * nbx + r[2, 1, lane_] * nby + r[2, 2, lane_] * nbz
-    c = r[0, 2, lane_] * ne0 + r[1, 2, lane_] * ne1 + r[2, 2, lane_] * ne2
-    k = cs[_ftc.CS_FTC_T, lane_] / veh[_records.VEH_MASS, lane_]
-    a0 = k * (r[0, 2, lane_] - c * ne0)
-    a1 = k * (r[1, 2, lane_] - c * ne1)
-    a2 = k * (r[2, 2, lane_] - c * ne2)
+    ne0 = r[r__o * LANES + lane_] * nbx + r[(r__o + 1) * LANES + lane_] * nby + r[(r__o + 2) * LANES + lane_] * nbz
+    ne1 = r[(r__o + 3) * LANES + lane_] * nbx + r[(r__o + 4) * LANES + lane_] * nby + r[(r__o + 5) * LANES + lane_] * nbz
+    ne2 = r[(r__o + 6) * LANES + lane_] * nbx + r[(r__o + 7) * LANES + lane_] * nby + r[(r__o + 8) * LANES + lane_] * nbz
+    c = r[(r__o + 2) * LANES + lane_] * ne0 + r[(r__o + 5) * LANES + lane_] * ne1 + r[(r__o + 8) * LANES + lane_] * ne2
+    k = cs[(cs__o + _ftc.CS_FTC_T) * LANES + lane_] / veh[(veh__o + _records.VEH_MASS) * LANES + lane_]
+    a0 = k * (r[(r__o + 2) * LANES + lane_] - c * ne0)
+    a1 = k * (r[(r__o + 5) * LANES + lane_] - c * ne1)
+    a2 = k * (r[(r__o + 8) * LANES + lane_] - c * ne2)
     s2 = sp * sp
-    m = veh[_records.VEH_MASS, lane_]
-    f[0, lane_] += m * (cp[_ftc.C_FTC_KP, lane_] * (-a0 / s2) - cp[_ftc.C_FTC_KD, lane_] * (ne1 * a2 - ne2 * a1) / sp)
-    f[1, lane_] += m * (cp[_ftc.C_FTC_KP + 1, lane_] * (-a1 / s2) - cp[_ftc.C_FTC_KD + 1, lane_] * (ne2 * a0 - ne0 * a2) / sp)
-    f[2, lane_] += m * (cp[_ftc.C_FTC_KP + 2, lane_] * (-a2 / s2) - cp[_ftc.C_FTC_KD + 2, lane_] * (ne0 * a1 - ne1 * a0) / sp)
+    m = veh[(veh__o + _records.VEH_MASS) * LANES + lane_]
+    f[f__o * LANES + lane_] += m * (cp[(cp__o + _ftc.C_FTC_KP) * LANES + lane_] * (-a0 / s2) - cp[(cp__o + _ftc.C_FTC_KD) * LANES + lane_] * (ne1 * a2 - ne2 * a1) / sp)
+    f[(f__o + 1) * LANES + lane_] += m * (cp[(cp__o + (_ftc.C_FTC_KP + 1)) * LANES + lane_] * (-a1 / s2) - cp[(cp__o + (_ftc.C_FTC_KD + 1)) * LANES + lane_] * (ne2 * a0 - ne0 * a2) / sp)
+    f[(f__o + 2) * LANES + lane_] += m * (cp[(cp__o + (_ftc.C_FTC_KP + 2)) * LANES + lane_] * (-a2 / s2) - cp[(cp__o + (_ftc.C_FTC_KD + 2)) * LANES + lane_] * (ne0 * a1 - ne1 * a0) / sp)
 
 
 @leaf
-def ln_force(x, ref, veh, cp, cs, h, f, lane_):
+def ln_force(x, x__o, ref, ref__o, veh, veh__o, cp, cp__o, cs, cs__o, h, f, f__o, lane_):
     """vtolftc.control.ftc._force, lane lane_."""
-    m = veh[_records.VEH_MASS, lane_]
-    ki = cp[_ftc.C_FTC_KI, lane_]
-    imax = cp[_ftc.C_FTC_IMAX, lane_]
-    for i in range(3):
-        p_e = x[_records.X_P + i, lane_] - ref[_records.RO_P + i, lane_]
-        v_e = x[_records.X_V + i, lane_] - ref[_records.RO_V + i, lane_]
-        f[i, lane_] = m * (-cp[_ftc.C_FTC_KP + i, lane_] * p_e - cp[_ftc.C_FTC_KD + i, lane_] * v_e + ref[_records.RO_A + i, lane_] + (veh[_records.VEH_G, lane_] if i == 2 else 0.0))
-        if ki > 0.0:
-            cs[_ftc.CS_FTC_INT + i, lane_] = min(max(cs[_ftc.CS_FTC_INT + i, lane_] + h * p_e, -imax / ki), imax / ki)
-            f[i, lane_] -= m * ki * cs[_ftc.CS_FTC_INT + i, lane_]
+    m = veh[(veh__o + _records.VEH_MASS) * LANES + lane_]
+    ki = cp[(cp__o + _ftc.C_FTC_KI) * LANES + lane_]
+    imax = cp[(cp__o + _ftc.C_FTC_IMAX) * LANES + lane_]
+    i = 0
+    p_e = x[(x__o + (_records.X_P + i)) * LANES + lane_] - ref[(ref__o + (_records.RO_P + i)) * LANES + lane_]
+    v_e = x[(x__o + (_records.X_V + i)) * LANES + lane_] - ref[(ref__o + (_records.RO_V + i)) * LANES + lane_]
+    f[(f__o + i) * LANES + lane_] = m * (-cp[(cp__o + (_ftc.C_FTC_KP + i)) * LANES + lane_] * p_e - cp[(cp__o + (_ftc.C_FTC_KD + i)) * LANES + lane_] * v_e + ref[(ref__o + (_records.RO_A + i)) * LANES + lane_] + (veh[(veh__o + _records.VEH_G) * LANES + lane_] if i == 2 else 0.0))
+    if ki > 0.0:
+        cs[(cs__o + (_ftc.CS_FTC_INT + i)) * LANES + lane_] = min(max(cs[(cs__o + (_ftc.CS_FTC_INT + i)) * LANES + lane_] + h * p_e, -imax / ki), imax / ki)
+        f[(f__o + i) * LANES + lane_] -= m * ki * cs[(cs__o + (_ftc.CS_FTC_INT + i)) * LANES + lane_]
+    i = 1
+    p_e = x[(x__o + (_records.X_P + i)) * LANES + lane_] - ref[(ref__o + (_records.RO_P + i)) * LANES + lane_]
+    v_e = x[(x__o + (_records.X_V + i)) * LANES + lane_] - ref[(ref__o + (_records.RO_V + i)) * LANES + lane_]
+    f[(f__o + i) * LANES + lane_] = m * (-cp[(cp__o + (_ftc.C_FTC_KP + i)) * LANES + lane_] * p_e - cp[(cp__o + (_ftc.C_FTC_KD + i)) * LANES + lane_] * v_e + ref[(ref__o + (_records.RO_A + i)) * LANES + lane_] + (veh[(veh__o + _records.VEH_G) * LANES + lane_] if i == 2 else 0.0))
+    if ki > 0.0:
+        cs[(cs__o + (_ftc.CS_FTC_INT + i)) * LANES + lane_] = min(max(cs[(cs__o + (_ftc.CS_FTC_INT + i)) * LANES + lane_] + h * p_e, -imax / ki), imax / ki)
+        f[(f__o + i) * LANES + lane_] -= m * ki * cs[(cs__o + (_ftc.CS_FTC_INT + i)) * LANES + lane_]
+    i = 2
+    p_e = x[(x__o + (_records.X_P + i)) * LANES + lane_] - ref[(ref__o + (_records.RO_P + i)) * LANES + lane_]
+    v_e = x[(x__o + (_records.X_V + i)) * LANES + lane_] - ref[(ref__o + (_records.RO_V + i)) * LANES + lane_]
+    f[(f__o + i) * LANES + lane_] = m * (-cp[(cp__o + (_ftc.C_FTC_KP + i)) * LANES + lane_] * p_e - cp[(cp__o + (_ftc.C_FTC_KD + i)) * LANES + lane_] * v_e + ref[(ref__o + (_records.RO_A + i)) * LANES + lane_] + (veh[(veh__o + _records.VEH_G) * LANES + lane_] if i == 2 else 0.0))
+    if ki > 0.0:
+        cs[(cs__o + (_ftc.CS_FTC_INT + i)) * LANES + lane_] = min(max(cs[(cs__o + (_ftc.CS_FTC_INT + i)) * LANES + lane_] + h * p_e, -imax / ki), imax / ki)
+        f[(f__o + i) * LANES + lane_] -= m * ki * cs[(cs__o + (_ftc.CS_FTC_INT + i)) * LANES + lane_]
 
 
 @leaf
@@ -250,14 +528,43 @@ def ln_filter_rate(z1, z2, u, wn, zeta, rate_max):
 
 
 @leaf
-def ln_lateral_push(f, veh, lane_):
+def ln_lateral_push(f, f__o, veh, veh__o, lane_):
     """vtolftc.model.actuators.lateral_push, lane lane_."""
-    n = int(veh[_records.VEH_N_ROTORS, lane_])
+    n = int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_])
     fx = 0.0
     fy = 0.0
-    for j in range(n):
-        fx += veh[_records.VEH_LATERAL + j, lane_] * f[j, lane_]
-        fy += veh[_records.VEH_LATERAL + _actuators.MR + j, lane_] * f[j, lane_]
+    j = 0
+    if j < n:
+        fx += veh[(veh__o + (_records.VEH_LATERAL + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+        fy += veh[(veh__o + (_records.VEH_LATERAL + _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 1
+    if j < n:
+        fx += veh[(veh__o + (_records.VEH_LATERAL + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+        fy += veh[(veh__o + (_records.VEH_LATERAL + _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 2
+    if j < n:
+        fx += veh[(veh__o + (_records.VEH_LATERAL + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+        fy += veh[(veh__o + (_records.VEH_LATERAL + _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 3
+    if j < n:
+        fx += veh[(veh__o + (_records.VEH_LATERAL + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+        fy += veh[(veh__o + (_records.VEH_LATERAL + _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 4
+    if j < n:
+        fx += veh[(veh__o + (_records.VEH_LATERAL + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+        fy += veh[(veh__o + (_records.VEH_LATERAL + _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 5
+    if j < n:
+        fx += veh[(veh__o + (_records.VEH_LATERAL + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+        fy += veh[(veh__o + (_records.VEH_LATERAL + _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 6
+    if j < n:
+        fx += veh[(veh__o + (_records.VEH_LATERAL + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+        fy += veh[(veh__o + (_records.VEH_LATERAL + _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+    j = 7
+    if j < n:
+        fx += veh[(veh__o + (_records.VEH_LATERAL + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+        fy += veh[(veh__o + (_records.VEH_LATERAL + _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
     return (fx, fy)
 
 
@@ -268,20 +575,28 @@ def ln_rk4_stage_half_steps(s):
 
 
 @leaf
-def ln_dot(veh, r, w, j, lane_):
+def ln_dot(veh, veh__o, r, r__o, w, w__o, j, lane_):
     """vtolftc.model.fdi._dot, lane lane_."""
     s = 0.0
-    for i in range(3):
-        s += w[i, lane_] * r[i, lane_] * veh[_records.VEH_B + (1 + i) * _fdi.MR + j, lane_]
+    i = 0
+    s += w[(w__o + i) * LANES + lane_] * r[(r__o + i) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_]
+    i = 1
+    s += w[(w__o + i) * LANES + lane_] * r[(r__o + i) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_]
+    i = 2
+    s += w[(w__o + i) * LANES + lane_] * r[(r__o + i) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_]
     return s
 
 
 @leaf
-def ln_col(veh, w, j, k, lane_):
+def ln_col(veh, veh__o, w, w__o, j, k, lane_):
     """vtolftc.model.fdi._col, lane lane_."""
     s = 0.0
-    for i in range(3):
-        s += w[i, lane_] * veh[_records.VEH_B + (1 + i) * _fdi.MR + j, lane_] * veh[_records.VEH_B + (1 + i) * _fdi.MR + k, lane_]
+    i = 0
+    s += w[(w__o + i) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + k)) * LANES + lane_]
+    i = 1
+    s += w[(w__o + i) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + k)) * LANES + lane_]
+    i = 2
+    s += w[(w__o + i) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + k)) * LANES + lane_]
     return s
 
 
@@ -292,202 +607,510 @@ def ln_lag_decay(cmd, thrust, decay_up, decay_down):
 
 
 @leaf
-def ln_allocate_matrix(thrust, tau, veh, fixed, f_min, f_max, f, unallocated, work, lane_):
+def ln_allocate_matrix(thrust, tau, tau__o, veh, veh__o, fixed, fixed__o, f_min, f_max, f, f__o, unallocated, unallocated__o, work, work__o, lane_):
     """vtolftc.model.actuators.allocate_matrix, lane lane_."""
-    n = int(veh[_records.VEH_N_ROTORS, lane_])
-    v = work[_actuators._W_V:_actuators._W_V + 4]
-    v[0, lane_] = thrust
-    for i in range(3):
-        v[1 + i, lane_] = tau[i, lane_]
+    n = int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_])
+    v = work
+    v__o = work__o + _actuators._W_V
+    v[v__o * LANES + lane_] = thrust
+    i = 0
+    v[(v__o + (1 + i)) * LANES + lane_] = tau[(tau__o + i) * LANES + lane_]
+    i = 1
+    v[(v__o + (1 + i)) * LANES + lane_] = tau[(tau__o + i) * LANES + lane_]
+    i = 2
+    v[(v__o + (1 + i)) * LANES + lane_] = tau[(tau__o + i) * LANES + lane_]
     t_lo = 0.0
     t_hi = 0.0
-    for j in range(n):
-        if fixed[j, lane_] == fixed[j, lane_]:
-            work[_actuators._W_STATE + j, lane_] = 2.0
-            f[j, lane_] = fixed[j, lane_]
-            for a in range(4):
-                v[a, lane_] -= veh[_records.VEH_B + a * _actuators.MR + j, lane_] * fixed[j, lane_]
+    j = 0
+    if j < n:
+        if fixed[(fixed__o + j) * LANES + lane_] == fixed[(fixed__o + j) * LANES + lane_]:
+            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 2.0
+            f[(f__o + j) * LANES + lane_] = fixed[(fixed__o + j) * LANES + lane_]
+            a = 0
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+            a = 1
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+            a = 2
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+            a = 3
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
         else:
-            work[_actuators._W_STATE + j, lane_] = 0.0
-            t_lo += veh[_records.VEH_B + j, lane_] * f_min
-            t_hi += veh[_records.VEH_B + j, lane_] * f_max
-    t_clip = min(max(v[0, lane_], t_lo), t_hi)
-    cut = t_clip != v[0, lane_]
-    v[0, lane_] = t_clip
-    exact = ln_min_norm(veh, n, v, work, f, False, lane_)
-    if not (exact and ln_within(work, n, f, f_min, f_max, lane_)):
-        for j in range(n):
-            if work[_actuators._W_STATE + j, lane_] != 2.0:
-                work[_actuators._W_UD + j, lane_] = f[j, lane_] if exact else v[0, lane_] / max(t_hi / f_max, _actuators.TINY)
-        ln_weighted_active_set(veh, n, v, f_min, f_max, f, work, lane_)
-        for j in range(n):
-            work[_actuators._W_KEEP + j, lane_] = f[j, lane_]
-            if work[_actuators._W_STATE + j, lane_] != 2.0:
-                work[_actuators._W_STATE + j, lane_] = 0.0 if f_min < f[j, lane_] < f_max else work[_actuators._W_STATE + j, lane_]
-        exact = ln_min_norm(veh, n, v, work, f, True, lane_) and ln_within(work, n, f, f_min, f_max, lane_)
+            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0
+            t_lo += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_min
+            t_hi += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_max
+    j = 1
+    if j < n:
+        if fixed[(fixed__o + j) * LANES + lane_] == fixed[(fixed__o + j) * LANES + lane_]:
+            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 2.0
+            f[(f__o + j) * LANES + lane_] = fixed[(fixed__o + j) * LANES + lane_]
+            a = 0
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+            a = 1
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+            a = 2
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+            a = 3
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+        else:
+            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0
+            t_lo += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_min
+            t_hi += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_max
+    j = 2
+    if j < n:
+        if fixed[(fixed__o + j) * LANES + lane_] == fixed[(fixed__o + j) * LANES + lane_]:
+            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 2.0
+            f[(f__o + j) * LANES + lane_] = fixed[(fixed__o + j) * LANES + lane_]
+            a = 0
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+            a = 1
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+            a = 2
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+            a = 3
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+        else:
+            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0
+            t_lo += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_min
+            t_hi += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_max
+    j = 3
+    if j < n:
+        if fixed[(fixed__o + j) * LANES + lane_] == fixed[(fixed__o + j) * LANES + lane_]:
+            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 2.0
+            f[(f__o + j) * LANES + lane_] = fixed[(fixed__o + j) * LANES + lane_]
+            a = 0
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+            a = 1
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+            a = 2
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+            a = 3
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+        else:
+            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0
+            t_lo += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_min
+            t_hi += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_max
+    j = 4
+    if j < n:
+        if fixed[(fixed__o + j) * LANES + lane_] == fixed[(fixed__o + j) * LANES + lane_]:
+            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 2.0
+            f[(f__o + j) * LANES + lane_] = fixed[(fixed__o + j) * LANES + lane_]
+            a = 0
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+            a = 1
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+            a = 2
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+            a = 3
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+        else:
+            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0
+            t_lo += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_min
+            t_hi += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_max
+    j = 5
+    if j < n:
+        if fixed[(fixed__o + j) * LANES + lane_] == fixed[(fixed__o + j) * LANES + lane_]:
+            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 2.0
+            f[(f__o + j) * LANES + lane_] = fixed[(fixed__o + j) * LANES + lane_]
+            a = 0
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+            a = 1
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+            a = 2
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+            a = 3
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+        else:
+            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0
+            t_lo += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_min
+            t_hi += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_max
+    j = 6
+    if j < n:
+        if fixed[(fixed__o + j) * LANES + lane_] == fixed[(fixed__o + j) * LANES + lane_]:
+            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 2.0
+            f[(f__o + j) * LANES + lane_] = fixed[(fixed__o + j) * LANES + lane_]
+            a = 0
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+            a = 1
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+            a = 2
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+            a = 3
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+        else:
+            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0
+            t_lo += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_min
+            t_hi += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_max
+    j = 7
+    if j < n:
+        if fixed[(fixed__o + j) * LANES + lane_] == fixed[(fixed__o + j) * LANES + lane_]:
+            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 2.0
+            f[(f__o + j) * LANES + lane_] = fixed[(fixed__o + j) * LANES + lane_]
+            a = 0
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+            a = 1
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+            a = 2
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+            a = 3
+            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+        else:
+            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0
+            t_lo += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_min
+            t_hi += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_max
+    t_clip = min(max(v[v__o * LANES + lane_], t_lo), t_hi)
+    cut = t_clip != v[v__o * LANES + lane_]
+    v[v__o * LANES + lane_] = t_clip
+    exact = ln_min_norm(veh, veh__o, n, v, v__o, work, work__o, f, f__o, False, lane_)
+    if not (exact and ln_within(work, work__o, n, f, f__o, f_min, f_max, lane_)):
+        j = 0
+        if j < n:
+            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+                work[(work__o + (_actuators._W_UD + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_] if exact else v[v__o * LANES + lane_] / max(t_hi / f_max, _actuators.TINY)
+        j = 1
+        if j < n:
+            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+                work[(work__o + (_actuators._W_UD + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_] if exact else v[v__o * LANES + lane_] / max(t_hi / f_max, _actuators.TINY)
+        j = 2
+        if j < n:
+            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+                work[(work__o + (_actuators._W_UD + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_] if exact else v[v__o * LANES + lane_] / max(t_hi / f_max, _actuators.TINY)
+        j = 3
+        if j < n:
+            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+                work[(work__o + (_actuators._W_UD + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_] if exact else v[v__o * LANES + lane_] / max(t_hi / f_max, _actuators.TINY)
+        j = 4
+        if j < n:
+            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+                work[(work__o + (_actuators._W_UD + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_] if exact else v[v__o * LANES + lane_] / max(t_hi / f_max, _actuators.TINY)
+        j = 5
+        if j < n:
+            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+                work[(work__o + (_actuators._W_UD + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_] if exact else v[v__o * LANES + lane_] / max(t_hi / f_max, _actuators.TINY)
+        j = 6
+        if j < n:
+            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+                work[(work__o + (_actuators._W_UD + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_] if exact else v[v__o * LANES + lane_] / max(t_hi / f_max, _actuators.TINY)
+        j = 7
+        if j < n:
+            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+                work[(work__o + (_actuators._W_UD + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_] if exact else v[v__o * LANES + lane_] / max(t_hi / f_max, _actuators.TINY)
+        ln_weighted_active_set(veh, veh__o, n, v, v__o, f_min, f_max, f, f__o, work, work__o, lane_)
+        j = 0
+        if j < n:
+            work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_]
+            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+                work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0 if f_min < f[(f__o + j) * LANES + lane_] < f_max else work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_]
+        j = 1
+        if j < n:
+            work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_]
+            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+                work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0 if f_min < f[(f__o + j) * LANES + lane_] < f_max else work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_]
+        j = 2
+        if j < n:
+            work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_]
+            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+                work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0 if f_min < f[(f__o + j) * LANES + lane_] < f_max else work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_]
+        j = 3
+        if j < n:
+            work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_]
+            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+                work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0 if f_min < f[(f__o + j) * LANES + lane_] < f_max else work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_]
+        j = 4
+        if j < n:
+            work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_]
+            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+                work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0 if f_min < f[(f__o + j) * LANES + lane_] < f_max else work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_]
+        j = 5
+        if j < n:
+            work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_]
+            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+                work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0 if f_min < f[(f__o + j) * LANES + lane_] < f_max else work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_]
+        j = 6
+        if j < n:
+            work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_]
+            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+                work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0 if f_min < f[(f__o + j) * LANES + lane_] < f_max else work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_]
+        j = 7
+        if j < n:
+            work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_]
+            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+                work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0 if f_min < f[(f__o + j) * LANES + lane_] < f_max else work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_]
+        exact = ln_min_norm(veh, veh__o, n, v, v__o, work, work__o, f, f__o, True, lane_) and ln_within(work, work__o, n, f, f__o, f_min, f_max, lane_)
         if not exact:
-            for j in range(n):
-                f[j, lane_] = work[_actuators._W_KEEP + j, lane_]
-            exact = ln_makes(veh, n, v, f, work, lane_)
+            j = 0
+            if j < n:
+                f[(f__o + j) * LANES + lane_] = work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_]
+            j = 1
+            if j < n:
+                f[(f__o + j) * LANES + lane_] = work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_]
+            j = 2
+            if j < n:
+                f[(f__o + j) * LANES + lane_] = work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_]
+            j = 3
+            if j < n:
+                f[(f__o + j) * LANES + lane_] = work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_]
+            j = 4
+            if j < n:
+                f[(f__o + j) * LANES + lane_] = work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_]
+            j = 5
+            if j < n:
+                f[(f__o + j) * LANES + lane_] = work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_]
+            j = 6
+            if j < n:
+                f[(f__o + j) * LANES + lane_] = work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_]
+            j = 7
+            if j < n:
+                f[(f__o + j) * LANES + lane_] = work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_]
+            exact = ln_makes(veh, veh__o, n, v, v__o, f, f__o, work, work__o, lane_)
         cut = cut or not exact
-    for j in range(n):
-        if work[_actuators._W_STATE + j, lane_] != 2.0:
-            f[j, lane_] = min(max(f[j, lane_], f_min), f_max)
-    ln_mix_matrix(f, veh, work, lane_)
-    unallocated[0, lane_] = thrust - work[0, lane_]
-    for i in range(3):
-        unallocated[1 + i, lane_] = tau[i, lane_] - work[1 + i, lane_]
+    j = 0
+    if j < n:
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+            f[(f__o + j) * LANES + lane_] = min(max(f[(f__o + j) * LANES + lane_], f_min), f_max)
+    j = 1
+    if j < n:
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+            f[(f__o + j) * LANES + lane_] = min(max(f[(f__o + j) * LANES + lane_], f_min), f_max)
+    j = 2
+    if j < n:
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+            f[(f__o + j) * LANES + lane_] = min(max(f[(f__o + j) * LANES + lane_], f_min), f_max)
+    j = 3
+    if j < n:
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+            f[(f__o + j) * LANES + lane_] = min(max(f[(f__o + j) * LANES + lane_], f_min), f_max)
+    j = 4
+    if j < n:
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+            f[(f__o + j) * LANES + lane_] = min(max(f[(f__o + j) * LANES + lane_], f_min), f_max)
+    j = 5
+    if j < n:
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+            f[(f__o + j) * LANES + lane_] = min(max(f[(f__o + j) * LANES + lane_], f_min), f_max)
+    j = 6
+    if j < n:
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+            f[(f__o + j) * LANES + lane_] = min(max(f[(f__o + j) * LANES + lane_], f_min), f_max)
+    j = 7
+    if j < n:
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+            f[(f__o + j) * LANES + lane_] = min(max(f[(f__o + j) * LANES + lane_], f_min), f_max)
+    ln_mix_matrix(f, f__o, veh, veh__o, work, work__o, lane_)
+    unallocated[unallocated__o * LANES + lane_] = thrust - work[work__o * LANES + lane_]
+    i = 0
+    unallocated[(unallocated__o + (1 + i)) * LANES + lane_] = tau[(tau__o + i) * LANES + lane_] - work[(work__o + (1 + i)) * LANES + lane_]
+    i = 1
+    unallocated[(unallocated__o + (1 + i)) * LANES + lane_] = tau[(tau__o + i) * LANES + lane_] - work[(work__o + (1 + i)) * LANES + lane_]
+    i = 2
+    unallocated[(unallocated__o + (1 + i)) * LANES + lane_] = tau[(tau__o + i) * LANES + lane_] - work[(work__o + (1 + i)) * LANES + lane_]
     return cut
 
 
 @leaf
-def ln_isolated(t, rf, held, f_act, n, fixed, lane_):
+def ln_isolated(t, rf, rf__o, held, held__o, f_act, f_act__o, n, fixed, fixed__o, lane_):
     """vtolftc.model.actuators.isolated, lane lane_."""
     any_out = False
     for j in range(n):
-        mode = int(rf[_records.RF_MODE + j, lane_])
-        fixed[j, lane_] = math.nan
-        if mode != _actuators.ROTOR_OK and t >= rf[_records.RF_ONSET + j, lane_]:
+        mode = int(rf[(rf__o + (_records.RF_MODE + j)) * LANES + lane_])
+        fixed[(fixed__o + j) * LANES + lane_] = math.nan
+        if mode != _actuators.ROTOR_OK and t >= rf[(rf__o + (_records.RF_ONSET + j)) * LANES + lane_]:
             any_out = True
             if mode == _actuators.ROTOR_LOST:
-                fixed[j, lane_] = 0.0
+                fixed[(fixed__o + j) * LANES + lane_] = 0.0
             elif mode == _actuators.ROTOR_STUCK:
-                fixed[j, lane_] = rf[_records.RF_VALUE + j, lane_]
+                fixed[(fixed__o + j) * LANES + lane_] = rf[(rf__o + (_records.RF_VALUE + j)) * LANES + lane_]
             else:
-                fixed[j, lane_] = held[j, lane_] if held[j, lane_] == held[j, lane_] else f_act[j, lane_]
+                fixed[(fixed__o + j) * LANES + lane_] = held[(held__o + j) * LANES + lane_] if held[(held__o + j) * LANES + lane_] == held[(held__o + j) * LANES + lane_] else f_act[(f_act__o + j) * LANES + lane_]
     return any_out
 
 
 @leaf
-def ln_mix(f, arm, anti, out, xl, lane_):
+def ln_mix(f, f__o, arm, anti, out, out__o, xl, lane_):
     """vtolftc.model.actuators.mix, lane lane_."""
-    out[0, lane_] = f[0, lane_] + f[1, lane_] + f[2, lane_] + f[3, lane_]
+    out[out__o * LANES + lane_] = f[f__o * LANES + lane_] + f[(f__o + 1) * LANES + lane_] + f[(f__o + 2) * LANES + lane_] + f[(f__o + 3) * LANES + lane_]
     if xl:
         d = arm * _actuators.INV_SQRT2
-        out[1, lane_] = d * (f[0, lane_] - f[1, lane_] - f[2, lane_] + f[3, lane_])
-        out[2, lane_] = d * (-f[0, lane_] - f[1, lane_] + f[2, lane_] + f[3, lane_])
+        out[(out__o + 1) * LANES + lane_] = d * (f[f__o * LANES + lane_] - f[(f__o + 1) * LANES + lane_] - f[(f__o + 2) * LANES + lane_] + f[(f__o + 3) * LANES + lane_])
+        out[(out__o + 2) * LANES + lane_] = d * (-f[f__o * LANES + lane_] - f[(f__o + 1) * LANES + lane_] + f[(f__o + 2) * LANES + lane_] + f[(f__o + 3) * LANES + lane_])
     else:
-        out[1, lane_] = arm * (f[3, lane_] - f[1, lane_])
-        out[2, lane_] = arm * (f[0, lane_] - f[2, lane_])
-    out[3, lane_] = anti * (f[0, lane_] - f[1, lane_] + f[2, lane_] - f[3, lane_])
+        out[(out__o + 1) * LANES + lane_] = arm * (f[(f__o + 3) * LANES + lane_] - f[(f__o + 1) * LANES + lane_])
+        out[(out__o + 2) * LANES + lane_] = arm * (f[f__o * LANES + lane_] - f[(f__o + 2) * LANES + lane_])
+    out[(out__o + 3) * LANES + lane_] = anti * (f[f__o * LANES + lane_] - f[(f__o + 1) * LANES + lane_] + f[(f__o + 2) * LANES + lane_] - f[(f__o + 3) * LANES + lane_])
 
 
 @leaf
-def ln_yaw_room(f, rp, y, s_rp, f_min, f_max, lane_):
+def ln_yaw_room(f, f__o, rp, y, s_rp, f_min, f_max, lane_):
     """vtolftc.model.actuators._yaw_room, lane lane_."""
     lo = 0.0
     hi = 1.0
-    for j in range(4):
-        v = f[j, lane_] + s_rp * rp[j]
-        if y[j] > 0.0:
-            lo = max(lo, (f_min - v) / y[j])
-            hi = min(hi, (f_max - v) / y[j])
-        elif y[j] < 0.0:
-            lo = max(lo, (f_max - v) / y[j])
-            hi = min(hi, (f_min - v) / y[j])
-        elif v < f_min or v > f_max:
-            return (1.0, 0.0)
+    j = 0
+    v = f[(f__o + j) * LANES + lane_] + s_rp * rp[j]
+    if y[j] > 0.0:
+        lo = max(lo, (f_min - v) / y[j])
+        hi = min(hi, (f_max - v) / y[j])
+    elif y[j] < 0.0:
+        lo = max(lo, (f_max - v) / y[j])
+        hi = min(hi, (f_min - v) / y[j])
+    elif v < f_min or v > f_max:
+        return (1.0, 0.0)
+    j = 1
+    v = f[(f__o + j) * LANES + lane_] + s_rp * rp[j]
+    if y[j] > 0.0:
+        lo = max(lo, (f_min - v) / y[j])
+        hi = min(hi, (f_max - v) / y[j])
+    elif y[j] < 0.0:
+        lo = max(lo, (f_max - v) / y[j])
+        hi = min(hi, (f_min - v) / y[j])
+    elif v < f_min or v > f_max:
+        return (1.0, 0.0)
+    j = 2
+    v = f[(f__o + j) * LANES + lane_] + s_rp * rp[j]
+    if y[j] > 0.0:
+        lo = max(lo, (f_min - v) / y[j])
+        hi = min(hi, (f_max - v) / y[j])
+    elif y[j] < 0.0:
+        lo = max(lo, (f_max - v) / y[j])
+        hi = min(hi, (f_min - v) / y[j])
+    elif v < f_min or v > f_max:
+        return (1.0, 0.0)
+    j = 3
+    v = f[(f__o + j) * LANES + lane_] + s_rp * rp[j]
+    if y[j] > 0.0:
+        lo = max(lo, (f_min - v) / y[j])
+        hi = min(hi, (f_max - v) / y[j])
+    elif y[j] < 0.0:
+        lo = max(lo, (f_max - v) / y[j])
+        hi = min(hi, (f_min - v) / y[j])
+    elif v < f_min or v > f_max:
+        return (1.0, 0.0)
     return (lo, hi)
 
 
 @leaf
-def ln_patterns(tau, arm, anti, xl, lane_):
+def ln_patterns(tau, tau__o, arm, anti, xl, lane_):
     """vtolftc.model.actuators._patterns, lane lane_."""
-    bz = 0.25 * tau[2, lane_] / anti
+    bz = 0.25 * tau[(tau__o + 2) * LANES + lane_] / anti
     if xl:
         d = arm * _actuators.INV_SQRT2
-        bx = 0.25 * tau[0, lane_] / d
-        by = 0.25 * tau[1, lane_] / d
+        bx = 0.25 * tau[tau__o * LANES + lane_] / d
+        by = 0.25 * tau[(tau__o + 1) * LANES + lane_] / d
         return ((bx - by, -bx - by, -bx + by, bx + by), (bz, -bz, bz, -bz))
-    bx = 0.5 * tau[0, lane_] / arm
-    by = 0.5 * tau[1, lane_] / arm
+    bx = 0.5 * tau[tau__o * LANES + lane_] / arm
+    by = 0.5 * tau[(tau__o + 1) * LANES + lane_] / arm
     return ((by, -bx, -by, bx), (bz, -bz, bz, -bz))
 
 
 @leaf
-def ln_pair_torque(x, nb, cp, cs, blk, lane_):
+def ln_pair_torque(x, x__o, nb, nb__o, cp, cp__o, cs, cs__o, blk, lane_):
     """vtolftc.control.ftc.pair_torque, lane lane_."""
-    u = cp[blk + _ftc.RP_U0, lane_]
-    for i in range(3):
-        u -= cp[blk + _ftc.RP_K + i, lane_] * (x[_records.X_W + i, lane_] - cp[blk + _ftc.RP_ZBAR + i, lane_])
-    for i in range(2):
-        u -= cp[blk + _ftc.RP_K + 3 + i, lane_] * (nb[i, lane_] - cp[blk + _ftc.RP_ZBAR + 3 + i, lane_])
-        u -= cp[blk + _ftc.RP_K + 5 + i, lane_] * (cs[_ftc.CS_FTC_FEST + i, lane_] - cp[blk + _ftc.RP_ZBAR + 5 + i, lane_])
+    u = cp[(cp__o + (blk + _ftc.RP_U0)) * LANES + lane_]
+    i = 0
+    u -= cp[(cp__o + (blk + _ftc.RP_K + i)) * LANES + lane_] * (x[(x__o + (_records.X_W + i)) * LANES + lane_] - cp[(cp__o + (blk + _ftc.RP_ZBAR + i)) * LANES + lane_])
+    i = 1
+    u -= cp[(cp__o + (blk + _ftc.RP_K + i)) * LANES + lane_] * (x[(x__o + (_records.X_W + i)) * LANES + lane_] - cp[(cp__o + (blk + _ftc.RP_ZBAR + i)) * LANES + lane_])
+    i = 2
+    u -= cp[(cp__o + (blk + _ftc.RP_K + i)) * LANES + lane_] * (x[(x__o + (_records.X_W + i)) * LANES + lane_] - cp[(cp__o + (blk + _ftc.RP_ZBAR + i)) * LANES + lane_])
+    i = 0
+    u -= cp[(cp__o + (blk + _ftc.RP_K + 3 + i)) * LANES + lane_] * (nb[(nb__o + i) * LANES + lane_] - cp[(cp__o + (blk + _ftc.RP_ZBAR + 3 + i)) * LANES + lane_])
+    u -= cp[(cp__o + (blk + _ftc.RP_K + 5 + i)) * LANES + lane_] * (cs[(cs__o + (_ftc.CS_FTC_FEST + i)) * LANES + lane_] - cp[(cp__o + (blk + _ftc.RP_ZBAR + 5 + i)) * LANES + lane_])
+    i = 1
+    u -= cp[(cp__o + (blk + _ftc.RP_K + 3 + i)) * LANES + lane_] * (nb[(nb__o + i) * LANES + lane_] - cp[(cp__o + (blk + _ftc.RP_ZBAR + 3 + i)) * LANES + lane_])
+    u -= cp[(cp__o + (blk + _ftc.RP_K + 5 + i)) * LANES + lane_] * (cs[(cs__o + (_ftc.CS_FTC_FEST + i)) * LANES + lane_] - cp[(cp__o + (blk + _ftc.RP_ZBAR + 5 + i)) * LANES + lane_])
     return u
 
 
 @leaf
-def ln_diagnostics(x, cp, blk, nb, out, lane_):
+def ln_diagnostics(x, x__o, cp, cp__o, blk, nb, nb__o, out, out__o, lane_):
     """vtolftc.control.ftc._diagnostics, lane lane_."""
-    for i in range(3):
-        out[_records.CO_SA + i, lane_] = nb[i, lane_] - cp[blk + _ftc.RH_N + i, lane_]
-        out[_records.CO_SP + i, lane_] = x[_records.X_W + i, lane_] - cp[blk + _ftc.RH_W + i, lane_]
+    i = 0
+    out[(out__o + (_records.CO_SA + i)) * LANES + lane_] = nb[(nb__o + i) * LANES + lane_] - cp[(cp__o + (blk + _ftc.RH_N + i)) * LANES + lane_]
+    out[(out__o + (_records.CO_SP + i)) * LANES + lane_] = x[(x__o + (_records.X_W + i)) * LANES + lane_] - cp[(cp__o + (blk + _ftc.RH_W + i)) * LANES + lane_]
+    i = 1
+    out[(out__o + (_records.CO_SA + i)) * LANES + lane_] = nb[(nb__o + i) * LANES + lane_] - cp[(cp__o + (blk + _ftc.RH_N + i)) * LANES + lane_]
+    out[(out__o + (_records.CO_SP + i)) * LANES + lane_] = x[(x__o + (_records.X_W + i)) * LANES + lane_] - cp[(cp__o + (blk + _ftc.RH_W + i)) * LANES + lane_]
+    i = 2
+    out[(out__o + (_records.CO_SA + i)) * LANES + lane_] = nb[(nb__o + i) * LANES + lane_] - cp[(cp__o + (blk + _ftc.RH_N + i)) * LANES + lane_]
+    out[(out__o + (_records.CO_SP + i)) * LANES + lane_] = x[(x__o + (_records.X_W + i)) * LANES + lane_] - cp[(cp__o + (blk + _ftc.RH_W + i)) * LANES + lane_]
 
 
 @leaf
-def ln_bumpless(thrust, a, cs, cp, lane_):
+def ln_bumpless(thrust, a, a__o, cs, cs__o, cp, cp__o, lane_):
     """vtolftc.control.ftc._bumpless, lane lane_."""
-    if cs[_ftc.CS_FTC_SEED, lane_] != 0.0:
-        cs[_ftc.CS_FTC_BUMP, lane_] = cs[_ftc.CS_FTC_T, lane_] - thrust
-        cs[_ftc.CS_FTC_BUMP + 1, lane_] = cs[_ftc.CS_FTC_TAU_PREV, lane_] - a[0, lane_]
-        cs[_ftc.CS_FTC_BUMP + 2, lane_] = cs[_ftc.CS_FTC_TAU_PREV + 1, lane_] - a[1, lane_]
-        cs[_ftc.CS_FTC_SEED, lane_] = 0.0
+    if cs[(cs__o + _ftc.CS_FTC_SEED) * LANES + lane_] != 0.0:
+        cs[(cs__o + _ftc.CS_FTC_BUMP) * LANES + lane_] = cs[(cs__o + _ftc.CS_FTC_T) * LANES + lane_] - thrust
+        cs[(cs__o + (_ftc.CS_FTC_BUMP + 1)) * LANES + lane_] = cs[(cs__o + _ftc.CS_FTC_TAU_PREV) * LANES + lane_] - a[a__o * LANES + lane_]
+        cs[(cs__o + (_ftc.CS_FTC_BUMP + 2)) * LANES + lane_] = cs[(cs__o + (_ftc.CS_FTC_TAU_PREV + 1)) * LANES + lane_] - a[(a__o + 1) * LANES + lane_]
+        cs[(cs__o + _ftc.CS_FTC_SEED) * LANES + lane_] = 0.0
     else:
-        for i in range(3):
-            cs[_ftc.CS_FTC_BUMP + i, lane_] *= cp[_ftc.C_FTC_BUMP_DECAY, lane_]
-    a[0, lane_] += cs[_ftc.CS_FTC_BUMP + 1, lane_]
-    a[1, lane_] += cs[_ftc.CS_FTC_BUMP + 2, lane_]
+        i = 0
+        cs[(cs__o + (_ftc.CS_FTC_BUMP + i)) * LANES + lane_] *= cp[(cp__o + _ftc.C_FTC_BUMP_DECAY) * LANES + lane_]
+        i = 1
+        cs[(cs__o + (_ftc.CS_FTC_BUMP + i)) * LANES + lane_] *= cp[(cp__o + _ftc.C_FTC_BUMP_DECAY) * LANES + lane_]
+        i = 2
+        cs[(cs__o + (_ftc.CS_FTC_BUMP + i)) * LANES + lane_] *= cp[(cp__o + _ftc.C_FTC_BUMP_DECAY) * LANES + lane_]
+    a[a__o * LANES + lane_] += cs[(cs__o + (_ftc.CS_FTC_BUMP + 1)) * LANES + lane_]
+    a[(a__o + 1) * LANES + lane_] += cs[(cs__o + (_ftc.CS_FTC_BUMP + 2)) * LANES + lane_]
 
 
 @leaf
-def ln_primary_axis_torque(w0, w1, w2, n0, n1, n2, veh, cp, blk, tau, lane_):
+def ln_primary_axis_torque(w0, w1, w2, n0, n1, n2, veh, veh__o, cp, cp__o, blk, tau, tau__o, lane_):
     """vtolftc.control.ftc.primary_axis_torque, lane lane_."""
-    kn = cp[_ftc.C_FTC_K_AXIS, lane_]
+    kn = cp[(cp__o + _ftc.C_FTC_K_AXIS) * LANES + lane_]
     nz = max(n2, 0.1)
-    ex = -kn * (n0 - cp[blk + _ftc.RH_N, lane_])
-    ey = -kn * (n1 - cp[blk + _ftc.RH_N + 1, lane_])
+    ex = -kn * (n0 - cp[(cp__o + (blk + _ftc.RH_N)) * LANES + lane_])
+    ey = -kn * (n1 - cp[(cp__o + (blk + _ftc.RH_N + 1)) * LANES + lane_])
     pd = (ey + w2 * n0) / nz
     qd = (w2 * n1 - ex) / nz
     d0 = -(w1 * n2 - w2 * n1)
     d1 = -(w2 * n0 - w0 * n2)
     d2 = -(w0 * n1 - w1 * n0)
-    kw = cp[_ftc.C_FTC_K_RATE, lane_]
+    kw = cp[(cp__o + _ftc.C_FTC_K_RATE) * LANES + lane_]
     ax = kw * (pd - w0) + (-kn * d1 + w2 * d0 - pd * d2) / nz
     ay = kw * (qd - w1) + (w2 * d1 + kn * d0 - qd * d2) / nz
-    j = veh[_records.VEH_J:_records.VEH_J + 9]
-    hx = j[0, lane_] * w0 + j[1, lane_] * w1 + j[2, lane_] * w2 + cp[blk + _ftc.RH_H, lane_]
-    hy = j[3, lane_] * w0 + j[4, lane_] * w1 + j[5, lane_] * w2 + cp[blk + _ftc.RH_H + 1, lane_]
-    hz = j[6, lane_] * w0 + j[7, lane_] * w1 + j[8, lane_] * w2 + cp[blk + _ftc.RH_H + 2, lane_]
-    tau[0, lane_] = j[0, lane_] * ax + j[1, lane_] * ay + (w1 * hz - w2 * hy)
-    tau[1, lane_] = j[3, lane_] * ax + j[4, lane_] * ay + (w2 * hx - w0 * hz)
-    tau[2, lane_] = 0.0
-    if veh[_records.VEH_RATE_DRAG_ON, lane_] != 0.0:
-        tau[0, lane_] += veh[_records.VEH_RATE_DRAG_LIN, lane_] * w0 + veh[_records.VEH_RATE_DRAG_QUAD, lane_] * abs(w0) * w0
-        tau[1, lane_] += veh[_records.VEH_RATE_DRAG_LIN + 1, lane_] * w1 + veh[_records.VEH_RATE_DRAG_QUAD + 1, lane_] * abs(w1) * w1
+    j = veh
+    j__o = veh__o + _records.VEH_J
+    hx = j[j__o * LANES + lane_] * w0 + j[(j__o + 1) * LANES + lane_] * w1 + j[(j__o + 2) * LANES + lane_] * w2 + cp[(cp__o + (blk + _ftc.RH_H)) * LANES + lane_]
+    hy = j[(j__o + 3) * LANES + lane_] * w0 + j[(j__o + 4) * LANES + lane_] * w1 + j[(j__o + 5) * LANES + lane_] * w2 + cp[(cp__o + (blk + _ftc.RH_H + 1)) * LANES + lane_]
+    hz = j[(j__o + 6) * LANES + lane_] * w0 + j[(j__o + 7) * LANES + lane_] * w1 + j[(j__o + 8) * LANES + lane_] * w2 + cp[(cp__o + (blk + _ftc.RH_H + 2)) * LANES + lane_]
+    tau[tau__o * LANES + lane_] = j[j__o * LANES + lane_] * ax + j[(j__o + 1) * LANES + lane_] * ay + (w1 * hz - w2 * hy)
+    tau[(tau__o + 1) * LANES + lane_] = j[(j__o + 3) * LANES + lane_] * ax + j[(j__o + 4) * LANES + lane_] * ay + (w2 * hx - w0 * hz)
+    tau[(tau__o + 2) * LANES + lane_] = 0.0
+    if veh[(veh__o + _records.VEH_RATE_DRAG_ON) * LANES + lane_] != 0.0:
+        tau[tau__o * LANES + lane_] += veh[(veh__o + _records.VEH_RATE_DRAG_LIN) * LANES + lane_] * w0 + veh[(veh__o + _records.VEH_RATE_DRAG_QUAD) * LANES + lane_] * abs(w0) * w0
+        tau[(tau__o + 1) * LANES + lane_] += veh[(veh__o + (_records.VEH_RATE_DRAG_LIN + 1)) * LANES + lane_] * w1 + veh[(veh__o + (_records.VEH_RATE_DRAG_QUAD + 1)) * LANES + lane_] * abs(w1) * w1
 
 
 @leaf
-def ln_axis_command(x, ref, veh, cp, cs, h, wk, vw, out, blk, lane_):
+def ln_axis_command(x, x__o, ref, ref__o, veh, veh__o, cp, cp__o, cs, cs__o, h, wk, wk__o, vw, vw__o, out, out__o, blk, lane_):
     """vtolftc.control.ftc._axis_command, lane lane_."""
-    ln_geometric_outer_loop(x, ref, veh, cp, wk, vw, out, lane_)
-    m = veh[_records.VEH_MASS, lane_]
-    f = vw[0]
-    ln_force(x, ref, veh, cp, cs, h, f, lane_)
-    r = wk[0]
-    ln_circle(x, veh, cp, cs, blk, r, f, lane_)
-    tilt = cp[_ftc.C_FTC_TILT, lane_]
-    fz = max(f[2, lane_], 0.1 * m * veh[_records.VEH_G, lane_])
-    fxy = math.sqrt(f[0, lane_] * f[0, lane_] + f[1, lane_] * f[1, lane_])
+    ln_geometric_outer_loop(x, x__o, ref, ref__o, veh, veh__o, cp, cp__o, wk, wk__o, vw, vw__o, out, out__o, lane_)
+    m = veh[(veh__o + _records.VEH_MASS) * LANES + lane_]
+    f = vw
+    f__o = vw__o
+    ln_force(x, x__o, ref, ref__o, veh, veh__o, cp, cp__o, cs, cs__o, h, f, f__o, lane_)
+    r = wk
+    r__o = wk__o
+    ln_circle(x, x__o, veh, veh__o, cp, cp__o, cs, cs__o, blk, r, r__o, f, f__o, lane_)
+    tilt = cp[(cp__o + _ftc.C_FTC_TILT) * LANES + lane_]
+    fz = max(f[(f__o + 2) * LANES + lane_], 0.1 * m * veh[(veh__o + _records.VEH_G) * LANES + lane_])
+    fxy = math.sqrt(f[f__o * LANES + lane_] * f[f__o * LANES + lane_] + f[(f__o + 1) * LANES + lane_] * f[(f__o + 1) * LANES + lane_])
     if fxy > tilt * fz:
-        f[0, lane_] *= tilt * fz / fxy
-        f[1, lane_] *= tilt * fz / fxy
-    f[2, lane_] = fz
-    fn = math.sqrt(f[0, lane_] * f[0, lane_] + f[1, lane_] * f[1, lane_] + f[2, lane_] * f[2, lane_])
-    nb = vw[2]
-    for i in range(3):
-        nb[i, lane_] = (r[0, i, lane_] * f[0, lane_] + r[1, i, lane_] * f[1, lane_] + r[2, i, lane_] * f[2, lane_]) / fn
-        out[_records.CO_UC + i, lane_] = f[i, lane_] / m
-    return fn / max(nb[2, lane_], 0.5)
+        f[f__o * LANES + lane_] *= tilt * fz / fxy
+        f[(f__o + 1) * LANES + lane_] *= tilt * fz / fxy
+    f[(f__o + 2) * LANES + lane_] = fz
+    fn = math.sqrt(f[f__o * LANES + lane_] * f[f__o * LANES + lane_] + f[(f__o + 1) * LANES + lane_] * f[(f__o + 1) * LANES + lane_] + f[(f__o + 2) * LANES + lane_] * f[(f__o + 2) * LANES + lane_])
+    nb = vw
+    nb__o = vw__o + 6
+    i = 0
+    nb[(nb__o + i) * LANES + lane_] = (r[(r__o + i) * LANES + lane_] * f[f__o * LANES + lane_] + r[(r__o + (3 + i)) * LANES + lane_] * f[(f__o + 1) * LANES + lane_] + r[(r__o + (6 + i)) * LANES + lane_] * f[(f__o + 2) * LANES + lane_]) / fn
+    out[(out__o + (_records.CO_UC + i)) * LANES + lane_] = f[(f__o + i) * LANES + lane_] / m
+    i = 1
+    nb[(nb__o + i) * LANES + lane_] = (r[(r__o + i) * LANES + lane_] * f[f__o * LANES + lane_] + r[(r__o + (3 + i)) * LANES + lane_] * f[(f__o + 1) * LANES + lane_] + r[(r__o + (6 + i)) * LANES + lane_] * f[(f__o + 2) * LANES + lane_]) / fn
+    out[(out__o + (_records.CO_UC + i)) * LANES + lane_] = f[(f__o + i) * LANES + lane_] / m
+    i = 2
+    nb[(nb__o + i) * LANES + lane_] = (r[(r__o + i) * LANES + lane_] * f[f__o * LANES + lane_] + r[(r__o + (3 + i)) * LANES + lane_] * f[(f__o + 1) * LANES + lane_] + r[(r__o + (6 + i)) * LANES + lane_] * f[(f__o + 2) * LANES + lane_]) / fn
+    out[(out__o + (_records.CO_UC + i)) * LANES + lane_] = f[(f__o + i) * LANES + lane_] / m
+    return fn / max(nb[(nb__o + 2) * LANES + lane_], 0.5)
 
 
 @leaf
@@ -500,20 +1123,21 @@ def ln_wrap_angle(a):
 
 
 @leaf
-def ln_filter_axis(cs, k, cmd, start, first, unwrap, wn, zeta, rate_max, h, out2, i, lane_):
+def ln_filter_axis(cs, cs__o, k, cmd, start, first, unwrap, wn, zeta, rate_max, h, out2, out2__o, i, lane_):
     """vtolftc.control.rftc._filter_axis, lane lane_."""
     if first:
-        cs[k, lane_] = start
-        cs[k + 1, lane_] = 0.0
-    z1 = cs[k, lane_]
-    z2 = cs[k + 1, lane_]
+        cs[(cs__o + k) * LANES + lane_] = start
+        cs[(cs__o + (k + 1)) * LANES + lane_] = 0.0
+    z1 = cs[(cs__o + k) * LANES + lane_]
+    z2 = cs[(cs__o + (k + 1)) * LANES + lane_]
     u = z1 + ln_wrap_angle(cmd - z1) if unwrap else cmd
-    out2[0, i, lane_] = z2
-    out2[1, i, lane_] = ln_filter_rate(z1, z2, u, wn, zeta, rate_max)
+    out2[(out2__o + i) * LANES + lane_] = z2
+    out2[(out2__o + (3 + i)) * LANES + lane_] = ln_filter_rate(z1, z2, u, wn, zeta, rate_max)
     command = z1
-    n_sub = max(1, int(math.ceil(wn * h / 0.25)))
+    n_sub = max(1, int(math.ceil(wn * h / _rftc.FILTER_SUBSTEP)))
     hs = h / n_sub
-    for _ in range(n_sub):
+    _ = 0
+    if _ < n_sub:
         a1 = z2
         b1 = ln_filter_rate(z1, z2, u, wn, zeta, rate_max)
         a2 = z2 + 0.5 * hs * b1
@@ -524,13 +1148,49 @@ def ln_filter_axis(cs, k, cmd, start, first, unwrap, wn, zeta, rate_max, h, out2
         b4 = ln_filter_rate(z1 + hs * a3, a4, u, wn, zeta, rate_max)
         z1 += hs / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
         z2 += hs / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
-    cs[k, lane_] = z1
-    cs[k + 1, lane_] = z2
+    _ = 1
+    if _ < n_sub:
+        a1 = z2
+        b1 = ln_filter_rate(z1, z2, u, wn, zeta, rate_max)
+        a2 = z2 + 0.5 * hs * b1
+        b2 = ln_filter_rate(z1 + 0.5 * hs * a1, a2, u, wn, zeta, rate_max)
+        a3 = z2 + 0.5 * hs * b2
+        b3 = ln_filter_rate(z1 + 0.5 * hs * a2, a3, u, wn, zeta, rate_max)
+        a4 = z2 + hs * b3
+        b4 = ln_filter_rate(z1 + hs * a3, a4, u, wn, zeta, rate_max)
+        z1 += hs / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        z2 += hs / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+    _ = 2
+    if _ < n_sub:
+        a1 = z2
+        b1 = ln_filter_rate(z1, z2, u, wn, zeta, rate_max)
+        a2 = z2 + 0.5 * hs * b1
+        b2 = ln_filter_rate(z1 + 0.5 * hs * a1, a2, u, wn, zeta, rate_max)
+        a3 = z2 + 0.5 * hs * b2
+        b3 = ln_filter_rate(z1 + 0.5 * hs * a2, a3, u, wn, zeta, rate_max)
+        a4 = z2 + hs * b3
+        b4 = ln_filter_rate(z1 + hs * a3, a4, u, wn, zeta, rate_max)
+        z1 += hs / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        z2 += hs / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+    _ = 3
+    if _ < n_sub:
+        a1 = z2
+        b1 = ln_filter_rate(z1, z2, u, wn, zeta, rate_max)
+        a2 = z2 + 0.5 * hs * b1
+        b2 = ln_filter_rate(z1 + 0.5 * hs * a1, a2, u, wn, zeta, rate_max)
+        a3 = z2 + 0.5 * hs * b2
+        b3 = ln_filter_rate(z1 + 0.5 * hs * a2, a3, u, wn, zeta, rate_max)
+        a4 = z2 + hs * b3
+        b4 = ln_filter_rate(z1 + hs * a3, a4, u, wn, zeta, rate_max)
+        z1 += hs / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        z2 += hs / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+    cs[(cs__o + k) * LANES + lane_] = z1
+    cs[(cs__o + (k + 1)) * LANES + lane_] = z2
     return command
 
 
 @leaf
-def ln_harmonic(out, col, offset, amp, w, phase, cosine, lane_):
+def ln_harmonic(out, out__o, col, offset, amp, w, phase, cosine, lane_):
     """vtolftc.model.references._harmonic, lane lane_."""
     c = _elementary.cos(phase)
     s = _elementary.sin(phase)
@@ -539,136 +1199,243 @@ def ln_harmonic(out, col, offset, amp, w, phase, cosine, lane_):
     else:
         f0, f1 = (s, c)
     wn = amp
-    out[col, lane_] = wn * f0 + offset
+    out[(out__o + col) * LANES + lane_] = wn * f0 + offset
     wn *= w
-    out[col + 3, lane_] = wn * f1
+    out[(out__o + (col + 3)) * LANES + lane_] = wn * f1
     wn *= w
-    out[col + 6, lane_] = -wn * f0
+    out[(out__o + (col + 6)) * LANES + lane_] = -wn * f0
     wn *= w
-    out[col + 9, lane_] = -wn * f1
+    out[(out__o + (col + 9)) * LANES + lane_] = -wn * f1
     wn *= w
-    out[col + 12, lane_] = wn * f0
+    out[(out__o + (col + 12)) * LANES + lane_] = wn * f0
 
 
 @leaf
-def ln_rk4_combine(x, ks, h, lane_):
+def ln_rk4_combine(x, x__o, ks, ks__o, h, lane_):
     """vtolftc.model.dynamics.rk4_combine, lane lane_."""
-    for i in range(_records.N_X):
-        x[i, lane_] += h / 6.0 * (ks[0, i, lane_] + 2.0 * ks[1, i, lane_] + 2.0 * ks[2, i, lane_] + ks[3, i, lane_])
+    i = 0
+    x[(x__o + i) * LANES + lane_] += h / 6.0 * (ks[(ks__o + i) * LANES + lane_] + 2.0 * ks[(ks__o + (13 + i)) * LANES + lane_] + 2.0 * ks[(ks__o + (26 + i)) * LANES + lane_] + ks[(ks__o + (39 + i)) * LANES + lane_])
+    i = 1
+    x[(x__o + i) * LANES + lane_] += h / 6.0 * (ks[(ks__o + i) * LANES + lane_] + 2.0 * ks[(ks__o + (13 + i)) * LANES + lane_] + 2.0 * ks[(ks__o + (26 + i)) * LANES + lane_] + ks[(ks__o + (39 + i)) * LANES + lane_])
+    i = 2
+    x[(x__o + i) * LANES + lane_] += h / 6.0 * (ks[(ks__o + i) * LANES + lane_] + 2.0 * ks[(ks__o + (13 + i)) * LANES + lane_] + 2.0 * ks[(ks__o + (26 + i)) * LANES + lane_] + ks[(ks__o + (39 + i)) * LANES + lane_])
+    i = 3
+    x[(x__o + i) * LANES + lane_] += h / 6.0 * (ks[(ks__o + i) * LANES + lane_] + 2.0 * ks[(ks__o + (13 + i)) * LANES + lane_] + 2.0 * ks[(ks__o + (26 + i)) * LANES + lane_] + ks[(ks__o + (39 + i)) * LANES + lane_])
+    i = 4
+    x[(x__o + i) * LANES + lane_] += h / 6.0 * (ks[(ks__o + i) * LANES + lane_] + 2.0 * ks[(ks__o + (13 + i)) * LANES + lane_] + 2.0 * ks[(ks__o + (26 + i)) * LANES + lane_] + ks[(ks__o + (39 + i)) * LANES + lane_])
+    i = 5
+    x[(x__o + i) * LANES + lane_] += h / 6.0 * (ks[(ks__o + i) * LANES + lane_] + 2.0 * ks[(ks__o + (13 + i)) * LANES + lane_] + 2.0 * ks[(ks__o + (26 + i)) * LANES + lane_] + ks[(ks__o + (39 + i)) * LANES + lane_])
+    i = 6
+    x[(x__o + i) * LANES + lane_] += h / 6.0 * (ks[(ks__o + i) * LANES + lane_] + 2.0 * ks[(ks__o + (13 + i)) * LANES + lane_] + 2.0 * ks[(ks__o + (26 + i)) * LANES + lane_] + ks[(ks__o + (39 + i)) * LANES + lane_])
+    i = 7
+    x[(x__o + i) * LANES + lane_] += h / 6.0 * (ks[(ks__o + i) * LANES + lane_] + 2.0 * ks[(ks__o + (13 + i)) * LANES + lane_] + 2.0 * ks[(ks__o + (26 + i)) * LANES + lane_] + ks[(ks__o + (39 + i)) * LANES + lane_])
+    i = 8
+    x[(x__o + i) * LANES + lane_] += h / 6.0 * (ks[(ks__o + i) * LANES + lane_] + 2.0 * ks[(ks__o + (13 + i)) * LANES + lane_] + 2.0 * ks[(ks__o + (26 + i)) * LANES + lane_] + ks[(ks__o + (39 + i)) * LANES + lane_])
+    i = 9
+    x[(x__o + i) * LANES + lane_] += h / 6.0 * (ks[(ks__o + i) * LANES + lane_] + 2.0 * ks[(ks__o + (13 + i)) * LANES + lane_] + 2.0 * ks[(ks__o + (26 + i)) * LANES + lane_] + ks[(ks__o + (39 + i)) * LANES + lane_])
+    i = 10
+    x[(x__o + i) * LANES + lane_] += h / 6.0 * (ks[(ks__o + i) * LANES + lane_] + 2.0 * ks[(ks__o + (13 + i)) * LANES + lane_] + 2.0 * ks[(ks__o + (26 + i)) * LANES + lane_] + ks[(ks__o + (39 + i)) * LANES + lane_])
+    i = 11
+    x[(x__o + i) * LANES + lane_] += h / 6.0 * (ks[(ks__o + i) * LANES + lane_] + 2.0 * ks[(ks__o + (13 + i)) * LANES + lane_] + 2.0 * ks[(ks__o + (26 + i)) * LANES + lane_] + ks[(ks__o + (39 + i)) * LANES + lane_])
+    i = 12
+    x[(x__o + i) * LANES + lane_] += h / 6.0 * (ks[(ks__o + i) * LANES + lane_] + 2.0 * ks[(ks__o + (13 + i)) * LANES + lane_] + 2.0 * ks[(ks__o + (26 + i)) * LANES + lane_] + ks[(ks__o + (39 + i)) * LANES + lane_])
     q = _records.X_Q
-    qn = math.sqrt(x[q, lane_] * x[q, lane_] + x[q + 1, lane_] * x[q + 1, lane_] + x[q + 2, lane_] * x[q + 2, lane_] + x[q + 3, lane_] * x[q + 3, lane_])
-    for i in range(q, q + 4):
-        x[i, lane_] /= qn
+    qn = math.sqrt(x[(x__o + q) * LANES + lane_] * x[(x__o + q) * LANES + lane_] + x[(x__o + (q + 1)) * LANES + lane_] * x[(x__o + (q + 1)) * LANES + lane_] + x[(x__o + (q + 2)) * LANES + lane_] * x[(x__o + (q + 2)) * LANES + lane_] + x[(x__o + (q + 3)) * LANES + lane_] * x[(x__o + (q + 3)) * LANES + lane_])
+    i = 6
+    x[(x__o + i) * LANES + lane_] /= qn
+    i = 7
+    x[(x__o + i) * LANES + lane_] /= qn
+    i = 8
+    x[(x__o + i) * LANES + lane_] /= qn
+    i = 9
+    x[(x__o + i) * LANES + lane_] /= qn
 
 
 @leaf
-def ln_plant_derivative(x, thrust, tau, rotor, d_f, d_tau, veh, r_work, out, lane_):
+def ln_plant_derivative(x, x__o, thrust, tau, tau__o, rotor, rotor__o, d_f, d_f__o, d_tau, d_tau__o, veh, veh__o, r_work, r_work__o, out, out__o, lane_):
     """vtolftc.model.dynamics.plant_derivative, lane lane_."""
-    m = veh[_records.VEH_MASS, lane_]
-    g = veh[_records.VEH_G, lane_]
-    extra = veh[_records.VEH_PLANT_TERMS, lane_] != 0.0
-    ln_quat_to_rotation(x[_records.X_Q:_records.X_Q + 4], r_work, lane_)
+    m = veh[(veh__o + _records.VEH_MASS) * LANES + lane_]
+    g = veh[(veh__o + _records.VEH_G) * LANES + lane_]
+    extra = veh[(veh__o + _records.VEH_PLANT_TERMS) * LANES + lane_] != 0.0
+    ln_quat_to_rotation(x, x__o + _records.X_Q, r_work, r_work__o, lane_)
     p, v, q, w = (_records.X_P, _records.X_V, _records.X_Q, _records.X_W)
-    out[p, lane_] = x[v, lane_]
-    out[p + 1, lane_] = x[v + 1, lane_]
-    out[p + 2, lane_] = x[v + 2, lane_]
-    if extra and veh[_records.VEH_LATERAL_ON, lane_] != 0.0:
-        fx, fy = ln_lateral_push(rotor, veh, lane_)
-        out[v, lane_] = (fx * r_work[0, 0, lane_] + fy * r_work[0, 1, lane_] + thrust * r_work[0, 2, lane_] + d_f[0, lane_]) / m
-        out[v + 1, lane_] = (fx * r_work[1, 0, lane_] + fy * r_work[1, 1, lane_] + thrust * r_work[1, 2, lane_] + d_f[1, lane_]) / m
-        out[v + 2, lane_] = (fx * r_work[2, 0, lane_] + fy * r_work[2, 1, lane_] + thrust * r_work[2, 2, lane_] + d_f[2, lane_]) / m - g
+    out[(out__o + p) * LANES + lane_] = x[(x__o + v) * LANES + lane_]
+    out[(out__o + (p + 1)) * LANES + lane_] = x[(x__o + (v + 1)) * LANES + lane_]
+    out[(out__o + (p + 2)) * LANES + lane_] = x[(x__o + (v + 2)) * LANES + lane_]
+    if extra and veh[(veh__o + _records.VEH_LATERAL_ON) * LANES + lane_] != 0.0:
+        fx, fy = ln_lateral_push(rotor, rotor__o, veh, veh__o, lane_)
+        out[(out__o + v) * LANES + lane_] = (fx * r_work[r_work__o * LANES + lane_] + fy * r_work[(r_work__o + 1) * LANES + lane_] + thrust * r_work[(r_work__o + 2) * LANES + lane_] + d_f[d_f__o * LANES + lane_]) / m
+        out[(out__o + (v + 1)) * LANES + lane_] = (fx * r_work[(r_work__o + 3) * LANES + lane_] + fy * r_work[(r_work__o + 4) * LANES + lane_] + thrust * r_work[(r_work__o + 5) * LANES + lane_] + d_f[(d_f__o + 1) * LANES + lane_]) / m
+        out[(out__o + (v + 2)) * LANES + lane_] = (fx * r_work[(r_work__o + 6) * LANES + lane_] + fy * r_work[(r_work__o + 7) * LANES + lane_] + thrust * r_work[(r_work__o + 8) * LANES + lane_] + d_f[(d_f__o + 2) * LANES + lane_]) / m - g
     else:
-        out[v, lane_] = (thrust * r_work[0, 2, lane_] + d_f[0, lane_]) / m
-        out[v + 1, lane_] = (thrust * r_work[1, 2, lane_] + d_f[1, lane_]) / m
-        out[v + 2, lane_] = (thrust * r_work[2, 2, lane_] + d_f[2, lane_]) / m - g
-    qw, qx, qy, qz = (x[q, lane_], x[q + 1, lane_], x[q + 2, lane_], x[q + 3, lane_])
-    wx, wy, wz = (x[w, lane_], x[w + 1, lane_], x[w + 2, lane_])
-    out[q, lane_] = 0.5 * (-qx * wx - qy * wy - qz * wz)
-    out[q + 1, lane_] = 0.5 * (qw * wx + qy * wz - qz * wy)
-    out[q + 2, lane_] = 0.5 * (qw * wy - qx * wz + qz * wx)
-    out[q + 3, lane_] = 0.5 * (qw * wz + qx * wy - qy * wx)
-    j = veh[_records.VEH_J:_records.VEH_J + 9]
-    jw0 = j[0, lane_] * wx + j[1, lane_] * wy + j[2, lane_] * wz
-    jw1 = j[3, lane_] * wx + j[4, lane_] * wy + j[5, lane_] * wz
-    jw2 = j[6, lane_] * wx + j[7, lane_] * wy + j[8, lane_] * wz
-    m0 = -(wy * jw2 - wz * jw1) + tau[0, lane_] + d_tau[0, lane_]
-    m1 = -(wz * jw0 - wx * jw2) + tau[1, lane_] + d_tau[1, lane_]
-    m2 = -(wx * jw1 - wy * jw0) + tau[2, lane_] + d_tau[2, lane_]
+        out[(out__o + v) * LANES + lane_] = (thrust * r_work[(r_work__o + 2) * LANES + lane_] + d_f[d_f__o * LANES + lane_]) / m
+        out[(out__o + (v + 1)) * LANES + lane_] = (thrust * r_work[(r_work__o + 5) * LANES + lane_] + d_f[(d_f__o + 1) * LANES + lane_]) / m
+        out[(out__o + (v + 2)) * LANES + lane_] = (thrust * r_work[(r_work__o + 8) * LANES + lane_] + d_f[(d_f__o + 2) * LANES + lane_]) / m - g
+    qw, qx, qy, qz = (x[(x__o + q) * LANES + lane_], x[(x__o + (q + 1)) * LANES + lane_], x[(x__o + (q + 2)) * LANES + lane_], x[(x__o + (q + 3)) * LANES + lane_])
+    wx, wy, wz = (x[(x__o + w) * LANES + lane_], x[(x__o + (w + 1)) * LANES + lane_], x[(x__o + (w + 2)) * LANES + lane_])
+    out[(out__o + q) * LANES + lane_] = 0.5 * (-qx * wx - qy * wy - qz * wz)
+    out[(out__o + (q + 1)) * LANES + lane_] = 0.5 * (qw * wx + qy * wz - qz * wy)
+    out[(out__o + (q + 2)) * LANES + lane_] = 0.5 * (qw * wy - qx * wz + qz * wx)
+    out[(out__o + (q + 3)) * LANES + lane_] = 0.5 * (qw * wz + qx * wy - qy * wx)
+    j = veh
+    j__o = veh__o + _records.VEH_J
+    jw0 = j[j__o * LANES + lane_] * wx + j[(j__o + 1) * LANES + lane_] * wy + j[(j__o + 2) * LANES + lane_] * wz
+    jw1 = j[(j__o + 3) * LANES + lane_] * wx + j[(j__o + 4) * LANES + lane_] * wy + j[(j__o + 5) * LANES + lane_] * wz
+    jw2 = j[(j__o + 6) * LANES + lane_] * wx + j[(j__o + 7) * LANES + lane_] * wy + j[(j__o + 8) * LANES + lane_] * wz
+    m0 = -(wy * jw2 - wz * jw1) + tau[tau__o * LANES + lane_] + d_tau[d_tau__o * LANES + lane_]
+    m1 = -(wz * jw0 - wx * jw2) + tau[(tau__o + 1) * LANES + lane_] + d_tau[(d_tau__o + 1) * LANES + lane_]
+    m2 = -(wx * jw1 - wy * jw0) + tau[(tau__o + 2) * LANES + lane_] + d_tau[(d_tau__o + 2) * LANES + lane_]
     if extra:
-        if veh[_records.VEH_RATE_DRAG_ON, lane_] != 0.0:
-            kl = veh[_records.VEH_RATE_DRAG_LIN:_records.VEH_RATE_DRAG_LIN + 3]
-            kq = veh[_records.VEH_RATE_DRAG_QUAD:_records.VEH_RATE_DRAG_QUAD + 3]
-            m0 -= (kl[0, lane_] + kq[0, lane_] * abs(wx)) * wx
-            m1 -= (kl[1, lane_] + kq[1, lane_] * abs(wy)) * wy
-            m2 -= (kl[2, lane_] + kq[2, lane_] * abs(wz)) * wz
-        if veh[_records.VEH_GYRO_ON, lane_] != 0.0:
+        if veh[(veh__o + _records.VEH_RATE_DRAG_ON) * LANES + lane_] != 0.0:
+            kl = veh
+            kl__o = veh__o + _records.VEH_RATE_DRAG_LIN
+            kq = veh
+            kq__o = veh__o + _records.VEH_RATE_DRAG_QUAD
+            m0 -= (kl[kl__o * LANES + lane_] + kq[kq__o * LANES + lane_] * abs(wx)) * wx
+            m1 -= (kl[(kl__o + 1) * LANES + lane_] + kq[(kq__o + 1) * LANES + lane_] * abs(wy)) * wy
+            m2 -= (kl[(kl__o + 2) * LANES + lane_] + kq[(kq__o + 2) * LANES + lane_] * abs(wz)) * wz
+        if veh[(veh__o + _records.VEH_GYRO_ON) * LANES + lane_] != 0.0:
             h0 = 0.0
             h1 = 0.0
             h2 = 0.0
             gy = _records.VEH_GYRO
-            for r in range(int(veh[_records.VEH_N_ROTORS, lane_])):
-                om = math.sqrt(max(rotor[r, lane_], 0.0))
-                h0 += veh[gy + r, lane_] * om
-                h1 += veh[gy + _dynamics.MR + r, lane_] * om
-                h2 += veh[gy + 2 * _dynamics.MR + r, lane_] * om
+            r = 0
+            if r < int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_]):
+                om = math.sqrt(max(rotor[(rotor__o + r) * LANES + lane_], 0.0))
+                h0 += veh[(veh__o + (gy + r)) * LANES + lane_] * om
+                h1 += veh[(veh__o + (gy + _dynamics.MR + r)) * LANES + lane_] * om
+                h2 += veh[(veh__o + (gy + 2 * _dynamics.MR + r)) * LANES + lane_] * om
+            r = 1
+            if r < int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_]):
+                om = math.sqrt(max(rotor[(rotor__o + r) * LANES + lane_], 0.0))
+                h0 += veh[(veh__o + (gy + r)) * LANES + lane_] * om
+                h1 += veh[(veh__o + (gy + _dynamics.MR + r)) * LANES + lane_] * om
+                h2 += veh[(veh__o + (gy + 2 * _dynamics.MR + r)) * LANES + lane_] * om
+            r = 2
+            if r < int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_]):
+                om = math.sqrt(max(rotor[(rotor__o + r) * LANES + lane_], 0.0))
+                h0 += veh[(veh__o + (gy + r)) * LANES + lane_] * om
+                h1 += veh[(veh__o + (gy + _dynamics.MR + r)) * LANES + lane_] * om
+                h2 += veh[(veh__o + (gy + 2 * _dynamics.MR + r)) * LANES + lane_] * om
+            r = 3
+            if r < int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_]):
+                om = math.sqrt(max(rotor[(rotor__o + r) * LANES + lane_], 0.0))
+                h0 += veh[(veh__o + (gy + r)) * LANES + lane_] * om
+                h1 += veh[(veh__o + (gy + _dynamics.MR + r)) * LANES + lane_] * om
+                h2 += veh[(veh__o + (gy + 2 * _dynamics.MR + r)) * LANES + lane_] * om
+            r = 4
+            if r < int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_]):
+                om = math.sqrt(max(rotor[(rotor__o + r) * LANES + lane_], 0.0))
+                h0 += veh[(veh__o + (gy + r)) * LANES + lane_] * om
+                h1 += veh[(veh__o + (gy + _dynamics.MR + r)) * LANES + lane_] * om
+                h2 += veh[(veh__o + (gy + 2 * _dynamics.MR + r)) * LANES + lane_] * om
+            r = 5
+            if r < int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_]):
+                om = math.sqrt(max(rotor[(rotor__o + r) * LANES + lane_], 0.0))
+                h0 += veh[(veh__o + (gy + r)) * LANES + lane_] * om
+                h1 += veh[(veh__o + (gy + _dynamics.MR + r)) * LANES + lane_] * om
+                h2 += veh[(veh__o + (gy + 2 * _dynamics.MR + r)) * LANES + lane_] * om
+            r = 6
+            if r < int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_]):
+                om = math.sqrt(max(rotor[(rotor__o + r) * LANES + lane_], 0.0))
+                h0 += veh[(veh__o + (gy + r)) * LANES + lane_] * om
+                h1 += veh[(veh__o + (gy + _dynamics.MR + r)) * LANES + lane_] * om
+                h2 += veh[(veh__o + (gy + 2 * _dynamics.MR + r)) * LANES + lane_] * om
+            r = 7
+            if r < int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_]):
+                om = math.sqrt(max(rotor[(rotor__o + r) * LANES + lane_], 0.0))
+                h0 += veh[(veh__o + (gy + r)) * LANES + lane_] * om
+                h1 += veh[(veh__o + (gy + _dynamics.MR + r)) * LANES + lane_] * om
+                h2 += veh[(veh__o + (gy + 2 * _dynamics.MR + r)) * LANES + lane_] * om
             m0 -= wy * h2 - wz * h1
             m1 -= wz * h0 - wx * h2
             m2 -= wx * h1 - wy * h0
-    ji = veh[_records.VEH_JINV:_records.VEH_JINV + 9]
-    out[w, lane_] = ji[0, lane_] * m0 + ji[1, lane_] * m1 + ji[2, lane_] * m2
-    out[w + 1, lane_] = ji[3, lane_] * m0 + ji[4, lane_] * m1 + ji[5, lane_] * m2
-    out[w + 2, lane_] = ji[6, lane_] * m0 + ji[7, lane_] * m1 + ji[8, lane_] * m2
+    ji = veh
+    ji__o = veh__o + _records.VEH_JINV
+    out[(out__o + w) * LANES + lane_] = ji[ji__o * LANES + lane_] * m0 + ji[(ji__o + 1) * LANES + lane_] * m1 + ji[(ji__o + 2) * LANES + lane_] * m2
+    out[(out__o + (w + 1)) * LANES + lane_] = ji[(ji__o + 3) * LANES + lane_] * m0 + ji[(ji__o + 4) * LANES + lane_] * m1 + ji[(ji__o + 5) * LANES + lane_] * m2
+    out[(out__o + (w + 2)) * LANES + lane_] = ji[(ji__o + 6) * LANES + lane_] * m0 + ji[(ji__o + 7) * LANES + lane_] * m1 + ji[(ji__o + 8) * LANES + lane_] * m2
 
 
 @leaf
-def ln_rk4_stage_disturbance(sig, s, dist, lane_):
+def ln_rk4_stage_disturbance(sig, sig__o, s, dist, dist__o, lane_):
     """vtolftc.model.dynamics.rk4_stage_disturbance, lane lane_."""
     w = ln_rk4_stage_half_steps(s)
-    for i in range(3):
-        dist[i, lane_] = sig[w, _records.CH_D_F + i, lane_]
-        dist[3 + i, lane_] = sig[w, _records.CH_D_TAU + i, lane_]
+    i = 0
+    dist[(dist__o + i) * LANES + lane_] = sig[(sig__o + (w * 30 + (_records.CH_D_F + i))) * LANES + lane_]
+    dist[(dist__o + (3 + i)) * LANES + lane_] = sig[(sig__o + (w * 30 + (_records.CH_D_TAU + i))) * LANES + lane_]
+    i = 1
+    dist[(dist__o + i) * LANES + lane_] = sig[(sig__o + (w * 30 + (_records.CH_D_F + i))) * LANES + lane_]
+    dist[(dist__o + (3 + i)) * LANES + lane_] = sig[(sig__o + (w * 30 + (_records.CH_D_TAU + i))) * LANES + lane_]
+    i = 2
+    dist[(dist__o + i) * LANES + lane_] = sig[(sig__o + (w * 30 + (_records.CH_D_F + i))) * LANES + lane_]
+    dist[(dist__o + (3 + i)) * LANES + lane_] = sig[(sig__o + (w * 30 + (_records.CH_D_TAU + i))) * LANES + lane_]
     return w
 
 
 @leaf
-def ln_rk4_stage_state(x, ks, s, h, xs, lane_):
+def ln_rk4_stage_state(x, x__o, ks, ks__o, s, h, xs, xs__o, lane_):
     """vtolftc.model.dynamics.rk4_stage_state, lane lane_."""
     c = 0.5 * ln_rk4_stage_half_steps(s)
-    for i in range(_records.N_X):
-        xs[i, lane_] = x[i, lane_] + c * h * ks[s - 1, i, lane_] if s > 0 else x[i, lane_]
+    i = 0
+    xs[(xs__o + i) * LANES + lane_] = x[(x__o + i) * LANES + lane_] + c * h * ks[(ks__o + ((s - 1) * 13 + i)) * LANES + lane_] if s > 0 else x[(x__o + i) * LANES + lane_]
+    i = 1
+    xs[(xs__o + i) * LANES + lane_] = x[(x__o + i) * LANES + lane_] + c * h * ks[(ks__o + ((s - 1) * 13 + i)) * LANES + lane_] if s > 0 else x[(x__o + i) * LANES + lane_]
+    i = 2
+    xs[(xs__o + i) * LANES + lane_] = x[(x__o + i) * LANES + lane_] + c * h * ks[(ks__o + ((s - 1) * 13 + i)) * LANES + lane_] if s > 0 else x[(x__o + i) * LANES + lane_]
+    i = 3
+    xs[(xs__o + i) * LANES + lane_] = x[(x__o + i) * LANES + lane_] + c * h * ks[(ks__o + ((s - 1) * 13 + i)) * LANES + lane_] if s > 0 else x[(x__o + i) * LANES + lane_]
+    i = 4
+    xs[(xs__o + i) * LANES + lane_] = x[(x__o + i) * LANES + lane_] + c * h * ks[(ks__o + ((s - 1) * 13 + i)) * LANES + lane_] if s > 0 else x[(x__o + i) * LANES + lane_]
+    i = 5
+    xs[(xs__o + i) * LANES + lane_] = x[(x__o + i) * LANES + lane_] + c * h * ks[(ks__o + ((s - 1) * 13 + i)) * LANES + lane_] if s > 0 else x[(x__o + i) * LANES + lane_]
+    i = 6
+    xs[(xs__o + i) * LANES + lane_] = x[(x__o + i) * LANES + lane_] + c * h * ks[(ks__o + ((s - 1) * 13 + i)) * LANES + lane_] if s > 0 else x[(x__o + i) * LANES + lane_]
+    i = 7
+    xs[(xs__o + i) * LANES + lane_] = x[(x__o + i) * LANES + lane_] + c * h * ks[(ks__o + ((s - 1) * 13 + i)) * LANES + lane_] if s > 0 else x[(x__o + i) * LANES + lane_]
+    i = 8
+    xs[(xs__o + i) * LANES + lane_] = x[(x__o + i) * LANES + lane_] + c * h * ks[(ks__o + ((s - 1) * 13 + i)) * LANES + lane_] if s > 0 else x[(x__o + i) * LANES + lane_]
+    i = 9
+    xs[(xs__o + i) * LANES + lane_] = x[(x__o + i) * LANES + lane_] + c * h * ks[(ks__o + ((s - 1) * 13 + i)) * LANES + lane_] if s > 0 else x[(x__o + i) * LANES + lane_]
+    i = 10
+    xs[(xs__o + i) * LANES + lane_] = x[(x__o + i) * LANES + lane_] + c * h * ks[(ks__o + ((s - 1) * 13 + i)) * LANES + lane_] if s > 0 else x[(x__o + i) * LANES + lane_]
+    i = 11
+    xs[(xs__o + i) * LANES + lane_] = x[(x__o + i) * LANES + lane_] + c * h * ks[(ks__o + ((s - 1) * 13 + i)) * LANES + lane_] if s > 0 else x[(x__o + i) * LANES + lane_]
+    i = 12
+    xs[(xs__o + i) * LANES + lane_] = x[(x__o + i) * LANES + lane_] + c * h * ks[(ks__o + ((s - 1) * 13 + i)) * LANES + lane_] if s > 0 else x[(x__o + i) * LANES + lane_]
 
 
 @leaf
-def ln_detect(lp, stats, zf, j, t, lane_):
+def ln_detect(lp, lp__o, stats, stats__o, zf, zf__o, j, t, lane_):
     """vtolftc.model.fdi._detect, lane lane_."""
-    lp[_records.LOOP_FDI_RF + _records.RF_MODE + j, lane_] = _fdi.ROTOR_LOST
-    lp[_records.LOOP_FDI_RF + _records.RF_ONSET + j, lane_] = t
-    zf[j, lane_] = 0.0
-    if stats[_records.STAT_FDI_N, lane_] == 0.0:
-        stats[_records.STAT_FDI_FIRST_T, lane_] = t
-        stats[_records.STAT_FDI_FIRST_ROTOR, lane_] = j
-    stats[_records.STAT_FDI_N, lane_] += 1.0
-    stats[_records.STAT_FDI_MASK, lane_] += 2.0 ** j
+    lp[(lp__o + (_records.LOOP_FDI_RF + _records.RF_MODE + j)) * LANES + lane_] = _fdi.ROTOR_LOST
+    lp[(lp__o + (_records.LOOP_FDI_RF + _records.RF_ONSET + j)) * LANES + lane_] = t
+    zf[(zf__o + j) * LANES + lane_] = 0.0
+    if stats[(stats__o + _records.STAT_FDI_N) * LANES + lane_] == 0.0:
+        stats[(stats__o + _records.STAT_FDI_FIRST_T) * LANES + lane_] = t
+        stats[(stats__o + _records.STAT_FDI_FIRST_ROTOR) * LANES + lane_] = j
+    stats[(stats__o + _records.STAT_FDI_N) * LANES + lane_] += 1.0
+    stats[(stats__o + _records.STAT_FDI_MASK) * LANES + lane_] += 2.0 ** j
 
 
 @leaf
-def ln_best_hypothesis(veh, sim, rf, zf, r, wt, n, rr, lane_):
+def ln_best_hypothesis(veh, veh__o, sim, sim__o, rf, rf__o, zf, zf__o, r, r__o, wt, wt__o, n, rr, lane_):
     """vtolftc.model.fdi._best_hypothesis, lane lane_."""
-    floor = sim[_records.SIM_FDI_MIN_EXPECTED, lane_]
-    fit = sim[_records.SIM_FDI_FIT, lane_] * rr
-    lo = sim[_records.SIM_FDI_THRESHOLD, lane_]
-    hi = sim[_records.SIM_FDI_MAX_SHARE, lane_]
+    floor = sim[(sim__o + _records.SIM_FDI_MIN_EXPECTED) * LANES + lane_]
+    fit = sim[(sim__o + _records.SIM_FDI_FIT) * LANES + lane_] * rr
+    lo = sim[(sim__o + _records.SIM_FDI_THRESHOLD) * LANES + lane_]
+    hi = sim[(sim__o + _records.SIM_FDI_MAX_SHARE) * LANES + lane_]
     best = -1.0
     cand = -1
     peak = -math.inf
     for j in range(n):
-        if int(rf[_records.RF_MODE + j, lane_]) == _fdi.ROTOR_LOST or zf[j, lane_] < floor:
+        if int(rf[(rf__o + (_records.RF_MODE + j)) * LANES + lane_]) == _fdi.ROTOR_LOST or zf[(zf__o + j) * LANES + lane_] < floor:
             continue
-        bb = ln_col(veh, wt, j, j, lane_)
+        bb = ln_col(veh, veh__o, wt, wt__o, j, j, lane_)
         if not bb > 0.0:
             continue
-        rb = ln_dot(veh, r, wt, j, lane_)
-        phi = -rb / bb / zf[j, lane_]
+        rb = ln_dot(veh, veh__o, r, r__o, wt, wt__o, j, lane_)
+        phi = -rb / bb / zf[(zf__o + j) * LANES + lane_]
         explained = rb * rb / bb
         if explained >= fit:
             peak = max(peak, phi)
@@ -676,22 +1443,22 @@ def ln_best_hypothesis(veh, sim, rf, zf, r, wt, n, rr, lane_):
                 best = explained
                 cand = j
     for j in range(n):
-        if int(rf[_records.RF_MODE + j, lane_]) == _fdi.ROTOR_LOST or zf[j, lane_] < floor:
+        if int(rf[(rf__o + (_records.RF_MODE + j)) * LANES + lane_]) == _fdi.ROTOR_LOST or zf[(zf__o + j) * LANES + lane_] < floor:
             continue
         for k in range(j + 1, n):
-            if int(rf[_records.RF_MODE + k, lane_]) == _fdi.ROTOR_LOST or zf[k, lane_] < floor:
+            if int(rf[(rf__o + (_records.RF_MODE + k)) * LANES + lane_]) == _fdi.ROTOR_LOST or zf[(zf__o + k) * LANES + lane_] < floor:
                 continue
-            a11 = ln_col(veh, wt, j, j, lane_)
-            a12 = ln_col(veh, wt, j, k, lane_)
-            a22 = ln_col(veh, wt, k, k, lane_)
+            a11 = ln_col(veh, veh__o, wt, wt__o, j, j, lane_)
+            a12 = ln_col(veh, veh__o, wt, wt__o, j, k, lane_)
+            a22 = ln_col(veh, veh__o, wt, wt__o, k, k, lane_)
             det = a11 * a22 - a12 * a12
             if not det > _fdi.SINGULAR_TOL * a11 * a22:
                 continue
-            rj = ln_dot(veh, r, wt, j, lane_)
-            rk = ln_dot(veh, r, wt, k, lane_)
-            pj = -(a22 * rj - a12 * rk) / det / zf[j, lane_]
-            pk = -(a11 * rk - a12 * rj) / det / zf[k, lane_]
-            explained = -(pj * zf[j, lane_] * rj + pk * zf[k, lane_] * rk)
+            rj = ln_dot(veh, veh__o, r, r__o, wt, wt__o, j, lane_)
+            rk = ln_dot(veh, veh__o, r, r__o, wt, wt__o, k, lane_)
+            pj = -(a22 * rj - a12 * rk) / det / zf[(zf__o + j) * LANES + lane_]
+            pk = -(a11 * rk - a12 * rj) / det / zf[(zf__o + k) * LANES + lane_]
+            explained = -(pj * zf[(zf__o + j) * LANES + lane_] * rj + pk * zf[(zf__o + k) * LANES + lane_] * rk)
             if explained >= fit and lo <= pj <= hi and (lo <= pk <= hi) and (explained > best):
                 best = explained
                 cand = _fdi.MR + j * _fdi.MR + k
@@ -699,156 +1466,727 @@ def ln_best_hypothesis(veh, sim, rf, zf, r, wt, n, rr, lane_):
 
 
 @leaf
-def ln_measured_torque(w, om, veh, h, wb, out, lane_):
+def ln_measured_torque(w, w__o, om, om__o, veh, veh__o, h, wb, wb__o, out, out__o, lane_):
     """vtolftc.model.fdi._measured_torque, lane lane_."""
-    jx = veh[_records.VEH_J:_records.VEH_J + 9]
-    for i in range(3):
-        wb[i, lane_] = 0.5 * (w[i, lane_] + om[i, lane_])
-    for i in range(3):
-        i1 = (i + 1) % 3
-        i2 = (i + 2) % 3
-        jd = 0.0
-        jw1 = 0.0
-        jw2 = 0.0
-        for c in range(3):
-            jd += jx[3 * i + c, lane_] * (w[c, lane_] - om[c, lane_]) / h
-            jw1 += jx[3 * i2 + c, lane_] * wb[c, lane_]
-            jw2 += jx[3 * i1 + c, lane_] * wb[c, lane_]
-        out[i, lane_] = jd + wb[i1, lane_] * jw1 - wb[i2, lane_] * jw2
-        if veh[_records.VEH_RATE_DRAG_ON, lane_] != 0.0:
-            out[i, lane_] += (veh[_records.VEH_RATE_DRAG_LIN + i, lane_] + veh[_records.VEH_RATE_DRAG_QUAD + i, lane_] * abs(wb[i, lane_])) * wb[i, lane_]
+    jx = veh
+    jx__o = veh__o + _records.VEH_J
+    i = 0
+    wb[(wb__o + i) * LANES + lane_] = 0.5 * (w[(w__o + i) * LANES + lane_] + om[(om__o + i) * LANES + lane_])
+    i = 1
+    wb[(wb__o + i) * LANES + lane_] = 0.5 * (w[(w__o + i) * LANES + lane_] + om[(om__o + i) * LANES + lane_])
+    i = 2
+    wb[(wb__o + i) * LANES + lane_] = 0.5 * (w[(w__o + i) * LANES + lane_] + om[(om__o + i) * LANES + lane_])
+    i = 0
+    i1 = (i + 1) % 3
+    i2 = (i + 2) % 3
+    jd = 0.0
+    jw1 = 0.0
+    jw2 = 0.0
+    c = 0
+    jd += jx[(jx__o + (3 * i + c)) * LANES + lane_] * (w[(w__o + c) * LANES + lane_] - om[(om__o + c) * LANES + lane_]) / h
+    jw1 += jx[(jx__o + (3 * i2 + c)) * LANES + lane_] * wb[(wb__o + c) * LANES + lane_]
+    jw2 += jx[(jx__o + (3 * i1 + c)) * LANES + lane_] * wb[(wb__o + c) * LANES + lane_]
+    c = 1
+    jd += jx[(jx__o + (3 * i + c)) * LANES + lane_] * (w[(w__o + c) * LANES + lane_] - om[(om__o + c) * LANES + lane_]) / h
+    jw1 += jx[(jx__o + (3 * i2 + c)) * LANES + lane_] * wb[(wb__o + c) * LANES + lane_]
+    jw2 += jx[(jx__o + (3 * i1 + c)) * LANES + lane_] * wb[(wb__o + c) * LANES + lane_]
+    c = 2
+    jd += jx[(jx__o + (3 * i + c)) * LANES + lane_] * (w[(w__o + c) * LANES + lane_] - om[(om__o + c) * LANES + lane_]) / h
+    jw1 += jx[(jx__o + (3 * i2 + c)) * LANES + lane_] * wb[(wb__o + c) * LANES + lane_]
+    jw2 += jx[(jx__o + (3 * i1 + c)) * LANES + lane_] * wb[(wb__o + c) * LANES + lane_]
+    out[(out__o + i) * LANES + lane_] = jd + wb[(wb__o + i1) * LANES + lane_] * jw1 - wb[(wb__o + i2) * LANES + lane_] * jw2
+    if veh[(veh__o + _records.VEH_RATE_DRAG_ON) * LANES + lane_] != 0.0:
+        out[(out__o + i) * LANES + lane_] += (veh[(veh__o + (_records.VEH_RATE_DRAG_LIN + i)) * LANES + lane_] + veh[(veh__o + (_records.VEH_RATE_DRAG_QUAD + i)) * LANES + lane_] * abs(wb[(wb__o + i) * LANES + lane_])) * wb[(wb__o + i) * LANES + lane_]
+    i = 1
+    i1 = (i + 1) % 3
+    i2 = (i + 2) % 3
+    jd = 0.0
+    jw1 = 0.0
+    jw2 = 0.0
+    c = 0
+    jd += jx[(jx__o + (3 * i + c)) * LANES + lane_] * (w[(w__o + c) * LANES + lane_] - om[(om__o + c) * LANES + lane_]) / h
+    jw1 += jx[(jx__o + (3 * i2 + c)) * LANES + lane_] * wb[(wb__o + c) * LANES + lane_]
+    jw2 += jx[(jx__o + (3 * i1 + c)) * LANES + lane_] * wb[(wb__o + c) * LANES + lane_]
+    c = 1
+    jd += jx[(jx__o + (3 * i + c)) * LANES + lane_] * (w[(w__o + c) * LANES + lane_] - om[(om__o + c) * LANES + lane_]) / h
+    jw1 += jx[(jx__o + (3 * i2 + c)) * LANES + lane_] * wb[(wb__o + c) * LANES + lane_]
+    jw2 += jx[(jx__o + (3 * i1 + c)) * LANES + lane_] * wb[(wb__o + c) * LANES + lane_]
+    c = 2
+    jd += jx[(jx__o + (3 * i + c)) * LANES + lane_] * (w[(w__o + c) * LANES + lane_] - om[(om__o + c) * LANES + lane_]) / h
+    jw1 += jx[(jx__o + (3 * i2 + c)) * LANES + lane_] * wb[(wb__o + c) * LANES + lane_]
+    jw2 += jx[(jx__o + (3 * i1 + c)) * LANES + lane_] * wb[(wb__o + c) * LANES + lane_]
+    out[(out__o + i) * LANES + lane_] = jd + wb[(wb__o + i1) * LANES + lane_] * jw1 - wb[(wb__o + i2) * LANES + lane_] * jw2
+    if veh[(veh__o + _records.VEH_RATE_DRAG_ON) * LANES + lane_] != 0.0:
+        out[(out__o + i) * LANES + lane_] += (veh[(veh__o + (_records.VEH_RATE_DRAG_LIN + i)) * LANES + lane_] + veh[(veh__o + (_records.VEH_RATE_DRAG_QUAD + i)) * LANES + lane_] * abs(wb[(wb__o + i) * LANES + lane_])) * wb[(wb__o + i) * LANES + lane_]
+    i = 2
+    i1 = (i + 1) % 3
+    i2 = (i + 2) % 3
+    jd = 0.0
+    jw1 = 0.0
+    jw2 = 0.0
+    c = 0
+    jd += jx[(jx__o + (3 * i + c)) * LANES + lane_] * (w[(w__o + c) * LANES + lane_] - om[(om__o + c) * LANES + lane_]) / h
+    jw1 += jx[(jx__o + (3 * i2 + c)) * LANES + lane_] * wb[(wb__o + c) * LANES + lane_]
+    jw2 += jx[(jx__o + (3 * i1 + c)) * LANES + lane_] * wb[(wb__o + c) * LANES + lane_]
+    c = 1
+    jd += jx[(jx__o + (3 * i + c)) * LANES + lane_] * (w[(w__o + c) * LANES + lane_] - om[(om__o + c) * LANES + lane_]) / h
+    jw1 += jx[(jx__o + (3 * i2 + c)) * LANES + lane_] * wb[(wb__o + c) * LANES + lane_]
+    jw2 += jx[(jx__o + (3 * i1 + c)) * LANES + lane_] * wb[(wb__o + c) * LANES + lane_]
+    c = 2
+    jd += jx[(jx__o + (3 * i + c)) * LANES + lane_] * (w[(w__o + c) * LANES + lane_] - om[(om__o + c) * LANES + lane_]) / h
+    jw1 += jx[(jx__o + (3 * i2 + c)) * LANES + lane_] * wb[(wb__o + c) * LANES + lane_]
+    jw2 += jx[(jx__o + (3 * i1 + c)) * LANES + lane_] * wb[(wb__o + c) * LANES + lane_]
+    out[(out__o + i) * LANES + lane_] = jd + wb[(wb__o + i1) * LANES + lane_] * jw1 - wb[(wb__o + i2) * LANES + lane_] * jw2
+    if veh[(veh__o + _records.VEH_RATE_DRAG_ON) * LANES + lane_] != 0.0:
+        out[(out__o + i) * LANES + lane_] += (veh[(veh__o + (_records.VEH_RATE_DRAG_LIN + i)) * LANES + lane_] + veh[(veh__o + (_records.VEH_RATE_DRAG_QUAD + i)) * LANES + lane_] * abs(wb[(wb__o + i) * LANES + lane_])) * wb[(wb__o + i) * LANES + lane_]
 
 
 @leaf
-def ln_expected(f_cmd, sim, n, fe, held, rf, means, lane_):
+def ln_expected(f_cmd, f_cmd__o, sim, sim__o, n, fe, fe__o, held, held__o, rf, rf__o, means, means__o, lane_):
     """vtolftc.model.fdi._expected, lane lane_."""
     for j in range(n):
-        c = held[j, lane_]
-        f0 = fe[j, lane_]
-        mean = ln_lag_decay(c, f0, sim[_records.SIM_FDI_LAG_MEAN, lane_], sim[_records.SIM_FDI_LAG_MEAN + 1, lane_])
-        fe[j, lane_] = c + (f0 - c) * ln_lag_decay(c, f0, sim[_records.SIM_FDI_LAG, lane_], sim[_records.SIM_FDI_LAG + 1, lane_])
-        means[j, lane_] = 0.0 if int(rf[_records.RF_MODE + j, lane_]) == _fdi.ROTOR_LOST else c + (f0 - c) * mean
-        held[j, lane_] = f_cmd[j, lane_]
+        c = held[(held__o + j) * LANES + lane_]
+        f0 = fe[(fe__o + j) * LANES + lane_]
+        mean = ln_lag_decay(c, f0, sim[(sim__o + _records.SIM_FDI_LAG_MEAN) * LANES + lane_], sim[(sim__o + (_records.SIM_FDI_LAG_MEAN + 1)) * LANES + lane_])
+        fe[(fe__o + j) * LANES + lane_] = c + (f0 - c) * ln_lag_decay(c, f0, sim[(sim__o + _records.SIM_FDI_LAG) * LANES + lane_], sim[(sim__o + (_records.SIM_FDI_LAG + 1)) * LANES + lane_])
+        means[(means__o + j) * LANES + lane_] = 0.0 if int(rf[(rf__o + (_records.RF_MODE + j)) * LANES + lane_]) == _fdi.ROTOR_LOST else c + (f0 - c) * mean
+        held[(held__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
 
 
 @leaf
-def ln_allocate_any(thrust, tau, veh, t, rf, held, f_act, f, unallocated, work, lane_):
+def ln_allocate_any(thrust, tau, tau__o, veh, veh__o, t, rf, rf__o, held, held__o, f_act, f_act__o, f, f__o, unallocated, unallocated__o, work, work__o, lane_):
     """vtolftc.model.actuators._allocate_any, lane lane_."""
-    n = int(veh[_records.VEH_N_ROTORS, lane_])
-    fixed = work[_actuators._W_FIX:_actuators._W_FIX + _actuators.MR]
-    if veh[_records.VEH_ISOLATE, lane_] != 0.0:
-        ln_isolated(t, rf, held, f_act, n, fixed, lane_)
+    n = int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_])
+    fixed = work
+    fixed__o = work__o + _actuators._W_FIX
+    if veh[(veh__o + _records.VEH_ISOLATE) * LANES + lane_] != 0.0:
+        ln_isolated(t, rf, rf__o, held, held__o, f_act, f_act__o, n, fixed, fixed__o, lane_)
     else:
-        for j in range(n):
-            fixed[j, lane_] = math.nan
-    return ln_allocate_matrix(thrust, tau, veh, fixed, veh[_records.VEH_F_MIN, lane_], veh[_records.VEH_F_MAX, lane_], f, unallocated, work, lane_)
+        j = 0
+        if j < n:
+            fixed[(fixed__o + j) * LANES + lane_] = math.nan
+        j = 1
+        if j < n:
+            fixed[(fixed__o + j) * LANES + lane_] = math.nan
+        j = 2
+        if j < n:
+            fixed[(fixed__o + j) * LANES + lane_] = math.nan
+        j = 3
+        if j < n:
+            fixed[(fixed__o + j) * LANES + lane_] = math.nan
+        j = 4
+        if j < n:
+            fixed[(fixed__o + j) * LANES + lane_] = math.nan
+        j = 5
+        if j < n:
+            fixed[(fixed__o + j) * LANES + lane_] = math.nan
+        j = 6
+        if j < n:
+            fixed[(fixed__o + j) * LANES + lane_] = math.nan
+        j = 7
+        if j < n:
+            fixed[(fixed__o + j) * LANES + lane_] = math.nan
+    return ln_allocate_matrix(thrust, tau, tau__o, veh, veh__o, fixed, fixed__o, veh[(veh__o + _records.VEH_F_MIN) * LANES + lane_], veh[(veh__o + _records.VEH_F_MAX) * LANES + lane_], f, f__o, unallocated, unallocated__o, work, work__o, lane_)
 
 
 @leaf
-def ln_allocate(thrust, tau, arm, anti, f_min, f_max, f, unallocated, work, xl, lane_):
+def ln_allocate(thrust, tau, tau__o, arm, anti, f_min, f_max, f, f__o, unallocated, unallocated__o, work, work__o, xl, lane_):
     """vtolftc.model.actuators.allocate, lane lane_."""
     t_alloc = min(max(thrust, 4.0 * f_min), 4.0 * f_max)
-    rp, y = ln_patterns(tau, arm, anti, xl, lane_)
-    for j in range(4):
-        f[j, lane_] = 0.25 * t_alloc
-    lo, hi = ln_yaw_room(f, rp, y, 1.0, f_min, f_max, lane_)
+    rp, y = ln_patterns(tau, tau__o, arm, anti, xl, lane_)
+    j = 0
+    f[(f__o + j) * LANES + lane_] = 0.25 * t_alloc
+    j = 1
+    f[(f__o + j) * LANES + lane_] = 0.25 * t_alloc
+    j = 2
+    f[(f__o + j) * LANES + lane_] = 0.25 * t_alloc
+    j = 3
+    f[(f__o + j) * LANES + lane_] = 0.25 * t_alloc
+    lo, hi = ln_yaw_room(f, f__o, rp, y, 1.0, f_min, f_max, lane_)
     s_rp = 1.0
     if lo > hi:
         a, b = (0.0, 1.0)
-        for _ in range(60):
-            mid = 0.5 * (a + b)
-            lo_m, hi_m = ln_yaw_room(f, rp, y, mid, f_min, f_max, lane_)
-            if lo_m <= hi_m:
-                a = mid
-            else:
-                b = mid
+        _ = 0
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 1
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 2
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 3
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 4
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 5
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 6
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 7
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 8
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 9
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 10
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 11
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 12
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 13
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 14
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 15
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 16
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 17
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 18
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 19
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 20
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 21
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 22
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 23
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 24
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 25
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 26
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 27
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 28
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 29
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 30
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 31
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 32
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 33
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 34
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 35
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 36
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 37
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 38
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 39
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 40
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 41
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 42
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 43
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 44
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 45
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 46
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 47
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 48
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 49
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 50
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 51
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 52
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 53
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 54
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 55
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 56
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 57
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 58
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
+        _ = 59
+        mid = 0.5 * (a + b)
+        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+        if lo_m <= hi_m:
+            a = mid
+        else:
+            b = mid
         s_rp = a
-        lo, hi = ln_yaw_room(f, rp, y, s_rp, f_min, f_max, lane_)
+        lo, hi = ln_yaw_room(f, f__o, rp, y, s_rp, f_min, f_max, lane_)
     s_y = max(hi, 0.0)
-    for j in range(4):
-        f[j, lane_] = min(max(f[j, lane_] + s_rp * rp[j] + s_y * y[j], f_min), f_max)
-    ln_mix(f, arm, anti, work, xl, lane_)
-    unallocated[0, lane_] = thrust - work[0, lane_]
-    for i in range(3):
-        unallocated[1 + i, lane_] = tau[i, lane_] - work[1 + i, lane_]
+    j = 0
+    f[(f__o + j) * LANES + lane_] = min(max(f[(f__o + j) * LANES + lane_] + s_rp * rp[j] + s_y * y[j], f_min), f_max)
+    j = 1
+    f[(f__o + j) * LANES + lane_] = min(max(f[(f__o + j) * LANES + lane_] + s_rp * rp[j] + s_y * y[j], f_min), f_max)
+    j = 2
+    f[(f__o + j) * LANES + lane_] = min(max(f[(f__o + j) * LANES + lane_] + s_rp * rp[j] + s_y * y[j], f_min), f_max)
+    j = 3
+    f[(f__o + j) * LANES + lane_] = min(max(f[(f__o + j) * LANES + lane_] + s_rp * rp[j] + s_y * y[j], f_min), f_max)
+    ln_mix(f, f__o, arm, anti, work, work__o, xl, lane_)
+    unallocated[unallocated__o * LANES + lane_] = thrust - work[work__o * LANES + lane_]
+    i = 0
+    unallocated[(unallocated__o + (1 + i)) * LANES + lane_] = tau[(tau__o + i) * LANES + lane_] - work[(work__o + (1 + i)) * LANES + lane_]
+    i = 1
+    unallocated[(unallocated__o + (1 + i)) * LANES + lane_] = tau[(tau__o + i) * LANES + lane_] - work[(work__o + (1 + i)) * LANES + lane_]
+    i = 2
+    unallocated[(unallocated__o + (1 + i)) * LANES + lane_] = tau[(tau__o + i) * LANES + lane_] - work[(work__o + (1 + i)) * LANES + lane_]
     return t_alloc != thrust or s_rp < 1.0 or s_y < 1.0
 
 
 @leaf
-def ln_any_isolated(t, rf, n, lane_):
+def ln_any_isolated(t, rf, rf__o, n, lane_):
     """vtolftc.model.actuators.any_isolated, lane lane_."""
     for j in range(n):
-        if int(rf[_records.RF_MODE + j, lane_]) != _actuators.ROTOR_OK and t >= rf[_records.RF_ONSET + j, lane_]:
+        if int(rf[(rf__o + (_records.RF_MODE + j)) * LANES + lane_]) != _actuators.ROTOR_OK and t >= rf[(rf__o + (_records.RF_ONSET + j)) * LANES + lane_]:
             return True
     return False
 
 
 @leaf
-def ln_yaw_free(x, t, ref, veh, cp, cs, h, wk, vw, out, lane_):
+def ln_yaw_free(x, x__o, t, ref, ref__o, veh, veh__o, cp, cp__o, cs, cs__o, h, wk, wk__o, vw, vw__o, out, out__o, lane_):
     """vtolftc.control.ftc._yaw_free, lane lane_."""
-    rc = cs[_ftc.CS_FTC_REF:_ftc.CS_FTC_REF + _records.N_REFOUT]
-    for i in range(_records.N_REFOUT):
-        rc[i, lane_] = ref[i, lane_]
-    qw, qx, qy, qz = (x[_records.X_Q, lane_], x[_records.X_Q + 1, lane_], x[_records.X_Q + 2, lane_], x[_records.X_Q + 3, lane_])
-    rc[_records.RO_PSI, lane_] = _elementary.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-    rc[_records.RO_PSI_D, lane_] = 0.0
-    rc[_records.RO_PSI_DD, lane_] = 0.0
-    ln_l1_step(x, t, rc, veh, cp, cs, h, wk, vw, out, lane_)
+    rc = cs
+    rc__o = cs__o + _ftc.CS_FTC_REF
+    i = 0
+    rc[(rc__o + i) * LANES + lane_] = ref[(ref__o + i) * LANES + lane_]
+    i = 1
+    rc[(rc__o + i) * LANES + lane_] = ref[(ref__o + i) * LANES + lane_]
+    i = 2
+    rc[(rc__o + i) * LANES + lane_] = ref[(ref__o + i) * LANES + lane_]
+    i = 3
+    rc[(rc__o + i) * LANES + lane_] = ref[(ref__o + i) * LANES + lane_]
+    i = 4
+    rc[(rc__o + i) * LANES + lane_] = ref[(ref__o + i) * LANES + lane_]
+    i = 5
+    rc[(rc__o + i) * LANES + lane_] = ref[(ref__o + i) * LANES + lane_]
+    i = 6
+    rc[(rc__o + i) * LANES + lane_] = ref[(ref__o + i) * LANES + lane_]
+    i = 7
+    rc[(rc__o + i) * LANES + lane_] = ref[(ref__o + i) * LANES + lane_]
+    i = 8
+    rc[(rc__o + i) * LANES + lane_] = ref[(ref__o + i) * LANES + lane_]
+    i = 9
+    rc[(rc__o + i) * LANES + lane_] = ref[(ref__o + i) * LANES + lane_]
+    i = 10
+    rc[(rc__o + i) * LANES + lane_] = ref[(ref__o + i) * LANES + lane_]
+    i = 11
+    rc[(rc__o + i) * LANES + lane_] = ref[(ref__o + i) * LANES + lane_]
+    i = 12
+    rc[(rc__o + i) * LANES + lane_] = ref[(ref__o + i) * LANES + lane_]
+    i = 13
+    rc[(rc__o + i) * LANES + lane_] = ref[(ref__o + i) * LANES + lane_]
+    i = 14
+    rc[(rc__o + i) * LANES + lane_] = ref[(ref__o + i) * LANES + lane_]
+    i = 15
+    rc[(rc__o + i) * LANES + lane_] = ref[(ref__o + i) * LANES + lane_]
+    i = 16
+    rc[(rc__o + i) * LANES + lane_] = ref[(ref__o + i) * LANES + lane_]
+    i = 17
+    rc[(rc__o + i) * LANES + lane_] = ref[(ref__o + i) * LANES + lane_]
+    qw, qx, qy, qz = (x[(x__o + _records.X_Q) * LANES + lane_], x[(x__o + (_records.X_Q + 1)) * LANES + lane_], x[(x__o + (_records.X_Q + 2)) * LANES + lane_], x[(x__o + (_records.X_Q + 3)) * LANES + lane_])
+    rc[(rc__o + _records.RO_PSI) * LANES + lane_] = _elementary.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    rc[(rc__o + _records.RO_PSI_D) * LANES + lane_] = 0.0
+    rc[(rc__o + _records.RO_PSI_DD) * LANES + lane_] = 0.0
+    ln_l1_step(x, x__o, t, rc, rc__o, veh, veh__o, cp, cp__o, cs, cs__o, h, wk, wk__o, vw, vw__o, out, out__o, lane_)
 
 
 @leaf
-def ln_pair_hover(x, ref, veh, cp, cs, h, wk, vw, out, pair, lane_):
+def ln_pair_hover(x, x__o, ref, ref__o, veh, veh__o, cp, cp__o, cs, cs__o, h, wk, wk__o, vw, vw__o, out, out__o, pair, lane_):
     """vtolftc.control.ftc._pair_hover, lane lane_."""
     blk = _ftc.C_FTC_PAIR + pair * _ftc.RP_SIZE
-    thrust = ln_axis_command(x, ref, veh, cp, cs, h, wk, vw, out, blk, lane_)
-    nb = vw[2]
-    if cs[_ftc.CS_FTC_SEED, lane_] != 0.0:
-        cs[_ftc.CS_FTC_FEST, lane_] = 0.5 * cs[_ftc.CS_FTC_T, lane_]
-        cs[_ftc.CS_FTC_FEST + 1, lane_] = 0.5 * cs[_ftc.CS_FTC_T, lane_]
-    u = ln_pair_torque(x, nb, cp, cs, blk, lane_)
-    c0, c1 = (cp[blk + _ftc.RP_C, lane_], cp[blk + _ftc.RP_C + 1, lane_])
-    a = vw[3]
-    a[0, lane_] = u * c0
-    a[1, lane_] = u * c1
-    ln_bumpless(thrust, a, cs, cp, lane_)
-    thrust += cs[_ftc.CS_FTC_BUMP, lane_]
-    u = a[0, lane_] * c0 + a[1, lane_] * c1
-    out[_records.CO_T, lane_] = thrust
-    for i in range(3):
-        out[_records.CO_TAU + i, lane_] = 0.0
-    decay = cp[_ftc.C_FTC_BUMP_DECAY, lane_]
-    for i in range(2):
-        j = int(cp[blk + _ftc.RP_KEEP + i, lane_])
-        fj = cp[blk + _ftc.RP_MINV + 2 * i, lane_] * thrust + cp[blk + _ftc.RP_MINV + 2 * i + 1, lane_] * u
-        for k in range(3):
-            out[_records.CO_TAU + k, lane_] += veh[_records.VEH_B + (1 + k) * _records.MAX_ROTORS + j, lane_] * fj
-        fj = min(max(fj, veh[_records.VEH_F_MIN, lane_]), veh[_records.VEH_F_MAX, lane_])
-        cs[_ftc.CS_FTC_FEST + i, lane_] = fj + (cs[_ftc.CS_FTC_FEST + i, lane_] - fj) * decay
-    cs[_ftc.CS_FTC_T, lane_] = thrust
-    ln_diagnostics(x, cp, blk, nb, out, lane_)
+    thrust = ln_axis_command(x, x__o, ref, ref__o, veh, veh__o, cp, cp__o, cs, cs__o, h, wk, wk__o, vw, vw__o, out, out__o, blk, lane_)
+    nb = vw
+    nb__o = vw__o + 6
+    if cs[(cs__o + _ftc.CS_FTC_SEED) * LANES + lane_] != 0.0:
+        cs[(cs__o + _ftc.CS_FTC_FEST) * LANES + lane_] = 0.5 * cs[(cs__o + _ftc.CS_FTC_T) * LANES + lane_]
+        cs[(cs__o + (_ftc.CS_FTC_FEST + 1)) * LANES + lane_] = 0.5 * cs[(cs__o + _ftc.CS_FTC_T) * LANES + lane_]
+    u = ln_pair_torque(x, x__o, nb, nb__o, cp, cp__o, cs, cs__o, blk, lane_)
+    c0, c1 = (cp[(cp__o + (blk + _ftc.RP_C)) * LANES + lane_], cp[(cp__o + (blk + _ftc.RP_C + 1)) * LANES + lane_])
+    a = vw
+    a__o = vw__o + 9
+    a[a__o * LANES + lane_] = u * c0
+    a[(a__o + 1) * LANES + lane_] = u * c1
+    ln_bumpless(thrust, a, a__o, cs, cs__o, cp, cp__o, lane_)
+    thrust += cs[(cs__o + _ftc.CS_FTC_BUMP) * LANES + lane_]
+    u = a[a__o * LANES + lane_] * c0 + a[(a__o + 1) * LANES + lane_] * c1
+    out[(out__o + _records.CO_T) * LANES + lane_] = thrust
+    i = 0
+    out[(out__o + (_records.CO_TAU + i)) * LANES + lane_] = 0.0
+    i = 1
+    out[(out__o + (_records.CO_TAU + i)) * LANES + lane_] = 0.0
+    i = 2
+    out[(out__o + (_records.CO_TAU + i)) * LANES + lane_] = 0.0
+    decay = cp[(cp__o + _ftc.C_FTC_BUMP_DECAY) * LANES + lane_]
+    i = 0
+    j = int(cp[(cp__o + (blk + _ftc.RP_KEEP + i)) * LANES + lane_])
+    fj = cp[(cp__o + (blk + _ftc.RP_MINV + 2 * i)) * LANES + lane_] * thrust + cp[(cp__o + (blk + _ftc.RP_MINV + 2 * i + 1)) * LANES + lane_] * u
+    k = 0
+    out[(out__o + (_records.CO_TAU + k)) * LANES + lane_] += veh[(veh__o + (_records.VEH_B + (1 + k) * _records.MAX_ROTORS + j)) * LANES + lane_] * fj
+    k = 1
+    out[(out__o + (_records.CO_TAU + k)) * LANES + lane_] += veh[(veh__o + (_records.VEH_B + (1 + k) * _records.MAX_ROTORS + j)) * LANES + lane_] * fj
+    k = 2
+    out[(out__o + (_records.CO_TAU + k)) * LANES + lane_] += veh[(veh__o + (_records.VEH_B + (1 + k) * _records.MAX_ROTORS + j)) * LANES + lane_] * fj
+    fj = min(max(fj, veh[(veh__o + _records.VEH_F_MIN) * LANES + lane_]), veh[(veh__o + _records.VEH_F_MAX) * LANES + lane_])
+    cs[(cs__o + (_ftc.CS_FTC_FEST + i)) * LANES + lane_] = fj + (cs[(cs__o + (_ftc.CS_FTC_FEST + i)) * LANES + lane_] - fj) * decay
+    i = 1
+    j = int(cp[(cp__o + (blk + _ftc.RP_KEEP + i)) * LANES + lane_])
+    fj = cp[(cp__o + (blk + _ftc.RP_MINV + 2 * i)) * LANES + lane_] * thrust + cp[(cp__o + (blk + _ftc.RP_MINV + 2 * i + 1)) * LANES + lane_] * u
+    k = 0
+    out[(out__o + (_records.CO_TAU + k)) * LANES + lane_] += veh[(veh__o + (_records.VEH_B + (1 + k) * _records.MAX_ROTORS + j)) * LANES + lane_] * fj
+    k = 1
+    out[(out__o + (_records.CO_TAU + k)) * LANES + lane_] += veh[(veh__o + (_records.VEH_B + (1 + k) * _records.MAX_ROTORS + j)) * LANES + lane_] * fj
+    k = 2
+    out[(out__o + (_records.CO_TAU + k)) * LANES + lane_] += veh[(veh__o + (_records.VEH_B + (1 + k) * _records.MAX_ROTORS + j)) * LANES + lane_] * fj
+    fj = min(max(fj, veh[(veh__o + _records.VEH_F_MIN) * LANES + lane_]), veh[(veh__o + _records.VEH_F_MAX) * LANES + lane_])
+    cs[(cs__o + (_ftc.CS_FTC_FEST + i)) * LANES + lane_] = fj + (cs[(cs__o + (_ftc.CS_FTC_FEST + i)) * LANES + lane_] - fj) * decay
+    cs[(cs__o + _ftc.CS_FTC_T) * LANES + lane_] = thrust
+    ln_diagnostics(x, x__o, cp, cp__o, blk, nb, nb__o, out, out__o, lane_)
 
 
 @leaf
-def ln_relaxed_hover(x, ref, veh, cp, cs, h, wk, vw, out, lost, lane_):
+def ln_relaxed_hover(x, x__o, ref, ref__o, veh, veh__o, cp, cp__o, cs, cs__o, h, wk, wk__o, vw, vw__o, out, out__o, lost, lane_):
     """vtolftc.control.ftc._relaxed_hover, lane lane_."""
     blk = _ftc.C_FTC_RH + lost * _ftc.RH_SIZE
-    thrust = ln_axis_command(x, ref, veh, cp, cs, h, wk, vw, out, blk, lane_)
-    nb = vw[2]
-    a = vw[3]
-    w0, w1, w2 = (x[_records.X_W, lane_], x[_records.X_W + 1, lane_], x[_records.X_W + 2, lane_])
-    ln_primary_axis_torque(w0, w1, w2, nb[0, lane_], nb[1, lane_], nb[2, lane_], veh, cp, blk, a, lane_)
-    ln_bumpless(thrust, a, cs, cp, lane_)
-    thrust += cs[_ftc.CS_FTC_BUMP, lane_]
+    thrust = ln_axis_command(x, x__o, ref, ref__o, veh, veh__o, cp, cp__o, cs, cs__o, h, wk, wk__o, vw, vw__o, out, out__o, blk, lane_)
+    nb = vw
+    nb__o = vw__o + 6
+    a = vw
+    a__o = vw__o + 9
+    w0, w1, w2 = (x[(x__o + _records.X_W) * LANES + lane_], x[(x__o + (_records.X_W + 1)) * LANES + lane_], x[(x__o + (_records.X_W + 2)) * LANES + lane_])
+    ln_primary_axis_torque(w0, w1, w2, nb[nb__o * LANES + lane_], nb[(nb__o + 1) * LANES + lane_], nb[(nb__o + 2) * LANES + lane_], veh, veh__o, cp, cp__o, blk, a, a__o, lane_)
+    ln_bumpless(thrust, a, a__o, cs, cs__o, cp, cp__o, lane_)
+    thrust += cs[(cs__o + _ftc.CS_FTC_BUMP) * LANES + lane_]
     tz = 0.0
-    for i in range(3):
-        mi = blk + _ftc.RH_MINV + 3 * i
-        tz += cp[blk + _ftc.RH_BZ + i, lane_] * (cp[mi, lane_] * thrust + cp[mi + 1, lane_] * a[0, lane_] + cp[mi + 2, lane_] * a[1, lane_])
-    out[_records.CO_T, lane_] = thrust
-    out[_records.CO_TAU, lane_] = a[0, lane_]
-    out[_records.CO_TAU + 1, lane_] = a[1, lane_]
-    out[_records.CO_TAU + 2, lane_] = tz
-    cs[_ftc.CS_FTC_T, lane_] = thrust
-    ln_diagnostics(x, cp, blk, nb, out, lane_)
+    i = 0
+    mi = blk + _ftc.RH_MINV + 3 * i
+    tz += cp[(cp__o + (blk + _ftc.RH_BZ + i)) * LANES + lane_] * (cp[(cp__o + mi) * LANES + lane_] * thrust + cp[(cp__o + (mi + 1)) * LANES + lane_] * a[a__o * LANES + lane_] + cp[(cp__o + (mi + 2)) * LANES + lane_] * a[(a__o + 1) * LANES + lane_])
+    i = 1
+    mi = blk + _ftc.RH_MINV + 3 * i
+    tz += cp[(cp__o + (blk + _ftc.RH_BZ + i)) * LANES + lane_] * (cp[(cp__o + mi) * LANES + lane_] * thrust + cp[(cp__o + (mi + 1)) * LANES + lane_] * a[a__o * LANES + lane_] + cp[(cp__o + (mi + 2)) * LANES + lane_] * a[(a__o + 1) * LANES + lane_])
+    i = 2
+    mi = blk + _ftc.RH_MINV + 3 * i
+    tz += cp[(cp__o + (blk + _ftc.RH_BZ + i)) * LANES + lane_] * (cp[(cp__o + mi) * LANES + lane_] * thrust + cp[(cp__o + (mi + 1)) * LANES + lane_] * a[a__o * LANES + lane_] + cp[(cp__o + (mi + 2)) * LANES + lane_] * a[(a__o + 1) * LANES + lane_])
+    out[(out__o + _records.CO_T) * LANES + lane_] = thrust
+    out[(out__o + _records.CO_TAU) * LANES + lane_] = a[a__o * LANES + lane_]
+    out[(out__o + (_records.CO_TAU + 1)) * LANES + lane_] = a[(a__o + 1) * LANES + lane_]
+    out[(out__o + (_records.CO_TAU + 2)) * LANES + lane_] = tz
+    cs[(cs__o + _ftc.CS_FTC_T) * LANES + lane_] = thrust
+    ln_diagnostics(x, x__o, cp, cp__o, blk, nb, nb__o, out, out__o, lane_)
 
 
 @leaf
@@ -867,7 +2205,7 @@ def ln_euler_quat(phi, theta, psi):
 
 
 @leaf
-def ln_desired_rotation(fx, fy, fz, psi, rd, lane_):
+def ln_desired_rotation(fx, fy, fz, psi, rd, rd__o, lane_):
     """vtolftc.control.common.desired_rotation, lane lane_."""
     nf = math.sqrt(fx * fx + fy * fy + fz * fz)
     b3 = (fx / nf, fy / nf, fz / nf)
@@ -876,144 +2214,369 @@ def ln_desired_rotation(fx, fy, fz, psi, rd, lane_):
     nb2 = math.sqrt(b2[0] * b2[0] + b2[1] * b2[1] + b2[2] * b2[2])
     b2 = (b2[0] / nb2, b2[1] / nb2, b2[2] / nb2)
     b1 = (b2[1] * b3[2] - b2[2] * b3[1], b2[2] * b3[0] - b2[0] * b3[2], b2[0] * b3[1] - b2[1] * b3[0])
-    for i in range(3):
-        rd[i, 0, lane_] = b1[i]
-        rd[i, 1, lane_] = b2[i]
-        rd[i, 2, lane_] = b3[i]
+    i = 0
+    rd[(rd__o + i * 3) * LANES + lane_] = b1[i]
+    rd[(rd__o + (i * 3 + 1)) * LANES + lane_] = b2[i]
+    rd[(rd__o + (i * 3 + 2)) * LANES + lane_] = b3[i]
+    i = 1
+    rd[(rd__o + i * 3) * LANES + lane_] = b1[i]
+    rd[(rd__o + (i * 3 + 1)) * LANES + lane_] = b2[i]
+    rd[(rd__o + (i * 3 + 2)) * LANES + lane_] = b3[i]
+    i = 2
+    rd[(rd__o + i * 3) * LANES + lane_] = b1[i]
+    rd[(rd__o + (i * 3 + 1)) * LANES + lane_] = b2[i]
+    rd[(rd__o + (i * 3 + 2)) * LANES + lane_] = b3[i]
     return b3
 
 
 @leaf
-def ln_body_torque(j, acc, w0, w1, w2, out, at, lane_):
+def ln_body_torque(j, j__o, acc, acc__o, w0, w1, w2, out, out__o, at, lane_):
     """vtolftc.control.common.body_torque, lane lane_."""
-    wxjw = ln_gyroscopic(j, w0, w1, w2, lane_)
-    for i in range(3):
-        out[at + i, lane_] = j[3 * i, lane_] * acc[0, lane_] + j[3 * i + 1, lane_] * acc[1, lane_] + j[3 * i + 2, lane_] * acc[2, lane_] + wxjw[i]
+    wxjw = ln_gyroscopic(j, j__o, w0, w1, w2, lane_)
+    i = 0
+    out[(out__o + (at + i)) * LANES + lane_] = j[(j__o + 3 * i) * LANES + lane_] * acc[acc__o * LANES + lane_] + j[(j__o + (3 * i + 1)) * LANES + lane_] * acc[(acc__o + 1) * LANES + lane_] + j[(j__o + (3 * i + 2)) * LANES + lane_] * acc[(acc__o + 2) * LANES + lane_] + wxjw[i]
+    i = 1
+    out[(out__o + (at + i)) * LANES + lane_] = j[(j__o + 3 * i) * LANES + lane_] * acc[acc__o * LANES + lane_] + j[(j__o + (3 * i + 1)) * LANES + lane_] * acc[(acc__o + 1) * LANES + lane_] + j[(j__o + (3 * i + 2)) * LANES + lane_] * acc[(acc__o + 2) * LANES + lane_] + wxjw[i]
+    i = 2
+    out[(out__o + (at + i)) * LANES + lane_] = j[(j__o + 3 * i) * LANES + lane_] * acc[acc__o * LANES + lane_] + j[(j__o + (3 * i + 1)) * LANES + lane_] * acc[(acc__o + 1) * LANES + lane_] + j[(j__o + (3 * i + 2)) * LANES + lane_] * acc[(acc__o + 2) * LANES + lane_] + wxjw[i]
 
 
 @leaf
-def ln_geometric_outer_loop(x, ref, veh, cp, wk, vw, out, lane_):
+def ln_geometric_outer_loop(x, x__o, ref, ref__o, veh, veh__o, cp, cp__o, wk, wk__o, vw, vw__o, out, out__o, lane_):
     """vtolftc.control.se3.geometric_outer_loop, lane lane_."""
-    m = veh[_records.VEH_MASS, lane_]
-    g = veh[_records.VEH_G, lane_]
-    f = vw[0]
-    for i in range(3):
-        p_e = x[_records.X_P + i, lane_] - ref[_records.RO_P + i, lane_]
-        v_e = x[_records.X_V + i, lane_] - ref[_records.RO_V + i, lane_]
-        f[i, lane_] = m * (-cp[_se3.C_SE3_KP_POS + i, lane_] * p_e - cp[_se3.C_SE3_KD_POS + i, lane_] * v_e + ref[_records.RO_A + i, lane_] + (g if i == 2 else 0.0))
-    r = wk[0]
-    ln_quat_to_rotation(x[_records.X_Q:_records.X_Q + 4], r, lane_)
-    u1 = f[0, lane_] * r[0, 2, lane_] + f[1, lane_] * r[1, 2, lane_] + f[2, lane_] * r[2, 2, lane_]
-    rd = wk[1]
-    ln_desired_rotation(f[0, lane_], f[1, lane_], f[2, lane_], ref[_records.RO_PSI, lane_], rd, lane_)
-    s = wk[2]
-    for i in range(3):
-        for j in range(3):
-            a = 0.0
-            b = 0.0
-            for k in range(3):
-                a += rd[k, i, lane_] * r[k, j, lane_]
-                b += r[k, i, lane_] * rd[k, j, lane_]
-            s[i, j, lane_] = 0.5 * (a - b)
-    e_r = (-s[1, 2, lane_], s[0, 2, lane_], -s[0, 1, lane_])
-    e_w = (x[_records.X_W, lane_], x[_records.X_W + 1, lane_], x[_records.X_W + 2, lane_] - ref[_records.RO_PSI_D, lane_])
-    kr = cp[_se3.C_SE3_KP_ATT, lane_]
-    kw = cp[_se3.C_SE3_KD_ATT, lane_]
-    nu = vw[1]
-    for i in range(3):
-        nu[i, lane_] = -kr * e_r[i] - kw * e_w[i]
-        out[_records.CO_UC + i, lane_] = f[i, lane_] / m
-        out[_records.CO_GCD + i, lane_] = 0.0
-        out[_records.CO_GCDD + i, lane_] = 0.0
-        out[_records.CO_SA + i, lane_] = e_r[i]
-        out[_records.CO_SP + i, lane_] = e_w[i]
-    ln_rotation_to_euler(rd, out[_records.CO_GC:_records.CO_GC + 3], lane_)
-    ln_rotation_to_euler(r, out[_records.CO_GAMMA:_records.CO_GAMMA + 3], lane_)
-    out[_records.CO_T, lane_] = u1
-    out[_records.CO_ETA, lane_] = 0.0
-    out[_records.CO_KTHETA, lane_] = 0.0
-    out[_records.CO_THETA_E, lane_] = 0.0
-    out[_records.CO_FLAG, lane_] = 0.0
+    m = veh[(veh__o + _records.VEH_MASS) * LANES + lane_]
+    g = veh[(veh__o + _records.VEH_G) * LANES + lane_]
+    f = vw
+    f__o = vw__o
+    i = 0
+    p_e = x[(x__o + (_records.X_P + i)) * LANES + lane_] - ref[(ref__o + (_records.RO_P + i)) * LANES + lane_]
+    v_e = x[(x__o + (_records.X_V + i)) * LANES + lane_] - ref[(ref__o + (_records.RO_V + i)) * LANES + lane_]
+    f[(f__o + i) * LANES + lane_] = m * (-cp[(cp__o + (_se3.C_SE3_KP_POS + i)) * LANES + lane_] * p_e - cp[(cp__o + (_se3.C_SE3_KD_POS + i)) * LANES + lane_] * v_e + ref[(ref__o + (_records.RO_A + i)) * LANES + lane_] + (g if i == 2 else 0.0))
+    i = 1
+    p_e = x[(x__o + (_records.X_P + i)) * LANES + lane_] - ref[(ref__o + (_records.RO_P + i)) * LANES + lane_]
+    v_e = x[(x__o + (_records.X_V + i)) * LANES + lane_] - ref[(ref__o + (_records.RO_V + i)) * LANES + lane_]
+    f[(f__o + i) * LANES + lane_] = m * (-cp[(cp__o + (_se3.C_SE3_KP_POS + i)) * LANES + lane_] * p_e - cp[(cp__o + (_se3.C_SE3_KD_POS + i)) * LANES + lane_] * v_e + ref[(ref__o + (_records.RO_A + i)) * LANES + lane_] + (g if i == 2 else 0.0))
+    i = 2
+    p_e = x[(x__o + (_records.X_P + i)) * LANES + lane_] - ref[(ref__o + (_records.RO_P + i)) * LANES + lane_]
+    v_e = x[(x__o + (_records.X_V + i)) * LANES + lane_] - ref[(ref__o + (_records.RO_V + i)) * LANES + lane_]
+    f[(f__o + i) * LANES + lane_] = m * (-cp[(cp__o + (_se3.C_SE3_KP_POS + i)) * LANES + lane_] * p_e - cp[(cp__o + (_se3.C_SE3_KD_POS + i)) * LANES + lane_] * v_e + ref[(ref__o + (_records.RO_A + i)) * LANES + lane_] + (g if i == 2 else 0.0))
+    r = wk
+    r__o = wk__o
+    ln_quat_to_rotation(x, x__o + _records.X_Q, r, r__o, lane_)
+    u1 = f[f__o * LANES + lane_] * r[(r__o + 2) * LANES + lane_] + f[(f__o + 1) * LANES + lane_] * r[(r__o + 5) * LANES + lane_] + f[(f__o + 2) * LANES + lane_] * r[(r__o + 8) * LANES + lane_]
+    rd = wk
+    rd__o = wk__o + 9
+    ln_desired_rotation(f[f__o * LANES + lane_], f[(f__o + 1) * LANES + lane_], f[(f__o + 2) * LANES + lane_], ref[(ref__o + _records.RO_PSI) * LANES + lane_], rd, rd__o, lane_)
+    s = wk
+    s__o = wk__o + 18
+    i = 0
+    j = 0
+    a = 0.0
+    b = 0.0
+    k = 0
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    k = 1
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    k = 2
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    s[(s__o + (i * 3 + j)) * LANES + lane_] = 0.5 * (a - b)
+    j = 1
+    a = 0.0
+    b = 0.0
+    k = 0
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    k = 1
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    k = 2
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    s[(s__o + (i * 3 + j)) * LANES + lane_] = 0.5 * (a - b)
+    j = 2
+    a = 0.0
+    b = 0.0
+    k = 0
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    k = 1
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    k = 2
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    s[(s__o + (i * 3 + j)) * LANES + lane_] = 0.5 * (a - b)
+    i = 1
+    j = 0
+    a = 0.0
+    b = 0.0
+    k = 0
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    k = 1
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    k = 2
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    s[(s__o + (i * 3 + j)) * LANES + lane_] = 0.5 * (a - b)
+    j = 1
+    a = 0.0
+    b = 0.0
+    k = 0
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    k = 1
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    k = 2
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    s[(s__o + (i * 3 + j)) * LANES + lane_] = 0.5 * (a - b)
+    j = 2
+    a = 0.0
+    b = 0.0
+    k = 0
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    k = 1
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    k = 2
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    s[(s__o + (i * 3 + j)) * LANES + lane_] = 0.5 * (a - b)
+    i = 2
+    j = 0
+    a = 0.0
+    b = 0.0
+    k = 0
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    k = 1
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    k = 2
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    s[(s__o + (i * 3 + j)) * LANES + lane_] = 0.5 * (a - b)
+    j = 1
+    a = 0.0
+    b = 0.0
+    k = 0
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    k = 1
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    k = 2
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    s[(s__o + (i * 3 + j)) * LANES + lane_] = 0.5 * (a - b)
+    j = 2
+    a = 0.0
+    b = 0.0
+    k = 0
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    k = 1
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    k = 2
+    a += rd[(rd__o + (k * 3 + i)) * LANES + lane_] * r[(r__o + (k * 3 + j)) * LANES + lane_]
+    b += r[(r__o + (k * 3 + i)) * LANES + lane_] * rd[(rd__o + (k * 3 + j)) * LANES + lane_]
+    s[(s__o + (i * 3 + j)) * LANES + lane_] = 0.5 * (a - b)
+    e_r = (-s[(s__o + 5) * LANES + lane_], s[(s__o + 2) * LANES + lane_], -s[(s__o + 1) * LANES + lane_])
+    e_w = (x[(x__o + _records.X_W) * LANES + lane_], x[(x__o + (_records.X_W + 1)) * LANES + lane_], x[(x__o + (_records.X_W + 2)) * LANES + lane_] - ref[(ref__o + _records.RO_PSI_D) * LANES + lane_])
+    kr = cp[(cp__o + _se3.C_SE3_KP_ATT) * LANES + lane_]
+    kw = cp[(cp__o + _se3.C_SE3_KD_ATT) * LANES + lane_]
+    nu = vw
+    nu__o = vw__o + 3
+    i = 0
+    nu[(nu__o + i) * LANES + lane_] = -kr * e_r[i] - kw * e_w[i]
+    out[(out__o + (_records.CO_UC + i)) * LANES + lane_] = f[(f__o + i) * LANES + lane_] / m
+    out[(out__o + (_records.CO_GCD + i)) * LANES + lane_] = 0.0
+    out[(out__o + (_records.CO_GCDD + i)) * LANES + lane_] = 0.0
+    out[(out__o + (_records.CO_SA + i)) * LANES + lane_] = e_r[i]
+    out[(out__o + (_records.CO_SP + i)) * LANES + lane_] = e_w[i]
+    i = 1
+    nu[(nu__o + i) * LANES + lane_] = -kr * e_r[i] - kw * e_w[i]
+    out[(out__o + (_records.CO_UC + i)) * LANES + lane_] = f[(f__o + i) * LANES + lane_] / m
+    out[(out__o + (_records.CO_GCD + i)) * LANES + lane_] = 0.0
+    out[(out__o + (_records.CO_GCDD + i)) * LANES + lane_] = 0.0
+    out[(out__o + (_records.CO_SA + i)) * LANES + lane_] = e_r[i]
+    out[(out__o + (_records.CO_SP + i)) * LANES + lane_] = e_w[i]
+    i = 2
+    nu[(nu__o + i) * LANES + lane_] = -kr * e_r[i] - kw * e_w[i]
+    out[(out__o + (_records.CO_UC + i)) * LANES + lane_] = f[(f__o + i) * LANES + lane_] / m
+    out[(out__o + (_records.CO_GCD + i)) * LANES + lane_] = 0.0
+    out[(out__o + (_records.CO_GCDD + i)) * LANES + lane_] = 0.0
+    out[(out__o + (_records.CO_SA + i)) * LANES + lane_] = e_r[i]
+    out[(out__o + (_records.CO_SP + i)) * LANES + lane_] = e_w[i]
+    ln_rotation_to_euler(rd, rd__o, out, out__o + _records.CO_GC, lane_)
+    ln_rotation_to_euler(r, r__o, out, out__o + _records.CO_GAMMA, lane_)
+    out[(out__o + _records.CO_T) * LANES + lane_] = u1
+    out[(out__o + _records.CO_ETA) * LANES + lane_] = 0.0
+    out[(out__o + _records.CO_KTHETA) * LANES + lane_] = 0.0
+    out[(out__o + _records.CO_THETA_E) * LANES + lane_] = 0.0
+    out[(out__o + _records.CO_FLAG) * LANES + lane_] = 0.0
 
 
 @leaf
-def ln_attitude_torque(cp, cs, j, wxjw, th_m, tinv, s_a, varpi, eta_a, h, tau_nom, vth_a, out, lane_):
+def ln_attitude_torque(cp, cp__o, cs, cs__o, j, j__o, wxjw, th_m, th_m__o, tinv, tinv__o, s_a, varpi, varpi__o, eta_a, h, tau_nom, tau_nom__o, vth_a, vth_a__o, out, out__o, lane_):
     """vtolftc.control.rftc.attitude_torque, lane lane_."""
-    k_a = cp[_rftc.C_KA, lane_]
-    for i in range(3):
-        jv = j[3 * i, lane_] * varpi[0, lane_] + j[3 * i + 1, lane_] * varpi[1, lane_] + j[3 * i + 2, lane_] * varpi[2, lane_]
-        tis = tinv[0, i, lane_] * s_a[0] + tinv[1, i, lane_] * s_a[1] + tinv[2, i, lane_] * s_a[2]
-        tau_nom[i, lane_] = wxjw[i] - jv - k_a * tis
-        vth_a[i, lane_] = th_m[i, 0, lane_] * s_a[0] + th_m[i, 1, lane_] * s_a[1] + th_m[i, 2, lane_] * s_a[2]
-    eps_bar_tau = cp[_rftc.C_EPS_BAR_TAU, lane_]
+    k_a = cp[(cp__o + _rftc.C_KA) * LANES + lane_]
+    i = 0
+    jv = j[(j__o + 3 * i) * LANES + lane_] * varpi[varpi__o * LANES + lane_] + j[(j__o + (3 * i + 1)) * LANES + lane_] * varpi[(varpi__o + 1) * LANES + lane_] + j[(j__o + (3 * i + 2)) * LANES + lane_] * varpi[(varpi__o + 2) * LANES + lane_]
+    tis = tinv[(tinv__o + i) * LANES + lane_] * s_a[0] + tinv[(tinv__o + (3 + i)) * LANES + lane_] * s_a[1] + tinv[(tinv__o + (6 + i)) * LANES + lane_] * s_a[2]
+    tau_nom[(tau_nom__o + i) * LANES + lane_] = wxjw[i] - jv - k_a * tis
+    vth_a[(vth_a__o + i) * LANES + lane_] = th_m[(th_m__o + i * 3) * LANES + lane_] * s_a[0] + th_m[(th_m__o + (i * 3 + 1)) * LANES + lane_] * s_a[1] + th_m[(th_m__o + (i * 3 + 2)) * LANES + lane_] * s_a[2]
+    i = 1
+    jv = j[(j__o + 3 * i) * LANES + lane_] * varpi[varpi__o * LANES + lane_] + j[(j__o + (3 * i + 1)) * LANES + lane_] * varpi[(varpi__o + 1) * LANES + lane_] + j[(j__o + (3 * i + 2)) * LANES + lane_] * varpi[(varpi__o + 2) * LANES + lane_]
+    tis = tinv[(tinv__o + i) * LANES + lane_] * s_a[0] + tinv[(tinv__o + (3 + i)) * LANES + lane_] * s_a[1] + tinv[(tinv__o + (6 + i)) * LANES + lane_] * s_a[2]
+    tau_nom[(tau_nom__o + i) * LANES + lane_] = wxjw[i] - jv - k_a * tis
+    vth_a[(vth_a__o + i) * LANES + lane_] = th_m[(th_m__o + i * 3) * LANES + lane_] * s_a[0] + th_m[(th_m__o + (i * 3 + 1)) * LANES + lane_] * s_a[1] + th_m[(th_m__o + (i * 3 + 2)) * LANES + lane_] * s_a[2]
+    i = 2
+    jv = j[(j__o + 3 * i) * LANES + lane_] * varpi[varpi__o * LANES + lane_] + j[(j__o + (3 * i + 1)) * LANES + lane_] * varpi[(varpi__o + 1) * LANES + lane_] + j[(j__o + (3 * i + 2)) * LANES + lane_] * varpi[(varpi__o + 2) * LANES + lane_]
+    tis = tinv[(tinv__o + i) * LANES + lane_] * s_a[0] + tinv[(tinv__o + (3 + i)) * LANES + lane_] * s_a[1] + tinv[(tinv__o + (6 + i)) * LANES + lane_] * s_a[2]
+    tau_nom[(tau_nom__o + i) * LANES + lane_] = wxjw[i] - jv - k_a * tis
+    vth_a[(vth_a__o + i) * LANES + lane_] = th_m[(th_m__o + i * 3) * LANES + lane_] * s_a[0] + th_m[(th_m__o + (i * 3 + 1)) * LANES + lane_] * s_a[1] + th_m[(th_m__o + (i * 3 + 2)) * LANES + lane_] * s_a[2]
+    eps_bar_tau = cp[(cp__o + _rftc.C_EPS_BAR_TAU) * LANES + lane_]
     gain_a1 = eps_bar_tau / (1.0 - eps_bar_tau)
-    kappa = cp[_rftc.C_KAPPA_A, lane_]
-    for i in range(3):
-        rho_a = cp[_rftc.C_RHO_A + i, lane_]
-        h_j = cp[_rftc.C_TORQUE_PERIOD, lane_] / (kappa * j[4 * i, lane_]) if kappa > 0.0 else 0.0
-        eta_c = max(eta_a, h_j * rho_a)
-        tau_a2 = -_elementary.tanh(vth_a[i, lane_] / eta_c) * rho_a
-        psi_a = abs(tau_nom[i, lane_] + tau_a2)
-        eta_b = max(eta_a, h_j * gain_a1 * psi_a * psi_a)
-        tau_a1 = -gain_a1 * psi_a * _elementary.tanh(psi_a * vth_a[i, lane_] / eta_b)
-        tau = tau_nom[i, lane_] + tau_a1 + tau_a2
-        if cp[_rftc.C_KI_A, lane_] > 0.0:
-            tau += cs[_rftc.CS_IA + i, lane_]
-            cs[_rftc.CS_IA + i, lane_] = min(rho_a, max(-rho_a, cs[_rftc.CS_IA + i, lane_] - cp[_rftc.C_KI_A, lane_] * k_a * vth_a[i, lane_] * h))
-        out[_records.CO_TAU + i, lane_] = tau
+    kappa = cp[(cp__o + _rftc.C_KAPPA_A) * LANES + lane_]
+    i = 0
+    rho_a = cp[(cp__o + (_rftc.C_RHO_A + i)) * LANES + lane_]
+    h_j = cp[(cp__o + _rftc.C_TORQUE_PERIOD) * LANES + lane_] / (kappa * j[(j__o + 4 * i) * LANES + lane_]) if kappa > 0.0 else 0.0
+    eta_c = max(eta_a, h_j * rho_a)
+    tau_a2 = -_elementary.tanh(vth_a[(vth_a__o + i) * LANES + lane_] / eta_c) * rho_a
+    psi_a = abs(tau_nom[(tau_nom__o + i) * LANES + lane_] + tau_a2)
+    eta_b = max(eta_a, h_j * gain_a1 * psi_a * psi_a)
+    tau_a1 = -gain_a1 * psi_a * _elementary.tanh(psi_a * vth_a[(vth_a__o + i) * LANES + lane_] / eta_b)
+    tau = tau_nom[(tau_nom__o + i) * LANES + lane_] + tau_a1 + tau_a2
+    if cp[(cp__o + _rftc.C_KI_A) * LANES + lane_] > 0.0:
+        tau += cs[(cs__o + (_rftc.CS_IA + i)) * LANES + lane_]
+        cs[(cs__o + (_rftc.CS_IA + i)) * LANES + lane_] = min(rho_a, max(-rho_a, cs[(cs__o + (_rftc.CS_IA + i)) * LANES + lane_] - cp[(cp__o + _rftc.C_KI_A) * LANES + lane_] * k_a * vth_a[(vth_a__o + i) * LANES + lane_] * h))
+    out[(out__o + (_records.CO_TAU + i)) * LANES + lane_] = tau
+    i = 1
+    rho_a = cp[(cp__o + (_rftc.C_RHO_A + i)) * LANES + lane_]
+    h_j = cp[(cp__o + _rftc.C_TORQUE_PERIOD) * LANES + lane_] / (kappa * j[(j__o + 4 * i) * LANES + lane_]) if kappa > 0.0 else 0.0
+    eta_c = max(eta_a, h_j * rho_a)
+    tau_a2 = -_elementary.tanh(vth_a[(vth_a__o + i) * LANES + lane_] / eta_c) * rho_a
+    psi_a = abs(tau_nom[(tau_nom__o + i) * LANES + lane_] + tau_a2)
+    eta_b = max(eta_a, h_j * gain_a1 * psi_a * psi_a)
+    tau_a1 = -gain_a1 * psi_a * _elementary.tanh(psi_a * vth_a[(vth_a__o + i) * LANES + lane_] / eta_b)
+    tau = tau_nom[(tau_nom__o + i) * LANES + lane_] + tau_a1 + tau_a2
+    if cp[(cp__o + _rftc.C_KI_A) * LANES + lane_] > 0.0:
+        tau += cs[(cs__o + (_rftc.CS_IA + i)) * LANES + lane_]
+        cs[(cs__o + (_rftc.CS_IA + i)) * LANES + lane_] = min(rho_a, max(-rho_a, cs[(cs__o + (_rftc.CS_IA + i)) * LANES + lane_] - cp[(cp__o + _rftc.C_KI_A) * LANES + lane_] * k_a * vth_a[(vth_a__o + i) * LANES + lane_] * h))
+    out[(out__o + (_records.CO_TAU + i)) * LANES + lane_] = tau
+    i = 2
+    rho_a = cp[(cp__o + (_rftc.C_RHO_A + i)) * LANES + lane_]
+    h_j = cp[(cp__o + _rftc.C_TORQUE_PERIOD) * LANES + lane_] / (kappa * j[(j__o + 4 * i) * LANES + lane_]) if kappa > 0.0 else 0.0
+    eta_c = max(eta_a, h_j * rho_a)
+    tau_a2 = -_elementary.tanh(vth_a[(vth_a__o + i) * LANES + lane_] / eta_c) * rho_a
+    psi_a = abs(tau_nom[(tau_nom__o + i) * LANES + lane_] + tau_a2)
+    eta_b = max(eta_a, h_j * gain_a1 * psi_a * psi_a)
+    tau_a1 = -gain_a1 * psi_a * _elementary.tanh(psi_a * vth_a[(vth_a__o + i) * LANES + lane_] / eta_b)
+    tau = tau_nom[(tau_nom__o + i) * LANES + lane_] + tau_a1 + tau_a2
+    if cp[(cp__o + _rftc.C_KI_A) * LANES + lane_] > 0.0:
+        tau += cs[(cs__o + (_rftc.CS_IA + i)) * LANES + lane_]
+        cs[(cs__o + (_rftc.CS_IA + i)) * LANES + lane_] = min(rho_a, max(-rho_a, cs[(cs__o + (_rftc.CS_IA + i)) * LANES + lane_] - cp[(cp__o + _rftc.C_KI_A) * LANES + lane_] * k_a * vth_a[(vth_a__o + i) * LANES + lane_] * h))
+    out[(out__o + (_records.CO_TAU + i)) * LANES + lane_] = tau
 
 
 @leaf
-def ln_varpi(th_m, thd_m, kk, kk_d, ge, ged, gcd, gcdd, out3, lane_):
+def ln_varpi(th_m, th_m__o, thd_m, thd_m__o, kk, kk_d, ge, ged, gcd, gcdd, out3, out3__o, lane_):
     """vtolftc.control.rftc._varpi, lane lane_."""
-    for i in range(3):
-        acc = 0.0
-        for k in range(3):
-            acc += th_m[i, k, lane_] * kk[k] * ged[k]
-            acc += (thd_m[i, k, lane_] * kk[k] + th_m[i, k, lane_] * kk_d[k]) * ge[k]
-            acc -= thd_m[i, k, lane_] * gcd[k] + th_m[i, k, lane_] * gcdd[k]
-        out3[i, lane_] = acc
+    i = 0
+    acc = 0.0
+    k = 0
+    acc += th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * kk[k] * ged[k]
+    acc += (thd_m[(thd_m__o + (i * 3 + k)) * LANES + lane_] * kk[k] + th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * kk_d[k]) * ge[k]
+    acc -= thd_m[(thd_m__o + (i * 3 + k)) * LANES + lane_] * gcd[k] + th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * gcdd[k]
+    k = 1
+    acc += th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * kk[k] * ged[k]
+    acc += (thd_m[(thd_m__o + (i * 3 + k)) * LANES + lane_] * kk[k] + th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * kk_d[k]) * ge[k]
+    acc -= thd_m[(thd_m__o + (i * 3 + k)) * LANES + lane_] * gcd[k] + th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * gcdd[k]
+    k = 2
+    acc += th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * kk[k] * ged[k]
+    acc += (thd_m[(thd_m__o + (i * 3 + k)) * LANES + lane_] * kk[k] + th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * kk_d[k]) * ge[k]
+    acc -= thd_m[(thd_m__o + (i * 3 + k)) * LANES + lane_] * gcd[k] + th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * gcdd[k]
+    out3[(out3__o + i) * LANES + lane_] = acc
+    i = 1
+    acc = 0.0
+    k = 0
+    acc += th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * kk[k] * ged[k]
+    acc += (thd_m[(thd_m__o + (i * 3 + k)) * LANES + lane_] * kk[k] + th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * kk_d[k]) * ge[k]
+    acc -= thd_m[(thd_m__o + (i * 3 + k)) * LANES + lane_] * gcd[k] + th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * gcdd[k]
+    k = 1
+    acc += th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * kk[k] * ged[k]
+    acc += (thd_m[(thd_m__o + (i * 3 + k)) * LANES + lane_] * kk[k] + th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * kk_d[k]) * ge[k]
+    acc -= thd_m[(thd_m__o + (i * 3 + k)) * LANES + lane_] * gcd[k] + th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * gcdd[k]
+    k = 2
+    acc += th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * kk[k] * ged[k]
+    acc += (thd_m[(thd_m__o + (i * 3 + k)) * LANES + lane_] * kk[k] + th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * kk_d[k]) * ge[k]
+    acc -= thd_m[(thd_m__o + (i * 3 + k)) * LANES + lane_] * gcd[k] + th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * gcdd[k]
+    out3[(out3__o + i) * LANES + lane_] = acc
+    i = 2
+    acc = 0.0
+    k = 0
+    acc += th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * kk[k] * ged[k]
+    acc += (thd_m[(thd_m__o + (i * 3 + k)) * LANES + lane_] * kk[k] + th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * kk_d[k]) * ge[k]
+    acc -= thd_m[(thd_m__o + (i * 3 + k)) * LANES + lane_] * gcd[k] + th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * gcdd[k]
+    k = 1
+    acc += th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * kk[k] * ged[k]
+    acc += (thd_m[(thd_m__o + (i * 3 + k)) * LANES + lane_] * kk[k] + th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * kk_d[k]) * ge[k]
+    acc -= thd_m[(thd_m__o + (i * 3 + k)) * LANES + lane_] * gcd[k] + th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * gcdd[k]
+    k = 2
+    acc += th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * kk[k] * ged[k]
+    acc += (thd_m[(thd_m__o + (i * 3 + k)) * LANES + lane_] * kk[k] + th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * kk_d[k]) * ge[k]
+    acc -= thd_m[(thd_m__o + (i * 3 + k)) * LANES + lane_] * gcd[k] + th_m[(th_m__o + (i * 3 + k)) * LANES + lane_] * gcdd[k]
+    out3[(out3__o + i) * LANES + lane_] = acc
 
 
 @leaf
-def ln_gyroscopic(j, w0, w1, w2, lane_):
+def ln_gyroscopic(j, j__o, w0, w1, w2, lane_):
     """vtolftc.control.common.gyroscopic, lane lane_."""
-    jw0 = j[0, lane_] * w0 + j[1, lane_] * w1 + j[2, lane_] * w2
-    jw1 = j[3, lane_] * w0 + j[4, lane_] * w1 + j[5, lane_] * w2
-    jw2 = j[6, lane_] * w0 + j[7, lane_] * w1 + j[8, lane_] * w2
+    jw0 = j[j__o * LANES + lane_] * w0 + j[(j__o + 1) * LANES + lane_] * w1 + j[(j__o + 2) * LANES + lane_] * w2
+    jw1 = j[(j__o + 3) * LANES + lane_] * w0 + j[(j__o + 4) * LANES + lane_] * w1 + j[(j__o + 5) * LANES + lane_] * w2
+    jw2 = j[(j__o + 6) * LANES + lane_] * w0 + j[(j__o + 7) * LANES + lane_] * w1 + j[(j__o + 8) * LANES + lane_] * w2
     return (w1 * jw2 - w2 * jw1, w2 * jw0 - w0 * jw2, w0 * jw1 - w1 * jw0)
 
 
 @leaf
-def ln_theta_dot_matrix(phi, theta, phi_dot, theta_dot, out, lane_):
+def ln_theta_dot_matrix(phi, theta, phi_dot, theta_dot, out, out__o, lane_):
     """vtolftc.model.rotation.theta_dot_matrix, lane lane_."""
     cf, sf = (_elementary.cos(phi), _elementary.sin(phi))
     ct, st = (_elementary.cos(theta), _elementary.sin(theta))
-    out[0, 0, lane_] = 0.0
-    out[0, 1, lane_] = 0.0
-    out[0, 2, lane_] = -theta_dot * ct
-    out[1, 0, lane_] = 0.0
-    out[1, 1, lane_] = -phi_dot * sf
-    out[1, 2, lane_] = phi_dot * cf * ct - theta_dot * sf * st
-    out[2, 0, lane_] = 0.0
-    out[2, 1, lane_] = -phi_dot * cf
-    out[2, 2, lane_] = -phi_dot * sf * ct - theta_dot * cf * st
+    out[out__o * LANES + lane_] = 0.0
+    out[(out__o + 1) * LANES + lane_] = 0.0
+    out[(out__o + 2) * LANES + lane_] = -theta_dot * ct
+    out[(out__o + 3) * LANES + lane_] = 0.0
+    out[(out__o + 4) * LANES + lane_] = -phi_dot * sf
+    out[(out__o + 5) * LANES + lane_] = phi_dot * cf * ct - theta_dot * sf * st
+    out[(out__o + 6) * LANES + lane_] = 0.0
+    out[(out__o + 7) * LANES + lane_] = -phi_dot * cf
+    out[(out__o + 8) * LANES + lane_] = -phi_dot * sf * ct - theta_dot * cf * st
 
 
 @leaf
-def ln_theta_matrix(phi, theta, out, lane_):
+def ln_theta_matrix(phi, theta, out, out__o, lane_):
     """vtolftc.model.rotation.theta_matrix, lane lane_."""
     cf, sf = (_elementary.cos(phi), _elementary.sin(phi))
     ct, st = (_elementary.cos(theta), _elementary.sin(theta))
-    out[0, 0, lane_] = 1.0
-    out[0, 1, lane_] = 0.0
-    out[0, 2, lane_] = -st
-    out[1, 0, lane_] = 0.0
-    out[1, 1, lane_] = cf
-    out[1, 2, lane_] = sf * ct
-    out[2, 0, lane_] = 0.0
-    out[2, 1, lane_] = -sf
-    out[2, 2, lane_] = cf * ct
+    out[out__o * LANES + lane_] = 1.0
+    out[(out__o + 1) * LANES + lane_] = 0.0
+    out[(out__o + 2) * LANES + lane_] = -st
+    out[(out__o + 3) * LANES + lane_] = 0.0
+    out[(out__o + 4) * LANES + lane_] = cf
+    out[(out__o + 5) * LANES + lane_] = sf * ct
+    out[(out__o + 6) * LANES + lane_] = 0.0
+    out[(out__o + 7) * LANES + lane_] = -sf
+    out[(out__o + 8) * LANES + lane_] = cf * ct
 
 
 @leaf
@@ -1038,82 +2601,108 @@ def ln_barrier_gains(theta_c, theta_c_d, theta_c_dd, the, the_d, c_a, sat):
 
 
 @leaf
-def ln_attitude_errors(tinv, w0, w1, w2, gam, gc, gcd, lane_):
+def ln_attitude_errors(tinv, tinv__o, w0, w1, w2, gam, gam__o, gc, gcd, lane_):
     """vtolftc.control.rftc._attitude_errors, lane lane_."""
-    gd0 = tinv[0, 0, lane_] * w0 + tinv[0, 1, lane_] * w1 + tinv[0, 2, lane_] * w2
-    gd1 = tinv[1, 0, lane_] * w0 + tinv[1, 1, lane_] * w1 + tinv[1, 2, lane_] * w2
-    gd2 = tinv[2, 0, lane_] * w0 + tinv[2, 1, lane_] * w1 + tinv[2, 2, lane_] * w2
-    ge = (gam[0, lane_] - gc[0], gam[1, lane_] - gc[1], ln_wrap_angle(gam[2, lane_] - gc[2]))
+    gd0 = tinv[tinv__o * LANES + lane_] * w0 + tinv[(tinv__o + 1) * LANES + lane_] * w1 + tinv[(tinv__o + 2) * LANES + lane_] * w2
+    gd1 = tinv[(tinv__o + 3) * LANES + lane_] * w0 + tinv[(tinv__o + 4) * LANES + lane_] * w1 + tinv[(tinv__o + 5) * LANES + lane_] * w2
+    gd2 = tinv[(tinv__o + 6) * LANES + lane_] * w0 + tinv[(tinv__o + 7) * LANES + lane_] * w1 + tinv[(tinv__o + 8) * LANES + lane_] * w2
+    ge = (gam[gam__o * LANES + lane_] - gc[0], gam[(gam__o + 1) * LANES + lane_] - gc[1], ln_wrap_angle(gam[(gam__o + 2) * LANES + lane_] - gc[2]))
     ged = (gd0 - gcd[0], gd1 - gcd[1], gd2 - gcd[2])
     return (gd0, gd1, ge, ged)
 
 
 @leaf
-def ln_theta_inverse(phi, theta, out, lane_):
+def ln_theta_inverse(phi, theta, out, out__o, lane_):
     """vtolftc.model.rotation.theta_inverse, lane lane_."""
     cf, sf = (_elementary.cos(phi), _elementary.sin(phi))
     ct, st = (_elementary.cos(theta), _elementary.sin(theta))
     tt = st / ct
-    out[0, 0, lane_] = 1.0
-    out[0, 1, lane_] = sf * tt
-    out[0, 2, lane_] = cf * tt
-    out[1, 0, lane_] = 0.0
-    out[1, 1, lane_] = cf
-    out[1, 2, lane_] = -sf
-    out[2, 0, lane_] = 0.0
-    out[2, 1, lane_] = sf / ct
-    out[2, 2, lane_] = cf / ct
+    out[out__o * LANES + lane_] = 1.0
+    out[(out__o + 1) * LANES + lane_] = sf * tt
+    out[(out__o + 2) * LANES + lane_] = cf * tt
+    out[(out__o + 3) * LANES + lane_] = 0.0
+    out[(out__o + 4) * LANES + lane_] = cf
+    out[(out__o + 5) * LANES + lane_] = -sf
+    out[(out__o + 6) * LANES + lane_] = 0.0
+    out[(out__o + 7) * LANES + lane_] = sf / ct
+    out[(out__o + 8) * LANES + lane_] = cf / ct
 
 
 @leaf
-def ln_estimate_derivatives(cp, cs, h, phi_c, theta_c, out2, lane_):
+def ln_estimate_derivatives(cp, cp__o, cs, cs__o, h, phi_c, theta_c, out2, out2__o, lane_):
     """vtolftc.control.rftc._estimate_derivatives, lane lane_."""
-    mode = int(cp[_rftc.C_DERIV, lane_])
-    n_seen = cs[_rftc.CS_INIT, lane_]
+    mode = int(cp[(cp__o + _rftc.C_DERIV) * LANES + lane_])
+    n_seen = cs[(cs__o + _rftc.CS_INIT) * LANES + lane_]
     cmd = (phi_c, theta_c)
     if mode == _rftc.DERIV_DIFFERENCE:
-        for i in range(2):
-            if n_seen == 0.0:
-                d1 = 0.0
-                d2 = 0.0
-            else:
-                d1 = (cmd[i] - cs[_rftc.CS_GC_PREV + i, lane_]) / h
-                d2 = (d1 - cs[_rftc.CS_GCD_PREV + i, lane_]) / h if n_seen >= 2.0 else 0.0
-            out2[0, i, lane_] = d1
-            out2[1, i, lane_] = d2
-            cs[_rftc.CS_GC_PREV + i, lane_] = cmd[i]
-            cs[_rftc.CS_GCD_PREV + i, lane_] = d1
+        i = 0
+        if n_seen == 0.0:
+            d1 = 0.0
+            d2 = 0.0
+        else:
+            d1 = (cmd[i] - cs[(cs__o + (_rftc.CS_GC_PREV + i)) * LANES + lane_]) / h
+            d2 = (d1 - cs[(cs__o + (_rftc.CS_GCD_PREV + i)) * LANES + lane_]) / h if n_seen >= 2.0 else 0.0
+        out2[(out2__o + i) * LANES + lane_] = d1
+        out2[(out2__o + (3 + i)) * LANES + lane_] = d2
+        cs[(cs__o + (_rftc.CS_GC_PREV + i)) * LANES + lane_] = cmd[i]
+        cs[(cs__o + (_rftc.CS_GCD_PREV + i)) * LANES + lane_] = d1
+        i = 1
+        if n_seen == 0.0:
+            d1 = 0.0
+            d2 = 0.0
+        else:
+            d1 = (cmd[i] - cs[(cs__o + (_rftc.CS_GC_PREV + i)) * LANES + lane_]) / h
+            d2 = (d1 - cs[(cs__o + (_rftc.CS_GCD_PREV + i)) * LANES + lane_]) / h if n_seen >= 2.0 else 0.0
+        out2[(out2__o + i) * LANES + lane_] = d1
+        out2[(out2__o + (3 + i)) * LANES + lane_] = d2
+        cs[(cs__o + (_rftc.CS_GC_PREV + i)) * LANES + lane_] = cmd[i]
+        cs[(cs__o + (_rftc.CS_GCD_PREV + i)) * LANES + lane_] = d1
     else:
-        wn = cp[_rftc.C_FILT_WN, lane_]
-        zeta = cp[_rftc.C_FILT_ZETA, lane_]
-        a = cp[_rftc.C_FILT_AD:_rftc.C_FILT_AD + 4]
-        b = cp[_rftc.C_FILT_BD:_rftc.C_FILT_BD + 2]
-        for i in range(2):
-            k = _rftc.CS_FILT + 2 * i
-            if n_seen == 0.0:
-                cs[k, lane_] = cmd[i]
-                cs[k + 1, lane_] = 0.0
-            z1 = cs[k, lane_]
-            z2 = cs[k + 1, lane_]
-            u_mid = 0.5 * (cmd[i] + (cs[_rftc.CS_GC_PREV + i, lane_] if n_seen > 0.0 else cmd[i]))
-            out2[0, i, lane_] = z2
-            out2[1, i, lane_] = wn * wn * (u_mid - z1) - 2.0 * zeta * wn * z2
-            cs[k, lane_] = a[0, lane_] * z1 + a[1, lane_] * z2 + b[0, lane_] * cmd[i]
-            cs[k + 1, lane_] = a[2, lane_] * z1 + a[3, lane_] * z2 + b[1, lane_] * cmd[i]
-            cs[_rftc.CS_GC_PREV + i, lane_] = cmd[i]
-    cs[_rftc.CS_INIT, lane_] = n_seen + 1.0
+        wn = cp[(cp__o + _rftc.C_FILT_WN) * LANES + lane_]
+        zeta = cp[(cp__o + _rftc.C_FILT_ZETA) * LANES + lane_]
+        a = cp
+        a__o = cp__o + _rftc.C_FILT_AD
+        b = cp
+        b__o = cp__o + _rftc.C_FILT_BD
+        i = 0
+        k = _rftc.CS_FILT + 2 * i
+        if n_seen == 0.0:
+            cs[(cs__o + k) * LANES + lane_] = cmd[i]
+            cs[(cs__o + (k + 1)) * LANES + lane_] = 0.0
+        z1 = cs[(cs__o + k) * LANES + lane_]
+        z2 = cs[(cs__o + (k + 1)) * LANES + lane_]
+        u_mid = 0.5 * (cmd[i] + (cs[(cs__o + (_rftc.CS_GC_PREV + i)) * LANES + lane_] if n_seen > 0.0 else cmd[i]))
+        out2[(out2__o + i) * LANES + lane_] = z2
+        out2[(out2__o + (3 + i)) * LANES + lane_] = wn * wn * (u_mid - z1) - 2.0 * zeta * wn * z2
+        cs[(cs__o + k) * LANES + lane_] = a[a__o * LANES + lane_] * z1 + a[(a__o + 1) * LANES + lane_] * z2 + b[b__o * LANES + lane_] * cmd[i]
+        cs[(cs__o + (k + 1)) * LANES + lane_] = a[(a__o + 2) * LANES + lane_] * z1 + a[(a__o + 3) * LANES + lane_] * z2 + b[(b__o + 1) * LANES + lane_] * cmd[i]
+        cs[(cs__o + (_rftc.CS_GC_PREV + i)) * LANES + lane_] = cmd[i]
+        i = 1
+        k = _rftc.CS_FILT + 2 * i
+        if n_seen == 0.0:
+            cs[(cs__o + k) * LANES + lane_] = cmd[i]
+            cs[(cs__o + (k + 1)) * LANES + lane_] = 0.0
+        z1 = cs[(cs__o + k) * LANES + lane_]
+        z2 = cs[(cs__o + (k + 1)) * LANES + lane_]
+        u_mid = 0.5 * (cmd[i] + (cs[(cs__o + (_rftc.CS_GC_PREV + i)) * LANES + lane_] if n_seen > 0.0 else cmd[i]))
+        out2[(out2__o + i) * LANES + lane_] = z2
+        out2[(out2__o + (3 + i)) * LANES + lane_] = wn * wn * (u_mid - z1) - 2.0 * zeta * wn * z2
+        cs[(cs__o + k) * LANES + lane_] = a[a__o * LANES + lane_] * z1 + a[(a__o + 1) * LANES + lane_] * z2 + b[b__o * LANES + lane_] * cmd[i]
+        cs[(cs__o + (k + 1)) * LANES + lane_] = a[(a__o + 2) * LANES + lane_] * z1 + a[(a__o + 3) * LANES + lane_] * z2 + b[(b__o + 1) * LANES + lane_] * cmd[i]
+        cs[(cs__o + (_rftc.CS_GC_PREV + i)) * LANES + lane_] = cmd[i]
+    cs[(cs__o + _rftc.CS_INIT) * LANES + lane_] = n_seen + 1.0
 
 
 @leaf
-def ln_command_filter(cp, cs, h, cmd0, cmd1, cmd2, att0, att1, att2, out2, lane_):
+def ln_command_filter(cp, cp__o, cs, cs__o, h, cmd0, cmd1, cmd2, att0, att1, att2, out2, out2__o, lane_):
     """vtolftc.control.rftc._command_filter, lane lane_."""
-    wn = cp[_rftc.C_FILT_WN, lane_]
-    zeta = cp[_rftc.C_FILT_ZETA, lane_]
-    first = cs[_rftc.CS_INIT, lane_] == 0.0
-    c0 = ln_filter_axis(cs, _rftc.CS_CMD, cmd0, att0, first, False, wn, zeta, 0.0, h, out2, 0, lane_)
-    c1 = ln_filter_axis(cs, _rftc.CS_CMD + 2, cmd1, att1, first, False, wn, zeta, 0.0, h, out2, 1, lane_)
-    c2 = ln_filter_axis(cs, _rftc.CS_CMD + 4, cmd2, att2, first, True, wn, zeta, cp[_rftc.C_FILT_RATE, lane_], h, out2, 2, lane_)
-    cs[_rftc.CS_INIT, lane_] += 1.0
+    wn = cp[(cp__o + _rftc.C_FILT_WN) * LANES + lane_]
+    zeta = cp[(cp__o + _rftc.C_FILT_ZETA) * LANES + lane_]
+    first = cs[(cs__o + _rftc.CS_INIT) * LANES + lane_] == 0.0
+    c0 = ln_filter_axis(cs, cs__o, _rftc.CS_CMD, cmd0, att0, first, False, wn, zeta, 0.0, h, out2, out2__o, 0, lane_)
+    c1 = ln_filter_axis(cs, cs__o, _rftc.CS_CMD + 2, cmd1, att1, first, False, wn, zeta, 0.0, h, out2, out2__o, 1, lane_)
+    c2 = ln_filter_axis(cs, cs__o, _rftc.CS_CMD + 4, cmd2, att2, first, True, wn, zeta, cp[(cp__o + _rftc.C_FILT_RATE) * LANES + lane_], h, out2, out2__o, 2, lane_)
+    cs[(cs__o + _rftc.CS_INIT) * LANES + lane_] += 1.0
     return (c0, c1, c2)
 
 
@@ -1137,402 +2726,814 @@ def ln_attitude_command(u_c0, u_c1, u_c2, u_norm, psi):
 
 
 @leaf
-def ln_rotation_to_euler(r, out, lane_):
+def ln_rotation_to_euler(r, r__o, out, out__o, lane_):
     """vtolftc.model.rotation.rotation_to_euler, lane lane_."""
-    s = -r[2, 0, lane_]
+    s = -r[(r__o + 6) * LANES + lane_]
     if s > 1.0:
         s = 1.0
     elif s < -1.0:
         s = -1.0
-    out[0, lane_] = _elementary.atan2(r[2, 1, lane_], r[2, 2, lane_])
-    out[1, lane_] = _elementary.asin(s)
-    out[2, lane_] = _elementary.atan2(r[1, 0, lane_], r[0, 0, lane_])
+    out[out__o * LANES + lane_] = _elementary.atan2(r[(r__o + 7) * LANES + lane_], r[(r__o + 8) * LANES + lane_])
+    out[(out__o + 1) * LANES + lane_] = _elementary.asin(s)
+    out[(out__o + 2) * LANES + lane_] = _elementary.atan2(r[(r__o + 3) * LANES + lane_], r[r__o * LANES + lane_])
 
 
 @leaf
-def ln_quat_to_rotation(q, out, lane_):
+def ln_quat_to_rotation(q, q__o, out, out__o, lane_):
     """vtolftc.model.rotation.quat_to_rotation, lane lane_."""
-    w, x, y, z = (q[0, lane_], q[1, lane_], q[2, lane_], q[3, lane_])
-    out[0, 0, lane_] = 1.0 - 2.0 * (y * y + z * z)
-    out[0, 1, lane_] = 2.0 * (x * y - w * z)
-    out[0, 2, lane_] = 2.0 * (x * z + w * y)
-    out[1, 0, lane_] = 2.0 * (x * y + w * z)
-    out[1, 1, lane_] = 1.0 - 2.0 * (x * x + z * z)
-    out[1, 2, lane_] = 2.0 * (y * z - w * x)
-    out[2, 0, lane_] = 2.0 * (x * z - w * y)
-    out[2, 1, lane_] = 2.0 * (y * z + w * x)
-    out[2, 2, lane_] = 1.0 - 2.0 * (x * x + y * y)
+    w, x, y, z = (q[q__o * LANES + lane_], q[(q__o + 1) * LANES + lane_], q[(q__o + 2) * LANES + lane_], q[(q__o + 3) * LANES + lane_])
+    out[out__o * LANES + lane_] = 1.0 - 2.0 * (y * y + z * z)
+    out[(out__o + 1) * LANES + lane_] = 2.0 * (x * y - w * z)
+    out[(out__o + 2) * LANES + lane_] = 2.0 * (x * z + w * y)
+    out[(out__o + 3) * LANES + lane_] = 2.0 * (x * y + w * z)
+    out[(out__o + 4) * LANES + lane_] = 1.0 - 2.0 * (x * x + z * z)
+    out[(out__o + 5) * LANES + lane_] = 2.0 * (y * z - w * x)
+    out[(out__o + 6) * LANES + lane_] = 2.0 * (x * z - w * y)
+    out[(out__o + 7) * LANES + lane_] = 2.0 * (y * z + w * x)
+    out[(out__o + 8) * LANES + lane_] = 1.0 - 2.0 * (x * x + y * y)
 
 
 @leaf
-def ln_limit_force_command(u, u_max, u_z_min, tan_tilt, lane_):
+def ln_limit_force_command(u, u__o, u_max, u_z_min, tan_tilt, lane_):
     """vtolftc.control.rftc.limit_force_command, lane lane_."""
     acted = False
     if tan_tilt > 0.0:
-        if u[2, lane_] < u_z_min:
-            u[2, lane_] = u_z_min
+        if u[(u__o + 2) * LANES + lane_] < u_z_min:
+            u[(u__o + 2) * LANES + lane_] = u_z_min
             acted = True
-        hxy = math.sqrt(u[0, lane_] * u[0, lane_] + u[1, lane_] * u[1, lane_])
-        hmax = tan_tilt * u[2, lane_]
+        hxy = math.sqrt(u[u__o * LANES + lane_] * u[u__o * LANES + lane_] + u[(u__o + 1) * LANES + lane_] * u[(u__o + 1) * LANES + lane_])
+        hmax = tan_tilt * u[(u__o + 2) * LANES + lane_]
         if hxy > hmax:
-            u[0, lane_] *= hmax / hxy
-            u[1, lane_] *= hmax / hxy
+            u[u__o * LANES + lane_] *= hmax / hxy
+            u[(u__o + 1) * LANES + lane_] *= hmax / hxy
             acted = True
     if u_max > 0.0:
-        n2 = u[0, lane_] * u[0, lane_] + u[1, lane_] * u[1, lane_] + u[2, lane_] * u[2, lane_]
+        n2 = u[u__o * LANES + lane_] * u[u__o * LANES + lane_] + u[(u__o + 1) * LANES + lane_] * u[(u__o + 1) * LANES + lane_] + u[(u__o + 2) * LANES + lane_] * u[(u__o + 2) * LANES + lane_]
         if n2 > u_max * u_max:
-            if u[2, lane_] > u_max:
-                u[2, lane_] = u_max
-            hxy = math.sqrt(u[0, lane_] * u[0, lane_] + u[1, lane_] * u[1, lane_])
-            hmax = math.sqrt(max(0.0, u_max * u_max - u[2, lane_] * u[2, lane_]))
+            if u[(u__o + 2) * LANES + lane_] > u_max:
+                u[(u__o + 2) * LANES + lane_] = u_max
+            hxy = math.sqrt(u[u__o * LANES + lane_] * u[u__o * LANES + lane_] + u[(u__o + 1) * LANES + lane_] * u[(u__o + 1) * LANES + lane_])
+            hmax = math.sqrt(max(0.0, u_max * u_max - u[(u__o + 2) * LANES + lane_] * u[(u__o + 2) * LANES + lane_]))
             if hxy > hmax:
-                u[0, lane_] *= hmax / hxy
-                u[1, lane_] *= hmax / hxy
+                u[u__o * LANES + lane_] *= hmax / hxy
+                u[(u__o + 1) * LANES + lane_] *= hmax / hxy
             acted = True
     return acted
 
 
 @leaf
-def ln_position_loop(x, ref, cp, cs, g, eta_p, h, out, lane_):
+def ln_position_loop(x, x__o, ref, ref__o, cp, cp__o, cs, cs__o, g, eta_p, h, out, out__o, lane_):
     """vtolftc.control.rftc.position_loop, lane lane_."""
-    c_p = cp[_rftc.C_CP, lane_]
-    k_p = cp[_rftc.C_KP, lane_]
-    eps_bar = cp[_rftc.C_EPS_BAR, lane_]
+    c_p = cp[(cp__o + _rftc.C_CP) * LANES + lane_]
+    k_p = cp[(cp__o + _rftc.C_KP) * LANES + lane_]
+    eps_bar = cp[(cp__o + _rftc.C_EPS_BAR) * LANES + lane_]
     u_bar0 = 0.0
     u_bar1 = 0.0
     u_bar2 = 0.0
-    for i in range(3):
-        p_e = x[_records.X_P + i, lane_] - ref[_records.RO_P + i, lane_]
-        v_e = x[_records.X_V + i, lane_] - ref[_records.RO_V + i, lane_]
-        s_p = c_p * p_e + v_e
-        out[_records.CO_SP + i, lane_] = s_p
-        ts = _elementary.tanh(s_p)
-        tv = _elementary.tanh(v_e)
-        u_nom = ref[_records.RO_A + i, lane_] - k_p * (ts + tv) + (g if i == 2 else 0.0)
-        vartheta = ts + tv + c_p * v_e / k_p
-        tq = _elementary.tanh(vartheta / eta_p)
-        out[_records.CO_UC + i, lane_] = tq
-        u_p2 = -tq * cp[_rftc.C_RHO_P + i, lane_]
-        if cp[_rftc.C_KI_P, lane_] > 0.0:
-            u_p2 += cs[_rftc.CS_IP + i, lane_]
-            lim = cp[_rftc.C_RHO_P + i, lane_] + eps_bar * g
-            cs[_rftc.CS_IP + i, lane_] = min(lim, max(-lim, cs[_rftc.CS_IP + i, lane_] - cp[_rftc.C_KI_P, lane_] * k_p * vartheta * h))
-        if i == 0:
-            u_bar0 = u_nom + u_p2
-        elif i == 1:
-            u_bar1 = u_nom + u_p2
-        else:
-            u_bar2 = u_nom + u_p2
+    i = 0
+    p_e = x[(x__o + (_records.X_P + i)) * LANES + lane_] - ref[(ref__o + (_records.RO_P + i)) * LANES + lane_]
+    v_e = x[(x__o + (_records.X_V + i)) * LANES + lane_] - ref[(ref__o + (_records.RO_V + i)) * LANES + lane_]
+    s_p = c_p * p_e + v_e
+    out[(out__o + (_records.CO_SP + i)) * LANES + lane_] = s_p
+    ts = _elementary.tanh(s_p)
+    tv = _elementary.tanh(v_e)
+    u_nom = ref[(ref__o + (_records.RO_A + i)) * LANES + lane_] - k_p * (ts + tv) + (g if i == 2 else 0.0)
+    vartheta = ts + tv + c_p * v_e / k_p
+    tq = _elementary.tanh(vartheta / eta_p)
+    out[(out__o + (_records.CO_UC + i)) * LANES + lane_] = tq
+    u_p2 = -tq * cp[(cp__o + (_rftc.C_RHO_P + i)) * LANES + lane_]
+    if cp[(cp__o + _rftc.C_KI_P) * LANES + lane_] > 0.0:
+        u_p2 += cs[(cs__o + (_rftc.CS_IP + i)) * LANES + lane_]
+        lim = cp[(cp__o + (_rftc.C_RHO_P + i)) * LANES + lane_] + eps_bar * g
+        cs[(cs__o + (_rftc.CS_IP + i)) * LANES + lane_] = min(lim, max(-lim, cs[(cs__o + (_rftc.CS_IP + i)) * LANES + lane_] - cp[(cp__o + _rftc.C_KI_P) * LANES + lane_] * k_p * vartheta * h))
+    if i == 0:
+        u_bar0 = u_nom + u_p2
+    elif i == 1:
+        u_bar1 = u_nom + u_p2
+    else:
+        u_bar2 = u_nom + u_p2
+    i = 1
+    p_e = x[(x__o + (_records.X_P + i)) * LANES + lane_] - ref[(ref__o + (_records.RO_P + i)) * LANES + lane_]
+    v_e = x[(x__o + (_records.X_V + i)) * LANES + lane_] - ref[(ref__o + (_records.RO_V + i)) * LANES + lane_]
+    s_p = c_p * p_e + v_e
+    out[(out__o + (_records.CO_SP + i)) * LANES + lane_] = s_p
+    ts = _elementary.tanh(s_p)
+    tv = _elementary.tanh(v_e)
+    u_nom = ref[(ref__o + (_records.RO_A + i)) * LANES + lane_] - k_p * (ts + tv) + (g if i == 2 else 0.0)
+    vartheta = ts + tv + c_p * v_e / k_p
+    tq = _elementary.tanh(vartheta / eta_p)
+    out[(out__o + (_records.CO_UC + i)) * LANES + lane_] = tq
+    u_p2 = -tq * cp[(cp__o + (_rftc.C_RHO_P + i)) * LANES + lane_]
+    if cp[(cp__o + _rftc.C_KI_P) * LANES + lane_] > 0.0:
+        u_p2 += cs[(cs__o + (_rftc.CS_IP + i)) * LANES + lane_]
+        lim = cp[(cp__o + (_rftc.C_RHO_P + i)) * LANES + lane_] + eps_bar * g
+        cs[(cs__o + (_rftc.CS_IP + i)) * LANES + lane_] = min(lim, max(-lim, cs[(cs__o + (_rftc.CS_IP + i)) * LANES + lane_] - cp[(cp__o + _rftc.C_KI_P) * LANES + lane_] * k_p * vartheta * h))
+    if i == 0:
+        u_bar0 = u_nom + u_p2
+    elif i == 1:
+        u_bar1 = u_nom + u_p2
+    else:
+        u_bar2 = u_nom + u_p2
+    i = 2
+    p_e = x[(x__o + (_records.X_P + i)) * LANES + lane_] - ref[(ref__o + (_records.RO_P + i)) * LANES + lane_]
+    v_e = x[(x__o + (_records.X_V + i)) * LANES + lane_] - ref[(ref__o + (_records.RO_V + i)) * LANES + lane_]
+    s_p = c_p * p_e + v_e
+    out[(out__o + (_records.CO_SP + i)) * LANES + lane_] = s_p
+    ts = _elementary.tanh(s_p)
+    tv = _elementary.tanh(v_e)
+    u_nom = ref[(ref__o + (_records.RO_A + i)) * LANES + lane_] - k_p * (ts + tv) + (g if i == 2 else 0.0)
+    vartheta = ts + tv + c_p * v_e / k_p
+    tq = _elementary.tanh(vartheta / eta_p)
+    out[(out__o + (_records.CO_UC + i)) * LANES + lane_] = tq
+    u_p2 = -tq * cp[(cp__o + (_rftc.C_RHO_P + i)) * LANES + lane_]
+    if cp[(cp__o + _rftc.C_KI_P) * LANES + lane_] > 0.0:
+        u_p2 += cs[(cs__o + (_rftc.CS_IP + i)) * LANES + lane_]
+        lim = cp[(cp__o + (_rftc.C_RHO_P + i)) * LANES + lane_] + eps_bar * g
+        cs[(cs__o + (_rftc.CS_IP + i)) * LANES + lane_] = min(lim, max(-lim, cs[(cs__o + (_rftc.CS_IP + i)) * LANES + lane_] - cp[(cp__o + _rftc.C_KI_P) * LANES + lane_] * k_p * vartheta * h))
+    if i == 0:
+        u_bar0 = u_nom + u_p2
+    elif i == 1:
+        u_bar1 = u_nom + u_p2
+    else:
+        u_bar2 = u_nom + u_p2
     varrho_p = math.sqrt(u_bar0 * u_bar0 + u_bar1 * u_bar1 + u_bar2 * u_bar2)
     gain_p1 = _rftc.SQRT3 * eps_bar / (_rftc.SQRT3 - 3.0 * eps_bar) * varrho_p
-    u_c0 = u_bar0 - gain_p1 * out[_records.CO_UC + 0, lane_]
-    u_c1 = u_bar1 - gain_p1 * out[_records.CO_UC + 1, lane_]
-    u_c2 = u_bar2 - gain_p1 * out[_records.CO_UC + 2, lane_]
+    u_c0 = u_bar0 - gain_p1 * out[(out__o + (_records.CO_UC + 0)) * LANES + lane_]
+    u_c1 = u_bar1 - gain_p1 * out[(out__o + (_records.CO_UC + 1)) * LANES + lane_]
+    u_c2 = u_bar2 - gain_p1 * out[(out__o + (_records.CO_UC + 2)) * LANES + lane_]
     return (u_c0, u_c1, u_c2)
 
 
 @leaf
-def ln_eval_reference(ref, t, out, lane_):
+def ln_eval_reference(ref, ref__o, t, out, out__o, lane_):
     """vtolftc.model.references.eval_reference, lane lane_."""
-    for i in range(_records.N_REFOUT):
-        out[i, lane_] = 0.0
-    kind = int(ref[_records.REF_KIND, lane_])
+    i = 0
+    out[(out__o + i) * LANES + lane_] = 0.0
+    i = 1
+    out[(out__o + i) * LANES + lane_] = 0.0
+    i = 2
+    out[(out__o + i) * LANES + lane_] = 0.0
+    i = 3
+    out[(out__o + i) * LANES + lane_] = 0.0
+    i = 4
+    out[(out__o + i) * LANES + lane_] = 0.0
+    i = 5
+    out[(out__o + i) * LANES + lane_] = 0.0
+    i = 6
+    out[(out__o + i) * LANES + lane_] = 0.0
+    i = 7
+    out[(out__o + i) * LANES + lane_] = 0.0
+    i = 8
+    out[(out__o + i) * LANES + lane_] = 0.0
+    i = 9
+    out[(out__o + i) * LANES + lane_] = 0.0
+    i = 10
+    out[(out__o + i) * LANES + lane_] = 0.0
+    i = 11
+    out[(out__o + i) * LANES + lane_] = 0.0
+    i = 12
+    out[(out__o + i) * LANES + lane_] = 0.0
+    i = 13
+    out[(out__o + i) * LANES + lane_] = 0.0
+    i = 14
+    out[(out__o + i) * LANES + lane_] = 0.0
+    i = 15
+    out[(out__o + i) * LANES + lane_] = 0.0
+    i = 16
+    out[(out__o + i) * LANES + lane_] = 0.0
+    i = 17
+    out[(out__o + i) * LANES + lane_] = 0.0
+    kind = int(ref[(ref__o + _records.REF_KIND) * LANES + lane_])
     a = _records.REF_A
     if kind == 0:
-        out[_records.RO_P + 0, lane_] = ref[a + 0, lane_]
-        out[_records.RO_P + 1, lane_] = ref[a + 1, lane_]
-        out[_records.RO_P + 2, lane_] = ref[a + 2, lane_]
+        out[(out__o + (_records.RO_P + 0)) * LANES + lane_] = ref[(ref__o + (a + 0)) * LANES + lane_]
+        out[(out__o + (_records.RO_P + 1)) * LANES + lane_] = ref[(ref__o + (a + 1)) * LANES + lane_]
+        out[(out__o + (_records.RO_P + 2)) * LANES + lane_] = ref[(ref__o + (a + 2)) * LANES + lane_]
     elif kind == 1:
-        r, w, h, cx, cy, ph = (ref[a, lane_], ref[a + 1, lane_], ref[a + 2, lane_], ref[a + 3, lane_], ref[a + 4, lane_], ref[a + 5, lane_])
-        if ref[a + 6, lane_] > 0.0 and t < ref[a + 6, lane_]:
+        r, w, h, cx, cy, ph = (ref[(ref__o + a) * LANES + lane_], ref[(ref__o + (a + 1)) * LANES + lane_], ref[(ref__o + (a + 2)) * LANES + lane_], ref[(ref__o + (a + 3)) * LANES + lane_], ref[(ref__o + (a + 4)) * LANES + lane_], ref[(ref__o + (a + 5)) * LANES + lane_])
+        if ref[(ref__o + (a + 6)) * LANES + lane_] > 0.0 and t < ref[(ref__o + (a + 6)) * LANES + lane_]:
             w, t = (0.0, 0.0)
         else:
-            t = t - ref[a + 6, lane_]
-        ln_harmonic(out, 0, cx, r, w, w * t + ph, True, lane_)
-        ln_harmonic(out, 1, cy, r, w, w * t + ph, False, lane_)
-        out[_records.RO_P + 2, lane_] = h
+            t = t - ref[(ref__o + (a + 6)) * LANES + lane_]
+        ln_harmonic(out, out__o, 0, cx, r, w, w * t + ph, True, lane_)
+        ln_harmonic(out, out__o, 1, cy, r, w, w * t + ph, False, lane_)
+        out[(out__o + (_records.RO_P + 2)) * LANES + lane_] = h
     else:
-        ax, ay, w, h, cx, cy = (ref[a, lane_], ref[a + 1, lane_], ref[a + 2, lane_], ref[a + 3, lane_], ref[a + 4, lane_], ref[a + 5, lane_])
-        if ref[a + 6, lane_] > 0.0 and t < ref[a + 6, lane_]:
+        ax, ay, w, h, cx, cy = (ref[(ref__o + a) * LANES + lane_], ref[(ref__o + (a + 1)) * LANES + lane_], ref[(ref__o + (a + 2)) * LANES + lane_], ref[(ref__o + (a + 3)) * LANES + lane_], ref[(ref__o + (a + 4)) * LANES + lane_], ref[(ref__o + (a + 5)) * LANES + lane_])
+        if ref[(ref__o + (a + 6)) * LANES + lane_] > 0.0 and t < ref[(ref__o + (a + 6)) * LANES + lane_]:
             w, t = (0.0, 0.0)
         else:
-            t = t - ref[a + 6, lane_]
-        ln_harmonic(out, 0, cx, ax, w, w * t, False, lane_)
-        ln_harmonic(out, 1, cy, ay, 2.0 * w, 2.0 * w * t, False, lane_)
-        out[_records.RO_P + 2, lane_] = h
-    yk = int(ref[_records.REF_YAW_KIND, lane_])
+            t = t - ref[(ref__o + (a + 6)) * LANES + lane_]
+        ln_harmonic(out, out__o, 0, cx, ax, w, w * t, False, lane_)
+        ln_harmonic(out, out__o, 1, cy, ay, 2.0 * w, 2.0 * w * t, False, lane_)
+        out[(out__o + (_records.RO_P + 2)) * LANES + lane_] = h
+    yk = int(ref[(ref__o + _records.REF_YAW_KIND) * LANES + lane_])
     y = _records.REF_YAW_A
     if yk == 0:
-        out[_records.RO_PSI, lane_] = ref[y, lane_]
+        out[(out__o + _records.RO_PSI) * LANES + lane_] = ref[(ref__o + y) * LANES + lane_]
     else:
-        out[_records.RO_PSI, lane_] = ref[y, lane_] + ref[y + 1, lane_] * t
-        out[_records.RO_PSI_D, lane_] = ref[y + 1, lane_]
+        out[(out__o + _records.RO_PSI) * LANES + lane_] = ref[(ref__o + y) * LANES + lane_] + ref[(ref__o + (y + 1)) * LANES + lane_] * t
+        out[(out__o + _records.RO_PSI_D) * LANES + lane_] = ref[(ref__o + (y + 1)) * LANES + lane_]
 
 
 @leaf
-def ln_rk4_step(x, h, veh, sig, wrench, rotor, ks, xs, r_work, dist, lane_):
+def ln_rk4_step(x, x__o, h, veh, veh__o, sig, sig__o, wrench, wrench__o, rotor, rotor__o, ks, ks__o, xs, xs__o, r_work, r_work__o, dist, dist__o, lane_):
     """vtolftc.model.dynamics.rk4_step, lane lane_."""
-    for s in range(4):
-        ln_rk4_stage_state(x, ks, s, h, xs, lane_)
-        w = ln_rk4_stage_disturbance(sig, s, dist, lane_)
-        ln_plant_derivative(xs, wrench[w, 0, lane_], wrench[w, 1:4], rotor[w], dist[0:3], dist[3:6], veh, r_work, ks[s], lane_)
-    ln_rk4_combine(x, ks, h, lane_)
+    s = 0
+    ln_rk4_stage_state(x, x__o, ks, ks__o, s, h, xs, xs__o, lane_)
+    w = ln_rk4_stage_disturbance(sig, sig__o, s, dist, dist__o, lane_)
+    ln_plant_derivative(xs, xs__o, wrench[(wrench__o + w * 4) * LANES + lane_], wrench, wrench__o + (w * 4 + 1), rotor, rotor__o + w * 8, dist, dist__o, dist, dist__o + 3, veh, veh__o, r_work, r_work__o, ks, ks__o + s * 13, lane_)
+    s = 1
+    ln_rk4_stage_state(x, x__o, ks, ks__o, s, h, xs, xs__o, lane_)
+    w = ln_rk4_stage_disturbance(sig, sig__o, s, dist, dist__o, lane_)
+    ln_plant_derivative(xs, xs__o, wrench[(wrench__o + w * 4) * LANES + lane_], wrench, wrench__o + (w * 4 + 1), rotor, rotor__o + w * 8, dist, dist__o, dist, dist__o + 3, veh, veh__o, r_work, r_work__o, ks, ks__o + s * 13, lane_)
+    s = 2
+    ln_rk4_stage_state(x, x__o, ks, ks__o, s, h, xs, xs__o, lane_)
+    w = ln_rk4_stage_disturbance(sig, sig__o, s, dist, dist__o, lane_)
+    ln_plant_derivative(xs, xs__o, wrench[(wrench__o + w * 4) * LANES + lane_], wrench, wrench__o + (w * 4 + 1), rotor, rotor__o + w * 8, dist, dist__o, dist, dist__o + 3, veh, veh__o, r_work, r_work__o, ks, ks__o + s * 13, lane_)
+    s = 3
+    ln_rk4_stage_state(x, x__o, ks, ks__o, s, h, xs, xs__o, lane_)
+    w = ln_rk4_stage_disturbance(sig, sig__o, s, dist, dist__o, lane_)
+    ln_plant_derivative(xs, xs__o, wrench[(wrench__o + w * 4) * LANES + lane_], wrench, wrench__o + (w * 4 + 1), rotor, rotor__o + w * 8, dist, dist__o, dist, dist__o + 3, veh, veh__o, r_work, r_work__o, ks, ks__o + s * 13, lane_)
+    ln_rk4_combine(x, x__o, ks, ks__o, h, lane_)
 
 
 @leaf
-def ln_fdi_step(xm, t, n_ctrl, f_cmd, sim, veh, lp, stats, work, lane_):
+def ln_fdi_step(xm, xm__o, t, n_ctrl, f_cmd, f_cmd__o, sim, sim__o, veh, veh__o, lp, lp__o, stats, stats__o, work, work__o, lane_):
     """vtolftc.model.fdi.fdi_step, lane lane_."""
-    n = int(veh[_records.VEH_N_ROTORS, lane_])
-    h = sim[_records.SIM_DT, lane_] * sim[_records.SIM_CTRL_EVERY, lane_]
-    rf = lp[_records.LOOP_FDI_RF:_records.LOOP_FDI_RF + _records.N_RF]
-    fe = lp[_records.LOOP_FDI_FE:_records.LOOP_FDI_FE + _fdi.MR]
-    zf = lp[_records.LOOP_FDI_ZF:_records.LOOP_FDI_ZF + _fdi.MR]
-    zm = lp[_records.LOOP_FDI_ZM:_records.LOOP_FDI_ZM + 3]
-    om = lp[_records.LOOP_FDI_OMEGA:_records.LOOP_FDI_OMEGA + 3]
-    held = lp[_records.LOOP_FDI_HELD_CMD:_records.LOOP_FDI_HELD_CMD + _fdi.MR]
-    ring = lp[_records.LOOP_FDI_RING:_records.LOOP_FDI_RING + (_records.MAX_DELAY + 1) * _fdi.MR]
-    w = xm[_records.X_W:_records.X_W + 3]
+    n = int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_])
+    h = sim[(sim__o + _records.SIM_DT) * LANES + lane_] * sim[(sim__o + _records.SIM_CTRL_EVERY) * LANES + lane_]
+    rf = lp
+    rf__o = lp__o + _records.LOOP_FDI_RF
+    fe = lp
+    fe__o = lp__o + _records.LOOP_FDI_FE
+    zf = lp
+    zf__o = lp__o + _records.LOOP_FDI_ZF
+    zm = lp
+    zm__o = lp__o + _records.LOOP_FDI_ZM
+    om = lp
+    om__o = lp__o + _records.LOOP_FDI_OMEGA
+    held = lp
+    held__o = lp__o + _records.LOOP_FDI_HELD_CMD
+    ring = lp
+    ring__o = lp__o + _records.LOOP_FDI_RING
+    w = xm
+    w__o = xm__o + _records.X_W
     if n_ctrl == 0:
-        for j in range(n):
-            fe[j, lane_] = f_cmd[j, lane_]
-            held[j, lane_] = f_cmd[j, lane_]
-        for i in range(3):
-            om[i, lane_] = w[i, lane_]
+        j = 0
+        if j < n:
+            fe[(fe__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+            held[(held__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+        j = 1
+        if j < n:
+            fe[(fe__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+            held[(held__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+        j = 2
+        if j < n:
+            fe[(fe__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+            held[(held__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+        j = 3
+        if j < n:
+            fe[(fe__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+            held[(held__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+        j = 4
+        if j < n:
+            fe[(fe__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+            held[(held__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+        j = 5
+        if j < n:
+            fe[(fe__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+            held[(held__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+        j = 6
+        if j < n:
+            fe[(fe__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+            held[(held__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+        j = 7
+        if j < n:
+            fe[(fe__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+            held[(held__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+        i = 0
+        om[(om__o + i) * LANES + lane_] = w[(w__o + i) * LANES + lane_]
+        i = 1
+        om[(om__o + i) * LANES + lane_] = w[(w__o + i) * LANES + lane_]
+        i = 2
+        om[(om__o + i) * LANES + lane_] = w[(w__o + i) * LANES + lane_]
         return 0
-    means = work[0:_fdi.MR]
-    ln_expected(f_cmd, sim, n, fe, held, rf, means, lane_)
-    delay = int(sim[_records.SIM_DELAY, lane_])
+    means = work
+    means__o = work__o
+    ln_expected(f_cmd, f_cmd__o, sim, sim__o, n, fe, fe__o, held, held__o, rf, rf__o, means, means__o, lane_)
+    delay = int(sim[(sim__o + _records.SIM_DELAY) * LANES + lane_])
     slot = n_ctrl % (delay + 1)
     old = (n_ctrl - delay if n_ctrl >= delay else 0) % (delay + 1)
-    for j in range(n):
-        ring[slot * _fdi.MR + j, lane_] = means[j, lane_]
-    a = _elementary.exp(-h / sim[_records.SIM_FDI_TAU, lane_])
-    for j in range(n):
-        zf[j, lane_] = a * zf[j, lane_] + (1.0 - a) * (0.0 if int(rf[_records.RF_MODE + j, lane_]) == _fdi.ROTOR_LOST else ring[old * _fdi.MR + j, lane_])
-    ln_measured_torque(w, om, veh, h, work[_fdi.MR:_fdi.MR + 3], work[_fdi.MR + 3:_fdi.MR + 6], lane_)
-    for i in range(3):
-        om[i, lane_] = w[i, lane_]
-        zm[i, lane_] = a * zm[i, lane_] + (1.0 - a) * work[_fdi.MR + 3 + i, lane_]
-    r = work[_fdi.MR + 6:_fdi.MR + 9]
-    base = lp[_records.LOOP_FDI_BASE:_records.LOOP_FDI_BASE + 3]
-    tb = sim[_records.SIM_FDI_BASE_TAU, lane_]
+    j = 0
+    if j < n:
+        ring[(ring__o + (slot * _fdi.MR + j)) * LANES + lane_] = means[(means__o + j) * LANES + lane_]
+    j = 1
+    if j < n:
+        ring[(ring__o + (slot * _fdi.MR + j)) * LANES + lane_] = means[(means__o + j) * LANES + lane_]
+    j = 2
+    if j < n:
+        ring[(ring__o + (slot * _fdi.MR + j)) * LANES + lane_] = means[(means__o + j) * LANES + lane_]
+    j = 3
+    if j < n:
+        ring[(ring__o + (slot * _fdi.MR + j)) * LANES + lane_] = means[(means__o + j) * LANES + lane_]
+    j = 4
+    if j < n:
+        ring[(ring__o + (slot * _fdi.MR + j)) * LANES + lane_] = means[(means__o + j) * LANES + lane_]
+    j = 5
+    if j < n:
+        ring[(ring__o + (slot * _fdi.MR + j)) * LANES + lane_] = means[(means__o + j) * LANES + lane_]
+    j = 6
+    if j < n:
+        ring[(ring__o + (slot * _fdi.MR + j)) * LANES + lane_] = means[(means__o + j) * LANES + lane_]
+    j = 7
+    if j < n:
+        ring[(ring__o + (slot * _fdi.MR + j)) * LANES + lane_] = means[(means__o + j) * LANES + lane_]
+    a = _elementary.exp(-h / sim[(sim__o + _records.SIM_FDI_TAU) * LANES + lane_])
+    j = 0
+    if j < n:
+        zf[(zf__o + j) * LANES + lane_] = a * zf[(zf__o + j) * LANES + lane_] + (1.0 - a) * (0.0 if int(rf[(rf__o + (_records.RF_MODE + j)) * LANES + lane_]) == _fdi.ROTOR_LOST else ring[(ring__o + (old * _fdi.MR + j)) * LANES + lane_])
+    j = 1
+    if j < n:
+        zf[(zf__o + j) * LANES + lane_] = a * zf[(zf__o + j) * LANES + lane_] + (1.0 - a) * (0.0 if int(rf[(rf__o + (_records.RF_MODE + j)) * LANES + lane_]) == _fdi.ROTOR_LOST else ring[(ring__o + (old * _fdi.MR + j)) * LANES + lane_])
+    j = 2
+    if j < n:
+        zf[(zf__o + j) * LANES + lane_] = a * zf[(zf__o + j) * LANES + lane_] + (1.0 - a) * (0.0 if int(rf[(rf__o + (_records.RF_MODE + j)) * LANES + lane_]) == _fdi.ROTOR_LOST else ring[(ring__o + (old * _fdi.MR + j)) * LANES + lane_])
+    j = 3
+    if j < n:
+        zf[(zf__o + j) * LANES + lane_] = a * zf[(zf__o + j) * LANES + lane_] + (1.0 - a) * (0.0 if int(rf[(rf__o + (_records.RF_MODE + j)) * LANES + lane_]) == _fdi.ROTOR_LOST else ring[(ring__o + (old * _fdi.MR + j)) * LANES + lane_])
+    j = 4
+    if j < n:
+        zf[(zf__o + j) * LANES + lane_] = a * zf[(zf__o + j) * LANES + lane_] + (1.0 - a) * (0.0 if int(rf[(rf__o + (_records.RF_MODE + j)) * LANES + lane_]) == _fdi.ROTOR_LOST else ring[(ring__o + (old * _fdi.MR + j)) * LANES + lane_])
+    j = 5
+    if j < n:
+        zf[(zf__o + j) * LANES + lane_] = a * zf[(zf__o + j) * LANES + lane_] + (1.0 - a) * (0.0 if int(rf[(rf__o + (_records.RF_MODE + j)) * LANES + lane_]) == _fdi.ROTOR_LOST else ring[(ring__o + (old * _fdi.MR + j)) * LANES + lane_])
+    j = 6
+    if j < n:
+        zf[(zf__o + j) * LANES + lane_] = a * zf[(zf__o + j) * LANES + lane_] + (1.0 - a) * (0.0 if int(rf[(rf__o + (_records.RF_MODE + j)) * LANES + lane_]) == _fdi.ROTOR_LOST else ring[(ring__o + (old * _fdi.MR + j)) * LANES + lane_])
+    j = 7
+    if j < n:
+        zf[(zf__o + j) * LANES + lane_] = a * zf[(zf__o + j) * LANES + lane_] + (1.0 - a) * (0.0 if int(rf[(rf__o + (_records.RF_MODE + j)) * LANES + lane_]) == _fdi.ROTOR_LOST else ring[(ring__o + (old * _fdi.MR + j)) * LANES + lane_])
+    ln_measured_torque(w, w__o, om, om__o, veh, veh__o, h, work, work__o + _fdi.MR, work, work__o + (_fdi.MR + 3), lane_)
+    i = 0
+    om[(om__o + i) * LANES + lane_] = w[(w__o + i) * LANES + lane_]
+    zm[(zm__o + i) * LANES + lane_] = a * zm[(zm__o + i) * LANES + lane_] + (1.0 - a) * work[(work__o + (_fdi.MR + 3 + i)) * LANES + lane_]
+    i = 1
+    om[(om__o + i) * LANES + lane_] = w[(w__o + i) * LANES + lane_]
+    zm[(zm__o + i) * LANES + lane_] = a * zm[(zm__o + i) * LANES + lane_] + (1.0 - a) * work[(work__o + (_fdi.MR + 3 + i)) * LANES + lane_]
+    i = 2
+    om[(om__o + i) * LANES + lane_] = w[(w__o + i) * LANES + lane_]
+    zm[(zm__o + i) * LANES + lane_] = a * zm[(zm__o + i) * LANES + lane_] + (1.0 - a) * work[(work__o + (_fdi.MR + 3 + i)) * LANES + lane_]
+    r = work
+    r__o = work__o + (_fdi.MR + 6)
+    base = lp
+    base__o = lp__o + _records.LOOP_FDI_BASE
+    tb = sim[(sim__o + _records.SIM_FDI_BASE_TAU) * LANES + lane_]
     b = _elementary.exp(-h / tb) if tb > 0.0 else 1.0
-    armed = t >= sim[_records.SIM_FDI_ARM, lane_]
-    every = int(sim[_records.SIM_FDI_BASE_EVERY, lane_])
-    line = lp[_records.LOOP_FDI_LINE:_records.LOOP_FDI_LINE + _records.FDI_LINE_SLOTS * 3]
-    out = lp[_records.LOOP_FDI_LINE_OUT:_records.LOOP_FDI_LINE_OUT + 3]
+    armed = t >= sim[(sim__o + _records.SIM_FDI_ARM) * LANES + lane_]
+    every = int(sim[(sim__o + _records.SIM_FDI_BASE_EVERY) * LANES + lane_])
+    line = lp
+    line__o = lp__o + _records.LOOP_FDI_LINE
+    out = lp
+    out__o = lp__o + _records.LOOP_FDI_LINE_OUT
     sample = every > 0 and n_ctrl % every == 0
     at = 3 * (n_ctrl // every % _records.FDI_LINE_SLOTS) if every > 0 else 0
-    for i in range(3):
-        raw = zm[i, lane_]
-        for j in range(n):
-            raw -= veh[_records.VEH_B + (1 + i) * _fdi.MR + j, lane_] * zf[j, lane_]
-        r[i, lane_] = raw - base[i, lane_]
-        if every > 0:
-            if sample:
-                out[i, lane_] = line[at + i, lane_]
-                line[at + i, lane_] = raw
-            follow = out[i, lane_]
-        else:
-            follow = raw
-        if lp[_records.LOOP_FDI_CAND, lane_] < 0.0:
-            base[i, lane_] = b * base[i, lane_] + (1.0 - b) * follow
+    i = 0
+    raw = zm[(zm__o + i) * LANES + lane_]
+    j = 0
+    if j < n:
+        raw -= veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * zf[(zf__o + j) * LANES + lane_]
+    j = 1
+    if j < n:
+        raw -= veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * zf[(zf__o + j) * LANES + lane_]
+    j = 2
+    if j < n:
+        raw -= veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * zf[(zf__o + j) * LANES + lane_]
+    j = 3
+    if j < n:
+        raw -= veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * zf[(zf__o + j) * LANES + lane_]
+    j = 4
+    if j < n:
+        raw -= veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * zf[(zf__o + j) * LANES + lane_]
+    j = 5
+    if j < n:
+        raw -= veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * zf[(zf__o + j) * LANES + lane_]
+    j = 6
+    if j < n:
+        raw -= veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * zf[(zf__o + j) * LANES + lane_]
+    j = 7
+    if j < n:
+        raw -= veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * zf[(zf__o + j) * LANES + lane_]
+    r[(r__o + i) * LANES + lane_] = raw - base[(base__o + i) * LANES + lane_]
+    if every > 0:
+        if sample:
+            out[(out__o + i) * LANES + lane_] = line[(line__o + (at + i)) * LANES + lane_]
+            line[(line__o + (at + i)) * LANES + lane_] = raw
+        follow = out[(out__o + i) * LANES + lane_]
+    else:
+        follow = raw
+    if lp[(lp__o + _records.LOOP_FDI_CAND) * LANES + lane_] < 0.0:
+        base[(base__o + i) * LANES + lane_] = b * base[(base__o + i) * LANES + lane_] + (1.0 - b) * follow
+    i = 1
+    raw = zm[(zm__o + i) * LANES + lane_]
+    j = 0
+    if j < n:
+        raw -= veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * zf[(zf__o + j) * LANES + lane_]
+    j = 1
+    if j < n:
+        raw -= veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * zf[(zf__o + j) * LANES + lane_]
+    j = 2
+    if j < n:
+        raw -= veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * zf[(zf__o + j) * LANES + lane_]
+    j = 3
+    if j < n:
+        raw -= veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * zf[(zf__o + j) * LANES + lane_]
+    j = 4
+    if j < n:
+        raw -= veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * zf[(zf__o + j) * LANES + lane_]
+    j = 5
+    if j < n:
+        raw -= veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * zf[(zf__o + j) * LANES + lane_]
+    j = 6
+    if j < n:
+        raw -= veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * zf[(zf__o + j) * LANES + lane_]
+    j = 7
+    if j < n:
+        raw -= veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * zf[(zf__o + j) * LANES + lane_]
+    r[(r__o + i) * LANES + lane_] = raw - base[(base__o + i) * LANES + lane_]
+    if every > 0:
+        if sample:
+            out[(out__o + i) * LANES + lane_] = line[(line__o + (at + i)) * LANES + lane_]
+            line[(line__o + (at + i)) * LANES + lane_] = raw
+        follow = out[(out__o + i) * LANES + lane_]
+    else:
+        follow = raw
+    if lp[(lp__o + _records.LOOP_FDI_CAND) * LANES + lane_] < 0.0:
+        base[(base__o + i) * LANES + lane_] = b * base[(base__o + i) * LANES + lane_] + (1.0 - b) * follow
+    i = 2
+    raw = zm[(zm__o + i) * LANES + lane_]
+    j = 0
+    if j < n:
+        raw -= veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * zf[(zf__o + j) * LANES + lane_]
+    j = 1
+    if j < n:
+        raw -= veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * zf[(zf__o + j) * LANES + lane_]
+    j = 2
+    if j < n:
+        raw -= veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * zf[(zf__o + j) * LANES + lane_]
+    j = 3
+    if j < n:
+        raw -= veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * zf[(zf__o + j) * LANES + lane_]
+    j = 4
+    if j < n:
+        raw -= veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * zf[(zf__o + j) * LANES + lane_]
+    j = 5
+    if j < n:
+        raw -= veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * zf[(zf__o + j) * LANES + lane_]
+    j = 6
+    if j < n:
+        raw -= veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * zf[(zf__o + j) * LANES + lane_]
+    j = 7
+    if j < n:
+        raw -= veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * zf[(zf__o + j) * LANES + lane_]
+    r[(r__o + i) * LANES + lane_] = raw - base[(base__o + i) * LANES + lane_]
+    if every > 0:
+        if sample:
+            out[(out__o + i) * LANES + lane_] = line[(line__o + (at + i)) * LANES + lane_]
+            line[(line__o + (at + i)) * LANES + lane_] = raw
+        follow = out[(out__o + i) * LANES + lane_]
+    else:
+        follow = raw
+    if lp[(lp__o + _records.LOOP_FDI_CAND) * LANES + lane_] < 0.0:
+        base[(base__o + i) * LANES + lane_] = b * base[(base__o + i) * LANES + lane_] + (1.0 - b) * follow
     if not armed:
         return 0
-    wt = sim[_records.SIM_FDI_W:_records.SIM_FDI_W + 3]
-    rr = wt[0, lane_] * r[0, lane_] * r[0, lane_] + wt[1, lane_] * r[1, lane_] * r[1, lane_] + wt[2, lane_] * r[2, lane_] * r[2, lane_]
+    wt = sim
+    wt__o = sim__o + _records.SIM_FDI_W
+    rr = wt[wt__o * LANES + lane_] * r[r__o * LANES + lane_] * r[r__o * LANES + lane_] + wt[(wt__o + 1) * LANES + lane_] * r[(r__o + 1) * LANES + lane_] * r[(r__o + 1) * LANES + lane_] + wt[(wt__o + 2) * LANES + lane_] * r[(r__o + 2) * LANES + lane_] * r[(r__o + 2) * LANES + lane_]
     if not rr > 0.0:
         return 0
-    cand, peak = ln_best_hypothesis(veh, sim, rf, zf, r, wt, n, rr, lane_)
-    if stats[_records.STAT_FDI_N, lane_] == 0.0 and peak > stats[_records.STAT_FDI_PEAK, lane_]:
-        stats[_records.STAT_FDI_PEAK, lane_] = peak
+    cand, peak = ln_best_hypothesis(veh, veh__o, sim, sim__o, rf, rf__o, zf, zf__o, r, r__o, wt, wt__o, n, rr, lane_)
+    if stats[(stats__o + _records.STAT_FDI_N) * LANES + lane_] == 0.0 and peak > stats[(stats__o + _records.STAT_FDI_PEAK) * LANES + lane_]:
+        stats[(stats__o + _records.STAT_FDI_PEAK) * LANES + lane_] = peak
     if cand < 0:
-        lp[_records.LOOP_FDI_CAND, lane_] = -1.0
-        lp[_records.LOOP_FDI_HOLD, lane_] = 0.0
+        lp[(lp__o + _records.LOOP_FDI_CAND) * LANES + lane_] = -1.0
+        lp[(lp__o + _records.LOOP_FDI_HOLD) * LANES + lane_] = 0.0
         return 0
-    if int(lp[_records.LOOP_FDI_CAND, lane_]) == cand:
-        lp[_records.LOOP_FDI_HOLD, lane_] += 1.0
+    if int(lp[(lp__o + _records.LOOP_FDI_CAND) * LANES + lane_]) == cand:
+        lp[(lp__o + _records.LOOP_FDI_HOLD) * LANES + lane_] += 1.0
     else:
-        lp[_records.LOOP_FDI_CAND, lane_] = cand
-        lp[_records.LOOP_FDI_HOLD, lane_] = 1.0
-    if lp[_records.LOOP_FDI_HOLD, lane_] * h < sim[_records.SIM_FDI_PERSIST, lane_] - 0.5 * h:
+        lp[(lp__o + _records.LOOP_FDI_CAND) * LANES + lane_] = cand
+        lp[(lp__o + _records.LOOP_FDI_HOLD) * LANES + lane_] = 1.0
+    if lp[(lp__o + _records.LOOP_FDI_HOLD) * LANES + lane_] * h < sim[(sim__o + _records.SIM_FDI_PERSIST) * LANES + lane_] - 0.5 * h:
         return 0
-    lp[_records.LOOP_FDI_CAND, lane_] = -1.0
-    lp[_records.LOOP_FDI_HOLD, lane_] = 0.0
+    lp[(lp__o + _records.LOOP_FDI_CAND) * LANES + lane_] = -1.0
+    lp[(lp__o + _records.LOOP_FDI_HOLD) * LANES + lane_] = 0.0
     if cand < _fdi.MR:
-        ln_detect(lp, stats, zf, cand, t, lane_)
+        ln_detect(lp, lp__o, stats, stats__o, zf, zf__o, cand, t, lane_)
         return 1
-    ln_detect(lp, stats, zf, (cand - _fdi.MR) // _fdi.MR, t, lane_)
-    ln_detect(lp, stats, zf, (cand - _fdi.MR) % _fdi.MR, t, lane_)
+    ln_detect(lp, lp__o, stats, stats__o, zf, zf__o, (cand - _fdi.MR) // _fdi.MR, t, lane_)
+    ln_detect(lp, lp__o, stats, stats__o, zf, zf__o, (cand - _fdi.MR) % _fdi.MR, t, lane_)
     return 2
 
 
 @leaf
-def ln_mark_out(t, rf, n, veh, lane_):
+def ln_mark_out(t, rf, rf__o, n, veh, veh__o, lane_):
     """vtolftc.model.actuators.mark_out, lane lane_."""
     for j in range(n):
-        veh[_records.VEH_OUT + j, lane_] = 1.0 if int(rf[_records.RF_MODE + j, lane_]) != _actuators.ROTOR_OK and t >= rf[_records.RF_ONSET + j, lane_] else 0.0
+        veh[(veh__o + (_records.VEH_OUT + j)) * LANES + lane_] = 1.0 if int(rf[(rf__o + (_records.RF_MODE + j)) * LANES + lane_]) != _actuators.ROTOR_OK and t >= rf[(rf__o + (_records.RF_ONSET + j)) * LANES + lane_] else 0.0
 
 
 @leaf
-def ln_allocate_wrench(thrust, tau, veh, t, rf, held, f_act, f, unallocated, work, lane_):
+def ln_allocate_wrench(thrust, tau, tau__o, veh, veh__o, t, rf, rf__o, held, held__o, f_act, f_act__o, f, f__o, unallocated, unallocated__o, work, work__o, lane_):
     """vtolftc.model.actuators.allocate_wrench, lane lane_."""
-    if veh[_records.VEH_LAYOUT, lane_] != _actuators.LAYOUT_MATRIX and (veh[_records.VEH_ISOLATE, lane_] == 0.0 or not ln_any_isolated(t, rf, int(veh[_records.VEH_N_ROTORS, lane_]), lane_)):
-        return ln_allocate(thrust, tau, veh[_records.VEH_ARM, lane_], veh[_records.VEH_ANTI_TORQUE, lane_], veh[_records.VEH_F_MIN, lane_], veh[_records.VEH_F_MAX, lane_], f, unallocated, work, veh[_records.VEH_LAYOUT, lane_] != _actuators.LAYOUT_PLUS, lane_)
-    return ln_allocate_any(thrust, tau, veh, t, rf, held, f_act, f, unallocated, work, lane_)
+    if veh[(veh__o + _records.VEH_LAYOUT) * LANES + lane_] != _actuators.LAYOUT_MATRIX and (veh[(veh__o + _records.VEH_ISOLATE) * LANES + lane_] == 0.0 or not ln_any_isolated(t, rf, rf__o, int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_]), lane_)):
+        return ln_allocate(thrust, tau, tau__o, veh[(veh__o + _records.VEH_ARM) * LANES + lane_], veh[(veh__o + _records.VEH_ANTI_TORQUE) * LANES + lane_], veh[(veh__o + _records.VEH_F_MIN) * LANES + lane_], veh[(veh__o + _records.VEH_F_MAX) * LANES + lane_], f, f__o, unallocated, unallocated__o, work, work__o, veh[(veh__o + _records.VEH_LAYOUT) * LANES + lane_] != _actuators.LAYOUT_PLUS, lane_)
+    return ln_allocate_any(thrust, tau, tau__o, veh, veh__o, t, rf, rf__o, held, held__o, f_act, f_act__o, f, f__o, unallocated, unallocated__o, work, work__o, lane_)
 
 
 @leaf
-def ln_l1_allocated(cs, veh, h, unallocated, lane_):
+def ln_l1_allocated(cs, cs__o, veh, veh__o, h, unallocated, unallocated__o, lane_):
     """vtolftc.control.l1.l1_allocated, lane lane_."""
-    m = veh[_records.VEH_MASS, lane_]
-    jinv = veh[_records.VEH_JINV:_records.VEH_JINV + 9]
-    for i in range(3):
-        cs[_l1.CS_L1_ZHAT + i, lane_] -= h * cs[_l1.CS_L1_B3 + i, lane_] * unallocated[0, lane_] / m
-        cs[_l1.CS_L1_ZHAT + 3 + i, lane_] -= h * (jinv[3 * i, lane_] * unallocated[1, lane_] + jinv[3 * i + 1, lane_] * unallocated[2, lane_] + jinv[3 * i + 2, lane_] * unallocated[3, lane_])
+    m = veh[(veh__o + _records.VEH_MASS) * LANES + lane_]
+    jinv = veh
+    jinv__o = veh__o + _records.VEH_JINV
+    i = 0
+    cs[(cs__o + (_l1.CS_L1_ZHAT + i)) * LANES + lane_] -= h * cs[(cs__o + (_l1.CS_L1_B3 + i)) * LANES + lane_] * unallocated[unallocated__o * LANES + lane_] / m
+    cs[(cs__o + (_l1.CS_L1_ZHAT + 3 + i)) * LANES + lane_] -= h * (jinv[(jinv__o + 3 * i) * LANES + lane_] * unallocated[(unallocated__o + 1) * LANES + lane_] + jinv[(jinv__o + (3 * i + 1)) * LANES + lane_] * unallocated[(unallocated__o + 2) * LANES + lane_] + jinv[(jinv__o + (3 * i + 2)) * LANES + lane_] * unallocated[(unallocated__o + 3) * LANES + lane_])
+    i = 1
+    cs[(cs__o + (_l1.CS_L1_ZHAT + i)) * LANES + lane_] -= h * cs[(cs__o + (_l1.CS_L1_B3 + i)) * LANES + lane_] * unallocated[unallocated__o * LANES + lane_] / m
+    cs[(cs__o + (_l1.CS_L1_ZHAT + 3 + i)) * LANES + lane_] -= h * (jinv[(jinv__o + 3 * i) * LANES + lane_] * unallocated[(unallocated__o + 1) * LANES + lane_] + jinv[(jinv__o + (3 * i + 1)) * LANES + lane_] * unallocated[(unallocated__o + 2) * LANES + lane_] + jinv[(jinv__o + (3 * i + 2)) * LANES + lane_] * unallocated[(unallocated__o + 3) * LANES + lane_])
+    i = 2
+    cs[(cs__o + (_l1.CS_L1_ZHAT + i)) * LANES + lane_] -= h * cs[(cs__o + (_l1.CS_L1_B3 + i)) * LANES + lane_] * unallocated[unallocated__o * LANES + lane_] / m
+    cs[(cs__o + (_l1.CS_L1_ZHAT + 3 + i)) * LANES + lane_] -= h * (jinv[(jinv__o + 3 * i) * LANES + lane_] * unallocated[(unallocated__o + 1) * LANES + lane_] + jinv[(jinv__o + (3 * i + 1)) * LANES + lane_] * unallocated[(unallocated__o + 2) * LANES + lane_] + jinv[(jinv__o + (3 * i + 2)) * LANES + lane_] * unallocated[(unallocated__o + 3) * LANES + lane_])
 
 
 @leaf
-def ln_ftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out, lane_):
+def ln_ftc_step(x, x__o, t, ref, ref__o, veh, veh__o, cp, cp__o, cs, cs__o, h, wk, wk__o, vw, vw__o, out, out__o, lane_):
     """vtolftc.control.ftc.ftc_step, lane lane_."""
-    mode = int(cs[_ftc.CS_FTC_MODE, lane_])
-    n_rot = int(veh[_records.VEH_N_ROTORS, lane_])
+    mode = int(cs[(cs__o + _ftc.CS_FTC_MODE) * LANES + lane_])
+    n_rot = int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_])
     if mode == 0:
         n_out = 0
         lost = -1
-        for j in range(n_rot):
-            if veh[_records.VEH_OUT + j, lane_] != 0.0:
+        j = 0
+        if j < n_rot:
+            if veh[(veh__o + (_records.VEH_OUT + j)) * LANES + lane_] != 0.0:
+                n_out += 1
+                lost = j
+        j = 1
+        if j < n_rot:
+            if veh[(veh__o + (_records.VEH_OUT + j)) * LANES + lane_] != 0.0:
+                n_out += 1
+                lost = j
+        j = 2
+        if j < n_rot:
+            if veh[(veh__o + (_records.VEH_OUT + j)) * LANES + lane_] != 0.0:
+                n_out += 1
+                lost = j
+        j = 3
+        if j < n_rot:
+            if veh[(veh__o + (_records.VEH_OUT + j)) * LANES + lane_] != 0.0:
+                n_out += 1
+                lost = j
+        j = 4
+        if j < n_rot:
+            if veh[(veh__o + (_records.VEH_OUT + j)) * LANES + lane_] != 0.0:
+                n_out += 1
+                lost = j
+        j = 5
+        if j < n_rot:
+            if veh[(veh__o + (_records.VEH_OUT + j)) * LANES + lane_] != 0.0:
+                n_out += 1
+                lost = j
+        j = 6
+        if j < n_rot:
+            if veh[(veh__o + (_records.VEH_OUT + j)) * LANES + lane_] != 0.0:
+                n_out += 1
+                lost = j
+        j = 7
+        if j < n_rot:
+            if veh[(veh__o + (_records.VEH_OUT + j)) * LANES + lane_] != 0.0:
                 n_out += 1
                 lost = j
         if n_rot > 4:
-            if n_out == 1 and cp[_ftc.C_FTC_YAW_FREE + lost, lane_] != 0.0:
+            if n_out == 1 and cp[(cp__o + (_ftc.C_FTC_YAW_FREE + lost)) * LANES + lane_] != 0.0:
                 mode = _ftc.MODE_YAW_FREE
-                cs[_ftc.CS_FTC_MODE, lane_] = mode
+                cs[(cs__o + _ftc.CS_FTC_MODE) * LANES + lane_] = mode
         elif n_rot == 4:
-            if n_out == 1 and cp[_ftc.C_FTC_RH + lost * _ftc.RH_SIZE + _ftc.RH_VALID, lane_] != 0.0:
+            if n_out == 1 and cp[(cp__o + (_ftc.C_FTC_RH + lost * _ftc.RH_SIZE + _ftc.RH_VALID)) * LANES + lane_] != 0.0:
                 mode = 1 + lost
             elif n_out == 2:
-                for p in range(_ftc.MAX_PAIRS):
-                    blk = _ftc.C_FTC_PAIR + p * _ftc.RP_SIZE
-                    if cp[blk + _ftc.RP_VALID, lane_] != 0.0 and veh[_records.VEH_OUT + int(cp[blk + _ftc.RP_LOST, lane_]), lane_] != 0.0 and (veh[_records.VEH_OUT + int(cp[blk + _ftc.RP_LOST + 1, lane_]), lane_] != 0.0):
-                        mode = _ftc.MODE_PAIR + p
+                p = 0
+                blk = _ftc.C_FTC_PAIR + p * _ftc.RP_SIZE
+                if cp[(cp__o + (blk + _ftc.RP_VALID)) * LANES + lane_] != 0.0 and veh[(veh__o + (_records.VEH_OUT + int(cp[(cp__o + (blk + _ftc.RP_LOST)) * LANES + lane_]))) * LANES + lane_] != 0.0 and (veh[(veh__o + (_records.VEH_OUT + int(cp[(cp__o + (blk + _ftc.RP_LOST + 1)) * LANES + lane_]))) * LANES + lane_] != 0.0):
+                    mode = _ftc.MODE_PAIR + p
+                p = 1
+                blk = _ftc.C_FTC_PAIR + p * _ftc.RP_SIZE
+                if cp[(cp__o + (blk + _ftc.RP_VALID)) * LANES + lane_] != 0.0 and veh[(veh__o + (_records.VEH_OUT + int(cp[(cp__o + (blk + _ftc.RP_LOST)) * LANES + lane_]))) * LANES + lane_] != 0.0 and (veh[(veh__o + (_records.VEH_OUT + int(cp[(cp__o + (blk + _ftc.RP_LOST + 1)) * LANES + lane_]))) * LANES + lane_] != 0.0):
+                    mode = _ftc.MODE_PAIR + p
             if mode != 0:
-                cs[_ftc.CS_FTC_MODE, lane_] = mode
-                cs[_ftc.CS_FTC_SEED, lane_] = 1.0
+                cs[(cs__o + _ftc.CS_FTC_MODE) * LANES + lane_] = mode
+                cs[(cs__o + _ftc.CS_FTC_SEED) * LANES + lane_] = 1.0
     if mode == 0:
-        ln_l1_step(x, t, ref, veh, cp, cs, h, wk, vw, out, lane_)
-        cs[_ftc.CS_FTC_T, lane_] = out[_records.CO_T, lane_]
-        cs[_ftc.CS_FTC_TAU_PREV, lane_] = out[_records.CO_TAU, lane_]
-        cs[_ftc.CS_FTC_TAU_PREV + 1, lane_] = out[_records.CO_TAU + 1, lane_]
+        ln_l1_step(x, x__o, t, ref, ref__o, veh, veh__o, cp, cp__o, cs, cs__o, h, wk, wk__o, vw, vw__o, out, out__o, lane_)
+        cs[(cs__o + _ftc.CS_FTC_T) * LANES + lane_] = out[(out__o + _records.CO_T) * LANES + lane_]
+        cs[(cs__o + _ftc.CS_FTC_TAU_PREV) * LANES + lane_] = out[(out__o + _records.CO_TAU) * LANES + lane_]
+        cs[(cs__o + (_ftc.CS_FTC_TAU_PREV + 1)) * LANES + lane_] = out[(out__o + (_records.CO_TAU + 1)) * LANES + lane_]
     elif mode < _ftc.MODE_PAIR:
-        ln_relaxed_hover(x, ref, veh, cp, cs, h, wk, vw, out, mode - 1, lane_)
+        ln_relaxed_hover(x, x__o, ref, ref__o, veh, veh__o, cp, cp__o, cs, cs__o, h, wk, wk__o, vw, vw__o, out, out__o, mode - 1, lane_)
     elif mode < _ftc.MODE_YAW_FREE:
-        ln_pair_hover(x, ref, veh, cp, cs, h, wk, vw, out, mode - _ftc.MODE_PAIR, lane_)
+        ln_pair_hover(x, x__o, ref, ref__o, veh, veh__o, cp, cp__o, cs, cs__o, h, wk, wk__o, vw, vw__o, out, out__o, mode - _ftc.MODE_PAIR, lane_)
     else:
-        ln_yaw_free(x, t, ref, veh, cp, cs, h, wk, vw, out, lane_)
+        ln_yaw_free(x, x__o, t, ref, ref__o, veh, veh__o, cp, cp__o, cs, cs__o, h, wk, wk__o, vw, vw__o, out, out__o, lane_)
 
 
 @leaf
-def ln_l1_allocated(cs, veh, h, unallocated, lane_):
+def ln_l1_allocated(cs, cs__o, veh, veh__o, h, unallocated, unallocated__o, lane_):
     """vtolftc.control.l1.l1_allocated, lane lane_."""
-    m = veh[_records.VEH_MASS, lane_]
-    jinv = veh[_records.VEH_JINV:_records.VEH_JINV + 9]
-    for i in range(3):
-        cs[_l1.CS_L1_ZHAT + i, lane_] -= h * cs[_l1.CS_L1_B3 + i, lane_] * unallocated[0, lane_] / m
-        cs[_l1.CS_L1_ZHAT + 3 + i, lane_] -= h * (jinv[3 * i, lane_] * unallocated[1, lane_] + jinv[3 * i + 1, lane_] * unallocated[2, lane_] + jinv[3 * i + 2, lane_] * unallocated[3, lane_])
+    m = veh[(veh__o + _records.VEH_MASS) * LANES + lane_]
+    jinv = veh
+    jinv__o = veh__o + _records.VEH_JINV
+    i = 0
+    cs[(cs__o + (_l1.CS_L1_ZHAT + i)) * LANES + lane_] -= h * cs[(cs__o + (_l1.CS_L1_B3 + i)) * LANES + lane_] * unallocated[unallocated__o * LANES + lane_] / m
+    cs[(cs__o + (_l1.CS_L1_ZHAT + 3 + i)) * LANES + lane_] -= h * (jinv[(jinv__o + 3 * i) * LANES + lane_] * unallocated[(unallocated__o + 1) * LANES + lane_] + jinv[(jinv__o + (3 * i + 1)) * LANES + lane_] * unallocated[(unallocated__o + 2) * LANES + lane_] + jinv[(jinv__o + (3 * i + 2)) * LANES + lane_] * unallocated[(unallocated__o + 3) * LANES + lane_])
+    i = 1
+    cs[(cs__o + (_l1.CS_L1_ZHAT + i)) * LANES + lane_] -= h * cs[(cs__o + (_l1.CS_L1_B3 + i)) * LANES + lane_] * unallocated[unallocated__o * LANES + lane_] / m
+    cs[(cs__o + (_l1.CS_L1_ZHAT + 3 + i)) * LANES + lane_] -= h * (jinv[(jinv__o + 3 * i) * LANES + lane_] * unallocated[(unallocated__o + 1) * LANES + lane_] + jinv[(jinv__o + (3 * i + 1)) * LANES + lane_] * unallocated[(unallocated__o + 2) * LANES + lane_] + jinv[(jinv__o + (3 * i + 2)) * LANES + lane_] * unallocated[(unallocated__o + 3) * LANES + lane_])
+    i = 2
+    cs[(cs__o + (_l1.CS_L1_ZHAT + i)) * LANES + lane_] -= h * cs[(cs__o + (_l1.CS_L1_B3 + i)) * LANES + lane_] * unallocated[unallocated__o * LANES + lane_] / m
+    cs[(cs__o + (_l1.CS_L1_ZHAT + 3 + i)) * LANES + lane_] -= h * (jinv[(jinv__o + 3 * i) * LANES + lane_] * unallocated[(unallocated__o + 1) * LANES + lane_] + jinv[(jinv__o + (3 * i + 1)) * LANES + lane_] * unallocated[(unallocated__o + 2) * LANES + lane_] + jinv[(jinv__o + (3 * i + 2)) * LANES + lane_] * unallocated[(unallocated__o + 3) * LANES + lane_])
 
 
 @leaf
-def ln_l1_step(x, t, ref, veh, cp, cs, h, wk, vw, out, lane_):
+def ln_l1_step(x, x__o, t, ref, ref__o, veh, veh__o, cp, cp__o, cs, cs__o, h, wk, wk__o, vw, vw__o, out, out__o, lane_):
     """vtolftc.control.l1.l1_step, lane lane_."""
-    ln_geometric_outer_loop(x, ref, veh, cp, wk, vw, out, lane_)
-    j = veh[_records.VEH_J:_records.VEH_J + 9]
-    jinv = veh[_records.VEH_JINV:_records.VEH_JINV + 9]
-    w0, w1, w2 = (x[_records.X_W, lane_], x[_records.X_W + 1, lane_], x[_records.X_W + 2, lane_])
-    ln_body_torque(j, vw[1], w0, w1, w2, out, _records.CO_TAU, lane_)
-    m = veh[_records.VEH_MASS, lane_]
-    g = veh[_records.VEH_G, lane_]
-    r = wk[0]
-    zh = cs[_l1.CS_L1_ZHAT:_l1.CS_L1_ZHAT + 6]
-    uad = cs[_l1.CS_L1_UAD:_l1.CS_L1_UAD + 4]
-    if cs[_l1.CS_L1_INIT, lane_] == 0.0:
-        for i in range(3):
-            zh[i, lane_] = x[_records.X_V + i, lane_]
-            zh[3 + i, lane_] = x[_records.X_W + i, lane_]
-        for i in range(4):
-            uad[i, lane_] = 0.0
-        cs[_l1.CS_L1_INIT, lane_] = 1.0
-    kv = cp[_l1.C_L1_K_V, lane_]
-    kw = cp[_l1.C_L1_K_W, lane_]
-    zt = vw[2]
-    ztw = vw[3]
-    for i in range(3):
-        zt[i, lane_] = zh[i, lane_] - x[_records.X_V + i, lane_]
-        ztw[i, lane_] = zh[3 + i, lane_] - x[_records.X_W + i, lane_]
-    sig_f = -m * kv * (r[0, 2, lane_] * zt[0, lane_] + r[1, 2, lane_] * zt[1, lane_] + r[2, 2, lane_] * zt[2, lane_])
-    df = cp[_l1.C_L1_DECAY_F, lane_]
-    dm = cp[_l1.C_L1_DECAY_M, lane_]
-    uad[0, lane_] = df * uad[0, lane_] + (1.0 - df) * -sig_f
-    for i in range(3):
-        sig_m = -kw * (j[3 * i, lane_] * ztw[0, lane_] + j[3 * i + 1, lane_] * ztw[1, lane_] + j[3 * i + 2, lane_] * ztw[2, lane_])
-        uad[1 + i, lane_] = dm * uad[1 + i, lane_] + (1.0 - dm) * -sig_m
-    out[_records.CO_T, lane_] += uad[0, lane_]
-    for i in range(3):
-        out[_records.CO_TAU + i, lane_] += uad[1 + i, lane_]
-    f = out[_records.CO_T, lane_]
-    lv = cp[_l1.C_L1_LAM_V, lane_]
-    lw = cp[_l1.C_L1_LAM_W, lane_]
-    for i in range(3):
-        acc = r[i, 2, lane_] * f / m - (g if i == 2 else 0.0)
-        zh[i, lane_] += h * (acc - kv * zt[i, lane_] - lv * zt[i, lane_])
-        cs[_l1.CS_L1_B3 + i, lane_] = r[i, 2, lane_]
-    wxjw = ln_gyroscopic(j, w0, w1, w2, lane_)
-    for i in range(3):
-        net = jinv[3 * i, lane_] * (out[_records.CO_TAU, lane_] - wxjw[0]) + jinv[3 * i + 1, lane_] * (out[_records.CO_TAU + 1, lane_] - wxjw[1]) + jinv[3 * i + 2, lane_] * (out[_records.CO_TAU + 2, lane_] - wxjw[2])
-        zh[3 + i, lane_] += h * (net - kw * ztw[i, lane_] - lw * ztw[i, lane_])
+    ln_geometric_outer_loop(x, x__o, ref, ref__o, veh, veh__o, cp, cp__o, wk, wk__o, vw, vw__o, out, out__o, lane_)
+    j = veh
+    j__o = veh__o + _records.VEH_J
+    jinv = veh
+    jinv__o = veh__o + _records.VEH_JINV
+    w0, w1, w2 = (x[(x__o + _records.X_W) * LANES + lane_], x[(x__o + (_records.X_W + 1)) * LANES + lane_], x[(x__o + (_records.X_W + 2)) * LANES + lane_])
+    ln_body_torque(j, j__o, vw, vw__o + 3, w0, w1, w2, out, out__o, _records.CO_TAU, lane_)
+    m = veh[(veh__o + _records.VEH_MASS) * LANES + lane_]
+    g = veh[(veh__o + _records.VEH_G) * LANES + lane_]
+    r = wk
+    r__o = wk__o
+    zh = cs
+    zh__o = cs__o + _l1.CS_L1_ZHAT
+    uad = cs
+    uad__o = cs__o + _l1.CS_L1_UAD
+    if cs[(cs__o + _l1.CS_L1_INIT) * LANES + lane_] == 0.0:
+        i = 0
+        zh[(zh__o + i) * LANES + lane_] = x[(x__o + (_records.X_V + i)) * LANES + lane_]
+        zh[(zh__o + (3 + i)) * LANES + lane_] = x[(x__o + (_records.X_W + i)) * LANES + lane_]
+        i = 1
+        zh[(zh__o + i) * LANES + lane_] = x[(x__o + (_records.X_V + i)) * LANES + lane_]
+        zh[(zh__o + (3 + i)) * LANES + lane_] = x[(x__o + (_records.X_W + i)) * LANES + lane_]
+        i = 2
+        zh[(zh__o + i) * LANES + lane_] = x[(x__o + (_records.X_V + i)) * LANES + lane_]
+        zh[(zh__o + (3 + i)) * LANES + lane_] = x[(x__o + (_records.X_W + i)) * LANES + lane_]
+        i = 0
+        uad[(uad__o + i) * LANES + lane_] = 0.0
+        i = 1
+        uad[(uad__o + i) * LANES + lane_] = 0.0
+        i = 2
+        uad[(uad__o + i) * LANES + lane_] = 0.0
+        i = 3
+        uad[(uad__o + i) * LANES + lane_] = 0.0
+        cs[(cs__o + _l1.CS_L1_INIT) * LANES + lane_] = 1.0
+    kv = cp[(cp__o + _l1.C_L1_K_V) * LANES + lane_]
+    kw = cp[(cp__o + _l1.C_L1_K_W) * LANES + lane_]
+    zt = vw
+    zt__o = vw__o + 6
+    ztw = vw
+    ztw__o = vw__o + 9
+    i = 0
+    zt[(zt__o + i) * LANES + lane_] = zh[(zh__o + i) * LANES + lane_] - x[(x__o + (_records.X_V + i)) * LANES + lane_]
+    ztw[(ztw__o + i) * LANES + lane_] = zh[(zh__o + (3 + i)) * LANES + lane_] - x[(x__o + (_records.X_W + i)) * LANES + lane_]
+    i = 1
+    zt[(zt__o + i) * LANES + lane_] = zh[(zh__o + i) * LANES + lane_] - x[(x__o + (_records.X_V + i)) * LANES + lane_]
+    ztw[(ztw__o + i) * LANES + lane_] = zh[(zh__o + (3 + i)) * LANES + lane_] - x[(x__o + (_records.X_W + i)) * LANES + lane_]
+    i = 2
+    zt[(zt__o + i) * LANES + lane_] = zh[(zh__o + i) * LANES + lane_] - x[(x__o + (_records.X_V + i)) * LANES + lane_]
+    ztw[(ztw__o + i) * LANES + lane_] = zh[(zh__o + (3 + i)) * LANES + lane_] - x[(x__o + (_records.X_W + i)) * LANES + lane_]
+    sig_f = -m * kv * (r[(r__o + 2) * LANES + lane_] * zt[zt__o * LANES + lane_] + r[(r__o + 5) * LANES + lane_] * zt[(zt__o + 1) * LANES + lane_] + r[(r__o + 8) * LANES + lane_] * zt[(zt__o + 2) * LANES + lane_])
+    df = cp[(cp__o + _l1.C_L1_DECAY_F) * LANES + lane_]
+    dm = cp[(cp__o + _l1.C_L1_DECAY_M) * LANES + lane_]
+    uad[uad__o * LANES + lane_] = df * uad[uad__o * LANES + lane_] + (1.0 - df) * -sig_f
+    i = 0
+    sig_m = -kw * (j[(j__o + 3 * i) * LANES + lane_] * ztw[ztw__o * LANES + lane_] + j[(j__o + (3 * i + 1)) * LANES + lane_] * ztw[(ztw__o + 1) * LANES + lane_] + j[(j__o + (3 * i + 2)) * LANES + lane_] * ztw[(ztw__o + 2) * LANES + lane_])
+    uad[(uad__o + (1 + i)) * LANES + lane_] = dm * uad[(uad__o + (1 + i)) * LANES + lane_] + (1.0 - dm) * -sig_m
+    i = 1
+    sig_m = -kw * (j[(j__o + 3 * i) * LANES + lane_] * ztw[ztw__o * LANES + lane_] + j[(j__o + (3 * i + 1)) * LANES + lane_] * ztw[(ztw__o + 1) * LANES + lane_] + j[(j__o + (3 * i + 2)) * LANES + lane_] * ztw[(ztw__o + 2) * LANES + lane_])
+    uad[(uad__o + (1 + i)) * LANES + lane_] = dm * uad[(uad__o + (1 + i)) * LANES + lane_] + (1.0 - dm) * -sig_m
+    i = 2
+    sig_m = -kw * (j[(j__o + 3 * i) * LANES + lane_] * ztw[ztw__o * LANES + lane_] + j[(j__o + (3 * i + 1)) * LANES + lane_] * ztw[(ztw__o + 1) * LANES + lane_] + j[(j__o + (3 * i + 2)) * LANES + lane_] * ztw[(ztw__o + 2) * LANES + lane_])
+    uad[(uad__o + (1 + i)) * LANES + lane_] = dm * uad[(uad__o + (1 + i)) * LANES + lane_] + (1.0 - dm) * -sig_m
+    out[(out__o + _records.CO_T) * LANES + lane_] += uad[uad__o * LANES + lane_]
+    i = 0
+    out[(out__o + (_records.CO_TAU + i)) * LANES + lane_] += uad[(uad__o + (1 + i)) * LANES + lane_]
+    i = 1
+    out[(out__o + (_records.CO_TAU + i)) * LANES + lane_] += uad[(uad__o + (1 + i)) * LANES + lane_]
+    i = 2
+    out[(out__o + (_records.CO_TAU + i)) * LANES + lane_] += uad[(uad__o + (1 + i)) * LANES + lane_]
+    f = out[(out__o + _records.CO_T) * LANES + lane_]
+    lv = cp[(cp__o + _l1.C_L1_LAM_V) * LANES + lane_]
+    lw = cp[(cp__o + _l1.C_L1_LAM_W) * LANES + lane_]
+    i = 0
+    acc = r[(r__o + (i * 3 + 2)) * LANES + lane_] * f / m - (g if i == 2 else 0.0)
+    zh[(zh__o + i) * LANES + lane_] += h * (acc - kv * zt[(zt__o + i) * LANES + lane_] - lv * zt[(zt__o + i) * LANES + lane_])
+    cs[(cs__o + (_l1.CS_L1_B3 + i)) * LANES + lane_] = r[(r__o + (i * 3 + 2)) * LANES + lane_]
+    i = 1
+    acc = r[(r__o + (i * 3 + 2)) * LANES + lane_] * f / m - (g if i == 2 else 0.0)
+    zh[(zh__o + i) * LANES + lane_] += h * (acc - kv * zt[(zt__o + i) * LANES + lane_] - lv * zt[(zt__o + i) * LANES + lane_])
+    cs[(cs__o + (_l1.CS_L1_B3 + i)) * LANES + lane_] = r[(r__o + (i * 3 + 2)) * LANES + lane_]
+    i = 2
+    acc = r[(r__o + (i * 3 + 2)) * LANES + lane_] * f / m - (g if i == 2 else 0.0)
+    zh[(zh__o + i) * LANES + lane_] += h * (acc - kv * zt[(zt__o + i) * LANES + lane_] - lv * zt[(zt__o + i) * LANES + lane_])
+    cs[(cs__o + (_l1.CS_L1_B3 + i)) * LANES + lane_] = r[(r__o + (i * 3 + 2)) * LANES + lane_]
+    wxjw = ln_gyroscopic(j, j__o, w0, w1, w2, lane_)
+    i = 0
+    net = jinv[(jinv__o + 3 * i) * LANES + lane_] * (out[(out__o + _records.CO_TAU) * LANES + lane_] - wxjw[0]) + jinv[(jinv__o + (3 * i + 1)) * LANES + lane_] * (out[(out__o + (_records.CO_TAU + 1)) * LANES + lane_] - wxjw[1]) + jinv[(jinv__o + (3 * i + 2)) * LANES + lane_] * (out[(out__o + (_records.CO_TAU + 2)) * LANES + lane_] - wxjw[2])
+    zh[(zh__o + (3 + i)) * LANES + lane_] += h * (net - kw * ztw[(ztw__o + i) * LANES + lane_] - lw * ztw[(ztw__o + i) * LANES + lane_])
+    i = 1
+    net = jinv[(jinv__o + 3 * i) * LANES + lane_] * (out[(out__o + _records.CO_TAU) * LANES + lane_] - wxjw[0]) + jinv[(jinv__o + (3 * i + 1)) * LANES + lane_] * (out[(out__o + (_records.CO_TAU + 1)) * LANES + lane_] - wxjw[1]) + jinv[(jinv__o + (3 * i + 2)) * LANES + lane_] * (out[(out__o + (_records.CO_TAU + 2)) * LANES + lane_] - wxjw[2])
+    zh[(zh__o + (3 + i)) * LANES + lane_] += h * (net - kw * ztw[(ztw__o + i) * LANES + lane_] - lw * ztw[(ztw__o + i) * LANES + lane_])
+    i = 2
+    net = jinv[(jinv__o + 3 * i) * LANES + lane_] * (out[(out__o + _records.CO_TAU) * LANES + lane_] - wxjw[0]) + jinv[(jinv__o + (3 * i + 1)) * LANES + lane_] * (out[(out__o + (_records.CO_TAU + 1)) * LANES + lane_] - wxjw[1]) + jinv[(jinv__o + (3 * i + 2)) * LANES + lane_] * (out[(out__o + (_records.CO_TAU + 2)) * LANES + lane_] - wxjw[2])
+    zh[(zh__o + (3 + i)) * LANES + lane_] += h * (net - kw * ztw[(ztw__o + i) * LANES + lane_] - lw * ztw[(ztw__o + i) * LANES + lane_])
 
 
 @leaf
-def ln_pid_step(x, t, ref, veh, cp, cs, h, wk, vw, out, lane_):
+def ln_pid_step(x, x__o, t, ref, ref__o, veh, veh__o, cp, cp__o, cs, cs__o, h, wk, wk__o, vw, vw__o, out, out__o, lane_):
     """vtolftc.control.pid.pid_step, lane lane_."""
-    m = veh[_records.VEH_MASS, lane_]
-    g = veh[_records.VEH_G, lane_]
-    first = cs[_pid.CS_PID_INIT, lane_] == 0.0
+    m = veh[(veh__o + _records.VEH_MASS) * LANES + lane_]
+    g = veh[(veh__o + _records.VEH_G) * LANES + lane_]
+    first = cs[(cs__o + _pid.CS_PID_INIT) * LANES + lane_] == 0.0
     if first:
-        for i in range(6):
-            cs[_pid.CS_PID_VI + i, lane_] = 0.0
-    a = vw[0]
-    for i in range(3):
-        v_sp = ref[_records.RO_V + i, lane_] + cp[_pid.C_PID_KP_POS + i, lane_] * (ref[_records.RO_P + i, lane_] - x[_records.X_P + i, lane_])
-        e_v = v_sp - x[_records.X_V + i, lane_]
-        a[i, lane_] = ref[_records.RO_A + i, lane_] + cp[_pid.C_PID_KP_VEL + i, lane_] * e_v + cp[_pid.C_PID_KI_VEL + i, lane_] * cs[_pid.CS_PID_VI + i, lane_]
-        vw[1, i, lane_] = e_v
-    fz = m * (a[2, lane_] + g)
-    fx = m * a[0, lane_]
-    fy = m * a[1, lane_]
+        i = 0
+        cs[(cs__o + (_pid.CS_PID_VI + i)) * LANES + lane_] = 0.0
+        i = 1
+        cs[(cs__o + (_pid.CS_PID_VI + i)) * LANES + lane_] = 0.0
+        i = 2
+        cs[(cs__o + (_pid.CS_PID_VI + i)) * LANES + lane_] = 0.0
+        i = 3
+        cs[(cs__o + (_pid.CS_PID_VI + i)) * LANES + lane_] = 0.0
+        i = 4
+        cs[(cs__o + (_pid.CS_PID_VI + i)) * LANES + lane_] = 0.0
+        i = 5
+        cs[(cs__o + (_pid.CS_PID_VI + i)) * LANES + lane_] = 0.0
+    a = vw
+    a__o = vw__o
+    i = 0
+    v_sp = ref[(ref__o + (_records.RO_V + i)) * LANES + lane_] + cp[(cp__o + (_pid.C_PID_KP_POS + i)) * LANES + lane_] * (ref[(ref__o + (_records.RO_P + i)) * LANES + lane_] - x[(x__o + (_records.X_P + i)) * LANES + lane_])
+    e_v = v_sp - x[(x__o + (_records.X_V + i)) * LANES + lane_]
+    a[(a__o + i) * LANES + lane_] = ref[(ref__o + (_records.RO_A + i)) * LANES + lane_] + cp[(cp__o + (_pid.C_PID_KP_VEL + i)) * LANES + lane_] * e_v + cp[(cp__o + (_pid.C_PID_KI_VEL + i)) * LANES + lane_] * cs[(cs__o + (_pid.CS_PID_VI + i)) * LANES + lane_]
+    vw[(vw__o + (3 + i)) * LANES + lane_] = e_v
+    i = 1
+    v_sp = ref[(ref__o + (_records.RO_V + i)) * LANES + lane_] + cp[(cp__o + (_pid.C_PID_KP_POS + i)) * LANES + lane_] * (ref[(ref__o + (_records.RO_P + i)) * LANES + lane_] - x[(x__o + (_records.X_P + i)) * LANES + lane_])
+    e_v = v_sp - x[(x__o + (_records.X_V + i)) * LANES + lane_]
+    a[(a__o + i) * LANES + lane_] = ref[(ref__o + (_records.RO_A + i)) * LANES + lane_] + cp[(cp__o + (_pid.C_PID_KP_VEL + i)) * LANES + lane_] * e_v + cp[(cp__o + (_pid.C_PID_KI_VEL + i)) * LANES + lane_] * cs[(cs__o + (_pid.CS_PID_VI + i)) * LANES + lane_]
+    vw[(vw__o + (3 + i)) * LANES + lane_] = e_v
+    i = 2
+    v_sp = ref[(ref__o + (_records.RO_V + i)) * LANES + lane_] + cp[(cp__o + (_pid.C_PID_KP_POS + i)) * LANES + lane_] * (ref[(ref__o + (_records.RO_P + i)) * LANES + lane_] - x[(x__o + (_records.X_P + i)) * LANES + lane_])
+    e_v = v_sp - x[(x__o + (_records.X_V + i)) * LANES + lane_]
+    a[(a__o + i) * LANES + lane_] = ref[(ref__o + (_records.RO_A + i)) * LANES + lane_] + cp[(cp__o + (_pid.C_PID_KP_VEL + i)) * LANES + lane_] * e_v + cp[(cp__o + (_pid.C_PID_KI_VEL + i)) * LANES + lane_] * cs[(cs__o + (_pid.CS_PID_VI + i)) * LANES + lane_]
+    vw[(vw__o + (3 + i)) * LANES + lane_] = e_v
+    fz = m * (a[(a__o + 2) * LANES + lane_] + g)
+    fx = m * a[a__o * LANES + lane_]
+    fy = m * a[(a__o + 1) * LANES + lane_]
     limited = False
     if fz < 0.1 * m * g:
         fz = 0.1 * m * g
         limited = True
     hxy = math.sqrt(fx * fx + fy * fy)
-    hmax = _elementary.tan(cp[_pid.C_PID_TILT, lane_]) * fz
+    hmax = _elementary.tan(cp[(cp__o + _pid.C_PID_TILT) * LANES + lane_]) * fz
     if hxy > hmax:
         fx *= hmax / hxy
         fy *= hmax / hxy
         limited = True
     if not limited:
-        for i in range(3):
-            cs[_pid.CS_PID_VI + i, lane_] += vw[1, i, lane_] * h
-    r = wk[0]
-    ln_quat_to_rotation(x[_records.X_Q:_records.X_Q + 4], r, lane_)
-    u1 = fx * r[0, 2, lane_] + fy * r[1, 2, lane_] + fz * r[2, 2, lane_]
-    rd = wk[1]
-    b3 = ln_desired_rotation(fx, fy, fz, ref[_records.RO_PSI, lane_], rd, lane_)
-    gd = out[_records.CO_GC:_records.CO_GC + 3]
-    ln_rotation_to_euler(rd, gd, lane_)
-    d0, d1, d2, d3 = ln_euler_quat(gd[0, lane_], gd[1, lane_], gd[2, lane_])
-    q0, q1, q2, q3 = (x[_records.X_Q, lane_], x[_records.X_Q + 1, lane_], x[_records.X_Q + 2, lane_], x[_records.X_Q + 3, lane_])
-    ez = (r[0, 2, lane_], r[1, 2, lane_], r[2, 2, lane_])
+        i = 0
+        cs[(cs__o + (_pid.CS_PID_VI + i)) * LANES + lane_] += vw[(vw__o + (3 + i)) * LANES + lane_] * h
+        i = 1
+        cs[(cs__o + (_pid.CS_PID_VI + i)) * LANES + lane_] += vw[(vw__o + (3 + i)) * LANES + lane_] * h
+        i = 2
+        cs[(cs__o + (_pid.CS_PID_VI + i)) * LANES + lane_] += vw[(vw__o + (3 + i)) * LANES + lane_] * h
+    r = wk
+    r__o = wk__o
+    ln_quat_to_rotation(x, x__o + _records.X_Q, r, r__o, lane_)
+    u1 = fx * r[(r__o + 2) * LANES + lane_] + fy * r[(r__o + 5) * LANES + lane_] + fz * r[(r__o + 8) * LANES + lane_]
+    rd = wk
+    rd__o = wk__o + 9
+    b3 = ln_desired_rotation(fx, fy, fz, ref[(ref__o + _records.RO_PSI) * LANES + lane_], rd, rd__o, lane_)
+    gd = out
+    gd__o = out__o + _records.CO_GC
+    ln_rotation_to_euler(rd, rd__o, gd, gd__o, lane_)
+    d0, d1, d2, d3 = ln_euler_quat(gd[gd__o * LANES + lane_], gd[(gd__o + 1) * LANES + lane_], gd[(gd__o + 2) * LANES + lane_])
+    q0, q1, q2, q3 = (x[(x__o + _records.X_Q) * LANES + lane_], x[(x__o + (_records.X_Q + 1)) * LANES + lane_], x[(x__o + (_records.X_Q + 2)) * LANES + lane_], x[(x__o + (_records.X_Q + 3)) * LANES + lane_])
+    ez = (r[(r__o + 2) * LANES + lane_], r[(r__o + 5) * LANES + lane_], r[(r__o + 8) * LANES + lane_])
     cx = (ez[1] * b3[2] - ez[2] * b3[1], ez[2] * b3[0] - ez[0] * b3[2], ez[0] * b3[1] - ez[1] * b3[0])
     dot = ez[0] * b3[0] + ez[1] * b3[1] + ez[2] * b3[2]
     w_red = 1.0 + dot
@@ -1543,279 +3544,510 @@ def ln_pid_step(x, t, ref, veh, cp, cs, h, wk, vw, out, lane_):
         m0, m1, m2, m3 = ln_qmul(r0, -r1, -r2, -r3, d0, d1, d2, d3)
         if m0 < 0.0:
             m0, m3 = (-m0, -m3)
-        yw = cp[_pid.C_PID_YAW_W, lane_]
+        yw = cp[(cp__o + _pid.C_PID_YAW_W) * LANES + lane_]
         ang = yw * _elementary.atan2(m3, m0)
         d0, d1, d2, d3 = ln_qmul(r0, r1, r2, r3, _elementary.cos(ang), 0.0, 0.0, _elementary.sin(ang))
     e0, e1, e2, e3 = ln_qmul(q0, -q1, -q2, -q3, d0, d1, d2, d3)
     sg = 1.0 if e0 >= 0.0 else -1.0
-    w_sp = (2.0 * cp[_pid.C_PID_KP_ATT + 0, lane_] * sg * e1, 2.0 * cp[_pid.C_PID_KP_ATT + 1, lane_] * sg * e2, 2.0 * cp[_pid.C_PID_KP_ATT + 2, lane_] * sg * e3)
-    yr = ref[_records.RO_PSI_D, lane_]
-    w_sp = (w_sp[0] + r[2, 0, lane_] * yr, w_sp[1] + r[2, 1, lane_] * yr, w_sp[2] + r[2, 2, lane_] * yr)
-    w0, w1, w2 = (x[_records.X_W, lane_], x[_records.X_W + 1, lane_], x[_records.X_W + 2, lane_])
+    w_sp = (2.0 * cp[(cp__o + (_pid.C_PID_KP_ATT + 0)) * LANES + lane_] * sg * e1, 2.0 * cp[(cp__o + (_pid.C_PID_KP_ATT + 1)) * LANES + lane_] * sg * e2, 2.0 * cp[(cp__o + (_pid.C_PID_KP_ATT + 2)) * LANES + lane_] * sg * e3)
+    yr = ref[(ref__o + _records.RO_PSI_D) * LANES + lane_]
+    w_sp = (w_sp[0] + r[(r__o + 6) * LANES + lane_] * yr, w_sp[1] + r[(r__o + 7) * LANES + lane_] * yr, w_sp[2] + r[(r__o + 8) * LANES + lane_] * yr)
+    w0, w1, w2 = (x[(x__o + _records.X_W) * LANES + lane_], x[(x__o + (_records.X_W + 1)) * LANES + lane_], x[(x__o + (_records.X_W + 2)) * LANES + lane_])
     e_w = (w_sp[0] - w0, w_sp[1] - w1, w_sp[2] - w2)
-    acc = vw[1]
-    for i in range(3):
-        acc[i, lane_] = cp[_pid.C_PID_KP_RATE + i, lane_] * e_w[i] + cp[_pid.C_PID_KI_RATE + i, lane_] * cs[_pid.CS_PID_WI + i, lane_]
-        cs[_pid.CS_PID_WI + i, lane_] += e_w[i] * h
-    ln_body_torque(veh[_records.VEH_J:_records.VEH_J + 9], acc, w0, w1, w2, out, _records.CO_TAU, lane_)
-    for i in range(3):
-        out[_records.CO_SA + i, lane_] = e_w[i]
-        out[_records.CO_GCD + i, lane_] = w_sp[i]
-        out[_records.CO_GCDD + i, lane_] = 0.0
-    out[_records.CO_UC, lane_] = fx / m
-    out[_records.CO_UC + 1, lane_] = fy / m
-    out[_records.CO_UC + 2, lane_] = fz / m
-    out[_records.CO_SP, lane_] = 2.0 * sg * e1
-    out[_records.CO_SP + 1, lane_] = 2.0 * sg * e2
-    out[_records.CO_SP + 2, lane_] = 2.0 * sg * e3
-    ln_rotation_to_euler(r, out[_records.CO_GAMMA:_records.CO_GAMMA + 3], lane_)
-    out[_records.CO_T, lane_] = u1
-    out[_records.CO_ETA, lane_] = 0.0
-    out[_records.CO_KTHETA, lane_] = 0.0
-    out[_records.CO_THETA_E, lane_] = 0.0
-    out[_records.CO_FLAG, lane_] = float(_records.FLAG_FORCE_LIMIT) if limited else 0.0
-    cs[_pid.CS_PID_INIT, lane_] = 1.0
+    acc = vw
+    acc__o = vw__o + 3
+    i = 0
+    acc[(acc__o + i) * LANES + lane_] = cp[(cp__o + (_pid.C_PID_KP_RATE + i)) * LANES + lane_] * e_w[i] + cp[(cp__o + (_pid.C_PID_KI_RATE + i)) * LANES + lane_] * cs[(cs__o + (_pid.CS_PID_WI + i)) * LANES + lane_]
+    cs[(cs__o + (_pid.CS_PID_WI + i)) * LANES + lane_] += e_w[i] * h
+    i = 1
+    acc[(acc__o + i) * LANES + lane_] = cp[(cp__o + (_pid.C_PID_KP_RATE + i)) * LANES + lane_] * e_w[i] + cp[(cp__o + (_pid.C_PID_KI_RATE + i)) * LANES + lane_] * cs[(cs__o + (_pid.CS_PID_WI + i)) * LANES + lane_]
+    cs[(cs__o + (_pid.CS_PID_WI + i)) * LANES + lane_] += e_w[i] * h
+    i = 2
+    acc[(acc__o + i) * LANES + lane_] = cp[(cp__o + (_pid.C_PID_KP_RATE + i)) * LANES + lane_] * e_w[i] + cp[(cp__o + (_pid.C_PID_KI_RATE + i)) * LANES + lane_] * cs[(cs__o + (_pid.CS_PID_WI + i)) * LANES + lane_]
+    cs[(cs__o + (_pid.CS_PID_WI + i)) * LANES + lane_] += e_w[i] * h
+    ln_body_torque(veh, veh__o + _records.VEH_J, acc, acc__o, w0, w1, w2, out, out__o, _records.CO_TAU, lane_)
+    i = 0
+    out[(out__o + (_records.CO_SA + i)) * LANES + lane_] = e_w[i]
+    out[(out__o + (_records.CO_GCD + i)) * LANES + lane_] = w_sp[i]
+    out[(out__o + (_records.CO_GCDD + i)) * LANES + lane_] = 0.0
+    i = 1
+    out[(out__o + (_records.CO_SA + i)) * LANES + lane_] = e_w[i]
+    out[(out__o + (_records.CO_GCD + i)) * LANES + lane_] = w_sp[i]
+    out[(out__o + (_records.CO_GCDD + i)) * LANES + lane_] = 0.0
+    i = 2
+    out[(out__o + (_records.CO_SA + i)) * LANES + lane_] = e_w[i]
+    out[(out__o + (_records.CO_GCD + i)) * LANES + lane_] = w_sp[i]
+    out[(out__o + (_records.CO_GCDD + i)) * LANES + lane_] = 0.0
+    out[(out__o + _records.CO_UC) * LANES + lane_] = fx / m
+    out[(out__o + (_records.CO_UC + 1)) * LANES + lane_] = fy / m
+    out[(out__o + (_records.CO_UC + 2)) * LANES + lane_] = fz / m
+    out[(out__o + _records.CO_SP) * LANES + lane_] = 2.0 * sg * e1
+    out[(out__o + (_records.CO_SP + 1)) * LANES + lane_] = 2.0 * sg * e2
+    out[(out__o + (_records.CO_SP + 2)) * LANES + lane_] = 2.0 * sg * e3
+    ln_rotation_to_euler(r, r__o, out, out__o + _records.CO_GAMMA, lane_)
+    out[(out__o + _records.CO_T) * LANES + lane_] = u1
+    out[(out__o + _records.CO_ETA) * LANES + lane_] = 0.0
+    out[(out__o + _records.CO_KTHETA) * LANES + lane_] = 0.0
+    out[(out__o + _records.CO_THETA_E) * LANES + lane_] = 0.0
+    out[(out__o + _records.CO_FLAG) * LANES + lane_] = float(_records.FLAG_FORCE_LIMIT) if limited else 0.0
+    cs[(cs__o + _pid.CS_PID_INIT) * LANES + lane_] = 1.0
 
 
 @leaf
-def ln_indi_allocated(cs, veh, h, unallocated, lane_):
+def ln_indi_allocated(cs, cs__o, veh, veh__o, h, unallocated, unallocated__o, lane_):
     """vtolftc.control.indi.indi_allocated, lane lane_."""
-    tc = veh[_records.VEH_ROTOR_TAU, lane_]
+    tc = veh[(veh__o + _records.VEH_ROTOR_TAU) * LANES + lane_]
     gain = 1.0 - (_elementary.exp(-h / tc) if tc > 0.0 else 0.0)
-    for i in range(3):
-        cs[_indi.CS_INDI_ACT + i, lane_] -= gain * unallocated[1 + i, lane_]
+    i = 0
+    cs[(cs__o + (_indi.CS_INDI_ACT + i)) * LANES + lane_] -= gain * unallocated[(unallocated__o + (1 + i)) * LANES + lane_]
+    i = 1
+    cs[(cs__o + (_indi.CS_INDI_ACT + i)) * LANES + lane_] -= gain * unallocated[(unallocated__o + (1 + i)) * LANES + lane_]
+    i = 2
+    cs[(cs__o + (_indi.CS_INDI_ACT + i)) * LANES + lane_] -= gain * unallocated[(unallocated__o + (1 + i)) * LANES + lane_]
 
 
 @leaf
-def ln_indi_step(x, t, ref, veh, cp, cs, h, wk, vw, out, lane_):
+def ln_indi_step(x, x__o, t, ref, ref__o, veh, veh__o, cp, cp__o, cs, cs__o, h, wk, wk__o, vw, vw__o, out, out__o, lane_):
     """vtolftc.control.indi.indi_step, lane lane_."""
-    ln_geometric_outer_loop(x, ref, veh, cp, wk, vw, out, lane_)
-    nu = vw[1]
-    a = cp[_indi.C_INDI_AD:_indi.C_INDI_AD + 4]
-    b = cp[_indi.C_INDI_BD:_indi.C_INDI_BD + 2]
-    tc = veh[_records.VEH_ROTOR_TAU, lane_]
+    ln_geometric_outer_loop(x, x__o, ref, ref__o, veh, veh__o, cp, cp__o, wk, wk__o, vw, vw__o, out, out__o, lane_)
+    nu = vw
+    nu__o = vw__o + 3
+    a = cp
+    a__o = cp__o + _indi.C_INDI_AD
+    b = cp
+    b__o = cp__o + _indi.C_INDI_BD
+    tc = veh[(veh__o + _records.VEH_ROTOR_TAU) * LANES + lane_]
     decay = _elementary.exp(-h / tc) if tc > 0.0 else 0.0
-    first = cs[_indi.CS_INDI_INIT, lane_] == 0.0
-    j = veh[_records.VEH_J:_records.VEH_J + 9]
-    acc_f = vw[2]
-    for i in range(3):
-        kw = _indi.CS_INDI_W + 2 * i
-        kt = _indi.CS_INDI_TAU + 2 * i
-        w = x[_records.X_W + i, lane_]
-        if first:
-            cs[kw, lane_] = w
-            cs[kw + 1, lane_] = 0.0
-            cs[kt, lane_] = 0.0
-            cs[kt + 1, lane_] = 0.0
-            cs[_indi.CS_INDI_ACT + i, lane_] = 0.0
-        acc_f[i, lane_] = cs[kw + 1, lane_]
-    for i in range(3):
-        kt = _indi.CS_INDI_TAU + 2 * i
-        dv = (nu[0, lane_] - acc_f[0, lane_], nu[1, lane_] - acc_f[1, lane_], nu[2, lane_] - acc_f[2, lane_])
-        out[_records.CO_TAU + i, lane_] = cs[kt, lane_] + j[3 * i, lane_] * dv[0] + j[3 * i + 1, lane_] * dv[1] + j[3 * i + 2, lane_] * dv[2]
-    for i in range(3):
-        kw = _indi.CS_INDI_W + 2 * i
-        kt = _indi.CS_INDI_TAU + 2 * i
-        act = cs[_indi.CS_INDI_ACT + i, lane_]
-        w = x[_records.X_W + i, lane_]
-        z1, z2 = (cs[kw, lane_], cs[kw + 1, lane_])
-        cs[kw, lane_] = a[0, lane_] * z1 + a[1, lane_] * z2 + b[0, lane_] * w
-        cs[kw + 1, lane_] = a[2, lane_] * z1 + a[3, lane_] * z2 + b[1, lane_] * w
-        z1, z2 = (cs[kt, lane_], cs[kt + 1, lane_])
-        cs[kt, lane_] = a[0, lane_] * z1 + a[1, lane_] * z2 + b[0, lane_] * act
-        cs[kt + 1, lane_] = a[2, lane_] * z1 + a[3, lane_] * z2 + b[1, lane_] * act
-        cs[_indi.CS_INDI_ACT + i, lane_] = out[_records.CO_TAU + i, lane_] + (act - out[_records.CO_TAU + i, lane_]) * decay
-    cs[_indi.CS_INDI_INIT, lane_] = 1.0
+    first = cs[(cs__o + _indi.CS_INDI_INIT) * LANES + lane_] == 0.0
+    j = veh
+    j__o = veh__o + _records.VEH_J
+    acc_f = vw
+    acc_f__o = vw__o + 6
+    i = 0
+    kw = _indi.CS_INDI_W + 2 * i
+    kt = _indi.CS_INDI_TAU + 2 * i
+    w = x[(x__o + (_records.X_W + i)) * LANES + lane_]
+    if first:
+        cs[(cs__o + kw) * LANES + lane_] = w
+        cs[(cs__o + (kw + 1)) * LANES + lane_] = 0.0
+        cs[(cs__o + kt) * LANES + lane_] = 0.0
+        cs[(cs__o + (kt + 1)) * LANES + lane_] = 0.0
+        cs[(cs__o + (_indi.CS_INDI_ACT + i)) * LANES + lane_] = 0.0
+    acc_f[(acc_f__o + i) * LANES + lane_] = cs[(cs__o + (kw + 1)) * LANES + lane_]
+    i = 1
+    kw = _indi.CS_INDI_W + 2 * i
+    kt = _indi.CS_INDI_TAU + 2 * i
+    w = x[(x__o + (_records.X_W + i)) * LANES + lane_]
+    if first:
+        cs[(cs__o + kw) * LANES + lane_] = w
+        cs[(cs__o + (kw + 1)) * LANES + lane_] = 0.0
+        cs[(cs__o + kt) * LANES + lane_] = 0.0
+        cs[(cs__o + (kt + 1)) * LANES + lane_] = 0.0
+        cs[(cs__o + (_indi.CS_INDI_ACT + i)) * LANES + lane_] = 0.0
+    acc_f[(acc_f__o + i) * LANES + lane_] = cs[(cs__o + (kw + 1)) * LANES + lane_]
+    i = 2
+    kw = _indi.CS_INDI_W + 2 * i
+    kt = _indi.CS_INDI_TAU + 2 * i
+    w = x[(x__o + (_records.X_W + i)) * LANES + lane_]
+    if first:
+        cs[(cs__o + kw) * LANES + lane_] = w
+        cs[(cs__o + (kw + 1)) * LANES + lane_] = 0.0
+        cs[(cs__o + kt) * LANES + lane_] = 0.0
+        cs[(cs__o + (kt + 1)) * LANES + lane_] = 0.0
+        cs[(cs__o + (_indi.CS_INDI_ACT + i)) * LANES + lane_] = 0.0
+    acc_f[(acc_f__o + i) * LANES + lane_] = cs[(cs__o + (kw + 1)) * LANES + lane_]
+    i = 0
+    kt = _indi.CS_INDI_TAU + 2 * i
+    dv = (nu[nu__o * LANES + lane_] - acc_f[acc_f__o * LANES + lane_], nu[(nu__o + 1) * LANES + lane_] - acc_f[(acc_f__o + 1) * LANES + lane_], nu[(nu__o + 2) * LANES + lane_] - acc_f[(acc_f__o + 2) * LANES + lane_])
+    out[(out__o + (_records.CO_TAU + i)) * LANES + lane_] = cs[(cs__o + kt) * LANES + lane_] + j[(j__o + 3 * i) * LANES + lane_] * dv[0] + j[(j__o + (3 * i + 1)) * LANES + lane_] * dv[1] + j[(j__o + (3 * i + 2)) * LANES + lane_] * dv[2]
+    i = 1
+    kt = _indi.CS_INDI_TAU + 2 * i
+    dv = (nu[nu__o * LANES + lane_] - acc_f[acc_f__o * LANES + lane_], nu[(nu__o + 1) * LANES + lane_] - acc_f[(acc_f__o + 1) * LANES + lane_], nu[(nu__o + 2) * LANES + lane_] - acc_f[(acc_f__o + 2) * LANES + lane_])
+    out[(out__o + (_records.CO_TAU + i)) * LANES + lane_] = cs[(cs__o + kt) * LANES + lane_] + j[(j__o + 3 * i) * LANES + lane_] * dv[0] + j[(j__o + (3 * i + 1)) * LANES + lane_] * dv[1] + j[(j__o + (3 * i + 2)) * LANES + lane_] * dv[2]
+    i = 2
+    kt = _indi.CS_INDI_TAU + 2 * i
+    dv = (nu[nu__o * LANES + lane_] - acc_f[acc_f__o * LANES + lane_], nu[(nu__o + 1) * LANES + lane_] - acc_f[(acc_f__o + 1) * LANES + lane_], nu[(nu__o + 2) * LANES + lane_] - acc_f[(acc_f__o + 2) * LANES + lane_])
+    out[(out__o + (_records.CO_TAU + i)) * LANES + lane_] = cs[(cs__o + kt) * LANES + lane_] + j[(j__o + 3 * i) * LANES + lane_] * dv[0] + j[(j__o + (3 * i + 1)) * LANES + lane_] * dv[1] + j[(j__o + (3 * i + 2)) * LANES + lane_] * dv[2]
+    i = 0
+    kw = _indi.CS_INDI_W + 2 * i
+    kt = _indi.CS_INDI_TAU + 2 * i
+    act = cs[(cs__o + (_indi.CS_INDI_ACT + i)) * LANES + lane_]
+    w = x[(x__o + (_records.X_W + i)) * LANES + lane_]
+    z1, z2 = (cs[(cs__o + kw) * LANES + lane_], cs[(cs__o + (kw + 1)) * LANES + lane_])
+    cs[(cs__o + kw) * LANES + lane_] = a[a__o * LANES + lane_] * z1 + a[(a__o + 1) * LANES + lane_] * z2 + b[b__o * LANES + lane_] * w
+    cs[(cs__o + (kw + 1)) * LANES + lane_] = a[(a__o + 2) * LANES + lane_] * z1 + a[(a__o + 3) * LANES + lane_] * z2 + b[(b__o + 1) * LANES + lane_] * w
+    z1, z2 = (cs[(cs__o + kt) * LANES + lane_], cs[(cs__o + (kt + 1)) * LANES + lane_])
+    cs[(cs__o + kt) * LANES + lane_] = a[a__o * LANES + lane_] * z1 + a[(a__o + 1) * LANES + lane_] * z2 + b[b__o * LANES + lane_] * act
+    cs[(cs__o + (kt + 1)) * LANES + lane_] = a[(a__o + 2) * LANES + lane_] * z1 + a[(a__o + 3) * LANES + lane_] * z2 + b[(b__o + 1) * LANES + lane_] * act
+    cs[(cs__o + (_indi.CS_INDI_ACT + i)) * LANES + lane_] = out[(out__o + (_records.CO_TAU + i)) * LANES + lane_] + (act - out[(out__o + (_records.CO_TAU + i)) * LANES + lane_]) * decay
+    i = 1
+    kw = _indi.CS_INDI_W + 2 * i
+    kt = _indi.CS_INDI_TAU + 2 * i
+    act = cs[(cs__o + (_indi.CS_INDI_ACT + i)) * LANES + lane_]
+    w = x[(x__o + (_records.X_W + i)) * LANES + lane_]
+    z1, z2 = (cs[(cs__o + kw) * LANES + lane_], cs[(cs__o + (kw + 1)) * LANES + lane_])
+    cs[(cs__o + kw) * LANES + lane_] = a[a__o * LANES + lane_] * z1 + a[(a__o + 1) * LANES + lane_] * z2 + b[b__o * LANES + lane_] * w
+    cs[(cs__o + (kw + 1)) * LANES + lane_] = a[(a__o + 2) * LANES + lane_] * z1 + a[(a__o + 3) * LANES + lane_] * z2 + b[(b__o + 1) * LANES + lane_] * w
+    z1, z2 = (cs[(cs__o + kt) * LANES + lane_], cs[(cs__o + (kt + 1)) * LANES + lane_])
+    cs[(cs__o + kt) * LANES + lane_] = a[a__o * LANES + lane_] * z1 + a[(a__o + 1) * LANES + lane_] * z2 + b[b__o * LANES + lane_] * act
+    cs[(cs__o + (kt + 1)) * LANES + lane_] = a[(a__o + 2) * LANES + lane_] * z1 + a[(a__o + 3) * LANES + lane_] * z2 + b[(b__o + 1) * LANES + lane_] * act
+    cs[(cs__o + (_indi.CS_INDI_ACT + i)) * LANES + lane_] = out[(out__o + (_records.CO_TAU + i)) * LANES + lane_] + (act - out[(out__o + (_records.CO_TAU + i)) * LANES + lane_]) * decay
+    i = 2
+    kw = _indi.CS_INDI_W + 2 * i
+    kt = _indi.CS_INDI_TAU + 2 * i
+    act = cs[(cs__o + (_indi.CS_INDI_ACT + i)) * LANES + lane_]
+    w = x[(x__o + (_records.X_W + i)) * LANES + lane_]
+    z1, z2 = (cs[(cs__o + kw) * LANES + lane_], cs[(cs__o + (kw + 1)) * LANES + lane_])
+    cs[(cs__o + kw) * LANES + lane_] = a[a__o * LANES + lane_] * z1 + a[(a__o + 1) * LANES + lane_] * z2 + b[b__o * LANES + lane_] * w
+    cs[(cs__o + (kw + 1)) * LANES + lane_] = a[(a__o + 2) * LANES + lane_] * z1 + a[(a__o + 3) * LANES + lane_] * z2 + b[(b__o + 1) * LANES + lane_] * w
+    z1, z2 = (cs[(cs__o + kt) * LANES + lane_], cs[(cs__o + (kt + 1)) * LANES + lane_])
+    cs[(cs__o + kt) * LANES + lane_] = a[a__o * LANES + lane_] * z1 + a[(a__o + 1) * LANES + lane_] * z2 + b[b__o * LANES + lane_] * act
+    cs[(cs__o + (kt + 1)) * LANES + lane_] = a[(a__o + 2) * LANES + lane_] * z1 + a[(a__o + 3) * LANES + lane_] * z2 + b[(b__o + 1) * LANES + lane_] * act
+    cs[(cs__o + (_indi.CS_INDI_ACT + i)) * LANES + lane_] = out[(out__o + (_records.CO_TAU + i)) * LANES + lane_] + (act - out[(out__o + (_records.CO_TAU + i)) * LANES + lane_]) * decay
+    cs[(cs__o + _indi.CS_INDI_INIT) * LANES + lane_] = 1.0
 
 
 @leaf
-def ln_se3_step(x, t, ref, veh, cp, cs, h, wk, vw, out, lane_):
+def ln_se3_step(x, x__o, t, ref, ref__o, veh, veh__o, cp, cp__o, cs, cs__o, h, wk, wk__o, vw, vw__o, out, out__o, lane_):
     """vtolftc.control.se3.se3_step, lane lane_."""
-    ln_geometric_outer_loop(x, ref, veh, cp, wk, vw, out, lane_)
-    ln_body_torque(veh[_records.VEH_J:_records.VEH_J + 9], vw[1], x[_records.X_W, lane_], x[_records.X_W + 1, lane_], x[_records.X_W + 2, lane_], out, _records.CO_TAU, lane_)
+    ln_geometric_outer_loop(x, x__o, ref, ref__o, veh, veh__o, cp, cp__o, wk, wk__o, vw, vw__o, out, out__o, lane_)
+    ln_body_torque(veh, veh__o + _records.VEH_J, vw, vw__o + 3, x[(x__o + _records.X_W) * LANES + lane_], x[(x__o + (_records.X_W + 1)) * LANES + lane_], x[(x__o + (_records.X_W + 2)) * LANES + lane_], out, out__o, _records.CO_TAU, lane_)
 
 
 @leaf
-def ln_rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out, lane_):
+def ln_rftc_step(x, x__o, t, ref, ref__o, veh, veh__o, cp, cp__o, cs, cs__o, h, wk, wk__o, vw, vw__o, out, out__o, lane_):
     """vtolftc.control.rftc.rftc_step, lane lane_."""
-    m = veh[_records.VEH_MASS, lane_]
-    g = veh[_records.VEH_G, lane_]
-    eta0 = _elementary.exp(-cp[_rftc.C_ALPHA, lane_] * t)
-    eta_p = max(eta0, cp[_rftc.C_ETA_FLOOR_P, lane_], _rftc.ETA_FLOOR)
+    m = veh[(veh__o + _records.VEH_MASS) * LANES + lane_]
+    g = veh[(veh__o + _records.VEH_G) * LANES + lane_]
+    eta0 = _elementary.exp(-cp[(cp__o + _rftc.C_ALPHA) * LANES + lane_] * t)
+    eta_p = max(eta0, cp[(cp__o + _rftc.C_ETA_FLOOR_P) * LANES + lane_], _rftc.ETA_FLOOR)
     eta_a = max(eta0, _rftc.ETA_FLOOR)
     flag = 0.0
-    u_c0, u_c1, u_c2 = ln_position_loop(x, ref, cp, cs, g, eta_p, h, out, lane_)
-    uc = out[_records.CO_UC:_records.CO_UC + 3]
-    uc[0, lane_] = u_c0
-    uc[1, lane_] = u_c1
-    uc[2, lane_] = u_c2
-    if ln_limit_force_command(uc, cp[_rftc.C_U_MAX, lane_], cp[_rftc.C_U_Z_MIN, lane_], cp[_rftc.C_TAN_TILT, lane_], lane_):
+    u_c0, u_c1, u_c2 = ln_position_loop(x, x__o, ref, ref__o, cp, cp__o, cs, cs__o, g, eta_p, h, out, out__o, lane_)
+    uc = out
+    uc__o = out__o + _records.CO_UC
+    uc[uc__o * LANES + lane_] = u_c0
+    uc[(uc__o + 1) * LANES + lane_] = u_c1
+    uc[(uc__o + 2) * LANES + lane_] = u_c2
+    if ln_limit_force_command(uc, uc__o, cp[(cp__o + _rftc.C_U_MAX) * LANES + lane_], cp[(cp__o + _rftc.C_U_Z_MIN) * LANES + lane_], cp[(cp__o + _rftc.C_TAN_TILT) * LANES + lane_], lane_):
         flag += _records.FLAG_FORCE_LIMIT
-        u_c0, u_c1, u_c2 = (uc[0, lane_], uc[1, lane_], uc[2, lane_])
+        u_c0, u_c1, u_c2 = (uc[uc__o * LANES + lane_], uc[(uc__o + 1) * LANES + lane_], uc[(uc__o + 2) * LANES + lane_])
     u_norm = math.sqrt(u_c0 * u_c0 + u_c1 * u_c1 + u_c2 * u_c2)
     thrust = m * u_norm
-    r = wk[0]
-    ln_quat_to_rotation(x[_records.X_Q:_records.X_Q + 4], r, lane_)
-    gam = out[_records.CO_GAMMA:_records.CO_GAMMA + 3]
-    ln_rotation_to_euler(r, gam, lane_)
-    phi, theta = (gam[0, lane_], gam[1, lane_])
-    psi_r = ref[_records.RO_PSI, lane_]
-    filtered = int(cp[_rftc.C_DERIV, lane_]) == _rftc.DERIV_FILTERED_COMMAND
+    r = wk
+    r__o = wk__o
+    ln_quat_to_rotation(x, x__o + _records.X_Q, r, r__o, lane_)
+    gam = out
+    gam__o = out__o + _records.CO_GAMMA
+    ln_rotation_to_euler(r, r__o, gam, gam__o, lane_)
+    phi, theta = (gam[gam__o * LANES + lane_], gam[(gam__o + 1) * LANES + lane_])
+    psi_r = ref[(ref__o + _records.RO_PSI) * LANES + lane_]
+    filtered = int(cp[(cp__o + _rftc.C_DERIV) * LANES + lane_]) == _rftc.DERIV_FILTERED_COMMAND
     psi_21 = psi_r
     if filtered:
-        psi_21 = cs[_rftc.CS_CMD + 4, lane_] if cs[_rftc.CS_INIT, lane_] > 0.0 else gam[2, lane_]
+        psi_21 = cs[(cs__o + (_rftc.CS_CMD + 4)) * LANES + lane_] if cs[(cs__o + _rftc.CS_INIT) * LANES + lane_] > 0.0 else gam[(gam__o + 2) * LANES + lane_]
     phi_c, theta_c = ln_attitude_command(u_c0, u_c1, u_c2, u_norm, psi_21)
     if not u_c2 > 0.0:
         flag += _records.FLAG_UCZ
     if filtered:
-        phi_c, theta_c, psi_c = ln_command_filter(cp, cs, h, phi_c, theta_c, psi_r, phi, theta, gam[2, lane_], vw, lane_)
+        phi_c, theta_c, psi_c = ln_command_filter(cp, cp__o, cs, cs__o, h, phi_c, theta_c, psi_r, phi, theta, gam[(gam__o + 2) * LANES + lane_], vw, vw__o, lane_)
         gc = (phi_c, theta_c, psi_c)
-        gcd = (vw[0, 0, lane_], vw[0, 1, lane_], vw[0, 2, lane_])
-        gcdd = (vw[1, 0, lane_], vw[1, 1, lane_], vw[1, 2, lane_])
+        gcd = (vw[vw__o * LANES + lane_], vw[(vw__o + 1) * LANES + lane_], vw[(vw__o + 2) * LANES + lane_])
+        gcdd = (vw[(vw__o + 3) * LANES + lane_], vw[(vw__o + 4) * LANES + lane_], vw[(vw__o + 5) * LANES + lane_])
     else:
-        ln_estimate_derivatives(cp, cs, h, phi_c, theta_c, vw, lane_)
+        ln_estimate_derivatives(cp, cp__o, cs, cs__o, h, phi_c, theta_c, vw, vw__o, lane_)
         gc = (phi_c, theta_c, psi_r)
-        gcd = (vw[0, 0, lane_], vw[0, 1, lane_], ref[_records.RO_PSI_D, lane_])
-        gcdd = (vw[1, 0, lane_], vw[1, 1, lane_], ref[_records.RO_PSI_DD, lane_])
-    tinv = wk[3]
-    ln_theta_inverse(phi, theta, tinv, lane_)
-    w0, w1, w2 = (x[_records.X_W, lane_], x[_records.X_W + 1, lane_], x[_records.X_W + 2, lane_])
-    gd0, gd1, ge, ged = ln_attitude_errors(tinv, w0, w1, w2, gam, gc, gcd, lane_)
-    c_a = cp[_rftc.C_CA, lane_]
-    k1, k1_d, k_th, left = ln_barrier_gains(theta_c, gcd[1], gcdd[1], ge[1], ged[1], c_a, cp[_rftc.C_BARRIER_SAT, lane_])
+        gcd = (vw[vw__o * LANES + lane_], vw[(vw__o + 1) * LANES + lane_], ref[(ref__o + _records.RO_PSI_D) * LANES + lane_])
+        gcdd = (vw[(vw__o + 3) * LANES + lane_], vw[(vw__o + 4) * LANES + lane_], ref[(ref__o + _records.RO_PSI_DD) * LANES + lane_])
+    tinv = wk
+    tinv__o = wk__o + 27
+    ln_theta_inverse(phi, theta, tinv, tinv__o, lane_)
+    w0, w1, w2 = (x[(x__o + _records.X_W) * LANES + lane_], x[(x__o + (_records.X_W + 1)) * LANES + lane_], x[(x__o + (_records.X_W + 2)) * LANES + lane_])
+    gd0, gd1, ge, ged = ln_attitude_errors(tinv, tinv__o, w0, w1, w2, gam, gam__o, gc, gcd, lane_)
+    c_a = cp[(cp__o + _rftc.C_CA) * LANES + lane_]
+    k1, k1_d, k_th, left = ln_barrier_gains(theta_c, gcd[1], gcdd[1], ge[1], ged[1], c_a, cp[(cp__o + _rftc.C_BARRIER_SAT) * LANES + lane_])
     if left:
         flag += _records.FLAG_BARRIER
     kk = (c_a, k1, c_a)
     kk_d = (0.0, k1_d, 0.0)
     s_a = (ged[0] + kk[0] * ge[0], ged[1] + kk[1] * ge[1], ged[2] + kk[2] * ge[2])
-    th_m = wk[1]
-    thd_m = wk[2]
-    ln_theta_matrix(phi, theta, th_m, lane_)
-    ln_theta_dot_matrix(phi, theta, gd0, gd1, thd_m, lane_)
-    j = veh[_records.VEH_J:_records.VEH_J + 9]
-    wxjw = ln_gyroscopic(j, w0, w1, w2, lane_)
-    varpi = vw[2]
-    ln_varpi(th_m, thd_m, kk, kk_d, ge, ged, gcd, gcdd, varpi, lane_)
-    ln_attitude_torque(cp, cs, j, wxjw, th_m, tinv, s_a, varpi, eta_a, h, vw[3], vw[4], out, lane_)
-    for i in range(3):
-        out[_records.CO_GC + i, lane_] = gc[i]
-        out[_records.CO_GCD + i, lane_] = gcd[i]
-        out[_records.CO_GCDD + i, lane_] = gcdd[i]
-        out[_records.CO_SA + i, lane_] = s_a[i]
-    out[_records.CO_T, lane_] = thrust
-    out[_records.CO_ETA, lane_] = eta_a
-    out[_records.CO_KTHETA, lane_] = k_th
-    out[_records.CO_THETA_E, lane_] = ge[1]
-    out[_records.CO_FLAG, lane_] = flag
+    th_m = wk
+    th_m__o = wk__o + 9
+    thd_m = wk
+    thd_m__o = wk__o + 18
+    ln_theta_matrix(phi, theta, th_m, th_m__o, lane_)
+    ln_theta_dot_matrix(phi, theta, gd0, gd1, thd_m, thd_m__o, lane_)
+    j = veh
+    j__o = veh__o + _records.VEH_J
+    wxjw = ln_gyroscopic(j, j__o, w0, w1, w2, lane_)
+    varpi = vw
+    varpi__o = vw__o + 6
+    ln_varpi(th_m, th_m__o, thd_m, thd_m__o, kk, kk_d, ge, ged, gcd, gcdd, varpi, varpi__o, lane_)
+    ln_attitude_torque(cp, cp__o, cs, cs__o, j, j__o, wxjw, th_m, th_m__o, tinv, tinv__o, s_a, varpi, varpi__o, eta_a, h, vw, vw__o + 9, vw, vw__o + 12, out, out__o, lane_)
+    i = 0
+    out[(out__o + (_records.CO_GC + i)) * LANES + lane_] = gc[i]
+    out[(out__o + (_records.CO_GCD + i)) * LANES + lane_] = gcd[i]
+    out[(out__o + (_records.CO_GCDD + i)) * LANES + lane_] = gcdd[i]
+    out[(out__o + (_records.CO_SA + i)) * LANES + lane_] = s_a[i]
+    i = 1
+    out[(out__o + (_records.CO_GC + i)) * LANES + lane_] = gc[i]
+    out[(out__o + (_records.CO_GCD + i)) * LANES + lane_] = gcd[i]
+    out[(out__o + (_records.CO_GCDD + i)) * LANES + lane_] = gcdd[i]
+    out[(out__o + (_records.CO_SA + i)) * LANES + lane_] = s_a[i]
+    i = 2
+    out[(out__o + (_records.CO_GC + i)) * LANES + lane_] = gc[i]
+    out[(out__o + (_records.CO_GCD + i)) * LANES + lane_] = gcd[i]
+    out[(out__o + (_records.CO_GCDD + i)) * LANES + lane_] = gcdd[i]
+    out[(out__o + (_records.CO_SA + i)) * LANES + lane_] = s_a[i]
+    out[(out__o + _records.CO_T) * LANES + lane_] = thrust
+    out[(out__o + _records.CO_ETA) * LANES + lane_] = eta_a
+    out[(out__o + _records.CO_KTHETA) * LANES + lane_] = k_th
+    out[(out__o + _records.CO_THETA_E) * LANES + lane_] = ge[1]
+    out[(out__o + _records.CO_FLAG) * LANES + lane_] = flag
+
+
+@leaf
+def ln_plant_derivative__off(x, x__o, thrust, tau, tau__o, rotor, rotor__o, d_f, d_f__o, d_tau, d_tau__o, veh, veh__o, r_work, r_work__o, out, out__o, lane_):
+    """vtolftc.model.dynamics.plant_derivative, lane lane_, VEH_PLANT_TERMS = 0.0 (a block's variant)."""
+    m = veh[(veh__o + _records.VEH_MASS) * LANES + lane_]
+    g = veh[(veh__o + _records.VEH_G) * LANES + lane_]
+    extra = 0.0 != 0.0
+    ln_quat_to_rotation(x, x__o + _records.X_Q, r_work, r_work__o, lane_)
+    p, v, q, w = (_records.X_P, _records.X_V, _records.X_Q, _records.X_W)
+    out[(out__o + p) * LANES + lane_] = x[(x__o + v) * LANES + lane_]
+    out[(out__o + (p + 1)) * LANES + lane_] = x[(x__o + (v + 1)) * LANES + lane_]
+    out[(out__o + (p + 2)) * LANES + lane_] = x[(x__o + (v + 2)) * LANES + lane_]
+    if extra and veh[(veh__o + _records.VEH_LATERAL_ON) * LANES + lane_] != 0.0:
+        fx, fy = ln_lateral_push(rotor, rotor__o, veh, veh__o, lane_)
+        out[(out__o + v) * LANES + lane_] = (fx * r_work[r_work__o * LANES + lane_] + fy * r_work[(r_work__o + 1) * LANES + lane_] + thrust * r_work[(r_work__o + 2) * LANES + lane_] + d_f[d_f__o * LANES + lane_]) / m
+        out[(out__o + (v + 1)) * LANES + lane_] = (fx * r_work[(r_work__o + 3) * LANES + lane_] + fy * r_work[(r_work__o + 4) * LANES + lane_] + thrust * r_work[(r_work__o + 5) * LANES + lane_] + d_f[(d_f__o + 1) * LANES + lane_]) / m
+        out[(out__o + (v + 2)) * LANES + lane_] = (fx * r_work[(r_work__o + 6) * LANES + lane_] + fy * r_work[(r_work__o + 7) * LANES + lane_] + thrust * r_work[(r_work__o + 8) * LANES + lane_] + d_f[(d_f__o + 2) * LANES + lane_]) / m - g
+    else:
+        out[(out__o + v) * LANES + lane_] = (thrust * r_work[(r_work__o + 2) * LANES + lane_] + d_f[d_f__o * LANES + lane_]) / m
+        out[(out__o + (v + 1)) * LANES + lane_] = (thrust * r_work[(r_work__o + 5) * LANES + lane_] + d_f[(d_f__o + 1) * LANES + lane_]) / m
+        out[(out__o + (v + 2)) * LANES + lane_] = (thrust * r_work[(r_work__o + 8) * LANES + lane_] + d_f[(d_f__o + 2) * LANES + lane_]) / m - g
+    qw, qx, qy, qz = (x[(x__o + q) * LANES + lane_], x[(x__o + (q + 1)) * LANES + lane_], x[(x__o + (q + 2)) * LANES + lane_], x[(x__o + (q + 3)) * LANES + lane_])
+    wx, wy, wz = (x[(x__o + w) * LANES + lane_], x[(x__o + (w + 1)) * LANES + lane_], x[(x__o + (w + 2)) * LANES + lane_])
+    out[(out__o + q) * LANES + lane_] = 0.5 * (-qx * wx - qy * wy - qz * wz)
+    out[(out__o + (q + 1)) * LANES + lane_] = 0.5 * (qw * wx + qy * wz - qz * wy)
+    out[(out__o + (q + 2)) * LANES + lane_] = 0.5 * (qw * wy - qx * wz + qz * wx)
+    out[(out__o + (q + 3)) * LANES + lane_] = 0.5 * (qw * wz + qx * wy - qy * wx)
+    j = veh
+    j__o = veh__o + _records.VEH_J
+    jw0 = j[j__o * LANES + lane_] * wx + j[(j__o + 1) * LANES + lane_] * wy + j[(j__o + 2) * LANES + lane_] * wz
+    jw1 = j[(j__o + 3) * LANES + lane_] * wx + j[(j__o + 4) * LANES + lane_] * wy + j[(j__o + 5) * LANES + lane_] * wz
+    jw2 = j[(j__o + 6) * LANES + lane_] * wx + j[(j__o + 7) * LANES + lane_] * wy + j[(j__o + 8) * LANES + lane_] * wz
+    m0 = -(wy * jw2 - wz * jw1) + tau[tau__o * LANES + lane_] + d_tau[d_tau__o * LANES + lane_]
+    m1 = -(wz * jw0 - wx * jw2) + tau[(tau__o + 1) * LANES + lane_] + d_tau[(d_tau__o + 1) * LANES + lane_]
+    m2 = -(wx * jw1 - wy * jw0) + tau[(tau__o + 2) * LANES + lane_] + d_tau[(d_tau__o + 2) * LANES + lane_]
+    if extra:
+        if veh[(veh__o + _records.VEH_RATE_DRAG_ON) * LANES + lane_] != 0.0:
+            kl = veh
+            kl__o = veh__o + _records.VEH_RATE_DRAG_LIN
+            kq = veh
+            kq__o = veh__o + _records.VEH_RATE_DRAG_QUAD
+            m0 -= (kl[kl__o * LANES + lane_] + kq[kq__o * LANES + lane_] * abs(wx)) * wx
+            m1 -= (kl[(kl__o + 1) * LANES + lane_] + kq[(kq__o + 1) * LANES + lane_] * abs(wy)) * wy
+            m2 -= (kl[(kl__o + 2) * LANES + lane_] + kq[(kq__o + 2) * LANES + lane_] * abs(wz)) * wz
+        if veh[(veh__o + _records.VEH_GYRO_ON) * LANES + lane_] != 0.0:
+            h0 = 0.0
+            h1 = 0.0
+            h2 = 0.0
+            gy = _records.VEH_GYRO
+            r = 0
+            if r < int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_]):
+                om = math.sqrt(max(rotor[(rotor__o + r) * LANES + lane_], 0.0))
+                h0 += veh[(veh__o + (gy + r)) * LANES + lane_] * om
+                h1 += veh[(veh__o + (gy + _dynamics.MR + r)) * LANES + lane_] * om
+                h2 += veh[(veh__o + (gy + 2 * _dynamics.MR + r)) * LANES + lane_] * om
+            r = 1
+            if r < int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_]):
+                om = math.sqrt(max(rotor[(rotor__o + r) * LANES + lane_], 0.0))
+                h0 += veh[(veh__o + (gy + r)) * LANES + lane_] * om
+                h1 += veh[(veh__o + (gy + _dynamics.MR + r)) * LANES + lane_] * om
+                h2 += veh[(veh__o + (gy + 2 * _dynamics.MR + r)) * LANES + lane_] * om
+            r = 2
+            if r < int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_]):
+                om = math.sqrt(max(rotor[(rotor__o + r) * LANES + lane_], 0.0))
+                h0 += veh[(veh__o + (gy + r)) * LANES + lane_] * om
+                h1 += veh[(veh__o + (gy + _dynamics.MR + r)) * LANES + lane_] * om
+                h2 += veh[(veh__o + (gy + 2 * _dynamics.MR + r)) * LANES + lane_] * om
+            r = 3
+            if r < int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_]):
+                om = math.sqrt(max(rotor[(rotor__o + r) * LANES + lane_], 0.0))
+                h0 += veh[(veh__o + (gy + r)) * LANES + lane_] * om
+                h1 += veh[(veh__o + (gy + _dynamics.MR + r)) * LANES + lane_] * om
+                h2 += veh[(veh__o + (gy + 2 * _dynamics.MR + r)) * LANES + lane_] * om
+            r = 4
+            if r < int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_]):
+                om = math.sqrt(max(rotor[(rotor__o + r) * LANES + lane_], 0.0))
+                h0 += veh[(veh__o + (gy + r)) * LANES + lane_] * om
+                h1 += veh[(veh__o + (gy + _dynamics.MR + r)) * LANES + lane_] * om
+                h2 += veh[(veh__o + (gy + 2 * _dynamics.MR + r)) * LANES + lane_] * om
+            r = 5
+            if r < int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_]):
+                om = math.sqrt(max(rotor[(rotor__o + r) * LANES + lane_], 0.0))
+                h0 += veh[(veh__o + (gy + r)) * LANES + lane_] * om
+                h1 += veh[(veh__o + (gy + _dynamics.MR + r)) * LANES + lane_] * om
+                h2 += veh[(veh__o + (gy + 2 * _dynamics.MR + r)) * LANES + lane_] * om
+            r = 6
+            if r < int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_]):
+                om = math.sqrt(max(rotor[(rotor__o + r) * LANES + lane_], 0.0))
+                h0 += veh[(veh__o + (gy + r)) * LANES + lane_] * om
+                h1 += veh[(veh__o + (gy + _dynamics.MR + r)) * LANES + lane_] * om
+                h2 += veh[(veh__o + (gy + 2 * _dynamics.MR + r)) * LANES + lane_] * om
+            r = 7
+            if r < int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_]):
+                om = math.sqrt(max(rotor[(rotor__o + r) * LANES + lane_], 0.0))
+                h0 += veh[(veh__o + (gy + r)) * LANES + lane_] * om
+                h1 += veh[(veh__o + (gy + _dynamics.MR + r)) * LANES + lane_] * om
+                h2 += veh[(veh__o + (gy + 2 * _dynamics.MR + r)) * LANES + lane_] * om
+            m0 -= wy * h2 - wz * h1
+            m1 -= wz * h0 - wx * h2
+            m2 -= wx * h1 - wy * h0
+    ji = veh
+    ji__o = veh__o + _records.VEH_JINV
+    out[(out__o + w) * LANES + lane_] = ji[ji__o * LANES + lane_] * m0 + ji[(ji__o + 1) * LANES + lane_] * m1 + ji[(ji__o + 2) * LANES + lane_] * m2
+    out[(out__o + (w + 1)) * LANES + lane_] = ji[(ji__o + 3) * LANES + lane_] * m0 + ji[(ji__o + 4) * LANES + lane_] * m1 + ji[(ji__o + 5) * LANES + lane_] * m2
+    out[(out__o + (w + 2)) * LANES + lane_] = ji[(ji__o + 6) * LANES + lane_] * m0 + ji[(ji__o + 7) * LANES + lane_] * m1 + ji[(ji__o + 8) * LANES + lane_] * m2
+
+
+@leaf
+def ln_rk4_step__off(x, x__o, h, veh, veh__o, sig, sig__o, wrench, wrench__o, rotor, rotor__o, ks, ks__o, xs, xs__o, r_work, r_work__o, dist, dist__o, lane_):
+    """vtolftc.model.dynamics.rk4_step, lane lane_, VEH_PLANT_TERMS = 0.0 (a block's variant)."""
+    s = 0
+    ln_rk4_stage_state(x, x__o, ks, ks__o, s, h, xs, xs__o, lane_)
+    w = ln_rk4_stage_disturbance(sig, sig__o, s, dist, dist__o, lane_)
+    ln_plant_derivative__off(xs, xs__o, wrench[(wrench__o + w * 4) * LANES + lane_], wrench, wrench__o + (w * 4 + 1), rotor, rotor__o + w * 8, dist, dist__o, dist, dist__o + 3, veh, veh__o, r_work, r_work__o, ks, ks__o + s * 13, lane_)
+    s = 1
+    ln_rk4_stage_state(x, x__o, ks, ks__o, s, h, xs, xs__o, lane_)
+    w = ln_rk4_stage_disturbance(sig, sig__o, s, dist, dist__o, lane_)
+    ln_plant_derivative__off(xs, xs__o, wrench[(wrench__o + w * 4) * LANES + lane_], wrench, wrench__o + (w * 4 + 1), rotor, rotor__o + w * 8, dist, dist__o, dist, dist__o + 3, veh, veh__o, r_work, r_work__o, ks, ks__o + s * 13, lane_)
+    s = 2
+    ln_rk4_stage_state(x, x__o, ks, ks__o, s, h, xs, xs__o, lane_)
+    w = ln_rk4_stage_disturbance(sig, sig__o, s, dist, dist__o, lane_)
+    ln_plant_derivative__off(xs, xs__o, wrench[(wrench__o + w * 4) * LANES + lane_], wrench, wrench__o + (w * 4 + 1), rotor, rotor__o + w * 8, dist, dist__o, dist, dist__o + 3, veh, veh__o, r_work, r_work__o, ks, ks__o + s * 13, lane_)
+    s = 3
+    ln_rk4_stage_state(x, x__o, ks, ks__o, s, h, xs, xs__o, lane_)
+    w = ln_rk4_stage_disturbance(sig, sig__o, s, dist, dist__o, lane_)
+    ln_plant_derivative__off(xs, xs__o, wrench[(wrench__o + w * 4) * LANES + lane_], wrench, wrench__o + (w * 4 + 1), rotor, rotor__o + w * 8, dist, dist__o, dist, dist__o + 3, veh, veh__o, r_work, r_work__o, ks, ks__o + s * 13, lane_)
+    ln_rk4_combine(x, x__o, ks, ks__o, h, lane_)
 
 
 @lanes
 def rftc_step_block(x, t, ref, veh, cp, cs, h, wk, vw, out):
-    'vtolftc.control.rftc.rftc_step on every lane of a block: each array with a last axis of W lanes, t, h (W,).'
-    for lane_ in range(x.shape[-1]):
-        ln_rftc_step(x, t[lane_], ref, veh, cp, cs, h[lane_], wk, vw, out, lane_)
+    'vtolftc.control.rftc.rftc_step on every lane of a block: each array flat, each of its numbers LANES lanes side by side, t, h (LANES,).'
+    for lane_ in range(LANES):
+        ln_rftc_step(x, 0, t[lane_], ref, 0, veh, 0, cp, 0, cs, 0, h[lane_], wk, 0, vw, 0, out, 0, lane_)
 
 
 
 @lanes
 def se3_step_block(x, t, ref, veh, cp, cs, h, wk, vw, out):
-    'vtolftc.control.se3.se3_step on every lane of a block: each array with a last axis of W lanes, t, h (W,).'
-    for lane_ in range(x.shape[-1]):
-        ln_se3_step(x, t[lane_], ref, veh, cp, cs, h[lane_], wk, vw, out, lane_)
+    'vtolftc.control.se3.se3_step on every lane of a block: each array flat, each of its numbers LANES lanes side by side, t, h (LANES,).'
+    for lane_ in range(LANES):
+        ln_se3_step(x, 0, t[lane_], ref, 0, veh, 0, cp, 0, cs, 0, h[lane_], wk, 0, vw, 0, out, 0, lane_)
 
 
 
 @lanes
 def indi_step_block(x, t, ref, veh, cp, cs, h, wk, vw, out):
-    'vtolftc.control.indi.indi_step on every lane of a block: each array with a last axis of W lanes, t, h (W,).'
-    for lane_ in range(x.shape[-1]):
-        ln_indi_step(x, t[lane_], ref, veh, cp, cs, h[lane_], wk, vw, out, lane_)
+    'vtolftc.control.indi.indi_step on every lane of a block: each array flat, each of its numbers LANES lanes side by side, t, h (LANES,).'
+    for lane_ in range(LANES):
+        ln_indi_step(x, 0, t[lane_], ref, 0, veh, 0, cp, 0, cs, 0, h[lane_], wk, 0, vw, 0, out, 0, lane_)
 
 
 
 @lanes
 def indi_allocated_block(cs, veh, h, unallocated):
-    'vtolftc.control.indi.indi_allocated on every lane of a block: each array with a last axis of W lanes, h (W,).'
-    for lane_ in range(cs.shape[-1]):
-        ln_indi_allocated(cs, veh, h[lane_], unallocated, lane_)
+    'vtolftc.control.indi.indi_allocated on every lane of a block: each array flat, each of its numbers LANES lanes side by side, h (LANES,).'
+    for lane_ in range(LANES):
+        ln_indi_allocated(cs, 0, veh, 0, h[lane_], unallocated, 0, lane_)
 
 
 
 @lanes
 def pid_step_block(x, t, ref, veh, cp, cs, h, wk, vw, out):
-    'vtolftc.control.pid.pid_step on every lane of a block: each array with a last axis of W lanes, t, h (W,).'
-    for lane_ in range(x.shape[-1]):
-        ln_pid_step(x, t[lane_], ref, veh, cp, cs, h[lane_], wk, vw, out, lane_)
+    'vtolftc.control.pid.pid_step on every lane of a block: each array flat, each of its numbers LANES lanes side by side, t, h (LANES,).'
+    for lane_ in range(LANES):
+        ln_pid_step(x, 0, t[lane_], ref, 0, veh, 0, cp, 0, cs, 0, h[lane_], wk, 0, vw, 0, out, 0, lane_)
 
 
 
 @lanes
 def l1_step_block(x, t, ref, veh, cp, cs, h, wk, vw, out):
-    'vtolftc.control.l1.l1_step on every lane of a block: each array with a last axis of W lanes, t, h (W,).'
-    for lane_ in range(x.shape[-1]):
-        ln_l1_step(x, t[lane_], ref, veh, cp, cs, h[lane_], wk, vw, out, lane_)
+    'vtolftc.control.l1.l1_step on every lane of a block: each array flat, each of its numbers LANES lanes side by side, t, h (LANES,).'
+    for lane_ in range(LANES):
+        ln_l1_step(x, 0, t[lane_], ref, 0, veh, 0, cp, 0, cs, 0, h[lane_], wk, 0, vw, 0, out, 0, lane_)
 
 
 
 @lanes
 def l1_allocated_block(cs, veh, h, unallocated):
-    'vtolftc.control.l1.l1_allocated on every lane of a block: each array with a last axis of W lanes, h (W,).'
-    for lane_ in range(cs.shape[-1]):
-        ln_l1_allocated(cs, veh, h[lane_], unallocated, lane_)
+    'vtolftc.control.l1.l1_allocated on every lane of a block: each array flat, each of its numbers LANES lanes side by side, h (LANES,).'
+    for lane_ in range(LANES):
+        ln_l1_allocated(cs, 0, veh, 0, h[lane_], unallocated, 0, lane_)
 
 
 
 @lanes
 def ftc_step_block(x, t, ref, veh, cp, cs, h, wk, vw, out):
-    'vtolftc.control.ftc.ftc_step on every lane of a block: each array with a last axis of W lanes, t, h (W,).'
-    for lane_ in range(x.shape[-1]):
-        ln_ftc_step(x, t[lane_], ref, veh, cp, cs, h[lane_], wk, vw, out, lane_)
+    'vtolftc.control.ftc.ftc_step on every lane of a block: each array flat, each of its numbers LANES lanes side by side, t, h (LANES,).'
+    for lane_ in range(LANES):
+        ln_ftc_step(x, 0, t[lane_], ref, 0, veh, 0, cp, 0, cs, 0, h[lane_], wk, 0, vw, 0, out, 0, lane_)
 
 
 
 @lanes
 def ftc_allocated_block(cs, veh, h, unallocated):
-    'vtolftc.control.l1.l1_allocated on every lane of a block: each array with a last axis of W lanes, h (W,).'
-    for lane_ in range(cs.shape[-1]):
-        ln_l1_allocated(cs, veh, h[lane_], unallocated, lane_)
+    'vtolftc.control.l1.l1_allocated on every lane of a block: each array flat, each of its numbers LANES lanes side by side, h (LANES,).'
+    for lane_ in range(LANES):
+        ln_l1_allocated(cs, 0, veh, 0, h[lane_], unallocated, 0, lane_)
 
 
 
 @lanes
 def allocate_wrench_block(thrust, tau, veh, t, rf, held, f_act, f, unallocated, work, ret_):
-    'vtolftc.model.actuators.allocate_wrench on every lane of a block: each array with a last axis of W lanes, thrust, t (W,), the results into ret_ (W,).'
-    for lane_ in range(tau.shape[-1]):
-        ret_[lane_] = ln_allocate_wrench(thrust[lane_], tau, veh, t[lane_], rf, held, f_act, f, unallocated, work, lane_)
+    'vtolftc.model.actuators.allocate_wrench on every lane of a block: each array flat, each of its numbers LANES lanes side by side, thrust, t (LANES,), the results into ret_ (LANES,).'
+    for lane_ in range(LANES):
+        ret_[lane_] = ln_allocate_wrench(thrust[lane_], tau, 0, veh, 0, t[lane_], rf, 0, held, 0, f_act, 0, f, 0, unallocated, 0, work, 0, lane_)
 
 
 
 @lanes
 def mark_out_block(t, rf, n, veh):
-    'vtolftc.model.actuators.mark_out on every lane of a block: each array with a last axis of W lanes, t, n (W,).'
-    for lane_ in range(rf.shape[-1]):
-        ln_mark_out(t[lane_], rf, n[lane_], veh, lane_)
+    'vtolftc.model.actuators.mark_out on every lane of a block: each array flat, each of its numbers LANES lanes side by side, t, n (LANES,).'
+    for lane_ in range(LANES):
+        ln_mark_out(t[lane_], rf, 0, n[lane_], veh, 0, lane_)
 
 
 
 @lanes
 def fdi_step_block(xm, t, n_ctrl, f_cmd, sim, veh, lp, stats, work, ret_):
-    'vtolftc.model.fdi.fdi_step on every lane of a block: each array with a last axis of W lanes, t, n_ctrl (W,), the results into ret_ (W,).'
-    for lane_ in range(xm.shape[-1]):
-        ret_[lane_] = ln_fdi_step(xm, t[lane_], n_ctrl[lane_], f_cmd, sim, veh, lp, stats, work, lane_)
+    'vtolftc.model.fdi.fdi_step on every lane of a block: each array flat, each of its numbers LANES lanes side by side, t, n_ctrl (LANES,), the results into ret_ (LANES,).'
+    for lane_ in range(LANES):
+        ret_[lane_] = ln_fdi_step(xm, 0, t[lane_], n_ctrl[lane_], f_cmd, 0, sim, 0, veh, 0, lp, 0, stats, 0, work, 0, lane_)
 
 
 
 @lanes
 def rk4_step_block(x, h, veh, sig, wrench, rotor, ks, xs, r_work, dist):
-    'vtolftc.model.dynamics.rk4_step on every lane of a block: each array with a last axis of W lanes, h (W,).'
-    for lane_ in range(x.shape[-1]):
-        ln_rk4_step(x, h[lane_], veh, sig, wrench, rotor, ks, xs, r_work, dist, lane_)
+    'vtolftc.model.dynamics.rk4_step on every lane of a block: each array flat, each of its numbers LANES lanes side by side, h (LANES,).'
+    off = True  # every lane without the switched terms: the variant compiled without them
+    for lane_ in range(LANES):
+        off = off and veh[_records.VEH_PLANT_TERMS * LANES + lane_] == 0.0
+    if off:
+        for lane_ in range(LANES):
+            ln_rk4_step__off(x, 0, h[lane_], veh, 0, sig, 0, wrench, 0, rotor, 0, ks, 0, xs, 0, r_work, 0, dist, 0, lane_)
+    else:
+        for lane_ in range(LANES):
+            ln_rk4_step(x, 0, h[lane_], veh, 0, sig, 0, wrench, 0, rotor, 0, ks, 0, xs, 0, r_work, 0, dist, 0, lane_)
 
 
 
 @lanes
 def eval_reference_block(ref, t, out):
-    'vtolftc.model.references.eval_reference on every lane of a block: each array with a last axis of W lanes, t (W,).'
-    for lane_ in range(ref.shape[-1]):
-        ln_eval_reference(ref, t[lane_], out, lane_)
+    'vtolftc.model.references.eval_reference on every lane of a block: each array flat, each of its numbers LANES lanes side by side, t (LANES,).'
+    for lane_ in range(LANES):
+        ln_eval_reference(ref, 0, t[lane_], out, 0, lane_)
 

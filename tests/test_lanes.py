@@ -1,0 +1,116 @@
+"""The lane form of the kernels (vtolftc.flight.lanes, vtolftc.sim.lane_kernels): what the generator writes
+today, the same flight as the scalar kernels (to the bit with the same elementary functions), and
+vectorised by the compiler."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from vtolftc.base import records as L
+from vtolftc.errors import ConfigError
+from vtolftc.flight import lanes
+from vtolftc.scenario.config import as_scenario, load_scenario
+from vtolftc.sim import lane_kernels as lk
+from vtolftc.sim.packing import pack_run
+
+COMPILED_LOOP = False  # its own small functions only (conftest._compiled_once)
+PRESETS = ("quad-rotor-fault", "practical-a", "crazyflie-fault", "airframe-fault")
+
+
+def _runs(law: str, n: int = lk.LANES, seed: int = 1) -> list:
+    """``n`` runs of ``law``: the presets in turn, each vehicle started off its point by its own offset."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for i in range(n):
+        p = pack_run(as_scenario(PRESETS[i % len(PRESETS)]).with_controller(law), law)
+        p.x[:3] += rng.normal(scale=0.3, size=3)
+        p.x[L.X_W : L.X_W + 3] += rng.normal(scale=0.2, size=3)
+        out.append(p)
+    return out
+
+
+def test_the_lane_kernels_are_what_the_generator_writes_today():
+    assert lanes.generated() == lanes.TARGET.read_text(), "run: python -m vtolftc.flight.lanes"
+
+
+def test_every_law_in_lanes_is_its_scalar_kernels_to_the_bit_with_the_same_elementary_functions():
+    """Run as Python (NUMBA_DISABLE_JIT=1: no compile), for every law: 16 lanes of four airframes, 25
+    closed-loop steps, the lane form against each run alone through the package's own source with the
+    elementary functions (``with_elementary``), and against the C library's functions."""
+    code = (
+        "import json, sys; sys.path.insert(0, sys.argv[1]); import numpy as np; import test_lanes as t; "
+        "from vtolftc.flight import lanes; out = {}\n"
+        "for law in ('rftc', 'se3', 'pid', 'indi', 'l1', 'ftc'):\n"
+        "    runs = t._runs(law)\n"
+        "    xl, ol = lanes.closed_loop(runs, law, 25, 2e-3, 'lanes')\n"
+        "    xt, ot = lanes.closed_loop(runs, law, 25, 2e-3, 'twin')\n"
+        "    xs, os_ = lanes.closed_loop(runs, law, 25, 2e-3, 'scalar')\n"
+        "    out[law] = [bool(np.array_equal(xl, xt)), bool(np.array_equal(ol, ot)), "
+        "float(np.max(np.abs(xl - xs) / np.maximum(np.abs(xs), 1e-300))), float(np.abs(xl - xl[:, :1]).max())]\n"
+        "print(json.dumps(out))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code, os.path.dirname(__file__)], capture_output=True, text=True,
+                          env=dict(os.environ, NUMBA_DISABLE_JIT="1"), timeout=300)  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
+    got = json.loads(done.stdout.strip().splitlines()[-1])
+    for law, (same_x, same_out, rel, spread) in got.items():
+        assert same_x and same_out, f"{law}: the lanes differ from the same source run one vehicle at a time"
+        assert rel < 1e-11, f"{law}: {rel:.2e} from the C library's elementary functions"
+        assert spread > 1e-3, f"{law}: the lanes flew alike, the test would not see a lane mixed up with another"
+
+
+def test_the_compiled_block_flies_as_the_scalar_kernels():
+    """Compiled (vectorised, arrays declared not to alias): se3 and the plant, 16 lanes, 300 steps,
+    against each run through the package's kernels."""
+    runs = _runs("se3", seed=4)
+    xl, ol = lanes.closed_loop(runs, "se3", 300, 2e-3, "lanes")
+    xs, os_ = lanes.closed_loop(runs, "se3", 300, 2e-3, "scalar")
+    assert np.max(np.abs(xl - xs) / np.maximum(np.abs(xs), 1e-300)) < 1e-11
+    assert np.max(np.abs(ol - os_)) < 1e-9 * np.max(np.abs(os_))
+    short, _ = lanes.closed_loop(runs[:5], "se3", 300, 2e-3, "lanes")  # a short block: padded, the same five runs
+    assert np.array_equal(short, xl[:, :5])
+
+
+def _packed(f) -> int:
+    """Packed float64 arithmetic instructions (SSE2, AVX, AVX-512) in the compiled code of ``f``."""
+    asm = f.inspect_asm(f.signatures[0])
+    return len(re.findall(r"^\s*v?(mul|add|sub|div)pd\s", asm, re.M))
+
+
+def test_the_plant_and_the_reference_blocks_are_vectorised():
+    """Compiled afresh here (cached code cannot be inspected): the plant's RK4 step in its variant without
+    drag, gyroscopic and tilt terms, and the reference, each a loop of packed arithmetic."""
+    from vtolftc._jit import lanes as lanes_jit
+
+    w = lk.LANES
+
+    def z(*shape):
+        return np.zeros(int(np.prod(shape)) * w)
+
+    rk4 = lanes_jit(lk.rk4_step_block.py_func)
+    veh = z(L.N_VEH)
+    rk4(z(L.N_X), np.zeros(w), veh, z(3, L.N_CH), z(3, 4), z(3, L.MAX_ROTORS), z(4, L.N_X), z(L.N_X), z(3, 3), z(6))
+    ref = lanes_jit(lk.eval_reference_block.py_func)
+    ref(z(L.N_REF), np.zeros(w), z(L.N_REFOUT))
+    assert _packed(rk4) >= 100
+    assert _packed(ref) >= 50
+
+
+def test_a_command_filter_faster_than_the_control_period_is_refused():
+    """The lane form runs the command filter's substeps to FILTER_SUBSTEPS (rftc.LANE_BOUNDS): a filter
+    that would need more is refused when the scenario is read, with the field and the largest value."""
+    from vtolftc.control import rftc
+
+    h = 2e-3
+    ok = rftc.FILTER_SUBSTEPS * rftc.FILTER_SUBSTEP / h * 0.999
+    scn = load_scenario("quad-rotor-fault", [f"sim.control_dt={h}", f"controller.filter_bandwidth={ok}"])
+    assert scn.controller.filter_bandwidth == ok
+    with pytest.raises(ConfigError, match=r"controller\.filter_bandwidth.*at most 500 rad/s at sim\.control_dt = 0\.002"):
+        load_scenario("quad-rotor-fault", [f"sim.control_dt={h}", f"controller.filter_bandwidth={1.01 / h}"])

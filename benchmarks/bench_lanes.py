@@ -2,7 +2,7 @@
 
     python benchmarks/bench_lanes.py [--law rftc] [--preset practical-a] [--runs 1024] [--steps 200]
 
-Each vehicle runs ``--steps`` steps of the closed loop ``vtolftc.flight.lanes.closed_loop`` flies: the
+Each vehicle runs ``--steps`` steps of the closed loop ``vtolftc.sim.lane_check.closed_loop`` flies: the
 reference at t, the law on the exact state, its wrench applied as it is, one RK4 step of the plant
 (no rotor stage, faults, wind, logs or statistics: the part of a step the lane form covers today).
 

@@ -170,3 +170,26 @@ def test_the_same_source_run_by_python_gives_the_compiled_values():
     got = np.empty(len(x))
     _loop2(el.atan2)(np.array(x), np.full(len(x), 0.7), got)
     assert python[4] == got.tolist()
+
+
+def test_mod_is_pythons_float_remainder_to_the_bit():
+    """elementary.mod(x, m) against Python's x % m (m > 0): random magnitudes over the whole range the
+    function takes (|x / m| < 2^52), both signs, next to every multiple of m in [-1000 m, 1000 m], the edges."""
+
+    @njit(error_model="numpy")
+    def loop(x, m, out):
+        for i in range(x.size):
+            out[i] = el.mod(x[i], m)
+
+    rng = np.random.default_rng(3)
+    for m in (2.0 * math.pi, 1.0, 0.1, 3.0, 1e-3, 7.5e5):
+        near = np.arange(-1000, 1000)[:, None] * m + np.array([-1e-13, -1e-16, 0.0, 1e-16, 1e-13]) * m
+        x = np.r_[rng.uniform(-20.0, 20.0, 20_000) * m, _magnitudes(rng, -300, 15, 20_000) * m, near.ravel(),
+                  [0.0, -0.0, -1e-20, 1e-20, m, -m, math.inf, -math.inf, math.nan]]  # fmt: skip
+        x = x[~(np.abs(x / m) >= 2.0**52)]
+        got = np.empty_like(x)
+        loop(x, m, got)
+        want = np.array([v % m for v in x.tolist()])
+        same = ((got == want) & (np.signbit(got) == np.signbit(want))) | (np.isnan(got) & np.isnan(want))
+        assert same.all(), f"m = {m}: x = {x[~same][:3]}, got {got[~same][:3]}, Python {want[~same][:3]}"
+    assert el.mod(-1e-20, 1.0) == (-1e-20) % 1.0 == 1.0  # Python's own rounding up to m, kept

@@ -16,7 +16,8 @@ import pytest
 from vtolftc.base import records as L
 from vtolftc.errors import ConfigError
 from vtolftc.flight import lanes
-from vtolftc.scenario.config import as_scenario, load_scenario
+from vtolftc.scenario.config import load_scenario
+from vtolftc.sim import lane_check
 from vtolftc.sim import lane_kernels as lk
 from vtolftc.sim.packing import pack_run
 
@@ -24,12 +25,17 @@ COMPILED_LOOP = False  # its own small functions only (conftest._compiled_once)
 PRESETS = ("quad-rotor-fault", "practical-a", "crazyflie-fault", "airframe-fault")
 
 
-def _runs(law: str, n: int = lk.LANES, seed: int = 1) -> list:
-    """``n`` runs of ``law``: the presets in turn, each vehicle started off its point by its own offset."""
+DERIVATIVES = ("filtered_command", "filter", "difference")  # rftc's three ways to the command's derivatives
+
+
+def _runs(law: str, n: int = lk.LANES, seed: int = 1, modes: bool = False) -> list:
+    """``n`` runs of ``law``: the presets in turn, each vehicle started off its point by its own offset;
+    with ``modes``, rftc's derivative modes in turn too (a block that cannot take its variant)."""
     rng = np.random.default_rng(seed)
     out = []
     for i in range(n):
-        p = pack_run(as_scenario(PRESETS[i % len(PRESETS)]).with_controller(law), law)
+        sets = [f"controller.derivatives={DERIVATIVES[i % 3]!r}".replace("'", '"')] if modes else []
+        p = pack_run(load_scenario(PRESETS[i % len(PRESETS)], sets).with_controller(law), law)
         p.x[:3] += rng.normal(scale=0.3, size=3)
         p.x[L.X_W : L.X_W + 3] += rng.normal(scale=0.2, size=3)
         out.append(p)
@@ -43,16 +49,18 @@ def test_the_lane_kernels_are_what_the_generator_writes_today():
 def test_every_law_in_lanes_is_its_scalar_kernels_to_the_bit_with_the_same_elementary_functions():
     """Run as Python (NUMBA_DISABLE_JIT=1: no compile), for every law: 16 lanes of four airframes, 25
     closed-loop steps, the lane form against each run alone through the package's own source with the
-    elementary functions (``with_elementary``), and against the C library's functions."""
+    elementary functions (``with_elementary``), and against the C library's functions. rftc twice: its
+    block's variant (every lane's command filtered) and its general loop (the three modes mixed)."""
     code = (
         "import json, sys; sys.path.insert(0, sys.argv[1]); import numpy as np; import test_lanes as t; "
-        "from vtolftc.flight import lanes; out = {}\n"
-        "for law in ('rftc', 'se3', 'pid', 'indi', 'l1', 'ftc'):\n"
-        "    runs = t._runs(law)\n"
-        "    xl, ol = lanes.closed_loop(runs, law, 25, 2e-3, 'lanes')\n"
-        "    xt, ot = lanes.closed_loop(runs, law, 25, 2e-3, 'twin')\n"
-        "    xs, os_ = lanes.closed_loop(runs, law, 25, 2e-3, 'scalar')\n"
-        "    out[law] = [bool(np.array_equal(xl, xt)), bool(np.array_equal(ol, ot)), "
+        "from vtolftc.sim import lane_check; out = {}\n"
+        "for case in ('rftc', 'rftc modes', 'se3', 'pid', 'indi', 'l1', 'ftc'):\n"
+        "    law = case.split()[0]\n"
+        "    runs = t._runs(law, modes=case.endswith('modes'))\n"
+        "    xl, ol = lane_check.closed_loop(runs, law, 25, 2e-3, 'lanes')\n"
+        "    xt, ot = lane_check.closed_loop(runs, law, 25, 2e-3, 'twin')\n"
+        "    xs, os_ = lane_check.closed_loop(runs, law, 25, 2e-3, 'scalar')\n"
+        "    out[case] = [bool(np.array_equal(xl, xt)), bool(np.array_equal(ol, ot)), "
         "float(np.max(np.abs(xl - xs) / np.maximum(np.abs(xs), 1e-300))), float(np.abs(xl - xl[:, :1]).max())]\n"
         "print(json.dumps(out))\n"
     )
@@ -70,11 +78,11 @@ def test_the_compiled_block_flies_as_the_scalar_kernels():
     """Compiled (vectorised, arrays declared not to alias): se3 and the plant, 16 lanes, 300 steps,
     against each run through the package's kernels."""
     runs = _runs("se3", seed=4)
-    xl, ol = lanes.closed_loop(runs, "se3", 300, 2e-3, "lanes")
-    xs, os_ = lanes.closed_loop(runs, "se3", 300, 2e-3, "scalar")
+    xl, ol = lane_check.closed_loop(runs, "se3", 300, 2e-3, "lanes")
+    xs, os_ = lane_check.closed_loop(runs, "se3", 300, 2e-3, "scalar")
     assert np.max(np.abs(xl - xs) / np.maximum(np.abs(xs), 1e-300)) < 1e-11
     assert np.max(np.abs(ol - os_)) < 1e-9 * np.max(np.abs(os_))
-    short, _ = lanes.closed_loop(runs[:5], "se3", 300, 2e-3, "lanes")  # a short block: padded, the same five runs
+    short, _ = lane_check.closed_loop(runs[:5], "se3", 300, 2e-3, "lanes")  # a short block: padded, the same five runs
     assert np.array_equal(short, xl[:, :5])
 
 

@@ -1,5 +1,5 @@
-"""The compile decorators of the package (``kernel``, ``leaf``, ``allocating``, ``allocating_leaf``), and
-where their compiled code is kept.
+"""The compile decorators of the package (``kernel``, ``leaf``, ``allocating``, ``allocating_leaf``,
+``lanes``), and where their compiled code is kept.
 
 ``error_model="numpy"``: a division by zero gives inf or NaN (IEEE) instead of raising, so
 a diverging run ends with a named exit status rather than an exception deep in a kernel.

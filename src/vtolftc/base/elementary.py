@@ -67,6 +67,8 @@ _bits = _bitcast(types.float64, types.int64, "<d", "<q")  # the bits of a float6
 _from_bits = _bitcast(types.int64, types.float64, "<q", "<d")  # the float64 of those bits
 
 
+STANDS_FOR = ("exp", "tanh", "sin", "cos", "atan2", "asin", "atan", "tan")  # the math functions of the same name
+
 SHIFT = 6755399441055744.0  # 1.5 2^52: (x + SHIFT) - SHIFT is x rounded to an integer (|x| < 2^51)
 INV_LN2 = 1.4426950408889634  # 1 / ln 2
 LN2_HI = 0.6931471803691238  # ln 2 to 32 bits: k LN2_HI is exact for |k| < 2^21
@@ -249,3 +251,32 @@ def tan(x):
     v = -c / s if q & 1 else s / c
     v = v if x != 0.0 else x  # tan(-0) = -0
     return v if abs(x) <= TRIG_DOMAIN else math.nan
+
+
+SPLIT = 134217729.0  # 2^27 + 1: Veltkamp's split of a float64 into two halves of 26 bits
+
+
+@leaf
+def _product_error(a, b, p):
+    """a b - p exactly, for p = fl(a b) (Dekker's product, no fused multiply-add)."""
+    ca = SPLIT * a
+    a_hi = ca - (ca - a)
+    a_lo = a - a_hi
+    cb = SPLIT * b
+    b_hi = cb - (cb - b)
+    b_lo = b - b_hi
+    return ((a_hi * b_hi - p) + a_hi * b_lo + a_lo * b_hi) + a_lo * b_lo
+
+
+@leaf
+def mod(x, m):
+    """Python's ``x % m`` for float64 x and m > 0, to the bit (the C library's fmod is a call): x - k m for
+    k = floor(x / m), rounded once, the product k m exact (Dekker) and x - fl(k m) exact (the two are
+    within a factor 2, or k m is exact); where x / m rounded up to k, the remainder is -(m - r) and
+    exact, and adding m back is exact too. In [0, m] (m where Python's own rounds up to it: -1e-20 % 1);
+    NaN for x = +-inf or NaN. For |x / m| < 2^52."""
+    k = math.floor(x / m)
+    p = k * m
+    r = (x - p) - _product_error(k, m, p)
+    r = r + m if r < 0.0 else r
+    return r + 0.0  # -0 -> +0

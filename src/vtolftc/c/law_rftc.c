@@ -15,6 +15,7 @@
 #else
 #define VT_RFTC_ETA_FLOOR VT_R(1e-300)  /* vtolftc.control.rftc.ETA_FLOOR */
 #endif
+#define VT_RFTC_FILTER_SUBSTEP VT_R(0.25)  /* vtolftc.control.rftc.FILTER_SUBSTEP */
 #define VT_RFTC_SQRT3 VT_R(1.7320508075688772)  /* vtolftc.control.rftc.SQRT3 */
 #define VT_ROTATION_TWO_PI VT_R(6.283185307179586)  /* vtolftc.model.rotation._TWO_PI */
 
@@ -190,7 +191,8 @@ static vt_real vt_filter_axis(vt_real *cs, int k, vt_real cmd, vt_real start, bo
     out2[i] = z2;
     out2[i + 3] = vt_filter_rate(z1, z2, u, wn, zeta, rate_max);
     command = z1;
-    n_sub = vt_imax(1, (int)VT_CEIL(wn * h / VT_R(0.25)));
+    /* <= FILTER_SUBSTEPS (check) */
+    n_sub = vt_imax(1, (int)VT_CEIL(wn * h / VT_RFTC_FILTER_SUBSTEP));
     hs = h / n_sub;
     /* RK4 of (z1, z2) with u held */
     for (i_ = 0; i_ < n_sub; ++i_) {

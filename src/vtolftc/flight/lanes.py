@@ -43,31 +43,34 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
+from ..base import elementary
 from ..base import records as L
-from ..control import registry
+from ..control import registry, rftc
 from ..model import actuators, dynamics, fdi, references
 from .csource import ALLOCATE_ARGS, ALLOCATED_ARGS, FDI_ARGS, MARK_ARGS, STEP_ARGS
-from .transpile import INT, REAL, Spec, TranspileError, Transpiler, _python_function, is_array, is_tuple
+from .transpile import BOOL, INT, REAL, Spec, TranspileError, Transpiler, is_array, is_tuple, python_function
 
 TARGET = Path(__file__).resolve().parent.parent / "sim" / "lane_kernels.py"
-ELEMENTARY = ("exp", "tanh", "sin", "cos", "atan2", "asin", "atan", "tan")  # math -> vtolftc.base.elementary
 KEPT = ("sqrt", "fabs", "copysign", "floor", "ceil", "isnan", "isfinite", "isinf")  # math's own: intrinsics
 LANE = "lane_"  # the lane argument (no kernel has a name of this form)
 OFF = "__o"  # an array argument's offset (in numbers) into its block: the C's pointer arithmetic
 WIDTH = "LANES"  # the lanes of a block: a constant of the generated module
 LANES = 16  # its value: 2 x 8 float64 of AVX-512, 4 x 4 of AVX2
 RECORDS = "vtolftc.base.records"
-# record fields that gate whole branches (the drag, gyroscopic and tilt terms of the plant): LLVM will not
-# vectorise a loop whose lanes may each take them, so a block whose lanes all hold 0 there runs a variant
-# of its root compiled with 0 (the branch gone), named with VARIANT
-SWITCHES = ("VEH_PLANT_TERMS",)
-VARIANT = "__off"
 UNROLL_NODES = 40_000  # a loop is unrolled up to this many syntax nodes in all (the largest, RK4's four stages: ~2,000)
-SCALARS = (REAL, INT, "b")
+SCALARS = (REAL, INT, BOOL)
 A = ("a", ())
 # the plant's RK4 step (``vtolftc.model.dynamics.rk4_step``): x, h, veh, sig (3, N_CH), wrench (3, 4),
 # rotor (3, MAX_ROTORS), ks (4, N_X), xs, r_work (3, 3), dist (6,)
 RK4_ARGS = (A, REAL, A, ("a", (L.N_CH,)), ("a", (4,)), ("a", (L.MAX_ROTORS,)), ("a", (L.N_X,)), A, ("a", (3,)), A)
+
+
+# Switches: record fields that gate whole branches, which LLVM's cost model will not if-convert, and which the
+# lanes of a block usually share. A root's block whose lanes all hold the value given runs a variant of
+# the root compiled with it (the other branch gone): the plant without its drag, gyroscopic and tilt terms;
+# rftc with its command filter (the derivative estimates' reads and writes under per-lane conditions keep
+# the loop scalar: docs/design.md, "The lane form").
+SWITCHES = {"rftc": {"cp": {"C_DERIV": float(rftc.DERIV_FILTERED_COMMAND)}}}
 
 
 def roots() -> list[tuple]:
@@ -76,13 +79,13 @@ def roots() -> list[tuple]:
     out = []
     for law in registry.LAWS:
         if law.selectable:
-            out.append((f"{law.name}_step", law.step.py_func, STEP_ARGS))
+            out.append((f"{law.name}_step", law.step.py_func, STEP_ARGS, SWITCHES.get(law.name, {})))
             if law.allocated is not None:
                 out.append((f"{law.name}_allocated", law.allocated.py_func, ALLOCATED_ARGS))
     out.append(("allocate_wrench", actuators.allocate_wrench.py_func, ALLOCATE_ARGS))
     out.append(("mark_out", actuators.mark_out.py_func, MARK_ARGS))
     out.append(("fdi_step", fdi.fdi_step.py_func, FDI_ARGS))
-    out.append(("rk4_step", dynamics.rk4_step.py_func, RK4_ARGS, {"veh": ("VEH_PLANT_TERMS",)}))
+    out.append(("rk4_step", dynamics.rk4_step.py_func, RK4_ARGS, {"veh": {"VEH_PLANT_TERMS": 0.0}}))
     out.append(("eval_reference", references.eval_reference.py_func, (A, REAL, A)))
     return out
 
@@ -92,6 +95,23 @@ def _flat(statements) -> list:
     for st in statements:
         out += st if isinstance(st, list) else [st]
     return out
+
+
+def _field_offset(spec: Spec, field: str) -> int:
+    """A switch field's offset: a constant of the root's module, or of the records."""
+    v = spec.globals.get(field, getattr(L, field, None))
+    if not isinstance(v, int):
+        raise TranspileError(f"switch {field}: not a record field of {spec.func.__module__} or the records")
+    return v
+
+
+def _field_ref(spec: Spec, field: str) -> str:
+    return f"{_alias(spec.func.__module__)}.{field}" if field in spec.globals else f"{_alias(RECORDS)}.{field}"
+
+
+def _suffix(assume: dict) -> str:
+    """The name of a variant: ``__`` and each switch field with its value (``__c_deriv2``)."""
+    return "__" + "_".join(f"{k.lower()}{int(v)}" for k, v in sorted(assume.items()))
 
 
 def _full(i) -> bool:
@@ -165,8 +185,9 @@ class _Lanes(ast.NodeTransformer):
         raise self.spec.err(e, f"array expression {ast.unparse(e)}: only a name or a view of one")
 
     def visit_Subscript(self, node):
-        field = node.slice.attr if isinstance(node.slice, ast.Attribute) else None
-        if field in SWITCHES:
+        idx = node.slice
+        field = idx.attr if isinstance(idx, ast.Attribute) else idx.id if isinstance(idx, ast.Name) else None
+        if field in self.w.switch_offsets and self.spec.glob(idx) == self.w.switch_offsets[field]:
             self.w.reads.setdefault(id(self.spec), set()).add(field)
             if field in self.assume:
                 return ast.Constant(self.assume[field])
@@ -255,18 +276,29 @@ class _Lanes(ast.NodeTransformer):
         self.consts.pop(node.target.id, None)
         return out
 
+    def visit_BinOp(self, node):
+        """A float's ``%`` by a positive constant becomes ``elementary.mod`` (Python's, to the bit; the
+        compiled ``%`` of floats calls the C library's fmod)."""
+        if isinstance(node.op, ast.Mod) and self.spec.type_of(node) == REAL:
+            m = self.spec.glob(node.right) if not isinstance(node.right, ast.Constant) else node.right.value
+            if not (isinstance(m, (int, float)) and m > 0):
+                raise self.spec.err(node, "a float's % by anything but a positive constant has no lane form")
+            return ast.Call(ast.Attribute(ast.Name("_elementary", ast.Load()), "mod", ast.Load()),
+                            [self.visit(node.left), self.visit(node.right)], [])  # fmt: skip
+        return self.generic_visit(node)
+
     def visit_Call(self, node):
         f = node.func
         spec = self.spec
         if isinstance(f, ast.Attribute) and spec.glob(f.value) is math:
             node = self.generic_visit(node)
-            if f.attr in ELEMENTARY:
+            if f.attr in elementary.STANDS_FOR:
                 node.func = ast.Attribute(ast.Name("_elementary", ast.Load()), f.attr, ast.Load())
             elif f.attr not in KEPT:
                 raise spec.err(node, f"math.{f.attr} has no lane form")
             return node
         obj = spec.glob(f)
-        py = _python_function(obj)
+        py = python_function(obj)
         if py is None or obj in (min, max, abs, int, float, bool):
             return self.generic_visit(node)
         argtypes = tuple(spec.type_of(a) for a in node.args)
@@ -277,7 +309,8 @@ class _Lanes(ast.NodeTransformer):
         for a, t in zip(node.args, argtypes, strict=True):
             args += list(self._view(a)) if is_array(t) else [self.visit(a)]
         node.args = args
-        node.func = ast.Name(self.w.name_of(callee) + (VARIANT if id(callee) in self.variants else ""), ast.Load())
+        node.func = ast.Name(self.w.name_of(callee) + (_suffix(self.assume) if id(callee) in self.variants else ""),
+                             ast.Load())  # fmt: skip
         if self.w.laned(callee):
             node.args.append(ast.Name(LANE, ast.Load()))
         return node
@@ -320,11 +353,18 @@ class LaneWriter:
     def __init__(self, roots_: list[tuple]):
         self.tr = _TypesOnly()
         self.roots = [(r[0], self.tr.spec(r[1], r[2]), r[3] if len(r) > 3 else {}) for r in roots_]
+        self.switch_offsets: dict[str, int] = {}  # switch field -> its offset in its record
+        for _, spec, switches in self.roots:
+            for fields in switches.values():
+                for f in fields:
+                    self.switch_offsets[f] = _field_offset(spec, f)
         self.reads: dict[int, set[str]] = {}  # spec -> the switch fields its own body reads
         self.calls: dict[int, set[int]] = {}  # spec -> the specs it calls
         self.modules: set[str] = set()
-        self.todo: list[Spec] = [r[1] for r in self.roots]  # reached from a root with its final types
-        self.seen: set[int] = {id(s) for s in self.todo}
+        self.todo: list[Spec] = []  # reached from a root with its final types, each once
+        self.seen: set[int] = set()
+        for r in self.roots:
+            self.reached(r[1])
 
     def reached(self, spec: Spec) -> None:
         if id(spec) not in self.seen:
@@ -341,7 +381,7 @@ class LaneWriter:
     def function(self, spec: Spec, assume: dict | None = None, variants: frozenset = frozenset()) -> str:
         fdef = copy.deepcopy(spec.fdef)
         fdef.decorator_list = [ast.Name("leaf", ast.Load())]
-        fdef.name = self.name_of(spec) + (VARIANT if assume else "")
+        fdef.name = self.name_of(spec) + (_suffix(assume) if assume else "")
         body = fdef.body
         if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
             body = body[1:]
@@ -354,7 +394,7 @@ class LaneWriter:
             raise TranspileError(f"{where}: a local named {clash[0]!r}, a name of the lane form")
         doc = f"{where}, lane {LANE}." if self.laned(spec) else f"{where} (numbers only: no lane)."
         if assume:
-            doc = doc[:-1] + ", " + ", ".join(f"{k} = {v}" for k, v in assume.items()) + " (a block's variant)."
+            doc = doc[:-1] + ", " + ", ".join(f"{k} = {v!r}" for k, v in assume.items()) + " (a block's variant)."
         fdef.body = [ast.Expr(ast.Constant(doc)), *body]
         params = []
         for a, t in zip(fdef.args.args, spec.argtypes, strict=True):
@@ -365,15 +405,15 @@ class LaneWriter:
             a.annotation = None
         return ast.unparse(ast.fix_missing_locations(fdef))
 
-    def _depending(self, root: Spec) -> frozenset:
-        """The functions reached from ``root`` that read a switch field, themselves or through a callee."""
+    def _depending(self, root: Spec, fields) -> frozenset:
+        """The functions reached from ``root`` that read one of ``fields``, themselves or through a callee."""
         reach, todo = set(), [id(root)]
         while todo:
             k = todo.pop()
             if k not in reach:
                 reach.add(k)
                 todo += self.calls.get(k, ())
-        dep = {k for k in reach if self.reads.get(k)}
+        dep = {k for k in reach if self.reads.get(k, set()) & set(fields)}
         grew = True
         while grew:
             grew = False
@@ -400,14 +440,17 @@ class LaneWriter:
         loop = f"for {LANE} in range({WIDTH}):\n        {stmt}\n"
         if not switches:
             return f"@lanes\ndef {name}_block({sig}):\n    {doc!r}\n    {loop}"
-        tests = " and ".join(f"{arr}[{_alias(RECORDS)}.{f} * {WIDTH} + {LANE}] == 0.0" for arr, fs in switches.items()
-                             for f in fs)  # fmt: skip
-        plain = loop.replace(f"{self.name_of(spec)}(", f"{self.name_of(spec)}{VARIANT}(").replace("\n    ", "\n        ")
+        tests = " and ".join(f"{arr}[{_field_ref(spec, f)} * {WIDTH} + {LANE}] == {v!r}" for arr, fs in switches.items()
+                             for f, v in fs.items())  # fmt: skip
+        assume = {f: v for fs in switches.values() for f, v in fs.items()}
+        plain = loop.replace(f"{self.name_of(spec)}(", f"{self.name_of(spec)}{_suffix(assume)}(")
+        plain = plain.replace("\n    ", "\n        ")
+        general = loop.replace("\n    ", "\n        ")
         return (
             f"@lanes\ndef {name}_block({sig}):\n    {doc!r}\n"
-            f"    off = True  # every lane without the switched terms: the variant compiled without them\n"
-            f"    for {LANE} in range({WIDTH}):\n        off = off and {tests}\n"
-            f"    if off:\n        {plain}    else:\n        {loop.replace(chr(10) + '    ', chr(10) + '        ')}"
+            f"    same = True  # every lane at the switches' values: the variant compiled with them\n"
+            f"    for {LANE} in range({WIDTH}):\n        same = same and {tests}\n"
+            f"    if same:\n        {plain}    else:\n        {general}"
         )
 
     def source(self) -> str:
@@ -419,9 +462,9 @@ class LaneWriter:
         funcs.reverse()  # callees before their callers, as in the C
         for _, root, switches in self.roots:
             if switches:
-                dep = self._depending(root)
-                fields = {f: 0.0 for fs in switches.values() for f in fs}
-                funcs += [self.function(s, fields, dep) for s in reversed(self.todo) if id(s) in dep]
+                assume = {f: v for fs in switches.values() for f, v in fs.items()}
+                dep = self._depending(root, assume)
+                funcs += [self.function(s, assume, dep) for s in reversed(self.todo) if id(s) in dep]
         blocks = [self.block(name, s, sw) for name, s, sw in self.roots]
         mods = sorted(self.modules - {"vtolftc.base.elementary"})
         head = [
@@ -441,98 +484,6 @@ class LaneWriter:
             rel = ".." + pkg.removeprefix("vtolftc.") if pkg != "vtolftc" else ".."
             head.append(f"from {rel} import {last} as {_alias(m)}")
         return "\n".join(head) + "\n\n" + "\n".join(tail) + "\n\n\n" + "\n\n\n".join(funcs + blocks) + "\n"
-
-
-def with_elementary(kernel, _memo: dict | None = None):
-    """The scalar ``kernel`` (a compiled function of the package) compiled again with the elementary
-    functions of ``vtolftc.base.elementary`` for the C library's, and every kernel it calls likewise:
-    the same source, not translated. A lane function is held to it bit for bit (``tests/test_lanes.py``)."""
-    from numba import njit
-
-    from ..base import elementary
-
-    memo = {} if _memo is None else _memo
-    if kernel in memo:
-        return memo[kernel]
-    shim = types.ModuleType("math_elementary")
-    for name in dir(math):
-        setattr(shim, name, getattr(elementary, name) if name in ELEMENTARY else getattr(math, name))
-    py = getattr(kernel, "py_func", kernel)  # with NUMBA_DISABLE_JIT=1 a kernel is its Python function
-    scope = dict(py.__globals__)
-    scope["math"] = shim
-    twin = types.FunctionType(py.__code__, scope, py.__name__, py.__defaults__, py.__closure__)
-    options = {k: v for k, v in getattr(kernel, "targetoptions", {}).items() if k in ("inline", "error_model", "_nrt")}
-    memo[kernel] = njit(**options)(twin)  # before its callees: a module's functions see each other
-    for name, value in py.__globals__.items():
-        f = getattr(value, "py_func", value)
-        if (isinstance(f, types.FunctionType) and f.__module__.startswith("vtolftc.")
-                and f.__module__ != elementary.__name__ and not f.__module__.startswith("vtolftc.flight")):
-            scope[name] = with_elementary(value, memo)  # fmt: skip
-    return memo[kernel]
-
-
-def _law(name: str):
-    return next(law for law in registry.LAWS if law.name == name)
-
-
-def closed_loop(packed: list, law: str, steps: int, h: float, kernels: str = "lanes") -> tuple[np.ndarray, np.ndarray]:
-    """The law ``law`` and the plant of every packed run (``vtolftc.sim.packing.pack_run``), closed for
-    ``steps`` steps of ``h``: the reference at t, the law on the exact state, its wrench applied as it
-    is (no rotor stage, faults or wind), one RK4 step. The check and the measure of the lane form,
-    not an engine: ``kernels`` is ``"lanes"`` (the runs as the lanes of one block), ``"twin"`` (each
-    run alone through ``with_elementary``'s kernels) or ``"scalar"`` (each alone through the package's
-    own). Returns the final states (N_X, runs) and the final law outputs (N_COUT, runs)."""
-    n = len(packed)
-    if not 1 <= n <= LANES:
-        raise ValueError(f"packed: {n} runs; a block holds 1 to {LANES}")
-    packed = list(packed) + [packed[-1]] * (LANES - n)  # a short block is filled with copies of its last run
-    w = LANES
-
-    def lanes_of(get, shape=()):
-        return np.ascontiguousarray(np.stack([get(p) for p in packed], axis=-1)) if get else np.zeros((*shape, w))
-
-    x, ref, cveh, veh = (lanes_of(lambda p, a=a: getattr(p, a)) for a in ("x", "ref", "cveh", "veh"))
-    cp, cs = lanes_of(lambda p: p.cp), lanes_of(lambda p: p.cs.copy())
-    out, refout = lanes_of(None, (L.N_COUT,)), lanes_of(None, (L.N_REFOUT,))
-    wk, vw = lanes_of(None, (4, 3, 3)), lanes_of(None, (5, 3))  # as the loop's scratch (sim.loop.make_scratch)
-    sig, wrench, rotor = lanes_of(None, (3, L.N_CH)), lanes_of(None, (3, 4)), lanes_of(None, (3, L.MAX_ROTORS))
-    ks, xs, r_work, dist = lanes_of(None, (4, L.N_X)), lanes_of(None, (L.N_X,)), lanes_of(None, (3, 3)), lanes_of(None, (6,))
-    hs = np.full(w, h)
-    if kernels == "lanes":
-        from ..sim import lane_kernels as lk
-
-        step = getattr(lk, f"{law}_step_block")
-        flat = [a.reshape(-1) for a in (x, ref, cveh, veh, cp, cs, out, refout, wk, vw, sig, wrench, rotor, ks, xs,
-                                         r_work, dist)]  # fmt: skip
-        fx, fref, fcveh, fveh, fcp, fcs, fout, frefout, fwk, fvw, fsig, fwrench, frotor, fks, fxs, frw, fdist = flat
-        for k in range(steps):
-            t = np.full(w, k * h)
-            lk.eval_reference_block(fref, t, frefout)
-            step(fx, t, frefout, fcveh, fcp, fcs, hs, fwk, fvw, fout)
-            wrench[:, 0] = out[L.CO_T]
-            wrench[:, 1:4] = out[L.CO_TAU : L.CO_TAU + 3]
-            lk.rk4_step_block(fx, hs, fveh, fsig, fwrench, frotor, fks, fxs, frw, fdist)
-        return x[:, :n].copy(), out[:, :n].copy()
-    if kernels not in ("twin", "scalar"):
-        raise ValueError(f"kernels: {kernels!r} is not one of 'lanes', 'twin', 'scalar'")
-    fs = (_law(law).step, references.eval_reference, dynamics.rk4_step)
-    memo: dict = {}
-    step, reference, rk4 = (with_elementary(f, memo) for f in fs) if kernels == "twin" else fs
-    x, cs = np.ascontiguousarray(x.T), np.ascontiguousarray(cs.T)
-    out = np.zeros((w, L.N_COUT))
-    for j, p in enumerate(packed[:n]):
-        ro, wr = np.zeros(L.N_REFOUT), np.zeros((3, 4))
-        scratch = (np.zeros((4, 3, 3)), np.zeros((5, 3)), np.zeros((3, L.N_CH)), np.zeros((3, L.MAX_ROTORS)),
-                   np.zeros((4, L.N_X)), np.zeros(L.N_X), np.zeros((3, 3)), np.zeros(6))  # fmt: skip
-        wk1, vw1, sig1, rot1, ks1, xs1, rw1, d1 = scratch
-        for k in range(steps):
-            t = k * h
-            reference(p.ref, t, ro)
-            step(x[j], t, ro, p.cveh, p.cp, cs[j], h, wk1, vw1, out[j])
-            wr[:, 0] = out[j, L.CO_T]
-            wr[:, 1:4] = out[j, L.CO_TAU : L.CO_TAU + 3]
-            rk4(x[j], h, p.veh, sig1, wr, rot1, ks1, xs1, rw1, d1)
-    return np.ascontiguousarray(x[:n].T), np.ascontiguousarray(out[:n].T)
 
 
 def generated() -> str:

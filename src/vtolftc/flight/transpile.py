@@ -326,8 +326,8 @@ class Spec:
             return t
         if obj is abs:
             return self.type_of(e.args[0])
-        if _python_function(obj) is not None:
-            spec = self.tr.spec(_python_function(obj), tuple(self.type_of(a) for a in e.args))
+        if python_function(obj) is not None:
+            spec = self.tr.spec(python_function(obj), tuple(self.type_of(a) for a in e.args))
             return spec.ret
         raise self.err(e, f"call of {ast.unparse(f)}")
 
@@ -525,9 +525,9 @@ class Spec:
         if obj is abs:
             fn = "VT_FABS" if self.type_of(args[0]) == REAL else "vt_iabs"
             return f"{fn}({self.expr(args[0], pre)[0]})", PREC["atom"]
-        if _python_function(obj) is not None:
+        if python_function(obj) is not None:
             argtypes = tuple(self.type_of(a) for a in args)
-            spec = self.tr.spec(_python_function(obj), argtypes)
+            spec = self.tr.spec(python_function(obj), argtypes)
             cargs = []
             for a, at, pname in zip(args, argtypes, spec.params, strict=True):
                 if is_tuple(at):
@@ -740,7 +740,7 @@ class Spec:
         return "\n".join(out) + "\n"
 
 
-def _python_function(obj):
+def python_function(obj):
     """The Python function of a compiled kernel (numba's ``py_func``), or a plain Python function itself."""
     f = getattr(obj, "py_func", None)
     if f is not None:

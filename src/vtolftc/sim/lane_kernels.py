@@ -1119,7 +1119,7 @@ def ln_wrap_angle(a):
     x = a + math.pi
     if 0.0 < x < _rotation._TWO_PI:
         return x - math.pi
-    return x % _rotation._TWO_PI - math.pi
+    return _elementary.mod(x, _rotation._TWO_PI) - math.pi
 
 
 @leaf
@@ -3253,23 +3253,6 @@ def ln_allocate_wrench(thrust, tau, tau__o, veh, veh__o, t, rf, rf__o, held, hel
 
 
 @leaf
-def ln_l1_allocated(cs, cs__o, veh, veh__o, h, unallocated, unallocated__o, lane_):
-    """vtolftc.control.l1.l1_allocated, lane lane_."""
-    m = veh[(veh__o + _records.VEH_MASS) * LANES + lane_]
-    jinv = veh
-    jinv__o = veh__o + _records.VEH_JINV
-    i = 0
-    cs[(cs__o + (_l1.CS_L1_ZHAT + i)) * LANES + lane_] -= h * cs[(cs__o + (_l1.CS_L1_B3 + i)) * LANES + lane_] * unallocated[unallocated__o * LANES + lane_] / m
-    cs[(cs__o + (_l1.CS_L1_ZHAT + 3 + i)) * LANES + lane_] -= h * (jinv[(jinv__o + 3 * i) * LANES + lane_] * unallocated[(unallocated__o + 1) * LANES + lane_] + jinv[(jinv__o + (3 * i + 1)) * LANES + lane_] * unallocated[(unallocated__o + 2) * LANES + lane_] + jinv[(jinv__o + (3 * i + 2)) * LANES + lane_] * unallocated[(unallocated__o + 3) * LANES + lane_])
-    i = 1
-    cs[(cs__o + (_l1.CS_L1_ZHAT + i)) * LANES + lane_] -= h * cs[(cs__o + (_l1.CS_L1_B3 + i)) * LANES + lane_] * unallocated[unallocated__o * LANES + lane_] / m
-    cs[(cs__o + (_l1.CS_L1_ZHAT + 3 + i)) * LANES + lane_] -= h * (jinv[(jinv__o + 3 * i) * LANES + lane_] * unallocated[(unallocated__o + 1) * LANES + lane_] + jinv[(jinv__o + (3 * i + 1)) * LANES + lane_] * unallocated[(unallocated__o + 2) * LANES + lane_] + jinv[(jinv__o + (3 * i + 2)) * LANES + lane_] * unallocated[(unallocated__o + 3) * LANES + lane_])
-    i = 2
-    cs[(cs__o + (_l1.CS_L1_ZHAT + i)) * LANES + lane_] -= h * cs[(cs__o + (_l1.CS_L1_B3 + i)) * LANES + lane_] * unallocated[unallocated__o * LANES + lane_] / m
-    cs[(cs__o + (_l1.CS_L1_ZHAT + 3 + i)) * LANES + lane_] -= h * (jinv[(jinv__o + 3 * i) * LANES + lane_] * unallocated[(unallocated__o + 1) * LANES + lane_] + jinv[(jinv__o + (3 * i + 1)) * LANES + lane_] * unallocated[(unallocated__o + 2) * LANES + lane_] + jinv[(jinv__o + (3 * i + 2)) * LANES + lane_] * unallocated[(unallocated__o + 3) * LANES + lane_])
-
-
-@leaf
 def ln_ftc_step(x, x__o, t, ref, ref__o, veh, veh__o, cp, cp__o, cs, cs__o, h, wk, wk__o, vw, vw__o, out, out__o, lane_):
     """vtolftc.control.ftc.ftc_step, lane lane_."""
     mode = int(cs[(cs__o + _ftc.CS_FTC_MODE) * LANES + lane_])
@@ -3807,7 +3790,164 @@ def ln_rftc_step(x, x__o, t, ref, ref__o, veh, veh__o, cp, cp__o, cs, cs__o, h, 
 
 
 @leaf
-def ln_plant_derivative__off(x, x__o, thrust, tau, tau__o, rotor, rotor__o, d_f, d_f__o, d_tau, d_tau__o, veh, veh__o, r_work, r_work__o, out, out__o, lane_):
+def ln_estimate_derivatives__c_deriv2(cp, cp__o, cs, cs__o, h, phi_c, theta_c, out2, out2__o, lane_):
+    """vtolftc.control.rftc._estimate_derivatives, lane lane_, C_DERIV = 2.0 (a block's variant)."""
+    mode = int(2.0)
+    n_seen = cs[(cs__o + _rftc.CS_INIT) * LANES + lane_]
+    cmd = (phi_c, theta_c)
+    if mode == _rftc.DERIV_DIFFERENCE:
+        i = 0
+        if n_seen == 0.0:
+            d1 = 0.0
+            d2 = 0.0
+        else:
+            d1 = (cmd[i] - cs[(cs__o + (_rftc.CS_GC_PREV + i)) * LANES + lane_]) / h
+            d2 = (d1 - cs[(cs__o + (_rftc.CS_GCD_PREV + i)) * LANES + lane_]) / h if n_seen >= 2.0 else 0.0
+        out2[(out2__o + i) * LANES + lane_] = d1
+        out2[(out2__o + (3 + i)) * LANES + lane_] = d2
+        cs[(cs__o + (_rftc.CS_GC_PREV + i)) * LANES + lane_] = cmd[i]
+        cs[(cs__o + (_rftc.CS_GCD_PREV + i)) * LANES + lane_] = d1
+        i = 1
+        if n_seen == 0.0:
+            d1 = 0.0
+            d2 = 0.0
+        else:
+            d1 = (cmd[i] - cs[(cs__o + (_rftc.CS_GC_PREV + i)) * LANES + lane_]) / h
+            d2 = (d1 - cs[(cs__o + (_rftc.CS_GCD_PREV + i)) * LANES + lane_]) / h if n_seen >= 2.0 else 0.0
+        out2[(out2__o + i) * LANES + lane_] = d1
+        out2[(out2__o + (3 + i)) * LANES + lane_] = d2
+        cs[(cs__o + (_rftc.CS_GC_PREV + i)) * LANES + lane_] = cmd[i]
+        cs[(cs__o + (_rftc.CS_GCD_PREV + i)) * LANES + lane_] = d1
+    else:
+        wn = cp[(cp__o + _rftc.C_FILT_WN) * LANES + lane_]
+        zeta = cp[(cp__o + _rftc.C_FILT_ZETA) * LANES + lane_]
+        a = cp
+        a__o = cp__o + _rftc.C_FILT_AD
+        b = cp
+        b__o = cp__o + _rftc.C_FILT_BD
+        i = 0
+        k = _rftc.CS_FILT + 2 * i
+        if n_seen == 0.0:
+            cs[(cs__o + k) * LANES + lane_] = cmd[i]
+            cs[(cs__o + (k + 1)) * LANES + lane_] = 0.0
+        z1 = cs[(cs__o + k) * LANES + lane_]
+        z2 = cs[(cs__o + (k + 1)) * LANES + lane_]
+        u_mid = 0.5 * (cmd[i] + (cs[(cs__o + (_rftc.CS_GC_PREV + i)) * LANES + lane_] if n_seen > 0.0 else cmd[i]))
+        out2[(out2__o + i) * LANES + lane_] = z2
+        out2[(out2__o + (3 + i)) * LANES + lane_] = wn * wn * (u_mid - z1) - 2.0 * zeta * wn * z2
+        cs[(cs__o + k) * LANES + lane_] = a[a__o * LANES + lane_] * z1 + a[(a__o + 1) * LANES + lane_] * z2 + b[b__o * LANES + lane_] * cmd[i]
+        cs[(cs__o + (k + 1)) * LANES + lane_] = a[(a__o + 2) * LANES + lane_] * z1 + a[(a__o + 3) * LANES + lane_] * z2 + b[(b__o + 1) * LANES + lane_] * cmd[i]
+        cs[(cs__o + (_rftc.CS_GC_PREV + i)) * LANES + lane_] = cmd[i]
+        i = 1
+        k = _rftc.CS_FILT + 2 * i
+        if n_seen == 0.0:
+            cs[(cs__o + k) * LANES + lane_] = cmd[i]
+            cs[(cs__o + (k + 1)) * LANES + lane_] = 0.0
+        z1 = cs[(cs__o + k) * LANES + lane_]
+        z2 = cs[(cs__o + (k + 1)) * LANES + lane_]
+        u_mid = 0.5 * (cmd[i] + (cs[(cs__o + (_rftc.CS_GC_PREV + i)) * LANES + lane_] if n_seen > 0.0 else cmd[i]))
+        out2[(out2__o + i) * LANES + lane_] = z2
+        out2[(out2__o + (3 + i)) * LANES + lane_] = wn * wn * (u_mid - z1) - 2.0 * zeta * wn * z2
+        cs[(cs__o + k) * LANES + lane_] = a[a__o * LANES + lane_] * z1 + a[(a__o + 1) * LANES + lane_] * z2 + b[b__o * LANES + lane_] * cmd[i]
+        cs[(cs__o + (k + 1)) * LANES + lane_] = a[(a__o + 2) * LANES + lane_] * z1 + a[(a__o + 3) * LANES + lane_] * z2 + b[(b__o + 1) * LANES + lane_] * cmd[i]
+        cs[(cs__o + (_rftc.CS_GC_PREV + i)) * LANES + lane_] = cmd[i]
+    cs[(cs__o + _rftc.CS_INIT) * LANES + lane_] = n_seen + 1.0
+
+
+@leaf
+def ln_rftc_step__c_deriv2(x, x__o, t, ref, ref__o, veh, veh__o, cp, cp__o, cs, cs__o, h, wk, wk__o, vw, vw__o, out, out__o, lane_):
+    """vtolftc.control.rftc.rftc_step, lane lane_, C_DERIV = 2.0 (a block's variant)."""
+    m = veh[(veh__o + _records.VEH_MASS) * LANES + lane_]
+    g = veh[(veh__o + _records.VEH_G) * LANES + lane_]
+    eta0 = _elementary.exp(-cp[(cp__o + _rftc.C_ALPHA) * LANES + lane_] * t)
+    eta_p = max(eta0, cp[(cp__o + _rftc.C_ETA_FLOOR_P) * LANES + lane_], _rftc.ETA_FLOOR)
+    eta_a = max(eta0, _rftc.ETA_FLOOR)
+    flag = 0.0
+    u_c0, u_c1, u_c2 = ln_position_loop(x, x__o, ref, ref__o, cp, cp__o, cs, cs__o, g, eta_p, h, out, out__o, lane_)
+    uc = out
+    uc__o = out__o + _records.CO_UC
+    uc[uc__o * LANES + lane_] = u_c0
+    uc[(uc__o + 1) * LANES + lane_] = u_c1
+    uc[(uc__o + 2) * LANES + lane_] = u_c2
+    if ln_limit_force_command(uc, uc__o, cp[(cp__o + _rftc.C_U_MAX) * LANES + lane_], cp[(cp__o + _rftc.C_U_Z_MIN) * LANES + lane_], cp[(cp__o + _rftc.C_TAN_TILT) * LANES + lane_], lane_):
+        flag += _records.FLAG_FORCE_LIMIT
+        u_c0, u_c1, u_c2 = (uc[uc__o * LANES + lane_], uc[(uc__o + 1) * LANES + lane_], uc[(uc__o + 2) * LANES + lane_])
+    u_norm = math.sqrt(u_c0 * u_c0 + u_c1 * u_c1 + u_c2 * u_c2)
+    thrust = m * u_norm
+    r = wk
+    r__o = wk__o
+    ln_quat_to_rotation(x, x__o + _records.X_Q, r, r__o, lane_)
+    gam = out
+    gam__o = out__o + _records.CO_GAMMA
+    ln_rotation_to_euler(r, r__o, gam, gam__o, lane_)
+    phi, theta = (gam[gam__o * LANES + lane_], gam[(gam__o + 1) * LANES + lane_])
+    psi_r = ref[(ref__o + _records.RO_PSI) * LANES + lane_]
+    filtered = int(2.0) == _rftc.DERIV_FILTERED_COMMAND
+    psi_21 = psi_r
+    if filtered:
+        psi_21 = cs[(cs__o + (_rftc.CS_CMD + 4)) * LANES + lane_] if cs[(cs__o + _rftc.CS_INIT) * LANES + lane_] > 0.0 else gam[(gam__o + 2) * LANES + lane_]
+    phi_c, theta_c = ln_attitude_command(u_c0, u_c1, u_c2, u_norm, psi_21)
+    if not u_c2 > 0.0:
+        flag += _records.FLAG_UCZ
+    if filtered:
+        phi_c, theta_c, psi_c = ln_command_filter(cp, cp__o, cs, cs__o, h, phi_c, theta_c, psi_r, phi, theta, gam[(gam__o + 2) * LANES + lane_], vw, vw__o, lane_)
+        gc = (phi_c, theta_c, psi_c)
+        gcd = (vw[vw__o * LANES + lane_], vw[(vw__o + 1) * LANES + lane_], vw[(vw__o + 2) * LANES + lane_])
+        gcdd = (vw[(vw__o + 3) * LANES + lane_], vw[(vw__o + 4) * LANES + lane_], vw[(vw__o + 5) * LANES + lane_])
+    else:
+        ln_estimate_derivatives__c_deriv2(cp, cp__o, cs, cs__o, h, phi_c, theta_c, vw, vw__o, lane_)
+        gc = (phi_c, theta_c, psi_r)
+        gcd = (vw[vw__o * LANES + lane_], vw[(vw__o + 1) * LANES + lane_], ref[(ref__o + _records.RO_PSI_D) * LANES + lane_])
+        gcdd = (vw[(vw__o + 3) * LANES + lane_], vw[(vw__o + 4) * LANES + lane_], ref[(ref__o + _records.RO_PSI_DD) * LANES + lane_])
+    tinv = wk
+    tinv__o = wk__o + 27
+    ln_theta_inverse(phi, theta, tinv, tinv__o, lane_)
+    w0, w1, w2 = (x[(x__o + _records.X_W) * LANES + lane_], x[(x__o + (_records.X_W + 1)) * LANES + lane_], x[(x__o + (_records.X_W + 2)) * LANES + lane_])
+    gd0, gd1, ge, ged = ln_attitude_errors(tinv, tinv__o, w0, w1, w2, gam, gam__o, gc, gcd, lane_)
+    c_a = cp[(cp__o + _rftc.C_CA) * LANES + lane_]
+    k1, k1_d, k_th, left = ln_barrier_gains(theta_c, gcd[1], gcdd[1], ge[1], ged[1], c_a, cp[(cp__o + _rftc.C_BARRIER_SAT) * LANES + lane_])
+    if left:
+        flag += _records.FLAG_BARRIER
+    kk = (c_a, k1, c_a)
+    kk_d = (0.0, k1_d, 0.0)
+    s_a = (ged[0] + kk[0] * ge[0], ged[1] + kk[1] * ge[1], ged[2] + kk[2] * ge[2])
+    th_m = wk
+    th_m__o = wk__o + 9
+    thd_m = wk
+    thd_m__o = wk__o + 18
+    ln_theta_matrix(phi, theta, th_m, th_m__o, lane_)
+    ln_theta_dot_matrix(phi, theta, gd0, gd1, thd_m, thd_m__o, lane_)
+    j = veh
+    j__o = veh__o + _records.VEH_J
+    wxjw = ln_gyroscopic(j, j__o, w0, w1, w2, lane_)
+    varpi = vw
+    varpi__o = vw__o + 6
+    ln_varpi(th_m, th_m__o, thd_m, thd_m__o, kk, kk_d, ge, ged, gcd, gcdd, varpi, varpi__o, lane_)
+    ln_attitude_torque(cp, cp__o, cs, cs__o, j, j__o, wxjw, th_m, th_m__o, tinv, tinv__o, s_a, varpi, varpi__o, eta_a, h, vw, vw__o + 9, vw, vw__o + 12, out, out__o, lane_)
+    i = 0
+    out[(out__o + (_records.CO_GC + i)) * LANES + lane_] = gc[i]
+    out[(out__o + (_records.CO_GCD + i)) * LANES + lane_] = gcd[i]
+    out[(out__o + (_records.CO_GCDD + i)) * LANES + lane_] = gcdd[i]
+    out[(out__o + (_records.CO_SA + i)) * LANES + lane_] = s_a[i]
+    i = 1
+    out[(out__o + (_records.CO_GC + i)) * LANES + lane_] = gc[i]
+    out[(out__o + (_records.CO_GCD + i)) * LANES + lane_] = gcd[i]
+    out[(out__o + (_records.CO_GCDD + i)) * LANES + lane_] = gcdd[i]
+    out[(out__o + (_records.CO_SA + i)) * LANES + lane_] = s_a[i]
+    i = 2
+    out[(out__o + (_records.CO_GC + i)) * LANES + lane_] = gc[i]
+    out[(out__o + (_records.CO_GCD + i)) * LANES + lane_] = gcd[i]
+    out[(out__o + (_records.CO_GCDD + i)) * LANES + lane_] = gcdd[i]
+    out[(out__o + (_records.CO_SA + i)) * LANES + lane_] = s_a[i]
+    out[(out__o + _records.CO_T) * LANES + lane_] = thrust
+    out[(out__o + _records.CO_ETA) * LANES + lane_] = eta_a
+    out[(out__o + _records.CO_KTHETA) * LANES + lane_] = k_th
+    out[(out__o + _records.CO_THETA_E) * LANES + lane_] = ge[1]
+    out[(out__o + _records.CO_FLAG) * LANES + lane_] = flag
+
+
+@leaf
+def ln_plant_derivative__veh_plant_terms0(x, x__o, thrust, tau, tau__o, rotor, rotor__o, d_f, d_f__o, d_tau, d_tau__o, veh, veh__o, r_work, r_work__o, out, out__o, lane_):
     """vtolftc.model.dynamics.plant_derivative, lane lane_, VEH_PLANT_TERMS = 0.0 (a block's variant)."""
     m = veh[(veh__o + _records.VEH_MASS) * LANES + lane_]
     g = veh[(veh__o + _records.VEH_G) * LANES + lane_]
@@ -3913,32 +4053,39 @@ def ln_plant_derivative__off(x, x__o, thrust, tau, tau__o, rotor, rotor__o, d_f,
 
 
 @leaf
-def ln_rk4_step__off(x, x__o, h, veh, veh__o, sig, sig__o, wrench, wrench__o, rotor, rotor__o, ks, ks__o, xs, xs__o, r_work, r_work__o, dist, dist__o, lane_):
+def ln_rk4_step__veh_plant_terms0(x, x__o, h, veh, veh__o, sig, sig__o, wrench, wrench__o, rotor, rotor__o, ks, ks__o, xs, xs__o, r_work, r_work__o, dist, dist__o, lane_):
     """vtolftc.model.dynamics.rk4_step, lane lane_, VEH_PLANT_TERMS = 0.0 (a block's variant)."""
     s = 0
     ln_rk4_stage_state(x, x__o, ks, ks__o, s, h, xs, xs__o, lane_)
     w = ln_rk4_stage_disturbance(sig, sig__o, s, dist, dist__o, lane_)
-    ln_plant_derivative__off(xs, xs__o, wrench[(wrench__o + w * 4) * LANES + lane_], wrench, wrench__o + (w * 4 + 1), rotor, rotor__o + w * 8, dist, dist__o, dist, dist__o + 3, veh, veh__o, r_work, r_work__o, ks, ks__o + s * 13, lane_)
+    ln_plant_derivative__veh_plant_terms0(xs, xs__o, wrench[(wrench__o + w * 4) * LANES + lane_], wrench, wrench__o + (w * 4 + 1), rotor, rotor__o + w * 8, dist, dist__o, dist, dist__o + 3, veh, veh__o, r_work, r_work__o, ks, ks__o + s * 13, lane_)
     s = 1
     ln_rk4_stage_state(x, x__o, ks, ks__o, s, h, xs, xs__o, lane_)
     w = ln_rk4_stage_disturbance(sig, sig__o, s, dist, dist__o, lane_)
-    ln_plant_derivative__off(xs, xs__o, wrench[(wrench__o + w * 4) * LANES + lane_], wrench, wrench__o + (w * 4 + 1), rotor, rotor__o + w * 8, dist, dist__o, dist, dist__o + 3, veh, veh__o, r_work, r_work__o, ks, ks__o + s * 13, lane_)
+    ln_plant_derivative__veh_plant_terms0(xs, xs__o, wrench[(wrench__o + w * 4) * LANES + lane_], wrench, wrench__o + (w * 4 + 1), rotor, rotor__o + w * 8, dist, dist__o, dist, dist__o + 3, veh, veh__o, r_work, r_work__o, ks, ks__o + s * 13, lane_)
     s = 2
     ln_rk4_stage_state(x, x__o, ks, ks__o, s, h, xs, xs__o, lane_)
     w = ln_rk4_stage_disturbance(sig, sig__o, s, dist, dist__o, lane_)
-    ln_plant_derivative__off(xs, xs__o, wrench[(wrench__o + w * 4) * LANES + lane_], wrench, wrench__o + (w * 4 + 1), rotor, rotor__o + w * 8, dist, dist__o, dist, dist__o + 3, veh, veh__o, r_work, r_work__o, ks, ks__o + s * 13, lane_)
+    ln_plant_derivative__veh_plant_terms0(xs, xs__o, wrench[(wrench__o + w * 4) * LANES + lane_], wrench, wrench__o + (w * 4 + 1), rotor, rotor__o + w * 8, dist, dist__o, dist, dist__o + 3, veh, veh__o, r_work, r_work__o, ks, ks__o + s * 13, lane_)
     s = 3
     ln_rk4_stage_state(x, x__o, ks, ks__o, s, h, xs, xs__o, lane_)
     w = ln_rk4_stage_disturbance(sig, sig__o, s, dist, dist__o, lane_)
-    ln_plant_derivative__off(xs, xs__o, wrench[(wrench__o + w * 4) * LANES + lane_], wrench, wrench__o + (w * 4 + 1), rotor, rotor__o + w * 8, dist, dist__o, dist, dist__o + 3, veh, veh__o, r_work, r_work__o, ks, ks__o + s * 13, lane_)
+    ln_plant_derivative__veh_plant_terms0(xs, xs__o, wrench[(wrench__o + w * 4) * LANES + lane_], wrench, wrench__o + (w * 4 + 1), rotor, rotor__o + w * 8, dist, dist__o, dist, dist__o + 3, veh, veh__o, r_work, r_work__o, ks, ks__o + s * 13, lane_)
     ln_rk4_combine(x, x__o, ks, ks__o, h, lane_)
 
 
 @lanes
 def rftc_step_block(x, t, ref, veh, cp, cs, h, wk, vw, out):
     'vtolftc.control.rftc.rftc_step on every lane of a block: each array flat, each of its numbers LANES lanes side by side, t, h (LANES,).'
+    same = True  # every lane at the switches' values: the variant compiled with them
     for lane_ in range(LANES):
-        ln_rftc_step(x, 0, t[lane_], ref, 0, veh, 0, cp, 0, cs, 0, h[lane_], wk, 0, vw, 0, out, 0, lane_)
+        same = same and cp[_rftc.C_DERIV * LANES + lane_] == 2.0
+    if same:
+        for lane_ in range(LANES):
+            ln_rftc_step__c_deriv2(x, 0, t[lane_], ref, 0, veh, 0, cp, 0, cs, 0, h[lane_], wk, 0, vw, 0, out, 0, lane_)
+    else:
+        for lane_ in range(LANES):
+            ln_rftc_step(x, 0, t[lane_], ref, 0, veh, 0, cp, 0, cs, 0, h[lane_], wk, 0, vw, 0, out, 0, lane_)
 
 
 
@@ -4033,12 +4180,12 @@ def fdi_step_block(xm, t, n_ctrl, f_cmd, sim, veh, lp, stats, work, ret_):
 @lanes
 def rk4_step_block(x, h, veh, sig, wrench, rotor, ks, xs, r_work, dist):
     'vtolftc.model.dynamics.rk4_step on every lane of a block: each array flat, each of its numbers LANES lanes side by side, h (LANES,).'
-    off = True  # every lane without the switched terms: the variant compiled without them
+    same = True  # every lane at the switches' values: the variant compiled with them
     for lane_ in range(LANES):
-        off = off and veh[_records.VEH_PLANT_TERMS * LANES + lane_] == 0.0
-    if off:
+        same = same and veh[_records.VEH_PLANT_TERMS * LANES + lane_] == 0.0
+    if same:
         for lane_ in range(LANES):
-            ln_rk4_step__off(x, 0, h[lane_], veh, 0, sig, 0, wrench, 0, rotor, 0, ks, 0, xs, 0, r_work, 0, dist, 0, lane_)
+            ln_rk4_step__veh_plant_terms0(x, 0, h[lane_], veh, 0, sig, 0, wrench, 0, rotor, 0, ks, 0, xs, 0, r_work, 0, dist, 0, lane_)
     else:
         for lane_ in range(LANES):
             ln_rk4_step(x, 0, h[lane_], veh, 0, sig, 0, wrench, 0, rotor, 0, ks, 0, xs, 0, r_work, 0, dist, 0, lane_)

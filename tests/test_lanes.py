@@ -92,23 +92,29 @@ def _packed(f) -> int:
     return len(re.findall(r"^\s*v?(mul|add|sub|div)pd\s", asm, re.M))
 
 
-def test_the_plant_and_the_reference_blocks_are_vectorised():
-    """Compiled afresh here (cached code cannot be inspected): the plant's RK4 step in its variant without
-    drag, gyroscopic and tilt terms, and the reference, each a loop of packed arithmetic."""
-    from vtolftc._jit import lanes as lanes_jit
+def test_the_plant_and_the_reference_are_vectorised():
+    """Compiled afresh here (cached code cannot be inspected), as the block functions are: a loop over the
+    lanes of the plant's RK4 step in its variant without drag, gyroscopic and tilt terms, and of the
+    reference, each of packed arithmetic."""
+    from numba import njit
+
+    from vtolftc._jit import NoAliasCompiler
 
     w = lk.LANES
+    plant = lk.ln_rk4_step__veh_plant_terms0
+
+    @njit(error_model="numpy", _nrt=False, pipeline_class=NoAliasCompiler)
+    def loop(x, h, veh, sig, wrench, rotor, ks, xs, r_work, dist, ref, t, ro):
+        for lane in range(lk.LANES):
+            plant(x, 0, h[lane], veh, 0, sig, 0, wrench, 0, rotor, 0, ks, 0, xs, 0, r_work, 0, dist, 0, lane)
+            lk.ln_eval_reference(ref, 0, t[lane], ro, 0, lane)
 
     def z(*shape):
         return np.zeros(int(np.prod(shape)) * w)
 
-    rk4 = lanes_jit(lk.rk4_step_block.py_func)
-    veh = z(L.N_VEH)
-    rk4(z(L.N_X), np.zeros(w), veh, z(3, L.N_CH), z(3, 4), z(3, L.MAX_ROTORS), z(4, L.N_X), z(L.N_X), z(3, 3), z(6))
-    ref = lanes_jit(lk.eval_reference_block.py_func)
-    ref(z(L.N_REF), np.zeros(w), z(L.N_REFOUT))
-    assert _packed(rk4) >= 100
-    assert _packed(ref) >= 50
+    loop(z(L.N_X), np.zeros(w), z(L.N_VEH), z(3, L.N_CH), z(3, 4), z(3, L.MAX_ROTORS), z(4, L.N_X), z(L.N_X),
+         z(3, 3), z(6), z(L.N_REF), np.zeros(w), z(L.N_REFOUT))  # fmt: skip
+    assert _packed(loop) >= 300, _packed(loop)
 
 
 def test_a_command_filter_faster_than_the_control_period_is_refused():

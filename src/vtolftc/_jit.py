@@ -198,7 +198,7 @@ releasing = njit(cache=CACHE_FOLDER is not None, error_model="numpy", nogil=True
 allocating_leaf = njit(cache=CACHE_FOLDER is not None, error_model="numpy", inline="always")
 
 
-class _NoAliasCompiler(Compiler):
+class NoAliasCompiler(Compiler):
     """numba's compiler with every array argument declared not to alias another (LLVM ``noalias``)."""
 
     def __init__(self, typingctx, targetctx, library, args, return_type, flags, locals):
@@ -210,4 +210,4 @@ class _NoAliasCompiler(Compiler):
 # so that LLVM vectorises the loop without a run-time check per pair of arrays (it gives up past a few).
 # The contract: no two array arguments of such a function share memory (each is its own allocation).
 lanes = njit(cache=CACHE_FOLDER is not None, error_model="numpy", _nrt=False, nogil=True,
-             pipeline_class=_NoAliasCompiler)  # fmt: skip
+             pipeline_class=NoAliasCompiler)  # fmt: skip

@@ -28,13 +28,18 @@ PRESETS = ("quad-rotor-fault", "practical-a", "crazyflie-fault", "airframe-fault
 DERIVATIVES = ("filtered_command", "filter", "difference")  # rftc's three ways to the command's derivatives
 
 
-def _runs(law: str, n: int = lk.LANES, seed: int = 1, modes: bool = False) -> list:
+DRAG = ["vehicle.rate_drag_linear=[2e-3, 2e-3, 4e-3]", "vehicle.rate_drag_quadratic=[1e-4, 1e-4, 2e-4]"]
+
+
+def _runs(law: str, n: int = lk.LANES, seed: int = 1, modes: bool = False, drag: bool = False) -> list:
     """``n`` runs of ``law``: the presets in turn, each vehicle started off its point by its own offset;
-    with ``modes``, rftc's derivative modes in turn too (a block that cannot take its variant)."""
+    with ``modes``, rftc's derivative modes in turn too, with ``drag`` every other vehicle's body drag
+    (blocks that cannot take their variants)."""
     rng = np.random.default_rng(seed)
     out = []
     for i in range(n):
         sets = [f"controller.derivatives={DERIVATIVES[i % 3]!r}".replace("'", '"')] if modes else []
+        sets += DRAG if drag and i % 2 else []
         p = pack_run(load_scenario(PRESETS[i % len(PRESETS)], sets).with_controller(law), law)
         p.x[:3] += rng.normal(scale=0.3, size=3)
         p.x[L.X_W : L.X_W + 3] += rng.normal(scale=0.2, size=3)
@@ -50,40 +55,33 @@ def test_every_law_in_lanes_is_its_scalar_kernels_to_the_bit_with_the_same_eleme
     """Run as Python (NUMBA_DISABLE_JIT=1: no compile), for every law: 16 lanes of four airframes, 25
     closed-loop steps, the lane form against each run alone through the package's own source with the
     elementary functions (``with_elementary``), and against the C library's functions. rftc twice: its
-    block's variant (every lane's command filtered) and its general loop (the three modes mixed)."""
+    block's variant (every lane's command filtered) and its general loop (the three modes mixed); se3
+    twice: the plant's variant (no drag) and its general loop (drag on every other lane)."""
     code = (
         "import json, sys; sys.path.insert(0, sys.argv[1]); import numpy as np; import test_lanes as t; "
         "from vtolftc.sim import lane_check; out = {}\n"
-        "for case in ('rftc', 'rftc modes', 'se3', 'pid', 'indi', 'l1', 'ftc'):\n"
+        "for case in ('rftc', 'rftc modes', 'se3', 'se3 drag', 'pid', 'indi', 'l1', 'ftc'):\n"
         "    law = case.split()[0]\n"
-        "    runs = t._runs(law, modes=case.endswith('modes'))\n"
+        "    runs = t._runs(law, modes=case.endswith('modes'), drag=case.endswith('drag'))\n"
         "    xl, ol = lane_check.closed_loop(runs, law, 25, 2e-3, 'lanes')\n"
         "    xt, ot = lane_check.closed_loop(runs, law, 25, 2e-3, 'twin')\n"
         "    xs, os_ = lane_check.closed_loop(runs, law, 25, 2e-3, 'scalar')\n"
         "    out[case] = [bool(np.array_equal(xl, xt)), bool(np.array_equal(ol, ot)), "
         "float(np.max(np.abs(xl - xs) / np.maximum(np.abs(xs), 1e-300))), float(np.abs(xl - xl[:, :1]).max())]\n"
+        "short, _ = lane_check.closed_loop(t._runs('se3')[:5], 'se3', 25, 2e-3, 'lanes')\n"
+        "x16, _ = lane_check.closed_loop(t._runs('se3'), 'se3', 25, 2e-3, 'lanes')\n"
+        "out['short block'] = bool(np.array_equal(short, x16[:, :5]))\n"
         "print(json.dumps(out))\n"
     )
     done = subprocess.run([sys.executable, "-c", code, os.path.dirname(__file__)], capture_output=True, text=True,
                           env=dict(os.environ, NUMBA_DISABLE_JIT="1"), timeout=300)  # fmt: skip
     assert done.returncode == 0, done.stderr[-3000:]
     got = json.loads(done.stdout.strip().splitlines()[-1])
+    assert got.pop("short block"), "a block of 5 runs (padded to 16) flies them as the block of 16 does"
     for law, (same_x, same_out, rel, spread) in got.items():
         assert same_x and same_out, f"{law}: the lanes differ from the same source run one vehicle at a time"
         assert rel < 1e-11, f"{law}: {rel:.2e} from the C library's elementary functions"
         assert spread > 1e-3, f"{law}: the lanes flew alike, the test would not see a lane mixed up with another"
-
-
-def test_the_compiled_block_flies_as_the_scalar_kernels():
-    """Compiled (vectorised, arrays declared not to alias): se3 and the plant, 16 lanes, 300 steps,
-    against each run through the package's kernels."""
-    runs = _runs("se3", seed=4)
-    xl, ol = lane_check.closed_loop(runs, "se3", 300, 2e-3, "lanes")
-    xs, os_ = lane_check.closed_loop(runs, "se3", 300, 2e-3, "scalar")
-    assert np.max(np.abs(xl - xs) / np.maximum(np.abs(xs), 1e-300)) < 1e-11
-    assert np.max(np.abs(ol - os_)) < 1e-9 * np.max(np.abs(os_))
-    short, _ = lane_check.closed_loop(runs[:5], "se3", 300, 2e-3, "lanes")  # a short block: padded, the same five runs
-    assert np.array_equal(short, xl[:, :5])
 
 
 def _packed(f) -> int:
@@ -92,10 +90,11 @@ def _packed(f) -> int:
     return len(re.findall(r"^\s*v?(mul|add|sub|div)pd\s", asm, re.M))
 
 
-def test_the_plant_and_the_reference_are_vectorised():
-    """Compiled afresh here (cached code cannot be inspected), as the block functions are: a loop over the
-    lanes of the plant's RK4 step in its variant without drag, gyroscopic and tilt terms, and of the
-    reference, each of packed arithmetic."""
+def test_compiled_the_lanes_are_vectorised_and_fly_as_the_scalar_kernels():
+    """Loops over the lanes of a block, compiled afresh here as the block functions are (arrays not
+    aliasing; cached code cannot be inspected): the reference, se3 and the plant's RK4 step in its
+    variant without drag, gyroscopic and tilt terms, 16 lanes, 300 steps. Its code is packed arithmetic,
+    and its flight is the package's scalar kernels' within 1e-11 (relative)."""
     from numba import njit
 
     from vtolftc._jit import NoAliasCompiler
@@ -104,17 +103,38 @@ def test_the_plant_and_the_reference_are_vectorised():
     plant = lk.ln_rk4_step__veh_plant_terms0
 
     @njit(error_model="numpy", _nrt=False, pipeline_class=NoAliasCompiler)
-    def loop(x, h, veh, sig, wrench, rotor, ks, xs, r_work, dist, ref, t, ro):
-        for lane in range(lk.LANES):
-            plant(x, 0, h[lane], veh, 0, sig, 0, wrench, 0, rotor, 0, ks, 0, xs, 0, r_work, 0, dist, 0, lane)
-            lk.ln_eval_reference(ref, 0, t[lane], ro, 0, lane)
+    def fly(x, ref, cveh, veh, cp, cs, steps, h, ro, wk, vw, out, sig, wrench, rotor, ks, xs, r_work, dist):
+        for k in range(steps):  # one loop over the lanes a root, as the block functions are
+            t = k * h
+            for lane in range(lk.LANES):
+                lk.ln_eval_reference(ref, 0, t, ro, 0, lane)
+            for lane in range(lk.LANES):
+                lk.ln_se3_step(x, 0, t, ro, 0, cveh, 0, cp, 0, cs, 0, h, wk, 0, vw, 0, out, 0, lane)
+            for s in range(3):
+                for lane in range(lk.LANES):
+                    wrench[(4 * s) * lk.LANES + lane] = out[L.CO_T * lk.LANES + lane]
+                    for j in range(3):
+                        wrench[(4 * s + 1 + j) * lk.LANES + lane] = out[(L.CO_TAU + j) * lk.LANES + lane]
+            for lane in range(lk.LANES):
+                plant(x, 0, h, veh, 0, sig, 0, wrench, 0, rotor, 0, ks, 0, xs, 0, r_work, 0, dist, 0, lane)
+
+    runs = _runs("se3", seed=4)
+
+    def lanes_of(a):
+        return np.ascontiguousarray(np.stack([getattr(p, a) for p in runs], axis=-1)).reshape(-1)
 
     def z(*shape):
         return np.zeros(int(np.prod(shape)) * w)
 
-    loop(z(L.N_X), np.zeros(w), z(L.N_VEH), z(3, L.N_CH), z(3, 4), z(3, L.MAX_ROTORS), z(4, L.N_X), z(L.N_X),
-         z(3, 3), z(6), z(L.N_REF), np.zeros(w), z(L.N_REFOUT))  # fmt: skip
-    assert _packed(loop) >= 300, _packed(loop)
+    x = lanes_of("x")
+    fly(x, lanes_of("ref"), lanes_of("cveh"), lanes_of("veh"), lanes_of("cp"), lanes_of("cs").copy(), 300, 2e-3,
+        z(L.N_REFOUT), z(4, 3, 3), z(5, 3), z(L.N_COUT), z(3, L.N_CH), z(3, 4), z(3, L.MAX_ROTORS), z(4, L.N_X),
+        z(L.N_X), z(3, 3), z(6))  # fmt: skip
+    assert _packed(fly) >= 500, _packed(fly)
+    xs, _ = lane_check.closed_loop(runs, "se3", 300, 2e-3, "scalar")
+    got = x.reshape(L.N_X, w)
+    assert np.max(np.abs(got - xs) / np.maximum(np.abs(xs), 1e-300)) < 1e-11
+    assert np.abs(got - got[:, :1]).max() > 1e-3  # the lanes flew apart: a mixed-up lane would show
 
 
 def test_a_command_filter_faster_than_the_control_period_is_refused():

@@ -148,3 +148,5 @@ def test_a_command_filter_faster_than_the_control_period_is_refused():
     assert scn.controller.filter_bandwidth == ok
     with pytest.raises(ConfigError, match=r"controller\.filter_bandwidth.*at most 500 rad/s at sim\.control_dt = 0\.002"):
         load_scenario("quad-rotor-fault", [f"sim.control_dt={h}", f"controller.filter_bandwidth={1.01 / h}"])
+    fast = [f"sim.control_dt={h}", f"controller.filter_bandwidth={1.01 / h}", 'controller.derivatives="filter"']
+    assert load_scenario("quad-rotor-fault", fast).controller.filter_bandwidth == 1.01 / h  # no substeps there

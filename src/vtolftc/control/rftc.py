@@ -658,7 +658,7 @@ def check(scn) -> None:
     period can integrate (w_n h <= FILTER_SUBSTEPS FILTER_SUBSTEP: above, it is faster than the samples)."""
     c = scn.controller
     most = FILTER_SUBSTEPS * FILTER_SUBSTEP * (1.0 - 1e-9) / scn.sim.control_dt  # the margin: h's rounding
-    if c.filter_bandwidth > most:
+    if c.derivatives == "filtered_command" and c.filter_bandwidth > most:
         raise ConfigError(
             "controller.filter_bandwidth", c.filter_bandwidth,
             f"at most {most:g} rad/s at sim.control_dt = {scn.sim.control_dt:g} s (one radian a control period)",

@@ -1,34 +1,36 @@
 """The compiled kernels written out in lane form: the same source, one vehicle per lane of a block.
 
-A block holds W vehicles side by side: every array a kernel reads or writes gains a last axis of W
-lanes (``x`` (N_X,) becomes (N_X, W), ``r_work`` (3, 3) becomes (3, 3, W)), and the kernel, called
-with a lane ``l``, reads and writes lane ``l`` only. A loop over the lanes of a block is then a loop
-of unit stride, with no call in it (every function is inlined), over arrays declared not to alias:
-the form LLVM's loop vectoriser takes, 4 or 8 vehicles per instruction. This module writes that
-form from the kernels' own source, as ``vtolftc.flight.transpile`` writes their C, so a law is
-still written once: ``python -m vtolftc.flight.lanes`` rewrites ``vtolftc/sim/lane_kernels.py``
-and ``tests/test_lanes.py`` checks that the file is what this module writes today.
+A block holds ``LANES`` vehicles side by side: every array a kernel reads or writes is flat, each of its
+numbers ``LANES`` lanes wide (``x`` (N_X,) becomes N_X * LANES numbers, number i of lane l at
+i * LANES + l), and a kernel called with a lane reads and writes that lane only. A loop over the lanes
+of a block is then a loop of unit stride, with no call in it (every function is inlined), over arrays
+declared not to alias: the form LLVM's loop vectoriser takes, 4 or 8 vehicles an instruction. This
+module writes that form from the kernels' own source, as ``vtolftc.flight.transpile`` writes their C
+(with its type inference), so a law is still written once: ``python -m vtolftc.flight.lanes``
+rewrites ``vtolftc/sim/lane_kernels.py``, and ``tests/test_lanes.py`` checks that the file is what
+this module writes today. Why each rule, and what it measured: docs/design.md, "The lane form".
 
-The translation, function by function (each specialised to its argument types as the C is, with
-the types ``transpile`` infers):
+The translation, function by function (each specialised to its argument types, as the C is):
 
-* a subscript that reads or writes one number of an array (as many indices as the array has
-  dimensions) gets the lane as its last index, ``a[i]`` -> ``a[i, l]``; a slice stays a view, its
-  lane axis last (``x[3:7]`` is (4, W));
-* a function with an array argument gets the lane as a last argument, and its calls pass it on;
-  a function of numbers alone is written with its body translated and no lane;
-* ``math.exp``, ``tanh``, ``sin``, ``cos``, ``atan2``, ``asin``, ``atan`` and ``tan`` become the
-  branch-free functions of ``vtolftc.base.elementary`` (the C library's are calls, which keep a
-  loop scalar); ``sqrt``, ``fabs``, ``copysign``, ``floor`` and ``ceil`` stay ``math``'s (one
-  instruction each, vectorised as they are);
+* an array argument becomes two, the block and an offset in numbers (``x, x__o``: the C's pointer
+  arithmetic), a view ``a[i:]`` or ``a[i]`` passes ``a, a__o + i`` (times the trailing sizes), and a
+  number ``a[i, j]`` is read as ``a[(a__o + i n + j) * LANES + lane_]``;
+* a function with an array argument takes the lane, ``lane_``, last; one of numbers alone does not;
+* a loop of a known trip count is unrolled; a loop to the rotor count runs to ``MAX_ROTORS``, and one
+  a module bounds in ``LANE_BOUNDS`` to its bound, each pass guarded by the count; other loops stay;
+* ``math.exp``, ``tanh``, ``sin``, ``cos``, ``tan``, ``atan2``, ``asin`` and ``atan`` become
+  ``vtolftc.base.elementary``'s (the C library's are calls, which keep a loop scalar), and a float's
+  ``%`` by a positive constant ``elementary.mod``; ``sqrt``, ``fabs``, ``copysign``, ``floor`` and
+  ``ceil`` stay ``math``'s (single instructions, vectorised as they are);
 * a module constant is read through its module, so the file names where each comes from;
-* each root gets a block function, ``<name>_block``: its number arguments become arrays of W, its
-  returned number is written to a last array ``ret_``, and its loop over the lanes is compiled with
-  the arrays declared not to alias (``vtolftc._jit.lanes``).
+* each root gets a block function, ``<name>_block``, compiled with the arrays declared not to alias
+  (``vtolftc._jit.lanes``): its number arguments become arrays of ``LANES``, a number it returns is
+  written to a last array ``ret_``; a root with ``SWITCHES`` also gets a variant compiled with the
+  switches' values, which its block runs when every lane holds them.
 
 A lane function gives its scalar kernel's result to the bit where the two use the same elementary
-functions, and within the elementary functions' few ulp where the kernel calls the C library's
-(``tests/test_lanes.py``).
+functions (``vtolftc.sim.lane_check.with_elementary``), and within their few ulp where the kernel
+calls the C library's.
 """
 
 from __future__ import annotations
@@ -57,7 +59,7 @@ OFF = "__o"  # an array argument's offset (in numbers) into its block: the C's p
 WIDTH = "LANES"  # the lanes of a block: a constant of the generated module
 LANES = 16  # its value: 2 x 8 float64 of AVX-512, 4 x 4 of AVX2
 RECORDS = "vtolftc.base.records"
-UNROLL_NODES = 40_000  # a loop is unrolled up to this many syntax nodes in all (the largest, RK4's four stages: ~2,000)
+UNROLL_NODES = 40_000  # a loop is unrolled while its copies hold at most this many syntax nodes in all
 SCALARS = (REAL, INT, BOOL)
 A = ("a", ())
 # the plant's RK4 step (``vtolftc.model.dynamics.rk4_step``): x, h, veh, sig (3, N_CH), wrench (3, 4),
@@ -248,8 +250,9 @@ class _Lanes(ast.NodeTransformer):
 
     def visit_For(self, node):
         """A loop of a known trip count, unrolled: a loop in the lane loop keeps it scalar (LLVM vectorises
-        innermost loops only). A loop over the rotors (to the rotor count) runs to MAX_ROTORS, each pass
-        guarded by the count; any other loop is kept (and keeps its block scalar)."""
+        innermost loops only). A loop to the rotor count runs to MAX_ROTORS, and one to a count its module
+        bounds in ``LANE_BOUNDS`` to that bound, each pass guarded by the count; any other loop is kept
+        (and keeps its block scalar)."""
         args = node.iter.args
         bounds = [self._constant(a) for a in args]
         guard = None

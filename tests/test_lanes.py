@@ -1,6 +1,6 @@
-"""The lane form of the kernels (vtolftc.flight.lanes, vtolftc.sim.lane_kernels): what the generator writes
-today, the same flight as the scalar kernels (to the bit with the same elementary functions), and
-vectorised by the compiler."""
+"""The lane form of the kernels (vtolftc.flight.lanes writes vtolftc.sim.lane_kernels; vtolftc.sim.lane_check
+flies it): what the generator writes today, the same flight as the scalar kernels (to the bit with the
+same elementary functions), and vectorised by the compiler."""
 
 from __future__ import annotations
 
@@ -23,11 +23,7 @@ from vtolftc.sim.packing import pack_run
 
 COMPILED_LOOP = False  # its own small functions only (conftest._compiled_once)
 PRESETS = ("quad-rotor-fault", "practical-a", "crazyflie-fault", "airframe-fault")
-
-
 DERIVATIVES = ("filtered_command", "filter", "difference")  # rftc's three ways to the command's derivatives
-
-
 DRAG = ["vehicle.rate_drag_linear=[2e-3, 2e-3, 4e-3]", "vehicle.rate_drag_quadratic=[1e-4, 1e-4, 2e-4]"]
 
 

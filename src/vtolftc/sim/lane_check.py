@@ -16,6 +16,7 @@ from ..base import elementary
 from ..base import records as L
 from ..control import registry
 from ..model import dynamics, references
+from . import lane_kernels as lk
 from .lane_kernels import LANES
 
 
@@ -71,8 +72,6 @@ def closed_loop(packed: list, law: str, steps: int, h: float, kernels: str = "la
     ks, xs, r_work, dist = lanes_of(None, (4, L.N_X)), lanes_of(None, (L.N_X,)), lanes_of(None, (3, 3)), lanes_of(None, (6,))
     hs = np.full(w, h)
     if kernels == "lanes":
-        from . import lane_kernels as lk
-
         step = getattr(lk, f"{law}_step_block")
         flat = [a.reshape(-1) for a in (x, ref, cveh, veh, cp, cs, out, refout, wk, vw, sig, wrench, rotor, ks, xs,
                                          r_work, dist)]  # fmt: skip

@@ -13,8 +13,9 @@ reference at t, the law on the exact state, its wrench applied as it is, one RK4
 
 One thread each, in one process, best of ``--repeat``. It also prints the largest difference of the
 final states (lanes against scalar, relative), which the elementary functions' few ulp explain, and the
-machine's vector instruction set. The drivers are compiled here, not cached: expect a minute or two
-before the first figure (the lane kernels themselves come from the package's cache after the first run).
+machine's vector instruction set. The drivers are compiled here, not cached (about a minute); the lane
+kernels the first time only, then they come from the package's cache (rftc's block: 378 s on a 2-core
+machine, se3's with the plant and the reference: 101 s).
 """
 
 from __future__ import annotations

@@ -1,7 +1,8 @@
-"""Elementary functions the compiler can inline and vectorise: exp, tanh, sin, cos, tan, atan2, atan, asin.
+"""Elementary functions the compiler can inline and vectorise: exp, tanh, sin, cos, tan, atan2, atan, asin,
+and a float's remainder (``mod``).
 
-numba compiles ``math.exp``, ``math.tanh``, ``math.sin``, ``math.cos`` and ``math.atan2`` to calls of
-the C library: a loop that calls them stays scalar, one call at a time (LLVM has no vector form of
+numba compiles ``math.exp``, ``math.tanh``, ``math.sin``, ``math.cos``, ``math.atan2`` (and a float's
+``%``, through fmod) to calls of the C library: a loop that calls them stays scalar, one call at a time (LLVM has no vector form of
 them here). These are the same functions written as straight-line float64 arithmetic on the
 argument's bits: a range reduction, a polynomial, and selects where the C library branches. A loop
 over vehicles or samples that calls them is vectorised by LLVM like a loop of plain arithmetic
@@ -19,6 +20,7 @@ Accuracy (measured by the tests, in units in the last place of the C library's r
 * ``atan2``: at most 2 ulp; the C library's values at +-0 and +-inf in either argument.
 * ``atan`` (atan2(x, 1)): at most 2 ulp; ``asin`` (atan2(x, sqrt((1 - x)(1 + x)))): at most 3 ulp,
   NaN for |x| > 1; ``tan`` (sin/cos of one reduction): at most 3 ulp on the domain of sin and cos.
+* ``mod(x, m)``: Python's ``x % m`` to the bit, for m > 0 and |x / m| < 2^52.
 
 ``sqrt`` needs nothing: ``math.sqrt`` is an LLVM intrinsic, one instruction, vectorised as it is.
 

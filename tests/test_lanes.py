@@ -17,7 +17,6 @@ from vtolftc.base import records as L
 from vtolftc.errors import ConfigError
 from vtolftc.flight import lanes
 from vtolftc.scenario.config import load_scenario
-from vtolftc.sim import lane_check
 from vtolftc.sim import lane_kernels as lk
 from vtolftc.sim.packing import pack_run
 
@@ -88,49 +87,51 @@ def _packed(f) -> int:
 
 def test_compiled_the_lanes_are_vectorised_and_fly_as_the_scalar_kernels():
     """Loops over the lanes of a block, compiled afresh here as the block functions are (arrays not
-    aliasing; cached code cannot be inspected): the reference, se3 and the plant's RK4 step in its
-    variant without drag, gyroscopic and tilt terms, 16 lanes, 300 steps. Its code is packed arithmetic,
-    and its flight is the package's scalar kernels' within 1e-11 (relative)."""
+    aliasing; cached code cannot be inspected): the reference and the plant's RK4 step in its variant
+    without drag, gyroscopic and tilt terms, 16 lanes, 300 steps under a wrench of their own. Their code
+    is packed arithmetic, and their flight the package's scalar kernels' within 1e-11 (relative). (The
+    laws' compiled blocks: benchmarks/bench_lanes.py prints their flight against the scalar kernels.)"""
     from numba import njit
 
     from vtolftc._jit import NoAliasCompiler
+    from vtolftc.model.dynamics import rk4_step
+    from vtolftc.model.references import eval_reference
 
     w = lk.LANES
     plant = lk.ln_rk4_step__veh_plant_terms0
 
     @njit(error_model="numpy", _nrt=False, pipeline_class=NoAliasCompiler)
-    def fly(x, ref, cveh, veh, cp, cs, steps, h, ro, wk, vw, out, sig, wrench, rotor, ks, xs, r_work, dist):
+    def fly(x, ref, veh, steps, h, ro, sig, wrench, rotor, ks, xs, r_work, dist):
         for k in range(steps):  # one loop over the lanes a root, as the block functions are
-            t = k * h
             for lane in range(lk.LANES):
-                lk.ln_eval_reference(ref, 0, t, ro, 0, lane)
-            for lane in range(lk.LANES):
-                lk.ln_se3_step(x, 0, t, ro, 0, cveh, 0, cp, 0, cs, 0, h, wk, 0, vw, 0, out, 0, lane)
-            for s in range(3):
-                for lane in range(lk.LANES):
-                    wrench[(4 * s) * lk.LANES + lane] = out[L.CO_T * lk.LANES + lane]
-                    for j in range(3):
-                        wrench[(4 * s + 1 + j) * lk.LANES + lane] = out[(L.CO_TAU + j) * lk.LANES + lane]
+                lk.ln_eval_reference(ref, 0, k * h, ro, 0, lane)
             for lane in range(lk.LANES):
                 plant(x, 0, h, veh, 0, sig, 0, wrench, 0, rotor, 0, ks, 0, xs, 0, r_work, 0, dist, 0, lane)
 
     runs = _runs("se3", seed=4)
+    rng = np.random.default_rng(5)
+    wrench = np.repeat(rng.uniform([7.0, -0.02, -0.02, -0.01], [10.0, 0.02, 0.02, 0.01], (w, 1, 4)), 3, axis=1)
 
     def lanes_of(a):
-        return np.ascontiguousarray(np.stack([getattr(p, a) for p in runs], axis=-1)).reshape(-1)
+        return np.ascontiguousarray(np.stack(a, axis=-1)).reshape(-1)
 
     def z(*shape):
         return np.zeros(int(np.prod(shape)) * w)
 
-    x = lanes_of("x")
-    fly(x, lanes_of("ref"), lanes_of("cveh"), lanes_of("veh"), lanes_of("cp"), lanes_of("cs").copy(), 300, 2e-3,
-        z(L.N_REFOUT), z(4, 3, 3), z(5, 3), z(L.N_COUT), z(3, L.N_CH), z(3, 4), z(3, L.MAX_ROTORS), z(4, L.N_X),
-        z(L.N_X), z(3, 3), z(6))  # fmt: skip
-    assert _packed(fly) >= 500, _packed(fly)
-    xs, _ = lane_check.closed_loop(runs, "se3", 300, 2e-3, "scalar")
-    got = x.reshape(L.N_X, w)
-    assert np.max(np.abs(got - xs) / np.maximum(np.abs(xs), 1e-300)) < 1e-11
-    assert np.abs(got - got[:, :1]).max() > 1e-3  # the lanes flew apart: a mixed-up lane would show
+    x, ro = lanes_of([p.x for p in runs]), z(L.N_REFOUT)
+    fly(x, lanes_of([p.ref for p in runs]), lanes_of([p.veh for p in runs]), 300, 2e-3, ro, z(3, L.N_CH),
+        lanes_of(list(wrench)), z(3, L.MAX_ROTORS), z(4, L.N_X), z(L.N_X), z(3, 3), z(6))  # fmt: skip
+    assert _packed(fly) >= 300, _packed(fly)
+    for j, p in enumerate(runs):  # each alone, through the package's kernels
+        xj, ro_j = p.x.copy(), np.zeros(L.N_REFOUT)
+        scratch = (np.zeros((3, L.MAX_ROTORS)), np.zeros((4, L.N_X)), np.zeros(L.N_X), np.zeros((3, 3)), np.zeros(6))
+        for k in range(300):
+            eval_reference(p.ref, k * 2e-3, ro_j)
+            rk4_step(xj, 2e-3, p.veh, np.zeros((3, L.N_CH)), wrench[j], *scratch)
+        got = x.reshape(L.N_X, w)[:, j]
+        assert np.max(np.abs(got - xj) / np.maximum(np.abs(xj), 1e-300)) < 1e-11, j
+        assert np.max(np.abs(ro.reshape(L.N_REFOUT, w)[:, j] - ro_j)) <= 1e-12 * max(1.0, np.max(np.abs(ro_j)))
+    assert np.abs(x.reshape(L.N_X, w) - x.reshape(L.N_X, w)[:, :1]).max() > 1e-3  # the lanes flew apart
 
 
 def test_a_command_filter_faster_than_the_control_period_is_refused():

@@ -125,7 +125,7 @@ def test_the_loop_evaluates_the_channels_up_to_the_last_with_terms():
     terms, start, onset, since = bank.head()
     assert start.tolist() == bank.start[:5].tolist() and onset.shape == since.shape == (4,)
     out = np.full(5, np.nan)
-    eval_channels(terms, start, onset, since, 3.0, out)
+    eval_channels(terms, start, onset, since, onset.shape[0], 3.0, out)
     assert out[0:4].tolist() == [0.0, 2.0, 0.0, 3.0] and np.isnan(out[4])
     assert bank.evaluate([3.0]).tolist() == [[0.0, 2.0, 0.0, 3.0, 0.0]]  # the whole bank, every channel written
     silent = SignalBank.build([[], []], [0.0] * 2, [0.0] * 2)

@@ -184,6 +184,21 @@ def test_segments_give_the_one_call_run_bit_for_bit():
         assert (r.t_end, r.steps, r.status) == (one.t_end, one.steps, one.status)
 
 
+def test_a_run_the_last_step_of_a_segment_ends_keeps_its_final_row():
+    """The loop logs the state a run ended at on its next pass; where the run ends at the last step of a
+    segment, that pass is the same call's, not a next segment's (which never comes: the run has ended).
+    A run the omega limit ends at its 4th step, flown in segments of 1 to 4 steps and in one: the same log,
+    to the bit, its last row at the step it ended (segments of 1 step lost that row)."""
+    scn = load_scenario("practical-a", ["sim.t_final=0.05", "faults.onset=0.02", "sim.max_pos_err=20", "sim.max_omega=20"])
+    whole = simulate(scn, "rftc", segment_steps=10_000)
+    assert whole.status is ExitStatus.OMEGA_LIMIT and whole.steps == 3
+    assert whole.log.shape[0] == 2 and whole.time[-1] == pytest.approx(3 * scn.sim.dt)
+    for seg in (1, 2, 3, 4):
+        res = simulate(scn, "rftc", segment_steps=seg)
+        assert np.array_equal(res.log, whole.log) and np.array_equal(res.stats, whole.stats, equal_nan=True), seg
+        assert (res.t_end, res.steps, res.status) == (whole.t_end, whole.steps, whole.status)
+
+
 def test_a_stop_request_ends_the_run_as_interrupted_with_the_data_so_far():
     scn = quiet("paper-b", "sim.t_final=5", "sim.log_dt=1e-3")
     calls = []

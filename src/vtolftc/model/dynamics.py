@@ -126,37 +126,37 @@ def stage_time(k, h, half_steps):
 
 
 @leaf
-def stage_inputs(k, reuse, h, thrust_n, tau_n, bank, veh, rotor_stage, rotors, sig, wrench, rotor):
-    """Signals, rotor thrusts and applied wrench at the RK4 stage times of step ``k``: t, t + h/2, t + h.
+def stage_signals(k, reuse, h, terms, start, onset, since, n_ch, sig):
+    """The signals at the RK4 stage times of step ``k``, t, t + h/2, t + h, into ``sig`` (3, N_CH).
 
-    ``bank`` = (terms, start, onset, since_onset) of the signal channels. ``rotors`` =
-    (f_cmd, f_act, decay (2, 3), rf, held): the rotors' held command, their thrust at t, the lag
-    factors spinning up and down at each stage time, the fault modes and the held values
-    (``vtolftc.model.actuators``).
-    With ``reuse`` (every step but the first of a loop segment) the signals at t are taken from
-    ``sig[2]`` as the previous step left them: its t + h is this step's t, exactly (``stage_time``),
-    so the value is the one a fresh evaluation gives, and each step evaluates the signals twice,
-    not three times. The rotor thrusts and the wrench are always recomputed: the command may
-    have changed.
+    ``terms, start, onset, since`` are the signal bank, of which the first ``n_ch`` channels are
+    evaluated (``SignalBank.head``); the others stay as they are (0). With ``reuse`` (every step but
+    the first of a loop segment) the signals at t are taken from ``sig[2]`` as the previous step left
+    them: its t + h is this step's t, exactly (``stage_time``), so the value is the one a fresh
+    evaluation gives, and each step evaluates the signals twice, not three times.
     """
-    terms, start, onset, since = bank
     for i in range(3):
         if i == 0 and reuse:
-            for c in range(onset.shape[0]):  # the channels evaluated (SignalBank.head): the others stay 0
+            for c in range(n_ch):
                 sig[0, c] = sig[2, c]
         else:
-            eval_channels(terms, start, onset, since, stage_time(k, h, i), sig[i])
-    if rotor_stage:
-        _rotor_stages(k, h, rotors, sig, veh, rotor)
-    for i in range(3):
-        applied_wrench(thrust_n, tau_n, rotor[i], sig[i], veh, rotor_stage, wrench[i])
+            eval_channels(terms, start, onset, since, n_ch, stage_time(k, h, i), sig[i])
 
 
 @leaf
-def _rotor_stages(k, h, rotors, sig, veh, rotor):
-    f_cmd, f_act, decay, rf, held = rotors
+def stage_wrench(k, h, thrust_n, tau_n, veh, rotor_stage, f_cmd, f_act, decay, rf, held, sig, wrench, rotor):
+    """The rotor thrusts and the applied wrench at the RK4 stage times of step ``k`` under the signals
+    ``sig`` (``stage_signals``), into ``rotor`` (3, MAX_ROTORS) and ``wrench`` (3, 4).
+
+    ``f_cmd, f_act, decay (2, 3), rf, held`` are the rotors: their held command, their thrust at t,
+    the lag factors spinning up and down at each stage time, the fault modes and the held values
+    (``vtolftc.model.actuators``). Recomputed at every step: the command may have changed.
+    """
+    if rotor_stage:
+        for i in range(3):
+            rotor_thrusts(f_cmd, f_act, decay[0, i], decay[1, i], stage_time(k, h, i), sig[i], rf, held, veh, rotor[i])
     for i in range(3):
-        rotor_thrusts(f_cmd, f_act, decay[0, i], decay[1, i], stage_time(k, h, i), sig[i], rf, held, veh, rotor[i])
+        applied_wrench(thrust_n, tau_n, rotor[i], sig[i], veh, rotor_stage, wrench[i])
 
 
 @leaf
@@ -199,7 +199,7 @@ def rk4_step(x, h, veh, sig, wrench, rotor, ks, xs, r_work, dist):
     """Advance ``x`` in place by one classical RK4 step of length ``h`` (no user disturbance).
 
     ``sig``, ``wrench`` and ``rotor`` hold the signals, the applied wrench and the rotor thrusts at
-    t, t + h/2, t + h (``stage_inputs``). The runner's loop does the same stages with a user
+    t, t + h/2, t + h (``stage_signals``, ``stage_wrench``). The runner's loop does the same stages with a user
     disturbance added.
     """
     for s in range(4):

@@ -79,9 +79,9 @@ class SignalBank:
 
 
 @leaf
-def eval_channels(terms, start, onset, since_onset, t, out):
-    """Every channel of ``onset`` (n_channels,) at time ``t`` into ``out[:n_channels]``."""
-    for ch in range(onset.shape[0]):
+def eval_channels(terms, start, onset, since_onset, n_ch, t, out):
+    """The first ``n_ch`` channels at time ``t`` into ``out[:n_ch]``."""
+    for ch in range(n_ch):
         s0 = start[ch]
         s1 = start[ch + 1]
         if s0 == s1 or t < onset[ch]:
@@ -109,4 +109,4 @@ def eval_channels(terms, start, onset, since_onset, t, out):
 def eval_grid(terms, start, onset, since_onset, times, out):
     """eval_channels at each of ``times`` into ``out`` (n_times, n_channels)."""
     for i in range(times.shape[0]):
-        eval_channels(terms, start, onset, since_onset, times[i], out[i])
+        eval_channels(terms, start, onset, since_onset, onset.shape[0], times[i], out[i])

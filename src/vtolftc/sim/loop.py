@@ -45,8 +45,9 @@ from ..model.dynamics import (
     rk4_stage_disturbance,
     rk4_stage_half_steps,
     rk4_stage_state,
-    stage_inputs,
+    stage_signals,
     stage_time,
+    stage_wrench,
 )
 from ..model.fdi import FDI_WORK, fdi_step
 from ..model.references import eval_reference
@@ -176,7 +177,7 @@ def _command_range(stats, t, f_cmd, onset, j):
 
 
 @kernel
-def _advance_rotors(stats, produced, f_cmd, f_act, decay_up, decay_down, n_rot):
+def advance_rotors(stats, produced, f_cmd, f_act, decay_up, decay_down, n_rot):
     """After a step: the range of the thrusts the rotors produced, and each rotor's lagged thrust
     at the end of the step (``decay_*`` = exp(-dt / time constant) spinning up and down, 0 without lag)."""
     if n_rot == 4:  # a quadrotor: a constant trip count, unrolled without a test per rotor
@@ -261,53 +262,76 @@ def _measure_and_control(x, t, sim, cveh, cp, cs, h_ctrl, refout, wk, vw, cout, 
 
 
 @leaf
-def _allocate(k, n, t, n_ctrl, sim, veh, cveh, cp, cs, h_ctrl, cout, tau_n, f_cmd, f_act, unalloc, a_work, stats, rf,
-              held):  # fmt: skip
-    """Phase 2, at a control instant: hold the law's wrench, bring it to the rotors (allocation and
-    the law's ``allocated`` hook, or the exact split), keep the control statistics; the exit status
-    the law's output asks for (EXIT_RUNNING to go on)."""
-    stage_kind = int(sim[L.SIM_ROTOR_STAGE])
-    thrust_n = cout[L.CO_T]
+def stage_command(k, t, n_ctrl, sim, veh, cout, tau_n, f_cmd, f_act, unalloc, a_work, rf, held, stats):
+    """Phase 2, at a control instant: hold the law's wrench and bring it to the rotors (allocation, or
+    the exact split); at the first step the rotors start at their command. Returns whether the
+    allocation cut the command (the loop then calls the law's ``allocated`` hook: actuator feedback
+    of saturation)."""
     for i in range(3):
         if t >= 1.0 and n_ctrl > 0:  # the torque's increments: its high-frequency content
             d = cout[L.CO_TAU + i] - tau_n[i]
             stats[L.STAT_DTAU_SQ + i] += d * d
         tau_n[i] = cout[L.CO_TAU + i]
+    stage_kind = int(sim[L.SIM_ROTOR_STAGE])
     cut = False
-    n_rot = int(veh[L.VEH_N_ROTORS])
     if stage_kind == L.ROTOR_STAGE_ALLOCATE:
-        cut = allocate_wrench(thrust_n, tau_n, veh, t, rf, held, f_act, f_cmd, unalloc, a_work)
-        if cut:
-            allocated(cp, cs, cveh, h_ctrl, unalloc)  # the law's hook: actuator feedback of saturation
+        cut = allocate_wrench(cout[L.CO_T], tau_n, veh, t, rf, held, f_act, f_cmd, unalloc, a_work)
     elif stage_kind == L.ROTOR_STAGE_SPLIT:
         if int(veh[L.VEH_LAYOUT]) == LAYOUT_MATRIX:
-            unmix_matrix(thrust_n, tau_n, veh, f_cmd, a_work)
+            unmix_matrix(cout[L.CO_T], tau_n, veh, f_cmd, a_work)
         else:
-            unmix(thrust_n, tau_n, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], f_cmd, veh[L.VEH_LAYOUT] != 0.0)
+            unmix(cout[L.CO_T], tau_n, veh[L.VEH_ARM], veh[L.VEH_ANTI_TORQUE], f_cmd, veh[L.VEH_LAYOUT] != 0.0)
     if k == 0:
+        n_rot = int(veh[L.VEH_N_ROTORS])
         for j in range(n_rot):
             f_act[j] = f_cmd[j]  # the rotors start at their first command
+    return cut
+
+
+@leaf
+def control_status(k, n, t, sim, veh, cp, cout, cut, unalloc, f_cmd, stats):
+    """Phase 2, after the law's hook: the control statistics (before the last step), and the exit
+    status the law's output asks for (EXIT_RUNNING to go on)."""
     if k < n:
-        _update_stats(stats, t, cout, cut, unalloc, f_cmd, stage_kind != L.ROTOR_STAGE_NONE, sim[L.SIM_FAULT_ONSET],
-                      n_rot)  # fmt: skip
+        _update_stats(stats, t, cout, cut, unalloc, f_cmd, int(sim[L.SIM_ROTOR_STAGE]) != L.ROTOR_STAGE_NONE,
+                      sim[L.SIM_FAULT_ONSET], int(veh[L.VEH_N_ROTORS]))  # fmt: skip
     flag = int(cout[L.CO_FLAG])
     if flag & L.FLAG_BARRIER and cp[L.C_BARRIER_STOP] != 0.0:
         return L.EXIT_BARRIER_LEFT
     if flag & L.FLAG_UCZ and cp[L.C_UCZ_STOP] != 0.0:
         return L.EXIT_UCZ_NONPOSITIVE
-    if not (
-        math.isfinite(thrust_n) and math.isfinite(tau_n[0]) and math.isfinite(tau_n[1]) and math.isfinite(tau_n[2])
-    ):
+    thrust_n = cout[L.CO_T]
+    tau = L.CO_TAU
+    if not (math.isfinite(thrust_n) and math.isfinite(cout[tau]) and math.isfinite(cout[tau + 1])
+            and math.isfinite(cout[tau + 2])):  # fmt: skip
         return L.EXIT_NONFINITE
     return L.EXIT_RUNNING
 
 
 @leaf
-def _log_now(row, t, x, veh, bank, rf, refout, cout, thrust_n, tau_n, f_cmd, f_act, held, decay, unalloc, stats,
-             rotor_stage, sig_log, wrench_log, rotor_log, r_work, gam):  # fmt: skip
-    """Phase 3: one log row at t (the signals, the rotors and the wrench as applied now)."""
-    terms, start, onset, since = bank
-    eval_channels(terms, start, onset, since, t, sig_log)
+def _allocate(k, n, t, n_ctrl, sim, veh, cveh, cp, cs, h_ctrl, cout, tau_n, f_cmd, f_act, unalloc, a_work, stats, rf,
+              held):  # fmt: skip
+    """Phase 2, at a control instant: the rotor stage (``stage_command``), the law's ``allocated``
+    hook where it cut the command, the statistics and the exit status (``control_status``)."""
+    cut = stage_command(k, t, n_ctrl, sim, veh, cout, tau_n, f_cmd, f_act, unalloc, a_work, rf, held, stats)
+    if cut:
+        allocated(cp, cs, cveh, h_ctrl, unalloc)  # the law's hook: actuator feedback of saturation
+    return control_status(k, n, t, sim, veh, cp, cout, cut, unalloc, f_cmd, stats)
+
+
+@leaf
+def capture_held(t, rf, held, f_act, n_rot):
+    """Lock-in-place: a 'hold' rotor's thrust is captured at the first step at or after its onset."""
+    for j in range(L.MAX_ROTORS):
+        if j < n_rot and int(rf[L.RF_MODE + j]) == ROTOR_HOLD and t >= rf[L.RF_ONSET + j] and held[j] != held[j]:
+            held[j] = f_act[j]
+
+
+@leaf
+def log_now(row, t, x, veh, terms, start, onset, since, n_ch, rf, refout, cout, thrust_n, tau_n, f_cmd, f_act, held,
+            decay, unalloc, stats, rotor_stage, sig_log, wrench_log, rotor_log, r_work, gam):  # fmt: skip
+    """Phase 3: one log row at t (the first ``n_ch`` signals, the rotors and the wrench as applied now)."""
+    eval_channels(terms, start, onset, since, n_ch, t, sig_log)
     if rotor_stage:
         rotor_thrusts(f_cmd, f_act, decay[0, 0], decay[1, 0], t, sig_log, rf, held, veh, rotor_log)
     applied_wrench(thrust_n, tau_n, rotor_log, sig_log, veh, rotor_stage, wrench_log)
@@ -359,7 +383,7 @@ def _integrate_impl(x, k, dt, sim, veh, turb, ks, xs, sig3, wrench3, rotor3, dis
 
 
 @leaf
-def _after_step(x, t_new, ref, refout, sim, stats):
+def after_step(x, t_new, ref, refout, sim, stats):
     """Phase 5, after a step: the reference at the new time, the error statistics, the divergence
     checks; the exit status (EXIT_RUNNING to go on)."""
     eval_reference(ref, t_new, refout)
@@ -398,7 +422,7 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
     log_every = int(sim[L.SIM_LOG_EVERY])
     h_ctrl = dt * every
     rotor_stage = int(sim[L.SIM_ROTOR_STAGE]) != L.ROTOR_STAGE_NONE
-    bank = (terms, start, onset, since)
+    n_ch = onset.shape[0]
 
     # scratch: written before it is read within a step
     ks, xs, r_work, sig3, wrench3, rotor3, dist, user_buf, wk, vw, sig_log, wrench_log, rotor_log, gam, a_work = (
@@ -427,7 +451,6 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
         tc = veh[L.VEH_ROTOR_TAU] if d == 0 else veh[L.VEH_ROTOR_TAU_DOWN]  # t + dt; 0 without lag
         for i in range(3):
             decay[d, i] = math.exp(-0.5 * i * dt / tc) if tc > 0.0 else 0.0
-    rotors = (f_cmd, f_act, decay, rf, held)
     fdi = sim[L.SIM_FDI_ON] != 0.0
     # the rotors the allocation takes out: the detector's verdicts, or the scenario's faults (an oracle)
     rf_alloc = lp[L.LOOP_FDI_RF : L.LOOP_FDI_RF + L.N_RF] if sim[L.SIM_FDI_ISOLATE] != 0.0 else rf[L.RF_MODE : L.N_RF]
@@ -439,7 +462,10 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
             holding = holding or int(rf[L.RF_MODE + j]) == ROTOR_HOLD
 
     k_next = k0
-    for k in range(k0, min(k_stop, n + 1)):
+    k_end = min(k_stop, n + 1)
+    for k in range(k0, k_end + 1):  # one more where the segment's last step ended the run: its final row
+        if k == k_end and status == L.EXIT_RUNNING:
+            break
         k_next = k
         t = stage_time(k, dt, 0)
         if status == L.EXIT_RUNNING and k % every == 0:
@@ -454,23 +480,23 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
         if status == L.EXIT_RUNNING and k == n:
             status = L.EXIT_COMPLETED
         if holding:
-            for j in range(L.MAX_ROTORS):  # lock-in-place: capture the thrust at the first step at or after onset
-                if j < n_rot and int(rf[L.RF_MODE + j]) == ROTOR_HOLD and t >= rf[L.RF_ONSET + j] and held[j] != held[j]:
-                    held[j] = f_act[j]
+            capture_held(t, rf, held, f_act, n_rot)
         if k % log_every == 0 or status != L.EXIT_RUNNING:
-            _log_now(log[n_log % log.shape[0]], t, x, veh, bank, rf, refout, cout, thrust_n, tau_n, f_cmd, f_act,
-                     held, decay, unalloc, stats, rotor_stage, sig_log, wrench_log, rotor_log, r_work, gam)  # fmt: skip
+            log_now(log[n_log % log.shape[0]], t, x, veh, terms, start, onset, since, n_ch, rf, refout, cout, thrust_n,
+                    tau_n, f_cmd, f_act, held, decay, unalloc, stats, rotor_stage, sig_log, wrench_log, rotor_log, r_work,
+                    gam)  # fmt: skip
             n_log += 1
         if status != L.EXIT_RUNNING:
             break
-        stage_inputs(k, k > k0 or resumed, dt, thrust_n, tau_n, bank, veh, rotor_stage, rotors, sig3, wrench3, rotor3)
+        stage_signals(k, k > k0 or resumed, dt, terms, start, onset, since, n_ch, sig3)
+        stage_wrench(k, dt, thrust_n, tau_n, veh, rotor_stage, f_cmd, f_act, decay, rf, held, sig3, wrench3, rotor3)
         _integrate(x, k, dt, sim, veh, turb, ks, xs, sig3, wrench3, rotor3, dist, user_buf, air, r_work)
         if turbulent:
             turbulence_advance(sim, turb, k, turb_work)
         if rotor_stage:
-            _advance_rotors(stats, rotor3[0], f_cmd, f_act, decay[0, 2], decay[1, 2], n_rot)
+            advance_rotors(stats, rotor3[0], f_cmd, f_act, decay[0, 2], decay[1, 2], n_rot)
         k_next = k + 1
-        status = _after_step(x, stage_time(k, dt, 2), ref, refout, sim, stats)
+        status = after_step(x, stage_time(k, dt, 2), ref, refout, sim, stats)
     if k_next > k0:
         carried[0] = k_next  # sig3[2] holds the signals at k_next's t
     lp[L.LOOP_K] = k_next

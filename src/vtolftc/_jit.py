@@ -208,6 +208,9 @@ class NoAliasCompiler(Compiler):
 
 # a loop over the lanes of a block (``vtolftc.sim.lane_kernels``): its arrays are declared not to alias,
 # so that LLVM vectorises the loop without a run-time check per pair of arrays (it gives up past a few).
-# The contract: no two array arguments of such a function share memory (each is its own allocation).
+# The contract: no two array arguments of such a function reach the same memory (each is its own allocation,
+# or a view of one that no other argument's view overlaps).
 lanes = njit(cache=CACHE_FOLDER is not None, error_model="numpy", _nrt=False, nogil=True,
              pipeline_class=NoAliasCompiler)  # fmt: skip
+# the loop in lane form (``vtolftc.sim.lane_loop``): calls the blocks, without the GIL (blocks fly in threads)
+lane_driver = njit(cache=CACHE_FOLDER is not None, error_model="numpy", _nrt=False, nogil=True)

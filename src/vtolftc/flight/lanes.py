@@ -26,7 +26,14 @@ The translation, function by function (each specialised to its argument types, a
 * each root gets a block function, ``<name>_block``, compiled with the arrays declared not to alias
   (``vtolftc._jit.lanes``): its number arguments become arrays of ``LANES``, a number it returns is
   written to a last array ``ret_``; a root with ``SWITCHES`` also gets a variant compiled with the
-  switches' values, which its block runs when every lane holds them.
+  switches' values, which its block runs when every lane holds them; a masked root's block runs the
+  lanes its first argument ``mask_`` marks; a root of more than ``CALL_ARGS`` arguments in lane form
+  is entered on whole arrays (``WHOLE``: numba cannot inline a call CPython makes through ``*args``);
+* a function that keeps a loop, itself or through a callee, and that another function calls, is
+  compiled once and called (``kernel``), with the loops of what only such functions reach kept as
+  written: its lane loop stays scalar anyway, and inlined and unrolled it cost minutes to compile;
+* ``vtolftc.sim.lane_loop``'s loop over a block is copied once for each law as ``<law>_fly`` (its
+  helpers once), naming that law's blocks.
 
 A lane function gives its scalar kernel's result to the bit where the two use the same elementary
 functions (``vtolftc.sim.lane_check.with_elementary``), and within their few ulp where the kernel
@@ -53,12 +60,16 @@ from .csource import ALLOCATE_ARGS, ALLOCATED_ARGS, FDI_ARGS, MARK_ARGS, STEP_AR
 from .transpile import BOOL, INT, REAL, Spec, TranspileError, Transpiler, is_array, is_tuple, python_function
 
 TARGET = Path(__file__).resolve().parent.parent / "sim" / "lane_kernels.py"
+LOOP = TARGET.parent / "lane_loop.py"  # the loop in lane form: its driver, copied for each law
 KEPT = ("sqrt", "fabs", "copysign", "floor", "ceil", "isnan", "isfinite", "isinf")  # math's own: intrinsics
 LANE = "lane_"  # the lane argument (no kernel has a name of this form)
 OFF = "__o"  # an array argument's offset (in numbers) into its block: the C's pointer arithmetic
 WIDTH = "LANES"  # the lanes of a block: a constant of the generated module
 LANES = 16  # its value: 2 x 8 float64 of AVX-512, 4 x 4 of AVX2
 RECORDS = "vtolftc.base.records"
+CALL_ARGS = 30  # CPython calls a function of more arguments through *args (its STACK_USE_GUIDELINE), which numba
+# cannot inline: a root called with more from its block gets an entry on whole arrays (``WHOLE``)
+WHOLE = "__whole"
 UNROLL_NODES = 40_000  # a loop is unrolled while its copies hold at most this many syntax nodes in all
 SCALARS = (REAL, INT, BOOL)
 A = ("a", ())
@@ -75,20 +86,47 @@ RK4_ARGS = (A, REAL, A, ("a", (L.N_CH,)), ("a", (4,)), ("a", (L.MAX_ROTORS,)), (
 SWITCHES = {"rftc": {"cp": {"C_DERIV": float(rftc.DERIV_FILTERED_COMMAND)}}}
 
 
+# the loop's phases (``vtolftc.sim.loop``, ``vtolftc.model.dynamics``): the rotor stage's command, the control status,
+# lock-in-place, a log row, the signals and the wrench at the RK4 stage times, the rotors' lag, the checks after a step
+_TERMS, _DECAY = ("a", (4,)), ("a", (3,))
+STAGE_ARGS = (INT, REAL, INT, A, A, A, A, A, A, A, A, A, A, A)
+STATUS_ARGS = (INT, INT, REAL, A, A, A, A, BOOL, A, A, A)
+HELD_ARGS = (REAL, A, A, A, INT)
+LOG_ARGS = (A, REAL, A, A, _TERMS, A, A, A, INT, A, A, A, REAL, A, A, A, A, _DECAY, A, A, BOOL, A, A, A, ("a", (3,)),
+            A)  # fmt: skip
+SIGNALS_ARGS = (INT, BOOL, REAL, _TERMS, A, A, A, INT, ("a", (L.N_CH,)))
+WRENCH_ARGS = (INT, REAL, REAL, A, A, BOOL, A, A, _DECAY, A, A, ("a", (L.N_CH,)), ("a", (4,)), ("a", (L.MAX_ROTORS,)))
+ROTOR_ARGS = (A, A, A, A, REAL, REAL, INT)
+AFTER_ARGS = (A, REAL, A, A, A, A)
+IDEAL = {"sim": {"SIM_ROTOR_STAGE": float(L.ROTOR_STAGE_NONE)}}  # without a rotor stage: no allocation in the loop
+
+
 def roots() -> list[tuple]:
-    """(block name, kernel, argument types[, switches]) of every root written in lane form: each law's step and
-    ``allocated`` hook, the rotor stage's allocator, marking and detector, and the plant's RK4 step."""
+    """(block name, kernel, argument types, switches, masked) of every root written in lane form: each law's
+    step and ``allocated`` hook, the rotor stage's allocator, marking and detector, the plant's RK4 step, the
+    reference, and the loop's phases (``vtolftc.sim.loop``). A masked root's block takes a first argument
+    ``mask_`` (LANES,) and runs the lanes it marks only."""
+    from ..sim import loop  # the loop's phases (sim imports this package's generated module, not the generator)
+
     out = []
     for law in registry.LAWS:
         if law.selectable:
-            out.append((f"{law.name}_step", law.step.py_func, STEP_ARGS, SWITCHES.get(law.name, {})))
+            out.append((f"{law.name}_step", law.step.py_func, STEP_ARGS, SWITCHES.get(law.name, {}), False))
             if law.allocated is not None:
-                out.append((f"{law.name}_allocated", law.allocated.py_func, ALLOCATED_ARGS))
-    out.append(("allocate_wrench", actuators.allocate_wrench.py_func, ALLOCATE_ARGS))
-    out.append(("mark_out", actuators.mark_out.py_func, MARK_ARGS))
-    out.append(("fdi_step", fdi.fdi_step.py_func, FDI_ARGS))
-    out.append(("rk4_step", dynamics.rk4_step.py_func, RK4_ARGS, {"veh": {"VEH_PLANT_TERMS": 0.0}}))
-    out.append(("eval_reference", references.eval_reference.py_func, (A, REAL, A)))
+                out.append((f"{law.name}_allocated", law.allocated.py_func, ALLOCATED_ARGS, {}, True))
+    out.append(("allocate_wrench", actuators.allocate_wrench.py_func, ALLOCATE_ARGS, {}, False))
+    out.append(("mark_out", actuators.mark_out.py_func, MARK_ARGS, {}, True))
+    out.append(("fdi_step", fdi.fdi_step.py_func, FDI_ARGS, {}, True))
+    out.append(("rk4_step", dynamics.rk4_step.py_func, RK4_ARGS, {"veh": {"VEH_PLANT_TERMS": 0.0}}, False))
+    out.append(("eval_reference", references.eval_reference.py_func, (A, REAL, A), {}, False))
+    out.append(("stage_command", loop.stage_command.py_func, STAGE_ARGS, IDEAL, False))
+    out.append(("control_status", loop.control_status.py_func, STATUS_ARGS, IDEAL, False))
+    out.append(("capture_held", loop.capture_held.py_func, HELD_ARGS, {}, True))
+    out.append(("log_now", loop.log_now.py_func, LOG_ARGS, {}, False))
+    out.append(("stage_signals", dynamics.stage_signals.py_func, SIGNALS_ARGS, {}, False))
+    out.append(("stage_wrench", dynamics.stage_wrench.py_func, WRENCH_ARGS, {}, False))
+    out.append(("advance_rotors", loop.advance_rotors.py_func, ROTOR_ARGS, {}, True))
+    out.append(("after_step", loop.after_step.py_func, AFTER_ARGS, {}, False))
     return out
 
 
@@ -149,13 +187,16 @@ def _alias(module: str) -> str:
 class _Lanes(ast.NodeTransformer):
     """One function's body in lane form (``spec``'s types decide which subscripts read one number)."""
 
-    def __init__(self, writer: LaneWriter, spec: Spec, assume: dict | None = None, variants: frozenset = frozenset()):
+    def __init__(self, writer: LaneWriter, spec: Spec, assume: dict | None = None, variants: frozenset = frozenset(),
+                 unroll: bool = True):  # fmt: skip
         self.w = writer
         self.spec = spec
+        self.unroll = unroll  # False: every loop kept as it is (a function no vectorised loop reaches)
         self.assume = assume or {}  # switch field -> the value a variant is compiled with
         self.variants = variants  # the functions (ids of their specs) that have that variant
         self.consts: dict[str, int] = {}  # locals that hold a compile-time int here (a loop's pass, q = L.X_Q)
         self.rotor_counts: set[str] = set()
+        self.kept = False  # whether a loop is kept (``LaneWriter.called_kernels``)
         self.assigned: dict[str, int] = {}
         for n in ast.walk(spec.fdef):
             if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store):
@@ -253,6 +294,8 @@ class _Lanes(ast.NodeTransformer):
         innermost loops only). A loop to the rotor count runs to MAX_ROTORS, and one to a count its module
         bounds in ``LANE_BOUNDS`` to that bound, each pass guarded by the count; any other loop is kept
         (and keeps its block scalar)."""
+        if not self.unroll:
+            return self.generic_visit(node)
         args = node.iter.args
         bounds = [self._constant(a) for a in args]
         guard = None
@@ -266,9 +309,11 @@ class _Lanes(ast.NodeTransformer):
                 guard = ast.Compare(ast.Name(node.target.id, ast.Load()), [ast.Lt()], [count])
                 bounds = [most]
         if any(b is None for b in bounds) or any(isinstance(n, (ast.Break, ast.Continue)) for n in ast.walk(node)):
+            self.kept = True
             return self.generic_visit(node)
         passes = range(*bounds)
         if len(passes) * sum(1 for _ in ast.walk(node)) > UNROLL_NODES:
+            self.kept = True
             return self.generic_visit(node)
         out = []
         for v in passes:
@@ -278,6 +323,10 @@ class _Lanes(ast.NodeTransformer):
             out += [ast.If(copy.deepcopy(guard), body, [])] if guard is not None else body
         self.consts.pop(node.target.id, None)
         return out
+
+    def visit_While(self, node):
+        self.kept = True  # a loop of its own: see visit_For
+        return self.generic_visit(node)
 
     def visit_BinOp(self, node):
         """A float's ``%`` by a positive constant becomes ``elementary.mod`` (Python's, to the bit; the
@@ -311,6 +360,9 @@ class _Lanes(ast.NodeTransformer):
         args = []
         for a, t in zip(node.args, argtypes, strict=True):
             args += list(self._view(a)) if is_array(t) else [self.visit(a)]
+        if len(args) + self.w.laned(callee) > CALL_ARGS:
+            raise spec.err(node, f"a call of {len(args) + 1} arguments in lane form: numba cannot inline it "
+                           f"(CPython passes more than {CALL_ARGS} as *args)")
         node.args = args
         node.func = ast.Name(self.w.name_of(callee) + (_suffix(self.assume) if id(callee) in self.variants else ""),
                              ast.Load())  # fmt: skip
@@ -355,15 +407,16 @@ class LaneWriter:
 
     def __init__(self, roots_: list[tuple]):
         self.tr = _TypesOnly()
-        self.roots = [(r[0], self.tr.spec(r[1], r[2]), r[3] if len(r) > 3 else {}) for r in roots_]
+        self.roots = [(r[0], self.tr.spec(r[1], r[2]), r[3], r[4]) for r in roots_]
         self.switch_offsets: dict[str, int] = {}  # switch field -> its offset in its record
-        for _, spec, switches in self.roots:
+        for _, spec, switches, _ in self.roots:
             for fields in switches.values():
                 for f in fields:
                     self.switch_offsets[f] = _field_offset(spec, f)
         self.reads: dict[int, set[str]] = {}  # spec -> the switch fields its own body reads
         self.calls: dict[int, set[int]] = {}  # spec -> the specs it calls
         self.modules: set[str] = set()
+        self.kept: set[int] = set()  # specs whose own body keeps a loop
         self.todo: list[Spec] = []  # reached from a root with its final types, each once
         self.seen: set[int] = set()
         for r in self.roots:
@@ -378,19 +431,29 @@ class LaneWriter:
         return any(is_array(t) for t in spec.argtypes)
 
     def name_of(self, spec: Spec) -> str:
-        """``ln_`` and the C function's name (``vt_``): no kernel's local has a name of that form."""
-        return "ln_" + spec.cname.removeprefix("vt_")
+        """``ln_`` and the C function's name (``vt_``): no kernel's local has a name of that form, and no name holds
+        ``__``, which begins a variant's suffix."""
+        name = "ln_" + spec.cname.removeprefix("vt_")
+        if "__" in name:
+            raise TranspileError(f"{spec.func.__module__}.{spec.func.__name__}: its lane name {name} holds '__'")
+        return name
 
-    def function(self, spec: Spec, assume: dict | None = None, variants: frozenset = frozenset()) -> str:
+    def function(self, spec: Spec, assume: dict | None = None, variants: frozenset = frozenset(),
+                 whole: bool = False, unroll: bool = True) -> str:  # fmt: skip
+        """The lane function of ``spec`` (with ``assume``: its variant); with ``whole``, the root's entry from its
+        block, whose arrays are whole (no offsets: a call of more than ``CALL_ARGS`` arguments cannot be inlined);
+        without ``unroll``, its loops as they are (``LaneWriter.scalar_only``)."""
         fdef = copy.deepcopy(spec.fdef)
         fdef.decorator_list = [ast.Name("leaf", ast.Load())]
-        fdef.name = self.name_of(spec) + (_suffix(assume) if assume else "")
+        fdef.name = self.name_of(spec) + (_suffix(assume) if assume else "") + (WHOLE if whole else "")
         body = fdef.body
         if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant):
             body = body[1:]
         self.modules.add(spec.func.__module__)
-        lanes = _Lanes(self, spec, assume, variants)
+        lanes = _Lanes(self, spec, assume, variants, unroll)
         body = _flat(lanes.visit(st) for st in body)
+        if lanes.kept:
+            self.kept.add(id(spec))
         where = f"{spec.func.__module__}.{spec.func.__name__}"
         clash = [n for n in spec.env if n == LANE or n.startswith("ln_") or n.endswith(OFF)]
         if clash:
@@ -398,15 +461,58 @@ class LaneWriter:
         doc = f"{where}, lane {LANE}." if self.laned(spec) else f"{where} (numbers only: no lane)."
         if assume:
             doc = doc[:-1] + ", " + ", ".join(f"{k} = {v!r}" for k, v in assume.items()) + " (a block's variant)."
+        if whole:
+            doc = doc[:-1] + ", on whole arrays (its block's entry)."
+            body = [ast.Assign([ast.Name(a.arg + OFF, ast.Store())], ast.Constant(0))
+                    for a, t in zip(fdef.args.args, spec.argtypes, strict=True) if is_array(t)] + body  # fmt: skip
         fdef.body = [ast.Expr(ast.Constant(doc)), *body]
         params = []
         for a, t in zip(fdef.args.args, spec.argtypes, strict=True):
-            params += [a, ast.arg(a.arg + OFF)] if is_array(t) else [a]
+            params += [a, ast.arg(a.arg + OFF)] if is_array(t) and not whole else [a]
         fdef.args.args = params + ([ast.arg(LANE)] if self.laned(spec) else [])
         fdef.returns = None
         for a in fdef.args.args:
             a.annotation = None
         return ast.unparse(ast.fix_missing_locations(fdef))
+
+    def called_kernels(self) -> set[int]:
+        """The specs compiled once and called, not inlined: each keeps a loop, itself or through a callee (its
+        lane loop stays scalar anyway), and is called by another function (a root only its block calls is
+        inlined there, so that a variant whose switch makes the call dead, as the rotor stage's without an
+        allocation, still vectorises). Inlined at numba's level, the allocator took minutes and gigabytes to
+        compile in every function that reached it."""
+        looped = set(self.kept)
+        grew = True
+        while grew:
+            grew = False
+            for k, callees in self.calls.items():
+                if k not in looped and callees & looped:
+                    looped.add(k)
+                    grew = True
+        called = {c for cs in self.calls.values() for c in cs}
+        return looped & called
+
+    def scalar_only(self) -> set[int]:
+        """The specs no vectorised loop reaches: the called kernels (``called_kernels``) and what only they call.
+        Their loops are kept as written: unrolled, the quadrotor's allocator alone was 48,000 syntax nodes
+        inlined into one kernel, which numba took minutes and gigabytes to compile."""
+        callers: dict[int, set[int]] = {}
+        for k, callees in self.calls.items():
+            for c in callees:
+                callers.setdefault(c, set()).add(k)
+        out = set(self.called_kernels())
+        grew = True
+        while grew:
+            grew = False
+            for c, ks in callers.items():
+                if c not in out and ks <= out:
+                    out.add(c)
+                    grew = True
+        return out
+
+    def whole(self, spec: Spec) -> bool:
+        """Whether a root's block calls its entry on whole arrays (``WHOLE``): its lane form has too many arguments."""
+        return len(spec.argtypes) + sum(is_array(t) for t in spec.argtypes) + 1 > CALL_ARGS
 
     def _depending(self, root: Spec, fields) -> frozenset:
         """The functions reached from ``root`` that read one of ``fields``, themselves or through a callee."""
@@ -426,13 +532,17 @@ class LaneWriter:
                     grew = True
         return frozenset(dep)
 
-    def block(self, name: str, spec: Spec, switches: dict | None = None) -> str:
+    def block(self, name: str, spec: Spec, switches: dict | None = None, masked: bool = False) -> str:
         params = list(spec.params)
-        args = [f"{p}[{LANE}]" if not is_array(t) else f"{p}, 0" for p, t in zip(params, spec.argtypes, strict=True)]
+        whole = self.whole(spec)
+        args = [f"{p}[{LANE}]" if not is_array(t) else p if whole else f"{p}, 0"
+                for p, t in zip(params, spec.argtypes, strict=True)]  # fmt: skip
         if is_tuple(spec.ret):
             raise TranspileError(f"{name}: a root returning a tuple has no block form")
-        call = f"{self.name_of(spec)}({', '.join([*args, LANE])})"
-        sig = ", ".join(params + (["ret_"] if spec.ret is not None else []))
+        if whole and switches:
+            raise TranspileError(f"{name}: a root of more than {CALL_ARGS} arguments in lane form has no switches")
+        call = f"{self.name_of(spec)}{WHOLE if whole else ''}({', '.join([*args, LANE])})"
+        sig = ", ".join((["mask_"] if masked else []) + params + (["ret_"] if spec.ret is not None else []))
         scalars = [p for p, t in zip(params, spec.argtypes, strict=True) if not is_array(t)]
         doc = (
             f"{spec.func.__module__}.{spec.func.__name__} on every lane of a block: each array flat, each of its "
@@ -440,6 +550,9 @@ class LaneWriter:
             f"{', the results into ret_ (LANES,)' if spec.ret is not None else ''}."
         )
         stmt = f"ret_[{LANE}] = {call}" if spec.ret is not None else call
+        if masked:
+            doc = doc[:-1] + ", on the lanes mask_ (LANES,) marks."
+            stmt = f"if mask_[{LANE}]:\n            {stmt}"
         loop = f"for {LANE} in range({WIDTH}):\n        {stmt}\n"
         if not switches:
             return f"@lanes\ndef {name}_block({sig}):\n    {doc!r}\n    {loop}"
@@ -457,18 +570,28 @@ class LaneWriter:
         )
 
     def source(self) -> str:
-        funcs = []
+        written = []
         k = 0
         while k < len(self.todo):  # breadth first from the roots: every function written is called
-            funcs.append(self.function(self.todo[k]))
+            written.append((self.todo[k], self.function(self.todo[k])))
             k += 1
-        funcs.reverse()  # callees before their callers, as in the C
-        for _, root, switches in self.roots:
+        scalar = self.scalar_only()  # known once every function is written: written again with its loops kept
+        kernels = self.called_kernels()
+        written = [(sp, self.function(sp, unroll=False) if id(sp) in scalar else src) for sp, src in written]
+        called = {c for cs in self.calls.values() for c in cs}
+        # callees before their callers, as in the C; a root its block enters on whole arrays only where it is called
+        funcs = [src for spec, src in reversed(written) if not self.whole(spec) or id(spec) in called]
+        for _, root, switches, _ in self.roots:
             if switches:
                 assume = {f: v for fs in switches.values() for f, v in fs.items()}
                 dep = self._depending(root, assume)
-                funcs += [self.function(s, assume, dep) for s in reversed(self.todo) if id(s) in dep]
-        blocks = [self.block(name, s, sw) for name, s, sw in self.roots]
+                funcs += [self.function(s, assume, dep, unroll=id(s) not in scalar) for s in reversed(self.todo)
+                          if id(s) in dep]  # fmt: skip
+        funcs += [self.function(s, whole=True) for _, s, _, _ in self.roots if self.whole(s)]
+        called_ln = {self.name_of(s) for s in self.todo if id(s) in kernels}
+        funcs = [_as_kernel(f) if _base_name(f) in called_ln else f for f in funcs]
+        blocks = [self.block(name, s, sw, m) for name, s, sw, m in self.roots]
+        blocks += driver_source()
         mods = sorted(self.modules - {"vtolftc.base.elementary"})
         head = [
             f'"""The kernels in lane form, generated by vtolftc.flight.lanes from the package\'s source '
@@ -478,7 +601,7 @@ class LaneWriter:
             "# ruff: noqa",
             "import math",
             "",
-            "from .._jit import lanes, leaf",
+            "from .._jit import kernel, lane_driver, lanes, leaf",
             "from ..base import elementary as _elementary",
         ]
         tail = [f"{WIDTH} = {LANES}  # the lanes of a block: every array is flat, a number's lanes side by side"]
@@ -487,6 +610,64 @@ class LaneWriter:
             rel = ".." + pkg.removeprefix("vtolftc.") if pkg != "vtolftc" else ".."
             head.append(f"from {rel} import {last} as {_alias(m)}")
         return "\n".join(head) + "\n\n" + "\n".join(tail) + "\n\n\n" + "\n\n\n".join(funcs + blocks) + "\n"
+
+
+def _base_name(src: str) -> str:
+    """The name of the kernel a lane function's source is of: a variant's or an entry's without its ``__`` suffix
+    (``LaneWriter.name_of`` has none)."""
+    return src.removeprefix("@leaf\ndef ").split("(", 1)[0].split("__", 1)[0]
+
+
+def _as_kernel(src: str) -> str:
+    """A lane function's source compiled as a kernel of its own (``LaneWriter.called_kernels``), not inlined."""
+    return "@kernel\n" + src.removeprefix("@leaf\n")
+
+
+NO_HOOK = (
+    "@lanes\ndef no_allocated_block(mask_, cs, veh, h, unallocated):\n"
+    "    'The allocated hook of a law without one: nothing.'\n"
+)
+
+
+def driver_source() -> list[str]:
+    """``vtolftc.sim.lane_loop``'s driver written out once for each law as ``<law>_fly``, its law's blocks named
+    (``no_allocated_block`` for a law without an ``allocated`` hook), after its helpers and row constants
+    (read from its source: that module imports this one's output). A helper named ``*_block`` is a loop over
+    the lanes, compiled as the roots' blocks are."""
+    tree = ast.parse(LOOP.read_text())
+    consts, helpers, template = [], [], None
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and all(
+            isinstance(t, (ast.Name, ast.Tuple)) for t in node.targets
+        ):
+            names = [n.id for t in node.targets for n in ast.walk(t) if isinstance(n, ast.Name)]
+            if names and all(n.split("_")[0] in ("FL", "IT", "BO") or n in ("N_FL", "N_IT", "N_BO") for n in names):
+                consts.append(ast.unparse(node))
+        elif isinstance(node, ast.FunctionDef):
+            fdef = copy.deepcopy(node)
+            block = node.name.endswith("_block")  # a loop over the lanes: its arrays not aliasing, as the roots' blocks
+            fdef.decorator_list = [ast.Name("lanes" if block else "lane_driver", ast.Load())]
+            if fdef.name == "fly_block":
+                template = fdef
+            else:
+                helpers.append(ast.unparse(fdef))
+    if template is None:
+        raise TranspileError(f"{LOOP}: no fly_block")
+    out = ["\n".join(consts), NO_HOOK, *helpers]
+    for law in registry.LAWS:
+        if law.selectable:
+            fdef = copy.deepcopy(template)
+            fdef.name = f"{law.name}_fly"
+            names = {"law_step_block": f"{law.name}_step_block",
+                     "law_allocated_block": f"{law.name}_allocated_block" if law.allocated is not None
+                     else "no_allocated_block"}  # fmt: skip
+            for n in ast.walk(fdef):
+                if isinstance(n, ast.Name) and n.id in names:
+                    n.id = names[n.id]
+            doc = fdef.body[0].value
+            doc.value = f"vtolftc.sim.lane_loop.fly_block for {law.name}: " + doc.value
+            out.append(ast.unparse(fdef))
+    return out
 
 
 def generated() -> str:

@@ -6,6 +6,10 @@ advances every run by a segment with numba's ``prange`` over that axis: each run
 ``run_loop``, the very loop ``simulate`` runs. Nothing is implemented a second time, and a run of
 a batch gives ``simulate``'s ``metrics()`` to the last bit (tested; the timing keys excepted).
 
+With ``engine="lanes"`` the runs the lane form covers fly 16 at a time through the vector units
+instead (``vtolftc.sim.lane_batch``): each equal to the bit to ``run_loop`` with the lane form's
+elementary functions, and so within their few ulp of ``simulate``, grown by the flight.
+
 Runs need not share anything: each has its own time step, horizon, controller, vehicle and
 faults. Memory is O(runs x statistics): a run keeps the running statistics of the loop and only
 the last ``tail_rows`` rows of its log (what ``metrics()`` reads: the final state and the last
@@ -25,11 +29,13 @@ from ..base import records as L
 from ..base.windows import TAIL_S
 from ..errors import ConfigError, ConfigTypeError
 from ..scenario.config import Scenario, as_scenario, log_rows
+from .lane_batch import fly_lanes, lane_reason
 from .loop import batch_segment, init_loop
 from .packing import pack_run
 from .result import SimulationResult
 from .segments import fly_in_segments
 
+ENGINES = ("scalar", "lanes")
 SEGMENT_SECONDS = 0.2  # wall time per batch segment: how soon a stop request is seen
 TAIL_SECONDS = TAIL_S  # the window of the torque-reversal rate in metrics() (sim.windows)
 
@@ -57,6 +63,7 @@ def simulate_batch(
     threads: int | None = None,
     stop: Callable[[], bool] | None = None,
     progress: Callable[[int, int], None] | None = None,
+    engine: str = "scalar",
 ) -> list[SimulationResult]:
     """Fly every (scenario, controller) of ``runs`` in one compiled, parallel call.
 
@@ -67,6 +74,10 @@ def simulate_batch(
         threads: numba threads to use (default: numba's, i.e. every core).
         stop: called between segments; True ends every run still going with status INTERRUPTED.
         progress: called between segments with (runs ended, runs).
+        engine: "scalar" (each run through ``run_loop``, ``simulate``'s loop: its results to the bit) or
+            "lanes" (the runs the lane form covers flown ``LANES`` at a time by the loop in lane form,
+            ``vtolftc.sim.lane_batch``, within the elementary functions' few ulp of ``simulate``; the
+            others as with "scalar").
 
     Returns one SimulationResult per run, in order. ``wall_time_s`` is the batch's wall time
     shared out in proportion to each run's steps; ``compile_time_s`` the first segment's load.
@@ -80,6 +91,8 @@ def simulate_batch(
         keep.add(int(k))
     if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or threads < 1):
         raise ConfigTypeError("threads", threads, "a whole number of threads >= 1, or None")
+    if engine not in ENGINES:
+        raise ConfigError("engine", engine, f"one of {', '.join(repr(e) for e in ENGINES)}")
     flown = [scn.with_controller(name) for scn, name in pairs]  # raises for an unknown controller
     packed = [pack_run(f, name) for f, (_, name) in zip(flown, pairs, strict=True)]
     n = len(packed)
@@ -97,15 +110,20 @@ def simulate_batch(
             if progress is not None:
                 progress(done[0] + k, n)
 
-        for group in (tail, kept):
-            if group:
-                rows = max(log_rows(flown[i].sim) if i in keep else _tail_rows(flown[i]) for i in group)
-                flew, took, loaded = _fly([packed[i] for i in group], rows, stop, tick)
-                for i, res in zip(group, flew, strict=True):
-                    results[i] = res
-                wall += took
-                compile_s += loaded
-                done[0] += len(group)
+        for whole in (tail, kept):
+            if not whole:
+                continue
+            rows = max(log_rows(flown[i].sim) if i in keep else _tail_rows(flown[i]) for i in whole)
+            laned = [i for i in whole if engine == "lanes" and lane_reason(packed[i]) is None]
+            scalar = [i for i in whole if i not in set(laned)]
+            for group, fly in ((laned, _fly_lanes), (scalar, _fly)):
+                if group:
+                    flew, took, loaded = fly([packed[i] for i in group], rows, stop, tick)
+                    for i, res in zip(group, flew, strict=True):
+                        results[i] = res
+                    wall += took
+                    compile_s += loaded
+                    done[0] += len(group)
     finally:
         set_num_threads(before)
 
@@ -118,6 +136,10 @@ def simulate_batch(
             SimulationResult.from_loop(f, pairs[i][1], code, series, st, lp_i, packed[i].stage_kind, share, compile_s)
         )
     return out
+
+
+def _fly_lanes(packed: list, rows: int, stop, tick) -> tuple[list[tuple], float, float]:
+    return fly_lanes(packed, rows, stop, tick, SEGMENT_SECONDS, get_num_threads())
 
 
 def _fly(packed: list, rows: int, stop, tick) -> tuple[list[tuple], float, float]:

@@ -5,7 +5,7 @@ Each function names the kernel it is; see vtolftc.flight.lanes for the translati
 # ruff: noqa
 import math
 
-from .._jit import lanes, leaf
+from .._jit import kernel, lane_driver, lanes, leaf
 from ..base import elementary as _elementary
 from ..base import records as _records
 from ..control import common as _common
@@ -20,11 +20,13 @@ from ..model import dynamics as _dynamics
 from ..model import fdi as _fdi
 from ..model import references as _references
 from ..model import rotation as _rotation
+from ..model import signals as _signals
+from ..sim import loop as _loop
 
 LANES = 16  # the lanes of a block: every array is flat, a number's lanes side by side
 
 
-@leaf
+@kernel
 def ln_cholesky_solve(a, a__o, off, k, b, b__o, boff, lane_):
     """vtolftc.model.actuators._cholesky_solve, lane lane_."""
     for i in range(k):
@@ -39,7 +41,7 @@ def ln_cholesky_solve(a, a__o, off, k, b, b__o, boff, lane_):
         b[(b__o + (boff + i)) * LANES + lane_] = s / a[(a__o + (off + i * k + i)) * LANES + lane_]
 
 
-@leaf
+@kernel
 def ln_cholesky(a, a__o, off, k, lane_):
     """vtolftc.model.actuators._cholesky, lane lane_."""
     for j in range(k):
@@ -172,41 +174,20 @@ def ln_mix_matrix(f, f__o, veh, veh__o, out, out__o, lane_):
     out[(out__o + i) * LANES + lane_] = acc
 
 
-@leaf
+@kernel
 def ln_makes(veh, veh__o, n, v, v__o, f, f__o, work, work__o, lane_):
     """vtolftc.model.actuators._makes, lane lane_."""
-    a = 0
-    acc = -v[(v__o + a) * LANES + lane_]
-    for j in range(n):
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
-            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
-    if abs(acc) > _actuators.MAKES_TOL * veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]:
-        return False
-    a = 1
-    acc = -v[(v__o + a) * LANES + lane_]
-    for j in range(n):
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
-            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
-    if abs(acc) > _actuators.MAKES_TOL * veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]:
-        return False
-    a = 2
-    acc = -v[(v__o + a) * LANES + lane_]
-    for j in range(n):
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
-            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
-    if abs(acc) > _actuators.MAKES_TOL * veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]:
-        return False
-    a = 3
-    acc = -v[(v__o + a) * LANES + lane_]
-    for j in range(n):
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
-            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
-    if abs(acc) > _actuators.MAKES_TOL * veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]:
-        return False
+    for a in range(4):
+        acc = -v[(v__o + a) * LANES + lane_]
+        for j in range(n):
+            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
+                acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+        if abs(acc) > _actuators.MAKES_TOL * veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]:
+            return False
     return True
 
 
-@leaf
+@kernel
 def ln_weighted_active_set(veh, veh__o, n, v, v__o, f_min, f_max, f, f__o, work, work__o, lane_):
     """vtolftc.model.actuators._weighted_active_set, lane lane_."""
     eps = _actuators.ALLOC_EPS / (f_max * f_max)
@@ -214,33 +195,15 @@ def ln_weighted_active_set(veh, veh__o, n, v, v__o, f_min, f_max, f, f__o, work,
         if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 2.0:
             continue
         q = eps * work[(work__o + (_actuators._W_UD + j)) * LANES + lane_]
-        a = 0
-        c = veh[(veh__o + (_records.VEH_ALLOC_W + a)) * LANES + lane_] / veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]
-        q += c * c * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * v[(v__o + a) * LANES + lane_]
-        a = 1
-        c = veh[(veh__o + (_records.VEH_ALLOC_W + a)) * LANES + lane_] / veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]
-        q += c * c * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * v[(v__o + a) * LANES + lane_]
-        a = 2
-        c = veh[(veh__o + (_records.VEH_ALLOC_W + a)) * LANES + lane_] / veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]
-        q += c * c * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * v[(v__o + a) * LANES + lane_]
-        a = 3
-        c = veh[(veh__o + (_records.VEH_ALLOC_W + a)) * LANES + lane_] / veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]
-        q += c * c * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * v[(v__o + a) * LANES + lane_]
+        for a in range(4):
+            c = veh[(veh__o + (_records.VEH_ALLOC_W + a)) * LANES + lane_] / veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]
+            q += c * c * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * v[(v__o + a) * LANES + lane_]
         work[(work__o + (_actuators._W_Q + j)) * LANES + lane_] = q
         for m in range(n):
             acc = eps if m == j else 0.0
-            a = 0
-            c = veh[(veh__o + (_records.VEH_ALLOC_W + a)) * LANES + lane_] / veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]
-            acc += c * c * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + m)) * LANES + lane_]
-            a = 1
-            c = veh[(veh__o + (_records.VEH_ALLOC_W + a)) * LANES + lane_] / veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]
-            acc += c * c * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + m)) * LANES + lane_]
-            a = 2
-            c = veh[(veh__o + (_records.VEH_ALLOC_W + a)) * LANES + lane_] / veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]
-            acc += c * c * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + m)) * LANES + lane_]
-            a = 3
-            c = veh[(veh__o + (_records.VEH_ALLOC_W + a)) * LANES + lane_] / veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]
-            acc += c * c * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + m)) * LANES + lane_]
+            for a in range(4):
+                c = veh[(veh__o + (_records.VEH_ALLOC_W + a)) * LANES + lane_] / veh[(veh__o + (_records.VEH_ALLOC_S + a)) * LANES + lane_]
+                acc += c * c * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + a * _actuators.MR + m)) * LANES + lane_]
             work[(work__o + (_actuators._W_M + j * _actuators.MR + m)) * LANES + lane_] = acc
     for j in range(n):
         if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 2.0:
@@ -306,161 +269,12 @@ def ln_weighted_active_set(veh, veh__o, n, v, v__o, f_min, f_max, f, f__o, work,
         work[(work__o + (_actuators._W_STATE + worst)) * LANES + lane_] = 0.0
 
 
-@leaf
+@kernel
 def ln_within(work, work__o, n, f, f__o, f_min, f_max, lane_):
     """vtolftc.model.actuators._within, lane lane_."""
     for j in range(n):
         if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0 and (f[(f__o + j) * LANES + lane_] < f_min or f[(f__o + j) * LANES + lane_] > f_max):
             return False
-    return True
-
-
-@leaf
-def ln_min_norm(veh, veh__o, n, v, v__o, work, work__o, f, f__o, toward, lane_):
-    """vtolftc.model.actuators._min_norm, lane lane_."""
-    a = 0
-    b = 0
-    acc = 0.0
-    for j in range(n):
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
-            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
-    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
-    b = 1
-    acc = 0.0
-    for j in range(n):
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
-            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
-    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
-    b = 2
-    acc = 0.0
-    for j in range(n):
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
-            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
-    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
-    b = 3
-    acc = 0.0
-    for j in range(n):
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
-            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
-    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
-    a = 1
-    b = 0
-    acc = 0.0
-    for j in range(n):
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
-            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
-    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
-    b = 1
-    acc = 0.0
-    for j in range(n):
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
-            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
-    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
-    b = 2
-    acc = 0.0
-    for j in range(n):
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
-            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
-    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
-    b = 3
-    acc = 0.0
-    for j in range(n):
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
-            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
-    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
-    a = 2
-    b = 0
-    acc = 0.0
-    for j in range(n):
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
-            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
-    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
-    b = 1
-    acc = 0.0
-    for j in range(n):
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
-            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
-    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
-    b = 2
-    acc = 0.0
-    for j in range(n):
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
-            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
-    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
-    b = 3
-    acc = 0.0
-    for j in range(n):
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
-            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
-    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
-    a = 3
-    b = 0
-    acc = 0.0
-    for j in range(n):
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
-            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
-    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
-    b = 1
-    acc = 0.0
-    for j in range(n):
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
-            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
-    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
-    b = 2
-    acc = 0.0
-    for j in range(n):
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
-            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
-    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
-    b = 3
-    acc = 0.0
-    for j in range(n):
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
-            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
-    work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
-    if not ln_cholesky(work, work__o, _actuators._W_G, 4, lane_):
-        return False
-    a = 0
-    acc = v[(v__o + a) * LANES + lane_]
-    for j in range(n):
-        st = work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_]
-        if st == 1.0 or st == -1.0 or (st == 0.0 and toward):
-            acc -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
-    work[(work__o + (_actuators._W_Y + a)) * LANES + lane_] = acc
-    a = 1
-    acc = v[(v__o + a) * LANES + lane_]
-    for j in range(n):
-        st = work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_]
-        if st == 1.0 or st == -1.0 or (st == 0.0 and toward):
-            acc -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
-    work[(work__o + (_actuators._W_Y + a)) * LANES + lane_] = acc
-    a = 2
-    acc = v[(v__o + a) * LANES + lane_]
-    for j in range(n):
-        st = work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_]
-        if st == 1.0 or st == -1.0 or (st == 0.0 and toward):
-            acc -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
-    work[(work__o + (_actuators._W_Y + a)) * LANES + lane_] = acc
-    a = 3
-    acc = v[(v__o + a) * LANES + lane_]
-    for j in range(n):
-        st = work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_]
-        if st == 1.0 or st == -1.0 or (st == 0.0 and toward):
-            acc -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
-    work[(work__o + (_actuators._W_Y + a)) * LANES + lane_] = acc
-    ln_cholesky_solve(work, work__o, _actuators._W_G, 4, work, work__o, _actuators._W_Y, lane_)
-    for j in range(n):
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
-            acc = f[(f__o + j) * LANES + lane_] if toward else 0.0
-            a = 0
-            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * work[(work__o + (_actuators._W_Y + a)) * LANES + lane_]
-            a = 1
-            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * work[(work__o + (_actuators._W_Y + a)) * LANES + lane_]
-            a = 2
-            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * work[(work__o + (_actuators._W_Y + a)) * LANES + lane_]
-            a = 3
-            acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * work[(work__o + (_actuators._W_Y + a)) * LANES + lane_]
-            f[(f__o + j) * LANES + lane_] = acc
     return True
 
 
@@ -528,6 +342,75 @@ def ln_filter_rate(z1, z2, u, wn, zeta, rate_max):
 
 
 @leaf
+def ln_mix_vehicle(f, f__o, veh, veh__o, out, out__o, lane_):
+    """vtolftc.model.actuators.mix_vehicle, lane lane_."""
+    if veh[(veh__o + _records.VEH_LAYOUT) * LANES + lane_] == _actuators.LAYOUT_MATRIX:
+        ln_mix_matrix(f, f__o, veh, veh__o, out, out__o, lane_)
+    else:
+        ln_mix(f, f__o, veh[(veh__o + _records.VEH_ARM) * LANES + lane_], veh[(veh__o + _records.VEH_ANTI_TORQUE) * LANES + lane_], out, out__o, veh[(veh__o + _records.VEH_LAYOUT) * LANES + lane_] != _actuators.LAYOUT_PLUS, lane_)
+
+
+@leaf
+def ln_rotor_thrust(j, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, t, sig, sig__o, rf, rf__o, held, held__o, f_lo, f_hi, lane_):
+    """vtolftc.model.actuators._rotor_thrust, lane lane_."""
+    f = f_cmd[(f_cmd__o + j) * LANES + lane_] + (f_act[(f_act__o + j) * LANES + lane_] - f_cmd[(f_cmd__o + j) * LANES + lane_]) * ln_lag_decay(f_cmd[(f_cmd__o + j) * LANES + lane_], f_act[(f_act__o + j) * LANES + lane_], decay_up, decay_down)
+    mode = int(rf[(rf__o + (_records.RF_MODE + j)) * LANES + lane_])
+    if mode != _actuators.ROTOR_OK and t >= rf[(rf__o + (_records.RF_ONSET + j)) * LANES + lane_]:
+        if mode == _actuators.ROTOR_STUCK:
+            f = rf[(rf__o + (_records.RF_VALUE + j)) * LANES + lane_]
+        elif mode == _actuators.ROTOR_LOST:
+            f = 0.0
+        elif held[(held__o + j) * LANES + lane_] == held[(held__o + j) * LANES + lane_]:
+            f = held[(held__o + j) * LANES + lane_]
+    else:
+        f = (1.0 - sig[(sig__o + (_records.CH_ROTOR_EPS + j)) * LANES + lane_]) * f + sig[(sig__o + (_records.CH_ROTOR_BIAS + j)) * LANES + lane_]
+    return min(max(f, f_lo), f_hi)
+
+
+@leaf
+def ln_command_range(stats, stats__o, t, f_cmd, f_cmd__o, onset, j, lane_):
+    """vtolftc.sim.loop._command_range, lane lane_."""
+    if f_cmd[(f_cmd__o + j) * LANES + lane_] < stats[(stats__o + (_records.STAT_FCMD_MIN + j)) * LANES + lane_]:
+        stats[(stats__o + (_records.STAT_FCMD_MIN + j)) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+    if f_cmd[(f_cmd__o + j) * LANES + lane_] > stats[(stats__o + (_records.STAT_FCMD_MAX + j)) * LANES + lane_]:
+        stats[(stats__o + (_records.STAT_FCMD_MAX + j)) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+    if t >= onset:
+        if f_cmd[(f_cmd__o + j) * LANES + lane_] > stats[(stats__o + (_records.STAT_FCMD_MAX_AFTER_FAULT + j)) * LANES + lane_]:
+            stats[(stats__o + (_records.STAT_FCMD_MAX_AFTER_FAULT + j)) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+        if f_cmd[(f_cmd__o + j) * LANES + lane_] < stats[(stats__o + (_records.STAT_FCMD_MIN_AFTER_FAULT + j)) * LANES + lane_]:
+            stats[(stats__o + (_records.STAT_FCMD_MIN_AFTER_FAULT + j)) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+
+
+@kernel
+def ln_min_norm(veh, veh__o, n, v, v__o, work, work__o, f, f__o, toward, lane_):
+    """vtolftc.model.actuators._min_norm, lane lane_."""
+    for a in range(4):
+        for b in range(4):
+            acc = 0.0
+            for j in range(n):
+                if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
+                    acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + b * _actuators.MR + j)) * LANES + lane_]
+            work[(work__o + (_actuators._W_G + 4 * a + b)) * LANES + lane_] = acc
+    if not ln_cholesky(work, work__o, _actuators._W_G, 4, lane_):
+        return False
+    for a in range(4):
+        acc = v[(v__o + a) * LANES + lane_]
+        for j in range(n):
+            st = work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_]
+            if st == 1.0 or st == -1.0 or (st == 0.0 and toward):
+                acc -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * f[(f__o + j) * LANES + lane_]
+        work[(work__o + (_actuators._W_Y + a)) * LANES + lane_] = acc
+    ln_cholesky_solve(work, work__o, _actuators._W_G, 4, work, work__o, _actuators._W_Y, lane_)
+    for j in range(n):
+        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] == 0.0:
+            acc = f[(f__o + j) * LANES + lane_] if toward else 0.0
+            for a in range(4):
+                acc += veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * work[(work__o + (_actuators._W_Y + a)) * LANES + lane_]
+            f[(f__o + j) * LANES + lane_] = acc
+    return True
+
+
+@leaf
 def ln_lateral_push(f, f__o, veh, veh__o, lane_):
     """vtolftc.model.actuators.lateral_push, lane lane_."""
     n = int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_])
@@ -578,12 +461,8 @@ def ln_rk4_stage_half_steps(s):
 def ln_dot(veh, veh__o, r, r__o, w, w__o, j, lane_):
     """vtolftc.model.fdi._dot, lane lane_."""
     s = 0.0
-    i = 0
-    s += w[(w__o + i) * LANES + lane_] * r[(r__o + i) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_]
-    i = 1
-    s += w[(w__o + i) * LANES + lane_] * r[(r__o + i) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_]
-    i = 2
-    s += w[(w__o + i) * LANES + lane_] * r[(r__o + i) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_]
+    for i in range(3):
+        s += w[(w__o + i) * LANES + lane_] * r[(r__o + i) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_]
     return s
 
 
@@ -591,12 +470,8 @@ def ln_dot(veh, veh__o, r, r__o, w, w__o, j, lane_):
 def ln_col(veh, veh__o, w, w__o, j, k, lane_):
     """vtolftc.model.fdi._col, lane lane_."""
     s = 0.0
-    i = 0
-    s += w[(w__o + i) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + k)) * LANES + lane_]
-    i = 1
-    s += w[(w__o + i) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + k)) * LANES + lane_]
-    i = 2
-    s += w[(w__o + i) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + k)) * LANES + lane_]
+    for i in range(3):
+        s += w[(w__o + i) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + j)) * LANES + lane_] * veh[(veh__o + (_records.VEH_B + (1 + i) * _fdi.MR + k)) * LANES + lane_]
     return s
 
 
@@ -606,153 +481,23 @@ def ln_lag_decay(cmd, thrust, decay_up, decay_down):
     return decay_up if cmd >= thrust else decay_down
 
 
-@leaf
+@kernel
 def ln_allocate_matrix(thrust, tau, tau__o, veh, veh__o, fixed, fixed__o, f_min, f_max, f, f__o, unallocated, unallocated__o, work, work__o, lane_):
     """vtolftc.model.actuators.allocate_matrix, lane lane_."""
     n = int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_])
     v = work
     v__o = work__o + _actuators._W_V
     v[v__o * LANES + lane_] = thrust
-    i = 0
-    v[(v__o + (1 + i)) * LANES + lane_] = tau[(tau__o + i) * LANES + lane_]
-    i = 1
-    v[(v__o + (1 + i)) * LANES + lane_] = tau[(tau__o + i) * LANES + lane_]
-    i = 2
-    v[(v__o + (1 + i)) * LANES + lane_] = tau[(tau__o + i) * LANES + lane_]
+    for i in range(3):
+        v[(v__o + (1 + i)) * LANES + lane_] = tau[(tau__o + i) * LANES + lane_]
     t_lo = 0.0
     t_hi = 0.0
-    j = 0
-    if j < n:
+    for j in range(n):
         if fixed[(fixed__o + j) * LANES + lane_] == fixed[(fixed__o + j) * LANES + lane_]:
             work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 2.0
             f[(f__o + j) * LANES + lane_] = fixed[(fixed__o + j) * LANES + lane_]
-            a = 0
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-            a = 1
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-            a = 2
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-            a = 3
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-        else:
-            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0
-            t_lo += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_min
-            t_hi += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_max
-    j = 1
-    if j < n:
-        if fixed[(fixed__o + j) * LANES + lane_] == fixed[(fixed__o + j) * LANES + lane_]:
-            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 2.0
-            f[(f__o + j) * LANES + lane_] = fixed[(fixed__o + j) * LANES + lane_]
-            a = 0
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-            a = 1
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-            a = 2
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-            a = 3
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-        else:
-            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0
-            t_lo += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_min
-            t_hi += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_max
-    j = 2
-    if j < n:
-        if fixed[(fixed__o + j) * LANES + lane_] == fixed[(fixed__o + j) * LANES + lane_]:
-            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 2.0
-            f[(f__o + j) * LANES + lane_] = fixed[(fixed__o + j) * LANES + lane_]
-            a = 0
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-            a = 1
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-            a = 2
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-            a = 3
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-        else:
-            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0
-            t_lo += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_min
-            t_hi += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_max
-    j = 3
-    if j < n:
-        if fixed[(fixed__o + j) * LANES + lane_] == fixed[(fixed__o + j) * LANES + lane_]:
-            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 2.0
-            f[(f__o + j) * LANES + lane_] = fixed[(fixed__o + j) * LANES + lane_]
-            a = 0
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-            a = 1
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-            a = 2
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-            a = 3
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-        else:
-            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0
-            t_lo += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_min
-            t_hi += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_max
-    j = 4
-    if j < n:
-        if fixed[(fixed__o + j) * LANES + lane_] == fixed[(fixed__o + j) * LANES + lane_]:
-            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 2.0
-            f[(f__o + j) * LANES + lane_] = fixed[(fixed__o + j) * LANES + lane_]
-            a = 0
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-            a = 1
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-            a = 2
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-            a = 3
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-        else:
-            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0
-            t_lo += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_min
-            t_hi += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_max
-    j = 5
-    if j < n:
-        if fixed[(fixed__o + j) * LANES + lane_] == fixed[(fixed__o + j) * LANES + lane_]:
-            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 2.0
-            f[(f__o + j) * LANES + lane_] = fixed[(fixed__o + j) * LANES + lane_]
-            a = 0
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-            a = 1
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-            a = 2
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-            a = 3
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-        else:
-            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0
-            t_lo += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_min
-            t_hi += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_max
-    j = 6
-    if j < n:
-        if fixed[(fixed__o + j) * LANES + lane_] == fixed[(fixed__o + j) * LANES + lane_]:
-            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 2.0
-            f[(f__o + j) * LANES + lane_] = fixed[(fixed__o + j) * LANES + lane_]
-            a = 0
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-            a = 1
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-            a = 2
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-            a = 3
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-        else:
-            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0
-            t_lo += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_min
-            t_hi += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_max
-    j = 7
-    if j < n:
-        if fixed[(fixed__o + j) * LANES + lane_] == fixed[(fixed__o + j) * LANES + lane_]:
-            work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 2.0
-            f[(f__o + j) * LANES + lane_] = fixed[(fixed__o + j) * LANES + lane_]
-            a = 0
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-            a = 1
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-            a = 2
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
-            a = 3
-            v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
+            for a in range(4):
+                v[(v__o + a) * LANES + lane_] -= veh[(veh__o + (_records.VEH_B + a * _actuators.MR + j)) * LANES + lane_] * fixed[(fixed__o + j) * LANES + lane_]
         else:
             work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0
             t_lo += veh[(veh__o + (_records.VEH_B + j)) * LANES + lane_] * f_min
@@ -762,151 +507,31 @@ def ln_allocate_matrix(thrust, tau, tau__o, veh, veh__o, fixed, fixed__o, f_min,
     v[v__o * LANES + lane_] = t_clip
     exact = ln_min_norm(veh, veh__o, n, v, v__o, work, work__o, f, f__o, False, lane_)
     if not (exact and ln_within(work, work__o, n, f, f__o, f_min, f_max, lane_)):
-        j = 0
-        if j < n:
-            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
-                work[(work__o + (_actuators._W_UD + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_] if exact else v[v__o * LANES + lane_] / max(t_hi / f_max, _actuators.TINY)
-        j = 1
-        if j < n:
-            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
-                work[(work__o + (_actuators._W_UD + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_] if exact else v[v__o * LANES + lane_] / max(t_hi / f_max, _actuators.TINY)
-        j = 2
-        if j < n:
-            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
-                work[(work__o + (_actuators._W_UD + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_] if exact else v[v__o * LANES + lane_] / max(t_hi / f_max, _actuators.TINY)
-        j = 3
-        if j < n:
-            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
-                work[(work__o + (_actuators._W_UD + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_] if exact else v[v__o * LANES + lane_] / max(t_hi / f_max, _actuators.TINY)
-        j = 4
-        if j < n:
-            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
-                work[(work__o + (_actuators._W_UD + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_] if exact else v[v__o * LANES + lane_] / max(t_hi / f_max, _actuators.TINY)
-        j = 5
-        if j < n:
-            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
-                work[(work__o + (_actuators._W_UD + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_] if exact else v[v__o * LANES + lane_] / max(t_hi / f_max, _actuators.TINY)
-        j = 6
-        if j < n:
-            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
-                work[(work__o + (_actuators._W_UD + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_] if exact else v[v__o * LANES + lane_] / max(t_hi / f_max, _actuators.TINY)
-        j = 7
-        if j < n:
+        for j in range(n):
             if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
                 work[(work__o + (_actuators._W_UD + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_] if exact else v[v__o * LANES + lane_] / max(t_hi / f_max, _actuators.TINY)
         ln_weighted_active_set(veh, veh__o, n, v, v__o, f_min, f_max, f, f__o, work, work__o, lane_)
-        j = 0
-        if j < n:
-            work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_]
-            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
-                work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0 if f_min < f[(f__o + j) * LANES + lane_] < f_max else work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_]
-        j = 1
-        if j < n:
-            work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_]
-            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
-                work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0 if f_min < f[(f__o + j) * LANES + lane_] < f_max else work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_]
-        j = 2
-        if j < n:
-            work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_]
-            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
-                work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0 if f_min < f[(f__o + j) * LANES + lane_] < f_max else work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_]
-        j = 3
-        if j < n:
-            work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_]
-            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
-                work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0 if f_min < f[(f__o + j) * LANES + lane_] < f_max else work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_]
-        j = 4
-        if j < n:
-            work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_]
-            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
-                work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0 if f_min < f[(f__o + j) * LANES + lane_] < f_max else work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_]
-        j = 5
-        if j < n:
-            work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_]
-            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
-                work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0 if f_min < f[(f__o + j) * LANES + lane_] < f_max else work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_]
-        j = 6
-        if j < n:
-            work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_]
-            if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
-                work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0 if f_min < f[(f__o + j) * LANES + lane_] < f_max else work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_]
-        j = 7
-        if j < n:
+        for j in range(n):
             work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_] = f[(f__o + j) * LANES + lane_]
             if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
                 work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0 if f_min < f[(f__o + j) * LANES + lane_] < f_max else work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_]
         exact = ln_min_norm(veh, veh__o, n, v, v__o, work, work__o, f, f__o, True, lane_) and ln_within(work, work__o, n, f, f__o, f_min, f_max, lane_)
         if not exact:
-            j = 0
-            if j < n:
-                f[(f__o + j) * LANES + lane_] = work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_]
-            j = 1
-            if j < n:
-                f[(f__o + j) * LANES + lane_] = work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_]
-            j = 2
-            if j < n:
-                f[(f__o + j) * LANES + lane_] = work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_]
-            j = 3
-            if j < n:
-                f[(f__o + j) * LANES + lane_] = work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_]
-            j = 4
-            if j < n:
-                f[(f__o + j) * LANES + lane_] = work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_]
-            j = 5
-            if j < n:
-                f[(f__o + j) * LANES + lane_] = work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_]
-            j = 6
-            if j < n:
-                f[(f__o + j) * LANES + lane_] = work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_]
-            j = 7
-            if j < n:
+            for j in range(n):
                 f[(f__o + j) * LANES + lane_] = work[(work__o + (_actuators._W_KEEP + j)) * LANES + lane_]
             exact = ln_makes(veh, veh__o, n, v, v__o, f, f__o, work, work__o, lane_)
         cut = cut or not exact
-    j = 0
-    if j < n:
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
-            f[(f__o + j) * LANES + lane_] = min(max(f[(f__o + j) * LANES + lane_], f_min), f_max)
-    j = 1
-    if j < n:
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
-            f[(f__o + j) * LANES + lane_] = min(max(f[(f__o + j) * LANES + lane_], f_min), f_max)
-    j = 2
-    if j < n:
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
-            f[(f__o + j) * LANES + lane_] = min(max(f[(f__o + j) * LANES + lane_], f_min), f_max)
-    j = 3
-    if j < n:
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
-            f[(f__o + j) * LANES + lane_] = min(max(f[(f__o + j) * LANES + lane_], f_min), f_max)
-    j = 4
-    if j < n:
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
-            f[(f__o + j) * LANES + lane_] = min(max(f[(f__o + j) * LANES + lane_], f_min), f_max)
-    j = 5
-    if j < n:
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
-            f[(f__o + j) * LANES + lane_] = min(max(f[(f__o + j) * LANES + lane_], f_min), f_max)
-    j = 6
-    if j < n:
-        if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
-            f[(f__o + j) * LANES + lane_] = min(max(f[(f__o + j) * LANES + lane_], f_min), f_max)
-    j = 7
-    if j < n:
+    for j in range(n):
         if work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] != 2.0:
             f[(f__o + j) * LANES + lane_] = min(max(f[(f__o + j) * LANES + lane_], f_min), f_max)
     ln_mix_matrix(f, f__o, veh, veh__o, work, work__o, lane_)
     unallocated[unallocated__o * LANES + lane_] = thrust - work[work__o * LANES + lane_]
-    i = 0
-    unallocated[(unallocated__o + (1 + i)) * LANES + lane_] = tau[(tau__o + i) * LANES + lane_] - work[(work__o + (1 + i)) * LANES + lane_]
-    i = 1
-    unallocated[(unallocated__o + (1 + i)) * LANES + lane_] = tau[(tau__o + i) * LANES + lane_] - work[(work__o + (1 + i)) * LANES + lane_]
-    i = 2
-    unallocated[(unallocated__o + (1 + i)) * LANES + lane_] = tau[(tau__o + i) * LANES + lane_] - work[(work__o + (1 + i)) * LANES + lane_]
+    for i in range(3):
+        unallocated[(unallocated__o + (1 + i)) * LANES + lane_] = tau[(tau__o + i) * LANES + lane_] - work[(work__o + (1 + i)) * LANES + lane_]
     return cut
 
 
-@leaf
+@kernel
 def ln_isolated(t, rf, rf__o, held, held__o, f_act, f_act__o, n, fixed, fixed__o, lane_):
     """vtolftc.model.actuators.isolated, lane lane_."""
     any_out = False
@@ -943,46 +568,16 @@ def ln_yaw_room(f, f__o, rp, y, s_rp, f_min, f_max, lane_):
     """vtolftc.model.actuators._yaw_room, lane lane_."""
     lo = 0.0
     hi = 1.0
-    j = 0
-    v = f[(f__o + j) * LANES + lane_] + s_rp * rp[j]
-    if y[j] > 0.0:
-        lo = max(lo, (f_min - v) / y[j])
-        hi = min(hi, (f_max - v) / y[j])
-    elif y[j] < 0.0:
-        lo = max(lo, (f_max - v) / y[j])
-        hi = min(hi, (f_min - v) / y[j])
-    elif v < f_min or v > f_max:
-        return (1.0, 0.0)
-    j = 1
-    v = f[(f__o + j) * LANES + lane_] + s_rp * rp[j]
-    if y[j] > 0.0:
-        lo = max(lo, (f_min - v) / y[j])
-        hi = min(hi, (f_max - v) / y[j])
-    elif y[j] < 0.0:
-        lo = max(lo, (f_max - v) / y[j])
-        hi = min(hi, (f_min - v) / y[j])
-    elif v < f_min or v > f_max:
-        return (1.0, 0.0)
-    j = 2
-    v = f[(f__o + j) * LANES + lane_] + s_rp * rp[j]
-    if y[j] > 0.0:
-        lo = max(lo, (f_min - v) / y[j])
-        hi = min(hi, (f_max - v) / y[j])
-    elif y[j] < 0.0:
-        lo = max(lo, (f_max - v) / y[j])
-        hi = min(hi, (f_min - v) / y[j])
-    elif v < f_min or v > f_max:
-        return (1.0, 0.0)
-    j = 3
-    v = f[(f__o + j) * LANES + lane_] + s_rp * rp[j]
-    if y[j] > 0.0:
-        lo = max(lo, (f_min - v) / y[j])
-        hi = min(hi, (f_max - v) / y[j])
-    elif y[j] < 0.0:
-        lo = max(lo, (f_max - v) / y[j])
-        hi = min(hi, (f_min - v) / y[j])
-    elif v < f_min or v > f_max:
-        return (1.0, 0.0)
+    for j in range(4):
+        v = f[(f__o + j) * LANES + lane_] + s_rp * rp[j]
+        if y[j] > 0.0:
+            lo = max(lo, (f_min - v) / y[j])
+            hi = min(hi, (f_max - v) / y[j])
+        elif y[j] < 0.0:
+            lo = max(lo, (f_max - v) / y[j])
+            hi = min(hi, (f_min - v) / y[j])
+        elif v < f_min or v > f_max:
+            return (1.0, 0.0)
     return (lo, hi)
 
 
@@ -1187,6 +782,490 @@ def ln_filter_axis(cs, cs__o, k, cmd, start, first, unwrap, wn, zeta, rate_max, 
     cs[(cs__o + k) * LANES + lane_] = z1
     cs[(cs__o + (k + 1)) * LANES + lane_] = z2
     return command
+
+
+@leaf
+def ln_state_status(x, x__o, pos_err, theta, sim, sim__o, lane_):
+    """vtolftc.sim.loop._state_status, lane lane_."""
+    i = 0
+    if not math.isfinite(x[(x__o + i) * LANES + lane_]):
+        return _records.EXIT_NONFINITE
+    i = 1
+    if not math.isfinite(x[(x__o + i) * LANES + lane_]):
+        return _records.EXIT_NONFINITE
+    i = 2
+    if not math.isfinite(x[(x__o + i) * LANES + lane_]):
+        return _records.EXIT_NONFINITE
+    i = 3
+    if not math.isfinite(x[(x__o + i) * LANES + lane_]):
+        return _records.EXIT_NONFINITE
+    i = 4
+    if not math.isfinite(x[(x__o + i) * LANES + lane_]):
+        return _records.EXIT_NONFINITE
+    i = 5
+    if not math.isfinite(x[(x__o + i) * LANES + lane_]):
+        return _records.EXIT_NONFINITE
+    i = 6
+    if not math.isfinite(x[(x__o + i) * LANES + lane_]):
+        return _records.EXIT_NONFINITE
+    i = 7
+    if not math.isfinite(x[(x__o + i) * LANES + lane_]):
+        return _records.EXIT_NONFINITE
+    i = 8
+    if not math.isfinite(x[(x__o + i) * LANES + lane_]):
+        return _records.EXIT_NONFINITE
+    i = 9
+    if not math.isfinite(x[(x__o + i) * LANES + lane_]):
+        return _records.EXIT_NONFINITE
+    i = 10
+    if not math.isfinite(x[(x__o + i) * LANES + lane_]):
+        return _records.EXIT_NONFINITE
+    i = 11
+    if not math.isfinite(x[(x__o + i) * LANES + lane_]):
+        return _records.EXIT_NONFINITE
+    i = 12
+    if not math.isfinite(x[(x__o + i) * LANES + lane_]):
+        return _records.EXIT_NONFINITE
+    i = _records.X_W
+    w = math.sqrt(x[(x__o + i) * LANES + lane_] * x[(x__o + i) * LANES + lane_] + x[(x__o + (i + 1)) * LANES + lane_] * x[(x__o + (i + 1)) * LANES + lane_] + x[(x__o + (i + 2)) * LANES + lane_] * x[(x__o + (i + 2)) * LANES + lane_])
+    if w > sim[(sim__o + _records.SIM_MAX_OMEGA) * LANES + lane_]:
+        return _records.EXIT_OMEGA_LIMIT
+    if pos_err > sim[(sim__o + _records.SIM_MAX_POS_ERR) * LANES + lane_]:
+        return _records.EXIT_POSITION_LIMIT
+    if abs(theta) >= sim[(sim__o + _records.SIM_PITCH_LIMIT) * LANES + lane_]:
+        return _records.EXIT_PITCH_SINGULAR
+    return _records.EXIT_RUNNING
+
+
+@leaf
+def ln_pitch_of_quat(q, q__o, lane_):
+    """vtolftc.sim.loop.pitch_of_quat, lane lane_."""
+    s = 2.0 * (q[q__o * LANES + lane_] * q[(q__o + 2) * LANES + lane_] - q[(q__o + 1) * LANES + lane_] * q[(q__o + 3) * LANES + lane_])
+    return _elementary.asin(min(1.0, max(-1.0, s)))
+
+
+@leaf
+def ln_advance_rotor(j, stats, stats__o, produced, produced__o, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, lane_):
+    """vtolftc.sim.loop._advance_rotor, lane lane_."""
+    a = produced[(produced__o + j) * LANES + lane_]
+    if a < stats[(stats__o + (_records.STAT_ROTOR_MIN + j)) * LANES + lane_]:
+        stats[(stats__o + (_records.STAT_ROTOR_MIN + j)) * LANES + lane_] = a
+    if a > stats[(stats__o + (_records.STAT_ROTOR_MAX + j)) * LANES + lane_]:
+        stats[(stats__o + (_records.STAT_ROTOR_MAX + j)) * LANES + lane_] = a
+    f_act[(f_act__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_] + (f_act[(f_act__o + j) * LANES + lane_] - f_cmd[(f_cmd__o + j) * LANES + lane_]) * ln_lag_decay(f_cmd[(f_cmd__o + j) * LANES + lane_], f_act[(f_act__o + j) * LANES + lane_], decay_up, decay_down)
+
+
+@leaf
+def ln_stage_time(k, h, half_steps):
+    """vtolftc.model.dynamics.stage_time (numbers only: no lane)."""
+    return (2 * k + half_steps) * (0.5 * h)
+
+
+@leaf
+def ln_log_row(row, row__o, t, x, x__o, refout, refout__o, cout, cout__o, sig, sig__o, wrench, wrench__o, rotor, rotor__o, f_cmd, f_cmd__o, unalloc, unalloc__o, stats, stats__o, r_work, r_work__o, gam, gam__o, lane_):
+    """vtolftc.sim.loop._log_row, lane lane_."""
+    row[(row__o + _records.LOG_T) * LANES + lane_] = t
+    i = 0
+    row[(row__o + (_records.LOG_P + i)) * LANES + lane_] = x[(x__o + i) * LANES + lane_]
+    i = 1
+    row[(row__o + (_records.LOG_P + i)) * LANES + lane_] = x[(x__o + i) * LANES + lane_]
+    i = 2
+    row[(row__o + (_records.LOG_P + i)) * LANES + lane_] = x[(x__o + i) * LANES + lane_]
+    i = 3
+    row[(row__o + (_records.LOG_P + i)) * LANES + lane_] = x[(x__o + i) * LANES + lane_]
+    i = 4
+    row[(row__o + (_records.LOG_P + i)) * LANES + lane_] = x[(x__o + i) * LANES + lane_]
+    i = 5
+    row[(row__o + (_records.LOG_P + i)) * LANES + lane_] = x[(x__o + i) * LANES + lane_]
+    i = 6
+    row[(row__o + (_records.LOG_P + i)) * LANES + lane_] = x[(x__o + i) * LANES + lane_]
+    i = 7
+    row[(row__o + (_records.LOG_P + i)) * LANES + lane_] = x[(x__o + i) * LANES + lane_]
+    i = 8
+    row[(row__o + (_records.LOG_P + i)) * LANES + lane_] = x[(x__o + i) * LANES + lane_]
+    i = 9
+    row[(row__o + (_records.LOG_P + i)) * LANES + lane_] = x[(x__o + i) * LANES + lane_]
+    i = 10
+    row[(row__o + (_records.LOG_P + i)) * LANES + lane_] = x[(x__o + i) * LANES + lane_]
+    i = 11
+    row[(row__o + (_records.LOG_P + i)) * LANES + lane_] = x[(x__o + i) * LANES + lane_]
+    i = 12
+    row[(row__o + (_records.LOG_P + i)) * LANES + lane_] = x[(x__o + i) * LANES + lane_]
+    ln_quat_to_rotation(x, x__o + _records.X_Q, r_work, r_work__o, lane_)
+    ln_rotation_to_euler(r_work, r_work__o, gam, gam__o, lane_)
+    i = 0
+    row[(row__o + (_records.LOG_GAMMA + i)) * LANES + lane_] = gam[(gam__o + i) * LANES + lane_]
+    row[(row__o + (_records.LOG_PR + i)) * LANES + lane_] = refout[(refout__o + (_records.RO_P + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_VR + i)) * LANES + lane_] = refout[(refout__o + (_records.RO_V + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_TAU_N + i)) * LANES + lane_] = cout[(cout__o + (_records.CO_TAU + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_TAU_BAR + i)) * LANES + lane_] = wrench[(wrench__o + (1 + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_UC + i)) * LANES + lane_] = cout[(cout__o + (_records.CO_UC + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_GC + i)) * LANES + lane_] = cout[(cout__o + (_records.CO_GC + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_GCD + i)) * LANES + lane_] = cout[(cout__o + (_records.CO_GCD + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_GCDD + i)) * LANES + lane_] = cout[(cout__o + (_records.CO_GCDD + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_SA + i)) * LANES + lane_] = cout[(cout__o + (_records.CO_SA + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_SP + i)) * LANES + lane_] = cout[(cout__o + (_records.CO_SP + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_REV + i)) * LANES + lane_] = stats[(stats__o + (_records.STAT_REVERSALS + i)) * LANES + lane_]
+    i = 1
+    row[(row__o + (_records.LOG_GAMMA + i)) * LANES + lane_] = gam[(gam__o + i) * LANES + lane_]
+    row[(row__o + (_records.LOG_PR + i)) * LANES + lane_] = refout[(refout__o + (_records.RO_P + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_VR + i)) * LANES + lane_] = refout[(refout__o + (_records.RO_V + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_TAU_N + i)) * LANES + lane_] = cout[(cout__o + (_records.CO_TAU + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_TAU_BAR + i)) * LANES + lane_] = wrench[(wrench__o + (1 + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_UC + i)) * LANES + lane_] = cout[(cout__o + (_records.CO_UC + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_GC + i)) * LANES + lane_] = cout[(cout__o + (_records.CO_GC + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_GCD + i)) * LANES + lane_] = cout[(cout__o + (_records.CO_GCD + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_GCDD + i)) * LANES + lane_] = cout[(cout__o + (_records.CO_GCDD + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_SA + i)) * LANES + lane_] = cout[(cout__o + (_records.CO_SA + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_SP + i)) * LANES + lane_] = cout[(cout__o + (_records.CO_SP + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_REV + i)) * LANES + lane_] = stats[(stats__o + (_records.STAT_REVERSALS + i)) * LANES + lane_]
+    i = 2
+    row[(row__o + (_records.LOG_GAMMA + i)) * LANES + lane_] = gam[(gam__o + i) * LANES + lane_]
+    row[(row__o + (_records.LOG_PR + i)) * LANES + lane_] = refout[(refout__o + (_records.RO_P + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_VR + i)) * LANES + lane_] = refout[(refout__o + (_records.RO_V + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_TAU_N + i)) * LANES + lane_] = cout[(cout__o + (_records.CO_TAU + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_TAU_BAR + i)) * LANES + lane_] = wrench[(wrench__o + (1 + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_UC + i)) * LANES + lane_] = cout[(cout__o + (_records.CO_UC + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_GC + i)) * LANES + lane_] = cout[(cout__o + (_records.CO_GC + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_GCD + i)) * LANES + lane_] = cout[(cout__o + (_records.CO_GCD + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_GCDD + i)) * LANES + lane_] = cout[(cout__o + (_records.CO_GCDD + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_SA + i)) * LANES + lane_] = cout[(cout__o + (_records.CO_SA + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_SP + i)) * LANES + lane_] = cout[(cout__o + (_records.CO_SP + i)) * LANES + lane_]
+    row[(row__o + (_records.LOG_REV + i)) * LANES + lane_] = stats[(stats__o + (_records.STAT_REVERSALS + i)) * LANES + lane_]
+    row[(row__o + _records.LOG_PSIR) * LANES + lane_] = refout[(refout__o + _records.RO_PSI) * LANES + lane_]
+    row[(row__o + _records.LOG_T_N) * LANES + lane_] = cout[(cout__o + _records.CO_T) * LANES + lane_]
+    row[(row__o + _records.LOG_T_BAR) * LANES + lane_] = wrench[wrench__o * LANES + lane_]
+    row[(row__o + _records.LOG_ETA) * LANES + lane_] = cout[(cout__o + _records.CO_ETA) * LANES + lane_]
+    i = 0
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 1
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 2
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 3
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 4
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 5
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 6
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 7
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 8
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 9
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 10
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 11
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 12
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 13
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 14
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 15
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 16
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 17
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 18
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 19
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 20
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 21
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 22
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 23
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 24
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 25
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 26
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 27
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 28
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 29
+    row[(row__o + (_records.LOG_SIG + i)) * LANES + lane_] = sig[(sig__o + i) * LANES + lane_]
+    i = 0
+    row[(row__o + (_records.LOG_ROTOR + i)) * LANES + lane_] = rotor[(rotor__o + i) * LANES + lane_]
+    row[(row__o + (_records.LOG_ROTOR_CMD + i)) * LANES + lane_] = f_cmd[(f_cmd__o + i) * LANES + lane_]
+    i = 1
+    row[(row__o + (_records.LOG_ROTOR + i)) * LANES + lane_] = rotor[(rotor__o + i) * LANES + lane_]
+    row[(row__o + (_records.LOG_ROTOR_CMD + i)) * LANES + lane_] = f_cmd[(f_cmd__o + i) * LANES + lane_]
+    i = 2
+    row[(row__o + (_records.LOG_ROTOR + i)) * LANES + lane_] = rotor[(rotor__o + i) * LANES + lane_]
+    row[(row__o + (_records.LOG_ROTOR_CMD + i)) * LANES + lane_] = f_cmd[(f_cmd__o + i) * LANES + lane_]
+    i = 3
+    row[(row__o + (_records.LOG_ROTOR + i)) * LANES + lane_] = rotor[(rotor__o + i) * LANES + lane_]
+    row[(row__o + (_records.LOG_ROTOR_CMD + i)) * LANES + lane_] = f_cmd[(f_cmd__o + i) * LANES + lane_]
+    i = 4
+    row[(row__o + (_records.LOG_ROTOR + i)) * LANES + lane_] = rotor[(rotor__o + i) * LANES + lane_]
+    row[(row__o + (_records.LOG_ROTOR_CMD + i)) * LANES + lane_] = f_cmd[(f_cmd__o + i) * LANES + lane_]
+    i = 5
+    row[(row__o + (_records.LOG_ROTOR + i)) * LANES + lane_] = rotor[(rotor__o + i) * LANES + lane_]
+    row[(row__o + (_records.LOG_ROTOR_CMD + i)) * LANES + lane_] = f_cmd[(f_cmd__o + i) * LANES + lane_]
+    i = 6
+    row[(row__o + (_records.LOG_ROTOR + i)) * LANES + lane_] = rotor[(rotor__o + i) * LANES + lane_]
+    row[(row__o + (_records.LOG_ROTOR_CMD + i)) * LANES + lane_] = f_cmd[(f_cmd__o + i) * LANES + lane_]
+    i = 7
+    row[(row__o + (_records.LOG_ROTOR + i)) * LANES + lane_] = rotor[(rotor__o + i) * LANES + lane_]
+    row[(row__o + (_records.LOG_ROTOR_CMD + i)) * LANES + lane_] = f_cmd[(f_cmd__o + i) * LANES + lane_]
+    i = 0
+    row[(row__o + (_records.LOG_UNALLOC + i)) * LANES + lane_] = unalloc[(unalloc__o + i) * LANES + lane_]
+    i = 1
+    row[(row__o + (_records.LOG_UNALLOC + i)) * LANES + lane_] = unalloc[(unalloc__o + i) * LANES + lane_]
+    i = 2
+    row[(row__o + (_records.LOG_UNALLOC + i)) * LANES + lane_] = unalloc[(unalloc__o + i) * LANES + lane_]
+    i = 3
+    row[(row__o + (_records.LOG_UNALLOC + i)) * LANES + lane_] = unalloc[(unalloc__o + i) * LANES + lane_]
+
+
+@leaf
+def ln_applied_wrench(thrust_n, tau_n, tau_n__o, rotor, rotor__o, sig, sig__o, veh, veh__o, rotor_stage, wrench_out, wrench_out__o, lane_):
+    """vtolftc.model.dynamics.applied_wrench, lane lane_."""
+    t_n = thrust_n
+    tx, ty, tz = (tau_n[tau_n__o * LANES + lane_], tau_n[(tau_n__o + 1) * LANES + lane_], tau_n[(tau_n__o + 2) * LANES + lane_])
+    if rotor_stage:
+        ln_mix_vehicle(rotor, rotor__o, veh, veh__o, wrench_out, wrench_out__o, lane_)
+        t_n, tx, ty, tz = (wrench_out[wrench_out__o * LANES + lane_], wrench_out[(wrench_out__o + 1) * LANES + lane_], wrench_out[(wrench_out__o + 2) * LANES + lane_], wrench_out[(wrench_out__o + 3) * LANES + lane_])
+    wrench_out[wrench_out__o * LANES + lane_] = (1.0 - sig[(sig__o + _records.CH_EPS) * LANES + lane_]) * t_n + sig[(sig__o + _records.CH_T_D) * LANES + lane_]
+    wrench_out[(wrench_out__o + 1) * LANES + lane_] = (1.0 - sig[(sig__o + (_records.CH_EPS_TAU + 0)) * LANES + lane_]) * tx + sig[(sig__o + (_records.CH_TAU_D + 0)) * LANES + lane_]
+    wrench_out[(wrench_out__o + 2) * LANES + lane_] = (1.0 - sig[(sig__o + (_records.CH_EPS_TAU + 1)) * LANES + lane_]) * ty + sig[(sig__o + (_records.CH_TAU_D + 1)) * LANES + lane_]
+    wrench_out[(wrench_out__o + 3) * LANES + lane_] = (1.0 - sig[(sig__o + (_records.CH_EPS_TAU + 2)) * LANES + lane_]) * tz + sig[(sig__o + (_records.CH_TAU_D + 2)) * LANES + lane_]
+
+
+@leaf
+def ln_rotor_thrusts(f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, t, sig, sig__o, rf, rf__o, held, held__o, veh, veh__o, out, out__o, lane_):
+    """vtolftc.model.actuators.rotor_thrusts, lane lane_."""
+    f_lo, f_hi = (-math.inf, math.inf)
+    if veh[(veh__o + _records.VEH_ROTOR_LIMITS) * LANES + lane_] != 0.0:
+        f_lo, f_hi = (veh[(veh__o + _records.VEH_F_MIN) * LANES + lane_], veh[(veh__o + _records.VEH_F_MAX) * LANES + lane_])
+    if veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_] == 4.0:
+        j = 0
+        out[(out__o + j) * LANES + lane_] = ln_rotor_thrust(j, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, t, sig, sig__o, rf, rf__o, held, held__o, f_lo, f_hi, lane_)
+        j = 1
+        out[(out__o + j) * LANES + lane_] = ln_rotor_thrust(j, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, t, sig, sig__o, rf, rf__o, held, held__o, f_lo, f_hi, lane_)
+        j = 2
+        out[(out__o + j) * LANES + lane_] = ln_rotor_thrust(j, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, t, sig, sig__o, rf, rf__o, held, held__o, f_lo, f_hi, lane_)
+        j = 3
+        out[(out__o + j) * LANES + lane_] = ln_rotor_thrust(j, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, t, sig, sig__o, rf, rf__o, held, held__o, f_lo, f_hi, lane_)
+    else:
+        n = int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_])
+        j = 0
+        if j < n:
+            out[(out__o + j) * LANES + lane_] = ln_rotor_thrust(j, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, t, sig, sig__o, rf, rf__o, held, held__o, f_lo, f_hi, lane_)
+        j = 1
+        if j < n:
+            out[(out__o + j) * LANES + lane_] = ln_rotor_thrust(j, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, t, sig, sig__o, rf, rf__o, held, held__o, f_lo, f_hi, lane_)
+        j = 2
+        if j < n:
+            out[(out__o + j) * LANES + lane_] = ln_rotor_thrust(j, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, t, sig, sig__o, rf, rf__o, held, held__o, f_lo, f_hi, lane_)
+        j = 3
+        if j < n:
+            out[(out__o + j) * LANES + lane_] = ln_rotor_thrust(j, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, t, sig, sig__o, rf, rf__o, held, held__o, f_lo, f_hi, lane_)
+        j = 4
+        if j < n:
+            out[(out__o + j) * LANES + lane_] = ln_rotor_thrust(j, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, t, sig, sig__o, rf, rf__o, held, held__o, f_lo, f_hi, lane_)
+        j = 5
+        if j < n:
+            out[(out__o + j) * LANES + lane_] = ln_rotor_thrust(j, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, t, sig, sig__o, rf, rf__o, held, held__o, f_lo, f_hi, lane_)
+        j = 6
+        if j < n:
+            out[(out__o + j) * LANES + lane_] = ln_rotor_thrust(j, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, t, sig, sig__o, rf, rf__o, held, held__o, f_lo, f_hi, lane_)
+        j = 7
+        if j < n:
+            out[(out__o + j) * LANES + lane_] = ln_rotor_thrust(j, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, t, sig, sig__o, rf, rf__o, held, held__o, f_lo, f_hi, lane_)
+
+
+@kernel
+def ln_eval_channels(terms, terms__o, start, start__o, onset, onset__o, since_onset, since_onset__o, n_ch, t, out, out__o, lane_):
+    """vtolftc.model.signals.eval_channels, lane lane_."""
+    for ch in range(n_ch):
+        s0 = start[(start__o + ch) * LANES + lane_]
+        s1 = start[(start__o + (ch + 1)) * LANES + lane_]
+        if s0 == s1 or t < onset[(onset__o + ch) * LANES + lane_]:
+            out[(out__o + ch) * LANES + lane_] = 0.0
+            continue
+        tau = t - onset[(onset__o + ch) * LANES + lane_] if since_onset[(since_onset__o + ch) * LANES + lane_] != 0.0 else t
+        acc = 0.0
+        for k in range(s0, s1):
+            kind = int(terms[(terms__o + k * 4) * LANES + lane_])
+            c = terms[(terms__o + (k * 4 + 1)) * LANES + lane_]
+            if kind == _signals.TERM_CONST:
+                acc += c
+            elif kind == _signals.TERM_RAMP:
+                acc += c * tau
+            elif kind == _signals.TERM_SIN:
+                acc += c * _elementary.sin(terms[(terms__o + (k * 4 + 2)) * LANES + lane_] * tau + terms[(terms__o + (k * 4 + 3)) * LANES + lane_])
+            elif kind == _signals.TERM_COS:
+                acc += c * _elementary.cos(terms[(terms__o + (k * 4 + 2)) * LANES + lane_] * tau + terms[(terms__o + (k * 4 + 3)) * LANES + lane_])
+            else:
+                acc += c * _elementary.exp(terms[(terms__o + (k * 4 + 2)) * LANES + lane_] * tau)
+        out[(out__o + ch) * LANES + lane_] = acc
+
+
+@leaf
+def ln_update_stats(stats, stats__o, t, cout, cout__o, cut, unalloc, unalloc__o, f_cmd, f_cmd__o, rotor_stage, onset, n_rot, lane_):
+    """vtolftc.sim.loop._update_stats, lane lane_."""
+    stats[(stats__o + _records.STAT_CTRL_STEPS) * LANES + lane_] += 1.0
+    if cut:
+        stats[(stats__o + _records.STAT_SAT_STEPS) * LANES + lane_] += 1.0
+    if t >= 1.0:
+        stats[(stats__o + _records.STAT_CTRL_STEPS_AFTER_1S) * LANES + lane_] += 1.0
+        if cut:
+            stats[(stats__o + _records.STAT_SAT_STEPS_AFTER_1S) * LANES + lane_] += 1.0
+    if int(cout[(cout__o + _records.CO_FLAG) * LANES + lane_]) & _records.FLAG_FORCE_LIMIT:
+        stats[(stats__o + _records.STAT_FORCE_LIMIT_STEPS) * LANES + lane_] += 1.0
+    if rotor_stage:
+        j = 0
+        a = abs(unalloc[(unalloc__o + j) * LANES + lane_])
+        if a > stats[(stats__o + (_records.STAT_UNALLOC_MAX + j)) * LANES + lane_]:
+            stats[(stats__o + (_records.STAT_UNALLOC_MAX + j)) * LANES + lane_] = a
+        if t >= onset and a > stats[(stats__o + (_records.STAT_UNALLOC_MAX_AFTER_FAULT + j)) * LANES + lane_]:
+            stats[(stats__o + (_records.STAT_UNALLOC_MAX_AFTER_FAULT + j)) * LANES + lane_] = a
+        j = 1
+        a = abs(unalloc[(unalloc__o + j) * LANES + lane_])
+        if a > stats[(stats__o + (_records.STAT_UNALLOC_MAX + j)) * LANES + lane_]:
+            stats[(stats__o + (_records.STAT_UNALLOC_MAX + j)) * LANES + lane_] = a
+        if t >= onset and a > stats[(stats__o + (_records.STAT_UNALLOC_MAX_AFTER_FAULT + j)) * LANES + lane_]:
+            stats[(stats__o + (_records.STAT_UNALLOC_MAX_AFTER_FAULT + j)) * LANES + lane_] = a
+        j = 2
+        a = abs(unalloc[(unalloc__o + j) * LANES + lane_])
+        if a > stats[(stats__o + (_records.STAT_UNALLOC_MAX + j)) * LANES + lane_]:
+            stats[(stats__o + (_records.STAT_UNALLOC_MAX + j)) * LANES + lane_] = a
+        if t >= onset and a > stats[(stats__o + (_records.STAT_UNALLOC_MAX_AFTER_FAULT + j)) * LANES + lane_]:
+            stats[(stats__o + (_records.STAT_UNALLOC_MAX_AFTER_FAULT + j)) * LANES + lane_] = a
+        j = 3
+        a = abs(unalloc[(unalloc__o + j) * LANES + lane_])
+        if a > stats[(stats__o + (_records.STAT_UNALLOC_MAX + j)) * LANES + lane_]:
+            stats[(stats__o + (_records.STAT_UNALLOC_MAX + j)) * LANES + lane_] = a
+        if t >= onset and a > stats[(stats__o + (_records.STAT_UNALLOC_MAX_AFTER_FAULT + j)) * LANES + lane_]:
+            stats[(stats__o + (_records.STAT_UNALLOC_MAX_AFTER_FAULT + j)) * LANES + lane_] = a
+        if n_rot == 4:
+            j = 0
+            ln_command_range(stats, stats__o, t, f_cmd, f_cmd__o, onset, j, lane_)
+            j = 1
+            ln_command_range(stats, stats__o, t, f_cmd, f_cmd__o, onset, j, lane_)
+            j = 2
+            ln_command_range(stats, stats__o, t, f_cmd, f_cmd__o, onset, j, lane_)
+            j = 3
+            ln_command_range(stats, stats__o, t, f_cmd, f_cmd__o, onset, j, lane_)
+        else:
+            j = 0
+            if j < n_rot:
+                ln_command_range(stats, stats__o, t, f_cmd, f_cmd__o, onset, j, lane_)
+            j = 1
+            if j < n_rot:
+                ln_command_range(stats, stats__o, t, f_cmd, f_cmd__o, onset, j, lane_)
+            j = 2
+            if j < n_rot:
+                ln_command_range(stats, stats__o, t, f_cmd, f_cmd__o, onset, j, lane_)
+            j = 3
+            if j < n_rot:
+                ln_command_range(stats, stats__o, t, f_cmd, f_cmd__o, onset, j, lane_)
+            j = 4
+            if j < n_rot:
+                ln_command_range(stats, stats__o, t, f_cmd, f_cmd__o, onset, j, lane_)
+            j = 5
+            if j < n_rot:
+                ln_command_range(stats, stats__o, t, f_cmd, f_cmd__o, onset, j, lane_)
+            j = 6
+            if j < n_rot:
+                ln_command_range(stats, stats__o, t, f_cmd, f_cmd__o, onset, j, lane_)
+            j = 7
+            if j < n_rot:
+                ln_command_range(stats, stats__o, t, f_cmd, f_cmd__o, onset, j, lane_)
+    thrust = cout[(cout__o + _records.CO_T) * LANES + lane_]
+    if thrust > stats[(stats__o + _records.STAT_THRUST_MAX) * LANES + lane_]:
+        stats[(stats__o + _records.STAT_THRUST_MAX) * LANES + lane_] = thrust
+    i = 0
+    tau = cout[(cout__o + (_records.CO_TAU + i)) * LANES + lane_]
+    a = abs(tau)
+    if a > stats[(stats__o + (_records.STAT_TORQUE_MAX + i)) * LANES + lane_]:
+        stats[(stats__o + (_records.STAT_TORQUE_MAX + i)) * LANES + lane_] = a
+    if t >= 1.0 and a > stats[(stats__o + (_records.STAT_TORQUE_MAX_AFTER_1S + i)) * LANES + lane_]:
+        stats[(stats__o + (_records.STAT_TORQUE_MAX_AFTER_1S + i)) * LANES + lane_] = a
+    sgn = 1.0 if tau > 0.0 else -1.0 if tau < 0.0 else 0.0
+    last = stats[(stats__o + (_records.STAT_LAST_SIGN + i)) * LANES + lane_]
+    if sgn != 0.0:
+        if last != 0.0 and sgn != last:
+            stats[(stats__o + (_records.STAT_REVERSALS + i)) * LANES + lane_] += 1.0
+        stats[(stats__o + (_records.STAT_LAST_SIGN + i)) * LANES + lane_] = sgn
+    i = 1
+    tau = cout[(cout__o + (_records.CO_TAU + i)) * LANES + lane_]
+    a = abs(tau)
+    if a > stats[(stats__o + (_records.STAT_TORQUE_MAX + i)) * LANES + lane_]:
+        stats[(stats__o + (_records.STAT_TORQUE_MAX + i)) * LANES + lane_] = a
+    if t >= 1.0 and a > stats[(stats__o + (_records.STAT_TORQUE_MAX_AFTER_1S + i)) * LANES + lane_]:
+        stats[(stats__o + (_records.STAT_TORQUE_MAX_AFTER_1S + i)) * LANES + lane_] = a
+    sgn = 1.0 if tau > 0.0 else -1.0 if tau < 0.0 else 0.0
+    last = stats[(stats__o + (_records.STAT_LAST_SIGN + i)) * LANES + lane_]
+    if sgn != 0.0:
+        if last != 0.0 and sgn != last:
+            stats[(stats__o + (_records.STAT_REVERSALS + i)) * LANES + lane_] += 1.0
+        stats[(stats__o + (_records.STAT_LAST_SIGN + i)) * LANES + lane_] = sgn
+    i = 2
+    tau = cout[(cout__o + (_records.CO_TAU + i)) * LANES + lane_]
+    a = abs(tau)
+    if a > stats[(stats__o + (_records.STAT_TORQUE_MAX + i)) * LANES + lane_]:
+        stats[(stats__o + (_records.STAT_TORQUE_MAX + i)) * LANES + lane_] = a
+    if t >= 1.0 and a > stats[(stats__o + (_records.STAT_TORQUE_MAX_AFTER_1S + i)) * LANES + lane_]:
+        stats[(stats__o + (_records.STAT_TORQUE_MAX_AFTER_1S + i)) * LANES + lane_] = a
+    sgn = 1.0 if tau > 0.0 else -1.0 if tau < 0.0 else 0.0
+    last = stats[(stats__o + (_records.STAT_LAST_SIGN + i)) * LANES + lane_]
+    if sgn != 0.0:
+        if last != 0.0 and sgn != last:
+            stats[(stats__o + (_records.STAT_REVERSALS + i)) * LANES + lane_] += 1.0
+        stats[(stats__o + (_records.STAT_LAST_SIGN + i)) * LANES + lane_] = sgn
+    ucz = cout[(cout__o + (_records.CO_UC + 2)) * LANES + lane_]
+    if ucz < stats[(stats__o + _records.STAT_UCZ_MIN) * LANES + lane_]:
+        stats[(stats__o + _records.STAT_UCZ_MIN) * LANES + lane_] = ucz
+    if not ucz > 0.0:
+        if stats[(stats__o + _records.STAT_UCZ_BAD_STEPS) * LANES + lane_] == 0.0:
+            stats[(stats__o + _records.STAT_UCZ_BAD_FIRST_T) * LANES + lane_] = t
+        stats[(stats__o + _records.STAT_UCZ_BAD_STEPS) * LANES + lane_] += 1.0
+    if int(cout[(cout__o + _records.CO_FLAG) * LANES + lane_]) & _records.FLAG_BARRIER:
+        if stats[(stats__o + _records.STAT_BARRIER_STEPS) * LANES + lane_] == 0.0:
+            stats[(stats__o + _records.STAT_BARRIER_FIRST_T) * LANES + lane_] = t
+        stats[(stats__o + _records.STAT_BARRIER_STEPS) * LANES + lane_] += 1.0
+
+
+@leaf
+def ln_unmix(thrust, tau, tau__o, arm, anti, out, out__o, xl, lane_):
+    """vtolftc.model.actuators.unmix, lane lane_."""
+    rp, y = ln_patterns(tau, tau__o, arm, anti, xl, lane_)
+    j = 0
+    out[(out__o + j) * LANES + lane_] = 0.25 * thrust + rp[j] + y[j]
+    j = 1
+    out[(out__o + j) * LANES + lane_] = 0.25 * thrust + rp[j] + y[j]
+    j = 2
+    out[(out__o + j) * LANES + lane_] = 0.25 * thrust + rp[j] + y[j]
+    j = 3
+    out[(out__o + j) * LANES + lane_] = 0.25 * thrust + rp[j] + y[j]
+
+
+@kernel
+def ln_unmix_matrix(thrust, tau, tau__o, veh, veh__o, out, out__o, work, work__o, lane_):
+    """vtolftc.model.actuators.unmix_matrix, lane lane_."""
+    n = int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_])
+    v = work
+    v__o = work__o + _actuators._W_V
+    v[v__o * LANES + lane_] = thrust
+    for i in range(3):
+        v[(v__o + (1 + i)) * LANES + lane_] = tau[(tau__o + i) * LANES + lane_]
+    for j in range(n):
+        work[(work__o + (_actuators._W_STATE + j)) * LANES + lane_] = 0.0
+    ln_min_norm(veh, veh__o, n, v, v__o, work, work__o, out, out__o, False, lane_)
 
 
 @leaf
@@ -1418,7 +1497,7 @@ def ln_detect(lp, lp__o, stats, stats__o, zf, zf__o, j, t, lane_):
     stats[(stats__o + _records.STAT_FDI_MASK) * LANES + lane_] += 2.0 ** j
 
 
-@leaf
+@kernel
 def ln_best_hypothesis(veh, veh__o, sim, sim__o, rf, rf__o, zf, zf__o, r, r__o, wt, wt__o, n, rr, lane_):
     """vtolftc.model.fdi._best_hypothesis, lane lane_."""
     floor = sim[(sim__o + _records.SIM_FDI_MIN_EXPECTED) * LANES + lane_]
@@ -1541,7 +1620,7 @@ def ln_measured_torque(w, w__o, om, om__o, veh, veh__o, h, wb, wb__o, out, out__
         out[(out__o + i) * LANES + lane_] += (veh[(veh__o + (_records.VEH_RATE_DRAG_LIN + i)) * LANES + lane_] + veh[(veh__o + (_records.VEH_RATE_DRAG_QUAD + i)) * LANES + lane_] * abs(wb[(wb__o + i) * LANES + lane_])) * wb[(wb__o + i) * LANES + lane_]
 
 
-@leaf
+@kernel
 def ln_expected(f_cmd, f_cmd__o, sim, sim__o, n, fe, fe__o, held, held__o, rf, rf__o, means, means__o, lane_):
     """vtolftc.model.fdi._expected, lane lane_."""
     for j in range(n):
@@ -1553,7 +1632,7 @@ def ln_expected(f_cmd, f_cmd__o, sim, sim__o, n, fe, fe__o, held, held__o, rf, r
         held[(held__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
 
 
-@leaf
+@kernel
 def ln_allocate_any(thrust, tau, tau__o, veh, veh__o, t, rf, rf__o, held, held__o, f_act, f_act__o, f, f__o, unallocated, unallocated__o, work, work__o, lane_):
     """vtolftc.model.actuators._allocate_any, lane lane_."""
     n = int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_])
@@ -1562,29 +1641,7 @@ def ln_allocate_any(thrust, tau, tau__o, veh, veh__o, t, rf, rf__o, held, held__
     if veh[(veh__o + _records.VEH_ISOLATE) * LANES + lane_] != 0.0:
         ln_isolated(t, rf, rf__o, held, held__o, f_act, f_act__o, n, fixed, fixed__o, lane_)
     else:
-        j = 0
-        if j < n:
-            fixed[(fixed__o + j) * LANES + lane_] = math.nan
-        j = 1
-        if j < n:
-            fixed[(fixed__o + j) * LANES + lane_] = math.nan
-        j = 2
-        if j < n:
-            fixed[(fixed__o + j) * LANES + lane_] = math.nan
-        j = 3
-        if j < n:
-            fixed[(fixed__o + j) * LANES + lane_] = math.nan
-        j = 4
-        if j < n:
-            fixed[(fixed__o + j) * LANES + lane_] = math.nan
-        j = 5
-        if j < n:
-            fixed[(fixed__o + j) * LANES + lane_] = math.nan
-        j = 6
-        if j < n:
-            fixed[(fixed__o + j) * LANES + lane_] = math.nan
-        j = 7
-        if j < n:
+        for j in range(n):
             fixed[(fixed__o + j) * LANES + lane_] = math.nan
     return ln_allocate_matrix(thrust, tau, tau__o, veh, veh__o, fixed, fixed__o, veh[(veh__o + _records.VEH_F_MIN) * LANES + lane_], veh[(veh__o + _records.VEH_F_MAX) * LANES + lane_], f, f__o, unallocated, unallocated__o, work, work__o, lane_)
 
@@ -1594,461 +1651,32 @@ def ln_allocate(thrust, tau, tau__o, arm, anti, f_min, f_max, f, f__o, unallocat
     """vtolftc.model.actuators.allocate, lane lane_."""
     t_alloc = min(max(thrust, 4.0 * f_min), 4.0 * f_max)
     rp, y = ln_patterns(tau, tau__o, arm, anti, xl, lane_)
-    j = 0
-    f[(f__o + j) * LANES + lane_] = 0.25 * t_alloc
-    j = 1
-    f[(f__o + j) * LANES + lane_] = 0.25 * t_alloc
-    j = 2
-    f[(f__o + j) * LANES + lane_] = 0.25 * t_alloc
-    j = 3
-    f[(f__o + j) * LANES + lane_] = 0.25 * t_alloc
+    for j in range(4):
+        f[(f__o + j) * LANES + lane_] = 0.25 * t_alloc
     lo, hi = ln_yaw_room(f, f__o, rp, y, 1.0, f_min, f_max, lane_)
     s_rp = 1.0
     if lo > hi:
         a, b = (0.0, 1.0)
-        _ = 0
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 1
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 2
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 3
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 4
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 5
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 6
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 7
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 8
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 9
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 10
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 11
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 12
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 13
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 14
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 15
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 16
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 17
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 18
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 19
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 20
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 21
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 22
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 23
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 24
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 25
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 26
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 27
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 28
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 29
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 30
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 31
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 32
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 33
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 34
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 35
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 36
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 37
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 38
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 39
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 40
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 41
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 42
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 43
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 44
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 45
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 46
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 47
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 48
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 49
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 50
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 51
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 52
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 53
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 54
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 55
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 56
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 57
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 58
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
-        _ = 59
-        mid = 0.5 * (a + b)
-        lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
-        if lo_m <= hi_m:
-            a = mid
-        else:
-            b = mid
+        for _ in range(60):
+            mid = 0.5 * (a + b)
+            lo_m, hi_m = ln_yaw_room(f, f__o, rp, y, mid, f_min, f_max, lane_)
+            if lo_m <= hi_m:
+                a = mid
+            else:
+                b = mid
         s_rp = a
         lo, hi = ln_yaw_room(f, f__o, rp, y, s_rp, f_min, f_max, lane_)
     s_y = max(hi, 0.0)
-    j = 0
-    f[(f__o + j) * LANES + lane_] = min(max(f[(f__o + j) * LANES + lane_] + s_rp * rp[j] + s_y * y[j], f_min), f_max)
-    j = 1
-    f[(f__o + j) * LANES + lane_] = min(max(f[(f__o + j) * LANES + lane_] + s_rp * rp[j] + s_y * y[j], f_min), f_max)
-    j = 2
-    f[(f__o + j) * LANES + lane_] = min(max(f[(f__o + j) * LANES + lane_] + s_rp * rp[j] + s_y * y[j], f_min), f_max)
-    j = 3
-    f[(f__o + j) * LANES + lane_] = min(max(f[(f__o + j) * LANES + lane_] + s_rp * rp[j] + s_y * y[j], f_min), f_max)
+    for j in range(4):
+        f[(f__o + j) * LANES + lane_] = min(max(f[(f__o + j) * LANES + lane_] + s_rp * rp[j] + s_y * y[j], f_min), f_max)
     ln_mix(f, f__o, arm, anti, work, work__o, xl, lane_)
     unallocated[unallocated__o * LANES + lane_] = thrust - work[work__o * LANES + lane_]
-    i = 0
-    unallocated[(unallocated__o + (1 + i)) * LANES + lane_] = tau[(tau__o + i) * LANES + lane_] - work[(work__o + (1 + i)) * LANES + lane_]
-    i = 1
-    unallocated[(unallocated__o + (1 + i)) * LANES + lane_] = tau[(tau__o + i) * LANES + lane_] - work[(work__o + (1 + i)) * LANES + lane_]
-    i = 2
-    unallocated[(unallocated__o + (1 + i)) * LANES + lane_] = tau[(tau__o + i) * LANES + lane_] - work[(work__o + (1 + i)) * LANES + lane_]
+    for i in range(3):
+        unallocated[(unallocated__o + (1 + i)) * LANES + lane_] = tau[(tau__o + i) * LANES + lane_] - work[(work__o + (1 + i)) * LANES + lane_]
     return t_alloc != thrust or s_rp < 1.0 or s_y < 1.0
 
 
-@leaf
+@kernel
 def ln_any_isolated(t, rf, rf__o, n, lane_):
     """vtolftc.model.actuators.any_isolated, lane lane_."""
     for j in range(n):
@@ -2865,6 +2493,219 @@ def ln_position_loop(x, x__o, ref, ref__o, cp, cp__o, cs, cs__o, g, eta_p, h, ou
 
 
 @leaf
+def ln_after_step(x, x__o, t_new, ref, ref__o, refout, refout__o, sim, sim__o, stats, stats__o, lane_):
+    """vtolftc.sim.loop.after_step, lane lane_."""
+    ln_eval_reference(ref, ref__o, t_new, refout, refout__o, lane_)
+    e2 = 0.0
+    i = 0
+    e = x[(x__o + i) * LANES + lane_] - refout[(refout__o + (_records.RO_P + i)) * LANES + lane_]
+    e2 += e * e
+    i = 1
+    e = x[(x__o + i) * LANES + lane_] - refout[(refout__o + (_records.RO_P + i)) * LANES + lane_]
+    e2 += e * e
+    i = 2
+    e = x[(x__o + i) * LANES + lane_] - refout[(refout__o + (_records.RO_P + i)) * LANES + lane_]
+    e2 += e * e
+    e = math.sqrt(e2)
+    theta = ln_pitch_of_quat(x, x__o + _records.X_Q, lane_)
+    status = ln_state_status(x, x__o, e, theta, sim, sim__o, lane_)
+    if t_new >= sim[(sim__o + _records.SIM_WINDOW_START) * LANES + lane_]:
+        stats[(stats__o + _records.STAT_SQ_ERR_SUM) * LANES + lane_] += e2
+        stats[(stats__o + _records.STAT_SQ_ERR_N) * LANES + lane_] += 1.0
+    if t_new >= sim[(sim__o + _records.SIM_FAULT_ONSET) * LANES + lane_]:
+        if e > stats[(stats__o + _records.STAT_PEAK_AFTER_FAULT) * LANES + lane_]:
+            stats[(stats__o + _records.STAT_PEAK_AFTER_FAULT) * LANES + lane_] = e
+        drop = refout[(refout__o + (_records.RO_P + 2)) * LANES + lane_] - x[(x__o + (_records.X_P + 2)) * LANES + lane_]
+        if drop > stats[(stats__o + _records.STAT_DROP_AFTER_FAULT) * LANES + lane_]:
+            stats[(stats__o + _records.STAT_DROP_AFTER_FAULT) * LANES + lane_] = drop
+    if abs(theta) > stats[(stats__o + _records.STAT_THETA_ABS_MAX) * LANES + lane_]:
+        stats[(stats__o + _records.STAT_THETA_ABS_MAX) * LANES + lane_] = abs(theta)
+    return status
+
+
+@leaf
+def ln_advance_rotors(stats, stats__o, produced, produced__o, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, n_rot, lane_):
+    """vtolftc.sim.loop.advance_rotors, lane lane_."""
+    if n_rot == 4:
+        j = 0
+        ln_advance_rotor(j, stats, stats__o, produced, produced__o, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, lane_)
+        j = 1
+        ln_advance_rotor(j, stats, stats__o, produced, produced__o, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, lane_)
+        j = 2
+        ln_advance_rotor(j, stats, stats__o, produced, produced__o, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, lane_)
+        j = 3
+        ln_advance_rotor(j, stats, stats__o, produced, produced__o, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, lane_)
+    else:
+        j = 0
+        if j < n_rot:
+            ln_advance_rotor(j, stats, stats__o, produced, produced__o, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, lane_)
+        j = 1
+        if j < n_rot:
+            ln_advance_rotor(j, stats, stats__o, produced, produced__o, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, lane_)
+        j = 2
+        if j < n_rot:
+            ln_advance_rotor(j, stats, stats__o, produced, produced__o, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, lane_)
+        j = 3
+        if j < n_rot:
+            ln_advance_rotor(j, stats, stats__o, produced, produced__o, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, lane_)
+        j = 4
+        if j < n_rot:
+            ln_advance_rotor(j, stats, stats__o, produced, produced__o, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, lane_)
+        j = 5
+        if j < n_rot:
+            ln_advance_rotor(j, stats, stats__o, produced, produced__o, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, lane_)
+        j = 6
+        if j < n_rot:
+            ln_advance_rotor(j, stats, stats__o, produced, produced__o, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, lane_)
+        j = 7
+        if j < n_rot:
+            ln_advance_rotor(j, stats, stats__o, produced, produced__o, f_cmd, f_cmd__o, f_act, f_act__o, decay_up, decay_down, lane_)
+
+
+@leaf
+def ln_stage_wrench(k, h, thrust_n, tau_n, tau_n__o, veh, veh__o, rotor_stage, f_cmd, f_cmd__o, f_act, f_act__o, decay, decay__o, rf, rf__o, held, held__o, sig, sig__o, wrench, wrench__o, rotor, rotor__o, lane_):
+    """vtolftc.model.dynamics.stage_wrench, lane lane_."""
+    if rotor_stage:
+        i = 0
+        ln_rotor_thrusts(f_cmd, f_cmd__o, f_act, f_act__o, decay[(decay__o + i) * LANES + lane_], decay[(decay__o + (3 + i)) * LANES + lane_], ln_stage_time(k, h, i), sig, sig__o + i * 30, rf, rf__o, held, held__o, veh, veh__o, rotor, rotor__o + i * 8, lane_)
+        i = 1
+        ln_rotor_thrusts(f_cmd, f_cmd__o, f_act, f_act__o, decay[(decay__o + i) * LANES + lane_], decay[(decay__o + (3 + i)) * LANES + lane_], ln_stage_time(k, h, i), sig, sig__o + i * 30, rf, rf__o, held, held__o, veh, veh__o, rotor, rotor__o + i * 8, lane_)
+        i = 2
+        ln_rotor_thrusts(f_cmd, f_cmd__o, f_act, f_act__o, decay[(decay__o + i) * LANES + lane_], decay[(decay__o + (3 + i)) * LANES + lane_], ln_stage_time(k, h, i), sig, sig__o + i * 30, rf, rf__o, held, held__o, veh, veh__o, rotor, rotor__o + i * 8, lane_)
+    i = 0
+    ln_applied_wrench(thrust_n, tau_n, tau_n__o, rotor, rotor__o + i * 8, sig, sig__o + i * 30, veh, veh__o, rotor_stage, wrench, wrench__o + i * 4, lane_)
+    i = 1
+    ln_applied_wrench(thrust_n, tau_n, tau_n__o, rotor, rotor__o + i * 8, sig, sig__o + i * 30, veh, veh__o, rotor_stage, wrench, wrench__o + i * 4, lane_)
+    i = 2
+    ln_applied_wrench(thrust_n, tau_n, tau_n__o, rotor, rotor__o + i * 8, sig, sig__o + i * 30, veh, veh__o, rotor_stage, wrench, wrench__o + i * 4, lane_)
+
+
+@leaf
+def ln_stage_signals(k, reuse, h, terms, terms__o, start, start__o, onset, onset__o, since, since__o, n_ch, sig, sig__o, lane_):
+    """vtolftc.model.dynamics.stage_signals, lane lane_."""
+    i = 0
+    if i == 0 and reuse:
+        for c in range(n_ch):
+            sig[(sig__o + c) * LANES + lane_] = sig[(sig__o + (60 + c)) * LANES + lane_]
+    else:
+        ln_eval_channels(terms, terms__o, start, start__o, onset, onset__o, since, since__o, n_ch, ln_stage_time(k, h, i), sig, sig__o + i * 30, lane_)
+    i = 1
+    if i == 0 and reuse:
+        for c in range(n_ch):
+            sig[(sig__o + c) * LANES + lane_] = sig[(sig__o + (60 + c)) * LANES + lane_]
+    else:
+        ln_eval_channels(terms, terms__o, start, start__o, onset, onset__o, since, since__o, n_ch, ln_stage_time(k, h, i), sig, sig__o + i * 30, lane_)
+    i = 2
+    if i == 0 and reuse:
+        for c in range(n_ch):
+            sig[(sig__o + c) * LANES + lane_] = sig[(sig__o + (60 + c)) * LANES + lane_]
+    else:
+        ln_eval_channels(terms, terms__o, start, start__o, onset, onset__o, since, since__o, n_ch, ln_stage_time(k, h, i), sig, sig__o + i * 30, lane_)
+
+
+@leaf
+def ln_capture_held(t, rf, rf__o, held, held__o, f_act, f_act__o, n_rot, lane_):
+    """vtolftc.sim.loop.capture_held, lane lane_."""
+    j = 0
+    if j < n_rot and int(rf[(rf__o + (_records.RF_MODE + j)) * LANES + lane_]) == _loop.ROTOR_HOLD and (t >= rf[(rf__o + (_records.RF_ONSET + j)) * LANES + lane_]) and (held[(held__o + j) * LANES + lane_] != held[(held__o + j) * LANES + lane_]):
+        held[(held__o + j) * LANES + lane_] = f_act[(f_act__o + j) * LANES + lane_]
+    j = 1
+    if j < n_rot and int(rf[(rf__o + (_records.RF_MODE + j)) * LANES + lane_]) == _loop.ROTOR_HOLD and (t >= rf[(rf__o + (_records.RF_ONSET + j)) * LANES + lane_]) and (held[(held__o + j) * LANES + lane_] != held[(held__o + j) * LANES + lane_]):
+        held[(held__o + j) * LANES + lane_] = f_act[(f_act__o + j) * LANES + lane_]
+    j = 2
+    if j < n_rot and int(rf[(rf__o + (_records.RF_MODE + j)) * LANES + lane_]) == _loop.ROTOR_HOLD and (t >= rf[(rf__o + (_records.RF_ONSET + j)) * LANES + lane_]) and (held[(held__o + j) * LANES + lane_] != held[(held__o + j) * LANES + lane_]):
+        held[(held__o + j) * LANES + lane_] = f_act[(f_act__o + j) * LANES + lane_]
+    j = 3
+    if j < n_rot and int(rf[(rf__o + (_records.RF_MODE + j)) * LANES + lane_]) == _loop.ROTOR_HOLD and (t >= rf[(rf__o + (_records.RF_ONSET + j)) * LANES + lane_]) and (held[(held__o + j) * LANES + lane_] != held[(held__o + j) * LANES + lane_]):
+        held[(held__o + j) * LANES + lane_] = f_act[(f_act__o + j) * LANES + lane_]
+    j = 4
+    if j < n_rot and int(rf[(rf__o + (_records.RF_MODE + j)) * LANES + lane_]) == _loop.ROTOR_HOLD and (t >= rf[(rf__o + (_records.RF_ONSET + j)) * LANES + lane_]) and (held[(held__o + j) * LANES + lane_] != held[(held__o + j) * LANES + lane_]):
+        held[(held__o + j) * LANES + lane_] = f_act[(f_act__o + j) * LANES + lane_]
+    j = 5
+    if j < n_rot and int(rf[(rf__o + (_records.RF_MODE + j)) * LANES + lane_]) == _loop.ROTOR_HOLD and (t >= rf[(rf__o + (_records.RF_ONSET + j)) * LANES + lane_]) and (held[(held__o + j) * LANES + lane_] != held[(held__o + j) * LANES + lane_]):
+        held[(held__o + j) * LANES + lane_] = f_act[(f_act__o + j) * LANES + lane_]
+    j = 6
+    if j < n_rot and int(rf[(rf__o + (_records.RF_MODE + j)) * LANES + lane_]) == _loop.ROTOR_HOLD and (t >= rf[(rf__o + (_records.RF_ONSET + j)) * LANES + lane_]) and (held[(held__o + j) * LANES + lane_] != held[(held__o + j) * LANES + lane_]):
+        held[(held__o + j) * LANES + lane_] = f_act[(f_act__o + j) * LANES + lane_]
+    j = 7
+    if j < n_rot and int(rf[(rf__o + (_records.RF_MODE + j)) * LANES + lane_]) == _loop.ROTOR_HOLD and (t >= rf[(rf__o + (_records.RF_ONSET + j)) * LANES + lane_]) and (held[(held__o + j) * LANES + lane_] != held[(held__o + j) * LANES + lane_]):
+        held[(held__o + j) * LANES + lane_] = f_act[(f_act__o + j) * LANES + lane_]
+
+
+@leaf
+def ln_control_status(k, n, t, sim, sim__o, veh, veh__o, cp, cp__o, cout, cout__o, cut, unalloc, unalloc__o, f_cmd, f_cmd__o, stats, stats__o, lane_):
+    """vtolftc.sim.loop.control_status, lane lane_."""
+    if k < n:
+        ln_update_stats(stats, stats__o, t, cout, cout__o, cut, unalloc, unalloc__o, f_cmd, f_cmd__o, int(sim[(sim__o + _records.SIM_ROTOR_STAGE) * LANES + lane_]) != _records.ROTOR_STAGE_NONE, sim[(sim__o + _records.SIM_FAULT_ONSET) * LANES + lane_], int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_]), lane_)
+    flag = int(cout[(cout__o + _records.CO_FLAG) * LANES + lane_])
+    if flag & _records.FLAG_BARRIER and cp[(cp__o + _records.C_BARRIER_STOP) * LANES + lane_] != 0.0:
+        return _records.EXIT_BARRIER_LEFT
+    if flag & _records.FLAG_UCZ and cp[(cp__o + _records.C_UCZ_STOP) * LANES + lane_] != 0.0:
+        return _records.EXIT_UCZ_NONPOSITIVE
+    thrust_n = cout[(cout__o + _records.CO_T) * LANES + lane_]
+    tau = _records.CO_TAU
+    if not (math.isfinite(thrust_n) and math.isfinite(cout[(cout__o + tau) * LANES + lane_]) and math.isfinite(cout[(cout__o + (tau + 1)) * LANES + lane_]) and math.isfinite(cout[(cout__o + (tau + 2)) * LANES + lane_])):
+        return _records.EXIT_NONFINITE
+    return _records.EXIT_RUNNING
+
+
+@leaf
+def ln_stage_command(k, t, n_ctrl, sim, sim__o, veh, veh__o, cout, cout__o, tau_n, tau_n__o, f_cmd, f_cmd__o, f_act, f_act__o, unalloc, unalloc__o, a_work, a_work__o, rf, rf__o, held, held__o, stats, stats__o, lane_):
+    """vtolftc.sim.loop.stage_command, lane lane_."""
+    i = 0
+    if t >= 1.0 and n_ctrl > 0:
+        d = cout[(cout__o + (_records.CO_TAU + i)) * LANES + lane_] - tau_n[(tau_n__o + i) * LANES + lane_]
+        stats[(stats__o + (_records.STAT_DTAU_SQ + i)) * LANES + lane_] += d * d
+    tau_n[(tau_n__o + i) * LANES + lane_] = cout[(cout__o + (_records.CO_TAU + i)) * LANES + lane_]
+    i = 1
+    if t >= 1.0 and n_ctrl > 0:
+        d = cout[(cout__o + (_records.CO_TAU + i)) * LANES + lane_] - tau_n[(tau_n__o + i) * LANES + lane_]
+        stats[(stats__o + (_records.STAT_DTAU_SQ + i)) * LANES + lane_] += d * d
+    tau_n[(tau_n__o + i) * LANES + lane_] = cout[(cout__o + (_records.CO_TAU + i)) * LANES + lane_]
+    i = 2
+    if t >= 1.0 and n_ctrl > 0:
+        d = cout[(cout__o + (_records.CO_TAU + i)) * LANES + lane_] - tau_n[(tau_n__o + i) * LANES + lane_]
+        stats[(stats__o + (_records.STAT_DTAU_SQ + i)) * LANES + lane_] += d * d
+    tau_n[(tau_n__o + i) * LANES + lane_] = cout[(cout__o + (_records.CO_TAU + i)) * LANES + lane_]
+    stage_kind = int(sim[(sim__o + _records.SIM_ROTOR_STAGE) * LANES + lane_])
+    cut = False
+    if stage_kind == _records.ROTOR_STAGE_ALLOCATE:
+        cut = ln_allocate_wrench(cout[(cout__o + _records.CO_T) * LANES + lane_], tau_n, tau_n__o, veh, veh__o, t, rf, rf__o, held, held__o, f_act, f_act__o, f_cmd, f_cmd__o, unalloc, unalloc__o, a_work, a_work__o, lane_)
+    elif stage_kind == _records.ROTOR_STAGE_SPLIT:
+        if int(veh[(veh__o + _records.VEH_LAYOUT) * LANES + lane_]) == _loop.LAYOUT_MATRIX:
+            ln_unmix_matrix(cout[(cout__o + _records.CO_T) * LANES + lane_], tau_n, tau_n__o, veh, veh__o, f_cmd, f_cmd__o, a_work, a_work__o, lane_)
+        else:
+            ln_unmix(cout[(cout__o + _records.CO_T) * LANES + lane_], tau_n, tau_n__o, veh[(veh__o + _records.VEH_ARM) * LANES + lane_], veh[(veh__o + _records.VEH_ANTI_TORQUE) * LANES + lane_], f_cmd, f_cmd__o, veh[(veh__o + _records.VEH_LAYOUT) * LANES + lane_] != 0.0, lane_)
+    if k == 0:
+        n_rot = int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_])
+        j = 0
+        if j < n_rot:
+            f_act[(f_act__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+        j = 1
+        if j < n_rot:
+            f_act[(f_act__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+        j = 2
+        if j < n_rot:
+            f_act[(f_act__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+        j = 3
+        if j < n_rot:
+            f_act[(f_act__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+        j = 4
+        if j < n_rot:
+            f_act[(f_act__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+        j = 5
+        if j < n_rot:
+            f_act[(f_act__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+        j = 6
+        if j < n_rot:
+            f_act[(f_act__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+        j = 7
+        if j < n_rot:
+            f_act[(f_act__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+    return cut
+
+
+@leaf
 def ln_eval_reference(ref, ref__o, t, out, out__o, lane_):
     """vtolftc.model.references.eval_reference, lane lane_."""
     i = 0
@@ -3244,7 +3085,7 @@ def ln_mark_out(t, rf, rf__o, n, veh, veh__o, lane_):
         veh[(veh__o + (_records.VEH_OUT + j)) * LANES + lane_] = 1.0 if int(rf[(rf__o + (_records.RF_MODE + j)) * LANES + lane_]) != _actuators.ROTOR_OK and t >= rf[(rf__o + (_records.RF_ONSET + j)) * LANES + lane_] else 0.0
 
 
-@leaf
+@kernel
 def ln_allocate_wrench(thrust, tau, tau__o, veh, veh__o, t, rf, rf__o, held, held__o, f_act, f_act__o, f, f__o, unallocated, unallocated__o, work, work__o, lane_):
     """vtolftc.model.actuators.allocate_wrench, lane lane_."""
     if veh[(veh__o + _records.VEH_LAYOUT) * LANES + lane_] != _actuators.LAYOUT_MATRIX and (veh[(veh__o + _records.VEH_ISOLATE) * LANES + lane_] == 0.0 or not ln_any_isolated(t, rf, rf__o, int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_]), lane_)):
@@ -4074,6 +3915,111 @@ def ln_rk4_step__veh_plant_terms0(x, x__o, h, veh, veh__o, sig, sig__o, wrench, 
     ln_rk4_combine(x, x__o, ks, ks__o, h, lane_)
 
 
+@leaf
+def ln_stage_command__sim_rotor_stage0(k, t, n_ctrl, sim, sim__o, veh, veh__o, cout, cout__o, tau_n, tau_n__o, f_cmd, f_cmd__o, f_act, f_act__o, unalloc, unalloc__o, a_work, a_work__o, rf, rf__o, held, held__o, stats, stats__o, lane_):
+    """vtolftc.sim.loop.stage_command, lane lane_, SIM_ROTOR_STAGE = 0.0 (a block's variant)."""
+    i = 0
+    if t >= 1.0 and n_ctrl > 0:
+        d = cout[(cout__o + (_records.CO_TAU + i)) * LANES + lane_] - tau_n[(tau_n__o + i) * LANES + lane_]
+        stats[(stats__o + (_records.STAT_DTAU_SQ + i)) * LANES + lane_] += d * d
+    tau_n[(tau_n__o + i) * LANES + lane_] = cout[(cout__o + (_records.CO_TAU + i)) * LANES + lane_]
+    i = 1
+    if t >= 1.0 and n_ctrl > 0:
+        d = cout[(cout__o + (_records.CO_TAU + i)) * LANES + lane_] - tau_n[(tau_n__o + i) * LANES + lane_]
+        stats[(stats__o + (_records.STAT_DTAU_SQ + i)) * LANES + lane_] += d * d
+    tau_n[(tau_n__o + i) * LANES + lane_] = cout[(cout__o + (_records.CO_TAU + i)) * LANES + lane_]
+    i = 2
+    if t >= 1.0 and n_ctrl > 0:
+        d = cout[(cout__o + (_records.CO_TAU + i)) * LANES + lane_] - tau_n[(tau_n__o + i) * LANES + lane_]
+        stats[(stats__o + (_records.STAT_DTAU_SQ + i)) * LANES + lane_] += d * d
+    tau_n[(tau_n__o + i) * LANES + lane_] = cout[(cout__o + (_records.CO_TAU + i)) * LANES + lane_]
+    stage_kind = int(0.0)
+    cut = False
+    if stage_kind == _records.ROTOR_STAGE_ALLOCATE:
+        cut = ln_allocate_wrench(cout[(cout__o + _records.CO_T) * LANES + lane_], tau_n, tau_n__o, veh, veh__o, t, rf, rf__o, held, held__o, f_act, f_act__o, f_cmd, f_cmd__o, unalloc, unalloc__o, a_work, a_work__o, lane_)
+    elif stage_kind == _records.ROTOR_STAGE_SPLIT:
+        if int(veh[(veh__o + _records.VEH_LAYOUT) * LANES + lane_]) == _loop.LAYOUT_MATRIX:
+            ln_unmix_matrix(cout[(cout__o + _records.CO_T) * LANES + lane_], tau_n, tau_n__o, veh, veh__o, f_cmd, f_cmd__o, a_work, a_work__o, lane_)
+        else:
+            ln_unmix(cout[(cout__o + _records.CO_T) * LANES + lane_], tau_n, tau_n__o, veh[(veh__o + _records.VEH_ARM) * LANES + lane_], veh[(veh__o + _records.VEH_ANTI_TORQUE) * LANES + lane_], f_cmd, f_cmd__o, veh[(veh__o + _records.VEH_LAYOUT) * LANES + lane_] != 0.0, lane_)
+    if k == 0:
+        n_rot = int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_])
+        j = 0
+        if j < n_rot:
+            f_act[(f_act__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+        j = 1
+        if j < n_rot:
+            f_act[(f_act__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+        j = 2
+        if j < n_rot:
+            f_act[(f_act__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+        j = 3
+        if j < n_rot:
+            f_act[(f_act__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+        j = 4
+        if j < n_rot:
+            f_act[(f_act__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+        j = 5
+        if j < n_rot:
+            f_act[(f_act__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+        j = 6
+        if j < n_rot:
+            f_act[(f_act__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+        j = 7
+        if j < n_rot:
+            f_act[(f_act__o + j) * LANES + lane_] = f_cmd[(f_cmd__o + j) * LANES + lane_]
+    return cut
+
+
+@leaf
+def ln_control_status__sim_rotor_stage0(k, n, t, sim, sim__o, veh, veh__o, cp, cp__o, cout, cout__o, cut, unalloc, unalloc__o, f_cmd, f_cmd__o, stats, stats__o, lane_):
+    """vtolftc.sim.loop.control_status, lane lane_, SIM_ROTOR_STAGE = 0.0 (a block's variant)."""
+    if k < n:
+        ln_update_stats(stats, stats__o, t, cout, cout__o, cut, unalloc, unalloc__o, f_cmd, f_cmd__o, int(0.0) != _records.ROTOR_STAGE_NONE, sim[(sim__o + _records.SIM_FAULT_ONSET) * LANES + lane_], int(veh[(veh__o + _records.VEH_N_ROTORS) * LANES + lane_]), lane_)
+    flag = int(cout[(cout__o + _records.CO_FLAG) * LANES + lane_])
+    if flag & _records.FLAG_BARRIER and cp[(cp__o + _records.C_BARRIER_STOP) * LANES + lane_] != 0.0:
+        return _records.EXIT_BARRIER_LEFT
+    if flag & _records.FLAG_UCZ and cp[(cp__o + _records.C_UCZ_STOP) * LANES + lane_] != 0.0:
+        return _records.EXIT_UCZ_NONPOSITIVE
+    thrust_n = cout[(cout__o + _records.CO_T) * LANES + lane_]
+    tau = _records.CO_TAU
+    if not (math.isfinite(thrust_n) and math.isfinite(cout[(cout__o + tau) * LANES + lane_]) and math.isfinite(cout[(cout__o + (tau + 1)) * LANES + lane_]) and math.isfinite(cout[(cout__o + (tau + 2)) * LANES + lane_])):
+        return _records.EXIT_NONFINITE
+    return _records.EXIT_RUNNING
+
+
+@leaf
+def ln_log_now__whole(row, t, x, veh, terms, start, onset, since, n_ch, rf, refout, cout, thrust_n, tau_n, f_cmd, f_act, held, decay, unalloc, stats, rotor_stage, sig_log, wrench_log, rotor_log, r_work, gam, lane_):
+    """vtolftc.sim.loop.log_now, lane lane_, on whole arrays (its block's entry)."""
+    row__o = 0
+    x__o = 0
+    veh__o = 0
+    terms__o = 0
+    start__o = 0
+    onset__o = 0
+    since__o = 0
+    rf__o = 0
+    refout__o = 0
+    cout__o = 0
+    tau_n__o = 0
+    f_cmd__o = 0
+    f_act__o = 0
+    held__o = 0
+    decay__o = 0
+    unalloc__o = 0
+    stats__o = 0
+    sig_log__o = 0
+    wrench_log__o = 0
+    rotor_log__o = 0
+    r_work__o = 0
+    gam__o = 0
+    ln_eval_channels(terms, terms__o, start, start__o, onset, onset__o, since, since__o, n_ch, t, sig_log, sig_log__o, lane_)
+    if rotor_stage:
+        ln_rotor_thrusts(f_cmd, f_cmd__o, f_act, f_act__o, decay[decay__o * LANES + lane_], decay[(decay__o + 3) * LANES + lane_], t, sig_log, sig_log__o, rf, rf__o, held, held__o, veh, veh__o, rotor_log, rotor_log__o, lane_)
+    ln_applied_wrench(thrust_n, tau_n, tau_n__o, rotor_log, rotor_log__o, sig_log, sig_log__o, veh, veh__o, rotor_stage, wrench_log, wrench_log__o, lane_)
+    ln_log_row(row, row__o, t, x, x__o, refout, refout__o, cout, cout__o, sig_log, sig_log__o, wrench_log, wrench_log__o, rotor_log, rotor_log__o, f_cmd, f_cmd__o, unalloc, unalloc__o, stats, stats__o, r_work, r_work__o, gam, gam__o, lane_)
+
+
 @lanes
 def rftc_step_block(x, t, ref, veh, cp, cs, h, wk, vw, out):
     'vtolftc.control.rftc.rftc_step on every lane of a block: each array flat, each of its numbers LANES lanes side by side, t, h (LANES,).'
@@ -4106,10 +4052,11 @@ def indi_step_block(x, t, ref, veh, cp, cs, h, wk, vw, out):
 
 
 @lanes
-def indi_allocated_block(cs, veh, h, unallocated):
-    'vtolftc.control.indi.indi_allocated on every lane of a block: each array flat, each of its numbers LANES lanes side by side, h (LANES,).'
+def indi_allocated_block(mask_, cs, veh, h, unallocated):
+    'vtolftc.control.indi.indi_allocated on every lane of a block: each array flat, each of its numbers LANES lanes side by side, h (LANES,), on the lanes mask_ (LANES,) marks.'
     for lane_ in range(LANES):
-        ln_indi_allocated(cs, 0, veh, 0, h[lane_], unallocated, 0, lane_)
+        if mask_[lane_]:
+            ln_indi_allocated(cs, 0, veh, 0, h[lane_], unallocated, 0, lane_)
 
 
 
@@ -4130,10 +4077,11 @@ def l1_step_block(x, t, ref, veh, cp, cs, h, wk, vw, out):
 
 
 @lanes
-def l1_allocated_block(cs, veh, h, unallocated):
-    'vtolftc.control.l1.l1_allocated on every lane of a block: each array flat, each of its numbers LANES lanes side by side, h (LANES,).'
+def l1_allocated_block(mask_, cs, veh, h, unallocated):
+    'vtolftc.control.l1.l1_allocated on every lane of a block: each array flat, each of its numbers LANES lanes side by side, h (LANES,), on the lanes mask_ (LANES,) marks.'
     for lane_ in range(LANES):
-        ln_l1_allocated(cs, 0, veh, 0, h[lane_], unallocated, 0, lane_)
+        if mask_[lane_]:
+            ln_l1_allocated(cs, 0, veh, 0, h[lane_], unallocated, 0, lane_)
 
 
 
@@ -4146,10 +4094,11 @@ def ftc_step_block(x, t, ref, veh, cp, cs, h, wk, vw, out):
 
 
 @lanes
-def ftc_allocated_block(cs, veh, h, unallocated):
-    'vtolftc.control.l1.l1_allocated on every lane of a block: each array flat, each of its numbers LANES lanes side by side, h (LANES,).'
+def ftc_allocated_block(mask_, cs, veh, h, unallocated):
+    'vtolftc.control.l1.l1_allocated on every lane of a block: each array flat, each of its numbers LANES lanes side by side, h (LANES,), on the lanes mask_ (LANES,) marks.'
     for lane_ in range(LANES):
-        ln_l1_allocated(cs, 0, veh, 0, h[lane_], unallocated, 0, lane_)
+        if mask_[lane_]:
+            ln_l1_allocated(cs, 0, veh, 0, h[lane_], unallocated, 0, lane_)
 
 
 
@@ -4162,18 +4111,20 @@ def allocate_wrench_block(thrust, tau, veh, t, rf, held, f_act, f, unallocated, 
 
 
 @lanes
-def mark_out_block(t, rf, n, veh):
-    'vtolftc.model.actuators.mark_out on every lane of a block: each array flat, each of its numbers LANES lanes side by side, t, n (LANES,).'
+def mark_out_block(mask_, t, rf, n, veh):
+    'vtolftc.model.actuators.mark_out on every lane of a block: each array flat, each of its numbers LANES lanes side by side, t, n (LANES,), on the lanes mask_ (LANES,) marks.'
     for lane_ in range(LANES):
-        ln_mark_out(t[lane_], rf, 0, n[lane_], veh, 0, lane_)
+        if mask_[lane_]:
+            ln_mark_out(t[lane_], rf, 0, n[lane_], veh, 0, lane_)
 
 
 
 @lanes
-def fdi_step_block(xm, t, n_ctrl, f_cmd, sim, veh, lp, stats, work, ret_):
-    'vtolftc.model.fdi.fdi_step on every lane of a block: each array flat, each of its numbers LANES lanes side by side, t, n_ctrl (LANES,), the results into ret_ (LANES,).'
+def fdi_step_block(mask_, xm, t, n_ctrl, f_cmd, sim, veh, lp, stats, work, ret_):
+    'vtolftc.model.fdi.fdi_step on every lane of a block: each array flat, each of its numbers LANES lanes side by side, t, n_ctrl (LANES,), the results into ret_ (LANES,), on the lanes mask_ (LANES,) marks.'
     for lane_ in range(LANES):
-        ret_[lane_] = ln_fdi_step(xm, 0, t[lane_], n_ctrl[lane_], f_cmd, 0, sim, 0, veh, 0, lp, 0, stats, 0, work, 0, lane_)
+        if mask_[lane_]:
+            ret_[lane_] = ln_fdi_step(xm, 0, t[lane_], n_ctrl[lane_], f_cmd, 0, sim, 0, veh, 0, lp, 0, stats, 0, work, 0, lane_)
 
 
 
@@ -4198,3 +4149,797 @@ def eval_reference_block(ref, t, out):
     for lane_ in range(LANES):
         ln_eval_reference(ref, 0, t[lane_], out, 0, lane_)
 
+
+
+@lanes
+def stage_command_block(k, t, n_ctrl, sim, veh, cout, tau_n, f_cmd, f_act, unalloc, a_work, rf, held, stats, ret_):
+    'vtolftc.sim.loop.stage_command on every lane of a block: each array flat, each of its numbers LANES lanes side by side, k, t, n_ctrl (LANES,), the results into ret_ (LANES,).'
+    same = True  # every lane at the switches' values: the variant compiled with them
+    for lane_ in range(LANES):
+        same = same and sim[_records.SIM_ROTOR_STAGE * LANES + lane_] == 0.0
+    if same:
+        for lane_ in range(LANES):
+            ret_[lane_] = ln_stage_command__sim_rotor_stage0(k[lane_], t[lane_], n_ctrl[lane_], sim, 0, veh, 0, cout, 0, tau_n, 0, f_cmd, 0, f_act, 0, unalloc, 0, a_work, 0, rf, 0, held, 0, stats, 0, lane_)
+    else:
+        for lane_ in range(LANES):
+            ret_[lane_] = ln_stage_command(k[lane_], t[lane_], n_ctrl[lane_], sim, 0, veh, 0, cout, 0, tau_n, 0, f_cmd, 0, f_act, 0, unalloc, 0, a_work, 0, rf, 0, held, 0, stats, 0, lane_)
+
+
+
+@lanes
+def control_status_block(k, n, t, sim, veh, cp, cout, cut, unalloc, f_cmd, stats, ret_):
+    'vtolftc.sim.loop.control_status on every lane of a block: each array flat, each of its numbers LANES lanes side by side, k, n, t, cut (LANES,), the results into ret_ (LANES,).'
+    same = True  # every lane at the switches' values: the variant compiled with them
+    for lane_ in range(LANES):
+        same = same and sim[_records.SIM_ROTOR_STAGE * LANES + lane_] == 0.0
+    if same:
+        for lane_ in range(LANES):
+            ret_[lane_] = ln_control_status__sim_rotor_stage0(k[lane_], n[lane_], t[lane_], sim, 0, veh, 0, cp, 0, cout, 0, cut[lane_], unalloc, 0, f_cmd, 0, stats, 0, lane_)
+    else:
+        for lane_ in range(LANES):
+            ret_[lane_] = ln_control_status(k[lane_], n[lane_], t[lane_], sim, 0, veh, 0, cp, 0, cout, 0, cut[lane_], unalloc, 0, f_cmd, 0, stats, 0, lane_)
+
+
+
+@lanes
+def capture_held_block(mask_, t, rf, held, f_act, n_rot):
+    'vtolftc.sim.loop.capture_held on every lane of a block: each array flat, each of its numbers LANES lanes side by side, t, n_rot (LANES,), on the lanes mask_ (LANES,) marks.'
+    for lane_ in range(LANES):
+        if mask_[lane_]:
+            ln_capture_held(t[lane_], rf, 0, held, 0, f_act, 0, n_rot[lane_], lane_)
+
+
+
+@lanes
+def log_now_block(row, t, x, veh, terms, start, onset, since, n_ch, rf, refout, cout, thrust_n, tau_n, f_cmd, f_act, held, decay, unalloc, stats, rotor_stage, sig_log, wrench_log, rotor_log, r_work, gam):
+    'vtolftc.sim.loop.log_now on every lane of a block: each array flat, each of its numbers LANES lanes side by side, t, n_ch, thrust_n, rotor_stage (LANES,).'
+    for lane_ in range(LANES):
+        ln_log_now__whole(row, t[lane_], x, veh, terms, start, onset, since, n_ch[lane_], rf, refout, cout, thrust_n[lane_], tau_n, f_cmd, f_act, held, decay, unalloc, stats, rotor_stage[lane_], sig_log, wrench_log, rotor_log, r_work, gam, lane_)
+
+
+
+@lanes
+def stage_signals_block(k, reuse, h, terms, start, onset, since, n_ch, sig):
+    'vtolftc.model.dynamics.stage_signals on every lane of a block: each array flat, each of its numbers LANES lanes side by side, k, reuse, h, n_ch (LANES,).'
+    for lane_ in range(LANES):
+        ln_stage_signals(k[lane_], reuse[lane_], h[lane_], terms, 0, start, 0, onset, 0, since, 0, n_ch[lane_], sig, 0, lane_)
+
+
+
+@lanes
+def stage_wrench_block(k, h, thrust_n, tau_n, veh, rotor_stage, f_cmd, f_act, decay, rf, held, sig, wrench, rotor):
+    'vtolftc.model.dynamics.stage_wrench on every lane of a block: each array flat, each of its numbers LANES lanes side by side, k, h, thrust_n, rotor_stage (LANES,).'
+    for lane_ in range(LANES):
+        ln_stage_wrench(k[lane_], h[lane_], thrust_n[lane_], tau_n, 0, veh, 0, rotor_stage[lane_], f_cmd, 0, f_act, 0, decay, 0, rf, 0, held, 0, sig, 0, wrench, 0, rotor, 0, lane_)
+
+
+
+@lanes
+def advance_rotors_block(mask_, stats, produced, f_cmd, f_act, decay_up, decay_down, n_rot):
+    'vtolftc.sim.loop.advance_rotors on every lane of a block: each array flat, each of its numbers LANES lanes side by side, decay_up, decay_down, n_rot (LANES,), on the lanes mask_ (LANES,) marks.'
+    for lane_ in range(LANES):
+        if mask_[lane_]:
+            ln_advance_rotors(stats, 0, produced, 0, f_cmd, 0, f_act, 0, decay_up[lane_], decay_down[lane_], n_rot[lane_], lane_)
+
+
+
+@lanes
+def after_step_block(x, t_new, ref, refout, sim, stats, ret_):
+    'vtolftc.sim.loop.after_step on every lane of a block: each array flat, each of its numbers LANES lanes side by side, t_new (LANES,), the results into ret_ (LANES,).'
+    for lane_ in range(LANES):
+        ret_[lane_] = ln_after_step(x, 0, t_new[lane_], ref, 0, refout, 0, sim, 0, stats, 0, lane_)
+
+
+
+FL_T, FL_T_NEW, FL_H, FL_H_CTRL, FL_DECAY_UP, FL_DECAY_DOWN, N_FL = range(7)
+IT_K, IT_N_CTRL, IT_N, IT_N_ROT, IT_N_CH, IT_LOG_EVERY, IT_STATUS, IT_OWNER, IT_DETECTED, N_IT = range(10)
+BO_CUT, BO_REUSE, BO_ROTOR_STAGE, BO_ISOLATING, BO_HOLDING, BO_MASK, BO_FDI, BO_FDI_ISOLATE, BO_UNIFORM, N_BO = range(10)
+
+
+@lanes
+def no_allocated_block(mask_, cs, veh, h, unallocated):
+    'The allocated hook of a law without one: nothing.'
+
+
+
+@lane_driver
+def log_and_end(arrays, start, fl, it, bo, log, out_lp, out_stats, k, ended_only):
+    """The log rows at step ``k`` (of the runs that ended, and with ``ended_only`` False of those whose log period
+    divides k), then the end of every run that ended: its loop state and statistics copied out, its lane given
+    a copy of a lane still flying. Returns how many runs are still flying."""
+    W = LANES
+    x, veh, terms, onset, since, rf, lp, stats = (arrays[0], arrays[2], arrays[7], arrays[8], arrays[9], arrays[10], arrays[11], arrays[12])
+    sig_log, wrench_log, rotor_log, gam, decay, row = (arrays[22], arrays[23], arrays[24], arrays[25], arrays[27], arrays[28])
+    r_work = arrays[15]
+    cout = lp[_records.LOOP_COUT * W:(_records.LOOP_COUT + _records.N_COUT) * W]
+    refout = lp[_records.LOOP_REFOUT * W:(_records.LOOP_REFOUT + _records.N_REFOUT) * W]
+    tau_n = lp[_records.LOOP_TAU * W:(_records.LOOP_TAU + 3) * W]
+    f_cmd = lp[_records.LOOP_F_CMD * W:(_records.LOOP_F_CMD + _records.MAX_ROTORS) * W]
+    f_act = lp[_records.LOOP_F_ACT * W:(_records.LOOP_F_ACT + _records.MAX_ROTORS) * W]
+    unalloc = lp[_records.LOOP_UNALLOC * W:(_records.LOOP_UNALLOC + 4) * W]
+    held = lp[_records.LOOP_HELD * W:(_records.LOOP_HELD + _records.MAX_ROTORS) * W]
+    thrust_n = lp[_records.LOOP_THRUST * W:(_records.LOOP_THRUST + 1) * W]
+    t, n_ch, log_every, status, owner = (fl[FL_T], it[IT_N_CH], it[IT_LOG_EVERY], it[IT_STATUS], it[IT_OWNER])
+    rotor_stage, mask = (bo[BO_ROTOR_STAGE], bo[BO_MASK])
+    logging = False
+    for ln in range(W):
+        mask[ln] = owner[ln] >= 0 and (status[ln] != _records.EXIT_RUNNING or (not ended_only and k % log_every[ln] == 0))
+        logging = logging or mask[ln]
+    if logging:
+        log_now_block(row, t, x, veh, terms, start, onset, since, n_ch, rf, refout, cout, thrust_n, tau_n, f_cmd, f_act, held, decay, unalloc, stats, rotor_stage, sig_log, wrench_log, rotor_log, r_work, gam)
+        rows = log.shape[1]
+        for ln in range(W):
+            if mask[ln]:
+                n_log = int(lp[_records.LOOP_N_LOG * W + ln])
+                for i in range(_records.N_LOG):
+                    log[owner[ln], n_log % rows, i] = row[i * W + ln]
+                lp[_records.LOOP_N_LOG * W + ln] = n_log + 1
+    live, src = (0, -1)
+    for ln in range(W):
+        if owner[ln] >= 0 and status[ln] != _records.EXIT_RUNNING:
+            lp[_records.LOOP_K * W + ln] = k
+            lp[_records.LOOP_STATUS * W + ln] = status[ln]
+            for i in range(_records.N_LOOP):
+                out_lp[owner[ln], i] = lp[i * W + ln]
+            for i in range(_records.N_STAT):
+                out_stats[owner[ln], i] = stats[i * W + ln]
+            owner[ln] = -1
+        elif owner[ln] >= 0:
+            live += 1
+            src = ln
+    if live > 0:
+        for ln in range(W):
+            if status[ln] != _records.EXIT_RUNNING:
+                copy_lane(arrays, start, fl, it, bo, src, ln)
+    return live
+
+
+@lane_driver
+def copy_lane(arrays, start, fl, it, bo, src, dst):
+    """Lane ``src`` of every array of a block into lane ``dst``, but its run (``it[IT_OWNER]``)."""
+    W = LANES
+    for a in arrays:
+        for i in range(a.shape[0] // W):
+            a[i * W + dst] = a[i * W + src]
+    for i in range(start.shape[0] // W):
+        start[i * W + dst] = start[i * W + src]
+    for i in range(fl.shape[0]):
+        fl[i, dst] = fl[i, src]
+    for i in range(it.shape[0]):
+        if i != IT_OWNER:
+            it[i, dst] = it[i, src]
+    for i in range(bo.shape[0]):
+        bo[i, dst] = bo[i, src]
+
+
+@lanes
+def uniform_signals_block(k, reuse, h, terms, start, onset, since, n_ch, sig, t, acc, tau):
+    """``stage_signals_block`` for a block whose lanes' banks have one shape: the same channels, each of the same
+    terms of the same kinds (``lane_batch.Block``), so that one pass over the terms serves every lane, the lanes
+    innermost (the form LLVM vectorises). A lane's signals are ``stage_signals``' to the bit: its terms summed
+    in the same order, and 0 before its channel's onset. ``t``, ``acc``, ``tau`` (LANES,): scratch."""
+    W = LANES
+    for i in range(3):
+        if i == 0 and reuse[0]:
+            for c in range(n_ch[0]):
+                for ln in range(W):
+                    sig[c * W + ln] = sig[(2 * _records.N_CH + c) * W + ln]
+            continue
+        for ln in range(W):
+            t[ln] = ln_stage_time(k[ln], h[ln], i)
+        for ch in range(n_ch[0]):
+            o = (i * _records.N_CH + ch) * W
+            s0, s1 = (start[ch * W], start[(ch + 1) * W])
+            on = False
+            for ln in range(W):
+                acc[ln] = 0.0
+                tau[ln] = t[ln] - onset[ch * W + ln] if since[ch * W + ln] != 0.0 else t[ln]
+                on = on or not t[ln] < onset[ch * W + ln]
+            for j in range(s0, s1 if on else s0):
+                kind = int(terms[j * 4 * W])
+                c, a, b = ((j * 4 + 1) * W, (j * 4 + 2) * W, (j * 4 + 3) * W)
+                if kind == _signals.TERM_CONST:
+                    for ln in range(W):
+                        acc[ln] += terms[c + ln]
+                elif kind == _signals.TERM_RAMP:
+                    for ln in range(W):
+                        acc[ln] += terms[c + ln] * tau[ln]
+                elif kind == _signals.TERM_SIN:
+                    for ln in range(W):
+                        acc[ln] += terms[c + ln] * _elementary.sin(terms[a + ln] * tau[ln] + terms[b + ln])
+                elif kind == _signals.TERM_COS:
+                    for ln in range(W):
+                        acc[ln] += terms[c + ln] * _elementary.cos(terms[a + ln] * tau[ln] + terms[b + ln])
+                else:
+                    for ln in range(W):
+                        acc[ln] += terms[c + ln] * _elementary.exp(terms[a + ln] * tau[ln])
+            for ln in range(W):
+                sig[o + ln] = 0.0 if s0 == s1 or t[ln] < onset[ch * W + ln] else acc[ln]
+
+
+@lanes
+def rftc_fly(arrays, start, fl, it, bo, log, out_lp, out_stats, k0, k_stop, every):
+    """vtolftc.sim.lane_loop.fly_block for rftc: Steps ``k0`` to ``k_stop`` (excluded) of a block's runs, in ``sim.loop._steps_impl``'s phases and order.
+
+    ``arrays``: the block's float arrays (``ARRAYS``); ``start`` its signal channels' term ranges (int64,
+    flat); ``fl``, ``it``, ``bo``: its per-lane numbers (``FL_*``, ``IT_*``, ``BO_*``); ``log`` (LANES, rows,
+    N_LOG): each run's log, a ring of rows as the loop's. ``it[IT_OWNER]`` is the run each lane flies (its
+    place in ``log``, ``out_lp`` and ``out_stats``), -1 where the lane repeats another. Every control
+    instant is at a step that ``every`` divides. Returns how many runs are still flying."""
+    W = LANES
+    x, sim, veh, cveh, ref, cp, cs, terms, onset, since, rf, lp, stats = arrays[:13]
+    ks, xs, r_work, sig3, wrench3, rotor3, dist, wk, vw, sig_log, wrench_log, rotor_log, gam = arrays[13:26]
+    a_work, decay, row, fdi_work, rf_alloc, acc, tau = arrays[26:33]
+    thrust_n = lp[_records.LOOP_THRUST * W:(_records.LOOP_THRUST + 1) * W]
+    cout = lp[_records.LOOP_COUT * W:(_records.LOOP_COUT + _records.N_COUT) * W]
+    refout = lp[_records.LOOP_REFOUT * W:(_records.LOOP_REFOUT + _records.N_REFOUT) * W]
+    tau_n = lp[_records.LOOP_TAU * W:(_records.LOOP_TAU + 3) * W]
+    f_cmd = lp[_records.LOOP_F_CMD * W:(_records.LOOP_F_CMD + _records.MAX_ROTORS) * W]
+    f_act = lp[_records.LOOP_F_ACT * W:(_records.LOOP_F_ACT + _records.MAX_ROTORS) * W]
+    unalloc = lp[_records.LOOP_UNALLOC * W:(_records.LOOP_UNALLOC + 4) * W]
+    held = lp[_records.LOOP_HELD * W:(_records.LOOP_HELD + _records.MAX_ROTORS) * W]
+    fdi_rf = lp[_records.LOOP_FDI_RF * W:(_records.LOOP_FDI_RF + _records.N_RF) * W]
+    t, t_new, h, h_ctrl, decay_up, decay_down = (fl[FL_T], fl[FL_T_NEW], fl[FL_H], fl[FL_H_CTRL], fl[FL_DECAY_UP], fl[FL_DECAY_DOWN])
+    kk, n_ctrl, n, n_rot, n_ch = (it[IT_K], it[IT_N_CTRL], it[IT_N], it[IT_N_ROT], it[IT_N_CH])
+    status, owner = (it[IT_STATUS], it[IT_OWNER])
+    cut, reuse, rotor_stage, isolating, holding = (bo[BO_CUT], bo[BO_REUSE], bo[BO_ROTOR_STAGE], bo[BO_ISOLATING], bo[BO_HOLDING])
+    mask, fdi, fdi_isolate = (bo[BO_MASK], bo[BO_FDI], bo[BO_FDI_ISOLATE])
+    any_rotor_stage = any_isolating = any_holding = any_fdi = False
+    for ln in range(W):
+        any_rotor_stage = any_rotor_stage or rotor_stage[ln]
+        any_isolating = any_isolating or isolating[ln]
+        any_holding = any_holding or holding[ln]
+        any_fdi = any_fdi or fdi[ln]
+    live = 0
+    for ln in range(W):
+        if owner[ln] >= 0:
+            live += 1
+    for k in range(k0, k_stop):
+        ended = False
+        for ln in range(W):
+            kk[ln] = k
+            t[ln] = ln_stage_time(k, h[ln], 0)
+            ended = ended or (owner[ln] >= 0 and status[ln] != _records.EXIT_RUNNING)
+        if ended:
+            for ln in range(W):
+                mask[ln] = holding[ln] and status[ln] != _records.EXIT_RUNNING
+            capture_held_block(mask, t, rf, held, f_act, n_rot)
+            live = log_and_end(arrays, start, fl, it, bo, log, out_lp, out_stats, k, True)
+            if live == 0:
+                return 0
+        if k % every == 0:
+            if any_isolating:
+                mark_out_block(isolating, t, rf_alloc, n_rot, cveh)
+            for ln in range(W):
+                n_ctrl[ln] = int(lp[_records.LOOP_N_CTRL * W + ln])
+            rftc_step_block(x, t, refout, cveh, cp, cs, h_ctrl, wk, vw, cout)
+            for ln in range(W):
+                lp[_records.LOOP_N_CTRL * W + ln] = n_ctrl[ln] + 1
+            stage_command_block(kk, t, n_ctrl, sim, veh, cout, tau_n, f_cmd, f_act, unalloc, a_work, rf_alloc, held, stats, cut)
+            hooked = False
+            for ln in range(W):
+                hooked = hooked or cut[ln]
+            if hooked:
+                no_allocated_block(cut, cs, cveh, h_ctrl, unalloc)
+            control_status_block(kk, n, t, sim, veh, cp, cout, cut, unalloc, f_cmd, stats, status)
+            if any_fdi:
+                fdi_step_block(fdi, x, t, n_ctrl, f_cmd, sim, cveh, lp, stats, fdi_work, it[IT_DETECTED])
+                for ln in range(W):
+                    if fdi_isolate[ln]:
+                        for i in range(_records.N_RF):
+                            rf_alloc[i * W + ln] = fdi_rf[i * W + ln]
+            for ln in range(W):
+                thrust_n[ln] = cout[_records.CO_T * W + ln]
+        for ln in range(W):
+            if status[ln] == _records.EXIT_RUNNING and k == n[ln]:
+                status[ln] = _records.EXIT_COMPLETED
+        if any_holding:
+            capture_held_block(holding, t, rf, held, f_act, n_rot)
+        live = log_and_end(arrays, start, fl, it, bo, log, out_lp, out_stats, k, False)
+        if live == 0:
+            return 0
+        if bo[BO_UNIFORM, 0]:
+            uniform_signals_block(kk, reuse, h, terms, start, onset, since, n_ch, sig3, t_new, acc, tau)
+        else:
+            stage_signals_block(kk, reuse, h, terms, start, onset, since, n_ch, sig3)
+        stage_wrench_block(kk, h, thrust_n, tau_n, veh, rotor_stage, f_cmd, f_act, decay, rf, held, sig3, wrench3, rotor3)
+        for ln in range(W):
+            reuse[ln] = True
+        rk4_step_block(x, h, veh, sig3, wrench3, rotor3, ks, xs, r_work, dist)
+        if any_rotor_stage:
+            advance_rotors_block(rotor_stage, stats, rotor3, f_cmd, f_act, decay_up, decay_down, n_rot)
+        for ln in range(W):
+            t_new[ln] = ln_stage_time(k, h[ln], 2)
+            lp[_records.LOOP_K * W + ln] = k + 1
+        after_step_block(x, t_new, ref, refout, sim, stats, status)
+    return live
+
+
+@lanes
+def se3_fly(arrays, start, fl, it, bo, log, out_lp, out_stats, k0, k_stop, every):
+    """vtolftc.sim.lane_loop.fly_block for se3: Steps ``k0`` to ``k_stop`` (excluded) of a block's runs, in ``sim.loop._steps_impl``'s phases and order.
+
+    ``arrays``: the block's float arrays (``ARRAYS``); ``start`` its signal channels' term ranges (int64,
+    flat); ``fl``, ``it``, ``bo``: its per-lane numbers (``FL_*``, ``IT_*``, ``BO_*``); ``log`` (LANES, rows,
+    N_LOG): each run's log, a ring of rows as the loop's. ``it[IT_OWNER]`` is the run each lane flies (its
+    place in ``log``, ``out_lp`` and ``out_stats``), -1 where the lane repeats another. Every control
+    instant is at a step that ``every`` divides. Returns how many runs are still flying."""
+    W = LANES
+    x, sim, veh, cveh, ref, cp, cs, terms, onset, since, rf, lp, stats = arrays[:13]
+    ks, xs, r_work, sig3, wrench3, rotor3, dist, wk, vw, sig_log, wrench_log, rotor_log, gam = arrays[13:26]
+    a_work, decay, row, fdi_work, rf_alloc, acc, tau = arrays[26:33]
+    thrust_n = lp[_records.LOOP_THRUST * W:(_records.LOOP_THRUST + 1) * W]
+    cout = lp[_records.LOOP_COUT * W:(_records.LOOP_COUT + _records.N_COUT) * W]
+    refout = lp[_records.LOOP_REFOUT * W:(_records.LOOP_REFOUT + _records.N_REFOUT) * W]
+    tau_n = lp[_records.LOOP_TAU * W:(_records.LOOP_TAU + 3) * W]
+    f_cmd = lp[_records.LOOP_F_CMD * W:(_records.LOOP_F_CMD + _records.MAX_ROTORS) * W]
+    f_act = lp[_records.LOOP_F_ACT * W:(_records.LOOP_F_ACT + _records.MAX_ROTORS) * W]
+    unalloc = lp[_records.LOOP_UNALLOC * W:(_records.LOOP_UNALLOC + 4) * W]
+    held = lp[_records.LOOP_HELD * W:(_records.LOOP_HELD + _records.MAX_ROTORS) * W]
+    fdi_rf = lp[_records.LOOP_FDI_RF * W:(_records.LOOP_FDI_RF + _records.N_RF) * W]
+    t, t_new, h, h_ctrl, decay_up, decay_down = (fl[FL_T], fl[FL_T_NEW], fl[FL_H], fl[FL_H_CTRL], fl[FL_DECAY_UP], fl[FL_DECAY_DOWN])
+    kk, n_ctrl, n, n_rot, n_ch = (it[IT_K], it[IT_N_CTRL], it[IT_N], it[IT_N_ROT], it[IT_N_CH])
+    status, owner = (it[IT_STATUS], it[IT_OWNER])
+    cut, reuse, rotor_stage, isolating, holding = (bo[BO_CUT], bo[BO_REUSE], bo[BO_ROTOR_STAGE], bo[BO_ISOLATING], bo[BO_HOLDING])
+    mask, fdi, fdi_isolate = (bo[BO_MASK], bo[BO_FDI], bo[BO_FDI_ISOLATE])
+    any_rotor_stage = any_isolating = any_holding = any_fdi = False
+    for ln in range(W):
+        any_rotor_stage = any_rotor_stage or rotor_stage[ln]
+        any_isolating = any_isolating or isolating[ln]
+        any_holding = any_holding or holding[ln]
+        any_fdi = any_fdi or fdi[ln]
+    live = 0
+    for ln in range(W):
+        if owner[ln] >= 0:
+            live += 1
+    for k in range(k0, k_stop):
+        ended = False
+        for ln in range(W):
+            kk[ln] = k
+            t[ln] = ln_stage_time(k, h[ln], 0)
+            ended = ended or (owner[ln] >= 0 and status[ln] != _records.EXIT_RUNNING)
+        if ended:
+            for ln in range(W):
+                mask[ln] = holding[ln] and status[ln] != _records.EXIT_RUNNING
+            capture_held_block(mask, t, rf, held, f_act, n_rot)
+            live = log_and_end(arrays, start, fl, it, bo, log, out_lp, out_stats, k, True)
+            if live == 0:
+                return 0
+        if k % every == 0:
+            if any_isolating:
+                mark_out_block(isolating, t, rf_alloc, n_rot, cveh)
+            for ln in range(W):
+                n_ctrl[ln] = int(lp[_records.LOOP_N_CTRL * W + ln])
+            se3_step_block(x, t, refout, cveh, cp, cs, h_ctrl, wk, vw, cout)
+            for ln in range(W):
+                lp[_records.LOOP_N_CTRL * W + ln] = n_ctrl[ln] + 1
+            stage_command_block(kk, t, n_ctrl, sim, veh, cout, tau_n, f_cmd, f_act, unalloc, a_work, rf_alloc, held, stats, cut)
+            hooked = False
+            for ln in range(W):
+                hooked = hooked or cut[ln]
+            if hooked:
+                no_allocated_block(cut, cs, cveh, h_ctrl, unalloc)
+            control_status_block(kk, n, t, sim, veh, cp, cout, cut, unalloc, f_cmd, stats, status)
+            if any_fdi:
+                fdi_step_block(fdi, x, t, n_ctrl, f_cmd, sim, cveh, lp, stats, fdi_work, it[IT_DETECTED])
+                for ln in range(W):
+                    if fdi_isolate[ln]:
+                        for i in range(_records.N_RF):
+                            rf_alloc[i * W + ln] = fdi_rf[i * W + ln]
+            for ln in range(W):
+                thrust_n[ln] = cout[_records.CO_T * W + ln]
+        for ln in range(W):
+            if status[ln] == _records.EXIT_RUNNING and k == n[ln]:
+                status[ln] = _records.EXIT_COMPLETED
+        if any_holding:
+            capture_held_block(holding, t, rf, held, f_act, n_rot)
+        live = log_and_end(arrays, start, fl, it, bo, log, out_lp, out_stats, k, False)
+        if live == 0:
+            return 0
+        if bo[BO_UNIFORM, 0]:
+            uniform_signals_block(kk, reuse, h, terms, start, onset, since, n_ch, sig3, t_new, acc, tau)
+        else:
+            stage_signals_block(kk, reuse, h, terms, start, onset, since, n_ch, sig3)
+        stage_wrench_block(kk, h, thrust_n, tau_n, veh, rotor_stage, f_cmd, f_act, decay, rf, held, sig3, wrench3, rotor3)
+        for ln in range(W):
+            reuse[ln] = True
+        rk4_step_block(x, h, veh, sig3, wrench3, rotor3, ks, xs, r_work, dist)
+        if any_rotor_stage:
+            advance_rotors_block(rotor_stage, stats, rotor3, f_cmd, f_act, decay_up, decay_down, n_rot)
+        for ln in range(W):
+            t_new[ln] = ln_stage_time(k, h[ln], 2)
+            lp[_records.LOOP_K * W + ln] = k + 1
+        after_step_block(x, t_new, ref, refout, sim, stats, status)
+    return live
+
+
+@lanes
+def indi_fly(arrays, start, fl, it, bo, log, out_lp, out_stats, k0, k_stop, every):
+    """vtolftc.sim.lane_loop.fly_block for indi: Steps ``k0`` to ``k_stop`` (excluded) of a block's runs, in ``sim.loop._steps_impl``'s phases and order.
+
+    ``arrays``: the block's float arrays (``ARRAYS``); ``start`` its signal channels' term ranges (int64,
+    flat); ``fl``, ``it``, ``bo``: its per-lane numbers (``FL_*``, ``IT_*``, ``BO_*``); ``log`` (LANES, rows,
+    N_LOG): each run's log, a ring of rows as the loop's. ``it[IT_OWNER]`` is the run each lane flies (its
+    place in ``log``, ``out_lp`` and ``out_stats``), -1 where the lane repeats another. Every control
+    instant is at a step that ``every`` divides. Returns how many runs are still flying."""
+    W = LANES
+    x, sim, veh, cveh, ref, cp, cs, terms, onset, since, rf, lp, stats = arrays[:13]
+    ks, xs, r_work, sig3, wrench3, rotor3, dist, wk, vw, sig_log, wrench_log, rotor_log, gam = arrays[13:26]
+    a_work, decay, row, fdi_work, rf_alloc, acc, tau = arrays[26:33]
+    thrust_n = lp[_records.LOOP_THRUST * W:(_records.LOOP_THRUST + 1) * W]
+    cout = lp[_records.LOOP_COUT * W:(_records.LOOP_COUT + _records.N_COUT) * W]
+    refout = lp[_records.LOOP_REFOUT * W:(_records.LOOP_REFOUT + _records.N_REFOUT) * W]
+    tau_n = lp[_records.LOOP_TAU * W:(_records.LOOP_TAU + 3) * W]
+    f_cmd = lp[_records.LOOP_F_CMD * W:(_records.LOOP_F_CMD + _records.MAX_ROTORS) * W]
+    f_act = lp[_records.LOOP_F_ACT * W:(_records.LOOP_F_ACT + _records.MAX_ROTORS) * W]
+    unalloc = lp[_records.LOOP_UNALLOC * W:(_records.LOOP_UNALLOC + 4) * W]
+    held = lp[_records.LOOP_HELD * W:(_records.LOOP_HELD + _records.MAX_ROTORS) * W]
+    fdi_rf = lp[_records.LOOP_FDI_RF * W:(_records.LOOP_FDI_RF + _records.N_RF) * W]
+    t, t_new, h, h_ctrl, decay_up, decay_down = (fl[FL_T], fl[FL_T_NEW], fl[FL_H], fl[FL_H_CTRL], fl[FL_DECAY_UP], fl[FL_DECAY_DOWN])
+    kk, n_ctrl, n, n_rot, n_ch = (it[IT_K], it[IT_N_CTRL], it[IT_N], it[IT_N_ROT], it[IT_N_CH])
+    status, owner = (it[IT_STATUS], it[IT_OWNER])
+    cut, reuse, rotor_stage, isolating, holding = (bo[BO_CUT], bo[BO_REUSE], bo[BO_ROTOR_STAGE], bo[BO_ISOLATING], bo[BO_HOLDING])
+    mask, fdi, fdi_isolate = (bo[BO_MASK], bo[BO_FDI], bo[BO_FDI_ISOLATE])
+    any_rotor_stage = any_isolating = any_holding = any_fdi = False
+    for ln in range(W):
+        any_rotor_stage = any_rotor_stage or rotor_stage[ln]
+        any_isolating = any_isolating or isolating[ln]
+        any_holding = any_holding or holding[ln]
+        any_fdi = any_fdi or fdi[ln]
+    live = 0
+    for ln in range(W):
+        if owner[ln] >= 0:
+            live += 1
+    for k in range(k0, k_stop):
+        ended = False
+        for ln in range(W):
+            kk[ln] = k
+            t[ln] = ln_stage_time(k, h[ln], 0)
+            ended = ended or (owner[ln] >= 0 and status[ln] != _records.EXIT_RUNNING)
+        if ended:
+            for ln in range(W):
+                mask[ln] = holding[ln] and status[ln] != _records.EXIT_RUNNING
+            capture_held_block(mask, t, rf, held, f_act, n_rot)
+            live = log_and_end(arrays, start, fl, it, bo, log, out_lp, out_stats, k, True)
+            if live == 0:
+                return 0
+        if k % every == 0:
+            if any_isolating:
+                mark_out_block(isolating, t, rf_alloc, n_rot, cveh)
+            for ln in range(W):
+                n_ctrl[ln] = int(lp[_records.LOOP_N_CTRL * W + ln])
+            indi_step_block(x, t, refout, cveh, cp, cs, h_ctrl, wk, vw, cout)
+            for ln in range(W):
+                lp[_records.LOOP_N_CTRL * W + ln] = n_ctrl[ln] + 1
+            stage_command_block(kk, t, n_ctrl, sim, veh, cout, tau_n, f_cmd, f_act, unalloc, a_work, rf_alloc, held, stats, cut)
+            hooked = False
+            for ln in range(W):
+                hooked = hooked or cut[ln]
+            if hooked:
+                indi_allocated_block(cut, cs, cveh, h_ctrl, unalloc)
+            control_status_block(kk, n, t, sim, veh, cp, cout, cut, unalloc, f_cmd, stats, status)
+            if any_fdi:
+                fdi_step_block(fdi, x, t, n_ctrl, f_cmd, sim, cveh, lp, stats, fdi_work, it[IT_DETECTED])
+                for ln in range(W):
+                    if fdi_isolate[ln]:
+                        for i in range(_records.N_RF):
+                            rf_alloc[i * W + ln] = fdi_rf[i * W + ln]
+            for ln in range(W):
+                thrust_n[ln] = cout[_records.CO_T * W + ln]
+        for ln in range(W):
+            if status[ln] == _records.EXIT_RUNNING and k == n[ln]:
+                status[ln] = _records.EXIT_COMPLETED
+        if any_holding:
+            capture_held_block(holding, t, rf, held, f_act, n_rot)
+        live = log_and_end(arrays, start, fl, it, bo, log, out_lp, out_stats, k, False)
+        if live == 0:
+            return 0
+        if bo[BO_UNIFORM, 0]:
+            uniform_signals_block(kk, reuse, h, terms, start, onset, since, n_ch, sig3, t_new, acc, tau)
+        else:
+            stage_signals_block(kk, reuse, h, terms, start, onset, since, n_ch, sig3)
+        stage_wrench_block(kk, h, thrust_n, tau_n, veh, rotor_stage, f_cmd, f_act, decay, rf, held, sig3, wrench3, rotor3)
+        for ln in range(W):
+            reuse[ln] = True
+        rk4_step_block(x, h, veh, sig3, wrench3, rotor3, ks, xs, r_work, dist)
+        if any_rotor_stage:
+            advance_rotors_block(rotor_stage, stats, rotor3, f_cmd, f_act, decay_up, decay_down, n_rot)
+        for ln in range(W):
+            t_new[ln] = ln_stage_time(k, h[ln], 2)
+            lp[_records.LOOP_K * W + ln] = k + 1
+        after_step_block(x, t_new, ref, refout, sim, stats, status)
+    return live
+
+
+@lanes
+def pid_fly(arrays, start, fl, it, bo, log, out_lp, out_stats, k0, k_stop, every):
+    """vtolftc.sim.lane_loop.fly_block for pid: Steps ``k0`` to ``k_stop`` (excluded) of a block's runs, in ``sim.loop._steps_impl``'s phases and order.
+
+    ``arrays``: the block's float arrays (``ARRAYS``); ``start`` its signal channels' term ranges (int64,
+    flat); ``fl``, ``it``, ``bo``: its per-lane numbers (``FL_*``, ``IT_*``, ``BO_*``); ``log`` (LANES, rows,
+    N_LOG): each run's log, a ring of rows as the loop's. ``it[IT_OWNER]`` is the run each lane flies (its
+    place in ``log``, ``out_lp`` and ``out_stats``), -1 where the lane repeats another. Every control
+    instant is at a step that ``every`` divides. Returns how many runs are still flying."""
+    W = LANES
+    x, sim, veh, cveh, ref, cp, cs, terms, onset, since, rf, lp, stats = arrays[:13]
+    ks, xs, r_work, sig3, wrench3, rotor3, dist, wk, vw, sig_log, wrench_log, rotor_log, gam = arrays[13:26]
+    a_work, decay, row, fdi_work, rf_alloc, acc, tau = arrays[26:33]
+    thrust_n = lp[_records.LOOP_THRUST * W:(_records.LOOP_THRUST + 1) * W]
+    cout = lp[_records.LOOP_COUT * W:(_records.LOOP_COUT + _records.N_COUT) * W]
+    refout = lp[_records.LOOP_REFOUT * W:(_records.LOOP_REFOUT + _records.N_REFOUT) * W]
+    tau_n = lp[_records.LOOP_TAU * W:(_records.LOOP_TAU + 3) * W]
+    f_cmd = lp[_records.LOOP_F_CMD * W:(_records.LOOP_F_CMD + _records.MAX_ROTORS) * W]
+    f_act = lp[_records.LOOP_F_ACT * W:(_records.LOOP_F_ACT + _records.MAX_ROTORS) * W]
+    unalloc = lp[_records.LOOP_UNALLOC * W:(_records.LOOP_UNALLOC + 4) * W]
+    held = lp[_records.LOOP_HELD * W:(_records.LOOP_HELD + _records.MAX_ROTORS) * W]
+    fdi_rf = lp[_records.LOOP_FDI_RF * W:(_records.LOOP_FDI_RF + _records.N_RF) * W]
+    t, t_new, h, h_ctrl, decay_up, decay_down = (fl[FL_T], fl[FL_T_NEW], fl[FL_H], fl[FL_H_CTRL], fl[FL_DECAY_UP], fl[FL_DECAY_DOWN])
+    kk, n_ctrl, n, n_rot, n_ch = (it[IT_K], it[IT_N_CTRL], it[IT_N], it[IT_N_ROT], it[IT_N_CH])
+    status, owner = (it[IT_STATUS], it[IT_OWNER])
+    cut, reuse, rotor_stage, isolating, holding = (bo[BO_CUT], bo[BO_REUSE], bo[BO_ROTOR_STAGE], bo[BO_ISOLATING], bo[BO_HOLDING])
+    mask, fdi, fdi_isolate = (bo[BO_MASK], bo[BO_FDI], bo[BO_FDI_ISOLATE])
+    any_rotor_stage = any_isolating = any_holding = any_fdi = False
+    for ln in range(W):
+        any_rotor_stage = any_rotor_stage or rotor_stage[ln]
+        any_isolating = any_isolating or isolating[ln]
+        any_holding = any_holding or holding[ln]
+        any_fdi = any_fdi or fdi[ln]
+    live = 0
+    for ln in range(W):
+        if owner[ln] >= 0:
+            live += 1
+    for k in range(k0, k_stop):
+        ended = False
+        for ln in range(W):
+            kk[ln] = k
+            t[ln] = ln_stage_time(k, h[ln], 0)
+            ended = ended or (owner[ln] >= 0 and status[ln] != _records.EXIT_RUNNING)
+        if ended:
+            for ln in range(W):
+                mask[ln] = holding[ln] and status[ln] != _records.EXIT_RUNNING
+            capture_held_block(mask, t, rf, held, f_act, n_rot)
+            live = log_and_end(arrays, start, fl, it, bo, log, out_lp, out_stats, k, True)
+            if live == 0:
+                return 0
+        if k % every == 0:
+            if any_isolating:
+                mark_out_block(isolating, t, rf_alloc, n_rot, cveh)
+            for ln in range(W):
+                n_ctrl[ln] = int(lp[_records.LOOP_N_CTRL * W + ln])
+            pid_step_block(x, t, refout, cveh, cp, cs, h_ctrl, wk, vw, cout)
+            for ln in range(W):
+                lp[_records.LOOP_N_CTRL * W + ln] = n_ctrl[ln] + 1
+            stage_command_block(kk, t, n_ctrl, sim, veh, cout, tau_n, f_cmd, f_act, unalloc, a_work, rf_alloc, held, stats, cut)
+            hooked = False
+            for ln in range(W):
+                hooked = hooked or cut[ln]
+            if hooked:
+                no_allocated_block(cut, cs, cveh, h_ctrl, unalloc)
+            control_status_block(kk, n, t, sim, veh, cp, cout, cut, unalloc, f_cmd, stats, status)
+            if any_fdi:
+                fdi_step_block(fdi, x, t, n_ctrl, f_cmd, sim, cveh, lp, stats, fdi_work, it[IT_DETECTED])
+                for ln in range(W):
+                    if fdi_isolate[ln]:
+                        for i in range(_records.N_RF):
+                            rf_alloc[i * W + ln] = fdi_rf[i * W + ln]
+            for ln in range(W):
+                thrust_n[ln] = cout[_records.CO_T * W + ln]
+        for ln in range(W):
+            if status[ln] == _records.EXIT_RUNNING and k == n[ln]:
+                status[ln] = _records.EXIT_COMPLETED
+        if any_holding:
+            capture_held_block(holding, t, rf, held, f_act, n_rot)
+        live = log_and_end(arrays, start, fl, it, bo, log, out_lp, out_stats, k, False)
+        if live == 0:
+            return 0
+        if bo[BO_UNIFORM, 0]:
+            uniform_signals_block(kk, reuse, h, terms, start, onset, since, n_ch, sig3, t_new, acc, tau)
+        else:
+            stage_signals_block(kk, reuse, h, terms, start, onset, since, n_ch, sig3)
+        stage_wrench_block(kk, h, thrust_n, tau_n, veh, rotor_stage, f_cmd, f_act, decay, rf, held, sig3, wrench3, rotor3)
+        for ln in range(W):
+            reuse[ln] = True
+        rk4_step_block(x, h, veh, sig3, wrench3, rotor3, ks, xs, r_work, dist)
+        if any_rotor_stage:
+            advance_rotors_block(rotor_stage, stats, rotor3, f_cmd, f_act, decay_up, decay_down, n_rot)
+        for ln in range(W):
+            t_new[ln] = ln_stage_time(k, h[ln], 2)
+            lp[_records.LOOP_K * W + ln] = k + 1
+        after_step_block(x, t_new, ref, refout, sim, stats, status)
+    return live
+
+
+@lanes
+def l1_fly(arrays, start, fl, it, bo, log, out_lp, out_stats, k0, k_stop, every):
+    """vtolftc.sim.lane_loop.fly_block for l1: Steps ``k0`` to ``k_stop`` (excluded) of a block's runs, in ``sim.loop._steps_impl``'s phases and order.
+
+    ``arrays``: the block's float arrays (``ARRAYS``); ``start`` its signal channels' term ranges (int64,
+    flat); ``fl``, ``it``, ``bo``: its per-lane numbers (``FL_*``, ``IT_*``, ``BO_*``); ``log`` (LANES, rows,
+    N_LOG): each run's log, a ring of rows as the loop's. ``it[IT_OWNER]`` is the run each lane flies (its
+    place in ``log``, ``out_lp`` and ``out_stats``), -1 where the lane repeats another. Every control
+    instant is at a step that ``every`` divides. Returns how many runs are still flying."""
+    W = LANES
+    x, sim, veh, cveh, ref, cp, cs, terms, onset, since, rf, lp, stats = arrays[:13]
+    ks, xs, r_work, sig3, wrench3, rotor3, dist, wk, vw, sig_log, wrench_log, rotor_log, gam = arrays[13:26]
+    a_work, decay, row, fdi_work, rf_alloc, acc, tau = arrays[26:33]
+    thrust_n = lp[_records.LOOP_THRUST * W:(_records.LOOP_THRUST + 1) * W]
+    cout = lp[_records.LOOP_COUT * W:(_records.LOOP_COUT + _records.N_COUT) * W]
+    refout = lp[_records.LOOP_REFOUT * W:(_records.LOOP_REFOUT + _records.N_REFOUT) * W]
+    tau_n = lp[_records.LOOP_TAU * W:(_records.LOOP_TAU + 3) * W]
+    f_cmd = lp[_records.LOOP_F_CMD * W:(_records.LOOP_F_CMD + _records.MAX_ROTORS) * W]
+    f_act = lp[_records.LOOP_F_ACT * W:(_records.LOOP_F_ACT + _records.MAX_ROTORS) * W]
+    unalloc = lp[_records.LOOP_UNALLOC * W:(_records.LOOP_UNALLOC + 4) * W]
+    held = lp[_records.LOOP_HELD * W:(_records.LOOP_HELD + _records.MAX_ROTORS) * W]
+    fdi_rf = lp[_records.LOOP_FDI_RF * W:(_records.LOOP_FDI_RF + _records.N_RF) * W]
+    t, t_new, h, h_ctrl, decay_up, decay_down = (fl[FL_T], fl[FL_T_NEW], fl[FL_H], fl[FL_H_CTRL], fl[FL_DECAY_UP], fl[FL_DECAY_DOWN])
+    kk, n_ctrl, n, n_rot, n_ch = (it[IT_K], it[IT_N_CTRL], it[IT_N], it[IT_N_ROT], it[IT_N_CH])
+    status, owner = (it[IT_STATUS], it[IT_OWNER])
+    cut, reuse, rotor_stage, isolating, holding = (bo[BO_CUT], bo[BO_REUSE], bo[BO_ROTOR_STAGE], bo[BO_ISOLATING], bo[BO_HOLDING])
+    mask, fdi, fdi_isolate = (bo[BO_MASK], bo[BO_FDI], bo[BO_FDI_ISOLATE])
+    any_rotor_stage = any_isolating = any_holding = any_fdi = False
+    for ln in range(W):
+        any_rotor_stage = any_rotor_stage or rotor_stage[ln]
+        any_isolating = any_isolating or isolating[ln]
+        any_holding = any_holding or holding[ln]
+        any_fdi = any_fdi or fdi[ln]
+    live = 0
+    for ln in range(W):
+        if owner[ln] >= 0:
+            live += 1
+    for k in range(k0, k_stop):
+        ended = False
+        for ln in range(W):
+            kk[ln] = k
+            t[ln] = ln_stage_time(k, h[ln], 0)
+            ended = ended or (owner[ln] >= 0 and status[ln] != _records.EXIT_RUNNING)
+        if ended:
+            for ln in range(W):
+                mask[ln] = holding[ln] and status[ln] != _records.EXIT_RUNNING
+            capture_held_block(mask, t, rf, held, f_act, n_rot)
+            live = log_and_end(arrays, start, fl, it, bo, log, out_lp, out_stats, k, True)
+            if live == 0:
+                return 0
+        if k % every == 0:
+            if any_isolating:
+                mark_out_block(isolating, t, rf_alloc, n_rot, cveh)
+            for ln in range(W):
+                n_ctrl[ln] = int(lp[_records.LOOP_N_CTRL * W + ln])
+            l1_step_block(x, t, refout, cveh, cp, cs, h_ctrl, wk, vw, cout)
+            for ln in range(W):
+                lp[_records.LOOP_N_CTRL * W + ln] = n_ctrl[ln] + 1
+            stage_command_block(kk, t, n_ctrl, sim, veh, cout, tau_n, f_cmd, f_act, unalloc, a_work, rf_alloc, held, stats, cut)
+            hooked = False
+            for ln in range(W):
+                hooked = hooked or cut[ln]
+            if hooked:
+                l1_allocated_block(cut, cs, cveh, h_ctrl, unalloc)
+            control_status_block(kk, n, t, sim, veh, cp, cout, cut, unalloc, f_cmd, stats, status)
+            if any_fdi:
+                fdi_step_block(fdi, x, t, n_ctrl, f_cmd, sim, cveh, lp, stats, fdi_work, it[IT_DETECTED])
+                for ln in range(W):
+                    if fdi_isolate[ln]:
+                        for i in range(_records.N_RF):
+                            rf_alloc[i * W + ln] = fdi_rf[i * W + ln]
+            for ln in range(W):
+                thrust_n[ln] = cout[_records.CO_T * W + ln]
+        for ln in range(W):
+            if status[ln] == _records.EXIT_RUNNING and k == n[ln]:
+                status[ln] = _records.EXIT_COMPLETED
+        if any_holding:
+            capture_held_block(holding, t, rf, held, f_act, n_rot)
+        live = log_and_end(arrays, start, fl, it, bo, log, out_lp, out_stats, k, False)
+        if live == 0:
+            return 0
+        if bo[BO_UNIFORM, 0]:
+            uniform_signals_block(kk, reuse, h, terms, start, onset, since, n_ch, sig3, t_new, acc, tau)
+        else:
+            stage_signals_block(kk, reuse, h, terms, start, onset, since, n_ch, sig3)
+        stage_wrench_block(kk, h, thrust_n, tau_n, veh, rotor_stage, f_cmd, f_act, decay, rf, held, sig3, wrench3, rotor3)
+        for ln in range(W):
+            reuse[ln] = True
+        rk4_step_block(x, h, veh, sig3, wrench3, rotor3, ks, xs, r_work, dist)
+        if any_rotor_stage:
+            advance_rotors_block(rotor_stage, stats, rotor3, f_cmd, f_act, decay_up, decay_down, n_rot)
+        for ln in range(W):
+            t_new[ln] = ln_stage_time(k, h[ln], 2)
+            lp[_records.LOOP_K * W + ln] = k + 1
+        after_step_block(x, t_new, ref, refout, sim, stats, status)
+    return live
+
+
+@lanes
+def ftc_fly(arrays, start, fl, it, bo, log, out_lp, out_stats, k0, k_stop, every):
+    """vtolftc.sim.lane_loop.fly_block for ftc: Steps ``k0`` to ``k_stop`` (excluded) of a block's runs, in ``sim.loop._steps_impl``'s phases and order.
+
+    ``arrays``: the block's float arrays (``ARRAYS``); ``start`` its signal channels' term ranges (int64,
+    flat); ``fl``, ``it``, ``bo``: its per-lane numbers (``FL_*``, ``IT_*``, ``BO_*``); ``log`` (LANES, rows,
+    N_LOG): each run's log, a ring of rows as the loop's. ``it[IT_OWNER]`` is the run each lane flies (its
+    place in ``log``, ``out_lp`` and ``out_stats``), -1 where the lane repeats another. Every control
+    instant is at a step that ``every`` divides. Returns how many runs are still flying."""
+    W = LANES
+    x, sim, veh, cveh, ref, cp, cs, terms, onset, since, rf, lp, stats = arrays[:13]
+    ks, xs, r_work, sig3, wrench3, rotor3, dist, wk, vw, sig_log, wrench_log, rotor_log, gam = arrays[13:26]
+    a_work, decay, row, fdi_work, rf_alloc, acc, tau = arrays[26:33]
+    thrust_n = lp[_records.LOOP_THRUST * W:(_records.LOOP_THRUST + 1) * W]
+    cout = lp[_records.LOOP_COUT * W:(_records.LOOP_COUT + _records.N_COUT) * W]
+    refout = lp[_records.LOOP_REFOUT * W:(_records.LOOP_REFOUT + _records.N_REFOUT) * W]
+    tau_n = lp[_records.LOOP_TAU * W:(_records.LOOP_TAU + 3) * W]
+    f_cmd = lp[_records.LOOP_F_CMD * W:(_records.LOOP_F_CMD + _records.MAX_ROTORS) * W]
+    f_act = lp[_records.LOOP_F_ACT * W:(_records.LOOP_F_ACT + _records.MAX_ROTORS) * W]
+    unalloc = lp[_records.LOOP_UNALLOC * W:(_records.LOOP_UNALLOC + 4) * W]
+    held = lp[_records.LOOP_HELD * W:(_records.LOOP_HELD + _records.MAX_ROTORS) * W]
+    fdi_rf = lp[_records.LOOP_FDI_RF * W:(_records.LOOP_FDI_RF + _records.N_RF) * W]
+    t, t_new, h, h_ctrl, decay_up, decay_down = (fl[FL_T], fl[FL_T_NEW], fl[FL_H], fl[FL_H_CTRL], fl[FL_DECAY_UP], fl[FL_DECAY_DOWN])
+    kk, n_ctrl, n, n_rot, n_ch = (it[IT_K], it[IT_N_CTRL], it[IT_N], it[IT_N_ROT], it[IT_N_CH])
+    status, owner = (it[IT_STATUS], it[IT_OWNER])
+    cut, reuse, rotor_stage, isolating, holding = (bo[BO_CUT], bo[BO_REUSE], bo[BO_ROTOR_STAGE], bo[BO_ISOLATING], bo[BO_HOLDING])
+    mask, fdi, fdi_isolate = (bo[BO_MASK], bo[BO_FDI], bo[BO_FDI_ISOLATE])
+    any_rotor_stage = any_isolating = any_holding = any_fdi = False
+    for ln in range(W):
+        any_rotor_stage = any_rotor_stage or rotor_stage[ln]
+        any_isolating = any_isolating or isolating[ln]
+        any_holding = any_holding or holding[ln]
+        any_fdi = any_fdi or fdi[ln]
+    live = 0
+    for ln in range(W):
+        if owner[ln] >= 0:
+            live += 1
+    for k in range(k0, k_stop):
+        ended = False
+        for ln in range(W):
+            kk[ln] = k
+            t[ln] = ln_stage_time(k, h[ln], 0)
+            ended = ended or (owner[ln] >= 0 and status[ln] != _records.EXIT_RUNNING)
+        if ended:
+            for ln in range(W):
+                mask[ln] = holding[ln] and status[ln] != _records.EXIT_RUNNING
+            capture_held_block(mask, t, rf, held, f_act, n_rot)
+            live = log_and_end(arrays, start, fl, it, bo, log, out_lp, out_stats, k, True)
+            if live == 0:
+                return 0
+        if k % every == 0:
+            if any_isolating:
+                mark_out_block(isolating, t, rf_alloc, n_rot, cveh)
+            for ln in range(W):
+                n_ctrl[ln] = int(lp[_records.LOOP_N_CTRL * W + ln])
+            ftc_step_block(x, t, refout, cveh, cp, cs, h_ctrl, wk, vw, cout)
+            for ln in range(W):
+                lp[_records.LOOP_N_CTRL * W + ln] = n_ctrl[ln] + 1
+            stage_command_block(kk, t, n_ctrl, sim, veh, cout, tau_n, f_cmd, f_act, unalloc, a_work, rf_alloc, held, stats, cut)
+            hooked = False
+            for ln in range(W):
+                hooked = hooked or cut[ln]
+            if hooked:
+                ftc_allocated_block(cut, cs, cveh, h_ctrl, unalloc)
+            control_status_block(kk, n, t, sim, veh, cp, cout, cut, unalloc, f_cmd, stats, status)
+            if any_fdi:
+                fdi_step_block(fdi, x, t, n_ctrl, f_cmd, sim, cveh, lp, stats, fdi_work, it[IT_DETECTED])
+                for ln in range(W):
+                    if fdi_isolate[ln]:
+                        for i in range(_records.N_RF):
+                            rf_alloc[i * W + ln] = fdi_rf[i * W + ln]
+            for ln in range(W):
+                thrust_n[ln] = cout[_records.CO_T * W + ln]
+        for ln in range(W):
+            if status[ln] == _records.EXIT_RUNNING and k == n[ln]:
+                status[ln] = _records.EXIT_COMPLETED
+        if any_holding:
+            capture_held_block(holding, t, rf, held, f_act, n_rot)
+        live = log_and_end(arrays, start, fl, it, bo, log, out_lp, out_stats, k, False)
+        if live == 0:
+            return 0
+        if bo[BO_UNIFORM, 0]:
+            uniform_signals_block(kk, reuse, h, terms, start, onset, since, n_ch, sig3, t_new, acc, tau)
+        else:
+            stage_signals_block(kk, reuse, h, terms, start, onset, since, n_ch, sig3)
+        stage_wrench_block(kk, h, thrust_n, tau_n, veh, rotor_stage, f_cmd, f_act, decay, rf, held, sig3, wrench3, rotor3)
+        for ln in range(W):
+            reuse[ln] = True
+        rk4_step_block(x, h, veh, sig3, wrench3, rotor3, ks, xs, r_work, dist)
+        if any_rotor_stage:
+            advance_rotors_block(rotor_stage, stats, rotor3, f_cmd, f_act, decay_up, decay_down, n_rot)
+        for ln in range(W):
+            t_new[ln] = ln_stage_time(k, h[ln], 2)
+            lp[_records.LOOP_K * W + ln] = k + 1
+        after_step_block(x, t_new, ref, refout, sim, stats, status)
+    return live

@@ -135,8 +135,8 @@ MUTATIONS = [
     (
         "the loop's allocated hook not called",
         "sim/loop.py",
-        "            allocated(cp, cs, cveh, h_ctrl, unalloc)",
-        "            pass",
+        "        allocated(cp, cs, cveh, h_ctrl, unalloc)  # the law's hook: actuator feedback of saturation",
+        "        pass",
         ["tests/test_stepping.py::test_replaying_logged_states_gives_the_logged_rotor_commands[indi-start1]"],
     ),
     (

@@ -633,9 +633,11 @@ def driver_source() -> list[str]:
     """``vtolftc.sim.lane_loop``'s driver written out once for each law as ``<law>_fly``, its law's blocks named
     (``no_allocated_block`` for a law without an ``allocated`` hook), after its helpers and row constants
     (read from its source: that module imports this one's output). A helper named ``*_block`` is a loop over
-    the lanes, compiled as the roots' blocks are."""
+    the lanes, compiled as the roots' blocks are; one its ``INLINED`` names is inlined (``leaf``)."""
     tree = ast.parse(LOOP.read_text())
     consts, helpers, template = [], [], None
+    inlined = next((ast.literal_eval(n.value) for n in tree.body if isinstance(n, ast.Assign)
+                    and any(isinstance(t, ast.Name) and t.id == "INLINED" for t in n.targets)), ())  # fmt: skip
     for node in tree.body:
         if isinstance(node, ast.Assign) and all(
             isinstance(t, (ast.Name, ast.Tuple)) for t in node.targets
@@ -646,7 +648,8 @@ def driver_source() -> list[str]:
         elif isinstance(node, ast.FunctionDef):
             fdef = copy.deepcopy(node)
             block = node.name.endswith("_block")  # a loop over the lanes: its arrays not aliasing, as the roots' blocks
-            fdef.decorator_list = [ast.Name("lanes" if block else "lane_driver", ast.Load())]
+            deco = "leaf" if node.name in inlined else "lanes" if block else "lane_driver"
+            fdef.decorator_list = [ast.Name(deco, ast.Load())]
             if fdef.name == "fly_block":
                 template = fdef
             else:

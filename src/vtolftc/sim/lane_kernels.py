@@ -4242,6 +4242,20 @@ def no_allocated_block(mask_, cs, veh, h, unallocated):
 
 
 
+@leaf
+def loop_views(lp):
+    """The loop state's fields a step reads and writes, each a view of ``lp`` (flat, as ``sim.loop``'s are of its
+    loop state): the held thrust, the law's output, the reference, the held torque, the rotors' commands and
+    thrusts, the unallocated wrench, the held thrusts of 'hold' rotors."""
+    return (field(lp, _records.LOOP_THRUST, 1), field(lp, _records.LOOP_COUT, _records.N_COUT), field(lp, _records.LOOP_REFOUT, _records.N_REFOUT), field(lp, _records.LOOP_TAU, 3), field(lp, _records.LOOP_F_CMD, _records.MAX_ROTORS), field(lp, _records.LOOP_F_ACT, _records.MAX_ROTORS), field(lp, _records.LOOP_UNALLOC, 4), field(lp, _records.LOOP_HELD, _records.MAX_ROTORS))
+
+
+@leaf
+def field(lp, offset, n):
+    """Numbers ``offset`` to ``offset + n`` of every lane of a flat array: a view."""
+    return lp[offset * LANES:(offset + n) * LANES]
+
+
 @lane_driver
 def log_and_end(arrays, start, fl, it, bo, log, out_lp, out_stats, k, ended_only):
     """The log rows at step ``k`` (of the runs that ended, and with ``ended_only`` False of those whose log period
@@ -4251,14 +4265,7 @@ def log_and_end(arrays, start, fl, it, bo, log, out_lp, out_stats, k, ended_only
     x, veh, terms, onset, since, rf, lp, stats = (arrays[0], arrays[2], arrays[7], arrays[8], arrays[9], arrays[10], arrays[11], arrays[12])
     sig_log, wrench_log, rotor_log, gam, decay, row = (arrays[22], arrays[23], arrays[24], arrays[25], arrays[27], arrays[28])
     r_work = arrays[15]
-    cout = lp[_records.LOOP_COUT * W:(_records.LOOP_COUT + _records.N_COUT) * W]
-    refout = lp[_records.LOOP_REFOUT * W:(_records.LOOP_REFOUT + _records.N_REFOUT) * W]
-    tau_n = lp[_records.LOOP_TAU * W:(_records.LOOP_TAU + 3) * W]
-    f_cmd = lp[_records.LOOP_F_CMD * W:(_records.LOOP_F_CMD + _records.MAX_ROTORS) * W]
-    f_act = lp[_records.LOOP_F_ACT * W:(_records.LOOP_F_ACT + _records.MAX_ROTORS) * W]
-    unalloc = lp[_records.LOOP_UNALLOC * W:(_records.LOOP_UNALLOC + 4) * W]
-    held = lp[_records.LOOP_HELD * W:(_records.LOOP_HELD + _records.MAX_ROTORS) * W]
-    thrust_n = lp[_records.LOOP_THRUST * W:(_records.LOOP_THRUST + 1) * W]
+    thrust_n, cout, refout, tau_n, f_cmd, f_act, unalloc, held = loop_views(lp)
     t, n_ch, log_every, status, owner = (fl[FL_T], it[IT_N_CH], it[IT_LOG_EVERY], it[IT_STATUS], it[IT_OWNER])
     rotor_stage, mask = (bo[BO_ROTOR_STAGE], bo[BO_MASK])
     logging = False
@@ -4370,15 +4377,8 @@ def rftc_fly(arrays, start, fl, it, bo, log, out_lp, out_stats, k0, k_stop, ever
     x, sim, veh, cveh, ref, cp, cs, terms, onset, since, rf, lp, stats = arrays[:13]
     ks, xs, r_work, sig3, wrench3, rotor3, dist, wk, vw, sig_log, wrench_log, rotor_log, gam = arrays[13:26]
     a_work, decay, row, fdi_work, rf_alloc, acc, tau = arrays[26:33]
-    thrust_n = lp[_records.LOOP_THRUST * W:(_records.LOOP_THRUST + 1) * W]
-    cout = lp[_records.LOOP_COUT * W:(_records.LOOP_COUT + _records.N_COUT) * W]
-    refout = lp[_records.LOOP_REFOUT * W:(_records.LOOP_REFOUT + _records.N_REFOUT) * W]
-    tau_n = lp[_records.LOOP_TAU * W:(_records.LOOP_TAU + 3) * W]
-    f_cmd = lp[_records.LOOP_F_CMD * W:(_records.LOOP_F_CMD + _records.MAX_ROTORS) * W]
-    f_act = lp[_records.LOOP_F_ACT * W:(_records.LOOP_F_ACT + _records.MAX_ROTORS) * W]
-    unalloc = lp[_records.LOOP_UNALLOC * W:(_records.LOOP_UNALLOC + 4) * W]
-    held = lp[_records.LOOP_HELD * W:(_records.LOOP_HELD + _records.MAX_ROTORS) * W]
-    fdi_rf = lp[_records.LOOP_FDI_RF * W:(_records.LOOP_FDI_RF + _records.N_RF) * W]
+    thrust_n, cout, refout, tau_n, f_cmd, f_act, unalloc, held = loop_views(lp)
+    fdi_rf = field(lp, _records.LOOP_FDI_RF, _records.N_RF)
     t, t_new, h, h_ctrl, decay_up, decay_down = (fl[FL_T], fl[FL_T_NEW], fl[FL_H], fl[FL_H_CTRL], fl[FL_DECAY_UP], fl[FL_DECAY_DOWN])
     kk, n_ctrl, n, n_rot, n_ch = (it[IT_K], it[IT_N_CTRL], it[IT_N], it[IT_N_ROT], it[IT_N_CH])
     status, owner = (it[IT_STATUS], it[IT_OWNER])
@@ -4468,15 +4468,8 @@ def se3_fly(arrays, start, fl, it, bo, log, out_lp, out_stats, k0, k_stop, every
     x, sim, veh, cveh, ref, cp, cs, terms, onset, since, rf, lp, stats = arrays[:13]
     ks, xs, r_work, sig3, wrench3, rotor3, dist, wk, vw, sig_log, wrench_log, rotor_log, gam = arrays[13:26]
     a_work, decay, row, fdi_work, rf_alloc, acc, tau = arrays[26:33]
-    thrust_n = lp[_records.LOOP_THRUST * W:(_records.LOOP_THRUST + 1) * W]
-    cout = lp[_records.LOOP_COUT * W:(_records.LOOP_COUT + _records.N_COUT) * W]
-    refout = lp[_records.LOOP_REFOUT * W:(_records.LOOP_REFOUT + _records.N_REFOUT) * W]
-    tau_n = lp[_records.LOOP_TAU * W:(_records.LOOP_TAU + 3) * W]
-    f_cmd = lp[_records.LOOP_F_CMD * W:(_records.LOOP_F_CMD + _records.MAX_ROTORS) * W]
-    f_act = lp[_records.LOOP_F_ACT * W:(_records.LOOP_F_ACT + _records.MAX_ROTORS) * W]
-    unalloc = lp[_records.LOOP_UNALLOC * W:(_records.LOOP_UNALLOC + 4) * W]
-    held = lp[_records.LOOP_HELD * W:(_records.LOOP_HELD + _records.MAX_ROTORS) * W]
-    fdi_rf = lp[_records.LOOP_FDI_RF * W:(_records.LOOP_FDI_RF + _records.N_RF) * W]
+    thrust_n, cout, refout, tau_n, f_cmd, f_act, unalloc, held = loop_views(lp)
+    fdi_rf = field(lp, _records.LOOP_FDI_RF, _records.N_RF)
     t, t_new, h, h_ctrl, decay_up, decay_down = (fl[FL_T], fl[FL_T_NEW], fl[FL_H], fl[FL_H_CTRL], fl[FL_DECAY_UP], fl[FL_DECAY_DOWN])
     kk, n_ctrl, n, n_rot, n_ch = (it[IT_K], it[IT_N_CTRL], it[IT_N], it[IT_N_ROT], it[IT_N_CH])
     status, owner = (it[IT_STATUS], it[IT_OWNER])
@@ -4566,15 +4559,8 @@ def indi_fly(arrays, start, fl, it, bo, log, out_lp, out_stats, k0, k_stop, ever
     x, sim, veh, cveh, ref, cp, cs, terms, onset, since, rf, lp, stats = arrays[:13]
     ks, xs, r_work, sig3, wrench3, rotor3, dist, wk, vw, sig_log, wrench_log, rotor_log, gam = arrays[13:26]
     a_work, decay, row, fdi_work, rf_alloc, acc, tau = arrays[26:33]
-    thrust_n = lp[_records.LOOP_THRUST * W:(_records.LOOP_THRUST + 1) * W]
-    cout = lp[_records.LOOP_COUT * W:(_records.LOOP_COUT + _records.N_COUT) * W]
-    refout = lp[_records.LOOP_REFOUT * W:(_records.LOOP_REFOUT + _records.N_REFOUT) * W]
-    tau_n = lp[_records.LOOP_TAU * W:(_records.LOOP_TAU + 3) * W]
-    f_cmd = lp[_records.LOOP_F_CMD * W:(_records.LOOP_F_CMD + _records.MAX_ROTORS) * W]
-    f_act = lp[_records.LOOP_F_ACT * W:(_records.LOOP_F_ACT + _records.MAX_ROTORS) * W]
-    unalloc = lp[_records.LOOP_UNALLOC * W:(_records.LOOP_UNALLOC + 4) * W]
-    held = lp[_records.LOOP_HELD * W:(_records.LOOP_HELD + _records.MAX_ROTORS) * W]
-    fdi_rf = lp[_records.LOOP_FDI_RF * W:(_records.LOOP_FDI_RF + _records.N_RF) * W]
+    thrust_n, cout, refout, tau_n, f_cmd, f_act, unalloc, held = loop_views(lp)
+    fdi_rf = field(lp, _records.LOOP_FDI_RF, _records.N_RF)
     t, t_new, h, h_ctrl, decay_up, decay_down = (fl[FL_T], fl[FL_T_NEW], fl[FL_H], fl[FL_H_CTRL], fl[FL_DECAY_UP], fl[FL_DECAY_DOWN])
     kk, n_ctrl, n, n_rot, n_ch = (it[IT_K], it[IT_N_CTRL], it[IT_N], it[IT_N_ROT], it[IT_N_CH])
     status, owner = (it[IT_STATUS], it[IT_OWNER])
@@ -4664,15 +4650,8 @@ def pid_fly(arrays, start, fl, it, bo, log, out_lp, out_stats, k0, k_stop, every
     x, sim, veh, cveh, ref, cp, cs, terms, onset, since, rf, lp, stats = arrays[:13]
     ks, xs, r_work, sig3, wrench3, rotor3, dist, wk, vw, sig_log, wrench_log, rotor_log, gam = arrays[13:26]
     a_work, decay, row, fdi_work, rf_alloc, acc, tau = arrays[26:33]
-    thrust_n = lp[_records.LOOP_THRUST * W:(_records.LOOP_THRUST + 1) * W]
-    cout = lp[_records.LOOP_COUT * W:(_records.LOOP_COUT + _records.N_COUT) * W]
-    refout = lp[_records.LOOP_REFOUT * W:(_records.LOOP_REFOUT + _records.N_REFOUT) * W]
-    tau_n = lp[_records.LOOP_TAU * W:(_records.LOOP_TAU + 3) * W]
-    f_cmd = lp[_records.LOOP_F_CMD * W:(_records.LOOP_F_CMD + _records.MAX_ROTORS) * W]
-    f_act = lp[_records.LOOP_F_ACT * W:(_records.LOOP_F_ACT + _records.MAX_ROTORS) * W]
-    unalloc = lp[_records.LOOP_UNALLOC * W:(_records.LOOP_UNALLOC + 4) * W]
-    held = lp[_records.LOOP_HELD * W:(_records.LOOP_HELD + _records.MAX_ROTORS) * W]
-    fdi_rf = lp[_records.LOOP_FDI_RF * W:(_records.LOOP_FDI_RF + _records.N_RF) * W]
+    thrust_n, cout, refout, tau_n, f_cmd, f_act, unalloc, held = loop_views(lp)
+    fdi_rf = field(lp, _records.LOOP_FDI_RF, _records.N_RF)
     t, t_new, h, h_ctrl, decay_up, decay_down = (fl[FL_T], fl[FL_T_NEW], fl[FL_H], fl[FL_H_CTRL], fl[FL_DECAY_UP], fl[FL_DECAY_DOWN])
     kk, n_ctrl, n, n_rot, n_ch = (it[IT_K], it[IT_N_CTRL], it[IT_N], it[IT_N_ROT], it[IT_N_CH])
     status, owner = (it[IT_STATUS], it[IT_OWNER])
@@ -4762,15 +4741,8 @@ def l1_fly(arrays, start, fl, it, bo, log, out_lp, out_stats, k0, k_stop, every)
     x, sim, veh, cveh, ref, cp, cs, terms, onset, since, rf, lp, stats = arrays[:13]
     ks, xs, r_work, sig3, wrench3, rotor3, dist, wk, vw, sig_log, wrench_log, rotor_log, gam = arrays[13:26]
     a_work, decay, row, fdi_work, rf_alloc, acc, tau = arrays[26:33]
-    thrust_n = lp[_records.LOOP_THRUST * W:(_records.LOOP_THRUST + 1) * W]
-    cout = lp[_records.LOOP_COUT * W:(_records.LOOP_COUT + _records.N_COUT) * W]
-    refout = lp[_records.LOOP_REFOUT * W:(_records.LOOP_REFOUT + _records.N_REFOUT) * W]
-    tau_n = lp[_records.LOOP_TAU * W:(_records.LOOP_TAU + 3) * W]
-    f_cmd = lp[_records.LOOP_F_CMD * W:(_records.LOOP_F_CMD + _records.MAX_ROTORS) * W]
-    f_act = lp[_records.LOOP_F_ACT * W:(_records.LOOP_F_ACT + _records.MAX_ROTORS) * W]
-    unalloc = lp[_records.LOOP_UNALLOC * W:(_records.LOOP_UNALLOC + 4) * W]
-    held = lp[_records.LOOP_HELD * W:(_records.LOOP_HELD + _records.MAX_ROTORS) * W]
-    fdi_rf = lp[_records.LOOP_FDI_RF * W:(_records.LOOP_FDI_RF + _records.N_RF) * W]
+    thrust_n, cout, refout, tau_n, f_cmd, f_act, unalloc, held = loop_views(lp)
+    fdi_rf = field(lp, _records.LOOP_FDI_RF, _records.N_RF)
     t, t_new, h, h_ctrl, decay_up, decay_down = (fl[FL_T], fl[FL_T_NEW], fl[FL_H], fl[FL_H_CTRL], fl[FL_DECAY_UP], fl[FL_DECAY_DOWN])
     kk, n_ctrl, n, n_rot, n_ch = (it[IT_K], it[IT_N_CTRL], it[IT_N], it[IT_N_ROT], it[IT_N_CH])
     status, owner = (it[IT_STATUS], it[IT_OWNER])
@@ -4860,15 +4832,8 @@ def ftc_fly(arrays, start, fl, it, bo, log, out_lp, out_stats, k0, k_stop, every
     x, sim, veh, cveh, ref, cp, cs, terms, onset, since, rf, lp, stats = arrays[:13]
     ks, xs, r_work, sig3, wrench3, rotor3, dist, wk, vw, sig_log, wrench_log, rotor_log, gam = arrays[13:26]
     a_work, decay, row, fdi_work, rf_alloc, acc, tau = arrays[26:33]
-    thrust_n = lp[_records.LOOP_THRUST * W:(_records.LOOP_THRUST + 1) * W]
-    cout = lp[_records.LOOP_COUT * W:(_records.LOOP_COUT + _records.N_COUT) * W]
-    refout = lp[_records.LOOP_REFOUT * W:(_records.LOOP_REFOUT + _records.N_REFOUT) * W]
-    tau_n = lp[_records.LOOP_TAU * W:(_records.LOOP_TAU + 3) * W]
-    f_cmd = lp[_records.LOOP_F_CMD * W:(_records.LOOP_F_CMD + _records.MAX_ROTORS) * W]
-    f_act = lp[_records.LOOP_F_ACT * W:(_records.LOOP_F_ACT + _records.MAX_ROTORS) * W]
-    unalloc = lp[_records.LOOP_UNALLOC * W:(_records.LOOP_UNALLOC + 4) * W]
-    held = lp[_records.LOOP_HELD * W:(_records.LOOP_HELD + _records.MAX_ROTORS) * W]
-    fdi_rf = lp[_records.LOOP_FDI_RF * W:(_records.LOOP_FDI_RF + _records.N_RF) * W]
+    thrust_n, cout, refout, tau_n, f_cmd, f_act, unalloc, held = loop_views(lp)
+    fdi_rf = field(lp, _records.LOOP_FDI_RF, _records.N_RF)
     t, t_new, h, h_ctrl, decay_up, decay_down = (fl[FL_T], fl[FL_T_NEW], fl[FL_H], fl[FL_H_CTRL], fl[FL_DECAY_UP], fl[FL_DECAY_DOWN])
     kk, n_ctrl, n, n_rot, n_ch = (it[IT_K], it[IT_N_CTRL], it[IT_N], it[IT_N_ROT], it[IT_N_CH])
     status, owner = (it[IT_STATUS], it[IT_OWNER])

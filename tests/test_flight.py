@@ -65,7 +65,7 @@ def test_every_law_builds_clean_under_strict_c99_in_float(tmp_path):
     tests/test_flight_twin.py builds every law)."""
     flags = STRICT + ["-DVT_FLOAT", "-Wdouble-promotion"]
     for law in csource.PORTED:
-        for src in (f"law_{law}.c", "vtolftc_stage.c", "vtolftc.c"):
+        for src in (f"law_{law}.c", "vtolftc_stage.c", "vtolftc_elementary.c", "vtolftc.c"):
             done = subprocess.run([CC, *flags, "-O2", "-c", str(csource.C_DIR / src), "-o", str(tmp_path / "x.o")],
                                   capture_output=True, text=True)  # fmt: skip
             assert done.returncode == 0, done.stderr
@@ -78,7 +78,7 @@ def test_cppcheck_finds_nothing():
             done = subprocess.run(
                 ["cppcheck", "--std=c99", define, "--enable=warning,performance,portability", "--error-exitcode=1",
                  "--quiet", str(csource.C_DIR / f"law_{law}.c"), str(csource.C_DIR / "vtolftc_stage.c"),
-                 str(csource.C_DIR / "vtolftc.c")],
+                 str(csource.C_DIR / "vtolftc_elementary.c"), str(csource.C_DIR / "vtolftc.c")],
                 capture_output=True, text=True,
             )  # fmt: skip
             assert done.returncode == 0, done.stderr

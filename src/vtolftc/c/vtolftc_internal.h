@@ -33,17 +33,45 @@
 #define VT_POW powf
 #define VT_FMOD fmodf
 #else
+#include <stdint.h>
+#include <string.h>
 #define VT_R(x) ((double)(x))
 #define VT_SQRT sqrt
-#define VT_TANH tanh
-#define VT_EXP exp
-#define VT_SIN sin
-#define VT_COS cos
-#define VT_TAN tan
-#define VT_ASIN asin
+/* exp, tanh, sin, cos, tan, asin, atan and atan2 as the compiled code computes them (vtolftc_elementary.c,
+ * translated from vtolftc.base.elementary): a double build computes simulate's numbers, whatever its C
+ * library. A float build calls the C library's float functions. */
+#define VT_TANH vt_elementary_tanh
+#define VT_EXP vt_elementary_exp
+#define VT_SIN vt_elementary_sin
+#define VT_COS vt_elementary_cos
+#define VT_TAN vt_elementary_tan
+#define VT_ASIN vt_elementary_asin
 #define VT_ACOS acos
-#define VT_ATAN atan
-#define VT_ATAN2 atan2
+#define VT_ATAN vt_elementary_atan
+#define VT_ATAN2 vt_elementary_atan2
+double vt_elementary_exp(double x);
+double vt_elementary_tanh(double x);
+double vt_elementary_sin(double x);
+double vt_elementary_cos(double x);
+double vt_elementary_tan(double x);
+double vt_elementary_asin(double x);
+double vt_elementary_atan(double x);
+double vt_elementary_atan2(double y, double x);
+/* The two functions on a float's bits (vtolftc.base.elementary._pow2 and _rounded): 2^k for k in
+ * [-1022, 1023], and the integer k of t = k + 1.5 2^52 (its bits less those of 1.5 2^52). */
+static inline double vt_pow2(int k) {
+    int64_t bits = ((int64_t)k + 1023) * ((int64_t)1 << 52);
+    double v;
+    memcpy(&v, &bits, sizeof v);
+    return v;
+}
+static inline int vt_rounded(double t) {
+    const double shift = 6755399441055744.0;
+    uint64_t a, b;  /* unsigned: the difference wraps, as numba's int64 does, for a t far from 1.5 2^52 */
+    memcpy(&a, &t, sizeof a);
+    memcpy(&b, &shift, sizeof b);
+    return (int)(int64_t)(a - b);
+}
 #define VT_COPYSIGN copysign
 #define VT_CEIL ceil
 #define VT_FLOOR floor

@@ -22,6 +22,7 @@ import sys
 from pathlib import Path
 
 from .. import __version__
+from ..base import elementary
 from ..base import records as L
 from ..control import registry
 from ..model import actuators, fdi
@@ -186,9 +187,36 @@ def _translated(tr: Transpiler, head: str) -> list[str]:
     return out
 
 
+def elementary_source() -> str:
+    """``vtolftc_elementary.c``: the elementary functions the compiled code calls (``vtolftc.base.elementary``),
+    translated, so that a double build computes the numbers ``simulate`` does rather than its C
+    library's (within their few ulp, which a law's conditioning can grow). A float build calls the C
+    library's float functions (tanhf, ...): the file is empty there. Entry points ``vt_elementary_<name>``,
+    which ``vtolftc_internal.h`` names ``VT_TANH``, ``VT_SIN``, ... in a double build."""
+    tr = Transpiler(_module_names())
+    specs = {name: tr.spec(getattr(elementary, name).py_func, (REAL, REAL) if name == "atan2" else (REAL,))
+             for name in elementary.STANDS_FOR}  # fmt: skip
+    head = (
+        "vtolftc_elementary.c: exp, tanh, sin, cos, tan, atan2, asin and atan as the compiled code computes them.\n"
+        " *\n * Translated function by function from vtolftc.base.elementary (vt_pow2 and vt_rounded, on a\n"
+        " * float's bits, are vtolftc_internal.h's): each function's comment names the Python function it is."
+    )
+    out = _translated(tr, head)
+    out.insert(out.index('#include "vtolftc_internal.h"') + 1, "\n#ifndef VT_FLOAT")
+    out.append("/* ---- the entry points (vtolftc_internal.h: VT_EXP, VT_TANH, ... in a double build) ---- */\n")
+    for name, spec in specs.items():
+        args = "double y, double x" if name == "atan2" else "double x"
+        call = "y, x" if name == "atan2" else "x"
+        out.append(f"double vt_elementary_{name}({args}) {{\n    return {spec.cname}({call});\n}}\n")
+    out += ["#else", "typedef int vt_elementary_unused;  /* a float build: the C library's float functions */",
+            "#endif", ""]  # fmt: skip
+    return "\n".join(out)
+
+
 def generated() -> dict[str, str]:
     """Every generated file of ``vtolftc/c``, name -> text."""
-    files = {"vtolftc_records.h": records_header(), "vtolftc_stage.c": stage_source()}
+    files = {"vtolftc_records.h": records_header(), "vtolftc_stage.c": stage_source(),
+             "vtolftc_elementary.c": elementary_source()}  # fmt: skip
     for law in registry.LAWS:
         if law.selectable:
             files[f"law_{law.name}.c"] = law_source(law)

@@ -83,7 +83,7 @@ WARN = -std=c99 -Wall -Wextra -Werror -pedantic
 ifeq ($(PRECISION),float)
 DEFS = -DVT_FLOAT
 endif
-SRC = vtolftc.c law_{law}.c vtolftc_stage.c vtolftc_params.c
+SRC = vtolftc.c law_{law}.c vtolftc_stage.c vtolftc_elementary.c vtolftc_params.c
 OBJ = $(SRC:.c=.o)
 
 all: libvtolftc.a demo
@@ -218,7 +218,7 @@ comment names the Python function it is, with its docstring and the paper's equa
     ./demo               # 1 s from rest 0.5 m below the setpoint
     ./demo - < steps.txt # replay: one control step per line (see demo.c)
 
-Only a C99 compiler and `<math.h>` are needed: no heap, no globals, no I/O in the library; all state is in
+Only a C99 compiler and its standard headers (`<math.h>`, `<stdint.h>`, `<string.h>`) are needed: no heap, no globals, no I/O in the library; all state is in
 the `vt_ctx` you own ({"float" if precision == "float" else "double"} build: see `sizeof(vt_ctx)` /
 `vt_ctx_size()`).
 
@@ -294,7 +294,7 @@ def export_c(scn, controller: str | None, precision: str, out: Path) -> dict:
     out = Path(out)
     for f in STATIC:
         shutil.copyfile(C_DIR / f, out / f)
-    for f in ("vtolftc_records.h", "vtolftc_stage.c"):
+    for f in ("vtolftc_records.h", "vtolftc_stage.c", "vtolftc_elementary.c"):
         shutil.copyfile(C_DIR / f, out / f)
     shutil.copyfile(C_DIR / f"law_{spec.law}.c", out / f"law_{spec.law}.c")
     (out / "vtolftc_params.c").write_text(params_source(flown, name, packed))
@@ -313,7 +313,7 @@ def export_c(scn, controller: str | None, precision: str, out: Path) -> dict:
         "rotors": packed["rotors"],
         "max_rotors": L.MAX_ROTORS,
         "n_cout": L.N_COUT,
-        "sources": ["vtolftc.c", f"law_{spec.law}.c", "vtolftc_stage.c", "vtolftc_params.c"],
+        "sources": ["vtolftc.c", f"law_{spec.law}.c", "vtolftc_stage.c", "vtolftc_elementary.c", "vtolftc_params.c"],
     }
     (out / "export.json").write_text(json.dumps(manifest, indent=2) + "\n")
     return manifest

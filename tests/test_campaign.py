@@ -78,6 +78,39 @@ def test_rows_depend_only_on_seed_and_run_not_on_threads_or_chunks(tmp_path):
     assert again.flown_chunks == 0 and again.kept_chunks == 3
 
 
+def test_the_lanes_engine_gives_the_scalar_engines_rows_to_the_bit_and_a_resume_may_mix_them(tmp_path):
+    """As Python (NUMBA_DISABLE_JIT=1: the lanes' blocks are not compiled by the suite), the brief spec's
+    6 runs x 2 controllers, all flown in lanes (``lane_reason`` None), in chunks of 2: every row equal
+    to the scalar engine's; a campaign begun on one engine and resumed on the other holds the same rows.
+    An unknown engine is refused before the folder is made."""
+    spec_path = _brief_spec(tmp_path)
+    code = (
+        "import sys, json; from vtolftc.studies.campaign import load_spec, run_campaign\n"
+        "from vtolftc.sim.lane_batch import lane_reason; from vtolftc.sim.packing import pack_run\n"
+        "spec = load_spec(sys.argv[1]); out = sys.argv[2]\n"
+        "print(json.dumps([lane_reason(pack_run(spec.scenario(i).with_controller(c), c))\n"
+        "                  for i in range(spec.total) for c in spec.controllers]))\n"
+        "run_campaign(spec, out + '/scalar', chunk_runs=2)\n"
+        "run_campaign(spec, out + '/lanes', chunk_runs=2, engine='lanes')\n"
+        "import shutil, pathlib; shutil.copytree(out + '/scalar', out + '/mixed')\n"
+        "for p in sorted(pathlib.Path(out + '/mixed/chunks').glob('chunk-*.parquet'))[1:]: p.unlink()\n"
+        "res = run_campaign(spec, out + '/mixed', engine='lanes')\n"
+        "print(json.dumps([res.kept_chunks, res.flown_chunks]))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code, str(spec_path), str(tmp_path)], capture_output=True, text=True,
+                          env=dict(os.environ, NUMBA_DISABLE_JIT="1"), timeout=600)  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
+    reasons = json.loads(done.stdout.strip().splitlines()[0])
+    assert len(reasons) == 12 and reasons == [None] * 12  # every run flew in lanes
+    scalar = _rows(tmp_path / "scalar")
+    assert len(scalar) == 12 and scalar == _rows(tmp_path / "lanes")
+    assert json.loads(done.stdout.strip().splitlines()[1]) == [1, 2]  # one chunk of the scalar engine kept
+    assert _rows(tmp_path / "mixed") == scalar
+    with pytest.raises(ConfigError, match=r"engine.*'vector'.*one of 'scalar', 'lanes'"):
+        run_campaign(load_spec(spec_path), tmp_path / "never", engine="vector")
+    assert not (tmp_path / "never").exists()
+
+
 def test_a_campaign_killed_with_sigkill_resumes_to_exactly_the_full_set(tmp_path):
     spec_path = _spec(tmp_path, runs=24)
     out = tmp_path / "killed"

@@ -152,16 +152,32 @@ def _parser() -> argparse.ArgumentParser:
     cp.add_argument("--no-plots", action="store_true", help="skip the overlay figures")
     cp.add_argument("--threads", type=int, default=None, help=RUNS_HELP)
 
+    _campaign_parser(sub, shipped())
+
+    sub.add_parser("presets", help="list the shipped scenarios")
+    sh = sub.add_parser("show", help="print a preset or scenario file as TOML, its bases resolved")
+    sh.add_argument("scenario")
+    sh.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    sub.add_parser("keys", help="list every settable key with its default")
+    sub.add_parser("metrics", help="list every metric with its unit, window and meaning")
+    return p
+
+
+def _campaign_parser(sub, specs: list[str]) -> None:
+    """``vtolftc campaign``'s arguments (``specs``: the shipped campaigns' names)."""
     ca = sub.add_parser(
         "campaign",
         help="fly a campaign spec (thousands of sampled faults) into a Parquet dataset; `campaign report DIR`",
     )
-    ca.add_argument("spec", help=f"a shipped campaign ({', '.join(shipped())}), a TOML spec; or `report DIR`, "
+    ca.add_argument("spec", help=f"a shipped campaign ({', '.join(specs)}), a TOML spec; or `report DIR`, "
                     "`show NAME` (print a spec's TOML)")  # fmt: skip
     ca.add_argument("dir", nargs="?", default=None, help="with `report`: the campaign folder; with `show`: a spec")
     ca.add_argument("--out", default=None, help="campaign folder (default campaigns/NAME); a rerun resumes it")
     ca.add_argument("--resume", action="store_true", help="fly only what is missing (also what a plain rerun does)")
     ca.add_argument("--threads", type=int, default=None, help="threads of the batch engine (default: every core)")
+    ca.add_argument("--engine", choices=("scalar", "lanes"), default="scalar",
+                    help="the batch engine: scalar (default), or lanes (16 runs at a time through the vector units; "
+                         "the same rows to the bit; its compiled code takes 10-40 min the first time)")  # fmt: skip
     ca.add_argument("--workers", type=int, default=None, help="fly on a Dask LocalCluster of N worker processes")
     ca.add_argument("--scheduler", default=None, help="fly on a running Dask cluster, e.g. tcp://host:8786")
     ca.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="set a key in every run")
@@ -173,14 +189,6 @@ def _parser() -> argparse.ArgumentParser:
         help="runs 0..K-1 also keep their whole series, each a run folder under DIR/series (default 0)",
     )
     ca.add_argument("--no-report", action="store_true", help="skip REPORT.md at the end")
-
-    sub.add_parser("presets", help="list the shipped scenarios")
-    sh = sub.add_parser("show", help="print a preset or scenario file as TOML, its bases resolved")
-    sh.add_argument("scenario")
-    sh.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    sub.add_parser("keys", help="list every settable key with its default")
-    sub.add_parser("metrics", help="list every metric with its unit, window and meaning")
-    return p
 
 
 class StopFlag:
@@ -566,10 +574,12 @@ def cmd_campaign(args, stop: StopFlag) -> int:
         client = dask_client(args.scheduler, args.workers)
     prog = CampaignProgress()
     where = "here" if client is None else f"on Dask ({args.scheduler or f'{args.workers} local workers'})"
+    where += f", the {args.engine} engine" if args.engine != "scalar" else ""
     print(f"campaign {spec.name}: {spec.total} runs x {len(spec.controllers)} controllers into {out}, {where}")
     try:
         outcome = run_campaign(
-            spec, out, threads=args.threads, stop=stop, progress=prog, client=client, keep_series=args.keep_series
+            spec, out, threads=args.threads, stop=stop, progress=prog, client=client, keep_series=args.keep_series,
+            engine=args.engine,
         )
     finally:
         if client is not None:

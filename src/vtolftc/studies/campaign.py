@@ -367,9 +367,9 @@ def _vary(name: str, dist) -> Vary:
 # ---- flying and storing ---------------------------------------------------------------------
 
 
-def _rows(spec: CampaignSpec, ids: list[int], threads, stop, keep_series: int = 0):
+def _rows(spec: CampaignSpec, ids: list[int], threads, stop, keep_series: int = 0, engine: str = "scalar"):
     """The rows of runs ``ids`` for every controller, and the results of the runs below ``keep_series``
-    (their whole log); rows None if a stop request cut them short."""
+    (their whole log); rows None if a stop request cut them short. ``engine``: the batch engine's."""
     from ..sim.batch import simulate_batch
     from ..sim.run import simulate
 
@@ -401,7 +401,7 @@ def _rows(spec: CampaignSpec, ids: list[int], threads, stop, keep_series: int = 
             kept.append((row0["run"], r))
     if pairs:
         keep = [j for j, m in enumerate(meta) if m["run"] < keep_series]
-        flown = simulate_batch(pairs, keep_series=keep, threads=threads, stop=stop)
+        flown = simulate_batch(pairs, keep_series=keep, threads=threads, stop=stop, engine=engine)
         for m, r in zip(meta, flown, strict=True):
             if r.status.label == "interrupted":
                 return None, []
@@ -431,6 +431,14 @@ def check_keep_series(keep_series) -> None:
     """ConfigError unless ``keep_series`` is a whole number of runs >= 0."""
     if isinstance(keep_series, bool) or not isinstance(keep_series, int) or keep_series < 0:
         raise ConfigError("--keep-series", keep_series, "a whole number of runs >= 0")
+
+
+def check_engine(engine) -> None:
+    """An engine ``simulate_batch`` has, else a ConfigError naming the field (before a folder is touched)."""
+    from ..sim.batch import ENGINES
+
+    if engine not in ENGINES:
+        raise ConfigError("engine", engine, f"one of {', '.join(repr(e) for e in ENGINES)}")
 
 
 def series_folder(out: str | Path, run: int, controller: str) -> Path:
@@ -481,6 +489,7 @@ def run_campaign(
     progress: Callable[[int, int, int, float], None] | None = None,
     client=None,
     keep_series: int = 0,
+    engine: str = "scalar",
 ) -> CampaignOutcome:
     """Fly every run of ``spec`` not yet stored under ``out``; returns what was done.
 
@@ -492,10 +501,13 @@ def run_campaign(
     each (run, controller) as a run folder ``series_folder(out, run, controller)`` (metrics.json,
     scenario.toml, timeseries.npz and .parquet: what ``vtolftc report`` and ``vtolftc animate``
     read), written before its chunk is stored; the other runs keep only their row.
+
+    ``engine``: ``"scalar"`` or ``"lanes"``, the same rows to the bit (either may resume the other).
     """
     import pyarrow.parquet as pq
 
     check_keep_series(keep_series)
+    check_engine(engine)
     out = Path(out)
     manifest = out / "campaign.json"
     if out.exists() and not out.is_dir():
@@ -549,7 +561,7 @@ def run_campaign(
         done_runs = kept * chunk_runs
         flown = 0
         interrupted = False
-        for c, ids, rows, whole in _flown(spec, todo, threads, stop, client, keep_series):
+        for c, ids, rows, whole in _flown(spec, todo, threads, stop, client, keep_series, engine):
             if rows is None:
                 interrupted = True
                 break
@@ -569,26 +581,27 @@ def run_campaign(
         os.close(lock_fd)  # releases the lock
 
 
-def _flown(spec: CampaignSpec, todo: list, threads, stop, client, keep_series: int):
+def _flown(spec: CampaignSpec, todo: list, threads, stop, client, keep_series: int, engine: str):
     """(chunk, run ids, rows, kept results) of each chunk as it is flown; rows None when a stop request ends it.
 
     Here, with a controller written in Python among the spec's, the chunks are flown in parallel
     processes (``threads`` of them, default every core), each chunk's Python runs one after another:
     the batch engine's threads cannot run Python in parallel."""
     if client is None and spec.python_controllers:
-        yield from _in_processes(spec, todo, threads, stop, keep_series)
+        yield from _in_processes(spec, todo, threads, stop, keep_series, engine)
         return
     if client is None:
         for c, ids in todo:
             if stop is not None and stop():
                 yield c, ids, None, []
                 return
-            yield c, ids, *_rows(spec, ids, threads, stop, keep_series)
+            yield c, ids, *_rows(spec, ids, threads, stop, keep_series, engine)
         return
     from distributed import as_completed
 
     futures = {
-        client.submit(_rows, spec, ids, 1, None, keep_series, pure=False, retries=3): (c, ids) for c, ids in todo
+        client.submit(_rows, spec, ids, 1, None, keep_series, engine, pure=False, retries=3): (c, ids)
+        for c, ids in todo
     }
     try:
         for fut in as_completed(futures):
@@ -600,7 +613,7 @@ def _flown(spec: CampaignSpec, todo: list, threads, stop, client, keep_series: i
         client.cancel(list(futures))
 
 
-def _in_processes(spec: CampaignSpec, todo: list, threads, stop, keep_series: int):
+def _in_processes(spec: CampaignSpec, todo: list, threads, stop, keep_series: int, engine: str):
     import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
@@ -608,7 +621,7 @@ def _in_processes(spec: CampaignSpec, todo: list, threads, stop, keep_series: in
     # spawn, not fork: a process whose batch engine already ran numba's OpenMP threads must not fork
     # (GNU OpenMP aborts the child); each worker imports vtolftc and loads the compiled code from disk
     with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        pending = {pool.submit(_rows, spec, ids, 1, None, keep_series): (c, ids) for c, ids in todo}
+        pending = {pool.submit(_rows, spec, ids, 1, None, keep_series, engine): (c, ids) for c, ids in todo}
         try:
             while pending:
                 done, _ = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)

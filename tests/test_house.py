@@ -210,3 +210,42 @@ def test_the_packages_keep_the_layers_docs_architecture_md_states():
             if t in order and u in order and order.index(t) > order.index(u):
                 upward.append(f"{m} ({u}) imports {target} ({t})")
     assert upward == []
+
+
+DECORATORS = {"kernel", "leaf", "allocating", "releasing", "allocating_leaf", "lanes", "lane_driver"}
+
+
+def _compiled_functions(tree: ast.Module) -> list[ast.FunctionDef]:
+    """The functions of a module that are compiled: decorated with one of the package's decorators, or
+    handed to one (``_steps = kernel(_steps_impl)``)."""
+    wrapped = {a.id for n in ast.walk(tree) if isinstance(n, ast.Call) and getattr(n.func, "id", None) in DECORATORS
+               for a in n.args if isinstance(a, ast.Name)}  # fmt: skip
+    out = []
+    for fn in ast.walk(tree):
+        if isinstance(fn, ast.FunctionDef):
+            names = {getattr(d.func if isinstance(d, ast.Call) else d, "id", None) for d in fn.decorator_list}
+            names |= {getattr(d.func if isinstance(d, ast.Call) else d, "attr", None) for d in fn.decorator_list}
+            if names & DECORATORS or fn.name in wrapped:
+                out.append(fn)
+    return out
+
+
+def test_compiled_code_calls_the_elementary_functions_never_the_c_librarys():
+    """Every compiled function calls ``vtolftc.base.elementary``'s exp, tanh, sin, cos, ... rather than
+    ``math``'s, so that the scalar engine and the lanes (which can call no other) compute the same
+    numbers: ``simulate`` and ``simulate_batch(engine="lanes")`` agree to the bit. A law written with
+    ``math.tanh`` would fly, and differ between the engines by the functions' ulp."""
+    from vtolftc.base.elementary import STANDS_FOR
+
+    found, seen = [], 0
+    for m, p in _modules().items():
+        if m == "vtolftc.base.elementary":  # theirs: sin, cos and tan beyond their domain are the C library's
+            continue
+        for fn in _compiled_functions(ast.parse(p.read_text())):
+            seen += 1
+            for node in ast.walk(fn):
+                f = node.func if isinstance(node, ast.Call) else None
+                if isinstance(f, ast.Attribute) and getattr(f.value, "id", None) == "math" and f.attr in STANDS_FOR:
+                    found.append(f"{m}.{fn.name} line {node.lineno}: math.{f.attr} (write elementary.{f.attr})")
+    assert seen > 100  # the scan sees the compiled functions (the loop's, the laws', the plant's)
+    assert not found, "\n".join(found)

@@ -1,5 +1,5 @@
 """The batch engine's lanes (``simulate_batch(..., engine="lanes")``, vtolftc.sim.lane_batch): the loop in lane
-form flies each run as ``run_loop`` does with the same elementary functions, to the bit, whatever its lanes do
+form flies each run as the scalar engine's ``run_loop`` does, to the bit, whatever its lanes do
 (runs that end early, diverge, are stopped, or differ in vehicle, rotor stage, horizon and log period)."""
 
 from __future__ import annotations
@@ -49,17 +49,16 @@ def packed_cases(law: str, cases=CASES) -> list:
     return out
 
 
-def twin_run(scn, p, stop_at: int | None = None) -> tuple:
-    """One run through ``run_loop`` with the lane form's elementary functions (``with_elementary``), in one
-    segment, or stopped at step ``stop_at`` (interrupted there, as ``simulate_batch``'s stop does)."""
+def scalar_run(scn, p, stop_at: int | None = None) -> tuple:
+    """One run through the scalar engine's ``run_loop``, in one segment, or stopped at step ``stop_at``
+    (interrupted there, as ``simulate_batch``'s stop does)."""
     from vtolftc.sim import loop
-    from vtolftc.sim.lane_check import with_elementary
 
     p = copy.deepcopy(p)
     rows = log_rows(scn.sim)
     log, stats, lp = np.zeros((rows, L.N_LOG)), np.zeros(L.N_STAT), np.zeros(L.N_LOOP)
     loop.init_loop(lp, stats, p.ref)
-    fly = with_elementary(loop.run_loop)
+    fly = loop.run_loop
     code = fly(*p.loop_args(log, stats, lp), p.n_steps + 1 if stop_at is None else stop_at)
     if stop_at is not None and code == L.EXIT_RUNNING:
         lp[L.LOOP_STATUS] = L.EXIT_INTERRUPTED
@@ -73,7 +72,7 @@ def same(a, b) -> bool:
 
 def compare(law: str, segment: int | None = None, stop_at: int | None = None, campaign: bool = False) -> dict:
     """Every case of ``CASES`` (or ``CAMPAIGN``) flown by ``law`` in one block, in segments of ``segment`` steps
-    (one: the whole flight), stopped at ``stop_at``; each run against ``twin_run``: [code, log, stats, loop
+    (one: the whole flight), stopped at ``stop_at``; each run against ``scalar_run``: [code, log, stats, loop
     state] equal. ``uniform``: whether the block took the signals' pass for banks of one shape."""
     from vtolftc.sim import lane_loop
     from vtolftc.sim.lane_batch import Block
@@ -88,16 +87,16 @@ def compare(law: str, segment: int | None = None, stop_at: int | None = None, ca
         block.advance(segment or (stop_at if stop_at is not None and block.k < stop_at else block.k_end))
     out = {}
     for (scn, p), (code, series, stats, lp) in zip(cases, block.results(), strict=True):
-        t_code, t_series, t_stats, t_lp = twin_run(scn, p, stop_at)
+        t_code, t_series, t_stats, t_lp = scalar_run(scn, p, stop_at)
         out[f"{scn.name} {len(out)}"] = [code == t_code, same(series, t_series), same(stats, t_stats), same(lp, t_lp),
                                          int(code), int(lp[L.LOOP_K])]  # fmt: skip
     return {"uniform": uniform, "runs": out}
 
 
-def test_a_block_of_lanes_flies_each_run_as_the_loop_with_the_same_elementary_functions():
+def test_a_block_of_lanes_flies_each_run_as_the_scalar_loop():
     """As Python (NUMBA_DISABLE_JIT=1: no compile), for every law and the baseline: the eight cases in one block
-    (eight lanes repeat its first run), against each run alone through ``run_loop``'s source with the lane form's
-    elementary functions. Equal to the bit: exit code, every log row, every statistic, the loop's whole state.
+    (eight lanes repeat its first run), against each run alone through ``run_loop`` (the same source and elementary
+    functions). Equal to the bit: exit code, every log row, every statistic, the loop's whole state.
     rftc again in segments of 7 steps (the runs that end at a segment's last step end in the next), and stopped
     at step 17 (every run still flying ends there, interrupted, with its row). se3 and rftc again on a campaign's
     block (one mission, faults of their own sizes and onsets): its signals in one pass for every lane."""
@@ -141,3 +140,33 @@ def test_the_lanes_refuse_what_they_do_not_cover_and_the_engine_must_be_named():
     assert same(a.log, b.log) and same(a.stats, b.stats)
     with pytest.raises(ConfigError, match=r"engine.*'fast'.*one of 'scalar', 'lanes'"):
         simulate_batch([(scn, "se3")], engine="fast")
+
+
+def test_angles_beyond_the_lanes_sine_fly_the_scalar_engine_with_the_c_librarys():
+    """The lanes' sine and cosine are NaN beyond elementary.TRIG_DOMAIN (1.6e6 rad): a run whose signals,
+    reference or yaw reference could reach it is not flown in lanes (``largest_angle`` bounds each over the
+    horizon), and the scalar engine's sine is the C library's there, so the run flies on, finite."""
+    from vtolftc.base.elementary import TRIG_DOMAIN
+    from vtolftc.sim.batch import simulate_batch
+    from vtolftc.sim.lane_batch import lane_reason, largest_angle
+
+    def packed(sets):
+        return pack_run(load_scenario("quad-rotor-fault", sets).with_controller("se3"), "se3")
+
+    fast = ["sim.t_final=0.05", "faults.onset=0.01", 'faults.T_d="0.1*sin(1e8*t + 0.5)"']  # 5e6 rad at 0.05 s
+    assert largest_angle(packed(fast)) == pytest.approx(1e8 * (0.05 + 0.01) + 0.5)  # |tau| <= T + the onset
+    assert "reaches 6e+06 rad" in lane_reason(packed(fast))
+    circle = ["sim.t_final=2000", "sim.dt=0.01", "sim.control_dt=0.01", "sim.log_dt=1", "reference.kind=circle",
+              "reference.rate=1000", "reference.phase=0.5"]  # fmt: skip
+    assert largest_angle(packed(circle)) == pytest.approx(1000 * 2000 + 0.5)
+    ramp = ["sim.t_final=2000", "sim.dt=0.01", "sim.control_dt=0.01", "sim.log_dt=1", 'reference.yaw="ramp"',
+            "reference.yaw_value=1", "reference.yaw_rate=900"]  # fmt: skip
+    assert largest_angle(packed(ramp)) == pytest.approx(1 + 900 * 2000) and lane_reason(packed(ramp)) is not None
+    slow = ["sim.t_final=2000", "sim.dt=0.01", "sim.control_dt=0.01", "sim.log_dt=1", "reference.kind=circle",
+            "reference.rate=700"]  # fmt: skip
+    assert largest_angle(packed(slow)) < TRIG_DOMAIN and lane_reason(packed(slow)) is None
+    scn = load_scenario("quad-rotor-fault", fast)
+    a = simulate_batch([(scn, "se3")], engine="lanes")[0]
+    b = simulate_batch([(scn, "se3")])[0]
+    assert int(a.status) == int(b.status) == 0 and np.isfinite(a.log).all()  # flown to its horizon, finite
+    assert same(a.log, b.log)

@@ -46,12 +46,12 @@ def test_the_lane_kernels_are_what_the_generator_writes_today():
     assert lanes.generated() == lanes.TARGET.read_text(), "run: python -m vtolftc.flight.lanes"
 
 
-def test_every_law_in_lanes_is_its_scalar_kernels_to_the_bit_with_the_same_elementary_functions():
+def test_every_law_in_lanes_is_its_scalar_kernels_to_the_bit():
     """Run as Python (NUMBA_DISABLE_JIT=1: no compile), for every law: 16 lanes of four airframes, 25
-    closed-loop steps, the lane form against each run alone through the package's own source with the
-    elementary functions (``with_elementary``), and against the C library's functions. rftc twice: its
-    block's variant (every lane's command filtered) and its general loop (the three modes mixed); se3
-    twice: the plant's variant (no drag) and its general loop (drag on every other lane)."""
+    closed-loop steps, the lane form against each run alone through the package's own scalar kernels
+    (the same elementary functions, ``vtolftc.base.elementary``). rftc twice: its block's variant (every
+    lane's command filtered) and its general loop (the three modes mixed); se3 twice: the plant's
+    variant (no drag) and its general loop (drag on every other lane)."""
     code = (
         "import json, sys; sys.path.insert(0, sys.argv[1]); import numpy as np; import test_lanes as t; "
         "from vtolftc.sim import lane_check; out = {}\n"
@@ -59,10 +59,8 @@ def test_every_law_in_lanes_is_its_scalar_kernels_to_the_bit_with_the_same_eleme
         "    law = case.split()[0]\n"
         "    runs = t._runs(law, modes=case.endswith('modes'), drag=case.endswith('drag'))\n"
         "    xl, ol = lane_check.closed_loop(runs, law, 25, 2e-3, 'lanes')\n"
-        "    xt, ot = lane_check.closed_loop(runs, law, 25, 2e-3, 'twin')\n"
         "    xs, os_ = lane_check.closed_loop(runs, law, 25, 2e-3, 'scalar')\n"
-        "    out[case] = [bool(np.array_equal(xl, xt)), bool(np.array_equal(ol, ot)), "
-        "float(np.max(np.abs(xl - xs) / np.maximum(np.abs(xs), 1e-300))), float(np.abs(xl - xl[:, :1]).max())]\n"
+        "    out[case] = [bool(np.array_equal(xl, xs)), bool(np.array_equal(ol, os_)), float(np.abs(xl - xl[:, :1]).max())]\n"
         "short, _ = lane_check.closed_loop(t._runs('se3')[:5], 'se3', 25, 2e-3, 'lanes')\n"
         "x16, _ = lane_check.closed_loop(t._runs('se3'), 'se3', 25, 2e-3, 'lanes')\n"
         "out['short block'] = bool(np.array_equal(short, x16[:, :5]))\n"
@@ -73,9 +71,8 @@ def test_every_law_in_lanes_is_its_scalar_kernels_to_the_bit_with_the_same_eleme
     assert done.returncode == 0, done.stderr[-3000:]
     got = json.loads(done.stdout.strip().splitlines()[-1])
     assert got.pop("short block"), "a block of 5 runs (padded to 16) flies them as the block of 16 does"
-    for law, (same_x, same_out, rel, spread) in got.items():
+    for law, (same_x, same_out, spread) in got.items():
         assert same_x and same_out, f"{law}: the lanes differ from the same source run one vehicle at a time"
-        assert rel < 1e-11, f"{law}: {rel:.2e} from the C library's elementary functions"
         assert spread > 1e-3, f"{law}: the lanes flew alike, the test would not see a lane mixed up with another"
 
 
@@ -89,7 +86,8 @@ def test_compiled_the_lanes_are_vectorised_and_fly_as_the_scalar_kernels():
     """Loops over the lanes of a block, compiled afresh here as the block functions are (arrays not
     aliasing; cached code cannot be inspected): the reference and the plant's RK4 step in its variant
     without drag, gyroscopic and tilt terms, 16 lanes, 300 steps under a wrench of their own. Their code
-    is packed arithmetic, and their flight the package's scalar kernels' within 1e-11 (relative). (The
+    is packed arithmetic, and their flight the package's scalar kernels' to the bit (the same elementary
+    functions; no fast-math, so LLVM contracts nothing either way). (The
     laws' compiled blocks: benchmarks/bench_lanes.py prints their flight against the scalar kernels.)"""
     from numba import njit
 
@@ -128,9 +126,8 @@ def test_compiled_the_lanes_are_vectorised_and_fly_as_the_scalar_kernels():
         for k in range(300):
             eval_reference(p.ref, k * 2e-3, ro_j)
             rk4_step(xj, 2e-3, p.veh, np.zeros((3, L.N_CH)), wrench[j], *scratch)
-        got = x.reshape(L.N_X, w)[:, j]
-        assert np.max(np.abs(got - xj) / np.maximum(np.abs(xj), 1e-300)) < 1e-11, j
-        assert np.max(np.abs(ro.reshape(L.N_REFOUT, w)[:, j] - ro_j)) <= 1e-12 * max(1.0, np.max(np.abs(ro_j)))
+        assert np.array_equal(x.reshape(L.N_X, w)[:, j], xj), j
+        assert np.array_equal(ro.reshape(L.N_REFOUT, w)[:, j], ro_j), j
     assert np.abs(x.reshape(L.N_X, w) - x.reshape(L.N_X, w)[:, :1]).max() > 1e-3  # the lanes flew apart
 
 

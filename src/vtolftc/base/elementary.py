@@ -9,14 +9,22 @@ over vehicles or samples that calls them is vectorised by LLVM like a loop of pl
 (``benchmarks/bench_elementary.py`` prints the speed; ``tests/test_elementary.py`` the accuracy
 against Python's ``math`` over the whole range of each and at its edges).
 
+Every compiled function of the package calls these, never ``math``'s (``tests/test_house.py`` checks
+the source): the scalar engine (``simulate``) and the lanes (``simulate_batch(..., engine="lanes")``)
+then compute the same numbers, and a batch run equals its ``simulate`` run to the bit. Python code
+that runs once per run (packing, sizing) keeps ``math``. The exported C calls the C library's
+(``vtolftc.flight``): it differs from the compiled Python by their few ulp.
+
 Accuracy (measured by the tests, in units in the last place of the C library's result):
 
 * ``exp``: at most 1 ulp for every float64; overflow to inf above 709.78, gradual underflow
   to subnormals and 0 below -708.4, as the C library.
 * ``tanh``: at most 4 ulp; exactly +-1 beyond |x| = 20; odd (tanh(-0) = -0).
 * ``sin``, ``cos``: at most 2 ulp for |x| <= ``TRIG_DOMAIN`` (2^20 pi/2, about 1.6e6 rad: far past any
-  angle or phase of a flight); NaN beyond it and for +-inf, so that a misuse shows rather than
-  a silently inaccurate value (the C library reduces any argument exactly, with a branch).
+  angle or phase of a flight). Beyond it, the C library's, which reduces any argument exactly; the
+  straight-line forms the lanes call (``sin_lanes``, ``cos_lanes``, ``tan_lanes``) are NaN there, so
+  that a misuse shows rather than a silently inaccurate value, and the lanes fly no run whose angles
+  could reach it (``vtolftc.sim.lane_batch.lane_reason``).
 * ``atan2``: at most 2 ulp; the C library's values at +-0 and +-inf in either argument.
 * ``atan`` (atan2(x, 1)): at most 2 ulp; ``asin`` (atan2(x, sqrt((1 - x)(1 + x)))): at most 3 ulp,
   NaN for |x| > 1; ``tan`` (sin/cos of one reduction): at most 3 ulp on the domain of sin and cos.
@@ -70,6 +78,11 @@ _from_bits = _bitcast(types.int64, types.float64, "<q", "<d")  # the float64 of 
 
 
 STANDS_FOR = ("exp", "tanh", "sin", "cos", "atan2", "asin", "atan", "tan")  # the math functions of the same name
+# the functions on a float's bits, which the exported C writes by hand (vtolftc_internal.h: vt_pow2, vt_rounded)
+BIT_FUNCTIONS = {"_pow2": "vt_pow2", "_rounded": "vt_rounded"}
+# what the lanes call for each (a loop across vehicles vectorises only straight-line code): the same
+# function but for sin, cos and tan beyond TRIG_DOMAIN, where the lanes' are NaN and these the C library's
+LANE_FORM = {name: name + "_lanes" if name in ("sin", "cos", "tan") else name for name in STANDS_FOR}
 
 SHIFT = 6755399441055744.0  # 1.5 2^52: (x + SHIFT) - SHIFT is x rounded to an integer (|x| < 2^51)
 INV_LN2 = 1.4426950408889634  # 1 / ln 2
@@ -112,8 +125,16 @@ def _expm1_reduced(r):
 
 @leaf
 def _pow2(k):
-    """2^k for an int64 k in [-1022, 1023], from its exponent bits."""
+    """2^k for an int64 k in [-1022, 1023], from its exponent bits. (One of the two functions on a float's
+    bits: the exported C has its own, ``vt_pow2`` and ``vt_rounded``, and translates the rest.)"""
     return _from_bits((k + 1023) << 52)
+
+
+@leaf
+def _rounded(t):
+    """The integer k of t = k + SHIFT (|k| < 2^51; garbage, never used, for t not finite): its bits less
+    SHIFT's, exactly."""
+    return _bits(t) - _bits(SHIFT)
 
 
 @leaf
@@ -122,7 +143,7 @@ def _exp_parts(x):
     t = x * INV_LN2 + SHIFT
     k = t - SHIFT
     r = (x - k * LN2_HI) - k * LN2_LO
-    return _expm1_reduced(r), _bits(t) - _bits(SHIFT)
+    return _expm1_reduced(r), _rounded(t)
 
 
 @leaf
@@ -149,7 +170,7 @@ def _reduce_pio2(x):
     t = x * TWO_OVER_PI + SHIFT
     k = t - SHIFT
     r = ((x - k * PIO2_1) - k * PIO2_2) - k * PIO2_3
-    return r, (_bits(t) - _bits(SHIFT)) & 3
+    return r, _rounded(t) & 3
 
 
 @leaf
@@ -174,8 +195,9 @@ def _cos_reduced(r):
 
 
 @leaf
-def sin(x):
-    """sin x for |x| <= TRIG_DOMAIN (at most 2 ulp from the C library's); NaN beyond and for +-inf."""
+def sin_lanes(x):
+    """sin x for |x| <= TRIG_DOMAIN (at most 2 ulp from the C library's); NaN beyond and for +-inf. Straight
+    line: the form the lanes call (``LANE_FORM``)."""
     r, q = _reduce_pio2(x)
     s = _sin_reduced(r)
     c = _cos_reduced(r)
@@ -186,12 +208,47 @@ def sin(x):
 
 
 @leaf
-def cos(x):
-    """cos x for |x| <= TRIG_DOMAIN (at most 2 ulp from the C library's); NaN beyond and for +-inf."""
+def sin(x):
+    """sin x: ``sin_lanes``'s value to the bit for |x| <= TRIG_DOMAIN and for +-inf and NaN (NaN); the C
+    library's for a finite x beyond (a branch no flight's angle takes; the lanes refuse a run whose
+    angles could reach it). Written with branches where ``sin_lanes`` selects: a call computes one
+    polynomial, not both, which a scalar step (``simulate``) needs; a loop across vehicles needs the
+    selects (docs/design.md, "One set of elementary functions", measures both)."""
+    if TRIG_DOMAIN < abs(x) < math.inf:
+        return math.sin(x)
+    r, q = _reduce_pio2(x)
+    if q & 1:
+        v = _cos_reduced(r)
+    else:
+        v = _sin_reduced(r)
+    v = -v if q & 2 else v
+    v = v if x != 0.0 else x  # sin(-0) = -0
+    return v if abs(x) <= TRIG_DOMAIN else math.nan
+
+
+@leaf
+def cos_lanes(x):
+    """cos x for |x| <= TRIG_DOMAIN (at most 2 ulp from the C library's); NaN beyond and for +-inf. Straight
+    line: the form the lanes call (``LANE_FORM``)."""
     r, q = _reduce_pio2(x)
     s = _sin_reduced(r)
     c = _cos_reduced(r)
     v = s if q & 1 else c
+    v = -v if (q + 1) & 2 else v
+    return v if abs(x) <= TRIG_DOMAIN else math.nan
+
+
+@leaf
+def cos(x):
+    """cos x: ``cos_lanes``'s value to the bit for |x| <= TRIG_DOMAIN and for +-inf and NaN (NaN); the C
+    library's for a finite x beyond. With branches, as ``sin``."""
+    if TRIG_DOMAIN < abs(x) < math.inf:
+        return math.cos(x)
+    r, q = _reduce_pio2(x)
+    if q & 1:
+        v = _sin_reduced(r)
+    else:
+        v = _cos_reduced(r)
     v = -v if (q + 1) & 2 else v
     return v if abs(x) <= TRIG_DOMAIN else math.nan
 
@@ -244,15 +301,24 @@ def asin(x):
 
 
 @leaf
-def tan(x):
+def tan_lanes(x):
     """tan x for |x| <= TRIG_DOMAIN, NaN beyond: sin x / cos x from one reduction (near an odd multiple
-    of pi/2 the cosine is the reduced sine, so the ratio keeps its relative accuracy)."""
+    of pi/2 the cosine is the reduced sine, so the ratio keeps its relative accuracy). Straight line:
+    the form the lanes call (``LANE_FORM``)."""
     r, q = _reduce_pio2(x)
     s = _sin_reduced(r)
     c = _cos_reduced(r)
     v = -c / s if q & 1 else s / c
     v = v if x != 0.0 else x  # tan(-0) = -0
     return v if abs(x) <= TRIG_DOMAIN else math.nan
+
+
+@leaf
+def tan(x):
+    """tan x: ``tan_lanes`` for |x| <= TRIG_DOMAIN and for +-inf and NaN (NaN); the C library's for a finite
+    x beyond (as ``sin``)."""
+    v = tan_lanes(x)  # first, unconditionally, as sin's
+    return math.tan(x) if TRIG_DOMAIN < abs(x) < math.inf else v
 
 
 SPLIT = 134217729.0  # 2^27 + 1: Veltkamp's split of a float64 into two halves of 26 bits

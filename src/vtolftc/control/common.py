@@ -9,6 +9,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from .._jit import leaf
+from ..base import elementary
 
 
 @leaf
@@ -36,7 +37,7 @@ def desired_rotation(fx, fy, fz, psi, rd):
     Returns b3_d."""
     nf = math.sqrt(fx * fx + fy * fy + fz * fz)
     b3 = (fx / nf, fy / nf, fz / nf)
-    c1 = (math.cos(psi), math.sin(psi), 0.0)
+    c1 = (elementary.cos(psi), elementary.sin(psi), 0.0)
     b2 = (b3[1] * c1[2] - b3[2] * c1[1], b3[2] * c1[0] - b3[0] * c1[2], b3[0] * c1[1] - b3[1] * c1[0])
     nb2 = math.sqrt(b2[0] * b2[0] + b2[1] * b2[1] + b2[2] * b2[2])
     b2 = (b2[0] / nb2, b2[1] / nb2, b2[2] / nb2)

@@ -66,6 +66,7 @@ import math
 import numpy as np
 
 from .._jit import kernel
+from ..base import elementary
 from ..base import records as L
 from ..base.records import Record
 from ..base.schema import key
@@ -343,7 +344,7 @@ def _yaw_free(x, t, ref, veh, cp, cs, h, wk, vw, out):
     for i in range(L.N_REFOUT):
         rc[i] = ref[i]
     qw, qx, qy, qz = x[L.X_Q], x[L.X_Q + 1], x[L.X_Q + 2], x[L.X_Q + 3]
-    rc[L.RO_PSI] = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))  # Z-Y-X yaw
+    rc[L.RO_PSI] = elementary.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))  # Z-Y-X yaw
     rc[L.RO_PSI_D] = 0.0
     rc[L.RO_PSI_DD] = 0.0
     l1_step(x, t, rc, veh, cp, cs, h, wk, vw, out)

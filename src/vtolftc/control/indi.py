@@ -31,6 +31,7 @@ from __future__ import annotations
 import math
 
 from .._jit import kernel
+from ..base import elementary
 from ..base import records as L
 from ..base.records import Record
 from ..base.schema import key
@@ -60,7 +61,7 @@ def indi_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     a = cp[C_INDI_AD : C_INDI_AD + 4]
     b = cp[C_INDI_BD : C_INDI_BD + 2]
     tc = veh[L.VEH_ROTOR_TAU]
-    decay = math.exp(-h / tc) if tc > 0.0 else 0.0
+    decay = elementary.exp(-h / tc) if tc > 0.0 else 0.0
     first = cs[CS_INDI_INIT] == 0.0
     j = veh[L.VEH_J : L.VEH_J + 9]
     acc_f = vw[2]
@@ -101,7 +102,7 @@ def indi_allocated(cs, veh, h, unallocated):
     actuator model, advanced by ``indi_step`` toward the commanded torque, moves by the same part
     (1 - exp(-h / time constant)) of the cut."""
     tc = veh[L.VEH_ROTOR_TAU]
-    gain = 1.0 - (math.exp(-h / tc) if tc > 0.0 else 0.0)
+    gain = 1.0 - (elementary.exp(-h / tc) if tc > 0.0 else 0.0)
     for i in range(3):
         cs[CS_INDI_ACT + i] -= gain * unallocated[1 + i]
 

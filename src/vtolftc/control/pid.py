@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 
 from .._jit import kernel
+from ..base import elementary
 from ..base import records as L
 from ..base.schema import key
 from ..model.rotation import euler_quat, quat_to_rotation, rotation_to_euler
@@ -75,7 +76,7 @@ def pid_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
         fz = 0.1 * m * g
         limited = True
     hxy = math.sqrt(fx * fx + fy * fy)
-    hmax = math.tan(cp[C_PID_TILT]) * fz
+    hmax = elementary.tan(cp[C_PID_TILT]) * fz
     if hxy > hmax:
         fx *= hmax / hxy
         fy *= hmax / hxy
@@ -108,8 +109,8 @@ def pid_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
         if m0 < 0.0:
             m0, m3 = -m0, -m3
         yw = cp[C_PID_YAW_W]
-        ang = yw * math.atan2(m3, m0)  # half the yaw angle, weighted (q_mix is a rotation about z)
-        d0, d1, d2, d3 = _qmul(r0, r1, r2, r3, math.cos(ang), 0.0, 0.0, math.sin(ang))
+        ang = yw * elementary.atan2(m3, m0)  # half the yaw angle, weighted (q_mix is a rotation about z)
+        d0, d1, d2, d3 = _qmul(r0, r1, r2, r3, elementary.cos(ang), 0.0, 0.0, elementary.sin(ang))
     e0, e1, e2, e3 = _qmul(q0, -q1, -q2, -q3, d0, d1, d2, d3)  # q_e = q^-1 q_d
     sg = 1.0 if e0 >= 0.0 else -1.0
     w_sp = (

@@ -49,6 +49,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._jit import kernel
+from ..base import elementary
 from ..model import airframe
 
 
@@ -189,9 +190,9 @@ def _score(pols, azs, tinv, tr, gr, j, k1, k2, mg, passes, f_lo, f_hi, spin_max,
     for ia in range(azs.shape[0]):
         for ip in range(pols.shape[0]):
             k = ia * pols.shape[0] + ip
-            n[0] = math.sin(pols[ip]) * math.cos(azs[ia])
-            n[1] = math.sin(pols[ip]) * math.sin(azs[ia])
-            n[2] = math.cos(pols[ip])
+            n[0] = elementary.sin(pols[ip]) * elementary.cos(azs[ia])
+            n[1] = elementary.sin(pols[ip]) * elementary.sin(azs[ia])
+            n[2] = elementary.cos(pols[ip])
             c[k] = np.inf
             s[k] = np.nan
             for r in range(3):

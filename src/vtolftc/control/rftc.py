@@ -46,6 +46,7 @@ from dataclasses import replace
 import numpy as np
 
 from .._jit import kernel, leaf
+from ..base import elementary
 from ..base import records as L
 from ..base.schema import SQRT3_3, key
 from ..errors import ConfigError
@@ -274,11 +275,11 @@ def position_loop(x, ref, cp, cs, g, eta_p, h, out):
         v_e = x[L.X_V + i] - ref[L.RO_V + i]
         s_p = c_p * p_e + v_e
         out[L.CO_SP + i] = s_p
-        ts = math.tanh(s_p)
-        tv = math.tanh(v_e)
+        ts = elementary.tanh(s_p)
+        tv = elementary.tanh(v_e)
         u_nom = ref[L.RO_A + i] - k_p * (ts + tv) + (g if i == 2 else 0.0)  # (23a)
         vartheta = ts + tv + c_p * v_e / k_p
-        tq = math.tanh(vartheta / eta_p)
+        tq = elementary.tanh(vartheta / eta_p)
         out[L.CO_UC + i] = tq  # hold tanh(vartheta_p / eta) until varrho_p is known
         u_p2 = -tq * cp[C_RHO_P + i]  # (23c)
         if cp[C_KI_P] > 0.0:  # practical integral action, held within rho_p,i + eps_bar g
@@ -302,17 +303,17 @@ def position_loop(x, ref, cp, cs, g, eta_p, h, out):
 @leaf
 def attitude_command(u_c0, u_c1, u_c2, u_norm, psi):
     """(21): the roll and pitch commands (phi_c, theta_c) that point the thrust along u_c for yaw psi."""
-    cr = math.cos(psi)
-    sr = math.sin(psi)
+    cr = elementary.cos(psi)
+    sr = elementary.sin(psi)
     if u_norm > 0.0:
         arg = (u_c0 * sr - u_c1 * cr) / u_norm
         arg = min(1.0, max(-1.0, arg))
     else:
         arg = 0.0
-    phi_c = math.asin(arg)
+    phi_c = elementary.asin(arg)
     num = u_c0 * cr + u_c1 * sr
     if u_c2 != 0.0:
-        theta_c = math.atan(num / u_c2)
+        theta_c = elementary.atan(num / u_c2)
     else:
         theta_c = math.copysign(0.5 * math.pi, num) if num != 0.0 else 0.0
     return phi_c, theta_c
@@ -366,10 +367,10 @@ def attitude_torque(cp, cs, j, wxjw, th_m, tinv, s_a, varpi, eta_a, h, tau_nom, 
         # eta_i >= T slope / (kappa J_ii); off, eta_i = eta_a
         h_j = cp[C_TORQUE_PERIOD] / (kappa * j[4 * i]) if kappa > 0.0 else 0.0
         eta_c = max(eta_a, h_j * rho_a)
-        tau_a2 = -math.tanh(vth_a[i] / eta_c) * rho_a  # (28c)
+        tau_a2 = -elementary.tanh(vth_a[i] / eta_c) * rho_a  # (28c)
         psi_a = abs(tau_nom[i] + tau_a2)  # Psi_a = diag|varrho_a|, varrho_a = tau_nom + tau_a,2
         eta_b = max(eta_a, h_j * gain_a1 * psi_a * psi_a)
-        tau_a1 = -gain_a1 * psi_a * math.tanh(psi_a * vth_a[i] / eta_b)  # (28b)
+        tau_a1 = -gain_a1 * psi_a * elementary.tanh(psi_a * vth_a[i] / eta_b)  # (28b)
         tau = tau_nom[i] + tau_a1 + tau_a2  # (28)
         if cp[C_KI_A] > 0.0:  # practical integral action, held within rho_a,i
             tau += cs[CS_IA + i]
@@ -419,7 +420,7 @@ def rftc_step(x, t, ref, veh, cp, cs, h, wk, vw, out):
     """
     m = veh[L.VEH_MASS]
     g = veh[L.VEH_G]
-    eta0 = math.exp(-cp[C_ALPHA] * t)
+    eta0 = elementary.exp(-cp[C_ALPHA] * t)
     eta_p = max(eta0, cp[C_ETA_FLOOR_P], ETA_FLOOR)  # the boundary layer is a floor on eta
     eta_a = max(eta0, ETA_FLOOR)
     flag = 0.0

@@ -36,6 +36,8 @@ import types
 
 import numpy as np
 
+from ..base import elementary
+
 REAL, INT, BOOL = "r", "i", "b"
 C_SCALAR = {REAL: "vt_real", INT: "int", BOOL: "bool"}
 MATH = {
@@ -109,9 +111,10 @@ def _kind(v):
     return None
 
 
-PREC = {"?:": 1, "||": 2, "&&": 3, "==": 6, "!=": 6, "<": 7, "<=": 7, ">": 7, ">=": 7, "+": 9, "-": 9, "*": 10,
-        "/": 10, "%": 10, "unary": 11, "atom": 12}  # fmt: skip
-BINOPS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}
+PREC = {"?:": 1, "||": 2, "&&": 3, "&": 5, "==": 6, "!=": 6, "<": 7, "<=": 7, ">": 7, ">=": 7, ">>": 8, "+": 9,
+        "-": 9, "*": 10, "/": 10, "%": 10, "unary": 11, "atom": 12}  # fmt: skip
+BINOPS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.BitAnd: "&", ast.RShift: ">>"}
+INT_ONLY = (ast.BitAnd, ast.RShift)  # of ints only (the elementary functions' k mod 4 and k // 2)
 CMPOPS = {ast.Eq: "==", ast.NotEq: "!=", ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">="}
 
 
@@ -215,6 +218,24 @@ class Spec:
             return self.alias.get(e.id, {e.id}) if e.id not in self.params else {e.id}
         return set()
 
+    def math_function(self, f) -> str | None:
+        """The name of the ``math`` function a call's ``f`` names, or None: ``math.X``, or
+        ``elementary.X`` for X of ``elementary.STANDS_FOR`` (the compiled code's arithmetic for the C
+        library's function of that name: the C calls the C library's)."""
+        if not isinstance(f, ast.Attribute):
+            return None
+        base = self.glob(f.value)
+        if base is math or (base is elementary and f.attr in elementary.STANDS_FOR):
+            return f.attr
+        return None
+
+    def bit_function(self, f) -> str | None:
+        """The C name of one of ``elementary.BIT_FUNCTIONS`` that a call of the elementary functions' own
+        names (written by hand in the C, vtolftc_internal.h), or None."""
+        if isinstance(f, ast.Name) and self.func.__module__ == elementary.__name__:
+            return elementary.BIT_FUNCTIONS.get(f.id)
+        return None
+
     def glob(self, node):
         """The value of a global name or a module attribute (math.pi, L.X_P), or None."""
         if isinstance(node, ast.Name):
@@ -249,6 +270,8 @@ class Spec:
                 return REAL
             if isinstance(e.op, ast.Pow):
                 return REAL
+            if isinstance(e.op, INT_ONLY) and not (a in (INT, BOOL) and b in (INT, BOOL)):
+                raise self.err(e, f"operator {type(e.op).__name__} of a float")
             return INT if a in (INT, BOOL) and b in (INT, BOOL) else REAL
         if isinstance(e, ast.UnaryOp):
             return BOOL if isinstance(e.op, ast.Not) else self.type_of(e.operand)
@@ -309,7 +332,9 @@ class Spec:
         obj = self.glob(f)
         if obj is math.isnan or obj is math.isfinite or obj is math.isinf:
             return BOOL
-        if isinstance(f, ast.Attribute) and self.glob(f.value) is math:
+        if self.bit_function(f) is not None:
+            return REAL if f.id == "_pow2" else INT
+        if self.math_function(f) is not None:
             if name not in MATH:
                 raise self.err(e, f"math.{name}")
             return REAL
@@ -420,6 +445,8 @@ class Spec:
         b = self.expr(e.right, pre)
         if op == "/" and lt in (INT, BOOL) and rt in (INT, BOOL):
             return f"(vt_real){paren(a, PREC['unary'])} / {paren(b, p + 1)}", p
+        if op in ("&", ">>"):  # arithmetic in their operands parenthesised, as the compilers ask (-Wparentheses)
+            return f"{paren(a, PREC['unary'])} {op} {paren(b, PREC['unary'])}", p
         return f"{paren(a, p)} {op} {paren(b, p + 1)}", p
 
     def _subscript(self, e, pre):
@@ -502,11 +529,15 @@ class Spec:
         f = e.func
         obj = self.glob(f)
         args = e.args
-        if isinstance(f, ast.Attribute) and self.glob(f.value) is math:
+        if self.math_function(f) is not None:
             if f.attr in ("isnan", "isfinite", "isinf"):
                 return f"{f.attr}({self.expr(args[0], pre)[0]})", PREC["atom"]
             a = ", ".join(self._cast(self.expr(x, pre), self.type_of(x), REAL, 0) for x in args)
+            if self.func.__module__ == elementary.__name__:  # their own fallbacks: the C library's double
+                return f"{f.attr}({a})", PREC["atom"]
             return f"{MATH[f.attr]}({a})", PREC["atom"]
+        if self.bit_function(f) is not None:
+            return f"{self.bit_function(f)}({self.expr(args[0], pre)[0]})", PREC["atom"]
         if obj is int:
             at = self.type_of(args[0])
             code = self.expr(args[0], pre)

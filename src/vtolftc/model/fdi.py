@@ -47,6 +47,7 @@ import math
 import numpy as np
 
 from .._jit import kernel
+from ..base import elementary
 from ..base import records as L
 from .actuators import ROTOR_LOST, lag_decay
 from .airframe import effectiveness
@@ -203,7 +204,7 @@ def fdi_step(xm, t, n_ctrl, f_cmd, sim, veh, lp, stats, work):
     old = (n_ctrl - delay if n_ctrl >= delay else 0) % (delay + 1)
     for j in range(n):
         ring[slot * MR + j] = means[j]
-    a = math.exp(-h / sim[L.SIM_FDI_TAU])
+    a = elementary.exp(-h / sim[L.SIM_FDI_TAU])
     for j in range(n):
         zf[j] = a * zf[j] + (1.0 - a) * (0.0 if int(rf[L.RF_MODE + j]) == ROTOR_LOST else ring[old * MR + j])
     _measured_torque(w, om, veh, h, work[MR : MR + 3], work[MR + 3 : MR + 6])
@@ -214,7 +215,7 @@ def fdi_step(xm, t, n_ctrl, f_cmd, sim, veh, lp, stats, work):
     r = work[MR + 6 : MR + 9]
     base = lp[L.LOOP_FDI_BASE : L.LOOP_FDI_BASE + 3]
     tb = sim[L.SIM_FDI_BASE_TAU]
-    b = math.exp(-h / tb) if tb > 0.0 else 1.0
+    b = elementary.exp(-h / tb) if tb > 0.0 else 1.0
     armed = t >= sim[L.SIM_FDI_ARM]
     every = int(sim[L.SIM_FDI_BASE_EVERY])
     line = lp[L.LOOP_FDI_LINE : L.LOOP_FDI_LINE + L.FDI_LINE_SLOTS * 3]

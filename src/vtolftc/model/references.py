@@ -27,6 +27,7 @@ import math
 import numpy as np
 
 from .._jit import leaf
+from ..base import elementary
 from ..base import records as L
 
 REFERENCE_KINDS = {"hover": 0, "circle": 1, "figure8": 2}
@@ -40,8 +41,8 @@ def _harmonic(out, col, offset, amp, w, phase, cosine):
     d^n/dt^n cos(w t + ph) = w^n cos(w t + ph + n pi/2), so the five values cycle through
     (c, -s, -c, s, c) for cosine and (s, c, -s, -c, s) for sine: one sin and one cos in all.
     """
-    c = math.cos(phase)
-    s = math.sin(phase)
+    c = elementary.cos(phase)
+    s = elementary.sin(phase)
     if cosine:
         f0, f1 = c, -s
     else:

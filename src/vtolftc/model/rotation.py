@@ -21,14 +21,15 @@ import math
 import numpy as np
 
 from .._jit import leaf
+from ..base import elementary
 
 
 @leaf
 def euler_to_rotation(phi: float, theta: float, psi: float, out: np.ndarray) -> None:
     """R(gamma) of Section III-A into ``out`` (3, 3)."""
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
-    cp, sp = math.cos(psi), math.sin(psi)
+    cf, sf = elementary.cos(phi), elementary.sin(phi)
+    ct, st = elementary.cos(theta), elementary.sin(theta)
+    cp, sp = elementary.cos(psi), elementary.sin(psi)
     out[0, 0] = ct * cp
     out[0, 1] = sf * st * cp - cf * sp
     out[0, 2] = cf * st * cp + sf * sp
@@ -51,9 +52,9 @@ def rotation_to_euler(r: np.ndarray, out: np.ndarray) -> None:
         s = 1.0
     elif s < -1.0:
         s = -1.0
-    out[0] = math.atan2(r[2, 1], r[2, 2])
-    out[1] = math.asin(s)
-    out[2] = math.atan2(r[1, 0], r[0, 0])
+    out[0] = elementary.atan2(r[2, 1], r[2, 2])
+    out[1] = elementary.asin(s)
+    out[2] = elementary.atan2(r[1, 0], r[0, 0])
 
 
 @leaf
@@ -74,9 +75,9 @@ def quat_to_rotation(q: np.ndarray, out: np.ndarray) -> None:
 @leaf
 def euler_quat(phi: float, theta: float, psi: float):
     """Unit quaternion (w, x, y, z) of R(gamma) = Rz(psi) Ry(theta) Rx(phi), as a tuple."""
-    cf, sf = math.cos(0.5 * phi), math.sin(0.5 * phi)
-    ct, st = math.cos(0.5 * theta), math.sin(0.5 * theta)
-    cp, sp = math.cos(0.5 * psi), math.sin(0.5 * psi)
+    cf, sf = elementary.cos(0.5 * phi), elementary.sin(0.5 * phi)
+    ct, st = elementary.cos(0.5 * theta), elementary.sin(0.5 * theta)
+    cp, sp = elementary.cos(0.5 * psi), elementary.sin(0.5 * psi)
     return (
         cp * ct * cf + sp * st * sf,
         cp * ct * sf - sp * st * cf,
@@ -94,8 +95,8 @@ def euler_to_quat(phi: float, theta: float, psi: float, out: np.ndarray) -> None
 @leaf
 def theta_matrix(phi: float, theta: float, out: np.ndarray) -> None:
     """Theta(gamma) of (6): body rates = Theta(gamma) gamma_dot."""
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
+    cf, sf = elementary.cos(phi), elementary.sin(phi)
+    ct, st = elementary.cos(theta), elementary.sin(theta)
     out[0, 0] = 1.0
     out[0, 1] = 0.0
     out[0, 2] = -st
@@ -110,8 +111,8 @@ def theta_matrix(phi: float, theta: float, out: np.ndarray) -> None:
 @leaf
 def theta_dot_matrix(phi: float, theta: float, phi_dot: float, theta_dot: float, out: np.ndarray) -> None:
     """d/dt Theta(gamma) of Section III-A."""
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
+    cf, sf = elementary.cos(phi), elementary.sin(phi)
+    ct, st = elementary.cos(theta), elementary.sin(theta)
     out[0, 0] = 0.0
     out[0, 1] = 0.0
     out[0, 2] = -theta_dot * ct
@@ -126,8 +127,8 @@ def theta_dot_matrix(phi: float, theta: float, phi_dot: float, theta_dot: float,
 @leaf
 def theta_inverse(phi: float, theta: float, out: np.ndarray) -> None:
     """Theta(gamma)^-1 in closed form (det Theta = cos theta, Section III-A)."""
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
+    cf, sf = elementary.cos(phi), elementary.sin(phi)
+    ct, st = elementary.cos(theta), elementary.sin(theta)
     tt = st / ct
     out[0, 0] = 1.0
     out[0, 1] = sf * tt

@@ -18,6 +18,7 @@ import math
 import numpy as np
 
 from .._jit import leaf
+from ..base import elementary
 from ..base import records as L
 
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -48,7 +49,7 @@ def gauss(seed, k, j):
     b = _mix(base ^ _GOLDEN)
     u1 = (float(a >> _S11) + 0.5) * _TWO_M53  # (0, 1)
     u2 = (float(b >> _S11) + 0.5) * _TWO_M53
-    return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
+    return math.sqrt(-2.0 * math.log(u1)) * elementary.cos(2.0 * math.pi * u2)
 
 
 @leaf
@@ -68,8 +69,8 @@ def measure(x, sim, k, out):
     r1 = std[7] * gauss(seed, k, 7)
     r2 = std[8] * gauss(seed, k, 8)
     ang = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
-    c = math.cos(0.5 * ang)
-    s = 0.5 if ang == 0.0 else math.sin(0.5 * ang) / ang  # sin(|r|/2) / |r|, -> 1/2 at 0
+    c = elementary.cos(0.5 * ang)
+    s = 0.5 if ang == 0.0 else elementary.sin(0.5 * ang) / ang  # sin(|r|/2) / |r|, -> 1/2 at 0
     dw, dx, dy, dz = c, s * r0, s * r1, s * r2
     w, qx, qy, qz = x[L.X_Q], x[L.X_Q + 1], x[L.X_Q + 2], x[L.X_Q + 3]
     ow = w * dw - qx * dx - qy * dy - qz * dz  # q (x) dq: the small rotation in the body frame

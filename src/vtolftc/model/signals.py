@@ -17,12 +17,12 @@ A disturbance that is not such a sum (state-dependent, piecewise, recorded) is g
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from .._jit import leaf
+from ..base import elementary
 from ..base.expressions import TERM_CONST, TERM_COS, TERM_EXP, TERM_RAMP, TERM_SIN, parse_terms  # noqa: F401
 
 
@@ -97,11 +97,11 @@ def eval_channels(terms, start, onset, since_onset, n_ch, t, out):
             elif kind == TERM_RAMP:
                 acc += c * tau
             elif kind == TERM_SIN:
-                acc += c * math.sin(terms[k, 2] * tau + terms[k, 3])
+                acc += c * elementary.sin(terms[k, 2] * tau + terms[k, 3])
             elif kind == TERM_COS:
-                acc += c * math.cos(terms[k, 2] * tau + terms[k, 3])
+                acc += c * elementary.cos(terms[k, 2] * tau + terms[k, 3])
             else:
-                acc += c * math.exp(terms[k, 2] * tau)
+                acc += c * elementary.exp(terms[k, 2] * tau)
         out[ch] = acc
 
 

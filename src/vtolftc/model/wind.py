@@ -30,6 +30,7 @@ import numpy as np
 from scipy.linalg import cholesky, expm, solve_discrete_lyapunov
 
 from .._jit import allocating, leaf
+from ..base import elementary
 from ..base import records as L
 from .sensors import gauss
 
@@ -133,7 +134,7 @@ def wind_velocity(sim, state, t, out):
         out[i] = sim[L.SIM_WIND + i]
     t0, dur = sim[L.SIM_GUST_T0], sim[L.SIM_GUST_D]
     if dur > 0.0 and t0 <= t <= t0 + dur:
-        f = 0.5 * (1.0 - math.cos(2.0 * math.pi * (t - t0) / dur))
+        f = 0.5 * (1.0 - elementary.cos(2.0 * math.pi * (t - t0) / dur))
         for i in range(3):
             out[i] += sim[L.SIM_GUST + i] * f
     if sim[L.SIM_TURB_ON] != 0.0:
@@ -144,8 +145,8 @@ def wind_velocity(sim, state, t, out):
             u += sim[L.SIM_TURB_C + j] * state[j]
             v += sim[L.SIM_TURB_C + 5 + j] * state[j]
             w += sim[L.SIM_TURB_C + 10 + j] * state[j]
-        ch = math.cos(sim[L.SIM_TURB_HEADING])
-        sh = math.sin(sim[L.SIM_TURB_HEADING])
+        ch = elementary.cos(sim[L.SIM_TURB_HEADING])
+        sh = elementary.sin(sim[L.SIM_TURB_HEADING])
         out[0] += ch * u - sh * v
         out[1] += sh * u + ch * v
         out[2] += w

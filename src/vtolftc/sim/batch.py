@@ -30,7 +30,7 @@ from ..base.windows import TAIL_S
 from ..errors import ConfigError, ConfigTypeError
 from ..scenario.config import Scenario, as_scenario, log_rows
 from .lane_batch import fly_lanes, lane_reason
-from .loop import batch_segment, init_loop
+from .loop import batch_segment, init_loop, oldest_first
 from .packing import pack_run
 from .result import SimulationResult
 from .segments import fly_in_segments
@@ -184,11 +184,6 @@ def _fly(packed: list, rows: int, stop, tick) -> tuple[list[tuple], float, float
     )  # fmt: skip
     out = []
     for i in range(n):
-        n_log = int(lp[i, L.LOOP_N_LOG])
-        if n_log <= rows:
-            series = log[i, :n_log].copy()
-        else:  # the ring's rows, oldest first
-            k = n_log % rows
-            series = np.concatenate([log[i, k:], log[i, :k]])
+        series = oldest_first(log[i], int(lp[i, L.LOOP_N_LOG]))
         out.append((int(codes[i]), series, stats[i].copy(), lp[i].copy()))
     return out, wall, compile_s

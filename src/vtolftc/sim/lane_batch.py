@@ -21,13 +21,15 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from ..base import elementary
 from ..base import records as L
+from ..base.expressions import TERM_COS, TERM_SIN
 from ..control import registry, rftc
-from ..model.actuators import ALLOC_WORK, ROTOR_HOLD
-from ..model.fdi import FDI_WORK
+from ..model.actuators import ROTOR_HOLD
+from ..model.references import REFERENCE_KINDS, YAW_KINDS
 from . import lane_kernels as lk
 from . import lane_loop as ll
-from .loop import init_loop
+from .loop import SCRATCH_NAMES, init_loop, make_scratch, oldest_first
 from .segments import fly_in_segments
 
 LANES = lk.LANES
@@ -41,7 +43,31 @@ def lane_reason(p) -> str | None:
     for field, what in ((L.SIM_SENSORS, "[sensors]"), (L.SIM_WIND_ON, "wind")):
         if p.sim[field] != 0.0:
             return f"{what} has no lane form yet"
+    angle = largest_angle(p)
+    if not angle <= elementary.TRIG_DOMAIN:
+        return (f"an angle of its signals or reference reaches {angle:.3g} rad, beyond the lanes' sine and "
+                f"cosine ({elementary.TRIG_DOMAIN:.3g} rad)")  # fmt: skip
     return None
+
+
+def largest_angle(p) -> float:
+    """A bound of every angle the packed run ``p`` takes the sine or cosine of over its horizon T: its
+    signals' a tau + b (|tau| <= T + the latest onset), its reference's w t + phase (a figure-eight's
+    2 w t) and the yaw reference's psi0 + rate t, whose sine and cosine the laws take. The others (the
+    attitude's, the laws' own) are angles of atan2 and asin, or of the parameters."""
+    horizon = p.n_steps * p.sim[L.SIM_DT]
+    tau = horizon + float(np.abs(p.bank.onset).max(initial=0.0))
+    terms = p.bank.terms
+    trig = (terms[:, 0] == TERM_SIN) | (terms[:, 0] == TERM_COS)
+    out = float((np.abs(terms[trig, 2]) * tau + np.abs(terms[trig, 3])).max(initial=0.0))
+    kind, a = int(p.ref[L.REF_KIND]), p.ref[L.REF_A : L.REF_A + L.N_REF_ARGS]
+    if kind == REFERENCE_KINDS["circle"]:
+        out = max(out, abs(a[1]) * horizon + abs(a[5]))
+    elif kind == REFERENCE_KINDS["figure8"]:
+        out = max(out, 2.0 * abs(a[2]) * horizon)
+    if int(p.ref[L.REF_YAW_KIND]) == YAW_KINDS["ramp"]:
+        out = max(out, abs(p.ref[L.REF_YAW_A]) + abs(p.ref[L.REF_YAW_A + 1]) * horizon)
+    return out
 
 
 def _order(p) -> tuple:
@@ -69,7 +95,7 @@ def _decay(veh: np.ndarray, dt: float) -> np.ndarray:
     d = np.zeros((2, 3))
     for j, tc in enumerate((veh[L.VEH_ROTOR_TAU], veh[L.VEH_ROTOR_TAU_DOWN])):
         for i in range(3):
-            d[j, i] = math.exp(-0.5 * i * dt / tc) if tc > 0.0 else 0.0
+            d[j, i] = elementary.exp(-0.5 * i * dt / tc) if tc > 0.0 else 0.0
     return d
 
 
@@ -93,6 +119,7 @@ class Block:
             out[: p.bank.terms.shape[0]] = p.bank.terms
             return out
 
+        decays = [_decay(p.veh, p.sim[L.SIM_DT]) for p in lanes]
         lp, stats = np.zeros((LANES, L.N_LOOP)), np.zeros((LANES, L.N_STAT))
         for ln, p in enumerate(lanes):
             init_loop(lp[ln], stats[ln], p.ref)
@@ -102,14 +129,13 @@ class Block:
             "cs": [p.cs for p in lanes], "terms": [terms(p) for p in lanes],
             "onset": [p.bank.head(m)[2] for p in lanes], "since": [p.bank.head(m)[3] for p in lanes],
             "rf": [p.rf for p in lanes], "lp": list(lp), "stats": list(stats),
-            "decay": [_decay(p.veh, p.sim[L.SIM_DT]) for p in lanes],
+            "decay": decays,
             "rf_alloc": [lp[ln, L.LOOP_FDI_RF : L.LOOP_FDI_RF + L.N_RF] if p.sim[L.SIM_FDI_ISOLATE] != 0.0 else p.rf
                          for ln, p in enumerate(lanes)],  # the rotors the allocation takes out
         }  # fmt: skip
-        zeros = {"ks": (4, L.N_X), "xs": (L.N_X,), "r_work": (3, 3), "sig3": (3, L.N_CH), "wrench3": (3, 4),
-                 "rotor3": (3, L.MAX_ROTORS), "dist": (6,), "wk": (4, 3, 3), "vw": (5, 3), "sig_log": (L.N_CH,),
-                 "wrench_log": (4,), "rotor_log": (L.MAX_ROTORS,), "gam": (3,), "a_work": (ALLOC_WORK,),
-                 "row": (L.N_LOG,), "fdi_work": (FDI_WORK,), "acc": (), "tau": ()}  # fmt: skip
+        # the scratch as the scalar loop's (its arrays by name), and the lanes' own: a log row, two numbers
+        zeros = dict(zip(SCRATCH_NAMES, (a.shape for a in make_scratch()), strict=True))
+        zeros.update(row=(L.N_LOG,), acc=(), tau=())
         self.arrays = tuple(flat(got[a]) if a in got else np.zeros(math.prod(zeros[a]) * LANES) for a in ll.ARRAYS)
         self.start = flat([p.bank.head(m)[1].astype(np.int64) for p in lanes])
         self.fl = np.zeros((ll.N_FL, LANES))
@@ -117,8 +143,7 @@ class Block:
         self.bo = np.zeros((ll.N_BO, LANES), dtype=np.bool_)
         for ln, p in enumerate(lanes):
             dt, veh, n_rot = p.sim[L.SIM_DT], p.veh, int(p.veh[L.VEH_N_ROTORS])
-            decay = _decay(veh, dt)
-            self.fl[[ll.FL_H, ll.FL_H_CTRL, ll.FL_DECAY_UP, ll.FL_DECAY_DOWN], ln] = dt, dt * self.every, *decay[:, 2]
+            self.fl[[ll.FL_H, ll.FL_H_CTRL, ll.FL_DECAY_UP, ll.FL_DECAY_DOWN], ln] = dt, dt * self.every, *decays[ln][:, 2]
             self.it[[ll.IT_N, ll.IT_N_ROT, ll.IT_N_CH, ll.IT_LOG_EVERY], ln] = p.n_steps, n_rot, m, int(p.sim[L.SIM_LOG_EVERY])
             self.it[ll.IT_OWNER, ln] = ln if ln < len(runs) else -1
             staged = p.stage_kind != L.ROTOR_STAGE_NONE
@@ -151,15 +176,9 @@ class Block:
     def results(self) -> list[tuple]:
         """(exit code, log rows oldest first, stats, loop state) of each of its runs, in its order."""
         out = []
-        rows = self.log.shape[1]
         for o in range(len(self.runs)):
             lp = self.out_lp[o].copy()
-            n_log = int(lp[L.LOOP_N_LOG])
-            if n_log <= rows:
-                series = self.log[o, :n_log].copy()
-            else:  # the ring's rows, oldest first
-                k = n_log % rows
-                series = np.concatenate([self.log[o, k:], self.log[o, :k]])
+            series = oldest_first(self.log[o], int(lp[L.LOOP_N_LOG]))
             out.append((int(lp[L.LOOP_STATUS]), series, self.out_stats[o].copy(), lp))
         return out
 

@@ -1,47 +1,19 @@
-"""The lane form's check and measure: a law and the plant closed over a block (``closed_loop``), and the
-scalar kernels with the lane form's elementary functions (``with_elementary``), which it equals to the bit.
+"""The lane form's check and measure: a law and the plant closed over a block (``closed_loop``), in lanes
+or one run at a time through the package's scalar kernels, which the lanes equal to the bit (both call
+``vtolftc.base.elementary``'s functions).
 
 The lane form itself is written by ``vtolftc.flight.lanes`` into ``vtolftc.sim.lane_kernels``.
 """
 
 from __future__ import annotations
 
-import math
-import types
-
 import numpy as np
-from numba import njit
 
-from ..base import elementary
 from ..base import records as L
 from ..control import registry
 from ..model import dynamics, references
 from . import lane_kernels as lk
 from .lane_kernels import LANES
-
-
-def with_elementary(kernel, _memo: dict | None = None):
-    """The scalar ``kernel`` (a compiled function of the package) compiled again with the elementary
-    functions of ``vtolftc.base.elementary`` for the C library's, and every kernel it calls likewise:
-    the same source, not translated. A lane function is held to it bit for bit (``tests/test_lanes.py``)."""
-    memo = {} if _memo is None else _memo
-    if kernel in memo:
-        return memo[kernel]
-    shim = types.ModuleType("math_elementary")
-    for name in dir(math):
-        setattr(shim, name, getattr(elementary, name) if name in elementary.STANDS_FOR else getattr(math, name))
-    py = getattr(kernel, "py_func", kernel)  # with NUMBA_DISABLE_JIT=1 a kernel is its Python function
-    scope = dict(py.__globals__)
-    scope["math"] = shim
-    twin = types.FunctionType(py.__code__, scope, py.__name__, py.__defaults__, py.__closure__)
-    options = {k: v for k, v in getattr(kernel, "targetoptions", {}).items() if k in ("inline", "error_model", "_nrt")}
-    memo[kernel] = njit(**options)(twin)  # before its callees: a module's functions see each other
-    for name, value in py.__globals__.items():
-        f = getattr(value, "py_func", value)
-        if (isinstance(f, types.FunctionType) and f.__module__.startswith("vtolftc.")
-                and f.__module__ != elementary.__name__ and not f.__module__.startswith("vtolftc.flight")):
-            scope[name] = with_elementary(value, memo)  # fmt: skip
-    return memo[kernel]
 
 
 def _law(name: str):
@@ -52,9 +24,8 @@ def closed_loop(packed: list, law: str, steps: int, h: float, kernels: str = "la
     """The law ``law`` and the plant of every packed run (``vtolftc.sim.packing.pack_run``), closed for
     ``steps`` steps of ``h``: the reference at t, the law on the exact state, its wrench applied as it
     is (no rotor stage, faults or wind), one RK4 step. The check and the measure of the lane form,
-    not an engine: ``kernels`` is ``"lanes"`` (the runs as the lanes of one block), ``"twin"`` (each
-    run alone through ``with_elementary``'s kernels) or ``"scalar"`` (each alone through the package's
-    own). Returns the final states (N_X, runs) and the final law outputs (N_COUT, runs)."""
+    not an engine: ``kernels`` is ``"lanes"`` (the runs as the lanes of one block) or ``"scalar"`` (each
+    alone through the package's own kernels). Returns the final states (N_X, runs) and the final law outputs (N_COUT, runs)."""
     n = len(packed)
     if not 1 <= n <= LANES:
         raise ValueError(f"packed: {n} runs; a block holds 1 to {LANES}")
@@ -84,11 +55,9 @@ def closed_loop(packed: list, law: str, steps: int, h: float, kernels: str = "la
             wrench[:, 1:4] = out[L.CO_TAU : L.CO_TAU + 3]
             lk.rk4_step_block(fx, hs, fveh, fsig, fwrench, frotor, fks, fxs, frw, fdist)
         return x[:, :n].copy(), out[:, :n].copy()
-    if kernels not in ("twin", "scalar"):
-        raise ValueError(f"kernels: {kernels!r} is not one of 'lanes', 'twin', 'scalar'")
-    fs = (_law(law).step, references.eval_reference, dynamics.rk4_step)
-    memo: dict = {}
-    step, reference, rk4 = (with_elementary(f, memo) for f in fs) if kernels == "twin" else fs
+    if kernels != "scalar":
+        raise ValueError(f"kernels: {kernels!r} is not one of 'lanes', 'scalar'")
+    step, reference, rk4 = _law(law).step, references.eval_reference, dynamics.rk4_step
     x, cs = np.ascontiguousarray(x.T), np.ascontiguousarray(cs.T)
     out = np.zeros((w, L.N_COUT))
     for j, p in enumerate(packed[:n]):

@@ -1106,9 +1106,9 @@ def ln_eval_channels(terms, terms__o, start, start__o, onset, onset__o, since_on
             elif kind == _signals.TERM_RAMP:
                 acc += c * tau
             elif kind == _signals.TERM_SIN:
-                acc += c * _elementary.sin(terms[(terms__o + (k * 4 + 2)) * LANES + lane_] * tau + terms[(terms__o + (k * 4 + 3)) * LANES + lane_])
+                acc += c * _elementary.sin_lanes(terms[(terms__o + (k * 4 + 2)) * LANES + lane_] * tau + terms[(terms__o + (k * 4 + 3)) * LANES + lane_])
             elif kind == _signals.TERM_COS:
-                acc += c * _elementary.cos(terms[(terms__o + (k * 4 + 2)) * LANES + lane_] * tau + terms[(terms__o + (k * 4 + 3)) * LANES + lane_])
+                acc += c * _elementary.cos_lanes(terms[(terms__o + (k * 4 + 2)) * LANES + lane_] * tau + terms[(terms__o + (k * 4 + 3)) * LANES + lane_])
             else:
                 acc += c * _elementary.exp(terms[(terms__o + (k * 4 + 2)) * LANES + lane_] * tau)
         out[(out__o + ch) * LANES + lane_] = acc
@@ -1271,8 +1271,8 @@ def ln_unmix_matrix(thrust, tau, tau__o, veh, veh__o, out, out__o, work, work__o
 @leaf
 def ln_harmonic(out, out__o, col, offset, amp, w, phase, cosine, lane_):
     """vtolftc.model.references._harmonic, lane lane_."""
-    c = _elementary.cos(phase)
-    s = _elementary.sin(phase)
+    c = _elementary.cos_lanes(phase)
+    s = _elementary.sin_lanes(phase)
     if cosine:
         f0, f1 = (c, -s)
     else:
@@ -1826,9 +1826,9 @@ def ln_qmul(a0, a1, a2, a3, b0, b1, b2, b3):
 @leaf
 def ln_euler_quat(phi, theta, psi):
     """vtolftc.model.rotation.euler_quat (numbers only: no lane)."""
-    cf, sf = (_elementary.cos(0.5 * phi), _elementary.sin(0.5 * phi))
-    ct, st = (_elementary.cos(0.5 * theta), _elementary.sin(0.5 * theta))
-    cp, sp = (_elementary.cos(0.5 * psi), _elementary.sin(0.5 * psi))
+    cf, sf = (_elementary.cos_lanes(0.5 * phi), _elementary.sin_lanes(0.5 * phi))
+    ct, st = (_elementary.cos_lanes(0.5 * theta), _elementary.sin_lanes(0.5 * theta))
+    cp, sp = (_elementary.cos_lanes(0.5 * psi), _elementary.sin_lanes(0.5 * psi))
     return (cp * ct * cf + sp * st * sf, cp * ct * sf - sp * st * cf, cp * st * cf + sp * ct * sf, sp * ct * cf - cp * st * sf)
 
 
@@ -1837,7 +1837,7 @@ def ln_desired_rotation(fx, fy, fz, psi, rd, rd__o, lane_):
     """vtolftc.control.common.desired_rotation, lane lane_."""
     nf = math.sqrt(fx * fx + fy * fy + fz * fz)
     b3 = (fx / nf, fy / nf, fz / nf)
-    c1 = (_elementary.cos(psi), _elementary.sin(psi), 0.0)
+    c1 = (_elementary.cos_lanes(psi), _elementary.sin_lanes(psi), 0.0)
     b2 = (b3[1] * c1[2] - b3[2] * c1[1], b3[2] * c1[0] - b3[0] * c1[2], b3[0] * c1[1] - b3[1] * c1[0])
     nb2 = math.sqrt(b2[0] * b2[0] + b2[1] * b2[1] + b2[2] * b2[2])
     b2 = (b2[0] / nb2, b2[1] / nb2, b2[2] / nb2)
@@ -2178,8 +2178,8 @@ def ln_gyroscopic(j, j__o, w0, w1, w2, lane_):
 @leaf
 def ln_theta_dot_matrix(phi, theta, phi_dot, theta_dot, out, out__o, lane_):
     """vtolftc.model.rotation.theta_dot_matrix, lane lane_."""
-    cf, sf = (_elementary.cos(phi), _elementary.sin(phi))
-    ct, st = (_elementary.cos(theta), _elementary.sin(theta))
+    cf, sf = (_elementary.cos_lanes(phi), _elementary.sin_lanes(phi))
+    ct, st = (_elementary.cos_lanes(theta), _elementary.sin_lanes(theta))
     out[out__o * LANES + lane_] = 0.0
     out[(out__o + 1) * LANES + lane_] = 0.0
     out[(out__o + 2) * LANES + lane_] = -theta_dot * ct
@@ -2194,8 +2194,8 @@ def ln_theta_dot_matrix(phi, theta, phi_dot, theta_dot, out, out__o, lane_):
 @leaf
 def ln_theta_matrix(phi, theta, out, out__o, lane_):
     """vtolftc.model.rotation.theta_matrix, lane lane_."""
-    cf, sf = (_elementary.cos(phi), _elementary.sin(phi))
-    ct, st = (_elementary.cos(theta), _elementary.sin(theta))
+    cf, sf = (_elementary.cos_lanes(phi), _elementary.sin_lanes(phi))
+    ct, st = (_elementary.cos_lanes(theta), _elementary.sin_lanes(theta))
     out[out__o * LANES + lane_] = 1.0
     out[(out__o + 1) * LANES + lane_] = 0.0
     out[(out__o + 2) * LANES + lane_] = -st
@@ -2242,8 +2242,8 @@ def ln_attitude_errors(tinv, tinv__o, w0, w1, w2, gam, gam__o, gc, gcd, lane_):
 @leaf
 def ln_theta_inverse(phi, theta, out, out__o, lane_):
     """vtolftc.model.rotation.theta_inverse, lane lane_."""
-    cf, sf = (_elementary.cos(phi), _elementary.sin(phi))
-    ct, st = (_elementary.cos(theta), _elementary.sin(theta))
+    cf, sf = (_elementary.cos_lanes(phi), _elementary.sin_lanes(phi))
+    ct, st = (_elementary.cos_lanes(theta), _elementary.sin_lanes(theta))
     tt = st / ct
     out[out__o * LANES + lane_] = 1.0
     out[(out__o + 1) * LANES + lane_] = sf * tt
@@ -2337,8 +2337,8 @@ def ln_command_filter(cp, cp__o, cs, cs__o, h, cmd0, cmd1, cmd2, att0, att1, att
 @leaf
 def ln_attitude_command(u_c0, u_c1, u_c2, u_norm, psi):
     """vtolftc.control.rftc.attitude_command (numbers only: no lane)."""
-    cr = _elementary.cos(psi)
-    sr = _elementary.sin(psi)
+    cr = _elementary.cos_lanes(psi)
+    sr = _elementary.sin_lanes(psi)
     if u_norm > 0.0:
         arg = (u_c0 * sr - u_c1 * cr) / u_norm
         arg = min(1.0, max(-1.0, arg))
@@ -3333,7 +3333,7 @@ def ln_pid_step(x, x__o, t, ref, ref__o, veh, veh__o, cp, cp__o, cs, cs__o, h, w
         fz = 0.1 * m * g
         limited = True
     hxy = math.sqrt(fx * fx + fy * fy)
-    hmax = _elementary.tan(cp[(cp__o + _pid.C_PID_TILT) * LANES + lane_]) * fz
+    hmax = _elementary.tan_lanes(cp[(cp__o + _pid.C_PID_TILT) * LANES + lane_]) * fz
     if hxy > hmax:
         fx *= hmax / hxy
         fy *= hmax / hxy
@@ -3370,7 +3370,7 @@ def ln_pid_step(x, x__o, t, ref, ref__o, veh, veh__o, cp, cp__o, cs, cs__o, h, w
             m0, m3 = (-m0, -m3)
         yw = cp[(cp__o + _pid.C_PID_YAW_W) * LANES + lane_]
         ang = yw * _elementary.atan2(m3, m0)
-        d0, d1, d2, d3 = ln_qmul(r0, r1, r2, r3, _elementary.cos(ang), 0.0, 0.0, _elementary.sin(ang))
+        d0, d1, d2, d3 = ln_qmul(r0, r1, r2, r3, _elementary.cos_lanes(ang), 0.0, 0.0, _elementary.sin_lanes(ang))
     e0, e1, e2, e3 = ln_qmul(q0, -q1, -q2, -q3, d0, d1, d2, d3)
     sg = 1.0 if e0 >= 0.0 else -1.0
     w_sp = (2.0 * cp[(cp__o + (_pid.C_PID_KP_ATT + 0)) * LANES + lane_] * sg * e1, 2.0 * cp[(cp__o + (_pid.C_PID_KP_ATT + 1)) * LANES + lane_] * sg * e2, 2.0 * cp[(cp__o + (_pid.C_PID_KP_ATT + 2)) * LANES + lane_] * sg * e3)

@@ -24,6 +24,7 @@ from numba.core import errors as nb_errors
 from numba.extending import intrinsic
 
 from .._jit import CACHE_FOLDER, allocating, kernel, leaf, releasing
+from ..base import elementary
 from ..base import records as L
 from ..control.registry import allocated, control_step
 from ..errors import ConfigError, ConfigTypeError
@@ -203,7 +204,7 @@ def _advance_rotor(j, stats, produced, f_cmd, f_act, decay_up, decay_down):
 def pitch_of_quat(q):
     """The Z-Y-X pitch theta of a unit quaternion: sin(theta) = -R[2, 0] = 2 (w y - x z)."""
     s = 2.0 * (q[0] * q[2] - q[1] * q[3])
-    return math.asin(min(1.0, max(-1.0, s)))
+    return elementary.asin(min(1.0, max(-1.0, s)))
 
 
 @kernel
@@ -450,7 +451,7 @@ def _steps_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, 
     for d in range(0 if resumed else 2):  # spinning up, down: exp(-(stage time - t) / time constant) at t, t + dt/2,
         tc = veh[L.VEH_ROTOR_TAU] if d == 0 else veh[L.VEH_ROTOR_TAU_DOWN]  # t + dt; 0 without lag
         for i in range(3):
-            decay[d, i] = math.exp(-0.5 * i * dt / tc) if tc > 0.0 else 0.0
+            decay[d, i] = elementary.exp(-0.5 * i * dt / tc) if tc > 0.0 else 0.0
     fdi = sim[L.SIM_FDI_ON] != 0.0
     # the rotors the allocation takes out: the detector's verdicts, or the scenario's faults (an oracle)
     rf_alloc = lp[L.LOOP_FDI_RF : L.LOOP_FDI_RF + L.N_RF] if sim[L.SIM_FDI_ISOLATE] != 0.0 else rf[L.RF_MODE : L.N_RF]
@@ -528,6 +529,16 @@ def _run_loop_impl(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, r
     return _steps(x, sim, veh, cveh, ref, cp, cs, terms, start, onset, since, rf, log, stats, lp, k_stop, scratch)
 
 
+def oldest_first(log: np.ndarray, n_log: int) -> np.ndarray:
+    """A run's log rows, oldest first, from its log (``rows`` rows, written as a ring once a run has logged
+    more, ``log_now``) and the number of rows it logged."""
+    rows = log.shape[0]
+    if n_log <= rows:
+        return log[:n_log].copy()
+    k = n_log % rows
+    return np.concatenate([log[k:], log[:k]])
+
+
 def _make_scratch_impl():
     """The scratch arrays of ``_steps`` (written before they are read within a step), in its order."""
     return (
@@ -557,7 +568,10 @@ def _make_scratch_impl():
 
 
 make_scratch = allocating(_make_scratch_impl)
-SCRATCH_USER_BUF = 7  # user_buf's place in make_scratch's tuple (``_steps_impl`` unpacks it there)
+SCRATCH_NAMES = ("ks", "xs", "r_work", "sig3", "wrench3", "rotor3", "dist", "user_buf", "wk", "vw", "sig_log",
+                 "wrench_log", "rotor_log", "gam", "a_work", "xm", "turb_work", "air", "decay", "fdi_work",
+                 "carried")  # make_scratch's arrays, in its order, by the names ``_steps_impl`` gives them  # fmt: skip
+SCRATCH_USER_BUF = SCRATCH_NAMES.index("user_buf")  # where ``_steps_impl`` unpacks it
 _steps = kernel(_steps_impl)
 run_loop = releasing(_run_loop_impl)  # without the GIL: runs in threads fly at once
 run_steps = _steps  # the steps on a caller's scratch (``make_scratch``, one per run): one call per control period,

@@ -12,8 +12,8 @@ against Python's ``math`` over the whole range of each and at its edges).
 Every compiled function of the package calls these, never ``math``'s (``tests/test_house.py`` checks
 the source): the scalar engine (``simulate``) and the lanes (``simulate_batch(..., engine="lanes")``)
 then compute the same numbers, and a batch run equals its ``simulate`` run to the bit. Python code
-that runs once per run (packing, sizing) keeps ``math``. The exported C calls the C library's
-(``vtolftc.flight``): it differs from the compiled Python by their few ulp.
+that runs once per run (packing, sizing) keeps ``math``. The exported C's double build calls the same
+functions, translated (``vtolftc_elementary.c``, docs/flight.md); its float build the C library's.
 
 Accuracy (measured by the tests, in units in the last place of the C library's result):
 
@@ -317,8 +317,9 @@ def tan_lanes(x):
 def tan(x):
     """tan x: ``tan_lanes`` for |x| <= TRIG_DOMAIN and for +-inf and NaN (NaN); the C library's for a finite
     x beyond (as ``sin``)."""
-    v = tan_lanes(x)  # first, unconditionally, as sin's
-    return math.tan(x) if TRIG_DOMAIN < abs(x) < math.inf else v
+    if TRIG_DOMAIN < abs(x) < math.inf:
+        return math.tan(x)
+    return tan_lanes(x)
 
 
 SPLIT = 134217729.0  # 2^27 + 1: Veltkamp's split of a float64 into two halves of 26 bits

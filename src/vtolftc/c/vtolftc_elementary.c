@@ -362,10 +362,10 @@ static vt_real vt_tan_lanes(vt_real x) {
  * x beyond (as ``sin``).
  */
 static vt_real vt_tan(vt_real x) {
-    vt_real v;
-    /* first, unconditionally, as sin's */
-    v = vt_tan_lanes(x);
-    return (VT_ELEMENTARY_TRIG_DOMAIN < VT_FABS(x)) && (VT_FABS(x) < VT_INF) ? tan(x) : v;
+    if ((VT_ELEMENTARY_TRIG_DOMAIN < VT_FABS(x)) && (VT_FABS(x) < VT_INF)) {
+        return tan(x);
+    }
+    return vt_tan_lanes(x);
 }
 
 /* ---- the entry points (vtolftc_internal.h: VT_EXP, VT_TANH, ... in a double build) ---- */

@@ -220,8 +220,8 @@ class Spec:
 
     def math_function(self, f) -> str | None:
         """The name of the ``math`` function a call's ``f`` names, or None: ``math.X``, or
-        ``elementary.X`` for X of ``elementary.STANDS_FOR`` (the compiled code's arithmetic for the C
-        library's function of that name: the C calls the C library's)."""
+        ``elementary.X`` for X of ``elementary.STANDS_FOR`` (the C calls ``VT_X`` for either: in a double
+        build the same elementary function, translated, in a float build the C library's)."""
         if not isinstance(f, ast.Attribute):
             return None
         base = self.glob(f.value)
@@ -230,8 +230,8 @@ class Spec:
         return None
 
     def bit_function(self, f) -> str | None:
-        """The C name of one of ``elementary.BIT_FUNCTIONS`` that a call of the elementary functions' own
-        names (written by hand in the C, vtolftc_internal.h), or None."""
+        """The C name of the function on a float's bits (``elementary.BIT_FUNCTIONS``) that a call inside
+        the elementary module names, or None: the C writes those two by hand (vtolftc_internal.h)."""
         if isinstance(f, ast.Name) and self.func.__module__ == elementary.__name__:
             return elementary.BIT_FUNCTIONS.get(f.id)
         return None

@@ -4,10 +4,9 @@
 
 For each function, a compiled loop over 1,000 float64 arguments (a batch of 1,000 vehicles' worth)
 calls vtolftc's function or ``math``'s; ns per element, best of 200 calls. "vector" is the loop as
-LLVM compiles it (vtolftc's form for the lanes, ``elementary.LANE_FORM``, vectorises; the C
-library's cannot); "scalar" the same loop with a dependency from one element to the next, so that
-nothing runs in parallel: the cost of one call inside a vehicle's step (vtolftc's function as the
-scalar engine calls it, sin and cos with their branch beyond ``TRIG_DOMAIN``). Prints the instruction sets the machine has.
+LLVM compiles it (vtolftc's vectorises, the C library's cannot); "scalar" the same loop with a
+dependency from one element to the next, so that nothing runs in parallel: the cost of one call
+inside a vehicle's step. Last, a loop of a step's kind (``_step_like``) with either. Prints the instruction sets the machine has.
 """
 
 from __future__ import annotations
@@ -96,17 +95,15 @@ def main() -> None:
     print(f"instruction sets: {instruction_sets()}; {N:,} arguments in [-3, 3]; ns per element")
     print(f"{'':8s} {'vtolftc vector':>15s} {'C lib vector':>13s} {'ratio':>6s}   {'vtolftc scalar':>15s} {'C lib scalar':>13s}")
     for name in ("exp", "tanh", "sin", "cos", "atan2"):
-        lanes, ours, lib = getattr(el, el.LANE_FORM[name]), getattr(el, name), getattr(math, name)
-        ov, _ = _loops(lanes, name == "atan2")  # the vector loop: what the lanes call
-        _, os_ = _loops(ours, name == "atan2")  # one call: what the scalar engine calls
+        ours, lib = getattr(el, name), getattr(math, name)
+        ov, os_ = _loops(ours, name == "atan2")
         lv, ls = _loops(lib, name == "atan2")
         a, b, c, d = _ns(ov, x, out), _ns(lv, x, out), _ns(os_, x, out), _ns(ls, x, out)
         print(f"{name:8s} {a:15.2f} {b:13.2f} {b / a:5.1f}x   {c:15.2f} {d:13.2f}")
     rows = np.random.default_rng(1).uniform(-1.0, 1.0, (20_000, 7))
     got = np.empty(len(rows))
     forms = {"the C library's": (math.sin, math.cos, math.exp, math.tanh),
-             "vtolftc's (simulate)": (el.sin, el.cos, el.exp, el.tanh),
-             "vtolftc's lanes forms": (el.sin_lanes, el.cos_lanes, el.exp, el.tanh)}  # fmt: skip
+             "vtolftc's": (el.sin, el.cos, el.exp, el.tanh)}  # fmt: skip
     print("a loop of a step's kind (20,000 rows, one thread, best of 30; see _step_like), ns a row:")
     for label, fs in forms.items():
         f = _step_like(*fs)

@@ -16,7 +16,7 @@ from vtolftc.base import elementary as el
 COMPILED_LOOP = False  # its own small loops only (conftest._compiled_once)
 
 MAX_ULP = {"exp": 1, "tanh": 4, "sin": 2, "cos": 2, "atan2": 2, "atan": 2, "asin": 3, "tan": 3}
-ONE_ARG = ["exp", "tanh", "sin", "cos", "tan", "atan", "asin", "sin_lanes", "cos_lanes", "tan_lanes"]
+ONE_ARG = ["exp", "tanh", "sin", "cos", "tan", "atan", "asin"]
 
 
 @functools.cache  # one compiled loop per function and process, whichever test asks first (each compile ~0.4 s)
@@ -87,46 +87,47 @@ EDGES = np.array([0.0, -0.0, 5e-324, -5e-324, 2.2250738585072014e-308, -1e-310, 
 
 @pytest.mark.parametrize("name", ONE_ARG)
 def test_each_function_is_within_its_ulps_of_the_c_library_over_its_whole_range(name):
-    base = name.removesuffix("_lanes")
     rng = np.random.default_rng(7)
-    x = RANGES[base](rng, 40_000)
+    x = RANGES[name](rng, 40_000)
     got = np.empty_like(x)
     _loop(getattr(el, name))(x, got)
-    err = _ulps(got, _reference(base, x))
-    assert err.max() <= MAX_ULP[base], f"{name}: {err.max()} ulp at x = {x[np.argmax(err)]!r}"
+    err = _ulps(got, _reference(name, x))
+    assert err.max() <= MAX_ULP[name], f"{name}: {err.max()} ulp at x = {x[np.argmax(err)]!r}"
     assert np.all(np.isfinite(got))
 
 
-@pytest.mark.parametrize("name", ["sin", "cos", "tan"])
-def test_the_scalar_form_is_the_lanes_form_to_the_bit_within_the_domain(name):
-    """sin and cos branch where their lanes' forms select (and all three fall back to the C library's
-    beyond TRIG_DOMAIN): within it the same numbers, signed zeros, infinities and NaN included, or the
-    lanes would not equal ``simulate``."""
-    rng = np.random.default_rng(5)
-    x = np.r_[RANGES[name](rng, 40_000), EDGES[~(np.isfinite(EDGES) & (np.abs(EDGES) > el.TRIG_DOMAIN))]]
-    a, b = np.empty_like(x), np.empty_like(x)
-    _loop(getattr(el, name))(x, a)
-    _loop(getattr(el, name + "_lanes"))(x, b)
-    assert np.array_equal(a.view(np.int64), b.view(np.int64)), name
+def test_an_angle_past_the_domain_goes_through_angle_to_the_c_librarys_sine_and_cosine():
+    """``angle`` takes whole turns off an angle past TRIG_DOMAIN (a signal's a t + b, a circle's phase,
+    a yaw ramp): sin and cos of the result are within 5e-16 of the C library's sine and cosine of the
+    angle itself, up to 2^52 rad (the angle's own rounding there: 2e-10 rad and more); within the
+    domain it is the angle to the bit; NaN for +-inf and NaN, as sin's."""
+    rng = np.random.default_rng(9)
+    far = rng.choice([-1.0, 1.0], 100_000) * 10.0 ** rng.uniform(math.log10(el.TRIG_DOMAIN), 52 * math.log10(2), 100_000)
+    near = np.r_[RANGES["sin"](rng, 10_000), el.TRIG_DOMAIN, -el.TRIG_DOMAIN]
+    a = np.empty_like(far)
+    _loop(el.angle)(far, a)
+    s, c = np.empty_like(far), np.empty_like(far)
+    _loop(el.sin)(a, s)
+    _loop(el.cos)(a, c)
+    assert np.all((a > -1.0) & (a < 2 * math.pi + 1.0))  # whole turns off: within a radian of [0, 2 pi)
+    assert np.abs(s - _reference("sin", far)).max() <= 5e-16 and np.abs(c - _reference("cos", far)).max() <= 5e-16
+    kept = np.empty_like(near)
+    _loop(el.angle)(near, kept)
+    assert np.array_equal(kept.view(np.int64), near.view(np.int64))
+    edges = np.array([math.inf, -math.inf, math.nan])
+    _loop(el.angle)(edges, out := np.empty(3))
+    assert np.isnan(out).all()
 
 
 @pytest.mark.parametrize("name", ONE_ARG)
 def test_each_function_gives_the_c_librarys_value_at_its_edges(name):
-    """sin, cos and tan beyond TRIG_DOMAIN: the C library's value to the bit (1e300 among the edges); their
-    lanes' forms NaN there, by design."""
-    base = name.removesuffix("_lanes")
     got = np.empty_like(EDGES)
     _loop(getattr(el, name))(EDGES, got)
-    want = _reference(base, EDGES)
-    beyond = np.isfinite(EDGES) & (np.abs(EDGES) > el.TRIG_DOMAIN)
-    if base in ("sin", "cos", "tan"):
-        assert beyond.sum() == 2
-        if name.endswith("_lanes"):
-            want = np.where(beyond, math.nan, want)
-        else:
-            assert np.array_equal(got[beyond], want[beyond]) and np.all(np.isfinite(got[beyond]))
+    want = _reference(name, EDGES)
+    if name in ("sin", "cos", "tan"):  # beyond the domain: NaN by design (an angle goes through ``angle`` first)
+        want = np.where(np.abs(EDGES) <= el.TRIG_DOMAIN, want, math.nan)
     err = _ulps(got, want)
-    assert err.max() <= MAX_ULP[base], f"{name}: {err.max()} ulp at x = {EDGES[np.argmax(err)]!r}"
+    assert err.max() <= MAX_ULP[name], f"{name}: {err.max()} ulp at x = {EDGES[np.argmax(err)]!r}"
     zero = want == 0.0
     assert np.array_equal(np.signbit(got[zero]), np.signbit(want[zero])), f"{name}: the sign of a zero"
     assert np.array_equal(np.isnan(got), np.isnan(want))
@@ -160,8 +161,7 @@ def test_atan2_is_within_its_ulps_of_the_c_library_in_every_quadrant_and_at_its_
 
 @pytest.mark.parametrize("name", ["exp", "tanh", "sin", "cos", "tan", "atan", "asin", "atan2"])
 def test_a_loop_of_each_is_vectorised_where_the_c_librarys_is_not(name):
-    """The form the lanes call (``LANE_FORM``: sin, cos and tan without their branch beyond the domain)."""
-    f = getattr(el, el.LANE_FORM.get(name, name))
+    f = getattr(el, name)
     ours = _loop2(f) if name == "atan2" else _loop(f)
     lib = _loop2(math.atan2) if name == "atan2" else _loop(getattr(math, name))
     x = np.linspace(-1.0, 1.0, 64)

@@ -13,7 +13,7 @@ import sys
 import numpy as np
 import pytest
 
-from vtolftc import load_scenario
+from vtolftc import load_scenario, simulate
 from vtolftc.base import records as L
 from vtolftc.errors import ConfigError
 from vtolftc.scenario.config import log_rows
@@ -70,14 +70,15 @@ def same(a, b) -> bool:
     return bool(np.array_equal(a, b, equal_nan=True))
 
 
-def compare(law: str, segment: int | None = None, stop_at: int | None = None, campaign: bool = False) -> dict:
+def compare(law: str, segment: int | None = None, stop_at: int | None = None, campaign: bool = False,
+            cases=None) -> dict:  # fmt: skip
     """Every case of ``CASES`` (or ``CAMPAIGN``) flown by ``law`` in one block, in segments of ``segment`` steps
     (one: the whole flight), stopped at ``stop_at``; each run against ``scalar_run``: [code, log, stats, loop
     state] equal. ``uniform``: whether the block took the signals' pass for banks of one shape."""
     from vtolftc.sim import lane_loop
     from vtolftc.sim.lane_batch import Block
 
-    cases = packed_cases(law, CAMPAIGN if campaign else CASES)
+    cases = packed_cases(law, cases or (CAMPAIGN if campaign else CASES))
     rows = max(log_rows(s.sim) for s, _ in cases)
     block = Block([copy.deepcopy(p) for _, p in cases], list(range(len(cases))), rows)
     uniform = bool(block.bo[lane_loop.BO_UNIFORM].all())
@@ -142,31 +143,28 @@ def test_the_lanes_refuse_what_they_do_not_cover_and_the_engine_must_be_named():
         simulate_batch([(scn, "se3")], engine="fast")
 
 
-def test_angles_beyond_the_lanes_sine_fly_the_scalar_engine_with_the_c_librarys():
-    """The lanes' sine and cosine are NaN beyond elementary.TRIG_DOMAIN (1.6e6 rad): a run whose signals,
-    reference or yaw reference could reach it is not flown in lanes (``largest_angle`` bounds each over the
-    horizon), and the scalar engine's sine is the C library's there, so the run flies on, finite."""
-    from vtolftc.base.elementary import TRIG_DOMAIN
-    from vtolftc.sim.batch import simulate_batch
-    from vtolftc.sim.lane_batch import lane_reason, largest_angle
+FAR = (("quad-rotor-fault", ["sim.t_final=0.05", "faults.onset=0.01", 'faults.T_d="0.1*sin(1e8*t + 0.5)"']),)
 
-    def packed(sets):
-        return pack_run(load_scenario("quad-rotor-fault", sets).with_controller("se3"), "se3")
 
-    fast = ["sim.t_final=0.05", "faults.onset=0.01", 'faults.T_d="0.1*sin(1e8*t + 0.5)"']  # 5e6 rad at 0.05 s
-    assert largest_angle(packed(fast)) == pytest.approx(1e8 * (0.05 + 0.01) + 0.5)  # |tau| <= T + the onset
-    assert "reaches 6e+06 rad" in lane_reason(packed(fast))
-    circle = ["sim.t_final=2000", "sim.dt=0.01", "sim.control_dt=0.01", "sim.log_dt=1", "reference.kind=circle",
-              "reference.rate=1000", "reference.phase=0.5"]  # fmt: skip
-    assert largest_angle(packed(circle)) == pytest.approx(1000 * 2000 + 0.5)
-    ramp = ["sim.t_final=2000", "sim.dt=0.01", "sim.control_dt=0.01", "sim.log_dt=1", 'reference.yaw="ramp"',
-            "reference.yaw_value=1", "reference.yaw_rate=900"]  # fmt: skip
-    assert largest_angle(packed(ramp)) == pytest.approx(1 + 900 * 2000) and lane_reason(packed(ramp)) is not None
-    slow = ["sim.t_final=2000", "sim.dt=0.01", "sim.control_dt=0.01", "sim.log_dt=1", "reference.kind=circle",
-            "reference.rate=700"]  # fmt: skip
-    assert largest_angle(packed(slow)) < TRIG_DOMAIN and lane_reason(packed(slow)) is None
-    scn = load_scenario("quad-rotor-fault", fast)
-    a = simulate_batch([(scn, "se3")], engine="lanes")[0]
-    b = simulate_batch([(scn, "se3")])[0]
-    assert int(a.status) == int(b.status) == 0 and np.isfinite(a.log).all()  # flown to its horizon, finite
-    assert same(a.log, b.log)
+def test_a_signal_whose_angle_passes_the_sines_domain_flies_finite_and_alike_in_both_engines():
+    """A fault signal sin(1e8 t + 0.5) reaches 6e6 rad, past the straight-line sine's domain (1.6e6 rad):
+    the bank's angle goes through ``elementary.angle`` first (whole turns off), so the run flies to its
+    horizon, finite, on the scalar engine (compiled), and in lanes as on the scalar loop, to the bit (as
+    Python: the suite compiles no lane block)."""
+    from vtolftc.sim.lane_batch import lane_reason
+
+    scn = load_scenario(*FAR[0])
+    assert lane_reason(pack_run(scn.with_controller("se3"), "se3")) is None  # flown in lanes
+    res = simulate(scn, "se3")
+    assert res.status.label == "completed" and np.isfinite(res.log).all()
+    t, t_d = res["t"], res["T_d"]
+    on = t >= 0.01
+    assert np.ptp(t_d[on]) > 0.05 and np.all(t_d[~on] == 0.0)  # the fault acted, from its onset
+    assert np.abs(t_d[on] - 0.1 * np.sin(1e8 * t[on] + 0.5)).max() < 1e-15  # as the C library's sine of 6e6 rad
+    code = ("import json, sys; sys.path.insert(0, sys.argv[1]); import test_lane_batch as t\n"
+            "print(json.dumps(t.compare('se3', cases=t.FAR)))\n")  # fmt: skip
+    done = subprocess.run([sys.executable, "-c", code, os.path.dirname(__file__)], capture_output=True, text=True,
+                          env=dict(os.environ, NUMBA_DISABLE_JIT="1"), timeout=300)  # fmt: skip
+    assert done.returncode == 0, done.stderr[-3000:]
+    (run,) = json.loads(done.stdout.strip().splitlines()[-1])["runs"].values()
+    assert run[:4] == [True, True, True, True] and run[4] == 0  # code, log, stats, loop state; completed

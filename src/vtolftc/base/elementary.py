@@ -21,10 +21,12 @@ Accuracy (measured by the tests, in units in the last place of the C library's r
   to subnormals and 0 below -708.4, as the C library.
 * ``tanh``: at most 4 ulp; exactly +-1 beyond |x| = 20; odd (tanh(-0) = -0).
 * ``sin``, ``cos``: at most 2 ulp for |x| <= ``TRIG_DOMAIN`` (2^20 pi/2, about 1.6e6 rad: far past any
-  angle or phase of a flight). Beyond it, the C library's, which reduces any argument exactly; the
-  straight-line forms the lanes call (``sin_lanes``, ``cos_lanes``, ``tan_lanes``) are NaN there, so
-  that a misuse shows rather than a silently inaccurate value, and the lanes fly no run whose angles
-  could reach it (``vtolftc.sim.lane_batch.lane_reason``).
+  angle or phase of a flight); NaN beyond it and for +-inf, so that a misuse shows rather than a
+  silently inaccurate value. An angle that grows with time (a signal's, a reference's phase, a yaw
+  ramp) goes through ``angle`` first, which takes whole turns off past the domain: then the sine and
+  cosine of every angle up to 2^52 rad (4.5e15) are within 5e-16 of the C library's. No call: the C
+  library's sine as a fallback, a call on a cold path, had cost ``simulate`` about 10 %
+  (docs/design.md).
 * ``atan2``: at most 2 ulp; the C library's values at +-0 and +-inf in either argument.
 * ``atan`` (atan2(x, 1)): at most 2 ulp; ``asin`` (atan2(x, sqrt((1 - x)(1 + x)))): at most 3 ulp,
   NaN for |x| > 1; ``tan`` (sin/cos of one reduction): at most 3 ulp on the domain of sin and cos.
@@ -80,9 +82,7 @@ _from_bits = _bitcast(types.int64, types.float64, "<q", "<d")  # the float64 of 
 STANDS_FOR = ("exp", "tanh", "sin", "cos", "atan2", "asin", "atan", "tan")  # the math functions of the same name
 # the functions on a float's bits, which the exported C writes by hand (vtolftc_internal.h: vt_pow2, vt_rounded)
 BIT_FUNCTIONS = {"_pow2": "vt_pow2", "_rounded": "vt_rounded"}
-# what the lanes call for each (a loop across vehicles vectorises only straight-line code): the same
-# function but for sin, cos and tan beyond TRIG_DOMAIN, where the lanes' are NaN and these the C library's
-LANE_FORM = {name: name + "_lanes" if name in ("sin", "cos", "tan") else name for name in STANDS_FOR}
+
 
 SHIFT = 6755399441055744.0  # 1.5 2^52: (x + SHIFT) - SHIFT is x rounded to an integer (|x| < 2^51)
 INV_LN2 = 1.4426950408889634  # 1 / ln 2
@@ -99,6 +99,7 @@ PI_HI, PI_LO = 3.141592653589793, 1.2246467991473532e-16  # pi = PI_HI + PI_LO t
 PIO2_HI, PIO2_LO = 1.5707963267948966, 6.123233995736766e-17
 PIO4_HI, PIO4_LO = 0.7853981633974483, 3.061616997868383e-17
 TAN_PIO8 = 0.41421356237309503  # tan(pi/8): atan's reduction point
+TWO_PI_HI, TWO_PI_LO = 6.283185307179586, 2.4492935982947064e-16  # 2 pi = HI + LO to 106 bits (6e-33 left)
 
 # Taylor coefficients: e^r - 1 - r = r^2 (1/2! + r/3! + ... + r^11/13!)
 _E = tuple(1.0 / math.factorial(n) for n in range(2, 14))
@@ -195,9 +196,9 @@ def _cos_reduced(r):
 
 
 @leaf
-def sin_lanes(x):
-    """sin x for |x| <= TRIG_DOMAIN (at most 2 ulp from the C library's); NaN beyond and for +-inf. Straight
-    line: the form the lanes call (``LANE_FORM``)."""
+def sin(x):
+    """sin x for |x| <= TRIG_DOMAIN (at most 2 ulp from the C library's); NaN beyond and for +-inf (an angle
+    that grows with time goes through ``angle`` first)."""
     r, q = _reduce_pio2(x)
     s = _sin_reduced(r)
     c = _cos_reduced(r)
@@ -208,47 +209,12 @@ def sin_lanes(x):
 
 
 @leaf
-def sin(x):
-    """sin x: ``sin_lanes``'s value to the bit for |x| <= TRIG_DOMAIN and for +-inf and NaN (NaN); the C
-    library's for a finite x beyond (a branch no flight's angle takes; the lanes refuse a run whose
-    angles could reach it). Written with branches where ``sin_lanes`` selects: a call computes one
-    polynomial, not both, which a scalar step (``simulate``) needs; a loop across vehicles needs the
-    selects (docs/design.md, "One set of elementary functions", measures both)."""
-    if TRIG_DOMAIN < abs(x) < math.inf:
-        return math.sin(x)
-    r, q = _reduce_pio2(x)
-    if q & 1:
-        v = _cos_reduced(r)
-    else:
-        v = _sin_reduced(r)
-    v = -v if q & 2 else v
-    v = v if x != 0.0 else x  # sin(-0) = -0
-    return v if abs(x) <= TRIG_DOMAIN else math.nan
-
-
-@leaf
-def cos_lanes(x):
-    """cos x for |x| <= TRIG_DOMAIN (at most 2 ulp from the C library's); NaN beyond and for +-inf. Straight
-    line: the form the lanes call (``LANE_FORM``)."""
+def cos(x):
+    """cos x for |x| <= TRIG_DOMAIN (at most 2 ulp from the C library's); NaN beyond and for +-inf (see ``sin``)."""
     r, q = _reduce_pio2(x)
     s = _sin_reduced(r)
     c = _cos_reduced(r)
     v = s if q & 1 else c
-    v = -v if (q + 1) & 2 else v
-    return v if abs(x) <= TRIG_DOMAIN else math.nan
-
-
-@leaf
-def cos(x):
-    """cos x: ``cos_lanes``'s value to the bit for |x| <= TRIG_DOMAIN and for +-inf and NaN (NaN); the C
-    library's for a finite x beyond. With branches, as ``sin``."""
-    if TRIG_DOMAIN < abs(x) < math.inf:
-        return math.cos(x)
-    r, q = _reduce_pio2(x)
-    if q & 1:
-        v = _sin_reduced(r)
-    else:
-        v = _cos_reduced(r)
     v = -v if (q + 1) & 2 else v
     return v if abs(x) <= TRIG_DOMAIN else math.nan
 
@@ -301,25 +267,15 @@ def asin(x):
 
 
 @leaf
-def tan_lanes(x):
+def tan(x):
     """tan x for |x| <= TRIG_DOMAIN, NaN beyond: sin x / cos x from one reduction (near an odd multiple
-    of pi/2 the cosine is the reduced sine, so the ratio keeps its relative accuracy). Straight line:
-    the form the lanes call (``LANE_FORM``)."""
+    of pi/2 the cosine is the reduced sine, so the ratio keeps its relative accuracy)."""
     r, q = _reduce_pio2(x)
     s = _sin_reduced(r)
     c = _cos_reduced(r)
     v = -c / s if q & 1 else s / c
     v = v if x != 0.0 else x  # tan(-0) = -0
     return v if abs(x) <= TRIG_DOMAIN else math.nan
-
-
-@leaf
-def tan(x):
-    """tan x: ``tan_lanes`` for |x| <= TRIG_DOMAIN and for +-inf and NaN (NaN); the C library's for a finite
-    x beyond (as ``sin``)."""
-    if TRIG_DOMAIN < abs(x) < math.inf:
-        return math.tan(x)
-    return tan_lanes(x)
 
 
 SPLIT = 134217729.0  # 2^27 + 1: Veltkamp's split of a float64 into two halves of 26 bits
@@ -335,6 +291,26 @@ def _product_error(a, b, p):
     b_hi = cb - (cb - b)
     b_lo = b - b_hi
     return ((a_hi * b_hi - p) + a_hi * b_lo + a_lo * b_hi) + a_lo * b_lo
+
+
+@leaf
+def angle(x):
+    """x where |x| <= TRIG_DOMAIN, else x less a whole number of turns, k 2 pi with k = floor(x / 2 pi)
+    (within a radian of [0, 2 pi): the quotient rounds, by up to 0.3 rad at 2^52). An angle that grows
+    with time (a signal's a t + b, a circle's phase, a yaw ramp) goes through it before ``sin`` and
+    ``cos``, so that their straight-line reduction serves every finite angle: k fl(2 pi) comes off
+    exactly (its error by Dekker's product, ``x - p`` exact by Sterbenz), then k times 2 pi's next 53
+    bits, so that the sine and cosine of the result are within 5e-16 (absolute) of the C library's
+    sine and cosine of x for |x| < 2^52 (tests/test_elementary.py); NaN for +-inf and NaN. A branch,
+    which a scalar step predicts (its angles are within the domain) and a loop across vehicles turns
+    into a select (LLVM if-converts arithmetic); no call."""
+    if abs(x) <= TRIG_DOMAIN:
+        return x
+    if not abs(x) < math.inf:  # +-inf and NaN: NaN, as sin's (floor would make an int of them)
+        return math.nan
+    k = math.floor(x / TWO_PI_HI)
+    p = k * TWO_PI_HI
+    return ((x - p) - _product_error(k, TWO_PI_HI, p)) - k * TWO_PI_LO
 
 
 @leaf

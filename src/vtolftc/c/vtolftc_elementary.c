@@ -167,6 +167,22 @@ static void vt_reduce_pio2(vt_real x, vt_real *ret_) {
     return;
 }
 
+/* vtolftc.base.elementary._sin_reduced
+ *
+ * sin r for |r| <= pi/4 (Estrin in r^2).
+ */
+static vt_real vt_sin_reduced(vt_real r) {
+    vt_real z;
+    vt_real z2;
+    vt_real b0;
+    vt_real b1;
+    z = r * r;
+    z2 = z * z;
+    b0 = VT_ELEMENTARY_S3 + VT_ELEMENTARY_S5 * z + (VT_ELEMENTARY_S7 + VT_ELEMENTARY_S9 * z) * z2;
+    b1 = VT_ELEMENTARY_S11 + VT_ELEMENTARY_S13 * z + (VT_ELEMENTARY_S15 + VT_ELEMENTARY_S17 * z) * z2;
+    return r + r * z * (b0 + b1 * (z2 * z2));
+}
+
 /* vtolftc.base.elementary._cos_reduced
  *
  * cos r for |r| <= pi/4 (Estrin in r^2).
@@ -185,46 +201,24 @@ static vt_real vt_cos_reduced(vt_real r) {
     return VT_R(1.0) + z * (b0 + b1 * z4 + VT_ELEMENTARY_C18 * (z4 * z4));
 }
 
-/* vtolftc.base.elementary._sin_reduced
- *
- * sin r for |r| <= pi/4 (Estrin in r^2).
- */
-static vt_real vt_sin_reduced(vt_real r) {
-    vt_real z;
-    vt_real z2;
-    vt_real b0;
-    vt_real b1;
-    z = r * r;
-    z2 = z * z;
-    b0 = VT_ELEMENTARY_S3 + VT_ELEMENTARY_S5 * z + (VT_ELEMENTARY_S7 + VT_ELEMENTARY_S9 * z) * z2;
-    b1 = VT_ELEMENTARY_S11 + VT_ELEMENTARY_S13 * z + (VT_ELEMENTARY_S15 + VT_ELEMENTARY_S17 * z) * z2;
-    return r + r * z * (b0 + b1 * (z2 * z2));
-}
-
 /* vtolftc.base.elementary.sin
  *
- * sin x: ``sin_lanes``'s value to the bit for |x| <= TRIG_DOMAIN and for +-inf and NaN (NaN); the C
- * library's for a finite x beyond (a branch no flight's angle takes; the lanes refuse a run whose
- * angles could reach it). Written with branches where ``sin_lanes`` selects: a call computes one
- * polynomial, not both, which a scalar step (``simulate``) needs; a loop across vehicles needs the
- * selects (docs/design.md, "One set of elementary functions", measures both).
+ * sin x for |x| <= TRIG_DOMAIN (at most 2 ulp from the C library's); NaN beyond and for +-inf (an angle
+ * that grows with time goes through ``angle`` first).
  */
 static vt_real vt_sin(vt_real x) {
     vt_real r;
     int q;
+    vt_real s;
+    vt_real c;
     vt_real v;
     vt_real t1_[2];
-    if ((VT_ELEMENTARY_TRIG_DOMAIN < VT_FABS(x)) && (VT_FABS(x) < VT_INF)) {
-        return sin(x);
-    }
     vt_reduce_pio2(x, t1_);
     r = t1_[0];
     q = (int)t1_[1];
-    if (q & 1) {
-        v = vt_cos_reduced(r);
-    } else {
-        v = vt_sin_reduced(r);
-    }
+    s = vt_sin_reduced(r);
+    c = vt_cos_reduced(r);
+    v = q & 1 ? c : s;
     v = q & 2 ? -v : v;
     /* sin(-0) = -0 */
     v = x != VT_R(0.0) ? v : x;
@@ -233,25 +227,21 @@ static vt_real vt_sin(vt_real x) {
 
 /* vtolftc.base.elementary.cos
  *
- * cos x: ``cos_lanes``'s value to the bit for |x| <= TRIG_DOMAIN and for +-inf and NaN (NaN); the C
- * library's for a finite x beyond. With branches, as ``sin``.
+ * cos x for |x| <= TRIG_DOMAIN (at most 2 ulp from the C library's); NaN beyond and for +-inf (see ``sin``).
  */
 static vt_real vt_cos(vt_real x) {
     vt_real r;
     int q;
+    vt_real s;
+    vt_real c;
     vt_real v;
     vt_real t1_[2];
-    if ((VT_ELEMENTARY_TRIG_DOMAIN < VT_FABS(x)) && (VT_FABS(x) < VT_INF)) {
-        return cos(x);
-    }
     vt_reduce_pio2(x, t1_);
     r = t1_[0];
     q = (int)t1_[1];
-    if (q & 1) {
-        v = vt_sin_reduced(r);
-    } else {
-        v = vt_cos_reduced(r);
-    }
+    s = vt_sin_reduced(r);
+    c = vt_cos_reduced(r);
+    v = q & 1 ? s : c;
     v = (q + 1) & 2 ? -v : v;
     return VT_FABS(x) <= VT_ELEMENTARY_TRIG_DOMAIN ? v : VT_NAN;
 }
@@ -332,13 +322,12 @@ static vt_real vt_atan(vt_real x) {
     return vt_atan2(x, VT_R(1.0));
 }
 
-/* vtolftc.base.elementary.tan_lanes
+/* vtolftc.base.elementary.tan
  *
  * tan x for |x| <= TRIG_DOMAIN, NaN beyond: sin x / cos x from one reduction (near an odd multiple
- * of pi/2 the cosine is the reduced sine, so the ratio keeps its relative accuracy). Straight line:
- * the form the lanes call (``LANE_FORM``).
+ * of pi/2 the cosine is the reduced sine, so the ratio keeps its relative accuracy).
  */
-static vt_real vt_tan_lanes(vt_real x) {
+static vt_real vt_tan(vt_real x) {
     vt_real r;
     int q;
     vt_real s;
@@ -354,18 +343,6 @@ static vt_real vt_tan_lanes(vt_real x) {
     /* tan(-0) = -0 */
     v = x != VT_R(0.0) ? v : x;
     return VT_FABS(x) <= VT_ELEMENTARY_TRIG_DOMAIN ? v : VT_NAN;
-}
-
-/* vtolftc.base.elementary.tan
- *
- * tan x: ``tan_lanes`` for |x| <= TRIG_DOMAIN and for +-inf and NaN (NaN); the C library's for a finite
- * x beyond (as ``sin``).
- */
-static vt_real vt_tan(vt_real x) {
-    if ((VT_ELEMENTARY_TRIG_DOMAIN < VT_FABS(x)) && (VT_FABS(x) < VT_INF)) {
-        return tan(x);
-    }
-    return vt_tan_lanes(x);
 }
 
 /* ---- the entry points (vtolftc_internal.h: VT_EXP, VT_TANH, ... in a double build) ---- */

@@ -37,7 +37,8 @@ def desired_rotation(fx, fy, fz, psi, rd):
     Returns b3_d."""
     nf = math.sqrt(fx * fx + fy * fy + fz * fz)
     b3 = (fx / nf, fy / nf, fz / nf)
-    c1 = (elementary.cos(psi), elementary.sin(psi), 0.0)
+    ang = elementary.angle(psi)  # a yaw ramp's grows with time
+    c1 = (elementary.cos(ang), elementary.sin(ang), 0.0)
     b2 = (b3[1] * c1[2] - b3[2] * c1[1], b3[2] * c1[0] - b3[0] * c1[2], b3[0] * c1[1] - b3[1] * c1[0])
     nb2 = math.sqrt(b2[0] * b2[0] + b2[1] * b2[1] + b2[2] * b2[2])
     b2 = (b2[0] / nb2, b2[1] / nb2, b2[2] / nb2)

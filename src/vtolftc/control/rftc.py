@@ -303,8 +303,9 @@ def position_loop(x, ref, cp, cs, g, eta_p, h, out):
 @leaf
 def attitude_command(u_c0, u_c1, u_c2, u_norm, psi):
     """(21): the roll and pitch commands (phi_c, theta_c) that point the thrust along u_c for yaw psi."""
-    cr = elementary.cos(psi)
-    sr = elementary.sin(psi)
+    ang = elementary.angle(psi)  # a yaw ramp's grows with time
+    cr = elementary.cos(ang)
+    sr = elementary.sin(ang)
     if u_norm > 0.0:
         arg = (u_c0 * sr - u_c1 * cr) / u_norm
         arg = min(1.0, max(-1.0, arg))

@@ -19,8 +19,8 @@ The translation, function by function (each specialised to its argument types, a
 * a loop of a known trip count is unrolled; a loop to the rotor count runs to ``MAX_ROTORS``, and one
   a module bounds in ``LANE_BOUNDS`` to its bound, each pass guarded by the count; other loops stay;
 * ``exp``, ``tanh``, ``sin``, ``cos``, ``tan``, ``atan2``, ``asin`` and ``atan``, of ``elementary`` as
-  the package's kernels call them or of ``math``, become ``vtolftc.base.elementary``'s straight-line
-  forms (``LANE_FORM``; the C library's are calls, which keep a loop scalar), and a float's
+  the package's kernels call them or of ``math``, become ``vtolftc.base.elementary``'s (the C
+  library's are calls, which keep a loop scalar), and a float's
   ``%`` by a positive constant ``elementary.mod``; ``sqrt``, ``fabs``, ``copysign``, ``floor`` and
   ``ceil`` stay ``math``'s (single instructions, vectorised as they are);
 * a module constant is read through its module, so the file names where each comes from;
@@ -36,10 +36,9 @@ The translation, function by function (each specialised to its argument types, a
 * ``vtolftc.sim.lane_loop``'s loop over a block is copied once for each law as ``<law>_fly`` (its
   helpers once), naming that law's blocks.
 
-A lane function gives its scalar kernel's result to the bit: both call the elementary functions (the
-lanes' sin, cos and tan differ from the kernels' only beyond ``elementary.TRIG_DOMAIN``, where no run
-the lanes fly goes). A law of one's own written with ``math.tanh`` (the C library's) would be flown in
-lanes with ``elementary.tanh``, and differ from its scalar runs by their few ulp.
+A lane function gives its scalar kernel's result to the bit: both call the same elementary functions.
+A law of one's own written with ``math.tanh`` (the C library's) would be flown in lanes with
+``elementary.tanh``, and differ from its scalar runs by their few ulp.
 """
 
 from __future__ import annotations
@@ -347,7 +346,7 @@ class _Lanes(ast.NodeTransformer):
         if spec.math_function(f) is not None:  # math.X, or elementary.X as the package's kernels write it
             node = self.generic_visit(node)
             if f.attr in elementary.STANDS_FOR:
-                node.func = ast.Attribute(ast.Name("_elementary", ast.Load()), elementary.LANE_FORM[f.attr], ast.Load())
+                node.func = ast.Attribute(ast.Name("_elementary", ast.Load()), f.attr, ast.Load())
             elif f.attr not in KEPT:
                 raise spec.err(node, f"math.{f.attr} has no lane form")
             return node

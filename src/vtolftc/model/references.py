@@ -41,8 +41,9 @@ def _harmonic(out, col, offset, amp, w, phase, cosine):
     d^n/dt^n cos(w t + ph) = w^n cos(w t + ph + n pi/2), so the five values cycle through
     (c, -s, -c, s, c) for cosine and (s, c, -s, -c, s) for sine: one sin and one cos in all.
     """
-    c = elementary.cos(phase)
-    s = elementary.sin(phase)
+    ang = elementary.angle(phase)  # w t + phase grows with time
+    c = elementary.cos(ang)
+    s = elementary.sin(ang)
     if cosine:
         f0, f1 = c, -s
     else:

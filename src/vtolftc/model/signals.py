@@ -97,9 +97,9 @@ def eval_channels(terms, start, onset, since_onset, n_ch, t, out):
             elif kind == TERM_RAMP:
                 acc += c * tau
             elif kind == TERM_SIN:
-                acc += c * elementary.sin(terms[k, 2] * tau + terms[k, 3])
+                acc += c * elementary.sin(elementary.angle(terms[k, 2] * tau + terms[k, 3]))
             elif kind == TERM_COS:
-                acc += c * elementary.cos(terms[k, 2] * tau + terms[k, 3])
+                acc += c * elementary.cos(elementary.angle(terms[k, 2] * tau + terms[k, 3]))
             else:
                 acc += c * elementary.exp(terms[k, 2] * tau)
         out[ch] = acc

@@ -145,8 +145,9 @@ def wind_velocity(sim, state, t, out):
             u += sim[L.SIM_TURB_C + j] * state[j]
             v += sim[L.SIM_TURB_C + 5 + j] * state[j]
             w += sim[L.SIM_TURB_C + 10 + j] * state[j]
-        ch = elementary.cos(sim[L.SIM_TURB_HEADING])
-        sh = elementary.sin(sim[L.SIM_TURB_HEADING])
+        heading = elementary.angle(sim[L.SIM_TURB_HEADING])  # any number of turns
+        ch = elementary.cos(heading)
+        sh = elementary.sin(heading)
         out[0] += ch * u - sh * v
         out[1] += sh * u + ch * v
         out[2] += w

@@ -23,10 +23,8 @@ import numpy as np
 
 from ..base import elementary
 from ..base import records as L
-from ..base.expressions import TERM_COS, TERM_SIN
 from ..control import registry, rftc
 from ..model.actuators import ROTOR_HOLD
-from ..model.references import REFERENCE_KINDS, YAW_KINDS
 from . import lane_kernels as lk
 from . import lane_loop as ll
 from .loop import SCRATCH_NAMES, init_loop, make_scratch, oldest_first
@@ -43,31 +41,7 @@ def lane_reason(p) -> str | None:
     for field, what in ((L.SIM_SENSORS, "[sensors]"), (L.SIM_WIND_ON, "wind")):
         if p.sim[field] != 0.0:
             return f"{what} has no lane form yet"
-    angle = largest_angle(p)
-    if not angle <= elementary.TRIG_DOMAIN:
-        return (f"an angle of its signals or reference reaches {angle:.3g} rad, beyond the lanes' sine and "
-                f"cosine ({elementary.TRIG_DOMAIN:.3g} rad)")  # fmt: skip
     return None
-
-
-def largest_angle(p) -> float:
-    """A bound of every angle the packed run ``p`` takes the sine or cosine of over its horizon T: its
-    signals' a tau + b (|tau| <= T + the latest onset), its reference's w t + phase (a figure-eight's
-    2 w t) and the yaw reference's psi0 + rate t, whose sine and cosine the laws take. The others (the
-    attitude's, the laws' own) are angles of atan2 and asin, or of the parameters."""
-    horizon = p.n_steps * p.sim[L.SIM_DT]
-    tau = horizon + float(np.abs(p.bank.onset).max(initial=0.0))
-    terms = p.bank.terms
-    trig = (terms[:, 0] == TERM_SIN) | (terms[:, 0] == TERM_COS)
-    out = float((np.abs(terms[trig, 2]) * tau + np.abs(terms[trig, 3])).max(initial=0.0))
-    kind, a = int(p.ref[L.REF_KIND]), p.ref[L.REF_A : L.REF_A + L.N_REF_ARGS]
-    if kind == REFERENCE_KINDS["circle"]:
-        out = max(out, abs(a[1]) * horizon + abs(a[5]))
-    elif kind == REFERENCE_KINDS["figure8"]:
-        out = max(out, 2.0 * abs(a[2]) * horizon)
-    if int(p.ref[L.REF_YAW_KIND]) == YAW_KINDS["ramp"]:
-        out = max(out, abs(p.ref[L.REF_YAW_A]) + abs(p.ref[L.REF_YAW_A + 1]) * horizon)
-    return out
 
 
 def _order(p) -> tuple:

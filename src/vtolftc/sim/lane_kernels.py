@@ -342,6 +342,18 @@ def ln_filter_rate(z1, z2, u, wn, zeta, rate_max):
 
 
 @leaf
+def ln_product_error(a, b, p):
+    """vtolftc.base.elementary._product_error (numbers only: no lane)."""
+    ca = _elementary.SPLIT * a
+    a_hi = ca - (ca - a)
+    a_lo = a - a_hi
+    cb = _elementary.SPLIT * b
+    b_hi = cb - (cb - b)
+    b_lo = b - b_hi
+    return a_hi * b_hi - p + a_hi * b_lo + a_lo * b_hi + a_lo * b_lo
+
+
+@leaf
 def ln_mix_vehicle(f, f__o, veh, veh__o, out, out__o, lane_):
     """vtolftc.model.actuators.mix_vehicle, lane lane_."""
     if veh[(veh__o + _records.VEH_LAYOUT) * LANES + lane_] == _actuators.LAYOUT_MATRIX:
@@ -785,6 +797,18 @@ def ln_filter_axis(cs, cs__o, k, cmd, start, first, unwrap, wn, zeta, rate_max, 
 
 
 @leaf
+def ln_angle(x):
+    """vtolftc.base.elementary.angle (numbers only: no lane)."""
+    if abs(x) <= _elementary.TRIG_DOMAIN:
+        return x
+    if not abs(x) < math.inf:
+        return math.nan
+    k = math.floor(x / _elementary.TWO_PI_HI)
+    p = k * _elementary.TWO_PI_HI
+    return x - p - ln_product_error(k, _elementary.TWO_PI_HI, p) - k * _elementary.TWO_PI_LO
+
+
+@leaf
 def ln_state_status(x, x__o, pos_err, theta, sim, sim__o, lane_):
     """vtolftc.sim.loop._state_status, lane lane_."""
     i = 0
@@ -1106,9 +1130,9 @@ def ln_eval_channels(terms, terms__o, start, start__o, onset, onset__o, since_on
             elif kind == _signals.TERM_RAMP:
                 acc += c * tau
             elif kind == _signals.TERM_SIN:
-                acc += c * _elementary.sin_lanes(terms[(terms__o + (k * 4 + 2)) * LANES + lane_] * tau + terms[(terms__o + (k * 4 + 3)) * LANES + lane_])
+                acc += c * _elementary.sin(ln_angle(terms[(terms__o + (k * 4 + 2)) * LANES + lane_] * tau + terms[(terms__o + (k * 4 + 3)) * LANES + lane_]))
             elif kind == _signals.TERM_COS:
-                acc += c * _elementary.cos_lanes(terms[(terms__o + (k * 4 + 2)) * LANES + lane_] * tau + terms[(terms__o + (k * 4 + 3)) * LANES + lane_])
+                acc += c * _elementary.cos(ln_angle(terms[(terms__o + (k * 4 + 2)) * LANES + lane_] * tau + terms[(terms__o + (k * 4 + 3)) * LANES + lane_]))
             else:
                 acc += c * _elementary.exp(terms[(terms__o + (k * 4 + 2)) * LANES + lane_] * tau)
         out[(out__o + ch) * LANES + lane_] = acc
@@ -1271,8 +1295,9 @@ def ln_unmix_matrix(thrust, tau, tau__o, veh, veh__o, out, out__o, work, work__o
 @leaf
 def ln_harmonic(out, out__o, col, offset, amp, w, phase, cosine, lane_):
     """vtolftc.model.references._harmonic, lane lane_."""
-    c = _elementary.cos_lanes(phase)
-    s = _elementary.sin_lanes(phase)
+    ang = ln_angle(phase)
+    c = _elementary.cos(ang)
+    s = _elementary.sin(ang)
     if cosine:
         f0, f1 = (c, -s)
     else:
@@ -1826,9 +1851,9 @@ def ln_qmul(a0, a1, a2, a3, b0, b1, b2, b3):
 @leaf
 def ln_euler_quat(phi, theta, psi):
     """vtolftc.model.rotation.euler_quat (numbers only: no lane)."""
-    cf, sf = (_elementary.cos_lanes(0.5 * phi), _elementary.sin_lanes(0.5 * phi))
-    ct, st = (_elementary.cos_lanes(0.5 * theta), _elementary.sin_lanes(0.5 * theta))
-    cp, sp = (_elementary.cos_lanes(0.5 * psi), _elementary.sin_lanes(0.5 * psi))
+    cf, sf = (_elementary.cos(0.5 * phi), _elementary.sin(0.5 * phi))
+    ct, st = (_elementary.cos(0.5 * theta), _elementary.sin(0.5 * theta))
+    cp, sp = (_elementary.cos(0.5 * psi), _elementary.sin(0.5 * psi))
     return (cp * ct * cf + sp * st * sf, cp * ct * sf - sp * st * cf, cp * st * cf + sp * ct * sf, sp * ct * cf - cp * st * sf)
 
 
@@ -1837,7 +1862,8 @@ def ln_desired_rotation(fx, fy, fz, psi, rd, rd__o, lane_):
     """vtolftc.control.common.desired_rotation, lane lane_."""
     nf = math.sqrt(fx * fx + fy * fy + fz * fz)
     b3 = (fx / nf, fy / nf, fz / nf)
-    c1 = (_elementary.cos_lanes(psi), _elementary.sin_lanes(psi), 0.0)
+    ang = ln_angle(psi)
+    c1 = (_elementary.cos(ang), _elementary.sin(ang), 0.0)
     b2 = (b3[1] * c1[2] - b3[2] * c1[1], b3[2] * c1[0] - b3[0] * c1[2], b3[0] * c1[1] - b3[1] * c1[0])
     nb2 = math.sqrt(b2[0] * b2[0] + b2[1] * b2[1] + b2[2] * b2[2])
     b2 = (b2[0] / nb2, b2[1] / nb2, b2[2] / nb2)
@@ -2178,8 +2204,8 @@ def ln_gyroscopic(j, j__o, w0, w1, w2, lane_):
 @leaf
 def ln_theta_dot_matrix(phi, theta, phi_dot, theta_dot, out, out__o, lane_):
     """vtolftc.model.rotation.theta_dot_matrix, lane lane_."""
-    cf, sf = (_elementary.cos_lanes(phi), _elementary.sin_lanes(phi))
-    ct, st = (_elementary.cos_lanes(theta), _elementary.sin_lanes(theta))
+    cf, sf = (_elementary.cos(phi), _elementary.sin(phi))
+    ct, st = (_elementary.cos(theta), _elementary.sin(theta))
     out[out__o * LANES + lane_] = 0.0
     out[(out__o + 1) * LANES + lane_] = 0.0
     out[(out__o + 2) * LANES + lane_] = -theta_dot * ct
@@ -2194,8 +2220,8 @@ def ln_theta_dot_matrix(phi, theta, phi_dot, theta_dot, out, out__o, lane_):
 @leaf
 def ln_theta_matrix(phi, theta, out, out__o, lane_):
     """vtolftc.model.rotation.theta_matrix, lane lane_."""
-    cf, sf = (_elementary.cos_lanes(phi), _elementary.sin_lanes(phi))
-    ct, st = (_elementary.cos_lanes(theta), _elementary.sin_lanes(theta))
+    cf, sf = (_elementary.cos(phi), _elementary.sin(phi))
+    ct, st = (_elementary.cos(theta), _elementary.sin(theta))
     out[out__o * LANES + lane_] = 1.0
     out[(out__o + 1) * LANES + lane_] = 0.0
     out[(out__o + 2) * LANES + lane_] = -st
@@ -2242,8 +2268,8 @@ def ln_attitude_errors(tinv, tinv__o, w0, w1, w2, gam, gam__o, gc, gcd, lane_):
 @leaf
 def ln_theta_inverse(phi, theta, out, out__o, lane_):
     """vtolftc.model.rotation.theta_inverse, lane lane_."""
-    cf, sf = (_elementary.cos_lanes(phi), _elementary.sin_lanes(phi))
-    ct, st = (_elementary.cos_lanes(theta), _elementary.sin_lanes(theta))
+    cf, sf = (_elementary.cos(phi), _elementary.sin(phi))
+    ct, st = (_elementary.cos(theta), _elementary.sin(theta))
     tt = st / ct
     out[out__o * LANES + lane_] = 1.0
     out[(out__o + 1) * LANES + lane_] = sf * tt
@@ -2337,8 +2363,9 @@ def ln_command_filter(cp, cp__o, cs, cs__o, h, cmd0, cmd1, cmd2, att0, att1, att
 @leaf
 def ln_attitude_command(u_c0, u_c1, u_c2, u_norm, psi):
     """vtolftc.control.rftc.attitude_command (numbers only: no lane)."""
-    cr = _elementary.cos_lanes(psi)
-    sr = _elementary.sin_lanes(psi)
+    ang = ln_angle(psi)
+    cr = _elementary.cos(ang)
+    sr = _elementary.sin(ang)
     if u_norm > 0.0:
         arg = (u_c0 * sr - u_c1 * cr) / u_norm
         arg = min(1.0, max(-1.0, arg))
@@ -3333,7 +3360,7 @@ def ln_pid_step(x, x__o, t, ref, ref__o, veh, veh__o, cp, cp__o, cs, cs__o, h, w
         fz = 0.1 * m * g
         limited = True
     hxy = math.sqrt(fx * fx + fy * fy)
-    hmax = _elementary.tan_lanes(cp[(cp__o + _pid.C_PID_TILT) * LANES + lane_]) * fz
+    hmax = _elementary.tan(cp[(cp__o + _pid.C_PID_TILT) * LANES + lane_]) * fz
     if hxy > hmax:
         fx *= hmax / hxy
         fy *= hmax / hxy
@@ -3370,7 +3397,7 @@ def ln_pid_step(x, x__o, t, ref, ref__o, veh, veh__o, cp, cp__o, cs, cs__o, h, w
             m0, m3 = (-m0, -m3)
         yw = cp[(cp__o + _pid.C_PID_YAW_W) * LANES + lane_]
         ang = yw * _elementary.atan2(m3, m0)
-        d0, d1, d2, d3 = ln_qmul(r0, r1, r2, r3, _elementary.cos_lanes(ang), 0.0, 0.0, _elementary.sin_lanes(ang))
+        d0, d1, d2, d3 = ln_qmul(r0, r1, r2, r3, _elementary.cos(ang), 0.0, 0.0, _elementary.sin(ang))
     e0, e1, e2, e3 = ln_qmul(q0, -q1, -q2, -q3, d0, d1, d2, d3)
     sg = 1.0 if e0 >= 0.0 else -1.0
     w_sp = (2.0 * cp[(cp__o + (_pid.C_PID_KP_ATT + 0)) * LANES + lane_] * sg * e1, 2.0 * cp[(cp__o + (_pid.C_PID_KP_ATT + 1)) * LANES + lane_] * sg * e2, 2.0 * cp[(cp__o + (_pid.C_PID_KP_ATT + 2)) * LANES + lane_] * sg * e3)
@@ -4353,10 +4380,10 @@ def uniform_signals_block(k, reuse, h, terms, start, onset, since, n_ch, sig, t,
                         acc[ln] += terms[c + ln] * tau[ln]
                 elif kind == _signals.TERM_SIN:
                     for ln in range(W):
-                        acc[ln] += terms[c + ln] * _elementary.sin(terms[a + ln] * tau[ln] + terms[b + ln])
+                        acc[ln] += terms[c + ln] * _elementary.sin(_elementary.angle(terms[a + ln] * tau[ln] + terms[b + ln]))
                 elif kind == _signals.TERM_COS:
                     for ln in range(W):
-                        acc[ln] += terms[c + ln] * _elementary.cos(terms[a + ln] * tau[ln] + terms[b + ln])
+                        acc[ln] += terms[c + ln] * _elementary.cos(_elementary.angle(terms[a + ln] * tau[ln] + terms[b + ln]))
                 else:
                     for ln in range(W):
                         acc[ln] += terms[c + ln] * _elementary.exp(terms[a + ln] * tau[ln])

@@ -244,10 +244,10 @@ def uniform_signals_block(k, reuse, h, terms, start, onset, since, n_ch, sig, t,
                         acc[ln] += terms[c + ln] * tau[ln]
                 elif kind == _signals.TERM_SIN:
                     for ln in range(W):
-                        acc[ln] += terms[c + ln] * _elementary.sin(terms[a + ln] * tau[ln] + terms[b + ln])
+                        acc[ln] += terms[c + ln] * _elementary.sin(_elementary.angle(terms[a + ln] * tau[ln] + terms[b + ln]))
                 elif kind == _signals.TERM_COS:
                     for ln in range(W):
-                        acc[ln] += terms[c + ln] * _elementary.cos(terms[a + ln] * tau[ln] + terms[b + ln])
+                        acc[ln] += terms[c + ln] * _elementary.cos(_elementary.angle(terms[a + ln] * tau[ln] + terms[b + ln]))
                 else:
                     for ln in range(W):
                         acc[ln] += terms[c + ln] * _elementary.exp(terms[a + ln] * tau[ln])

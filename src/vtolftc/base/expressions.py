@@ -243,7 +243,7 @@ def evaluate_terms(terms: list[tuple[int, float, float, float]], tau: np.ndarray
     """The sum of ``terms`` (``parse_terms``) at each of ``tau`` [s], by NumPy, every term over the whole grid at once.
 
     What ``vtolftc.scenario.validation`` checks a signal's range with over the horizon (thousands of times, and as
-    fast with numba's JIT off). The loop evaluates the same terms with the C library's functions
+    fast with numba's JIT off). The loop evaluates the same terms with ``vtolftc.base.elementary``'s functions
     (``vtolftc.model.signals.eval_channels``); NumPy's may differ from those in the last bits (tested: within
     1e-13 of the terms' summed size). An ``exp`` that overflows is inf here, as there."""
     tau = np.asarray(tau, dtype=np.float64)

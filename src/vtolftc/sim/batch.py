@@ -7,8 +7,8 @@ advances every run by a segment with numba's ``prange`` over that axis: each run
 a batch gives ``simulate``'s ``metrics()`` to the last bit (tested; the timing keys excepted).
 
 With ``engine="lanes"`` the runs the lane form covers fly 16 at a time through the vector units
-instead (``vtolftc.sim.lane_batch``): each equal to the bit to ``run_loop`` with the lane form's
-elementary functions, and so within their few ulp of ``simulate``, grown by the flight.
+instead (``vtolftc.sim.lane_batch``): each equal to the bit to ``run_loop``, so to ``simulate`` (both
+call the same elementary functions, ``vtolftc.base.elementary``).
 
 Runs need not share anything: each has its own time step, horizon, controller, vehicle and
 faults. Memory is O(runs x statistics): a run keeps the running statistics of the loop and only
@@ -76,8 +76,7 @@ def simulate_batch(
         progress: called between segments with (runs ended, runs).
         engine: "scalar" (each run through ``run_loop``, ``simulate``'s loop: its results to the bit) or
             "lanes" (the runs the lane form covers flown ``LANES`` at a time by the loop in lane form,
-            ``vtolftc.sim.lane_batch``, within the elementary functions' few ulp of ``simulate``; the
-            others as with "scalar").
+            ``vtolftc.sim.lane_batch``, the same results to the bit; the others as with "scalar").
 
     Returns one SimulationResult per run, in order. ``wall_time_s`` is the batch's wall time
     shared out in proportion to each run's steps; ``compile_time_s`` the first segment's load.

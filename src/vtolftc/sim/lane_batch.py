@@ -9,9 +9,8 @@ which fly but are not returned. Each block's arrays are the packed runs side by 
 lane l at i * LANES + l), and its law's driver (``lane_kernels.<law>_fly``) advances it a segment at
 a time, the blocks spread over threads (the drivers release the GIL).
 
-A run flown here gives what ``run_loop`` gives with the elementary functions of
-``vtolftc.base.elementary`` in place of the C library's: to the bit (``tests/test_lane_batch.py``), and
-so within their few ulp of ``simulate``, grown by the flight.
+A run flown here gives what ``run_loop`` gives, to the bit (``tests/test_lane_batch.py``; compiled,
+``benchmarks/lanes_equal_simulate.py``): both call the elementary functions of ``vtolftc.base.elementary``.
 """
 
 from __future__ import annotations

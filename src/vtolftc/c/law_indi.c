@@ -7,12 +7,6 @@
  */
 #include "vtolftc_internal.h"
 
-/* the module constants the functions read */
-#define VT_ELEMENTARY_SPLIT VT_R(134217729.0)  /* vtolftc.base.elementary.SPLIT */
-#define VT_ELEMENTARY_TRIG_DOMAIN VT_R(1647099.3291652855)  /* vtolftc.base.elementary.TRIG_DOMAIN */
-#define VT_ELEMENTARY_TWO_PI_HI VT_R(6.283185307179586)  /* vtolftc.base.elementary.TWO_PI_HI */
-#define VT_ELEMENTARY_TWO_PI_LO VT_R(2.4492935982947064e-16)  /* vtolftc.base.elementary.TWO_PI_LO */
-
 /* vtolftc.model.rotation.quat_to_rotation
  *
  * Rotation matrix (body to earth) of a unit quaternion [w, x, y, z], into ``out``.
@@ -37,53 +31,6 @@ static void vt_quat_to_rotation(const vt_real *q, vt_real *out) {
     out[8] = VT_R(1.0) - VT_R(2.0) * (x * x + y * y);
 }
 
-/* vtolftc.base.elementary._product_error
- *
- * a b - p exactly, for p = fl(a b) (Dekker's product, no fused multiply-add).
- */
-static vt_real vt_product_error(vt_real a, vt_real b, vt_real p) {
-    vt_real ca;
-    vt_real a_hi;
-    vt_real a_lo;
-    vt_real cb;
-    vt_real b_hi;
-    vt_real b_lo;
-    ca = VT_ELEMENTARY_SPLIT * a;
-    a_hi = ca - (ca - a);
-    a_lo = a - a_hi;
-    cb = VT_ELEMENTARY_SPLIT * b;
-    b_hi = cb - (cb - b);
-    b_lo = b - b_hi;
-    return a_hi * b_hi - p + a_hi * b_lo + a_lo * b_hi + a_lo * b_lo;
-}
-
-/* vtolftc.base.elementary.angle
- *
- * x where |x| <= TRIG_DOMAIN, else x less a whole number of turns, k 2 pi with k = floor(x / 2 pi)
- * (within a radian of [0, 2 pi): the quotient rounds, by up to 0.3 rad at 2^52). An angle that grows
- * with time (a signal's a t + b, a circle's phase, a yaw ramp) goes through it before ``sin`` and
- * ``cos``, so that their straight-line reduction serves every finite angle: k fl(2 pi) comes off
- * exactly (its error by Dekker's product, ``x - p`` exact by Sterbenz), then k times 2 pi's next 53
- * bits, so that the sine and cosine of the result are within 5e-16 (absolute) of the C library's
- * sine and cosine of x for |x| < 2^52 (tests/test_elementary.py); NaN for +-inf and NaN. A branch,
- * which a scalar step predicts (its angles are within the domain) and a loop across vehicles turns
- * into a select (LLVM if-converts arithmetic); no call.
- */
-static vt_real vt_angle(vt_real x) {
-    vt_real k;
-    vt_real p;
-    if (VT_FABS(x) <= VT_ELEMENTARY_TRIG_DOMAIN) {
-        return x;
-    }
-    /* +-inf and NaN: NaN, as sin's (floor would make an int of them) */
-    if (!(VT_FABS(x) < VT_INF)) {
-        return VT_NAN;
-    }
-    k = floor(x / VT_ELEMENTARY_TWO_PI_HI);
-    p = k * VT_ELEMENTARY_TWO_PI_HI;
-    return x - p - vt_product_error(k, VT_ELEMENTARY_TWO_PI_HI, p) - k * VT_ELEMENTARY_TWO_PI_LO;
-}
-
 /* vtolftc.control.common.desired_rotation
  *
  * R_d (3, 3) with b3_d along the force (fx, fy, fz) and heading psi (Lee et al. 2010):
@@ -105,7 +52,7 @@ static void vt_desired_rotation(vt_real fx, vt_real fy, vt_real fz, vt_real psi,
     b3[1] = fy / nf;
     b3[2] = fz / nf;
     /* a yaw ramp's grows with time */
-    ang = vt_angle(psi);
+    ang = VT_ANGLE(psi);
     c1[0] = VT_COS(ang);
     c1[1] = VT_SIN(ang);
     c1[2] = VT_R(0.0);

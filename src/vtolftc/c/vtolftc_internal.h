@@ -32,6 +32,7 @@
 #define VT_HYPOT hypotf
 #define VT_POW powf
 #define VT_FMOD fmodf
+#define VT_ANGLE(x) (x) /* the C library's float functions reduce any angle themselves */
 #else
 #include <stdint.h>
 #include <string.h>
@@ -49,6 +50,7 @@
 #define VT_ACOS acos
 #define VT_ATAN vt_elementary_atan
 #define VT_ATAN2 vt_elementary_atan2
+#define VT_ANGLE vt_elementary_angle /* whole turns off an angle past the sine's domain */
 double vt_elementary_exp(double x);
 double vt_elementary_tanh(double x);
 double vt_elementary_sin(double x);
@@ -57,6 +59,7 @@ double vt_elementary_tan(double x);
 double vt_elementary_asin(double x);
 double vt_elementary_atan(double x);
 double vt_elementary_atan2(double y, double x);
+double vt_elementary_angle(double x);
 /* The two functions on a float's bits (vtolftc.base.elementary._pow2 and _rounded): 2^k for k in
  * [-1022, 1023], and the integer k of t = k + 1.5 2^52 (its bits less those of 1.5 2^52). */
 static inline double vt_pow2(int k) {

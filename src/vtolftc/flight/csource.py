@@ -195,9 +195,10 @@ def elementary_source() -> str:
     which ``vtolftc_internal.h`` names ``VT_TANH``, ``VT_SIN``, ... in a double build."""
     tr = Transpiler(_module_names())
     specs = {name: tr.spec(getattr(elementary, name).py_func, (REAL, REAL) if name == "atan2" else (REAL,))
-             for name in elementary.STANDS_FOR}  # fmt: skip
+             for name in (*elementary.STANDS_FOR, "angle")}  # fmt: skip
     head = (
-        "vtolftc_elementary.c: exp, tanh, sin, cos, tan, atan2, asin and atan as the compiled code computes them.\n"
+        "vtolftc_elementary.c: exp, tanh, sin, cos, tan, atan2, asin, atan and angle as the compiled code computes\n"
+        " * them.\n"
         " *\n * Translated function by function from vtolftc.base.elementary (vt_pow2 and vt_rounded, on a\n"
         " * float's bits, are vtolftc_internal.h's): each function's comment names the Python function it is."
     )

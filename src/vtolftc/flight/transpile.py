@@ -334,6 +334,8 @@ class Spec:
             return BOOL
         if self.bit_function(f) is not None:
             return REAL if f.id == "_pow2" else INT
+        if obj is elementary.angle:
+            return REAL
         if self.math_function(f) is not None:
             if name not in MATH:
                 raise self.err(e, f"math.{name}")
@@ -538,6 +540,8 @@ class Spec:
             return f"{MATH[f.attr]}({a})", PREC["atom"]
         if self.bit_function(f) is not None:
             return f"{self.bit_function(f)}({self.expr(args[0], pre)[0]})", PREC["atom"]
+        if obj is elementary.angle:  # one translation, in vtolftc_elementary.c (vtolftc_internal.h: VT_ANGLE)
+            return f"VT_ANGLE({self._cast(self.expr(args[0], pre), self.type_of(args[0]), REAL, 0)})", PREC["atom"]
         if obj is int:
             at = self.type_of(args[0])
             code = self.expr(args[0], pre)
